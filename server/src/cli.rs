@@ -1,0 +1,215 @@
+//! The command line: `ridelab run ...` and `ridelab serve ...`.
+
+use clap::{Parser, Subcommand, ValueEnum};
+use ridelab_core::{apply_overrides, parse_scenario, presets, report, Mode, ReportOptions, Scenario};
+use std::io::Write;
+use std::path::PathBuf;
+
+#[derive(Parser, Debug)]
+#[command(name = "ridelab", version, about = "Wheel loader ride-control simulator")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Run a scenario and print the report.
+    Run(RunArgs),
+    /// Serve the web app at / and the API under /api.
+    Serve(crate::serve::ServeArgs),
+    /// List the built-in presets.
+    Presets,
+}
+
+#[derive(clap::Args, Debug)]
+struct RunArgs {
+    /// Built-in preset to start from (case1, case2, driveway, flat).
+    #[arg(long, default_value = "case1")]
+    preset: String,
+    /// Scenario JSON file; its fields replace the preset's (missing ones keep the preset's).
+    #[arg(long)]
+    scenario: Option<PathBuf>,
+    /// Override a field by dotted path, e.g. --set sim.dt=0.0005 (repeatable).
+    #[arg(long = "set", value_name = "PATH=VALUE")]
+    set: Vec<String>,
+    /// Modes to run, comma-separated: none, arc, prc.
+    #[arg(long, default_value = "none", value_delimiter = ',')]
+    modes: Vec<String>,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = Format::Json)]
+    format: Format,
+    /// Leave the series out of the JSON report.
+    #[arg(long)]
+    no_series: bool,
+    /// Keep every k-th output sample.
+    #[arg(long, default_value_t = 1)]
+    decimate: usize,
+}
+
+#[derive(Copy, Clone, Debug, ValueEnum, PartialEq, Eq)]
+enum Format {
+    Json,
+    Csv,
+}
+
+/// What went wrong, with the process exit code it maps to.
+#[derive(Debug, thiserror::Error)]
+pub enum CliError {
+    #[error("{0}")]
+    Usage(String),
+    #[error("{0}")]
+    Scenario(#[from] ridelab_core::ScenarioError),
+    #[error("run failed: {0}")]
+    Run(#[from] ridelab_core::RunError),
+    #[error("{0}")]
+    Io(#[from] std::io::Error),
+    #[error("server: {0}")]
+    Serve(String),
+}
+
+impl CliError {
+    /// 2: bad usage or input; 3: the simulation failed; 1: anything else.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            CliError::Usage(_) | CliError::Scenario(_) => 2,
+            CliError::Run(_) => 3,
+            CliError::Io(_) | CliError::Serve(_) => 1,
+        }
+    }
+}
+
+/// Resolve preset + file + overrides into a validated scenario.
+pub fn resolve_scenario(preset: &str, file: Option<&str>, sets: &[String]) -> Result<Scenario, CliError> {
+    let base = presets::preset(preset).ok_or_else(|| {
+        CliError::Usage(format!(
+            "unknown preset `{preset}`; known: {}",
+            presets::PRESETS.iter().map(|p| p.name).collect::<Vec<_>>().join(", ")
+        ))
+    })?;
+    let mut s = match file {
+        Some(text) => {
+            // Merge the file's fields over the preset.
+            let mut v = serde_json::to_value(&base).expect("serializes");
+            let patch: serde_json::Value = serde_json::from_str(text)
+                .map_err(|e| CliError::Usage(format!("scenario file is not valid JSON: {e}")))?;
+            merge(&mut v, patch);
+            parse_scenario(&v.to_string())?
+        }
+        None => base,
+    };
+    let mut overrides = Vec::new();
+    for kv in sets {
+        let (k, v) = kv.split_once('=').ok_or_else(|| CliError::Usage(format!("--set `{kv}`: expected PATH=VALUE")))?;
+        overrides.push((k.trim().to_string(), v.to_string()));
+    }
+    if !overrides.is_empty() {
+        s = apply_overrides(&s, &overrides)?;
+    }
+    ridelab_core::validate(&s)?;
+    Ok(s)
+}
+
+/// Recursive JSON merge: objects merge key by key, anything else replaces.
+pub fn merge(base: &mut serde_json::Value, patch: serde_json::Value) {
+    match (base, patch) {
+        (serde_json::Value::Object(b), serde_json::Value::Object(p)) => {
+            for (k, v) in p {
+                match b.get_mut(&k) {
+                    Some(slot) if slot.is_object() && v.is_object() => merge(slot, v),
+                    _ => {
+                        b.insert(k, v);
+                    }
+                }
+            }
+        }
+        (b, p) => *b = p,
+    }
+}
+
+/// Parse a modes list.
+pub fn parse_modes(list: &[String]) -> Result<Vec<Mode>, CliError> {
+    let mut modes = Vec::new();
+    for m in list {
+        let mode =
+            Mode::parse(m).ok_or_else(|| CliError::Usage(format!("unknown mode `{m}`; known: none, arc, prc")))?;
+        if !modes.contains(&mode) {
+            modes.push(mode);
+        }
+    }
+    if modes.is_empty() {
+        return Err(CliError::Usage("no mode given".into()));
+    }
+    Ok(modes)
+}
+
+/// Entry point: parse `args` (program name first) and write the output to `out`.
+pub fn try_main(args: &[String], out: &mut dyn Write) -> Result<(), CliError> {
+    let cli = match Cli::try_parse_from(args) {
+        Ok(c) => c,
+        Err(e) => {
+            use clap::error::ErrorKind;
+            if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion) {
+                write!(out, "{e}")?;
+                return Ok(());
+            }
+            return Err(CliError::Usage(e.to_string()));
+        }
+    };
+    match cli.command {
+        Command::Run(a) => {
+            let text = match &a.scenario {
+                Some(p) => {
+                    Some(std::fs::read_to_string(p).map_err(|e| CliError::Usage(format!("{}: {e}", p.display())))?)
+                }
+                None => None,
+            };
+            let scenario = resolve_scenario(&a.preset, text.as_deref(), &a.set)?;
+            let modes = parse_modes(&a.modes)?;
+            let opts = ReportOptions { series: !a.no_series || a.format == Format::Csv, decimate: a.decimate.max(1) };
+            let rep = report(&scenario, &modes, opts)?;
+            match a.format {
+                Format::Json => {
+                    serde_json::to_writer_pretty(&mut *out, &rep).map_err(std::io::Error::other)?;
+                    writeln!(out)?;
+                }
+                Format::Csv => write_csv(out, &rep)?,
+            }
+            Ok(())
+        }
+        Command::Serve(a) => crate::serve::serve_blocking(a).map_err(CliError::Serve),
+        Command::Presets => {
+            for p in presets::PRESETS.iter() {
+                writeln!(out, "{:10} {}", p.name, p.description)?;
+            }
+            Ok(())
+        }
+    }
+}
+
+/// The report's series as one CSV table: `t`, then `<mode>.<series>` columns.
+pub fn write_csv(out: &mut dyn Write, rep: &ridelab_core::Report) -> std::io::Result<()> {
+    let mut header = vec!["t".to_string()];
+    let mut cols: Vec<&Vec<f64>> = Vec::new();
+    let mut t: Option<&Vec<f64>> = None;
+    for (mode, r) in &rep.results {
+        if let Some(s) = &r.series {
+            t.get_or_insert(&s.t);
+            for (name, col) in s.columns().into_iter().skip(1) {
+                header.push(format!("{}.{}", mode.name(), name));
+                cols.push(col);
+            }
+        }
+    }
+    writeln!(out, "{}", header.join(","))?;
+    if let Some(t) = t {
+        for i in 0..t.len() {
+            write!(out, "{}", t[i])?;
+            for c in &cols {
+                write!(out, ",{}", c[i])?;
+            }
+            writeln!(out)?;
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,31 @@
+//! RideLab's one model of a wheel loader's ride: chassis and implement dynamics, tires, road,
+//! lift hydraulics, valve and supply, ride controllers (none, ARC, PRC), metrics and design
+//! tools. Pure Rust; the wasm-bindgen boundary lives in [`wasm`] only (wasm32 builds).
+//!
+//! SI units throughout unless a name says otherwise (`_deg`). Equations and symbols:
+//! `docs/model.md`.
+
+pub mod control;
+pub mod hydraulics;
+pub mod integrate;
+pub mod metrics;
+pub mod plant;
+pub mod presets;
+pub mod road;
+pub mod scenario;
+pub mod sim;
+pub mod validate;
+pub mod vehicle;
+
+#[cfg(target_arch = "wasm32")]
+pub mod wasm;
+
+pub use integrate::RunError;
+pub use metrics::Metrics;
+pub use scenario::Scenario;
+pub use sim::{report, run, Mode, Report, ReportOptions};
+pub use validate::{apply_overrides, parse_scenario, validate, FieldError, ScenarioError};
+
+/// Changes whenever results can change (physics, numerics, defaults, presets). The golden
+/// fingerprint test (`tests/`) fails when results move without a new version.
+pub const MODEL_VERSION: &str = "1.0.0";

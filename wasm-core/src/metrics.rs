@@ -1,0 +1,343 @@
+//! Run metrics, including ISO 2631-1 comfort figures with the Wk weighting.
+
+use serde::{Deserialize, Serialize};
+
+/// Metrics over one run. Names are part of the API contract.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Metrics {
+    /// RMS of the cab's vertical acceleration, m/s².
+    pub cabin_acc_rms: f64,
+    /// Max − min of the cab's vertical acceleration, m/s².
+    pub cabin_acc_peak_to_peak: f64,
+    /// RMS of p_L about its static value at t = 0 (before the first road event), Pa.
+    pub pressure_load_rms: f64,
+    /// Max − min of p_L, Pa.
+    pub pressure_load_peak_to_peak: f64,
+    /// Largest |boom angle − its value at t = 0|, degrees.
+    pub boom_angle_max_dev_deg: f64,
+    /// Boom angle at the end minus at t = 0, degrees (negative: the boom ended lower).
+    pub boom_angle_final_dev_deg: f64,
+    /// ISO 2631-1 frequency-weighted (Wk) RMS acceleration a_w, m/s².
+    pub iso_aw: f64,
+    /// ISO 2631-1 vibration dose value (Wk), m/s^1.75.
+    pub iso_vdv: f64,
+    /// ISO 2631-1 maximum transient vibration value (1 s running RMS of Wk), m/s².
+    pub iso_mtvv: f64,
+}
+
+/// Metric names in a fixed order (CSV columns, reductions).
+pub const METRIC_NAMES: [&str; 9] = [
+    "cabin_acc_rms",
+    "cabin_acc_peak_to_peak",
+    "pressure_load_rms",
+    "pressure_load_peak_to_peak",
+    "boom_angle_max_dev_deg",
+    "boom_angle_final_dev_deg",
+    "iso_aw",
+    "iso_vdv",
+    "iso_mtvv",
+];
+
+impl Metrics {
+    pub fn values(&self) -> [f64; 9] {
+        [
+            self.cabin_acc_rms,
+            self.cabin_acc_peak_to_peak,
+            self.pressure_load_rms,
+            self.pressure_load_peak_to_peak,
+            self.boom_angle_max_dev_deg,
+            self.boom_angle_final_dev_deg,
+            self.iso_aw,
+            self.iso_vdv,
+            self.iso_mtvv,
+        ]
+    }
+}
+
+/// A continuous second-order section (b2 s² + b1 s + b0)/(a2 s² + a1 s + a0).
+#[derive(Clone, Copy, Debug)]
+pub struct Section {
+    pub b: [f64; 3],
+    pub a: [f64; 3],
+    /// Frequency at which the bilinear map is pre-warped, rad/s.
+    pub warp: f64,
+}
+
+impl Section {
+    /// |H(jω)|.
+    pub fn magnitude(&self, w: f64) -> f64 {
+        let num = (self.b[0] - self.b[2] * w * w, self.b[1] * w);
+        let den = (self.a[0] - self.a[2] * w * w, self.a[1] * w);
+        ((num.0 * num.0 + num.1 * num.1) / (den.0 * den.0 + den.1 * den.1)).sqrt()
+    }
+}
+
+/// The four sections of Wk (ISO 2631-1 Annex A): high-pass Hh, low-pass Hl, acceleration-
+/// velocity transition Ht, upward step Hs.
+pub fn wk_sections() -> [Section; 4] {
+    use std::f64::consts::{PI, SQRT_2};
+    let w = |f: f64| 2.0 * PI * f;
+    let (w1, w2, w3, w4, w5, w6) = (w(0.4), w(100.0), w(12.5), w(12.5), w(2.37), w(3.35));
+    let (q4, q5, q6) = (0.63, 0.91, 0.91);
+    [
+        // Hh = s²/(s² + √2 ω1 s + ω1²)
+        Section { b: [0.0, 0.0, 1.0], a: [w1 * w1, SQRT_2 * w1, 1.0], warp: w1 },
+        // Hl = ω2²/(s² + √2 ω2 s + ω2²)
+        Section { b: [w2 * w2, 0.0, 0.0], a: [w2 * w2, SQRT_2 * w2, 1.0], warp: w2 },
+        // Ht = (1 + s/ω3)/(1 + s/(Q4 ω4) + s²/ω4²)
+        Section { b: [1.0, 1.0 / w3, 0.0], a: [1.0, 1.0 / (q4 * w4), 1.0 / (w4 * w4)], warp: w4 },
+        // Hs = (s² + s ω5/Q5 + ω5²)/(s² + s ω6/Q6 + ω6²)
+        Section { b: [w5 * w5, w5 / q5, 1.0], a: [w6 * w6, w6 / q6, 1.0], warp: w6 },
+    ]
+}
+
+/// |Wk(j2πf)| of the continuous weighting.
+pub fn wk_magnitude(f: f64) -> f64 {
+    let w = 2.0 * std::f64::consts::PI * f;
+    wk_sections().iter().map(|s| s.magnitude(w)).product()
+}
+
+/// A discrete biquad (transposed direct form II).
+#[derive(Clone, Copy, Debug)]
+pub struct Biquad {
+    b: [f64; 3],
+    a: [f64; 2],
+    s: [f64; 2],
+}
+
+impl Biquad {
+    /// Bilinear map of a continuous section, pre-warped at its own frequency:
+    /// s = c (1 − z⁻¹)/(1 + z⁻¹), c = ω_w / tan(ω_w T/2).
+    pub fn from_section(sec: &Section, ts: f64) -> Biquad {
+        let c = sec.warp / (sec.warp * ts / 2.0).tan();
+        let c2 = c * c;
+        let [b0, b1, b2] = sec.b;
+        let [a0, a1, a2] = sec.a;
+        let nb = [b2 * c2 + b1 * c + b0, 2.0 * (b0 - b2 * c2), b2 * c2 - b1 * c + b0];
+        let na = [a2 * c2 + a1 * c + a0, 2.0 * (a0 - a2 * c2), a2 * c2 - a1 * c + a0];
+        Biquad { b: [nb[0] / na[0], nb[1] / na[0], nb[2] / na[0]], a: [na[1] / na[0], na[2] / na[0]], s: [0.0; 2] }
+    }
+    #[inline]
+    pub fn step(&mut self, x: f64) -> f64 {
+        let y = self.b[0] * x + self.s[0];
+        self.s[0] = self.b[1] * x - self.a[0] * y + self.s[1];
+        self.s[1] = self.b[2] * x - self.a[1] * y;
+        y
+    }
+    /// |H(e^{jωT})|.
+    pub fn magnitude(&self, w: f64, ts: f64) -> f64 {
+        let z1 = ((w * ts).cos(), -(w * ts).sin());
+        let z2 = ((2.0 * w * ts).cos(), -(2.0 * w * ts).sin());
+        let n = (self.b[0] + self.b[1] * z1.0 + self.b[2] * z2.0, self.b[1] * z1.1 + self.b[2] * z2.1);
+        let d = (1.0 + self.a[0] * z1.0 + self.a[1] * z2.0, self.a[0] * z1.1 + self.a[1] * z2.1);
+        ((n.0 * n.0 + n.1 * n.1) / (d.0 * d.0 + d.1 * d.1)).sqrt()
+    }
+}
+
+/// The Wk weighting as a cascade of biquads at sample time ts (s).
+#[derive(Clone, Debug)]
+pub struct WkFilter {
+    pub stages: [Biquad; 4],
+}
+
+impl WkFilter {
+    pub fn new(ts: f64) -> WkFilter {
+        let s = wk_sections();
+        WkFilter { stages: [0, 1, 2, 3].map(|i| Biquad::from_section(&s[i], ts)) }
+    }
+    #[inline]
+    pub fn step(&mut self, x: f64) -> f64 {
+        self.stages.iter_mut().fold(x, |v, st| st.step(v))
+    }
+    pub fn magnitude(&self, f: f64, ts: f64) -> f64 {
+        let w = 2.0 * std::f64::consts::PI * f;
+        self.stages.iter().map(|s| s.magnitude(w, ts)).product()
+    }
+}
+
+/// Accumulates the metrics sample by sample at the plant rate.
+#[derive(Clone, Debug)]
+pub struct MetricsAccumulator {
+    ts: f64,
+    n: u64,
+    acc_sq: f64,
+    acc_min: f64,
+    acc_max: f64,
+    pl0: f64,
+    pl_sq: f64,
+    pl_min: f64,
+    pl_max: f64,
+    angle0: f64,
+    angle_dev_max: f64,
+    angle_last: f64,
+    wk: WkFilter,
+    aw_sq: f64,
+    aw_4: f64,
+    window: Vec<f64>,
+    window_pos: usize,
+    window_sum: f64,
+    window_filled: usize,
+    mtvv: f64,
+}
+
+impl MetricsAccumulator {
+    /// ts: sample time (s); pressure_load0 (Pa) and boom_angle0 (deg): the static values.
+    pub fn new(ts: f64, pressure_load0: f64, boom_angle0_deg: f64) -> Self {
+        let len = ((1.0 / ts).round() as usize).max(1);
+        MetricsAccumulator {
+            ts,
+            n: 0,
+            acc_sq: 0.0,
+            acc_min: f64::INFINITY,
+            acc_max: f64::NEG_INFINITY,
+            pl0: pressure_load0,
+            pl_sq: 0.0,
+            pl_min: f64::INFINITY,
+            pl_max: f64::NEG_INFINITY,
+            angle0: boom_angle0_deg,
+            angle_dev_max: 0.0,
+            angle_last: boom_angle0_deg,
+            wk: WkFilter::new(ts),
+            aw_sq: 0.0,
+            aw_4: 0.0,
+            window: vec![0.0; len],
+            window_pos: 0,
+            window_sum: 0.0,
+            window_filled: 0,
+            mtvv: 0.0,
+        }
+    }
+
+    /// One sample: cab acceleration (m/s²), p_L (Pa), boom angle (deg).
+    #[inline]
+    pub fn push(&mut self, cabin_acc: f64, pressure_load: f64, boom_angle_deg: f64) {
+        self.n += 1;
+        self.acc_sq += cabin_acc * cabin_acc;
+        self.acc_min = self.acc_min.min(cabin_acc);
+        self.acc_max = self.acc_max.max(cabin_acc);
+        let dp = pressure_load - self.pl0;
+        self.pl_sq += dp * dp;
+        self.pl_min = self.pl_min.min(pressure_load);
+        self.pl_max = self.pl_max.max(pressure_load);
+        let da = boom_angle_deg - self.angle0;
+        self.angle_dev_max = self.angle_dev_max.max(da.abs());
+        self.angle_last = boom_angle_deg;
+        let aw = self.wk.step(cabin_acc);
+        let aw2 = aw * aw;
+        self.aw_sq += aw2;
+        self.aw_4 += aw2 * aw2 * self.ts;
+        // 1 s running mean square (ring buffer).
+        self.window_sum += aw2 - self.window[self.window_pos];
+        self.window[self.window_pos] = aw2;
+        self.window_pos = (self.window_pos + 1) % self.window.len();
+        self.window_filled = (self.window_filled + 1).min(self.window.len());
+        if self.window_filled == self.window.len() {
+            self.mtvv = self.mtvv.max((self.window_sum.max(0.0) / self.window.len() as f64).sqrt());
+        }
+    }
+
+    pub fn finish(&self) -> Metrics {
+        let n = self.n.max(1) as f64;
+        let mtvv = if self.window_filled < self.window.len() {
+            // Run shorter than 1 s: the RMS over what there is.
+            (self.window_sum.max(0.0) / self.window_filled.max(1) as f64).sqrt()
+        } else {
+            self.mtvv
+        };
+        Metrics {
+            cabin_acc_rms: (self.acc_sq / n).sqrt(),
+            cabin_acc_peak_to_peak: self.acc_max - self.acc_min,
+            pressure_load_rms: (self.pl_sq / n).sqrt(),
+            pressure_load_peak_to_peak: self.pl_max - self.pl_min,
+            boom_angle_max_dev_deg: self.angle_dev_max,
+            boom_angle_final_dev_deg: self.angle_last - self.angle0,
+            iso_aw: (self.aw_sq / n).sqrt(),
+            iso_vdv: self.aw_4.powf(0.25),
+            iso_mtvv: mtvv,
+        }
+    }
+}
+
+/// Percentage change of each metric against a baseline: 100·(x − base)/|base| (0 if base is 0).
+pub fn reductions(m: &Metrics, base: &Metrics) -> std::collections::BTreeMap<String, f64> {
+    METRIC_NAMES
+        .iter()
+        .zip(m.values().iter().zip(base.values().iter()))
+        .map(|(name, (x, b))| {
+            let pct = if *b == 0.0 { 0.0 } else { 100.0 * (x - b) / b.abs() };
+            (name.to_string(), pct)
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const CHECK: [(f64, f64); 9] = [
+        (0.5, 0.418),
+        (1.0, 0.482),
+        (2.0, 0.531),
+        (4.0, 0.967),
+        (6.3, 1.054),
+        (8.0, 1.036),
+        (12.5, 0.902),
+        (16.0, 0.769),
+        (31.5, 0.405),
+    ];
+
+    #[test]
+    fn wk_continuous_magnitude_matches_check_table_within_1_percent() {
+        for (f, expect) in CHECK {
+            let m = wk_magnitude(f);
+            assert!((m / expect - 1.0).abs() < 0.01, "|Wk({f} Hz)| = {m:.4}, table {expect}");
+        }
+    }
+
+    #[test]
+    fn wk_discrete_filter_at_plant_rate_matches_check_table_within_1_percent() {
+        for ts in [0.001, 0.0005, 0.002] {
+            let wk = WkFilter::new(ts);
+            for (f, expect) in CHECK {
+                let m = wk.magnitude(f, ts);
+                assert!((m / expect - 1.0).abs() < 0.01, "ts {ts}: |Wk({f} Hz)| = {m:.4}, table {expect}");
+            }
+        }
+    }
+
+    #[test]
+    fn wk_filter_time_response_to_a_sine_has_the_weighted_amplitude() {
+        let ts = 0.001;
+        let mut wk = WkFilter::new(ts);
+        let f = 4.0;
+        let mut peak: f64 = 0.0;
+        for i in 0..20_000 {
+            let t = i as f64 * ts;
+            let y = wk.step((2.0 * std::f64::consts::PI * f * t).sin());
+            if t > 10.0 {
+                peak = peak.max(y.abs());
+            }
+        }
+        assert!((peak / 0.967 - 1.0).abs() < 0.01, "peak {peak}");
+    }
+
+    #[test]
+    fn metrics_of_a_sine_are_its_rms_and_peak_to_peak() {
+        let ts = 0.001;
+        let mut m = MetricsAccumulator::new(ts, 0.0, 0.0);
+        for i in 0..10_000 {
+            let t = i as f64 * ts;
+            let a = 2.0 * (2.0 * std::f64::consts::PI * 2.0 * t).sin();
+            m.push(a, 1e5 + a, 0.0);
+        }
+        let r = m.finish();
+        assert!((r.cabin_acc_rms - 2.0 / 2f64.sqrt()).abs() < 1e-3);
+        assert!((r.cabin_acc_peak_to_peak - 4.0).abs() < 1e-3);
+        assert!((r.pressure_load_rms - 1e5).abs() / 1e5 < 1e-3);
+        // VDV of a steady sine: (∫ (A_w sin)^4)^(1/4) = A_w (3T/8)^(1/4).
+        let aw = 2.0 * wk_magnitude(2.0);
+        let vdv = aw * (3.0 * 10.0 / 8.0f64).powf(0.25);
+        assert!((r.iso_vdv / vdv - 1.0).abs() < 0.02, "vdv {} vs {vdv}", r.iso_vdv);
+        assert!((r.iso_mtvv / (aw / 2f64.sqrt()) - 1.0).abs() < 0.02);
+    }
+}

@@ -1,0 +1,334 @@
+//! Whole runs: equilibrium, fixed-step RK4 of the plant, sampled controller with zero-order
+//! hold, outputs at the output rate and metrics at the plant rate; and the multi-mode report.
+
+use crate::control::{ActiveRideControl, Command, Measurement};
+use crate::hydraulics::P_ATM;
+use crate::integrate::{check_finite, rk4_step, RunError};
+use crate::metrics::{reductions, Metrics, MetricsAccumulator};
+use crate::plant::{ix, Circuit, Held, Observation, Plant, N};
+use crate::scenario::Scenario;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// Which ride control runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Mode {
+    /// No ride control: valve closed.
+    None,
+    /// Active ride control (thesis ch. 4-5).
+    Arc,
+    /// Passive ride control: accumulator + orifice.
+    Prc,
+}
+
+impl Mode {
+    pub const ALL: [Mode; 3] = [Mode::None, Mode::Arc, Mode::Prc];
+    pub fn name(self) -> &'static str {
+        match self {
+            Mode::None => "none",
+            Mode::Arc => "arc",
+            Mode::Prc => "prc",
+        }
+    }
+    pub fn parse(s: &str) -> Option<Mode> {
+        match s.trim() {
+            "none" => Some(Mode::None),
+            "arc" => Some(Mode::Arc),
+            "prc" => Some(Mode::Prc),
+            _ => None,
+        }
+    }
+}
+
+/// Output series at the output rate. Names are part of the API contract; units in [`UNITS`].
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Series {
+    pub t: Vec<f64>,
+    pub road_front: Vec<f64>,
+    pub road_rear: Vec<f64>,
+    pub cabin_acc: Vec<f64>,
+    pub pitch_rate: Vec<f64>,
+    pub pressure_load: Vec<f64>,
+    pub p_a: Vec<f64>,
+    pub p_b: Vec<f64>,
+    pub boom_angle: Vec<f64>,
+    pub cylinder_position: Vec<f64>,
+    pub valve_cmd: Vec<f64>,
+    pub flow: Vec<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub filter_cmd: Option<Vec<f64>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pd_active: Option<Vec<f64>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub accumulator_pressure: Option<Vec<f64>>,
+}
+
+/// Unit of each series.
+pub const UNITS: [(&str, &str); 15] = [
+    ("t", "s"),
+    ("road_front", "m"),
+    ("road_rear", "m"),
+    ("cabin_acc", "m/s^2"),
+    ("pitch_rate", "rad/s"),
+    ("pressure_load", "Pa"),
+    ("p_a", "Pa"),
+    ("p_b", "Pa"),
+    ("boom_angle", "deg"),
+    ("cylinder_position", "m"),
+    ("valve_cmd", "V"),
+    ("flow", "m^3/s"),
+    ("filter_cmd", "V"),
+    ("pd_active", "0/1"),
+    ("accumulator_pressure", "Pa"),
+];
+
+impl Series {
+    /// Columns by name, in [`UNITS`] order (present ones only).
+    pub fn columns(&self) -> Vec<(&'static str, &Vec<f64>)> {
+        let mut c = vec![
+            ("t", &self.t),
+            ("road_front", &self.road_front),
+            ("road_rear", &self.road_rear),
+            ("cabin_acc", &self.cabin_acc),
+            ("pitch_rate", &self.pitch_rate),
+            ("pressure_load", &self.pressure_load),
+            ("p_a", &self.p_a),
+            ("p_b", &self.p_b),
+            ("boom_angle", &self.boom_angle),
+            ("cylinder_position", &self.cylinder_position),
+            ("valve_cmd", &self.valve_cmd),
+            ("flow", &self.flow),
+        ];
+        if let Some(v) = &self.filter_cmd {
+            c.push(("filter_cmd", v));
+        }
+        if let Some(v) = &self.pd_active {
+            c.push(("pd_active", v));
+        }
+        if let Some(v) = &self.accumulator_pressure {
+            c.push(("accumulator_pressure", v));
+        }
+        c
+    }
+}
+
+/// One mode's result.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ModeResult {
+    pub metrics: Metrics,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub series: Option<Series>,
+}
+
+/// Static state the run started from (for the report and the tests).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StaticState {
+    /// Piston-side and rod-side pressures, Pa.
+    pub p_a: f64,
+    pub p_b: f64,
+    /// Boom angle relative to the chassis, deg.
+    pub boom_angle: f64,
+    /// Chassis pitch, deg; CoG height, m.
+    pub pitch: f64,
+    pub y_h: f64,
+    /// Piston position, m.
+    pub cylinder_position: f64,
+    /// Vertical load on the front and rear axles, N.
+    pub axle_load_front: f64,
+    pub axle_load_rear: f64,
+}
+
+/// A run's full detail (native callers: tests, benches, design tools).
+#[derive(Clone, Debug)]
+pub struct Run {
+    pub metrics: Metrics,
+    pub series: Series,
+    pub initial: StaticState,
+    /// The plant state at the end.
+    pub final_state: [f64; N],
+}
+
+/// Run one mode of a scenario. The scenario must be valid ([`crate::validate::validate`]).
+pub fn run(s: &Scenario, mode: Mode) -> Result<Run, RunError> {
+    let circuit = if mode == Mode::Prc { Circuit::Passive } else { Circuit::Valve };
+    let plant = Plant::new(s, circuit);
+    let mut x = plant.equilibrium(s.cylinder.rod_pressure_static)?;
+    let dt = s.sim.dt;
+    let steps = (s.sim.duration / dt).round() as u64;
+    let out_every = ((s.sim.output_dt / dt).round() as u64).max(1);
+    let ctrl_every = ((s.arc.sample_time / dt).round() as u64).max(1);
+    let (cav, relief) = (s.cylinder.cavitation_pressure, s.cylinder.relief_pressure);
+
+    let measure = |x: &[f64; N]| Measurement { pressure_load: plant.pressure_load(x), boom_angle: plant.boom_angle(x) };
+    let mut arc = match mode {
+        Mode::Arc => Some(ActiveRideControl::new(&s.arc, s.valve.command_limit, measure(&x))),
+        _ => None,
+    };
+    let mut k1 = [0.0; N];
+    let mut obs = Observation::default();
+    plant.rates(0.0, &x, 0.0, &mut k1, Some(&mut obs));
+    let initial = StaticState {
+        p_a: x[ix::P_A],
+        p_b: x[ix::P_B],
+        boom_angle: plant.boom_angle(&x).to_degrees(),
+        pitch: x[ix::THETA1].to_degrees(),
+        y_h: x[ix::Y_H],
+        cylinder_position: obs.cyl_position,
+        axle_load_front: obs.tire_front,
+        axle_load_rear: obs.tire_rear,
+    };
+    let mut metrics = MetricsAccumulator::new(dt, plant.pressure_load(&x), initial.boom_angle);
+    let n_out = (steps / out_every + 1) as usize;
+    let mut series = Series::default();
+    {
+        let v = |_: ()| Vec::with_capacity(n_out);
+        series.t = v(());
+        series.road_front = v(());
+        series.road_rear = v(());
+        series.cabin_acc = v(());
+        series.pitch_rate = v(());
+        series.pressure_load = v(());
+        series.p_a = v(());
+        series.p_b = v(());
+        series.boom_angle = v(());
+        series.cylinder_position = v(());
+        series.valve_cmd = v(());
+        series.flow = v(());
+        if arc.is_some() {
+            series.filter_cmd = Some(v(()));
+            series.pd_active = Some(v(()));
+        }
+        if mode == Mode::Prc {
+            series.accumulator_pressure = Some(v(()));
+        }
+    }
+    let mut cmd = Command::default();
+    for i in 0..=steps {
+        let t = i as f64 * dt;
+        if let Some(c) = arc.as_mut() {
+            if i % ctrl_every == 0 {
+                cmd = c.step(measure(&x));
+            }
+        }
+        let u = cmd.valve_cmd;
+        plant.rates(t, &x, u, &mut k1, Some(&mut obs));
+        check_finite(&Held { plant: &plant, u }, t, &k1)?;
+        plant.check_range(t, &obs)?;
+        let p_l = plant.pressure_load(&x);
+        let angle = plant.boom_angle(&x).to_degrees();
+        metrics.push(obs.cabin_acc, p_l, angle);
+        if i % out_every == 0 {
+            series.t.push(t);
+            series.road_front.push(obs.road.y_front);
+            series.road_rear.push(obs.road.y_rear);
+            series.cabin_acc.push(obs.cabin_acc);
+            series.pitch_rate.push(x[ix::OMEGA1]);
+            series.pressure_load.push(p_l);
+            series.p_a.push(x[ix::P_A]);
+            series.p_b.push(x[ix::P_B]);
+            series.boom_angle.push(angle);
+            series.cylinder_position.push(obs.cyl_position);
+            series.valve_cmd.push(u);
+            series.flow.push(x[ix::FLOW]);
+            if let (Some(f), Some(p)) = (series.filter_cmd.as_mut(), series.pd_active.as_mut()) {
+                f.push(cmd.filter_cmd);
+                p.push(if cmd.pd_active { 1.0 } else { 0.0 });
+            }
+            if let Some(a) = series.accumulator_pressure.as_mut() {
+                a.push(plant.acc.pressure(x[ix::ACC_OIL]));
+            }
+        }
+        if i == steps {
+            break;
+        }
+        let held = Held { plant: &plant, u };
+        rk4_step(&held, t, &mut x, dt, &k1);
+        check_finite(&held, t + dt, &x)?;
+        x[ix::P_A] = x[ix::P_A].clamp(cav, relief);
+        x[ix::P_B] = x[ix::P_B].clamp(cav, relief);
+        if mode == Mode::Prc && plant.acc.pressure(x[ix::ACC_OIL]) + P_ATM <= 0.0 {
+            return Err(RunError::OutOfRange { time: t + dt, what: "accumulator gas pressure fell to zero".into() });
+        }
+    }
+    Ok(Run { metrics: metrics.finish(), series, initial, final_state: x })
+}
+
+/// The report that `ridelab run`, the API and the browser share.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Report {
+    pub model_version: String,
+    pub scenario: Scenario,
+    /// Series units.
+    pub units: BTreeMap<String, String>,
+    pub results: BTreeMap<Mode, ModeResult>,
+    /// For each mode other than `none` (when `none` ran): each metric's change against `none`, %.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub reductions: BTreeMap<Mode, BTreeMap<String, f64>>,
+}
+
+/// Options of a report.
+#[derive(Clone, Copy, Debug)]
+pub struct ReportOptions {
+    /// Include the series.
+    pub series: bool,
+    /// Keep every k-th output sample (1: all).
+    pub decimate: usize,
+}
+
+impl Default for ReportOptions {
+    fn default() -> Self {
+        ReportOptions { series: true, decimate: 1 }
+    }
+}
+
+fn decimate(s: &Series, k: usize) -> Series {
+    if k <= 1 {
+        return s.clone();
+    }
+    let d = |v: &Vec<f64>| v.iter().step_by(k).copied().collect::<Vec<_>>();
+    Series {
+        t: d(&s.t),
+        road_front: d(&s.road_front),
+        road_rear: d(&s.road_rear),
+        cabin_acc: d(&s.cabin_acc),
+        pitch_rate: d(&s.pitch_rate),
+        pressure_load: d(&s.pressure_load),
+        p_a: d(&s.p_a),
+        p_b: d(&s.p_b),
+        boom_angle: d(&s.boom_angle),
+        cylinder_position: d(&s.cylinder_position),
+        valve_cmd: d(&s.valve_cmd),
+        flow: d(&s.flow),
+        filter_cmd: s.filter_cmd.as_ref().map(d),
+        pd_active: s.pd_active.as_ref().map(d),
+        accumulator_pressure: s.accumulator_pressure.as_ref().map(d),
+    }
+}
+
+/// Run each mode on the same scenario and road; add reductions against `none`.
+pub fn report(s: &Scenario, modes: &[Mode], opts: ReportOptions) -> Result<Report, RunError> {
+    let mut results = BTreeMap::new();
+    for &m in modes {
+        let r = run(s, m)?;
+        results.insert(
+            m,
+            ModeResult { metrics: r.metrics, series: opts.series.then(|| decimate(&r.series, opts.decimate)) },
+        );
+    }
+    let mut red = BTreeMap::new();
+    if let Some(base) = results.get(&Mode::None) {
+        for (m, r) in &results {
+            if *m != Mode::None {
+                red.insert(*m, reductions(&r.metrics, &base.metrics));
+            }
+        }
+    }
+    Ok(Report {
+        model_version: crate::MODEL_VERSION.to_string(),
+        scenario: s.clone(),
+        units: UNITS.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect(),
+        results,
+        reductions: red,
+    })
+}

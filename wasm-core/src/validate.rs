@@ -1,0 +1,323 @@
+//! Scenario validation and parsing: every error at once, each with its field path and rule.
+
+use crate::scenario::{Profile, Scenario};
+use serde::Serialize;
+use std::fmt;
+
+/// One failing field.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct FieldError {
+    /// Dotted path into the scenario, e.g. `vehicle.chassis_mass`.
+    pub path: String,
+    /// The rule that failed, in words, e.g. `must be > 0`.
+    pub rule: String,
+}
+
+impl fmt::Display for FieldError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}: {}", self.path, self.rule)
+    }
+}
+
+/// Why a scenario was refused: all failing fields.
+#[derive(Clone, Debug, PartialEq, Serialize, thiserror::Error)]
+#[error("invalid scenario: {}", .errors.iter().map(|e| e.to_string()).collect::<Vec<_>>().join("; "))]
+pub struct ScenarioError {
+    pub errors: Vec<FieldError>,
+}
+
+impl ScenarioError {
+    pub fn single(path: impl Into<String>, rule: impl Into<String>) -> Self {
+        ScenarioError { errors: vec![FieldError { path: path.into(), rule: rule.into() }] }
+    }
+}
+
+struct Checker {
+    errors: Vec<FieldError>,
+}
+
+impl Checker {
+    fn fail(&mut self, path: &str, rule: impl Into<String>) {
+        self.errors.push(FieldError { path: path.to_string(), rule: rule.into() });
+    }
+    fn finite(&mut self, path: &str, v: f64) -> bool {
+        if !v.is_finite() {
+            self.fail(path, "must be a finite number");
+            false
+        } else {
+            true
+        }
+    }
+    fn positive(&mut self, path: &str, v: f64) {
+        if self.finite(path, v) && v <= 0.0 {
+            self.fail(path, "must be > 0");
+        }
+    }
+    fn non_negative(&mut self, path: &str, v: f64) {
+        if self.finite(path, v) && v < 0.0 {
+            self.fail(path, "must be >= 0");
+        }
+    }
+    fn range(&mut self, path: &str, v: f64, lo: f64, hi: f64) {
+        if self.finite(path, v) && !(lo..=hi).contains(&v) {
+            self.fail(path, format!("must be between {lo} and {hi}"));
+        }
+    }
+    fn point(&mut self, path: &str, p: [f64; 2]) {
+        for (i, c) in p.iter().enumerate() {
+            self.finite(&format!("{path}[{i}]"), *c);
+        }
+    }
+    fn multiple(&mut self, path: &str, v: f64, base: f64, base_name: &str) {
+        if v.is_finite() && base.is_finite() && base > 0.0 && v > 0.0 {
+            let r = v / base;
+            if (r - r.round()).abs() > 1e-6 || r.round() < 1.0 {
+                self.fail(path, format!("must be an integer multiple of {base_name}"));
+            }
+        }
+    }
+}
+
+/// Longest simulated duration accepted, s.
+pub const MAX_DURATION: f64 = 600.0;
+/// Smallest plant step accepted, s.
+pub const MIN_DT: f64 = 1e-5;
+/// Largest plant step accepted, s (RK4 stability on the hydraulic modes).
+pub const MAX_DT: f64 = 0.01;
+
+/// Check every rule; return all failures.
+pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
+    let mut c = Checker { errors: Vec::new() };
+    let v = &s.vehicle;
+    c.positive("vehicle.chassis_mass", v.chassis_mass);
+    c.positive("vehicle.chassis_inertia", v.chassis_inertia);
+    c.positive("vehicle.implement_mass", v.implement_mass);
+    c.positive("vehicle.implement_inertia", v.implement_inertia);
+    c.positive("vehicle.gravity", v.gravity);
+    for (name, p) in [
+        ("front_axle", v.front_axle),
+        ("rear_axle", v.rear_axle),
+        ("chassis_cog", v.chassis_cog),
+        ("boom_pivot", v.boom_pivot),
+        ("implement_cog", v.implement_cog),
+        ("cylinder_chassis_pin", v.cylinder_chassis_pin),
+        ("cylinder_boom_pin", v.cylinder_boom_pin),
+        ("cab_point", v.cab_point),
+    ] {
+        c.point(&format!("vehicle.{name}"), p);
+    }
+    if v.front_axle[0].is_finite() && v.rear_axle[0].is_finite() && v.front_axle[0] <= v.rear_axle[0] {
+        c.fail("vehicle.front_axle[0]", "must be ahead of (greater than) vehicle.rear_axle[0]");
+    }
+    let p = &s.payload;
+    c.range("payload.mass", p.mass, 0.0, 10_000.0);
+    c.point("payload.position", p.position);
+    c.non_negative("payload.radius_of_gyration", p.radius_of_gyration);
+
+    let t = &s.tires;
+    if t.per_axle == 0 {
+        c.fail("tires.per_axle", "must be >= 1");
+    }
+    c.positive("tires.vertical_stiffness", t.vertical_stiffness);
+    c.non_negative("tires.vertical_damping", t.vertical_damping);
+    c.positive("tires.horizontal_stiffness", t.horizontal_stiffness);
+    c.non_negative("tires.horizontal_damping", t.horizontal_damping);
+    c.positive("tires.free_radius", t.free_radius);
+
+    let y = &s.cylinder;
+    if y.count == 0 {
+        c.fail("cylinder.count", "must be >= 1");
+    }
+    c.positive("cylinder.bore", y.bore);
+    c.positive("cylinder.rod", y.rod);
+    if y.rod.is_finite() && y.bore.is_finite() && y.rod >= y.bore {
+        c.fail("cylinder.rod", "must be smaller than cylinder.bore");
+    }
+    c.positive("cylinder.stroke", y.stroke);
+    c.positive("cylinder.retracted_length", y.retracted_length);
+    c.positive("cylinder.dead_volume_piston", y.dead_volume_piston);
+    c.positive("cylinder.dead_volume_rod", y.dead_volume_rod);
+    c.positive("cylinder.bulk_modulus", y.bulk_modulus);
+    c.non_negative("cylinder.piston_mass", y.piston_mass);
+    c.non_negative("cylinder.viscous_friction", y.viscous_friction);
+    c.non_negative("cylinder.coulomb_friction", y.coulomb_friction);
+    c.positive("cylinder.coulomb_velocity", y.coulomb_velocity);
+    c.non_negative("cylinder.leakage", y.leakage);
+    c.positive("cylinder.relief_pressure", y.relief_pressure);
+    c.range("cylinder.cavitation_pressure", y.cavitation_pressure, -1.0e5, 0.0);
+    c.non_negative("cylinder.rod_pressure_static", y.rod_pressure_static);
+
+    let va = &s.valve;
+    c.non_negative("valve.flow_gain", va.flow_gain);
+    c.range("valve.natural_frequency", va.natural_frequency, 1.0, 2000.0);
+    c.range("valve.damping_ratio", va.damping_ratio, 0.05, 5.0);
+    c.positive("valve.command_limit", va.command_limit);
+
+    let r = &s.prc;
+    c.positive("prc.gas_volume", r.gas_volume);
+    c.positive("prc.precharge", r.precharge);
+    c.range("prc.polytropic_exponent", r.polytropic_exponent, 1.0, 1.67);
+    c.positive("prc.orifice_diameter", r.orifice_diameter);
+    c.range("prc.discharge_coefficient", r.discharge_coefficient, 0.05, 1.0);
+    c.positive("prc.laminar_pressure", r.laminar_pressure);
+    c.positive("prc.oil_density", r.oil_density);
+
+    let a = &s.arc;
+    c.positive("arc.sample_time", a.sample_time);
+    c.multiple("arc.sample_time", a.sample_time, s.sim.dt, "sim.dt");
+    c.finite("arc.filter_gain", a.filter_gain);
+    c.positive("arc.filter_tau", a.filter_tau);
+    c.non_negative("arc.lowering_gain", a.lowering_gain);
+    c.non_negative("arc.raising_gain", a.raising_gain);
+    c.finite("arc.kp", a.kp);
+    c.finite("arc.kd", a.kd);
+    c.positive("arc.derivative_tau", a.derivative_tau);
+    c.non_negative("arc.period", a.period);
+    c.non_negative("arc.threshold", a.threshold);
+    if let Some(sp) = a.setpoint_deg {
+        c.range("arc.setpoint_deg", sp, -90.0, 90.0);
+    }
+    c.non_negative("arc.noise_pressure", a.noise_pressure);
+    c.non_negative("arc.noise_angle", a.noise_angle);
+
+    let rd = &s.road;
+    c.range("road.speed", rd.speed, 0.01, 15.0);
+    check_profile(&mut c, "road.front", &rd.front);
+    if let Some(rear) = &rd.rear {
+        check_profile(&mut c, "road.rear", rear);
+    }
+
+    let sim = &s.sim;
+    c.range("sim.duration", sim.duration, 0.01, MAX_DURATION);
+    c.range("sim.dt", sim.dt, MIN_DT, MAX_DT);
+    c.positive("sim.output_dt", sim.output_dt);
+    c.multiple("sim.output_dt", sim.output_dt, sim.dt, "sim.dt");
+
+    if c.errors.is_empty() {
+        Ok(())
+    } else {
+        Err(ScenarioError { errors: c.errors })
+    }
+}
+
+fn check_profile(c: &mut Checker, path: &str, p: &Profile) {
+    match p {
+        Profile::Flat => {}
+        Profile::Bump { height, length, position } => {
+            c.range(&format!("{path}.height"), *height, -0.5, 0.5);
+            c.positive(&format!("{path}.length"), *length);
+            c.non_negative(&format!("{path}.position"), *position);
+        }
+        Profile::Iso8608 { n_min, n_max, count, fade_in, .. } => {
+            c.positive(&format!("{path}.n_min"), *n_min);
+            c.positive(&format!("{path}.n_max"), *n_max);
+            if n_min.is_finite() && n_max.is_finite() && n_max <= n_min {
+                c.fail(&format!("{path}.n_max"), "must be greater than n_min");
+            }
+            if *count == 0 || *count > 10_000 {
+                c.fail(&format!("{path}.count"), "must be between 1 and 10000");
+            }
+            c.non_negative(&format!("{path}.fade_in"), *fade_in);
+        }
+        Profile::Custom { points } => {
+            if points.len() < 2 {
+                c.fail(&format!("{path}.points"), "needs at least 2 points");
+            }
+            for (i, pt) in points.iter().enumerate() {
+                c.point(&format!("{path}.points[{i}]"), *pt);
+                if i > 0 && pt[0].is_finite() && points[i - 1][0].is_finite() && pt[0] <= points[i - 1][0] {
+                    c.fail(&format!("{path}.points[{i}][0]"), "distances must increase strictly");
+                }
+                if pt[1].is_finite() && pt[1].abs() > 0.5 {
+                    c.fail(&format!("{path}.points[{i}][1]"), "height must be between -0.5 and 0.5");
+                }
+            }
+        }
+    }
+}
+
+/// Parse a scenario from JSON (missing fields take defaults), naming the field on failure.
+pub fn parse_scenario(json: &str) -> Result<Scenario, ScenarioError> {
+    let de = &mut serde_json::Deserializer::from_str(json);
+    let s: Scenario = serde_path_to_error::deserialize(de).map_err(|e| {
+        let path = e.path().to_string();
+        let path = if path == "." { String::new() } else { path };
+        ScenarioError::single(path, e.into_inner().to_string())
+    })?;
+    validate(&s)?;
+    Ok(s)
+}
+
+/// Turn a JSON value into a scenario (missing fields take defaults), naming the field on failure.
+pub fn scenario_from_value(v: serde_json::Value) -> Result<Scenario, ScenarioError> {
+    let s: Scenario = serde_path_to_error::deserialize(v).map_err(|e| {
+        let path = e.path().to_string();
+        let path = if path == "." { String::new() } else { path };
+        ScenarioError::single(path, e.into_inner().to_string())
+    })?;
+    validate(&s)?;
+    Ok(s)
+}
+
+/// Apply dotted-path overrides (`sim.dt=0.0005`, `road.front.height=0.2`) to a scenario.
+/// Each path must exist in the scenario as it stands (unknown paths are rejected); the value
+/// is read as JSON, and as a string if it is not JSON. Fields that are `null` (optional and
+/// unset, e.g. `road.rear`, `arc.setpoint_deg`) can be set too.
+pub fn apply_overrides(s: &Scenario, overrides: &[(String, String)]) -> Result<Scenario, ScenarioError> {
+    let mut v = serde_json::to_value(s).expect("a scenario always serializes");
+    let mut errors = Vec::new();
+    for (path, raw) in overrides {
+        let value: serde_json::Value = match raw.trim() {
+            "NaN" | "nan" => serde_json::Value::String("NaN".into()),
+            t => serde_json::from_str(t).unwrap_or_else(|_| serde_json::Value::String(t.to_string())),
+        };
+        if let Err(rule) = set_path(&mut v, path, value) {
+            errors.push(FieldError { path: path.clone(), rule });
+        }
+    }
+    if !errors.is_empty() {
+        return Err(ScenarioError { errors });
+    }
+    scenario_from_value(v)
+}
+
+fn set_path(root: &mut serde_json::Value, path: &str, value: serde_json::Value) -> Result<(), String> {
+    if path.is_empty() {
+        return Err("path is empty".into());
+    }
+    let mut cur = root;
+    let parts: Vec<&str> = path.split('.').collect();
+    for (i, part) in parts.iter().enumerate() {
+        let last = i + 1 == parts.len();
+        // Array index: name[3]
+        let (name, index) = match part.find('[') {
+            Some(b) if part.ends_with(']') => {
+                let idx: usize = part[b + 1..part.len() - 1].parse().map_err(|_| format!("bad index in `{part}`"))?;
+                (&part[..b], Some(idx))
+            }
+            _ => (*part, None),
+        };
+        let obj = cur.as_object_mut().ok_or_else(|| format!("`{}` is not an object", parts[..i].join(".")))?;
+        if !obj.contains_key(name) {
+            return Err(format!(
+                "unknown field `{name}`; known: {}",
+                obj.keys().cloned().collect::<Vec<_>>().join(", ")
+            ));
+        }
+        let entry = obj.get_mut(name).unwrap();
+        let target = match index {
+            Some(idx) => {
+                let arr = entry.as_array_mut().ok_or_else(|| format!("`{name}` is not a list"))?;
+                let len = arr.len();
+                arr.get_mut(idx).ok_or_else(|| format!("index {idx} out of range (length {len})"))?
+            }
+            None => entry,
+        };
+        if last {
+            *target = value;
+            return Ok(());
+        }
+        cur = target;
+    }
+    Ok(())
+}

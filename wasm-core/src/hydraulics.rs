@@ -8,6 +8,10 @@ use crate::scenario::{Cylinder as CylSpec, Prc as PrcSpec};
 /// Atmospheric pressure, Pa (for the gas law).
 pub const P_ATM: f64 = 101_325.0;
 
+/// p_knee, gauge pressure below which entrained air and vapour soften the oil, Pa (1 bar
+/// gauge, 2 bar absolute; EST, the usual range of effective-bulk-modulus curves).
+pub const CAVITATION_KNEE: f64 = 1.0e5;
+
 /// Derived cylinder constants.
 #[derive(Clone, Debug)]
 pub struct Cylinders {
@@ -20,20 +24,6 @@ pub struct Cylinders {
     /// α = A_B/A_A.
     pub alpha: f64,
     pub spec: CylSpec,
-}
-
-/// What the cylinders do at one state.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct CylinderState {
-    /// Piston position from fully retracted, x_cyl, m.
-    pub position: f64,
-    /// Piston velocity ẋ_cyl, m/s (positive extends, raising the boom).
-    pub velocity: f64,
-    /// Force pushing C and E apart (all n cylinders), N.
-    pub force: f64,
-    /// dp_A/dt, dp_B/dt, Pa/s.
-    pub dp_a: f64,
-    pub dp_b: f64,
 }
 
 impl Cylinders {
@@ -54,38 +44,65 @@ impl Cylinders {
                 - s.coulomb_friction * (velocity / s.coulomb_velocity).tanh())
     }
 
-    /// Chamber volumes (all n cylinders), m³, at piston position x (m).
+    /// Chamber volumes (all n cylinders), m³, at piston position x (m):
+    /// V_A = n(V_A⁰ + A_A x), V_B = n(V_B⁰ + A_B (stroke − x)) (eqs. 3.47-3.48).
     #[inline]
     pub fn volumes(&self, x: f64) -> (f64, f64) {
         let s = &self.spec;
         (self.n * (s.dead_volume_piston + self.area_a * x), self.n * (s.dead_volume_rod + self.area_b * (s.stroke - x)))
     }
 
-    /// Pressure rates from flow continuity (eqs. 3.45-3.48, lumped over n cylinders):
-    ///   V_A/B · ṗ_A = Q_A,in − n A_A ẋ − n k_Li (p_A − p_B) − Q_acc
-    ///   V_B/B · ṗ_B = Q_B,in + n A_B ẋ + n k_Li (p_A − p_B)
-    /// then held at the cavitation floor and the relief pressure.
-    #[allow(clippy::too_many_arguments)]
-    pub fn chamber_rates(
-        &self,
-        x: f64,
-        velocity: f64,
-        p_a: f64,
-        p_b: f64,
-        q_a_in: f64,
-        q_b_in: f64,
-        q_acc: f64,
-        rod_held: bool,
-    ) -> (f64, f64) {
+    /// Pressure (Pa gauge) of oil whose volume at 0 bar gauge is V_oil in a chamber of volume V,
+    /// through the volumetric strain ε = V_oil/V − 1:
+    ///   p = B·ε                                                for p ≥ p_knee,
+    ///   p = p_cav + (p_knee − p_cav)·exp((B·ε − p_knee)/(p_knee − p_cav))   below.
+    /// Linear (constant bulk modulus B, eq. 3.49) in the working range; below the knee the
+    /// effective bulk modulus dp/dε falls toward zero so the pressure approaches the cavitation
+    /// floor without crossing it, while the oil volume (the state) keeps its account: a void
+    /// opened by an expanding chamber must be compressed away before pressure builds again.
+    #[inline]
+    pub fn pressure(&self, oil: f64, volume: f64) -> f64 {
         let s = &self.spec;
+        let p = s.bulk_modulus * (oil / volume - 1.0);
+        if p >= CAVITATION_KNEE {
+            p
+        } else {
+            let span = CAVITATION_KNEE - s.cavitation_pressure;
+            s.cavitation_pressure + span * ((p - CAVITATION_KNEE) / span).exp()
+        }
+    }
+
+    /// Oil volume (at 0 bar gauge) that holds pressure p (Pa gauge) in a chamber of volume V.
+    pub fn oil_for_pressure(&self, p: f64, volume: f64) -> f64 {
+        let s = &self.spec;
+        let b_eps = if p >= CAVITATION_KNEE {
+            p
+        } else {
+            let span = CAVITATION_KNEE - s.cavitation_pressure;
+            CAVITATION_KNEE + span * ((p - s.cavitation_pressure).max(1e-9) / span).ln()
+        };
+        volume * (1.0 + b_eps / s.bulk_modulus)
+    }
+
+    /// Chamber pressures (Pa) at piston position x (m) for oil volumes V_oil,A and V_oil,B (m³).
+    #[inline]
+    pub fn pressures(&self, x: f64, oil_a: f64, oil_b: f64) -> (f64, f64) {
         let (va, vb) = self.volumes(x);
+        (self.pressure(oil_a, va), self.pressure(oil_b, vb))
+    }
+
+    /// Oil balance of each side (flow continuity, eqs. 3.45-3.46, lumped over n cylinders):
+    ///   dV_oil,A/dt = Q_A,in − n k_Li (p_A − p_B) − Q_acc − Q_relief,A
+    ///   dV_oil,B/dt = Q_B,in + n k_Li (p_A − p_B) − Q_relief,B
+    /// The piston's motion enters through the chamber volumes in [`Self::pressure`].
+    #[inline]
+    pub fn oil_rates(&self, p_a: f64, p_b: f64, q_a_in: f64, q_b_in: f64, q_acc: f64) -> (f64, f64) {
+        let s = &self.spec;
         let leak = self.n * s.leakage * (p_a - p_b);
-        let mut dpa = s.bulk_modulus / va * (q_a_in - self.n * self.area_a * velocity - leak - q_acc);
-        let mut dpb =
-            if rod_held { 0.0 } else { s.bulk_modulus / vb * (q_b_in + self.n * self.area_b * velocity + leak) };
-        dpa = limit_rate(p_a, dpa, s.cavitation_pressure, s.relief_pressure);
-        dpb = limit_rate(p_b, dpb, s.cavitation_pressure, s.relief_pressure);
-        (dpa, dpb)
+        (
+            q_a_in - leak - q_acc - relief_flow(p_a, s.relief_pressure),
+            q_b_in + leak - relief_flow(p_b, s.relief_pressure),
+        )
     }
 
     /// Hydraulic stiffness of the lumped cylinders at position x, N/m:
@@ -97,14 +114,17 @@ impl Cylinders {
     }
 }
 
-/// A pressure at a bound cannot move past it: the rate is cut to zero there (cavitation
-/// floor below, relief valve above).
+/// Relief valve conductance above its cracking pressure, m³/(s·Pa): full pump flow
+/// (3.3e-3 m³/s) at 5 bar override. EST (typical direct-acting relief valve).
+pub const RELIEF_CONDUCTANCE: f64 = 3.3e-3 / 5e5;
+
+/// Flow through the relief valve to tank, m³/s, at chamber pressure p (Pa gauge).
 #[inline]
-fn limit_rate(p: f64, dp: f64, floor: f64, ceiling: f64) -> f64 {
-    if (p <= floor && dp < 0.0) || (p >= ceiling && dp > 0.0) {
-        0.0
+pub fn relief_flow(p: f64, relief: f64) -> f64 {
+    if p > relief {
+        RELIEF_CONDUCTANCE * (p - relief)
     } else {
-        dp
+        0.0
     }
 }
 

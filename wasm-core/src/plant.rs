@@ -20,8 +20,9 @@ pub mod ix {
     pub const VY_H: usize = 5;
     pub const OMEGA1: usize = 6;
     pub const OMEGA2: usize = 7;
-    pub const P_A: usize = 8;
-    pub const P_B: usize = 9;
+    /// Oil volumes (at 0 bar gauge) in the piston-side and rod-side chambers, m³.
+    pub const OIL_A: usize = 8;
+    pub const OIL_B: usize = 9;
     pub const FLOW: usize = 10;
     pub const FLOW_RATE: usize = 11;
     pub const ACC_OIL: usize = 12;
@@ -36,8 +37,8 @@ const STATE_NAMES: [&str; N] = [
     "dy_H/dt (m/s)",
     "dtheta1/dt (rad/s)",
     "dtheta2/dt (rad/s)",
-    "p_A (Pa)",
-    "p_B (Pa)",
+    "piston-side oil volume (m^3)",
+    "rod-side oil volume (m^3)",
     "valve flow Q (m^3/s)",
     "dQ/dt (m^3/s^2)",
     "accumulator oil volume (m^3)",
@@ -80,6 +81,9 @@ pub struct Observation {
     pub cyl_velocity: f64,
     /// Force of the cylinders along C–E, N.
     pub cyl_force: f64,
+    /// Chamber pressures, Pa gauge.
+    pub p_a: f64,
+    pub p_b: f64,
     /// Vertical tire forces on the front and rear axles, N (≥ 0).
     pub tire_front: f64,
     pub tire_rear: f64,
@@ -150,7 +154,7 @@ impl Plant {
         let rel_v = sub(k.v_e, k.v_c);
         let l_dot = dir[0] * rel_v[0] + dir[1] * rel_v[1];
         let x_cyl = len - self.cyl.spec.retracted_length;
-        let (p_a, p_b) = (x[ix::P_A], x[ix::P_B]);
+        let (p_a, p_b) = self.chamber_pressures(x_cyl, x);
         let f_cyl = self.cyl.force(p_a, p_b, l_dot);
         let f_e = [f_cyl * dir[0], f_cyl * dir[1]];
         gf.on_implement(k.r_dh, k.r_ed, f_e);
@@ -175,10 +179,9 @@ impl Plant {
             Circuit::Passive => self.acc.orifice_flow(p_a - self.acc.pressure(x[ix::ACC_OIL])),
             Circuit::Valve => 0.0,
         };
-        let (dpa, dpb) =
-            self.cyl.chamber_rates(x_cyl, l_dot, p_a, p_b, -flow, self.cyl.alpha * flow, q_acc, self.rod_vented);
-        dx[ix::P_A] = dpa;
-        dx[ix::P_B] = dpb;
+        let (dva, dvb) = self.cyl.oil_rates(p_a, p_b, -flow, self.cyl.alpha * flow, q_acc);
+        dx[ix::OIL_A] = dva;
+        dx[ix::OIL_B] = if self.rod_vented { 0.0 } else { dvb };
         dx[ix::ACC_OIL] = q_acc;
 
         if let Some(o) = obs {
@@ -189,6 +192,8 @@ impl Plant {
                 cyl_position: x_cyl,
                 cyl_velocity: l_dot,
                 cyl_force: f_cyl,
+                p_a,
+                p_b,
                 tire_front: fa[1],
                 tire_rear: fb[1],
             };
@@ -201,9 +206,31 @@ impl Plant {
         gd[1].atan2(gd[0]) + x[ix::THETA2] - x[ix::THETA1]
     }
 
-    /// Load pressure p_L = p_A − α·p_B, Pa.
+    /// Piston position x_cyl = |E − C| − l_cyl⁰, m. The cylinder length depends on the boom
+    /// angle relative to the chassis only: E − C = R(θ1)(D⁰ − C⁰) + R(θ2)(E⁰ − D⁰).
+    pub fn piston_position(&self, x: &[f64; N]) -> f64 {
+        let b = &self.body;
+        let ce = add2(crate::vehicle::rot(x[ix::THETA1], sub(b.d_h, b.c_h)), crate::vehicle::rot(x[ix::THETA2], b.e_d));
+        (ce[0] * ce[0] + ce[1] * ce[1]).sqrt() - self.cyl.spec.retracted_length
+    }
+
+    /// Chamber pressures p_A, p_B (Pa) at piston position x_cyl (m); p_B is tank (0) when
+    /// the rod side is vented.
+    #[inline]
+    pub fn chamber_pressures(&self, x_cyl: f64, x: &[f64; N]) -> (f64, f64) {
+        let (p_a, p_b) = self.cyl.pressures(x_cyl, x[ix::OIL_A], x[ix::OIL_B]);
+        (p_a, if self.rod_vented { 0.0 } else { p_b })
+    }
+
+    /// Chamber pressures p_A, p_B (Pa) of a state.
+    pub fn pressures(&self, x: &[f64; N]) -> (f64, f64) {
+        self.chamber_pressures(self.piston_position(x), x)
+    }
+
+    /// Load pressure p_L = p_A − α·p_B (eq. 4.4), Pa.
     pub fn pressure_load(&self, x: &[f64; N]) -> f64 {
-        x[ix::P_A] - self.cyl.alpha * x[ix::P_B]
+        let (p_a, p_b) = self.pressures(x);
+        p_a - self.cyl.alpha * p_b
     }
 
     /// Check the states that have a physical range (piston inside its stroke).
@@ -239,17 +266,24 @@ impl Plant {
             let arm = cross(b.e_d, [ce[0] / len, ce[1] / len]);
             z[3] = (m_d / arm / self.cyl.n + p_b * self.cyl.area_b) / self.cyl.area_a;
         }
-        let residual = |z: &[f64; 4]| -> [f64; 4] {
+        let state = |z: &[f64; 4]| -> [f64; N] {
             let mut x = [0.0; N];
             x[ix::X_H] = z[0];
             x[ix::Y_H] = z[1];
             x[ix::THETA1] = z[2];
             x[ix::THETA2] = z[2];
-            x[ix::P_A] = z[3];
-            x[ix::P_B] = p_b;
+            let (va, vb) = self.cyl.volumes(self.piston_position(&x));
+            x[ix::OIL_A] = self.cyl.oil_for_pressure(z[3], va);
+            x[ix::OIL_B] = self.cyl.oil_for_pressure(p_b, vb);
+            if self.circuit == Circuit::Passive {
+                x[ix::ACC_OIL] = self.acc.oil_volume_at(z[3]);
+            }
+            x
+        };
+        let residual = |z: &[f64; 4]| -> [f64; 4] {
+            let x = state(z);
             let mut dx = [0.0; N];
             self.rates(0.0, &x, 0.0, &mut dx, None);
-            // Scale to comparable magnitudes (accelerations m/s², rad/s²).
             [dx[ix::VX_H], dx[ix::VY_H], dx[ix::OMEGA1], dx[ix::OMEGA2]]
         };
         let scale = [1e-4, 1e-4, 1e-5, 1e2];
@@ -260,16 +294,7 @@ impl Plant {
                 break;
             }
             if norm < 1e-9 {
-                let mut x = [0.0; N];
-                x[ix::X_H] = z[0];
-                x[ix::Y_H] = z[1];
-                x[ix::THETA1] = z[2];
-                x[ix::THETA2] = z[2];
-                x[ix::P_A] = z[3];
-                x[ix::P_B] = p_b;
-                if self.circuit == Circuit::Passive {
-                    x[ix::ACC_OIL] = self.acc.oil_volume_at(z[3]);
-                }
+                let x = state(&z);
                 if z[3] > self.cyl.spec.relief_pressure {
                     return Err(RunError::Equilibrium {
                         reason: format!(

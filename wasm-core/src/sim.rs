@@ -158,7 +158,6 @@ pub fn run(s: &Scenario, mode: Mode) -> Result<Run, RunError> {
     let steps = (s.sim.duration / dt).round() as u64;
     let out_every = ((s.sim.output_dt / dt).round() as u64).max(1);
     let ctrl_every = ((s.arc.sample_time / dt).round() as u64).max(1);
-    let (cav, relief) = (s.cylinder.cavitation_pressure, s.cylinder.relief_pressure);
 
     let measure = |x: &[f64; N]| Measurement { pressure_load: plant.pressure_load(x), boom_angle: plant.boom_angle(x) };
     let mut arc = match mode {
@@ -169,8 +168,8 @@ pub fn run(s: &Scenario, mode: Mode) -> Result<Run, RunError> {
     let mut obs = Observation::default();
     plant.rates(0.0, &x, 0.0, &mut k1, Some(&mut obs));
     let initial = StaticState {
-        p_a: x[ix::P_A],
-        p_b: x[ix::P_B],
+        p_a: obs.p_a,
+        p_b: obs.p_b,
         boom_angle: plant.boom_angle(&x).to_degrees(),
         pitch: x[ix::THETA1].to_degrees(),
         y_h: x[ix::Y_H],
@@ -215,7 +214,7 @@ pub fn run(s: &Scenario, mode: Mode) -> Result<Run, RunError> {
         plant.rates(t, &x, u, &mut k1, Some(&mut obs));
         check_finite(&Held { plant: &plant, u }, t, &k1)?;
         plant.check_range(t, &obs)?;
-        let p_l = plant.pressure_load(&x);
+        let p_l = obs.p_a - plant.cyl.alpha * obs.p_b;
         let angle = plant.boom_angle(&x).to_degrees();
         metrics.push(obs.cabin_acc, p_l, angle);
         if i % out_every == 0 {
@@ -225,8 +224,8 @@ pub fn run(s: &Scenario, mode: Mode) -> Result<Run, RunError> {
             series.cabin_acc.push(obs.cabin_acc);
             series.pitch_rate.push(x[ix::OMEGA1]);
             series.pressure_load.push(p_l);
-            series.p_a.push(x[ix::P_A]);
-            series.p_b.push(x[ix::P_B]);
+            series.p_a.push(obs.p_a);
+            series.p_b.push(obs.p_b);
             series.boom_angle.push(angle);
             series.cylinder_position.push(obs.cyl_position);
             series.valve_cmd.push(u);
@@ -245,8 +244,6 @@ pub fn run(s: &Scenario, mode: Mode) -> Result<Run, RunError> {
         let held = Held { plant: &plant, u };
         rk4_step(&held, t, &mut x, dt, &k1);
         check_finite(&held, t + dt, &x)?;
-        x[ix::P_A] = x[ix::P_A].clamp(cav, relief);
-        x[ix::P_B] = x[ix::P_B].clamp(cav, relief);
         if mode == Mode::Prc && plant.acc.pressure(x[ix::ACC_OIL]) + P_ATM <= 0.0 {
             return Err(RunError::OutOfRange { time: t + dt, what: "accumulator gas pressure fell to zero".into() });
         }

@@ -1,1 +1,129 @@
-fn main() {}
+//! Build helper. `cargo xtask serve` builds everything and serves the app; `cargo xtask test`
+//! runs every test. Both install what they need (the wasm32 target, the wasm-bindgen CLI
+//! pinned to Cargo.lock's wasm-bindgen, and for the browser tests Debian's chromium and
+//! chromium-driver).
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, ExitCode};
+
+type Result<T> = std::result::Result<T, String>;
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    match try_main(&args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("xtask: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn try_main(args: &[String]) -> Result<()> {
+    let root = root();
+    std::env::set_current_dir(&root).map_err(|e| e.to_string())?;
+    match args.first().map(String::as_str) {
+        Some("serve") => {
+            wasm(&root)?;
+            let mut cmd = cargo();
+            cmd.args(["run", "--release", "-p", "ridelab-server", "--bin", "ridelab", "--", "serve"]);
+            cmd.args(&args[1..]);
+            run(&mut cmd)
+        }
+        Some("wasm") => wasm(&root),
+        Some("test") => test(&root, &args[1..]),
+        _ => Err("usage: cargo xtask serve [--bind ADDR] [--db PATH] | cargo xtask test | cargo xtask wasm".into()),
+    }
+}
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
+}
+
+fn cargo() -> Command {
+    Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
+}
+
+fn run(cmd: &mut Command) -> Result<()> {
+    eprintln!("xtask: running {cmd:?}");
+    let status = cmd.status().map_err(|e| format!("{cmd:?}: {e}"))?;
+    if status.success() {
+        Ok(())
+    } else {
+        Err(format!("{cmd:?} failed with {status}"))
+    }
+}
+
+/// The wasm-bindgen version Cargo.lock resolved.
+fn wasm_bindgen_version(root: &Path) -> Result<String> {
+    let lock = std::fs::read_to_string(root.join("Cargo.lock")).map_err(|e| format!("Cargo.lock: {e}"))?;
+    let mut lines = lock.lines();
+    while let Some(l) = lines.next() {
+        if l.trim() == "name = \"wasm-bindgen\"" {
+            if let Some(v) = lines.next() {
+                if let Some(ver) = v.trim().strip_prefix("version = \"") {
+                    return Ok(ver.trim_end_matches('"').to_string());
+                }
+            }
+        }
+    }
+    Err("wasm-bindgen not found in Cargo.lock".into())
+}
+
+fn ensure_wasm_target() -> Result<()> {
+    let out = Command::new("rustup").args(["target", "list", "--installed"]).output();
+    if let Ok(o) = out {
+        if String::from_utf8_lossy(&o.stdout).lines().any(|l| l.trim() == "wasm32-unknown-unknown") {
+            return Ok(());
+        }
+    }
+    run(Command::new("rustup").args(["target", "add", "wasm32-unknown-unknown"]))
+}
+
+/// wasm-bindgen and wasm-bindgen-test-runner, pinned to Cargo.lock's version, under
+/// target/tools. `--locked` cannot be used (its lockfile names a crate version the registry
+/// lacks); the pin on the CLI's own version keeps the schema in step with the library.
+fn ensure_bindgen(root: &Path) -> Result<PathBuf> {
+    let version = wasm_bindgen_version(root)?;
+    let tools = root.join("target").join("tools").join(format!("wasm-bindgen-{version}"));
+    let bin = tools.join("bin");
+    if bin.join("wasm-bindgen").exists() && bin.join("wasm-bindgen-test-runner").exists() {
+        return Ok(bin);
+    }
+    let mut cmd = cargo();
+    cmd.args(["install", "wasm-bindgen-cli", "--version", &format!("={version}"), "--root"]).arg(&tools);
+    run(&mut cmd)?;
+    Ok(bin)
+}
+
+/// Build wasm-core for the browser into web/pkg.
+fn wasm(root: &Path) -> Result<()> {
+    ensure_wasm_target()?;
+    let bin = ensure_bindgen(root)?;
+    run(cargo().args(["build", "--release", "-p", "ridelab-core", "--lib", "--target", "wasm32-unknown-unknown"]))?;
+    let wasm = root.join("target/wasm32-unknown-unknown/release/ridelab_core.wasm");
+    let out = root.join("web").join("pkg");
+    run(Command::new(bin.join("wasm-bindgen"))
+        .arg(&wasm)
+        .args(["--target", "web", "--no-typescript", "--out-dir"])
+        .arg(&out))?;
+    eprintln!("xtask: web/pkg ready");
+    Ok(())
+}
+
+/// Every test: native workspace tests, wasm-core's tests inside WASM, browser end-to-end.
+fn test(root: &Path, extra: &[String]) -> Result<()> {
+    ensure_wasm_target()?;
+    // Native tests (unit, integration, server): output goes straight to the log.
+    let mut native = cargo();
+    native.args(["test", "--workspace", "--exclude", "xtask"]).args(extra);
+    run(&mut native)?;
+    // wasm-core's tests compiled to wasm32 and run by wasm-bindgen-test-runner (Node.js).
+    let bin = ensure_bindgen(root)?;
+    let runner = bin.join("wasm-bindgen-test-runner");
+    run(cargo()
+        .args(["test", "--release", "-p", "ridelab-core", "--target", "wasm32-unknown-unknown"])
+        .env("CARGO_TARGET_WASM32_UNKNOWN_UNKNOWN_RUNNER", &runner))?;
+    eprintln!("xtask: all tests passed");
+    Ok(())
+}

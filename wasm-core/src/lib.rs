@@ -6,6 +6,7 @@
 //! `docs/model.md`.
 
 pub mod control;
+pub mod design;
 pub mod hydraulics;
 pub mod integrate;
 pub mod metrics;

@@ -338,6 +338,8 @@ mod tests {
         let aw = 2.0 * wk_magnitude(2.0);
         let vdv = aw * (3.0 * 10.0 / 8.0f64).powf(0.25);
         assert!((r.iso_vdv / vdv - 1.0).abs() < 0.02, "vdv {} vs {vdv}", r.iso_vdv);
-        assert!((r.iso_mtvv / (aw / 2f64.sqrt()) - 1.0).abs() < 0.02);
+        // MTVV: the worst 1 s, here the start (Wk's 0.4 Hz high-pass rings up) or the steady RMS.
+        let steady = aw / 2f64.sqrt();
+        assert!(r.iso_mtvv >= 0.99 * steady && r.iso_mtvv < 1.1 * steady, "mtvv {} vs {steady}", r.iso_mtvv);
     }
 }

@@ -195,13 +195,17 @@ impl GenForce {
     }
 }
 
-/// Mass matrix M(q) and the velocity-product term, then q̈ = M⁻¹(Q + c).
-pub fn accelerations(b: &Body, k: &Kinematics, qd: &[f64; 4], mut q_force: GenForce) -> Option<[f64; 4]> {
-    use nalgebra::{Matrix4, Vector4};
+/// J_G = ∂v_G/∂q̇ = [[1, 0, −r1y, −r2y], [0, 1, r1x, r2x]] with r1 = r_DH, r2 = r_GD.
+#[inline]
+fn jacobian_g(k: &Kinematics) -> [[f64; 4]; 2] {
     let (r1, r2) = (k.r_dh, k.r_gd);
-    // J_G = [[1, 0, -r1y, -r2y], [0, 1, r1x, r2x]]
-    let jg = [[1.0, 0.0, -r1[1], -r2[1]], [0.0, 1.0, r1[0], r2[0]]];
-    let mut m = Matrix4::<f64>::zeros();
+    [[1.0, 0.0, -r1[1], -r2[1]], [0.0, 1.0, r1[0], r2[0]]]
+}
+
+/// Mass matrix M(q) = diag(m1, m1, J1, J2) + m2 J_Gᵀ J_G, kg and kg·m².
+pub fn mass_matrix(b: &Body, k: &Kinematics) -> nalgebra::Matrix4<f64> {
+    let jg = jacobian_g(k);
+    let mut m = nalgebra::Matrix4::<f64>::zeros();
     for i in 0..4 {
         for j in 0..4 {
             m[(i, j)] = b.m2 * (jg[0][i] * jg[0][j] + jg[1][i] * jg[1][j]);
@@ -211,20 +215,25 @@ pub fn accelerations(b: &Body, k: &Kinematics, qd: &[f64; 4], mut q_force: GenFo
     m[(1, 1)] += b.m1;
     m[(2, 2)] += b.j1;
     m[(3, 3)] += b.j2;
-    // Gravity.
+    m
+}
+
+/// q̈ = M⁻¹(Q + Q_g + m2 J_Gᵀ(θ̇1² r_DH + θ̇2² r_GD)): applied forces Q, gravity Q_g, and the
+/// velocity-product term from a_G = J_G q̈ − θ̇1² r_DH − θ̇2² r_GD. None if M is singular.
+pub fn accelerations(b: &Body, k: &Kinematics, qd: &[f64; 4], mut q_force: GenForce) -> Option<[f64; 4]> {
+    let (r1, r2) = (k.r_dh, k.r_gd);
+    let jg = jacobian_g(k);
+    let m = mass_matrix(b, k);
     q_force.0[1] -= b.m1 * b.g;
     q_force.on_implement(r1, r2, [0.0, -b.m2 * b.g]);
-    // Centripetal: a_G = J_G q̈ − θ̇1² r1 − θ̇2² r2 ⇒ M q̈ = Q + m2 J_Gᵀ(θ̇1² r1 + θ̇2² r2).
-    let cen = [
-        b.m2 * (qd[2] * qd[2] * r1[0] + qd[3] * qd[3] * r2[0]),
-        b.m2 * (qd[2] * qd[2] * r1[1] + qd[3] * qd[3] * r2[1]),
-    ];
-    let mut rhs = Vector4::from(q_force.0);
+    let w1 = qd[2] * qd[2];
+    let w2 = qd[3] * qd[3];
+    let cen = [b.m2 * (w1 * r1[0] + w2 * r2[0]), b.m2 * (w1 * r1[1] + w2 * r2[1])];
+    let mut rhs = nalgebra::Vector4::from(q_force.0);
     for i in 0..4 {
         rhs[i] += jg[0][i] * cen[0] + jg[1][i] * cen[1];
     }
-    let chol = m.cholesky()?;
-    let a = chol.solve(&rhs);
+    let a = m.cholesky()?.solve(&rhs);
     Some([a[0], a[1], a[2], a[3]])
 }
 

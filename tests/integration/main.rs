@@ -1,1 +1,22 @@
-//! Cross-crate integration tests: one binary.
+//! Cross-crate integration tests, gathered in one binary.
+
+mod cli;
+mod golden;
+mod model;
+mod validation;
+
+use ridelab_core::{run, Mode, Scenario};
+
+/// Run a mode, panicking with the error if it fails.
+pub fn must_run(s: &Scenario, mode: Mode) -> ridelab_core::sim::Run {
+    run(s, mode).unwrap_or_else(|e| panic!("{mode:?} run failed: {e}"))
+}
+
+/// Relative difference |a − b| / max(|a|, |b|).
+pub fn rel(a: f64, b: f64) -> f64 {
+    if a == b {
+        0.0
+    } else {
+        (a - b).abs() / a.abs().max(b.abs())
+    }
+}

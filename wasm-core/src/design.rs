@@ -148,23 +148,29 @@ fn static_geometry(s: &Scenario) -> Result<(f64, f64, f64), RunError> {
 
 /// The linear hydraulic plant of section 4.3, leakage neglected (as the thesis does):
 /// s·p_L = O(Q_A − nA_A v), m v̇ = nA_A p_L − f_v v − F_cyl ⇒
-/// G(s) = (m s + f_v) O / (m s² + f_v s + (nA_A)² O).
+/// G(s) = (m s + f_v) O / (m s² + f_v s + (nA_A)² O), at the scenario's static state.
 pub fn hydraulic_plant(s: &Scenario, mass: PlantMass) -> Result<HydraulicPlant, RunError> {
-    let cyl = Cylinders::new(&s.cylinder);
     let (x0, dl, j_d) = static_geometry(s)?;
-    let (va, vb) = cyl.volumes(x0);
-    let beta = s.cylinder.bulk_modulus;
-    let o = beta / va + cyl.alpha * cyl.alpha * beta / vb;
-    let pistons = cyl.n * s.cylinder.piston_mass;
+    let cyl = Cylinders::new(&s.cylinder);
     let m = match mass {
-        PlantMass::Piston => pistons,
+        PlantMass::Piston => cyl.n * s.cylinder.piston_mass,
         // The pistons are already lumped into the implement (J_D includes them).
         PlantMass::Reflected => j_d / (dl * dl),
     };
-    let f = cyl.n * s.cylinder.viscous_friction;
-    let a = cyl.n * cyl.area_a;
-    let g = TransferFunction { num: Poly(vec![m * o, f * o]), den: Poly(vec![m, f, a * a * o]) };
-    Ok(HydraulicPlant { mass: m, friction: f, area: a, o, g })
+    Ok(HydraulicPlant::at(&cyl, x0, m))
+}
+
+impl HydraulicPlant {
+    /// G(s) for cylinders at piston position x0 (m) moving a mass m (kg).
+    pub fn at(cyl: &Cylinders, x0: f64, m: f64) -> HydraulicPlant {
+        let (va, vb) = cyl.volumes(x0);
+        let beta = cyl.spec.bulk_modulus;
+        let o = beta / va + cyl.alpha * cyl.alpha * beta / vb;
+        let f = cyl.n * cyl.spec.viscous_friction;
+        let a = cyl.n * cyl.area_a;
+        let g = TransferFunction { num: Poly(vec![m * o, f * o]), den: Poly(vec![m, f, a * a * o]) };
+        HydraulicPlant { mass: m, friction: f, area: a, o, g }
+    }
 }
 
 /// G'(s) of the root-locus form 1 + K_f·G'(s) = 0 for a filter of time constant τ

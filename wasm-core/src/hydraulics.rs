@@ -3,6 +3,7 @@
 //! Pressures are gauge (Pa above atmosphere); the accumulator's gas law uses absolute
 //! pressure. The n cylinders are lumped: they share p_A, p_B and the piston position.
 
+use crate::math as m;
 use crate::scenario::{Cylinder as CylSpec, Prc as PrcSpec};
 
 /// Atmospheric pressure, Pa (for the gas law).
@@ -41,7 +42,7 @@ impl Cylinders {
             * (p_a * self.area_a
                 - p_b * self.area_b
                 - s.viscous_friction * velocity
-                - s.coulomb_friction * (velocity / s.coulomb_velocity).tanh())
+                - s.coulomb_friction * m::tanh(velocity / s.coulomb_velocity))
     }
 
     /// Chamber volumes (all n cylinders), m³, at piston position x (m):
@@ -68,7 +69,7 @@ impl Cylinders {
             p
         } else {
             let span = CAVITATION_KNEE - s.cavitation_pressure;
-            s.cavitation_pressure + span * ((p - CAVITATION_KNEE) / span).exp()
+            s.cavitation_pressure + span * m::exp((p - CAVITATION_KNEE) / span)
         }
     }
 
@@ -79,7 +80,7 @@ impl Cylinders {
             p
         } else {
             let span = CAVITATION_KNEE - s.cavitation_pressure;
-            CAVITATION_KNEE + span * ((p - s.cavitation_pressure).max(1e-9) / span).ln()
+            CAVITATION_KNEE + span * m::ln((p - s.cavitation_pressure).max(1e-9) / span)
         };
         volume * (1.0 + b_eps / s.bulk_modulus)
     }
@@ -151,7 +152,7 @@ impl Accumulator {
         }
         let s = &self.spec;
         s.discharge_coefficient * self.area * (2.0 / s.oil_density).sqrt() * dp
-            / (dp * dp + s.laminar_pressure * s.laminar_pressure).powf(0.25)
+            / m::powf(dp * dp + s.laminar_pressure * s.laminar_pressure, 0.25)
     }
 
     /// Gas (and oil) pressure, Pa gauge, with V_oil (m³) of oil in the accumulator:
@@ -160,7 +161,7 @@ impl Accumulator {
     pub fn pressure(&self, oil_volume: f64) -> f64 {
         let s = &self.spec;
         let gas = (s.gas_volume - oil_volume).max(1e-3 * s.gas_volume);
-        (s.precharge + P_ATM) * (s.gas_volume / gas).powf(s.polytropic_exponent) - P_ATM
+        (s.precharge + P_ATM) * m::powf(s.gas_volume / gas, s.polytropic_exponent) - P_ATM
     }
 
     /// Oil volume (m³) at which the accumulator holds pressure p (Pa gauge); 0 below precharge.
@@ -169,7 +170,7 @@ impl Accumulator {
         if p <= s.precharge {
             return 0.0;
         }
-        s.gas_volume * (1.0 - ((s.precharge + P_ATM) / (p + P_ATM)).powf(1.0 / s.polytropic_exponent))
+        s.gas_volume * (1.0 - m::powf((s.precharge + P_ATM) / (p + P_ATM), 1.0 / s.polytropic_exponent))
     }
 
     /// Gas stiffness seen by the piston side, dp/dV_oil, Pa/m³.

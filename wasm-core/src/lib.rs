@@ -9,6 +9,7 @@ pub mod control;
 pub mod design;
 pub mod hydraulics;
 pub mod integrate;
+pub mod math;
 pub mod metrics;
 pub mod plant;
 pub mod presets;

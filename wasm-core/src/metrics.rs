@@ -109,7 +109,7 @@ impl Biquad {
     /// Bilinear map of a continuous section, pre-warped at its own frequency:
     /// s = c (1 − z⁻¹)/(1 + z⁻¹), c = ω_w / tan(ω_w T/2).
     pub fn from_section(sec: &Section, ts: f64) -> Biquad {
-        let c = sec.warp / (sec.warp * ts / 2.0).tan();
+        let c = sec.warp / crate::math::tan(sec.warp * ts / 2.0);
         let c2 = c * c;
         let [b0, b1, b2] = sec.b;
         let [a0, a1, a2] = sec.a;
@@ -252,7 +252,7 @@ impl MetricsAccumulator {
             boom_angle_max_dev_deg: self.angle_dev_max,
             boom_angle_final_dev_deg: self.angle_last - self.angle0,
             iso_aw: (self.aw_sq / n).sqrt(),
-            iso_vdv: self.aw_4.powf(0.25),
+            iso_vdv: crate::math::powf(self.aw_4, 0.25),
             iso_mtvv: mtvv,
         }
     }

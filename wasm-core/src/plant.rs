@@ -203,7 +203,7 @@ impl Plant {
     /// Boom angle relative to the chassis: the angle of the line D–G in the chassis frame, rad.
     pub fn boom_angle(&self, x: &[f64; N]) -> f64 {
         let gd = self.body.g_d;
-        gd[1].atan2(gd[0]) + x[ix::THETA2] - x[ix::THETA1]
+        crate::math::atan2(gd[1], gd[0]) + x[ix::THETA2] - x[ix::THETA1]
     }
 
     /// Piston position x_cyl = |E − C| − l_cyl⁰, m. The cylinder length depends on the boom

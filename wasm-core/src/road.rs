@@ -4,6 +4,7 @@
 //! t and the rear axle s_B = v·t − wheelbase (it meets the same track wheelbase/v later)
 //! unless the rear has a profile of its own, which is then read at s_B too.
 
+use crate::math as m;
 use crate::scenario::{Profile, Road as RoadSpec};
 use rand::{Rng, SeedableRng};
 
@@ -42,7 +43,7 @@ impl Track {
                 let k = *count as usize;
                 let gd0 = class.gd_n0();
                 let n0 = 0.1;
-                let ratio = (n_max / n_min).powf(1.0 / k as f64);
+                let ratio = m::powf(n_max / n_min, 1.0 / k as f64);
                 let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(*seed);
                 let mut amp = Vec::with_capacity(k);
                 let mut wavenumber = Vec::with_capacity(k);
@@ -74,7 +75,7 @@ impl Track {
                     (0.0, 0.0)
                 } else {
                     let w = 2.0 * std::f64::consts::PI / length;
-                    (0.5 * height * (1.0 - (w * x).cos()), 0.5 * height * w * (w * x).sin())
+                    (0.5 * height * (1.0 - m::cos(w * x)), 0.5 * height * w * m::sin(w * x))
                 }
             }
             Track::Random { amp, wavenumber, phase, fade_in } => {
@@ -85,7 +86,7 @@ impl Track {
                 let mut dh = 0.0;
                 for i in 0..amp.len() {
                     let arg = wavenumber[i] * s + phase[i];
-                    let (sn, cs) = arg.sin_cos();
+                    let (sn, cs) = m::sin_cos(arg);
                     h += amp[i] * cs;
                     dh -= amp[i] * wavenumber[i] * sn;
                 }
@@ -93,8 +94,8 @@ impl Track {
                 // machine leaves its equilibrium without a step.
                 if *fade_in > 0.0 && s < *fade_in {
                     let a = std::f64::consts::PI * s / fade_in;
-                    let w = 0.5 * (1.0 - a.cos());
-                    let dw = 0.5 * std::f64::consts::PI / fade_in * a.sin();
+                    let w = 0.5 * (1.0 - m::cos(a));
+                    let dw = 0.5 * std::f64::consts::PI / fade_in * m::sin(a);
                     (w * h, w * dh + dw * h)
                 } else {
                     (h, dh)

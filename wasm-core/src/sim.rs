@@ -147,6 +147,10 @@ pub struct Run {
     pub initial: StaticState,
     /// The plant state at the end.
     pub final_state: [f64; N],
+    /// Smallest vertical tire force seen on the front and rear axles, N (0: lifted off).
+    pub tire_force_min: [f64; 2],
+    /// Time during which at least one axle carried no load, s.
+    pub lift_off_time: f64,
 }
 
 /// Run one mode of a scenario. The scenario must be valid ([`crate::validate::validate`]).
@@ -203,6 +207,8 @@ pub fn run(s: &Scenario, mode: Mode) -> Result<Run, RunError> {
         }
     }
     let mut cmd = Command::default();
+    let mut tire_force_min = [f64::INFINITY; 2];
+    let mut lift_off_time = 0.0;
     for i in 0..=steps {
         let t = i as f64 * dt;
         if let Some(c) = arc.as_mut() {
@@ -214,6 +220,10 @@ pub fn run(s: &Scenario, mode: Mode) -> Result<Run, RunError> {
         plant.rates(t, &x, u, &mut k1, Some(&mut obs));
         check_finite(&Held { plant: &plant, u }, t, &k1)?;
         plant.check_range(t, &obs)?;
+        tire_force_min = [tire_force_min[0].min(obs.tire_front), tire_force_min[1].min(obs.tire_rear)];
+        if (obs.tire_front <= 0.0 || obs.tire_rear <= 0.0) && i < steps {
+            lift_off_time += dt;
+        }
         let p_l = obs.p_a - plant.cyl.alpha * obs.p_b;
         let angle = plant.boom_angle(&x).to_degrees();
         metrics.push(obs.cabin_acc, p_l, angle);
@@ -248,7 +258,7 @@ pub fn run(s: &Scenario, mode: Mode) -> Result<Run, RunError> {
             return Err(RunError::OutOfRange { time: t + dt, what: "accumulator gas pressure fell to zero".into() });
         }
     }
-    Ok(Run { metrics: metrics.finish(), series, initial, final_state: x })
+    Ok(Run { metrics: metrics.finish(), series, initial, final_state: x, tire_force_min, lift_off_time })
 }
 
 /// The report that `ridelab run`, the API and the browser share.

@@ -18,7 +18,7 @@ pub type V2 = [f64; 2];
 
 #[inline]
 pub fn rot(theta: f64, v: V2) -> V2 {
-    let (s, c) = theta.sin_cos();
+    let (s, c) = crate::math::sin_cos(theta);
     [c * v[0] - s * v[1], s * v[0] + c * v[1]]
 }
 

@@ -1,0 +1,102 @@
+//! `ridelab run`: the report's contract.
+
+use ridelab_server::cli::try_main;
+
+fn cli(args: &[&str]) -> Result<String, ridelab_server::cli::CliError> {
+    let mut argv = vec!["ridelab".to_string()];
+    argv.extend(args.iter().map(|s| s.to_string()));
+    let mut out = Vec::new();
+    try_main(&argv, &mut out)?;
+    Ok(String::from_utf8(out).unwrap())
+}
+
+const SERIES: [&str; 12] = [
+    "t",
+    "road_front",
+    "road_rear",
+    "cabin_acc",
+    "pitch_rate",
+    "pressure_load",
+    "p_a",
+    "p_b",
+    "boom_angle",
+    "cylinder_position",
+    "valve_cmd",
+    "flow",
+];
+const METRICS: [&str; 8] = [
+    "cabin_acc_rms",
+    "cabin_acc_peak_to_peak",
+    "pressure_load_rms",
+    "boom_angle_max_dev_deg",
+    "boom_angle_final_dev_deg",
+    "iso_aw",
+    "iso_vdv",
+    "iso_mtvv",
+];
+
+#[test]
+fn json_report_has_the_documented_shape() {
+    let out = cli(&["run", "--preset", "case1", "--set", "sim.duration=3"]).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["model_version"], ridelab_core::MODEL_VERSION);
+    assert_eq!(v["scenario"]["sim"]["duration"], 3.0);
+    let none = &v["results"]["none"];
+    for m in METRICS {
+        assert!(none["metrics"][m].is_number(), "metric {m} missing");
+    }
+    let n = none["series"]["t"].as_array().unwrap().len();
+    assert_eq!(n, 601);
+    for s in SERIES {
+        assert_eq!(none["series"][s].as_array().map(|a| a.len()), Some(n), "series {s}");
+    }
+    assert_eq!(v["units"]["cabin_acc"], "m/s^2");
+}
+
+#[test]
+fn modes_add_reductions_against_none() {
+    let out = cli(&["run", "--preset", "case1", "--modes", "none,prc", "--no-series"]).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert!(v["results"]["none"]["series"].is_null());
+    let none = v["results"]["none"]["metrics"]["cabin_acc_rms"].as_f64().unwrap();
+    let prc = v["results"]["prc"]["metrics"]["cabin_acc_rms"].as_f64().unwrap();
+    let red = v["reductions"]["prc"]["cabin_acc_rms"].as_f64().unwrap();
+    assert!((red - 100.0 * (prc - none) / none).abs() < 1e-9);
+}
+
+#[test]
+fn csv_output_parses_with_one_column_per_mode_and_series() {
+    let out = cli(&["run", "--preset", "case2", "--set", "sim.duration=1", "--format", "csv"]).unwrap();
+    let mut lines = out.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(header[0], "t");
+    assert!(header.contains(&"none.cabin_acc"));
+    let rows: Vec<Vec<f64>> = lines.map(|l| l.split(',').map(|x| x.parse().unwrap()).collect()).collect();
+    assert_eq!(rows.len(), 201);
+    assert!(rows.iter().all(|r| r.len() == header.len()));
+}
+
+#[test]
+fn set_overrides_reach_the_run_and_bad_ones_are_usage_errors() {
+    let out =
+        cli(&["run", "--preset", "flat", "--set", "sim.dt=0.0005", "--set", "road.speed=2.5", "--no-series"]).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["scenario"]["sim"]["dt"], 0.0005);
+    assert_eq!(v["scenario"]["road"]["speed"], 2.5);
+    let e = cli(&["run", "--set", "sim.nope=1"]).unwrap_err();
+    assert_eq!(e.exit_code(), 2);
+    assert!(e.to_string().contains("sim.nope"), "{e}");
+    let e = cli(&["run", "--preset", "nowhere"]).unwrap_err();
+    assert!(e.to_string().contains("case1"), "{e}");
+    let e = cli(&["run", "--modes", "none,fast"]).unwrap_err();
+    assert!(e.to_string().contains("fast"));
+}
+
+#[test]
+fn every_preset_runs_from_the_cli() {
+    for p in ["flat", "case1", "case2", "driveway"] {
+        let out = cli(&["run", "--preset", p, "--no-series", "--set", "sim.duration=2"]).unwrap();
+        let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+        assert!(v["results"]["none"]["metrics"]["cabin_acc_rms"].as_f64().unwrap().is_finite(), "{p}");
+    }
+}

@@ -1,0 +1,72 @@
+//! Bad scenarios are refused with every failing field's path and rule.
+
+use ridelab_core::{apply_overrides, parse_scenario, presets, validate, Scenario};
+
+fn paths(e: &ridelab_core::ScenarioError) -> Vec<String> {
+    e.errors.iter().map(|f| f.path.clone()).collect()
+}
+
+#[test]
+fn all_failing_fields_are_reported_at_once_with_their_paths() {
+    let mut s = Scenario::default();
+    s.vehicle.chassis_mass = -1.0;
+    s.sim.dt = 0.0;
+    s.cylinder.bulk_modulus = f64::NAN;
+    s.payload.mass = 20_000.0;
+    let e = validate(&s).unwrap_err();
+    let p = paths(&e);
+    for want in ["vehicle.chassis_mass", "sim.dt", "cylinder.bulk_modulus", "payload.mass"] {
+        assert!(p.iter().any(|x| x == want), "{want} missing from {p:?}");
+    }
+    let nan = e.errors.iter().find(|f| f.path == "cylinder.bulk_modulus").unwrap();
+    assert!(nan.rule.contains("finite"), "{}", nan.rule);
+    let neg = e.errors.iter().find(|f| f.path == "vehicle.chassis_mass").unwrap();
+    assert!(neg.rule.contains("> 0"), "{}", neg.rule);
+}
+
+#[test]
+fn unknown_fields_are_rejected_with_their_path() {
+    let e = parse_scenario(r#"{"vehicle": {"chassis_mas": 12000}}"#).unwrap_err();
+    assert_eq!(e.errors.len(), 1);
+    assert!(e.errors[0].path.starts_with("vehicle"), "{:?}", e.errors);
+    assert!(e.errors[0].rule.contains("chassis_mas"), "{:?}", e.errors);
+    let e = parse_scenario(r#"{"sim": {"dt": "fast"}}"#).unwrap_err();
+    assert_eq!(e.errors[0].path, "sim.dt");
+}
+
+#[test]
+fn partial_json_takes_defaults_and_round_trips() {
+    let s = parse_scenario(r#"{"road": {"speed": 3.0}}"#).unwrap();
+    assert_eq!(s.road.speed, 3.0);
+    assert_eq!(s.vehicle, Scenario::default().vehicle);
+    let json = serde_json::to_string(&s).unwrap();
+    assert_eq!(parse_scenario(&json).unwrap(), s);
+}
+
+#[test]
+fn dotted_overrides_set_fields_and_reject_unknown_paths_and_nan() {
+    let s = presets::case1();
+    let o = |k: &str, v: &str| vec![(k.to_string(), v.to_string())];
+    let t = apply_overrides(&s, &o("sim.dt", "0.0005")).unwrap();
+    assert_eq!(t.sim.dt, 0.0005);
+    let t = apply_overrides(&s, &o("road.front.height", "0.2")).unwrap();
+    assert!(matches!(t.road.front, ridelab_core::scenario::Profile::Bump { height, .. } if height == 0.2));
+    let t = apply_overrides(&s, &o("vehicle.cab_point[1]", "2.7")).unwrap();
+    assert_eq!(t.vehicle.cab_point, [1.5, 2.7]);
+    let e = apply_overrides(&s, &o("sim.dtt", "0.1")).unwrap_err();
+    assert_eq!(e.errors[0].path, "sim.dtt");
+    assert!(e.errors[0].rule.contains("unknown field"));
+    let e = apply_overrides(&s, &o("sim.dt", "NaN")).unwrap_err();
+    assert_eq!(e.errors[0].path, "sim.dt");
+    let e = apply_overrides(&s, &o("vehicle.implement_mass", "-5")).unwrap_err();
+    assert_eq!(e.errors[0].path, "vehicle.implement_mass");
+    let e = apply_overrides(&s, &o("sim.output_dt", "0.0013")).unwrap_err();
+    assert!(e.errors[0].rule.contains("multiple"), "{:?}", e.errors);
+}
+
+#[test]
+fn every_preset_is_valid() {
+    for p in presets::PRESETS.iter() {
+        validate(&(p.build)()).unwrap_or_else(|e| panic!("preset {}: {e}", p.name));
+    }
+}

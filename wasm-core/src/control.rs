@@ -183,3 +183,148 @@ impl ActiveRideControl {
         Command { valve_cmd: saturate(filter_cmd + pd, self.limit), filter_cmd, pd_active }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Feed a scripted command sequence; return the PD state after each sample.
+    fn gate_trace(threshold: f64, period: f64, ts: f64, cmds: &[f64]) -> Vec<bool> {
+        let mut g = PdGate::new(threshold, period, ts);
+        cmds.iter().map(|c| g.step(*c)).collect()
+    }
+
+    #[test]
+    fn gate_starts_active_resets_on_every_exceedance_and_reactivates_after_t() {
+        // T = 0.01 s at T_s = 0.002 s: 5 samples; X = 1 V.
+        let cmds = [0.0, 0.5, 2.0, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, -3.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+        let on = gate_trace(1.0, 0.01, 0.002, &cmds);
+        // Active at start, while calm.
+        assert!(on[0] && on[1]);
+        // Off at the exceedance (sample 2), counter restarts: calm samples 3..7 count i = 1..5,
+        // sample 8 makes i = 6 > 5: on.
+        assert!(!on[2]);
+        assert_eq!(&on[3..8], &[false; 5]);
+        assert!(on[8] && on[9]);
+        // A negative exceedance resets too (|cmd| > X), then the same count again.
+        assert!(!on[10]);
+        assert_eq!(&on[11..16], &[false; 5]);
+        assert!(on[16]);
+    }
+
+    #[test]
+    fn gate_at_exactly_x_counts_as_calm_and_a_reset_interrupts_the_count() {
+        let mut cmds = vec![1.5];
+        cmds.extend([1.0; 3]); // at X: calm
+        cmds.push(1.0001); // just above: reset
+        cmds.extend([0.0; 4]);
+        let on = gate_trace(1.0, 0.006, 0.002, &cmds); // 3 samples
+        assert!(!on[0]);
+        assert_eq!(&on[1..4], &[false, false, false]);
+        assert!(!on[4], "exceedance must reset");
+        assert_eq!(&on[5..8], &[false, false, false]);
+        assert!(on[8], "4th calm sample after the reset: i = 4 > 3");
+    }
+
+    #[test]
+    fn high_pass_step_response_matches_the_analytic_one() {
+        // K s/(τs+1) to a unit step: (K/τ) e^{−t/τ}.
+        let (k, tau, ts) = (2.0, 0.05, 0.001);
+        let mut f = FirstOrder::high_pass(k, tau, ts);
+        f.settle(0.0);
+        for i in 0..300 {
+            let y = f.step(1.0);
+            let t = i as f64 * ts;
+            let exact = k / tau * (-t / tau).exp();
+            // Tustin: the first sample sees the jump at t = 0; later samples track to O(T²).
+            if i > 0 {
+                assert!((y - exact).abs() < 0.01 * k / tau, "t {t}: {y} vs {exact}");
+            }
+        }
+    }
+
+    #[test]
+    fn low_pass_step_response_matches_the_analytic_one() {
+        let (k, tau, ts) = (3.0, 0.02, 0.001);
+        let mut f = FirstOrder::low_pass(k, tau, ts);
+        f.settle(0.0);
+        for i in 0..200 {
+            let y = f.step(1.0);
+            let t = (i as f64 + 0.5) * ts; // Tustin's half-sample alignment
+            let exact = k * (1.0 - (-t / tau).exp());
+            assert!((y - exact).abs() < 0.005 * k, "t {t}: {y} vs {exact}");
+        }
+    }
+
+    #[test]
+    fn discrete_filters_match_the_analytic_frequency_response() {
+        let (k, tau, ts) = (1.5, 0.01, 0.001);
+        let hp = FirstOrder::high_pass(k, tau, ts);
+        let lp = FirstOrder::low_pass(k, tau, ts);
+        for f in [0.5, 2.0, 10.0, 50.0] {
+            let w = 2.0 * std::f64::consts::PI * f;
+            // Tustin maps ω_a = (2/T) tan(ωT/2); below 50 Hz at 1 kHz the warp is < 1 %.
+            let wa = 2.0 / ts * (w * ts / 2.0).tan();
+            let den = (1.0 + (wa * tau).powi(2)).sqrt();
+            let (hr, hi) = hp.response(w, ts);
+            let (lr, li) = lp.response(w, ts);
+            assert!(((hr * hr + hi * hi).sqrt() - k * wa / den).abs() < 1e-9 * k * wa);
+            assert!(((lr * lr + li * li).sqrt() - k / den).abs() < 1e-9 * k);
+            // And against the continuous response at ω itself, within the warp.
+            let dc = (1.0 + (w * tau).powi(2)).sqrt();
+            assert!(((lr * lr + li * li).sqrt() / (k / dc) - 1.0).abs() < 0.03, "{f} Hz");
+            // Phase: high-pass leads by 90° − atan(ωτ), low-pass lags by atan(ωτ).
+            assert!((hi.atan2(hr) - (std::f64::consts::FRAC_PI_2 - (wa * tau).atan())).abs() < 1e-9);
+            assert!((li.atan2(lr) + (wa * tau).atan()).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn lowering_and_raising_gains_apply_by_sign_and_the_command_saturates() {
+        assert_eq!(shape_command(2.0, 1.5, 0.25), 3.0);
+        assert_eq!(shape_command(-2.0, 1.5, 0.25), -0.5);
+        assert_eq!(shape_command(0.0, 1.5, 0.25), 0.0);
+        assert_eq!(saturate(12.0, 10.0), 10.0);
+        assert_eq!(saturate(-30.0, 10.0), -10.0);
+        assert_eq!(saturate(3.0, 10.0), 3.0);
+    }
+
+    fn spec() -> ArcSpec {
+        ArcSpec { sample_time: 0.002, filter_gain: 1e-6, filter_tau: 0.01, kp: 100.0, kd: 0.0, ..ArcSpec::default() }
+    }
+
+    #[test]
+    fn controller_combines_filter_and_pd_and_saturates_the_total() {
+        let first = Measurement { pressure_load: 40e5, boom_angle: 0.1 };
+        let mut c = ActiveRideControl::new(&spec(), 10.0, first);
+        // At rest the HP filter gives nothing and the PD nothing: zero command.
+        let u = c.step(first);
+        assert_eq!(u.valve_cmd, 0.0);
+        assert!(u.pd_active);
+        // Boom 0.01 rad above its set-point, pressure steady: the PD lowers (+) by Kp·0.01.
+        let u = c.step(Measurement { pressure_load: 40e5, boom_angle: 0.11 });
+        assert!((u.valve_cmd - 1.0).abs() < 1e-9, "{u:?}");
+        // A pressure jump gives a big lowering filter command: the PD is switched off and the
+        // total saturates at +10 V.
+        let u = c.step(Measurement { pressure_load: 80e5, boom_angle: 0.11 });
+        assert!(u.filter_cmd > 10.0 && !u.pd_active && u.valve_cmd == 10.0, "{u:?}");
+        // Without the PD the set-point error does nothing.
+        let mut no_pd = ActiveRideControl::new(&ArcSpec { pd_enabled: false, ..spec() }, 10.0, first);
+        let u = no_pd.step(Measurement { pressure_load: 40e5, boom_angle: 0.2 });
+        assert_eq!(u.valve_cmd, 0.0);
+        assert!(!u.pd_active);
+    }
+
+    #[test]
+    fn seeded_noise_is_reproducible_and_changes_the_command() {
+        let s = ArcSpec { noise_pressure: 1e4, noise_seed: 42, ..spec() };
+        let first = Measurement { pressure_load: 40e5, boom_angle: 0.0 };
+        let run = || {
+            let mut c = ActiveRideControl::new(&s, 10.0, first);
+            (0..50).map(|_| c.step(first).valve_cmd).collect::<Vec<_>>()
+        };
+        let (a, b) = (run(), run());
+        assert_eq!(a, b);
+        assert!(a.iter().any(|u| *u != 0.0));
+    }
+}

@@ -391,3 +391,47 @@ mod tests {
         }
     }
 }
+
+/// Eigenvalues (rad/s) of the boom on a chassis held still: the plant linearised about its
+/// static equilibrium in the implement's and the hydraulics' states (θ2, θ̇2, oil volumes,
+/// accumulator oil), chassis states frozen. Integrator-like eigenvalues (|λ| < 1e-6 rad/s)
+/// of states the circuit does not use are dropped.
+pub fn boom_eigenvalues(s: &Scenario, circuit: Circuit) -> Result<Vec<Complex<f64>>, RunError> {
+    let plant = Plant::new(s, circuit);
+    let x0 = plant.equilibrium(s.cylinder.rod_pressure_static)?;
+    let idx = [ix::THETA2, ix::OMEGA2, ix::OIL_A, ix::OIL_B, ix::ACC_OIL];
+    let n = idx.len();
+    let mut a = DMatrix::<f64>::zeros(n, n);
+    let mut f0 = [0.0; N];
+    plant.rates(0.0, &x0, 0.0, &mut f0, None);
+    for (j, &sj) in idx.iter().enumerate() {
+        let h = match sj {
+            ix::THETA2 => 1e-7,
+            ix::OMEGA2 => 1e-6,
+            _ => 1e-10,
+        };
+        let mut xp = x0;
+        xp[sj] += h;
+        let mut xm = x0;
+        xm[sj] -= h;
+        let (mut fp, mut fm) = ([0.0; N], [0.0; N]);
+        plant.rates(0.0, &xp, 0.0, &mut fp, None);
+        plant.rates(0.0, &xm, 0.0, &mut fm, None);
+        for (i, &si) in idx.iter().enumerate() {
+            // With the chassis held, θ̇2's rate is the implement's angular acceleration.
+            a[(i, j)] = (fp[si] - fm[si]) / (2.0 * h);
+        }
+    }
+    Ok(a.complex_eigenvalues().iter().copied().filter(|l| l.norm() > 1e-6).collect())
+}
+
+/// The boom's natural frequency on a held chassis, Hz, and its damping ratio: the
+/// oscillatory eigenvalue pair of [`boom_eigenvalues`] with the lowest |λ|.
+pub fn boom_natural_frequency(s: &Scenario, circuit: Circuit) -> Result<Option<(f64, f64)>, RunError> {
+    let ev = boom_eigenvalues(s, circuit)?;
+    Ok(ev
+        .iter()
+        .filter(|l| l.im > 1e-9)
+        .min_by(|a, b| a.norm().partial_cmp(&b.norm()).unwrap())
+        .map(|l| (l.norm() / (2.0 * std::f64::consts::PI), -l.re / l.norm())))
+}

@@ -1,0 +1,72 @@
+//! Ride control on the whole machine: PRC plumbing, ARC behaviour, mode comparison.
+
+use crate::{must_run, rel};
+use ridelab_core::design::boom_natural_frequency;
+use ridelab_core::plant::Circuit;
+use ridelab_core::{presets, Mode};
+
+#[test]
+fn prc_with_orifice_closed_and_rod_blocked_equals_no_control() {
+    let mut s = presets::case1();
+    s.prc.orifice_open = false;
+    s.prc.rod_vented = false;
+    let none = must_run(&s, Mode::None);
+    let prc = must_run(&s, Mode::Prc);
+    for (a, b) in [
+        (none.metrics.cabin_acc_rms, prc.metrics.cabin_acc_rms),
+        (none.metrics.pressure_load_rms, prc.metrics.pressure_load_rms),
+        (none.metrics.boom_angle_max_dev_deg, prc.metrics.boom_angle_max_dev_deg),
+        (none.metrics.iso_vdv, prc.metrics.iso_vdv),
+    ] {
+        assert!(rel(a, b) < 1e-12, "{a} vs {b}");
+    }
+    for (a, b) in none.series.pressure_load.iter().zip(&prc.series.pressure_load) {
+        assert!((a - b).abs() <= 1e-9 * a.abs().max(1.0));
+    }
+}
+
+#[test]
+fn prc_lowers_the_boom_natural_frequency() {
+    let s = presets::case1();
+    let (sealed, _) = boom_natural_frequency(&s, Circuit::Valve).unwrap().expect("sealed boom oscillates");
+    let (soft, _) = boom_natural_frequency(&s, Circuit::Passive).unwrap().expect("PRC boom oscillates");
+    assert!(soft < 0.5 * sealed, "PRC {soft:.2} Hz vs sealed {sealed:.2} Hz");
+    // A closed orifice restores the sealed cylinder.
+    let mut closed = s.clone();
+    closed.prc.orifice_open = false;
+    closed.prc.rod_vented = false;
+    let (back, _) = boom_natural_frequency(&closed, Circuit::Passive).unwrap().unwrap();
+    assert!(rel(back, sealed) < 1e-6);
+    // And PRC cuts the load-pressure swing on the bump.
+    let none = must_run(&s, Mode::None).metrics;
+    let prc = must_run(&s, Mode::Prc).metrics;
+    assert!(prc.pressure_load_rms < 0.8 * none.pressure_load_rms);
+}
+
+#[test]
+fn prc_starts_at_the_static_holding_pressure() {
+    let mut s = presets::flat();
+    s.cylinder.leakage = 0.0;
+    let r = must_run(&s, Mode::Prc);
+    let acc = r.series.accumulator_pressure.as_ref().unwrap();
+    assert!(rel(acc[0], r.series.p_a[0]) < 1e-9, "accumulator {} vs p_A {}", acc[0], r.series.p_a[0]);
+    assert!(r.series.p_b.iter().all(|p| *p == 0.0), "rod side vented to tank");
+    let drift = r.series.boom_angle.iter().fold(0.0f64, |m, a| m.max((a - r.series.boom_angle[0]).abs()));
+    assert!(drift < 1e-9, "boom drifts {drift} deg on a flat road");
+}
+
+#[test]
+fn arc_series_carry_the_gate_and_the_filter_command() {
+    let s = presets::case1();
+    let r = must_run(&s, Mode::Arc);
+    let pd = r.series.pd_active.as_ref().unwrap();
+    let f = r.series.filter_cmd.as_ref().unwrap();
+    assert_eq!(pd.len(), r.series.t.len());
+    assert_eq!(pd[0], 1.0, "PD active at the start");
+    if s.arc.pd_enabled {
+        // The bump drives the filter command past X, which must switch the PD off.
+        let over = f.iter().position(|c| c.abs() > s.arc.threshold).expect("the bump exceeds X");
+        assert_eq!(pd[over], 0.0);
+    }
+    assert!(r.series.valve_cmd.iter().all(|u| u.abs() <= s.valve.command_limit));
+}

@@ -20,6 +20,8 @@ enum Command {
     Serve(crate::serve::ServeArgs),
     /// List the built-in presets.
     Presets,
+    /// Print docs/results.md: the thesis's comparison reproduced.
+    Results,
 }
 
 #[derive(clap::Args, Debug)]
@@ -178,6 +180,10 @@ pub fn try_main(args: &[String], out: &mut dyn Write) -> Result<(), CliError> {
             Ok(())
         }
         Command::Serve(a) => crate::serve::serve_blocking(a).map_err(CliError::Serve),
+        Command::Results => {
+            write!(out, "{}", ridelab_core::study::results_markdown())?;
+            Ok(())
+        }
         Command::Presets => {
             for p in presets::PRESETS.iter() {
                 writeln!(out, "{:10} {}", p.name, p.description)?;

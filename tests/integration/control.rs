@@ -70,3 +70,52 @@ fn arc_series_carry_the_gate_and_the_filter_command() {
     }
     assert!(r.series.valve_cmd.iter().all(|u| u.abs() <= s.valve.command_limit));
 }
+
+#[test]
+fn docs_results_md_is_current() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../docs/results.md");
+    let committed = std::fs::read_to_string(path).unwrap_or_default();
+    let now = ridelab_core::study::results_markdown();
+    assert!(
+        committed == now,
+        "docs/results.md is stale: run `cargo run --release -p ridelab-server -- results > docs/results.md`"
+    );
+}
+
+#[test]
+fn presets_controllers_reduce_load_pressure_and_keep_the_boom() {
+    // What the tuned presets achieve on the thesis's cases (see docs/results.md for the
+    // targets the cab acceleration misses and why).
+    for s in [presets::case1(), presets::case2(), presets::case1_loaded()] {
+        let none = must_run(&s, Mode::None).metrics;
+        let arc = must_run(&s, Mode::Arc).metrics;
+        let prc = must_run(&s, Mode::Prc).metrics;
+        assert!(arc.cabin_acc_rms < 0.97 * none.cabin_acc_rms, "ARC must reduce the cab acceleration");
+        assert!(arc.pressure_load_rms < 0.9 * none.pressure_load_rms, "ARC must reduce p_L");
+        assert!(arc.boom_angle_final_dev_deg.abs() <= 0.5, "PD keeps the boom: {}", arc.boom_angle_final_dev_deg);
+        assert!(prc.pressure_load_rms < 0.7 * none.pressure_load_rms);
+    }
+    // Loaded, where the implement is a large reaction mass: the thesis-sized reductions.
+    let s = presets::case1_loaded();
+    let none = must_run(&s, Mode::None).metrics;
+    let arc = must_run(&s, Mode::Arc).metrics;
+    let prc = must_run(&s, Mode::Prc).metrics;
+    assert!(arc.cabin_acc_rms < 0.8 * none.cabin_acc_rms);
+    assert!(prc.cabin_acc_rms < 0.7 * none.cabin_acc_rms);
+}
+
+#[test]
+fn the_faster_valve_is_one_set_away_and_cuts_the_load_pressure_further() {
+    // The chapter-7 study's controller (docs/results.md) on the default valve and on the
+    // faster one, the latter reached by one dotted override.
+    let tuned = ridelab_core::study::faster_valve(&presets::case1(), false);
+    let mut slow = tuned.clone();
+    slow.valve.natural_frequency = presets::case1().valve.natural_frequency;
+    let fast = ridelab_core::apply_overrides(&slow, &[("valve.natural_frequency".into(), "125.66".into())]).unwrap();
+    assert_eq!(fast.valve.natural_frequency, 125.66);
+    let none = must_run(&slow, Mode::None).metrics;
+    let quick = must_run(&fast, Mode::Arc).metrics;
+    let sluggish = ridelab_core::run(&slow, Mode::Arc).map(|r| r.metrics.pressure_load_rms).unwrap_or(f64::INFINITY);
+    assert!(quick.pressure_load_rms < sluggish, "{} vs {sluggish}", quick.pressure_load_rms);
+    assert!(quick.pressure_load_rms < 0.7 * none.pressure_load_rms);
+}

@@ -103,7 +103,7 @@ fn front_and_rear_bump_peaks_are_wheelbase_over_speed_apart() {
 #[test]
 fn halving_dt_changes_the_metrics_by_less_than_half_a_percent() {
     for (name, s) in [("case1", presets::case1()), ("case2", presets::case2())] {
-        for mode in [Mode::None, Mode::Prc] {
+        for mode in Mode::ALL {
             let a = must_run(&s, mode).metrics;
             let mut fine = s.clone();
             fine.sim.dt = s.sim.dt / 2.0;

@@ -1,35 +1,71 @@
-//! Grid search over ARC gains on a preset: `cargo run --release -p ridelab-core --example tune -- case1`.
-use ridelab_core::{presets, run, scenario::FilterKind, Mode};
+//! Random search over the complete ARC's gains on a preset, to choose the presets' controller
+//! defaults (controller gains only; the physics stays at its defaults):
+//! `cargo run --release -p ridelab-core --example tune -- case1 [samples] [wn]`.
+//! Objective: cabin_acc_rms change + w·pressure_load_rms change vs. no control, with |boom_angle_final_dev_deg| ≤ 0.4 and
+//! a stable run; prints the best candidates.
+use rand::{Rng, SeedableRng};
+use ridelab_core::{presets, run, Mode};
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let name = args.first().map(String::as_str).unwrap_or("case1");
-    let base = presets::preset(name).expect("preset");
+    let samples: usize = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(2000);
+    let mut base = presets::preset(name).expect("preset");
+    if let Some(wn) = args.get(2).and_then(|s| s.parse::<f64>().ok()) {
+        base.valve.natural_frequency = wn;
+    }
+    let pd = !args.iter().any(|a| a == "--no-pd");
+    if let Some(m) = std::env::var("RIDELAB_TUNE_PAYLOAD").ok().and_then(|v| v.parse::<f64>().ok()) {
+        base.payload.mass = m;
+    }
     let none = run(&base, Mode::None).unwrap().metrics;
-    let mut rows = Vec::new();
-    for filter in [FilterKind::HighPass, FilterKind::LowPass] {
-        for tau in [0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5] {
-            for e in 0..25 {
-                let kf = 1e-10 * 10f64.powf(e as f64 / 4.0);
-                for rg in [1.0, 0.5, 0.25] {
-                    let mut s = base.clone();
-                    s.arc.pd_enabled = false;
-                    s.arc.filter = filter;
-                    s.arc.filter_tau = tau;
-                    s.arc.filter_gain = kf;
-                    s.arc.raising_gain = rg;
-                    if let Ok(r) = run(&s, Mode::Arc) {
-                        let m = r.metrics;
+    // RIDELAB_TUNE_T fixes the PD gate's period T (the long-T variant of docs/results.md).
+    let fixed_t: Option<f64> = std::env::var("RIDELAB_TUNE_T").ok().and_then(|v| v.parse().ok());
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+    let logu =
+        |rng: &mut rand_chacha::ChaCha8Rng, lo: f64, hi: f64| (lo.ln() + rng.random::<f64>() * (hi / lo).ln()).exp();
+    let cands: Vec<_> = (0..samples)
+        .map(|_| {
+            let mut s = base.clone();
+            s.arc.pd_enabled = pd;
+            s.arc.filter_tau = logu(&mut rng, 0.002, 0.2);
+            s.arc.filter_gain = logu(&mut rng, 1e-8, 1e-6);
+            s.arc.lowering_gain = 1.0;
+            s.arc.raising_gain = logu(&mut rng, 0.1, 1.0);
+            s.arc.kp = logu(&mut rng, 5.0, 500.0);
+            s.arc.kd = logu(&mut rng, 0.1, 50.0);
+            s.arc.period = fixed_t.unwrap_or_else(|| logu(&mut rng, 0.05, 2.0));
+            s.arc.threshold = logu(&mut rng, 0.05, 5.0);
+            s
+        })
+        .collect();
+    let chunks: Vec<Vec<_>> = cands.chunks(cands.len().div_ceil(2)).map(|c| c.to_vec()).collect();
+    let handles: Vec<_> = chunks
+        .into_iter()
+        .map(|chunk| {
+            let none = none.clone();
+            std::thread::spawn(move || {
+                chunk
+                    .into_iter()
+                    .filter_map(|s| {
+                        let m = run(&s, Mode::Arc).ok()?.metrics;
                         let acc = 100.0 * (m.cabin_acc_rms / none.cabin_acc_rms - 1.0);
                         let pl = 100.0 * (m.pressure_load_rms / none.pressure_load_rms - 1.0);
-                        rows.push((acc, pl, filter, tau, kf, rg, m.boom_angle_final_dev_deg));
-                    }
-                }
-            }
-        }
-    }
-    rows.sort_by(|a, b| a.0.partial_cmp(&b.0).unwrap());
-    for r in rows.iter().take(25) {
-        println!("acc {:6.1}% pl {:6.1}% {:?} tau {} kf {:.2e} rg {} final {:.2}", r.0, r.1, r.2, r.3, r.4, r.5, r.6);
+                        Some((acc, pl, m.boom_angle_final_dev_deg, m.boom_angle_max_dev_deg, s.arc))
+                    })
+                    .collect::<Vec<_>>()
+            })
+        })
+        .collect();
+    let mut rows: Vec<_> = handles.into_iter().flat_map(|h| h.join().unwrap()).collect();
+    rows.retain(|r| r.2.abs() <= 0.4 || !pd);
+    // Rank by cabin_acc change + w·pressure_load change (w from RIDELAB_TUNE_W, default 0.5).
+    let w: f64 = std::env::var("RIDELAB_TUNE_W").ok().and_then(|v| v.parse().ok()).unwrap_or(0.5);
+    rows.sort_by(|a, b| (a.0 + w * a.1).partial_cmp(&(b.0 + w * b.1)).unwrap());
+    for (acc, pl, fin, maxd, a) in rows.iter().take(12) {
+        println!(
+            "acc {acc:6.1}% pl {pl:6.1}% final {fin:5.2} max {maxd:5.2} | tau {:.4} kf {:.3e} rg {:.3} kp {:.1} kd {:.2} T {:.3} X {:.3}",
+            a.filter_tau, a.filter_gain, a.raising_gain, a.kp, a.kd, a.period, a.threshold
+        );
     }
 }

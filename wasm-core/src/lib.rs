@@ -16,6 +16,7 @@ pub mod presets;
 pub mod road;
 pub mod scenario;
 pub mod sim;
+pub mod study;
 pub mod validate;
 pub mod vehicle;
 

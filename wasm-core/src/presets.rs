@@ -10,7 +10,7 @@ pub struct Preset {
 }
 
 /// Every preset, in display order.
-pub const PRESETS: [Preset; 4] = [
+pub const PRESETS: [Preset; 6] = [
     Preset {
         name: "case1",
         description: "Thesis case 1: 0.10 m x 0.9 m speed bump at 1st-gear max speed (7 km/h), empty bucket",
@@ -26,6 +26,12 @@ pub const PRESETS: [Preset; 4] = [
         description: "Random ISO 8608 class C driveway at 10 km/h for 20 s, empty bucket",
         build: driveway,
     },
+    Preset {
+        name: "case1_loaded",
+        description: "Case 1 carrying 4.5 t in the bucket: the load-and-carry duty ride control exists for",
+        build: case1_loaded,
+    },
+    Preset { name: "case2_loaded", description: "Case 2 carrying 4.5 t in the bucket", build: case2_loaded },
     Preset { name: "flat", description: "Flat road: the machine stands in static equilibrium", build: flat },
 ];
 
@@ -41,6 +47,42 @@ pub fn case1() -> Scenario {
 pub fn case2() -> Scenario {
     let mut s = Scenario::default();
     s.road.speed = 13.0 / 3.6;
+    // Controller tuned for this case (examples/tune.rs, same search and ranking as case 1).
+    s.arc.filter_gain = 5.5e-8;
+    s.arc.filter_tau = 0.0025;
+    s.arc.raising_gain = 0.2;
+    s.arc.kp = 45.0;
+    s.arc.kd = 0.15;
+    s.arc.period = 0.75;
+    s.arc.threshold = 2.6;
+    s
+}
+
+/// Case 1 with a full bucket (sheet: 0-4 500 kg).
+pub fn case1_loaded() -> Scenario {
+    let mut s = case1();
+    s.payload.mass = 4500.0;
+    s.arc.filter_gain = 9.3e-8;
+    s.arc.filter_tau = 0.17;
+    s.arc.raising_gain = 1.0;
+    s.arc.kp = 32.0;
+    s.arc.kd = 4.7;
+    s.arc.period = 1.4;
+    s.arc.threshold = 4.25;
+    s
+}
+
+/// Case 2 with a full bucket.
+pub fn case2_loaded() -> Scenario {
+    let mut s = case2();
+    s.payload.mass = 4500.0;
+    s.arc.filter_gain = 2.8e-8;
+    s.arc.filter_tau = 0.0136;
+    s.arc.raising_gain = 0.18;
+    s.arc.kp = 91.0;
+    s.arc.kd = 9.0;
+    s.arc.period = 0.065;
+    s.arc.threshold = 3.6;
     s
 }
 
@@ -50,6 +92,13 @@ pub fn driveway() -> Scenario {
     s.road.front =
         Profile::Iso8608 { class: RoadClass::C, seed: 7, n_min: 0.05, n_max: 10.0, count: 200, fade_in: 2.0 };
     s.sim.duration = 20.0;
+    s.arc.filter_gain = 1.0e-7;
+    s.arc.filter_tau = 0.002;
+    s.arc.raising_gain = 0.75;
+    s.arc.kp = 80.0;
+    s.arc.kd = 1.3;
+    s.arc.period = 0.18;
+    s.arc.threshold = 4.4;
     s
 }
 

@@ -296,31 +296,34 @@ pub enum FilterKind {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Arc {
-    /// Controller sample time, s (zero-order hold on the command). Default 0.002 (500 Hz,
-    /// ~70 samples per period of the fastest valve studied, 2π·20 rad/s... see docs/model.md).
+    /// Controller sample time, s (zero-order hold on the command). Default 0.002 (500 Hz):
+    /// 25 samples per period of the fastest valve studied (20 Hz) and ~70 per period of the
+    /// boom's ~7 Hz hydraulic mode; the thesis does not give its LabVIEW rate.
     pub sample_time: f64,
     /// Filter form. Default high_pass [thesis].
     pub filter: FilterKind,
-    /// K_f, filter gain, V/Pa for the low-pass, V·s/Pa for the high-pass.
+    /// K_f, filter gain, V·s/Pa for the high-pass, V/Pa for the low-pass. Default 9e-8.
     pub filter_gain: f64,
-    /// τ, filter time constant, s.
+    /// τ, filter time constant, s. Default 0.0025.
     pub filter_tau: f64,
     /// Gain on the filter command when it is positive (lowering), –. Default 1.
     pub lowering_gain: f64,
-    /// Gain on the filter command when it is negative (raising), –. Default 1.
+    /// Gain on the filter command when it is negative (raising), –. Default 0.1 (the
+    /// thesis's §5.2: lowering weighs more).
     pub raising_gain: f64,
     /// PD boom-angle loop present (false: the chapter-4 controller, filter only).
     pub pd_enabled: bool,
-    /// Kp, V per rad of boom angle error (set-point − measured; positive error lowers the
-    /// command, i.e. raises the boom).
+    /// Kp, V per rad of boom angle above the set-point (u_pd = Kp·(θ − θ_sp) + Kd·θ̇: a boom
+    /// above its set-point is lowered). Default 50.
     pub kp: f64,
-    /// Kd, V·s/rad, on the measured boom angle rate.
+    /// Kd, V·s/rad, on the measured boom angle rate (filtered). Default 8.
     pub kd: f64,
-    /// Time constant of the derivative's first-order filter, s.
+    /// τ_d, time constant of the derivative's first-order filter, s. Default 0.02.
     pub derivative_tau: f64,
     /// T, period the command must stay at or below X before the PD switches on, s.
+    /// Default 0.1 (a "short T", §5.3).
     pub period: f64,
-    /// X, threshold on |filter command|, V.
+    /// X, threshold on |filter command| (after the lowering/raising gains), V. Default 3.
     pub threshold: f64,
     /// Boom-angle set-point relative to the chassis, degrees; None: the angle at the start.
     pub setpoint_deg: Option<f64>,
@@ -333,20 +336,24 @@ pub struct Arc {
 }
 
 impl Default for Arc {
+    /// The complete chapter-5 controller tuned for case 1 (empty bucket, 7 km/h bump): a
+    /// random search over the controller gains only (`examples/tune.rs`, docs/model.md §10),
+    /// ranking cabin_acc_rms + 0.5·pressure_load_rms change against no control with
+    /// |boom_angle_final_dev_deg| ≤ 0.4, then rounded.
     fn default() -> Self {
         Arc {
             sample_time: 0.002,
             filter: FilterKind::HighPass,
-            filter_gain: 2.0e-6,
-            filter_tau: 0.05,
+            filter_gain: 9.0e-8,
+            filter_tau: 0.0025,
             lowering_gain: 1.0,
-            raising_gain: 1.0,
+            raising_gain: 0.1,
             pd_enabled: true,
-            kp: 200.0,
-            kd: 10.0,
+            kp: 50.0,
+            kd: 8.0,
             derivative_tau: 0.02,
-            period: 1.0,
-            threshold: 0.5,
+            period: 0.1,
+            threshold: 3.0,
             setpoint_deg: None,
             noise_pressure: 0.0,
             noise_angle: 0.0,

@@ -100,8 +100,8 @@ fn ensure_bindgen(root: &Path) -> Result<PathBuf> {
 fn wasm(root: &Path) -> Result<()> {
     ensure_wasm_target()?;
     let bin = ensure_bindgen(root)?;
-    run(cargo().args(["build", "--release", "-p", "ridelab-core", "--lib", "--target", "wasm32-unknown-unknown"]))?;
-    let wasm = root.join("target/wasm32-unknown-unknown/release/ridelab_core.wasm");
+    run(cargo().args(["build", "--profile", "web", "-p", "ridelab-core", "--lib", "--target", "wasm32-unknown-unknown"]))?;
+    let wasm = root.join("target/wasm32-unknown-unknown/web/ridelab_core.wasm");
     let out = root.join("web").join("pkg");
     run(Command::new(bin.join("wasm-bindgen"))
         .arg(&wasm)

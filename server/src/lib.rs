@@ -1,4 +1,10 @@
 //! RideLab's server and command line: the same wasm-core model, run natively.
 
+pub mod app;
+pub mod batches;
 pub mod cli;
+pub mod db;
+pub mod error;
+pub mod extract;
+pub mod routes;
 pub mod serve;

@@ -2,7 +2,8 @@
 
 fn main() -> std::process::ExitCode {
     let args: Vec<String> = std::env::args().collect();
-    match ridelab_server::cli::try_main(&args, &mut std::io::stdout().lock()) {
+    // Not `stdout().lock()`: the server logs from other threads for as long as it runs.
+    match ridelab_server::cli::try_main(&args, &mut std::io::stdout()) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("ridelab: {e}");

@@ -3,6 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 /// Metrics over one run. Names are part of the API contract.
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Metrics {
     /// RMS of the cab's vertical acceleration, m/s².

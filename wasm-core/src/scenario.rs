@@ -17,6 +17,7 @@ pub type Point = [f64; 2];
 
 /// Everything a run needs. `#[serde(default)]`: a partial JSON object is completed with the
 /// defaults below; unknown fields are rejected.
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Scenario {
@@ -48,6 +49,7 @@ impl Default for Scenario {
 }
 
 /// The two rigid bodies and the points of the thesis's figure 3.1.
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Vehicle {
@@ -104,6 +106,7 @@ impl Default for Vehicle {
 }
 
 /// Material in the bucket, lumped as a body fixed to the implement.
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Payload {
@@ -122,6 +125,7 @@ impl Default for Payload {
 }
 
 /// Tires: linear spring-dampers against the road, per tire; they push but cannot pull.
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Tires {
@@ -154,6 +158,7 @@ impl Default for Tires {
 }
 
 /// Lift cylinders (n in parallel, lumped: they share pressures and motion).
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Cylinder {
@@ -217,6 +222,7 @@ impl Default for Cylinder {
 }
 
 /// Proportional valve and load-sensing supply, as one second-order flow response (eq. 3.51).
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Valve {
@@ -243,6 +249,7 @@ impl Default for Valve {
 }
 
 /// Passive ride control: gas accumulator on the piston side through an orifice.
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Prc {
@@ -283,6 +290,7 @@ impl Default for Prc {
 }
 
 /// The load-pressure filter's form.
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum FilterKind {
@@ -293,6 +301,7 @@ pub enum FilterKind {
 }
 
 /// Active ride control (thesis ch. 4 and 5).
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Arc {
@@ -363,6 +372,7 @@ impl Default for Arc {
 }
 
 /// ISO 8608 road class (A best to H worst).
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum RoadClass {
     A,
@@ -384,6 +394,7 @@ impl RoadClass {
 }
 
 /// One axle's road profile: height above the datum as a function of distance travelled.
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum Profile {
@@ -469,6 +480,7 @@ impl Profile {
 }
 
 /// The road and the travel over it.
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Road {
@@ -487,6 +499,7 @@ impl Default for Road {
 }
 
 /// Integration and output settings.
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Sim {

@@ -11,6 +11,7 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
 /// Which ride control runs.
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Mode {
@@ -42,6 +43,7 @@ impl Mode {
 }
 
 /// Output series at the output rate. Names are part of the API contract; units in [`UNITS`].
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Series {
     pub t: Vec<f64>,
@@ -114,6 +116,7 @@ impl Series {
 }
 
 /// One mode's result.
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ModeResult {
     pub metrics: Metrics,
@@ -262,6 +265,7 @@ pub fn run(s: &Scenario, mode: Mode) -> Result<Run, RunError> {
 }
 
 /// The report that `ridelab run`, the API and the browser share.
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Report {
     pub model_version: String,

@@ -5,6 +5,7 @@ use serde::Serialize;
 use std::fmt;
 
 /// One failing field.
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct FieldError {
     /// Dotted path into the scenario, e.g. `vehicle.chassis_mass`.

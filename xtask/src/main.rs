@@ -100,7 +100,16 @@ fn ensure_bindgen(root: &Path) -> Result<PathBuf> {
 fn wasm(root: &Path) -> Result<()> {
     ensure_wasm_target()?;
     let bin = ensure_bindgen(root)?;
-    run(cargo().args(["build", "--profile", "web", "-p", "ridelab-core", "--lib", "--target", "wasm32-unknown-unknown"]))?;
+    run(cargo().args([
+        "build",
+        "--profile",
+        "web",
+        "-p",
+        "ridelab-core",
+        "--lib",
+        "--target",
+        "wasm32-unknown-unknown",
+    ]))?;
     let wasm = root.join("target/wasm32-unknown-unknown/web/ridelab_core.wasm");
     let out = root.join("web").join("pkg");
     run(Command::new(bin.join("wasm-bindgen"))

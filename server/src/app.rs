@@ -1,0 +1,99 @@
+//! The application: shared state and the router.
+
+use crate::batches::BatchManager;
+use crate::db::Db;
+use crate::routes;
+use axum::routing::get;
+use axum::Router;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+/// Limits and sizes, each configurable (flags and environment variables of `ridelab serve`).
+#[derive(Clone, Debug)]
+pub struct Config {
+    /// Largest request body, bytes.
+    pub body_limit: usize,
+    /// Most variants in one batch (after expanding a sweep).
+    pub max_variants: usize,
+    /// Most simulated seconds in one run request (duration × modes).
+    pub max_run_seconds: f64,
+    /// Most simulated seconds of batch work queued or running at once.
+    pub max_queued_seconds: f64,
+    /// Batch worker threads (0: one per core).
+    pub workers: usize,
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Config {
+            body_limit: 1 << 20,
+            max_variants: 20_000,
+            max_run_seconds: 600.0,
+            max_queued_seconds: 200_000.0,
+            workers: 0,
+        }
+    }
+}
+
+#[derive(Clone)]
+pub struct AppState {
+    pub db: Db,
+    pub config: Arc<Config>,
+    pub batches: Arc<BatchManager>,
+}
+
+impl AppState {
+    pub fn new(db: Db, config: Config) -> AppState {
+        let batches = Arc::new(BatchManager::new(db.clone(), config.workers));
+        AppState { db, config: Arc::new(config), batches }
+    }
+}
+
+/// Every API route (method, OpenAPI path). The router below serves exactly these; a test
+/// checks the OpenAPI document lists the same and that each answers on the router.
+pub const ROUTES: &[(&str, &str)] = &[
+    ("get", "/api/health"),
+    ("get", "/api/openapi.json"),
+    ("get", "/api/presets"),
+    ("get", "/api/scenarios"),
+    ("post", "/api/scenarios"),
+    ("get", "/api/scenarios/{id}"),
+    ("put", "/api/scenarios/{id}"),
+    ("delete", "/api/scenarios/{id}"),
+    ("get", "/api/scenarios/{id}/revisions"),
+    ("get", "/api/scenarios/{id}/revisions/{n}"),
+    ("post", "/api/runs"),
+    ("post", "/api/batches"),
+    ("get", "/api/batches/{id}"),
+    ("delete", "/api/batches/{id}"),
+    ("get", "/api/batches/{id}/events"),
+    ("get", "/api/batches/{id}/results.csv"),
+];
+
+/// The API routes (full paths), with unknown /api paths answered by a problem+json 404.
+pub fn api(state: AppState) -> Router {
+    let limit = state.config.body_limit;
+    Router::new()
+        .route("/api/health", get(routes::meta::health))
+        .route("/api/openapi.json", get(routes::meta::openapi))
+        .route("/api/presets", get(routes::meta::presets))
+        .merge(routes::scenarios::router())
+        .merge(routes::runs::router())
+        .merge(routes::batches::router())
+        .route("/api/{*rest}", axum::routing::any(routes::meta::not_found))
+        .layer(axum::extract::DefaultBodyLimit::max(limit))
+        .with_state(state)
+}
+
+/// The whole app: the API under /api, the web app's static files elsewhere.
+pub fn app(state: AppState, web: Option<PathBuf>) -> Router {
+    let router = match web {
+        Some(dir) => api(state).fallback_service(tower_http::services::ServeDir::new(dir)),
+        None => api(state).fallback(routes::meta::not_found),
+    };
+    router.layer(
+        tower_http::trace::TraceLayer::new_for_http()
+            .make_span_with(tower_http::trace::DefaultMakeSpan::new().level(tracing::Level::INFO))
+            .on_response(tower_http::trace::DefaultOnResponse::new().level(tracing::Level::INFO)),
+    )
+}

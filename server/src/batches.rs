@@ -1,0 +1,172 @@
+//! Batch execution: variants run in parallel on a rayon pool (one thread per core by
+//! default) off the async runtime's threads, results written to SQLite as they finish,
+//! progress published on a watch channel (for GET and server-sent events).
+
+use crate::db::{now, Db};
+use crate::error::ApiResult;
+use rayon::prelude::*;
+use ridelab_core::{Mode, Scenario};
+use rusqlite::params;
+use serde::Serialize;
+use std::collections::{BTreeMap, HashMap};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
+
+/// Progress of one batch.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct Progress {
+    pub id: i64,
+    /// queued, running, done, cancelled, interrupted, failed.
+    pub status: String,
+    /// Variant × mode runs finished.
+    pub done: usize,
+    pub total: usize,
+}
+
+impl Progress {
+    pub fn finished(&self) -> bool {
+        !matches!(self.status.as_str(), "queued" | "running")
+    }
+}
+
+/// One variant to run: its overrides and the resolved scenario.
+pub struct Variant {
+    pub overrides: BTreeMap<String, serde_json::Value>,
+    pub scenario: Scenario,
+}
+
+struct Active {
+    done: AtomicUsize,
+    cancel: AtomicBool,
+    tx: tokio::sync::watch::Sender<Progress>,
+    seconds: f64,
+}
+
+pub struct BatchManager {
+    db: Db,
+    pool: rayon::ThreadPool,
+    active: Mutex<HashMap<i64, Arc<Active>>>,
+    queued_seconds: Mutex<f64>,
+}
+
+impl BatchManager {
+    pub fn new(db: Db, workers: usize) -> BatchManager {
+        let n = if workers == 0 { std::thread::available_parallelism().map(|n| n.get()).unwrap_or(2) } else { workers };
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .thread_name(|i| format!("ridelab-batch-{i}"))
+            .build()
+            .expect("batch thread pool");
+        BatchManager { db, pool, active: Mutex::new(HashMap::new()), queued_seconds: Mutex::new(0.0) }
+    }
+
+    pub fn workers(&self) -> usize {
+        self.pool.current_num_threads()
+    }
+
+    /// Reserve `seconds` of simulated work against `limit`; false if it does not fit.
+    pub fn reserve(&self, seconds: f64, limit: f64) -> bool {
+        let mut q = self.queued_seconds.lock().unwrap();
+        if *q + seconds > limit {
+            return false;
+        }
+        *q += seconds;
+        true
+    }
+
+    /// Live progress of an active batch.
+    pub fn progress(&self, id: i64) -> Option<Progress> {
+        let a = self.active.lock().unwrap().get(&id).cloned()?;
+        let p = a.tx.borrow().clone();
+        Some(Progress { done: a.done.load(Ordering::Relaxed), ..p })
+    }
+
+    pub fn subscribe(&self, id: i64) -> Option<tokio::sync::watch::Receiver<Progress>> {
+        self.active.lock().unwrap().get(&id).map(|a| a.tx.subscribe())
+    }
+
+    /// Ask an active batch to stop; false if it is not active.
+    pub fn cancel(&self, id: i64) -> bool {
+        match self.active.lock().unwrap().get(&id) {
+            Some(a) => {
+                a.cancel.store(true, Ordering::Relaxed);
+                true
+            }
+            None => false,
+        }
+    }
+
+    /// Run a stored (queued) batch in the background.
+    pub fn start(self: &Arc<Self>, id: i64, variants: Vec<Variant>, modes: Vec<Mode>, seconds: f64) {
+        let total = variants.len() * modes.len();
+        let (tx, _) = tokio::sync::watch::channel(Progress { id, status: "queued".into(), done: 0, total });
+        let active = Arc::new(Active { done: AtomicUsize::new(0), cancel: AtomicBool::new(false), tx, seconds });
+        self.active.lock().unwrap().insert(id, active.clone());
+        let me = self.clone();
+        std::thread::Builder::new()
+            .name(format!("ridelab-batch-{id}"))
+            .spawn(move || me.execute(id, variants, modes, active))
+            .expect("batch thread");
+    }
+
+    fn execute(&self, id: i64, variants: Vec<Variant>, modes: Vec<Mode>, active: Arc<Active>) {
+        let total = variants.len() * modes.len();
+        let set_status = |status: &str| {
+            let done = active.done.load(Ordering::Relaxed);
+            active.tx.send_replace(Progress { id, status: status.into(), done, total });
+        };
+        let _ = self.db.with(|c| Ok(c.execute("UPDATE batches SET status = 'running' WHERE id = ?1", params![id])?));
+        set_status("running");
+        let failed = AtomicBool::new(false);
+        self.pool.install(|| {
+            variants.par_iter().enumerate().for_each(|(i, v)| {
+                for mode in &modes {
+                    if active.cancel.load(Ordering::Relaxed) {
+                        return;
+                    }
+                    let (metrics, error) = match ridelab_core::run(&v.scenario, *mode) {
+                        Ok(r) => (Some(serde_json::to_string(&r.metrics).unwrap_or_default()), None),
+                        Err(e) => (None, Some(e.to_string())),
+                    };
+                    let ov = serde_json::to_string(&v.overrides).unwrap_or_default();
+                    let res: ApiResult<usize> = self.db.with(|c| {
+                        Ok(c.execute(
+                            "INSERT INTO batch_results (batch_id, variant, mode, overrides, metrics, error)
+                             VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
+                            params![id, i as i64, mode.name(), ov, metrics, error],
+                        )?)
+                    });
+                    if let Err(e) = res {
+                        tracing::error!(batch = id, error = %e, "storing a batch result failed");
+                        failed.store(true, Ordering::Relaxed);
+                    }
+                    let done = active.done.fetch_add(1, Ordering::Relaxed) + 1;
+                    active.tx.send_modify(|p| {
+                        p.done = done;
+                    });
+                }
+            })
+        });
+        let done = active.done.load(Ordering::Relaxed);
+        let status = if failed.load(Ordering::Relaxed) {
+            "failed"
+        } else if active.cancel.load(Ordering::Relaxed) && done < total {
+            "cancelled"
+        } else {
+            "done"
+        };
+        let _ = self.db.with(|c| {
+            Ok(c.execute(
+                "UPDATE batches SET status = ?2, done = ?3, finished_at = ?4 WHERE id = ?1",
+                params![id, status, done as i64, now()],
+            )?)
+        });
+        {
+            let mut q = self.queued_seconds.lock().unwrap();
+            *q = (*q - active.seconds).max(0.0);
+        }
+        self.active.lock().unwrap().remove(&id);
+        set_status(status);
+        tracing::info!(batch = id, status, done, total, "batch finished");
+    }
+}

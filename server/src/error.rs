@@ -1,0 +1,144 @@
+//! The API's one error type: every failure becomes an RFC 9457 problem+json response.
+
+use axum::http::{header, StatusCode};
+use axum::response::{IntoResponse, Response};
+use ridelab_core::FieldError;
+use serde::Serialize;
+
+/// Everything a handler can fail with.
+#[derive(Debug, thiserror::Error)]
+pub enum ApiError {
+    /// The body is not JSON at all (syntax).
+    #[error("malformed JSON: {0}")]
+    MalformedJson(String),
+    /// JSON of the wrong shape or a scenario breaking its rules: every failing field.
+    #[error("invalid request")]
+    Invalid(Vec<FieldError>),
+    #[error("{0} not found")]
+    NotFound(String),
+    /// Optimistic concurrency: the client edited a revision that is no longer the latest.
+    #[error("revision {stated} is stale: the latest is {latest}")]
+    StaleRevision { stated: i64, latest: i64 },
+    #[error("{0}")]
+    TooLarge(String),
+    /// The work would exceed a configured limit.
+    #[error("{detail}")]
+    Limit { path: String, detail: String },
+    /// The simulation itself failed (blow-up, piston out of stroke, no equilibrium).
+    #[error("simulation failed: {0}")]
+    RunFailed(String),
+    /// Server is busy: the queue of batch work is full.
+    #[error("{0}")]
+    Busy(String),
+    /// Something broke inside; logged, never described to the client.
+    #[error("internal error")]
+    Internal(String),
+}
+
+impl ApiError {
+    pub fn field(path: impl Into<String>, rule: impl Into<String>) -> ApiError {
+        ApiError::Invalid(vec![FieldError { path: path.into(), rule: rule.into() }])
+    }
+    pub fn internal(e: impl std::fmt::Display) -> ApiError {
+        ApiError::Internal(e.to_string())
+    }
+    fn status(&self) -> StatusCode {
+        match self {
+            ApiError::MalformedJson(_) => StatusCode::BAD_REQUEST,
+            ApiError::Invalid(_) | ApiError::RunFailed(_) | ApiError::Limit { .. } => StatusCode::UNPROCESSABLE_ENTITY,
+            ApiError::NotFound(_) => StatusCode::NOT_FOUND,
+            ApiError::StaleRevision { .. } => StatusCode::CONFLICT,
+            ApiError::TooLarge(_) => StatusCode::PAYLOAD_TOO_LARGE,
+            ApiError::Busy(_) => StatusCode::TOO_MANY_REQUESTS,
+            ApiError::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
+        }
+    }
+    fn slug(&self) -> &'static str {
+        match self {
+            ApiError::MalformedJson(_) => "malformed-json",
+            ApiError::Invalid(_) => "validation",
+            ApiError::NotFound(_) => "not-found",
+            ApiError::StaleRevision { .. } => "stale-revision",
+            ApiError::TooLarge(_) => "too-large",
+            ApiError::Limit { .. } => "limit",
+            ApiError::RunFailed(_) => "run-failed",
+            ApiError::Busy(_) => "busy",
+            ApiError::Internal(_) => "internal",
+        }
+    }
+}
+
+impl From<ridelab_core::ScenarioError> for ApiError {
+    fn from(e: ridelab_core::ScenarioError) -> Self {
+        ApiError::Invalid(e.errors)
+    }
+}
+
+impl From<rusqlite::Error> for ApiError {
+    fn from(e: rusqlite::Error) -> Self {
+        ApiError::Internal(format!("database: {e}"))
+    }
+}
+
+/// RFC 9457 problem details, plus `errors` for validation failures.
+#[derive(Debug, Serialize, serde::Deserialize, schemars::JsonSchema)]
+pub struct Problem {
+    /// A URI reference naming the problem type (`/problems/<slug>`).
+    #[serde(rename = "type")]
+    pub kind: String,
+    pub title: String,
+    pub status: u16,
+    pub detail: String,
+    /// Every failing field with its dotted path and the rule it broke.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub errors: Vec<ProblemField>,
+    /// For 409: the latest revision.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub latest_revision: Option<i64>,
+}
+
+#[derive(Debug, Serialize, serde::Deserialize, schemars::JsonSchema)]
+pub struct ProblemField {
+    pub path: String,
+    pub rule: String,
+}
+
+impl IntoResponse for ApiError {
+    fn into_response(self) -> Response {
+        let status = self.status();
+        let detail = match &self {
+            ApiError::Internal(msg) => {
+                tracing::error!(error = %msg, "internal error");
+                "the server failed to handle this request; it has been logged".to_string()
+            }
+            ApiError::Invalid(errs) => {
+                errs.iter().map(|e| format!("{}: {}", e.path, e.rule)).collect::<Vec<_>>().join("; ")
+            }
+            e => e.to_string(),
+        };
+        let mut errors = match &self {
+            ApiError::Invalid(errs) => {
+                errs.iter().map(|e| ProblemField { path: e.path.clone(), rule: e.rule.clone() }).collect()
+            }
+            _ => Vec::new(),
+        };
+        if let ApiError::Limit { path, detail } = &self {
+            errors.push(ProblemField { path: path.clone(), rule: detail.clone() });
+        }
+        let problem = Problem {
+            kind: format!("/problems/{}", self.slug()),
+            title: status.canonical_reason().unwrap_or("error").to_string(),
+            status: status.as_u16(),
+            detail,
+            errors,
+            latest_revision: match self {
+                ApiError::StaleRevision { latest, .. } => Some(latest),
+                _ => None,
+            },
+        };
+        let body = serde_json::to_vec(&problem).unwrap_or_default();
+        (status, [(header::CONTENT_TYPE, "application/problem+json")], body).into_response()
+    }
+}
+
+pub type ApiResult<T> = Result<T, ApiError>;

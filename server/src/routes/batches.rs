@@ -1,0 +1,413 @@
+//! /api/batches: variants or full-factorial sweeps, run in parallel, stored, streamed.
+
+use super::{prefixed, ScenarioSource};
+use crate::app::AppState;
+use crate::batches::{Progress, Variant};
+use crate::db::now;
+use crate::error::{ApiError, ApiResult};
+use crate::extract::ApiJson;
+use axum::extract::{Path, State};
+use axum::http::{header, StatusCode};
+use axum::response::sse::{Event, KeepAlive, Sse};
+use axum::response::{IntoResponse, Response};
+use axum::routing::get;
+use axum::{Json, Router};
+use ridelab_core::metrics::METRIC_NAMES;
+use ridelab_core::{apply_overrides, Mode};
+use rusqlite::{params, OptionalExtension};
+use serde::{Deserialize, Serialize};
+use serde_json::{json, Value};
+use std::collections::BTreeMap;
+
+pub fn router() -> Router<AppState> {
+    Router::new()
+        .route("/api/batches", axum::routing::post(create))
+        .route("/api/batches/{id}", get(status).delete(cancel))
+        .route("/api/batches/{id}/events", get(events))
+        .route("/api/batches/{id}/results.csv", get(csv))
+}
+
+/// Values of one swept path: a list, or a range of `steps` evenly spaced values.
+#[derive(Debug, Clone, Deserialize, Serialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SweepAxis {
+    /// Dotted path, e.g. `arc.filter_gain`.
+    pub path: String,
+    #[serde(default)]
+    pub values: Option<Vec<Value>>,
+    #[serde(default)]
+    pub range: Option<SweepRange>,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SweepRange {
+    pub start: f64,
+    pub stop: f64,
+    /// Number of values, ≥ 2 (start and stop included).
+    pub steps: usize,
+    /// Space the values logarithmically (start, stop > 0).
+    #[serde(default)]
+    pub log: bool,
+}
+
+fn default_modes() -> Vec<Mode> {
+    vec![Mode::None, Mode::Arc, Mode::Prc]
+}
+
+#[derive(Debug, Deserialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct BatchRequest {
+    #[serde(default)]
+    pub scenario: Option<Value>,
+    #[serde(default)]
+    pub scenario_id: Option<i64>,
+    #[serde(default)]
+    pub revision: Option<i64>,
+    #[serde(default)]
+    pub preset: Option<String>,
+    /// Overrides applied to the base before the variants'.
+    #[serde(default)]
+    pub set: BTreeMap<String, Value>,
+    /// Explicit variants, each a map of dotted-path overrides.
+    #[serde(default)]
+    pub variants: Option<Vec<BTreeMap<String, Value>>>,
+    /// Or a full-factorial sweep over these axes.
+    #[serde(default)]
+    pub sweep: Option<Vec<SweepAxis>>,
+    /// Modes (default all three).
+    #[serde(default = "default_modes")]
+    pub modes: Vec<Mode>,
+}
+
+fn axis_values(i: usize, a: &SweepAxis) -> ApiResult<Vec<Value>> {
+    let at = |f: &str| format!("sweep[{i}].{f}");
+    match (&a.values, &a.range) {
+        (Some(v), None) if !v.is_empty() => Ok(v.clone()),
+        (Some(_), None) => Err(ApiError::field(at("values"), "must not be empty")),
+        (None, Some(r)) => {
+            if r.steps < 2 {
+                return Err(ApiError::field(at("range.steps"), "must be >= 2"));
+            }
+            if !r.start.is_finite() || !r.stop.is_finite() {
+                return Err(ApiError::field(at("range"), "start and stop must be finite"));
+            }
+            if r.log && (r.start <= 0.0 || r.stop <= 0.0) {
+                return Err(ApiError::field(at("range"), "a log range needs start and stop > 0"));
+            }
+            Ok((0..r.steps)
+                .map(|k| {
+                    let f = k as f64 / (r.steps - 1) as f64;
+                    let v = if k == 0 {
+                        r.start
+                    } else if k + 1 == r.steps {
+                        r.stop
+                    } else if r.log {
+                        (r.start.ln() + f * (r.stop / r.start).ln()).exp()
+                    } else {
+                        r.start + f * (r.stop - r.start)
+                    };
+                    json!(v)
+                })
+                .collect())
+        }
+        _ => Err(ApiError::field(format!("sweep[{i}]"), "give exactly one of `values` or `range`")),
+    }
+}
+
+async fn create(
+    State(st): State<AppState>,
+    ApiJson(req): ApiJson<BatchRequest>,
+) -> ApiResult<(StatusCode, Json<Value>)> {
+    let src = ScenarioSource {
+        scenario: req.scenario,
+        scenario_id: req.scenario_id,
+        revision: req.revision,
+        preset: req.preset,
+        set: req.set,
+    };
+    let base = src.resolve(&st.db, "").await?;
+    let mut modes: Vec<Mode> = Vec::new();
+    for m in req.modes {
+        if !modes.contains(&m) {
+            modes.push(m);
+        }
+    }
+    if modes.is_empty() {
+        return Err(ApiError::field("modes", "must name at least one of none, arc, prc"));
+    }
+    let max = st.config.max_variants;
+    let (columns, list): (Vec<String>, Vec<BTreeMap<String, Value>>) = match (req.variants, req.sweep) {
+        (Some(_), Some(_)) => return Err(ApiError::field("", "give `variants` or `sweep`, not both")),
+        (Some(v), None) => {
+            if v.len() > max {
+                return Err(ApiError::Limit {
+                    path: "variants".into(),
+                    detail: format!("{} variants exceed this server's limit of {max}", v.len()),
+                });
+            }
+            let mut cols: Vec<String> = v.iter().flat_map(|m| m.keys().cloned()).collect();
+            cols.sort();
+            cols.dedup();
+            (cols, v)
+        }
+        (None, Some(axes)) => {
+            if axes.is_empty() {
+                return Err(ApiError::field("sweep", "needs at least one axis"));
+            }
+            let mut values = Vec::new();
+            let mut count: usize = 1;
+            for (i, a) in axes.iter().enumerate() {
+                let v = axis_values(i, a)?;
+                count = count.saturating_mul(v.len());
+                values.push(v);
+            }
+            if count > max {
+                return Err(ApiError::Limit {
+                    path: "sweep".into(),
+                    detail: format!("{count} variants exceed this server's limit of {max}"),
+                });
+            }
+            let mut list = vec![BTreeMap::new()];
+            for (a, vals) in axes.iter().zip(&values) {
+                let mut next = Vec::with_capacity(list.len() * vals.len());
+                for prev in &list {
+                    for v in vals {
+                        let mut m: BTreeMap<String, Value> = prev.clone();
+                        m.insert(a.path.clone(), v.clone());
+                        next.push(m);
+                    }
+                }
+                list = next;
+            }
+            (axes.iter().map(|a| a.path.clone()).collect(), list)
+        }
+        (None, None) => (Vec::new(), vec![BTreeMap::new()]),
+    };
+    // Every variant is validated before anything is stored or run.
+    let mut variants = Vec::with_capacity(list.len());
+    let mut seconds = 0.0;
+    for (i, ov) in list.into_iter().enumerate() {
+        let s = if ov.is_empty() {
+            base.clone()
+        } else {
+            apply_overrides(&base, &super::overrides(&ov)).map_err(|e| prefixed(e, &format!("variants[{i}].")))?
+        };
+        seconds += s.sim.duration * modes.len() as f64;
+        variants.push(Variant { overrides: ov, scenario: s });
+    }
+    if !st.batches.reserve(seconds, st.config.max_queued_seconds) {
+        return Err(ApiError::Busy(format!(
+            "the batch queue is full ({} simulated seconds at most); retry when running batches finish",
+            st.config.max_queued_seconds
+        )));
+    }
+    let total = variants.len() * modes.len();
+    let request = json!({ "columns": columns, "modes": modes, "base": base });
+    let cols = serde_json::to_string(&columns).map_err(ApiError::internal)?;
+    let req_text = request.to_string();
+    let inserted = st
+        .db
+        .call(move |c| {
+            c.execute(
+                "INSERT INTO batches (status, total, request, columns, model_version, created_at) VALUES ('queued', ?1, ?2, ?3, ?4, ?5)",
+                params![total as i64, req_text, cols, ridelab_core::MODEL_VERSION, now()],
+            )?;
+            Ok(c.last_insert_rowid())
+        })
+        .await;
+    let id = match inserted {
+        Ok(id) => id,
+        Err(e) => {
+            st.batches.reserve(-seconds, f64::INFINITY);
+            return Err(e);
+        }
+    };
+    st.batches.start(id, variants, modes.clone(), seconds);
+    Ok((
+        StatusCode::ACCEPTED,
+        Json(json!({
+            "id": id, "status": "queued", "done": 0, "total": total, "modes": modes, "columns": columns,
+            "links": {
+                "self": format!("/api/batches/{id}"),
+                "events": format!("/api/batches/{id}/events"),
+                "csv": format!("/api/batches/{id}/results.csv"),
+            }
+        })),
+    ))
+}
+
+struct Stored {
+    progress: Progress,
+    columns: Vec<String>,
+    modes: Vec<Mode>,
+    created_at: String,
+    finished_at: Option<String>,
+    model_version: String,
+}
+
+async fn load(st: &AppState, id: i64) -> ApiResult<Stored> {
+    let row = st
+        .db
+        .call(move |c| {
+            Ok(c.query_row(
+                "SELECT status, total, done, request, columns, created_at, finished_at, model_version FROM batches WHERE id = ?1",
+                params![id],
+                |r| {
+                    Ok((
+                        r.get::<_, String>(0)?,
+                        r.get::<_, i64>(1)?,
+                        r.get::<_, i64>(2)?,
+                        r.get::<_, String>(3)?,
+                        r.get::<_, String>(4)?,
+                        r.get::<_, String>(5)?,
+                        r.get::<_, Option<String>>(6)?,
+                        r.get::<_, String>(7)?,
+                    ))
+                },
+            )
+            .optional()?)
+        })
+        .await?
+        .ok_or_else(|| ApiError::NotFound(format!("batch {id}")))?;
+    let (status, total, done, request, columns, created_at, finished_at, model_version) = row;
+    let request: Value = serde_json::from_str(&request).map_err(ApiError::internal)?;
+    let modes: Vec<Mode> = serde_json::from_value(request["modes"].clone()).map_err(ApiError::internal)?;
+    let progress =
+        st.batches.progress(id).unwrap_or(Progress { id, status, done: done as usize, total: total as usize });
+    Ok(Stored {
+        progress,
+        columns: serde_json::from_str(&columns).map_err(ApiError::internal)?,
+        modes,
+        created_at,
+        finished_at,
+        model_version,
+    })
+}
+
+type ResultRow = (i64, String, String, Option<String>, Option<String>);
+
+async fn rows(st: &AppState, id: i64) -> ApiResult<Vec<ResultRow>> {
+    st.db
+        .call(move |c| {
+            let mut stmt = c.prepare(
+                "SELECT variant, mode, overrides, metrics, error FROM batch_results WHERE batch_id = ?1 ORDER BY variant, mode",
+            )?;
+            let r = stmt
+                .query_map(params![id], |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?, r.get(4)?)))?
+                .collect::<Result<Vec<_>, _>>()?;
+            Ok(r)
+        })
+        .await
+}
+
+async fn status(State(st): State<AppState>, Path(id): Path<i64>) -> ApiResult<Json<Value>> {
+    let b = load(&st, id).await?;
+    let mut out = json!({
+        "id": id, "status": b.progress.status, "done": b.progress.done, "total": b.progress.total,
+        "modes": b.modes, "columns": b.columns, "created_at": b.created_at, "finished_at": b.finished_at,
+        "model_version": b.model_version,
+    });
+    if b.progress.finished() {
+        let table: Vec<Value> = rows(&st, id)
+            .await?
+            .into_iter()
+            .map(|(variant, mode, ov, metrics, error)| {
+                json!({
+                    "variant": variant,
+                    "mode": mode,
+                    "overrides": serde_json::from_str::<Value>(&ov).unwrap_or(Value::Null),
+                    "metrics": metrics.and_then(|m| serde_json::from_str::<Value>(&m).ok()),
+                    "error": error,
+                })
+            })
+            .collect();
+        out["rows"] = Value::Array(table);
+    }
+    Ok(Json(out))
+}
+
+async fn cancel(State(st): State<AppState>, Path(id): Path<i64>) -> ApiResult<Response> {
+    let b = load(&st, id).await?;
+    if !b.progress.finished() && st.batches.cancel(id) {
+        return Ok((StatusCode::OK, Json(json!({"id": id, "status": "cancelling"}))).into_response());
+    }
+    st.db.call(move |c| Ok(c.execute("DELETE FROM batches WHERE id = ?1", params![id])?)).await?;
+    Ok(StatusCode::NO_CONTENT.into_response())
+}
+
+async fn events(State(st): State<AppState>, Path(id): Path<i64>) -> ApiResult<Response> {
+    let b = load(&st, id).await?;
+    let rx = st.batches.subscribe(id);
+    let stream = async_stream(b.progress, rx);
+    Ok(Sse::new(stream).keep_alive(KeepAlive::default()).into_response())
+}
+
+/// `progress` events while the batch runs (at most every 100 ms), then one `end`.
+fn async_stream(
+    first: Progress,
+    rx: Option<tokio::sync::watch::Receiver<Progress>>,
+) -> impl futures_util::Stream<Item = Result<Event, std::convert::Infallible>> {
+    let ev = |name: &str, p: &Progress| Event::default().event(name).data(serde_json::to_string(p).unwrap_or_default());
+    futures_util::stream::unfold((Some(first), rx, false), move |(pending, mut rx, ended)| async move {
+        if ended {
+            return None;
+        }
+        if let Some(p) = pending {
+            let name = if p.finished() { "end" } else { "progress" };
+            let fin = p.finished() || rx.is_none();
+            return Some((Ok(ev(name, &p)), (None, rx, fin)));
+        }
+        let r = rx.as_mut()?;
+        tokio::time::sleep(std::time::Duration::from_millis(100)).await;
+        let p = if r.changed().await.is_ok() { r.borrow_and_update().clone() } else { r.borrow().clone() };
+        let fin = p.finished();
+        Some((Ok(ev(if fin { "end" } else { "progress" }, &p)), (None, rx, fin)))
+    })
+}
+
+async fn csv(State(st): State<AppState>, Path(id): Path<i64>) -> ApiResult<Response> {
+    let b = load(&st, id).await?;
+    let mut out = String::from("variant");
+    for c in &b.columns {
+        out.push(',');
+        out.push_str(c);
+    }
+    out.push_str(",mode");
+    for m in METRIC_NAMES {
+        out.push(',');
+        out.push_str(m);
+    }
+    out.push_str(",error\n");
+    for (variant, mode, ov, metrics, error) in rows(&st, id).await? {
+        let ov: BTreeMap<String, Value> = serde_json::from_str(&ov).unwrap_or_default();
+        out.push_str(&variant.to_string());
+        for c in &b.columns {
+            out.push(',');
+            if let Some(v) = ov.get(c) {
+                out.push_str(&csv_field(&v.to_string()));
+            }
+        }
+        out.push(',');
+        out.push_str(&mode);
+        let m: Option<Value> = metrics.and_then(|m| serde_json::from_str(&m).ok());
+        for name in METRIC_NAMES {
+            out.push(',');
+            if let Some(v) = m.as_ref().and_then(|m| m[name].as_f64()) {
+                out.push_str(&v.to_string());
+            }
+        }
+        out.push(',');
+        out.push_str(&csv_field(error.as_deref().unwrap_or("")));
+        out.push('\n');
+    }
+    Ok(([(header::CONTENT_TYPE, "text/csv; charset=utf-8")], out).into_response())
+}
+
+fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}

@@ -1,0 +1,101 @@
+//! One router module per resource.
+
+pub mod batches;
+pub mod meta;
+pub mod runs;
+pub mod scenarios;
+
+use crate::error::{ApiError, ApiResult};
+use ridelab_core::{apply_overrides, presets, scenario_from_value, validate, Scenario};
+use serde::Deserialize;
+use std::collections::BTreeMap;
+
+/// Where a request's scenario comes from: exactly one of an inline body, a stored scenario
+/// (latest or a given revision) or a preset; then optional dotted-path overrides.
+#[derive(Debug, Default, Clone, Deserialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioSource {
+    /// An inline scenario (any subset; missing fields take the defaults).
+    #[serde(default)]
+    pub scenario: Option<serde_json::Value>,
+    /// A stored scenario's id.
+    #[serde(default)]
+    pub scenario_id: Option<i64>,
+    /// With scenario_id: the revision (default: the latest).
+    #[serde(default)]
+    pub revision: Option<i64>,
+    /// A built-in preset's name.
+    #[serde(default)]
+    pub preset: Option<String>,
+    /// Dotted-path overrides applied last, e.g. {"sim.dt": 0.0005}.
+    #[serde(default)]
+    pub set: BTreeMap<String, serde_json::Value>,
+}
+
+/// Turn JSON override values into the core's (path, text) form.
+pub fn overrides(map: &BTreeMap<String, serde_json::Value>) -> Vec<(String, String)> {
+    map.iter().map(|(k, v)| (k.clone(), v.to_string())).collect()
+}
+
+/// Prefix every error path (e.g. `scenario.` or `variants[3].`).
+pub fn prefixed(e: ridelab_core::ScenarioError, prefix: &str) -> ApiError {
+    ApiError::Invalid(
+        e.errors
+            .into_iter()
+            .map(|mut f| {
+                f.path = if f.path.is_empty() {
+                    prefix.trim_end_matches('.').to_string()
+                } else {
+                    format!("{prefix}{}", f.path)
+                };
+                f
+            })
+            .collect(),
+    )
+}
+
+impl ScenarioSource {
+    /// Resolve to a validated scenario (reads the store for scenario_id).
+    pub async fn resolve(&self, db: &crate::db::Db, prefix: &str) -> ApiResult<Scenario> {
+        let given = self.scenario.is_some() as u8 + self.scenario_id.is_some() as u8 + self.preset.is_some() as u8;
+        if given != 1 {
+            return Err(ApiError::field(
+                prefix.trim_end_matches('.'),
+                "give exactly one of `scenario`, `scenario_id` or `preset`",
+            ));
+        }
+        if self.revision.is_some() && self.scenario_id.is_none() {
+            return Err(ApiError::field(format!("{prefix}revision"), "needs `scenario_id`"));
+        }
+        let base = if let Some(v) = &self.scenario {
+            scenario_from_value(v.clone()).map_err(|e| prefixed(e, &format!("{prefix}scenario.")))?
+        } else if let Some(id) = self.scenario_id {
+            let rev = self.revision;
+            let stored = db.call(move |c| crate::db::revision(c, id, rev)).await?.ok_or_else(|| {
+                ApiError::NotFound(match rev {
+                    Some(n) => format!("scenario {id} revision {n}"),
+                    None => format!("scenario {id}"),
+                })
+            })?;
+            scenario_from_value(stored.scenario).map_err(|e| prefixed(e, &format!("{prefix}scenario.")))?
+        } else {
+            let name = self.preset.as_deref().unwrap_or_default();
+            presets::preset(name).ok_or_else(|| {
+                ApiError::field(
+                    format!("{prefix}preset"),
+                    format!(
+                        "unknown preset `{name}`; known: {}",
+                        presets::PRESETS.iter().map(|p| p.name).collect::<Vec<_>>().join(", ")
+                    ),
+                )
+            })?
+        };
+        let s = if self.set.is_empty() {
+            base
+        } else {
+            apply_overrides(&base, &overrides(&self.set)).map_err(|e| prefixed(e, &format!("{prefix}set.")))?
+        };
+        validate(&s).map_err(|e| prefixed(e, &format!("{prefix}scenario.")))?;
+        Ok(s)
+    }
+}

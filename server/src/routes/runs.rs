@@ -1,0 +1,94 @@
+//! /api/runs: one scenario, several modes, the same report as `ridelab run`.
+
+use super::ScenarioSource;
+use crate::app::AppState;
+use crate::error::{ApiError, ApiResult};
+use crate::extract::ApiJson;
+use axum::http::header;
+use axum::response::IntoResponse;
+use axum::routing::post;
+use axum::Router;
+use ridelab_core::{report, Mode, ReportOptions};
+use serde::Deserialize;
+
+pub fn router() -> Router<AppState> {
+    Router::new().route("/api/runs", post(run))
+}
+
+fn default_modes() -> Vec<Mode> {
+    vec![Mode::None]
+}
+fn yes() -> bool {
+    true
+}
+fn one() -> usize {
+    1
+}
+
+#[derive(Debug, Deserialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct RunRequest {
+    #[serde(default)]
+    pub scenario: Option<serde_json::Value>,
+    #[serde(default)]
+    pub scenario_id: Option<i64>,
+    #[serde(default)]
+    pub revision: Option<i64>,
+    #[serde(default)]
+    pub preset: Option<String>,
+    /// Dotted-path overrides, e.g. {"sim.dt": 0.0005}.
+    #[serde(default)]
+    pub set: std::collections::BTreeMap<String, serde_json::Value>,
+    /// Modes to run (default ["none"]).
+    #[serde(default = "default_modes")]
+    pub modes: Vec<Mode>,
+    /// Include the series (default true, as `ridelab run`).
+    #[serde(default = "yes")]
+    pub series: bool,
+    /// Keep every k-th output sample (default 1).
+    #[serde(default = "one")]
+    pub decimate: usize,
+}
+
+async fn run(
+    axum::extract::State(st): axum::extract::State<AppState>,
+    ApiJson(req): ApiJson<RunRequest>,
+) -> ApiResult<impl IntoResponse> {
+    let src = ScenarioSource {
+        scenario: req.scenario,
+        scenario_id: req.scenario_id,
+        revision: req.revision,
+        preset: req.preset,
+        set: req.set,
+    };
+    let s = src.resolve(&st.db, "").await?;
+    let mut modes = Vec::new();
+    for m in req.modes {
+        if !modes.contains(&m) {
+            modes.push(m);
+        }
+    }
+    if modes.is_empty() {
+        return Err(ApiError::field("modes", "must name at least one of none, arc, prc"));
+    }
+    if req.decimate == 0 {
+        return Err(ApiError::field("decimate", "must be >= 1"));
+    }
+    let work = s.sim.duration * modes.len() as f64;
+    if work > st.config.max_run_seconds {
+        return Err(ApiError::Limit {
+            path: "scenario.sim.duration".into(),
+            detail: format!(
+                "{work} simulated seconds (duration × modes) exceeds this server's limit of {} s per run",
+                st.config.max_run_seconds
+            ),
+        });
+    }
+    let opts = ReportOptions { series: req.series, decimate: req.decimate };
+    let rep = tokio::task::spawn_blocking(move || report(&s, &modes, opts))
+        .await
+        .map_err(ApiError::internal)?
+        .map_err(|e| ApiError::RunFailed(e.to_string()))?;
+    let body = serde_json::to_vec(&rep).map_err(ApiError::internal)?;
+    Ok(([(header::CONTENT_TYPE, "application/json")], body))
+}

@@ -1,0 +1,244 @@
+//! /api/scenarios: stored, versioned scenarios.
+
+use crate::app::AppState;
+use crate::db::{self, now, Revision, ScenarioSummary};
+use crate::error::{ApiError, ApiResult};
+use crate::extract::ApiJson;
+use axum::extract::{Path, Query, State};
+use axum::http::StatusCode;
+use axum::routing::get;
+use axum::{Json, Router};
+use ridelab_core::scenario_from_value;
+use rusqlite::params;
+use serde::{Deserialize, Serialize};
+
+pub fn router() -> Router<AppState> {
+    Router::new()
+        .route("/api/scenarios", get(list).post(create))
+        .route("/api/scenarios/{id}", get(latest).put(update).delete(remove))
+        .route("/api/scenarios/{id}/revisions", get(revisions))
+        .route("/api/scenarios/{id}/revisions/{n}", get(one_revision))
+}
+
+#[derive(Debug, Deserialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct CreateScenario {
+    /// 1 to 200 characters.
+    pub name: String,
+    #[serde(default)]
+    pub description: String,
+    /// The scenario (any subset; missing fields take the defaults, stored resolved).
+    pub scenario: serde_json::Value,
+}
+
+#[derive(Debug, Deserialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct UpdateScenario {
+    /// The revision the client edited; a stale one gets 409 and nothing is written.
+    pub revision: i64,
+    #[serde(default)]
+    pub name: Option<String>,
+    #[serde(default)]
+    pub description: Option<String>,
+    pub scenario: serde_json::Value,
+}
+
+#[derive(Debug, Serialize, Deserialize, schemars::JsonSchema)]
+pub struct ScenarioPage {
+    pub items: Vec<ScenarioSummary>,
+    pub total: i64,
+    pub limit: i64,
+    pub offset: i64,
+}
+
+#[derive(Debug, Serialize, Deserialize, schemars::JsonSchema)]
+pub struct RevisionInfo {
+    pub revision: i64,
+    pub name: String,
+    pub description: String,
+    pub model_version: String,
+    pub created_at: String,
+}
+
+#[derive(Debug, Serialize, Deserialize, schemars::JsonSchema)]
+pub struct RevisionList {
+    pub id: i64,
+    pub items: Vec<RevisionInfo>,
+}
+
+#[derive(Debug, Deserialize)]
+pub struct ListQuery {
+    #[serde(default)]
+    name: Option<String>,
+    #[serde(default)]
+    limit: Option<i64>,
+    #[serde(default)]
+    offset: Option<i64>,
+}
+
+fn check_name(name: &str) -> ApiResult<()> {
+    if name.trim().is_empty() || name.chars().count() > 200 {
+        return Err(ApiError::field("name", "must be 1 to 200 characters"));
+    }
+    Ok(())
+}
+
+/// Validate with wasm-core and return the resolved scenario's JSON text.
+fn resolved(v: serde_json::Value) -> ApiResult<String> {
+    let s = scenario_from_value(v).map_err(|e| super::prefixed(e, "scenario."))?;
+    serde_json::to_string(&s).map_err(ApiError::internal)
+}
+
+async fn create(
+    State(st): State<AppState>,
+    ApiJson(req): ApiJson<CreateScenario>,
+) -> ApiResult<(StatusCode, Json<ScenarioSummary>)> {
+    check_name(&req.name)?;
+    let body = resolved(req.scenario)?;
+    let summary = st
+        .db
+        .call(move |c| {
+            let tx = c.transaction()?;
+            let t = now();
+            tx.execute(
+                "INSERT INTO scenarios (name, description, latest_revision, created_at, updated_at) VALUES (?1, ?2, 1, ?3, ?3)",
+                params![req.name, req.description, t],
+            )?;
+            let id = tx.last_insert_rowid();
+            tx.execute(
+                "INSERT INTO revisions (scenario_id, revision, name, description, body, model_version, created_at)
+                 VALUES (?1, 1, ?2, ?3, ?4, ?5, ?6)",
+                params![id, req.name, req.description, body, ridelab_core::MODEL_VERSION, t],
+            )?;
+            tx.commit()?;
+            db::summary(c, id)?.ok_or_else(|| ApiError::internal("row vanished"))
+        })
+        .await?;
+    Ok((StatusCode::CREATED, Json(summary)))
+}
+
+async fn list(
+    State(st): State<AppState>,
+    q: Result<Query<ListQuery>, axum::extract::rejection::QueryRejection>,
+) -> ApiResult<Json<ScenarioPage>> {
+    let Query(q) = q.map_err(|e| ApiError::field("query", e.body_text()))?;
+    let limit = q.limit.unwrap_or(50);
+    let offset = q.offset.unwrap_or(0);
+    if !(1..=500).contains(&limit) {
+        return Err(ApiError::field("limit", "must be between 1 and 500"));
+    }
+    if offset < 0 {
+        return Err(ApiError::field("offset", "must be >= 0"));
+    }
+    let pattern = format!("%{}%", q.name.unwrap_or_default().replace('%', "\\%").replace('_', "\\_"));
+    let page = st
+        .db
+        .call(move |c| {
+            let total: i64 =
+                c.query_row("SELECT COUNT(*) FROM scenarios WHERE name LIKE ?1 ESCAPE '\\'", params![pattern], |r| {
+                    r.get(0)
+                })?;
+            let mut stmt = c.prepare(
+                "SELECT id, name, description, latest_revision, created_at, updated_at FROM scenarios
+                 WHERE name LIKE ?1 ESCAPE '\\' ORDER BY id LIMIT ?2 OFFSET ?3",
+            )?;
+            let items = stmt
+                .query_map(params![pattern, limit, offset], |r| {
+                    Ok(ScenarioSummary {
+                        id: r.get(0)?,
+                        name: r.get(1)?,
+                        description: r.get(2)?,
+                        revision: r.get(3)?,
+                        created_at: r.get(4)?,
+                        updated_at: r.get(5)?,
+                    })
+                })?
+                .collect::<Result<Vec<_>, _>>()?;
+            Ok(ScenarioPage { items, total, limit, offset })
+        })
+        .await?;
+    Ok(Json(page))
+}
+
+async fn latest(State(st): State<AppState>, Path(id): Path<i64>) -> ApiResult<Json<Revision>> {
+    let r = st.db.call(move |c| db::revision(c, id, None)).await?;
+    r.map(Json).ok_or_else(|| ApiError::NotFound(format!("scenario {id}")))
+}
+
+async fn one_revision(State(st): State<AppState>, Path((id, n)): Path<(i64, i64)>) -> ApiResult<Json<Revision>> {
+    let r = st.db.call(move |c| db::revision(c, id, Some(n))).await?;
+    r.map(Json).ok_or_else(|| ApiError::NotFound(format!("scenario {id} revision {n}")))
+}
+
+async fn revisions(State(st): State<AppState>, Path(id): Path<i64>) -> ApiResult<Json<RevisionList>> {
+    let items = st
+        .db
+        .call(move |c| {
+            if db::summary(c, id)?.is_none() {
+                return Err(ApiError::NotFound(format!("scenario {id}")));
+            }
+            let mut stmt = c.prepare(
+                "SELECT revision, name, description, model_version, created_at FROM revisions
+                 WHERE scenario_id = ?1 ORDER BY revision",
+            )?;
+            let rows = stmt
+                .query_map(params![id], |r| {
+                    Ok(RevisionInfo {
+                        revision: r.get(0)?,
+                        name: r.get(1)?,
+                        description: r.get(2)?,
+                        model_version: r.get(3)?,
+                        created_at: r.get(4)?,
+                    })
+                })?
+                .collect::<Result<Vec<_>, _>>()?;
+            Ok(rows)
+        })
+        .await?;
+    Ok(Json(RevisionList { id, items }))
+}
+
+async fn update(
+    State(st): State<AppState>,
+    Path(id): Path<i64>,
+    ApiJson(req): ApiJson<UpdateScenario>,
+) -> ApiResult<Json<ScenarioSummary>> {
+    if let Some(n) = &req.name {
+        check_name(n)?;
+    }
+    let body = resolved(req.scenario)?;
+    let summary = st
+        .db
+        .call(move |c| {
+            let tx = c.transaction()?;
+            let cur = db::summary(&tx, id)?.ok_or_else(|| ApiError::NotFound(format!("scenario {id}")))?;
+            if req.revision != cur.revision {
+                return Err(ApiError::StaleRevision { stated: req.revision, latest: cur.revision });
+            }
+            let name = req.name.unwrap_or(cur.name);
+            let description = req.description.unwrap_or(cur.description);
+            let next = cur.revision + 1;
+            let t = now();
+            tx.execute(
+                "INSERT INTO revisions (scenario_id, revision, name, description, body, model_version, created_at)
+                 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)",
+                params![id, next, name, description, body, ridelab_core::MODEL_VERSION, t],
+            )?;
+            tx.execute(
+                "UPDATE scenarios SET name = ?2, description = ?3, latest_revision = ?4, updated_at = ?5 WHERE id = ?1",
+                params![id, name, description, next, t],
+            )?;
+            tx.commit()?;
+            db::summary(c, id)?.ok_or_else(|| ApiError::internal("row vanished"))
+        })
+        .await?;
+    Ok(Json(summary))
+}
+
+async fn remove(State(st): State<AppState>, Path(id): Path<i64>) -> ApiResult<StatusCode> {
+    let n = st.db.call(move |c| Ok(c.execute("DELETE FROM scenarios WHERE id = ?1", params![id])?)).await?;
+    if n == 0 {
+        return Err(ApiError::NotFound(format!("scenario {id}")));
+    }
+    Ok(StatusCode::NO_CONTENT)
+}

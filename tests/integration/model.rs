@@ -25,7 +25,7 @@ fn flat_road_without_leakage_stays_in_static_equilibrium() {
     assert!(r.series.cylinder_position.iter().all(|x| (x - x0).abs() < 1e-10));
     // Static sanity: tires carry the weight, ~51 % on the front axle (parameters.md).
     let w = r.initial.axle_load_front + r.initial.axle_load_rear;
-    let m = s.vehicle.chassis_mass + s.vehicle.implement_mass + 2.0 * s.cylinder.piston_mass;
+    let m = s.vehicle.chassis_mass + s.vehicle.implement_mass + s.cylinder.count as f64 * s.cylinder.piston_mass;
     assert!(rel(w, m * s.vehicle.gravity) < 1e-9, "axle loads {w} N vs weight");
     let front = r.initial.axle_load_front / w;
     assert!((front - 0.51).abs() < 0.02, "front share {front}");

@@ -402,8 +402,17 @@ pub fn boom_eigenvalues(s: &Scenario, circuit: Circuit) -> Result<Vec<Complex<f6
     let idx = [ix::THETA2, ix::OMEGA2, ix::OIL_A, ix::OIL_B, ix::ACC_OIL];
     let n = idx.len();
     let mut a = DMatrix::<f64>::zeros(n, n);
-    let mut f0 = [0.0; N];
-    plant.rates(0.0, &x0, 0.0, &mut f0, None);
+    // With the chassis held, the implement's own equation gives θ̈2 = Q_θ2 / M₄₄ (M₄₄ = J2 +
+    // m2|r_GD|² = J_D): the generalized force is recovered from the model as M·q̈.
+    let rates_held = |x: &[f64; N], out: &mut [f64; N]| {
+        plant.rates(0.0, x, 0.0, out, None);
+        let q = [x[0], x[1], x[2], x[3]];
+        let k = Kinematics::new(&plant.body, &q, &[x[4], x[5], x[6], x[7]]);
+        let m = mass_matrix(&plant.body, &k);
+        let qdd = nalgebra::Vector4::new(out[ix::VX_H], out[ix::VY_H], out[ix::OMEGA1], out[ix::OMEGA2]);
+        let qf = m * qdd;
+        out[ix::OMEGA2] = qf[3] / m[(3, 3)];
+    };
     for (j, &sj) in idx.iter().enumerate() {
         let h = match sj {
             ix::THETA2 => 1e-7,
@@ -415,8 +424,8 @@ pub fn boom_eigenvalues(s: &Scenario, circuit: Circuit) -> Result<Vec<Complex<f6
         let mut xm = x0;
         xm[sj] -= h;
         let (mut fp, mut fm) = ([0.0; N], [0.0; N]);
-        plant.rates(0.0, &xp, 0.0, &mut fp, None);
-        plant.rates(0.0, &xm, 0.0, &mut fm, None);
+        rates_held(&xp, &mut fp);
+        rates_held(&xm, &mut fm);
         for (i, &si) in idx.iter().enumerate() {
             // With the chassis held, θ̇2's rate is the implement's angular acceleration.
             a[(i, j)] = (fp[si] - fm[si]) / (2.0 * h);

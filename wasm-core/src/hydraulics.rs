@@ -105,14 +105,6 @@ impl Cylinders {
             q_b_in + leak - relief_flow(p_b, s.relief_pressure),
         )
     }
-
-    /// Hydraulic stiffness of the lumped cylinders at position x, N/m:
-    /// k_h = B·(n A_A)²/V_A + B·(n A_B)²/V_B.
-    pub fn stiffness(&self, x: f64) -> f64 {
-        let (va, vb) = self.volumes(x);
-        let b = self.spec.bulk_modulus;
-        b * (self.n * self.area_a).powi(2) / va + b * (self.n * self.area_b).powi(2) / vb
-    }
 }
 
 /// Relief valve conductance above its cracking pressure, m³/(s·Pa): full pump flow
@@ -171,13 +163,6 @@ impl Accumulator {
             return 0.0;
         }
         s.gas_volume * (1.0 - m::powf((s.precharge + P_ATM) / (p + P_ATM), 1.0 / s.polytropic_exponent))
-    }
-
-    /// Gas stiffness seen by the piston side, dp/dV_oil, Pa/m³.
-    pub fn gas_stiffness(&self, oil_volume: f64) -> f64 {
-        let s = &self.spec;
-        let gas = s.gas_volume - oil_volume;
-        s.polytropic_exponent * (self.pressure(oil_volume) + P_ATM) / gas
     }
 }
 

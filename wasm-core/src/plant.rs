@@ -126,6 +126,10 @@ impl Plant {
             return [0.0, 0.0];
         }
         let fy = (n * (t.vertical_stiffness * deflection - t.vertical_damping * (v[1] - vy_road))).max(0.0);
+        if fy == 0.0 {
+            // Rebounding faster than the tire recovers: no contact force, vertical or horizontal.
+            return [0.0, 0.0];
+        }
         let fx = -n * (t.horizontal_stiffness * (p[0] - x_ref - x_road) + t.horizontal_damping * (v[0] - vx_road));
         [fx, fy]
     }
@@ -295,6 +299,16 @@ impl Plant {
             }
             if norm < 1e-9 {
                 let x = state(&z);
+                if self.circuit == Circuit::Passive && self.acc.spec.orifice_open && z[3] <= self.acc.spec.precharge {
+                    return Err(RunError::Equilibrium {
+                        reason: format!(
+                            "the accumulator's precharge ({:.1} bar) is at or above the holding pressure ({:.1} bar): \
+                             it would hold no oil and the boom would sink onto it",
+                            self.acc.spec.precharge / 1e5,
+                            z[3] / 1e5
+                        ),
+                    });
+                }
                 if z[3] > self.cyl.spec.relief_pressure {
                     return Err(RunError::Equilibrium {
                         reason: format!(

@@ -49,10 +49,10 @@ impl Track {
                 let mut wavenumber = Vec::with_capacity(k);
                 let mut phase = Vec::with_capacity(k);
                 for i in 0..k {
-                    let lo = n_min * ratio.powi(i as i32);
+                    let lo = n_min * m::powf(ratio, i as f64);
                     let hi = lo * ratio;
                     let n = (lo * hi).sqrt();
-                    let gd = gd0 * (n / n0).powi(-2);
+                    let gd = gd0 * (n0 / n) * (n0 / n);
                     amp.push((2.0 * gd * (hi - lo)).sqrt());
                     wavenumber.push(2.0 * std::f64::consts::PI * n);
                     phase.push(rng.random::<f64>() * 2.0 * std::f64::consts::PI);
@@ -161,15 +161,5 @@ impl RoadModel {
         let (ya, da) = self.front.at(sa);
         let (yb, db) = self.rear.as_ref().unwrap_or(&self.front).at(sb);
         RoadInput { y_front: ya, vy_front: da * self.speed, y_rear: yb, vy_rear: db * self.speed, ..Default::default() }
-    }
-
-    /// Time at which the front axle reaches the first non-flat point of its profile, s
-    /// (0 for random and custom roads that start at once).
-    pub fn first_event_time(&self) -> f64 {
-        match &self.front {
-            Track::Bump { position, .. } => position / self.speed,
-            Track::Custom { s, .. } => (s[0] / self.speed).max(0.0),
-            _ => 0.0,
-        }
     }
 }

@@ -73,8 +73,8 @@ pub struct Vehicle {
     /// G, implement CoG (empty), m. Default (4.2, 1.1) [sheet].
     pub implement_cog: Point,
     /// C, lift cylinder's barrel pin on the chassis, m. Default (2.05, 1.25) EST: below and
-    /// behind D, so that the empty holding pressure is ~39 bar (the sheet's PRC note says
-    /// ~37 bar) and the piston sits at 0.20 m of its 0.75 m stroke in carry position.
+    /// behind D, so that the empty holding pressure is ~42 bar (39 bar with the rod side
+    /// vented; the sheet's PRC note says ~37 bar) and the piston sits at 0.20 m of its 0.75 m stroke in carry position.
     pub cylinder_chassis_pin: Point,
     /// E, lift cylinder's rod-eye pin on the boom, m. Default (3.2, 1.75) EST (see C).
     pub cylinder_boom_pin: Point,

@@ -2,7 +2,6 @@
 //! hold, outputs at the output rate and metrics at the plant rate; and the multi-mode report.
 
 use crate::control::{ActiveRideControl, Command, Measurement};
-use crate::hydraulics::P_ATM;
 use crate::integrate::{check_finite, rk4_step, RunError};
 use crate::metrics::{reductions, Metrics, MetricsAccumulator};
 use crate::plant::{ix, Circuit, Held, Observation, Plant, N};
@@ -257,9 +256,6 @@ pub fn run(s: &Scenario, mode: Mode) -> Result<Run, RunError> {
         let held = Held { plant: &plant, u };
         rk4_step(&held, t, &mut x, dt, &k1);
         check_finite(&held, t + dt, &x)?;
-        if mode == Mode::Prc && plant.acc.pressure(x[ix::ACC_OIL]) + P_ATM <= 0.0 {
-            return Err(RunError::OutOfRange { time: t + dt, what: "accumulator gas pressure fell to zero".into() });
-        }
     }
     Ok(Run { metrics: metrics.finish(), series, initial, final_state: x, tire_force_min, lift_off_time })
 }

@@ -83,8 +83,10 @@ impl Checker {
 pub const MAX_DURATION: f64 = 600.0;
 /// Smallest plant step accepted, s.
 pub const MIN_DT: f64 = 1e-5;
-/// Largest plant step accepted, s (RK4 stability on the hydraulic modes).
-pub const MAX_DT: f64 = 0.01;
+/// Largest plant step accepted, s: keeps the Wk weighting's 100 Hz section below Nyquist and
+/// RK4 inside its stability limit on the fastest modes (PRC orifice ~300 rad/s, open relief
+/// valve ~700 rad/s: limits 9 ms and 4 ms).
+pub const MAX_DT: f64 = 0.002;
 
 /// Check every rule; return all failures.
 pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {

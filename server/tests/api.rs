@@ -126,3 +126,476 @@ async fn real_port_serves_the_api_and_the_web_app() {
     assert_eq!(s, 404);
     assert!(b.contains("not-found"), "{b}");
 }
+
+#[tokio::test]
+async fn the_database_survives_a_restart_with_every_revision() {
+    let dir = std::env::temp_dir().join(format!("ridelab-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("restart.db");
+    let _ = std::fs::remove_file(&path);
+    {
+        let app = api(AppState::new(Db::open(&path).unwrap(), Config::default()));
+        let (_, _, v) = call(&app, "POST", "/api/scenarios", Some(json!({"name": "kept", "scenario": {}}))).await;
+        let id = v["id"].as_i64().unwrap();
+        for (rev, speed) in [(1, 2.0), (2, 2.5), (3, 3.0)] {
+            let (s, _, _) = call(
+                &app,
+                "PUT",
+                &format!("/api/scenarios/{id}"),
+                Some(json!({"revision": rev, "scenario": {"road": {"speed": speed}}})),
+            )
+            .await;
+            assert_eq!(s, StatusCode::OK);
+        }
+        // A batch "running" when the process dies.
+        let db = Db::open(&path).unwrap();
+        db.with(|c| {
+            c.execute(
+                "INSERT INTO batches (status, total, request, columns, model_version, created_at)
+                 VALUES ('running', 10, '{\"modes\":[\"none\"]}', '[]', 'x', 'now')",
+                [],
+            )?;
+            Ok(())
+        })
+        .unwrap();
+    }
+    let app = api(AppState::new(Db::open(&path).unwrap(), Config::default()));
+    let (_, _, v) = call(&app, "GET", "/api/scenarios/1/revisions", None).await;
+    assert_eq!(v["items"].as_array().unwrap().len(), 4);
+    for (n, speed) in [(1, 7.0 / 3.6), (2, 2.0), (3, 2.5), (4, 3.0)] {
+        let (_, _, v) = call(&app, "GET", &format!("/api/scenarios/1/revisions/{n}"), None).await;
+        assert_eq!(v["scenario"]["road"]["speed"], speed, "revision {n}");
+    }
+    let (_, _, v) = call(&app, "GET", "/api/batches/1", None).await;
+    assert_eq!(v["status"], "interrupted", "{v}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[tokio::test]
+async fn a_run_equals_the_cli_report_number_for_number() {
+    let app = api(state());
+    let (s, _, api_report) = call(
+        &app,
+        "POST",
+        "/api/runs",
+        Some(json!({"preset": "case2", "modes": ["none", "arc", "prc"], "series": false})),
+    )
+    .await;
+    assert_eq!(s, StatusCode::OK, "{api_report}");
+    let mut out = Vec::new();
+    let args: Vec<String> = ["ridelab", "run", "--preset", "case2", "--modes", "none,arc,prc", "--no-series"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    ridelab_server::cli::try_main(&args, &mut out).unwrap();
+    let cli_report: Value = serde_json::from_slice(&out).unwrap();
+    assert_eq!(api_report, cli_report, "same fields, same numbers (f64 round-trip)");
+    // And the same request twice gives the same bytes.
+    let req = || Request::builder().method("POST").uri("/api/runs").header("content-type", "application/json");
+    let body = json!({"preset": "case1", "series": true, "decimate": 10}).to_string();
+    let a = app.clone().oneshot(req().body(Body::from(body.clone())).unwrap()).await.unwrap();
+    let b = app.clone().oneshot(req().body(Body::from(body)).unwrap()).await.unwrap();
+    let a = a.into_body().collect().await.unwrap().to_bytes();
+    let b = b.into_body().collect().await.unwrap().to_bytes();
+    assert_eq!(a, b);
+}
+
+#[tokio::test]
+async fn a_stored_scenario_runs_by_id_and_revision() {
+    let app = api(state());
+    let (_, _, v) =
+        call(&app, "POST", "/api/scenarios", Some(json!({"name": "s", "scenario": {"sim": {"duration": 2.0}}}))).await;
+    let id = v["id"].as_i64().unwrap();
+    call(
+        &app,
+        "PUT",
+        &format!("/api/scenarios/{id}"),
+        Some(json!({"revision": 1, "scenario": {"sim": {"duration": 3.0}}})),
+    )
+    .await;
+    let (_, _, r1) =
+        call(&app, "POST", "/api/runs", Some(json!({"scenario_id": id, "revision": 1, "series": false}))).await;
+    let (_, _, r2) = call(&app, "POST", "/api/runs", Some(json!({"scenario_id": id, "series": false}))).await;
+    assert_eq!(r1["scenario"]["sim"]["duration"], 2.0);
+    assert_eq!(r2["scenario"]["sim"]["duration"], 3.0);
+    let (s, _, v) = call(&app, "POST", "/api/runs", Some(json!({"scenario_id": id, "revision": 9}))).await;
+    assert_eq!(s, StatusCode::NOT_FOUND, "{v}");
+}
+
+#[tokio::test]
+async fn bad_inputs_get_the_documented_status_and_name_the_field_and_change_nothing() {
+    let app = api(AppState::new(
+        Db::memory().unwrap(),
+        Config { body_limit: 64 * 1024, max_run_seconds: 100.0, ..Config::default() },
+    ));
+    let (_, _, v) = call(&app, "POST", "/api/scenarios", Some(json!({"name": "keep", "scenario": {}}))).await;
+    let id = v["id"].as_i64().unwrap();
+    let (_, _, before) = call(&app, "GET", &format!("/api/scenarios/{id}"), None).await;
+    let raw = |uri: &str, method: &str, body: String| {
+        Request::builder()
+            .method(method)
+            .uri(uri)
+            .header("content-type", "application/json")
+            .body(Body::from(body))
+            .unwrap()
+    };
+    let big = format!("{{\"name\": \"x\", \"description\": \"{}\", \"scenario\": {{}}}}", "a".repeat(100 * 1024));
+    let cases: Vec<(&str, Request<Body>, StatusCode, &str)> = vec![
+        ("malformed JSON", raw("/api/scenarios", "POST", "{\"name\": ".into()), StatusCode::BAD_REQUEST, ""),
+        (
+            "wrong type",
+            raw("/api/runs", "POST", json!({"preset": "case1", "modes": "none"}).to_string()),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "modes",
+        ),
+        (
+            "NaN",
+            raw("/api/runs", "POST", "{\"scenario\": {\"sim\": {\"dt\": NaN}}}".into()),
+            StatusCode::BAD_REQUEST,
+            "",
+        ),
+        (
+            "NaN as text",
+            raw("/api/runs", "POST", json!({"scenario": {"sim": {"dt": "NaN"}}}).to_string()),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "scenario.sim.dt",
+        ),
+        (
+            "negative mass",
+            raw("/api/runs", "POST", json!({"scenario": {"vehicle": {"chassis_mass": -1.0}}}).to_string()),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "scenario.vehicle.chassis_mass",
+        ),
+        (
+            "unknown field",
+            raw("/api/runs", "POST", json!({"scenario": {"vehicle": {"wings": 2}}}).to_string()),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "scenario.vehicle",
+        ),
+        (
+            "unknown request field",
+            raw("/api/runs", "POST", json!({"preset": "case1", "fast": true}).to_string()),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "fast",
+        ),
+        (
+            "huge duration",
+            raw("/api/runs", "POST", json!({"scenario": {"sim": {"duration": 1e6}}}).to_string()),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "scenario.sim.duration",
+        ),
+        (
+            "over the run limit",
+            raw(
+                "/api/runs",
+                "POST",
+                json!({"preset": "case1", "set": {"sim.duration": 60.0}, "modes": ["none", "arc"]}).to_string(),
+            ),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "scenario.sim.duration",
+        ),
+        ("oversized body", raw("/api/scenarios", "POST", big), StatusCode::PAYLOAD_TOO_LARGE, ""),
+        (
+            "unknown id",
+            raw("/api/scenarios/999", "PUT", json!({"revision": 1, "scenario": {}}).to_string()),
+            StatusCode::NOT_FOUND,
+            "",
+        ),
+        (
+            "unknown preset",
+            raw("/api/runs", "POST", json!({"preset": "moon"}).to_string()),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "preset",
+        ),
+        (
+            "unknown set path",
+            raw("/api/runs", "POST", json!({"preset": "case1", "set": {"sim.warp": 1}}).to_string()),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "set.sim.warp",
+        ),
+        (
+            "two sources",
+            raw("/api/runs", "POST", json!({"preset": "case1", "scenario": {}}).to_string()),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "",
+        ),
+        (
+            "bad revise",
+            raw(
+                &format!("/api/scenarios/{id}"),
+                "PUT",
+                json!({"revision": 1, "scenario": {"tires": {"vertical_stiffness": 0}}}).to_string(),
+            ),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "scenario.tires.vertical_stiffness",
+        ),
+        (
+            "empty name",
+            raw("/api/scenarios", "POST", json!({"name": " ", "scenario": {}}).to_string()),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "name",
+        ),
+        (
+            "empty sweep axis",
+            raw(
+                "/api/batches",
+                "POST",
+                json!({"preset": "case1", "sweep": [{"path": "road.speed", "values": []}]}).to_string(),
+            ),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "sweep[0].values",
+        ),
+        (
+            "bad variant",
+            raw("/api/batches", "POST", json!({"preset": "case1", "variants": [{}, {"road.speed": -3}]}).to_string()),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "variants[1].road.speed",
+        ),
+        ("unknown batch", raw("/api/batches/77", "GET", String::new()), StatusCode::NOT_FOUND, ""),
+    ];
+    for (what, req, want, field) in cases {
+        let resp = app.clone().oneshot(req).await.unwrap();
+        let status = resp.status();
+        let ct = resp.headers().get("content-type").map(|v| v.to_str().unwrap().to_string()).unwrap_or_default();
+        let body: Value = serde_json::from_slice(&resp.into_body().collect().await.unwrap().to_bytes()).unwrap();
+        assert_eq!(status, want, "{what}: {body}");
+        assert_eq!(ct, "application/problem+json", "{what}");
+        assert_eq!(body["status"], want.as_u16(), "{what}");
+        assert!(body["type"].as_str().unwrap().starts_with("/problems/"), "{what}");
+        if !field.is_empty() {
+            let paths: Vec<&str> = body["errors"]
+                .as_array()
+                .map(|a| a.iter().map(|e| e["path"].as_str().unwrap()).collect())
+                .unwrap_or_default();
+            assert!(paths.iter().any(|p| p.starts_with(field)), "{what}: {field} not in {paths:?}");
+        }
+    }
+    let (_, _, after) = call(&app, "GET", &format!("/api/scenarios/{id}"), None).await;
+    assert_eq!(before, after, "stored data unchanged");
+    let (_, _, list) = call(&app, "GET", "/api/scenarios", None).await;
+    assert_eq!(list["total"], 1);
+}
+
+#[tokio::test]
+async fn the_openapi_document_lists_every_route_the_router_serves() {
+    let app = api(state());
+    let (_, _, doc) = call(&app, "GET", "/api/openapi.json", None).await;
+    assert_eq!(doc["openapi"], "3.1.0");
+    let mut listed: Vec<(String, String)> = Vec::new();
+    for (path, ops) in doc["paths"].as_object().unwrap() {
+        for method in ops.as_object().unwrap().keys() {
+            listed.push((method.clone(), path.clone()));
+        }
+    }
+    listed.sort();
+    let mut routes: Vec<(String, String)> =
+        ridelab_server::app::ROUTES.iter().map(|(m, p)| (m.to_string(), p.to_string())).collect();
+    routes.sort();
+    assert_eq!(listed, routes);
+    // Every listed operation is really routed: it never answers with the API's route-level
+    // 404 ("route … not found") nor 405.
+    for (method, path) in &routes {
+        let uri = path.replace("{id}", "1").replace("{n}", "1");
+        let req = Request::builder()
+            .method(method.to_uppercase().as_str())
+            .uri(&uri)
+            .header("content-type", "application/json");
+        let resp = app.clone().oneshot(req.body(Body::from("{}")).unwrap()).await.unwrap();
+        let status = resp.status();
+        let body = String::from_utf8_lossy(&resp.into_body().collect().await.unwrap().to_bytes()).to_string();
+        assert_ne!(status, StatusCode::METHOD_NOT_ALLOWED, "{method} {path}");
+        assert!(!body.contains("\"route /api"), "{method} {path} is not routed: {body}");
+    }
+    // Schemas are there and describe the scenario.
+    assert!(doc["components"]["schemas"]["Scenario"]["properties"]["vehicle"].is_object());
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_sweep_of_120_variants_completes_with_progress_and_csv() {
+    let st = state();
+    let addr = spawn(st.clone()).await;
+    let req = json!({
+        "preset": "case1",
+        "set": {"sim.duration": 2.0},
+        "sweep": [
+            {"path": "arc.filter_gain", "range": {"start": 1e-8, "stop": 2e-7, "steps": 12, "log": true}},
+            {"path": "road.speed", "range": {"start": 1.0, "stop": 3.0, "steps": 10}}
+        ],
+        "modes": ["none", "arc"]
+    });
+    let (s, b) = http(addr, "POST", "/api/batches", Some(&req.to_string())).await;
+    assert_eq!(s, 202, "{b}");
+    let v: Value = serde_json::from_str(&b).unwrap();
+    let id = v["id"].as_i64().unwrap();
+    assert_eq!(v["total"], 240);
+    // Progress over server-sent events until `end`.
+    let (s, events) = http(addr, "GET", &format!("/api/batches/{id}/events"), None).await;
+    assert_eq!(s, 200);
+    let datas: Vec<Value> = events
+        .lines()
+        .filter_map(|l| l.strip_prefix("data: ").or_else(|| l.strip_prefix("data:")))
+        .map(|d| serde_json::from_str(d.trim()).unwrap())
+        .collect();
+    let last = datas.last().expect("at least one event");
+    assert_eq!(last["status"], "done", "{events}");
+    assert_eq!(last["done"], 240);
+    assert!(datas.windows(2).all(|w| w[0]["done"].as_u64() <= w[1]["done"].as_u64()), "progress never goes back");
+    let (_, b) = http(addr, "GET", &format!("/api/batches/{id}"), None).await;
+    let v: Value = serde_json::from_str(&b).unwrap();
+    assert_eq!(v["done"], v["total"]);
+    assert_eq!(v["rows"].as_array().unwrap().len(), 240);
+    let (s, csv) = http(addr, "GET", &format!("/api/batches/{id}/results.csv"), None).await;
+    assert_eq!(s, 200);
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(&header[..4], &["variant", "arc.filter_gain", "road.speed", "mode"]);
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 240);
+    for r in &rows {
+        assert_eq!(r.len(), header.len());
+        let acc: f64 = r[4].parse().unwrap();
+        assert!(acc.is_finite() && acc > 0.0);
+    }
+    // The metrics of a variant equal a direct run of it.
+    let mut s1 = ridelab_core::presets::case1();
+    s1.sim.duration = 2.0;
+    s1.road.speed = 1.0;
+    s1.arc.filter_gain = 1e-8;
+    let direct = ridelab_core::run(&s1, ridelab_core::Mode::Arc).unwrap().metrics;
+    let row = rows.iter().find(|r| r[0] == "0" && r[3] == "arc").unwrap();
+    assert_eq!(row[4].parse::<f64>().unwrap(), direct.cabin_acc_rms);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn fifty_concurrent_runs_all_succeed_with_correct_results() {
+    let addr = spawn(state()).await;
+    let expect: Vec<f64> = (0..5)
+        .map(|k| {
+            let mut s = ridelab_core::presets::case1();
+            s.road.speed = 1.5 + 0.25 * k as f64;
+            ridelab_core::run(&s, ridelab_core::Mode::None).unwrap().metrics.cabin_acc_rms
+        })
+        .collect();
+    let tasks: Vec<_> = (0..50)
+        .map(|i| {
+            tokio::spawn(async move {
+                let k = i % 5;
+                let body = json!({"preset": "case1", "set": {"road.speed": 1.5 + 0.25 * k as f64}, "series": false})
+                    .to_string();
+                let (s, b) = http(addr, "POST", "/api/runs", Some(&body)).await;
+                (k, s, b)
+            })
+        })
+        .collect();
+    for t in tasks {
+        let (k, s, b) = t.await.unwrap();
+        assert_eq!(s, 200, "{b}");
+        let v: Value = serde_json::from_str(&b).unwrap();
+        assert_eq!(v["results"]["none"]["metrics"]["cabin_acc_rms"].as_f64().unwrap(), expect[k]);
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_running_batch_can_be_cancelled_and_the_queue_limit_is_a_429() {
+    let st =
+        AppState::new(Db::memory().unwrap(), Config { max_queued_seconds: 3000.0, workers: 1, ..Config::default() });
+    let app = api(st);
+    let big = json!({"preset": "case1", "variants": (0..200).map(|i| json!({"road.speed": 1.0 + 0.01 * i as f64})).collect::<Vec<_>>(), "modes": ["none"]});
+    let (s, _, v) = call(&app, "POST", "/api/batches", Some(big.clone())).await;
+    assert_eq!(s, StatusCode::ACCEPTED, "{v}");
+    let id = v["id"].as_i64().unwrap();
+    // 200 × 10 s queued: another 200 would pass 3000 s.
+    let (s, _, v) = call(&app, "POST", "/api/batches", Some(big)).await;
+    assert_eq!(s, StatusCode::TOO_MANY_REQUESTS, "{v}");
+    let (s, _, v) = call(&app, "DELETE", &format!("/api/batches/{id}"), None).await;
+    assert_eq!(s, StatusCode::OK, "{v}");
+    for _ in 0..200 {
+        let (_, _, v) = call(&app, "GET", &format!("/api/batches/{id}"), None).await;
+        if v["status"] != "running" && v["status"] != "queued" {
+            assert_eq!(v["status"], "cancelled");
+            assert!(v["done"].as_u64().unwrap() < 200);
+            return;
+        }
+        tokio::time::sleep(std::time::Duration::from_millis(20)).await;
+    }
+    panic!("batch did not stop");
+}
+
+/// Split a shell line into words (single and double quotes, no escapes needed here).
+fn shell_words(line: &str) -> Vec<String> {
+    let mut words = Vec::new();
+    let mut cur = String::new();
+    let mut quote: Option<char> = None;
+    let mut any = false;
+    for c in line.chars() {
+        match quote {
+            Some(q) if c == q => quote = None,
+            Some(_) => cur.push(c),
+            None if c == '\'' || c == '"' => {
+                quote = Some(c);
+                any = true;
+            }
+            None if c.is_whitespace() => {
+                if any || !cur.is_empty() {
+                    words.push(std::mem::take(&mut cur));
+                    any = false;
+                }
+            }
+            None => cur.push(c),
+        }
+    }
+    if any || !cur.is_empty() {
+        words.push(cur);
+    }
+    words
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_readme_curl_examples_work() {
+    let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../README.md")).unwrap();
+    let block = readme.split("<!-- api-examples -->").nth(1).unwrap().split("<!-- /api-examples -->").next().unwrap();
+    let addr = spawn(state()).await;
+    let mut ran = 0;
+    for line in block.lines().filter(|l| l.starts_with("curl ")) {
+        let w = shell_words(line);
+        let mut method = "GET".to_string();
+        let mut data: Option<String> = None;
+        let mut url = None;
+        let mut i = 1;
+        while i < w.len() {
+            match w[i].as_str() {
+                "-X" => {
+                    method = w[i + 1].clone();
+                    i += 1;
+                }
+                "-d" => {
+                    data = Some(w[i + 1].clone());
+                    i += 1;
+                }
+                "-H" => i += 1,
+                a if a.starts_with("http://") => url = Some(a.to_string()),
+                _ => {}
+            }
+            i += 1;
+        }
+        let url = url.expect("a URL");
+        let path = url.trim_start_matches("http://127.0.0.1:8080");
+        if data.is_some() && method == "GET" {
+            method = "POST".into();
+        }
+        // Let a batch finish before its results are read.
+        if path.starts_with("/api/batches/1") && !path.ends_with("/events") {
+            for _ in 0..500 {
+                let (_, b) = http(addr, "GET", "/api/batches/1", None).await;
+                if b.contains("\"status\":\"done\"") {
+                    break;
+                }
+                tokio::time::sleep(std::time::Duration::from_millis(20)).await;
+            }
+        }
+        let (s, b) = http(addr, &method, path, data.as_deref()).await;
+        assert!((200..300).contains(&s), "{line}\n→ {s}: {b}");
+        ran += 1;
+    }
+    assert!(ran >= 10, "only {ran} examples found");
+}

@@ -1,73 +1,511 @@
-// RideLab browser app (interim): runs the chosen preset inside WASM and shows the metrics.
-import init, { presetsJson, runReport, modelVersion } from "./pkg/ridelab_core.js";
+// RideLab browser app. The model runs in WASM (wasm-core); charts are drawn by plotters on
+// the canvases from WASM; this file wires the controls, the metric cards and the side view.
+import init, { presetsJson, modelVersion, Session } from "./pkg/ridelab_core.js";
 
-const METRICS = [
-  ["cabin_acc_rms", "cab vertical acceleration RMS", "m/s²", 1],
-  ["cabin_acc_peak_to_peak", "cab acceleration peak-to-peak", "m/s²", 1],
-  ["pressure_load_rms", "load pressure p_L RMS", "bar", 1e-5],
-  ["boom_angle_max_dev_deg", "boom angle, largest deviation", "°", 1],
-  ["boom_angle_final_dev_deg", "boom angle, final deviation", "°", 1],
-  ["iso_aw", "ISO 2631-1 a_w (Wk)", "m/s²", 1],
-  ["iso_vdv", "ISO 2631-1 VDV", "m/s^1.75", 1],
+const MODES = ["none", "arc", "prc"];
+const NAMES = { none: "no control", arc: "ARC", prc: "PRC" };
+const COLORS = { none: "#6b7280", arc: "#2563eb", prc: "#d97706" };
+const CHARTS = ["cabin", "pressure", "boom", "valve", "road"];
+
+// Sliders: dotted path into the scenario, display scale (shown = stored × scale), log axis.
+const SCENARIO_SLIDERS = [
+  { path: "road.speed", label: "Travel speed", unit: "km/h", min: 2, max: 20, step: 0.1, scale: 3.6, digits: 1 },
+  { path: "road.front.height", label: "Bump height", unit: "m", min: 0, max: 0.25, step: 0.005, digits: 3, when: "bump" },
+  { path: "road.front.length", label: "Bump length", unit: "m", min: 0.3, max: 3, step: 0.05, digits: 2, when: "bump" },
+  { path: "road.front.seed", label: "Road seed", unit: "", min: 1, max: 50, step: 1, digits: 0, when: "iso8608" },
+  { path: "payload.mass", label: "Payload", unit: "kg", min: 0, max: 4500, step: 50, digits: 0 },
+  { path: "valve.natural_frequency", label: "Valve ω_n", unit: "Hz", min: 2, max: 40, step: 0.5, scale: 1 / (2 * Math.PI), digits: 1 },
+];
+const ARC_SLIDERS = [
+  { path: "arc.filter_gain", label: "Filter gain K_f", unit: "V·s/Pa", min: -9.5, max: -5, step: 0.01, log: true, digits: 3 },
+  { path: "arc.filter_tau", label: "Filter τ", unit: "s", min: -3, max: 0, step: 0.01, log: true, digits: 4 },
+  { path: "arc.lowering_gain", label: "Lowering gain", unit: "–", min: 0, max: 2, step: 0.01, digits: 2 },
+  { path: "arc.raising_gain", label: "Raising gain", unit: "–", min: 0, max: 2, step: 0.01, digits: 2 },
+  { path: "arc.kp", label: "PD Kp", unit: "V/rad", min: 0, max: 500, step: 1, digits: 0 },
+  { path: "arc.kd", label: "PD Kd", unit: "V·s/rad", min: 0, max: 50, step: 0.1, digits: 1 },
+  { path: "arc.period", label: "Gate period T", unit: "s", min: 0, max: 3, step: 0.01, digits: 2 },
+  { path: "arc.threshold", label: "Gate threshold X", unit: "V", min: 0, max: 10, step: 0.05, digits: 2 },
 ];
 
-const status = document.getElementById("status");
-const select = document.getElementById("preset");
+const METRICS = [
+  ["cabin_acc_rms", "Cab acceleration RMS", "m/s²", 1, "Root mean square of the cab's vertical acceleration over the run (gravity removed)."],
+  ["cabin_acc_peak_to_peak", "Cab acceleration peak-to-peak", "m/s²", 1, "Largest minus smallest cab vertical acceleration."],
+  ["pressure_load_rms", "Load pressure p_L RMS", "bar", 1e-5, "RMS of p_L = p_A − α·p_B about its static value: how hard the boom hammers the cylinders."],
+  ["boom_angle_max_dev_deg", "Boom, largest deviation", "°", 1, "Largest departure of the boom angle from where it started."],
+  ["boom_angle_final_dev_deg", "Boom drift at the end", "°", 1, "Boom angle at the end minus at the start (negative: it ended lower)."],
+  ["iso_aw", "ISO 2631-1 a_w", "m/s²", 1, "Frequency-weighted (Wk) RMS acceleration: the comfort figure of ISO 2631-1."],
+  ["iso_vdv", "ISO 2631-1 VDV", "m/s^1.75", 1, "Vibration dose value (fourth-power dose of Wk-weighted acceleration): sensitive to shocks."],
+];
 
-function show(report) {
-  const body = document.querySelector("#metrics tbody");
-  body.replaceChildren();
-  for (const [key, label, unit, scale] of METRICS) {
-    const tr = document.createElement("tr");
-    const cells = [label, unit];
-    for (const mode of ["none", "arc", "prc"]) {
-      const v = report.results[mode].metrics[key] * scale;
-      let text = v.toFixed(3);
-      const red = report.reductions[mode]?.[key];
-      if (red !== undefined && !key.startsWith("boom")) text += ` (${red > 0 ? "+" : ""}${red.toFixed(1)} %)`;
-      cells.push(text);
-    }
-    for (const c of cells) {
-      const td = document.createElement("td");
-      td.textContent = c;
-      tr.append(td);
-    }
-    body.append(tr);
+const $ = (id) => document.getElementById(id);
+const status = $("status");
+let session;
+let presets = [];
+let preset;               // the chosen preset's entry
+let scenario;             // the current scenario (object)
+let last = null;          // the last session.run result
+let cursor = NaN;         // chart cursor, s
+let dirty = false;
+let framePending = false;
+
+function setStatus(text, error = false) {
+  status.textContent = text;
+  status.classList.toggle("error", error);
+}
+
+function get(obj, path) {
+  return path.split(".").reduce((o, k) => (o == null ? undefined : o[k]), obj);
+}
+function set(obj, path, value) {
+  const keys = path.split(".");
+  const lastKey = keys.pop();
+  const target = keys.reduce((o, k) => o[k], obj);
+  target[lastKey] = value;
+}
+const clone = (o) => JSON.parse(JSON.stringify(o));
+
+function fmt(v, digits) {
+  if (!Number.isFinite(v)) return "–";
+  if (Math.abs(v) !== 0 && (Math.abs(v) < 1e-3 || Math.abs(v) >= 1e5)) return v.toExponential(2);
+  return v.toFixed(digits);
+}
+
+// ---- controls ----------------------------------------------------------------------------
+function toSlider(def, stored) {
+  const shown = stored * (def.scale ?? 1);
+  return def.log ? Math.log10(shown) : shown;
+}
+function fromSlider(def, sliderValue) {
+  const shown = def.log ? 10 ** sliderValue : sliderValue;
+  return shown / (def.scale ?? 1);
+}
+
+function buildSliders(container, defs) {
+  container.replaceChildren();
+  for (const def of defs) {
+    const id = "s-" + def.path.replaceAll(".", "-");
+    const wrap = document.createElement("div");
+    wrap.className = "slider";
+    wrap.dataset.path = def.path;
+    wrap.innerHTML = `<div class="top"><label for="${id}">${def.label}</label>
+      <span><output id="${id}-out" for="${id}"></output> <span class="unit">${def.unit}</span>
+      <button class="reset" type="button" title="Reset to the preset's value" aria-label="Reset ${def.label}">↺</button></span></div>
+      <input type="range" id="${id}" min="${def.min}" max="${def.max}" step="${def.step}">`;
+    const input = wrap.querySelector("input");
+    input.addEventListener("input", () => {
+      set(scenario, def.path, fromSlider(def, Number(input.value)));
+      showValue(def);
+      schedule();
+    });
+    wrap.querySelector(".reset").addEventListener("click", () => {
+      set(scenario, def.path, get(preset.scenario, def.path));
+      syncControls();
+      schedule();
+    });
+    container.append(wrap);
   }
+}
+
+function showValue(def) {
+  const id = "s-" + def.path.replaceAll(".", "-");
+  const v = get(scenario, def.path);
+  const out = $(id + "-out");
+  if (out) out.textContent = v === undefined ? "–" : fmt(v * (def.scale ?? 1), def.digits);
+}
+
+function syncControls() {
+  const kind = scenario.road.front.kind;
+  for (const def of [...SCENARIO_SLIDERS, ...ARC_SLIDERS]) {
+    const id = "s-" + def.path.replaceAll(".", "-");
+    const input = $(id);
+    const wrap = input.closest(".slider");
+    const applies = !def.when || def.when === kind;
+    wrap.hidden = !applies;
+    if (!applies) continue;
+    input.value = toSlider(def, get(scenario, def.path));
+    showValue(def);
+  }
+  $("filter-kind").value = scenario.arc.filter;
+  $("pd-enabled").checked = scenario.arc.pd_enabled;
+}
+
+function shownModes() {
+  return MODES.filter((m) => $("show-" + m).checked);
+}
+
+// ---- running and drawing -----------------------------------------------------------------
+function schedule() {
+  dirty = true;
+  if (!framePending) {
+    framePending = true;
+    requestAnimationFrame(frame);
+  }
+}
+
+function frame() {
+  framePending = false;
+  if (!dirty) return;
+  dirty = false;
+  const t0 = performance.now();
+  try {
+    session.setScenario(JSON.stringify(scenario));
+  } catch (e) {
+    return showError(e);
+  }
+  try {
+    last = JSON.parse(session.run(MODES.join(",")));
+  } catch (e) {
+    return showError(e);
+  }
+  const t1 = performance.now();
+  renderCards();
+  drawCharts();
+  if (!$("demo-view").hidden) drawDemo();
+  const t2 = performance.now();
+  const failed = MODES.filter((m) => last.results[m].error);
+  if (failed.length) {
+    setStatus(failed.map((m) => `${NAMES[m]}: ${last.results[m].error}`).join(" · "), true);
+  } else {
+    const re = last.recomputed.length ? `re-ran ${last.recomputed.map((m) => NAMES[m]).join(", ")}` : "reused every run";
+    setStatus(`${re} in ${(t1 - t0).toFixed(1)} ms, drew in ${(t2 - t1).toFixed(1)} ms`);
+  }
+  history.replaceState(null, "", "#" + shareState());
+}
+
+function showError(e) {
+  let text = String(e?.message ?? e);
+  try {
+    const j = JSON.parse(text);
+    if (j.kind === "invalid_scenario") text = "Invalid value: " + j.errors.map((x) => `${x.path} ${x.rule}`).join("; ");
+    else text = j.message ?? text;
+  } catch (_) { /* plain text */ }
+  setStatus(text, true);
+}
+
+function renderCards() {
+  const box = $("cards");
+  box.replaceChildren();
+  for (const [key, title, unit, scale, help] of METRICS) {
+    const card = document.createElement("div");
+    card.className = "card";
+    card.title = help;
+    card.dataset.metric = key;
+    let rows = "";
+    for (const m of shownModes()) {
+      const r = last.results[m];
+      const v = r.metrics ? r.metrics[key] * scale : NaN;
+      const red = last.reductions[m]?.[key];
+      const redText = red === undefined || key.startsWith("boom") ? "" : `${red > 0 ? "+" : ""}${red.toFixed(1)} %`;
+      const cls = red === undefined ? "" : red < 0 ? "better" : "worse";
+      rows += `<span class="m ${m}">${NAMES[m]}</span><span class="v" data-mode="${m}">${fmt(v, 3)}</span><span class="r ${cls}">${redText}</span>`;
+    }
+    card.innerHTML = `<h3>${title} <span class="unit">(${unit})</span></h3><div class="vals">${rows}</div>`;
+    box.append(card);
+  }
+}
+
+function sizeCanvas(c) {
+  const dpr = window.devicePixelRatio || 1;
+  const w = Math.round(c.clientWidth * dpr);
+  const h = Math.round(c.clientHeight * dpr);
+  if (c.width !== w || c.height !== h) {
+    c.width = w;
+    c.height = h;
+  }
+  return dpr;
+}
+
+function drawCharts() {
+  const modes = shownModes().join(",");
+  for (const kind of CHARTS) {
+    const c = $("chart-" + kind);
+    const dpr = sizeCanvas(c);
+    try {
+      session.draw(c.id, kind, modes, cursor, dpr);
+    } catch (e) {
+      showError(e);
+    }
+  }
+}
+
+function cursorFromEvent(ev) {
+  const c = ev.currentTarget;
+  const r = c.getBoundingClientRect();
+  const left = 70, right = 10; // plot area inset (CSS px): margin + y-label area
+  const f = (ev.clientX - r.left - left) / (r.width - left - right);
+  const T = scenario.sim.duration;
+  return Math.min(T, Math.max(0, f * T));
+}
+
+// ---- demo: animated side view ------------------------------------------------------------
+let playing = false;
+let playStart = 0;
+let playFrom = 0;
+const cache = {};
+
+function seriesOf(mode) {
+  if (!cache[mode] || cache[mode].key !== last) {
+    const g = (n) => session.series(mode, n);
+    cache[mode] = { key: last, t: g("t"), pitch: g("pitch"), heave: g("heave"), boom: g("boom_angle"), front: g("road_front"), rear: g("road_rear") };
+  }
+  return cache[mode];
+}
+
+function sample(arr, t, dt) {
+  if (!arr.length) return 0;
+  const x = t / dt;
+  const i = Math.max(0, Math.min(arr.length - 2, Math.floor(x)));
+  const f = Math.min(1, Math.max(0, x - i));
+  return arr[i] * (1 - f) + arr[i + 1] * f;
+}
+
+function drawMachine(ctx, s, t, ox, scale, color, alpha, exaggerate) {
+  const v = scenario.vehicle;
+  const dt = scenario.sim.output_dt;
+  const pitch = (sample(s.pitch, t, dt) * exaggerate * Math.PI) / 180;
+  const heave = sample(s.heave, t, dt) * exaggerate;
+  const boom0 = s.boom[0] ?? 0;
+  const dBoom = ((sample(s.boom, t, dt) - boom0) * exaggerate * Math.PI) / 180;
+  const H = v.chassis_cog, D = v.boom_pivot;
+  const rot = (p, c, a) => {
+    const dx = p[0] - c[0], dy = p[1] - c[1];
+    return [c[0] + Math.cos(a) * dx - Math.sin(a) * dy, c[1] + Math.sin(a) * dx + Math.cos(a) * dy];
+  };
+  const chassis = (p) => { const q = rot(p, H, pitch); return [q[0], q[1] + heave]; };
+  const Dw = chassis(D);
+  const impl = (p) => { const q = rot(p, D, pitch + dBoom); return [q[0] - D[0] + Dw[0], q[1] - D[1] + Dw[1]]; };
+  const X = (p) => ox + p[0] * scale;
+  const Y = (p) => ctx.canvas.height * 0.78 - p[1] * scale;
+  ctx.save();
+  ctx.globalAlpha = alpha;
+  ctx.lineJoin = "round";
+  // Road under this machine: front track sampled ahead and behind.
+  const speed = scenario.road.speed;
+  ctx.strokeStyle = "#57534e";
+  ctx.lineWidth = 3;
+  ctx.beginPath();
+  for (let x = -2.5; x <= 7.5; x += 0.05) {
+    const tt = t + (x - v.front_axle[0]) / speed;
+    const h = tt < 0 ? 0 : sample(s.front, tt, dt) * exaggerate;
+    const p = [x, h];
+    if (x === -2.5) ctx.moveTo(X(p), Y(p)); else ctx.lineTo(X(p), Y(p));
+  }
+  ctx.stroke();
+  // Chassis body (rear frame + cab).
+  const body = [[-0.4, 0.9], [3.3, 0.9], [3.3, 1.6], [2.2, 1.7], [2.0, 3.0], [0.9, 3.0], [0.7, 1.9], [-0.4, 1.9]].map(chassis);
+  ctx.fillStyle = color;
+  ctx.beginPath();
+  body.forEach((p, i) => (i ? ctx.lineTo(X(p), Y(p)) : ctx.moveTo(X(p), Y(p))));
+  ctx.closePath();
+  ctx.fill();
+  // Cab window.
+  const win = [[1.05, 2.25], [1.9, 2.25], [1.95, 2.85], [1.0, 2.85]].map(chassis);
+  ctx.fillStyle = "#e0f2fe";
+  ctx.beginPath();
+  win.forEach((p, i) => (i ? ctx.lineTo(X(p), Y(p)) : ctx.moveTo(X(p), Y(p))));
+  ctx.closePath();
+  ctx.fill();
+  // Boom, bucket and the lift cylinder.
+  const E = impl(v.cylinder_boom_pin), C = chassis(v.cylinder_chassis_pin);
+  const pl = scenario.payload.position;
+  const tip = impl([pl[0] - 0.2, pl[1] + 0.1]);
+  ctx.strokeStyle = color;
+  ctx.lineWidth = 0.22 * scale;
+  ctx.lineCap = "round";
+  ctx.beginPath();
+  ctx.moveTo(X(Dw), Y(Dw));
+  ctx.lineTo(X(tip), Y(tip));
+  ctx.stroke();
+  ctx.strokeStyle = "#cbd5e1";
+  ctx.lineWidth = 0.1 * scale;
+  ctx.beginPath();
+  ctx.moveTo(X(C), Y(C));
+  ctx.lineTo(X(E), Y(E));
+  ctx.stroke();
+  const bucket = [[4.4, 1.5], [5.35, 1.2], [5.45, 0.55], [4.6, 0.5], [4.35, 0.8]].map(impl);
+  ctx.fillStyle = "#334155";
+  ctx.beginPath();
+  bucket.forEach((p, i) => (i ? ctx.lineTo(X(p), Y(p)) : ctx.moveTo(X(p), Y(p))));
+  ctx.closePath();
+  ctx.fill();
+  if (scenario.payload.mass > 0) {
+    const heap = [[4.55, 1.2], [5.2, 1.15], [4.95, 1.55]].map(impl);
+    ctx.fillStyle = "#a16207";
+    ctx.beginPath();
+    heap.forEach((p, i) => (i ? ctx.lineTo(X(p), Y(p)) : ctx.moveTo(X(p), Y(p))));
+    ctx.fill();
+  }
+  // Wheels.
+  for (const a of [v.front_axle, v.rear_axle]) {
+    const c = chassis(a);
+    ctx.fillStyle = "#111827";
+    ctx.beginPath();
+    ctx.arc(X(c), Y(c), scenario.tires.free_radius * scale, 0, 2 * Math.PI);
+    ctx.fill();
+    ctx.fillStyle = "#9ca3af";
+    ctx.beginPath();
+    ctx.arc(X(c), Y(c), 0.32 * scale, 0, 2 * Math.PI);
+    ctx.fill();
+  }
+  ctx.restore();
+}
+
+function drawDemo() {
+  const c = $("demo");
+  const dpr = sizeCanvas(c);
+  const ctx = c.getContext("2d");
+  ctx.clearRect(0, 0, c.width, c.height);
+  if (!last) return;
+  const t = Number($("scrub").value);
+  const ex = Number($("exaggerate").value);
+  const other = $("demo-mode").value;
+  const ghost = $("ghost").checked;
+  const panels = ghost ? [[other, 0.5]] : [["none", 0.04], [other, 0.54]];
+  const scale = (c.width * (ghost ? 0.75 : 0.42)) / 9.5;
+  for (const [mode, x] of panels) {
+    const ox = c.width * x + 2.5 * scale;
+    if (ghost) drawMachine(ctx, seriesOf("none"), t, ox, scale, COLORS.none, 0.35, ex);
+    drawMachine(ctx, seriesOf(mode), t, ox, scale, COLORS[mode], 1, ex);
+    const r = last.results[mode];
+    ctx.fillStyle = COLORS[mode];
+    ctx.font = `${600} ${Math.round(16 * dpr)}px system-ui, sans-serif`;
+    ctx.fillText(ghost ? `${NAMES[mode]} (ghost: no control)` : NAMES[mode], c.width * x + 10 * dpr, 26 * dpr);
+    if (r.metrics) {
+      const red = last.reductions[mode]?.cabin_acc_rms;
+      ctx.font = `${Math.round(13 * dpr)}px system-ui, sans-serif`;
+      ctx.fillStyle = "#0f172a";
+      const extra = red === undefined ? "" : ` (${red > 0 ? "+" : ""}${red.toFixed(1)} %)`;
+      ctx.fillText(`cab RMS ${r.metrics.cabin_acc_rms.toFixed(2)} m/s²${extra}`, c.width * x + 10 * dpr, 46 * dpr);
+    }
+  }
+  ctx.fillStyle = "#475569";
+  ctx.font = `${Math.round(12 * dpr)}px system-ui, sans-serif`;
+  ctx.fillText(`motions ×${ex}`, c.width - 90 * dpr, c.height - 12 * dpr);
+  $("clock").textContent = `${t.toFixed(2)} s`;
+}
+
+function tick(now) {
+  if (!playing) return;
+  const T = scenario.sim.duration;
+  let t = playFrom + ((now - playStart) / 1000) * Number($("speed").value);
+  if (t >= T) {
+    t = T;
+    playing = false;
+    $("play").textContent = "▶ Play";
+  }
+  $("scrub").value = t;
+  cursor = t;
+  drawDemo();
+  if (playing) requestAnimationFrame(tick);
+}
+
+// ---- share, export ------------------------------------------------------------------------
+function shareState() {
+  return "s=" + btoa(unescape(encodeURIComponent(JSON.stringify({ preset: preset.name, scenario }))))
+    .replaceAll("+", "-").replaceAll("/", "_").replaceAll("=", "");
+}
+function readShare() {
+  const m = location.hash.match(/s=([A-Za-z0-9_-]+)/);
+  if (!m) return null;
+  try {
+    const b64 = m[1].replaceAll("-", "+").replaceAll("_", "/");
+    return JSON.parse(decodeURIComponent(escape(atob(b64 + "===".slice((b64.length + 3) % 4)))));
+  } catch (_) {
+    setStatus("The link's settings could not be read; showing the defaults.", true);
+    return null;
+  }
+}
+function download(name, blob) {
+  const a = document.createElement("a");
+  a.href = URL.createObjectURL(blob);
+  a.download = name;
+  a.click();
+  setTimeout(() => URL.revokeObjectURL(a.href), 1000);
+}
+
+// ---- start ------------------------------------------------------------------------------
+function choosePreset(name, scenarioOverride) {
+  preset = presets.find((p) => p.name === name) ?? presets[0];
+  $("preset").value = preset.name;
+  $("preset-description").textContent = preset.description;
+  scenario = clone(scenarioOverride ?? preset.scenario);
+  $("scrub").max = scenario.sim.duration;
+  syncControls();
+  schedule();
 }
 
 async function main() {
   try {
     await init();
   } catch (e) {
-    status.textContent = "Could not load the model (web/pkg missing? run cargo xtask serve)";
-    status.classList.add("error");
+    setStatus("Could not load the simulation model (web/pkg missing: start with `cargo xtask serve`).", true);
     return;
   }
-  document.getElementById("model-version").textContent = modelVersion();
-  const presets = JSON.parse(presetsJson());
+  session = new Session();
+  $("model-version").textContent = modelVersion();
+  presets = JSON.parse(presetsJson());
   for (const p of presets) {
     const o = document.createElement("option");
     o.value = p.name;
     o.textContent = p.name;
-    select.append(o);
+    $("preset").append(o);
   }
-  const runSelected = () => {
-    const p = presets.find((x) => x.name === select.value);
-    document.getElementById("description").textContent = p.description;
-    const t0 = performance.now();
-    try {
-      const report = JSON.parse(runReport(JSON.stringify(p.scenario), "none,arc,prc", false, 1));
-      show(report);
-      status.textContent = `Ran three modes in ${(performance.now() - t0).toFixed(0)} ms`;
-      status.classList.remove("error");
-    } catch (e) {
-      status.textContent = `Run failed: ${e.message ?? e}`;
-      status.classList.add("error");
-    }
+  buildSliders($("scenario-sliders"), SCENARIO_SLIDERS);
+  buildSliders($("arc-sliders"), ARC_SLIDERS);
+  $("preset").addEventListener("change", () => choosePreset($("preset").value));
+  $("filter-kind").addEventListener("change", () => { scenario.arc.filter = $("filter-kind").value; schedule(); });
+  $("pd-enabled").addEventListener("change", () => { scenario.arc.pd_enabled = $("pd-enabled").checked; schedule(); });
+  for (const m of MODES) $("show-" + m).addEventListener("change", () => { renderCards(); drawCharts(); });
+  $("reset-all").addEventListener("click", () => choosePreset(preset.name));
+  $("share").addEventListener("click", async () => {
+    const url = location.origin + location.pathname + "#" + shareState();
+    try { await navigator.clipboard.writeText(url); setStatus("Share link copied to the clipboard."); }
+    catch (_) { setStatus("Share link: " + url); }
+  });
+  $("export-csv").addEventListener("click", () => download(`ridelab-${preset.name}.csv`, new Blob([session.csv()], { type: "text/csv" })));
+  document.querySelectorAll("button.png").forEach((b) => b.addEventListener("click", () => {
+    $(b.dataset.canvas).toBlob((blob) => download(`${b.dataset.canvas}.png`, blob));
+  }));
+  for (const kind of CHARTS) {
+    const c = $("chart-" + kind);
+    c.addEventListener("mousemove", (ev) => { cursor = cursorFromEvent(ev); $("scrub").value = cursor; drawCharts(); });
+    c.addEventListener("mouseleave", () => { if (!playing) { cursor = NaN; drawCharts(); } });
+  }
+  const view = (demo) => {
+    $("demo-view").hidden = !demo;
+    $("tune-view").hidden = demo;
+    $("tab-demo").classList.toggle("active", demo);
+    $("tab-tune").classList.toggle("active", !demo);
+    $("tab-demo").setAttribute("aria-pressed", demo);
+    $("tab-tune").setAttribute("aria-pressed", !demo);
+    if (demo) drawDemo(); else drawCharts();
   };
-  select.addEventListener("change", runSelected);
-  runSelected();
+  $("tab-tune").addEventListener("click", () => view(false));
+  $("tab-demo").addEventListener("click", () => view(true));
+  $("present").addEventListener("click", async () => {
+    document.body.classList.toggle("present");
+    try { if (!document.fullscreenElement) await document.documentElement.requestFullscreen(); else await document.exitFullscreen(); } catch (_) { /* not allowed */ }
+    drawCharts();
+    drawDemo();
+  });
+  $("play").addEventListener("click", () => {
+    playing = !playing;
+    $("play").textContent = playing ? "❚❚ Pause" : "▶ Play";
+    if (playing) {
+      if (Number($("scrub").value) >= scenario.sim.duration) $("scrub").value = 0;
+      playFrom = Number($("scrub").value);
+      playStart = performance.now();
+      requestAnimationFrame(tick);
+    }
+  });
+  for (const id of ["scrub", "exaggerate", "demo-mode", "ghost"]) $(id).addEventListener("input", () => { cursor = Number($("scrub").value); drawDemo(); });
+  window.addEventListener("resize", () => { drawCharts(); drawDemo(); });
+  const shared = readShare();
+  choosePreset(shared?.preset ?? "case1", shared?.scenario);
+  if (new URLSearchParams(location.search).get("view") === "demo") {
+    $("scrub").value = 1.5;
+    view(true);
+  }
 }
 
 main();

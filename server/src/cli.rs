@@ -193,29 +193,7 @@ pub fn try_main(args: &[String], out: &mut dyn Write) -> Result<(), CliError> {
     }
 }
 
-/// The report's series as one CSV table: `t`, then `<mode>.<series>` columns.
+/// The report's series as one CSV table (see [`ridelab_core::sim::report_csv`]).
 pub fn write_csv(out: &mut dyn Write, rep: &ridelab_core::Report) -> std::io::Result<()> {
-    let mut header = vec!["t".to_string()];
-    let mut cols: Vec<&Vec<f64>> = Vec::new();
-    let mut t: Option<&Vec<f64>> = None;
-    for (mode, r) in &rep.results {
-        if let Some(s) = &r.series {
-            t.get_or_insert(&s.t);
-            for (name, col) in s.columns().into_iter().skip(1) {
-                header.push(format!("{}.{}", mode.name(), name));
-                cols.push(col);
-            }
-        }
-    }
-    writeln!(out, "{}", header.join(","))?;
-    if let Some(t) = t {
-        for i in 0..t.len() {
-            write!(out, "{}", t[i])?;
-            for c in &cols {
-                write!(out, ",{}", c[i])?;
-            }
-            writeln!(out)?;
-        }
-    }
-    Ok(())
+    out.write_all(ridelab_core::sim::report_csv(rep).as_bytes())
 }

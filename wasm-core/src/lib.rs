@@ -5,6 +5,7 @@
 //! SI units throughout unless a name says otherwise (`_deg`). Equations and symbols:
 //! `docs/model.md`.
 
+pub mod charts;
 pub mod control;
 pub mod design;
 pub mod hydraulics;

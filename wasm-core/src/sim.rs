@@ -57,6 +57,9 @@ pub struct Series {
     pub cylinder_position: Vec<f64>,
     pub valve_cmd: Vec<f64>,
     pub flow: Vec<f64>,
+    /// Chassis pitch θ1, deg, and CoG heave y_H − y_H(0), m (for the animated side view).
+    pub pitch: Vec<f64>,
+    pub heave: Vec<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub filter_cmd: Option<Vec<f64>>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -66,7 +69,7 @@ pub struct Series {
 }
 
 /// Unit of each series.
-pub const UNITS: [(&str, &str); 15] = [
+pub const UNITS: [(&str, &str); 17] = [
     ("t", "s"),
     ("road_front", "m"),
     ("road_rear", "m"),
@@ -79,6 +82,8 @@ pub const UNITS: [(&str, &str); 15] = [
     ("cylinder_position", "m"),
     ("valve_cmd", "V"),
     ("flow", "m^3/s"),
+    ("pitch", "deg"),
+    ("heave", "m"),
     ("filter_cmd", "V"),
     ("pd_active", "0/1"),
     ("accumulator_pressure", "Pa"),
@@ -100,6 +105,8 @@ impl Series {
             ("cylinder_position", &self.cylinder_position),
             ("valve_cmd", &self.valve_cmd),
             ("flow", &self.flow),
+            ("pitch", &self.pitch),
+            ("heave", &self.heave),
         ];
         if let Some(v) = &self.filter_cmd {
             c.push(("filter_cmd", v));
@@ -200,6 +207,8 @@ pub fn run(s: &Scenario, mode: Mode) -> Result<Run, RunError> {
         series.cylinder_position = v(());
         series.valve_cmd = v(());
         series.flow = v(());
+        series.pitch = v(());
+        series.heave = v(());
         if arc.is_some() {
             series.filter_cmd = Some(v(()));
             series.pd_active = Some(v(()));
@@ -242,6 +251,8 @@ pub fn run(s: &Scenario, mode: Mode) -> Result<Run, RunError> {
             series.cylinder_position.push(obs.cyl_position);
             series.valve_cmd.push(u);
             series.flow.push(x[ix::FLOW]);
+            series.pitch.push(x[ix::THETA1].to_degrees());
+            series.heave.push(x[ix::Y_H] - initial.y_h);
             if let (Some(f), Some(p)) = (series.filter_cmd.as_mut(), series.pd_active.as_mut()) {
                 f.push(cmd.filter_cmd);
                 p.push(if cmd.pd_active { 1.0 } else { 0.0 });
@@ -307,6 +318,8 @@ fn decimate(s: &Series, k: usize) -> Series {
         cylinder_position: d(&s.cylinder_position),
         valve_cmd: d(&s.valve_cmd),
         flow: d(&s.flow),
+        pitch: d(&s.pitch),
+        heave: d(&s.heave),
         filter_cmd: s.filter_cmd.as_ref().map(d),
         pd_active: s.pd_active.as_ref().map(d),
         accumulator_pressure: s.accumulator_pressure.as_ref().map(d),
@@ -338,4 +351,34 @@ pub fn report(s: &Scenario, modes: &[Mode], opts: ReportOptions) -> Result<Repor
         results,
         reductions: red,
     })
+}
+
+/// The report's series as one CSV table: `t`, then `<mode>.<series>` columns (modes that ran
+/// with series; all share the time base).
+pub fn report_csv(rep: &Report) -> String {
+    use std::fmt::Write;
+    let mut header = vec!["t".to_string()];
+    let mut cols: Vec<&Vec<f64>> = Vec::new();
+    let mut t: Option<&Vec<f64>> = None;
+    for (mode, r) in &rep.results {
+        if let Some(s) = &r.series {
+            t.get_or_insert(&s.t);
+            for (name, col) in s.columns().into_iter().skip(1) {
+                header.push(format!("{}.{}", mode.name(), name));
+                cols.push(col);
+            }
+        }
+    }
+    let mut out = header.join(",");
+    out.push('\n');
+    if let Some(t) = t {
+        for i in 0..t.len() {
+            let _ = write!(out, "{}", t[i]);
+            for c in &cols {
+                let _ = write!(out, ",{}", c[i]);
+            }
+            out.push('\n');
+        }
+    }
+    out
 }

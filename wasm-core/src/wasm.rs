@@ -1,7 +1,11 @@
-//! The wasm-bindgen boundary: thin functions that forward to the core and speak JSON.
-//! Whole runs happen here, inside WASM; the page only draws.
+//! The wasm-bindgen boundary: thin functions and one `Session` type that forward to the core.
+//! Whole runs happen here, inside WASM; the page sends scenarios and asks for charts.
 
-use crate::{parse_scenario, presets, report, Mode, ReportOptions};
+use crate::charts::{self, ChartSpec, Line};
+use crate::sim::{self, Mode, ModeResult, Report, ReportOptions, Run};
+use crate::{parse_scenario, presets, report, Scenario};
+use plotters::prelude::*;
+use std::collections::BTreeMap;
 use wasm_bindgen::prelude::*;
 
 /// The model version (changes whenever results can change).
@@ -20,21 +24,285 @@ pub fn presets_json() -> String {
     serde_json::to_string(&list).expect("presets serialize")
 }
 
+fn invalid(e: crate::ScenarioError) -> JsError {
+    JsError::new(&serde_json::json!({"kind": "invalid_scenario", "errors": e.errors}).to_string())
+}
+
+fn parse_modes(modes: &str) -> Result<Vec<Mode>, JsError> {
+    modes
+        .split(',')
+        .filter(|m| !m.trim().is_empty())
+        .map(|m| {
+            Mode::parse(m)
+                .ok_or_else(|| JsError::new(&serde_json::json!({"kind": "bad_mode", "message": m}).to_string()))
+        })
+        .collect()
+}
+
 /// Run `modes` (comma-separated) on a scenario given as JSON; returns the report as JSON.
-/// Errors (invalid scenario with every field path, or a failed run) come back as `Error`s
-/// whose message is JSON: `{"kind": "invalid_scenario", "errors": [...]}` or
-/// `{"kind": "run_failed", "message": ...}`.
+/// Errors come back as `Error`s whose message is JSON: `{"kind": "invalid_scenario",
+/// "errors": [{path, rule}]}` or `{"kind": "run_failed", "message": ...}`.
 #[wasm_bindgen(js_name = runReport)]
 pub fn run_report(scenario_json: &str, modes: &str, series: bool, decimate: usize) -> Result<String, JsError> {
-    let scenario = parse_scenario(scenario_json)
-        .map_err(|e| JsError::new(&serde_json::json!({"kind": "invalid_scenario", "errors": e.errors}).to_string()))?;
-    let mut list = Vec::new();
-    for m in modes.split(',').filter(|m| !m.trim().is_empty()) {
-        let mode = Mode::parse(m)
-            .ok_or_else(|| JsError::new(&serde_json::json!({"kind": "bad_mode", "message": m}).to_string()))?;
-        list.push(mode);
-    }
+    let scenario = parse_scenario(scenario_json).map_err(invalid)?;
+    let list = parse_modes(modes)?;
     let rep = report(&scenario, &list, ReportOptions { series, decimate: decimate.max(1) })
         .map_err(|e| JsError::new(&serde_json::json!({"kind": "run_failed", "message": e.to_string()}).to_string()))?;
     Ok(serde_json::to_string(&rep).expect("report serializes"))
+}
+
+/// The part of a scenario a mode's run depends on: the other controllers' parameters are
+/// blanked so that moving an ARC slider reuses the no-control and PRC runs.
+fn relevant_key(s: &Scenario, mode: Mode) -> String {
+    let mut k = s.clone();
+    match mode {
+        Mode::None => {
+            k.arc = Default::default();
+            k.prc = Default::default();
+        }
+        Mode::Arc => k.prc = Default::default(),
+        Mode::Prc => k.arc = Default::default(),
+    }
+    serde_json::to_string(&k).unwrap_or_default()
+}
+
+/// A live session: the current scenario, the last run of each mode (reused while the inputs it
+/// depends on do not change), and chart drawing from them.
+#[wasm_bindgen]
+pub struct Session {
+    scenario: Scenario,
+    runs: BTreeMap<Mode, (String, Result<Run, String>)>,
+}
+
+impl Default for Session {
+    fn default() -> Self {
+        Session { scenario: Scenario::default(), runs: BTreeMap::new() }
+    }
+}
+
+fn color(mode: Mode) -> RGBColor {
+    match mode {
+        Mode::None => RGBColor(107, 114, 128),
+        Mode::Arc => RGBColor(37, 99, 235),
+        Mode::Prc => RGBColor(217, 119, 6),
+    }
+}
+
+fn label(mode: Mode) -> &'static str {
+    match mode {
+        Mode::None => "no control",
+        Mode::Arc => "ARC",
+        Mode::Prc => "PRC",
+    }
+}
+
+#[wasm_bindgen]
+impl Session {
+    #[wasm_bindgen(constructor)]
+    pub fn new() -> Session {
+        Session::default()
+    }
+
+    /// Set the scenario (JSON, validated; every failing field in the error).
+    #[wasm_bindgen(js_name = setScenario)]
+    pub fn set_scenario(&mut self, json: &str) -> Result<(), JsError> {
+        self.scenario = parse_scenario(json).map_err(invalid)?;
+        Ok(())
+    }
+
+    /// The current scenario, resolved, as JSON.
+    pub fn scenario(&self) -> String {
+        serde_json::to_string(&self.scenario).expect("scenario serializes")
+    }
+
+    /// Bring the runs of `modes` up to date; returns JSON `{model_version, results: {mode:
+    /// {metrics} | {error}}, reductions, recomputed: [modes]}`.
+    pub fn run(&mut self, modes: &str) -> Result<String, JsError> {
+        let list = parse_modes(modes)?;
+        let mut recomputed = Vec::new();
+        for &m in &list {
+            let key = relevant_key(&self.scenario, m);
+            if self.runs.get(&m).is_some_and(|(k, _)| *k == key) {
+                continue;
+            }
+            let r = sim::run(&self.scenario, m).map_err(|e| e.to_string());
+            self.runs.insert(m, (key, r));
+            recomputed.push(m.name());
+        }
+        let mut results = serde_json::Map::new();
+        for &m in &list {
+            let v = match &self.runs[&m].1 {
+                Ok(r) => serde_json::json!({"metrics": r.metrics}),
+                Err(e) => serde_json::json!({"error": e}),
+            };
+            results.insert(m.name().into(), v);
+        }
+        let mut reductions = serde_json::Map::new();
+        if let Some((_, Ok(base))) = self.runs.get(&Mode::None) {
+            for &m in &list {
+                if let (Mode::Arc | Mode::Prc, Some((_, Ok(r)))) = (m, self.runs.get(&m)) {
+                    reductions.insert(
+                        m.name().into(),
+                        serde_json::to_value(crate::metrics::reductions(&r.metrics, &base.metrics)).unwrap(),
+                    );
+                }
+            }
+        }
+        Ok(serde_json::json!({
+            "model_version": crate::MODEL_VERSION,
+            "results": results,
+            "reductions": reductions,
+            "recomputed": recomputed,
+        })
+        .to_string())
+    }
+
+    /// One output series of a mode's last run (empty if it has not run or failed).
+    pub fn series(&self, mode: &str, name: &str) -> Vec<f64> {
+        let Some(m) = Mode::parse(mode) else { return Vec::new() };
+        let Some((_, Ok(r))) = self.runs.get(&m) else { return Vec::new() };
+        r.series.columns().into_iter().find(|(n, _)| *n == name).map(|(_, v)| v.clone()).unwrap_or_default()
+    }
+
+    /// The last runs as the CLI's CSV table.
+    pub fn csv(&self) -> String {
+        let mut results = BTreeMap::new();
+        for (m, (_, r)) in &self.runs {
+            if let Ok(r) = r {
+                results.insert(*m, ModeResult { metrics: r.metrics.clone(), series: Some(r.series.clone()) });
+            }
+        }
+        let rep = Report {
+            model_version: crate::MODEL_VERSION.into(),
+            scenario: self.scenario.clone(),
+            units: BTreeMap::new(),
+            results,
+            reductions: BTreeMap::new(),
+        };
+        sim::report_csv(&rep)
+    }
+
+    /// Draw chart `kind` (cabin, pressure, boom, valve, road) for `modes` on the canvas with
+    /// id `canvas_id`, with a cursor at `cursor` s (NaN: none); `scale` is the device pixel
+    /// ratio the canvas was sized with.
+    pub fn draw(&self, canvas_id: &str, kind: &str, modes: &str, cursor: f64, scale: f64) -> Result<(), JsError> {
+        let list = parse_modes(modes)?;
+        let ok: Vec<(Mode, &Run)> = list
+            .iter()
+            .filter_map(|m| match self.runs.get(m) {
+                Some((_, Ok(r))) => Some((*m, r)),
+                _ => None,
+            })
+            .collect();
+        let bar: BTreeMap<Mode, Vec<f64>> =
+            ok.iter().map(|(m, r)| (*m, r.series.pressure_load.iter().map(|p| p / 1e5).collect())).collect();
+        let mut spans = Vec::new();
+        let (title, y_label, lines): (&str, &str, Vec<Line>) = match kind {
+            "cabin" => (
+                "Cab vertical acceleration",
+                "acceleration (m/s^2)",
+                ok.iter()
+                    .map(|(m, r)| Line {
+                        t: &r.series.t,
+                        y: &r.series.cabin_acc,
+                        color: color(*m),
+                        dashed: false,
+                        label: label(*m),
+                    })
+                    .collect(),
+            ),
+            "pressure" => (
+                "Load pressure p_L = p_A − α·p_B",
+                "p_L (bar)",
+                ok.iter()
+                    .map(|(m, r)| Line {
+                        t: &r.series.t,
+                        y: &bar[m],
+                        color: color(*m),
+                        dashed: false,
+                        label: label(*m),
+                    })
+                    .collect(),
+            ),
+            "boom" => (
+                "Boom angle (relative to the chassis)",
+                "angle (°)",
+                ok.iter()
+                    .map(|(m, r)| Line {
+                        t: &r.series.t,
+                        y: &r.series.boom_angle,
+                        color: color(*m),
+                        dashed: false,
+                        label: label(*m),
+                    })
+                    .collect(),
+            ),
+            "valve" => {
+                if let Some((_, r)) = ok.iter().find(|(m, _)| *m == Mode::Arc) {
+                    if let Some(pd) = &r.series.pd_active {
+                        let mut start = None;
+                        for (i, v) in pd.iter().enumerate() {
+                            match (start, *v > 0.5) {
+                                (None, true) => start = Some(r.series.t[i]),
+                                (Some(s0), false) => {
+                                    spans.push((s0, r.series.t[i]));
+                                    start = None;
+                                }
+                                _ => {}
+                            }
+                        }
+                        if let Some(s0) = start {
+                            spans.push((s0, *r.series.t.last().unwrap_or(&s0)));
+                        }
+                    }
+                }
+                (
+                    "Valve command (shaded: PD loop active)",
+                    "command (V)",
+                    ok.iter()
+                        .filter(|(m, _)| *m == Mode::Arc)
+                        .map(|(m, r)| Line {
+                            t: &r.series.t,
+                            y: &r.series.valve_cmd,
+                            color: color(*m),
+                            dashed: false,
+                            label: label(*m),
+                        })
+                        .collect(),
+                )
+            }
+            "road" => {
+                let any = ok.first();
+                (
+                    "Road under each axle (front solid, rear dashed)",
+                    "height (m)",
+                    any.map(|(_, r)| {
+                        vec![
+                            Line {
+                                t: &r.series.t,
+                                y: &r.series.road_front,
+                                color: RGBColor(22, 101, 52),
+                                dashed: false,
+                                label: "front",
+                            },
+                            Line {
+                                t: &r.series.t,
+                                y: &r.series.road_rear,
+                                color: RGBColor(120, 53, 15),
+                                dashed: true,
+                                label: "rear",
+                            },
+                        ]
+                    })
+                    .unwrap_or_default(),
+                )
+            }
+            k => return Err(JsError::new(&format!("unknown chart `{k}`"))),
+        };
+        let backend = plotters_canvas::CanvasBackend::new(canvas_id)
+            .ok_or_else(|| JsError::new(&format!("no canvas `{canvas_id}`")))?;
+        let area = backend.into_drawing_area();
+        let spec = ChartSpec { title, y_label, lines, spans, span_color: RGBColor(37, 99, 235), cursor, scale };
+        charts::draw(&area, &spec).map_err(|e| JsError::new(&e))
+    }
 }

@@ -1,0 +1,169 @@
+//! Time-series charts drawn with plotters (on an HTML canvas through plotters-canvas in the
+//! browser). Generic over the drawing backend; long series are decimated to a min/max pair
+//! per pixel column so drawing cost follows the canvas width, not the run length.
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+/// One line on a chart.
+pub struct Line<'a> {
+    pub t: &'a [f64],
+    pub y: &'a [f64],
+    pub color: RGBColor,
+    pub dashed: bool,
+    pub label: &'a str,
+}
+
+/// What to draw.
+pub struct ChartSpec<'a> {
+    pub title: &'a str,
+    pub y_label: &'a str,
+    pub lines: Vec<Line<'a>>,
+    /// Spans of time to shade (e.g. PD active), s.
+    pub spans: Vec<(f64, f64)>,
+    pub span_color: RGBColor,
+    /// Cursor time, s (NaN: none).
+    pub cursor: f64,
+    /// Device pixel ratio (fonts and lines scale with it).
+    pub scale: f64,
+}
+
+/// Min/max decimation: for `width` columns over [t0, t1], the points (t, min) and (t, max) of
+/// each column in time order, so that every extreme of the series survives.
+pub fn minmax(t: &[f64], y: &[f64], t0: f64, t1: f64, width: usize) -> Vec<(f64, f64)> {
+    let n = t.len().min(y.len());
+    if n <= 2 * width.max(1) {
+        return t.iter().zip(y).map(|(a, b)| (*a, *b)).collect();
+    }
+    let w = width.max(1);
+    let dt = (t1 - t0) / w as f64;
+    let mut out = Vec::with_capacity(2 * w + 2);
+    let mut i = 0;
+    for col in 0..w {
+        let end = if col + 1 == w { f64::INFINITY } else { t0 + dt * (col + 1) as f64 };
+        let start = i;
+        let (mut lo, mut hi) = (usize::MAX, usize::MAX);
+        while i < n && t[i] < end {
+            if lo == usize::MAX || y[i] < y[lo] {
+                lo = i;
+            }
+            if hi == usize::MAX || y[i] > y[hi] {
+                hi = i;
+            }
+            i += 1;
+        }
+        if i == start {
+            continue;
+        }
+        let (a, b) = if lo <= hi { (lo, hi) } else { (hi, lo) };
+        out.push((t[a], y[a]));
+        if b != a {
+            out.push((t[b], y[b]));
+        }
+    }
+    out
+}
+
+fn range(lines: &[Line]) -> (f64, f64, f64, f64) {
+    let (mut t0, mut t1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    for l in lines {
+        if let (Some(a), Some(b)) = (l.t.first(), l.t.last()) {
+            t0 = t0.min(*a);
+            t1 = t1.max(*b);
+        }
+        for v in l.y {
+            y0 = y0.min(*v);
+            y1 = y1.max(*v);
+        }
+    }
+    if !t0.is_finite() {
+        return (0.0, 1.0, -1.0, 1.0);
+    }
+    if y1 - y0 < 1e-12 {
+        let c = 0.5 * (y0 + y1);
+        let h = c.abs().max(1e-6) * 0.05 + 1e-9;
+        return (t0, t1, c - h, c + h);
+    }
+    let pad = 0.06 * (y1 - y0);
+    (t0, t1, y0 - pad, y1 + pad)
+}
+
+/// Draw a chart on a drawing area.
+pub fn draw<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, spec: &ChartSpec) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| format!("{x:?}");
+    let s = spec.scale.max(0.5);
+    let px = |v: f64| (v * s).round() as u32;
+    area.fill(&WHITE).map_err(e)?;
+    let (t0, t1, y0, y1) = range(&spec.lines);
+    let font = |size: f64| ("sans-serif", size * s);
+    let mut chart = ChartBuilder::on(area)
+        .caption(spec.title, font(14.0).into_font().color(&RGBColor(17, 24, 39)))
+        .margin(px(8.0))
+        .margin_right(px(22.0))
+        .x_label_area_size(px(34.0))
+        .y_label_area_size(px(62.0))
+        .build_cartesian_2d(t0..t1, y0..y1)
+        .map_err(e)?;
+    chart
+        .configure_mesh()
+        .x_desc("time (s)")
+        .y_desc(spec.y_label)
+        .label_style(font(11.0))
+        .axis_desc_style(font(12.0))
+        .light_line_style(RGBColor(241, 245, 249))
+        .bold_line_style(RGBColor(226, 232, 240))
+        .x_labels(10)
+        .y_labels(6)
+        .draw()
+        .map_err(e)?;
+    for (a, b) in &spec.spans {
+        chart
+            .draw_series(std::iter::once(Rectangle::new([(*a, y0), (*b, y1)], spec.span_color.mix(0.18).filled())))
+            .map_err(e)?;
+    }
+    let width = area.dim_in_pixel().0 as usize;
+    for l in &spec.lines {
+        let pts = minmax(l.t, l.y, t0, t1, width);
+        let style = ShapeStyle { color: l.color.to_rgba(), filled: false, stroke_width: px(1.6).max(1) };
+        if l.dashed {
+            chart.draw_series(DashedLineSeries::new(pts, px(6.0), px(4.0), style)).map_err(e)?.label(l.label);
+        } else {
+            chart.draw_series(LineSeries::new(pts, style)).map_err(e)?.label(l.label);
+        }
+    }
+    if spec.cursor.is_finite() && spec.cursor >= t0 && spec.cursor <= t1 {
+        chart
+            .draw_series(std::iter::once(PathElement::new(
+                vec![(spec.cursor, y0), (spec.cursor, y1)],
+                ShapeStyle { color: RGBColor(15, 23, 42).mix(0.6), filled: false, stroke_width: px(1.0).max(1) },
+            )))
+            .map_err(e)?;
+    }
+    area.present().map_err(e)?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn minmax_keeps_every_extreme_and_time_order() {
+        let t: Vec<f64> = (0..10_000).map(|i| i as f64 * 1e-3).collect();
+        let mut y: Vec<f64> = t.iter().map(|t| (7.0 * t).sin()).collect();
+        y[1234] = 5.0; // a one-sample spike
+        y[8765] = -4.0;
+        let d = minmax(&t, &y, 0.0, 10.0, 300);
+        assert!(d.len() <= 600);
+        assert!(d.windows(2).all(|w| w[0].0 <= w[1].0));
+        let max = d.iter().fold(f64::NEG_INFINITY, |m, p| m.max(p.1));
+        let min = d.iter().fold(f64::INFINITY, |m, p| m.min(p.1));
+        assert_eq!(max, 5.0);
+        assert_eq!(min, -4.0);
+        // Short series pass through untouched.
+        assert_eq!(minmax(&t[..100], &y[..100], 0.0, 0.1, 300).len(), 100);
+    }
+}

@@ -119,3 +119,15 @@ fn the_faster_valve_is_one_set_away_and_cuts_the_load_pressure_further() {
     assert!(quick.pressure_load_rms < sluggish, "{} vs {sluggish}", quick.pressure_load_rms);
     assert!(quick.pressure_load_rms < 0.7 * none.pressure_load_rms);
 }
+
+#[test]
+fn an_aggressive_controller_parks_the_boom_on_its_end_stop_instead_of_failing() {
+    let mut s = presets::case1();
+    s.arc.pd_enabled = false;
+    s.arc.filter_gain = 3e-6;
+    s.arc.raising_gain = 0.0; // lowers only: the boom is driven down to the stop
+    let r = must_run(&s, Mode::Arc);
+    let min = r.series.cylinder_position.iter().fold(f64::INFINITY, |m, x| m.min(*x));
+    assert!(min < 0.01, "the boom should reach the bottom stop, lowest piston position {min}");
+    assert!(min > -0.01, "the stop holds within a centimetre: {min}");
+}

@@ -10,6 +10,14 @@ use crate::vehicle::{accelerations, chassis_point_vertical_acc, cross, sub, Body
 /// Number of plant states.
 pub const N: usize = 13;
 
+/// End-stop stiffness of the lumped cylinders, N/m: about the oil column's own stiffness
+/// (~1e8 N/m), so bottoming out is as hard as the hydraulics. EST.
+pub const END_STOP_STIFFNESS: f64 = 1.0e8;
+/// End-stop damping, N·s/m: ζ ≈ 0.5 against the boom's ~6e4 kg reflected mass. EST.
+pub const END_STOP_DAMPING: f64 = 2.5e6;
+/// Penetration past an end stop that means the run has lost touch with reality, m.
+pub const END_STOP_LIMIT: f64 = 0.05;
+
 /// State indices.
 pub mod ix {
     pub const X_H: usize = 0;
@@ -159,7 +167,7 @@ impl Plant {
         let l_dot = dir[0] * rel_v[0] + dir[1] * rel_v[1];
         let x_cyl = len - self.cyl.spec.retracted_length;
         let (p_a, p_b) = self.chamber_pressures(x_cyl, x);
-        let f_cyl = self.cyl.force(p_a, p_b, l_dot);
+        let f_cyl = self.cyl.force(p_a, p_b, l_dot) + self.end_stop_force(x_cyl, l_dot);
         let f_e = [f_cyl * dir[0], f_cyl * dir[1]];
         gf.on_implement(k.r_dh, k.r_ed, f_e);
         gf.on_chassis(k.r_ch, [-f_e[0], -f_e[1]]);
@@ -204,6 +212,20 @@ impl Plant {
         }
     }
 
+    /// Force of the cylinders' end stops, N (positive extends): a stiff spring-damper against
+    /// the piston once it passes either end of its stroke, pushing only (cushioned contact).
+    #[inline]
+    pub fn end_stop_force(&self, x: f64, v: f64) -> f64 {
+        let stroke = self.cyl.spec.stroke;
+        if x < 0.0 {
+            (-END_STOP_STIFFNESS * x - END_STOP_DAMPING * v).max(0.0)
+        } else if x > stroke {
+            (-END_STOP_STIFFNESS * (x - stroke) - END_STOP_DAMPING * v).min(0.0)
+        } else {
+            0.0
+        }
+    }
+
     /// Boom angle relative to the chassis: the angle of the line D–G in the chassis frame, rad.
     pub fn boom_angle(&self, x: &[f64; N]) -> f64 {
         let gd = self.body.g_d;
@@ -237,14 +259,15 @@ impl Plant {
         p_a - self.cyl.alpha * p_b
     }
 
-    /// Check the states that have a physical range (piston inside its stroke).
+    /// Check the states that have a physical range: the piston may rest on an end stop, but
+    /// not sink 5 cm past it.
     pub fn check_range(&self, t: f64, obs: &Observation) -> Result<(), RunError> {
         let stroke = self.cyl.spec.stroke;
-        if obs.cyl_position < 0.0 || obs.cyl_position > stroke {
+        if obs.cyl_position < -END_STOP_LIMIT || obs.cyl_position > stroke + END_STOP_LIMIT {
             return Err(RunError::OutOfRange {
                 time: t,
                 what: format!(
-                    "lift cylinder piston at {:.4} m left its stroke [0, {stroke}] m (boom driven to an end stop)",
+                    "lift cylinder piston at {:.4} m, far outside its stroke [0, {stroke}] m: the end stop could not hold it",
                     obs.cyl_position
                 ),
             });

@@ -1,5 +1,5 @@
 //! Build helper. `cargo xtask serve` builds everything and serves the app; `cargo xtask test`
-//! runs every test. Both install what they need (the wasm32 target, the wasm-bindgen CLI
+//! runs every test (native, browser end-to-end, and wasm-core inside WASM). Both install what they need (the wasm32 target, the wasm-bindgen CLI
 //! pinned to Cargo.lock's wasm-bindgen, and for the browser tests Debian's chromium and
 //! chromium-driver).
 
@@ -120,19 +120,35 @@ fn wasm(root: &Path) -> Result<()> {
     Ok(())
 }
 
+/// Debian's chromium and chromium-driver, for the browser tests.
+fn ensure_chromium() -> Result<()> {
+    if Path::new("/usr/bin/chromium").exists() && Path::new("/usr/bin/chromedriver").exists() {
+        return Ok(());
+    }
+    eprintln!("xtask: installing chromium and chromium-driver (Debian packages)");
+    run(Command::new("apt-get").args(["update", "-qq"]))?;
+    run(Command::new("apt-get")
+        .args(["install", "-y", "-qq", "chromium", "chromium-driver"])
+        .env("DEBIAN_FRONTEND", "noninteractive"))
+}
+
 /// Every test: native workspace tests, wasm-core's tests inside WASM, browser end-to-end.
 fn test(root: &Path, extra: &[String]) -> Result<()> {
-    ensure_wasm_target()?;
+    // The browser build first: the end-to-end tests load web/pkg.
+    wasm(root)?;
+    ensure_chromium()?;
     // Native tests (unit, integration, server): output goes straight to the log.
     let mut native = cargo();
     native.args(["test", "--workspace", "--exclude", "xtask"]).args(extra);
     run(&mut native)?;
+    // The browser end-to-end tests (ignored by plain `cargo test`).
+    run(cargo().args(["test", "-p", "ridelab-tests", "--test", "e2e", "--", "--include-ignored"]))?;
     // wasm-core's tests compiled to wasm32 and run by wasm-bindgen-test-runner (Node.js).
     let bin = ensure_bindgen(root)?;
     let runner = bin.join("wasm-bindgen-test-runner");
     run(cargo()
         .args(["test", "--release", "-p", "ridelab-core", "--target", "wasm32-unknown-unknown"])
         .env("CARGO_TARGET_WASM32_UNKNOWN_UNKNOWN_RUNNER", &runner))?;
-    eprintln!("xtask: all tests passed");
+    eprintln!("xtask: all tests passed; screenshots in target/test-output/");
     Ok(())
 }

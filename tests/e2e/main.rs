@@ -1,0 +1,215 @@
+//! Browser end-to-end tests: the real app (server + WASM + charts) in headless Chromium,
+//! driven through chromedriver with fantoccini. They need Debian's chromium and
+//! chromium-driver and a built web/pkg, which `cargo xtask test` provides; plain `cargo test`
+//! leaves them out (`#[ignore]`), the xtask runs them with `--include-ignored`.
+
+use fantoccini::{Client, ClientBuilder, Locator};
+use serde_json::{json, Value};
+use std::path::PathBuf;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
+}
+
+fn output_dir() -> PathBuf {
+    let d = root().join("target").join("test-output");
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+struct Driver(Child);
+impl Drop for Driver {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
+}
+
+async fn start_app() -> String {
+    let web = root().join("web");
+    assert!(web.join("pkg").join("ridelab_core_bg.wasm").exists(), "web/pkg is not built: run `cargo xtask test`");
+    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let addr = listener.local_addr().unwrap();
+    let state = ridelab_server::app::AppState::new(ridelab_server::db::Db::memory().unwrap(), Default::default());
+    tokio::spawn(async move {
+        axum::serve(listener, ridelab_server::app::app(state, Some(web))).await.unwrap();
+    });
+    format!("http://{addr}")
+}
+
+async fn start_browser() -> (Driver, Client) {
+    let port = free_port();
+    let child = Command::new("chromedriver")
+        .arg(format!("--port={port}"))
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("chromedriver not found: apt-get install chromium chromium-driver (cargo xtask test does it)");
+    let driver = Driver(child);
+    let profile = std::env::temp_dir().join(format!("ridelab-e2e-{}-{port}", std::process::id()));
+    let caps = json!({
+        "goog:chromeOptions": {
+            "binary": "/usr/bin/chromium",
+            "args": [
+                "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                "--disable-background-networking", "--disable-component-update", "--disable-sync",
+                "--window-size=1400,1100", format!("--user-data-dir={}", profile.display()),
+            ]
+        }
+    });
+    let caps: serde_json::Map<String, Value> = serde_json::from_value(caps).unwrap();
+    let deadline = Instant::now() + Duration::from_secs(20);
+    loop {
+        let conn = hyper_util::client::legacy::connect::HttpConnector::new();
+        match ClientBuilder::new(conn).capabilities(caps.clone()).connect(&format!("http://127.0.0.1:{port}")).await {
+            Ok(c) => return (driver, c),
+            Err(e) if Instant::now() < deadline => {
+                let _ = e;
+                tokio::time::sleep(Duration::from_millis(200)).await;
+            }
+            Err(e) => panic!("could not start a browser session: {e}"),
+        }
+    }
+}
+
+async fn js(c: &Client, script: &str) -> Value {
+    c.execute(script, vec![]).await.unwrap_or_else(|e| panic!("script failed: {e}\n{script}"))
+}
+
+/// Wait until the status bar reports a finished run.
+async fn wait_ready(c: &Client) {
+    let deadline = Instant::now() + Duration::from_secs(20);
+    loop {
+        let s = js(c, "return document.getElementById('status').textContent").await;
+        let s = s.as_str().unwrap_or_default().to_string();
+        if s.contains("re-ran") || s.contains("reused") {
+            return;
+        }
+        assert!(Instant::now() < deadline, "the page never finished a run; status: {s}");
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+}
+
+async fn card(c: &Client, metric: &str, mode: &str) -> String {
+    let v = js(
+        c,
+        &format!("return document.querySelector('.card[data-metric={metric}] .v[data-mode={mode}]').textContent"),
+    )
+    .await;
+    v.as_str().unwrap().to_string()
+}
+
+/// Non-white pixels of a canvas and a checksum of its pixels.
+async fn canvas_stats(c: &Client, id: &str) -> (u64, u64) {
+    let v = js(
+        c,
+        &format!(
+            "const c = document.getElementById('{id}'); const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+             let ink = 0, sum = 0; for (let i = 0; i < d.length; i += 4) {{ if (d[i] < 240 || d[i+1] < 240 || d[i+2] < 240) ink++; sum = (sum * 31 + d[i] + 7 * d[i+1] + 13 * d[i+2]) % 1000000007; }}
+             return [ink, sum];"
+        ),
+    )
+    .await;
+    (v[0].as_u64().unwrap(), v[1].as_u64().unwrap())
+}
+
+async fn errors(c: &Client) -> Vec<String> {
+    let v = js(c, "return window.__errors").await;
+    v.as_array().unwrap().iter().map(|e| e.as_str().unwrap_or_default().to_string()).collect()
+}
+
+async fn screenshot(c: &Client, name: &str) {
+    let png = c.screenshot().await.unwrap();
+    std::fs::write(output_dir().join(name), png).unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs chromium, chromium-driver and web/pkg: run by `cargo xtask test`"]
+async fn the_app_in_a_real_browser() {
+    let base = start_app().await;
+    let (_driver, c) = start_browser().await;
+    c.goto(&base).await.unwrap();
+    wait_ready(&c).await;
+
+    // Loads with no console errors, and every chart has drawn content.
+    assert_eq!(errors(&c).await, Vec::<String>::new());
+    for id in ["chart-cabin", "chart-pressure", "chart-boom", "chart-valve", "chart-road"] {
+        let (ink, _) = canvas_stats(&c, id).await;
+        assert!(ink > 2000, "{id} looks empty ({ink} inked pixels)");
+    }
+    assert!(!card(&c, "cabin_acc_rms", "arc").await.is_empty());
+    screenshot(&c, "main-view.png").await;
+
+    // Dragging K_f: a run of input events, as a drag produces.
+    let none_before = card(&c, "cabin_acc_rms", "none").await;
+    let prc_before = card(&c, "cabin_acc_rms", "prc").await;
+    let arc_before = card(&c, "cabin_acc_rms", "arc").await;
+    let (_, pixels_before) = canvas_stats(&c, "chart-cabin").await;
+    js(
+        &c,
+        "const s = document.getElementById('s-arc-filter_gain');
+         for (const v of [-7.3, -7.25, -7.2, -7.15, -7.1]) { s.value = v; s.dispatchEvent(new Event('input', {bubbles: true})); }
+         return true;",
+    )
+    .await;
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    wait_ready(&c).await;
+    let status = js(&c, "return document.getElementById('status').textContent").await;
+    assert!(
+        status.as_str().unwrap().contains("re-ran ARC") && !status.as_str().unwrap().contains("no control"),
+        "{status}"
+    );
+    let arc_after = card(&c, "cabin_acc_rms", "arc").await;
+    assert_ne!(arc_before, arc_after, "the ARC card must follow K_f");
+    assert_eq!(none_before, card(&c, "cabin_acc_rms", "none").await, "no control is untouched");
+    assert_eq!(prc_before, card(&c, "cabin_acc_rms", "prc").await, "PRC is untouched");
+    let (_, pixels_after) = canvas_stats(&c, "chart-cabin").await;
+    assert_ne!(pixels_before, pixels_after, "the chart must be redrawn");
+    let shown = js(&c, "return document.getElementById('s-arc-filter_gain-out').textContent").await;
+    assert_eq!(shown.as_str().unwrap(), "7.94e-8", "the slider shows its value");
+    assert_eq!(errors(&c).await, Vec::<String>::new());
+
+    // A shared link reproduces the same metrics in a fresh page.
+    let url = c.current_url().await.unwrap().to_string();
+    assert!(url.contains("#s="), "{url}");
+    let metrics_here: Vec<String> = {
+        let mut v = Vec::new();
+        for m in ["cabin_acc_rms", "pressure_load_rms", "iso_vdv"] {
+            for mode in ["none", "arc", "prc"] {
+                v.push(card(&c, m, mode).await);
+            }
+        }
+        v
+    };
+    c.goto("about:blank").await.unwrap();
+    c.goto(&url).await.unwrap();
+    wait_ready(&c).await;
+    let mut metrics_there = Vec::new();
+    for m in ["cabin_acc_rms", "pressure_load_rms", "iso_vdv"] {
+        for mode in ["none", "arc", "prc"] {
+            metrics_there.push(card(&c, m, mode).await);
+        }
+    }
+    assert_eq!(metrics_here, metrics_there);
+    let slider = js(&c, "return document.getElementById('s-arc-filter_gain').value").await;
+    assert_eq!(slider.as_str().unwrap(), "-7.1");
+
+    // The demo view animates the machine.
+    c.find(Locator::Id("tab-demo")).await.unwrap().click().await.unwrap();
+    js(
+        &c,
+        "const s = document.getElementById('scrub'); s.value = 1.5; s.dispatchEvent(new Event('input')); return true;",
+    )
+    .await;
+    let (ink, _) = canvas_stats(&c, "demo").await;
+    assert!(ink > 5000, "the side view looks empty");
+    screenshot(&c, "demo-view.png").await;
+    assert_eq!(errors(&c).await, Vec::<String>::new());
+    c.close().await.unwrap();
+}

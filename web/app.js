@@ -1,6 +1,6 @@
 // RideLab browser app. The model runs in WASM (wasm-core); charts are drawn by plotters on
 // the canvases from WASM; this file wires the controls, the metric cards and the side view.
-import init, { presetsJson, modelVersion, Session } from "./pkg/ridelab_core.js";
+import init, { presetsJson, modelVersion, Session, drawSweep } from "./pkg/ridelab_core.js";
 
 const MODES = ["none", "arc", "prc"];
 const NAMES = { none: "no control", arc: "ARC", prc: "PRC" };
@@ -161,6 +161,7 @@ function frame() {
   renderCards();
   drawCharts();
   if (!$("demo-view").hidden) drawDemo();
+  if (!$("design-view").hidden) drawLocusView();
   const t2 = performance.now();
   const failed = MODES.filter((m) => last.results[m].error);
   if (failed.length) {
@@ -423,6 +424,209 @@ function download(name, blob) {
   setTimeout(() => URL.revokeObjectURL(a.href), 1000);
 }
 
+
+// ---- server: saved scenarios ------------------------------------------------------------
+let opened = null; // {id, revision, name}
+
+async function api(method, path, body) {
+  let resp;
+  try {
+    resp = await fetch("/api" + path, {
+      method,
+      headers: body ? { "content-type": "application/json" } : {},
+      body: body ? JSON.stringify(body) : undefined,
+    });
+  } catch (_) {
+    throw new Error("Server unreachable: saving, opening and sweeps need `ridelab serve` (cargo xtask serve).");
+  }
+  const text = await resp.text();
+  let data = null;
+  try { data = text ? JSON.parse(text) : null; } catch (_) { data = text; }
+  if (!resp.ok) {
+    const detail = data?.errors?.length ? data.errors.map((e) => `${e.path} ${e.rule}`).join("; ") : data?.detail ?? resp.statusText;
+    throw new Error(`${resp.status}: ${detail}`);
+  }
+  return data;
+}
+
+async function refreshSaved(selectId) {
+  try {
+    const page = await api("GET", "/scenarios?limit=500");
+    const sel = $("saved");
+    sel.replaceChildren(new Option("–", ""));
+    for (const it of page.items) sel.append(new Option(`${it.name} (rev ${it.revision})`, it.id));
+    if (selectId) sel.value = String(selectId);
+  } catch (e) {
+    $("saved-info").textContent = e.message;
+  }
+}
+
+async function openSaved(id, revision) {
+  const path = revision ? `/scenarios/${id}/revisions/${revision}` : `/scenarios/${id}`;
+  const rev = await api("GET", path);
+  const list = await api("GET", `/scenarios/${id}/revisions`);
+  const sel = $("revisions");
+  sel.replaceChildren(new Option("latest", ""));
+  for (const r of list.items) sel.append(new Option(`rev ${r.revision} · ${r.created_at.slice(0, 19).replace("T", " ")}`, r.revision));
+  sel.value = revision ? String(revision) : "";
+  const latest = list.items[list.items.length - 1].revision;
+  opened = { id, revision: latest, name: rev.name };
+  $("save-name").value = rev.name;
+  $("save-rev").disabled = false;
+  $("saved-info").textContent = `Opened “${rev.name}” revision ${rev.revision} (model ${rev.model_version}).`;
+  // The stored scenario becomes what "reset" returns to.
+  preset = { name: preset.name, description: `Saved scenario “${rev.name}”`, scenario: rev.scenario };
+  $("preset-description").textContent = preset.description;
+  scenario = clone(rev.scenario);
+  $("scrub").max = scenario.sim.duration;
+  syncControls();
+  schedule();
+}
+
+// ---- design view: root locus ------------------------------------------------------------
+function drawLocusView() {
+  const c = $("locus");
+  const dpr = sizeCanvas(c);
+  try {
+    const info = JSON.parse(session.drawLocus(c.id, dpr));
+    $("locus-info").textContent = "Best damping of the pressure loop (linear design, valve included): " +
+      info.map((b) => `τ = ${b.tau.toPrecision(3)} s → K_f = ${b.best_gain.toExponential(2)} V·s/Pa, ζ = ${b.best_damping.toFixed(2)}`).join(" · ");
+  } catch (e) {
+    showError(e);
+  }
+}
+
+// ---- design view: sweeps ----------------------------------------------------------------
+let sweepResult = null;
+
+function fillSweepControls() {
+  const defs = [...ARC_SLIDERS, ...SCENARIO_SLIDERS.filter((d) => !d.when)];
+  for (const id of ["sw-p1", "sw-p2"]) {
+    const sel = $(id);
+    for (const d of defs) sel.append(new Option(`${d.label} (${d.path})`, d.path));
+  }
+  $("sw-p1").value = "arc.filter_gain";
+  $("sw-p2").value = "";
+  for (const [key, title] of METRICS) $("sw-metric").append(new Option(title, key));
+  const setRange = (p, a, b) => {
+    const path = $(p).value;
+    if (!path) return;
+    const v = get(scenario, path);
+    $(a).value = Number((v * 0.3).toPrecision(3));
+    $(b).value = Number((v * 3).toPrecision(3));
+  };
+  $("sw-p1").addEventListener("change", () => setRange("sw-p1", "sw-a1", "sw-b1"));
+  $("sw-p2").addEventListener("change", () => setRange("sw-p2", "sw-a2", "sw-b2"));
+  setRange("sw-p1", "sw-a1", "sw-b1");
+}
+
+function sweepAxis(p, a, b, n) {
+  const path = $(p).value;
+  const start = Number($(a).value), stop = Number($(b).value), steps = Number($(n).value);
+  const log = path === "arc.filter_gain" || path === "arc.filter_tau";
+  return { path, range: { start, stop, steps, log } };
+}
+
+async function runSweep() {
+  const axes = [sweepAxis("sw-p1", "sw-a1", "sw-b1", "sw-n1")];
+  if ($("sw-p2").value) axes.push(sweepAxis("sw-p2", "sw-a2", "sw-b2", "sw-n2"));
+  $("sw-run").disabled = true;
+  $("sw-info").textContent = "starting…";
+  try {
+    const started = await api("POST", "/batches", { scenario, sweep: axes, modes: ["none", "arc", "prc"] });
+    const id = started.id;
+    await new Promise((resolve) => {
+      const es = new EventSource(`/api/batches/${id}/events`);
+      const update = (ev) => {
+        const p = JSON.parse(ev.data);
+        $("sw-progress").value = p.done / p.total;
+        $("sw-info").textContent = `${p.done} / ${p.total} runs`;
+        if (ev.type === "end") { es.close(); resolve(); }
+      };
+      es.addEventListener("progress", update);
+      es.addEventListener("end", update);
+      es.onerror = () => { es.close(); resolve(); };
+    });
+    const b = await api("GET", `/batches/${id}`);
+    if (b.status !== "done") throw new Error(`batch ${b.status}`);
+    sweepResult = { axes, batch: b };
+    drawSweepView();
+    $("sw-info").textContent = `batch ${id}: ${b.total} runs done`;
+  } catch (e) {
+    $("sw-info").textContent = e.message;
+    setStatus(e.message, true);
+  } finally {
+    $("sw-run").disabled = false;
+  }
+}
+
+function axisValues(axis) {
+  const { start, stop, steps, log } = axis.range;
+  return Array.from({ length: steps }, (_, k) => {
+    const f = k / (steps - 1);
+    if (k === 0) return start;
+    if (k === steps - 1) return stop;
+    return log ? Math.exp(Math.log(start) + f * Math.log(stop / start)) : start + f * (stop - start);
+  });
+}
+
+function drawSweepView() {
+  if (!sweepResult) return;
+  const { axes, batch } = sweepResult;
+  const metric = $("sw-metric").value;
+  const [, mTitle, unit, scale] = METRICS.find((m) => m[0] === metric);
+  const xs = axisValues(axes[0]);
+  const ys = axes[1] ? axisValues(axes[1]) : [];
+  const value = (variant, mode) => {
+    const row = batch.rows.find((r) => r.variant === variant && r.mode === mode);
+    return row?.metrics ? row.metrics[metric] * scale : NaN;
+  };
+  let data;
+  if (!ys.length) {
+    data = MODES.map((m) => ({ label: NAMES[m], mode: m, values: xs.map((_, i) => value(i, m)) }));
+  } else {
+    const mode = $("sw-mode").value;
+    const vals = [];
+    // Variant index = ix * ny + iy (the first axis varies slowest).
+    for (let iy = 0; iy < ys.length; iy++) for (let ix = 0; ix < xs.length; ix++) vals.push(value(ix * ys.length + iy, mode));
+    data = [{ label: NAMES[mode], mode, values: vals }];
+  }
+  const c = $("sweep");
+  const dpr = sizeCanvas(c);
+  const spec = {
+    title: ys.length ? `${mTitle} (${unit}), ${NAMES[$("sw-mode").value]}: blue low, amber high` : `${mTitle} (${unit})`,
+    x_label: axes[0].path, y_label: ys.length ? axes[1].path : `${mTitle} (${unit})`,
+    xs, ys, data, log_x: !ys.length && axes[0].range.log,
+  };
+  try { drawSweep(c.id, JSON.stringify(spec), dpr); } catch (e) { showError(e); }
+}
+
+function pickSweep(ev) {
+  if (!sweepResult) return;
+  const { axes } = sweepResult;
+  const c = ev.currentTarget;
+  const r = c.getBoundingClientRect();
+  const left = 70, right = 30, top = 30, bottom = 42;
+  const fx = (ev.clientX - r.left - left) / (r.width - left - right);
+  const fy = 1 - (ev.clientY - r.top - top) / (r.height - top - bottom);
+  const xs = axisValues(axes[0]);
+  const ys = axes[1] ? axisValues(axes[1]) : [];
+  let ix;
+  if (ys.length) ix = Math.floor(fx * xs.length);
+  else ix = Math.round(fx * (xs.length - 1));
+  ix = Math.min(xs.length - 1, Math.max(0, ix));
+  set(scenario, axes[0].path, xs[ix]);
+  let text = `${axes[0].path} = ${xs[ix].toPrecision(4)}`;
+  if (ys.length) {
+    const iy = Math.min(ys.length - 1, Math.max(0, Math.floor(fy * ys.length)));
+    set(scenario, axes[1].path, ys[iy]);
+    text += `, ${axes[1].path} = ${ys[iy].toPrecision(4)}`;
+  }
+  syncControls();
+  schedule();
+  setStatus(`Loaded the variant ${text} into the live view.`);
+}
+
 // ---- start ------------------------------------------------------------------------------
 function choosePreset(name, scenarioOverride) {
   preset = presets.find((p) => p.name === name) ?? presets[0];
@@ -471,17 +675,53 @@ async function main() {
     c.addEventListener("mousemove", (ev) => { cursor = cursorFromEvent(ev); $("scrub").value = cursor; drawCharts(); });
     c.addEventListener("mouseleave", () => { if (!playing) { cursor = NaN; drawCharts(); } });
   }
-  const view = (demo) => {
-    $("demo-view").hidden = !demo;
-    $("tune-view").hidden = demo;
-    $("tab-demo").classList.toggle("active", demo);
-    $("tab-tune").classList.toggle("active", !demo);
-    $("tab-demo").setAttribute("aria-pressed", demo);
-    $("tab-tune").setAttribute("aria-pressed", !demo);
-    if (demo) drawDemo(); else drawCharts();
+  const view = (name) => {
+    for (const v of ["tune", "demo", "design"]) {
+      $(`${v}-view`).hidden = v !== name;
+      $(`tab-${v}`).classList.toggle("active", v === name);
+      $(`tab-${v}`).setAttribute("aria-pressed", v === name);
+    }
+    if (name === "demo") drawDemo();
+    else if (name === "design") { drawLocusView(); drawSweepView(); }
+    else drawCharts();
   };
-  $("tab-tune").addEventListener("click", () => view(false));
-  $("tab-demo").addEventListener("click", () => view(true));
+  $("tab-tune").addEventListener("click", () => view("tune"));
+  $("tab-demo").addEventListener("click", () => view("demo"));
+  $("tab-design").addEventListener("click", () => view("design"));
+  fillSweepControls();
+  $("sw-run").addEventListener("click", runSweep);
+  $("sw-metric").addEventListener("change", drawSweepView);
+  $("sw-mode").addEventListener("change", drawSweepView);
+  $("sweep").addEventListener("click", pickSweep);
+  $("save-new").addEventListener("click", async () => {
+    const name = $("save-name").value.trim() || `${preset.name} tuning`;
+    try {
+      const s = await api("POST", "/scenarios", { name, description: `from preset ${preset.name}`, scenario });
+      await refreshSaved(s.id);
+      await openSaved(s.id);
+      setStatus(`Saved “${name}” as scenario ${s.id}, revision 1.`);
+    } catch (e) { setStatus(e.message, true); }
+  });
+  $("save-rev").addEventListener("click", async () => {
+    if (!opened) return;
+    try {
+      const s = await api("PUT", `/scenarios/${opened.id}`, { revision: opened.revision, name: $("save-name").value.trim() || opened.name, scenario });
+      await refreshSaved(s.id);
+      await openSaved(s.id);
+      setStatus(`Saved revision ${s.revision} of “${s.name}”.`);
+    } catch (e) { setStatus(e.message, true); }
+  });
+  $("saved").addEventListener("change", async () => {
+    const id = $("saved").value;
+    if (!id) return;
+    try { await openSaved(Number(id)); } catch (e) { setStatus(e.message, true); }
+  });
+  $("revisions").addEventListener("change", async () => {
+    if (!opened) return;
+    const r = $("revisions").value;
+    try { await openSaved(opened.id, r ? Number(r) : undefined); } catch (e) { setStatus(e.message, true); }
+  });
+  refreshSaved();
   $("present").addEventListener("click", async () => {
     document.body.classList.toggle("present");
     try { if (!document.fullscreenElement) await document.documentElement.requestFullscreen(); else await document.exitFullscreen(); } catch (_) { /* not allowed */ }
@@ -499,12 +739,16 @@ async function main() {
     }
   });
   for (const id of ["scrub", "exaggerate", "demo-mode", "ghost"]) $(id).addEventListener("input", () => { cursor = Number($("scrub").value); drawDemo(); });
-  window.addEventListener("resize", () => { drawCharts(); drawDemo(); });
+  window.addEventListener("resize", () => { drawCharts(); drawDemo(); if (!$("design-view").hidden) { drawLocusView(); drawSweepView(); } });
   const shared = readShare();
   choosePreset(shared?.preset ?? "case1", shared?.scenario);
-  if (new URLSearchParams(location.search).get("view") === "demo") {
+  $("sw-p1").dispatchEvent(new Event("change"));
+  const wanted = new URLSearchParams(location.search).get("view");
+  if (wanted === "demo") {
     $("scrub").value = 1.5;
-    view(true);
+    view("demo");
+  } else if (wanted === "design") {
+    view("design");
   }
 }
 

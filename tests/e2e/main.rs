@@ -96,6 +96,31 @@ async fn wait_ready(c: &Client) {
     }
 }
 
+async fn wait_for(c: &Client, script: &str) {
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while js(c, script).await != Value::Bool(true) {
+        assert!(Instant::now() < deadline, "timed out waiting for: {script}");
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+}
+
+/// Wait until the status bar contains `text` (and is not an error).
+async fn wait_status(c: &Client, text: &str) {
+    let deadline = Instant::now() + Duration::from_secs(30);
+    loop {
+        let v =
+            js(c, "const s = document.getElementById('status'); return [s.textContent, s.classList.contains('error')]")
+                .await;
+        let (t, err) = (v[0].as_str().unwrap_or_default().to_string(), v[1].as_bool().unwrap_or(false));
+        assert!(!err, "the page reports an error: {t}");
+        if t.contains(text) {
+            return;
+        }
+        assert!(Instant::now() < deadline, "status never showed `{text}`: {t}");
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+}
+
 async fn card(c: &Client, metric: &str, mode: &str) -> String {
     let v = js(
         c,
@@ -199,6 +224,35 @@ async fn the_app_in_a_real_browser() {
     assert_eq!(metrics_here, metrics_there);
     let slider = js(&c, "return document.getElementById('s-arc-filter_gain').value").await;
     assert_eq!(slider.as_str().unwrap(), "-7.1");
+
+    // Saving a scenario, reloading the page and opening it restores every slider.
+    let sliders = "return Array.from(document.querySelectorAll('.slider input')).map(i => i.id + '=' + i.value).join(';') + ';' + document.getElementById('filter-kind').value + ';' + document.getElementById('pd-enabled').checked";
+    js(&c, "const s = document.getElementById('s-arc-kp'); s.value = 123; s.dispatchEvent(new Event('input')); return true;").await;
+    tokio::time::sleep(Duration::from_millis(200)).await;
+    wait_ready(&c).await;
+    let saved_sliders = js(&c, sliders).await;
+    js(&c, "document.getElementById('save-name').value = 'e2e tuning'; document.getElementById('save-new').click(); return true;").await;
+    wait_for(&c, "return document.getElementById('saved-info').textContent.includes('e2e tuning')").await;
+    c.goto(&base).await.unwrap();
+    wait_ready(&c).await;
+    assert_ne!(js(&c, sliders).await, saved_sliders, "a fresh page starts from the preset");
+    wait_for(&c, "return document.getElementById('saved').options.length > 1").await;
+    js(&c, "const s = document.getElementById('saved'); s.value = s.options[1].value; s.dispatchEvent(new Event('change')); return true;").await;
+    wait_for(&c, "return document.getElementById('saved-info').textContent.includes('e2e tuning')").await;
+    tokio::time::sleep(Duration::from_millis(200)).await;
+    wait_status(&c, "").await;
+    assert_eq!(js(&c, sliders).await, saved_sliders, "every slider restored");
+
+    // A small sweep launched from the page finishes and draws its chart.
+    c.find(Locator::Id("tab-design")).await.unwrap().click().await.unwrap();
+    let (locus_ink, _) = canvas_stats(&c, "locus").await;
+    assert!(locus_ink > 2000, "root locus drawn");
+    js(&c, "document.getElementById('sw-n1').value = 4; document.getElementById('sw-run').click(); return true;").await;
+    wait_for(&c, "return document.getElementById('sw-info').textContent.includes('runs done')").await;
+    let (sweep_ink, _) = canvas_stats(&c, "sweep").await;
+    assert!(sweep_ink > 2000, "sweep chart drawn");
+    screenshot(&c, "design-view.png").await;
+    assert_eq!(errors(&c).await, Vec::<String>::new());
 
     // The demo view animates the machine.
     c.find(Locator::Id("tab-demo")).await.unwrap().click().await.unwrap();

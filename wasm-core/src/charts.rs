@@ -167,3 +167,213 @@ mod tests {
         assert_eq!(minmax(&t[..100], &y[..100], 0.0, 0.1, 300).len(), 100);
     }
 }
+
+/// A root-locus plot: pole paths per branch (one colour each) and marked poles.
+pub struct LocusSpec<'a> {
+    pub title: &'a str,
+    /// For each branch: label, colour, poles [re, im] (rad/s) along the gain sweep.
+    pub branches: Vec<(String, RGBColor, Vec<[f64; 2]>)>,
+    /// Poles at the current gain, marked.
+    pub marked: Vec<[f64; 2]>,
+    pub scale: f64,
+}
+
+/// Draw a root locus (real part vs imaginary part, rad/s).
+pub fn draw_locus<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, spec: &LocusSpec) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| format!("{x:?}");
+    let s = spec.scale.max(0.5);
+    let px = |v: f64| (v * s).round() as u32;
+    area.fill(&WHITE).map_err(e)?;
+    let all = spec.branches.iter().flat_map(|b| b.2.iter()).chain(spec.marked.iter());
+    let (mut x0, mut x1, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, 0.0f64);
+    for p in all {
+        x0 = x0.min(p[0]);
+        x1 = x1.max(p[0]);
+        y1 = y1.max(p[1].abs());
+    }
+    if !x0.is_finite() {
+        (x0, x1, y1) = (-1.0, 1.0, 1.0);
+    }
+    x1 = x1.max(0.0) + 0.05 * (x1 - x0).abs().max(1.0);
+    x0 -= 0.05 * (x1 - x0).abs().max(1.0);
+    let y1 = y1.max(1.0) * 1.1;
+    let font = |size: f64| ("sans-serif", size * s);
+    let mut chart = ChartBuilder::on(area)
+        .caption(spec.title, font(14.0).into_font().color(&RGBColor(17, 24, 39)))
+        .margin(px(8.0))
+        .margin_right(px(22.0))
+        .x_label_area_size(px(34.0))
+        .y_label_area_size(px(62.0))
+        .build_cartesian_2d(x0..x1, -y1..y1)
+        .map_err(e)?;
+    chart
+        .configure_mesh()
+        .x_desc("real part (rad/s)")
+        .y_desc("imaginary part (rad/s)")
+        .label_style(font(11.0))
+        .axis_desc_style(font(12.0))
+        .light_line_style(RGBColor(241, 245, 249))
+        .draw()
+        .map_err(e)?;
+    for (label, color, pts) in &spec.branches {
+        chart
+            .draw_series(pts.iter().map(|p| Circle::new((p[0], p[1]), px(1.6), color.filled())))
+            .map_err(e)?
+            .label(label.as_str())
+            .legend(move |(x, y)| Circle::new((x, y), 4, color.filled()));
+    }
+    chart
+        .draw_series(spec.marked.iter().map(|p| {
+            Cross::new(
+                (p[0], p[1]),
+                px(6.0),
+                ShapeStyle { color: BLACK.to_rgba(), filled: false, stroke_width: px(2.0) },
+            )
+        }))
+        .map_err(e)?
+        .label("current K_f")
+        .legend(|(x, y)| Cross::new((x, y), 5, BLACK));
+    chart
+        .configure_series_labels()
+        .label_font(font(11.0))
+        .background_style(WHITE.mix(0.85))
+        .border_style(RGBColor(203, 213, 225))
+        .draw()
+        .map_err(e)?;
+    area.present().map_err(e)?;
+    Ok(())
+}
+
+/// A sweep result: a line per mode over one axis, or a heatmap of one mode over two.
+pub struct SweepSpec<'a> {
+    pub title: &'a str,
+    pub x_label: &'a str,
+    pub y_label: &'a str,
+    pub xs: &'a [f64],
+    /// Second axis values (empty: a line chart).
+    pub ys: &'a [f64],
+    /// Lines: (label, colour, values over xs). Heatmap: one entry, values row-major [iy][ix].
+    pub data: Vec<(String, RGBColor, Vec<f64>)>,
+    pub log_x: bool,
+    pub scale: f64,
+}
+
+fn heat(f: f64) -> RGBColor {
+    // Blue (low) to amber (high).
+    let f = f.clamp(0.0, 1.0);
+    let lerp = |a: f64, b: f64| (a + (b - a) * f).round() as u8;
+    RGBColor(lerp(37.0, 245.0), lerp(99.0, 158.0), lerp(235.0, 11.0))
+}
+
+/// Draw a sweep as lines (1 axis) or a heatmap (2 axes, cells in index space).
+pub fn draw_sweep<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, spec: &SweepSpec) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| format!("{x:?}");
+    let s = spec.scale.max(0.5);
+    let px = |v: f64| (v * s).round() as u32;
+    let font = |size: f64| ("sans-serif", size * s);
+    area.fill(&WHITE).map_err(e)?;
+    let tx = |x: f64| if spec.log_x { x.log10() } else { x };
+    if spec.ys.is_empty() {
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for (_, _, v) in &spec.data {
+            for z in v.iter().filter(|z| z.is_finite()) {
+                lo = lo.min(*z);
+                hi = hi.max(*z);
+            }
+        }
+        if !lo.is_finite() {
+            (lo, hi) = (0.0, 1.0);
+        }
+        let pad = 0.08 * (hi - lo).max(1e-9);
+        let (x0, x1) = (tx(spec.xs[0]), tx(*spec.xs.last().unwrap()));
+        let mut chart = ChartBuilder::on(area)
+            .caption(spec.title, font(14.0))
+            .margin(px(8.0))
+            .margin_right(px(22.0))
+            .x_label_area_size(px(34.0))
+            .y_label_area_size(px(62.0))
+            .build_cartesian_2d(x0.min(x1)..x0.max(x1) + 1e-12, lo - pad..hi + pad)
+            .map_err(e)?;
+        chart
+            .configure_mesh()
+            .x_desc(if spec.log_x { format!("log10 {}", spec.x_label) } else { spec.x_label.to_string() })
+            .y_desc(spec.y_label)
+            .label_style(font(11.0))
+            .axis_desc_style(font(12.0))
+            .draw()
+            .map_err(e)?;
+        for (label, color, v) in &spec.data {
+            let pts: Vec<(f64, f64)> =
+                spec.xs.iter().zip(v).filter(|(_, z)| z.is_finite()).map(|(x, z)| (tx(*x), *z)).collect();
+            let c = *color;
+            chart
+                .draw_series(LineSeries::new(
+                    pts.clone(),
+                    ShapeStyle { color: c.to_rgba(), filled: false, stroke_width: px(2.0) },
+                ))
+                .map_err(e)?
+                .label(label.as_str())
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 14, y)], c));
+            chart.draw_series(pts.iter().map(|p| Circle::new(*p, px(3.0), c.filled()))).map_err(e)?;
+        }
+        chart.configure_series_labels().label_font(font(11.0)).background_style(WHITE.mix(0.85)).draw().map_err(e)?;
+    } else {
+        let (nx, ny) = (spec.xs.len(), spec.ys.len());
+        let z = &spec.data[0].2;
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for v in z.iter().filter(|v| v.is_finite()) {
+            lo = lo.min(*v);
+            hi = hi.max(*v);
+        }
+        let span = (hi - lo).max(1e-12);
+        let mut chart = ChartBuilder::on(area)
+            .caption(spec.title, font(14.0))
+            .margin(px(8.0))
+            .margin_right(px(22.0))
+            .x_label_area_size(px(34.0))
+            .y_label_area_size(px(62.0))
+            .build_cartesian_2d(0.0..nx as f64, 0.0..ny as f64)
+            .map_err(e)?;
+        let fx = |v: &f64| {
+            let i = (*v as usize).min(nx - 1);
+            format!("{:.3e}", spec.xs[i])
+        };
+        let fy = |v: &f64| {
+            let i = (*v as usize).min(ny - 1);
+            format!("{:.3}", spec.ys[i])
+        };
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_desc(spec.x_label)
+            .y_desc(spec.y_label)
+            .x_labels(nx.min(8))
+            .y_labels(ny.min(8))
+            .x_label_formatter(&fx)
+            .y_label_formatter(&fy)
+            .label_style(font(10.0))
+            .axis_desc_style(font(12.0))
+            .draw()
+            .map_err(e)?;
+        for iy in 0..ny {
+            for ix in 0..nx {
+                let v = z.get(iy * nx + ix).copied().unwrap_or(f64::NAN);
+                let c = if v.is_finite() { heat((v - lo) / span) } else { RGBColor(229, 231, 235) };
+                chart
+                    .draw_series(std::iter::once(Rectangle::new(
+                        [(ix as f64, iy as f64), (ix as f64 + 1.0, iy as f64 + 1.0)],
+                        c.filled(),
+                    )))
+                    .map_err(e)?;
+            }
+        }
+    }
+    area.present().map_err(e)?;
+    Ok(())
+}

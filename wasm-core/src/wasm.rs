@@ -306,3 +306,80 @@ impl Session {
         charts::draw(&area, &spec).map_err(|e| JsError::new(&e))
     }
 }
+
+#[wasm_bindgen]
+impl Session {
+    /// Root locus of the pressure loop (design tools, with the valve's dynamics) for the
+    /// current scenario's filter, at τ = current, ÷3 and ×3, with the current K_f's poles
+    /// marked; returns JSON `[{tau, best_gain, best_damping}]`.
+    #[wasm_bindgen(js_name = drawLocus)]
+    pub fn draw_locus(&self, canvas_id: &str, scale: f64) -> Result<String, JsError> {
+        use crate::design::{closed_loop_poles, hydraulic_plant, loop_transfer, root_locus, PlantMass};
+        let s = &self.scenario;
+        let plant = hydraulic_plant(s, PlantMass::Reflected).map_err(|e| JsError::new(&e.to_string()))?;
+        let tau = s.arc.filter_tau;
+        let taus = [tau / 3.0, tau, tau * 3.0];
+        let g = |t: f64| loop_transfer(&plant, s, s.arc.filter, t, true);
+        let branches = root_locus(g, &taus, 1e-10, 1e-5, 90);
+        let colors = [RGBColor(16, 185, 129), RGBColor(37, 99, 235), RGBColor(217, 119, 6)];
+        let marked: Vec<[f64; 2]> =
+            closed_loop_poles(&g(tau), s.arc.filter_gain).iter().map(|z| [z.re, z.im]).collect();
+        let spec = charts::LocusSpec {
+            title: "Root locus of the pressure loop as K_f grows (× : current K_f)",
+            branches: branches
+                .iter()
+                .zip(colors)
+                .map(|(b, c)| (format!("τ = {:.4} s", b.tau), c, b.poles.iter().flatten().copied().collect()))
+                .collect(),
+            marked,
+            scale,
+        };
+        let backend = plotters_canvas::CanvasBackend::new(canvas_id)
+            .ok_or_else(|| JsError::new(&format!("no canvas `{canvas_id}`")))?;
+        charts::draw_locus(&backend.into_drawing_area(), &spec).map_err(|e| JsError::new(&e))?;
+        let summary: Vec<_> = branches
+            .iter()
+            .map(|b| serde_json::json!({"tau": b.tau, "best_gain": b.best_gain, "best_damping": b.best_damping}))
+            .collect();
+        Ok(serde_json::Value::Array(summary).to_string())
+    }
+}
+
+/// Draw a batch's result: JSON `{title, x_label, y_label, xs, ys, log_x, data: [{label, mode,
+/// values}]}` (ys empty: lines; else a heatmap of data[0], row-major [iy][ix]).
+#[wasm_bindgen(js_name = drawSweep)]
+pub fn draw_sweep(canvas_id: &str, json: &str, scale: f64) -> Result<(), JsError> {
+    let v: serde_json::Value = serde_json::from_str(json).map_err(|e| JsError::new(&e.to_string()))?;
+    let nums = |k: &serde_json::Value| -> Vec<f64> {
+        k.as_array().map(|a| a.iter().map(|x| x.as_f64().unwrap_or(f64::NAN)).collect()).unwrap_or_default()
+    };
+    let xs = nums(&v["xs"]);
+    let ys = nums(&v["ys"]);
+    if xs.is_empty() {
+        return Err(JsError::new("a sweep needs values"));
+    }
+    let data = v["data"]
+        .as_array()
+        .map(|a| {
+            a.iter()
+                .map(|d| {
+                    let mode = Mode::parse(d["mode"].as_str().unwrap_or("arc")).unwrap_or(Mode::Arc);
+                    (d["label"].as_str().unwrap_or("").to_string(), color(mode), nums(&d["values"]))
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    let spec = charts::SweepSpec {
+        title: v["title"].as_str().unwrap_or(""),
+        x_label: v["x_label"].as_str().unwrap_or(""),
+        y_label: v["y_label"].as_str().unwrap_or(""),
+        xs: &xs,
+        ys: &ys,
+        data,
+        log_x: v["log_x"].as_bool().unwrap_or(false),
+        scale,
+    };
+    let backend = plotters_canvas::CanvasBackend::new(canvas_id)
+        .ok_or_else(|| JsError::new(&format!("no canvas `{canvas_id}`")))?;
+    charts::draw_sweep(&backend.into_drawing_area(), &spec).map_err(|e| JsError::new(&e))
+}

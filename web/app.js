@@ -125,6 +125,8 @@ function syncControls() {
     input.value = toSlider(def, get(scenario, def.path));
     showValue(def);
   }
+  $("road-class-row").hidden = kind !== "iso8608";
+  if (kind === "iso8608") $("road-class").value = scenario.road.front.class;
   $("filter-kind").value = scenario.arc.filter;
   $("pd-enabled").checked = scenario.arc.pd_enabled;
 }
@@ -658,6 +660,7 @@ async function main() {
   buildSliders($("arc-sliders"), ARC_SLIDERS);
   $("preset").addEventListener("change", () => choosePreset($("preset").value));
   $("filter-kind").addEventListener("change", () => { scenario.arc.filter = $("filter-kind").value; schedule(); });
+  $("road-class").addEventListener("change", () => { scenario.road.front.class = $("road-class").value; schedule(); });
   $("pd-enabled").addEventListener("change", () => { scenario.arc.pd_enabled = $("pd-enabled").checked; schedule(); });
   for (const m of MODES) $("show-" + m).addEventListener("change", () => { renderCards(); drawCharts(); });
   $("reset-all").addEventListener("click", () => choosePreset(preset.name));

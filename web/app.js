@@ -136,7 +136,12 @@ function shownModes() {
 }
 
 // ---- running and drawing -----------------------------------------------------------------
+// Input-to-redrawn latency of each frame, ms (read by the browser benchmark).
+window.__latency = [];
+let firstInput = 0;
+
 function schedule() {
+  if (!dirty) firstInput = performance.now();
   dirty = true;
   if (!framePending) {
     framePending = true;
@@ -173,6 +178,7 @@ function frame() {
     setStatus(`${re} in ${(t1 - t0).toFixed(1)} ms, drew in ${(t2 - t1).toFixed(1)} ms`);
   }
   history.replaceState(null, "", "#" + shareState());
+  window.__latency.push({ total: performance.now() - firstInput, run: t1 - t0, draw: t2 - t1 });
 }
 
 function showError(e) {

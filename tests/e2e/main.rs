@@ -267,3 +267,42 @@ async fn the_app_in_a_real_browser() {
     assert_eq!(errors(&c).await, Vec::<String>::new());
     c.close().await.unwrap();
 }
+
+/// The browser loop benchmark (docs/performance.md):
+/// `cargo test --release -p ridelab-tests --test e2e browser_loop -- --ignored --nocapture`.
+/// 100 scripted K_f slider moves, one per frame: from the `input` event to the last chart
+/// redrawn (median, 95th percentile), and the WASM ARC run alone.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "benchmark: run explicitly"]
+async fn browser_loop_benchmark() {
+    let base = start_app().await;
+    let (_driver, c) = start_browser().await;
+    c.goto(&base).await.unwrap();
+    wait_ready(&c).await;
+    let v = c
+        .execute_async(
+            "const done = arguments[arguments.length - 1];
+             (async () => {
+               const s = document.getElementById('s-arc-filter_gain');
+               window.__latency.length = 0;
+               const frame = () => new Promise(r => requestAnimationFrame(() => r()));
+               for (let i = 0; i < 100; i++) {
+                 s.value = -7.6 + 0.6 * (i % 20) / 20;
+                 s.dispatchEvent(new Event('input', {bubbles: true}));
+                 await frame(); await frame();
+               }
+               const total = window.__latency.map(l => l.total).sort((a, b) => a - b);
+               const run = window.__latency.map(l => l.run).sort((a, b) => a - b);
+               const draw = window.__latency.map(l => l.draw).sort((a, b) => a - b);
+               const q = (a, p) => a[Math.round((a.length - 1) * p)];
+               done({n: total.length, p50: q(total, 0.5), p95: q(total, 0.95), run50: q(run, 0.5), draw50: q(draw, 0.5)});
+             })();",
+            vec![],
+        )
+        .await
+        .unwrap();
+    println!("browser loop over {} slider moves: input→redrawn median {:.1} ms, p95 {:.1} ms; WASM ARC run median {:.1} ms; five charts median {:.1} ms",
+        v["n"], v["p50"].as_f64().unwrap(), v["p95"].as_f64().unwrap(), v["run50"].as_f64().unwrap(), v["draw50"].as_f64().unwrap());
+    assert!(v["n"].as_u64().unwrap() >= 90);
+    c.close().await.unwrap();
+}

@@ -76,6 +76,8 @@ pub struct Plant {
     pub circuit: Circuit,
     /// Rod side held at tank pressure (PRC with the rod vented).
     pub rod_vented: bool,
+    /// Angle of D–G in the reference configuration, rad.
+    pub boom_angle_ref: f64,
 }
 
 /// Quantities observed at one state (besides the states themselves).
@@ -110,6 +112,7 @@ impl Plant {
             valve_wn: s.valve.natural_frequency,
             valve_zeta: s.valve.damping_ratio,
             rod_vented: circuit == Circuit::Passive && s.prc.rod_vented,
+            boom_angle_ref: crate::math::atan2(body.g_d[1], body.g_d[0]),
             circuit,
             body,
         }
@@ -228,8 +231,7 @@ impl Plant {
 
     /// Boom angle relative to the chassis: the angle of the line D–G in the chassis frame, rad.
     pub fn boom_angle(&self, x: &[f64; N]) -> f64 {
-        let gd = self.body.g_d;
-        crate::math::atan2(gd[1], gd[0]) + x[ix::THETA2] - x[ix::THETA1]
+        self.boom_angle_ref + x[ix::THETA2] - x[ix::THETA1]
     }
 
     /// Piston position x_cyl = |E − C| − l_cyl⁰, m. The cylinder length depends on the boom

@@ -18,7 +18,12 @@ pub type V2 = [f64; 2];
 
 #[inline]
 pub fn rot(theta: f64, v: V2) -> V2 {
-    let (s, c) = crate::math::sin_cos(theta);
+    rot_sc(crate::math::sin_cos(theta), v)
+}
+
+/// Rotate by an angle given as (sin, cos).
+#[inline]
+pub fn rot_sc((s, c): (f64, f64), v: V2) -> V2 {
     [c * v[0] - s * v[1], s * v[0] + c * v[1]]
 }
 
@@ -145,12 +150,15 @@ impl Kinematics {
         let rh = [q[0], q[1]];
         let vh = [qd[0], qd[1]];
         let (w1, w2) = (qd[2], qd[3]);
-        let r_ah = rot(q[2], b.a_h);
-        let r_bh = rot(q[2], b.b_h);
-        let r_ch = rot(q[2], b.c_h);
-        let r_dh = rot(q[2], b.d_h);
-        let r_gd = rot(q[3], b.g_d);
-        let r_ed = rot(q[3], b.e_d);
+        // One sine/cosine per body, shared by all its points.
+        let sc1 = crate::math::sin_cos(q[2]);
+        let sc2 = crate::math::sin_cos(q[3]);
+        let r_ah = rot_sc(sc1, b.a_h);
+        let r_bh = rot_sc(sc1, b.b_h);
+        let r_ch = rot_sc(sc1, b.c_h);
+        let r_dh = rot_sc(sc1, b.d_h);
+        let r_gd = rot_sc(sc2, b.g_d);
+        let r_ed = rot_sc(sc2, b.e_d);
         let chassis_v = |r: V2| add(vh, [-w1 * r[1], w1 * r[0]]);
         let p_d = add(rh, r_dh);
         let v_d = chassis_v(r_dh);

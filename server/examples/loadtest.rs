@@ -47,7 +47,14 @@ fn pct(v: &mut [f64], p: f64) -> f64 {
     v[((v.len() as f64 - 1.0) * p).round() as usize]
 }
 
-async fn latency(addr: SocketAddr, method: &'static str, path: String, body: Option<String>, clients: usize, each: usize) -> (f64, f64) {
+async fn latency(
+    addr: SocketAddr,
+    method: &'static str,
+    path: String,
+    body: Option<String>,
+    clients: usize,
+    each: usize,
+) -> (f64, f64) {
     let tasks: Vec<_> = (0..clients)
         .map(|_| {
             let (path, body) = (path.clone(), body.clone());
@@ -76,7 +83,10 @@ async fn main() {
     println!("machine: {cores} cores");
     let one = batch(1).await;
     let two = batch(2).await;
-    println!("batch, 1000-variant case1 arc sweep: 1 worker {one:.0} runs/s, 2 workers {two:.0} runs/s, scaling {:.2}x", two / one);
+    println!(
+        "batch, 1000-variant case1 arc sweep: 1 worker {one:.0} runs/s, 2 workers {two:.0} runs/s, scaling {:.2}x",
+        two / one
+    );
     let addr = start(0).await;
     let (_, b) = request(addr, "POST", "/api/scenarios", Some(r#"{"name": "bench", "scenario": {}}"#)).await.unwrap();
     let id = serde_json::from_str::<serde_json::Value>(&b).unwrap()["id"].as_i64().unwrap();

@@ -136,22 +136,24 @@ pub struct Revision {
     pub scenario: serde_json::Value,
 }
 
+/// Columns of [`summary_row`].
+pub const SUMMARY_COLUMNS: &str = "id, name, description, latest_revision, created_at, updated_at";
+
+/// A scenarios row (selected with [`SUMMARY_COLUMNS`]) as a summary.
+pub fn summary_row(r: &rusqlite::Row) -> rusqlite::Result<ScenarioSummary> {
+    Ok(ScenarioSummary {
+        id: r.get(0)?,
+        name: r.get(1)?,
+        description: r.get(2)?,
+        revision: r.get(3)?,
+        created_at: r.get(4)?,
+        updated_at: r.get(5)?,
+    })
+}
+
 pub fn summary(c: &Connection, id: i64) -> ApiResult<Option<ScenarioSummary>> {
-    Ok(c.query_row(
-        "SELECT id, name, description, latest_revision, created_at, updated_at FROM scenarios WHERE id = ?1",
-        params![id],
-        |r| {
-            Ok(ScenarioSummary {
-                id: r.get(0)?,
-                name: r.get(1)?,
-                description: r.get(2)?,
-                revision: r.get(3)?,
-                created_at: r.get(4)?,
-                updated_at: r.get(5)?,
-            })
-        },
-    )
-    .optional()?)
+    Ok(c.query_row(&format!("SELECT {SUMMARY_COLUMNS} FROM scenarios WHERE id = ?1"), params![id], summary_row)
+        .optional()?)
 }
 
 pub fn revision(c: &Connection, id: i64, rev: Option<i64>) -> ApiResult<Option<Revision>> {

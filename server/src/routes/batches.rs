@@ -127,15 +127,7 @@ async fn create(
         set: req.set,
     };
     let base = src.resolve(&st.db, "").await?;
-    let mut modes: Vec<Mode> = Vec::new();
-    for m in req.modes {
-        if !modes.contains(&m) {
-            modes.push(m);
-        }
-    }
-    if modes.is_empty() {
-        return Err(ApiError::field("modes", "must name at least one of none, arc, prc"));
-    }
+    let modes = super::unique_modes(req.modes)?;
     let max = st.config.max_variants;
     let (columns, list): (Vec<String>, Vec<BTreeMap<String, Value>>) = match (req.variants, req.sweep) {
         (Some(_), Some(_)) => return Err(ApiError::field("", "give `variants` or `sweep`, not both")),

@@ -32,6 +32,20 @@ pub struct ScenarioSource {
     pub set: BTreeMap<String, serde_json::Value>,
 }
 
+/// The requested modes, each once, in order; at least one.
+pub fn unique_modes(requested: Vec<ridelab_core::Mode>) -> ApiResult<Vec<ridelab_core::Mode>> {
+    let mut modes = Vec::new();
+    for m in requested {
+        if !modes.contains(&m) {
+            modes.push(m);
+        }
+    }
+    if modes.is_empty() {
+        return Err(ApiError::field("modes", "must name at least one of none, arc, prc"));
+    }
+    Ok(modes)
+}
+
 /// Turn JSON override values into the core's (path, text) form.
 pub fn overrides(map: &BTreeMap<String, serde_json::Value>) -> Vec<(String, String)> {
     map.iter().map(|(k, v)| (k.clone(), v.to_string())).collect()

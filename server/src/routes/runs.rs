@@ -62,15 +62,7 @@ async fn run(
         set: req.set,
     };
     let s = src.resolve(&st.db, "").await?;
-    let mut modes = Vec::new();
-    for m in req.modes {
-        if !modes.contains(&m) {
-            modes.push(m);
-        }
-    }
-    if modes.is_empty() {
-        return Err(ApiError::field("modes", "must name at least one of none, arc, prc"));
-    }
+    let modes = super::unique_modes(req.modes)?;
     if req.decimate == 0 {
         return Err(ApiError::field("decimate", "must be >= 1"));
     }

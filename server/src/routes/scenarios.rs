@@ -138,22 +138,12 @@ async fn list(
                 c.query_row("SELECT COUNT(*) FROM scenarios WHERE name LIKE ?1 ESCAPE '\\'", params![pattern], |r| {
                     r.get(0)
                 })?;
-            let mut stmt = c.prepare(
-                "SELECT id, name, description, latest_revision, created_at, updated_at FROM scenarios
-                 WHERE name LIKE ?1 ESCAPE '\\' ORDER BY id LIMIT ?2 OFFSET ?3",
-            )?;
-            let items = stmt
-                .query_map(params![pattern, limit, offset], |r| {
-                    Ok(ScenarioSummary {
-                        id: r.get(0)?,
-                        name: r.get(1)?,
-                        description: r.get(2)?,
-                        revision: r.get(3)?,
-                        created_at: r.get(4)?,
-                        updated_at: r.get(5)?,
-                    })
-                })?
-                .collect::<Result<Vec<_>, _>>()?;
+            let mut stmt = c.prepare(&format!(
+                "SELECT {} FROM scenarios WHERE name LIKE ?1 ESCAPE '\\' ORDER BY id LIMIT ?2 OFFSET ?3",
+                db::SUMMARY_COLUMNS
+            ))?;
+            let items =
+                stmt.query_map(params![pattern, limit, offset], db::summary_row)?.collect::<Result<Vec<_>, _>>()?;
             Ok(ScenarioPage { items, total, limit, offset })
         })
         .await?;

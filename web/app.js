@@ -139,14 +139,20 @@ function shownModes() {
 // Input-to-redrawn latency of each frame, ms (read by the browser benchmark).
 window.__latency = [];
 let firstInput = 0;
+let lastFrameEnd = -Infinity;
 
+// An input after a quiet spell runs at once; inputs that follow within a frame are coalesced
+// into one run on the next animation frame, so a drag never queues stale work.
 function schedule() {
   if (!dirty) firstInput = performance.now();
   dirty = true;
-  if (!framePending) {
-    framePending = true;
-    requestAnimationFrame(frame);
+  if (framePending) return;
+  if (performance.now() - lastFrameEnd > 8) {
+    frame();
+    return;
   }
+  framePending = true;
+  requestAnimationFrame(frame);
 }
 
 function frame() {
@@ -178,7 +184,8 @@ function frame() {
     setStatus(`${re} in ${(t1 - t0).toFixed(1)} ms, drew in ${(t2 - t1).toFixed(1)} ms`);
   }
   history.replaceState(null, "", "#" + shareState());
-  window.__latency.push({ total: performance.now() - firstInput, run: t1 - t0, draw: t2 - t1 });
+  lastFrameEnd = performance.now();
+  window.__latency.push({ total: lastFrameEnd - firstInput, run: t1 - t0, draw: t2 - t1 });
 }
 
 function showError(e) {

@@ -144,7 +144,7 @@ impl Accumulator {
         }
         let s = &self.spec;
         s.discharge_coefficient * self.area * (2.0 / s.oil_density).sqrt() * dp
-            / m::powf(dp * dp + s.laminar_pressure * s.laminar_pressure, 0.25)
+            / (dp * dp + s.laminar_pressure * s.laminar_pressure).sqrt().sqrt()
     }
 
     /// Gas (and oil) pressure, Pa gauge, with V_oil (m³) of oil in the accumulator:

@@ -228,21 +228,34 @@ pub fn mass_matrix(b: &Body, k: &Kinematics) -> nalgebra::Matrix4<f64> {
 
 /// q̈ = M⁻¹(Q + Q_g + m2 J_Gᵀ(θ̇1² r_DH + θ̇2² r_GD)): applied forces Q, gravity Q_g, and the
 /// velocity-product term from a_G = J_G q̈ − θ̇1² r_DH − θ̇2² r_GD. None if M is singular.
+///
+/// M has the block form [[m I, B], [Bᵀ, C]] with m = m1 + m2, B = m2·[[−r1y, −r2y], [r1x, r2x]]
+/// and C = diag(J1, J2) + BᵀB/m2: the translations are eliminated first and the 2×2 Schur
+/// complement S = C − BᵀB/m (symmetric positive definite) is solved by nalgebra's Cholesky.
+/// Same solution as the full 4×4 factorisation, a third of the work.
 pub fn accelerations(b: &Body, k: &Kinematics, qd: &[f64; 4], mut q_force: GenForce) -> Option<[f64; 4]> {
+    use nalgebra::{Matrix2, Vector2};
     let (r1, r2) = (k.r_dh, k.r_gd);
     let jg = jacobian_g(k);
-    let m = mass_matrix(b, k);
     q_force.0[1] -= b.m1 * b.g;
     q_force.on_implement(r1, r2, [0.0, -b.m2 * b.g]);
     let w1 = qd[2] * qd[2];
     let w2 = qd[3] * qd[3];
     let cen = [b.m2 * (w1 * r1[0] + w2 * r2[0]), b.m2 * (w1 * r1[1] + w2 * r2[1])];
-    let mut rhs = nalgebra::Vector4::from(q_force.0);
-    for i in 0..4 {
-        rhs[i] += jg[0][i] * cen[0] + jg[1][i] * cen[1];
+    let mut rhs = q_force.0;
+    for (i, r) in rhs.iter_mut().enumerate() {
+        *r += jg[0][i] * cen[0] + jg[1][i] * cen[1];
     }
-    let a = m.cholesky()?.solve(&rhs);
-    Some([a[0], a[1], a[2], a[3]])
+    let mt = b.m1 + b.m2;
+    // B's columns: the angular coordinates' coupling to x and y.
+    let bm = Matrix2::new(b.m2 * jg[0][2], b.m2 * jg[0][3], b.m2 * jg[1][2], b.m2 * jg[1][3]);
+    let c = Matrix2::new(b.j1, 0.0, 0.0, b.j2) + bm.transpose() * bm / b.m2;
+    let s = c - bm.transpose() * bm / mt;
+    let f = Vector2::new(rhs[0], rhs[1]);
+    let g = Vector2::new(rhs[2], rhs[3]);
+    let ang = s.cholesky()?.solve(&(g - bm.transpose() * f / mt));
+    let lin = (f - bm * ang) / mt;
+    Some([lin[0], lin[1], ang[0], ang[1]])
 }
 
 /// Vertical acceleration of a chassis point with rotated offset r from H, m/s² (kinematic,

@@ -142,7 +142,17 @@ fn test(root: &Path, extra: &[String]) -> Result<()> {
     native.args(["test", "--workspace", "--exclude", "xtask"]).args(extra);
     run(&mut native)?;
     // The browser end-to-end tests (ignored by plain `cargo test`).
-    run(cargo().args(["test", "-p", "ridelab-tests", "--test", "e2e", "--", "--include-ignored", "--skip", "benchmark"]))?;
+    run(cargo().args([
+        "test",
+        "-p",
+        "ridelab-tests",
+        "--test",
+        "e2e",
+        "--",
+        "--include-ignored",
+        "--skip",
+        "benchmark",
+    ]))?;
     // wasm-core's tests compiled to wasm32 and run by wasm-bindgen-test-runner (Node.js).
     let bin = ensure_bindgen(root)?;
     let runner = bin.join("wasm-bindgen-test-runner");

@@ -146,28 +146,6 @@ where
     Ok(())
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn minmax_keeps_every_extreme_and_time_order() {
-        let t: Vec<f64> = (0..10_000).map(|i| i as f64 * 1e-3).collect();
-        let mut y: Vec<f64> = t.iter().map(|t| (7.0 * t).sin()).collect();
-        y[1234] = 5.0; // a one-sample spike
-        y[8765] = -4.0;
-        let d = minmax(&t, &y, 0.0, 10.0, 300);
-        assert!(d.len() <= 600);
-        assert!(d.windows(2).all(|w| w[0].0 <= w[1].0));
-        let max = d.iter().fold(f64::NEG_INFINITY, |m, p| m.max(p.1));
-        let min = d.iter().fold(f64::INFINITY, |m, p| m.min(p.1));
-        assert_eq!(max, 5.0);
-        assert_eq!(min, -4.0);
-        // Short series pass through untouched.
-        assert_eq!(minmax(&t[..100], &y[..100], 0.0, 0.1, 300).len(), 100);
-    }
-}
-
 /// A root-locus plot: pole paths per branch (one colour each) and marked poles.
 pub struct LocusSpec<'a> {
     pub title: &'a str,
@@ -376,4 +354,26 @@ where
     }
     area.present().map_err(e)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn minmax_keeps_every_extreme_and_time_order() {
+        let t: Vec<f64> = (0..10_000).map(|i| i as f64 * 1e-3).collect();
+        let mut y: Vec<f64> = t.iter().map(|t| (7.0 * t).sin()).collect();
+        y[1234] = 5.0; // a one-sample spike
+        y[8765] = -4.0;
+        let d = minmax(&t, &y, 0.0, 10.0, 300);
+        assert!(d.len() <= 600);
+        assert!(d.windows(2).all(|w| w[0].0 <= w[1].0));
+        let max = d.iter().fold(f64::NEG_INFINITY, |m, p| m.max(p.1));
+        let min = d.iter().fold(f64::INFINITY, |m, p| m.min(p.1));
+        assert_eq!(max, 5.0);
+        assert_eq!(min, -4.0);
+        // Short series pass through untouched.
+        assert_eq!(minmax(&t[..100], &y[..100], 0.0, 0.1, 300).len(), 100);
+    }
 }

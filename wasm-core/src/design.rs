@@ -328,11 +328,64 @@ pub fn locked_boom_modes(s: &Scenario) -> Result<Vec<f64>, RunError> {
     let mr = t.transpose() * m4 * t;
     let l = mr.cholesky().ok_or_else(|| RunError::Equilibrium { reason: "singular mass matrix".into() })?;
     let linv = l.l().try_inverse().unwrap();
-    let a = &linv * kmat * linv.transpose();
+    let a = linv * kmat * linv.transpose();
     let eig = nalgebra::SymmetricEigen::new(a);
     let mut f: Vec<f64> = eig.eigenvalues.iter().map(|w2| w2.max(0.0).sqrt() / (2.0 * std::f64::consts::PI)).collect();
     f.sort_by(|a, b| a.partial_cmp(b).unwrap());
     Ok(f)
+}
+
+/// Eigenvalues (rad/s) of the boom on a chassis held still: the plant linearised about its
+/// static equilibrium in the implement's and the hydraulics' states (θ2, θ̇2, oil volumes,
+/// accumulator oil), chassis states frozen. Integrator-like eigenvalues (|λ| < 1e-6 rad/s)
+/// of states the circuit does not use are dropped.
+pub fn boom_eigenvalues(s: &Scenario, circuit: Circuit) -> Result<Vec<Complex<f64>>, RunError> {
+    let plant = Plant::new(s, circuit);
+    let x0 = plant.equilibrium(s.cylinder.rod_pressure_static)?;
+    let idx = [ix::THETA2, ix::OMEGA2, ix::OIL_A, ix::OIL_B, ix::ACC_OIL];
+    let n = idx.len();
+    let mut a = DMatrix::<f64>::zeros(n, n);
+    // With the chassis held, the implement's own equation gives θ̈2 = Q_θ2 / M₄₄ (M₄₄ = J2 +
+    // m2|r_GD|² = J_D): the generalized force is recovered from the model as M·q̈.
+    let rates_held = |x: &[f64; N], out: &mut [f64; N]| {
+        plant.rates(0.0, x, 0.0, out, None);
+        let q = [x[0], x[1], x[2], x[3]];
+        let k = Kinematics::new(&plant.body, &q, &[x[4], x[5], x[6], x[7]]);
+        let m = mass_matrix(&plant.body, &k);
+        let qdd = nalgebra::Vector4::new(out[ix::VX_H], out[ix::VY_H], out[ix::OMEGA1], out[ix::OMEGA2]);
+        let qf = m * qdd;
+        out[ix::OMEGA2] = qf[3] / m[(3, 3)];
+    };
+    for (j, &sj) in idx.iter().enumerate() {
+        let h = match sj {
+            ix::THETA2 => 1e-7,
+            ix::OMEGA2 => 1e-6,
+            _ => 1e-10,
+        };
+        let mut xp = x0;
+        xp[sj] += h;
+        let mut xm = x0;
+        xm[sj] -= h;
+        let (mut fp, mut fm) = ([0.0; N], [0.0; N]);
+        rates_held(&xp, &mut fp);
+        rates_held(&xm, &mut fm);
+        for (i, &si) in idx.iter().enumerate() {
+            // With the chassis held, θ̇2's rate is the implement's angular acceleration.
+            a[(i, j)] = (fp[si] - fm[si]) / (2.0 * h);
+        }
+    }
+    Ok(a.complex_eigenvalues().iter().copied().filter(|l| l.norm() > 1e-6).collect())
+}
+
+/// The boom's natural frequency on a held chassis, Hz, and its damping ratio: the
+/// oscillatory eigenvalue pair of [`boom_eigenvalues`] with the lowest |λ|.
+pub fn boom_natural_frequency(s: &Scenario, circuit: Circuit) -> Result<Option<(f64, f64)>, RunError> {
+    let ev = boom_eigenvalues(s, circuit)?;
+    Ok(ev
+        .iter()
+        .filter(|l| l.im > 1e-9)
+        .min_by(|a, b| a.norm().partial_cmp(&b.norm()).unwrap())
+        .map(|l| (l.norm() / (2.0 * std::f64::consts::PI), -l.re / l.norm())))
 }
 
 #[cfg(test)]
@@ -390,57 +443,4 @@ mod tests {
             assert!(b.best_damping > 2.0 * z(1e-12), "tau {}: {} vs open {}", b.tau, b.best_damping, z(1e-12));
         }
     }
-}
-
-/// Eigenvalues (rad/s) of the boom on a chassis held still: the plant linearised about its
-/// static equilibrium in the implement's and the hydraulics' states (θ2, θ̇2, oil volumes,
-/// accumulator oil), chassis states frozen. Integrator-like eigenvalues (|λ| < 1e-6 rad/s)
-/// of states the circuit does not use are dropped.
-pub fn boom_eigenvalues(s: &Scenario, circuit: Circuit) -> Result<Vec<Complex<f64>>, RunError> {
-    let plant = Plant::new(s, circuit);
-    let x0 = plant.equilibrium(s.cylinder.rod_pressure_static)?;
-    let idx = [ix::THETA2, ix::OMEGA2, ix::OIL_A, ix::OIL_B, ix::ACC_OIL];
-    let n = idx.len();
-    let mut a = DMatrix::<f64>::zeros(n, n);
-    // With the chassis held, the implement's own equation gives θ̈2 = Q_θ2 / M₄₄ (M₄₄ = J2 +
-    // m2|r_GD|² = J_D): the generalized force is recovered from the model as M·q̈.
-    let rates_held = |x: &[f64; N], out: &mut [f64; N]| {
-        plant.rates(0.0, x, 0.0, out, None);
-        let q = [x[0], x[1], x[2], x[3]];
-        let k = Kinematics::new(&plant.body, &q, &[x[4], x[5], x[6], x[7]]);
-        let m = mass_matrix(&plant.body, &k);
-        let qdd = nalgebra::Vector4::new(out[ix::VX_H], out[ix::VY_H], out[ix::OMEGA1], out[ix::OMEGA2]);
-        let qf = m * qdd;
-        out[ix::OMEGA2] = qf[3] / m[(3, 3)];
-    };
-    for (j, &sj) in idx.iter().enumerate() {
-        let h = match sj {
-            ix::THETA2 => 1e-7,
-            ix::OMEGA2 => 1e-6,
-            _ => 1e-10,
-        };
-        let mut xp = x0;
-        xp[sj] += h;
-        let mut xm = x0;
-        xm[sj] -= h;
-        let (mut fp, mut fm) = ([0.0; N], [0.0; N]);
-        rates_held(&xp, &mut fp);
-        rates_held(&xm, &mut fm);
-        for (i, &si) in idx.iter().enumerate() {
-            // With the chassis held, θ̇2's rate is the implement's angular acceleration.
-            a[(i, j)] = (fp[si] - fm[si]) / (2.0 * h);
-        }
-    }
-    Ok(a.complex_eigenvalues().iter().copied().filter(|l| l.norm() > 1e-6).collect())
-}
-
-/// The boom's natural frequency on a held chassis, Hz, and its damping ratio: the
-/// oscillatory eigenvalue pair of [`boom_eigenvalues`] with the lowest |λ|.
-pub fn boom_natural_frequency(s: &Scenario, circuit: Circuit) -> Result<Option<(f64, f64)>, RunError> {
-    let ev = boom_eigenvalues(s, circuit)?;
-    Ok(ev
-        .iter()
-        .filter(|l| l.im > 1e-9)
-        .min_by(|a, b| a.norm().partial_cmp(&b.norm()).unwrap())
-        .map(|l| (l.norm() / (2.0 * std::f64::consts::PI), -l.re / l.norm())))
 }

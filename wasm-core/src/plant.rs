@@ -120,6 +120,7 @@ impl Plant {
 
     /// Vertical and horizontal force of one axle's tires on the axle, N.
     #[inline]
+    #[allow(clippy::too_many_arguments)]
     fn tire_force(
         &self,
         p: [f64; 2],

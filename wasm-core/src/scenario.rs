@@ -18,7 +18,7 @@ pub type Point = [f64; 2];
 /// Everything a run needs. `#[serde(default)]`: a partial JSON object is completed with the
 /// defaults below; unknown fields are rejected.
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Scenario {
     pub vehicle: Vehicle,
@@ -30,22 +30,6 @@ pub struct Scenario {
     pub arc: Arc,
     pub road: Road,
     pub sim: Sim,
-}
-
-impl Default for Scenario {
-    fn default() -> Self {
-        Scenario {
-            vehicle: Vehicle::default(),
-            payload: Payload::default(),
-            tires: Tires::default(),
-            cylinder: Cylinder::default(),
-            valve: Valve::default(),
-            prc: Prc::default(),
-            arc: Arc::default(),
-            road: Road::default(),
-            sim: Sim::default(),
-        }
-    }
 }
 
 /// The two rigid bodies and the points of the thesis's figure 3.1.

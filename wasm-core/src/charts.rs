@@ -88,6 +88,32 @@ fn range(lines: &[Line]) -> (f64, f64, f64, f64) {
     (t0, t1, y0 - pad, y1 + pad)
 }
 
+/// The chart frame every plot here shares: caption, margins and label areas scaled by the
+/// device pixel ratio `s`, f64 axes over the given ranges.
+fn frame<'a, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, Shift>,
+    title: &str,
+    x: std::ops::Range<f64>,
+    y: std::ops::Range<f64>,
+    s: f64,
+) -> Result<
+    ChartContext<'a, DB, Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>>,
+    String,
+>
+where
+    DB::ErrorType: 'static,
+{
+    let px = |v: f64| (v * s).round() as u32;
+    ChartBuilder::on(area)
+        .caption(title, ("sans-serif", 14.0 * s).into_font().color(&RGBColor(17, 24, 39)))
+        .margin(px(8.0))
+        .margin_right(px(22.0))
+        .x_label_area_size(px(34.0))
+        .y_label_area_size(px(62.0))
+        .build_cartesian_2d(x, y)
+        .map_err(|x| format!("{x:?}"))
+}
+
 /// Draw a chart on a drawing area.
 pub fn draw<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, spec: &ChartSpec) -> Result<(), String>
 where
@@ -99,14 +125,7 @@ where
     area.fill(&WHITE).map_err(e)?;
     let (t0, t1, y0, y1) = range(&spec.lines);
     let font = |size: f64| ("sans-serif", size * s);
-    let mut chart = ChartBuilder::on(area)
-        .caption(spec.title, font(14.0).into_font().color(&RGBColor(17, 24, 39)))
-        .margin(px(8.0))
-        .margin_right(px(22.0))
-        .x_label_area_size(px(34.0))
-        .y_label_area_size(px(62.0))
-        .build_cartesian_2d(t0..t1, y0..y1)
-        .map_err(e)?;
+    let mut chart = frame(area, spec.title, t0..t1, y0..y1, s)?;
     chart
         .configure_mesh()
         .x_desc("time (s)")
@@ -179,14 +198,7 @@ where
     x0 -= 0.05 * (x1 - x0).abs().max(1.0);
     let y1 = y1.max(1.0) * 1.1;
     let font = |size: f64| ("sans-serif", size * s);
-    let mut chart = ChartBuilder::on(area)
-        .caption(spec.title, font(14.0).into_font().color(&RGBColor(17, 24, 39)))
-        .margin(px(8.0))
-        .margin_right(px(22.0))
-        .x_label_area_size(px(34.0))
-        .y_label_area_size(px(62.0))
-        .build_cartesian_2d(x0..x1, -y1..y1)
-        .map_err(e)?;
+    let mut chart = frame(area, spec.title, x0..x1, -y1..y1, s)?;
     chart
         .configure_mesh()
         .x_desc("real part (rad/s)")
@@ -270,14 +282,7 @@ where
         }
         let pad = 0.08 * (hi - lo).max(1e-9);
         let (x0, x1) = (tx(spec.xs[0]), tx(*spec.xs.last().unwrap()));
-        let mut chart = ChartBuilder::on(area)
-            .caption(spec.title, font(14.0))
-            .margin(px(8.0))
-            .margin_right(px(22.0))
-            .x_label_area_size(px(34.0))
-            .y_label_area_size(px(62.0))
-            .build_cartesian_2d(x0.min(x1)..x0.max(x1) + 1e-12, lo - pad..hi + pad)
-            .map_err(e)?;
+        let mut chart = frame(area, spec.title, x0.min(x1)..x0.max(x1) + 1e-12, lo - pad..hi + pad, s)?;
         chart
             .configure_mesh()
             .x_desc(if spec.log_x { format!("log10 {}", spec.x_label) } else { spec.x_label.to_string() })
@@ -310,14 +315,7 @@ where
             hi = hi.max(*v);
         }
         let span = (hi - lo).max(1e-12);
-        let mut chart = ChartBuilder::on(area)
-            .caption(spec.title, font(14.0))
-            .margin(px(8.0))
-            .margin_right(px(22.0))
-            .x_label_area_size(px(34.0))
-            .y_label_area_size(px(62.0))
-            .build_cartesian_2d(0.0..nx as f64, 0.0..ny as f64)
-            .map_err(e)?;
+        let mut chart = frame(area, spec.title, 0.0..nx as f64, 0.0..ny as f64, s)?;
         let fx = |v: &f64| {
             let i = (*v as usize).min(nx - 1);
             format!("{:.3e}", spec.xs[i])

@@ -1,6 +1,6 @@
 //! Built-in scenarios.
 
-use crate::scenario::{Profile, RoadClass, Scenario};
+use crate::scenario::{Arc, Profile, RoadClass, Scenario};
 
 /// A named built-in scenario.
 pub struct Preset {
@@ -40,6 +40,30 @@ pub fn preset(name: &str) -> Option<Scenario> {
     PRESETS.iter().find(|p| p.name == name).map(|p| (p.build)())
 }
 
+/// The seven controller gains the presets tune (the search space of examples/tune.rs); the
+/// rest of the controller keeps its defaults.
+pub struct Gains {
+    pub filter_gain: f64,
+    pub filter_tau: f64,
+    pub raising_gain: f64,
+    pub kp: f64,
+    pub kd: f64,
+    pub period: f64,
+    pub threshold: f64,
+}
+
+impl Gains {
+    pub fn apply(&self, arc: &mut Arc) {
+        arc.filter_gain = self.filter_gain;
+        arc.filter_tau = self.filter_tau;
+        arc.raising_gain = self.raising_gain;
+        arc.kp = self.kp;
+        arc.kd = self.kd;
+        arc.period = self.period;
+        arc.threshold = self.threshold;
+    }
+}
+
 pub fn case1() -> Scenario {
     Scenario::default()
 }
@@ -48,13 +72,16 @@ pub fn case2() -> Scenario {
     let mut s = Scenario::default();
     s.road.speed = 13.0 / 3.6;
     // Controller tuned for this case (examples/tune.rs, same search and ranking as case 1).
-    s.arc.filter_gain = 5.5e-8;
-    s.arc.filter_tau = 0.0025;
-    s.arc.raising_gain = 0.2;
-    s.arc.kp = 45.0;
-    s.arc.kd = 0.15;
-    s.arc.period = 0.75;
-    s.arc.threshold = 2.6;
+    Gains {
+        filter_gain: 5.5e-8,
+        filter_tau: 0.0025,
+        raising_gain: 0.2,
+        kp: 45.0,
+        kd: 0.15,
+        period: 0.75,
+        threshold: 2.6,
+    }
+    .apply(&mut s.arc);
     s
 }
 
@@ -62,13 +89,8 @@ pub fn case2() -> Scenario {
 pub fn case1_loaded() -> Scenario {
     let mut s = case1();
     s.payload.mass = 4500.0;
-    s.arc.filter_gain = 9.3e-8;
-    s.arc.filter_tau = 0.17;
-    s.arc.raising_gain = 1.0;
-    s.arc.kp = 32.0;
-    s.arc.kd = 4.7;
-    s.arc.period = 1.4;
-    s.arc.threshold = 4.25;
+    Gains { filter_gain: 9.3e-8, filter_tau: 0.17, raising_gain: 1.0, kp: 32.0, kd: 4.7, period: 1.4, threshold: 4.25 }
+        .apply(&mut s.arc);
     s
 }
 
@@ -76,13 +98,16 @@ pub fn case1_loaded() -> Scenario {
 pub fn case2_loaded() -> Scenario {
     let mut s = case2();
     s.payload.mass = 4500.0;
-    s.arc.filter_gain = 2.8e-8;
-    s.arc.filter_tau = 0.0136;
-    s.arc.raising_gain = 0.18;
-    s.arc.kp = 91.0;
-    s.arc.kd = 9.0;
-    s.arc.period = 0.065;
-    s.arc.threshold = 3.6;
+    Gains {
+        filter_gain: 2.8e-8,
+        filter_tau: 0.0136,
+        raising_gain: 0.18,
+        kp: 91.0,
+        kd: 9.0,
+        period: 0.065,
+        threshold: 3.6,
+    }
+    .apply(&mut s.arc);
     s
 }
 
@@ -92,13 +117,16 @@ pub fn driveway() -> Scenario {
     s.road.front =
         Profile::Iso8608 { class: RoadClass::C, seed: 7, n_min: 0.05, n_max: 10.0, count: 200, fade_in: 2.0 };
     s.sim.duration = 20.0;
-    s.arc.filter_gain = 1.0e-7;
-    s.arc.filter_tau = 0.002;
-    s.arc.raising_gain = 0.75;
-    s.arc.kp = 80.0;
-    s.arc.kd = 1.3;
-    s.arc.period = 0.18;
-    s.arc.threshold = 4.4;
+    Gains {
+        filter_gain: 1.0e-7,
+        filter_tau: 0.002,
+        raising_gain: 0.75,
+        kp: 80.0,
+        kd: 1.3,
+        period: 0.18,
+        threshold: 4.4,
+    }
+    .apply(&mut s.arc);
     s
 }
 

@@ -3,7 +3,7 @@
 //! checks that the committed file is current.
 
 use crate::metrics::Metrics;
-use crate::presets;
+use crate::presets::{self, Gains};
 use crate::scenario::Scenario;
 use crate::sim::{run, Mode};
 use std::fmt::Write;
@@ -54,12 +54,16 @@ pub fn long_t(s: &Scenario, loaded: bool) -> Scenario {
     let mut s = s.clone();
     s.arc.period = LONG_T;
     if !loaded {
-        s.arc.filter_tau = 0.0067;
-        s.arc.filter_gain = 6.7e-8;
-        s.arc.raising_gain = 0.48;
-        s.arc.kp = 30.0;
-        s.arc.kd = 5.6;
-        s.arc.threshold = 1.9;
+        Gains {
+            filter_gain: 6.7e-8,
+            filter_tau: 0.0067,
+            raising_gain: 0.48,
+            kp: 30.0,
+            kd: 5.6,
+            period: LONG_T,
+            threshold: 1.9,
+        }
+        .apply(&mut s.arc);
     }
     s
 }
@@ -70,13 +74,16 @@ pub fn faster_valve(s: &Scenario, loaded: bool) -> Scenario {
     let mut s = s.clone();
     s.valve.natural_frequency = FAST_VALVE;
     if !loaded {
-        s.arc.filter_tau = 0.10;
-        s.arc.filter_gain = 2.4e-7;
-        s.arc.raising_gain = 0.97;
-        s.arc.kp = 50.0;
-        s.arc.kd = 1.33;
-        s.arc.period = 0.77;
-        s.arc.threshold = 0.76;
+        Gains {
+            filter_gain: 2.4e-7,
+            filter_tau: 0.10,
+            raising_gain: 0.97,
+            kp: 50.0,
+            kd: 1.33,
+            period: 0.77,
+            threshold: 0.76,
+        }
+        .apply(&mut s.arc);
     }
     s
 }

@@ -50,7 +50,12 @@ pub fn rk4_step<S: System<N>, const N: usize>(sys: &S, t: f64, x: &mut [f64; N],
 }
 
 /// Check that every state is finite; name the first that is not.
+#[inline]
 pub fn check_finite<S: System<N>, const N: usize>(sys: &S, t: f64, x: &[f64; N]) -> Result<(), RunError> {
+    // v·0 is ±0 for finite v and NaN for ±∞ or NaN: one branch for the whole state.
+    if x.iter().fold(0.0, |acc, v| acc + v * 0.0) == 0.0 {
+        return Ok(());
+    }
     for (i, v) in x.iter().enumerate() {
         if !v.is_finite() {
             return Err(RunError::NonFinite { time: t, state: sys.state_name(i).to_string(), value: format!("{v}") });

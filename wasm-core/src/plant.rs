@@ -102,7 +102,7 @@ pub struct Observation {
 impl Plant {
     pub fn new(s: &Scenario, circuit: Circuit) -> Plant {
         let body = Body::new(s);
-        let road = RoadModel::new(&s.road, body.wheelbase());
+        let road = RoadModel::new(&s.road, body.wheelbase(), s.sim.duration);
         Plant {
             cyl: Cylinders::new(&s.cylinder),
             acc: Accumulator::new(&s.prc),

@@ -7,6 +7,137 @@
 use crate::math as m;
 use crate::scenario::{Profile, Road as RoadSpec};
 use rand::{Rng, SeedableRng};
+use std::sync::Arc;
+
+/// Nodes per shortest wavelength 1/n_max of a tabulated random road. Cubic Hermite
+/// interpolation through exact heights and slopes errs by at most (2π/16)⁴/384 = 6e-5 of a
+/// component's amplitude in height (the shortest, smallest one; the long ones far less).
+pub const ROAD_NODES_PER_WAVELENGTH: f64 = 16.0;
+/// Largest table (nodes) a random road is tabulated into; longer or finer roads are summed
+/// directly at every evaluation.
+pub const ROAD_TABLE_MAX_NODES: usize = 1 << 18;
+/// Nodes between exact re-evaluations of the cosines while tabulating by rotation.
+const ROAD_RESYNC: usize = 64;
+
+/// A random profile's sum of cosines (the exact definition).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Cosines {
+    pub amp: Vec<f64>,
+    /// 2π n_i, rad/m.
+    pub wavenumber: Vec<f64>,
+    pub phase: Vec<f64>,
+    /// L_f, m.
+    pub fade_in: f64,
+}
+
+impl Cosines {
+    /// Height (m) and slope (–) at s (m) > 0, summed term by term.
+    pub fn at(&self, s: f64) -> (f64, f64) {
+        let mut h = 0.0;
+        let mut dh = 0.0;
+        for i in 0..self.amp.len() {
+            let arg = self.wavenumber[i] * s + self.phase[i];
+            let (sn, cs) = m::sin_cos(arg);
+            h += self.amp[i] * cs;
+            dh -= self.amp[i] * self.wavenumber[i] * sn;
+        }
+        self.faded(s, h, dh)
+    }
+
+    /// Apply the fade-in window w(s) = (1 − cos(π s/L_f))/2 for s < L_f.
+    #[inline]
+    fn faded(&self, s: f64, h: f64, dh: f64) -> (f64, f64) {
+        if self.fade_in > 0.0 && s < self.fade_in {
+            let a = std::f64::consts::PI * s / self.fade_in;
+            let w = 0.5 * (1.0 - m::cos(a));
+            let dw = 0.5 * std::f64::consts::PI / self.fade_in * m::sin(a);
+            (w * h, w * dh + dw * h)
+        } else {
+            (h, dh)
+        }
+    }
+
+    /// Heights and slopes at s_j = j·ds, j = 0..n: each cosine advanced node to node by a
+    /// rotation through k_i·ds, re-evaluated exactly every [`ROAD_RESYNC`] nodes.
+    fn tabulate(&self, ds: f64, n: usize) -> Table {
+        let mut h = vec![0.0; n];
+        let mut dh = vec![0.0; n];
+        for i in 0..self.amp.len() {
+            let (a, k, phi) = (self.amp[i], self.wavenumber[i], self.phase[i]);
+            let (rs, rc) = m::sin_cos(k * ds);
+            let (mut sn, mut cs) = (0.0, 0.0);
+            for j in 0..n {
+                if j % ROAD_RESYNC == 0 {
+                    (sn, cs) = m::sin_cos(k * (j as f64 * ds) + phi);
+                }
+                h[j] += a * cs;
+                dh[j] -= a * k * sn;
+                (cs, sn) = (cs * rc - sn * rs, sn * rc + cs * rs);
+            }
+        }
+        for j in 0..n {
+            (h[j], dh[j]) = self.faded(j as f64 * ds, h[j], dh[j]);
+        }
+        Table { ds, inv_ds: 1.0 / ds, h, dh }
+    }
+}
+
+/// A profile sampled at uniform spacing, read by cubic Hermite interpolation.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Table {
+    /// Node spacing, m.
+    pub ds: f64,
+    inv_ds: f64,
+    /// Heights (m) and slopes (–) at the nodes.
+    h: Vec<f64>,
+    dh: Vec<f64>,
+}
+
+impl Table {
+    /// Height and slope at s in [0, (n − 1)·ds]; None outside.
+    #[inline]
+    fn at(&self, s: f64) -> Option<(f64, f64)> {
+        let x = s * self.inv_ds;
+        let j = x as usize; // s ≥ 0 here
+        if j + 1 >= self.h.len() {
+            return None;
+        }
+        let u = x - j as f64;
+        let (y0, y1) = (self.h[j], self.h[j + 1]);
+        let (m0, m1) = (self.dh[j] * self.ds, self.dh[j + 1] * self.ds);
+        let (u2, v) = (u * u, 1.0 - u);
+        let h = (1.0 + 2.0 * u) * v * v * y0 + u * v * v * m0 + u2 * (3.0 - 2.0 * u) * y1 - u2 * v * m1;
+        let dh = (6.0 * u * (u - 1.0) * (y0 - y1) + (3.0 * u - 1.0) * (u - 1.0) * m0 + u * (3.0 * u - 2.0) * m1)
+            * self.inv_ds;
+        Some((h, dh))
+    }
+}
+
+thread_local! {
+    /// The last random road tabulated on this thread: a slider drag or a sweep re-runs the
+    /// same road many times.
+    static LAST_TABLE: std::cell::RefCell<Option<(Cosines, f64, usize, Arc<Table>)>> = const { std::cell::RefCell::new(None) };
+}
+
+/// The table of `c` over [0, s_end] (m), shared with the previous run's if it is the same.
+fn table_for(c: &Cosines, n_max: f64, s_end: f64) -> Option<Arc<Table>> {
+    let ds = 1.0 / (ROAD_NODES_PER_WAVELENGTH * n_max);
+    let n = (s_end / ds).ceil() as usize + 3;
+    if !(s_end > 0.0) || n > ROAD_TABLE_MAX_NODES {
+        return None;
+    }
+    LAST_TABLE.with(|last| {
+        let mut last = last.borrow_mut();
+        if let Some((lc, lds, ln, t)) = last.as_ref() {
+            if lc == c && *lds == ds && *ln == n {
+                return Some(t.clone());
+            }
+        }
+        let t = Arc::new(c.tabulate(ds, n));
+        *last = Some((c.clone(), ds, n, t.clone()));
+        Some(t)
+    })
+}
 
 /// A profile ready to evaluate.
 #[derive(Clone, Debug)]
@@ -17,12 +148,11 @@ pub enum Track {
         length: f64,
         position: f64,
     },
-    /// Sum of cosines a_i·cos(2π n_i s + φ_i), faded in over `fade_in` metres.
+    /// Sum of cosines a_i·cos(2π n_i s + φ_i), faded in over `fade_in` metres; tabulated
+    /// over the run's distance when that table is small enough.
     Random {
-        amp: Vec<f64>,
-        wavenumber: Vec<f64>,
-        phase: Vec<f64>,
-        fade_in: f64,
+        cosines: Cosines,
+        table: Option<Arc<Table>>,
     },
     Custom {
         s: Vec<f64>,
@@ -31,7 +161,8 @@ pub enum Track {
 }
 
 impl Track {
-    pub fn new(p: &Profile) -> Track {
+    /// The track of a profile, to be read over distances up to `s_end` (m).
+    pub fn new(p: &Profile, s_end: f64) -> Track {
         match p {
             Profile::Flat => Track::Flat,
             Profile::Bump { height, length, position } => {
@@ -57,7 +188,9 @@ impl Track {
                     wavenumber.push(2.0 * std::f64::consts::PI * n);
                     phase.push(rng.random::<f64>() * 2.0 * std::f64::consts::PI);
                 }
-                Track::Random { amp, wavenumber, phase, fade_in: *fade_in }
+                let cosines = Cosines { amp, wavenumber, phase, fade_in: *fade_in };
+                let table = table_for(&cosines, *n_max, s_end);
+                Track::Random { cosines, table }
             }
             Profile::Custom { points } => {
                 Track::Custom { s: points.iter().map(|p| p[0]).collect(), h: points.iter().map(|p| p[1]).collect() }
@@ -74,32 +207,15 @@ impl Track {
                 if x <= 0.0 || x >= *length {
                     (0.0, 0.0)
                 } else {
-                    let w = 2.0 * std::f64::consts::PI / length;
+                    let w = std::f64::consts::TAU / length;
                     (0.5 * height * (1.0 - m::cos(w * x)), 0.5 * height * w * m::sin(w * x))
                 }
             }
-            Track::Random { amp, wavenumber, phase, fade_in } => {
+            Track::Random { cosines, table } => {
                 if s <= 0.0 {
                     return (0.0, 0.0);
                 }
-                let mut h = 0.0;
-                let mut dh = 0.0;
-                for i in 0..amp.len() {
-                    let arg = wavenumber[i] * s + phase[i];
-                    let (sn, cs) = m::sin_cos(arg);
-                    h += amp[i] * cs;
-                    dh -= amp[i] * wavenumber[i] * sn;
-                }
-                // Smooth fade-in w(s) = (1 − cos(π s / L))/2 from the flat start, so that the
-                // machine leaves its equilibrium without a step.
-                if *fade_in > 0.0 && s < *fade_in {
-                    let a = std::f64::consts::PI * s / fade_in;
-                    let w = 0.5 * (1.0 - m::cos(a));
-                    let dw = 0.5 * std::f64::consts::PI / fade_in * m::sin(a);
-                    (w * h, w * dh + dw * h)
-                } else {
-                    (h, dh)
-                }
+                table.as_ref().and_then(|t| t.at(s)).unwrap_or_else(|| cosines.at(s))
             }
             Track::Custom { s: xs, h: hs } => {
                 if s <= xs[0] {
@@ -146,12 +262,14 @@ pub struct RoadInput {
 }
 
 impl RoadModel {
-    pub fn new(spec: &RoadSpec, wheelbase: f64) -> RoadModel {
+    /// The road of a run lasting `duration` (s).
+    pub fn new(spec: &RoadSpec, wheelbase: f64, duration: f64) -> RoadModel {
+        let s_end = spec.speed * duration;
         RoadModel {
             speed: spec.speed,
             wheelbase,
-            front: Track::new(&spec.front),
-            rear: spec.rear.as_ref().map(Track::new),
+            front: Track::new(&spec.front, s_end),
+            rear: spec.rear.as_ref().map(|p| Track::new(p, s_end)),
         }
     }
 
@@ -161,5 +279,38 @@ impl RoadModel {
         let (ya, da) = self.front.at(sa);
         let (yb, db) = self.rear.as_ref().unwrap_or(&self.front).at(sb);
         RoadInput { y_front: ya, vy_front: da * self.speed, y_rear: yb, vy_rear: db * self.speed, ..Default::default() }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tabulated_random_road_matches_the_sum_of_cosines() {
+        let s = crate::presets::driveway();
+        let track = Track::new(&s.road.front, s.road.speed * s.sim.duration);
+        let Track::Random { cosines, table: Some(table) } = &track else { panic!("driveway should be tabulated") };
+        // Class C RMS height 7.1 mm; the slope's RMS is dominated by the short waves.
+        let (mut err_h, mut err_dh, mut rms_dh) = (0.0f64, 0.0f64, 0.0);
+        let n = 20_000;
+        for i in 1..n {
+            let x = 55.0 * i as f64 / n as f64 + 1e-4 * (i % 7) as f64;
+            let (h, dh) = track.at(x);
+            let (h0, dh0) = cosines.at(x);
+            err_h = err_h.max((h - h0).abs());
+            err_dh = err_dh.max((dh - dh0).abs());
+            rms_dh += dh0 * dh0 / n as f64;
+        }
+        let rms_dh = rms_dh.sqrt();
+        assert!(err_h < 1e-7, "height error {err_h:e} m against a 7.1 mm RMS road");
+        assert!(err_dh < 1e-3 * rms_dh, "slope error {err_dh:e} against RMS {rms_dh:e}");
+        // The rotation recurrence keeps the nodes on the exact sum.
+        for j in [0, 1, 63, 64, 65, 5000, table.h.len() - 1] {
+            let (h0, dh0) = if j == 0 { (0.0, 0.0) } else { cosines.at(j as f64 * table.ds) };
+            assert!((table.h[j] - h0).abs() < 1e-14 && (table.dh[j] - dh0).abs() < 1e-12, "node {j}");
+        }
+        // Past the table's end the exact sum takes over.
+        assert_eq!(track.at(1e3), cosines.at(1e3));
     }
 }

@@ -61,6 +61,13 @@ pub struct Body {
     pub j2: f64,
     /// g, m/s².
     pub g: f64,
+    /// m1 + m2, kg.
+    pub m_total: f64,
+    /// Reduced mass μ = m1 m2/(m1 + m2), kg.
+    pub mu: f64,
+    /// Constant diagonal of the angular Schur complement: J1 + μ|r_DH|², J2 + μ|r_GD|², kg·m².
+    pub s00: f64,
+    pub s11: f64,
     /// Reference positions, m.
     pub h0: Point,
     pub d0: Point,
@@ -96,8 +103,16 @@ impl Body {
         let h0 = v.chassis_cog;
         let d0 = v.boom_pivot;
         let g0 = [gx, gy];
+        let m1 = v.chassis_mass;
+        let mu = m1 * m2 / (m1 + m2);
+        let norm2 = |a: V2| a[0] * a[0] + a[1] * a[1];
+        let (d_h, g_d) = (sub(d0, h0), sub(g0, d0));
         Body {
-            m1: v.chassis_mass,
+            m_total: m1 + m2,
+            mu,
+            s00: v.chassis_inertia + mu * norm2(d_h),
+            s11: j2 + mu * norm2(g_d),
+            m1,
             j1: v.chassis_inertia,
             m2,
             j2,
@@ -108,9 +123,9 @@ impl Body {
             a_h: sub(v.front_axle, h0),
             b_h: sub(v.rear_axle, h0),
             c_h: sub(v.cylinder_chassis_pin, h0),
-            d_h: sub(d0, h0),
+            d_h,
             cab_h: sub(v.cab_point, h0),
-            g_d: sub(g0, d0),
+            g_d,
             e_d: sub(v.cylinder_boom_pin, d0),
         }
     }
@@ -229,33 +244,38 @@ pub fn mass_matrix(b: &Body, k: &Kinematics) -> nalgebra::Matrix4<f64> {
 /// q̈ = M⁻¹(Q + Q_g + m2 J_Gᵀ(θ̇1² r_DH + θ̇2² r_GD)): applied forces Q, gravity Q_g, and the
 /// velocity-product term from a_G = J_G q̈ − θ̇1² r_DH − θ̇2² r_GD. None if M is singular.
 ///
-/// M has the block form [[m I, B], [Bᵀ, C]] with m = m1 + m2, B = m2·[[−r1y, −r2y], [r1x, r2x]]
-/// and C = diag(J1, J2) + BᵀB/m2: the translations are eliminated first and the 2×2 Schur
-/// complement S = C − BᵀB/m (symmetric positive definite) is solved by nalgebra's Cholesky.
-/// Same solution as the full 4×4 factorisation, a third of the work.
+/// M has the block form [[m I, B], [Bᵀ, C]] with m = m1 + m2, r1 = r_DH, r2 = r_GD,
+/// B = m2·[[−r1y, −r2y], [r1x, r2x]] and C = diag(J1, J2) + BᵀB/m2. The translations are
+/// eliminated first; the 2×2 Schur complement is
+///   S = C − BᵀB/m = diag(J1, J2) + μ·[[r1·r1, r1·r2], [r1·r2, r2·r2]],  μ = m1 m2/(m1 + m2),
+/// symmetric positive definite (J1, J2 > 0, the Gram matrix semi-definite), solved in closed
+/// form: θ̈ = S⁻¹(g − Bᵀf/m), then (ẍ_H, ÿ_H) = (f − B θ̈)/m. Same solution as the full 4×4
+/// factorisation of [`mass_matrix`] (checked by a test), a fraction of the work.
+#[inline]
 pub fn accelerations(b: &Body, k: &Kinematics, qd: &[f64; 4], mut q_force: GenForce) -> Option<[f64; 4]> {
-    use nalgebra::{Matrix2, Vector2};
     let (r1, r2) = (k.r_dh, k.r_gd);
-    let jg = jacobian_g(k);
     q_force.0[1] -= b.m1 * b.g;
     q_force.on_implement(r1, r2, [0.0, -b.m2 * b.g]);
-    let w1 = qd[2] * qd[2];
-    let w2 = qd[3] * qd[3];
-    let cen = [b.m2 * (w1 * r1[0] + w2 * r2[0]), b.m2 * (w1 * r1[1] + w2 * r2[1])];
-    let mut rhs = q_force.0;
-    for (i, r) in rhs.iter_mut().enumerate() {
-        *r += jg[0][i] * cen[0] + jg[1][i] * cen[1];
+    // Velocity-product term m2 J_Gᵀ c with c = θ̇1² r1 + θ̇2² r2.
+    let (w1, w2) = (qd[2] * qd[2], qd[3] * qd[3]);
+    let c = [b.m2 * (w1 * r1[0] + w2 * r2[0]), b.m2 * (w1 * r1[1] + w2 * r2[1])];
+    let f = [q_force.0[0] + c[0], q_force.0[1] + c[1]];
+    let g = [q_force.0[2] + cross(r1, c), q_force.0[3] + cross(r2, c)];
+    // S and the reduced right-hand side g − Bᵀf/m (Bᵀf = m2 (r1 × f, r2 × f)).
+    let s01 = b.mu * (r1[0] * r2[0] + r1[1] * r2[1]);
+    let det = b.s00 * b.s11 - s01 * s01;
+    if !(det > 0.0) {
+        return None;
     }
-    let mt = b.m1 + b.m2;
-    // B's columns: the angular coordinates' coupling to x and y.
-    let bm = Matrix2::new(b.m2 * jg[0][2], b.m2 * jg[0][3], b.m2 * jg[1][2], b.m2 * jg[1][3]);
-    let c = Matrix2::new(b.j1, 0.0, 0.0, b.j2) + bm.transpose() * bm / b.m2;
-    let s = c - bm.transpose() * bm / mt;
-    let f = Vector2::new(rhs[0], rhs[1]);
-    let g = Vector2::new(rhs[2], rhs[3]);
-    let ang = s.cholesky()?.solve(&(g - bm.transpose() * f / mt));
-    let lin = (f - bm * ang) / mt;
-    Some([lin[0], lin[1], ang[0], ang[1]])
+    let k_bf = b.m2 / b.m_total;
+    let h0 = g[0] - k_bf * cross(r1, f);
+    let h1 = g[1] - k_bf * cross(r2, f);
+    let a1 = (b.s11 * h0 - s01 * h1) / det;
+    let a2 = (b.s00 * h1 - s01 * h0) / det;
+    // B θ̈ = m2 (−r1y a1 − r2y a2, r1x a1 + r2x a2).
+    let xdd = (f[0] + b.m2 * (r1[1] * a1 + r2[1] * a2)) / b.m_total;
+    let ydd = (f[1] - b.m2 * (r1[0] * a1 + r2[0] * a2)) / b.m_total;
+    Some([xdd, ydd, a1, a2])
 }
 
 /// Vertical acceleration of a chassis point with rotated offset r from H, m/s² (kinematic,
@@ -263,4 +283,40 @@ pub fn accelerations(b: &Body, k: &Kinematics, qd: &[f64; 4], mut q_force: GenFo
 #[inline]
 pub fn chassis_point_vertical_acc(r: V2, qd: &[f64; 4], qdd: &[f64; 4]) -> f64 {
     qdd[1] + qdd[2] * r[0] - qd[2] * qd[2] * r[1]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn closed_form_accelerations_equal_the_full_mass_matrix_solve() {
+        let mut s = crate::presets::case1();
+        for payload in [0.0, 4500.0] {
+            s.payload.mass = payload;
+            let b = Body::new(&s);
+            for (q, qd, f) in [
+                ([0.0, 1.2, 0.0, 0.0], [0.0; 4], [100.0, -2e3, 5e3, -4e4]),
+                ([0.01, 1.19, 0.03, -0.2], [0.1, -0.3, 0.5, -1.2], [-3e3, 1.5e5, -2e4, 7e4]),
+                ([-0.02, 1.21, -0.05, 0.4], [-0.2, 0.2, -0.7, 0.9], [1e4, 1e5, 3e4, -2e4]),
+            ] {
+                let k = Kinematics::new(&b, &q, &qd);
+                let got = accelerations(&b, &k, &qd, GenForce(f)).unwrap();
+                // Reference: the generalized forces assembled term by term, M solved by LU.
+                let mut rhs = GenForce(f);
+                rhs.0[1] -= b.m1 * b.g;
+                rhs.on_implement(k.r_dh, k.r_gd, [0.0, -b.m2 * b.g]);
+                let jg = jacobian_g(&k);
+                let cen = [
+                    b.m2 * (qd[2] * qd[2] * k.r_dh[0] + qd[3] * qd[3] * k.r_gd[0]),
+                    b.m2 * (qd[2] * qd[2] * k.r_dh[1] + qd[3] * qd[3] * k.r_gd[1]),
+                ];
+                let v = nalgebra::Vector4::from_fn(|i, _| rhs.0[i] + jg[0][i] * cen[0] + jg[1][i] * cen[1]);
+                let want = mass_matrix(&b, &k).lu().solve(&v).unwrap();
+                for i in 0..4 {
+                    approx::assert_relative_eq!(got[i], want[i], max_relative = 1e-10, epsilon = 1e-12);
+                }
+            }
+        }
+    }
 }

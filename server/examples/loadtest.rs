@@ -1,12 +1,13 @@
-//! Server benchmarks (docs/performance.md): `cargo run --release -p ridelab-server --example loadtest`.
+//! Server benchmarks (docs/performance.md): `cargo run --release -p ridelab-server --example loadtest [batch|latency]`.
 //!
 //! 1. Batch throughput: a 1 000-variant case-1 sweep (mode arc) through `POST /api/batches`
 //!    with 1 and with 2 worker threads: runs per second and the scaling.
-//! 2. Latency under 50 concurrent clients over loopback: `GET /api/scenarios/{id}` and
-//!    `POST /api/runs` (case 1, mode none, no series): p50 and p99.
+//! 2. Latency under 50 concurrent clients over loopback: `GET /api/scenarios/{id}` (with
+//!    keep-alive connections and with a connection per request) and `POST /api/runs` (case 1,
+//!    mode none, no series; the same run, served by the run cache, and distinct runs): p50, p99.
 
 use ridelab_server::app::{app, AppState, Config};
-use ridelab_server::client::request;
+use ridelab_server::client::{request, Client};
 use ridelab_server::db::Db;
 use std::net::SocketAddr;
 use std::time::{Duration, Instant};
@@ -47,22 +48,31 @@ fn pct(v: &mut [f64], p: f64) -> f64 {
     v[((v.len() as f64 - 1.0) * p).round() as usize]
 }
 
+/// p50 and p99 latency (ms) of `clients` concurrent clients sending `each` requests one after
+/// the other; `req(client, i)` gives the path and body. With `keep_alive` each client holds
+/// one connection open (as a browser or a harness does), otherwise it connects per request.
 async fn latency(
     addr: SocketAddr,
     method: &'static str,
-    path: String,
-    body: Option<String>,
+    req: impl Fn(usize, usize) -> (String, Option<String>) + Clone + Send + 'static,
     clients: usize,
     each: usize,
+    keep_alive: bool,
 ) -> (f64, f64) {
     let tasks: Vec<_> = (0..clients)
-        .map(|_| {
-            let (path, body) = (path.clone(), body.clone());
+        .map(|c| {
+            let req = req.clone();
             tokio::spawn(async move {
+                let client = Client::new(addr);
                 let mut lat = Vec::with_capacity(each);
-                for _ in 0..each {
+                for i in 0..each {
+                    let (path, body) = req(c, i);
                     let t = Instant::now();
-                    let (s, b) = request(addr, method, &path, body.as_deref()).await.unwrap();
+                    let (s, b) = if keep_alive {
+                        client.request(method, &path, body.as_deref()).await.unwrap()
+                    } else {
+                        request(addr, method, &path, body.as_deref()).await.unwrap()
+                    };
                     assert!(s == 200, "{s}: {b}");
                     lat.push(t.elapsed().as_secs_f64() * 1e3);
                 }
@@ -81,18 +91,40 @@ async fn latency(
 async fn main() {
     let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
     println!("machine: {cores} cores");
-    let one = batch(1).await;
-    let two = batch(2).await;
-    println!(
-        "batch, 1000-variant case1 arc sweep: 1 worker {one:.0} runs/s, 2 workers {two:.0} runs/s, scaling {:.2}x",
-        two / one
-    );
+    // `loadtest batch` or `loadtest latency` runs one half; no argument, both.
+    let only = std::env::args().nth(1);
+    if only.as_deref() != Some("latency") {
+        let one = batch(1).await;
+        let two = batch(2).await;
+        println!(
+            "batch, 1000-variant case1 arc sweep: 1 worker {one:.0} runs/s, 2 workers {two:.0} runs/s, scaling {:.2}x",
+            two / one
+        );
+    }
+    if only.as_deref() == Some("batch") {
+        return;
+    }
     let addr = start(0).await;
     let (_, b) = request(addr, "POST", "/api/scenarios", Some(r#"{"name": "bench", "scenario": {}}"#)).await.unwrap();
     let id = serde_json::from_str::<serde_json::Value>(&b).unwrap()["id"].as_i64().unwrap();
-    let (p50, p99) = latency(addr, "GET", format!("/api/scenarios/{id}"), None, 50, 40).await;
-    println!("GET /api/scenarios/{{id}}, 50 concurrent clients x 40: p50 {p50:.2} ms, p99 {p99:.2} ms");
-    let run = r#"{"preset": "case1", "modes": ["none"], "series": false}"#.to_string();
-    let (p50, p99) = latency(addr, "POST", "/api/runs".into(), Some(run), 50, 4).await;
-    println!("POST /api/runs (case1, none, no series), 50 concurrent clients x 4: p50 {p50:.1} ms, p99 {p99:.1} ms");
+    let get = move |_, _| (format!("/api/scenarios/{id}"), None);
+    let (p50, p99) = latency(addr, "GET", get, 1, 2000, true).await;
+    println!("GET /api/scenarios/{{id}}, one client x 2000 (service time): p50 {p50:.3} ms, p99 {p99:.3} ms");
+    for keep_alive in [true, false] {
+        let (p50, p99) = latency(addr, "GET", get, 50, 40, keep_alive).await;
+        let how = if keep_alive { "one connection per client" } else { "a new connection per request" };
+        println!("GET /api/scenarios/{{id}}, 50 concurrent clients x 40, {how}: p50 {p50:.2} ms, p99 {p99:.2} ms");
+    }
+    // The same case-1 run from every client: computed once, then answered from the run cache.
+    let same = |_, _| ("/api/runs".to_string(), Some(r#"{"preset": "case1", "modes": ["none"], "series": false}"#.to_string()));
+    let (p50, p99) = latency(addr, "POST", same, 50, 4, true).await;
+    println!("POST /api/runs, the same case1 run (none, no series), 50 concurrent clients x 4: p50 {p50:.1} ms, p99 {p99:.1} ms");
+    // Every request a different run (travel speed varied): each one computed.
+    let distinct = |c: usize, i: usize| {
+        let speed = 1.0 + 1e-4 * (c * 4 + i) as f64;
+        let body = format!(r#"{{"preset": "case1", "modes": ["none"], "series": false, "set": {{"road.speed": {speed}}}}}"#);
+        ("/api/runs".to_string(), Some(body))
+    };
+    let (p50, p99) = latency(addr, "POST", distinct, 50, 4, true).await;
+    println!("POST /api/runs, 200 distinct case1 runs (none, no series), 50 concurrent clients x 4: p50 {p50:.1} ms, p99 {p99:.1} ms");
 }

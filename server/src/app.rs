@@ -21,6 +21,10 @@ pub struct Config {
     pub max_queued_seconds: f64,
     /// Batch worker threads (0: one per core).
     pub workers: usize,
+    /// Memory for the cache of run reports, bytes (0: no cache). Runs are deterministic, so
+    /// a request equal to an earlier one (same resolved scenario, modes and options) is
+    /// answered from the cache; concurrent equal requests share one computation.
+    pub run_cache_bytes: u64,
 }
 
 impl Default for Config {
@@ -31,6 +35,7 @@ impl Default for Config {
             max_run_seconds: 600.0,
             max_queued_seconds: 200_000.0,
             workers: 0,
+            run_cache_bytes: 64 << 20,
         }
     }
 }
@@ -40,12 +45,21 @@ pub struct AppState {
     pub db: Db,
     pub config: Arc<Config>,
     pub batches: Arc<BatchManager>,
+    /// Run reports by request key (see [`Config::run_cache_bytes`]).
+    pub run_cache: RunCache,
 }
+
+/// Cached run reports: the canonical request → the response body.
+pub type RunCache = moka::future::Cache<String, Arc<Vec<u8>>>;
 
 impl AppState {
     pub fn new(db: Db, config: Config) -> AppState {
         let batches = Arc::new(BatchManager::new(db.clone(), config.workers));
-        AppState { db, config: Arc::new(config), batches }
+        let run_cache = moka::future::Cache::builder()
+            .max_capacity(config.run_cache_bytes)
+            .weigher(|k: &String, v: &Arc<Vec<u8>>| (k.len() + v.len()).try_into().unwrap_or(u32::MAX))
+            .build();
+        AppState { db, config: Arc::new(config), batches, run_cache }
     }
 }
 

@@ -3,7 +3,6 @@
 //! progress published on a watch channel (for GET and server-sent events).
 
 use crate::db::{now, Db};
-use crate::error::ApiResult;
 use rayon::prelude::*;
 use ridelab_core::{Mode, Scenario};
 use rusqlite::params;
@@ -115,9 +114,9 @@ impl BatchManager {
             let done = active.done.load(Ordering::Relaxed);
             active.tx.send_replace(Progress { id, status: status.into(), done, total });
         };
-        let _ = self.db.with(|c| Ok(c.execute("UPDATE batches SET status = 'running' WHERE id = ?1", params![id])?));
+        let _ = self.db.with(move |c| Ok(c.execute("UPDATE batches SET status = 'running' WHERE id = ?1", params![id])?));
         set_status("running");
-        let failed = AtomicBool::new(false);
+        let failed = Arc::new(AtomicBool::new(false));
         self.pool.install(|| {
             variants.par_iter().enumerate().for_each(|(i, v)| {
                 for mode in &modes {
@@ -129,17 +128,22 @@ impl BatchManager {
                         Err(e) => (None, Some(e.to_string())),
                     };
                     let ov = serde_json::to_string(&v.overrides).unwrap_or_default();
-                    let res: ApiResult<usize> = self.db.with(|c| {
-                        Ok(c.execute(
-                            "INSERT INTO batch_results (batch_id, variant, mode, overrides, metrics, error)
-                             VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
-                            params![id, i as i64, mode.name(), ov, metrics, error],
-                        )?)
+                    // Queued without waiting: the database thread stores results in order,
+                    // before the final status update sent below.
+                    let failed = failed.clone();
+                    let (i, mode_name) = (i as i64, mode.name());
+                    self.db.submit(move |c| {
+                        let res = c
+                            .prepare_cached(
+                                "INSERT INTO batch_results (batch_id, variant, mode, overrides, metrics, error)
+                                 VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
+                            )
+                            .and_then(|mut st| st.execute(params![id, i, mode_name, ov, metrics, error]));
+                        if let Err(e) = res {
+                            tracing::error!(batch = id, error = %e, "storing a batch result failed");
+                            failed.store(true, Ordering::Relaxed);
+                        }
                     });
-                    if let Err(e) = res {
-                        tracing::error!(batch = id, error = %e, "storing a batch result failed");
-                        failed.store(true, Ordering::Relaxed);
-                    }
                     let done = active.done.fetch_add(1, Ordering::Relaxed) + 1;
                     active.tx.send_modify(|p| {
                         p.done = done;
@@ -147,6 +151,8 @@ impl BatchManager {
                 }
             })
         });
+        // Wait for the queued inserts: a round trip behind them on the database thread.
+        let _ = self.db.with(|_| Ok(()));
         let done = active.done.load(Ordering::Relaxed);
         let status = if failed.load(Ordering::Relaxed) {
             "failed"
@@ -155,7 +161,7 @@ impl BatchManager {
         } else {
             "done"
         };
-        let _ = self.db.with(|c| {
+        let _ = self.db.with(move |c| {
             Ok(c.execute(
                 "UPDATE batches SET status = ?2, done = ?3, finished_at = ?4 WHERE id = ?1",
                 params![id, status, done as i64, now()],

@@ -1,44 +1,53 @@
-//! A minimal HTTP/1.1 client over a loopback socket, for the tests and the load benchmark
-//! (one request per connection; no client crate needed).
+//! An HTTP/1.1 client for the tests and the load benchmark, on hyper's client.
+//!
+//! [`Client`] keeps its connection open between requests (keep-alive), as a browser or a
+//! harness would; [`request`] is a one-off request on a fresh connection.
 
+use http_body_util::{BodyExt, Full};
+use hyper::body::Bytes;
+use hyper_util::client::legacy::connect::HttpConnector;
+use hyper_util::rt::TokioExecutor;
 use std::net::SocketAddr;
-use tokio::io::{AsyncReadExt, AsyncWriteExt};
 
-/// Send one request; return the status code and the body.
-pub async fn request(addr: SocketAddr, method: &str, path: &str, body: Option<&str>) -> std::io::Result<(u16, String)> {
-    let mut s = tokio::net::TcpStream::connect(addr).await?;
-    let body = body.unwrap_or("");
-    let req = format!(
-        "{method} {path} HTTP/1.1\r\nHost: {addr}\r\nConnection: close\r\nContent-Type: application/json\r\nContent-Length: {}\r\n\r\n{body}",
-        body.len()
-    );
-    s.write_all(req.as_bytes()).await?;
-    let mut out = Vec::new();
-    s.read_to_end(&mut out).await?;
-    let text = String::from_utf8_lossy(&out).to_string();
-    let status: u16 = text
-        .split_whitespace()
-        .nth(1)
-        .and_then(|c| c.parse().ok())
-        .ok_or_else(|| std::io::Error::other(format!("no HTTP status in: {text:.80}")))?;
-    let mut body = text.split_once("\r\n\r\n").map(|x| x.1.to_string()).unwrap_or_default();
-    if text.to_ascii_lowercase().contains("transfer-encoding: chunked") {
-        body = dechunk(&body);
-    }
-    Ok((status, body))
+/// A client of one server, reusing its connections.
+#[derive(Clone)]
+pub struct Client {
+    addr: SocketAddr,
+    inner: hyper_util::client::legacy::Client<HttpConnector, Full<Bytes>>,
 }
 
-/// Undo chunked transfer encoding.
-fn dechunk(s: &str) -> String {
-    let mut out = String::new();
-    let mut rest = s;
-    while let Some((size, tail)) = rest.split_once("\r\n") {
-        let n = usize::from_str_radix(size.trim(), 16).unwrap_or(0);
-        if n == 0 || tail.len() < n {
-            break;
-        }
-        out.push_str(&tail[..n]);
-        rest = tail[n..].trim_start_matches("\r\n");
+impl Client {
+    pub fn new(addr: SocketAddr) -> Client {
+        Client { addr, inner: hyper_util::client::legacy::Client::builder(TokioExecutor::new()).build_http() }
     }
-    out
+
+    /// Send one request; return the status code and the body.
+    pub async fn request(&self, method: &str, path: &str, body: Option<&str>) -> std::io::Result<(u16, String)> {
+        self.request_with_headers(method, path, body).await.map(|(s, _, b)| (s, b))
+    }
+
+    /// Send one request; return the status code, the response headers and the body.
+    pub async fn request_with_headers(
+        &self,
+        method: &str,
+        path: &str,
+        body: Option<&str>,
+    ) -> std::io::Result<(u16, hyper::HeaderMap, String)> {
+        let req = hyper::Request::builder()
+            .method(method)
+            .uri(format!("http://{}{path}", self.addr))
+            .header(hyper::header::CONTENT_TYPE, "application/json")
+            .body(Full::new(Bytes::from(body.unwrap_or("").to_owned())))
+            .map_err(std::io::Error::other)?;
+        let resp = self.inner.request(req).await.map_err(std::io::Error::other)?;
+        let status = resp.status().as_u16();
+        let headers = resp.headers().clone();
+        let bytes = resp.into_body().collect().await.map_err(std::io::Error::other)?.to_bytes();
+        Ok((status, headers, String::from_utf8_lossy(&bytes).into_owned()))
+    }
+}
+
+/// Send one request on a new connection; return the status code and the body.
+pub async fn request(addr: SocketAddr, method: &str, path: &str, body: Option<&str>) -> std::io::Result<(u16, String)> {
+    Client::new(addr).request(method, path, body).await
 }

@@ -1,11 +1,12 @@
 //! The SQLite store: scenarios with revisions, batches with their results.
-//! One connection in WAL mode behind a mutex; handlers reach it on tokio's blocking pool.
+//! One connection in WAL mode, owned by one thread: handlers and batch workers send it jobs
+//! and wait for the answers, in arrival order (no lock, no pool of threads contending).
 
 use crate::error::{ApiError, ApiResult};
 use rusqlite::{params, Connection, OptionalExtension};
 use serde::Serialize;
 use std::path::Path;
-use std::sync::{Arc, Mutex};
+use std::sync::mpsc;
 
 /// Migrations, applied in order; `PRAGMA user_version` records how many ran.
 const MIGRATIONS: &[&str] = &[r#"
@@ -50,9 +51,14 @@ CREATE TABLE batch_results (
 );
 "#];
 
+/// A unit of work for the database thread.
+type Job = Box<dyn FnOnce(&mut Connection) + Send>;
+
+/// A handle on the database thread; clones share it. The thread ends (closing the connection)
+/// when the last handle is dropped.
 #[derive(Clone)]
 pub struct Db {
-    conn: Arc<Mutex<Connection>>,
+    jobs: mpsc::Sender<Job>,
 }
 
 pub fn now() -> String {
@@ -88,27 +94,52 @@ impl Db {
             params![now()],
         )
         .map_err(e)?;
-        Ok(Db { conn: Arc::new(Mutex::new(conn)) })
+        let (jobs, queue) = mpsc::channel::<Job>();
+        std::thread::Builder::new()
+            .name("ridelab-db".into())
+            .spawn(move || {
+                let mut conn = conn;
+                for job in queue {
+                    // A panicking job drops its reply channel (its caller gets an internal
+                    // error); the thread and the connection carry on.
+                    let _ = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| job(&mut conn)));
+                }
+            })
+            .map_err(|e| format!("database thread: {e}"))?;
+        Ok(Db { jobs })
     }
 
-    /// Run `f` with the connection on the blocking pool.
+    fn send(&self, job: Job) -> ApiResult<()> {
+        self.jobs.send(job).map_err(|_| ApiError::internal("the database thread has stopped"))
+    }
+
+    /// Run `f` on the database thread and await its answer.
     pub async fn call<T: Send + 'static>(
         &self,
         f: impl FnOnce(&mut Connection) -> ApiResult<T> + Send + 'static,
     ) -> ApiResult<T> {
-        let conn = self.conn.clone();
-        tokio::task::spawn_blocking(move || {
-            let mut c = conn.lock().map_err(|_| ApiError::internal("database mutex poisoned"))?;
-            f(&mut c)
-        })
-        .await
-        .map_err(ApiError::internal)?
+        let (reply, answer) = tokio::sync::oneshot::channel();
+        self.send(Box::new(move |c| {
+            let _ = reply.send(f(c));
+        }))?;
+        answer.await.map_err(|_| ApiError::internal("a database job failed without an answer"))?
     }
 
-    /// Synchronous access (batch workers, which already run off the async threads).
-    pub fn with<T>(&self, f: impl FnOnce(&mut Connection) -> ApiResult<T>) -> ApiResult<T> {
-        let mut c = self.conn.lock().map_err(|_| ApiError::internal("database mutex poisoned"))?;
-        f(&mut c)
+    /// Queue `f` on the database thread without waiting (it runs after every job sent before).
+    pub fn submit(&self, f: impl FnOnce(&mut Connection) + Send + 'static) {
+        if self.send(Box::new(f)).is_err() {
+            tracing::error!("the database thread has stopped: a queued write was dropped");
+        }
+    }
+
+    /// Run `f` on the database thread and block until it answers (batch workers, which run
+    /// off the async threads).
+    pub fn with<T: Send + 'static>(&self, f: impl FnOnce(&mut Connection) -> ApiResult<T> + Send + 'static) -> ApiResult<T> {
+        let (reply, answer) = mpsc::sync_channel(1);
+        self.send(Box::new(move |c| {
+            let _ = reply.send(f(c));
+        }))?;
+        answer.recv().map_err(|_| ApiError::internal("a database job failed without an answer"))?
     }
 }
 
@@ -133,7 +164,8 @@ pub struct Revision {
     pub description: String,
     pub model_version: String,
     pub created_at: String,
-    pub scenario: serde_json::Value,
+    /// The resolved scenario, passed through as stored (JSON text validated at write).
+    pub scenario: Box<serde_json::value::RawValue>,
 }
 
 /// Columns of [`summary_row`].
@@ -152,27 +184,27 @@ pub fn summary_row(r: &rusqlite::Row) -> rusqlite::Result<ScenarioSummary> {
 }
 
 pub fn summary(c: &Connection, id: i64) -> ApiResult<Option<ScenarioSummary>> {
-    Ok(c.query_row(&format!("SELECT {SUMMARY_COLUMNS} FROM scenarios WHERE id = ?1"), params![id], summary_row)
+    Ok(c.prepare_cached(&format!("SELECT {SUMMARY_COLUMNS} FROM scenarios WHERE id = ?1"))?
+        .query_row(params![id], summary_row)
         .optional()?)
 }
 
 pub fn revision(c: &Connection, id: i64, rev: Option<i64>) -> ApiResult<Option<Revision>> {
     let row = match rev {
+        // Prepared once per connection (rusqlite's statement cache).
         Some(n) => c
-            .query_row(
+            .prepare_cached(
                 "SELECT revision, name, description, body, model_version, created_at FROM revisions
                  WHERE scenario_id = ?1 AND revision = ?2",
-                params![id, n],
-                rev_row,
-            )
+            )?
+            .query_row(params![id, n], rev_row)
             .optional()?,
         None => c
-            .query_row(
+            .prepare_cached(
                 "SELECT revision, name, description, body, model_version, created_at FROM revisions
                  WHERE scenario_id = ?1 ORDER BY revision DESC LIMIT 1",
-                params![id],
-                rev_row,
-            )
+            )?
+            .query_row(params![id], rev_row)
             .optional()?,
     };
     row.map(|(revision, name, description, body, model_version, created_at)| {
@@ -183,7 +215,7 @@ pub fn revision(c: &Connection, id: i64, rev: Option<i64>) -> ApiResult<Option<R
             description,
             model_version,
             created_at,
-            scenario: serde_json::from_str(&body).map_err(ApiError::internal)?,
+            scenario: serde_json::value::RawValue::from_string(body).map_err(ApiError::internal)?,
         })
     })
     .transpose()

@@ -6,7 +6,7 @@ use ridelab_core::FieldError;
 use serde::Serialize;
 
 /// Everything a handler can fail with.
-#[derive(Debug, thiserror::Error)]
+#[derive(Clone, Debug, thiserror::Error)]
 pub enum ApiError {
     /// The body is not JSON at all (syntax).
     #[error("malformed JSON: {0}")]

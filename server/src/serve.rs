@@ -31,6 +31,9 @@ pub struct ServeArgs {
     /// Batch worker threads (0: one per core).
     #[arg(long, env = "RIDELAB_WORKERS", default_value_t = 0)]
     pub workers: usize,
+    /// Memory for cached run reports, MiB (0: no cache; runs are deterministic).
+    #[arg(long, env = "RIDELAB_RUN_CACHE_MIB", default_value_t = 64)]
+    pub run_cache_mib: u64,
 }
 
 impl ServeArgs {
@@ -41,6 +44,7 @@ impl ServeArgs {
             max_run_seconds: self.max_run_seconds,
             max_queued_seconds: self.max_queued_seconds,
             workers: self.workers,
+            run_cache_bytes: self.run_cache_mib << 20,
         }
     }
 }

@@ -585,3 +585,63 @@ async fn the_readme_curl_examples_work() {
     }
     assert!(ran >= 10, "only {ran} examples found");
 }
+
+/// POST /api/runs through the router: status, the cache header, the body bytes.
+async fn run_call(app: &axum::Router, body: Value) -> (StatusCode, String, Vec<u8>) {
+    let req = Request::builder()
+        .method("POST")
+        .uri("/api/runs")
+        .header("content-type", "application/json")
+        .body(Body::from(body.to_string()))
+        .unwrap();
+    let resp = app.clone().oneshot(req).await.unwrap();
+    let status = resp.status();
+    let cache = resp.headers().get("x-ridelab-cache").map(|v| v.to_str().unwrap().to_string()).unwrap_or_default();
+    (status, cache, resp.into_body().collect().await.unwrap().to_bytes().to_vec())
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn equal_run_requests_share_one_computation_and_the_same_bytes() {
+    let app = api(state());
+    let a = json!({"preset": "case1", "modes": ["none", "arc"], "series": false});
+    let (s, c, first) = run_call(&app, a.clone()).await;
+    assert_eq!((s, c.as_str()), (StatusCode::OK, "miss"));
+    let (s, c, again) = run_call(&app, a.clone()).await;
+    assert_eq!((s, c.as_str()), (StatusCode::OK, "hit"));
+    assert_eq!(first, again, "a cached report is byte-identical to the computed one");
+    // The same scenario written out in full is the same request; other options are not.
+    let full = serde_json::to_value(ridelab_core::presets::case1()).unwrap();
+    let (_, c, bytes) = run_call(&app, json!({"scenario": full, "modes": ["none", "arc"], "series": false})).await;
+    assert_eq!((c.as_str(), bytes == first), ("hit", true));
+    let (_, c, _) = run_call(&app, json!({"preset": "case1", "modes": ["none"], "series": false})).await;
+    assert_eq!(c, "miss");
+    let (_, c, _) = run_call(&app, json!({"preset": "case1", "modes": ["none", "arc"], "series": false, "set": {"arc.kp": 40}})).await;
+    assert_eq!(c, "miss");
+    // Concurrent equal requests on a cold cache: one computes, the others wait for it.
+    let b = json!({"preset": "case2", "modes": ["prc"], "series": false});
+    let calls: Vec<_> = (0..8).map(|_| tokio::spawn({
+        let (app, b) = (app.clone(), b.clone());
+        async move { run_call(&app, b).await }
+    })).collect();
+    let mut misses = 0;
+    let mut bodies = std::collections::BTreeSet::new();
+    for c in calls {
+        let (s, c, body) = c.await.unwrap();
+        assert_eq!(s, StatusCode::OK);
+        misses += (c == "miss") as usize;
+        bodies.insert(body);
+    }
+    assert_eq!((misses, bodies.len()), (1, 1));
+    // A failed run is not remembered: it fails again, computed again.
+    let bad = json!({"preset": "case1", "modes": ["prc"], "set": {"prc.precharge": 6e6}});
+    for _ in 0..2 {
+        let (s, c, _) = run_call(&app, bad.clone()).await;
+        assert!(s.is_client_error(), "{s}");
+        assert_eq!(c, "", "no cache header on an error");
+    }
+    // With the cache off every request computes.
+    let off = api(AppState::new(Db::memory().unwrap(), Config { run_cache_bytes: 0, ..Config::default() }));
+    for _ in 0..2 {
+        assert_eq!(run_call(&off, a.clone()).await.1, "miss");
+    }
+}

@@ -91,7 +91,8 @@ impl ScenarioSource {
                     None => format!("scenario {id}"),
                 })
             })?;
-            scenario_from_value(stored.scenario).map_err(|e| prefixed(e, &format!("{prefix}scenario.")))?
+            let value = serde_json::from_str(stored.scenario.get()).map_err(ApiError::internal)?;
+            scenario_from_value(value).map_err(|e| prefixed(e, &format!("{prefix}scenario.")))?
         } else {
             let name = self.preset.as_deref().unwrap_or_default();
             presets::preset(name).ok_or_else(|| {

@@ -4,7 +4,8 @@ use super::ScenarioSource;
 use crate::app::AppState;
 use crate::error::{ApiError, ApiResult};
 use crate::extract::ApiJson;
-use axum::http::header;
+use axum::http::{header, HeaderName, HeaderValue};
+use std::sync::Arc;
 use axum::response::IntoResponse;
 use axum::routing::post;
 use axum::Router;
@@ -77,10 +78,30 @@ async fn run(
         });
     }
     let opts = ReportOptions { series: req.series, decimate: req.decimate };
-    let rep = tokio::task::spawn_blocking(move || report(&s, &modes, opts))
-        .await
-        .map_err(ApiError::internal)?
-        .map_err(|e| ApiError::RunFailed(e.to_string()))?;
-    let body = serde_json::to_vec(&rep).map_err(ApiError::internal)?;
-    Ok(([(header::CONTENT_TYPE, "application/json")], body))
+    // The report is a function of the resolved scenario, the modes and the options (and the
+    // model version, fixed for the process): that is the cache key.
+    let key = serde_json::to_string(&(&s, &modes, req.series, req.decimate)).map_err(ApiError::internal)?;
+    let computed = std::sync::atomic::AtomicBool::new(false);
+    let compute = async {
+        computed.store(true, std::sync::atomic::Ordering::Relaxed);
+        let rep = tokio::task::spawn_blocking(move || report(&s, &modes, opts))
+            .await
+            .map_err(ApiError::internal)?
+            .map_err(|e| ApiError::RunFailed(e.to_string()))?;
+        serde_json::to_vec(&rep).map(Arc::new).map_err(ApiError::internal)
+    };
+    let body = if st.config.run_cache_bytes == 0 {
+        compute.await?
+    } else {
+        st.run_cache.try_get_with(key, compute).await.map_err(|e: Arc<ApiError>| e.as_ref().clone())?
+    };
+    let cache = if computed.load(std::sync::atomic::Ordering::Relaxed) { "miss" } else { "hit" };
+    Ok((
+        [(header::CONTENT_TYPE, HeaderValue::from_static("application/json")), (CACHE_HEADER, HeaderValue::from_static(cache))],
+        body.as_ref().clone(),
+    ))
 }
+
+/// Response header saying whether a run was computed (`miss`) or answered from the cache
+/// of earlier identical requests (`hit`).
+pub const CACHE_HEADER: HeaderName = HeaderName::from_static("x-ridelab-cache");

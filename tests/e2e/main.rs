@@ -1,7 +1,8 @@
-//! Browser end-to-end tests: the real app (server + WASM + charts) in headless Chromium,
-//! driven through chromedriver with fantoccini. They need Debian's chromium and
-//! chromium-driver and a built web/pkg, which `cargo xtask test` provides; plain `cargo test`
-//! leaves them out (`#[ignore]`), the xtask runs them with `--include-ignored`.
+//! Browser end-to-end tests: the real app (server + WASM + charts) in headless Chromium and
+//! headless Firefox, driven through chromedriver and geckodriver with fantoccini. They need
+//! Debian's chromium, chromium-driver and firefox-esr, geckodriver, and a built web/pkg, which
+//! `cargo xtask test` provides; plain `cargo test` leaves them out (`#[ignore]`), the xtask
+//! runs them with `--include-ignored`.
 
 use fantoccini::{Client, ClientBuilder, Locator};
 use serde_json::{json, Value};
@@ -43,37 +44,81 @@ async fn start_app() -> String {
     format!("http://{addr}")
 }
 
-async fn start_browser() -> (Driver, Client) {
+/// The browsers the app is tested in.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Browser {
+    /// Debian's chromium through chromedriver.
+    Chromium,
+    /// Debian's firefox-esr through geckodriver (`RIDELAB_GECKODRIVER`, else `geckodriver`
+    /// on PATH; `cargo xtask test` builds it from crates.io).
+    Firefox,
+}
+
+async fn start_browser(browser: Browser) -> (Driver, Client) {
     let port = free_port();
-    let child = Command::new("chromedriver")
-        .arg(format!("--port={port}"))
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("chromedriver not found: apt-get install chromium chromium-driver (cargo xtask test does it)");
-    let driver = Driver(child);
     let profile = std::env::temp_dir().join(format!("ridelab-e2e-{}-{port}", std::process::id()));
-    let caps = json!({
-        "goog:chromeOptions": {
-            "binary": "/usr/bin/chromium",
-            "args": [
-                "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-                "--disable-background-networking", "--disable-component-update", "--disable-sync",
-                "--window-size=1400,1100", format!("--user-data-dir={}", profile.display()),
-            ]
+    let (driver, caps) = match browser {
+        Browser::Chromium => {
+            let child = Command::new("chromedriver")
+                .arg(format!("--port={port}"))
+                .stdout(Stdio::null())
+                .stderr(Stdio::null())
+                .spawn()
+                .expect("chromedriver not found: apt-get install chromium chromium-driver (cargo xtask test does it)");
+            let caps = json!({
+                "goog:chromeOptions": {
+                    "binary": "/usr/bin/chromium",
+                    "args": [
+                        "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                        "--disable-background-networking", "--disable-component-update", "--disable-sync",
+                        "--window-size=1400,1100", format!("--user-data-dir={}", profile.display()),
+                    ]
+                }
+            });
+            (Driver(child), caps)
         }
-    });
+        Browser::Firefox => {
+            let bin = std::env::var("RIDELAB_GECKODRIVER").unwrap_or_else(|_| "geckodriver".into());
+            let child = Command::new(&bin)
+                .args(["--port", &port.to_string(), "--log", "error"])
+                .stdout(Stdio::null())
+                .stderr(Stdio::null())
+                .spawn()
+                .unwrap_or_else(|e| panic!("{bin}: {e} (cargo xtask test installs geckodriver)"));
+            std::fs::create_dir_all(&profile).unwrap();
+            let caps = json!({
+                "moz:firefoxOptions": {
+                    "binary": "/usr/bin/firefox-esr",
+                    "args": ["-headless", "-width=1400", "-height=1100", "-profile", profile.display().to_string()],
+                    // The machine's network is closed: nothing to update, report or look up.
+                    "prefs": {
+                        "app.update.enabled": false,
+                        "browser.safebrowsing.malware.enabled": false,
+                        "browser.safebrowsing.phishing.enabled": false,
+                        "datareporting.policy.dataSubmissionEnabled": false,
+                        "toolkit.telemetry.enabled": false,
+                        "network.captive-portal-service.enabled": false,
+                        "network.connectivity-service.enabled": false
+                    }
+                }
+            });
+            (Driver(child), caps)
+        }
+    };
     let caps: serde_json::Map<String, Value> = serde_json::from_value(caps).unwrap();
-    let deadline = Instant::now() + Duration::from_secs(20);
+    let deadline = Instant::now() + Duration::from_secs(30);
     loop {
         let conn = hyper_util::client::legacy::connect::HttpConnector::new();
         match ClientBuilder::new(conn).capabilities(caps.clone()).connect(&format!("http://127.0.0.1:{port}")).await {
-            Ok(c) => return (driver, c),
+            Ok(c) => {
+                c.set_window_size(1400, 1100).await.ok();
+                return (driver, c);
+            }
             Err(e) if Instant::now() < deadline => {
                 let _ = e;
                 tokio::time::sleep(Duration::from_millis(200)).await;
             }
-            Err(e) => panic!("could not start a browser session: {e}"),
+            Err(e) => panic!("could not start a {browser:?} session: {e}"),
         }
     }
 }
@@ -156,9 +201,21 @@ async fn screenshot(c: &Client, name: &str) {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 #[ignore = "needs chromium, chromium-driver and web/pkg: run by `cargo xtask test`"]
-async fn the_app_in_a_real_browser() {
+async fn the_app_in_chromium() {
+    the_app_in(Browser::Chromium).await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs firefox-esr, geckodriver and web/pkg: run by `cargo xtask test`"]
+async fn the_app_in_firefox() {
+    the_app_in(Browser::Firefox).await;
+}
+
+/// Every behaviour of issue 5's test list, in one browser; screenshots are named after it.
+async fn the_app_in(browser: Browser) {
+    let shot = |name: &str| format!("{}-{name}", format!("{browser:?}").to_lowercase());
     let base = start_app().await;
-    let (_driver, c) = start_browser().await;
+    let (_driver, c) = start_browser(browser).await;
     c.goto(&base).await.unwrap();
     wait_ready(&c).await;
 
@@ -169,7 +226,7 @@ async fn the_app_in_a_real_browser() {
         assert!(ink > 2000, "{id} looks empty ({ink} inked pixels)");
     }
     assert!(!card(&c, "cabin_acc_rms", "arc").await.is_empty());
-    screenshot(&c, "main-view.png").await;
+    screenshot(&c, &shot("main-view.png")).await;
 
     // Dragging K_f: a run of input events, as a drag produces.
     let none_before = card(&c, "cabin_acc_rms", "none").await;
@@ -251,7 +308,7 @@ async fn the_app_in_a_real_browser() {
     wait_for(&c, "return document.getElementById('sw-info').textContent.includes('runs done')").await;
     let (sweep_ink, _) = canvas_stats(&c, "sweep").await;
     assert!(sweep_ink > 2000, "sweep chart drawn");
-    screenshot(&c, "design-view.png").await;
+    screenshot(&c, &shot("design-view.png")).await;
     assert_eq!(errors(&c).await, Vec::<String>::new());
 
     // The demo view animates the machine.
@@ -263,7 +320,7 @@ async fn the_app_in_a_real_browser() {
     .await;
     let (ink, _) = canvas_stats(&c, "demo").await;
     assert!(ink > 5000, "the side view looks empty");
-    screenshot(&c, "demo-view.png").await;
+    screenshot(&c, &shot("demo-view.png")).await;
     assert_eq!(errors(&c).await, Vec::<String>::new());
     c.close().await.unwrap();
 }
@@ -276,7 +333,7 @@ async fn the_app_in_a_real_browser() {
 #[ignore = "benchmark: run explicitly"]
 async fn browser_loop_benchmark() {
     let base = start_app().await;
-    let (_driver, c) = start_browser().await;
+    let (_driver, c) = start_browser(Browser::Chromium).await;
     c.goto(&base).await.unwrap();
     wait_ready(&c).await;
     let v = c

@@ -1,7 +1,8 @@
 //! Build helper. `cargo xtask serve` builds everything and serves the app; `cargo xtask test`
-//! runs every test (native, browser end-to-end, and wasm-core inside WASM). Both install what they need (the wasm32 target, the wasm-bindgen CLI
-//! pinned to Cargo.lock's wasm-bindgen, and for the browser tests Debian's chromium and
-//! chromium-driver).
+//! runs every test (native, browser end-to-end in Chromium and Firefox, and wasm-core inside
+//! WASM). Both install what they need: the wasm32 target, the wasm-bindgen CLI pinned to
+//! Cargo.lock's wasm-bindgen, and for the browser tests Debian's chromium, chromium-driver and
+//! firefox-esr, and geckodriver built from crates.io.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
@@ -120,29 +121,76 @@ fn wasm(root: &Path) -> Result<()> {
     Ok(())
 }
 
-/// Debian's chromium and chromium-driver, for the browser tests.
-fn ensure_chromium() -> Result<()> {
-    if Path::new("/usr/bin/chromium").exists() && Path::new("/usr/bin/chromedriver").exists() {
+/// Debian's chromium, chromium-driver and firefox-esr, for the browser tests.
+fn ensure_browsers() -> Result<()> {
+    let wanted = [("chromium", "/usr/bin/chromium"), ("chromium-driver", "/usr/bin/chromedriver"), ("firefox-esr", "/usr/bin/firefox-esr")];
+    let missing: Vec<&str> = wanted.iter().filter(|(_, bin)| !Path::new(bin).exists()).map(|(pkg, _)| *pkg).collect();
+    if missing.is_empty() {
         return Ok(());
     }
-    eprintln!("xtask: installing chromium and chromium-driver (Debian packages)");
+    eprintln!("xtask: installing {} (Debian packages)", missing.join(", "));
     run(Command::new("apt-get").args(["update", "-qq"]))?;
     run(Command::new("apt-get")
-        .args(["install", "-y", "-qq", "chromium", "chromium-driver"])
+        .args(["install", "-y", "-qq", "--no-install-recommends"])
+        .args(&missing)
         .env("DEBIAN_FRONTEND", "noninteractive"))
+}
+
+/// Mozilla's geckodriver (WebDriver for Firefox), pinned and built from crates.io with its own
+/// lockfile. Debian has no package for it.
+const GECKODRIVER: &str = "0.37.1";
+
+fn geckodriver_bin(root: &Path) -> PathBuf {
+    root.join("target/tools").join(format!("geckodriver-{GECKODRIVER}")).join("bin/geckodriver")
+}
+
+/// Start building geckodriver in the background (it takes a few minutes on two cores; the
+/// other builds leave a core idle much of the time), logging to target/tools. None if built.
+fn start_geckodriver(root: &Path) -> Result<Option<(std::process::Child, PathBuf)>> {
+    if geckodriver_bin(root).exists() {
+        return Ok(None);
+    }
+    let tools = root.join("target/tools");
+    std::fs::create_dir_all(&tools).map_err(|e| e.to_string())?;
+    let log = tools.join("geckodriver-install.log");
+    let out = std::fs::File::create(&log).map_err(|e| format!("{}: {e}", log.display()))?;
+    let err = out.try_clone().map_err(|e| e.to_string())?;
+    let mut cmd = cargo();
+    cmd.args(["install", "geckodriver", "--version", &format!("={GECKODRIVER}"), "--locked", "--root"])
+        .arg(tools.join(format!("geckodriver-{GECKODRIVER}")))
+        .stdout(out)
+        .stderr(err);
+    eprintln!("xtask: building geckodriver {GECKODRIVER} in the background (log: {})", log.display());
+    let child = cmd.spawn().map_err(|e| format!("{cmd:?}: {e}"))?;
+    Ok(Some((child, log)))
+}
+
+fn finish_geckodriver(root: &Path, job: Option<(std::process::Child, PathBuf)>) -> Result<PathBuf> {
+    if let Some((mut child, log)) = job {
+        let status = child.wait().map_err(|e| e.to_string())?;
+        if !status.success() {
+            let text = std::fs::read_to_string(&log).unwrap_or_default();
+            let tail: Vec<&str> = text.lines().rev().take(30).collect();
+            let tail: Vec<&str> = tail.into_iter().rev().collect();
+            return Err(format!("building geckodriver failed ({status}):\n{}", tail.join("\n")));
+        }
+    }
+    Ok(geckodriver_bin(root))
 }
 
 /// Every test: native workspace tests, wasm-core's tests inside WASM, browser end-to-end.
 fn test(root: &Path, extra: &[String]) -> Result<()> {
+    let gecko = start_geckodriver(root)?;
     // The browser build first: the end-to-end tests load web/pkg.
     wasm(root)?;
-    ensure_chromium()?;
+    ensure_browsers()?;
     // Native tests (unit, integration, server): output goes straight to the log.
     let mut native = cargo();
     native.args(["test", "--workspace", "--exclude", "xtask"]).args(extra);
     run(&mut native)?;
-    // The browser end-to-end tests (ignored by plain `cargo test`).
-    run(cargo().args([
+    // The browser end-to-end tests (ignored by plain `cargo test`), in Chromium and Firefox.
+    let geckodriver = finish_geckodriver(root, gecko)?;
+    run(cargo().env("RIDELAB_GECKODRIVER", &geckodriver).args([
         "test",
         "-p",
         "ridelab-tests",

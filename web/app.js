@@ -1,5 +1,8 @@
-// RideLab browser app. The model runs in WASM (wasm-core); charts are drawn by plotters on
-// the canvases from WASM; this file wires the controls, the metric cards and the side view.
+// RideLab browser app. The model runs in WASM (wasm-core): a cheap update (one mode to re-run,
+// a few ms) runs on the page, where it redraws soonest; anything longer goes to a Web Worker
+// (worker.js), so the page never freezes. Charts are drawn by plotters on the canvases from
+// the page's own WASM Session, into which the worker's runs are loaded; this file wires the
+// controls, the metric cards and the side view.
 import init, { presetsJson, modelVersion, Session, drawSweep } from "./pkg/ridelab_core.js";
 
 const MODES = ["none", "arc", "prc"];
@@ -47,6 +50,13 @@ let last = null;          // the last session.run result
 let cursor = NaN;         // chart cursor, s
 let dirty = false;
 let framePending = false;
+let inFlight = false;      // a run is computing
+let worker = null;         // the worker runner, once its model has loaded (null: none yet/failed)
+// Runs expected to take longer than this on the page go to the worker, ms: one mode's run
+// (about 7 ms here) stays on the page, two or more go to the worker.
+const PAGE_BUDGET_MS = 12;
+// Each mode's run time, ms: a running average of the measured ones (starting guesses).
+const runCost = { none: 8, arc: 8, prc: 10 };
 
 function setStatus(text, error = false) {
   status.textContent = text;
@@ -155,22 +165,93 @@ function schedule() {
   requestAnimationFrame(frame);
 }
 
+// Runs in a module Web Worker; `run` resolves to {result, runs: {mode: packed}, ms}.
+// `onReady` is called once the worker's model has loaded.
+function workerRunner(onReady) {
+  const w = new Worker(new URL("./worker.js", import.meta.url), { type: "module" });
+  const waiting = new Map();
+  let next = 0;
+  const runner = {
+    kind: "worker",
+    run(scenarioJson, modes) {
+      const id = next++;
+      return new Promise((resolve, reject) => {
+        waiting.set(id, { resolve, reject });
+        w.postMessage({ id, scenario: scenarioJson, modes });
+      });
+    },
+  };
+  w.onmessage = (ev) => {
+    if (ev.data.ready) return onReady(runner);
+    const { id, error } = ev.data;
+    const w = waiting.get(id);
+    waiting.delete(id);
+    if (error !== undefined) w.reject(new Error(error));
+    else w.resolve(ev.data);
+  };
+  w.onerror = (ev) => {
+    for (const x of waiting.values()) x.reject(new Error(`the simulation worker failed: ${ev.message}`));
+    waiting.clear();
+  };
+  return runner;
+}
+
+// Runs on the page, in the drawing Session itself.
+const page = pageRunner();
+function pageRunner() {
+  return {
+    kind: "page",
+    async run(scenarioJson, modes) {
+      const t0 = performance.now();
+      session.setScenario(scenarioJson);
+      const result = JSON.parse(session.run(modes));
+      return { result, runs: {}, ms: performance.now() - t0 };
+    },
+  };
+}
+
 function frame() {
   framePending = false;
-  if (!dirty) return;
+  if (!dirty || inFlight) return; // a run in flight picks the latest inputs up when it ends
   dirty = false;
-  const t0 = performance.now();
+  const json = JSON.stringify(scenario);
   try {
-    session.setScenario(JSON.stringify(scenario));
+    session.setScenario(json); // validates here too: a bad value is reported at once
   } catch (e) {
+    lastFrameEnd = performance.now();
     return showError(e);
   }
-  try {
-    last = JSON.parse(session.run(MODES.join(",")));
-  } catch (e) {
-    return showError(e);
-  }
+  // Where to run: on the page if what must be re-run is cheap (or there is no worker).
+  const stale = session.stale(MODES.join(",")).split(",").filter(Boolean);
+  const cost = stale.reduce((a, m) => a + runCost[m], 0);
+  const runner = worker && cost > PAGE_BUDGET_MS ? worker : page;
+  inFlight = true;
+  runner.run(json, MODES.join(",")).then((reply) => {
+    const re = reply.result.recomputed;
+    for (const m of re) runCost[m] += 0.3 * (reply.ms / re.length - runCost[m]);
+    show({ ...reply, where: runner.kind });
+  }, (e) => {
+    showError(e);
+    if (runner.kind === "worker" && String(e.message).startsWith("the simulation worker failed")) {
+      worker = null;
+      setStatus("The simulation worker failed; running on the page instead.", true);
+      dirty = true;
+    }
+  }).finally(() => {
+    inFlight = false;
+    lastFrameEnd = performance.now();
+    if (dirty) frame();
+  });
+}
+
+// A finished run: load the re-run modes into the drawing session, then cards and charts.
+function show({ result, runs, ms, where }) {
   const t1 = performance.now();
+  for (const m of MODES) {
+    if (result.results[m].error) session.clearRun(m);
+    else if (runs[m]) session.loadRun(m, runs[m]);
+  }
+  last = result;
   renderCards();
   drawCharts();
   if (!$("demo-view").hidden) drawDemo();
@@ -181,11 +262,11 @@ function frame() {
     setStatus(failed.map((m) => `${NAMES[m]}: ${last.results[m].error}`).join(" · "), true);
   } else {
     const re = last.recomputed.length ? `re-ran ${last.recomputed.map((m) => NAMES[m]).join(", ")}` : "reused every run";
-    setStatus(`${re} in ${(t1 - t0).toFixed(1)} ms, drew in ${(t2 - t1).toFixed(1)} ms`);
+    const place = where === "worker" ? " (in the background)" : "";
+    setStatus(`${re} in ${ms.toFixed(1)} ms${place}, drew in ${(t2 - t1).toFixed(1)} ms`);
   }
   history.replaceState(null, "", "#" + shareState());
-  lastFrameEnd = performance.now();
-  window.__latency.push({ total: lastFrameEnd - firstInput, run: t1 - t0, draw: t2 - t1 });
+  window.__latency.push({ total: performance.now() - firstInput, run: ms, draw: t2 - t1, where });
 }
 
 function showError(e) {
@@ -661,6 +742,12 @@ async function main() {
     return;
   }
   session = new Session();
+  // `?inline` keeps every run on the page (for comparison); otherwise long runs use a worker.
+  if (!new URLSearchParams(location.search).has("inline")) {
+    try {
+      workerRunner((r) => { worker = r; });
+    } catch (_) { /* no module workers here: every run on the page */ }
+  }
   $("model-version").textContent = modelVersion();
   presets = JSON.parse(presetsJson());
   for (const p of presets) {

@@ -257,6 +257,20 @@ async fn the_app_in(browser: Browser) {
     assert_eq!(shown.as_str().unwrap(), "7.94e-8", "the slider shows its value");
     assert_eq!(errors(&c).await, Vec::<String>::new());
 
+    // A scenario change re-runs all three modes: too long for the page's frame budget, so it
+    // runs in the Web Worker while the page stays free, and every card follows.
+    wait_for(&c, "return document.getElementById('status').textContent.includes('re-ran') && true").await;
+    js(&c, "const s = document.getElementById('s-road-speed'); s.value = 8.0; s.dispatchEvent(new Event('input', {bubbles: true})); return true;").await;
+    wait_for(&c, "return document.getElementById('status').textContent.includes('re-ran no control, ARC, PRC')").await;
+    let status = js(&c, "return document.getElementById('status').textContent").await;
+    assert!(status.as_str().unwrap().contains("(in the background)"), "three runs belong in the worker: {status}");
+    assert_ne!(none_before, card(&c, "cabin_acc_rms", "none").await, "no control follows the speed");
+    js(&c, "const s = document.getElementById('s-road-speed'); s.value = 7.0; s.dispatchEvent(new Event('input', {bubbles: true})); return true;").await;
+    wait_for(&c, &format!("return document.querySelector('.card[data-metric=cabin_acc_rms] .v[data-mode=none]').textContent === {none_before:?}")).await;
+    wait_ready(&c).await;
+    assert_eq!(arc_after, card(&c, "cabin_acc_rms", "arc").await, "back at 7 km/h, the worker's ARC run equals the page's");
+    assert_eq!(errors(&c).await, Vec::<String>::new());
+
     // A shared link reproduces the same metrics in a fresh page.
     let url = c.current_url().await.unwrap().to_string();
     assert!(url.contains("#s="), "{url}");
@@ -332,9 +346,16 @@ async fn the_app_in(browser: Browser) {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 #[ignore = "benchmark: run explicitly"]
 async fn browser_loop_benchmark() {
+    // RIDELAB_BROWSER=firefox for Firefox; RIDELAB_BENCH_INLINE=1 for runs on the page's
+    // thread instead of the Web Worker (the page's `?inline` switch), for comparison.
+    let browser = match std::env::var("RIDELAB_BROWSER").as_deref() {
+        Ok("firefox") => Browser::Firefox,
+        _ => Browser::Chromium,
+    };
+    let inline = std::env::var("RIDELAB_BENCH_INLINE").is_ok_and(|v| v == "1");
     let base = start_app().await;
-    let (_driver, c) = start_browser(Browser::Chromium).await;
-    c.goto(&base).await.unwrap();
+    let (_driver, c) = start_browser(browser).await;
+    c.goto(&format!("{base}/{}", if inline { "?inline" } else { "" })).await.unwrap();
     wait_ready(&c).await;
     let v = c
         .execute_async(
@@ -352,14 +373,15 @@ async fn browser_loop_benchmark() {
                const run = window.__latency.map(l => l.run).sort((a, b) => a - b);
                const draw = window.__latency.map(l => l.draw).sort((a, b) => a - b);
                const q = (a, p) => a[Math.round((a.length - 1) * p)];
-               done({n: total.length, p50: q(total, 0.5), p95: q(total, 0.95), run50: q(run, 0.5), draw50: q(draw, 0.5)});
+               const onPage = window.__latency.filter(l => l.where === 'page').length;
+               done({n: total.length, p50: q(total, 0.5), p95: q(total, 0.95), run50: q(run, 0.5), draw50: q(draw, 0.5), onPage});
              })();",
             vec![],
         )
         .await
         .unwrap();
-    println!("browser loop over {} slider moves: input→redrawn median {:.1} ms, p95 {:.1} ms; WASM ARC run median {:.1} ms; five charts median {:.1} ms",
-        v["n"], v["p50"].as_f64().unwrap(), v["p95"].as_f64().unwrap(), v["run50"].as_f64().unwrap(), v["draw50"].as_f64().unwrap());
+    println!("{browser:?}, runs {} ({} on the page): browser loop over {} slider moves: input→redrawn median {:.1} ms, p95 {:.1} ms; WASM ARC run median {:.1} ms; five charts median {:.1} ms",
+        if inline { "all on the page" } else { "adaptive" }, v["onPage"], v["n"], v["p50"].as_f64().unwrap(), v["p95"].as_f64().unwrap(), v["run50"].as_f64().unwrap(), v["draw50"].as_f64().unwrap());
     assert!(v["n"].as_u64().unwrap() >= 90);
     c.close().await.unwrap();
 }

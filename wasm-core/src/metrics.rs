@@ -40,6 +40,21 @@ pub const METRIC_NAMES: [&str; 9] = [
 ];
 
 impl Metrics {
+    /// The metrics from their values in [`METRIC_NAMES`] order (the inverse of [`Self::values`]).
+    pub fn from_values(v: [f64; 9]) -> Metrics {
+        Metrics {
+            cabin_acc_rms: v[0],
+            cabin_acc_peak_to_peak: v[1],
+            pressure_load_rms: v[2],
+            pressure_load_peak_to_peak: v[3],
+            boom_angle_max_dev_deg: v[4],
+            boom_angle_final_dev_deg: v[5],
+            iso_aw: v[6],
+            iso_vdv: v[7],
+            iso_mtvv: v[8],
+        }
+    }
+
     pub fn values(&self) -> [f64; 9] {
         [
             self.cabin_acc_rms,

@@ -121,6 +121,75 @@ impl Series {
     }
 }
 
+/// The optional columns of [`Series`], in [`UNITS`] order, by their bit in a packed run.
+const OPTIONAL_COLUMNS: usize = 3;
+
+/// A mode's metrics and series as one flat array of f64, to move a run between WASM
+/// instances (the browser's Web Worker and its page) without JSON:
+/// `[n_samples, optional-column bits, 9 metrics, then each present column in UNITS order]`.
+pub fn pack_run(metrics: &Metrics, series: &Series) -> Vec<f64> {
+    let cols = series.columns();
+    let n = series.t.len();
+    let bits = [&series.filter_cmd, &series.pd_active, &series.accumulator_pressure]
+        .iter()
+        .enumerate()
+        .filter(|(_, c)| c.is_some())
+        .map(|(i, _)| 1u32 << i)
+        .sum::<u32>();
+    let mut out = Vec::with_capacity(2 + 9 + cols.len() * n);
+    out.push(n as f64);
+    out.push(bits as f64);
+    out.extend(metrics.values());
+    for (_, c) in cols {
+        out.extend_from_slice(c);
+    }
+    out
+}
+
+/// The inverse of [`pack_run`]; None if `data` is not a packed run.
+pub fn unpack_run(data: &[f64]) -> Option<(Metrics, Series)> {
+    let (&n, rest) = data.split_first()?;
+    let (&bits, rest) = rest.split_first()?;
+    if n < 0.0 || n.fract() != 0.0 || !(0.0..(1 << OPTIONAL_COLUMNS) as f64).contains(&bits) || bits.fract() != 0.0 {
+        return None;
+    }
+    let (n, bits) = (n as usize, bits as u32);
+    let metrics = Metrics::from_values(rest.get(..9)?.try_into().ok()?);
+    let mut cols = rest[9..].chunks_exact(n.max(1));
+    let count = UNITS.len() - OPTIONAL_COLUMNS + bits.count_ones() as usize;
+    if rest.len() - 9 != count * n {
+        return None;
+    }
+    let mut next = || if n == 0 { Vec::new() } else { cols.next().map(|c| c.to_vec()).unwrap_or_default() };
+    let mut s = Series {
+        t: next(),
+        road_front: next(),
+        road_rear: next(),
+        cabin_acc: next(),
+        pitch_rate: next(),
+        pressure_load: next(),
+        p_a: next(),
+        p_b: next(),
+        boom_angle: next(),
+        cylinder_position: next(),
+        valve_cmd: next(),
+        flow: next(),
+        pitch: next(),
+        heave: next(),
+        ..Series::default()
+    };
+    if bits & 1 != 0 {
+        s.filter_cmd = Some(next());
+    }
+    if bits & 2 != 0 {
+        s.pd_active = Some(next());
+    }
+    if bits & 4 != 0 {
+        s.accumulator_pressure = Some(next());
+    }
+    Some((metrics, s))
+}
+
 /// One mode's result.
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -381,4 +450,27 @@ pub fn report_csv(rep: &Report) -> String {
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_packed_run_unpacks_to_the_same_metrics_and_series() {
+        let s = crate::presets::case1();
+        for mode in Mode::ALL {
+            let r = run(&s, mode).unwrap();
+            let packed = pack_run(&r.metrics, &r.series);
+            let (m, series) = unpack_run(&packed).expect("unpacks");
+            assert_eq!(m, r.metrics, "{mode:?}");
+            assert_eq!(series, r.series, "{mode:?}");
+            // Truncated or corrupted data is refused, not misread.
+            assert!(unpack_run(&packed[..packed.len() - 1]).is_none());
+            let mut bad = packed.clone();
+            bad[1] = 9.0;
+            assert!(unpack_run(&bad).is_none());
+        }
+        assert!(unpack_run(&[]).is_none());
+    }
 }

@@ -2,7 +2,8 @@
 //! Whole runs happen here, inside WASM; the page sends scenarios and asks for charts.
 
 use crate::charts::{self, ChartSpec, Line};
-use crate::sim::{self, Mode, ModeResult, Report, ReportOptions, Run};
+use crate::sim::{self, Mode, ModeResult, Report, ReportOptions, Series};
+use crate::Metrics;
 use crate::{parse_scenario, presets, report, Scenario};
 use plotters::prelude::*;
 use std::collections::BTreeMap;
@@ -66,8 +67,16 @@ fn relevant_key(s: &Scenario, mode: Mode) -> String {
     serde_json::to_string(&k).unwrap_or_default()
 }
 
+/// What a session keeps of a mode's run: its metrics and series.
+struct Run {
+    metrics: Metrics,
+    series: Series,
+}
+
 /// A live session: the current scenario, the last run of each mode (reused while the inputs it
-/// depends on do not change), and chart drawing from them.
+/// depends on do not change), and chart drawing from them. The page runs one in a Web Worker
+/// to simulate and one on the page to draw, moving runs between them with `packRun` and
+/// `loadRun`.
 #[wasm_bindgen]
 pub struct Session {
     scenario: Scenario,
@@ -125,7 +134,7 @@ impl Session {
             if self.runs.get(&m).is_some_and(|(k, _)| *k == key) {
                 continue;
             }
-            let r = sim::run(&self.scenario, m).map_err(|e| e.to_string());
+            let r = sim::run(&self.scenario, m).map(|r| Run { metrics: r.metrics, series: r.series }).map_err(|e| e.to_string());
             self.runs.insert(m, (key, r));
             recomputed.push(m.name());
         }
@@ -155,6 +164,45 @@ impl Session {
             "recomputed": recomputed,
         })
         .to_string())
+    }
+
+    /// Which of `modes` (comma-separated) `run` would compute afresh for the current scenario
+    /// (comma-separated): the page uses it to decide where to run.
+    pub fn stale(&self, modes: &str) -> Result<String, JsError> {
+        let list = parse_modes(modes)?;
+        let stale: Vec<&str> = list
+            .iter()
+            .filter(|m| !self.runs.get(m).is_some_and(|(k, _)| *k == relevant_key(&self.scenario, **m)))
+            .map(|m| m.name())
+            .collect();
+        Ok(stale.join(","))
+    }
+
+    /// A mode's last run packed into one array (empty if it has not run or failed), for
+    /// `loadRun` in another session.
+    #[wasm_bindgen(js_name = packRun)]
+    pub fn pack_run(&self, mode: &str) -> Vec<f64> {
+        match Mode::parse(mode).and_then(|m| self.runs.get(&m)) {
+            Some((_, Ok(r))) => sim::pack_run(&r.metrics, &r.series),
+            _ => Vec::new(),
+        }
+    }
+
+    /// Take a run computed by another session (`packRun`'s array) as this mode's last run.
+    #[wasm_bindgen(js_name = loadRun)]
+    pub fn load_run(&mut self, mode: &str, data: &[f64]) -> Result<(), JsError> {
+        let m = parse_modes(mode)?.into_iter().next().ok_or_else(|| JsError::new("no mode"))?;
+        let (metrics, series) = sim::unpack_run(data).ok_or_else(|| JsError::new("not a packed run"))?;
+        self.runs.insert(m, (relevant_key(&self.scenario, m), Ok(Run { metrics, series })));
+        Ok(())
+    }
+
+    /// Forget a mode's last run (it failed elsewhere: draw nothing stale for it).
+    #[wasm_bindgen(js_name = clearRun)]
+    pub fn clear_run(&mut self, mode: &str) {
+        if let Some(m) = Mode::parse(mode) {
+            self.runs.remove(&m);
+        }
     }
 
     /// One output series of a mode's last run (empty if it has not run or failed).

@@ -173,26 +173,31 @@ function workerRunner(onReady) {
   let next = 0;
   const runner = {
     kind: "worker",
-    run(scenarioJson, modes) {
+    // `pack`: the modes the page lacks, to be sent back even if the worker reuses them.
+    run(scenarioJson, modes, pack) {
       const id = next++;
       return new Promise((resolve, reject) => {
         waiting.set(id, { resolve, reject });
-        w.postMessage({ id, scenario: scenarioJson, modes });
+        w.postMessage({ id, scenario: scenarioJson, modes, pack });
       });
     },
+    stop() { w.terminate(); },
   };
   w.onmessage = (ev) => {
     if (ev.data.ready) return onReady(runner);
     const { id, error } = ev.data;
-    const w = waiting.get(id);
+    const x = waiting.get(id);
+    if (!x) return;
     waiting.delete(id);
-    if (error !== undefined) w.reject(new Error(error));
-    else w.resolve(ev.data);
+    if (error !== undefined) x.reject(new Error(error));
+    else x.resolve(ev.data);
   };
-  w.onerror = (ev) => {
-    for (const x of waiting.values()) x.reject(new Error(`the simulation worker failed: ${ev.message}`));
+  const fail = (what) => {
+    for (const x of waiting.values()) x.reject(new Error(`the simulation worker failed: ${what}`));
     waiting.clear();
   };
+  w.onerror = (ev) => fail(ev.message ?? "error");
+  w.onmessageerror = () => fail("a message could not be read");
   return runner;
 }
 
@@ -226,13 +231,14 @@ function frame() {
   const cost = stale.reduce((a, m) => a + runCost[m], 0);
   const runner = worker && cost > PAGE_BUDGET_MS ? worker : page;
   inFlight = true;
-  runner.run(json, MODES.join(",")).then((reply) => {
+  runner.run(json, MODES.join(","), stale).then((reply) => {
     const re = reply.result.recomputed;
     for (const m of re) runCost[m] += 0.3 * (reply.ms / re.length - runCost[m]);
     show({ ...reply, where: runner.kind });
-  }, (e) => {
+  }).catch((e) => {
     showError(e);
     if (runner.kind === "worker" && String(e.message).startsWith("the simulation worker failed")) {
+      worker?.stop();
       worker = null;
       setStatus("The simulation worker failed; running on the page instead.", true);
       dirty = true;
@@ -248,7 +254,7 @@ function frame() {
 function show({ result, runs, ms, where }) {
   const t1 = performance.now();
   for (const m of MODES) {
-    if (result.results[m].error) session.clearRun(m);
+    if (result.results[m].error) session.failRun(m, result.results[m].error);
     else if (runs[m]) session.loadRun(m, runs[m]);
   }
   last = result;

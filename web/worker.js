@@ -11,7 +11,9 @@ const ready = init().then(() => {
 });
 
 self.onmessage = async (ev) => {
-  const { id, scenario, modes } = ev.data;
+  // `pack`: the modes the page lacks. They are sent back whether this session re-ran them or
+  // reused its own runs (the page may have run other values of them meanwhile).
+  const { id, scenario, modes, pack } = ev.data;
   try {
     await ready;
     const t0 = performance.now();
@@ -20,7 +22,7 @@ self.onmessage = async (ev) => {
     const ms = performance.now() - t0;
     const runs = {};
     const transfer = [];
-    for (const m of result.recomputed) {
+    for (const m of new Set([...pack, ...result.recomputed])) {
       if (result.results[m].error) continue;
       const packed = session.packRun(m);
       runs[m] = packed;
@@ -28,8 +30,8 @@ self.onmessage = async (ev) => {
     }
     self.postMessage({ id, result, runs, ms }, transfer);
   } catch (e) {
-    // Without a session the module never loaded: the page falls back to running itself.
-    const prefix = session === null ? "the simulation worker failed: " : "";
-    self.postMessage({ id, error: prefix + String(e?.message ?? e) });
+    // The page validated the scenario and run failures come back in `results`: an exception
+    // here means the worker itself is broken, and the page falls back to running itself.
+    self.postMessage({ id, error: "the simulation worker failed: " + String(e?.message ?? e) });
   }
 };

@@ -362,6 +362,14 @@ async fn browser_loop_benchmark() {
             "const done = arguments[arguments.length - 1];
              (async () => {
                const s = document.getElementById('s-arc-filter_gain');
+               const frame0 = () => new Promise(r => requestAnimationFrame(() => r()));
+               // Warm-up: ten moves first (the JIT tiers up, the run-time estimates settle).
+               for (let i = 0; i < 10; i++) {
+                 s.value = -7.6 + 0.03 * i;
+                 s.dispatchEvent(new Event('input', {bubbles: true}));
+                 await frame0(); await frame0();
+               }
+               await new Promise(r => setTimeout(r, 200));
                window.__latency.length = 0;
                const frame = () => new Promise(r => requestAnimationFrame(() => r()));
                for (let i = 0; i < 100; i++) {

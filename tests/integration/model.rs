@@ -118,6 +118,28 @@ fn halving_dt_changes_the_metrics_by_less_than_half_a_percent() {
     }
 }
 
+/// The accuracy guard of the benchmarks (docs/performance.md): at the default step every
+/// metric of every mode on case 1 is within 0.5 % of a run at dt/8 (the final boom drift, a
+/// few hundredths of a degree, within 0.005°).
+#[test]
+fn the_benchmarked_step_keeps_every_metric_within_half_a_percent_of_dt_over_8() {
+    let s = presets::case1();
+    let mut fine = s.clone();
+    fine.sim.dt = s.sim.dt / 8.0;
+    for mode in Mode::ALL {
+        let a = must_run(&s, mode).metrics;
+        let b = must_run(&fine, mode).metrics;
+        for (i, (x, y)) in a.values().into_iter().zip(b.values()).enumerate() {
+            let name = ridelab_core::metrics::METRIC_NAMES[i];
+            if name == "boom_angle_final_dev_deg" {
+                assert!((x - y).abs() < 0.005, "{mode:?} {name}: {x} vs {y}");
+            } else {
+                assert!(rel(x, y) < 0.005, "{mode:?} {name}: {x} at dt vs {y} at dt/8");
+            }
+        }
+    }
+}
+
 /// Rigid machine on its tires (boom locked, no horizontal tire stiffness): bounce and pitch
 /// from the 2-DOF model M = diag(m, J_c), K = [[k_f + k_r, k_r b − k_f a], [k_r b − k_f a,
 /// k_f a² + k_r b²]] about the combined CoG.

@@ -122,10 +122,11 @@ thread_local! {
 /// The table of `c` over [0, s_end] (m), shared with the previous run's if it is the same.
 fn table_for(c: &Cosines, n_max: f64, s_end: f64) -> Option<Arc<Table>> {
     let ds = 1.0 / (ROAD_NODES_PER_WAVELENGTH * n_max);
-    let n = (s_end / ds).ceil() as usize + 3;
-    if !(s_end > 0.0) || n > ROAD_TABLE_MAX_NODES {
+    let nodes = (s_end / ds).ceil() + 3.0; // in f64: a huge n_max must not overflow a usize
+    if !(s_end > 0.0 && nodes <= ROAD_TABLE_MAX_NODES as f64) {
         return None;
     }
+    let n = nodes as usize;
     LAST_TABLE.with(|last| {
         let mut last = last.borrow_mut();
         if let Some((lc, lds, ln, t)) = last.as_ref() {

@@ -157,7 +157,7 @@ pub fn unpack_run(data: &[f64]) -> Option<(Metrics, Series)> {
     let metrics = Metrics::from_values(rest.get(..9)?.try_into().ok()?);
     let mut cols = rest[9..].chunks_exact(n.max(1));
     let count = UNITS.len() - OPTIONAL_COLUMNS + bits.count_ones() as usize;
-    if rest.len() - 9 != count * n {
+    if Some(rest.len() - 9) != count.checked_mul(n) {
         return None;
     }
     let mut next = || if n == 0 { Vec::new() } else { cols.next().map(|c| c.to_vec()).unwrap_or_default() };

@@ -197,11 +197,12 @@ impl Session {
         Ok(())
     }
 
-    /// Forget a mode's last run (it failed elsewhere: draw nothing stale for it).
-    #[wasm_bindgen(js_name = clearRun)]
-    pub fn clear_run(&mut self, mode: &str) {
+    /// Record that a mode's run failed elsewhere (its error, keyed to the current scenario):
+    /// nothing stale is drawn for it, and it is not counted as needing a run.
+    #[wasm_bindgen(js_name = failRun)]
+    pub fn fail_run(&mut self, mode: &str, message: &str) {
         if let Some(m) = Mode::parse(mode) {
-            self.runs.remove(&m);
+            self.runs.insert(m, (relevant_key(&self.scenario, m), Err(message.to_string())));
         }
     }
 

@@ -52,11 +52,11 @@ let dirty = false;
 let framePending = false;
 let inFlight = false;      // a run is computing
 let worker = null;         // the worker runner, once its model has loaded (null: none yet/failed)
-// Runs expected to take longer than this on the page go to the worker, ms: one mode's run
-// (about 7 ms here) stays on the page, two or more go to the worker.
-const PAGE_BUDGET_MS = 12;
-// Each mode's run time, ms: a running average of the measured ones (starting guesses).
-const runCost = { none: 8, arc: 8, prc: 10 };
+// Work (simulated seconds to compute: modes to re-run × run duration) up to which an update
+// runs on the page: one mode of a 10-s run, about 7 ms of WASM here. More goes to the worker.
+// Measured run times would be a worse guide: a cold first run, or a slow run in the worker,
+// would push cheap updates off the page for good.
+const PAGE_BUDGET_SIM_S = 10;
 
 function setStatus(text, error = false) {
   status.textContent = text;
@@ -228,12 +228,10 @@ function frame() {
   }
   // Where to run: on the page if what must be re-run is cheap (or there is no worker).
   const stale = session.stale(MODES.join(",")).split(",").filter(Boolean);
-  const cost = stale.reduce((a, m) => a + runCost[m], 0);
-  const runner = worker && cost > PAGE_BUDGET_MS ? worker : page;
+  const work = stale.length * scenario.sim.duration;
+  const runner = worker && work > PAGE_BUDGET_SIM_S ? worker : page;
   inFlight = true;
   runner.run(json, MODES.join(","), stale).then((reply) => {
-    const re = reply.result.recomputed;
-    for (const m of re) runCost[m] += 0.3 * (reply.ms / re.length - runCost[m]);
     show({ ...reply, where: runner.kind });
   }).catch((e) => {
     showError(e);
@@ -271,7 +269,7 @@ function show({ result, runs, ms, where }) {
     const place = where === "worker" ? " (in the background)" : "";
     setStatus(`${re} in ${ms.toFixed(1)} ms${place}, drew in ${(t2 - t1).toFixed(1)} ms`);
   }
-  history.replaceState(null, "", "#" + shareState());
+  updateShareLink();
   window.__latency.push({ total: performance.now() - firstInput, run: ms, draw: t2 - t1, where });
 }
 
@@ -318,14 +316,25 @@ function sizeCanvas(c) {
   return dpr;
 }
 
+// The road chart depends on the road, the machine's wheelbase and the time base only, not on
+// the controllers: an ARC or PRC slider leaves it as drawn.
+let roadDrawn = "";
+
 function drawCharts() {
   const modes = shownModes().join(",");
   for (const kind of CHARTS) {
     const c = $("chart-" + kind);
     const dpr = sizeCanvas(c);
+    if (kind === "road") {
+      const anyRun = shownModes().some((m) => last?.results[m]?.metrics);
+      const key = JSON.stringify([scenario.road, scenario.vehicle, scenario.sim, anyRun, cursor, dpr, c.width, c.height]);
+      if (key === roadDrawn) continue;
+      roadDrawn = key;
+    }
     try {
       session.draw(c.id, kind, modes, cursor, dpr);
     } catch (e) {
+      roadDrawn = "";
       showError(e);
     }
   }
@@ -503,6 +512,14 @@ function tick(now) {
 }
 
 // ---- share, export ------------------------------------------------------------------------
+// The address bar holds the share link. It is rewritten once a drag pauses (browsers
+// throttle frequent history updates, and encoding the scenario costs every frame).
+let shareTimer = 0;
+function updateShareLink() {
+  clearTimeout(shareTimer);
+  shareTimer = setTimeout(() => history.replaceState(null, "", "#" + shareState()), 150);
+}
+
 function shareState() {
   return "s=" + btoa(unescape(encodeURIComponent(JSON.stringify({ preset: preset.name, scenario }))))
     .replaceAll("+", "-").replaceAll("/", "_").replaceAll("=", "");

@@ -271,7 +271,9 @@ async fn the_app_in(browser: Browser) {
     assert_eq!(arc_after, card(&c, "cabin_acc_rms", "arc").await, "back at 7 km/h, the worker's ARC run equals the page's");
     assert_eq!(errors(&c).await, Vec::<String>::new());
 
-    // A shared link reproduces the same metrics in a fresh page.
+    // A shared link reproduces the same metrics in a fresh page (the address bar follows the
+    // settings once a drag pauses for 150 ms).
+    tokio::time::sleep(Duration::from_millis(400)).await;
     let url = c.current_url().await.unwrap().to_string();
     assert!(url.contains("#s="), "{url}");
     let metrics_here: Vec<String> = {

@@ -113,10 +113,13 @@ impl Table {
     }
 }
 
+/// A tabulated road with what it was built from: the cosines, the spacing and the node count.
+type CachedTable = (Cosines, f64, usize, Arc<Table>);
+
 thread_local! {
     /// The last random road tabulated on this thread: a slider drag or a sweep re-runs the
     /// same road many times.
-    static LAST_TABLE: std::cell::RefCell<Option<(Cosines, f64, usize, Arc<Table>)>> = const { std::cell::RefCell::new(None) };
+    static LAST_TABLE: std::cell::RefCell<Option<CachedTable>> = const { std::cell::RefCell::new(None) };
 }
 
 /// The table of `c` over [0, s_end] (m), shared with the previous run's if it is the same.

@@ -264,7 +264,8 @@ pub fn accelerations(b: &Body, k: &Kinematics, qd: &[f64; 4], mut q_force: GenFo
     // S and the reduced right-hand side g − Bᵀf/m (Bᵀf = m2 (r1 × f, r2 × f)).
     let s01 = b.mu * (r1[0] * r2[0] + r1[1] * r2[1]);
     let det = b.s00 * b.s11 - s01 * s01;
-    if !(det > 0.0) {
+    // Also refuses a NaN determinant.
+    if det.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
         return None;
     }
     let k_bf = b.m2 / b.m_total;

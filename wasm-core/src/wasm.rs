@@ -78,15 +78,10 @@ struct Run {
 /// to simulate and one on the page to draw, moving runs between them with `packRun` and
 /// `loadRun`.
 #[wasm_bindgen]
+#[derive(Default)]
 pub struct Session {
     scenario: Scenario,
     runs: BTreeMap<Mode, (String, Result<Run, String>)>,
-}
-
-impl Default for Session {
-    fn default() -> Self {
-        Session { scenario: Scenario::default(), runs: BTreeMap::new() }
-    }
 }
 
 fn color(mode: Mode) -> RGBColor {
@@ -172,7 +167,7 @@ impl Session {
         let list = parse_modes(modes)?;
         let stale: Vec<&str> = list
             .iter()
-            .filter(|m| !self.runs.get(m).is_some_and(|(k, _)| *k == relevant_key(&self.scenario, **m)))
+            .filter(|m| self.runs.get(m).is_none_or(|(k, _)| *k != relevant_key(&self.scenario, **m)))
             .map(|m| m.name())
             .collect();
         Ok(stale.join(","))

@@ -91,8 +91,10 @@ fn ensure_bindgen(root: &Path) -> Result<PathBuf> {
     if bin.join("wasm-bindgen").exists() && bin.join("wasm-bindgen-test-runner").exists() {
         return Ok(bin);
     }
+    // `--debug`: it compiles in about half the time of a release build, and the tools handle one
+    // small module per run (0.4 s instead of 0.1 s), so their own speed does not matter.
     let mut cmd = cargo();
-    cmd.args(["install", "wasm-bindgen-cli", "--version", &format!("={version}"), "--root"]).arg(&tools);
+    cmd.args(["install", "wasm-bindgen-cli", "--version", &format!("={version}"), "--debug", "--root"]).arg(&tools);
     run(&mut cmd)?;
     Ok(bin)
 }
@@ -156,7 +158,9 @@ fn start_geckodriver(root: &Path) -> Result<Option<(std::process::Child, PathBuf
     let out = std::fs::File::create(&log).map_err(|e| format!("{}: {e}", log.display()))?;
     let err = out.try_clone().map_err(|e| e.to_string())?;
     let mut cmd = cargo();
-    cmd.args(["install", "geckodriver", "--version", &format!("={GECKODRIVER}"), "--locked", "--root"])
+    // `--debug`, like the wasm-bindgen CLI: half the build time, and a WebDriver proxy's own
+    // speed does not matter.
+    cmd.args(["install", "geckodriver", "--version", &format!("={GECKODRIVER}"), "--locked", "--debug", "--root"])
         .arg(tools.join(format!("geckodriver-{GECKODRIVER}")))
         .stdout(out)
         .stderr(err);

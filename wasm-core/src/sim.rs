@@ -396,10 +396,32 @@ fn decimate(s: &Series, k: usize) -> Series {
 }
 
 /// Run each mode on the same scenario and road; add reductions against `none`.
+///
+/// Natively the modes run in parallel (rayon); each run is independent, so the report is the
+/// same bits as a sequential one, and the first failing mode in `modes` order is the error.
 pub fn report(s: &Scenario, modes: &[Mode], opts: ReportOptions) -> Result<Report, RunError> {
+    #[cfg(not(target_arch = "wasm32"))]
+    let runs: Vec<Result<Run, RunError>> = {
+        use rayon::prelude::*;
+        // One task per mode, the costliest first (PRC's gas law, then ARC's controller), so
+        // that on two cores PRC runs alone while the other two share the second core.
+        let cost = |m: Mode| match m {
+            Mode::Prc => 0,
+            Mode::Arc => 1,
+            Mode::None => 2,
+        };
+        let mut order: Vec<usize> = (0..modes.len()).collect();
+        order.sort_by_key(|&i| cost(modes[i]));
+        let mut done: Vec<(usize, Result<Run, RunError>)> =
+            order.par_iter().with_max_len(1).map(|&i| (i, run(s, modes[i]))).collect();
+        done.sort_by_key(|(i, _)| *i);
+        done.into_iter().map(|(_, r)| r).collect()
+    };
+    #[cfg(target_arch = "wasm32")]
+    let runs: Vec<Result<Run, RunError>> = modes.iter().map(|&m| run(s, m)).collect();
     let mut results = BTreeMap::new();
-    for &m in modes {
-        let r = run(s, m)?;
+    for (&m, r) in modes.iter().zip(runs) {
+        let r = r?;
         results.insert(
             m,
             ModeResult { metrics: r.metrics, series: opts.series.then(|| decimate(&r.series, opts.decimate)) },

@@ -161,6 +161,7 @@ pub struct Kinematics {
 
 impl Kinematics {
     /// q = (x_H, y_H, θ1, θ2), qd = q̇.
+    #[inline]
     pub fn new(b: &Body, q: &[f64; 4], qd: &[f64; 4]) -> Kinematics {
         let rh = [q[0], q[1]];
         let vh = [qd[0], qd[1]];

@@ -135,7 +135,17 @@ pub fn document() -> Value {
         "post",
         "/api/runs",
         json!({"summary": "Run modes on a scenario; the report `ridelab run` prints", "requestBody": body("RunRequest"),
-        "responses": merge(ok(200, "report", r("Report")), err(&[400, 404, 413, 422]))}),
+        "responses": merge(
+            {
+                let mut m = ok(200, "report", r("Report"));
+                m["200"]["headers"] = json!({"x-ridelab-cache": {
+                    "description": "`miss`: computed for this request; `hit`: the same bytes as an earlier equal request (runs are deterministic)",
+                    "schema": {"type": "string", "enum": ["miss", "hit"]}
+                }});
+                m
+            },
+            err(&[400, 404, 413, 422]),
+        )}),
     );
     add(
         "post",

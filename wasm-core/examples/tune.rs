@@ -24,14 +24,17 @@ fn main() {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
     let logu =
         |rng: &mut rand_chacha::ChaCha8Rng, lo: f64, hi: f64| (lo.ln() + rng.random::<f64>() * (hi / lo).ln()).exp();
+    // RIDELAB_TUNE_WIDE=1 widens the box past the edges the default search ends on (τ down to
+    // 0.5 ms, raising gain down to 0.01, the lowering gain free in 0.3-3).
+    let wide = std::env::var("RIDELAB_TUNE_WIDE").is_ok_and(|v| v == "1");
     let cands: Vec<_> = (0..samples)
         .map(|_| {
             let mut s = base.clone();
             s.arc.pd_enabled = pd;
-            s.arc.filter_tau = logu(&mut rng, 0.002, 0.2);
+            s.arc.filter_tau = logu(&mut rng, if wide { 0.0005 } else { 0.002 }, 0.2);
             s.arc.filter_gain = logu(&mut rng, 1e-8, 1e-6);
-            s.arc.lowering_gain = 1.0;
-            s.arc.raising_gain = logu(&mut rng, 0.1, 1.0);
+            s.arc.lowering_gain = if wide { logu(&mut rng, 0.3, 3.0) } else { 1.0 };
+            s.arc.raising_gain = logu(&mut rng, if wide { 0.01 } else { 0.1 }, 1.0);
             s.arc.kp = logu(&mut rng, 5.0, 500.0);
             s.arc.kd = logu(&mut rng, 0.1, 50.0);
             s.arc.period = fixed_t.unwrap_or_else(|| logu(&mut rng, 0.05, 2.0));
@@ -64,8 +67,8 @@ fn main() {
     rows.sort_by(|a, b| (a.0 + w * a.1).partial_cmp(&(b.0 + w * b.1)).unwrap());
     for (acc, pl, fin, maxd, a) in rows.iter().take(12) {
         println!(
-            "acc {acc:6.1}% pl {pl:6.1}% final {fin:5.2} max {maxd:5.2} | tau {:.4} kf {:.3e} rg {:.3} kp {:.1} kd {:.2} T {:.3} X {:.3}",
-            a.filter_tau, a.filter_gain, a.raising_gain, a.kp, a.kd, a.period, a.threshold
+            "acc {acc:6.1}% pl {pl:6.1}% final {fin:5.2} max {maxd:5.2} | tau {:.4} kf {:.3e} lg {:.3} rg {:.3} kp {:.1} kd {:.2} T {:.3} X {:.3}",
+            a.filter_tau, a.filter_gain, a.lowering_gain, a.raising_gain, a.kp, a.kd, a.period, a.threshold
         );
     }
 }

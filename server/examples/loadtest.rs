@@ -116,13 +116,16 @@ async fn main() {
         println!("GET /api/scenarios/{{id}}, 50 concurrent clients x 40, {how}: p50 {p50:.2} ms, p99 {p99:.2} ms");
     }
     // The same case-1 run from every client: computed once, then answered from the run cache.
-    let same = |_, _| ("/api/runs".to_string(), Some(r#"{"preset": "case1", "modes": ["none"], "series": false}"#.to_string()));
+    let same = |_, _| {
+        ("/api/runs".to_string(), Some(r#"{"preset": "case1", "modes": ["none"], "series": false}"#.to_string()))
+    };
     let (p50, p99) = latency(addr, "POST", same, 50, 4, true).await;
     println!("POST /api/runs, the same case1 run (none, no series), 50 concurrent clients x 4: p50 {p50:.1} ms, p99 {p99:.1} ms");
     // Every request a different run (travel speed varied): each one computed.
     let distinct = |c: usize, i: usize| {
         let speed = 1.0 + 1e-4 * (c * 4 + i) as f64;
-        let body = format!(r#"{{"preset": "case1", "modes": ["none"], "series": false, "set": {{"road.speed": {speed}}}}}"#);
+        let body =
+            format!(r#"{{"preset": "case1", "modes": ["none"], "series": false, "set": {{"road.speed": {speed}}}}}"#);
         ("/api/runs".to_string(), Some(body))
     };
     let (p50, p99) = latency(addr, "POST", distinct, 50, 4, true).await;

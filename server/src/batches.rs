@@ -114,7 +114,8 @@ impl BatchManager {
             let done = active.done.load(Ordering::Relaxed);
             active.tx.send_replace(Progress { id, status: status.into(), done, total });
         };
-        let _ = self.db.with(move |c| Ok(c.execute("UPDATE batches SET status = 'running' WHERE id = ?1", params![id])?));
+        let _ =
+            self.db.with(move |c| Ok(c.execute("UPDATE batches SET status = 'running' WHERE id = ?1", params![id])?));
         set_status("running");
         let failed = Arc::new(AtomicBool::new(false));
         self.pool.install(|| {

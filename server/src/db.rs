@@ -134,7 +134,10 @@ impl Db {
 
     /// Run `f` on the database thread and block until it answers (batch workers, which run
     /// off the async threads).
-    pub fn with<T: Send + 'static>(&self, f: impl FnOnce(&mut Connection) -> ApiResult<T> + Send + 'static) -> ApiResult<T> {
+    pub fn with<T: Send + 'static>(
+        &self,
+        f: impl FnOnce(&mut Connection) -> ApiResult<T> + Send + 'static,
+    ) -> ApiResult<T> {
         let (reply, answer) = mpsc::sync_channel(1);
         self.send(Box::new(move |c| {
             let _ = reply.send(f(c));

@@ -615,14 +615,20 @@ async fn equal_run_requests_share_one_computation_and_the_same_bytes() {
     assert_eq!((c.as_str(), bytes == first), ("hit", true));
     let (_, c, _) = run_call(&app, json!({"preset": "case1", "modes": ["none"], "series": false})).await;
     assert_eq!(c, "miss");
-    let (_, c, _) = run_call(&app, json!({"preset": "case1", "modes": ["none", "arc"], "series": false, "set": {"arc.kp": 40}})).await;
+    let (_, c, _) =
+        run_call(&app, json!({"preset": "case1", "modes": ["none", "arc"], "series": false, "set": {"arc.kp": 40}}))
+            .await;
     assert_eq!(c, "miss");
     // Concurrent equal requests on a cold cache: one computes, the others wait for it.
     let b = json!({"preset": "case2", "modes": ["prc"], "series": false});
-    let calls: Vec<_> = (0..8).map(|_| tokio::spawn({
-        let (app, b) = (app.clone(), b.clone());
-        async move { run_call(&app, b).await }
-    })).collect();
+    let calls: Vec<_> = (0..8)
+        .map(|_| {
+            tokio::spawn({
+                let (app, b) = (app.clone(), b.clone());
+                async move { run_call(&app, b).await }
+            })
+        })
+        .collect();
     let mut misses = 0;
     let mut bodies = std::collections::BTreeSet::new();
     for c in calls {

@@ -268,7 +268,11 @@ async fn the_app_in(browser: Browser) {
     js(&c, "const s = document.getElementById('s-road-speed'); s.value = 7.0; s.dispatchEvent(new Event('input', {bubbles: true})); return true;").await;
     wait_for(&c, &format!("return document.querySelector('.card[data-metric=cabin_acc_rms] .v[data-mode=none]').textContent === {none_before:?}")).await;
     wait_ready(&c).await;
-    assert_eq!(arc_after, card(&c, "cabin_acc_rms", "arc").await, "back at 7 km/h, the worker's ARC run equals the page's");
+    assert_eq!(
+        arc_after,
+        card(&c, "cabin_acc_rms", "arc").await,
+        "back at 7 km/h, the worker's ARC run equals the page's"
+    );
     assert_eq!(errors(&c).await, Vec::<String>::new());
 
     // A shared link reproduces the same metrics in a fresh page (the address bar follows the

@@ -129,7 +129,9 @@ impl Session {
             if self.runs.get(&m).is_some_and(|(k, _)| *k == key) {
                 continue;
             }
-            let r = sim::run(&self.scenario, m).map(|r| Run { metrics: r.metrics, series: r.series }).map_err(|e| e.to_string());
+            let r = sim::run(&self.scenario, m)
+                .map(|r| Run { metrics: r.metrics, series: r.series })
+                .map_err(|e| e.to_string());
             self.runs.insert(m, (key, r));
             recomputed.push(m.name());
         }

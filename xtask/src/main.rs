@@ -125,7 +125,11 @@ fn wasm(root: &Path) -> Result<()> {
 
 /// Debian's chromium, chromium-driver and firefox-esr, for the browser tests.
 fn ensure_browsers() -> Result<()> {
-    let wanted = [("chromium", "/usr/bin/chromium"), ("chromium-driver", "/usr/bin/chromedriver"), ("firefox-esr", "/usr/bin/firefox-esr")];
+    let wanted = [
+        ("chromium", "/usr/bin/chromium"),
+        ("chromium-driver", "/usr/bin/chromedriver"),
+        ("firefox-esr", "/usr/bin/firefox-esr"),
+    ];
     let missing: Vec<&str> = wanted.iter().filter(|(_, bin)| !Path::new(bin).exists()).map(|(pkg, _)| *pkg).collect();
     if missing.is_empty() {
         return Ok(());

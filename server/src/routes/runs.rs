@@ -5,12 +5,12 @@ use crate::app::AppState;
 use crate::error::{ApiError, ApiResult};
 use crate::extract::ApiJson;
 use axum::http::{header, HeaderName, HeaderValue};
-use std::sync::Arc;
 use axum::response::IntoResponse;
 use axum::routing::post;
 use axum::Router;
 use ridelab_core::{report, Mode, ReportOptions};
 use serde::Deserialize;
+use std::sync::Arc;
 
 pub fn router() -> Router<AppState> {
     Router::new().route("/api/runs", post(run))
@@ -97,7 +97,10 @@ async fn run(
     };
     let cache = if computed.load(std::sync::atomic::Ordering::Relaxed) { "miss" } else { "hit" };
     Ok((
-        [(header::CONTENT_TYPE, HeaderValue::from_static("application/json")), (CACHE_HEADER, HeaderValue::from_static(cache))],
+        [
+            (header::CONTENT_TYPE, HeaderValue::from_static("application/json")),
+            (CACHE_HEADER, HeaderValue::from_static(cache)),
+        ],
         body.as_ref().clone(),
     ))
 }

@@ -1,6 +1,6 @@
-// RideLab browser app. The model runs in WASM (wasm-core): a cheap update (one mode to re-run,
-// a few ms) runs on the page, where it redraws soonest; anything longer goes to a Web Worker
-// (worker.js), so the page never freezes. Charts are drawn by plotters on the canvases from
+// RideLab browser app. The model runs in WASM (wasm-core): a cheap update (up to 10 simulated
+// seconds to re-run: one mode of a 10-s run, a few ms) runs on the page, where it redraws
+// soonest; more goes to a Web Worker (worker.js), so the page never freezes. Charts are drawn by plotters on the canvases from
 // the page's own WASM Session, into which the worker's runs are loaded; this file wires the
 // controls, the metric cards and the side view.
 import init, { presetsJson, modelVersion, Session, drawSweep } from "./pkg/ridelab_core.js";
@@ -165,7 +165,12 @@ function schedule() {
   requestAnimationFrame(frame);
 }
 
-// Runs in a module Web Worker; `run` resolves to {result, runs: {mode: packed}, ms}.
+// Runners compute the modes the page's session lacks (`stale`) and leave them in it; the
+// page's session then gives the summary, reusing every run. `run` resolves to {ms}.
+
+// In a module Web Worker: the worker runs the stale modes in its own session and sends them
+// back packed (or their errors); they load into the page's session. Any rejection means the
+// worker itself failed (the page validated the scenario; run failures come back as errors).
 // `onReady` is called once the worker's model has loaded.
 function workerRunner(onReady) {
   const w = new Worker(new URL("./worker.js", import.meta.url), { type: "module" });
@@ -173,12 +178,17 @@ function workerRunner(onReady) {
   let next = 0;
   const runner = {
     kind: "worker",
-    // `pack`: the modes the page lacks, to be sent back even if the worker reuses them.
-    run(scenarioJson, modes, pack) {
+    run(scenarioJson, stale) {
       const id = next++;
       return new Promise((resolve, reject) => {
         waiting.set(id, { resolve, reject });
-        w.postMessage({ id, scenario: scenarioJson, modes, pack });
+        w.postMessage({ id, scenario: scenarioJson, modes: stale.join(",") });
+      }).then(({ runs, errors, ms }) => {
+        for (const m of stale) {
+          if (runs[m]) session.loadRun(m, runs[m]);
+          else session.failRun(m, errors[m] ?? "no result");
+        }
+        return { ms };
       });
     },
     stop() { w.terminate(); },
@@ -193,7 +203,7 @@ function workerRunner(onReady) {
     else x.resolve(ev.data);
   };
   const fail = (what) => {
-    for (const x of waiting.values()) x.reject(new Error(`the simulation worker failed: ${what}`));
+    for (const x of waiting.values()) x.reject(new Error(what));
     waiting.clear();
   };
   w.onerror = (ev) => fail(ev.message ?? "error");
@@ -201,19 +211,15 @@ function workerRunner(onReady) {
   return runner;
 }
 
-// Runs on the page, in the drawing Session itself.
-const page = pageRunner();
-function pageRunner() {
-  return {
-    kind: "page",
-    async run(scenarioJson, modes) {
-      const t0 = performance.now();
-      session.setScenario(scenarioJson);
-      const result = JSON.parse(session.run(modes));
-      return { result, runs: {}, ms: performance.now() - t0 };
-    },
-  };
-}
+// On the page, in the drawing session itself (its scenario is already set by `frame`).
+const page = {
+  kind: "page",
+  async run(_scenarioJson, stale) {
+    const t0 = performance.now();
+    session.run(stale.join(","));
+    return { ms: performance.now() - t0 };
+  },
+};
 
 function frame() {
   framePending = false;
@@ -226,35 +232,50 @@ function frame() {
     lastFrameEnd = performance.now();
     return showError(e);
   }
-  // Where to run: on the page if what must be re-run is cheap (or there is no worker).
+  // Where to run: on the page if the work (modes to re-run × duration) is small, or if there
+  // is no worker.
   const stale = session.stale(MODES.join(",")).split(",").filter(Boolean);
   const work = stale.length * scenario.sim.duration;
   const runner = worker && work > PAGE_BUDGET_SIM_S ? worker : page;
   inFlight = true;
-  runner.run(json, MODES.join(","), stale).then((reply) => {
-    show({ ...reply, where: runner.kind });
-  }).catch((e) => {
-    showError(e);
-    if (runner.kind === "worker" && String(e.message).startsWith("the simulation worker failed")) {
-      worker?.stop();
-      worker = null;
-      setStatus("The simulation worker failed; running on the page instead.", true);
-      dirty = true;
-    }
-  }).finally(() => {
+  const roadInputs = JSON.stringify([scenario.road, scenario.vehicle, scenario.sim]);
+  runner.run(json, stale).then(
+    ({ ms }) => {
+      try {
+        show(stale, ms, runner.kind, roadInputs);
+      } catch (e) {
+        showError(e);
+      }
+    },
+    (e) => {
+      if (runner === worker) {
+        worker.stop();
+        worker = null;
+        setStatus(`The simulation worker failed (${e.message}); running on the page instead.`, true);
+        dirty = true;
+      } else {
+        showError(e);
+      }
+    },
+  ).finally(() => {
     inFlight = false;
     lastFrameEnd = performance.now();
     if (dirty) frame();
   });
 }
 
-// A finished run: load the re-run modes into the drawing session, then cards and charts.
-function show({ result, runs, ms, where }) {
+// The runs the charts show were computed for these inputs (the road chart's part of them).
+let shownRoadInputs = "";
+
+// A finished update: the summary from the page's session (every run reused), then cards and
+// charts. `stale`: the modes that were computed for it, `ms` how long that took.
+// `roadInputs`: the road, machine and time base the runs were computed for (the scenario
+// object may have moved on while a run was in the worker).
+function show(stale, ms, where, roadInputs) {
   const t1 = performance.now();
-  for (const m of MODES) {
-    if (result.results[m].error) session.failRun(m, result.results[m].error);
-    else if (runs[m]) session.loadRun(m, runs[m]);
-  }
+  const result = JSON.parse(session.run(MODES.join(",")));
+  result.recomputed = stale;
+  shownRoadInputs = roadInputs;
   last = result;
   renderCards();
   drawCharts();
@@ -316,8 +337,8 @@ function sizeCanvas(c) {
   return dpr;
 }
 
-// The road chart depends on the road, the machine's wheelbase and the time base only, not on
-// the controllers: an ARC or PRC slider leaves it as drawn.
+// The road chart depends on the road, the machine's wheelbase and the time base of the shown
+// runs only, not on the controllers: an ARC or PRC slider leaves it as drawn.
 let roadDrawn = "";
 
 function drawCharts() {
@@ -327,7 +348,7 @@ function drawCharts() {
     const dpr = sizeCanvas(c);
     if (kind === "road") {
       const anyRun = shownModes().some((m) => last?.results[m]?.metrics);
-      const key = JSON.stringify([scenario.road, scenario.vehicle, scenario.sim, anyRun, cursor, dpr, c.width, c.height]);
+      const key = JSON.stringify([shownRoadInputs, anyRun, cursor, dpr, c.width, c.height]);
       if (key === roadDrawn) continue;
       roadDrawn = key;
     }

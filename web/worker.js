@@ -1,7 +1,7 @@
 // RideLab simulation worker: runs the model (wasm-core) off the page's thread, so that the
-// page stays responsive while a run is computing. It keeps its own Session (which reuses the
-// runs a change did not affect) and sends back the summary and each re-run mode's packed run,
-// which the page loads into its drawing Session.
+// page stays responsive while a run is computing. It keeps its own Session and sends back
+// each requested mode's packed run (or its error), which the page loads into its drawing
+// Session.
 import init, { Session } from "./pkg/ridelab_core.js";
 
 let session = null;
@@ -11,9 +11,8 @@ const ready = init().then(() => {
 });
 
 self.onmessage = async (ev) => {
-  // `pack`: the modes the page lacks. They are sent back whether this session re-ran them or
-  // reused its own runs (the page may have run other values of them meanwhile).
-  const { id, scenario, modes, pack } = ev.data;
+  // `modes`: the modes the page lacks; each comes back packed, or as its error.
+  const { id, scenario, modes } = ev.data;
   try {
     await ready;
     const t0 = performance.now();
@@ -21,17 +20,21 @@ self.onmessage = async (ev) => {
     const result = JSON.parse(session.run(modes));
     const ms = performance.now() - t0;
     const runs = {};
+    const errors = {};
     const transfer = [];
-    for (const m of new Set([...pack, ...result.recomputed])) {
-      if (result.results[m].error) continue;
+    for (const m of modes.split(",").filter(Boolean)) {
+      if (result.results[m].error) {
+        errors[m] = result.results[m].error;
+        continue;
+      }
       const packed = session.packRun(m);
       runs[m] = packed;
       transfer.push(packed.buffer);
     }
-    self.postMessage({ id, result, runs, ms }, transfer);
+    self.postMessage({ id, runs, errors, ms }, transfer);
   } catch (e) {
-    // The page validated the scenario and run failures come back in `results`: an exception
+    // The page validated the scenario and run failures come back in `errors`: an exception
     // here means the worker itself is broken, and the page falls back to running itself.
-    self.postMessage({ id, error: "the simulation worker failed: " + String(e?.message ?? e) });
+    self.postMessage({ id, error: String(e?.message ?? e) });
   }
 };

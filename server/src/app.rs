@@ -49,15 +49,15 @@ pub struct AppState {
     pub run_cache: RunCache,
 }
 
-/// Cached run reports: the canonical request → the response body.
-pub type RunCache = moka::future::Cache<String, Arc<Vec<u8>>>;
+/// Cached run reports: the canonical request → the response body (shared, not copied, on a hit).
+pub type RunCache = moka::future::Cache<String, axum::body::Bytes>;
 
 impl AppState {
     pub fn new(db: Db, config: Config) -> AppState {
         let batches = Arc::new(BatchManager::new(db.clone(), config.workers));
         let run_cache = moka::future::Cache::builder()
             .max_capacity(config.run_cache_bytes)
-            .weigher(|k: &String, v: &Arc<Vec<u8>>| (k.len() + v.len()).try_into().unwrap_or(u32::MAX))
+            .weigher(|k: &String, v: &axum::body::Bytes| (k.len() + v.len()).try_into().unwrap_or(u32::MAX))
             .build();
         AppState { db, config: Arc::new(config), batches, run_cache }
     }

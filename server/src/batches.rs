@@ -120,6 +120,7 @@ impl BatchManager {
         let failed = Arc::new(AtomicBool::new(false));
         self.pool.install(|| {
             variants.par_iter().enumerate().for_each(|(i, v)| {
+                let ov = serde_json::to_string(&v.overrides).unwrap_or_default();
                 for mode in &modes {
                     if active.cancel.load(Ordering::Relaxed) {
                         return;
@@ -128,7 +129,7 @@ impl BatchManager {
                         Ok(r) => (Some(serde_json::to_string(&r.metrics).unwrap_or_default()), None),
                         Err(e) => (None, Some(e.to_string())),
                     };
-                    let ov = serde_json::to_string(&v.overrides).unwrap_or_default();
+                    let ov = ov.clone();
                     // Queued without waiting: the database thread stores results in order,
                     // before the final status update sent below.
                     let failed = failed.clone();

@@ -63,6 +63,8 @@ pub struct Body {
     pub g: f64,
     /// m1 + m2, kg.
     pub m_total: f64,
+    /// m2/(m1 + m2), –.
+    pub m2_share: f64,
     /// Reduced mass μ = m1 m2/(m1 + m2), kg.
     pub mu: f64,
     /// Constant diagonal of the angular Schur complement: J1 + μ|r_DH|², J2 + μ|r_GD|², kg·m².
@@ -109,6 +111,7 @@ impl Body {
         let (d_h, g_d) = (sub(d0, h0), sub(g0, d0));
         Body {
             m_total: m1 + m2,
+            m2_share: m2 / (m1 + m2),
             mu,
             s00: v.chassis_inertia + mu * norm2(d_h),
             s11: j2 + mu * norm2(g_d),
@@ -269,7 +272,7 @@ pub fn accelerations(b: &Body, k: &Kinematics, qd: &[f64; 4], mut q_force: GenFo
     if det.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
         return None;
     }
-    let k_bf = b.m2 / b.m_total;
+    let k_bf = b.m2_share;
     let h0 = g[0] - k_bf * cross(r1, f);
     let h1 = g[1] - k_bf * cross(r2, f);
     let a1 = (b.s11 * h0 - s01 * h1) / det;

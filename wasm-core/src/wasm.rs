@@ -100,6 +100,13 @@ fn label(mode: Mode) -> &'static str {
     }
 }
 
+impl Session {
+    /// Whether the kept run of `m` (or its error) was made for inputs with this key.
+    fn is_fresh(&self, m: Mode, key: &str) -> bool {
+        self.runs.get(&m).is_some_and(|(k, _)| k == key)
+    }
+}
+
 #[wasm_bindgen]
 impl Session {
     #[wasm_bindgen(constructor)]
@@ -126,7 +133,7 @@ impl Session {
         let mut recomputed = Vec::new();
         for &m in &list {
             let key = relevant_key(&self.scenario, m);
-            if self.runs.get(&m).is_some_and(|(k, _)| *k == key) {
+            if self.is_fresh(m, &key) {
                 continue;
             }
             let r = sim::run(&self.scenario, m)
@@ -167,11 +174,8 @@ impl Session {
     /// (comma-separated): the page uses it to decide where to run.
     pub fn stale(&self, modes: &str) -> Result<String, JsError> {
         let list = parse_modes(modes)?;
-        let stale: Vec<&str> = list
-            .iter()
-            .filter(|m| self.runs.get(m).is_none_or(|(k, _)| *k != relevant_key(&self.scenario, **m)))
-            .map(|m| m.name())
-            .collect();
+        let stale: Vec<&str> =
+            list.iter().filter(|&&m| !self.is_fresh(m, &relevant_key(&self.scenario, m))).map(|m| m.name()).collect();
         Ok(stale.join(","))
     }
 

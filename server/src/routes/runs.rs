@@ -4,6 +4,7 @@ use super::ScenarioSource;
 use crate::app::AppState;
 use crate::error::{ApiError, ApiResult};
 use crate::extract::ApiJson;
+use axum::body::Bytes;
 use axum::http::{header, HeaderName, HeaderValue};
 use axum::response::IntoResponse;
 use axum::routing::post;
@@ -80,7 +81,11 @@ async fn run(
     let opts = ReportOptions { series: req.series, decimate: req.decimate };
     // The report is a function of the resolved scenario, the modes and the options (and the
     // model version, fixed for the process): that is the cache key.
-    let key = serde_json::to_string(&(&s, &modes, req.series, req.decimate)).map_err(ApiError::internal)?;
+    let key = if st.config.run_cache_bytes == 0 {
+        None
+    } else {
+        Some(serde_json::to_string(&(&s, &modes, req.series, req.decimate)).map_err(ApiError::internal)?)
+    };
     let computed = std::sync::atomic::AtomicBool::new(false);
     let compute = async {
         computed.store(true, std::sync::atomic::Ordering::Relaxed);
@@ -88,12 +93,11 @@ async fn run(
             .await
             .map_err(ApiError::internal)?
             .map_err(|e| ApiError::RunFailed(e.to_string()))?;
-        serde_json::to_vec(&rep).map(Arc::new).map_err(ApiError::internal)
+        serde_json::to_vec(&rep).map(Bytes::from).map_err(ApiError::internal)
     };
-    let body = if st.config.run_cache_bytes == 0 {
-        compute.await?
-    } else {
-        st.run_cache.try_get_with(key, compute).await.map_err(|e: Arc<ApiError>| e.as_ref().clone())?
+    let body = match key {
+        None => compute.await?,
+        Some(key) => st.run_cache.try_get_with(key, compute).await.map_err(|e: Arc<ApiError>| e.as_ref().clone())?,
     };
     let cache = if computed.load(std::sync::atomic::Ordering::Relaxed) { "miss" } else { "hit" };
     Ok((
@@ -101,7 +105,7 @@ async fn run(
             (header::CONTENT_TYPE, HeaderValue::from_static("application/json")),
             (CACHE_HEADER, HeaderValue::from_static(cache)),
         ],
-        body.as_ref().clone(),
+        body,
     ))
 }
 

@@ -131,3 +131,20 @@ fn an_aggressive_controller_parks_the_boom_on_its_end_stop_instead_of_failing() 
     assert!(min < 0.01, "the boom should reach the bottom stop, lowest piston position {min}");
     assert!(min > -0.01, "the stop holds within a centimetre: {min}");
 }
+
+#[test]
+fn an_emptying_accumulator_closes_its_poppet_instead_of_expanding_the_gas() {
+    // A precharge just under the 39.2 bar holding pressure and a 15 cm bump: on the bump the
+    // piston side falls far below the precharge and the accumulator empties.
+    let mut s = presets::case1();
+    s.prc.precharge = 38e5;
+    if let ridelab_core::scenario::Profile::Bump { height, .. } = &mut s.road.front {
+        *height = 0.15;
+    }
+    let r = must_run(&s, Mode::Prc);
+    let p = r.series.accumulator_pressure.as_ref().unwrap();
+    let min = p.iter().fold(f64::INFINITY, |m, v| m.min(*v));
+    assert!(min < s.prc.precharge + 5e3, "the accumulator should have emptied: lowest {min} Pa");
+    assert!(min >= s.prc.precharge * (1.0 - 1e-9), "gas expanded past its precharge volume: {min} Pa");
+    assert!(r.final_state[ridelab_core::plant::ix::ACC_OIL] >= 0.0);
+}

@@ -121,6 +121,10 @@ pub fn relief_flow(p: f64, relief: f64) -> f64 {
     }
 }
 
+/// Oil volume, as a fraction of the gas volume V0, below which the bladder's poppet starts to
+/// close the oil port: 1 %, EST (the poppet's travel against a bladder nearly fully expanded).
+pub const POPPET_CLOSING: f64 = 0.01;
+
 /// Passive ride control hardware.
 #[derive(Clone, Debug)]
 pub struct Accumulator {
@@ -145,6 +149,32 @@ impl Accumulator {
         let s = &self.spec;
         s.discharge_coefficient * self.area * (2.0 / s.oil_density).sqrt() * dp
             / (dp * dp + s.laminar_pressure * s.laminar_pressure).sqrt().sqrt()
+    }
+
+    /// Opening (0-1) of the bladder's anti-extrusion poppet for oil leaving the accumulator
+    /// with V_oil (m³) of oil left: 1 down to [`POPPET_CLOSING`]·V0, then falling linearly to 0
+    /// at V_oil = 0, where the expanded bladder has pushed the poppet onto its seat. Inflow
+    /// always passes (the poppet opens to oil coming in).
+    #[inline]
+    pub fn poppet_opening(&self, oil_volume: f64) -> f64 {
+        let closing = POPPET_CLOSING * self.spec.gas_volume;
+        if oil_volume >= closing {
+            1.0
+        } else {
+            oil_volume.max(0.0) / closing
+        }
+    }
+
+    /// Oil flow from the piston side at p_A (Pa gauge) into the accumulator holding V_oil (m³):
+    /// the orifice law at Δp = p_A − p_acc, the outflow throttled by the poppet.
+    #[inline]
+    pub fn flow_in(&self, p_a: f64, oil_volume: f64) -> f64 {
+        let q = self.orifice_flow(p_a - self.pressure(oil_volume));
+        if q < 0.0 {
+            q * self.poppet_opening(oil_volume)
+        } else {
+            q
+        }
     }
 
     /// Gas (and oil) pressure, Pa gauge, with V_oil (m³) of oil in the accumulator:

@@ -192,7 +192,7 @@ impl Plant {
         dx[ix::FLOW] = dq;
         dx[ix::FLOW_RATE] = dqd;
         let q_acc = match self.circuit {
-            Circuit::Passive => self.acc.orifice_flow(p_a - self.acc.pressure(x[ix::ACC_OIL])),
+            Circuit::Passive => self.acc.flow_in(p_a, x[ix::ACC_OIL]),
             Circuit::Valve => 0.0,
         };
         let (dva, dvb) = self.cyl.oil_rates(p_a, p_b, -flow, self.cyl.alpha * flow, q_acc);

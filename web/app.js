@@ -27,7 +27,7 @@ const ARC_SLIDERS = [
   { path: "arc.kp", label: "PD Kp", unit: "V/rad", min: 0, max: 500, step: 1, digits: 0 },
   { path: "arc.kd", label: "PD Kd", unit: "V·s/rad", min: 0, max: 50, step: 0.1, digits: 1 },
   { path: "arc.period", label: "Gate period T", unit: "s", min: 0, max: 3, step: 0.01, digits: 2 },
-  { path: "arc.threshold", label: "Gate threshold X", unit: "V", min: 0, max: 10, step: 0.05, digits: 2 },
+  { path: "arc.threshold", label: "Gate threshold X", unit: "V", min: 0, max: 10, step: 0.005, digits: 3 },
 ];
 
 const METRICS = [
@@ -304,7 +304,25 @@ function showError(e) {
   setStatus(text, true);
 }
 
+// Wheels off the ground: a regime the thesis's bilateral tires could not enter, where the
+// reductions swing with bump height and speed. Named with each shown mode's airborne times.
+function renderLiftOff() {
+  const box = $("liftoff");
+  const parts = [];
+  for (const m of shownModes()) {
+    const x = last.results[m]?.metrics;
+    if (x && (x.airborne_time_front > 0 || x.airborne_time_rear > 0)) {
+      parts.push(`${NAMES[m]}: front ${x.airborne_time_front.toFixed(2)} s, rear ${x.airborne_time_rear.toFixed(2)} s`);
+    }
+  }
+  box.hidden = parts.length === 0;
+  box.textContent = parts.length
+    ? `⚠ Wheels leave the ground (airborne time, ${parts.join("; ")}). The thesis's model could not lift off: compare reductions with care.`
+    : "";
+}
+
 function renderCards() {
+  renderLiftOff();
   const box = $("cards");
   box.replaceChildren();
   for (const [key, title, unit, scale, help] of METRICS) {

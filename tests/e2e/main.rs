@@ -227,6 +227,8 @@ async fn the_app_in(browser: Browser) {
     }
     assert!(!card(&c, "cabin_acc_rms", "arc").await.is_empty());
     screenshot(&c, &shot("main-view.png")).await;
+    // Case 1 keeps every tire on the ground: no lift-off warning.
+    assert_eq!(js(&c, "return document.getElementById('liftoff').hidden").await, Value::Bool(true));
 
     // Dragging K_f: a run of input events, as a drag produces.
     let none_before = card(&c, "cabin_acc_rms", "none").await;
@@ -330,6 +332,20 @@ async fn the_app_in(browser: Browser) {
     assert!(sweep_ink > 2000, "sweep chart drawn");
     screenshot(&c, &shot("design-view.png")).await;
     assert_eq!(errors(&c).await, Vec::<String>::new());
+
+    // The severe bump launches the machine: the page warns, naming the airborne times.
+    js(&c, "const s = document.getElementById('preset'); s.value = 'severe_bump'; s.dispatchEvent(new Event('change')); return true;").await;
+    wait_for(&c, "return !document.getElementById('liftoff').hidden").await;
+    let warning = js(&c, "return document.getElementById('liftoff').textContent").await;
+    assert!(
+        warning.as_str().unwrap().contains("Wheels leave the ground") && warning.as_str().unwrap().contains("front"),
+        "{warning}"
+    );
+    screenshot(&c, &shot("lift-off-warning.png")).await;
+    assert_eq!(errors(&c).await, Vec::<String>::new());
+    js(&c, "const s = document.getElementById('preset'); s.value = 'case1'; s.dispatchEvent(new Event('change')); return true;").await;
+    wait_for(&c, "return document.getElementById('liftoff').hidden").await;
+    wait_ready(&c).await;
 
     // The demo view animates the machine.
     c.find(Locator::Id("tab-demo")).await.unwrap().click().await.unwrap();

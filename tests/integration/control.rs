@@ -84,31 +84,52 @@ fn docs_results_md_is_current() {
 
 #[test]
 fn presets_controllers_reduce_load_pressure_and_keep_the_boom() {
-    // What the tuned presets achieve on the thesis's cases (see docs/results.md for the
-    // targets the cab acceleration misses and why).
-    for s in [presets::case1(), presets::case2(), presets::case1_loaded()] {
+    // What the tuned presets achieve (docs/results.md has the full table).
+    for s in [presets::case1(), presets::case2(), presets::case1_loaded(), presets::case2_loaded()] {
         let none = must_run(&s, Mode::None).metrics;
         let arc = must_run(&s, Mode::Arc).metrics;
         let prc = must_run(&s, Mode::Prc).metrics;
-        assert!(arc.cabin_acc_rms < 0.97 * none.cabin_acc_rms, "ARC must reduce the cab acceleration");
-        assert!(arc.pressure_load_rms < 0.9 * none.pressure_load_rms, "ARC must reduce p_L");
-        assert!(arc.boom_angle_final_dev_deg.abs() <= 0.5, "PD keeps the boom: {}", arc.boom_angle_final_dev_deg);
-        assert!(prc.pressure_load_rms < 0.7 * none.pressure_load_rms);
+        assert!(arc.cabin_acc_rms < 0.85 * none.cabin_acc_rms, "ARC must reduce the cab acceleration");
+        assert!(arc.pressure_load_rms < 0.6 * none.pressure_load_rms, "ARC must reduce p_L");
+        assert!(arc.boom_angle_final_dev_deg.abs() <= 0.2, "PD keeps the boom: {}", arc.boom_angle_final_dev_deg);
+        assert!(prc.cabin_acc_rms < 0.85 * none.cabin_acc_rms);
+        assert!(prc.pressure_load_rms < 0.5 * none.pressure_load_rms);
     }
-    // Loaded, where the implement is a large reaction mass: the thesis-sized reductions.
-    let s = presets::case1_loaded();
-    let none = must_run(&s, Mode::None).metrics;
-    let arc = must_run(&s, Mode::Arc).metrics;
-    let prc = must_run(&s, Mode::Prc).metrics;
-    assert!(arc.cabin_acc_rms < 0.8 * none.cabin_acc_rms);
-    assert!(prc.cabin_acc_rms < 0.7 * none.cabin_acc_rms);
+}
+
+#[test]
+fn every_target_of_docs_results_md_holds() {
+    let empty = ridelab_core::study::rows(false);
+    for (what, met) in ridelab_core::study::targets(&empty) {
+        assert!(met, "target missed: {what}");
+    }
+}
+
+#[test]
+fn every_preset_is_labelled_with_its_contact_regime() {
+    for p in presets::PRESETS {
+        let s = (p.build)();
+        let m = must_run(&s, Mode::None).metrics;
+        let says_off = p.description.contains("leave the ground");
+        let says_on = p.description.contains("stay on the ground");
+        assert!(!(says_off && says_on), "{}: both regimes named", p.name);
+        if says_off {
+            assert!(m.lifted_off(), "{} says the wheels leave the ground but they do not", p.name);
+        }
+        if says_on {
+            assert!(!m.lifted_off(), "{} says the tires stay on the ground but a wheel lifts off", p.name);
+        }
+        if p.name.starts_with("case") || p.name == "severe_bump" {
+            assert!(says_off || says_on, "{}: a bump preset names its regime", p.name);
+        }
+    }
 }
 
 #[test]
 fn the_faster_valve_is_one_set_away_and_cuts_the_load_pressure_further() {
     // The chapter-7 study's controller (docs/results.md) on the default valve and on the
     // faster one, the latter reached by one dotted override.
-    let tuned = ridelab_core::study::faster_valve(&presets::case1(), false);
+    let tuned = ridelab_core::study::faster_valve(&presets::case1(), &presets::variants("case1").unwrap());
     let mut slow = tuned.clone();
     slow.valve.natural_frequency = presets::case1().valve.natural_frequency;
     let fast = ridelab_core::apply_overrides(&slow, &[("valve.natural_frequency".into(), "125.66".into())]).unwrap();

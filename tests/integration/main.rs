@@ -1,6 +1,7 @@
 //! Cross-crate integration tests, gathered in one binary.
 
 mod cli;
+mod contact;
 mod control;
 mod golden;
 mod model;

@@ -23,12 +23,12 @@ fn flat_road_without_leakage_stays_in_static_equilibrium() {
     assert!(drift < 1e-9, "boom moved {drift:e} deg");
     let x0 = r.series.cylinder_position[0];
     assert!(r.series.cylinder_position.iter().all(|x| (x - x0).abs() < 1e-10));
-    // Static sanity: tires carry the weight, ~51 % on the front axle (parameters.md).
+    // Static sanity: tires carry the weight, ~49 % on the front axle (parameters.md).
     let w = r.initial.axle_load_front + r.initial.axle_load_rear;
     let m = s.vehicle.chassis_mass + s.vehicle.implement_mass + s.cylinder.count as f64 * s.cylinder.piston_mass;
     assert!(rel(w, m * s.vehicle.gravity) < 1e-9, "axle loads {w} N vs weight");
     let front = r.initial.axle_load_front / w;
-    assert!((front - 0.51).abs() < 0.02, "front share {front}");
+    assert!((front - 0.49).abs() < 0.01, "front share {front}");
 }
 
 #[test]
@@ -287,7 +287,7 @@ fn same_scenario_gives_bit_identical_output_twice() {
 #[test]
 fn custom_profile_equals_the_same_bump_drawn_as_points() {
     let bump = presets::case1();
-    let (h, l, x0) = (0.10, 0.9, 2.0);
+    let Profile::Bump { height: h, length: l, position: x0 } = bump.road.front else { panic!("case1 is a bump") };
     let pts: Vec<[f64; 2]> = (0..=400)
         .map(|i| {
             let x = x0 + l * i as f64 / 400.0;
@@ -309,7 +309,8 @@ fn a_wheel_lifts_off_rather_than_pulling_the_road() {
     s.sim.duration = 4.0;
     let r = must_run(&s, Mode::None);
     assert!(r.lift_off_time > 0.0, "expected a lift-off");
-    assert_eq!(r.tire_force_min[0], 0.0, "a lifted tire carries exactly nothing, never a pull");
+    assert!(r.metrics.airborne_time_front > 0.0 && r.metrics.airborne_time_front <= r.lift_off_time);
+    assert_eq!(r.metrics.tire_force_min_front, 0.0, "a lifted tire carries exactly nothing, never a pull");
     // In free flight the chassis falls: the cab sees a large downward acceleration.
     let min_acc = r.series.cabin_acc.iter().fold(f64::INFINITY, |m, a| m.min(*a));
     assert!(min_acc < -5.0, "min cab acceleration {min_acc}");
@@ -320,5 +321,6 @@ fn a_wheel_lifts_off_rather_than_pulling_the_road() {
     gentle.road.front = Profile::Bump { height: 0.02, length: 0.9, position: 2.0 };
     let g = must_run(&gentle, Mode::None);
     assert_eq!(g.lift_off_time, 0.0);
-    assert!(g.tire_force_min.iter().all(|f| *f > 0.0));
+    assert!(!g.metrics.lifted_off());
+    assert!(g.metrics.tire_force_min_front > 0.0 && g.metrics.tire_force_min_rear > 0.0);
 }

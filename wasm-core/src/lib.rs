@@ -32,4 +32,4 @@ pub use validate::{apply_overrides, parse_scenario, scenario_from_value, validat
 
 /// Changes whenever results can change (physics, numerics, defaults, presets). The golden
 /// fingerprint test (`tests/`) fails when results move without a new version.
-pub const MODEL_VERSION: &str = "1.3.0";
+pub const MODEL_VERSION: &str = "2.0.0";

@@ -2,7 +2,8 @@
 
 use serde::{Deserialize, Serialize};
 
-/// Metrics over one run. Names are part of the API contract.
+/// Metrics over one run. Names are part of the API contract; [`METRICS`] gives each one's
+/// label, unit, meaning and sign convention.
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Metrics {
@@ -24,24 +25,163 @@ pub struct Metrics {
     pub iso_vdv: f64,
     /// ISO 2631-1 maximum transient vibration value (1 s running RMS of Wk), m/s².
     pub iso_mtvv: f64,
+    /// Time the front axle's tires carried no load (wheels off the ground), s.
+    #[serde(default)]
+    pub airborne_time_front: f64,
+    /// Time the rear axle's tires carried no load, s.
+    #[serde(default)]
+    pub airborne_time_rear: f64,
+    /// Smallest vertical force of the front axle's tires over the run, N (0: lifted off).
+    #[serde(default)]
+    pub tire_force_min_front: f64,
+    /// Smallest vertical force of the rear axle's tires over the run, N (0: lifted off).
+    #[serde(default)]
+    pub tire_force_min_rear: f64,
 }
 
-/// Metric names in a fixed order (CSV columns, reductions).
-pub const METRIC_NAMES: [&str; 9] = [
-    "cabin_acc_rms",
-    "cabin_acc_peak_to_peak",
-    "pressure_load_rms",
-    "pressure_load_peak_to_peak",
-    "boom_angle_max_dev_deg",
-    "boom_angle_final_dev_deg",
-    "iso_aw",
-    "iso_vdv",
-    "iso_mtvv",
+/// One metric's definition: the one table every layer reads (CLI, API, browser, results).
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct MetricDef {
+    /// Field name in reports, CSV columns and the API.
+    pub name: &'static str,
+    /// Short label for tables and cards.
+    pub label: &'static str,
+    /// SI unit of the value.
+    pub unit: &'static str,
+    /// What it measures.
+    pub help: &'static str,
+    /// How its sign reads.
+    pub sign: &'static str,
+    /// Whether a change against no control is reported (`reductions`): computed on
+    /// magnitudes, 100·(|x| − |x_none|)/|x_none|, so negative always means smaller.
+    pub reduce: bool,
+}
+
+/// Number of metrics.
+pub const METRIC_COUNT: usize = 13;
+
+/// Every metric, in report and CSV order.
+pub const METRICS: [MetricDef; METRIC_COUNT] = [
+    MetricDef {
+        name: "cabin_acc_rms",
+        label: "Cab acceleration RMS",
+        unit: "m/s^2",
+        help: "Root mean square of the cab point's vertical acceleration over the run, gravity removed.",
+        sign: "non-negative",
+        reduce: true,
+    },
+    MetricDef {
+        name: "cabin_acc_peak_to_peak",
+        label: "Cab acceleration peak-to-peak",
+        unit: "m/s^2",
+        help: "Largest minus smallest cab vertical acceleration over the run.",
+        sign: "non-negative",
+        reduce: true,
+    },
+    MetricDef {
+        name: "pressure_load_rms",
+        label: "Load pressure RMS",
+        unit: "Pa",
+        help: "RMS of the load pressure p_L = p_A - alpha p_B about its static value at t = 0.",
+        sign: "non-negative",
+        reduce: true,
+    },
+    MetricDef {
+        name: "pressure_load_peak_to_peak",
+        label: "Load pressure peak-to-peak",
+        unit: "Pa",
+        help: "Largest minus smallest load pressure over the run.",
+        sign: "non-negative",
+        reduce: true,
+    },
+    MetricDef {
+        name: "boom_angle_max_dev_deg",
+        label: "Boom angle, largest deviation",
+        unit: "deg",
+        help: "Largest |boom angle - its static value| relative to the chassis over the run.",
+        sign: "non-negative",
+        reduce: true,
+    },
+    MetricDef {
+        name: "boom_angle_final_dev_deg",
+        label: "Boom angle, final deviation",
+        unit: "deg",
+        help: "Boom angle at the end minus its static value (the drift the PD loop corrects).",
+        sign: "signed: negative means the boom ended lower; its reduction compares magnitudes",
+        reduce: true,
+    },
+    MetricDef {
+        name: "iso_aw",
+        label: "ISO 2631 a_w (Wk)",
+        unit: "m/s^2",
+        help: "ISO 2631-1 frequency-weighted (Wk) RMS of the cab's vertical acceleration.",
+        sign: "non-negative",
+        reduce: true,
+    },
+    MetricDef {
+        name: "iso_vdv",
+        label: "ISO 2631 VDV",
+        unit: "m/s^1.75",
+        help: "ISO 2631-1 vibration dose value, (integral of a_w^4 dt)^(1/4), not divided by the duration.",
+        sign: "non-negative",
+        reduce: true,
+    },
+    MetricDef {
+        name: "iso_mtvv",
+        label: "ISO 2631 MTVV",
+        unit: "m/s^2",
+        help: "ISO 2631-1 maximum transient vibration value: the largest 1 s running RMS of a_w.",
+        sign: "non-negative",
+        reduce: true,
+    },
+    MetricDef {
+        name: "airborne_time_front",
+        label: "Front axle airborne",
+        unit: "s",
+        help: "Time the front tires carried no load: the wheels left the ground (a regime the thesis's bilateral tires could not enter).",
+        sign: "non-negative; 0 means the tires stayed on the ground",
+        reduce: false,
+    },
+    MetricDef {
+        name: "airborne_time_rear",
+        label: "Rear axle airborne",
+        unit: "s",
+        help: "Time the rear tires carried no load.",
+        sign: "non-negative; 0 means the tires stayed on the ground",
+        reduce: false,
+    },
+    MetricDef {
+        name: "tire_force_min_front",
+        label: "Front axle, least tire force",
+        unit: "N",
+        help: "Smallest vertical force of the front axle's tires over the run (static load about 73 kN empty).",
+        sign: "non-negative; 0 means lift-off",
+        reduce: false,
+    },
+    MetricDef {
+        name: "tire_force_min_rear",
+        label: "Rear axle, least tire force",
+        unit: "N",
+        help: "Smallest vertical force of the rear axle's tires over the run.",
+        sign: "non-negative; 0 means lift-off",
+        reduce: false,
+    },
 ];
 
+/// Metric names in [`METRICS`] order (CSV columns, reductions).
+pub const METRIC_NAMES: [&str; METRIC_COUNT] = {
+    let mut names = [""; METRIC_COUNT];
+    let mut i = 0;
+    while i < METRIC_COUNT {
+        names[i] = METRICS[i].name;
+        i += 1;
+    }
+    names
+};
+
 impl Metrics {
-    /// The metrics from their values in [`METRIC_NAMES`] order (the inverse of [`Self::values`]).
-    pub fn from_values(v: [f64; 9]) -> Metrics {
+    /// The metrics from their values in [`METRICS`] order (the inverse of [`Self::values`]).
+    pub fn from_values(v: [f64; METRIC_COUNT]) -> Metrics {
         Metrics {
             cabin_acc_rms: v[0],
             cabin_acc_peak_to_peak: v[1],
@@ -52,10 +192,14 @@ impl Metrics {
             iso_aw: v[6],
             iso_vdv: v[7],
             iso_mtvv: v[8],
+            airborne_time_front: v[9],
+            airborne_time_rear: v[10],
+            tire_force_min_front: v[11],
+            tire_force_min_rear: v[12],
         }
     }
 
-    pub fn values(&self) -> [f64; 9] {
+    pub fn values(&self) -> [f64; METRIC_COUNT] {
         [
             self.cabin_acc_rms,
             self.cabin_acc_peak_to_peak,
@@ -66,7 +210,26 @@ impl Metrics {
             self.iso_aw,
             self.iso_vdv,
             self.iso_mtvv,
+            self.airborne_time_front,
+            self.airborne_time_rear,
+            self.tire_force_min_front,
+            self.tire_force_min_rear,
         ]
+    }
+
+    /// Whether any axle left the ground.
+    pub fn lifted_off(&self) -> bool {
+        self.airborne_time_front > 0.0 || self.airborne_time_rear > 0.0
+    }
+}
+
+/// Percentage change of a metric against a baseline, on magnitudes: 100·(|x| − |base|)/|base|
+/// (0 if base is 0), so that a negative change always means a smaller value.
+pub fn change_pct(x: f64, base: f64) -> f64 {
+    if base == 0.0 {
+        0.0
+    } else {
+        100.0 * (x.abs() - base.abs()) / base.abs()
     }
 }
 
@@ -252,6 +415,8 @@ impl MetricsAccumulator {
         }
     }
 
+    /// The metrics of the samples pushed; the contact metrics (airborne times, least tire
+    /// forces) are left at 0 for the run loop to fill in.
     pub fn finish(&self) -> Metrics {
         let n = self.n.max(1) as f64;
         let mtvv = if self.window_filled < self.window.len() {
@@ -270,19 +435,18 @@ impl MetricsAccumulator {
             iso_aw: (self.aw_sq / n).sqrt(),
             iso_vdv: crate::math::powf(self.aw_4, 0.25),
             iso_mtvv: mtvv,
+            ..Metrics::default()
         }
     }
 }
 
-/// Percentage change of each metric against a baseline: 100·(x − base)/|base| (0 if base is 0).
+/// Each reducible metric's change against a baseline, % ([`change_pct`], on magnitudes).
 pub fn reductions(m: &Metrics, base: &Metrics) -> std::collections::BTreeMap<String, f64> {
-    METRIC_NAMES
+    METRICS
         .iter()
         .zip(m.values().iter().zip(base.values().iter()))
-        .map(|(name, (x, b))| {
-            let pct = if *b == 0.0 { 0.0 } else { 100.0 * (x - b) / b.abs() };
-            (name.to_string(), pct)
-        })
+        .filter(|(d, _)| d.reduce)
+        .map(|(d, (x, b))| (d.name.to_string(), change_pct(*x, *b)))
         .collect()
 }
 

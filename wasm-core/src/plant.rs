@@ -102,7 +102,7 @@ pub struct Observation {
 impl Plant {
     pub fn new(s: &Scenario, circuit: Circuit) -> Plant {
         let body = Body::new(s);
-        let road = RoadModel::new(&s.road, body.wheelbase(), s.sim.duration);
+        let road = RoadModel::new(&s.road, body.wheelbase(), s.sim.duration, s.tires.contact_length);
         Plant {
             cyl: Cylinders::new(&s.cylinder),
             acc: Accumulator::new(&s.prc),
@@ -118,16 +118,19 @@ impl Plant {
         }
     }
 
-    /// Vertical and horizontal force of one axle's tires on the axle, N.
+    /// Horizontal and vertical force of one axle's tires on the axle, N: the vertical
+    /// spring-damper on the deflection (pushing only), the horizontal spring-damper on the
+    /// surge, and with `slope_force` the tilt of the contact normal, −F_y·h'(s).
     #[inline]
     #[allow(clippy::too_many_arguments)]
-    fn tire_force(
+    pub fn tire_force(
         &self,
         p: [f64; 2],
         v: [f64; 2],
         x_ref: f64,
         y_road: f64,
         vy_road: f64,
+        slope: f64,
         x_road: f64,
         vx_road: f64,
     ) -> [f64; 2] {
@@ -142,7 +145,10 @@ impl Plant {
             // Rebounding faster than the tire recovers: no contact force, vertical or horizontal.
             return [0.0, 0.0];
         }
-        let fx = -n * (t.horizontal_stiffness * (p[0] - x_ref - x_road) + t.horizontal_damping * (v[0] - vx_road));
+        let mut fx = -n * (t.horizontal_stiffness * (p[0] - x_ref - x_road) + t.horizontal_damping * (v[0] - vx_road));
+        if t.slope_force {
+            fx -= fy * slope;
+        }
         [fx, fy]
     }
 
@@ -158,8 +164,26 @@ impl Plant {
         // Tires under A and B, horizontal references at the reference axle positions.
         let x_ref_a = b.h0[0] + b.a_h[0];
         let x_ref_b = b.h0[0] + b.b_h[0];
-        let fa = self.tire_force(k.p_a, k.v_a, x_ref_a, road.y_front, road.vy_front, road.x_front, road.vx_front);
-        let fb = self.tire_force(k.p_b, k.v_b, x_ref_b, road.y_rear, road.vy_rear, road.x_rear, road.vx_rear);
+        let fa = self.tire_force(
+            k.p_a,
+            k.v_a,
+            x_ref_a,
+            road.y_front,
+            road.vy_front,
+            road.slope_front,
+            road.x_front,
+            road.vx_front,
+        );
+        let fb = self.tire_force(
+            k.p_b,
+            k.v_b,
+            x_ref_b,
+            road.y_rear,
+            road.vy_rear,
+            road.slope_rear,
+            road.x_rear,
+            road.vx_rear,
+        );
         gf.on_chassis(k.r_ah, fa);
         gf.on_chassis(k.r_bh, fb);
 

@@ -9,17 +9,23 @@ pub struct Preset {
     pub build: fn() -> Scenario,
 }
 
-/// Every preset, in display order.
-pub const PRESETS: [Preset; 6] = [
+/// Every preset, in display order. Each description names its regime: whether the tires stay
+/// on the ground (the thesis's bilateral-tire model could not leave it) or the wheels lift off.
+pub const PRESETS: [Preset; 7] = [
     Preset {
         name: "case1",
-        description: "Thesis case 1: 0.10 m x 0.9 m speed bump at 1st-gear max speed (7 km/h), empty bucket",
+        description: "Thesis case 1: 0.025 m x 0.9 m speed bump at 1st-gear max speed (7 km/h), empty bucket; the tires stay on the ground",
         build: case1,
     },
     Preset {
         name: "case2",
-        description: "Thesis case 2: the same bump at 2nd-gear max speed (13 km/h), empty bucket",
+        description: "Thesis case 2: the same bump at 2nd-gear max speed (13 km/h), empty bucket; the tires stay on the ground",
         build: case2,
+    },
+    Preset {
+        name: "severe_bump",
+        description: "Severe bump: 0.10 m x 0.9 m at 7 km/h, empty bucket; the wheels leave the ground (each axle airborne for most of a second)",
+        build: severe_bump,
     },
     Preset {
         name: "driveway",
@@ -28,10 +34,14 @@ pub const PRESETS: [Preset; 6] = [
     },
     Preset {
         name: "case1_loaded",
-        description: "Case 1 carrying 4.5 t in the bucket: the load-and-carry duty ride control exists for",
+        description: "Duty case: case 1 carrying 4.5 t in the bucket (load and carry); the tires stay on the ground, the lightly loaded rear axle only just",
         build: case1_loaded,
     },
-    Preset { name: "case2_loaded", description: "Case 2 carrying 4.5 t in the bucket", build: case2_loaded },
+    Preset {
+        name: "case2_loaded",
+        description: "Duty case: case 2 carrying 4.5 t in the bucket; the lightly loaded rear wheels leave the ground briefly",
+        build: case2_loaded,
+    },
     Preset { name: "flat", description: "Flat road: the machine stands in static equilibrium", build: flat },
 ];
 
@@ -41,7 +51,9 @@ pub fn preset(name: &str) -> Option<Scenario> {
 }
 
 /// The seven controller gains the presets tune (the search space of examples/tune.rs); the
-/// rest of the controller keeps its defaults.
+/// rest of the controller keeps its defaults. Tuned at model 2.0.0 by `RIDELAB_TUNE_W=0.2
+/// cargo run --release -p ridelab-core --example tune` (docs/model.md §10.2), rounded to four
+/// significant figures.
 pub struct Gains {
     pub filter_gain: f64,
     pub filter_tau: f64,
@@ -64,6 +76,55 @@ impl Gains {
     }
 }
 
+/// A preset's further controller variants for docs/results.md, each tuned on that preset by
+/// examples/tune.rs (the preset's own controller is the complete one with the short T).
+pub struct Variants {
+    /// Chapter 4: the filter alone (PD off, lowering gain 1); kp, kd, period and threshold unused.
+    pub filter_only: Gains,
+    /// The complete controller with T = 1 s.
+    pub long_t: Gains,
+    /// The complete controller on the chapter-7 valve (ω_n = 2π·20 rad/s).
+    pub faster_valve: Gains,
+}
+
+/// The tuned variants of a thesis or duty case (None for the other presets).
+pub fn variants(name: &str) -> Option<Variants> {
+    let g = |filter_gain, filter_tau, raising_gain, kp, kd, period, threshold| Gains {
+        filter_gain,
+        filter_tau,
+        raising_gain,
+        kp,
+        kd,
+        period,
+        threshold,
+    };
+    let filter = |filter_gain, filter_tau, raising_gain| g(filter_gain, filter_tau, raising_gain, 0.0, 0.0, 0.1, 3.0);
+    Some(match name {
+        "case1" => Variants {
+            filter_only: filter(3.312e-7, 0.0010, 1.0),
+            long_t: g(3.314e-7, 0.0010, 1.0, 249.5, 0.247, 1.0, 3.244),
+            faster_valve: g(1.380e-6, 0.4913, 0.980, 14.82, 4.872, 0.041, 0.322),
+        },
+        "case2" => Variants {
+            filter_only: filter(2.859e-7, 0.0013, 1.0),
+            long_t: g(2.856e-7, 0.0013, 1.0, 5.323, 0.106, 1.0, 0.053),
+            faster_valve: g(1.352e-6, 0.4999, 1.0, 343.0, 78.74, 0.375, 0.038),
+        },
+        "case1_loaded" => Variants {
+            filter_only: filter(3.430e-7, 0.0010, 1.0),
+            long_t: g(3.429e-7, 0.0010, 1.0, 665.6, 16.68, 1.0, 0.289),
+            faster_valve: g(1.504e-6, 0.4945, 1.0, 305.4, 25.40, 0.177, 0.033),
+        },
+        "case2_loaded" => Variants {
+            filter_only: filter(2.035e-7, 0.0025, 1.0),
+            long_t: g(2.035e-7, 0.0025, 1.0, 15.72, 0.039, 1.0, 0.777),
+            faster_valve: g(1.490e-6, 0.4953, 0.997, 53.72, 1.049, 0.037, 0.243),
+        },
+        _ => return None,
+    })
+}
+
+/// Thesis case 1; its controller is the default one (`Arc::default`).
 pub fn case1() -> Scenario {
     Scenario::default()
 }
@@ -71,15 +132,14 @@ pub fn case1() -> Scenario {
 pub fn case2() -> Scenario {
     let mut s = Scenario::default();
     s.road.speed = 13.0 / 3.6;
-    // Controller tuned for this case (examples/tune.rs, same search and ranking as case 1).
     Gains {
-        filter_gain: 5.5e-8,
-        filter_tau: 0.0025,
-        raising_gain: 0.2,
-        kp: 45.0,
-        kd: 0.15,
-        period: 0.75,
-        threshold: 2.6,
+        filter_gain: 2.855e-7,
+        filter_tau: 0.0013,
+        raising_gain: 1.0,
+        kp: 5.403,
+        kd: 0.108,
+        period: 0.1,
+        threshold: 0.051,
     }
     .apply(&mut s.arc);
     s
@@ -89,8 +149,16 @@ pub fn case2() -> Scenario {
 pub fn case1_loaded() -> Scenario {
     let mut s = case1();
     s.payload.mass = 4500.0;
-    Gains { filter_gain: 9.3e-8, filter_tau: 0.17, raising_gain: 1.0, kp: 32.0, kd: 4.7, period: 1.4, threshold: 4.25 }
-        .apply(&mut s.arc);
+    Gains {
+        filter_gain: 3.400e-7,
+        filter_tau: 0.0010,
+        raising_gain: 0.999,
+        kp: 186.6,
+        kd: 2.644,
+        period: 0.1,
+        threshold: 5.18,
+    }
+    .apply(&mut s.arc);
     s
 }
 
@@ -99,13 +167,30 @@ pub fn case2_loaded() -> Scenario {
     let mut s = case2();
     s.payload.mass = 4500.0;
     Gains {
-        filter_gain: 2.8e-8,
-        filter_tau: 0.0136,
-        raising_gain: 0.18,
-        kp: 91.0,
-        kd: 9.0,
-        period: 0.065,
-        threshold: 3.6,
+        filter_gain: 2.023e-7,
+        filter_tau: 0.0025,
+        raising_gain: 1.0,
+        kp: 300.9,
+        kd: 7.026,
+        period: 0.1,
+        threshold: 1.338,
+    }
+    .apply(&mut s.arc);
+    s
+}
+
+/// The 0.10 m bump of the first parameter sheet at 7 km/h: the machine is launched.
+pub fn severe_bump() -> Scenario {
+    let mut s = Scenario::default();
+    s.road.front = Profile::Bump { height: 0.10, length: 0.9, position: 2.0 };
+    Gains {
+        filter_gain: 3.105e-7,
+        filter_tau: 0.0042,
+        raising_gain: 1.0,
+        kp: 11.19,
+        kd: 2.402,
+        period: 0.1,
+        threshold: 0.36,
     }
     .apply(&mut s.arc);
     s
@@ -118,13 +203,13 @@ pub fn driveway() -> Scenario {
         Profile::Iso8608 { class: RoadClass::C, seed: 7, n_min: 0.05, n_max: 10.0, count: 200, fade_in: 2.0 };
     s.sim.duration = 20.0;
     Gains {
-        filter_gain: 1.0e-7,
-        filter_tau: 0.002,
-        raising_gain: 0.75,
-        kp: 80.0,
-        kd: 1.3,
-        period: 0.18,
-        threshold: 4.4,
+        filter_gain: 3.297e-7,
+        filter_tau: 0.0010,
+        raising_gain: 0.998,
+        kp: 28.91,
+        kd: 0.1,
+        period: 0.1,
+        threshold: 0.103,
     }
     .apply(&mut s.arc);
     s

@@ -143,7 +143,8 @@ fn table_for(c: &Cosines, n_max: f64, s_end: f64) -> Option<Arc<Table>> {
     })
 }
 
-/// A profile ready to evaluate.
+/// A profile ready to evaluate, as the tire reads it: averaged over the contact patch
+/// [s − ℓ/2, s + ℓ/2] when ℓ > 0 (docs/model.md §3.3).
 #[derive(Clone, Debug)]
 pub enum Track {
     Flat,
@@ -151,9 +152,12 @@ pub enum Track {
         height: f64,
         length: f64,
         position: f64,
+        /// ℓ, contact patch length, m (0: point contact).
+        patch: f64,
     },
     /// Sum of cosines a_i·cos(2π n_i s + φ_i), faded in over `fade_in` metres; tabulated
-    /// over the run's distance when that table is small enough.
+    /// over the run's distance when that table is small enough. The patch average is folded
+    /// into the amplitudes (a_i·sinc(π n_i ℓ)).
     Random {
         cosines: Cosines,
         table: Option<Arc<Table>>,
@@ -161,16 +165,31 @@ pub enum Track {
     Custom {
         s: Vec<f64>,
         h: Vec<f64>,
+        /// ∫ h ds from s[0] to each node, m² (for the patch average).
+        area: Vec<f64>,
+        patch: f64,
     },
 }
 
+/// sin(x)/x, 1 at 0.
+#[inline]
+pub fn sinc(x: f64) -> f64 {
+    if x.abs() < 1e-8 {
+        1.0
+    } else {
+        m::sin(x) / x
+    }
+}
+
 impl Track {
-    /// The track of a profile, to be read over distances up to `s_end` (m).
-    pub fn new(p: &Profile, s_end: f64) -> Track {
+    /// The track of a profile, to be read over distances up to `s_end` (m) by a tire whose
+    /// contact patch is `patch` metres long (0: point contact).
+    pub fn new(p: &Profile, s_end: f64, patch: f64) -> Track {
+        let patch = patch.max(0.0);
         match p {
             Profile::Flat => Track::Flat,
             Profile::Bump { height, length, position } => {
-                Track::Bump { height: *height, length: *length, position: *position }
+                Track::Bump { height: *height, length: *length, position: *position, patch }
             }
             Profile::Iso8608 { class, seed, n_min, n_max, count, fade_in } => {
                 // Log-spaced bands between n_min and n_max; each band's cosine carries the
@@ -188,8 +207,11 @@ impl Track {
                     let hi = lo * ratio;
                     let n = (lo * hi).sqrt();
                     let gd = gd0 * (n0 / n) * (n0 / n);
-                    amp.push((2.0 * gd * (hi - lo)).sqrt());
-                    wavenumber.push(2.0 * std::f64::consts::PI * n);
+                    let w = 2.0 * std::f64::consts::PI * n;
+                    // The patch's moving average passes a cosine scaled by sinc(k ℓ/2).
+                    let filt = if patch > 0.0 { sinc(0.5 * w * patch) } else { 1.0 };
+                    amp.push((2.0 * gd * (hi - lo)).sqrt() * filt);
+                    wavenumber.push(w);
                     phase.push(rng.random::<f64>() * 2.0 * std::f64::consts::PI);
                 }
                 let cosines = Cosines { amp, wavenumber, phase, fade_in: *fade_in };
@@ -197,22 +219,44 @@ impl Track {
                 Track::Random { cosines, table }
             }
             Profile::Custom { points } => {
-                Track::Custom { s: points.iter().map(|p| p[0]).collect(), h: points.iter().map(|p| p[1]).collect() }
+                let s: Vec<f64> = points.iter().map(|p| p[0]).collect();
+                let h: Vec<f64> = points.iter().map(|p| p[1]).collect();
+                let mut area = Vec::with_capacity(s.len());
+                let mut acc = 0.0;
+                for i in 0..s.len() {
+                    if i > 0 {
+                        acc += 0.5 * (h[i - 1] + h[i]) * (s[i] - s[i - 1]);
+                    }
+                    area.push(acc);
+                }
+                Track::Custom { s, h, area, patch }
             }
         }
     }
 
-    /// Height h (m) and slope dh/ds (–) at distance s (m).
+    /// Height h (m) and slope dh/ds (–) under the tire at distance s (m): the profile itself
+    /// for point contact, else its average over the patch, H(s) = (F(s + ℓ/2) − F(s − ℓ/2))/ℓ
+    /// with F = ∫h, whose slope is (h(s + ℓ/2) − h(s − ℓ/2))/ℓ.
     pub fn at(&self, s: f64) -> (f64, f64) {
         match self {
             Track::Flat => (0.0, 0.0),
-            Track::Bump { height, length, position } => {
-                let x = s - position;
-                if x <= 0.0 || x >= *length {
-                    (0.0, 0.0)
+            &Track::Bump { height, length, position, patch } => {
+                if patch > 0.0 {
+                    let (a, b) = (s - position - 0.5 * patch, s - position + 0.5 * patch);
+                    if b <= 0.0 || a >= length {
+                        return (0.0, 0.0);
+                    }
+                    let h = (bump_area(height, length, b) - bump_area(height, length, a)) / patch;
+                    let dh = (bump_height(height, length, b) - bump_height(height, length, a)) / patch;
+                    (h, dh)
                 } else {
-                    let w = std::f64::consts::TAU / length;
-                    (0.5 * height * (1.0 - m::cos(w * x)), 0.5 * height * w * m::sin(w * x))
+                    let x = s - position;
+                    if x <= 0.0 || x >= length {
+                        (0.0, 0.0)
+                    } else {
+                        let w = std::f64::consts::TAU / length;
+                        (0.5 * height * (1.0 - m::cos(w * x)), 0.5 * height * w * m::sin(w * x))
+                    }
                 }
             }
             Track::Random { cosines, table } => {
@@ -221,24 +265,80 @@ impl Track {
                 }
                 table.as_ref().and_then(|t| t.at(s)).unwrap_or_else(|| cosines.at(s))
             }
-            Track::Custom { s: xs, h: hs } => {
-                if s <= xs[0] {
-                    return (hs[0], 0.0);
+            Track::Custom { s: xs, h: hs, area, patch } => {
+                if *patch > 0.0 {
+                    let (a, b) = (s - 0.5 * patch, s + 0.5 * patch);
+                    let h = (custom_area(xs, hs, area, b) - custom_area(xs, hs, area, a)) / patch;
+                    let dh = (custom_point(xs, hs, b).0 - custom_point(xs, hs, a).0) / patch;
+                    (h, dh)
+                } else {
+                    custom_point(xs, hs, s)
                 }
-                let last = xs.len() - 1;
-                if s >= xs[last] {
-                    return (hs[last], 0.0);
-                }
-                // Binary search for the segment.
-                let i = match xs.binary_search_by(|x| x.partial_cmp(&s).unwrap()) {
-                    Ok(i) => i.min(last - 1),
-                    Err(i) => i - 1,
-                };
-                let slope = (hs[i + 1] - hs[i]) / (xs[i + 1] - xs[i]);
-                (hs[i] + slope * (s - xs[i]), slope)
             }
         }
     }
+}
+
+/// Haversine height A/2·(1 − cos(2πx/L)) at x (m) from the bump's start, 0 outside [0, L].
+#[inline]
+fn bump_height(height: f64, length: f64, x: f64) -> f64 {
+    if x <= 0.0 || x >= length {
+        0.0
+    } else {
+        0.5 * height * (1.0 - m::cos(std::f64::consts::TAU / length * x))
+    }
+}
+
+/// ∫₀ˣ of the haversine, m²: A/2·(x − sin(2πx/L)·L/2π), A·L/2 past the bump.
+#[inline]
+fn bump_area(height: f64, length: f64, x: f64) -> f64 {
+    if x <= 0.0 {
+        0.0
+    } else if x >= length {
+        0.5 * height * length
+    } else {
+        let w = std::f64::consts::TAU / length;
+        0.5 * height * (x - m::sin(w * x) / w)
+    }
+}
+
+/// The segment of a piecewise-linear profile holding s: its index i with xs[i] ≤ s < xs[i+1].
+#[inline]
+fn custom_segment(xs: &[f64], s: f64) -> usize {
+    let last = xs.len() - 1;
+    match xs.binary_search_by(|x| x.partial_cmp(&s).unwrap()) {
+        Ok(i) => i.min(last - 1),
+        Err(i) => i - 1,
+    }
+}
+
+/// Height and slope of a piecewise-linear profile, flat (its end heights) outside.
+fn custom_point(xs: &[f64], hs: &[f64], s: f64) -> (f64, f64) {
+    let last = xs.len() - 1;
+    if s <= xs[0] {
+        return (hs[0], 0.0);
+    }
+    if s >= xs[last] {
+        return (hs[last], 0.0);
+    }
+    let i = custom_segment(xs, s);
+    let slope = (hs[i + 1] - hs[i]) / (xs[i + 1] - xs[i]);
+    (hs[i] + slope * (s - xs[i]), slope)
+}
+
+/// ∫ h ds from xs[0] to s of a piecewise-linear profile (negative before xs[0]), m².
+fn custom_area(xs: &[f64], hs: &[f64], area: &[f64], s: f64) -> f64 {
+    let last = xs.len() - 1;
+    if s <= xs[0] {
+        return hs[0] * (s - xs[0]);
+    }
+    if s >= xs[last] {
+        return area[last] + hs[last] * (s - xs[last]);
+    }
+    let i = custom_segment(xs, s);
+    let d = s - xs[i];
+    let slope = (hs[i + 1] - hs[i]) / (xs[i + 1] - xs[i]);
+    area[i] + hs[i] * d + 0.5 * slope * d * d
 }
 
 /// The road under both axles.
@@ -250,15 +350,17 @@ pub struct RoadModel {
     rear: Option<Track>,
 }
 
-/// Road input at one instant: heights (m) and vertical velocities (m/s) under A and B, and
-/// the horizontal road displacement and velocity (zero for every profile here; the terms
-/// stay in the tire model).
+/// Road input at one instant: heights (m), vertical velocities (m/s) and slopes (–) under A
+/// and B as the tires read them, and the horizontal road displacement and velocity (zero for
+/// every profile here; the terms stay in the tire model).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct RoadInput {
     pub y_front: f64,
     pub vy_front: f64,
     pub y_rear: f64,
     pub vy_rear: f64,
+    pub slope_front: f64,
+    pub slope_rear: f64,
     pub x_front: f64,
     pub vx_front: f64,
     pub x_rear: f64,
@@ -266,14 +368,14 @@ pub struct RoadInput {
 }
 
 impl RoadModel {
-    /// The road of a run lasting `duration` (s).
-    pub fn new(spec: &RoadSpec, wheelbase: f64, duration: f64) -> RoadModel {
+    /// The road of a run lasting `duration` (s), read through contact patches `patch` (m) long.
+    pub fn new(spec: &RoadSpec, wheelbase: f64, duration: f64, patch: f64) -> RoadModel {
         let s_end = spec.speed * duration;
         RoadModel {
             speed: spec.speed,
             wheelbase,
-            front: Track::new(&spec.front, s_end),
-            rear: spec.rear.as_ref().map(|p| Track::new(p, s_end)),
+            front: Track::new(&spec.front, s_end, patch),
+            rear: spec.rear.as_ref().map(|p| Track::new(p, s_end, patch)),
         }
     }
 
@@ -282,7 +384,15 @@ impl RoadModel {
         let sb = sa - self.wheelbase;
         let (ya, da) = self.front.at(sa);
         let (yb, db) = self.rear.as_ref().unwrap_or(&self.front).at(sb);
-        RoadInput { y_front: ya, vy_front: da * self.speed, y_rear: yb, vy_rear: db * self.speed, ..Default::default() }
+        RoadInput {
+            y_front: ya,
+            vy_front: da * self.speed,
+            y_rear: yb,
+            vy_rear: db * self.speed,
+            slope_front: da,
+            slope_rear: db,
+            ..Default::default()
+        }
     }
 }
 
@@ -293,7 +403,7 @@ mod tests {
     #[test]
     fn tabulated_random_road_matches_the_sum_of_cosines() {
         let s = crate::presets::driveway();
-        let track = Track::new(&s.road.front, s.road.speed * s.sim.duration);
+        let track = Track::new(&s.road.front, s.road.speed * s.sim.duration, 0.0);
         let Track::Random { cosines, table: Some(table) } = &track else { panic!("driveway should be tabulated") };
         // Class C RMS height 7.1 mm; the slope's RMS is dominated by the short waves.
         let (mut err_h, mut err_dh, mut rms_dh) = (0.0f64, 0.0f64, 0.0);

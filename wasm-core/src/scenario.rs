@@ -39,8 +39,9 @@ pub struct Scenario {
 pub struct Vehicle {
     /// m1, chassis mass without implement, kg. Default 12 000 [sheet, EST].
     pub chassis_mass: f64,
-    /// J1, chassis pitch inertia about its CoG H, kg·m². Default 30 000 [sheet, EST:
-    /// radius of gyration ~1.6 m].
+    /// J1, chassis pitch inertia about its CoG H, kg·m². Default 40 000 [sheet, EST: inside
+    /// the sheet's 25 000-45 000 range, radius of gyration ~1.8 m: the engine and
+    /// counterweight sit behind the rear axle; was 30 000, docs/model.md §14].
     pub chassis_inertia: f64,
     /// m2, implement mass (boom + bucket + linkage, empty), kg. Default 3 000 [sheet, EST].
     pub implement_mass: f64,
@@ -50,7 +51,8 @@ pub struct Vehicle {
     pub front_axle: Point,
     /// B, rear axle centre, m. Default (0, 0.68) [sheet].
     pub rear_axle: Point,
-    /// H, chassis CoG, m. Default (1.0, 1.2) [sheet].
+    /// H, chassis CoG, m. Default (0.9, 1.2) [sheet, EST: rear engine, ~49 % of the empty
+    /// machine's weight on the front axle; was (1.0, 1.2), docs/model.md §14].
     pub chassis_cog: Point,
     /// D, boom pivot on the chassis, m. Default (2.7, 2.0) [sheet].
     pub boom_pivot: Point,
@@ -73,12 +75,12 @@ impl Default for Vehicle {
     fn default() -> Self {
         Vehicle {
             chassis_mass: 12_000.0,
-            chassis_inertia: 30_000.0,
+            chassis_inertia: 40_000.0,
             implement_mass: 3_000.0,
             implement_inertia: 2_500.0,
             front_axle: [3.2, 0.68],
             rear_axle: [0.0, 0.68],
-            chassis_cog: [1.0, 1.2],
+            chassis_cog: [0.9, 1.2],
             boom_pivot: [2.7, 2.0],
             implement_cog: [4.2, 1.1],
             cylinder_chassis_pin: [2.05, 1.25],
@@ -117,15 +119,25 @@ pub struct Tires {
     pub per_axle: u32,
     /// k_ty, vertical stiffness per tire, N/m. Default 1.0e6 [sheet, EST].
     pub vertical_stiffness: f64,
-    /// c_ty, vertical damping per tire, N·s/m. Default 1.0e4 [sheet, EST: ζ ~0.08].
+    /// c_ty, vertical damping per tire, N·s/m. Default 4.0e3 [sheet, EST: ζ ~0.033; the
+    /// damping of large rolling tyres falls well below the stationary figure (Lines 1991);
+    /// was 1.0e4, a stationary-tyre figure, docs/model.md §14].
     pub vertical_damping: f64,
     /// k_tx, horizontal stiffness per tire, N/m. Default 6.0e5 [sheet: 0.6·k_ty].
     pub horizontal_stiffness: f64,
-    /// c_tx, horizontal damping per tire, N·s/m. Default 6.0e3 [sheet: 0.6·c_ty].
+    /// c_tx, horizontal damping per tire, N·s/m. Default 3.0e3 [sheet, EST; was 6.0e3].
     pub horizontal_damping: f64,
     /// Free (unloaded) radius, m: the axle height above the road at which the tire starts to
     /// carry load. Default 0.68 (the sheet's axle height; the static sink is solved for).
     pub free_radius: f64,
+    /// The contact force is normal to the road, not vertical: a road slope h'(s) adds the
+    /// horizontal force −F_y·h'(s) (first order in the slope), the longitudinal impulse of a
+    /// bump. Default chosen by evidence, docs/model.md §3.3.
+    pub slope_force: bool,
+    /// ℓ, length of the contact patch, m: the tire reads the profile averaged over
+    /// [s − ℓ/2, s + ℓ/2] (enveloping); 0 is point contact. Default chosen by evidence,
+    /// docs/model.md §3.3.
+    pub contact_length: f64,
 }
 
 impl Default for Tires {
@@ -133,10 +145,12 @@ impl Default for Tires {
         Tires {
             per_axle: 2,
             vertical_stiffness: 1.0e6,
-            vertical_damping: 1.0e4,
+            vertical_damping: 4.0e3,
             horizontal_stiffness: 6.0e5,
-            horizontal_damping: 6.0e3,
+            horizontal_damping: 3.0e3,
             free_radius: 0.68,
+            slope_force: true,
+            contact_length: 0.3,
         }
     }
 }
@@ -295,28 +309,29 @@ pub struct Arc {
     pub sample_time: f64,
     /// Filter form. Default high_pass [thesis].
     pub filter: FilterKind,
-    /// K_f, filter gain, V·s/Pa for the high-pass, V/Pa for the low-pass. Default 9e-8.
+    /// K_f, filter gain, V·s/Pa for the high-pass, V/Pa for the low-pass. Default 3.312e-7.
     pub filter_gain: f64,
-    /// τ, filter time constant, s. Default 0.0025.
+    /// τ, filter time constant, s. Default 0.001 (T_s/2: below it the Tustin pole turns
+    /// negative and the discrete filter rings at the Nyquist frequency).
     pub filter_tau: f64,
     /// Gain on the filter command when it is positive (lowering), –. Default 1.
     pub lowering_gain: f64,
-    /// Gain on the filter command when it is negative (raising), –. Default 0.1 (the
-    /// thesis's §5.2: lowering weighs more).
+    /// Gain on the filter command when it is negative (raising), –. Default 1 (tuned; the
+    /// thesis's §5.2 weighs lowering more, and the tuner's box keeps raising ≤ lowering).
     pub raising_gain: f64,
     /// PD boom-angle loop present (false: the chapter-4 controller, filter only).
     pub pd_enabled: bool,
     /// Kp, V per rad of boom angle above the set-point (u_pd = Kp·(θ − θ_sp) + Kd·θ̇: a boom
-    /// above its set-point is lowered). Default 50.
+    /// above its set-point is lowered). Default 167.1.
     pub kp: f64,
-    /// Kd, V·s/rad, on the measured boom angle rate (filtered). Default 8.
+    /// Kd, V·s/rad, on the measured boom angle rate (filtered). Default 0.1.
     pub kd: f64,
     /// τ_d, time constant of the derivative's first-order filter, s. Default 0.02.
     pub derivative_tau: f64,
     /// T, period the command must stay at or below X before the PD switches on, s.
     /// Default 0.1 (a "short T", §5.3).
     pub period: f64,
-    /// X, threshold on |filter command| (after the lowering/raising gains), V. Default 3.
+    /// X, threshold on |filter command| (after the lowering/raising gains), V. Default 0.097.
     pub threshold: f64,
     /// Boom-angle set-point relative to the chassis, degrees; None: the angle at the start.
     pub setpoint_deg: Option<f64>,
@@ -329,24 +344,25 @@ pub struct Arc {
 }
 
 impl Default for Arc {
-    /// The complete chapter-5 controller tuned for case 1 (empty bucket, 7 km/h bump): a
-    /// random search over the controller gains only (`examples/tune.rs`, docs/model.md §10),
-    /// ranking cabin_acc_rms + 0.5·pressure_load_rms change against no control with
-    /// |boom_angle_final_dev_deg| ≤ 0.4, then rounded.
+    /// The complete chapter-5 controller tuned for case 1 (empty bucket, 7 km/h bump, short
+    /// T): a grid plus Nelder–Mead search over the controller gains only (`examples/tune.rs`,
+    /// docs/model.md §10.2), ranking cabin_acc_rms + 0.2·pressure_load_rms change against no
+    /// control with |boom_angle_final_dev_deg| ≤ 0.2° and the cab no worse than the filter
+    /// alone, then rounded to four significant figures.
     fn default() -> Self {
         Arc {
             sample_time: 0.002,
             filter: FilterKind::HighPass,
-            filter_gain: 9.0e-8,
-            filter_tau: 0.0025,
+            filter_gain: 3.312e-7,
+            filter_tau: 0.0010,
             lowering_gain: 1.0,
-            raising_gain: 0.1,
+            raising_gain: 1.0,
             pd_enabled: true,
-            kp: 50.0,
-            kd: 8.0,
+            kp: 167.1,
+            kd: 0.1,
             derivative_tau: 0.02,
             period: 0.1,
-            threshold: 3.0,
+            threshold: 0.097,
             setpoint_deg: None,
             noise_pressure: 0.0,
             noise_angle: 0.0,
@@ -386,7 +402,8 @@ pub enum Profile {
     Flat,
     /// Haversine bump h = A/2·(1 − cos(2π(s − s0)/L)) for s0 ≤ s ≤ s0 + L.
     Bump {
-        /// A, height, m. Default 0.10 [sheet].
+        /// A, height, m. Default 0.025 [sheet, EST: the thesis's cases keep every tire on the
+        /// ground; docs/model.md §1.6].
         #[serde(default = "default_bump_height")]
         height: f64,
         /// L, length along the road, m. Default 0.9 [sheet].
@@ -425,7 +442,7 @@ pub enum Profile {
 }
 
 fn default_bump_height() -> f64 {
-    0.10
+    0.025
 }
 fn default_bump_length() -> f64 {
     0.9

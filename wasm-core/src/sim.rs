@@ -3,7 +3,7 @@
 
 use crate::control::{ActiveRideControl, Command, Measurement};
 use crate::integrate::{check_finite, rk4_step, RunError};
-use crate::metrics::{reductions, Metrics, MetricsAccumulator};
+use crate::metrics::{reductions, Metrics, MetricsAccumulator, METRIC_COUNT};
 use crate::plant::{ix, Circuit, Held, Observation, Plant, N};
 use crate::scenario::Scenario;
 use serde::{Deserialize, Serialize};
@@ -126,7 +126,7 @@ const OPTIONAL_COLUMNS: usize = 3;
 
 /// A mode's metrics and series as one flat array of f64, to move a run between WASM
 /// instances (the browser's Web Worker and its page) without JSON:
-/// `[n_samples, optional-column bits, 9 metrics, then each present column in UNITS order]`.
+/// `[n_samples, optional-column bits, METRIC_COUNT metrics, then each present column in UNITS order]`.
 pub fn pack_run(metrics: &Metrics, series: &Series) -> Vec<f64> {
     let cols = series.columns();
     let n = series.t.len();
@@ -136,7 +136,7 @@ pub fn pack_run(metrics: &Metrics, series: &Series) -> Vec<f64> {
         .filter(|(_, c)| c.is_some())
         .map(|(i, _)| 1u32 << i)
         .sum::<u32>();
-    let mut out = Vec::with_capacity(2 + 9 + cols.len() * n);
+    let mut out = Vec::with_capacity(2 + METRIC_COUNT + cols.len() * n);
     out.push(n as f64);
     out.push(bits as f64);
     out.extend(metrics.values());
@@ -154,10 +154,10 @@ pub fn unpack_run(data: &[f64]) -> Option<(Metrics, Series)> {
         return None;
     }
     let (n, bits) = (n as usize, bits as u32);
-    let metrics = Metrics::from_values(rest.get(..9)?.try_into().ok()?);
-    let mut cols = rest[9..].chunks_exact(n.max(1));
+    let metrics = Metrics::from_values(rest.get(..METRIC_COUNT)?.try_into().ok()?);
+    let mut cols = rest[METRIC_COUNT..].chunks_exact(n.max(1));
     let count = UNITS.len() - OPTIONAL_COLUMNS + bits.count_ones() as usize;
-    if Some(rest.len() - 9) != count.checked_mul(n) {
+    if Some(rest.len() - METRIC_COUNT) != count.checked_mul(n) {
         return None;
     }
     let mut next = || if n == 0 { Vec::new() } else { cols.next().map(|c| c.to_vec()).unwrap_or_default() };
@@ -225,9 +225,7 @@ pub struct Run {
     pub initial: StaticState,
     /// The plant state at the end.
     pub final_state: [f64; N],
-    /// Smallest vertical tire force seen on the front and rear axles, N (0: lifted off).
-    pub tire_force_min: [f64; 2],
-    /// Time during which at least one axle carried no load, s.
+    /// Time during which at least one axle carried no load, s (per axle: the metrics).
     pub lift_off_time: f64,
 }
 
@@ -288,6 +286,7 @@ pub fn run(s: &Scenario, mode: Mode) -> Result<Run, RunError> {
     }
     let mut cmd = Command::default();
     let mut tire_force_min = [f64::INFINITY; 2];
+    let mut airborne = [0.0; 2];
     let mut lift_off_time = 0.0;
     for i in 0..=steps {
         let t = i as f64 * dt;
@@ -301,8 +300,17 @@ pub fn run(s: &Scenario, mode: Mode) -> Result<Run, RunError> {
         check_finite(&Held { plant: &plant, u }, t, &k1)?;
         plant.check_range(t, &obs)?;
         tire_force_min = [tire_force_min[0].min(obs.tire_front), tire_force_min[1].min(obs.tire_rear)];
-        if (obs.tire_front <= 0.0 || obs.tire_rear <= 0.0) && i < steps {
-            lift_off_time += dt;
+        if i < steps {
+            // Time is counted per step, from the state at its start.
+            let off = [obs.tire_front <= 0.0, obs.tire_rear <= 0.0];
+            for (a, o) in airborne.iter_mut().zip(off) {
+                if o {
+                    *a += dt;
+                }
+            }
+            if off[0] || off[1] {
+                lift_off_time += dt;
+            }
         }
         let p_l = obs.p_a - plant.cyl.alpha * obs.p_b;
         let angle = plant.boom_angle(&x).to_degrees();
@@ -337,7 +345,12 @@ pub fn run(s: &Scenario, mode: Mode) -> Result<Run, RunError> {
         rk4_step(&held, t, &mut x, dt, &k1);
         check_finite(&held, t + dt, &x)?;
     }
-    Ok(Run { metrics: metrics.finish(), series, initial, final_state: x, tire_force_min, lift_off_time })
+    let mut metrics = metrics.finish();
+    metrics.airborne_time_front = airborne[0];
+    metrics.airborne_time_rear = airborne[1];
+    metrics.tire_force_min_front = tire_force_min[0];
+    metrics.tire_force_min_rear = tire_force_min[1];
+    Ok(Run { metrics, series, initial, final_state: x, lift_off_time })
 }
 
 /// The report that `ridelab run`, the API and the browser share.

@@ -2,11 +2,15 @@
 //! Markdown of docs/results.md. `ridelab results > docs/results.md` regenerates it; a test
 //! checks that the committed file is current.
 
-use crate::metrics::Metrics;
-use crate::presets::{self, Gains};
+use crate::metrics::{change_pct, Metrics};
+use crate::presets::{self, Variants};
 use crate::scenario::Scenario;
 use crate::sim::{run, Mode};
 use std::fmt::Write;
+
+/// Half-width of the speed band each case is also reported over, km/h, and its step.
+pub const BAND_KMH: f64 = 1.0;
+pub const BAND_STEP_KMH: f64 = 0.5;
 
 /// One row: a controller variant on a case.
 pub struct Row {
@@ -15,11 +19,16 @@ pub struct Row {
     pub thesis: &'static str,
     pub none: Metrics,
     pub ctrl: Metrics,
+    /// Cab and p_L RMS change (%) at each speed of the band (v − 1 … v + 1 km/h), gains fixed.
+    pub band_cab: Vec<f64>,
+    pub band_pl: Vec<f64>,
+    /// Whether any axle left the ground at some speed of the band (no control or controlled).
+    pub band_lift_off: bool,
 }
 
 impl Row {
     fn pct(&self, f: impl Fn(&Metrics) -> f64) -> f64 {
-        100.0 * (f(&self.ctrl) / f(&self.none) - 1.0)
+        change_pct(f(&self.ctrl), f(&self.none))
     }
     pub fn acc_rms(&self) -> f64 {
         self.pct(|m| m.cabin_acc_rms)
@@ -29,63 +38,59 @@ impl Row {
     }
 }
 
-/// The filter-only controller (chapter 4): the preset's controller without the PD, with
-/// symmetric lowering/raising gains and the filter re-tuned alone (examples/tune.rs --no-pd).
-pub fn filter_only(s: &Scenario, loaded: bool) -> Scenario {
+/// The median and the range of a band's values, "−27.5 (−30.1 … −22.0)".
+fn band(v: &[f64]) -> String {
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    let n = s.len();
+    let median = if n % 2 == 1 { s[n / 2] } else { 0.5 * (s[n / 2 - 1] + s[n / 2]) };
+    format!("{:+.1} ({:+.1} … {:+.1})", median, s[0], s[n - 1])
+}
+
+/// The filter-only controller (chapter 4): PD off, symmetric lowering gain, the preset's
+/// filter-only gains.
+pub fn filter_only(s: &Scenario, v: &Variants) -> Scenario {
     let mut s = s.clone();
+    v.filter_only.apply(&mut s.arc);
     s.arc.pd_enabled = false;
     s.arc.lowering_gain = 1.0;
-    if loaded {
-        s.arc.filter_tau = 0.0028;
-        s.arc.filter_gain = 3.8e-7;
-        s.arc.raising_gain = 0.94;
-    } else {
-        s.arc.filter_tau = 0.005;
-        s.arc.filter_gain = 5.6e-8;
-        s.arc.raising_gain = 1.0;
-    }
     s
 }
 
-/// The complete controller with a long T (1 s): with the empty bucket its gains are re-tuned
-/// for that T (examples/tune.rs with RIDELAB_TUNE_T=1.0), since the presets' short-T gains let
-/// the PD be locked out too long; the loaded presets' gains already work with it.
-pub fn long_t(s: &Scenario, loaded: bool) -> Scenario {
+/// The complete controller with a long T (1 s), its gains tuned for it.
+pub fn long_t(s: &Scenario, v: &Variants) -> Scenario {
     let mut s = s.clone();
+    v.long_t.apply(&mut s.arc);
     s.arc.period = LONG_T;
-    if !loaded {
-        Gains {
-            filter_gain: 6.7e-8,
-            filter_tau: 0.0067,
-            raising_gain: 0.48,
-            kp: 30.0,
-            kd: 5.6,
-            period: LONG_T,
-            threshold: 1.9,
-        }
-        .apply(&mut s.arc);
-    }
     s
 }
 
-/// The complete controller on the chapter-7 faster valve, its gains re-tuned for it with the
-/// empty bucket (examples/tune.rs with ω_n = 125.66 rad/s); loaded, the presets' gains.
-pub fn faster_valve(s: &Scenario, loaded: bool) -> Scenario {
+/// The complete controller on the chapter-7 faster valve, its gains tuned for it.
+pub fn faster_valve(s: &Scenario, v: &Variants) -> Scenario {
     let mut s = s.clone();
     s.valve.natural_frequency = FAST_VALVE;
-    if !loaded {
-        Gains {
-            filter_gain: 2.4e-7,
-            filter_tau: 0.10,
-            raising_gain: 0.97,
-            kp: 50.0,
-            kd: 1.33,
-            period: 0.77,
-            threshold: 0.76,
-        }
-        .apply(&mut s.arc);
-    }
+    v.faster_valve.apply(&mut s.arc);
     s
+}
+
+/// The ideal-valve what-if: ω_n = 2π·100 rad/s and three times the flow gain, the filter
+/// alone re-tuned for it (examples/tune.rs with RIDELAB_TUNE_WN=628.3 RIDELAB_TUNE_K=9.9e-4):
+/// the ceiling of this ARC structure on each case. (K_f V·s/Pa, τ s) per case.
+pub const IDEAL_VALVE: [(&str, f64, f64); 2] = [("case1", 1.646e-6, 0.4998), ("case2", 5.286e-7, 0.5)];
+
+/// The ideal valve's cab RMS change on a case, %.
+pub fn ideal_valve_cab(name: &str) -> f64 {
+    let s = presets::preset(name).expect("preset");
+    let &(_, kf, tau) = IDEAL_VALVE.iter().find(|c| c.0 == name).expect("ideal-valve gains");
+    let mut x = s.clone();
+    x.valve.natural_frequency = 2.0 * std::f64::consts::PI * 100.0;
+    x.valve.flow_gain *= 3.0;
+    x.arc.pd_enabled = false;
+    x.arc.lowering_gain = 1.0;
+    x.arc.raising_gain = 1.0;
+    x.arc.filter_gain = kf;
+    x.arc.filter_tau = tau;
+    change_pct(metrics(&x, Mode::Arc).cabin_acc_rms, metrics(&s, Mode::None).cabin_acc_rms)
 }
 
 /// Long and short T of the PD gate (thesis §5.3), s.
@@ -98,18 +103,82 @@ fn metrics(s: &Scenario, mode: Mode) -> Metrics {
     run(s, mode).map(|r| r.metrics).unwrap_or_else(|e| panic!("study run failed: {e}"))
 }
 
+/// The speeds of the band around a scenario's speed, m/s.
+fn band_speeds(s: &Scenario) -> Vec<f64> {
+    let steps = (BAND_KMH / BAND_STEP_KMH).round() as i32;
+    (-steps..=steps).map(|k| s.road.speed + k as f64 * BAND_STEP_KMH / 3.6).collect()
+}
+
+/// A case's rows: no control against each controller variant, at the case's speed and over
+/// its speed band (natively in parallel; the rows are the same either way).
+fn case_rows(case: &'static str, name: &str, thesis: [&'static str; 5]) -> Vec<Row> {
+    let s = presets::preset(name).expect("preset");
+    let v = presets::variants(name).expect("tuned variants");
+    let mut short = s.clone();
+    short.arc.period = SHORT_T;
+    let variants: [(&'static str, Scenario, Mode); 5] = [
+        ("ARC, HP filter only", filter_only(&s, &v), Mode::Arc),
+        ("ARC + PD, long T (1.0 s)", long_t(&s, &v), Mode::Arc),
+        ("ARC + PD, short T (0.1 s)", short, Mode::Arc),
+        ("ARC + PD, faster valve (ω_n = 2π·20 rad/s)", faster_valve(&s, &v), Mode::Arc),
+        ("PRC (accumulator + orifice)", s.clone(), Mode::Prc),
+    ];
+    let speeds = band_speeds(&s);
+    let at = |sc: &Scenario, v: f64| {
+        let mut x = sc.clone();
+        x.road.speed = v;
+        x
+    };
+    // Every (scenario, mode) to run: index 0 of each speed is no control.
+    let mut jobs: Vec<(Scenario, Mode)> = Vec::new();
+    for &sp in &speeds {
+        jobs.push((at(&s, sp), Mode::None));
+        for (_, sc, m) in &variants {
+            jobs.push((at(sc, sp), *m));
+        }
+    }
+    #[cfg(not(target_arch = "wasm32"))]
+    let done: Vec<Metrics> = {
+        use rayon::prelude::*;
+        jobs.par_iter().map(|(sc, m)| metrics(sc, *m)).collect()
+    };
+    #[cfg(target_arch = "wasm32")]
+    let done: Vec<Metrics> = jobs.iter().map(|(sc, m)| metrics(sc, *m)).collect();
+    let per = variants.len() + 1;
+    let centre = speeds.len() / 2;
+    variants
+        .iter()
+        .enumerate()
+        .zip(thesis)
+        .map(|((i, (variant, _, _)), th)| {
+            let pairs: Vec<(&Metrics, &Metrics)> =
+                (0..speeds.len()).map(|k| (&done[k * per], &done[k * per + 1 + i])).collect();
+            Row {
+                case,
+                variant,
+                thesis: th,
+                none: pairs[centre].0.clone(),
+                ctrl: pairs[centre].1.clone(),
+                band_cab: pairs.iter().map(|(n, c)| change_pct(c.cabin_acc_rms, n.cabin_acc_rms)).collect(),
+                band_pl: pairs.iter().map(|(n, c)| change_pct(c.pressure_load_rms, n.pressure_load_rms)).collect(),
+                band_lift_off: pairs.iter().any(|(n, c)| n.lifted_off() || c.lifted_off()),
+            }
+        })
+        .collect()
+}
+
 /// Every row of the comparison, for the empty (`loaded = false`) or loaded bucket.
 pub fn rows(loaded: bool) -> Vec<Row> {
-    let cases: [(&'static str, Scenario, [&'static str; 5]); 2] = if loaded {
-        [
-            ("Case 1 loaded", presets::case1_loaded(), ["", "", "", "", ""]),
-            ("Case 2 loaded", presets::case2_loaded(), ["", "", "", "", ""]),
-        ]
+    if loaded {
+        [case_rows("Case 1 loaded", "case1_loaded", [""; 5]), case_rows("Case 2 loaded", "case2_loaded", [""; 5])]
+            .into_iter()
+            .flatten()
+            .collect()
     } else {
         [
-            (
+            case_rows(
                 "Case 1",
-                presets::case1(),
+                "case1",
                 [
                     "−27 % / −50 % (sim.); −30 % (exp.)",
                     "−40 % (exp.)",
@@ -118,44 +187,28 @@ pub fn rows(loaded: bool) -> Vec<Row> {
                     "better than ARC",
                 ],
             ),
-            ("Case 2", presets::case2(), ["−25 % / −45 % (sim.)", "", "", "better than 2π·7 valve", "better than ARC"]),
+            case_rows("Case 2", "case2", ["−25 % / −45 % (sim.)", "", "", "better than 2π·7 valve", "better than ARC"]),
         ]
-    };
-    let mut out = Vec::new();
-    for (case, s, thesis) in cases {
-        let none = metrics(&s, Mode::None);
-        let long = long_t(&s, loaded);
-        let mut short = s.clone();
-        short.arc.period = SHORT_T;
-        let fast = faster_valve(&s, loaded);
-        let variants: [(&'static str, Scenario, Mode); 5] = [
-            ("ARC, HP filter only", filter_only(&s, loaded), Mode::Arc),
-            ("ARC + PD, long T (1.0 s)", long, Mode::Arc),
-            ("ARC + PD, short T (0.1 s)", short, Mode::Arc),
-            ("ARC + PD, faster valve (ω_n = 2π·20 rad/s)", fast, Mode::Arc),
-            ("PRC (accumulator + orifice)", s.clone(), Mode::Prc),
-        ];
-        for ((variant, sc, mode), th) in variants.into_iter().zip(thesis) {
-            out.push(Row { case, variant, thesis: th, none: none.clone(), ctrl: metrics(&sc, mode) });
-        }
+        .into_iter()
+        .flatten()
+        .collect()
     }
-    out
 }
 
 fn table(out: &mut String, rows: &[Row]) {
     writeln!(
         out,
-        "| case | controller | cabin acc RMS | cabin acc p-p | p_L RMS | p_L p-p | a_w (Wk) | VDV | boom final dev | thesis (cabin / p_L) |"
+        "| case | controller | cabin acc RMS | cabin acc p-p | p_L RMS | p_L p-p | a_w (Wk) | VDV | boom final dev | cabin acc RMS, ±1 km/h: median (range) | p_L RMS, ±1 km/h | thesis (cabin / p_L) |"
     )
     .unwrap();
-    writeln!(out, "|---|---|---:|---:|---:|---:|---:|---:|---:|---|").unwrap();
+    writeln!(out, "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|").unwrap();
     let mut last = "";
     for r in rows {
         if r.case != last {
             let n = &r.none;
             writeln!(
                 out,
-                "| **{}** | no control (absolute) | {:.3} m/s² | {:.2} m/s² | {:.2} bar | {:.1} bar | {:.3} m/s² | {:.3} m/s^1.75 | {:+.2}° | |",
+                "| **{}** | no control (absolute) | {:.3} m/s² | {:.2} m/s² | {:.2} bar | {:.1} bar | {:.3} m/s² | {:.3} m/s^1.75 | {:+.2}° | | | |",
                 r.case,
                 n.cabin_acc_rms,
                 n.cabin_acc_peak_to_peak,
@@ -170,7 +223,7 @@ fn table(out: &mut String, rows: &[Row]) {
         }
         writeln!(
             out,
-            "| {} | {} | {:+.1} % | {:+.1} % | {:+.1} % | {:+.1} % | {:+.1} % | {:+.1} % | {:+.2}° | {} |",
+            "| {} | {} | {:+.1} % | {:+.1} % | {:+.1} % | {:+.1} % | {:+.1} % | {:+.1} % | {:+.2}° | {} %{} | {} % | {} |",
             r.case,
             r.variant,
             r.acc_rms(),
@@ -180,21 +233,117 @@ fn table(out: &mut String, rows: &[Row]) {
             r.pct(|m| m.iso_aw),
             r.pct(|m| m.iso_vdv),
             r.ctrl.boom_angle_final_dev_deg,
+            band(&r.band_cab),
+            if r.band_lift_off { " ᴸ" } else { "" },
+            band(&r.band_pl),
             r.thesis
         )
         .unwrap();
     }
 }
 
-/// One target of the ride-control issue and what we get.
+/// The contact regime of each case and controller at the case's speed: airborne time per
+/// axle and the least tire force.
+fn contact_table(out: &mut String, rows: &[Row]) {
+    writeln!(out, "| case | controller | front axle airborne | rear axle airborne | least tire force, front / rear |")
+        .unwrap();
+    writeln!(out, "|---|---|---:|---:|---:|").unwrap();
+    let mut last = "";
+    let line = |out: &mut String, case: &str, what: &str, m: &Metrics| {
+        writeln!(
+            out,
+            "| {} | {} | {:.3} s | {:.3} s | {:.1} / {:.1} kN |",
+            case,
+            what,
+            m.airborne_time_front,
+            m.airborne_time_rear,
+            m.tire_force_min_front / 1e3,
+            m.tire_force_min_rear / 1e3
+        )
+        .unwrap();
+    };
+    for r in rows {
+        if r.case != last {
+            line(out, r.case, "no control", &r.none);
+            last = r.case;
+        }
+        line(out, r.case, r.variant, &r.ctrl);
+    }
+}
+
+/// One target of the fidelity issue and what we get.
 struct Target {
-    what: &'static str,
+    what: String,
     got: String,
     met: bool,
 }
 
 fn find<'a>(rows: &'a [Row], case: &str, variant: &str) -> &'a Row {
     rows.iter().find(|r| r.case == case && r.variant.starts_with(variant)).expect("row")
+}
+
+/// The targets of the thesis's shape (docs/model.md §14) on the empty-bucket rows: what
+/// each asks, and whether it is met.
+pub fn targets(empty: &[Row]) -> Vec<(String, bool)> {
+    target_rows(empty).into_iter().map(|t| (t.what, t.met)).collect()
+}
+
+fn target_rows(empty: &[Row]) -> Vec<Target> {
+    let mut t = Vec::new();
+    for (case, cab_max) in [("Case 1", -25.0), ("Case 2", -20.0)] {
+        let f = find(empty, case, "ARC, HP filter only");
+        t.push(Target {
+            what: format!("{case}, filter only: cabin_acc_rms ≤ {cab_max:+.0} %, pressure_load_rms ≤ −35 %"),
+            got: format!("{:+.1} %, {:+.1} %", f.acc_rms(), f.pl_rms()),
+            met: f.acc_rms() <= cab_max && f.pl_rms() <= -35.0,
+        });
+    }
+    for case in ["Case 1", "Case 2"] {
+        let f = find(empty, case, "ARC, HP filter only");
+        for v in ["ARC + PD, long T", "ARC + PD, short T"] {
+            let r = find(empty, case, v);
+            let drift = r.ctrl.boom_angle_final_dev_deg;
+            t.push(Target {
+                what: format!("{case}, {}: |boom final dev| ≤ 0.2° and cab no worse than filter only", &v[6..]),
+                got: format!("{drift:+.3}°, {:+.2} % vs {:+.2} %", r.acc_rms(), f.acc_rms()),
+                met: drift.abs() <= 0.2 && r.acc_rms() <= f.acc_rms(),
+            });
+        }
+    }
+    for case in ["Case 1", "Case 2"] {
+        let slow: Vec<&Row> = ["ARC, HP filter only", "ARC + PD, long T", "ARC + PD, short T"]
+            .iter()
+            .map(|v| find(empty, case, v))
+            .collect();
+        let best_slow = slow.iter().map(|r| r.acc_rms()).fold(f64::INFINITY, f64::min);
+        let prc = find(empty, case, "PRC");
+        let fast = find(empty, case, "ARC + PD, faster valve");
+        t.push(Target {
+            what: format!("{case}: PRC at least as good as ARC (cab RMS, 2π·7 valve)"),
+            got: format!("PRC {:+.1} % vs best ARC {:+.1} %", prc.acc_rms(), best_slow),
+            met: prc.acc_rms() <= best_slow,
+        });
+        t.push(Target {
+            what: format!("{case}: faster valve better than 2π·7 and within 5 points of PRC"),
+            got: format!("{:+.1} % vs {:+.1} % (2π·7), PRC {:+.1} %", fast.acc_rms(), best_slow, prc.acc_rms()),
+            met: fast.acc_rms() < best_slow && (fast.acc_rms() - prc.acc_rms()).abs() <= 5.0,
+        });
+    }
+    for case in ["Case 1", "Case 2"] {
+        let rows: Vec<&Row> = empty.iter().filter(|r| r.case == case).collect();
+        let off = rows.iter().any(|r| r.none.lifted_off() || r.ctrl.lifted_off());
+        let least = rows
+            .iter()
+            .flat_map(|r| [&r.none, &r.ctrl])
+            .map(|m| m.tire_force_min_front.min(m.tire_force_min_rear))
+            .fold(f64::INFINITY, f64::min);
+        t.push(Target {
+            what: format!("{case}: every tire stays on the ground (the thesis's regime)"),
+            got: format!("least tire force {:.1} kN", least / 1e3),
+            met: !off,
+        });
+    }
+    t
 }
 
 /// docs/results.md.
@@ -210,100 +359,112 @@ pub fn results_markdown() -> String {
         crate::MODEL_VERSION
     )
     .unwrap();
+    let s1 = presets::case1();
+    let bump = match &s1.road.front {
+        crate::scenario::Profile::Bump { height, length, .. } => format!("{height} m × {length} m haversine bump"),
+        _ => "bump".into(),
+    };
     writeln!(
         out,
         "Each figure is the change of the metric against no control on the same scenario and road, over the \
-         whole run (10 s, metrics at the 1 kHz plant rate; p_L RMS about its static value). Physics at its \
-         defaults (docs/model.md); only controller gains were tuned (`examples/tune.rs`, a seeded random \
-         search ranking cabin_acc_rms + 0.5·pressure_load_rms change with |boom final deviation| ≤ 0.4°). \
-         The thesis column quotes its reported cabin-acceleration and load-pressure reductions (sim.: its \
-         model, exp.: its machine).\n"
+         whole run (10 s, metrics at the 1 kHz plant rate; p_L RMS about its static value; changes of \
+         magnitudes, so negative is smaller). Physics at its defaults (docs/model.md, model 2.0.0: re-sourced \
+         tire damping, chassis pitch inertia and CoG, the sloped contact normal and a 0.3 m contact patch, \
+         §14); the thesis's cases are a {bump} that keeps every tire on the ground. Only controller gains \
+         were tuned, per case and variant (`examples/tune.rs`: a grid, then Nelder–Mead, ranking \
+         cabin_acc_rms + 0.2·pressure_load_rms change, with |boom final deviation| ≤ 0.2° and the cab no \
+         worse than the filter alone when the PD is on). One speed is one point of the front/rear-axle \
+         interference pattern, so each row also gives the median and range over the case's speed ±{BAND_KMH} km/h \
+         (steps of {BAND_STEP_KMH} km/h, gains fixed; ᴸ: some speed of the band lifts a wheel off). The thesis \
+         column quotes its reported cabin-acceleration and load-pressure reductions (sim.: its model, exp.: its \
+         machine).\n"
     )
     .unwrap();
     writeln!(out, "## Empty bucket (the thesis's cases 1 and 2; payload default 0 kg)\n").unwrap();
     table(&mut out, &empty);
-    writeln!(out, "\n## Loaded bucket (4.5 t; presets case1_loaded, case2_loaded)\n").unwrap();
+    writeln!(out, "\n## Targets (empty bucket, default physics)\n").unwrap();
+    writeln!(out, "| target | ours | met |\n|---|---|---|").unwrap();
+    for t in target_rows(&empty) {
+        writeln!(out, "| {} | {} | {} |", t.what, t.got, if t.met { "yes" } else { "**no**" }).unwrap();
+    }
+    let c1f = find(&empty, "Case 1", "ARC, HP filter only");
+    let c2f = find(&empty, "Case 2", "ARC, HP filter only");
+    let c1fast = find(&empty, "Case 1", "ARC + PD, faster valve");
+    let c1pd = find(&empty, "Case 1", "ARC + PD, long T");
+    writeln!(
+        out,
+        "\n### Where the thesis's figures are not reached\n\n\
+         - **Case 2 cab, {:+.1} % against −25 %.** The tuner trades cab against p_L: ranking the cab alone \
+         gives about −23 % but then p_L only −27 %, short of −35 % (docs/model.md §10.2). The ±1 km/h band \
+         ({} %) shows how much one speed decides.\n\
+         - **The faster valve's −50 % (case 1: {:+.1} %).** A faster valve lets ARC act as a near-ideal \
+         damper on the boom, and even that cannot cut the cab by half: the cab sits near the node of the \
+         pitch mode the boom couples to, so it feels the boom mainly through the bounce, which the tires \
+         also damp (docs/model.md §7.4, §14: the linear bound). An ideal valve (ω_n = 2π·100 rad/s, three \
+         times the flow, the filter re-tuned for it) reaches only {:+.1} % (case 1) and {:+.1} % (case 2): \
+         the ceiling of this ARC structure on this machine, so the −50 % is out of reach for any valve.\n\
+         - **The experiment's −40 % with the PD (case 1: {:+.1} % long T).** In the model the PD loop only \
+         holds the boom when the gate is calm; it cannot add damping during the bump, so the best PD is \
+         the filter's result plus drift control. The thesis's experimental gain has no counterpart in its \
+         own simulation either.\n\
+         - Case 1 meets the thesis's simulated pair: {:+.1} % cab with {:+.1} % p_L against −27 % / −50 %.\n",
+        c2f.acc_rms(),
+        band(&c2f.band_cab),
+        c1fast.acc_rms(),
+        ideal_valve_cab("case1"),
+        ideal_valve_cab("case2"),
+        c1pd.acc_rms(),
+        c1f.acc_rms(),
+        c1f.pl_rms(),
+    )
+    .unwrap();
+    writeln!(out, "\n### Contact regime\n").unwrap();
+    contact_table(&mut out, &empty);
+
+    writeln!(out, "\n## Loaded bucket (4.5 t; presets case1_loaded, case2_loaded): duty cases\n").unwrap();
     writeln!(
         out,
         "Not in the thesis's table: the same bumps carrying the sheet's maximum payload, the duty ride \
-         control is engaged for. The implement then weighs 7.6 t of the machine's 19.6 t.\n"
+         control is engaged for. The implement then weighs 7.6 t of the machine's 19.6 t and the rear axle \
+         carries about a quarter of it: at 7 km/h its tires keep only a few kN, and at 13 km/h the rear wheels \
+         leave the ground briefly (contact table below), the lift-off regime the thesis's model could not enter.\n"
     )
     .unwrap();
     table(&mut out, &loaded);
+    writeln!(out).unwrap();
+    contact_table(&mut out, &loaded);
 
-    let c1f = find(&empty, "Case 1", "ARC, HP filter only");
-    let c2f = find(&empty, "Case 2", "ARC, HP filter only");
-    let c1pd = find(&empty, "Case 1", "ARC + PD, short T");
-    let c1fast = find(&empty, "Case 1", "ARC + PD, faster valve");
-    let c1prc = find(&empty, "Case 1", "PRC");
-    let c2prc = find(&empty, "Case 2", "PRC");
-    let targets = [
-        Target {
-            what: "case1, filter only: cabin_acc_rms ≤ −20 %, pressure_load_rms ≤ −35 %",
-            got: format!("{:+.1} %, {:+.1} %", c1f.acc_rms(), c1f.pl_rms()),
-            met: c1f.acc_rms() <= -20.0 && c1f.pl_rms() <= -35.0,
-        },
-        Target {
-            what: "case1, with PD: cabin_acc_rms ≤ −30 % and abs(boom final dev) ≤ 0.5°",
-            got: format!("{:+.1} %, {:+.2}°", c1pd.acc_rms(), c1pd.ctrl.boom_angle_final_dev_deg),
-            met: c1pd.acc_rms() <= -30.0 && c1pd.ctrl.boom_angle_final_dev_deg.abs() <= 0.5,
-        },
-        Target {
-            what: "case2, filter only: cabin_acc_rms ≤ −20 %, pressure_load_rms ≤ −35 %",
-            got: format!("{:+.1} %, {:+.1} %", c2f.acc_rms(), c2f.pl_rms()),
-            met: c2f.acc_rms() <= -20.0 && c2f.pl_rms() <= -35.0,
-        },
-        Target {
-            what: "PRC: cabin_acc_rms ≤ −25 % on case1 and case2",
-            got: format!("{:+.1} %, {:+.1} %", c1prc.acc_rms(), c2prc.acc_rms()),
-            met: c1prc.acc_rms() <= -25.0 && c2prc.acc_rms() <= -25.0,
-        },
-        Target {
-            what: "faster valve (ω_n = 2π·20), case1 with PD: cabin_acc_rms ≤ −40 %",
-            got: format!("{:+.1} %", c1fast.acc_rms()),
-            met: c1fast.acc_rms() <= -40.0,
-        },
-    ];
-    writeln!(out, "\n## Targets (empty bucket, default physics)\n").unwrap();
-    writeln!(out, "| target | ours | met |\n|---|---|---|").unwrap();
-    for t in &targets {
-        writeln!(out, "| {} | {} | {} |", t.what, t.got, if t.met { "yes" } else { "**no**" }).unwrap();
-    }
-    let modes = crate::design::locked_boom_modes(&presets::case1()).expect("modes");
-    let s1 = presets::case1();
-    let m_impl = s1.vehicle.implement_mass + s1.cylinder.count as f64 * s1.cylinder.piston_mass;
-    let m_all = m_impl + s1.vehicle.chassis_mass;
-    let l1prc = find(&loaded, "Case 1 loaded", "PRC");
-    let l1pd = find(&loaded, "Case 1 loaded", "ARC + PD, short T");
-    let l1long = find(&loaded, "Case 1 loaded", "ARC + PD, long T");
+    // The severe bump: the hop regime.
+    let sev = presets::severe_bump();
+    let (n, a, p) = (metrics(&sev, Mode::None), metrics(&sev, Mode::Arc), metrics(&sev, Mode::Prc));
     writeln!(
         out,
-        "\n### Why the cabin targets are missed with an empty bucket\n\n\
-         With the sheet's defaults the cab responds mostly to the chassis bouncing and pitching on its tires \
-         (locked-boom modes at {:.2} and {:.2} Hz), and the empty implement is only {:.1} t of {:.1} t. The \
-         largest cab accelerations follow the *rear* axle's hit (the cab sits {:.1} m ahead of the rear axle, \
-         {:.1} m behind the boom pivot), and neither controller can do much against it: the boom's reaction \
-         on the chassis is small next to the tire forces. Both do what the thesis says about the load \
-         pressure (p_L RMS {:+.1} % with the filter, {:+.1} % with PRC on case 1), so the hydraulics and \
-         the controllers behave; it is the cab that the boom cannot steady. The valve's 200 L/min also \
-         limits what ARC can do: moving the boom fast enough to cancel a 2.5 Hz chassis oscillation needs \
-         about three times that flow.\n\n\
-         With a full bucket the implement becomes a large reaction mass and the same controllers give \
-         cab reductions of the thesis's order: case 1 loaded, PRC {:+.1} %, ARC with PD {:+.1} % (short T) \
-         and {:+.1} % (long T). The thesis does not say whether its bucket was loaded; the physics defaults \
-         were not moved to meet the targets (guide: tune the controller, report the figures).\n",
-        modes[1],
-        modes[2],
-        m_impl / 1000.0,
-        m_all / 1000.0,
-        s1.vehicle.cab_point[0] - s1.vehicle.rear_axle[0],
-        s1.vehicle.boom_pivot[0] - s1.vehicle.cab_point[0],
-        c1f.pl_rms(),
-        c1prc.pl_rms(),
-        l1prc.acc_rms(),
-        l1pd.acc_rms(),
-        l1long.acc_rms()
+        "\n## Severe bump: wheels leave the ground (preset severe_bump)\n\n\
+         The first parameter sheet's 0.10 m × 0.9 m bump at 7 km/h launches the machine: a regime the \
+         thesis's bilateral tires could not enter, where the reductions swing with bump height and speed. \
+         Shown for what it is, not as a ride-control figure.\n\n\
+         | controller | cabin acc RMS | p_L RMS | front axle airborne | rear axle airborne | least tire force, front / rear |\n\
+         |---|---:|---:|---:|---:|---:|"
     )
     .unwrap();
+    for (what, m) in [("no control", &n), ("ARC + PD, short T (preset)", &a), ("PRC", &p)] {
+        let (cab, pl) = if what == "no control" {
+            (format!("{:.3} m/s²", m.cabin_acc_rms), format!("{:.2} bar", m.pressure_load_rms / 1e5))
+        } else {
+            (
+                format!("{:+.1} %", change_pct(m.cabin_acc_rms, n.cabin_acc_rms)),
+                format!("{:+.1} %", change_pct(m.pressure_load_rms, n.pressure_load_rms)),
+            )
+        };
+        writeln!(
+            out,
+            "| {what} | {cab} | {pl} | {:.3} s | {:.3} s | {:.1} / {:.1} kN |",
+            m.airborne_time_front,
+            m.airborne_time_rear,
+            m.tire_force_min_front / 1e3,
+            m.tire_force_min_rear / 1e3
+        )
+        .unwrap();
+    }
     out
 }

@@ -126,6 +126,7 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
     c.positive("tires.horizontal_stiffness", t.horizontal_stiffness);
     c.non_negative("tires.horizontal_damping", t.horizontal_damping);
     c.positive("tires.free_radius", t.free_radius);
+    c.range("tires.contact_length", t.contact_length, 0.0, 2.0);
 
     let y = &s.cylinder;
     if y.count == 0 {

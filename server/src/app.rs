@@ -82,6 +82,8 @@ pub const ROUTES: &[(&str, &str)] = &[
     ("delete", "/api/batches/{id}"),
     ("get", "/api/batches/{id}/events"),
     ("get", "/api/batches/{id}/results.csv"),
+    ("post", "/api/calibrations"),
+    ("get", "/api/calibrations/{id}"),
 ];
 
 /// The API routes (full paths), with unknown /api paths answered by a problem+json 404.
@@ -94,6 +96,7 @@ pub fn api(state: AppState) -> Router {
         .merge(routes::scenarios::router())
         .merge(routes::runs::router())
         .merge(routes::batches::router())
+        .merge(routes::calibrations::router())
         .route("/api/{*rest}", axum::routing::any(routes::meta::not_found))
         .layer(axum::extract::DefaultBodyLimit::max(limit))
         .with_state(state)

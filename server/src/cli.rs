@@ -22,6 +22,30 @@ enum Command {
     Presets,
     /// Print docs/results.md: the thesis's comparison reproduced.
     Results,
+    /// Fit physics parameters to measured runs (least squares) and print the result as JSON.
+    Calibrate(CalibrateArgs),
+}
+
+#[derive(clap::Args, Debug)]
+struct CalibrateArgs {
+    /// Calibration spec (JSON): mode, parameters [{path, min, max, start?}], signals, max_evaluations,
+    /// runs [{csv, set}] (docs/model.md §16).
+    spec: PathBuf,
+    /// A measured run's CSV file, added to the spec's runs (repeatable).
+    #[arg(long = "measured", value_name = "FILE.csv")]
+    measured: Vec<PathBuf>,
+    /// Built-in preset the runs were recorded on.
+    #[arg(long, default_value = "case1")]
+    preset: String,
+    /// Scenario JSON file laid over the preset.
+    #[arg(long)]
+    scenario: Option<PathBuf>,
+    /// Override a field of the base scenario by dotted path (repeatable).
+    #[arg(long = "set", value_name = "PATH=VALUE")]
+    set: Vec<String>,
+    /// No progress on stderr.
+    #[arg(long)]
+    quiet: bool,
 }
 
 #[derive(clap::Args, Debug)]
@@ -68,6 +92,8 @@ pub enum CliError {
     Io(#[from] std::io::Error),
     #[error("server: {0}")]
     Serve(String),
+    #[error("{0}")]
+    Calibration(#[from] ridelab_core::calibrate::CalibrationError),
 }
 
 impl CliError {
@@ -76,6 +102,7 @@ impl CliError {
         match self {
             CliError::Usage(_) | CliError::Scenario(_) => 2,
             CliError::Run(_) => 3,
+            CliError::Calibration(_) => 2,
             CliError::Io(_) | CliError::Serve(_) => 1,
         }
     }
@@ -186,11 +213,45 @@ pub fn try_main(args: &[String], out: &mut dyn Write) -> Result<(), CliError> {
         }
         Command::Presets => {
             for p in presets::PRESETS.iter() {
-                writeln!(out, "{:10} {}", p.name, p.description)?;
+                writeln!(out, "{:12} {}", p.name, p.description)?;
             }
             Ok(())
         }
+        Command::Calibrate(a) => calibrate(a, out),
     }
+}
+
+fn read(p: &PathBuf) -> Result<String, CliError> {
+    std::fs::read_to_string(p).map_err(|e| CliError::Usage(format!("{}: {e}", p.display())))
+}
+
+fn calibrate(a: CalibrateArgs, out: &mut dyn Write) -> Result<(), CliError> {
+    use ridelab_core::calibrate::{calibrate, CalibrationSpec, MeasuredRunSpec};
+    let text = a.scenario.as_ref().map(read).transpose()?;
+    let base = resolve_scenario(&a.preset, text.as_deref(), &a.set)?;
+    let spec_text = read(&a.spec)?;
+    let de = &mut serde_json::Deserializer::from_str(&spec_text);
+    let mut spec: CalibrationSpec = serde_path_to_error::deserialize(de)
+        .map_err(|e| CliError::Usage(format!("{}: {}: {}", a.spec.display(), e.path(), e.inner())))?;
+    for f in &a.measured {
+        spec.runs.push(MeasuredRunSpec { csv: read(f)?, set: Default::default() });
+    }
+    let (runs, cal) = spec.prepare(&base)?;
+    let quiet = a.quiet;
+    let result = calibrate(&runs, &cal, &|p| {
+        if !quiet {
+            eprint!(
+                "\rcalibrating: evaluation {:>4} of at most {}, cost {:.6e}   ",
+                p.evaluations, p.max_evaluations, p.cost
+            );
+        }
+    })?;
+    if !quiet {
+        eprintln!();
+    }
+    serde_json::to_writer_pretty(&mut *out, &result).map_err(std::io::Error::other)?;
+    writeln!(out)?;
+    Ok(())
 }
 
 /// The report's series as one CSV table (see [`ridelab_core::sim::report_csv`]).

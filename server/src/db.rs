@@ -1,4 +1,4 @@
-//! The SQLite store: scenarios with revisions, batches with their results.
+//! The SQLite store: scenarios with revisions, batches with their results, calibrations.
 //! One connection in WAL mode, owned by one thread: handlers and batch workers send it jobs
 //! and wait for the answers, in arrival order (no lock, no pool of threads contending).
 
@@ -9,7 +9,8 @@ use std::path::Path;
 use std::sync::mpsc;
 
 /// Migrations, applied in order; `PRAGMA user_version` records how many ran.
-const MIGRATIONS: &[&str] = &[r#"
+const MIGRATIONS: &[&str] = &[
+    r#"
 CREATE TABLE scenarios (
     id INTEGER PRIMARY KEY AUTOINCREMENT,
     name TEXT NOT NULL,
@@ -49,7 +50,21 @@ CREATE TABLE batch_results (
     error TEXT,
     PRIMARY KEY (batch_id, variant, mode)
 );
-"#];
+"#,
+    r#"
+CREATE TABLE calibrations (
+    id INTEGER PRIMARY KEY AUTOINCREMENT,
+    status TEXT NOT NULL,
+    request TEXT NOT NULL,
+    progress TEXT NOT NULL,
+    result TEXT,
+    error TEXT,
+    model_version TEXT NOT NULL,
+    created_at TEXT NOT NULL,
+    finished_at TEXT
+);
+"#,
+];
 
 /// A unit of work for the database thread.
 type Job = Box<dyn FnOnce(&mut Connection) + Send>;
@@ -91,6 +106,11 @@ impl Db {
         // A batch that was running when the server stopped cannot resume: say so.
         conn.execute(
             "UPDATE batches SET status = 'interrupted', finished_at = ?1 WHERE status IN ('queued', 'running')",
+            params![now()],
+        )
+        .map_err(e)?;
+        conn.execute(
+            "UPDATE calibrations SET status = 'interrupted', finished_at = ?1 WHERE status IN ('queued', 'running')",
             params![now()],
         )
         .map_err(e)?;

@@ -651,3 +651,77 @@ async fn equal_run_requests_share_one_computation_and_the_same_bytes() {
         assert_eq!(run_call(&off, a.clone()).await.1, "miss");
     }
 }
+
+/// A measured CSV from a run with a known tire damping, with deterministic noise of 3 % of the
+/// signal's spread.
+fn measured_csv(damping: f64) -> String {
+    let mut s = ridelab_core::presets::case1();
+    s.sim.duration = 5.0;
+    s.tires.vertical_damping = damping;
+    let r = ridelab_core::run(&s, ridelab_core::Mode::None).unwrap().series;
+    let spread = {
+        let m = r.cabin_acc.iter().sum::<f64>() / r.t.len() as f64;
+        (r.cabin_acc.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / r.t.len() as f64).sqrt()
+    };
+    let mut csv = String::from("t,cabin_acc\n");
+    for i in 0..r.t.len() {
+        // A ±1 triangle-ish deterministic sequence standing in for sensor noise.
+        let noise = ((i * 7919) % 101) as f64 / 50.0 - 1.0;
+        csv += &format!("{},{}\n", r.t[i], r.cabin_acc[i] + 0.03 * spread * noise);
+    }
+    csv
+}
+
+#[tokio::test]
+async fn a_calibration_is_a_persisted_job_that_recovers_a_known_parameter() {
+    let app = api(state());
+    let spec = json!({
+        "preset": "case1", "set": {"sim.duration": 5.0},
+        "parameters": [{"path": "tires.vertical_damping", "min": 1000.0, "max": 15000.0}],
+        "runs": [{"csv": measured_csv(6000.0)}],
+        "max_evaluations": 60,
+    });
+    let (st, _, v) = call(&app, "POST", "/api/calibrations", Some(spec)).await;
+    assert_eq!(st, StatusCode::ACCEPTED, "{v}");
+    let id = v["id"].as_i64().unwrap();
+    let mut done = Value::Null;
+    for _ in 0..600 {
+        let (st, _, v) = call(&app, "GET", &format!("/api/calibrations/{id}"), None).await;
+        assert_eq!(st, StatusCode::OK);
+        if v["status"] == "done" || v["status"] == "failed" {
+            done = v;
+            break;
+        }
+        tokio::time::sleep(std::time::Duration::from_millis(50)).await;
+    }
+    assert_eq!(done["status"], "done", "{done}");
+    assert!(done["progress"]["evaluations"].as_u64().unwrap() > 1, "progress was recorded: {done}");
+    let est = &done["result"]["estimates"][0];
+    let (value, se) = (est["value"].as_f64().unwrap(), est["std_error"].as_f64().unwrap());
+    assert!((value - 6000.0).abs() < 4.0 * se + 1.0, "{value} ± {se}");
+    assert!(se < 300.0, "standard error {se}");
+    assert_eq!(done["model_version"], ridelab_core::MODEL_VERSION);
+    // Unknown id: 404; bad specs: 422 naming the field, nothing stored.
+    let (st, ct, _) = call(&app, "GET", "/api/calibrations/999", None).await;
+    assert_eq!((st, ct.as_str()), (StatusCode::NOT_FOUND, "application/problem+json"));
+    for (body, path) in [
+        (
+            json!({"preset": "case1", "parameters": [{"path": "tires.nope", "min": 0, "max": 1}], "runs": [{"csv": "t,cabin_acc\n0,0\n0.1,1\n0.2,0\n"}]}),
+            "parameters[0].path",
+        ),
+        (
+            json!({"preset": "case1", "parameters": [{"path": "tires.vertical_damping", "min": 1000, "max": 9000}], "runs": [{"csv": "t,cabin_acc\n0,0\n0.1,x\n"}]}),
+            "runs[0].csv",
+        ),
+        (
+            json!({"preset": "case1", "parameters": [{"path": "tires.vertical_damping", "min": 1000, "max": 9000}], "runs": [{"csv": "t,cabin_acc\n0,0\n0.1,1\n0.2,0\n", "set": {"road.speed": -1}}]}),
+            "runs[0].set.road.speed",
+        ),
+    ] {
+        let (st, ct, v) = call(&app, "POST", "/api/calibrations", Some(body)).await;
+        assert_eq!((st, ct.as_str()), (StatusCode::UNPROCESSABLE_ENTITY, "application/problem+json"), "{v}");
+        assert!(v["errors"].as_array().unwrap().iter().any(|e| e["path"] == path), "{path}: {v}");
+    }
+    let (_, _, v) = call(&app, "GET", &format!("/api/calibrations/{}", id + 1), None).await;
+    assert_eq!(v["status"], 404, "a refused calibration stores nothing: {v}");
+}

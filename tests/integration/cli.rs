@@ -100,3 +100,38 @@ fn every_preset_runs_from_the_cli() {
         assert!(v["results"]["none"]["metrics"]["cabin_acc_rms"].as_f64().unwrap().is_finite(), "{p}");
     }
 }
+
+#[test]
+fn calibrate_fits_a_measured_csv_and_names_bad_input() {
+    // "Measured": case 1 on a 4 s run with a stiffer tire than the default.
+    let mut s = ridelab_core::presets::case1();
+    s.sim.duration = 4.0;
+    s.tires.vertical_stiffness = 1.15e6;
+    let r = ridelab_core::run(&s, ridelab_core::Mode::None).unwrap().series;
+    let dir = std::env::temp_dir().join(format!("ridelab-cli-calibrate-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let csv = dir.join("bump.csv");
+    let mut text = String::from("t,cabin_acc,p_a\n");
+    for i in 0..r.t.len() {
+        text += &format!("{},{},{}\n", r.t[i], r.cabin_acc[i], r.p_a[i]);
+    }
+    std::fs::write(&csv, text).unwrap();
+    let spec = dir.join("spec.json");
+    std::fs::write(
+        &spec,
+        r#"{"parameters": [{"path": "tires.vertical_stiffness", "min": 5e5, "max": 2e6}], "runs": [], "max_evaluations": 40}"#,
+    )
+    .unwrap();
+    let (spec_s, csv_s) = (spec.to_str().unwrap(), csv.to_str().unwrap());
+    let out = cli(&["calibrate", spec_s, "--measured", csv_s, "--set", "sim.duration=4", "--quiet"]).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let k = v["estimates"][0]["value"].as_f64().unwrap();
+    assert!((k / 1.15e6 - 1.0).abs() < 1e-3, "noise-free data give the stiffness back: {k}");
+    assert!(v["runs"][0]["after"][0]["correlation"].as_f64().unwrap() > 0.999);
+    // A bad CSV is a usage error (exit code 2) naming the run, line and column.
+    std::fs::write(&csv, "t,cabin_acc\n0,1\n0.1,oops\n").unwrap();
+    let e = cli(&["calibrate", spec_s, "--measured", csv_s, "--quiet"]).unwrap_err();
+    assert_eq!(e.exit_code(), 2);
+    assert!(e.to_string().contains("runs[0].csv") && e.to_string().contains("line 3"), "{e}");
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -1,5 +1,6 @@
 //! Cross-crate integration tests, gathered in one binary.
 
+mod calibration;
 mod cli;
 mod contact;
 mod control;

@@ -5,12 +5,14 @@
 //! SI units throughout unless a name says otherwise (`_deg`). Equations and symbols:
 //! `docs/model.md`.
 
+pub mod calibrate;
 pub mod charts;
 pub mod control;
 pub mod design;
 pub mod hydraulics;
 pub mod integrate;
 pub mod math;
+pub mod measured;
 pub mod metrics;
 pub mod plant;
 pub mod presets;

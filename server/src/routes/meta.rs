@@ -177,6 +177,18 @@ pub fn document() -> Value {
         json!({"summary": "The results table as CSV", "parameters": [id],
         "responses": merge({let mut m = serde_json::Map::new(); m.insert("200".into(), json!({"description": "CSV", "content": {"text/csv": {"schema": {"type": "string"}}}})); m}, err(&[404]))}),
     );
+    add(
+        "post",
+        "/api/calibrations",
+        json!({"summary": "Start a calibration: fit physics parameters to measured runs (least squares)", "requestBody": body("CalibrationRequest"),
+        "responses": merge(ok(202, "accepted: the calibration's id", json!({"type": "object"})), err(&[400, 404, 413, 422]))}),
+    );
+    add(
+        "get",
+        "/api/calibrations/{id}",
+        json!({"summary": "A calibration's status, progress and, when done, its result (estimates, standard errors, correlations, fit)", "parameters": [id.clone()],
+        "responses": merge(ok(200, "calibration", json!({"type": "object"})), err(&[404]))}),
+    );
     debug_assert_eq!(paths.values().map(|p| p.as_object().unwrap().len()).sum::<usize>(), ROUTES.len());
     let mut schemas = serde_json::Map::new();
     for (name, s) in [
@@ -191,6 +203,7 @@ pub fn document() -> Value {
         ("UpdateScenario", schema::<UpdateScenario>()),
         ("RunRequest", schema::<RunRequest>()),
         ("BatchRequest", schema::<BatchRequest>()),
+        ("CalibrationRequest", schema::<crate::routes::calibrations::CalibrationRequest>()),
     ] {
         schemas.insert(name.into(), s);
     }

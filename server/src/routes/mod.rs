@@ -1,6 +1,7 @@
 //! One router module per resource.
 
 pub mod batches;
+pub mod calibrations;
 pub mod meta;
 pub mod runs;
 pub mod scenarios;

@@ -278,6 +278,7 @@ function show(stale, ms, where, roadInputs) {
   shownRoadInputs = roadInputs;
   last = result;
   renderCards();
+  renderMeasured();
   drawCharts();
   if (!$("demo-view").hidden) drawDemo();
   if (!$("design-view").hidden) drawLocusView();
@@ -786,6 +787,54 @@ function pickSweep(ev) {
 }
 
 // ---- start ------------------------------------------------------------------------------
+// ---- a measured run: overlay and fit ----------------------------------------------------------
+let measuredName = "";
+
+// The fit of each shown mode to the measured run: RMS error, normalised RMS error,
+// correlation and peak timing per signal.
+const SIGNAL_UNITS = { cabin_acc: ["m/s²", 1], p_a: ["bar", 1e-5], p_b: ["bar", 1e-5], boom_angle: ["°", 1] };
+function renderMeasured() {
+  const box = $("measured-info");
+  if (!measuredName) {
+    box.replaceChildren();
+    return;
+  }
+  const fit = JSON.parse(session.measuredFit(shownModes().join(",")));
+  let rows = "";
+  for (const m of shownModes()) {
+    for (const f of fit[m] ?? []) {
+      const [unit, scale] = SIGNAL_UNITS[f.signal];
+      rows += `<tr><td><span class="m ${m}">${NAMES[m]}</span> ${f.signal}</td><td>${fmt(f.rms_error * scale, 3)} ${unit}</td>` +
+        `<td>${(100 * f.normalized_rms_error).toFixed(0)} %</td><td>${f.correlation.toFixed(3)}</td><td>${f.peak_time_error >= 0 ? "+" : ""}${f.peak_time_error.toFixed(3)} s</td></tr>`;
+    }
+  }
+  box.innerHTML = `<strong>${measuredName}</strong>` +
+    `<table class="fit"><thead><tr><th>simulated vs measured</th><th>RMS error</th><th title="RMS error over the measurement's spread">NRMSE</th><th>corr.</th><th title="time of the largest deviation, simulated minus measured">peak Δt</th></tr></thead><tbody>${rows}</tbody></table>`;
+}
+
+async function importMeasured(file) {
+  try {
+    const info = JSON.parse(session.setMeasured(await file.text()));
+    measuredName = `${file.name}: ${info.samples} samples over ${info.duration.toFixed(2)} s (${info.signals.join(", ")})`;
+    $("measured-clear").disabled = false;
+    // The CSV's speed and road columns, if any, define the run.
+    scenario = info.scenario;
+    syncControls();
+    schedule();
+  } catch (e) {
+    showError(e);
+  }
+}
+
+function clearMeasured() {
+  session.clearMeasured();
+  measuredName = "";
+  $("measured-clear").disabled = true;
+  $("measured-file").value = "";
+  renderMeasured();
+  drawCharts();
+}
+
 function choosePreset(name, scenarioOverride) {
   preset = presets.find((p) => p.name === name) ?? presets[0];
   $("preset").value = preset.name;
@@ -821,6 +870,8 @@ async function main() {
   buildSliders($("scenario-sliders"), SCENARIO_SLIDERS);
   buildSliders($("arc-sliders"), ARC_SLIDERS);
   $("preset").addEventListener("change", () => choosePreset($("preset").value));
+  $("measured-file").addEventListener("change", (ev) => { if (ev.target.files[0]) importMeasured(ev.target.files[0]); });
+  $("measured-clear").addEventListener("click", clearMeasured);
   $("filter-kind").addEventListener("change", () => { scenario.arc.filter = $("filter-kind").value; schedule(); });
   $("road-class").addEventListener("change", () => { scenario.road.front.class = $("road-class").value; schedule(); });
   $("pd-enabled").addEventListener("change", () => { scenario.arc.pd_enabled = $("pd-enabled").checked; schedule(); });

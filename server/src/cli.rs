@@ -1,7 +1,7 @@
 //! The command line: `ridelab run ...` and `ridelab serve ...`.
 
 use clap::{Parser, Subcommand, ValueEnum};
-use ridelab_core::{apply_overrides, parse_scenario, presets, report, Mode, ReportOptions, Scenario};
+use ridelab_core::{apply_overrides, parse_scenario, presets, Mode, ReportOptions, Scenario};
 use std::io::Write;
 use std::path::PathBuf;
 
@@ -71,6 +71,10 @@ struct RunArgs {
     /// Keep every k-th output sample.
     #[arg(long, default_value_t = 1)]
     decimate: usize,
+    /// A measured run (CSV): its speed and road define the run, and the report adds each
+    /// mode's fit to it (`measured`: RMS error, correlation, peak timing per signal).
+    #[arg(long, value_name = "FILE.csv")]
+    measured: Option<PathBuf>,
 }
 
 #[derive(Copy, Clone, Debug, ValueEnum, PartialEq, Eq)]
@@ -193,10 +197,20 @@ pub fn try_main(args: &[String], out: &mut dyn Write) -> Result<(), CliError> {
                 }
                 None => None,
             };
-            let scenario = resolve_scenario(&a.preset, text.as_deref(), &a.set)?;
+            let mut scenario = resolve_scenario(&a.preset, text.as_deref(), &a.set)?;
+            let measured = match &a.measured {
+                Some(p) => Some(
+                    ridelab_core::measured::Measured::from_csv(&read(p)?)
+                        .map_err(|e| CliError::Usage(format!("{}: {e}", p.display())))?,
+                ),
+                None => None,
+            };
+            if let Some(m) = &measured {
+                scenario = ridelab_core::calibrate::scenario_for(&scenario, m);
+            }
             let modes = parse_modes(&a.modes)?;
             let opts = ReportOptions { series: !a.no_series || a.format == Format::Csv, decimate: a.decimate.max(1) };
-            let rep = report(&scenario, &modes, opts)?;
+            let rep = ridelab_core::sim::report_against(&scenario, &modes, opts, measured.as_ref())?;
             match a.format {
                 Format::Json => {
                     serde_json::to_writer_pretty(&mut *out, &rep).map_err(std::io::Error::other)?;

@@ -347,6 +347,28 @@ async fn the_app_in(browser: Browser) {
     wait_for(&c, "return document.getElementById('liftoff').hidden").await;
     wait_ready(&c).await;
 
+    // A measured run imported as CSV is overlaid and compared with each mode.
+    let (_, cabin_before) = canvas_stats(&c, "chart-cabin").await;
+    js(
+        &c,
+        "let csv = 't,cabin_acc,p_a\\n';
+         for (let i = 0; i < 2000; i++) { const t = i * 0.005; csv += `${t},${Math.sin(2 * Math.PI * 2.2 * t) * Math.exp(-0.3 * t)},${4.2e6 + 2e5 * Math.sin(2 * Math.PI * 2.2 * t)}\\n`; }
+         const dt = new DataTransfer(); dt.items.add(new File([csv], 'bump-test.csv', { type: 'text/csv' }));
+         const input = document.getElementById('measured-file'); input.files = dt.files;
+         input.dispatchEvent(new Event('change')); return true;",
+    )
+    .await;
+    wait_for(&c, "return document.querySelectorAll('#measured-info tbody tr').length >= 6").await;
+    wait_ready(&c).await;
+    let info = js(&c, "return document.getElementById('measured-info').textContent").await;
+    assert!(info.as_str().unwrap().contains("bump-test.csv: 2000 samples"), "{info}");
+    let (_, cabin_after) = canvas_stats(&c, "chart-cabin").await;
+    assert_ne!(cabin_before, cabin_after, "the measured run is drawn over the cab chart");
+    screenshot(&c, &shot("measured-overlay.png")).await;
+    js(&c, "document.getElementById('measured-clear').click(); return true;").await;
+    wait_for(&c, "return document.querySelectorAll('#measured-info tbody tr').length === 0").await;
+    assert_eq!(errors(&c).await, Vec::<String>::new());
+
     // The demo view animates the machine.
     c.find(Locator::Id("tab-demo")).await.unwrap().click().await.unwrap();
     js(

@@ -128,6 +128,24 @@ fn calibrate_fits_a_measured_csv_and_names_bad_input() {
     let k = v["estimates"][0]["value"].as_f64().unwrap();
     assert!((k / 1.15e6 - 1.0).abs() < 1e-3, "noise-free data give the stiffness back: {k}");
     assert!(v["runs"][0]["after"][0]["correlation"].as_f64().unwrap() > 0.999);
+    // `run --measured` reports each mode's fit: the true parameters reproduce the CSV.
+    let out = cli(&[
+        "run",
+        "--measured",
+        csv_s,
+        "--no-series",
+        "--set",
+        "sim.duration=4",
+        "--set",
+        "tires.vertical_stiffness=1.15e6",
+    ])
+    .unwrap();
+    let rep: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let fits = rep["measured"]["none"].as_array().unwrap();
+    assert_eq!(fits.len(), 2, "cabin_acc and p_a");
+    for f in fits {
+        assert!(f["normalized_rms_error"].as_f64().unwrap() < 1e-9 && f["peak_time_error"] == 0.0, "{f}");
+    }
     // A bad CSV is a usage error (exit code 2) naming the run, line and column.
     std::fs::write(&csv, "t,cabin_acc\n0,1\n0.1,oops\n").unwrap();
     let e = cli(&["calibrate", spec_s, "--measured", csv_s, "--quiet"]).unwrap_err();

@@ -110,6 +110,25 @@ impl Measured {
     pub fn signal(&self, name: &str) -> Option<&[f64]> {
         self.signals.iter().find(|(n, _)| n == name).map(|(_, v)| v.as_slice())
     }
+
+    /// The measurement to overlay on a chart (`cabin`, `pressure`, `boom`), in the chart's
+    /// unit, with its label: the cab acceleration (m/s²), the load pressure p_A − α·p_B in bar
+    /// (p_A alone if p_B was not measured) with α the rod-to-piston area ratio, the boom
+    /// angle (deg).
+    pub fn chart_line(&self, chart: &str, alpha: f64) -> Option<(&'static str, Vec<f64>)> {
+        match chart {
+            "cabin" => self.signal("cabin_acc").map(|v| ("measured", v.to_vec())),
+            "pressure" => {
+                let pa = self.signal("p_a")?;
+                Some(match self.signal("p_b") {
+                    Some(pb) => ("measured", pa.iter().zip(pb).map(|(a, b)| (a - alpha * b) / 1e5).collect()),
+                    None => ("measured p_A", pa.iter().map(|a| a / 1e5).collect()),
+                })
+            }
+            "boom" => self.signal("boom_angle").map(|v| ("measured", v.to_vec())),
+            _ => None,
+        }
+    }
 }
 
 /// A report series by signal name.

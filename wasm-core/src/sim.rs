@@ -365,6 +365,9 @@ pub struct Report {
     /// For each mode other than `none` (when `none` ran): each metric's change against `none`, %.
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub reductions: BTreeMap<Mode, BTreeMap<String, f64>>,
+    /// With a measured run: how each mode's simulation matches it, signal by signal.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub measured: BTreeMap<Mode, Vec<crate::measured::SignalFit>>,
 }
 
 /// Options of a report.
@@ -413,6 +416,17 @@ fn decimate(s: &Series, k: usize) -> Series {
 /// Natively the modes run in parallel (rayon); each run is independent, so the report is the
 /// same bits as a sequential one, and the first failing mode in `modes` order is the error.
 pub fn report(s: &Scenario, modes: &[Mode], opts: ReportOptions) -> Result<Report, RunError> {
+    report_against(s, modes, opts, None)
+}
+
+/// [`report`], and with a measured run each mode's fit to it (on the full-rate series, before
+/// decimation). The scenario should be the measured run's ([`crate::calibrate::scenario_for`]).
+pub fn report_against(
+    s: &Scenario,
+    modes: &[Mode],
+    opts: ReportOptions,
+    measured: Option<&crate::measured::Measured>,
+) -> Result<Report, RunError> {
     #[cfg(not(target_arch = "wasm32"))]
     let runs: Vec<Result<Run, RunError>> = {
         use rayon::prelude::*;
@@ -433,8 +447,12 @@ pub fn report(s: &Scenario, modes: &[Mode], opts: ReportOptions) -> Result<Repor
     #[cfg(target_arch = "wasm32")]
     let runs: Vec<Result<Run, RunError>> = modes.iter().map(|&m| run(s, m)).collect();
     let mut results = BTreeMap::new();
+    let mut fits = BTreeMap::new();
     for (&m, r) in modes.iter().zip(runs) {
         let r = r?;
+        if let Some(meas) = measured {
+            fits.insert(m, crate::measured::compare(meas, &r.series));
+        }
         results.insert(
             m,
             ModeResult { metrics: r.metrics, series: opts.series.then(|| decimate(&r.series, opts.decimate)) },
@@ -454,6 +472,7 @@ pub fn report(s: &Scenario, modes: &[Mode], opts: ReportOptions) -> Result<Repor
         units: UNITS.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect(),
         results,
         reductions: red,
+        measured: fits,
     })
 }
 

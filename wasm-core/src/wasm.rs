@@ -82,6 +82,8 @@ struct Run {
 pub struct Session {
     scenario: Scenario,
     runs: BTreeMap<Mode, (String, Result<Run, String>)>,
+    /// A measured run imported by the user, overlaid on the charts.
+    measured: Option<crate::measured::Measured>,
 }
 
 fn color(mode: Mode) -> RGBColor {
@@ -119,6 +121,47 @@ impl Session {
     pub fn set_scenario(&mut self, json: &str) -> Result<(), JsError> {
         self.scenario = parse_scenario(json).map_err(invalid)?;
         Ok(())
+    }
+
+    /// Import a measured run (CSV, docs/model.md §16); returns JSON `{samples, duration,
+    /// signals, scenario}` where `scenario` is the current one with the CSV's speed and road
+    /// laid over it (for the page to adopt). Errors name the line and column.
+    #[wasm_bindgen(js_name = setMeasured)]
+    pub fn set_measured(&mut self, csv: &str) -> Result<String, JsError> {
+        let m = crate::measured::Measured::from_csv(csv).map_err(|e| JsError::new(&e.to_string()))?;
+        let adapted = crate::calibrate::scenario_for(&self.scenario, &m);
+        let out = serde_json::json!({
+            "samples": m.t.len(),
+            "duration": m.t[m.t.len() - 1] - m.t[0],
+            "signals": m.signals.iter().map(|(n, _)| n.as_str()).collect::<Vec<_>>(),
+            "scenario": adapted,
+        });
+        self.measured = Some(m);
+        Ok(out.to_string())
+    }
+
+    /// Forget the measured run.
+    #[wasm_bindgen(js_name = clearMeasured)]
+    pub fn clear_measured(&mut self) {
+        self.measured = None;
+    }
+
+    /// How each of `modes`' kept runs matches the measured run: JSON `{mode: [SignalFit]}`
+    /// (empty without a measured run).
+    #[wasm_bindgen(js_name = measuredFit)]
+    pub fn measured_fit(&self, modes: &str) -> Result<String, JsError> {
+        let mut out = serde_json::Map::new();
+        if let Some(m) = &self.measured {
+            for mode in parse_modes(modes)? {
+                if let Some((_, Ok(r))) = self.runs.get(&mode) {
+                    out.insert(
+                        mode.name().into(),
+                        serde_json::to_value(crate::measured::compare(m, &r.series)).unwrap(),
+                    );
+                }
+            }
+        }
+        Ok(serde_json::Value::Object(out).to_string())
     }
 
     /// The current scenario, resolved, as JSON.
@@ -228,6 +271,7 @@ impl Session {
             units: BTreeMap::new(),
             results,
             reductions: BTreeMap::new(),
+            measured: BTreeMap::new(),
         };
         sim::report_csv(&rep)
     }
@@ -349,6 +393,12 @@ impl Session {
             }
             k => return Err(JsError::new(&format!("unknown chart `{k}`"))),
         };
+        let mut lines = lines;
+        let alpha = crate::hydraulics::Cylinders::new(&self.scenario.cylinder).alpha;
+        let overlay = self.measured.as_ref().and_then(|m| m.chart_line(kind, alpha).map(|(l, y)| (&m.t, l, y)));
+        if let Some((t, l, y)) = &overlay {
+            lines.push(Line { t, y, color: RGBColor(17, 24, 39), dashed: true, label: l });
+        }
         let backend = plotters_canvas::CanvasBackend::new(canvas_id)
             .ok_or_else(|| JsError::new(&format!("no canvas `{canvas_id}`")))?;
         let area = backend.into_drawing_area();

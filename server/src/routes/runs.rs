@@ -9,7 +9,8 @@ use axum::http::{header, HeaderName, HeaderValue};
 use axum::response::IntoResponse;
 use axum::routing::post;
 use axum::Router;
-use ridelab_core::{report, Mode, ReportOptions};
+use ridelab_core::sim::report_against;
+use ridelab_core::{Mode, ReportOptions};
 use serde::Deserialize;
 use std::sync::Arc;
 
@@ -50,6 +51,11 @@ pub struct RunRequest {
     /// Keep every k-th output sample (default 1).
     #[serde(default = "one")]
     pub decimate: usize,
+    /// A measured run as CSV text (columns t and any of cabin_acc, p_a, p_b, boom_angle;
+    /// optional speed, road): its speed and road define the run, and the report adds
+    /// `measured`, each mode's fit to it (RMS error, correlation, peak timing).
+    #[serde(default)]
+    pub measured: Option<String>,
 }
 
 async fn run(
@@ -64,6 +70,16 @@ async fn run(
         set: req.set,
     };
     let s = src.resolve(&st.db, "").await?;
+    let measured = match &req.measured {
+        Some(csv) => Some(
+            ridelab_core::measured::Measured::from_csv(csv).map_err(|e| ApiError::field("measured", e.to_string()))?,
+        ),
+        None => None,
+    };
+    let s = match &measured {
+        Some(m) => ridelab_core::calibrate::scenario_for(&s, m),
+        None => s,
+    };
     let modes = super::unique_modes(req.modes)?;
     if req.decimate == 0 {
         return Err(ApiError::field("decimate", "must be >= 1"));
@@ -84,12 +100,12 @@ async fn run(
     let key = if st.config.run_cache_bytes == 0 {
         None
     } else {
-        Some(serde_json::to_string(&(&s, &modes, req.series, req.decimate)).map_err(ApiError::internal)?)
+        Some(serde_json::to_string(&(&s, &modes, req.series, req.decimate, &measured)).map_err(ApiError::internal)?)
     };
     let computed = std::sync::atomic::AtomicBool::new(false);
     let compute = async {
         computed.store(true, std::sync::atomic::Ordering::Relaxed);
-        let rep = tokio::task::spawn_blocking(move || report(&s, &modes, opts))
+        let rep = tokio::task::spawn_blocking(move || report_against(&s, &modes, opts, measured.as_ref()))
             .await
             .map_err(ApiError::internal)?
             .map_err(|e| ApiError::RunFailed(e.to_string()))?;

@@ -348,6 +348,8 @@ async fn the_app_in(browser: Browser) {
     wait_ready(&c).await;
 
     // A measured run imported as CSV is overlaid and compared with each mode.
+    c.find(Locator::Id("tab-tune")).await.unwrap().click().await.unwrap();
+    wait_ready(&c).await;
     let (_, cabin_before) = canvas_stats(&c, "chart-cabin").await;
     js(
         &c,

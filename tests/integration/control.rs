@@ -90,18 +90,33 @@ fn presets_controllers_reduce_load_pressure_and_keep_the_boom() {
         let arc = must_run(&s, Mode::Arc).metrics;
         let prc = must_run(&s, Mode::Prc).metrics;
         assert!(arc.cabin_acc_rms < 0.85 * none.cabin_acc_rms, "ARC must reduce the cab acceleration");
-        assert!(arc.pressure_load_rms < 0.6 * none.pressure_load_rms, "ARC must reduce p_L");
+        assert!(arc.pressure_load_rms < 0.8 * none.pressure_load_rms, "ARC must reduce p_L");
         assert!(arc.boom_angle_final_dev_deg.abs() <= 0.2, "PD keeps the boom: {}", arc.boom_angle_final_dev_deg);
         assert!(prc.cabin_acc_rms < 0.85 * none.cabin_acc_rms);
         assert!(prc.pressure_load_rms < 0.5 * none.pressure_load_rms);
     }
 }
 
+/// The targets out of reach with a 6 dB gain margin, each explained with figures in
+/// docs/results.md ("Where the thesis's figures are not reached").
+const OUT_OF_REACH: [&str; 3] = [
+    "Case 1, filter only: pressure_load_rms ≤ −35 %",
+    "Case 2, filter only: pressure_load_rms ≤ −35 %",
+    "Case 1: faster valve better than 2π·7 and within 5 points of PRC",
+];
+
 #[test]
-fn every_target_of_docs_results_md_holds() {
+fn every_target_of_docs_results_md_holds_but_the_documented_ones() {
     let empty = ridelab_core::study::rows(false);
-    for (what, met) in ridelab_core::study::targets(&empty) {
-        assert!(met, "target missed: {what}");
+    let targets = ridelab_core::study::targets(&empty);
+    assert!(targets.len() >= 14);
+    for (what, met) in &targets {
+        if !OUT_OF_REACH.contains(&what.as_str()) {
+            assert!(met, "target missed: {what}");
+        }
+    }
+    for w in OUT_OF_REACH {
+        assert!(targets.iter().any(|(what, _)| what == w), "no target named {w}");
     }
 }
 
@@ -168,4 +183,23 @@ fn an_emptying_accumulator_closes_its_poppet_instead_of_expanding_the_gas() {
     assert!(min < s.prc.precharge + 5e3, "the accumulator should have emptied: lowest {min} Pa");
     assert!(min >= s.prc.precharge * (1.0 - 1e-9), "gas expanded past its precharge volume: {min} Pa");
     assert!(r.final_state[ridelab_core::plant::ix::ACC_OIL] >= 0.0);
+}
+
+#[test]
+fn the_presets_controllers_keep_a_6_db_gain_margin() {
+    use ridelab_core::study::{doubled_gains, settles};
+    for name in ["case1", "case2", "case1_loaded", "case2_loaded", "severe_bump"] {
+        let s = presets::preset(name).unwrap();
+        assert!(settles(&s), "{name}: the ARC run does not come to rest");
+        assert!(settles(&doubled_gains(&s)), "{name}: with its gains doubled the loop no longer settles");
+    }
+    // The criterion bites: past the critical gain (about 3.1e-7 V·s/Pa at τ = 1 ms) the valve's
+    // lag and the 2 ms sampling make the pressure loop oscillate near 28 Hz, growing.
+    let mut s = presets::case1();
+    s.arc.pd_enabled = false;
+    s.arc.filter_tau = 0.001;
+    s.arc.filter_gain = 3.3e-7;
+    assert!(!settles(&s), "an unstable loop must not count as settling");
+    s.arc.filter_gain = 1.5e-7;
+    assert!(settles(&s) && settles(&doubled_gains(&s)));
 }

@@ -7,9 +7,11 @@
 //! with V one of filter, short, long, fast (default: all four). Prints, per preset and
 //! variant, the tuned gains as a `Gains` literal and their cab / p_L change and boom drift.
 //!
-//! Objective: cabin_acc_rms change + 0.5·pressure_load_rms change against no control (%),
-//! with penalties outside the constraints: a failed run; |boom final deviation| > 0.2° with
-//! the PD (0.5° without); with the PD, a cab RMS worse than the filter-only optimum's.
+//! Objective: cabin_acc_rms change + W·pressure_load_rms change against no control (%, W from
+//! RIDELAB_TUNE_W, default 0.5), with penalties outside the constraints: a failed run;
+//! |boom final deviation| > 0.2° with the PD (0.5° without); with the PD, a cab RMS worse than
+//! the filter-only optimum's; no 6 dB gain margin (the run with every controller gain doubled
+//! does not come to rest, `study::settles`).
 //!
 //! `--physics` instead compares the contact options (slope force on/off, contact patch
 //! 0/0.3 m) on case 1 and case 2 with the filter re-tuned for each: the evidence behind their
@@ -112,6 +114,23 @@ mod tuner {
             cost += 100.0 * (drift.abs() - self.drift_max).max(0.0);
             if let Some(cap) = self.cab_cap {
                 cost += 10.0 * (cab - cap).max(0.0);
+            }
+            // A 6 dB gain margin: with every gain doubled the loop must still come to rest.
+            // On a random road the machine never comes to rest: probe the loop on the bump.
+            let mut probe = s.clone();
+            if matches!(probe.road.front, ridelab_core::scenario::Profile::Iso8608 { .. }) {
+                probe.road = Default::default();
+                probe.sim.duration = 10.0;
+            }
+            // (Probed at 2× and 2.2×: the optimum sits on this constraint, rounding the gains
+            // to four figures must not cross it, and the gate makes the test non-monotonic.)
+            let doubled = ridelab_core::study::doubled_gains(&probe);
+            let mut more = doubled.clone();
+            more.arc.filter_gain *= 1.1;
+            more.arc.kp *= 1.1;
+            more.arc.kd *= 1.1;
+            if !(ridelab_core::study::settles(&doubled) && ridelab_core::study::settles(&more)) {
+                cost += 100.0;
             }
             // Outside the box counts as its edge plus a pull back inside.
             for (v, x) in self.vars.iter().zip(ln) {

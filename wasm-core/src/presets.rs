@@ -101,24 +101,24 @@ pub fn variants(name: &str) -> Option<Variants> {
     let filter = |filter_gain, filter_tau, raising_gain| g(filter_gain, filter_tau, raising_gain, 0.0, 0.0, 0.1, 3.0);
     Some(match name {
         "case1" => Variants {
-            filter_only: filter(3.312e-7, 0.0010, 1.0),
-            long_t: g(3.314e-7, 0.0010, 1.0, 249.5, 0.247, 1.0, 3.244),
-            faster_valve: g(1.380e-6, 0.4913, 0.980, 14.82, 4.872, 0.041, 0.322),
+            filter_only: filter(1.479e-7, 0.001, 1.0),
+            long_t: g(1.479e-7, 0.001, 1.0, 356.2, 0.1, 1.0, 0.189),
+            faster_valve: g(6.225e-7, 0.4939, 0.984, 39.69, 5.64, 2.327, 0.152),
         },
         "case2" => Variants {
-            filter_only: filter(2.859e-7, 0.0013, 1.0),
-            long_t: g(2.856e-7, 0.0013, 1.0, 5.323, 0.106, 1.0, 0.053),
-            faster_valve: g(1.352e-6, 0.4999, 1.0, 343.0, 78.74, 0.375, 0.038),
+            filter_only: filter(1.475e-7, 0.001, 1.0),
+            long_t: g(1.480e-7, 0.001, 1.0, 339.9, 0.833, 1.0, 0.186),
+            faster_valve: g(5.993e-7, 0.4859, 1.0, 195.5, 0.084, 2.0, 0.047),
         },
         "case1_loaded" => Variants {
-            filter_only: filter(3.430e-7, 0.0010, 1.0),
-            long_t: g(3.429e-7, 0.0010, 1.0, 665.6, 16.68, 1.0, 0.289),
-            faster_valve: g(1.504e-6, 0.4945, 1.0, 305.4, 25.40, 0.177, 0.033),
+            filter_only: filter(1.542e-7, 0.001, 1.0),
+            long_t: g(1.542e-7, 0.001, 1.0, 300.0, 0.107, 1.0, 0.34),
+            faster_valve: g(6.827e-7, 0.4923, 0.974, 4.984, 0.283, 1.482, 2.391),
         },
         "case2_loaded" => Variants {
-            filter_only: filter(2.035e-7, 0.0025, 1.0),
-            long_t: g(2.035e-7, 0.0025, 1.0, 15.72, 0.039, 1.0, 0.777),
-            faster_valve: g(1.490e-6, 0.4953, 0.997, 53.72, 1.049, 0.037, 0.243),
+            filter_only: filter(1.524e-7, 0.001, 1.0),
+            long_t: g(1.524e-7, 0.001, 1.0, 10.17, 0.1, 1.0, 0.211),
+            faster_valve: g(5.765e-7, 0.4183, 0.966, 28.91, 0.1, 0.274, 0.097),
         },
         _ => return None,
     })
@@ -133,13 +133,13 @@ pub fn case2() -> Scenario {
     let mut s = Scenario::default();
     s.road.speed = 13.0 / 3.6;
     Gains {
-        filter_gain: 2.855e-7,
-        filter_tau: 0.0013,
+        filter_gain: 1.482e-7,
+        filter_tau: 0.001,
         raising_gain: 1.0,
-        kp: 5.403,
-        kd: 0.108,
+        kp: 5.023,
+        kd: 23.1,
         period: 0.1,
-        threshold: 0.051,
+        threshold: 1.483,
     }
     .apply(&mut s.arc);
     s
@@ -150,13 +150,13 @@ pub fn case1_loaded() -> Scenario {
     let mut s = case1();
     s.payload.mass = 4500.0;
     Gains {
-        filter_gain: 3.400e-7,
-        filter_tau: 0.0010,
-        raising_gain: 0.999,
-        kp: 186.6,
-        kd: 2.644,
+        filter_gain: 1.542e-7,
+        filter_tau: 0.001,
+        raising_gain: 1.0,
+        kp: 300.0,
+        kd: 0.1,
         period: 0.1,
-        threshold: 5.18,
+        threshold: 0.104,
     }
     .apply(&mut s.arc);
     s
@@ -167,13 +167,13 @@ pub fn case2_loaded() -> Scenario {
     let mut s = case2();
     s.payload.mass = 4500.0;
     Gains {
-        filter_gain: 2.023e-7,
-        filter_tau: 0.0025,
+        filter_gain: 1.527e-7,
+        filter_tau: 0.001,
         raising_gain: 1.0,
-        kp: 300.9,
-        kd: 7.026,
+        kp: 16.14,
+        kd: 0.1,
         period: 0.1,
-        threshold: 1.338,
+        threshold: 0.381,
     }
     .apply(&mut s.arc);
     s
@@ -184,13 +184,13 @@ pub fn severe_bump() -> Scenario {
     let mut s = Scenario::default();
     s.road.front = Profile::Bump { height: 0.10, length: 0.9, position: 2.0 };
     Gains {
-        filter_gain: 3.105e-7,
-        filter_tau: 0.0042,
+        filter_gain: 1.474e-7,
+        filter_tau: 0.001,
         raising_gain: 1.0,
-        kp: 11.19,
-        kd: 2.402,
+        kp: 51.68,
+        kd: 2.768,
         period: 0.1,
-        threshold: 0.36,
+        threshold: 1.391,
     }
     .apply(&mut s.arc);
     s
@@ -203,13 +203,13 @@ pub fn driveway() -> Scenario {
         Profile::Iso8608 { class: RoadClass::C, seed: 7, n_min: 0.05, n_max: 10.0, count: 200, fade_in: 2.0 };
     s.sim.duration = 20.0;
     Gains {
-        filter_gain: 3.297e-7,
-        filter_tau: 0.0010,
-        raising_gain: 0.998,
-        kp: 28.91,
-        kd: 0.1,
+        filter_gain: 1.508e-7,
+        filter_tau: 0.001,
+        raising_gain: 1.0,
+        kp: 17.32,
+        kd: 0.261,
         period: 0.1,
-        threshold: 0.103,
+        threshold: 1.475,
     }
     .apply(&mut s.arc);
     s

@@ -132,11 +132,13 @@ pub struct Tires {
     pub free_radius: f64,
     /// The contact force is normal to the road, not vertical: a road slope h'(s) adds the
     /// horizontal force −F_y·h'(s) (first order in the slope), the longitudinal impulse of a
-    /// bump. Default chosen by evidence, docs/model.md §3.3.
+    /// bump. Default false, chosen by evidence (docs/model.md §3.3): the thesis's validated
+    /// model had vertical road input only, and its figures are reproduced best without it.
     pub slope_force: bool,
     /// ℓ, length of the contact patch, m: the tire reads the profile averaged over
-    /// [s − ℓ/2, s + ℓ/2] (enveloping); 0 is point contact. Default chosen by evidence,
-    /// docs/model.md §3.3.
+    /// [s − ℓ/2, s + ℓ/2] (enveloping); 0 is point contact. Default 0.3 EST (between the
+    /// inflation-pressure and the rigid-chord estimates of a 20.5R25's patch), chosen by
+    /// evidence, docs/model.md §3.3.
     pub contact_length: f64,
 }
 
@@ -149,7 +151,7 @@ impl Default for Tires {
             horizontal_stiffness: 6.0e5,
             horizontal_damping: 3.0e3,
             free_radius: 0.68,
-            slope_force: true,
+            slope_force: false,
             contact_length: 0.3,
         }
     }
@@ -309,7 +311,8 @@ pub struct Arc {
     pub sample_time: f64,
     /// Filter form. Default high_pass [thesis].
     pub filter: FilterKind,
-    /// K_f, filter gain, V·s/Pa for the high-pass, V/Pa for the low-pass. Default 3.312e-7.
+    /// K_f, filter gain, V·s/Pa for the high-pass, V/Pa for the low-pass. Default 1.479e-7
+    /// (half the loop's stability limit on case 1: a 6 dB gain margin).
     pub filter_gain: f64,
     /// τ, filter time constant, s. Default 0.001 (T_s/2: below it the Tustin pole turns
     /// negative and the discrete filter rings at the Nyquist frequency).
@@ -322,16 +325,16 @@ pub struct Arc {
     /// PD boom-angle loop present (false: the chapter-4 controller, filter only).
     pub pd_enabled: bool,
     /// Kp, V per rad of boom angle above the set-point (u_pd = Kp·(θ − θ_sp) + Kd·θ̇: a boom
-    /// above its set-point is lowered). Default 167.1.
+    /// above its set-point is lowered). Default 53.6.
     pub kp: f64,
-    /// Kd, V·s/rad, on the measured boom angle rate (filtered). Default 0.1.
+    /// Kd, V·s/rad, on the measured boom angle rate (filtered). Default 7.386.
     pub kd: f64,
     /// τ_d, time constant of the derivative's first-order filter, s. Default 0.02.
     pub derivative_tau: f64,
     /// T, period the command must stay at or below X before the PD switches on, s.
     /// Default 0.1 (a "short T", §5.3).
     pub period: f64,
-    /// X, threshold on |filter command| (after the lowering/raising gains), V. Default 0.097.
+    /// X, threshold on |filter command| (after the lowering/raising gains), V. Default 0.371.
     pub threshold: f64,
     /// Boom-angle set-point relative to the chassis, degrees; None: the angle at the start.
     pub setpoint_deg: Option<f64>,
@@ -347,22 +350,22 @@ impl Default for Arc {
     /// The complete chapter-5 controller tuned for case 1 (empty bucket, 7 km/h bump, short
     /// T): a grid plus Nelder–Mead search over the controller gains only (`examples/tune.rs`,
     /// docs/model.md §10.2), ranking cabin_acc_rms + 0.2·pressure_load_rms change against no
-    /// control with |boom_angle_final_dev_deg| ≤ 0.2° and the cab no worse than the filter
-    /// alone, then rounded to four significant figures.
+    /// control with a 6 dB gain margin, |boom_angle_final_dev_deg| ≤ 0.2° and the cab no worse
+    /// than the filter alone, then rounded to four significant figures.
     fn default() -> Self {
         Arc {
             sample_time: 0.002,
             filter: FilterKind::HighPass,
-            filter_gain: 3.312e-7,
-            filter_tau: 0.0010,
+            filter_gain: 1.480e-7,
+            filter_tau: 0.001,
             lowering_gain: 1.0,
             raising_gain: 1.0,
             pd_enabled: true,
-            kp: 167.1,
-            kd: 0.1,
+            kp: 53.6,
+            kd: 7.386,
             derivative_tau: 0.02,
             period: 0.1,
-            threshold: 0.097,
+            threshold: 0.371,
             setpoint_deg: None,
             noise_pressure: 0.0,
             noise_angle: 0.0,

@@ -24,6 +24,8 @@ pub struct Row {
     pub band_pl: Vec<f64>,
     /// Whether any axle left the ground at some speed of the band (no control or controlled).
     pub band_lift_off: bool,
+    /// ARC rows: whether the controller keeps a 6 dB gain margin ([`doubled_gains`] settles).
+    pub gain_margin_6db: Option<bool>,
 }
 
 impl Row {
@@ -75,22 +77,80 @@ pub fn faster_valve(s: &Scenario, v: &Variants) -> Scenario {
 
 /// The ideal-valve what-if: ω_n = 2π·100 rad/s and three times the flow gain, the filter
 /// alone re-tuned for it (examples/tune.rs with RIDELAB_TUNE_WN=628.3 RIDELAB_TUNE_K=9.9e-4):
-/// the ceiling of this ARC structure on each case. (K_f V·s/Pa, τ s) per case.
-pub const IDEAL_VALVE: [(&str, f64, f64); 2] = [("case1", 1.646e-6, 0.4998), ("case2", 5.286e-7, 0.5)];
+/// the ceiling of this ARC structure on each case, under the same 6 dB gain margin.
+/// (K_f V·s/Pa, τ s, raising gain) per case.
+pub const IDEAL_VALVE: [(&str, f64, f64, f64); 2] =
+    [("case1", 8.439e-7, 0.4997, 1.0), ("case2", 5.345e-7, 0.4999, 1.0)];
 
 /// The ideal valve's cab RMS change on a case, %.
 pub fn ideal_valve_cab(name: &str) -> f64 {
     let s = presets::preset(name).expect("preset");
-    let &(_, kf, tau) = IDEAL_VALVE.iter().find(|c| c.0 == name).expect("ideal-valve gains");
+    let &(_, kf, tau, raising) = IDEAL_VALVE.iter().find(|c| c.0 == name).expect("ideal-valve gains");
     let mut x = s.clone();
     x.valve.natural_frequency = 2.0 * std::f64::consts::PI * 100.0;
     x.valve.flow_gain *= 3.0;
     x.arc.pd_enabled = false;
     x.arc.lowering_gain = 1.0;
-    x.arc.raising_gain = 1.0;
+    x.arc.raising_gain = raising;
     x.arc.filter_gain = kf;
     x.arc.filter_tau = tau;
     change_pct(metrics(&x, Mode::Arc).cabin_acc_rms, metrics(&s, Mode::None).cabin_acc_rms)
+}
+
+/// The controller with every loop gain doubled (K_f, K_p, K_d): a 6 dB gain margin holds if
+/// this one still [`settles`].
+pub fn doubled_gains(s: &Scenario) -> Scenario {
+    let mut x = s.clone();
+    x.arc.filter_gain *= 2.0;
+    x.arc.kp *= 2.0;
+    x.arc.kd *= 2.0;
+    x
+}
+
+/// Whether the ARC run of `s` comes to rest: the valve command's RMS over the last 2 s is
+/// under 0.05 V, or under half its RMS over the 2 s before (decaying fast), or under 0.25 V
+/// and below the 2 s before (small and decaying). An oscillating or growing loop, a run
+/// shorter than 4 s and a failed run do not settle.
+pub fn settles(s: &Scenario) -> bool {
+    let Ok(r) = run(s, Mode::Arc) else { return false };
+    let (t, u) = (&r.series.t, &r.series.valve_cmd);
+    let end = *t.last().unwrap_or(&0.0);
+    let rms = |a: f64, b: f64| {
+        let v: Vec<f64> = t.iter().zip(u).filter(|(x, _)| **x >= a && **x < b).map(|(_, y)| *y).collect();
+        (v.iter().map(|y| y * y).sum::<f64>() / v.len().max(1) as f64).sqrt()
+    };
+    if end < 4.0 {
+        return false;
+    }
+    let (tail, before) = (rms(end - 2.0, end + 1.0), rms(end - 4.0, end - 2.0));
+    tail < 0.05 || tail < 0.5 * before || (tail < 0.25 && tail < before)
+}
+
+/// The filter gain K_f (V·s/Pa) at which the filter-only loop of `s` stops settling: the
+/// pressure loop's stability limit, by bisection between `lo` (settles) and `hi` (does not)
+/// to 1 %. None if `lo` does not settle or `hi` does.
+pub fn critical_filter_gain(s: &Scenario, lo: f64, hi: f64) -> Option<f64> {
+    if !(lo > 0.0 && hi > lo) {
+        return None;
+    }
+    let at = |k: f64| {
+        let mut x = s.clone();
+        x.arc.filter_gain = k;
+        settles(&x)
+    };
+    if !at(lo) || at(hi) {
+        return None;
+    }
+    let (mut lo, mut hi) = (lo, hi);
+    while hi / lo > 1.01 {
+        let mid = (lo * hi).sqrt();
+        if at(mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    Some(lo)
 }
 
 /// Long and short T of the PD gate (thesis §5.3), s.
@@ -138,19 +198,25 @@ fn case_rows(case: &'static str, name: &str, thesis: [&'static str; 5]) -> Vec<R
         }
     }
     #[cfg(not(target_arch = "wasm32"))]
-    let done: Vec<Metrics> = {
+    let (done, margins): (Vec<Metrics>, Vec<bool>) = {
         use rayon::prelude::*;
-        jobs.par_iter().map(|(sc, m)| metrics(sc, *m)).collect()
+        rayon::join(
+            || jobs.par_iter().map(|(sc, m)| metrics(sc, *m)).collect(),
+            || variants.par_iter().map(|(_, sc, m)| *m == Mode::Arc && settles(&doubled_gains(sc))).collect(),
+        )
     };
     #[cfg(target_arch = "wasm32")]
-    let done: Vec<Metrics> = jobs.iter().map(|(sc, m)| metrics(sc, *m)).collect();
+    let (done, margins): (Vec<Metrics>, Vec<bool>) = (
+        jobs.iter().map(|(sc, m)| metrics(sc, *m)).collect(),
+        variants.iter().map(|(_, sc, m)| *m == Mode::Arc && settles(&doubled_gains(sc))).collect(),
+    );
     let per = variants.len() + 1;
     let centre = speeds.len() / 2;
     variants
         .iter()
         .enumerate()
         .zip(thesis)
-        .map(|((i, (variant, _, _)), th)| {
+        .map(|((i, (variant, _, mode)), th)| {
             let pairs: Vec<(&Metrics, &Metrics)> =
                 (0..speeds.len()).map(|k| (&done[k * per], &done[k * per + 1 + i])).collect();
             Row {
@@ -162,6 +228,7 @@ fn case_rows(case: &'static str, name: &str, thesis: [&'static str; 5]) -> Vec<R
                 band_cab: pairs.iter().map(|(n, c)| change_pct(c.cabin_acc_rms, n.cabin_acc_rms)).collect(),
                 band_pl: pairs.iter().map(|(n, c)| change_pct(c.pressure_load_rms, n.pressure_load_rms)).collect(),
                 band_lift_off: pairs.iter().any(|(n, c)| n.lifted_off() || c.lifted_off()),
+                gain_margin_6db: (*mode == Mode::Arc).then_some(margins[i]),
             }
         })
         .collect()
@@ -293,9 +360,14 @@ fn target_rows(empty: &[Row]) -> Vec<Target> {
     for (case, cab_max) in [("Case 1", -25.0), ("Case 2", -20.0)] {
         let f = find(empty, case, "ARC, HP filter only");
         t.push(Target {
-            what: format!("{case}, filter only: cabin_acc_rms ≤ {cab_max:+.0} %, pressure_load_rms ≤ −35 %"),
-            got: format!("{:+.1} %, {:+.1} %", f.acc_rms(), f.pl_rms()),
-            met: f.acc_rms() <= cab_max && f.pl_rms() <= -35.0,
+            what: format!("{case}, filter only: cabin_acc_rms ≤ {cab_max:+.0} %"),
+            got: format!("{:+.1} %", f.acc_rms()),
+            met: f.acc_rms() <= cab_max,
+        });
+        t.push(Target {
+            what: format!("{case}, filter only: pressure_load_rms ≤ −35 %"),
+            got: format!("{:+.1} %", f.pl_rms()),
+            met: f.pl_rms() <= -35.0,
         });
     }
     for case in ["Case 1", "Case 2"] {
@@ -327,6 +399,15 @@ fn target_rows(empty: &[Row]) -> Vec<Target> {
             what: format!("{case}: faster valve better than 2π·7 and within 5 points of PRC"),
             got: format!("{:+.1} % vs {:+.1} % (2π·7), PRC {:+.1} %", fast.acc_rms(), best_slow, prc.acc_rms()),
             met: fast.acc_rms() < best_slow && (fast.acc_rms() - prc.acc_rms()).abs() <= 5.0,
+        });
+    }
+    for case in ["Case 1", "Case 2"] {
+        let without: Vec<&str> =
+            empty.iter().filter(|r| r.case == case && r.gain_margin_6db == Some(false)).map(|r| r.variant).collect();
+        t.push(Target {
+            what: format!("{case}: every ARC controller keeps a 6 dB gain margin (settles with its gains doubled)"),
+            got: if without.is_empty() { "all four".into() } else { format!("not: {}", without.join("; ")) },
+            met: without.is_empty(),
         });
     }
     for case in ["Case 1", "Case 2"] {
@@ -369,11 +450,11 @@ pub fn results_markdown() -> String {
         "Each figure is the change of the metric against no control on the same scenario and road, over the \
          whole run (10 s, metrics at the 1 kHz plant rate; p_L RMS about its static value; changes of \
          magnitudes, so negative is smaller). Physics at its defaults (docs/model.md, model 2.0.0: re-sourced \
-         tire damping, chassis pitch inertia and CoG, the sloped contact normal and a 0.3 m contact patch, \
-         §14); the thesis's cases are a {bump} that keeps every tire on the ground. Only controller gains \
+         tire damping, chassis pitch inertia and CoG, a 0.3 m contact patch, §14); the thesis's cases are a {bump} that keeps every tire on the ground. Only controller gains \
          were tuned, per case and variant (`examples/tune.rs`: a grid, then Nelder–Mead, ranking \
-         cabin_acc_rms + 0.2·pressure_load_rms change, with |boom final deviation| ≤ 0.2° and the cab no \
-         worse than the filter alone when the PD is on). One speed is one point of the front/rear-axle \
+         cabin_acc_rms + 0.2·pressure_load_rms change, with a 6 dB gain margin (the run with every controller \
+         gain doubled must come to rest), |boom final deviation| ≤ 0.2° and the cab no worse than the filter \
+         alone when the PD is on). One speed is one point of the front/rear-axle \
          interference pattern, so each row also gives the median and range over the case's speed ±{BAND_KMH} km/h \
          (steps of {BAND_STEP_KMH} km/h, gains fixed; ᴸ: some speed of the band lifts a wheel off). The thesis \
          column quotes its reported cabin-acceleration and load-pressure reductions (sim.: its model, exp.: its \
@@ -391,31 +472,60 @@ pub fn results_markdown() -> String {
     let c2f = find(&empty, "Case 2", "ARC, HP filter only");
     let c1fast = find(&empty, "Case 1", "ARC + PD, faster valve");
     let c1pd = find(&empty, "Case 1", "ARC + PD, long T");
+    // The pressure loop's stability limit on case 1, filter only, and what it gives there.
+    let c1 = filter_only(&presets::case1(), &presets::variants("case1").expect("variants"));
+    let tuned = c1.arc.filter_gain;
+    let crit = critical_filter_gain(&c1, tuned, 4.0 * tuned).expect("a stability limit between K_f and 4 K_f");
+    let mut edge = c1.clone();
+    edge.arc.filter_gain = 0.95 * crit;
+    let c1none = metrics(&c1, Mode::None);
+    let edge_m = metrics(&edge, Mode::Arc);
+    let c2fast = find(&empty, "Case 2", "ARC + PD, faster valve");
     writeln!(
         out,
         "\n### Where the thesis's figures are not reached\n\n\
-         - **Case 2 cab, {:+.1} % against −25 %.** The tuner trades cab against p_L: ranking the cab alone \
-         gives about −23 % but then p_L only −27 %, short of −35 % (docs/model.md §10.2). The ±1 km/h band \
-         ({} %) shows how much one speed decides.\n\
+         - **p_L: {:+.1} % (case 1) and {:+.1} % (case 2) with the filter, against the thesis's −50 / −45 % \
+         and the −35 % target.** Every ARC controller here keeps a 6 dB gain margin: it still comes to rest \
+         with all its gains doubled. That caps the filter gain. Case 1's filter-only loop stops settling at \
+         K_f = {:.3e} V·s/Pa (τ = {} ms): the 7 Hz valve's second-order lag and the 2 ms sample-and-hold \
+         turn the pressure-rate feedback past −180° near 28 Hz, and it oscillates there, growing. The tuned \
+         K_f is {:.3e}, {:.2} of that. At 0.95 × the critical gain, with no margin left, the same controller \
+         gives {:+.1} % cab and {:+.1} % p_L: the thesis's p_L figures need a loop on the edge of \
+         oscillation, or a faster valve (p_L {:+.1} % on case 1 and {:+.1} % on case 2 with 2π·20).\n\
          - **The faster valve's −50 % (case 1: {:+.1} %).** A faster valve lets ARC act as a near-ideal \
          damper on the boom, and even that cannot cut the cab by half: the cab sits near the node of the \
          pitch mode the boom couples to, so it feels the boom mainly through the bounce, which the tires \
          also damp (docs/model.md §7.4, §14: the linear bound). An ideal valve (ω_n = 2π·100 rad/s, three \
-         times the flow, the filter re-tuned for it) reaches only {:+.1} % (case 1) and {:+.1} % (case 2): \
-         the ceiling of this ARC structure on this machine, so the −50 % is out of reach for any valve.\n\
+         times the flow, the filter re-tuned for it, the same margin) reaches only {:+.1} % (case 1) and \
+         {:+.1} % (case 2): the ceiling of this ARC structure on this machine. On case 1 the 20 Hz valve \
+         also stays {:.1} points behind PRC ({:+.1} %), a little more than the 5 points the targets call \
+         close: its loop gain is capped by the same 6 dB margin.\n\
          - **The experiment's −40 % with the PD (case 1: {:+.1} % long T).** In the model the PD loop only \
          holds the boom when the gate is calm; it cannot add damping during the bump, so the best PD is \
          the filter's result plus drift control. The thesis's experimental gain has no counterpart in its \
          own simulation either.\n\
-         - Case 1 meets the thesis's simulated pair: {:+.1} % cab with {:+.1} % p_L against −27 % / −50 %.\n",
-        c2f.acc_rms(),
-        band(&c2f.band_cab),
+         - The cab figures are the thesis's: {:+.1} % (case 1, against −27 %) and {:+.1} % (case 2, against \
+         −25 %) with the filter alone; the ±1 km/h bands ({} % and {} %) show how much one speed decides.\n",
+        c1f.pl_rms(),
+        c2f.pl_rms(),
+        crit,
+        c1.arc.filter_tau * 1e3,
+        tuned,
+        tuned / crit,
+        change_pct(edge_m.cabin_acc_rms, c1none.cabin_acc_rms),
+        change_pct(edge_m.pressure_load_rms, c1none.pressure_load_rms),
+        c1fast.pl_rms(),
+        c2fast.pl_rms(),
         c1fast.acc_rms(),
         ideal_valve_cab("case1"),
         ideal_valve_cab("case2"),
+        c1fast.acc_rms() - find(&empty, "Case 1", "PRC").acc_rms(),
+        find(&empty, "Case 1", "PRC").acc_rms(),
         c1pd.acc_rms(),
         c1f.acc_rms(),
-        c1f.pl_rms(),
+        c2f.acc_rms(),
+        band(&c1f.band_cab),
+        band(&c2f.band_cab),
     )
     .unwrap();
     writeln!(out, "\n### Contact regime\n").unwrap();

@@ -805,11 +805,15 @@ function renderMeasured() {
     for (const f of fit[m] ?? []) {
       const [unit, scale] = SIGNAL_UNITS[f.signal];
       rows += `<tr><td><span class="m ${m}">${NAMES[m]}</span> ${f.signal}</td><td>${fmt(f.rms_error * scale, 3)} ${unit}</td>` +
-        `<td>${(100 * f.normalized_rms_error).toFixed(0)} %</td><td>${f.correlation.toFixed(3)}</td><td>${f.peak_time_error >= 0 ? "+" : ""}${f.peak_time_error.toFixed(3)} s</td></tr>`;
+        `<td>${f.normalized_rms_error == null ? "–" : (100 * f.normalized_rms_error).toFixed(0) + " %"}</td>` +
+        `<td>${f.correlation == null ? "–" : f.correlation.toFixed(3)}</td>` +
+        `<td>${f.peak_time_error == null ? "–" : (f.peak_time_error >= 0 ? "+" : "") + f.peak_time_error.toFixed(3) + " s"}</td></tr>`;
     }
   }
-  box.innerHTML = `<strong>${measuredName}</strong>` +
+  // The file name is the user's text: set as text, never as markup.
+  box.innerHTML = `<strong></strong>` +
     `<table class="fit"><thead><tr><th>simulated vs measured</th><th>RMS error</th><th title="RMS error over the measurement's spread">NRMSE</th><th>corr.</th><th title="time of the largest deviation, simulated minus measured">peak Δt</th></tr></thead><tbody>${rows}</tbody></table>`;
+  box.querySelector("strong").textContent = measuredName;
 }
 
 async function importMeasured(file) {

@@ -207,6 +207,7 @@ pub fn try_main(args: &[String], out: &mut dyn Write) -> Result<(), CliError> {
             };
             if let Some(m) = &measured {
                 scenario = ridelab_core::calibrate::scenario_for(&scenario, m);
+                ridelab_core::validate(&scenario)?;
             }
             let modes = parse_modes(&a.modes)?;
             let opts = ReportOptions { series: !a.no_series || a.format == Format::Csv, decimate: a.decimate.max(1) };

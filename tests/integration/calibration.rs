@@ -76,6 +76,8 @@ fn calibration_recovers_known_parameters_within_their_reported_uncertainty() {
     .unwrap();
     eprintln!("{}", serde_json::to_string(&result.estimates).unwrap());
     assert!(seen.load(Ordering::Relaxed) > 2, "progress is reported");
+    assert!(result.converged, "{}", result.termination);
+    assert!(result.evaluations <= spec.max_evaluations + 2 * (spec.parameters.len() + 1));
     assert!(result.cost_final < 0.2 * result.cost_start, "{} -> {}", result.cost_start, result.cost_final);
     for (est, (path, want)) in result.estimates.iter().zip(truth) {
         assert_eq!(est.path, path);
@@ -93,15 +95,10 @@ fn calibration_recovers_known_parameters_within_their_reported_uncertainty() {
     // After the fit, the residual is the noise: about 5 % of each signal's spread.
     for fit in &result.runs {
         for (b, a) in fit.before.iter().zip(&fit.after) {
-            assert!(
-                a.normalized_rms_error < b.normalized_rms_error,
-                "{}: {} -> {}",
-                a.signal,
-                b.normalized_rms_error,
-                a.normalized_rms_error
-            );
-            assert!((0.04..0.07).contains(&a.normalized_rms_error), "{}: {}", a.signal, a.normalized_rms_error);
-            assert!(a.correlation > 0.99);
+            let (nb, na) = (b.normalized_rms_error.unwrap(), a.normalized_rms_error.unwrap());
+            assert!(na < nb, "{}: {nb} -> {na}", a.signal);
+            assert!((0.04..0.07).contains(&na), "{}: {na}", a.signal);
+            assert!(a.correlation.unwrap() > 0.99);
         }
     }
 }
@@ -120,4 +117,23 @@ fn a_calibration_names_what_is_wrong_with_its_spec() {
     assert!(msg(spec("tires.nope", 0.0, 1.0)).contains("parameters[0].path"));
     assert!(msg(spec("road.front", 0.0, 1.0)).contains("not a numeric scenario field"));
     assert!(msg(spec("tires.vertical_damping", 5.0, 1.0)).contains("parameters[0].max"));
+}
+
+#[test]
+fn a_calibration_stops_at_its_evaluation_budget_and_says_so() {
+    let truth = [("tires.vertical_damping", 7000.0)];
+    let measured = Measured::from_csv(&measured_csv(&truth, 7.0 / 3.6, 0.02, 5)).unwrap();
+    let mut base = presets::case1();
+    base.sim.duration = 6.0;
+    let runs = vec![CalibrationRun { scenario: scenario_for(&base, &measured), measured }];
+    let spec = Calibration {
+        mode: Mode::None,
+        parameters: vec![Parameter { path: "tires.vertical_damping".into(), min: 1000.0, max: 15_000.0, start: None }],
+        signals: Some(vec!["cabin_acc".into()]),
+        max_evaluations: 3,
+    };
+    let r = calibrate(&runs, &spec, &|_| {}).unwrap();
+    assert!(!r.converged && r.termination.contains("budget"), "{}", r.termination);
+    assert!(r.evaluations <= 3 + 2, "{} evaluations", r.evaluations);
+    assert!(r.cost_final.is_finite());
 }

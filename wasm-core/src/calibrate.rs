@@ -22,7 +22,7 @@ use crate::validate::{apply_overrides, FieldError, ScenarioError};
 use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
 use nalgebra::{DMatrix, DVector, Dyn, Owned};
 use serde::{Deserialize, Serialize};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 /// Finite-difference step in normalised coordinates.
 const FD_STEP: f64 = 1e-3;
@@ -59,7 +59,8 @@ pub struct Calibration {
     pub parameters: Vec<Parameter>,
     /// Signals to fit on (default: every measured one).
     pub signals: Option<Vec<String>>,
-    /// Upper bound on residual evaluations (each is one run per measured run), default 200.
+    /// Upper bound on residual evaluations (each is one run per measured run; a Jacobian
+    /// costs one per parameter), default 200.
     pub max_evaluations: usize,
 }
 
@@ -97,8 +98,11 @@ pub struct CalibrationResult {
     /// Half the sum of squared normalised residuals, at the start and at the end.
     pub cost_start: f64,
     pub cost_final: f64,
-    /// Residual evaluations (runs of every measured run) the fit took.
+    /// Residual evaluations (runs of every measured run, Jacobian columns included) the fit took.
     pub evaluations: usize,
+    /// Whether the solver met its convergence test (false: it stopped on the evaluation budget
+    /// or a numerical failure; the estimates are then the best point reached).
+    pub converged: bool,
     /// Why the solver stopped.
     pub termination: String,
 }
@@ -156,8 +160,9 @@ pub fn scenario_for(base: &Scenario, m: &Measured) -> Scenario {
         s.road.front = Profile::Custom { points: m.t.iter().zip(h).map(|(t, h)| [v * t, *h]).collect() };
         s.road.rear = None;
     }
+    // Long enough that the last output sample reaches the last measured one.
     if let Some(last) = m.t.last() {
-        s.sim.duration = s.sim.duration.max(*last);
+        s.sim.duration = s.sim.duration.max(*last + s.sim.output_dt);
     }
     s
 }
@@ -175,9 +180,12 @@ struct Problem<'a> {
     runs: &'a [CalibrationRun],
     spec: &'a Calibration,
     blocks: Vec<Block>,
+    /// The solver's unconstrained coordinates z, and x = (1 + sin z)/2 in [0, 1].
+    z: DVector<f64>,
     x: DVector<f64>,
     residuals: DVector<f64>,
     evaluations: &'a AtomicUsize,
+    budget_spent: &'a AtomicBool,
     progress: &'a (dyn Fn(Progress) + Sync),
 }
 
@@ -239,8 +247,9 @@ impl LeastSquaresProblem<f64, Dyn, Dyn> for Problem<'_> {
     type JacobianStorage = Owned<f64, Dyn, Dyn>;
     type ParameterStorage = Owned<f64, Dyn>;
 
-    fn set_params(&mut self, x: &DVector<f64>) {
-        self.x = x.map(|v| v.clamp(0.0, 1.0));
+    fn set_params(&mut self, z: &DVector<f64>) {
+        self.z = z.clone();
+        self.x = z.map(x_of_z);
         self.residuals = self.all_residuals(&self.x.clone());
         (self.progress)(Progress {
             evaluations: self.evaluations.load(Ordering::Relaxed),
@@ -249,14 +258,36 @@ impl LeastSquaresProblem<f64, Dyn, Dyn> for Problem<'_> {
         });
     }
     fn params(&self) -> DVector<f64> {
-        self.x.clone()
+        self.z.clone()
     }
     fn residuals(&self) -> Option<DVector<f64>> {
         Some(self.residuals.clone())
     }
+    /// The Jacobian in z (chain rule through x = (1 + sin z)/2); None once the next one would
+    /// exceed the evaluation budget, which stops the solver at its last accepted point.
     fn jacobian(&self) -> Option<DMatrix<f64>> {
-        Some(self.jacobian_at(&self.x, &self.residuals))
+        let n = self.x.len();
+        if self.evaluations.load(Ordering::Relaxed) + n > self.spec.max_evaluations {
+            self.budget_spent.store(true, Ordering::Relaxed);
+            return None;
+        }
+        let mut j = self.jacobian_at(&self.x, &self.residuals);
+        for (c, z) in self.z.iter().enumerate() {
+            let dxdz = 0.5 * z.cos();
+            j.column_mut(c).scale_mut(dxdz);
+        }
+        Some(j)
     }
+}
+
+/// Normalised parameter of a solver coordinate: x = (1 + sin z)/2, smooth and bounded.
+fn x_of_z(z: f64) -> f64 {
+    0.5 * (1.0 + z.sin())
+}
+
+/// The solver coordinate of a normalised parameter, kept off the bounds (where dx/dz = 0).
+fn z_of_x(x: f64) -> f64 {
+    (2.0 * x.clamp(1e-3, 1.0 - 1e-3) - 1.0).asin()
 }
 
 impl Problem<'_> {
@@ -368,85 +399,97 @@ pub fn calibrate(
     let m: usize = blocks.iter().map(|b| b.len).sum();
     let n = spec.parameters.len();
     let evaluations = AtomicUsize::new(0);
+    let budget_spent = AtomicBool::new(false);
+    let z0 = x0.map(z_of_x);
     let mut problem = Problem {
         runs,
         spec,
         blocks,
-        x: x0.clone(),
+        z: z0.clone(),
+        x: z0.map(x_of_z),
         residuals: DVector::zeros(0),
         evaluations: &evaluations,
+        budget_spent: &budget_spent,
         progress,
     };
-    problem.set_params(&x0.clone());
+    problem.set_params(&z0);
+    let x_start = problem.x.clone();
     let cost_start = 0.5 * problem.residuals.norm_squared();
-    let fits = |p: &Problem, x: &DVector<f64>| -> Vec<RunFit> {
+    let fits = |p: &Problem, x: &DVector<f64>| -> Vec<Vec<SignalFit>> {
         (0..runs.len())
             .map(|r| {
                 let series = p.scenario(r, x).ok().and_then(|s| run(&s, spec.mode).ok()).map(|r| r.series);
-                let fit = series.map(|s| compare(&runs[r].measured, &s)).unwrap_or_default();
-                RunFit { before: Vec::new(), after: fit }
+                series.map(|s| compare(&runs[r].measured, &s)).unwrap_or_default()
             })
             .collect()
     };
-    let before = fits(&problem, &x0);
-    let patience = (spec.max_evaluations / (n + 1)).max(1);
-    let (problem, report) = LevenbergMarquardt::new().with_patience(patience).minimize(problem);
+    let before = fits(&problem, &x_start);
+    let (problem, report) = LevenbergMarquardt::new().with_patience(spec.max_evaluations.max(1)).minimize(problem);
     let x = problem.x.clone();
-    let r = problem.all_residuals(&x);
+    let r = problem.residuals.clone();
     let cost_final = 0.5 * r.norm_squared();
-    // Weighted covariance at the solution.
+    // Linearised covariance of the weighted fit as run (weights 1/s_k), by the sandwich
+    // A⁻¹ Jᵀ Σ J A⁻¹ with A = JᵀJ and Σ the per-block residual variance; parameters on a
+    // bound are left out (no standard error).
+    let free: Vec<usize> = (0..n).filter(|&j| x[j] > 1e-6 && x[j] < 1.0 - 1e-6).collect();
     let jac = problem.jacobian_at(&x, &r);
     let dof = m as f64 / (m - n) as f64;
+    let mut sigma2 = DVector::zeros(m);
     let mut row = 0;
-    let mut jw = jac.clone();
     for b in &problem.blocks {
-        let seg = r.rows(row, b.len);
-        let var = (seg.norm_squared() / b.len as f64 * dof).max(1e-300);
-        for i in row..row + b.len {
-            for j in 0..n {
-                jw[(i, j)] /= var.sqrt();
-            }
-        }
+        let var = r.rows(row, b.len).norm_squared() / b.len as f64 * dof;
+        sigma2.rows_mut(row, b.len).fill(var);
         row += b.len;
     }
-    let info = jw.transpose() * &jw;
-    let cov_x = info.clone().try_inverse().filter(|c| c.iter().all(|v| v.is_finite()));
+    let jf = DMatrix::from_fn(m, free.len(), |i, c| jac[(i, free[c])]);
+    let cov_free = jf.tr_mul(&jf).cholesky().map(|ch| {
+        let a_inv = ch.inverse();
+        let mut js = jf.clone();
+        for i in 0..m {
+            js.row_mut(i).scale_mut(sigma2[i]);
+        }
+        let meat = jf.tr_mul(&js);
+        &a_inv * meat * &a_inv
+    });
+    let cov_free = cov_free.filter(|c| c.iter().all(|v| v.is_finite()));
+    let cov = |i: usize, j: usize| -> Option<f64> {
+        let (a, b) = (free.iter().position(|&f| f == i)?, free.iter().position(|&f| f == j)?);
+        cov_free.as_ref().map(|c| c[(a, b)])
+    };
     let range: Vec<f64> = spec.parameters.iter().map(|p| p.max - p.min).collect();
     let estimates = spec
         .parameters
         .iter()
         .enumerate()
-        .map(|(j, p)| {
-            let at_bound = x[j] <= 0.0 || x[j] >= 1.0;
-            let std_error = cov_x.as_ref().and_then(|c| {
-                let v = c[(j, j)];
-                (v > 0.0).then(|| v.sqrt() * range[j])
-            });
-            Estimate {
-                path: p.path.clone(),
-                start: p.min + x0[j] * range[j],
-                value: p.min + x[j] * range[j],
-                std_error,
-                min: p.min,
-                max: p.max,
-                at_bound,
-            }
+        .map(|(j, p)| Estimate {
+            path: p.path.clone(),
+            start: p.min + x0[j] * range[j],
+            value: p.min + x[j] * range[j],
+            std_error: cov(j, j).filter(|v| *v > 0.0).map(|v| v.sqrt() * range[j]),
+            min: p.min,
+            max: p.max,
+            at_bound: !free.contains(&j),
         })
         .collect();
     let correlations = (0..n)
         .map(|i| {
             (0..n)
                 .map(|j| {
-                    cov_x.as_ref().and_then(|c| {
-                        let d = (c[(i, i)] * c[(j, j)]).sqrt();
-                        (d > 0.0).then(|| c[(i, j)] / d)
-                    })
+                    let d = cov(i, i)? * cov(j, j)?;
+                    (d > 0.0).then(|| cov(i, j).map(|c| c / d.sqrt())).flatten()
                 })
                 .collect()
         })
         .collect();
     let after = fits(&problem, &x);
-    let runs_fit = before.into_iter().zip(after).map(|(b, a)| RunFit { before: b.after, after: a.after }).collect();
+    let runs_fit = before.into_iter().zip(after).map(|(before, after)| RunFit { before, after }).collect();
+    let spent = budget_spent.load(Ordering::Relaxed);
+    let converged = !spent && report.termination.was_successful();
+    let termination = if spent {
+        "evaluation budget reached (max_evaluations)".to_string()
+    } else {
+        format!("{:?}", report.termination)
+    };
     Ok(CalibrationResult {
         estimates,
         correlations,
@@ -454,7 +497,8 @@ pub fn calibrate(
         cost_start,
         cost_final,
         evaluations: evaluations.load(Ordering::Relaxed),
-        termination: format!("{:?}", report.termination),
+        converged,
+        termination,
     })
 }
 
@@ -481,6 +525,7 @@ pub struct MeasuredRunSpec {
 /// base scenario comes from the front end's own source fields.
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct CalibrationSpec {
     /// Ride control the runs were recorded with (default none).
     #[serde(default = "default_mode")]
@@ -493,7 +538,8 @@ pub struct CalibrationSpec {
     /// Most residual evaluations (default 200).
     #[serde(default = "default_evaluations")]
     pub max_evaluations: usize,
-    /// One or more measured runs.
+    /// One or more measured runs (`ridelab calibrate --measured` adds to them).
+    #[serde(default)]
     pub runs: Vec<MeasuredRunSpec>,
 }
 
@@ -528,8 +574,11 @@ impl CalibrationSpec {
                 }
             };
             let sets: Vec<(String, String)> = r.set.iter().map(|(k, v)| (k.clone(), v.to_string())).collect();
-            match apply_overrides(base, &sets) {
-                Ok(s) => runs.push(CalibrationRun { scenario: scenario_for(&s, &measured), measured }),
+            match apply_overrides(base, &sets).and_then(|s| {
+                let s = scenario_for(&s, &measured);
+                crate::validate::validate(&s).map(|_| s)
+            }) {
+                Ok(s) => runs.push(CalibrationRun { scenario: s, measured }),
                 Err(e) => errors.extend(e.errors.into_iter().map(|mut f| {
                     f.path = format!("runs[{i}].set.{}", f.path);
                     f

@@ -55,6 +55,7 @@ impl Measured {
             column: column.map(str::to_string),
             rule,
         };
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         let mut lines =
             text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
         let (hline, header) = lines.next().ok_or_else(|| err(0, None, "is empty: needs a header row".into()))?;
@@ -98,6 +99,9 @@ impl Measured {
         let t = col("t").unwrap();
         if t.len() < 2 {
             return Err(err(0, None, "needs at least 2 samples".into()));
+        }
+        if t[0] < 0.0 {
+            return Err(err(0, Some("t"), "must start at 0 s or later (the run starts at t = 0)".into()));
         }
         if let Some(k) = t.windows(2).position(|w| w[1] <= w[0]) {
             return Err(err(0, Some("t"), format!("must increase strictly (sample {} after {})", k + 2, k + 1)));
@@ -165,12 +169,14 @@ pub struct SignalFit {
     pub samples: usize,
     /// RMS of simulated − measured, in the signal's unit.
     pub rms_error: f64,
-    /// rms_error over the RMS of the measurement about its mean, –.
-    pub normalized_rms_error: f64,
-    /// Pearson correlation of simulated and measured, –.
-    pub correlation: f64,
-    /// Time of the largest |deviation from the first sample|, simulated minus measured, s.
-    pub peak_time_error: f64,
+    /// rms_error over the RMS of the measurement about its mean, –; None for a constant
+    /// measurement.
+    pub normalized_rms_error: Option<f64>,
+    /// Pearson correlation of simulated and measured, –; None if either is constant.
+    pub correlation: Option<f64>,
+    /// Time of the largest |deviation from its mean|, simulated minus measured, s; None if
+    /// either signal is constant.
+    pub peak_time_error: Option<f64>,
 }
 
 /// Compare a simulated run's series with a measured run on each measured signal.
@@ -195,16 +201,16 @@ pub fn compare(m: &Measured, sim: &Series) -> Vec<SignalFit> {
                 vs += (s - mean_s) * (s - mean_s);
                 vm += (y - mean_m) * (y - mean_m);
             }
-            let peak = |k: usize| {
-                let first = if k == 1 { pairs[0].1 } else { pairs[0].2 };
-                pairs
-                    .iter()
-                    .max_by(|a, b| {
-                        let (x, y) = if k == 1 { (a.1, b.1) } else { (a.2, b.2) };
-                        (x - first).abs().total_cmp(&(y - first).abs())
-                    })
-                    .map(|p| p.0)
-                    .unwrap()
+            // Time of the largest deviation from the mean (the first of equal ones).
+            let peak = |k: usize, mean: f64| {
+                let dev = |p: &(f64, f64, f64)| (if k == 1 { p.1 } else { p.2 } - mean).abs();
+                let mut best = (0.0, pairs[0].0);
+                for p in &pairs {
+                    if dev(p) > best.0 {
+                        best = (dev(p), p.0);
+                    }
+                }
+                (best.0 > 0.0).then_some(best.1)
             };
             let rms_error = (sse / nf).sqrt();
             let spread = (vm / nf).sqrt();
@@ -212,9 +218,9 @@ pub fn compare(m: &Measured, sim: &Series) -> Vec<SignalFit> {
                 signal: name.clone(),
                 samples: n,
                 rms_error,
-                normalized_rms_error: if spread > 0.0 { rms_error / spread } else { f64::INFINITY },
-                correlation: if vs > 0.0 && vm > 0.0 { cov / (vs * vm).sqrt() } else { 0.0 },
-                peak_time_error: peak(1) - peak(2),
+                normalized_rms_error: (spread > 0.0).then(|| rms_error / spread),
+                correlation: (vs > 0.0 && vm > 0.0).then(|| cov / (vs * vm).sqrt()),
+                peak_time_error: peak(1, mean_s).zip(peak(2, mean_m)).map(|(a, b)| a - b),
             })
         })
         .collect()
@@ -238,6 +244,8 @@ mod tests {
         assert!(Measured::from_csv("t,cab\n0,1\n").unwrap_err().rule.contains("unknown column"));
         assert!(Measured::from_csv("t,p_a\n0,1\n0,2\n").unwrap_err().rule.contains("increase"));
         assert!(Measured::from_csv("t,p_a\n0,1,3\n").unwrap_err().rule.contains("fields"));
+        assert!(Measured::from_csv("t,p_a\n-1,1\n0,2\n").unwrap_err().rule.contains("0 s or later"));
+        assert_eq!(Measured::from_csv("\u{feff}t,p_a\n0,1\n1,2\n").unwrap().t, vec![0.0, 1.0], "a BOM is skipped");
     }
 
     #[test]
@@ -254,8 +262,9 @@ mod tests {
         };
         let fit = &compare(&m, &sim)[0];
         assert_eq!(fit.samples, 400);
-        assert!((fit.peak_time_error + 0.1).abs() < 0.011, "{}", fit.peak_time_error);
-        assert!(fit.correlation > 0.9 && fit.correlation < 1.0);
+        let dt = fit.peak_time_error.unwrap();
+        assert!((dt + 0.1).abs() < 0.011, "{dt}");
+        assert!(fit.correlation.unwrap() > 0.9 && fit.correlation.unwrap() < 1.0);
         let same = Measured {
             t: t.clone(),
             signals: vec![("cabin_acc".into(), sim.cabin_acc.clone())],
@@ -263,6 +272,11 @@ mod tests {
         };
         let exact = &compare(&same, &sim)[0];
         assert_eq!(exact.rms_error, 0.0);
-        assert!((exact.correlation - 1.0).abs() < 1e-12 && exact.peak_time_error == 0.0);
+        assert!((exact.correlation.unwrap() - 1.0).abs() < 1e-12 && exact.peak_time_error == Some(0.0));
+        // A constant measurement has no spread, correlation or peak: None, never NaN or ∞.
+        let flat =
+            Measured { t: t.clone(), signals: vec![("cabin_acc".into(), vec![0.5; t.len()])], ..Measured::default() };
+        let f = &compare(&flat, &sim)[0];
+        assert!(f.normalized_rms_error.is_none() && f.correlation.is_none() && f.peak_time_error.is_none());
     }
 }

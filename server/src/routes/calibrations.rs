@@ -98,17 +98,21 @@ async fn create(State(st): State<AppState>, ApiJson(req): ApiJson<CalibrationReq
     if let Err(e) = ridelab_core::calibrate::check(&runs, &cal) {
         return Err(api_error(e));
     }
+    let progress = json!({"evaluations": 0, "max_evaluations": spec.max_evaluations, "cost": null});
+    let progress_text = progress.to_string();
     let request = serde_json::to_string(&json!({
         "mode": spec.mode, "parameters": spec.parameters, "signals": spec.signals,
         "max_evaluations": spec.max_evaluations, "runs": spec.runs.len(),
     }))
     .expect("request serializes");
+    let created_at = now();
+    let created = created_at.clone();
     let id = st
         .db
         .call(move |c| {
             c.execute(
-                "INSERT INTO calibrations (status, request, progress, model_version, created_at) VALUES ('queued', ?1, '{}', ?2, ?3)",
-                params![request, ridelab_core::MODEL_VERSION, now()],
+                "INSERT INTO calibrations (status, request, progress, model_version, created_at) VALUES ('queued', ?1, ?2, ?3, ?4)",
+                params![request, progress_text, ridelab_core::MODEL_VERSION, created],
             )?;
             Ok(c.last_insert_rowid())
         })
@@ -119,15 +123,22 @@ async fn create(State(st): State<AppState>, ApiJson(req): ApiJson<CalibrationReq
             let _ = c.execute("UPDATE calibrations SET status = 'running' WHERE id = ?1", params![id]);
         });
         let progress_db = db.clone();
-        let outcome = calibrate(&runs, &cal, &|p| {
-            let text = serde_json::to_string(&p).unwrap_or_default();
-            progress_db.submit(move |c| {
-                let _ = c.execute("UPDATE calibrations SET progress = ?1 WHERE id = ?2", params![text, id]);
-            });
-        });
+        // A panic in the fit must not leave the row `running`: it is caught and recorded.
+        let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            calibrate(&runs, &cal, &|p| {
+                let text = serde_json::to_string(&p).unwrap_or_default();
+                progress_db.submit(move |c| {
+                    let _ = c.execute("UPDATE calibrations SET progress = ?1 WHERE id = ?2", params![text, id]);
+                });
+            })
+        }));
         let (status, result, error) = match outcome {
-            Ok(r) => ("done", Some(serde_json::to_string(&r).expect("result serializes")), None),
-            Err(e) => ("failed", None, Some(e.to_string())),
+            Ok(Ok(r)) => match serde_json::to_string(&r) {
+                Ok(text) => ("done", Some(text), None),
+                Err(e) => ("failed", None, Some(format!("the result could not be serialised: {e}"))),
+            },
+            Ok(Err(e)) => ("failed", None, Some(e.to_string())),
+            Err(_) => ("failed", None, Some("the calibration panicked (an internal error)".to_string())),
         };
         db.submit(move |c| {
             let _ = c.execute(
@@ -138,7 +149,10 @@ async fn create(State(st): State<AppState>, ApiJson(req): ApiJson<CalibrationReq
     });
     Ok((
         StatusCode::ACCEPTED,
-        Json(json!({"id": id, "status": "queued", "links": {"self": format!("/api/calibrations/{id}")}})),
+        Json(json!({
+            "id": id, "status": "queued", "progress": progress, "model_version": ridelab_core::MODEL_VERSION,
+            "created_at": created_at, "links": {"self": format!("/api/calibrations/{id}")},
+        })),
     ))
 }
 

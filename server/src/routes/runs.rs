@@ -77,7 +77,21 @@ async fn run(
         None => None,
     };
     let s = match &measured {
-        Some(m) => ridelab_core::calibrate::scenario_for(&s, m),
+        Some(m) => {
+            let s = ridelab_core::calibrate::scenario_for(&s, m);
+            ridelab_core::validate(&s).map_err(|e| {
+                ApiError::Invalid(
+                    e.errors
+                        .into_iter()
+                        .map(|f| ridelab_core::FieldError {
+                            path: "measured".into(),
+                            rule: format!("the run it defines has `{}`, which {}", f.path, f.rule),
+                        })
+                        .collect(),
+                )
+            })?;
+            s
+        }
         None => s,
     };
     let modes = super::unique_modes(req.modes)?;

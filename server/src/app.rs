@@ -19,8 +19,16 @@ pub struct Config {
     pub max_run_seconds: f64,
     /// Most simulated seconds of batch work queued or running at once.
     pub max_queued_seconds: f64,
+    /// Most plant steps (duration/dt, summed over modes) in one run request.
+    pub max_run_steps: u64,
+    /// Most output samples (duration/output_dt + 1, summed over modes) one run request returns.
+    pub max_output_samples: u64,
+    /// Most plant steps of one batch (all its variants and modes).
+    pub max_queued_steps: u64,
     /// Batch worker threads (0: one per core).
     pub workers: usize,
+    /// Hosts accepted in `Host` and `Origin` besides loopback names (`--allow-origin`).
+    pub allowed_hosts: Vec<String>,
     /// Memory for the cache of run reports, bytes (0: no cache). Runs are deterministic, so
     /// a request equal to an earlier one (same resolved scenario, modes and options) is
     /// answered from the cache; concurrent equal requests share one computation.
@@ -34,7 +42,11 @@ impl Default for Config {
             max_variants: 20_000,
             max_run_seconds: 600.0,
             max_queued_seconds: 200_000.0,
+            max_run_steps: 3_000_000,
+            max_output_samples: 1_000_000,
+            max_queued_steps: 200_000_000,
             workers: 0,
+            allowed_hosts: Vec::new(),
             run_cache_bytes: 64 << 20,
         }
     }
@@ -89,6 +101,7 @@ pub const ROUTES: &[(&str, &str)] = &[
 /// The API routes (full paths), with unknown /api paths answered by a problem+json 404.
 pub fn api(state: AppState) -> Router {
     let limit = state.config.body_limit;
+    let allowed = guard_state(&state);
     Router::new()
         .route("/api/health", get(routes::meta::health))
         .route("/api/openapi.json", get(routes::meta::openapi))
@@ -99,16 +112,24 @@ pub fn api(state: AppState) -> Router {
         .merge(routes::calibrations::router())
         .route("/api/{*rest}", axum::routing::any(routes::meta::not_found))
         .layer(axum::extract::DefaultBodyLimit::max(limit))
+        .layer(axum::middleware::from_fn_with_state(allowed, crate::guard::guard))
         .with_state(state)
+}
+
+fn guard_state(state: &AppState) -> Arc<crate::guard::Allowed> {
+    Arc::new(crate::guard::Allowed {
+        hosts: state.config.allowed_hosts.iter().map(|h| h.to_ascii_lowercase()).collect(),
+    })
 }
 
 /// The whole app: the API under /api, the web app's static files elsewhere.
 pub fn app(state: AppState, web: Option<PathBuf>) -> Router {
+    let allowed = guard_state(&state);
     let router = match web {
         Some(dir) => api(state).fallback_service(tower_http::services::ServeDir::new(dir)),
         None => api(state).fallback(routes::meta::not_found),
     };
-    router.layer(
+    router.layer(axum::middleware::from_fn_with_state(allowed, crate::guard::guard)).layer(
         tower_http::trace::TraceLayer::new_for_http()
             .make_span_with(tower_http::trace::DefaultMakeSpan::new().level(tracing::Level::INFO))
             .on_response(tower_http::trace::DefaultOnResponse::new().level(tracing::Level::INFO)),

@@ -125,7 +125,7 @@ impl BatchManager {
                     if active.cancel.load(Ordering::Relaxed) {
                         return;
                     }
-                    let (metrics, error) = match ridelab_core::run(&v.scenario, *mode) {
+                    let (metrics, error) = match ridelab_core::sim::run_with(&v.scenario, *mode, false) {
                         Ok(r) => (Some(serde_json::to_string(&r.metrics).unwrap_or_default()), None),
                         Err(e) => (None, Some(e.to_string())),
                     };

@@ -30,6 +30,12 @@ pub enum ApiError {
     /// Server is busy: the queue of batch work is full.
     #[error("{0}")]
     Busy(String),
+    /// Refused for where it came from (a foreign Host or Origin).
+    #[error("{0}")]
+    Forbidden(String),
+    /// The body's media type is not JSON.
+    #[error("{0}")]
+    UnsupportedMediaType(String),
     /// Something broke inside; logged, never described to the client.
     #[error("internal error")]
     Internal(String),
@@ -50,6 +56,8 @@ impl ApiError {
             ApiError::StaleRevision { .. } => StatusCode::CONFLICT,
             ApiError::TooLarge(_) => StatusCode::PAYLOAD_TOO_LARGE,
             ApiError::Busy(_) => StatusCode::TOO_MANY_REQUESTS,
+            ApiError::Forbidden(_) => StatusCode::FORBIDDEN,
+            ApiError::UnsupportedMediaType(_) => StatusCode::UNSUPPORTED_MEDIA_TYPE,
             ApiError::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
         }
     }
@@ -63,6 +71,8 @@ impl ApiError {
             ApiError::Limit { .. } => "limit",
             ApiError::RunFailed(_) => "run-failed",
             ApiError::Busy(_) => "busy",
+            ApiError::Forbidden(_) => "forbidden",
+            ApiError::UnsupportedMediaType(_) => "unsupported-media-type",
             ApiError::Internal(_) => "internal",
         }
     }

@@ -16,9 +16,15 @@ where
     type Rejection = ApiError;
 
     async fn from_request(req: Request, state: &S) -> Result<Self, Self::Rejection> {
+        // The media type (case-insensitive, parameters allowed) must be JSON: 415 otherwise
+        // (the guard refuses it first on every state-changing route; this covers the rest).
         let ct = req.headers().get(axum::http::header::CONTENT_TYPE).and_then(|v| v.to_str().ok()).unwrap_or("");
-        if !ct.is_empty() && !ct.starts_with("application/json") {
-            return Err(ApiError::field("", format!("Content-Type must be application/json, not {ct}")));
+        let essence = ct.split(';').next().unwrap_or("").trim();
+        if !essence.eq_ignore_ascii_case("application/json") {
+            return Err(ApiError::UnsupportedMediaType(format!(
+                "Content-Type must be application/json, not `{}`",
+                if ct.is_empty() { "(none)" } else { ct }
+            )));
         }
         let bytes = Bytes::from_request(req, state).await.map_err(|e| {
             if e.status() == axum::http::StatusCode::PAYLOAD_TOO_LARGE {

@@ -7,5 +7,6 @@ pub mod client;
 pub mod db;
 pub mod error;
 pub mod extract;
+pub mod guard;
 pub mod routes;
 pub mod serve;

@@ -725,3 +725,118 @@ async fn a_calibration_is_a_persisted_job_that_recovers_a_known_parameter() {
     let (_, _, v) = call(&app, "GET", &format!("/api/calibrations/{}", id + 1), None).await;
     assert_eq!(v["status"], 404, "a refused calibration stores nothing: {v}");
 }
+
+#[tokio::test]
+async fn a_requests_cost_is_checked_before_anything_is_allocated() {
+    let app = api(state());
+    // A sweep of 2^40 or 2^64 - 1 steps: a 422 at once, no allocation (it aborted or panicked).
+    for steps in [json!(1099511627776u64), json!(u64::MAX), json!(100_000_000u64)] {
+        let t0 = std::time::Instant::now();
+        let body = json!({"preset": "case1", "modes": ["none"], "sweep": [{"path": "arc.kp", "range": {"start": 0, "stop": 1, "steps": steps}}]});
+        let (st, ct, v) = call(&app, "POST", "/api/batches", Some(body)).await;
+        assert_eq!((st, ct.as_str()), (StatusCode::UNPROCESSABLE_ENTITY, "application/problem+json"), "{v}");
+        assert!(v["detail"].as_str().unwrap().contains("variants exceed"), "{v}");
+        assert!(t0.elapsed() < std::time::Duration::from_secs(1), "refused in {:?}", t0.elapsed());
+    }
+    // Two axes whose product overflows a usize.
+    let body = json!({"preset": "case1", "modes": ["none"], "sweep": [
+        {"path": "arc.kp", "range": {"start": 0, "stop": 1, "steps": 4294967296u64}},
+        {"path": "arc.kd", "range": {"start": 0, "stop": 1, "steps": 4294967296u64}}]});
+    let (st, _, _) = call(&app, "POST", "/api/batches", Some(body)).await;
+    assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY);
+    // 600 s at dt = 1e-5: 6e7 plant steps, refused by the step limit (it reserved 6.7 GB).
+    let body = json!({"preset": "case1", "series": false, "set": {"sim.duration": 600, "sim.dt": 1e-5, "sim.output_dt": 1e-5}});
+    let (st, _, v) = call(&app, "POST", "/api/runs", Some(body)).await;
+    assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY, "{v}");
+    assert!(v["detail"].as_str().unwrap().contains("plant steps"), "{v}");
+    // Series that would be too many samples: refused, and allowed without series.
+    let body = json!({"preset": "case1", "set": {"sim.duration": 600, "sim.dt": 0.0005, "sim.output_dt": 0.0005}});
+    let (st, _, v) = call(&app, "POST", "/api/runs", Some(body)).await;
+    assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY, "{v}");
+    assert!(v["detail"].as_str().unwrap().contains("output samples"), "{v}");
+    // A batch whose plant steps exceed the queue's step limit.
+    let body = json!({"preset": "case1", "modes": ["none"], "set": {"sim.dt": 1e-5, "sim.output_dt": 1e-5, "sim.duration": 600},
+        "variants": [{}, {}, {}, {}]});
+    let (st, _, v) = call(&app, "POST", "/api/batches", Some(body)).await;
+    assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY, "{v}");
+    assert!(v["detail"].as_str().unwrap().contains("plant steps"), "{v}");
+}
+
+async fn raw(
+    app: &axum::Router,
+    method: &str,
+    uri: &str,
+    headers: &[(&str, &str)],
+    body: &str,
+) -> axum::response::Response {
+    let mut req = Request::builder().method(method).uri(uri);
+    for (k, v) in headers {
+        req = req.header(*k, *v);
+    }
+    app.clone().oneshot(req.body(Body::from(body.to_string())).unwrap()).await.unwrap()
+}
+
+#[tokio::test]
+async fn writes_from_another_site_are_refused_and_change_nothing() {
+    let app = api(state());
+    let body = r#"{"name": "x", "scenario": {}}"#;
+    let json = ("content-type", "application/json");
+    // No Content-Type, or a form's: 415 (a cross-site form or no-cors fetch sends these).
+    for ct in [None, Some("text/plain"), Some("application/x-www-form-urlencoded")] {
+        let h: Vec<(&str, &str)> = ct.map(|c| vec![("content-type", c)]).unwrap_or_default();
+        let r = raw(&app, "POST", "/api/scenarios", &h, body).await;
+        assert_eq!(r.status(), StatusCode::UNSUPPORTED_MEDIA_TYPE, "{ct:?}");
+        assert_eq!(r.headers()["content-type"], "application/problem+json");
+    }
+    // JSON with parameters and in any case is accepted.
+    let r = raw(&app, "POST", "/api/scenarios", &[("content-type", "Application/JSON; charset=utf-8")], body).await;
+    assert_eq!(r.status(), StatusCode::CREATED);
+    // Another site's Origin: 403; the same origin: fine.
+    let r = raw(
+        &app,
+        "POST",
+        "/api/scenarios",
+        &[json, ("host", "127.0.0.1:8080"), ("origin", "https://evil.example")],
+        body,
+    )
+    .await;
+    assert_eq!(r.status(), StatusCode::FORBIDDEN);
+    let r = raw(&app, "POST", "/api/scenarios", &[json, ("host", "127.0.0.1:8080"), ("origin", "null")], body).await;
+    assert_eq!(r.status(), StatusCode::FORBIDDEN, "an opaque origin is another site");
+    let r = raw(
+        &app,
+        "POST",
+        "/api/scenarios",
+        &[json, ("host", "127.0.0.1:8080"), ("origin", "http://127.0.0.1:8080")],
+        body,
+    )
+    .await;
+    assert_eq!(r.status(), StatusCode::CREATED);
+    // DNS rebinding: a foreign Host is refused, reads included.
+    let r = raw(&app, "GET", "/api/scenarios", &[("host", "evil.example:8080")], "").await;
+    assert_eq!(r.status(), StatusCode::FORBIDDEN);
+    assert_eq!(r.headers()["content-type"], "application/problem+json");
+    // Only the two accepted writes were stored; every response carries the security headers.
+    let r = raw(&app, "GET", "/api/scenarios", &[("host", "localhost:8080")], "").await;
+    assert_eq!(r.status(), StatusCode::OK);
+    assert_eq!(r.headers()["x-content-type-options"], "nosniff");
+    assert_eq!(r.headers()["referrer-policy"], "no-referrer");
+    assert!(r.headers()["content-security-policy"].to_str().unwrap().contains("frame-ancestors 'none'"));
+    let bytes = r.into_body().collect().await.unwrap().to_bytes();
+    let v: Value = serde_json::from_slice(&bytes).unwrap();
+    assert_eq!(v["total"], 2, "{v}");
+    // A host allowed by --allow-origin is served.
+    let allowed = api(AppState::new(
+        Db::memory().unwrap(),
+        Config { allowed_hosts: vec!["ridelab.lan".into()], ..Config::default() },
+    ));
+    let r = raw(
+        &allowed,
+        "POST",
+        "/api/scenarios",
+        &[json, ("host", "ridelab.lan:8080"), ("origin", "http://ridelab.lan:8080")],
+        body,
+    )
+    .await;
+    assert_eq!(r.status(), StatusCode::CREATED);
+}

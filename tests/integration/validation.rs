@@ -70,3 +70,34 @@ fn every_preset_is_valid() {
         validate(&(p.build)()).unwrap_or_else(|e| panic!("preset {}: {e}", p.name));
     }
 }
+
+#[test]
+fn costly_or_absurd_inputs_are_refused_before_they_run() {
+    // A random road whose cost grows with count and n_max (18-59 min of CPU before the limit).
+    let s = presets::driveway();
+    let sets = |kv: &[(&str, &str)]| kv.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect::<Vec<_>>();
+    let e = apply_overrides(
+        &s,
+        &sets(&[("road.front.count", "10000"), ("road.front.n_max", "1e6"), ("sim.duration", "600")]),
+    )
+    .unwrap_err();
+    let f = e.errors.iter().find(|f| f.path == "road.front.count").expect("the road's cost is named");
+    assert!(f.rule.contains("at most"), "{}", f.rule);
+    assert!(apply_overrides(&s, &sets(&[("road.front.count", "2000")])).is_ok(), "an ordinary random road passes");
+    // Geometry that overflows the outputs, and gains past anything a ±10 V valve can use.
+    let c1 = presets::case1();
+    let e =
+        apply_overrides(&c1, &sets(&[("vehicle.cab_point[0]", "1e300"), ("arc.lowering_gain", "1e308")])).unwrap_err();
+    let p = paths(&e);
+    assert!(p.contains(&"vehicle.cab_point[0]".to_string()) && p.contains(&"arc.lowering_gain".to_string()), "{p:?}");
+}
+
+#[test]
+fn a_non_finite_output_is_a_failed_run_naming_it_never_a_null_metric() {
+    // Past validation (run() trusts its input), an absurd cab offset overflows the output only.
+    let mut s = presets::case1();
+    s.vehicle.cab_point = [1e300, 2.5];
+    s.sim.duration = 0.5;
+    let e = ridelab_core::run(&s, ridelab_core::Mode::None).unwrap_err();
+    assert!(e.to_string().contains("cabin_acc"), "{e}");
+}

@@ -231,6 +231,13 @@ pub struct Run {
 
 /// Run one mode of a scenario. The scenario must be valid ([`crate::validate::validate`]).
 pub fn run(s: &Scenario, mode: Mode) -> Result<Run, RunError> {
+    run_with(s, mode, true)
+}
+
+/// [`run`], keeping the output series only when `series` is set: without them a run allocates
+/// nothing proportional to its length (batches, tunings, metrics-only reports).
+pub fn run_with(s: &Scenario, mode: Mode, series: bool) -> Result<Run, RunError> {
+    let keep = series;
     let circuit = if mode == Mode::Prc { Circuit::Passive } else { Circuit::Valve };
     let plant = Plant::new(s, circuit);
     let mut x = plant.equilibrium(s.cylinder.rod_pressure_static)?;
@@ -258,7 +265,7 @@ pub fn run(s: &Scenario, mode: Mode) -> Result<Run, RunError> {
         axle_load_rear: obs.tire_rear,
     };
     let mut metrics = MetricsAccumulator::new(dt, plant.pressure_load(&x), initial.boom_angle);
-    let n_out = (steps / out_every + 1) as usize;
+    let n_out = if keep { (steps / out_every + 1) as usize } else { 0 };
     let mut series = Series::default();
     {
         let v = |_: ()| Vec::with_capacity(n_out);
@@ -276,11 +283,11 @@ pub fn run(s: &Scenario, mode: Mode) -> Result<Run, RunError> {
         series.flow = v(());
         series.pitch = v(());
         series.heave = v(());
-        if arc.is_some() {
+        if arc.is_some() && keep {
             series.filter_cmd = Some(v(()));
             series.pd_active = Some(v(()));
         }
-        if mode == Mode::Prc {
+        if mode == Mode::Prc && keep {
             series.accumulator_pressure = Some(v(()));
         }
     }
@@ -314,8 +321,21 @@ pub fn run(s: &Scenario, mode: Mode) -> Result<Run, RunError> {
         }
         let p_l = obs.p_a - plant.cyl.alpha * obs.p_b;
         let angle = plant.boom_angle(&x).to_degrees();
+        // The outputs must be finite too (a state can stay finite while an output, e.g. the
+        // cab point's acceleration with an absurd offset, overflows).
+        for (what, v) in [
+            ("cabin_acc", obs.cabin_acc),
+            ("pressure_load", p_l),
+            ("valve_cmd", u),
+            ("road_front", obs.road.y_front),
+            ("road_rear", obs.road.y_rear),
+        ] {
+            if !v.is_finite() {
+                return Err(RunError::NonFinite { time: t, state: format!("output {what}"), value: format!("{v}") });
+            }
+        }
         metrics.push(obs.cabin_acc, p_l, angle);
-        if i % out_every == 0 {
+        if keep && i % out_every == 0 {
             series.t.push(t);
             series.road_front.push(obs.road.y_front);
             series.road_rear.push(obs.road.y_rear);
@@ -346,6 +366,13 @@ pub fn run(s: &Scenario, mode: Mode) -> Result<Run, RunError> {
         check_finite(&held, t + dt, &x)?;
     }
     let mut metrics = metrics.finish();
+    if let Some((name, v)) = crate::metrics::METRIC_NAMES.iter().zip(metrics.values()).find(|(_, v)| !v.is_finite()) {
+        return Err(RunError::NonFinite {
+            time: s.sim.duration,
+            state: format!("metric {name}"),
+            value: format!("{v}"),
+        });
+    }
     metrics.airborne_time_front = airborne[0];
     metrics.airborne_time_rear = airborne[1];
     metrics.tire_force_min_front = tire_force_min[0];
@@ -439,13 +466,15 @@ pub fn report_against(
         };
         let mut order: Vec<usize> = (0..modes.len()).collect();
         order.sort_by_key(|&i| cost(modes[i]));
+        let keep = opts.series || measured.is_some();
         let mut done: Vec<(usize, Result<Run, RunError>)> =
-            order.par_iter().with_max_len(1).map(|&i| (i, run(s, modes[i]))).collect();
+            order.par_iter().with_max_len(1).map(|&i| (i, run_with(s, modes[i], keep))).collect();
         done.sort_by_key(|(i, _)| *i);
         done.into_iter().map(|(_, r)| r).collect()
     };
     #[cfg(target_arch = "wasm32")]
-    let runs: Vec<Result<Run, RunError>> = modes.iter().map(|&m| run(s, m)).collect();
+    let runs: Vec<Result<Run, RunError>> =
+        modes.iter().map(|&m| run_with(s, m, opts.series || measured.is_some())).collect();
     let mut results = BTreeMap::new();
     let mut fits = BTreeMap::new();
     for (&m, r) in modes.iter().zip(runs) {

@@ -107,14 +107,19 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
         ("cylinder_boom_pin", v.cylinder_boom_pin),
         ("cab_point", v.cab_point),
     ] {
-        c.point(&format!("vehicle.{name}"), p);
+        // A wheel loader fits in a 20 m box around its rear axle.
+        for (i, x) in p.iter().enumerate() {
+            c.range(&format!("vehicle.{name}[{i}]"), *x, -20.0, 20.0);
+        }
     }
     if v.front_axle[0].is_finite() && v.rear_axle[0].is_finite() && v.front_axle[0] <= v.rear_axle[0] {
         c.fail("vehicle.front_axle[0]", "must be ahead of (greater than) vehicle.rear_axle[0]");
     }
     let p = &s.payload;
     c.range("payload.mass", p.mass, 0.0, 10_000.0);
-    c.point("payload.position", p.position);
+    for (i, x) in p.position.iter().enumerate() {
+        c.range(&format!("payload.position[{i}]"), *x, -20.0, 20.0);
+    }
     c.non_negative("payload.radius_of_gyration", p.radius_of_gyration);
 
     let t = &s.tires;
@@ -171,8 +176,9 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
     c.multiple("arc.sample_time", a.sample_time, s.sim.dt, "sim.dt");
     c.finite("arc.filter_gain", a.filter_gain);
     c.positive("arc.filter_tau", a.filter_tau);
-    c.non_negative("arc.lowering_gain", a.lowering_gain);
-    c.non_negative("arc.raising_gain", a.raising_gain);
+    // Gains far past anything tunable (the command saturates at ±10 V) only overflow.
+    c.range("arc.lowering_gain", a.lowering_gain, 0.0, 1e3);
+    c.range("arc.raising_gain", a.raising_gain, 0.0, 1e3);
     c.finite("arc.kp", a.kp);
     c.finite("arc.kd", a.kd);
     c.positive("arc.derivative_tau", a.derivative_tau);
@@ -189,6 +195,31 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
     check_profile(&mut c, "road.front", &rd.front);
     if let Some(rear) = &rd.rear {
         check_profile(&mut c, "road.rear", rear);
+    }
+
+    // A random road's cost: tabulating count cosines over the run's distance, or, past the
+    // table's size, summing them at every stage of every step.
+    for (path, p) in [("road.front", Some(&rd.front)), ("road.rear", rd.rear.as_ref())] {
+        if let Some(Profile::Iso8608 { n_max, count, .. }) = p {
+            let s_end = rd.speed * s.sim.duration;
+            let nodes = s_end * crate::road::ROAD_NODES_PER_WAVELENGTH * n_max + 3.0;
+            let per_cosine = if nodes <= crate::road::ROAD_TABLE_MAX_NODES as f64 {
+                nodes
+            } else {
+                // 4 RK4 stages a step, a sine and cosine each: about ten rotations' work.
+                40.0 * s.sim.duration / s.sim.dt
+            };
+            let cost = *count as f64 * per_cosine;
+            if cost > MAX_ROAD_WORK {
+                c.fail(
+                    &format!("{path}.count"),
+                    format!(
+                        "a random road of {count} cosines up to n_max = {n_max} cycles/m over {s_end:.0} m costs about {cost:.1e} \
+                         operations (at most {MAX_ROAD_WORK:.0e}): lower count, n_max or sim.duration"
+                    ),
+                );
+            }
+        }
     }
 
     let sim = &s.sim;
@@ -239,6 +270,10 @@ fn check_profile(c: &mut Checker, path: &str, p: &Profile) {
         }
     }
 }
+
+/// Most work a random road may cost a run (cosine evaluations or table rotations): about a
+/// second of CPU.
+pub const MAX_ROAD_WORK: f64 = 1e9;
 
 /// Parse a scenario from JSON (missing fields take defaults), naming the field on failure.
 pub fn parse_scenario(json: &str) -> Result<Scenario, ScenarioError> {

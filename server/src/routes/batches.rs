@@ -147,18 +147,26 @@ async fn create(
             if axes.is_empty() {
                 return Err(ApiError::field("sweep", "needs at least one axis"));
             }
-            let mut values = Vec::new();
-            let mut count: usize = 1;
-            for (i, a) in axes.iter().enumerate() {
-                let v = axis_values(i, a)?;
-                count = count.saturating_mul(v.len());
-                values.push(v);
-            }
-            if count > max {
+            // The full factorial's size is checked, with checked arithmetic, before any axis
+            // is expanded: a huge `steps` must cost nothing but its 422.
+            let count = axes
+                .iter()
+                .map(|a| match (&a.values, &a.range) {
+                    (Some(v), None) => v.len(),
+                    (None, Some(r)) => r.steps,
+                    _ => 1,
+                })
+                .try_fold(1usize, |acc, n| acc.checked_mul(n));
+            if count.is_none_or(|c| c > max) {
+                let what = count.map_or_else(|| "more than 2^64".to_string(), |c| c.to_string());
                 return Err(ApiError::Limit {
                     path: "sweep".into(),
-                    detail: format!("{count} variants exceed this server's limit of {max}"),
+                    detail: format!("{what} variants exceed this server's limit of {max}"),
                 });
+            }
+            let mut values = Vec::new();
+            for (i, a) in axes.iter().enumerate() {
+                values.push(axis_values(i, a)?);
             }
             let mut list = vec![BTreeMap::new()];
             for (a, vals) in axes.iter().zip(&values) {
@@ -179,6 +187,7 @@ async fn create(
     // Every variant is validated before anything is stored or run.
     let mut variants = Vec::with_capacity(list.len());
     let mut seconds = 0.0;
+    let mut steps = 0.0;
     for (i, ov) in list.into_iter().enumerate() {
         let s = if ov.is_empty() {
             base.clone()
@@ -186,7 +195,17 @@ async fn create(
             apply_overrides(&base, &super::overrides(&ov)).map_err(|e| prefixed(e, &format!("variants[{i}].")))?
         };
         seconds += s.sim.duration * modes.len() as f64;
+        steps += (s.sim.duration / s.sim.dt).round() * modes.len() as f64;
         variants.push(Variant { overrides: ov, scenario: s });
+    }
+    if steps > st.config.max_queued_steps as f64 {
+        return Err(ApiError::Limit {
+            path: "sweep".into(),
+            detail: format!(
+                "{steps:.0} plant steps (variants × modes × duration/dt) exceed this server's limit of {} per batch",
+                st.config.max_queued_steps
+            ),
+        });
     }
     if !st.batches.reserve(seconds, st.config.max_queued_seconds) {
         return Err(ApiError::Busy(format!(

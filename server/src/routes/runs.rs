@@ -108,6 +108,28 @@ async fn run(
             ),
         });
     }
+    let m = modes.len() as f64;
+    let steps = (s.sim.duration / s.sim.dt).round() * m;
+    if steps > st.config.max_run_steps as f64 {
+        return Err(ApiError::Limit {
+            path: "scenario.sim.dt".into(),
+            detail: format!(
+                "{steps:.0} plant steps (duration/dt × modes) exceed this server's limit of {} per run",
+                st.config.max_run_steps
+            ),
+        });
+    }
+    let samples = ((s.sim.duration / s.sim.output_dt).round() + 1.0) * m;
+    if req.series && samples > st.config.max_output_samples as f64 {
+        return Err(ApiError::Limit {
+            path: "scenario.sim.output_dt".into(),
+            detail: format!(
+                "{samples:.0} output samples (duration/output_dt + 1, × modes) exceed this server's limit of {}; \
+                 raise sim.output_dt or ask for \"series\": false",
+                st.config.max_output_samples
+            ),
+        });
+    }
     let opts = ReportOptions { series: req.series, decimate: req.decimate };
     // The report is a function of the resolved scenario, the modes and the options (and the
     // model version, fixed for the process): that is the cache key.

@@ -111,6 +111,7 @@ pub fn api(state: AppState) -> Router {
         .merge(routes::batches::router())
         .merge(routes::calibrations::router())
         .route("/api/{*rest}", axum::routing::any(routes::meta::not_found))
+        .method_not_allowed_fallback(routes::meta::method_not_allowed)
         .layer(axum::extract::DefaultBodyLimit::max(limit))
         .layer(axum::middleware::from_fn_with_state(allowed, crate::guard::guard))
         .with_state(state)

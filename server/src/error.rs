@@ -30,6 +30,12 @@ pub enum ApiError {
     /// Server is busy: the queue of batch work is full.
     #[error("{0}")]
     Busy(String),
+    /// A path parameter that does not parse (an id that is not an integer).
+    #[error("{0}")]
+    BadPath(String),
+    /// The route exists but not with this method.
+    #[error("{0}")]
+    MethodNotAllowed(String),
     /// Refused for where it came from (a foreign Host or Origin).
     #[error("{0}")]
     Forbidden(String),
@@ -57,6 +63,8 @@ impl ApiError {
             ApiError::TooLarge(_) => StatusCode::PAYLOAD_TOO_LARGE,
             ApiError::Busy(_) => StatusCode::TOO_MANY_REQUESTS,
             ApiError::Forbidden(_) => StatusCode::FORBIDDEN,
+            ApiError::BadPath(_) => StatusCode::BAD_REQUEST,
+            ApiError::MethodNotAllowed(_) => StatusCode::METHOD_NOT_ALLOWED,
             ApiError::UnsupportedMediaType(_) => StatusCode::UNSUPPORTED_MEDIA_TYPE,
             ApiError::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
         }
@@ -72,6 +80,8 @@ impl ApiError {
             ApiError::RunFailed(_) => "run-failed",
             ApiError::Busy(_) => "busy",
             ApiError::Forbidden(_) => "forbidden",
+            ApiError::BadPath(_) => "bad-path",
+            ApiError::MethodNotAllowed(_) => "method-not-allowed",
             ApiError::UnsupportedMediaType(_) => "unsupported-media-type",
             ApiError::Internal(_) => "internal",
         }

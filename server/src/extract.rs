@@ -37,13 +37,36 @@ where
     }
 }
 
-/// Parse JSON bytes into T: syntax errors → 400; shape errors → 422 naming the path.
+/// Parse JSON bytes into T: syntax errors → 400; shape errors → 422 naming the path. Every
+/// request body is a JSON object (serde would read a struct from an array too).
 pub fn parse<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
     // First: is it JSON at all?
     let value: serde_json::Value = serde_json::from_slice(bytes).map_err(|e| ApiError::MalformedJson(e.to_string()))?;
+    if !value.is_object() {
+        return Err(ApiError::field("", "the request body must be a JSON object"));
+    }
     serde_path_to_error::deserialize(value).map_err(|e| {
         let path = e.path().to_string();
         let path = if path == "." { String::new() } else { path };
         ApiError::field(path, e.into_inner().to_string())
     })
+}
+
+/// A path parameter whose rejection is the app's problem+json: an id that is not an integer is
+/// a 400 naming the parameter, in words (no Rust type names).
+pub struct ApiPath<T>(pub T);
+
+impl<S, T> axum::extract::FromRequestParts<S> for ApiPath<T>
+where
+    S: Send + Sync,
+    T: DeserializeOwned + Send,
+{
+    type Rejection = ApiError;
+
+    async fn from_request_parts(parts: &mut axum::http::request::Parts, state: &S) -> Result<Self, Self::Rejection> {
+        match axum::extract::Path::<T>::from_request_parts(parts, state).await {
+            Ok(axum::extract::Path(v)) => Ok(ApiPath(v)),
+            Err(_) => Err(ApiError::BadPath("the ids in this path must be integers (e.g. /api/scenarios/12)".into())),
+        }
+    }
 }

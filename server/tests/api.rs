@@ -840,3 +840,45 @@ async fn writes_from_another_site_are_refused_and_change_nothing() {
     .await;
     assert_eq!(r.status(), StatusCode::CREATED);
 }
+
+#[tokio::test]
+async fn the_error_contract_holds_for_bad_ids_methods_shapes_and_names() {
+    let app = api(state());
+    // An id that is not an integer: 400 problem+json in words, on every route with an id.
+    for uri in ["/api/scenarios/abc", "/api/scenarios/1/revisions/x", "/api/batches/abc", "/api/calibrations/1.5"] {
+        let (st, ct, v) = call(&app, "GET", uri, None).await;
+        assert_eq!((st, ct.as_str()), (StatusCode::BAD_REQUEST, "application/problem+json"), "{uri}: {v}");
+        let d = v["detail"].as_str().unwrap();
+        assert!(d.contains("integer") && !d.contains("i64"), "{d}");
+    }
+    // A method a route does not take: 405 problem+json, not an empty body.
+    let (st, ct, v) = call(&app, "DELETE", "/api/presets", None).await;
+    assert_eq!((st, ct.as_str()), (StatusCode::METHOD_NOT_ALLOWED, "application/problem+json"), "{v}");
+    // A JSON array where an object is expected: 422 (it ran as the default, 200).
+    let (st, _, v) = call(&app, "POST", "/api/runs", Some(json!([{}]))).await;
+    assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY, "{v}");
+    let (st, _, v) = call(&app, "POST", "/api/scenarios", Some(json!({"name": "arr", "scenario": []}))).await;
+    assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY, "{v}");
+    assert_eq!(v["errors"][0]["path"], "scenario");
+    // Names: control characters and invisible-only names are refused.
+    for name in ["tab\there", "\u{200b}\u{200b}", "   "] {
+        let (st, _, v) = call(&app, "POST", "/api/scenarios", Some(json!({"name": name, "scenario": {}}))).await;
+        assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY, "{name:?}: {v}");
+    }
+    // The name filter: capped (a 49 999-character filter was a 500) and literal.
+    let long = "x".repeat(49_999);
+    let (st, ct, _) = call(&app, "GET", &format!("/api/scenarios?name={long}"), None).await;
+    assert_eq!((st, ct.as_str()), (StatusCode::UNPROCESSABLE_ENTITY, "application/problem+json"));
+    for name in ["50% off", "a_b", "back\\slash"] {
+        let (st, _, _) = call(&app, "POST", "/api/scenarios", Some(json!({"name": name, "scenario": {}}))).await;
+        assert_eq!(st, StatusCode::CREATED);
+    }
+    let (_, _, v) = call(&app, "POST", "/api/scenarios", Some(json!({"name": "500 off", "scenario": {}}))).await;
+    assert!(v["id"].is_i64());
+    let q = |s: &str| s.replace('%', "%25").replace('\\', "%5C");
+    for (filter, want) in [("50%", 1), ("a_b", 1), ("back\\slash", 1), ("_", 1)] {
+        let (st, _, v) = call(&app, "GET", &format!("/api/scenarios?name={}", q(filter)), None).await;
+        assert_eq!(st, StatusCode::OK);
+        assert_eq!(v["total"], want, "filter {filter:?}: {v}");
+    }
+}

@@ -5,8 +5,8 @@ use crate::app::AppState;
 use crate::batches::{Progress, Variant};
 use crate::db::now;
 use crate::error::{ApiError, ApiResult};
-use crate::extract::ApiJson;
-use axum::extract::{Path, State};
+use crate::extract::{ApiJson, ApiPath};
+use axum::extract::State;
 use axum::http::{header, StatusCode};
 use axum::response::sse::{Event, KeepAlive, Sse};
 use axum::response::{IntoResponse, Response};
@@ -312,7 +312,7 @@ async fn rows(st: &AppState, id: i64) -> ApiResult<Vec<ResultRow>> {
         .await
 }
 
-async fn status(State(st): State<AppState>, Path(id): Path<i64>) -> ApiResult<Json<Value>> {
+async fn status(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Json<Value>> {
     let b = load(&st, id).await?;
     let mut out = json!({
         "id": id, "status": b.progress.status, "done": b.progress.done, "total": b.progress.total,
@@ -338,7 +338,7 @@ async fn status(State(st): State<AppState>, Path(id): Path<i64>) -> ApiResult<Js
     Ok(Json(out))
 }
 
-async fn cancel(State(st): State<AppState>, Path(id): Path<i64>) -> ApiResult<Response> {
+async fn cancel(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Response> {
     let b = load(&st, id).await?;
     if !b.progress.finished() && st.batches.cancel(id) {
         return Ok((StatusCode::OK, Json(json!({"id": id, "status": "cancelling"}))).into_response());
@@ -347,7 +347,7 @@ async fn cancel(State(st): State<AppState>, Path(id): Path<i64>) -> ApiResult<Re
     Ok(StatusCode::NO_CONTENT.into_response())
 }
 
-async fn events(State(st): State<AppState>, Path(id): Path<i64>) -> ApiResult<Response> {
+async fn events(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Response> {
     let b = load(&st, id).await?;
     let rx = st.batches.subscribe(id);
     let stream = async_stream(b.progress, rx);
@@ -377,7 +377,7 @@ fn async_stream(
     })
 }
 
-async fn csv(State(st): State<AppState>, Path(id): Path<i64>) -> ApiResult<Response> {
+async fn csv(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Response> {
     let b = load(&st, id).await?;
     let mut out = String::from("variant");
     for c in &b.columns {

@@ -6,8 +6,8 @@ use super::ScenarioSource;
 use crate::app::AppState;
 use crate::db::now;
 use crate::error::{ApiError, ApiResult};
-use crate::extract::ApiJson;
-use axum::extract::{Path, State};
+use crate::extract::{ApiJson, ApiPath};
+use axum::extract::State;
 use axum::http::StatusCode;
 use axum::response::IntoResponse;
 use axum::routing::{get, post};
@@ -156,7 +156,7 @@ async fn create(State(st): State<AppState>, ApiJson(req): ApiJson<CalibrationReq
     ))
 }
 
-async fn status(State(st): State<AppState>, Path(id): Path<i64>) -> ApiResult<Json<Value>> {
+async fn status(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Json<Value>> {
     let row = st
         .db
         .call(move |c| {

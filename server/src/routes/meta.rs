@@ -22,6 +22,10 @@ pub async fn presets() -> Json<Value> {
     Json(Value::Array(list))
 }
 
+pub async fn method_not_allowed(method: axum::http::Method, uri: OriginalUri) -> ApiError {
+    ApiError::MethodNotAllowed(format!("{method} is not allowed on {}", uri.0.path()))
+}
+
 pub async fn not_found(uri: OriginalUri) -> ApiError {
     ApiError::NotFound(format!("route {}", uri.0.path()))
 }

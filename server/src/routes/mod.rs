@@ -72,6 +72,9 @@ pub fn prefixed(e: ridelab_core::ScenarioError, prefix: &str) -> ApiError {
 impl ScenarioSource {
     /// Resolve to a validated scenario (reads the store for scenario_id).
     pub async fn resolve(&self, db: &crate::db::Db, prefix: &str) -> ApiResult<Scenario> {
+        if self.scenario.as_ref().is_some_and(|v| !v.is_object()) {
+            return Err(ApiError::field(format!("{prefix}scenario").trim_start_matches('.'), "must be a JSON object"));
+        }
         let given = self.scenario.is_some() as u8 + self.scenario_id.is_some() as u8 + self.preset.is_some() as u8;
         if given != 1 {
             return Err(ApiError::field(

@@ -3,8 +3,8 @@
 use crate::app::AppState;
 use crate::db::{self, now, Revision, ScenarioSummary};
 use crate::error::{ApiError, ApiResult};
-use crate::extract::ApiJson;
-use axum::extract::{Path, Query, State};
+use crate::extract::{ApiJson, ApiPath};
+use axum::extract::{Query, State};
 use axum::http::StatusCode;
 use axum::routing::get;
 use axum::{Json, Router};
@@ -77,14 +77,27 @@ pub struct ListQuery {
 }
 
 fn check_name(name: &str) -> ApiResult<()> {
-    if name.trim().is_empty() || name.chars().count() > 200 {
+    if name.chars().count() > 200 {
         return Err(ApiError::field("name", "must be 1 to 200 characters"));
+    }
+    if name.chars().any(char::is_control) {
+        return Err(ApiError::field("name", "must not contain control characters (tabs, newlines, ...)"));
+    }
+    // Whitespace and invisible format characters (zero-width space and joiners, BOM) alone.
+    let invisible = |c: char| {
+        c.is_whitespace() || matches!(c, '\u{200b}'..='\u{200f}' | '\u{2060}'..='\u{2064}' | '\u{feff}' | '\u{00ad}')
+    };
+    if name.chars().all(invisible) {
+        return Err(ApiError::field("name", "must have a visible character"));
     }
     Ok(())
 }
 
 /// Validate with wasm-core and return the resolved scenario's JSON text.
 fn resolved(v: serde_json::Value) -> ApiResult<String> {
+    if !v.is_object() {
+        return Err(ApiError::field("scenario", "must be a JSON object"));
+    }
     let s = scenario_from_value(v).map_err(|e| super::prefixed(e, "scenario."))?;
     serde_json::to_string(&s).map_err(ApiError::internal)
 }
@@ -130,7 +143,12 @@ async fn list(
     if offset < 0 {
         return Err(ApiError::field("offset", "must be >= 0"));
     }
-    let pattern = format!("%{}%", q.name.unwrap_or_default().replace('%', "\\%").replace('_', "\\_"));
+    let name = q.name.unwrap_or_default();
+    if name.chars().count() > 200 {
+        return Err(ApiError::field("name", "a name filter has at most 200 characters"));
+    }
+    // LIKE's own characters match literally: the escape character first.
+    let pattern = format!("%{}%", name.replace('\\', "\\\\").replace('%', "\\%").replace('_', "\\_"));
     let page = st
         .db
         .call(move |c| {
@@ -150,17 +168,17 @@ async fn list(
     Ok(Json(page))
 }
 
-async fn latest(State(st): State<AppState>, Path(id): Path<i64>) -> ApiResult<Json<Revision>> {
+async fn latest(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Json<Revision>> {
     let r = st.db.call(move |c| db::revision(c, id, None)).await?;
     r.map(Json).ok_or_else(|| ApiError::NotFound(format!("scenario {id}")))
 }
 
-async fn one_revision(State(st): State<AppState>, Path((id, n)): Path<(i64, i64)>) -> ApiResult<Json<Revision>> {
+async fn one_revision(State(st): State<AppState>, ApiPath((id, n)): ApiPath<(i64, i64)>) -> ApiResult<Json<Revision>> {
     let r = st.db.call(move |c| db::revision(c, id, Some(n))).await?;
     r.map(Json).ok_or_else(|| ApiError::NotFound(format!("scenario {id} revision {n}")))
 }
 
-async fn revisions(State(st): State<AppState>, Path(id): Path<i64>) -> ApiResult<Json<RevisionList>> {
+async fn revisions(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Json<RevisionList>> {
     let items = st
         .db
         .call(move |c| {
@@ -190,7 +208,7 @@ async fn revisions(State(st): State<AppState>, Path(id): Path<i64>) -> ApiResult
 
 async fn update(
     State(st): State<AppState>,
-    Path(id): Path<i64>,
+    ApiPath(id): ApiPath<i64>,
     ApiJson(req): ApiJson<UpdateScenario>,
 ) -> ApiResult<Json<ScenarioSummary>> {
     if let Some(n) = &req.name {
@@ -225,7 +243,7 @@ async fn update(
     Ok(Json(summary))
 }
 
-async fn remove(State(st): State<AppState>, Path(id): Path<i64>) -> ApiResult<StatusCode> {
+async fn remove(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<StatusCode> {
     let n = st.db.call(move |c| Ok(c.execute("DELETE FROM scenarios WHERE id = ?1", params![id])?)).await?;
     if n == 0 {
         return Err(ApiError::NotFound(format!("scenario {id}")));

@@ -34,23 +34,18 @@ struct CalibrateArgs {
     /// A measured run's CSV file, added to the spec's runs (repeatable).
     #[arg(long = "measured", value_name = "FILE.csv")]
     measured: Vec<PathBuf>,
-    /// Built-in preset the runs were recorded on.
-    #[arg(long, default_value = "case1")]
-    preset: String,
-    /// Scenario JSON file laid over the preset.
-    #[arg(long)]
-    scenario: Option<PathBuf>,
-    /// Override a field of the base scenario by dotted path (repeatable).
-    #[arg(long = "set", value_name = "PATH=VALUE")]
-    set: Vec<String>,
+    /// The scenario the runs were recorded in.
+    #[command(flatten)]
+    source: SourceArgs,
     /// No progress on stderr.
     #[arg(long)]
     quiet: bool,
 }
 
+/// Where a command's scenario comes from: a preset, a file over it, dotted overrides.
 #[derive(clap::Args, Debug)]
-struct RunArgs {
-    /// Built-in preset to start from (case1, case2, driveway, flat).
+struct SourceArgs {
+    /// Built-in preset to start from (`ridelab presets` lists them).
     #[arg(long, default_value = "case1")]
     preset: String,
     /// Scenario JSON file; its fields replace the preset's (missing ones keep the preset's).
@@ -59,6 +54,19 @@ struct RunArgs {
     /// Override a field by dotted path, e.g. --set sim.dt=0.0005 (repeatable).
     #[arg(long = "set", value_name = "PATH=VALUE")]
     set: Vec<String>,
+}
+
+impl SourceArgs {
+    fn resolve(&self) -> Result<Scenario, CliError> {
+        let text = self.scenario.as_ref().map(read).transpose()?;
+        resolve_scenario(&self.preset, text.as_deref(), &self.set)
+    }
+}
+
+#[derive(clap::Args, Debug)]
+struct RunArgs {
+    #[command(flatten)]
+    source: SourceArgs,
     /// Modes to run, comma-separated: none, arc, prc.
     #[arg(long, default_value = "none", value_delimiter = ',')]
     modes: Vec<String>,
@@ -191,13 +199,7 @@ pub fn try_main(args: &[String], out: &mut dyn Write) -> Result<(), CliError> {
     };
     match cli.command {
         Command::Run(a) => {
-            let text = match &a.scenario {
-                Some(p) => {
-                    Some(std::fs::read_to_string(p).map_err(|e| CliError::Usage(format!("{}: {e}", p.display())))?)
-                }
-                None => None,
-            };
-            let mut scenario = resolve_scenario(&a.preset, text.as_deref(), &a.set)?;
+            let mut scenario = a.source.resolve()?;
             let measured = match &a.measured {
                 Some(p) => Some(
                     ridelab_core::measured::Measured::from_csv(&read(p)?)
@@ -242,8 +244,7 @@ fn read(p: &PathBuf) -> Result<String, CliError> {
 
 fn calibrate(a: CalibrateArgs, out: &mut dyn Write) -> Result<(), CliError> {
     use ridelab_core::calibrate::{calibrate, CalibrationSpec, MeasuredRunSpec};
-    let text = a.scenario.as_ref().map(read).transpose()?;
-    let base = resolve_scenario(&a.preset, text.as_deref(), &a.set)?;
+    let base = a.source.resolve()?;
     let spec_text = read(&a.spec)?;
     let de = &mut serde_json::Deserializer::from_str(&spec_text);
     let mut spec: CalibrationSpec = serde_path_to_error::deserialize(de)

@@ -294,6 +294,10 @@ mod tuner {
             if let Some(k) = env("RIDELAB_TUNE_K") {
                 s.valve.flow_gain = k;
             }
+            // What-if controller sample time: RIDELAB_TUNE_TS (s, a multiple of sim.dt).
+            if let Some(ts) = env("RIDELAB_TUNE_TS") {
+                s.arc.sample_time = ts;
+            }
             let none = run(&s, Mode::None).expect("no-control run").metrics;
             let (filt, fe) = tune_filter(&s, &none);
             if want("filter") {

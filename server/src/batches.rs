@@ -34,6 +34,9 @@ pub struct Variant {
     pub scenario: Scenario,
 }
 
+/// A batch waiting for the dispatcher.
+type Job = (i64, Vec<Variant>, Vec<Mode>, Arc<Active>);
+
 struct Active {
     done: AtomicUsize,
     cancel: AtomicBool,
@@ -46,6 +49,8 @@ pub struct BatchManager {
     pool: rayon::ThreadPool,
     active: Mutex<HashMap<i64, Arc<Active>>>,
     queued_seconds: Mutex<f64>,
+    /// The dispatcher's queue (None: its thread could not be started).
+    dispatcher: std::sync::OnceLock<Option<Mutex<std::sync::mpsc::Sender<Job>>>>,
 }
 
 impl BatchManager {
@@ -56,7 +61,13 @@ impl BatchManager {
             .thread_name(|i| format!("ridelab-batch-{i}"))
             .build()
             .expect("batch thread pool");
-        BatchManager { db, pool, active: Mutex::new(HashMap::new()), queued_seconds: Mutex::new(0.0) }
+        BatchManager {
+            db,
+            pool,
+            active: Mutex::new(HashMap::new()),
+            queued_seconds: Mutex::new(0.0),
+            dispatcher: std::sync::OnceLock::new(),
+        }
     }
 
     pub fn workers(&self) -> usize {
@@ -95,17 +106,51 @@ impl BatchManager {
         }
     }
 
-    /// Run a stored (queued) batch in the background.
+    /// Run a stored (queued) batch in the background: batches queue, first in first out, for
+    /// one dispatcher thread that runs each on the worker pool (no thread per batch). If that
+    /// thread cannot be started the batch is marked failed, never left queued.
     pub fn start(self: &Arc<Self>, id: i64, variants: Vec<Variant>, modes: Vec<Mode>, seconds: f64) {
         let total = variants.len() * modes.len();
         let (tx, _) = tokio::sync::watch::channel(Progress { id, status: "queued".into(), done: 0, total });
         let active = Arc::new(Active { done: AtomicUsize::new(0), cancel: AtomicBool::new(false), tx, seconds });
         self.active.lock().unwrap().insert(id, active.clone());
-        let me = self.clone();
-        std::thread::Builder::new()
-            .name(format!("ridelab-batch-{id}"))
-            .spawn(move || me.execute(id, variants, modes, active))
-            .expect("batch thread");
+        let queue = self.dispatcher.get_or_init(|| {
+            let (jobs, rx) = std::sync::mpsc::channel::<Job>();
+            let me = Arc::downgrade(self);
+            let spawned = std::thread::Builder::new().name("ridelab-batches".into()).spawn(move || {
+                for (id, variants, modes, active) in rx {
+                    match me.upgrade() {
+                        Some(m) => m.execute(id, variants, modes, active),
+                        None => return,
+                    }
+                }
+            });
+            match spawned {
+                Ok(_) => Some(Mutex::new(jobs)),
+                Err(e) => {
+                    tracing::error!(error = %e, "the batch dispatcher thread could not be started");
+                    None
+                }
+            }
+        });
+        let sent =
+            queue.as_ref().is_some_and(|q| q.lock().unwrap().send((id, variants, modes, active.clone())).is_ok());
+        if !sent {
+            self.fail(id, &active);
+        }
+    }
+
+    /// Mark a batch that could not be started as failed and release its reservation.
+    fn fail(&self, id: i64, active: &Active) {
+        let _ = self.db.with(move |c| {
+            Ok(c.execute("UPDATE batches SET status = 'failed', finished_at = ?2 WHERE id = ?1", params![id, now()])?)
+        });
+        {
+            let mut q = self.queued_seconds.lock().unwrap();
+            *q = (*q - active.seconds).max(0.0);
+        }
+        self.active.lock().unwrap().remove(&id);
+        active.tx.send_modify(|p| p.status = "failed".into());
     }
 
     fn execute(&self, id: i64, variants: Vec<Variant>, modes: Vec<Mode>, active: Arc<Active>) {

@@ -882,3 +882,43 @@ async fn the_error_contract_holds_for_bad_ids_methods_shapes_and_names() {
         assert_eq!(v["total"], want, "filter {filter:?}: {v}");
     }
 }
+
+fn threads() -> usize {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| s.lines().find(|l| l.starts_with("Threads:")).and_then(|l| l[8..].trim().parse().ok()))
+        .unwrap_or(0)
+}
+
+#[tokio::test]
+async fn queued_batches_share_one_dispatcher_instead_of_a_thread_each() {
+    let app = api(AppState::new(Db::memory().unwrap(), Config { workers: 1, ..Config::default() }));
+    // A first batch starts the dispatcher.
+    // Each batch takes some tens of milliseconds on the one worker, so they pile up: with a
+    // thread per batch, each waiting one would be a thread.
+    let tiny = json!({"preset": "case1", "modes": ["none"], "set": {"sim.duration": 1.0}, "variants": vec![json!({}); 20]});
+    let (st, _, _) = call(&app, "POST", "/api/batches", Some(tiny.clone())).await;
+    assert_eq!(st, StatusCode::ACCEPTED);
+    let before = threads();
+    let mut ids = Vec::new();
+    for _ in 0..40 {
+        let (st, _, v) = call(&app, "POST", "/api/batches", Some(tiny.clone())).await;
+        assert_eq!(st, StatusCode::ACCEPTED, "{v}");
+        ids.push(v["id"].as_i64().unwrap());
+    }
+    let during = threads();
+    assert!(during <= before + 2, "40 queued batches grew the process from {before} to {during} threads");
+    // And every one of them runs to the end, in order.
+    for id in ids {
+        let mut status = Value::Null;
+        for _ in 0..400 {
+            let (_, _, v) = call(&app, "GET", &format!("/api/batches/{id}"), None).await;
+            if v["status"] != "queued" && v["status"] != "running" {
+                status = v["status"].clone();
+                break;
+            }
+            tokio::time::sleep(std::time::Duration::from_millis(20)).await;
+        }
+        assert_eq!(status, "done", "batch {id}");
+    }
+}

@@ -896,7 +896,8 @@ async fn queued_batches_share_one_dispatcher_instead_of_a_thread_each() {
     // A first batch starts the dispatcher.
     // Each batch takes some tens of milliseconds on the one worker, so they pile up: with a
     // thread per batch, each waiting one would be a thread.
-    let tiny = json!({"preset": "case1", "modes": ["none"], "set": {"sim.duration": 1.0}, "variants": vec![json!({}); 20]});
+    let tiny =
+        json!({"preset": "case1", "modes": ["none"], "set": {"sim.duration": 1.0}, "variants": vec![json!({}); 20]});
     let (st, _, _) = call(&app, "POST", "/api/batches", Some(tiny.clone())).await;
     assert_eq!(st, StatusCode::ACCEPTED);
     let before = threads();

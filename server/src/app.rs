@@ -29,6 +29,12 @@ pub struct Config {
     pub workers: usize,
     /// Hosts accepted in `Host` and `Origin` besides loopback names (`--allow-origin`).
     pub allowed_hosts: Vec<String>,
+    /// Runs computing at once (0: one per core); more wait in the run queue.
+    pub run_workers: usize,
+    /// Most runs waiting for a slot; beyond it a run is refused with 429 and Retry-After.
+    pub max_queued_runs: usize,
+    /// Wall-clock limit of one run's computation, s (503 past it; the work is stopped).
+    pub run_deadline_s: f64,
     /// Memory for the cache of run reports, bytes (0: no cache). Runs are deterministic, so
     /// a request equal to an earlier one (same resolved scenario, modes and options) is
     /// answered from the cache; concurrent equal requests share one computation.
@@ -46,6 +52,9 @@ impl Default for Config {
             max_output_samples: 1_000_000,
             max_queued_steps: 200_000_000,
             workers: 0,
+            run_workers: 0,
+            max_queued_runs: 64,
+            run_deadline_s: 60.0,
             allowed_hosts: Vec::new(),
             run_cache_bytes: 64 << 20,
         }
@@ -59,6 +68,10 @@ pub struct AppState {
     pub batches: Arc<BatchManager>,
     /// Run reports by request key (see [`Config::run_cache_bytes`]).
     pub run_cache: RunCache,
+    /// The bounded queue single runs compute through.
+    pub runs: Arc<crate::compute::RunQueue>,
+    /// Set to true when the server shuts down: event streams end.
+    pub shutdown: Arc<tokio::sync::watch::Sender<bool>>,
 }
 
 /// Cached run reports: the canonical request → the response body (shared, not copied, on a hit).
@@ -71,7 +84,19 @@ impl AppState {
             .max_capacity(config.run_cache_bytes)
             .weigher(|k: &String, v: &axum::body::Bytes| (k.len() + v.len()).try_into().unwrap_or(u32::MAX))
             .build();
-        AppState { db, config: Arc::new(config), batches, run_cache }
+        let runs = Arc::new(crate::compute::RunQueue::new(
+            config.run_workers,
+            config.max_queued_runs,
+            std::time::Duration::from_secs_f64(config.run_deadline_s),
+        ));
+        AppState {
+            db,
+            config: Arc::new(config),
+            batches,
+            run_cache,
+            runs,
+            shutdown: Arc::new(tokio::sync::watch::channel(false).0),
+        }
     }
 }
 

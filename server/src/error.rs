@@ -27,9 +27,15 @@ pub enum ApiError {
     /// The simulation itself failed (blow-up, piston out of stroke, no equilibrium).
     #[error("simulation failed: {0}")]
     RunFailed(String),
-    /// Server is busy: the queue of batch work is full.
+    /// Server is busy: a queue (runs or batch work) is full; try again after `retry_after_s`.
+    #[error("{detail}")]
+    Busy { detail: String, retry_after_s: u64 },
+    /// The client was too slow sending its request.
     #[error("{0}")]
-    Busy(String),
+    Timeout(String),
+    /// A run did not finish within the server's wall-clock deadline.
+    #[error("{0}")]
+    Deadline(String),
     /// A path parameter that does not parse (an id that is not an integer).
     #[error("{0}")]
     BadPath(String),
@@ -61,7 +67,9 @@ impl ApiError {
             ApiError::NotFound(_) => StatusCode::NOT_FOUND,
             ApiError::StaleRevision { .. } => StatusCode::CONFLICT,
             ApiError::TooLarge(_) => StatusCode::PAYLOAD_TOO_LARGE,
-            ApiError::Busy(_) => StatusCode::TOO_MANY_REQUESTS,
+            ApiError::Busy { .. } => StatusCode::TOO_MANY_REQUESTS,
+            ApiError::Deadline(_) => StatusCode::SERVICE_UNAVAILABLE,
+            ApiError::Timeout(_) => StatusCode::REQUEST_TIMEOUT,
             ApiError::Forbidden(_) => StatusCode::FORBIDDEN,
             ApiError::BadPath(_) => StatusCode::BAD_REQUEST,
             ApiError::MethodNotAllowed(_) => StatusCode::METHOD_NOT_ALLOWED,
@@ -78,7 +86,9 @@ impl ApiError {
             ApiError::TooLarge(_) => "too-large",
             ApiError::Limit { .. } => "limit",
             ApiError::RunFailed(_) => "run-failed",
-            ApiError::Busy(_) => "busy",
+            ApiError::Busy { .. } => "busy",
+            ApiError::Deadline(_) => "deadline",
+            ApiError::Timeout(_) => "timeout",
             ApiError::Forbidden(_) => "forbidden",
             ApiError::BadPath(_) => "bad-path",
             ApiError::MethodNotAllowed(_) => "method-not-allowed",
@@ -157,7 +167,11 @@ impl IntoResponse for ApiError {
             },
         };
         let body = serde_json::to_vec(&problem).unwrap_or_default();
-        (status, [(header::CONTENT_TYPE, "application/problem+json")], body).into_response()
+        let mut resp = (status, [(header::CONTENT_TYPE, "application/problem+json")], body).into_response();
+        if let ApiError::Busy { retry_after_s, .. } = self {
+            resp.headers_mut().insert(header::RETRY_AFTER, header::HeaderValue::from(retry_after_s));
+        }
+        resp
     }
 }
 

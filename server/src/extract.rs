@@ -29,6 +29,17 @@ where
         let bytes = Bytes::from_request(req, state).await.map_err(|e| {
             if e.status() == axum::http::StatusCode::PAYLOAD_TOO_LARGE {
                 ApiError::TooLarge(format!("request body too large: {e}"))
+            } else if std::error::Error::source(&e).is_some_and(|s| {
+                let mut s: Option<&(dyn std::error::Error + 'static)> = Some(s);
+                while let Some(err) = s {
+                    if err.is::<tower_http::timeout::TimeoutError>() {
+                        return true;
+                    }
+                    s = err.source();
+                }
+                false
+            }) {
+                ApiError::Timeout("the request body stalled: no data within this server's body timeout".into())
             } else {
                 ApiError::MalformedJson(e.to_string())
             }

@@ -4,6 +4,7 @@ pub mod app;
 pub mod batches;
 pub mod cli;
 pub mod client;
+pub mod compute;
 pub mod db;
 pub mod error;
 pub mod extract;

@@ -4,6 +4,8 @@ use crate::app::{app, AppState, Config};
 use crate::db::Db;
 use std::net::SocketAddr;
 use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Duration;
 
 #[derive(clap::Args, Debug, Clone)]
 pub struct ServeArgs {
@@ -40,16 +42,56 @@ pub struct ServeArgs {
     /// Batch worker threads (0: one per core).
     #[arg(long, env = "RIDELAB_WORKERS", default_value_t = 0)]
     pub workers: usize,
+    /// Runs (`POST /api/runs`) computing at once (0: one per core).
+    #[arg(long, env = "RIDELAB_RUN_WORKERS", default_value_t = 0)]
+    pub run_workers: usize,
+    /// Most runs waiting for a free worker; beyond it a run gets 429 with Retry-After.
+    #[arg(long, env = "RIDELAB_MAX_QUEUED_RUNS", default_value_t = 64)]
+    pub max_queued_runs: usize,
+    /// Wall-clock limit of one run's computation, s: past it the run is stopped and answered 503.
+    #[arg(long, env = "RIDELAB_RUN_DEADLINE_SECS", default_value_t = 60.0, value_parser = positive_seconds)]
+    pub run_deadline_secs: f64,
     /// A host (`name` or `name:port`) accepted in Host and Origin headers besides loopback
     /// names, for serving beyond this machine (repeatable; comma-separated in the variable).
     #[arg(long = "allow-origin", env = "RIDELAB_ALLOW_ORIGIN", value_delimiter = ',')]
     pub allow_origin: Vec<String>,
+    /// Seconds a client has to send a request's headers, and the longest a keep-alive
+    /// connection may sit idle between requests (slow or stalled clients are closed).
+    #[arg(long, env = "RIDELAB_HEADER_TIMEOUT_SECS", default_value_t = 10.0, value_parser = positive_seconds)]
+    pub header_timeout_secs: f64,
+    /// Seconds between two pieces of a request body before the request fails (408).
+    #[arg(long, env = "RIDELAB_BODY_TIMEOUT_SECS", default_value_t = 10.0, value_parser = positive_seconds)]
+    pub body_timeout_secs: f64,
+    /// Most open client connections; further clients wait in the kernel's accept queue.
+    #[arg(long, env = "RIDELAB_MAX_CONNECTIONS", default_value_t = 512)]
+    pub max_connections: usize,
+    /// On Ctrl-C or SIGTERM: seconds to let open requests finish before closing them (event
+    /// streams end at once; running batches are marked `interrupted`).
+    #[arg(long, env = "RIDELAB_SHUTDOWN_GRACE_SECS", default_value_t = 3.0, value_parser = positive_seconds)]
+    pub shutdown_grace_secs: f64,
     /// Memory for cached run reports, MiB (0: no cache; runs are deterministic).
     #[arg(long, env = "RIDELAB_RUN_CACHE_MIB", default_value_t = 64)]
     pub run_cache_mib: u64,
 }
 
+fn positive_seconds(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 && v <= 1e6 => Ok(v),
+        Ok(_) => Err("must be a number of seconds > 0 and <= 1e6".into()),
+        Err(e) => Err(e.to_string()),
+    }
+}
+
 impl ServeArgs {
+    pub fn connection_limits(&self) -> ConnectionLimits {
+        ConnectionLimits {
+            header_timeout: Duration::from_secs_f64(self.header_timeout_secs),
+            body_timeout: Duration::from_secs_f64(self.body_timeout_secs),
+            max_connections: self.max_connections.max(1),
+            shutdown_grace: Duration::from_secs_f64(self.shutdown_grace_secs),
+        }
+    }
+
     pub fn config(&self) -> Config {
         Config {
             body_limit: self.body_limit,
@@ -60,6 +102,9 @@ impl ServeArgs {
             max_output_samples: self.max_output_samples,
             max_queued_steps: self.max_queued_steps,
             workers: self.workers,
+            run_workers: self.run_workers,
+            max_queued_runs: self.max_queued_runs,
+            run_deadline_s: self.run_deadline_secs,
             allowed_hosts: self.allow_origin.clone(),
             run_cache_bytes: self.run_cache_mib << 20,
         }
@@ -79,7 +124,7 @@ pub fn serve_blocking(args: ServeArgs) -> Result<(), String> {
     let db = Db::open(&args.db)?;
     let state = AppState::new(db, args.config());
     let rt = tokio::runtime::Runtime::new().map_err(|e| e.to_string())?;
-    rt.block_on(async move {
+    let served = rt.block_on(async move {
         let listener =
             tokio::net::TcpListener::bind(args.bind).await.map_err(|e| format!("bind {}: {e}", args.bind))?;
         if !args.bind.ip().is_loopback() {
@@ -95,11 +140,106 @@ pub fn serve_blocking(args: ServeArgs) -> Result<(), String> {
             args.db.display(),
             args.web.display()
         );
-        axum::serve(listener, app(state, Some(args.web)))
-            .with_graceful_shutdown(shutdown_signal())
-            .await
-            .map_err(|e| e.to_string())
-    })
+        let limits = args.connection_limits();
+        let shutdown = state.shutdown.clone();
+        serve_on(listener, app(state, Some(args.web)), limits, async move {
+            shutdown_signal().await;
+            // Event streams end now, so that their connections can close.
+            let _ = shutdown.send(true);
+        })
+        .await
+        .map_err(|e| e.to_string())
+    });
+    // Dropping a runtime waits for its blocking tasks without bound; runs are told to stop
+    // when their requests are dropped, so this only bounds a straggler.
+    rt.shutdown_timeout(Duration::from_secs(1));
+    served
+}
+
+/// How the server treats connections (flags of `ridelab serve`).
+#[derive(Clone, Debug)]
+pub struct ConnectionLimits {
+    /// Time to send a request's headers; also the longest idle time between two requests on
+    /// a keep-alive connection.
+    pub header_timeout: Duration,
+    /// Longest gap while a request body arrives (408 past it).
+    pub body_timeout: Duration,
+    /// Most connections served at once.
+    pub max_connections: usize,
+    /// After the shutdown signal: time for open requests to finish.
+    pub shutdown_grace: Duration,
+}
+
+impl Default for ConnectionLimits {
+    fn default() -> Self {
+        ConnectionLimits {
+            header_timeout: Duration::from_secs(10),
+            body_timeout: Duration::from_secs(10),
+            max_connections: 512,
+            shutdown_grace: Duration::from_secs(3),
+        }
+    }
+}
+
+/// Serve `router` on `listener` (HTTP/1.1) until `shutdown` completes, then stop accepting,
+/// let open requests finish for [`ConnectionLimits::shutdown_grace`] and return (connections
+/// still open then are dropped with the runtime).
+///
+/// Unlike `axum::serve` this bounds what a slow or idle client can hold: headers must arrive
+/// within `header_timeout` (hyper's timer; it also closes keep-alive connections idle that
+/// long), a body may not stall longer than `body_timeout`, and at most `max_connections` are
+/// open at once.
+pub async fn serve_on(
+    listener: tokio::net::TcpListener,
+    router: axum::Router,
+    limits: ConnectionLimits,
+    shutdown: impl std::future::Future<Output = ()>,
+) -> std::io::Result<()> {
+    use hyper_util::rt::{TokioIo, TokioTimer};
+    let router = router.layer(tower_http::timeout::RequestBodyTimeoutLayer::new(limits.body_timeout));
+    let graceful = hyper_util::server::graceful::GracefulShutdown::new();
+    let slots = Arc::new(tokio::sync::Semaphore::new(limits.max_connections));
+    let mut shutdown = std::pin::pin!(shutdown);
+    loop {
+        let permit = tokio::select! {
+            p = slots.clone().acquire_owned() => p.map_err(std::io::Error::other)?,
+            _ = &mut shutdown => break,
+        };
+        let stream = tokio::select! {
+            a = listener.accept() => match a {
+                Ok((stream, _)) => stream,
+                Err(e) => {
+                    // Out of file descriptors and the like: back off instead of spinning.
+                    tracing::warn!("accept failed: {e}");
+                    tokio::time::sleep(Duration::from_millis(50)).await;
+                    continue;
+                }
+            },
+            _ = &mut shutdown => break,
+        };
+        let _ = stream.set_nodelay(true);
+        let service = hyper_util::service::TowerToHyperService::new(router.clone());
+        let conn = hyper::server::conn::http1::Builder::new()
+            .timer(TokioTimer::new())
+            .header_read_timeout(limits.header_timeout)
+            .serve_connection(TokioIo::new(stream), service);
+        let conn = graceful.watch(conn);
+        tokio::spawn(async move {
+            if let Err(e) = conn.await {
+                tracing::debug!("connection closed: {e}");
+            }
+            drop(permit);
+        });
+    }
+    drop(listener);
+    let open = graceful.count();
+    tokio::select! {
+        _ = graceful.shutdown() => tracing::info!("all connections closed"),
+        _ = tokio::time::sleep(limits.shutdown_grace) => {
+            tracing::warn!("closing the connections still open after {:?} (of {open})", limits.shutdown_grace)
+        }
+    }
+    Ok(())
 }
 
 async fn shutdown_signal() {

@@ -92,7 +92,8 @@ async fn spawn(state: AppState) -> std::net::SocketAddr {
     let addr = listener.local_addr().unwrap();
     let web = std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../web"));
     tokio::spawn(async move {
-        axum::serve(listener, ridelab_server::app::app(state, Some(web))).await.unwrap();
+        let app = ridelab_server::app::app(state, Some(web));
+        ridelab_server::serve::serve_on(listener, app, Default::default(), std::future::pending()).await.unwrap();
     });
     addr
 }
@@ -922,4 +923,237 @@ async fn queued_batches_share_one_dispatcher_instead_of_a_thread_each() {
         }
         assert_eq!(status, "done", "batch {id}");
     }
+}
+
+/// A run that computes for seconds (PRC, 6 million plant steps, metrics only).
+fn heavy_run() -> Value {
+    json!({"preset": "case1", "modes": ["prc"], "series": false, "set": {"sim.duration": 600.0, "sim.dt": 1e-4}})
+}
+
+fn heavy_config() -> Config {
+    Config {
+        run_workers: 1,
+        max_queued_runs: 1,
+        run_cache_bytes: 0,
+        max_run_seconds: 10_000.0,
+        max_run_steps: 1_000_000_000,
+        ..Config::default()
+    }
+}
+
+async fn run_queue(app: &axum::Router) -> Value {
+    call(app, "GET", "/api/health", None).await.2["runs"].clone()
+}
+
+/// Poll the run queue until `ok` holds (up to `secs`); the last state either way.
+async fn wait_queue(app: &axum::Router, secs: f64, ok: impl Fn(&Value) -> bool) -> (bool, Value) {
+    let t0 = std::time::Instant::now();
+    loop {
+        let q = run_queue(app).await;
+        if ok(&q) {
+            return (true, q);
+        }
+        if t0.elapsed().as_secs_f64() > secs {
+            return (false, q);
+        }
+        tokio::time::sleep(std::time::Duration::from_millis(10)).await;
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn runs_queue_behind_a_bound_and_stop_when_their_client_goes_away() {
+    let app = api(AppState::new(Db::memory().unwrap(), heavy_config()));
+    let t0 = std::time::Instant::now();
+    let a = tokio::spawn({
+        let app = app.clone();
+        async move { run_call(&app, heavy_run()).await }
+    });
+    let (ok, q) = wait_queue(&app, 5.0, |q| q["running"] == 1).await;
+    assert!(ok, "{q}");
+    let b = tokio::spawn({
+        let app = app.clone();
+        async move { run_call(&app, heavy_run()).await }
+    });
+    let (ok, q) = wait_queue(&app, 5.0, |q| q["waiting"] == 1).await;
+    assert!(ok, "{q}");
+    // One computing, one waiting: a third is refused at once, with Retry-After.
+    let r = raw(&app, "POST", "/api/runs", &[("content-type", "application/json")], &heavy_run().to_string()).await;
+    assert_eq!(r.status(), StatusCode::TOO_MANY_REQUESTS);
+    assert_eq!(r.headers()["retry-after"], "1");
+    assert_eq!(r.headers()["content-type"], "application/problem+json");
+    let p: Value = serde_json::from_slice(&r.into_body().collect().await.unwrap().to_bytes()).unwrap();
+    assert_eq!(p["type"], "/problems/busy", "{p}");
+    assert!(p["detail"].as_str().unwrap().contains("--max-queued-runs"), "{p}");
+    // The clients go away (their request futures are dropped): the waiting one leaves the
+    // queue, the computing one stops within milliseconds instead of computing for seconds.
+    b.abort();
+    let (ok, q) = wait_queue(&app, 2.0, |q| q["waiting"] == 0).await;
+    assert!(ok, "{q}");
+    a.abort();
+    let (ok, q) = wait_queue(&app, 1.0, |q| q["running"] == 0).await;
+    assert!(ok, "the cancelled run kept computing: {q}");
+    let spent = t0.elapsed();
+    // How long the run would have taken: the same work, not cancelled.
+    let t1 = std::time::Instant::now();
+    let (s, _, _) = run_call(&app, heavy_run()).await;
+    assert_eq!(s, StatusCode::OK);
+    assert!(spent < t1.elapsed(), "cancelled after {spent:?}, a whole run takes {:?}", t1.elapsed());
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_run_past_its_deadline_is_stopped_and_answered_503() {
+    let app = api(AppState::new(Db::memory().unwrap(), Config { run_deadline_s: 0.2, ..heavy_config() }));
+    let t0 = std::time::Instant::now();
+    let (s, _, body) = run_call(&app, heavy_run()).await;
+    let p: Value = serde_json::from_slice(&body).unwrap();
+    assert_eq!(s, StatusCode::SERVICE_UNAVAILABLE, "{p}");
+    assert_eq!(p["type"], "/problems/deadline", "{p}");
+    assert!(p["detail"].as_str().unwrap().contains("0.2 s"), "{p}");
+    assert!(t0.elapsed() < std::time::Duration::from_secs(2), "{:?}", t0.elapsed());
+    let (ok, q) = wait_queue(&app, 1.0, |q| q["running"] == 0).await;
+    assert!(ok, "the run kept computing past its deadline: {q}");
+    // A run within the deadline is unaffected.
+    let (s, _, _) = run_call(&app, json!({"preset": "case1", "series": false})).await;
+    assert_eq!(s, StatusCode::OK);
+}
+
+/// Serve the API on a loopback port with these connection limits.
+async fn spawn_with(state: AppState, limits: ridelab_server::serve::ConnectionLimits) -> std::net::SocketAddr {
+    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let addr = listener.local_addr().unwrap();
+    tokio::spawn(async move {
+        ridelab_server::serve::serve_on(listener, api(state), limits, std::future::pending()).await.unwrap();
+    });
+    addr
+}
+
+/// Read until the server closes the connection (or `secs` pass: None); the bytes read.
+async fn read_until_closed(s: &mut tokio::net::TcpStream, secs: f64) -> Option<String> {
+    use tokio::io::AsyncReadExt;
+    let mut got = Vec::new();
+    let mut buf = [0u8; 4096];
+    let deadline = tokio::time::Instant::now() + std::time::Duration::from_secs_f64(secs);
+    loop {
+        match tokio::time::timeout_at(deadline, s.read(&mut buf)).await {
+            Err(_) => return None,
+            Ok(Ok(0)) | Ok(Err(_)) => return Some(String::from_utf8_lossy(&got).into()),
+            Ok(Ok(n)) => got.extend_from_slice(&buf[..n]),
+        }
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn slow_and_idle_clients_are_timed_out_and_cannot_starve_the_server() {
+    use tokio::io::AsyncWriteExt;
+    use tokio::net::TcpStream;
+    let limits = ridelab_server::serve::ConnectionLimits {
+        header_timeout: std::time::Duration::from_millis(500),
+        body_timeout: std::time::Duration::from_millis(500),
+        max_connections: 3,
+        ..Default::default()
+    };
+    let addr = spawn_with(state(), limits).await;
+    // Partial headers, never finished: closed after the header timeout.
+    let mut partial = TcpStream::connect(addr).await.unwrap();
+    partial.write_all(b"GET /api/health HTTP/1.1\r\nHost: 127.0.0.1\r\n").await.unwrap();
+    // A connection that never sends a byte.
+    let mut silent = TcpStream::connect(addr).await.unwrap();
+    // An idle keep-alive connection after one answered request.
+    let mut idle = TcpStream::connect(addr).await.unwrap();
+    idle.write_all(b"GET /api/health HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n").await.unwrap();
+    // All three slots are held now: a fourth client waits for one of them to be freed by
+    // the timeouts instead of forever.
+    let t0 = std::time::Instant::now();
+    let (s, b) = http(addr, "GET", "/api/health", None).await;
+    assert_eq!(s, 200, "{b}");
+    assert!(t0.elapsed() < std::time::Duration::from_secs(3), "{:?}", t0.elapsed());
+    for (what, conn) in [("partial headers", &mut partial), ("silent", &mut silent), ("idle keep-alive", &mut idle)] {
+        let got = read_until_closed(conn, 3.0).await;
+        assert!(got.is_some(), "{what}: still open after 3 s");
+        if what == "idle keep-alive" {
+            assert!(got.unwrap().starts_with("HTTP/1.1 200"), "{what}");
+        }
+    }
+    // A trickled body: the request fails with 408 problem+json once the body stalls.
+    let mut slow = TcpStream::connect(addr).await.unwrap();
+    slow.write_all(
+        b"POST /api/scenarios HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\nContent-Length: 100\r\n\r\n{\"name\":",
+    )
+    .await
+    .unwrap();
+    let got = read_until_closed(&mut slow, 3.0).await.expect("a stalled body is answered and closed");
+    assert!(got.starts_with("HTTP/1.1 408"), "{got}");
+    assert!(got.contains("application/problem+json") && got.contains("/problems/timeout"), "{got}");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn sigterm_with_an_event_stream_attached_stops_within_seconds_and_marks_the_batch_interrupted() {
+    use tokio::io::{AsyncReadExt, AsyncWriteExt};
+    let dir = std::env::temp_dir().join(format!("ridelab-sigterm-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let db = dir.join("ridelab.db");
+    let _ = std::fs::remove_file(&db);
+    let port = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
+    let addr: std::net::SocketAddr = format!("127.0.0.1:{port}").parse().unwrap();
+    /// Kills the server if the test fails half-way.
+    struct Child(std::process::Child);
+    impl Drop for Child {
+        fn drop(&mut self) {
+            let _ = self.0.kill();
+            let _ = self.0.wait();
+        }
+    }
+    let mut server = Child(
+        std::process::Command::new(env!("CARGO_BIN_EXE_ridelab"))
+            .args(["serve", "--bind", &addr.to_string(), "--workers", "1", "--db"])
+            .arg(&db)
+            .env("RUST_LOG", "warn")
+            .stdout(std::process::Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
+    let server = &mut server.0;
+    let mut up = false;
+    for _ in 0..200 {
+        if matches!(ridelab_server::client::request(addr, "GET", "/api/health", None).await, Ok((200, _))) {
+            up = true;
+            break;
+        }
+        tokio::time::sleep(std::time::Duration::from_millis(25)).await;
+    }
+    assert!(up, "server did not start");
+    // A batch that runs for minutes on one worker.
+    let batch = json!({"preset": "case1", "modes": ["none", "arc", "prc"],
+        "variants": (0..2000).map(|i| json!({"road.speed": 1.0 + 0.005 * i as f64})).collect::<Vec<_>>()});
+    let (s, b) = http(addr, "POST", "/api/batches", Some(&batch.to_string())).await;
+    assert_eq!(s, 202, "{b}");
+    let id = serde_json::from_str::<Value>(&b).unwrap()["id"].as_i64().unwrap();
+    // Attach an event stream and see it flowing.
+    let mut sse = tokio::net::TcpStream::connect(addr).await.unwrap();
+    sse.write_all(format!("GET /api/batches/{id}/events HTTP/1.1\r\nHost: {addr}\r\n\r\n").as_bytes()).await.unwrap();
+    let mut buf = vec![0u8; 4096];
+    let n = sse.read(&mut buf).await.unwrap();
+    assert!(String::from_utf8_lossy(&buf[..n]).contains("text/event-stream"));
+    let t0 = std::time::Instant::now();
+    assert!(std::process::Command::new("kill").args(["-TERM", &server.id().to_string()]).status().unwrap().success());
+    let status = loop {
+        if let Some(s) = server.try_wait().unwrap() {
+            break s;
+        }
+        if t0.elapsed() > std::time::Duration::from_secs(10) {
+            let _ = server.kill();
+            panic!("still running 10 s after SIGTERM");
+        }
+        tokio::time::sleep(std::time::Duration::from_millis(20)).await;
+    };
+    assert!(status.success(), "{status}");
+    assert!(t0.elapsed() < std::time::Duration::from_secs(5), "stopped after {:?}", t0.elapsed());
+    // The event stream was ended, not cut: it reads to its end.
+    assert!(read_until_closed(&mut sse, 2.0).await.is_some());
+    // Nothing stored is lost, and the cut-off batch says so.
+    let st = AppState::new(Db::open(&db).unwrap(), Config::default());
+    let (s, _, v) = call(&api(st), "GET", &format!("/api/batches/{id}"), None).await;
+    assert_eq!(s, StatusCode::OK, "{v}");
+    assert_eq!(v["status"], "interrupted", "{v}");
+    let _ = std::fs::remove_dir_all(&dir);
 }

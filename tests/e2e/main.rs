@@ -39,7 +39,8 @@ async fn start_app() -> String {
     let addr = listener.local_addr().unwrap();
     let state = ridelab_server::app::AppState::new(ridelab_server::db::Db::memory().unwrap(), Default::default());
     tokio::spawn(async move {
-        axum::serve(listener, ridelab_server::app::app(state, Some(web))).await.unwrap();
+        let app = ridelab_server::app::app(state, Some(web));
+        ridelab_server::serve::serve_on(listener, app, Default::default(), std::future::pending()).await.unwrap();
     });
     format!("http://{addr}")
 }

@@ -23,6 +23,9 @@ pub enum RunError {
     /// The static equilibrium could not be found.
     #[error("no static equilibrium: {reason}")]
     Equilibrium { reason: String },
+    /// The caller asked the run to stop (its client went away or its deadline passed).
+    #[error("stopped at t = {time:.6} s: the run was cancelled")]
+    Cancelled { time: f64 },
 }
 
 /// One classical RK4 step of size h from (t, x), given k1 = f(t, x) already evaluated.

@@ -237,6 +237,21 @@ pub fn run(s: &Scenario, mode: Mode) -> Result<Run, RunError> {
 /// [`run`], keeping the output series only when `series` is set: without them a run allocates
 /// nothing proportional to its length (batches, tunings, metrics-only reports).
 pub fn run_with(s: &Scenario, mode: Mode, series: bool) -> Result<Run, RunError> {
+    run_cancellable(s, mode, series, None)
+}
+
+/// Plant steps between two looks at a cancel flag (about 2 ms of work on a desktop core).
+const CANCEL_EVERY: u64 = 1024;
+
+/// [`run_with`] that stops with [`RunError::Cancelled`] soon after `cancel` is set (it is
+/// read every [`CANCEL_EVERY`] plant steps): servers set it when a client goes away or a
+/// deadline passes.
+pub fn run_cancellable(
+    s: &Scenario,
+    mode: Mode,
+    series: bool,
+    cancel: Option<&std::sync::atomic::AtomicBool>,
+) -> Result<Run, RunError> {
     let keep = series;
     let circuit = if mode == Mode::Prc { Circuit::Passive } else { Circuit::Valve };
     let plant = Plant::new(s, circuit);
@@ -297,6 +312,11 @@ pub fn run_with(s: &Scenario, mode: Mode, series: bool) -> Result<Run, RunError>
     let mut lift_off_time = 0.0;
     for i in 0..=steps {
         let t = i as f64 * dt;
+        if let Some(flag) = cancel {
+            if i % CANCEL_EVERY == 0 && flag.load(std::sync::atomic::Ordering::Relaxed) {
+                return Err(RunError::Cancelled { time: t });
+            }
+        }
         if let Some(c) = arc.as_mut() {
             if i % ctrl_every == 0 {
                 cmd = c.step(measure(&x));
@@ -454,6 +474,17 @@ pub fn report_against(
     opts: ReportOptions,
     measured: Option<&crate::measured::Measured>,
 ) -> Result<Report, RunError> {
+    report_cancellable(s, modes, opts, measured, None)
+}
+
+/// [`report_against`] whose runs stop soon after `cancel` is set ([`run_cancellable`]).
+pub fn report_cancellable(
+    s: &Scenario,
+    modes: &[Mode],
+    opts: ReportOptions,
+    measured: Option<&crate::measured::Measured>,
+    cancel: Option<&std::sync::atomic::AtomicBool>,
+) -> Result<Report, RunError> {
     #[cfg(not(target_arch = "wasm32"))]
     let runs: Vec<Result<Run, RunError>> = {
         use rayon::prelude::*;
@@ -468,13 +499,13 @@ pub fn report_against(
         order.sort_by_key(|&i| cost(modes[i]));
         let keep = opts.series || measured.is_some();
         let mut done: Vec<(usize, Result<Run, RunError>)> =
-            order.par_iter().with_max_len(1).map(|&i| (i, run_with(s, modes[i], keep))).collect();
+            order.par_iter().with_max_len(1).map(|&i| (i, run_cancellable(s, modes[i], keep, cancel))).collect();
         done.sort_by_key(|(i, _)| *i);
         done.into_iter().map(|(_, r)| r).collect()
     };
     #[cfg(target_arch = "wasm32")]
     let runs: Vec<Result<Run, RunError>> =
-        modes.iter().map(|&m| run_with(s, m, opts.series || measured.is_some())).collect();
+        modes.iter().map(|&m| run_cancellable(s, m, opts.series || measured.is_some(), cancel)).collect();
     let mut results = BTreeMap::new();
     let mut fits = BTreeMap::new();
     for (&m, r) in modes.iter().zip(runs) {
@@ -555,5 +586,33 @@ mod tests {
             assert!(unpack_run(&bad).is_none());
         }
         assert!(unpack_run(&[]).is_none());
+    }
+
+    #[test]
+    fn a_cancelled_run_stops_where_it_is_and_an_uncancelled_one_is_unchanged() {
+        use std::sync::atomic::{AtomicBool, Ordering};
+        let s = crate::presets::case1();
+        let flag = AtomicBool::new(false);
+        let free = run_cancellable(&s, Mode::Arc, false, Some(&flag)).unwrap();
+        assert_eq!(free.metrics, run_with(&s, Mode::Arc, false).unwrap().metrics);
+        flag.store(true, Ordering::Relaxed);
+        assert_eq!(run_cancellable(&s, Mode::Arc, false, Some(&flag)).unwrap_err(), RunError::Cancelled { time: 0.0 });
+        // Set from another thread mid-run: the run ends early, at a cancel check.
+        let flag = AtomicBool::new(false);
+        let long = Scenario { sim: crate::scenario::Sim { duration: 600.0, ..s.sim.clone() }, ..s.clone() };
+        let err = std::thread::scope(|sc| {
+            let h = sc.spawn(|| run_cancellable(&long, Mode::Prc, false, Some(&flag)));
+            std::thread::sleep(std::time::Duration::from_millis(50));
+            flag.store(true, Ordering::Relaxed);
+            h.join().unwrap().unwrap_err()
+        });
+        match err {
+            RunError::Cancelled { time } => {
+                assert!(time > 0.0 && time < long.sim.duration, "{time}");
+                let step = (time / s.sim.dt).round() as u64;
+                assert_eq!(step % CANCEL_EVERY, 0, "stops at a check");
+            }
+            e => panic!("{e:?}"),
+        }
     }
 }

@@ -208,10 +208,13 @@ async fn create(
         });
     }
     if !st.batches.reserve(seconds, st.config.max_queued_seconds) {
-        return Err(ApiError::Busy(format!(
-            "the batch queue is full ({} simulated seconds at most); retry when running batches finish",
-            st.config.max_queued_seconds
-        )));
+        return Err(ApiError::Busy {
+            detail: format!(
+                "the batch queue is full ({} simulated seconds at most); retry when running batches finish",
+                st.config.max_queued_seconds
+            ),
+            retry_after_s: 5,
+        });
     }
     let total = variants.len() * modes.len();
     let request = json!({ "columns": columns, "modes": modes, "base": base });
@@ -350,7 +353,11 @@ async fn cancel(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiRes
 async fn events(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Response> {
     let b = load(&st, id).await?;
     let rx = st.batches.subscribe(id);
-    let stream = async_stream(b.progress, rx);
+    let mut stop = st.shutdown.subscribe();
+    // Ends when the server shuts down, so that a watching client never holds the process.
+    let stream = futures_util::StreamExt::take_until(async_stream(b.progress, rx), async move {
+        let _ = stop.wait_for(|down| *down).await;
+    });
     Ok(Sse::new(stream).keep_alive(KeepAlive::default()).into_response())
 }
 

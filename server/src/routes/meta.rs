@@ -6,11 +6,12 @@ use axum::extract::OriginalUri;
 use axum::Json;
 use serde_json::{json, Value};
 
-pub async fn health() -> Json<Value> {
+pub async fn health(axum::extract::State(st): axum::extract::State<AppState>) -> Json<Value> {
     Json(json!({
         "status": "ok",
         "version": env!("CARGO_PKG_VERSION"),
         "model_version": ridelab_core::MODEL_VERSION,
+        "runs": st.runs.state(),
     }))
 }
 

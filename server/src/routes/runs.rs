@@ -9,7 +9,7 @@ use axum::http::{header, HeaderName, HeaderValue};
 use axum::response::IntoResponse;
 use axum::routing::post;
 use axum::Router;
-use ridelab_core::sim::report_against;
+use ridelab_core::sim::report_cancellable;
 use ridelab_core::{Mode, ReportOptions};
 use serde::Deserialize;
 use std::sync::Arc;
@@ -141,9 +141,10 @@ async fn run(
     let computed = std::sync::atomic::AtomicBool::new(false);
     let compute = async {
         computed.store(true, std::sync::atomic::Ordering::Relaxed);
-        let rep = tokio::task::spawn_blocking(move || report_against(&s, &modes, opts, measured.as_ref()))
-            .await
-            .map_err(ApiError::internal)?
+        let rep = st
+            .runs
+            .run(move |cancel| report_cancellable(&s, &modes, opts, measured.as_ref(), Some(cancel)))
+            .await?
             .map_err(|e| ApiError::RunFailed(e.to_string()))?;
         serde_json::to_vec(&rep).map(Bytes::from).map_err(ApiError::internal)
     };

@@ -1,0 +1,132 @@
+//! The bounded compute queue for single runs (`POST /api/runs`, `POST /api/calibrations`'s
+//! checks excepted): at most `workers` runs compute at once, at most `max_waiting` wait for a
+//! slot, and anything beyond is refused at once with 429 and `Retry-After` instead of piling
+//! threads onto the cores. A run whose client goes away, or whose deadline passes, is told to
+//! stop ([`ridelab_core::sim::run_cancellable`]) and frees its slot within a few milliseconds.
+
+use crate::error::ApiError;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::Arc;
+use std::time::Duration;
+use tokio::sync::Semaphore;
+
+pub struct RunQueue {
+    slots: Arc<Semaphore>,
+    workers: usize,
+    max_waiting: usize,
+    waiting: AtomicUsize,
+    running: Arc<AtomicUsize>,
+    deadline: Duration,
+}
+
+/// What `/api/health` reports of the queue.
+#[derive(Clone, Copy, Debug, serde::Serialize, PartialEq, Eq)]
+pub struct QueueState {
+    pub running: usize,
+    pub waiting: usize,
+    pub workers: usize,
+    pub max_waiting: usize,
+}
+
+/// Sets the cancel flag when dropped: the handler's future is dropped when the client
+/// disconnects or the deadline passes, and the blocking run then stops at its next check.
+struct CancelOnDrop(Arc<AtomicBool>);
+
+impl Drop for CancelOnDrop {
+    fn drop(&mut self) {
+        self.0.store(true, Ordering::Relaxed);
+    }
+}
+
+/// Counts a computation as running for as long as it lives (on the blocking thread).
+struct Running(Arc<AtomicUsize>);
+
+impl Drop for Running {
+    fn drop(&mut self) {
+        self.0.fetch_sub(1, Ordering::Relaxed);
+    }
+}
+
+struct Waiting<'a>(&'a AtomicUsize);
+
+impl Drop for Waiting<'_> {
+    fn drop(&mut self) {
+        self.0.fetch_sub(1, Ordering::Relaxed);
+    }
+}
+
+impl RunQueue {
+    /// `workers` 0: one per core.
+    pub fn new(workers: usize, max_waiting: usize, deadline: Duration) -> RunQueue {
+        let workers =
+            if workers == 0 { std::thread::available_parallelism().map(|n| n.get()).unwrap_or(2) } else { workers };
+        RunQueue {
+            slots: Arc::new(Semaphore::new(workers)),
+            workers,
+            max_waiting,
+            waiting: AtomicUsize::new(0),
+            running: Arc::new(AtomicUsize::new(0)),
+            deadline,
+        }
+    }
+
+    pub fn state(&self) -> QueueState {
+        QueueState {
+            running: self.running.load(Ordering::Relaxed),
+            waiting: self.waiting.load(Ordering::Relaxed),
+            workers: self.workers,
+            max_waiting: self.max_waiting,
+        }
+    }
+
+    /// Run `work` on a blocking thread once a slot is free, giving it a flag that is set when
+    /// this future is dropped (client gone) or the deadline passes. The deadline counts from
+    /// the start of the computation, not from the wait.
+    pub async fn run<T, F>(&self, work: F) -> Result<T, ApiError>
+    where
+        T: Send + 'static,
+        F: FnOnce(&AtomicBool) -> T + Send + 'static,
+    {
+        let permit = match self.slots.clone().try_acquire_owned() {
+            Ok(p) => p,
+            Err(_) => {
+                let before = self.waiting.fetch_add(1, Ordering::Relaxed);
+                let waiting = Waiting(&self.waiting);
+                if before >= self.max_waiting {
+                    drop(waiting);
+                    return Err(ApiError::Busy {
+                        detail: format!(
+                            "{} runs are computing and {} waiting, this server's limit (--max-queued-runs {}); \
+                             try again shortly",
+                            self.workers, before, self.max_waiting
+                        ),
+                        retry_after_s: 1,
+                    });
+                }
+                let p = self.slots.clone().acquire_owned().await.map_err(ApiError::internal)?;
+                drop(waiting);
+                p
+            }
+        };
+        let cancel = Arc::new(AtomicBool::new(false));
+        let _guard = CancelOnDrop(cancel.clone());
+        self.running.fetch_add(1, Ordering::Relaxed);
+        let running = Running(self.running.clone());
+        let flag = cancel.clone();
+        let task = tokio::task::spawn_blocking(move || {
+            // The slot and the count are held by the computation itself, so a cancelled run
+            // keeps its slot until it has actually stopped.
+            let _permit = permit;
+            let _running = running;
+            work(&flag)
+        });
+        match tokio::time::timeout(self.deadline, task).await {
+            Ok(joined) => joined.map_err(ApiError::internal),
+            Err(_) => Err(ApiError::Deadline(format!(
+                "the run did not finish within this server's deadline of {} s (--run-deadline-secs); \
+                 shorten sim.duration or raise sim.dt",
+                self.deadline.as_secs_f64()
+            ))),
+        }
+    }
+}

@@ -621,14 +621,15 @@ async function refreshSaved(selectId) {
 }
 
 async function openSaved(id, revision) {
-  const path = revision ? `/scenarios/${id}/revisions/${revision}` : `/scenarios/${id}`;
-  const rev = await api("GET", path);
-  const list = await api("GET", `/scenarios/${id}/revisions`);
+  const newest = await api("GET", `/scenarios/${id}`);
+  const rev = revision ? await api("GET", `/scenarios/${id}/revisions/${revision}`) : newest;
+  // The newest 100 revisions (the list is paged, oldest first).
+  const list = await api("GET", `/scenarios/${id}/revisions?after=${Math.max(0, newest.revision - 100)}&limit=100`);
   const sel = $("revisions");
   sel.replaceChildren(new Option("latest", ""));
   for (const r of list.items) sel.append(new Option(`rev ${r.revision} · ${r.created_at.slice(0, 19).replace("T", " ")}`, r.revision));
   sel.value = revision ? String(revision) : "";
-  const latest = list.items[list.items.length - 1].revision;
+  const latest = newest.revision;
   opened = { id, revision: latest, name: rev.name };
   $("save-name").value = rev.name;
   $("save-rev").disabled = false;

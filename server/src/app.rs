@@ -152,7 +152,12 @@ fn guard_state(state: &AppState) -> Arc<crate::guard::Allowed> {
 pub fn app(state: AppState, web: Option<PathBuf>) -> Router {
     let allowed = guard_state(&state);
     let router = match web {
-        Some(dir) => api(state).fallback_service(tower_http::services::ServeDir::new(dir)),
+        Some(dir) => {
+            let files = Router::new()
+                .fallback_service(tower_http::services::ServeDir::new(&dir))
+                .layer(axum::middleware::from_fn_with_state(Arc::new(dir), crate::guard::static_files));
+            api(state).fallback_service(files)
+        }
         None => api(state).fallback(routes::meta::not_found),
     };
     router.layer(axum::middleware::from_fn_with_state(allowed, crate::guard::guard)).layer(

@@ -103,9 +103,12 @@ impl Db {
             conn.execute_batch(m).map_err(e)?;
             conn.pragma_update(None, "user_version", (i + 1) as i64).map_err(e)?;
         }
-        // A batch that was running when the server stopped cannot resume: say so.
+        // A batch that was running when the server stopped cannot resume: say so, with `done`
+        // true to the rows it stored.
         conn.execute(
-            "UPDATE batches SET status = 'interrupted', finished_at = ?1 WHERE status IN ('queued', 'running')",
+            "UPDATE batches SET status = 'interrupted', finished_at = ?1,
+                 done = (SELECT COUNT(*) FROM batch_results WHERE batch_id = batches.id)
+             WHERE status IN ('queued', 'running')",
             params![now()],
         )
         .map_err(e)?;

@@ -94,6 +94,37 @@ pub async fn guard(State(allowed): State<Arc<Allowed>>, req: Request, next: Next
     resp
 }
 
+/// Whether the static file a request path names may be served from `root`: no segment may
+/// start with `.` (dot-files such as `.git`, `.env`, and `..`), and no part of the path under
+/// `root` may be a symbolic link (a link inside web/ could point anywhere on the machine).
+pub fn static_path_ok(root: &std::path::Path, uri_path: &str) -> bool {
+    let mut p = root.to_path_buf();
+    for raw in uri_path.split('/').filter(|s| !s.is_empty()) {
+        // Percent-decoded as the file server will decode it (`%2e%2e`, `%2F`).
+        let seg = percent_encoding::percent_decode_str(raw).decode_utf8_lossy();
+        if seg.starts_with('.') || seg.contains(['/', '\\', '\0']) {
+            return false;
+        }
+        p.push(seg.as_ref());
+        match std::fs::symlink_metadata(&p) {
+            Ok(m) if m.file_type().is_symlink() => return false,
+            Ok(_) => {}
+            // Missing: the file server answers 404 itself.
+            Err(_) => return true,
+        }
+    }
+    true
+}
+
+/// Middleware for the static files: a refused path is a plain 404, as if it did not exist.
+pub async fn static_files(State(root): State<Arc<std::path::PathBuf>>, req: Request, next: Next) -> Response {
+    if static_path_ok(&root, req.uri().path()) {
+        next.run(req).await
+    } else {
+        (axum::http::StatusCode::NOT_FOUND, "not found").into_response()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -108,5 +139,29 @@ mod tests {
         }
         let a = Allowed { hosts: vec!["ridelab.lan".into()] };
         assert!(a.host_ok("ridelab.lan:8080") && a.host_ok("RideLab.lan") && !a.host_ok("evil.example"));
+    }
+
+    #[test]
+    fn dot_files_and_symlinks_are_not_served() {
+        let root = std::env::temp_dir().join(format!("ridelab-static-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&root);
+        std::fs::create_dir_all(root.join("css")).unwrap();
+        std::fs::write(root.join("index.html"), "x").unwrap();
+        std::fs::write(root.join("css/app.css"), "x").unwrap();
+        std::fs::write(root.join(".env"), "secret").unwrap();
+        #[cfg(unix)]
+        {
+            std::os::unix::fs::symlink("/etc/passwd", root.join("passwd")).unwrap();
+            std::os::unix::fs::symlink("/etc", root.join("etc")).unwrap();
+            assert!(!static_path_ok(&root, "/passwd"));
+            assert!(!static_path_ok(&root, "/etc/hostname"));
+        }
+        for ok in ["/", "/index.html", "/css/app.css", "/missing.js", "/css/"] {
+            assert!(static_path_ok(&root, ok), "{ok}");
+        }
+        for bad in ["/.env", "/%2eenv", "/.git/config", "/css/../.env", "/css/%2e%2e/.env", "/a%2Fb"] {
+            assert!(!static_path_ok(&root, bad), "{bad}");
+        }
+        let _ = std::fs::remove_dir_all(&root);
     }
 }

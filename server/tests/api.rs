@@ -155,6 +155,9 @@ async fn the_database_survives_a_restart_with_every_revision() {
     }
     let (_, _, v) = call(&app, "GET", "/api/batches/1", None).await;
     assert_eq!(v["status"], "interrupted", "{v}");
+    let rows = v["rows"].as_array().unwrap().len();
+    assert!(rows > 0, "{v}");
+    assert_eq!(v["done"].as_u64(), Some(rows as u64), "done must count the stored rows");
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -1134,6 +1137,8 @@ async fn sigterm_with_an_event_stream_attached_stops_within_seconds_and_marks_th
     let mut buf = vec![0u8; 4096];
     let n = sse.read(&mut buf).await.unwrap();
     assert!(String::from_utf8_lossy(&buf[..n]).contains("text/event-stream"));
+    // Let it store some rows.
+    tokio::time::sleep(std::time::Duration::from_millis(300)).await;
     let t0 = std::time::Instant::now();
     assert!(std::process::Command::new("kill").args(["-TERM", &server.id().to_string()]).status().unwrap().success());
     let status = loop {
@@ -1155,5 +1160,81 @@ async fn sigterm_with_an_event_stream_attached_stops_within_seconds_and_marks_th
     let (s, _, v) = call(&api(st), "GET", &format!("/api/batches/{id}"), None).await;
     assert_eq!(s, StatusCode::OK, "{v}");
     assert_eq!(v["status"], "interrupted", "{v}");
+    let rows = v["rows"].as_array().unwrap().len();
+    assert!(rows > 0, "{v}");
+    assert_eq!(v["done"].as_u64(), Some(rows as u64), "done must count the stored rows");
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[tokio::test]
+async fn the_static_route_serves_neither_dot_files_nor_symlinks() {
+    let web = std::env::temp_dir().join(format!("ridelab-web-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&web);
+    std::fs::create_dir_all(web.join(".git")).unwrap();
+    std::fs::write(web.join("index.html"), "<!doctype html>").unwrap();
+    std::fs::write(web.join(".git/config"), "[core]").unwrap();
+    std::os::unix::fs::symlink("/etc/hostname", web.join("host.txt")).unwrap();
+    let app = ridelab_server::app::app(state(), Some(web.clone()));
+    for (path, want) in
+        [("/", 200), ("/index.html", 200), ("/.git/config", 404), ("/%2egit/config", 404), ("/host.txt", 404)]
+    {
+        let r = raw(&app, "GET", path, &[], "").await;
+        assert_eq!(r.status().as_u16(), want, "{path}");
+    }
+    let _ = std::fs::remove_dir_all(&web);
+}
+
+#[tokio::test]
+async fn revisions_come_in_pages_and_descriptions_are_capped() {
+    let app = api(state());
+    let (s, _, v) = call(&app, "POST", "/api/scenarios", Some(json!({"name": "paged", "scenario": {}}))).await;
+    assert_eq!(s, StatusCode::CREATED, "{v}");
+    let id = v["id"].as_i64().unwrap();
+    for rev in 1..=4 {
+        let body = json!({"revision": rev, "scenario": {"road": {"speed": 2.0 + rev as f64}}});
+        let (s, _, v) = call(&app, "PUT", &format!("/api/scenarios/{id}"), Some(body)).await;
+        assert_eq!(s, StatusCode::OK, "{v}");
+    }
+    // 5 revisions, 2 a page: 1-2, 3-4, 5, following `next`.
+    let mut path = format!("/api/scenarios/{id}/revisions?limit=2");
+    let mut pages = Vec::new();
+    loop {
+        let (s, _, v) = call(&app, "GET", &path, None).await;
+        assert_eq!(s, StatusCode::OK, "{v}");
+        pages.push(v["items"].as_array().unwrap().iter().map(|r| r["revision"].as_i64().unwrap()).collect::<Vec<_>>());
+        match v["next"].as_str() {
+            Some(n) => path = n.to_string(),
+            None => break,
+        }
+    }
+    assert_eq!(pages, vec![vec![1, 2], vec![3, 4], vec![5]]);
+    let (_, _, v) = call(&app, "GET", &format!("/api/scenarios/{id}/revisions"), None).await;
+    assert_eq!(v["items"].as_array().unwrap().len(), 5);
+    assert!(v.get("next").is_none(), "{v}");
+    for (q, field) in [("limit=0", "limit"), ("limit=1001", "limit"), ("after=-1", "after"), ("limit=x", "query")] {
+        let (s, ct, v) = call(&app, "GET", &format!("/api/scenarios/{id}/revisions?{q}"), None).await;
+        assert_eq!(s, StatusCode::UNPROCESSABLE_ENTITY, "{q}: {v}");
+        assert_eq!(ct, "application/problem+json");
+        assert_eq!(v["errors"][0]["path"], field, "{q}: {v}");
+    }
+    // A description past 10 000 characters is refused on create and on update; nothing changes.
+    let long = "d".repeat(10_001);
+    let (s, _, v) =
+        call(&app, "POST", "/api/scenarios", Some(json!({"name": "x", "description": long, "scenario": {}}))).await;
+    assert_eq!(s, StatusCode::UNPROCESSABLE_ENTITY, "{v}");
+    assert_eq!(v["errors"][0]["path"], "description");
+    let (s, _, v) = call(
+        &app,
+        "PUT",
+        &format!("/api/scenarios/{id}"),
+        Some(json!({"revision": 5, "description": long, "scenario": {}})),
+    )
+    .await;
+    assert_eq!(s, StatusCode::UNPROCESSABLE_ENTITY, "{v}");
+    let (_, _, v) = call(&app, "GET", &format!("/api/scenarios/{id}"), None).await;
+    assert_eq!(v["revision"], 5);
+    let ok = "d".repeat(10_000);
+    let (s, _, v) =
+        call(&app, "POST", "/api/scenarios", Some(json!({"name": "x", "description": ok, "scenario": {}}))).await;
+    assert_eq!(s, StatusCode::CREATED, "{v}");
 }

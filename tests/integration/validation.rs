@@ -101,3 +101,25 @@ fn a_non_finite_output_is_a_failed_run_naming_it_never_a_null_metric() {
     let e = ridelab_core::run(&s, ridelab_core::Mode::None).unwrap_err();
     assert!(e.to_string().contains("cabin_acc"), "{e}");
 }
+
+#[test]
+fn an_error_inside_a_road_profile_names_the_field_not_the_profile() {
+    let o = |p: &str, v: &str| vec![(p.to_string(), v.to_string())];
+    let e = apply_overrides(&presets::case1(), &o("road.front.height", "NaN")).unwrap_err();
+    assert_eq!(paths(&e), ["road.front.height"], "{e}");
+    let e = apply_overrides(&presets::driveway(), &o("road.front.count", "-3")).unwrap_err();
+    assert_eq!(paths(&e), ["road.front.count"], "{e}");
+    for (json, path) in [
+        (r#"{"road": {"front": {"kind": "bump", "length": "long"}}}"#, "road.front.length"),
+        (r#"{"road": {"front": {"kind": "bump", "height": 0.02, "wide": 1}}}"#, "road.front.wide"),
+        (r#"{"road": {"front": {"kind": "bmp"}}}"#, "road.front.kind"),
+        (r#"{"road": {"front": {"kind": "iso8608", "class": "Z"}}}"#, "road.front.class"),
+        (r#"{"road": {"rear": {"kind": "custom", "points": [[0, 0], [1, "a"]]}}}"#, "road.rear.points[1][1]"),
+    ] {
+        let e = parse_scenario(json).unwrap_err();
+        assert_eq!(paths(&e), [path], "{json}: {e}");
+        let v: serde_json::Value = serde_json::from_str(json).unwrap();
+        let e = ridelab_core::scenario_from_value(v).unwrap_err();
+        assert_eq!(paths(&e), [path], "{json}: {e}");
+    }
+}

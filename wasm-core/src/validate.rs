@@ -281,7 +281,12 @@ pub fn parse_scenario(json: &str) -> Result<Scenario, ScenarioError> {
     let s: Scenario = serde_path_to_error::deserialize(de).map_err(|e| {
         let path = e.path().to_string();
         let path = if path == "." { String::new() } else { path };
-        ScenarioError::single(path, e.into_inner().to_string())
+        let rule = e.into_inner().to_string();
+        let (path, rule) = match serde_json::from_str::<serde_json::Value>(json) {
+            Ok(v) => refine_profile_error(&v, path, rule),
+            Err(_) => (path, rule),
+        };
+        ScenarioError::single(path, rule)
     })?;
     validate(&s)?;
     Ok(s)
@@ -289,13 +294,59 @@ pub fn parse_scenario(json: &str) -> Result<Scenario, ScenarioError> {
 
 /// Turn a JSON value into a scenario (missing fields take defaults), naming the field on failure.
 pub fn scenario_from_value(v: serde_json::Value) -> Result<Scenario, ScenarioError> {
-    let s: Scenario = serde_path_to_error::deserialize(v).map_err(|e| {
+    let s: Scenario = serde_path_to_error::deserialize(&v).map_err(|e| {
         let path = e.path().to_string();
         let path = if path == "." { String::new() } else { path };
-        ScenarioError::single(path, e.into_inner().to_string())
+        let (path, rule) = refine_profile_error(&v, path, e.into_inner().to_string());
+        ScenarioError::single(path, rule)
     })?;
     validate(&s)?;
     Ok(s)
+}
+
+/// The value at a serde_path_to_error path (`road.front`, `a.b[2]`).
+fn at_path<'a>(root: &'a serde_json::Value, path: &str) -> Option<&'a serde_json::Value> {
+    let mut cur = root;
+    for part in path.split('.').filter(|p| !p.is_empty()) {
+        let (name, rest) = part.split_once('[').map_or((part, ""), |(n, r)| (n, r));
+        if !name.is_empty() {
+            cur = cur.get(name)?;
+        }
+        for idx in rest.split('[').filter(|s| !s.is_empty()) {
+            cur = cur.get(idx.trim_end_matches(']').parse::<usize>().ok()?)?;
+        }
+    }
+    Some(cur)
+}
+
+/// A road profile is an internally tagged enum (`kind`), and serde reports an error inside
+/// one at the profile itself (`road.front`). Name the field: try each field alone with the
+/// profile's `kind`; the first that fails is the culprit (for `points`, down to the index).
+fn refine_profile_error(root: &serde_json::Value, path: String, rule: String) -> (String, String) {
+    let Some(obj) = at_path(root, &path).and_then(|v| v.as_object()) else { return (path, rule) };
+    let Some(kind) = obj.get("kind") else { return (path, rule) };
+    if serde_json::from_value::<Profile>(serde_json::json!({ "kind": kind })).is_err()
+        && !matches!(kind.as_str(), Some("custom"))
+    {
+        return (format!("{path}.kind"), rule);
+    }
+    for (k, v) in obj.iter().filter(|(k, _)| k.as_str() != "kind") {
+        let one = serde_json::json!({ "kind": kind, k.as_str(): v });
+        if let Err(e) = serde_json::from_value::<Profile>(one) {
+            if e.to_string().starts_with("missing field") {
+                continue;
+            }
+            if k == "points" {
+                if let Err(pe) = serde_path_to_error::deserialize::<_, Vec<[f64; 2]>>(v) {
+                    let inner = pe.path().to_string();
+                    let inner = if inner == "." { String::new() } else { inner };
+                    return (format!("{path}.points{inner}"), pe.into_inner().to_string());
+                }
+            }
+            return (format!("{path}.{k}"), e.to_string());
+        }
+    }
+    (path, rule)
 }
 
 /// Apply dotted-path overrides (`sim.dt=0.0005`, `road.front.height=0.2`) to a scenario.

@@ -60,10 +60,33 @@ pub struct RevisionInfo {
     pub created_at: String,
 }
 
+/// One page of a scenario's revisions, oldest first.
 #[derive(Debug, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct RevisionList {
     pub id: i64,
     pub items: Vec<RevisionInfo>,
+    /// The next page's path, while more revisions follow.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub next: Option<String>,
+}
+
+/// `?after=N&limit=L`: revisions numbered above N (default 0), at most L (1 to 1000, default 100).
+#[derive(Debug, Deserialize)]
+pub struct RevisionQuery {
+    #[serde(default)]
+    after: Option<i64>,
+    #[serde(default)]
+    limit: Option<i64>,
+}
+
+/// Most characters in a description.
+pub const DESCRIPTION_MAX_CHARS: usize = 10_000;
+
+fn check_description(d: &str) -> ApiResult<()> {
+    if d.chars().count() > DESCRIPTION_MAX_CHARS {
+        return Err(ApiError::field("description", format!("must be at most {DESCRIPTION_MAX_CHARS} characters")));
+    }
+    Ok(())
 }
 
 #[derive(Debug, Deserialize)]
@@ -107,6 +130,7 @@ async fn create(
     ApiJson(req): ApiJson<CreateScenario>,
 ) -> ApiResult<(StatusCode, Json<ScenarioSummary>)> {
     check_name(&req.name)?;
+    check_description(&req.description)?;
     let body = resolved(req.scenario)?;
     let summary = st
         .db
@@ -178,8 +202,21 @@ async fn one_revision(State(st): State<AppState>, ApiPath((id, n)): ApiPath<(i64
     r.map(Json).ok_or_else(|| ApiError::NotFound(format!("scenario {id} revision {n}")))
 }
 
-async fn revisions(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Json<RevisionList>> {
-    let items = st
+async fn revisions(
+    State(st): State<AppState>,
+    ApiPath(id): ApiPath<i64>,
+    q: Result<Query<RevisionQuery>, axum::extract::rejection::QueryRejection>,
+) -> ApiResult<Json<RevisionList>> {
+    let Query(q) = q.map_err(|e| ApiError::field("query", e.body_text()))?;
+    let after = q.after.unwrap_or(0);
+    let limit = q.limit.unwrap_or(100);
+    if !(1..=1000).contains(&limit) {
+        return Err(ApiError::field("limit", "must be between 1 and 1000"));
+    }
+    if after < 0 {
+        return Err(ApiError::field("after", "must be >= 0"));
+    }
+    let mut items = st
         .db
         .call(move |c| {
             if db::summary(c, id)?.is_none() {
@@ -187,10 +224,10 @@ async fn revisions(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> Api
             }
             let mut stmt = c.prepare(
                 "SELECT revision, name, description, model_version, created_at FROM revisions
-                 WHERE scenario_id = ?1 ORDER BY revision",
+                 WHERE scenario_id = ?1 AND revision > ?2 ORDER BY revision LIMIT ?3",
             )?;
             let rows = stmt
-                .query_map(params![id], |r| {
+                .query_map(params![id, after, limit + 1], |r| {
                     Ok(RevisionInfo {
                         revision: r.get(0)?,
                         name: r.get(1)?,
@@ -203,7 +240,14 @@ async fn revisions(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> Api
             Ok(rows)
         })
         .await?;
-    Ok(Json(RevisionList { id, items }))
+    // One row beyond the page says whether another follows.
+    let next = if items.len() as i64 > limit {
+        items.truncate(limit as usize);
+        items.last().map(|r| format!("/api/scenarios/{id}/revisions?after={}&limit={limit}", r.revision))
+    } else {
+        None
+    };
+    Ok(Json(RevisionList { id, items, next }))
 }
 
 async fn update(
@@ -213,6 +257,9 @@ async fn update(
 ) -> ApiResult<Json<ScenarioSummary>> {
     if let Some(n) = &req.name {
         check_name(n)?;
+    }
+    if let Some(d) = &req.description {
+        check_description(d)?;
     }
     let body = resolved(req.scenario)?;
     let summary = st

@@ -66,9 +66,10 @@ pub async fn guard(State(allowed): State<Arc<Allowed>>, req: Request, next: Next
                 return forbidden(format!("cross-origin request from `{o}` refused"));
             }
         }
+        // A request without a body (no length, or 0, and not chunked) passes on to routing: a
+        // method the route lacks is then a 405, and a handler that needs a body says 415.
         let has_body = req.headers().get(header::CONTENT_LENGTH).is_some_and(|l| l != "0")
-            || req.headers().contains_key(header::TRANSFER_ENCODING)
-            || matches!(*req.method(), Method::POST | Method::PUT | Method::PATCH);
+            || req.headers().contains_key(header::TRANSFER_ENCODING);
         if has_body && req.uri().path().starts_with("/api/") {
             let ct = req.headers().get(header::CONTENT_TYPE).and_then(|v| v.to_str().ok()).unwrap_or("");
             let essence = ct.split(';').next().unwrap_or("").trim();

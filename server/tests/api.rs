@@ -1238,3 +1238,106 @@ async fn revisions_come_in_pages_and_descriptions_are_capped() {
         call(&app, "POST", "/api/scenarios", Some(json!({"name": "x", "description": ok, "scenario": {}}))).await;
     assert_eq!(s, StatusCode::CREATED, "{v}");
 }
+
+/// Every `$ref` in `v` (JSON pointers into `doc`).
+fn refs<'a>(v: &'a Value, out: &mut Vec<&'a str>) {
+    match v {
+        Value::Object(m) => {
+            for (k, x) in m {
+                match (k.as_str(), x) {
+                    ("$ref", Value::String(s)) => out.push(s),
+                    _ => refs(x, out),
+                }
+            }
+        }
+        Value::Array(a) => a.iter().for_each(|x| refs(x, out)),
+        _ => {}
+    }
+}
+
+#[tokio::test]
+async fn every_reference_in_the_openapi_document_resolves() {
+    let doc = ridelab_server::routes::meta::document();
+    let mut all = Vec::new();
+    refs(&doc, &mut all);
+    assert!(all.len() > 40, "{}", all.len());
+    for r in all {
+        let pointer = r.strip_prefix('#').unwrap_or_else(|| panic!("not a local reference: {r}"));
+        assert!(doc.pointer(pointer).is_some(), "unresolved {r}");
+    }
+    // Every operation documents its problem statuses: 403 (the Host guard) everywhere.
+    for (path, ops) in doc["paths"].as_object().unwrap() {
+        for (method, op) in ops.as_object().unwrap() {
+            assert!(op["responses"]["403"].is_object(), "{method} {path}");
+            if op.get("requestBody").is_some() {
+                for c in ["400", "413", "415", "422"] {
+                    assert!(op["responses"][c].is_object(), "{method} {path} {c}");
+                }
+            }
+        }
+    }
+}
+
+/// Start `ridelab serve` on a free loopback port with a fresh database; killed on drop.
+struct Served {
+    child: std::process::Child,
+    addr: std::net::SocketAddr,
+    dir: std::path::PathBuf,
+}
+
+impl Served {
+    async fn start(name: &str, args: &[&str]) -> Served {
+        let dir = std::env::temp_dir().join(format!("ridelab-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let port = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
+        let addr: std::net::SocketAddr = format!("127.0.0.1:{port}").parse().unwrap();
+        let child = std::process::Command::new(env!("CARGO_BIN_EXE_ridelab"))
+            .args(["serve", "--bind", &addr.to_string(), "--db"])
+            .arg(dir.join("ridelab.db"))
+            .args(args)
+            .env("RUST_LOG", "warn")
+            .stdout(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        let s = Served { child, addr, dir };
+        for _ in 0..400 {
+            if matches!(ridelab_server::client::request(addr, "GET", "/api/health", None).await, Ok((200, _))) {
+                return s;
+            }
+            tokio::time::sleep(std::time::Duration::from_millis(25)).await;
+        }
+        panic!("ridelab serve did not start");
+    }
+}
+
+impl Drop for Served {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+        let _ = std::fs::remove_dir_all(&self.dir);
+    }
+}
+
+/// The property-based API test: schemathesis generates requests from the served OpenAPI
+/// document (valid and invalid) and checks every response against it: no 5xx, documented
+/// statuses, content types, headers and schemas, invalid data refused. Left out:
+/// `positive_data_acceptance` (the schema cannot express the semantic rules: physical ranges,
+/// exactly one scenario source, a visible name) and `ignored_auth` (no authentication).
+/// Needs schemathesis: `cargo xtask test` installs it and sets RIDELAB_SCHEMATHESIS.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs schemathesis (cargo xtask test installs it)"]
+async fn schemathesis_finds_no_failure_against_the_openapi_document() {
+    let tool =
+        std::env::var("RIDELAB_SCHEMATHESIS").expect("RIDELAB_SCHEMATHESIS: path of the schemathesis executable");
+    let served = Served::start("fuzz", &[]).await;
+    let out = std::process::Command::new(tool)
+        .args(["run", &format!("http://{}/api/openapi.json", served.addr)])
+        .args(["--checks", "all", "--exclude-checks", "ignored_auth,positive_data_acceptance"])
+        .args(["--max-examples", "50", "--seed", "1", "--workers", "2", "--no-color"])
+        .output()
+        .expect("schemathesis runs");
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "schemathesis failed:\n{text}\n{}", String::from_utf8_lossy(&out.stderr));
+    assert!(text.contains("passed"), "{text}");
+}

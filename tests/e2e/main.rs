@@ -2,7 +2,7 @@
 //! headless Firefox, driven through chromedriver and geckodriver with fantoccini. They need
 //! Debian's chromium, chromium-driver and firefox-esr, geckodriver, and a built web/pkg, which
 //! `cargo xtask test` provides; plain `cargo test` leaves them out (`#[ignore]`), the xtask
-//! runs them with `--include-ignored`.
+//! runs them with `--ignored`.
 
 use fantoccini::{Client, ClientBuilder, Locator};
 use serde_json::{json, Value};

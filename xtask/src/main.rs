@@ -186,9 +186,53 @@ fn finish_geckodriver(root: &Path, job: Option<(std::process::Child, PathBuf)>) 
     Ok(geckodriver_bin(root))
 }
 
+/// Schemathesis (the property-based API tester), pinned, in a virtualenv under target/tools.
+const SCHEMATHESIS: &str = "4.32.5";
+
+fn schemathesis_bin(root: &Path) -> PathBuf {
+    root.join("target/tools").join(format!("schemathesis-{SCHEMATHESIS}")).join("bin/schemathesis")
+}
+
+/// Start installing schemathesis in the background (mostly download time). None if there.
+fn start_schemathesis(root: &Path) -> Result<Option<(std::process::Child, PathBuf)>> {
+    let bin = schemathesis_bin(root);
+    if bin.exists() {
+        return Ok(None);
+    }
+    let venv = bin.parent().and_then(Path::parent).ok_or("schemathesis path")?.to_path_buf();
+    let tools = root.join("target/tools");
+    std::fs::create_dir_all(&tools).map_err(|e| e.to_string())?;
+    let log = tools.join("schemathesis-install.log");
+    let out = std::fs::File::create(&log).map_err(|e| format!("{}: {e}", log.display()))?;
+    let err = out.try_clone().map_err(|e| e.to_string())?;
+    let script = format!(
+        "python3 -m venv '{v}' && '{v}/bin/pip' install --quiet --disable-pip-version-check 'schemathesis=={SCHEMATHESIS}'",
+        v = venv.display()
+    );
+    eprintln!("xtask: installing schemathesis {SCHEMATHESIS} in the background (log: {})", log.display());
+    let child =
+        Command::new("sh").args(["-c", &script]).stdout(out).stderr(err).spawn().map_err(|e| format!("sh: {e}"))?;
+    Ok(Some((child, log)))
+}
+
+/// Wait for a background install; its binary, or the log's tail on failure.
+fn finish_install(what: &str, bin: PathBuf, job: Option<(std::process::Child, PathBuf)>) -> Result<PathBuf> {
+    if let Some((mut child, log)) = job {
+        let status = child.wait().map_err(|e| e.to_string())?;
+        if !status.success() || !bin.exists() {
+            let text = std::fs::read_to_string(&log).unwrap_or_default();
+            let tail: Vec<&str> = text.lines().rev().take(30).collect();
+            let tail: Vec<&str> = tail.into_iter().rev().collect();
+            return Err(format!("installing {what} failed ({status}):\n{}", tail.join("\n")));
+        }
+    }
+    Ok(bin)
+}
+
 /// Every test: native workspace tests, wasm-core's tests inside WASM, browser end-to-end.
 fn test(root: &Path, extra: &[String]) -> Result<()> {
     let gecko = start_geckodriver(root)?;
+    let fuzz = start_schemathesis(root)?;
     // The browser build first: the end-to-end tests load web/pkg.
     wasm(root)?;
     ensure_browsers()?;
@@ -196,19 +240,16 @@ fn test(root: &Path, extra: &[String]) -> Result<()> {
     let mut native = cargo();
     native.args(["test", "--workspace", "--exclude", "xtask"]).args(extra);
     run(&mut native)?;
-    // The browser end-to-end tests (ignored by plain `cargo test`), in Chromium and Firefox.
+    // The tests plain `cargo test` ignores: browser end-to-end (Chromium and Firefox) and the
+    // API fuzz test (schemathesis). Same packages and flags as above, so nothing is rebuilt.
     let geckodriver = finish_geckodriver(root, gecko)?;
-    run(cargo().env("RIDELAB_GECKODRIVER", &geckodriver).args([
-        "test",
-        "-p",
-        "ridelab-tests",
-        "--test",
-        "e2e",
-        "--",
-        "--include-ignored",
-        "--skip",
-        "benchmark",
-    ]))?;
+    let schemathesis = finish_install("schemathesis", schemathesis_bin(root), fuzz)?;
+    run(cargo()
+        .env("RIDELAB_GECKODRIVER", &geckodriver)
+        .env("RIDELAB_SCHEMATHESIS", &schemathesis)
+        .args(["test", "--workspace", "--exclude", "xtask", "--test", "e2e", "--test", "api"])
+        .args(extra)
+        .args(["--", "--ignored", "--skip", "benchmark"]))?;
     // wasm-core's tests compiled to wasm32 and run by wasm-bindgen-test-runner (Node.js).
     let bin = ensure_bindgen(root)?;
     let runner = bin.join("wasm-bindgen-test-runner");

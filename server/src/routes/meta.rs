@@ -35,188 +35,315 @@ pub async fn openapi(_: axum::extract::State<AppState>) -> Json<Value> {
     Json(document())
 }
 
-fn schema<T: schemars::JsonSchema>() -> Value {
-    let mut v = serde_json::to_value(schemars::schema_for!(T)).expect("schema serializes");
-    // Nested definitions move to components; rewrite their references.
-    if let Some(obj) = v.as_object_mut() {
-        obj.remove("$schema");
+/// The components' schemas: every type named in the document, in one generator so that
+/// nested types are shared definitions and every `$ref` points into `components/schemas`.
+fn component_schemas() -> serde_json::Map<String, Value> {
+    use crate::routes::{batches::BatchRequest, calibrations::CalibrationRequest, runs::RunRequest, scenarios::*};
+    let mut g = schemars::generate::SchemaSettings::draft2020_12()
+        .with(|s| s.definitions_path = "/components/schemas".into())
+        .into_generator();
+    g.subschema_for::<crate::error::Problem>();
+    g.subschema_for::<ridelab_core::Scenario>();
+    g.subschema_for::<ridelab_core::Report>();
+    g.subschema_for::<crate::db::ScenarioSummary>();
+    g.subschema_for::<crate::db::Revision>();
+    g.subschema_for::<RevisionList>();
+    g.subschema_for::<ScenarioPage>();
+    g.subschema_for::<CreateScenario>();
+    g.subschema_for::<UpdateScenario>();
+    g.subschema_for::<RunRequest>();
+    g.subschema_for::<BatchRequest>();
+    g.subschema_for::<CalibrationRequest>();
+    let mut defs = g.take_definitions(true);
+    for (name, schema) in hand_schemas() {
+        defs.insert(name.into(), schema);
     }
-    v
+    defs
+}
+
+/// Responses assembled as JSON in their handlers (not Rust types), described here; the API
+/// fuzz test checks every response against them.
+fn hand_schemas() -> Vec<(&'static str, Value)> {
+    let status = json!({"type": "string", "enum": ["queued", "running", "done", "cancelled", "interrupted", "failed"]});
+    let modes = json!({"type": "array", "items": {"type": "string", "enum": ["none", "arc", "prc"]}});
+    let strings = json!({"type": "array", "items": {"type": "string"}});
+    let progress = json!({"type": "object", "required": ["id", "status", "done", "total"], "properties": {
+        "id": {"type": "integer"}, "status": status, "done": {"type": "integer", "minimum": 0},
+        "total": {"type": "integer", "minimum": 0}}});
+    vec![
+        (
+            "Health",
+            json!({"type": "object", "required": ["status", "version", "model_version", "runs"], "properties": {
+            "status": {"const": "ok"}, "version": {"type": "string"}, "model_version": {"type": "string"},
+            "runs": {"type": "object", "description": "the run queue", "required": ["running", "waiting", "workers", "max_waiting"],
+                "properties": {"running": {"type": "integer"}, "waiting": {"type": "integer"},
+                    "workers": {"type": "integer"}, "max_waiting": {"type": "integer"}}}}}),
+        ),
+        (
+            "Preset",
+            json!({"type": "object", "required": ["name", "description", "scenario"], "properties": {
+            "name": {"type": "string"}, "description": {"type": "string"},
+            "scenario": {"$ref": "#/components/schemas/Scenario"}}}),
+        ),
+        (
+            "BatchAccepted",
+            json!({"type": "object", "required": ["id", "status", "done", "total", "modes", "columns", "links"], "properties": {
+            "id": {"type": "integer"}, "status": status, "done": {"type": "integer"}, "total": {"type": "integer"},
+            "modes": modes, "columns": strings,
+            "links": {"type": "object", "required": ["self", "events", "csv"], "properties": {
+                "self": {"type": "string"}, "events": {"type": "string"}, "csv": {"type": "string"}}}}}),
+        ),
+        (
+            "Batch",
+            json!({"type": "object", "required": ["id", "status", "done", "total", "modes", "columns", "created_at", "model_version"],
+            "properties": {
+            "id": {"type": "integer"}, "status": status, "done": {"type": "integer"}, "total": {"type": "integer"},
+            "modes": modes, "columns": strings, "created_at": {"type": "string"},
+            "finished_at": {"type": ["string", "null"]}, "model_version": {"type": "string"},
+            "rows": {"type": "array", "description": "when finished: one row per variant and mode", "items": {
+                "type": "object", "required": ["variant", "mode", "overrides", "metrics", "error"], "properties": {
+                "variant": {"type": "integer"}, "mode": {"type": "string"}, "overrides": {"type": "object"},
+                "metrics": {"type": ["object", "null"]}, "error": {"type": ["string", "null"]}}}}}}),
+        ),
+        ("BatchProgress", progress),
+        (
+            "CalibrationAccepted",
+            json!({"type": "object", "required": ["id", "status", "progress", "model_version", "created_at", "links"],
+            "properties": {"id": {"type": "integer"}, "status": status, "progress": {"type": "object"},
+            "model_version": {"type": "string"}, "created_at": {"type": "string"},
+            "links": {"type": "object", "properties": {"self": {"type": "string"}}}}}),
+        ),
+        (
+            "Calibration",
+            json!({"type": "object", "required": ["id", "status", "request", "progress", "result", "error", "model_version", "created_at", "finished_at"],
+            "properties": {"id": {"type": "integer"}, "status": status, "request": {"type": "object"},
+            "progress": {"type": "object", "description": "evaluations so far, the budget, the current cost"},
+            "result": {"type": ["object", "null"]}, "error": {"type": ["string", "null"]},
+            "model_version": {"type": "string"}, "created_at": {"type": "string"},
+            "finished_at": {"type": ["string", "null"]}}}),
+        ),
+    ]
+}
+
+/// What each problem status means, for the document.
+fn problem_description(code: u16) -> &'static str {
+    match code {
+        400 => "malformed JSON, or an id in the path that is not an integer",
+        403 => "a foreign Host or a cross-origin Origin",
+        404 => "no such resource",
+        408 => "the request body stalled",
+        409 => "the stated revision is not the latest",
+        413 => "the body is larger than the server's limit",
+        415 => "the body is not application/json",
+        422 => "a field breaks its rule (each listed in `errors`), or the work exceeds a limit",
+        429 => "a queue is full; retry after `Retry-After` seconds",
+        503 => "the run passed the server's deadline",
+        _ => "problem",
+    }
 }
 
 /// The OpenAPI 3.1 document, built from the route table and the types' JSON Schemas.
 pub fn document() -> Value {
-    use crate::routes::{batches::BatchRequest, runs::RunRequest, scenarios::*};
     let problem = json!({"$ref": "#/components/schemas/Problem"});
-    let err = |codes: &[u16]| {
-        let mut m = serde_json::Map::new();
-        for c in codes {
-            m.insert(
-                c.to_string(),
-                json!({"description": "problem", "content": {"application/problem+json": {"schema": problem.clone()}}}),
-            );
-        }
-        m
-    };
-    let ok = |code: u16, desc: &str, schema: Value| {
-        let mut m = serde_json::Map::new();
-        m.insert(code.to_string(), json!({"description": desc, "content": {"application/json": {"schema": schema}}}));
-        m
-    };
-    let body = |r: &str| json!({"required": true, "content": {"application/json": {"schema": {"$ref": format!("#/components/schemas/{r}")}}}});
-    let id = json!({"name": "id", "in": "path", "required": true, "schema": {"type": "integer"}});
-    let n = json!({"name": "n", "in": "path", "required": true, "schema": {"type": "integer"}});
     let r = |s: &str| json!({"$ref": format!("#/components/schemas/{s}")});
-    let merge = |mut a: serde_json::Map<String, Value>, b: serde_json::Map<String, Value>| {
-        a.extend(b);
-        Value::Object(a)
-    };
+    let json_content = |schema: Value| json!({"application/json": {"schema": schema}});
+    // Ids are 64-bit signed integers (a larger number is a 400, not a lookup).
+    let int64 = json!({"type": "integer", "format": "int64", "minimum": i64::MIN, "maximum": i64::MAX});
+    let id = json!({"name": "id", "in": "path", "required": true, "schema": int64});
+    let n = json!({"name": "n", "in": "path", "required": true, "schema": int64});
     let mut paths = serde_json::Map::new();
-    let mut add = |method: &str, path: &str, op: Value| {
+    // One operation: its success response and the problems it can answer with (403 always:
+    // the Host guard; 400 with a path id; 400/408/413/415/422 with a body).
+    let mut add = |method: &str, path: &str, mut op: Value, ok: (u16, Value), problems: &[u16]| {
+        let mut codes: Vec<u16> = vec![403];
+        if path.contains('{') {
+            codes.push(400);
+        }
+        if op.get("requestBody").is_some() {
+            codes.extend([400, 408, 413, 415, 422]);
+        }
+        codes.extend(problems);
+        codes.sort_unstable();
+        codes.dedup();
+        let mut responses = serde_json::Map::new();
+        responses.insert(ok.0.to_string(), ok.1);
+        for c in codes {
+            let mut resp = json!({"description": problem_description(c),
+                "content": {"application/problem+json": {"schema": problem.clone()}}});
+            if c == 429 {
+                resp["headers"] = json!({"Retry-After": {"description": "seconds", "schema": {"type": "integer"}}});
+            }
+            responses.insert(c.to_string(), resp);
+        }
+        op["responses"] = Value::Object(responses);
         paths.entry(path.to_string()).or_insert_with(|| json!({})).as_object_mut().unwrap().insert(method.into(), op);
     };
+    let ok =
+        |code: u16, desc: &str, schema: Value| (code, json!({"description": desc, "content": json_content(schema)}));
+    let body = |s: &str| json!({"required": true, "content": json_content(r(s))});
     add(
         "get",
         "/api/health",
-        json!({"summary": "Status, version and model version", "responses": ok(200, "ok", json!({"type": "object"}))}),
+        json!({"summary": "Status, version, model version and the run queue"}),
+        ok(200, "ok", r("Health")),
+        &[],
     );
     add(
         "get",
         "/api/openapi.json",
-        json!({"summary": "This document", "responses": ok(200, "OpenAPI 3.1", json!({"type": "object"}))}),
+        json!({"summary": "This document"}),
+        ok(200, "OpenAPI 3.1", json!({"type": "object"})),
+        &[],
     );
     add(
         "get",
         "/api/presets",
-        json!({"summary": "Built-in presets", "responses": ok(200, "presets", json!({"type": "array"}))}),
+        json!({"summary": "Built-in presets"}),
+        ok(200, "presets", json!({"type": "array", "items": r("Preset")})),
+        &[],
     );
     add(
         "get",
         "/api/scenarios",
         json!({"summary": "List stored scenarios (paged, filter by name)",
         "parameters": [
-            {"name": "name", "in": "query", "schema": {"type": "string"}, "description": "substring of the name"},
-            {"name": "limit", "in": "query", "schema": {"type": "integer", "default": 50, "maximum": 500}},
-            {"name": "offset", "in": "query", "schema": {"type": "integer", "default": 0}}],
-        "responses": merge(ok(200, "page", r("ScenarioPage")), err(&[400]))}),
+            {"name": "name", "in": "query", "schema": {"type": "string", "maxLength": 200}, "description": "substring of the name"},
+            {"name": "limit", "in": "query", "schema": {"type": "integer", "default": 50, "minimum": 1, "maximum": 500}},
+            {"name": "offset", "in": "query", "schema": {"type": "integer", "format": "int64", "default": 0, "minimum": 0, "maximum": i64::MAX}}]}),
+        ok(200, "page", r("ScenarioPage")),
+        &[422],
     );
     add(
         "post",
         "/api/scenarios",
-        json!({"summary": "Store a new scenario (revision 1)", "requestBody": body("CreateScenario"),
-        "responses": merge(ok(201, "created", r("ScenarioSummary")), err(&[400, 413, 422]))}),
+        json!({"summary": "Store a new scenario (revision 1)", "requestBody": body("CreateScenario")}),
+        ok(201, "created", r("ScenarioSummary")),
+        &[],
     );
     add(
         "get",
         "/api/scenarios/{id}",
-        json!({"summary": "Latest revision", "parameters": [id.clone()],
-        "responses": merge(ok(200, "revision", r("Revision")), err(&[404]))}),
+        json!({"summary": "Latest revision", "parameters": [id.clone()]}),
+        ok(200, "revision", r("Revision")),
+        &[404],
     );
     add(
         "put",
         "/api/scenarios/{id}",
         json!({"summary": "Store a new revision (optimistic concurrency)", "parameters": [id.clone()],
-        "requestBody": body("UpdateScenario"), "responses": merge(ok(200, "revised", r("ScenarioSummary")), err(&[400, 404, 409, 413, 422]))}),
+        "requestBody": body("UpdateScenario")}),
+        ok(200, "revised", r("ScenarioSummary")),
+        &[404, 409],
     );
     add(
         "delete",
         "/api/scenarios/{id}",
-        json!({"summary": "Delete a scenario and its revisions", "parameters": [id.clone()],
-        "responses": merge({let mut m = serde_json::Map::new(); m.insert("204".into(), json!({"description": "deleted"})); m}, err(&[404]))}),
+        json!({"summary": "Delete a scenario and its revisions", "parameters": [id.clone()]}),
+        (204, json!({"description": "deleted"})),
+        &[404],
     );
     add(
         "get",
         "/api/scenarios/{id}/revisions",
-        json!({"summary": "All revisions", "parameters": [id.clone()],
-        "responses": merge(ok(200, "revisions", r("RevisionList")), err(&[404]))}),
+        json!({"summary": "A scenario's revisions, oldest first, in pages (follow `next`)", "parameters": [id.clone(),
+            {"name": "after", "in": "query", "schema": {"type": "integer", "format": "int64", "default": 0, "minimum": 0, "maximum": i64::MAX}, "description": "revisions numbered above this"},
+            {"name": "limit", "in": "query", "schema": {"type": "integer", "default": 100, "minimum": 1, "maximum": 1000}}]}),
+        ok(200, "revisions", r("RevisionList")),
+        &[404, 422],
     );
     add(
         "get",
         "/api/scenarios/{id}/revisions/{n}",
-        json!({"summary": "One revision", "parameters": [id.clone(), n],
-        "responses": merge(ok(200, "revision", r("Revision")), err(&[404]))}),
+        json!({"summary": "One revision", "parameters": [id.clone(), n]}),
+        ok(200, "revision", r("Revision")),
+        &[404],
     );
+    let mut report = ok(200, "report", r("Report"));
+    report.1["headers"] = json!({"x-ridelab-cache": {
+        "description": "`miss`: computed for this request; `hit`: the same bytes as an earlier equal request (runs are deterministic)",
+        "schema": {"type": "string", "enum": ["miss", "hit"]}
+    }});
     add(
         "post",
         "/api/runs",
-        json!({"summary": "Run modes on a scenario; the report `ridelab run` prints", "requestBody": body("RunRequest"),
-        "responses": merge(
-            {
-                let mut m = ok(200, "report", r("Report"));
-                m["200"]["headers"] = json!({"x-ridelab-cache": {
-                    "description": "`miss`: computed for this request; `hit`: the same bytes as an earlier equal request (runs are deterministic)",
-                    "schema": {"type": "string", "enum": ["miss", "hit"]}
-                }});
-                m
-            },
-            err(&[400, 404, 413, 422]),
-        )}),
+        json!({"summary": "Run modes on a scenario; the report `ridelab run` prints", "requestBody": body("RunRequest")}),
+        report,
+        &[404, 429, 503],
     );
     add(
         "post",
         "/api/batches",
-        json!({"summary": "Start a batch (variants or a full-factorial sweep)", "requestBody": body("BatchRequest"),
-        "responses": merge(ok(202, "accepted", json!({"type": "object"})), err(&[400, 404, 413, 422, 429]))}),
+        json!({"summary": "Start a batch (variants or a full-factorial sweep)", "requestBody": body("BatchRequest")}),
+        ok(202, "accepted", r("BatchAccepted")),
+        &[404, 429],
     );
     add(
         "get",
         "/api/batches/{id}",
-        json!({"summary": "Status, progress and (when finished) the results table", "parameters": [id.clone()],
-        "responses": merge(ok(200, "batch", json!({"type": "object"})), err(&[404]))}),
+        json!({"summary": "Status, progress and (when finished) the results table", "parameters": [id.clone()]}),
+        ok(200, "batch", r("Batch")),
+        &[404],
     );
     add(
         "delete",
         "/api/batches/{id}",
-        json!({"summary": "Cancel a running batch, or delete a finished one", "parameters": [id.clone()],
-        "responses": merge(ok(200, "cancelled", json!({"type": "object"})), err(&[404]))}),
+        json!({"summary": "Cancel a running batch (200), or delete a finished one (204)", "parameters": [id.clone()]}),
+        ok(
+            200,
+            "cancelling: the batch stops after its running variants",
+            json!({"type": "object", "required": ["id", "status"],
+            "properties": {"id": {"type": "integer"}, "status": {"const": "cancelling"}}}),
+        ),
+        &[404],
     );
     add(
         "get",
         "/api/batches/{id}/events",
-        json!({"summary": "Progress as server-sent events (`progress`, then `end`)", "parameters": [id.clone()],
-        "responses": merge({let mut m = serde_json::Map::new(); m.insert("200".into(), json!({"description": "event stream", "content": {"text/event-stream": {"schema": {"type": "string"}}}})); m}, err(&[404]))}),
+        json!({"summary": "Progress as server-sent events: `progress` events (data: BatchProgress) at most every 100 ms, then one `end`",
+            "parameters": [id.clone()]}),
+        (
+            200,
+            json!({"description": "an event stream; each event's data is a BatchProgress object",
+            "content": {"text/event-stream": {"schema": {"type": "string"},
+                "x-event-data": {"$ref": "#/components/schemas/BatchProgress"}}}}),
+        ),
+        &[404],
     );
     add(
         "get",
         "/api/batches/{id}/results.csv",
-        json!({"summary": "The results table as CSV", "parameters": [id],
-        "responses": merge({let mut m = serde_json::Map::new(); m.insert("200".into(), json!({"description": "CSV", "content": {"text/csv": {"schema": {"type": "string"}}}})); m}, err(&[404]))}),
+        json!({"summary": "The results table as CSV", "parameters": [id.clone()]}),
+        (
+            200,
+            json!({"description": "CSV: variant, the swept columns, mode, every metric, error",
+            "content": {"text/csv": {"schema": {"type": "string"}}}}),
+        ),
+        &[404],
     );
     add(
         "post",
         "/api/calibrations",
-        json!({"summary": "Start a calibration: fit physics parameters to measured runs (least squares)", "requestBody": body("CalibrationRequest"),
-        "responses": merge(ok(202, "accepted: the calibration's id", json!({"type": "object"})), err(&[400, 404, 413, 422]))}),
+        json!({"summary": "Start a calibration: fit physics parameters to measured runs (least squares)", "requestBody": body("CalibrationRequest")}),
+        ok(202, "accepted", r("CalibrationAccepted")),
+        &[404],
     );
     add(
         "get",
         "/api/calibrations/{id}",
-        json!({"summary": "A calibration's status, progress and, when done, its result (estimates, standard errors, correlations, fit)", "parameters": [id.clone()],
-        "responses": merge(ok(200, "calibration", json!({"type": "object"})), err(&[404]))}),
+        json!({"summary": "A calibration's status, progress and, when done, its result (estimates, standard errors, correlations, fit)", "parameters": [id]}),
+        ok(200, "calibration", r("Calibration")),
+        &[404],
     );
     debug_assert_eq!(paths.values().map(|p| p.as_object().unwrap().len()).sum::<usize>(), ROUTES.len());
-    let mut schemas = serde_json::Map::new();
-    for (name, s) in [
-        ("Problem", schema::<crate::error::Problem>()),
-        ("Scenario", schema::<ridelab_core::Scenario>()),
-        ("Report", schema::<ridelab_core::Report>()),
-        ("ScenarioSummary", schema::<crate::db::ScenarioSummary>()),
-        ("Revision", schema::<crate::db::Revision>()),
-        ("RevisionList", schema::<RevisionList>()),
-        ("ScenarioPage", schema::<ScenarioPage>()),
-        ("CreateScenario", schema::<CreateScenario>()),
-        ("UpdateScenario", schema::<UpdateScenario>()),
-        ("RunRequest", schema::<RunRequest>()),
-        ("BatchRequest", schema::<BatchRequest>()),
-        ("CalibrationRequest", schema::<crate::routes::calibrations::CalibrationRequest>()),
-    ] {
-        schemas.insert(name.into(), s);
+    // DELETE /api/batches/{id} answers 204 for a finished batch.
+    if let Some(op) = paths.get_mut("/api/batches/{id}").and_then(|p| p.get_mut("delete")) {
+        op["responses"]["204"] = json!({"description": "a finished batch deleted"});
     }
     json!({
         "openapi": "3.1.0",
         "info": {"title": "RideLab API", "version": env!("CARGO_PKG_VERSION"),
                  "description": format!("Wheel loader ride-control simulator. Model version {}.", ridelab_core::MODEL_VERSION)},
         "paths": paths,
-        "components": {"schemas": schemas},
+        "components": {"schemas": component_schemas()},
     })
 }

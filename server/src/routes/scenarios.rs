@@ -23,9 +23,12 @@ pub fn router() -> Router<AppState> {
 #[derive(Debug, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct CreateScenario {
-    /// 1 to 200 characters.
+    /// 1 to 200 characters, at least one visible, no control characters.
+    #[schemars(length(min = 1, max = 200))]
     pub name: String,
+    /// At most 10 000 characters.
     #[serde(default)]
+    #[schemars(length(max = 10000))]
     pub description: String,
     /// The scenario (any subset; missing fields take the defaults, stored resolved).
     pub scenario: serde_json::Value,

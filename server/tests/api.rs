@@ -1341,3 +1341,90 @@ async fn schemathesis_finds_no_failure_against_the_openapi_document() {
     assert!(out.status.success(), "schemathesis failed:\n{text}\n{}", String::from_utf8_lossy(&out.stderr));
     assert!(text.contains("passed"), "{text}");
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn under_an_address_space_limit_every_costly_request_is_a_quick_4xx_and_the_server_lives() {
+    // The server process gets 2 GiB of address space (`ulimit -v`): any of the requests below
+    // used to reserve 3-7 GB or abort on allocation.
+    let dir = std::env::temp_dir().join(format!("ridelab-rlimit-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let port = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
+    let addr: std::net::SocketAddr = format!("127.0.0.1:{port}").parse().unwrap();
+    let script = format!(
+        "ulimit -v {} && exec '{}' serve --bind {addr} --db '{}'",
+        2u64 << 20,
+        env!("CARGO_BIN_EXE_ridelab"),
+        dir.join("ridelab.db").display()
+    );
+    let child = std::process::Command::new("sh")
+        .args(["-c", &script])
+        .env("RUST_LOG", "warn")
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut served = Served { child, addr, dir };
+    let mut up = false;
+    for _ in 0..400 {
+        if matches!(ridelab_server::client::request(addr, "GET", "/api/health", None).await, Ok((200, _))) {
+            up = true;
+            break;
+        }
+        tokio::time::sleep(std::time::Duration::from_millis(25)).await;
+    }
+    assert!(up, "server did not start under the limit");
+    let sweep = |steps: Value| json!({"preset": "case1", "modes": ["none"], "sweep": [{"path": "arc.kp", "range": {"start": 0, "stop": 1, "steps": steps}}]});
+    let costly: Vec<(&str, Value)> = vec![
+        ("/api/batches", sweep(json!(1099511627776u64))),
+        ("/api/batches", sweep(json!(u64::MAX))),
+        ("/api/batches", sweep(json!(100_000_000u64))),
+        (
+            "/api/runs",
+            json!({"preset": "case1", "series": false, "set": {"sim.duration": 600, "sim.dt": 1e-5, "sim.output_dt": 1e-5}}),
+        ),
+        (
+            "/api/runs",
+            json!({"preset": "case1", "set": {"sim.duration": 600, "sim.dt": 0.0005, "sim.output_dt": 0.0005}}),
+        ),
+        (
+            "/api/runs",
+            json!({"preset": "driveway", "series": false,
+            "set": {"road.front.count": 10000, "road.front.n_max": 1e6, "sim.duration": 600}}),
+        ),
+        ("/api/runs", json!({"preset": "case1", "set": {"vehicle.cab_point[0]": 1e300}})),
+        (
+            "/api/batches",
+            json!({"preset": "case1", "modes": ["none"],
+            "set": {"sim.dt": 1e-5, "sim.output_dt": 1e-5, "sim.duration": 600}, "variants": [{}, {}, {}, {}]}),
+        ),
+        ("/api/scenarios", json!({"name": "x", "description": "d".repeat(20_000), "scenario": {}})),
+    ];
+    let client = ridelab_server::client::Client::new(addr);
+    for (path, body) in &costly {
+        let t0 = std::time::Instant::now();
+        let (status, headers, text) = client.request_with_headers("POST", path, Some(&body.to_string())).await.unwrap();
+        let spent = t0.elapsed();
+        assert!((400..500).contains(&status), "{path} {body}: {status} {text}");
+        assert_eq!(headers["content-type"], "application/problem+json", "{path}");
+        assert!(spent < std::time::Duration::from_secs(1), "{path} {body}: answered in {spent:?}");
+    }
+    // Still alive, and still serving.
+    let (s, _) = client.request("GET", "/api/health", None).await.unwrap();
+    assert_eq!(s, 200);
+    assert!(served.child.try_wait().unwrap().is_none(), "the server exited");
+}
+
+#[test]
+fn the_readme_documents_every_serve_flag() {
+    use clap::Args;
+    let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../README.md")).unwrap();
+    let cmd = ridelab_server::serve::ServeArgs::augment_args(clap::Command::new("serve"));
+    let mut n = 0;
+    for arg in cmd.get_arguments() {
+        if let Some(long) = arg.get_long() {
+            n += 1;
+            assert!(readme.contains(&format!("`--{long}`")), "README.md does not document --{long}");
+        }
+    }
+    assert!(n >= 18, "{n}");
+}

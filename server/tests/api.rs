@@ -1427,3 +1427,27 @@ fn the_readme_documents_every_serve_flag() {
     }
     assert!(n >= 18, "{n}");
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn over_a_real_port_a_run_stops_when_its_client_hangs_up() {
+    use tokio::io::AsyncWriteExt;
+    let st = AppState::new(Db::memory().unwrap(), heavy_config());
+    let app = api(st.clone());
+    let addr = spawn_with(st, Default::default()).await;
+    let body = heavy_run().to_string();
+    let mut conn = tokio::net::TcpStream::connect(addr).await.unwrap();
+    conn.write_all(
+        format!(
+            "POST /api/runs HTTP/1.1\r\nHost: {addr}\r\nContent-Type: application/json\r\nContent-Length: {}\r\n\r\n{body}",
+            body.len()
+        )
+        .as_bytes(),
+    )
+    .await
+    .unwrap();
+    let (ok, q) = wait_queue(&app, 5.0, |q| q["running"] == 1).await;
+    assert!(ok, "{q}");
+    drop(conn);
+    let (ok, q) = wait_queue(&app, 1.0, |q| q["running"] == 0).await;
+    assert!(ok, "the run kept computing after its client hung up: {q}");
+}

@@ -1097,33 +1097,17 @@ async fn sigterm_with_an_event_stream_attached_stops_within_seconds_and_marks_th
     let _ = std::fs::remove_file(&db);
     let port = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
     let addr: std::net::SocketAddr = format!("127.0.0.1:{port}").parse().unwrap();
-    /// Kills the server if the test fails half-way.
-    struct Child(std::process::Child);
-    impl Drop for Child {
-        fn drop(&mut self) {
-            let _ = self.0.kill();
-            let _ = self.0.wait();
-        }
-    }
-    let mut server = Child(
-        std::process::Command::new(env!("CARGO_BIN_EXE_ridelab"))
-            .args(["serve", "--bind", &addr.to_string(), "--workers", "1", "--db"])
-            .arg(&db)
-            .env("RUST_LOG", "warn")
-            .stdout(std::process::Stdio::null())
-            .spawn()
-            .unwrap(),
-    );
-    let server = &mut server.0;
-    let mut up = false;
-    for _ in 0..200 {
-        if matches!(ridelab_server::client::request(addr, "GET", "/api/health", None).await, Ok((200, _))) {
-            up = true;
-            break;
-        }
-        tokio::time::sleep(std::time::Duration::from_millis(25)).await;
-    }
-    assert!(up, "server did not start");
+    let child = std::process::Command::new(env!("CARGO_BIN_EXE_ridelab"))
+        .args(["serve", "--bind", &addr.to_string(), "--workers", "1", "--db"])
+        .arg(&db)
+        .env("RUST_LOG", "warn")
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    // Killed on drop if the test fails half-way.
+    let mut served = Served { child, addr, dir: dir.clone() };
+    served.wait_until_up().await;
+    let server = &mut served.child;
     // A batch that runs for minutes on one worker.
     let batch = json!({"preset": "case1", "modes": ["none", "arc", "prc"],
         "variants": (0..2000).map(|i| json!({"road.speed": 1.0 + 0.005 * i as f64})).collect::<Vec<_>>()});
@@ -1300,9 +1284,15 @@ impl Served {
             .spawn()
             .unwrap();
         let s = Served { child, addr, dir };
+        s.wait_until_up().await;
+        s
+    }
+
+    /// Wait for `/api/health` to answer (10 s at most).
+    async fn wait_until_up(&self) {
         for _ in 0..400 {
-            if matches!(ridelab_server::client::request(addr, "GET", "/api/health", None).await, Ok((200, _))) {
-                return s;
+            if matches!(ridelab_server::client::request(self.addr, "GET", "/api/health", None).await, Ok((200, _))) {
+                return;
             }
             tokio::time::sleep(std::time::Duration::from_millis(25)).await;
         }
@@ -1363,15 +1353,7 @@ async fn under_an_address_space_limit_every_costly_request_is_a_quick_4xx_and_th
         .spawn()
         .unwrap();
     let mut served = Served { child, addr, dir };
-    let mut up = false;
-    for _ in 0..400 {
-        if matches!(ridelab_server::client::request(addr, "GET", "/api/health", None).await, Ok((200, _))) {
-            up = true;
-            break;
-        }
-        tokio::time::sleep(std::time::Duration::from_millis(25)).await;
-    }
-    assert!(up, "server did not start under the limit");
+    served.wait_until_up().await;
     let sweep = |steps: Value| json!({"preset": "case1", "modes": ["none"], "sweep": [{"path": "arc.kp", "range": {"start": 0, "stop": 1, "steps": steps}}]});
     let costly: Vec<(&str, Value)> = vec![
         ("/api/batches", sweep(json!(1099511627776u64))),

@@ -59,7 +59,7 @@ pub fn parse<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
     serde_path_to_error::deserialize(value).map_err(|e| {
         let path = e.path().to_string();
         let path = if path == "." { String::new() } else { path };
-        ApiError::field(path, e.into_inner().to_string())
+        ApiError::field(path, ridelab_core::validate::plain_words(&e.into_inner().to_string()))
     })
 }
 

@@ -863,6 +863,18 @@ async fn the_error_contract_holds_for_bad_ids_methods_shapes_and_names() {
     let (st, _, v) = call(&app, "POST", "/api/scenarios", Some(json!({"name": "arr", "scenario": []}))).await;
     assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY, "{v}");
     assert_eq!(v["errors"][0]["path"], "scenario");
+    // A wrong type is said in words, not as a Rust type name.
+    for (body, path) in [
+        (json!({"preset": "case1", "decimate": "x"}), "decimate"),
+        (json!({"preset": "case1", "scenario_id": 1.5, "scenario": null}), "scenario_id"),
+        (json!({"scenario": {"sim": {"dt": "small"}}}), "scenario.sim.dt"),
+    ] {
+        let (st, _, v) = call(&app, "POST", "/api/runs", Some(body)).await;
+        assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY, "{v}");
+        assert_eq!(v["errors"][0]["path"], path, "{v}");
+        let rule = v["errors"][0]["rule"].as_str().unwrap();
+        assert!(["usize", "i64", "f64", "u32"].iter().all(|r| !rule.contains(r)), "{rule}");
+    }
     // Names: control characters and invisible-only names are refused.
     for name in ["tab\there", "\u{200b}\u{200b}", "   "] {
         let (st, _, v) = call(&app, "POST", "/api/scenarios", Some(json!({"name": name, "scenario": {}}))).await;

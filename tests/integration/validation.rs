@@ -123,3 +123,19 @@ fn an_error_inside_a_road_profile_names_the_field_not_the_profile() {
         assert_eq!(paths(&e), [path], "{json}: {e}");
     }
 }
+
+#[test]
+fn type_errors_are_said_in_words_not_rust_type_names() {
+    for (json, words) in [
+        (r#"{"road": {"front": {"kind": "iso8608", "count": "many"}}}"#, "expected a whole number >= 0"),
+        (r#"{"road": {"front": {"kind": "iso8608", "count": -3}}}"#, "expected a whole number >= 0"),
+        (r#"{"sim": {"dt": "small"}}"#, "expected a number"),
+    ] {
+        let e = parse_scenario(json).unwrap_err();
+        let rule = &e.errors[0].rule;
+        assert!(rule.contains(words), "{json}: {rule}");
+        for rust in ["u32", "u64", "f64", "i64", "usize"] {
+            assert!(!rule.contains(rust), "{json}: {rule}");
+        }
+    }
+}

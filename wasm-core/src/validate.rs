@@ -281,7 +281,7 @@ pub fn parse_scenario(json: &str) -> Result<Scenario, ScenarioError> {
     let s: Scenario = serde_path_to_error::deserialize(de).map_err(|e| {
         let path = e.path().to_string();
         let path = if path == "." { String::new() } else { path };
-        let rule = e.into_inner().to_string();
+        let rule = plain_words(&e.into_inner().to_string());
         let (path, rule) = match serde_json::from_str::<serde_json::Value>(json) {
             Ok(v) => refine_profile_error(&v, path, rule),
             Err(_) => (path, rule),
@@ -297,11 +297,34 @@ pub fn scenario_from_value(v: serde_json::Value) -> Result<Scenario, ScenarioErr
     let s: Scenario = serde_path_to_error::deserialize(&v).map_err(|e| {
         let path = e.path().to_string();
         let path = if path == "." { String::new() } else { path };
-        let (path, rule) = refine_profile_error(&v, path, e.into_inner().to_string());
+        let (path, rule) = refine_profile_error(&v, path, plain_words(&e.into_inner().to_string()));
         ScenarioError::single(path, rule)
     })?;
     validate(&s)?;
     Ok(s)
+}
+
+/// A serde message in the user's words: Rust's type names (`expected u32`, `expected f64`)
+/// become "a whole number >= 0", "an integer", "a number".
+pub fn plain_words(msg: &str) -> String {
+    let mut out = msg.to_string();
+    for (rust, words) in [
+        ("usize", "a whole number >= 0"),
+        ("u64", "a whole number >= 0"),
+        ("u32", "a whole number >= 0"),
+        ("u16", "a whole number >= 0"),
+        ("u8", "a whole number >= 0"),
+        ("isize", "an integer"),
+        ("i64", "an integer"),
+        ("i32", "an integer"),
+        ("i16", "an integer"),
+        ("i8", "an integer"),
+        ("f64", "a number"),
+        ("f32", "a number"),
+    ] {
+        out = out.replace(&format!("expected {rust}"), &format!("expected {words}"));
+    }
+    out
 }
 
 /// The value at a serde_path_to_error path (`road.front`, `a.b[2]`).
@@ -340,10 +363,10 @@ fn refine_profile_error(root: &serde_json::Value, path: String, rule: String) ->
                 if let Err(pe) = serde_path_to_error::deserialize::<_, Vec<[f64; 2]>>(v) {
                     let inner = pe.path().to_string();
                     let inner = if inner == "." { String::new() } else { inner };
-                    return (format!("{path}.points{inner}"), pe.into_inner().to_string());
+                    return (format!("{path}.points{inner}"), plain_words(&pe.into_inner().to_string()));
                 }
             }
-            return (format!("{path}.{k}"), e.to_string());
+            return (format!("{path}.{k}"), plain_words(&e.to_string()));
         }
     }
     (path, rule)

@@ -1445,3 +1445,39 @@ async fn over_a_real_port_a_run_stops_when_its_client_hangs_up() {
     let (ok, q) = wait_queue(&app, 1.0, |q| q["running"] == 0).await;
     assert!(ok, "the run kept computing after its client hung up: {q}");
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn calibrations_share_the_work_queue_budget_and_release_it_when_done() {
+    // Each spec is up to 1 run × 60 evaluations × 2 × 5 s = 600 simulated seconds.
+    let app = api(AppState::new(Db::memory().unwrap(), Config { max_queued_seconds: 1000.0, ..Config::default() }));
+    let spec = json!({
+        "preset": "case1", "set": {"sim.duration": 5.0},
+        "parameters": [{"path": "tires.vertical_damping", "min": 1000.0, "max": 15000.0}],
+        "runs": [{"csv": measured_csv(6000.0)}],
+        "max_evaluations": 60,
+    });
+    let (st, _, v) = call(&app, "POST", "/api/calibrations", Some(spec.clone())).await;
+    assert_eq!(st, StatusCode::ACCEPTED, "{v}");
+    let id = v["id"].as_i64().unwrap();
+    let r = raw(&app, "POST", "/api/calibrations", &[("content-type", "application/json")], &spec.to_string()).await;
+    assert_eq!(r.status(), StatusCode::TOO_MANY_REQUESTS);
+    assert_eq!(r.headers()["retry-after"], "5");
+    for _ in 0..1200 {
+        let (_, _, v) = call(&app, "GET", &format!("/api/calibrations/{id}"), None).await;
+        if v["status"] == "done" || v["status"] == "failed" {
+            break;
+        }
+        tokio::time::sleep(std::time::Duration::from_millis(50)).await;
+    }
+    // The finished one gave its budget back: a new one is accepted.
+    let mut accepted = false;
+    for _ in 0..100 {
+        let (st, _, _) = call(&app, "POST", "/api/calibrations", Some(spec.clone())).await;
+        if st == StatusCode::ACCEPTED {
+            accepted = true;
+            break;
+        }
+        tokio::time::sleep(std::time::Duration::from_millis(20)).await;
+    }
+    assert!(accepted, "the budget was not released");
+}

@@ -98,6 +98,23 @@ async fn create(State(st): State<AppState>, ApiJson(req): ApiJson<CalibrationReq
     if let Err(e) = ridelab_core::calibrate::check(&runs, &cal) {
         return Err(api_error(e));
     }
+    // Calibrations share the batch queue's budget of simulated seconds (429 when it is full),
+    // and one computes per batch worker at a time; the rest wait as `queued`.
+    if !st.batches.reserve(seconds, st.config.max_queued_seconds) {
+        return Err(ApiError::Busy {
+            detail: format!(
+                "the work queue is full ({} simulated seconds of batches and calibrations at most); retry when they finish",
+                st.config.max_queued_seconds
+            ),
+            retry_after_s: 5,
+        });
+    }
+    let release = {
+        let batches = st.batches.clone();
+        move || {
+            batches.reserve(-seconds, f64::INFINITY);
+        }
+    };
     let progress = json!({"evaluations": 0, "max_evaluations": spec.max_evaluations, "cost": null});
     let progress_text = progress.to_string();
     let request = serde_json::to_string(&json!({
@@ -116,9 +133,17 @@ async fn create(State(st): State<AppState>, ApiJson(req): ApiJson<CalibrationReq
             )?;
             Ok(c.last_insert_rowid())
         })
-        .await?;
+        .await;
+    let id = match id {
+        Ok(id) => id,
+        Err(e) => {
+            release();
+            return Err(e);
+        }
+    };
     let db = st.db.clone();
-    tokio::task::spawn_blocking(move || {
+    let slots = st.calibration_slots.clone();
+    let job = move || {
         db.submit(move |c| {
             let _ = c.execute("UPDATE calibrations SET status = 'running' WHERE id = ?1", params![id]);
         });
@@ -146,6 +171,16 @@ async fn create(State(st): State<AppState>, ApiJson(req): ApiJson<CalibrationReq
                 params![status, result, error, now(), id],
             );
         });
+    };
+    tokio::spawn(async move {
+        // Held until the computation ends, even if the runtime stops waiting for it.
+        let permit = slots.acquire_owned().await;
+        let _ = tokio::task::spawn_blocking(move || {
+            let _permit = permit;
+            job();
+            release();
+        })
+        .await;
     });
     Ok((
         StatusCode::ACCEPTED,

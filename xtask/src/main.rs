@@ -1,8 +1,9 @@
 //! Build helper. `cargo xtask serve` builds everything and serves the app; `cargo xtask test`
-//! runs every test (native, browser end-to-end in Chromium and Firefox, and wasm-core inside
-//! WASM). Both install what they need: the wasm32 target, the wasm-bindgen CLI pinned to
-//! Cargo.lock's wasm-bindgen, and for the browser tests Debian's chromium, chromium-driver and
-//! firefox-esr, and geckodriver built from crates.io.
+//! checks formatting and runs every test (native, the API fuzz test, browser end-to-end in
+//! Chromium and Firefox, and wasm-core inside WASM). Both install what they need: the wasm32
+//! target, the wasm-bindgen CLI pinned to Cargo.lock's wasm-bindgen, and for the tests Debian's
+//! chromium, chromium-driver and firefox-esr, geckodriver built from crates.io, and schemathesis
+//! from PyPI.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
@@ -28,12 +29,21 @@ fn try_main(args: &[String]) -> Result<()> {
             wasm(&root)?;
             let mut cmd = cargo();
             cmd.args(["run", "--release", "-p", "ridelab-server", "--bin", "ridelab", "--", "serve"]);
-            cmd.args(&args[1..]);
+            cmd.args(serve_args(&args[1..]));
             run(&mut cmd)
         }
         Some("wasm") => wasm(&root),
         Some("test") => test(&root, &args[1..]),
         _ => Err("usage: cargo xtask serve [--bind ADDR] [--db PATH] | cargo xtask test | cargo xtask wasm".into()),
+    }
+}
+
+/// The server's options from `cargo xtask serve [--] OPTIONS`: a leading `--` (the README's
+/// form, `cargo xtask serve -- --bind 127.0.0.1:9000`) is dropped, not passed on.
+fn serve_args(args: &[String]) -> &[String] {
+    match args.first().map(String::as_str) {
+        Some("--") => &args[1..],
+        _ => args,
     }
 }
 
@@ -231,6 +241,12 @@ fn finish_install(what: &str, bin: PathBuf, job: Option<(std::process::Child, Pa
 
 /// Every test: native workspace tests, wasm-core's tests inside WASM, browser end-to-end.
 fn test(root: &Path, extra: &[String]) -> Result<()> {
+    // Formatting first: it takes a second and fails fast.
+    let has_fmt = Command::new("cargo").args(["fmt", "--version"]).output().is_ok_and(|o| o.status.success());
+    if !has_fmt {
+        run(Command::new("rustup").args(["component", "add", "rustfmt"]))?;
+    }
+    run(cargo().args(["fmt", "--all", "--check"]))?;
     let gecko = start_geckodriver(root)?;
     let fuzz = start_schemathesis(root)?;
     // The browser build first: the end-to-end tests load web/pkg.
@@ -238,7 +254,7 @@ fn test(root: &Path, extra: &[String]) -> Result<()> {
     ensure_browsers()?;
     // Native tests (unit, integration, server): output goes straight to the log.
     let mut native = cargo();
-    native.args(["test", "--workspace", "--exclude", "xtask"]).args(extra);
+    native.args(["test", "--workspace"]).args(extra);
     run(&mut native)?;
     // The tests plain `cargo test` ignores: browser end-to-end (Chromium and Firefox) and the
     // API fuzz test (schemathesis). Same packages and flags as above, so nothing is rebuilt.
@@ -247,7 +263,7 @@ fn test(root: &Path, extra: &[String]) -> Result<()> {
     run(cargo()
         .env("RIDELAB_GECKODRIVER", &geckodriver)
         .env("RIDELAB_SCHEMATHESIS", &schemathesis)
-        .args(["test", "--workspace", "--exclude", "xtask", "--test", "e2e", "--test", "api"])
+        .args(["test", "--workspace", "--test", "e2e", "--test", "api"])
         .args(extra)
         .args(["--", "--ignored", "--skip", "benchmark"]))?;
     // wasm-core's tests compiled to wasm32 and run by wasm-bindgen-test-runner (Node.js).
@@ -258,4 +274,17 @@ fn test(root: &Path, extra: &[String]) -> Result<()> {
         .env("CARGO_TARGET_WASM32_UNKNOWN_UNKNOWN_RUNNER", &runner))?;
     eprintln!("xtask: all tests passed; screenshots in target/test-output/");
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::serve_args;
+
+    #[test]
+    fn serve_takes_its_options_with_or_without_a_leading_double_dash() {
+        let v = |s: &[&str]| s.iter().map(|x| x.to_string()).collect::<Vec<_>>();
+        assert_eq!(serve_args(&v(&["--", "--bind", "127.0.0.1:9000"])), v(&["--bind", "127.0.0.1:9000"]));
+        assert_eq!(serve_args(&v(&["--bind", "127.0.0.1:9000"])), v(&["--bind", "127.0.0.1:9000"]));
+        assert!(serve_args(&[]).is_empty());
+    }
 }

@@ -153,3 +153,47 @@ fn calibrate_fits_a_measured_csv_and_names_bad_input() {
     assert!(e.to_string().contains("runs[0].csv") && e.to_string().contains("line 3"), "{e}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// The README's example report: its numbers are a real run's, and it names every metric and
+/// series the report has.
+#[test]
+fn the_readme_report_example_is_a_real_run() {
+    let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../README.md")).unwrap();
+    let block = readme
+        .split("<!-- report-example -->")
+        .nth(1)
+        .and_then(|b| b.split("<!-- /report-example -->").next())
+        .expect("README.md has the report example");
+    let out = cli(&["run", "--preset", "case1", "--modes", "none,arc,prc", "--no-series"]).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert!(block.contains(&format!("\"model_version\": \"{}\"", ridelab_core::MODEL_VERSION)));
+    for mode in ["none", "arc", "prc"] {
+        let m = &v["results"][mode]["metrics"];
+        let line = format!(
+            "\"cabin_acc_rms\": {:.3}, \"pressure_load_rms\": {:.0}, \"boom_angle_final_dev_deg\": {:.3}",
+            m["cabin_acc_rms"].as_f64().unwrap(),
+            m["pressure_load_rms"].as_f64().unwrap(),
+            m["boom_angle_final_dev_deg"].as_f64().unwrap()
+        );
+        assert!(block.contains(&line), "README's {mode} metrics should read {line}");
+    }
+    for mode in ["arc", "prc"] {
+        let r = &v["reductions"][mode];
+        let line = format!(
+            "\"{mode}\": {{ \"cabin_acc_rms\": {:.1}, \"pressure_load_rms\": {:.1}",
+            r["cabin_acc_rms"].as_f64().unwrap(),
+            r["pressure_load_rms"].as_f64().unwrap()
+        );
+        assert!(block.contains(&line), "README's {mode} reductions should read {line}");
+    }
+    let full = cli(&["run", "--preset", "case1", "--modes", "arc,prc", "--set", "sim.duration=0.1"]).unwrap();
+    let full: serde_json::Value = serde_json::from_str(&full).unwrap();
+    for (_, r) in full["results"].as_object().unwrap() {
+        for name in r["series"].as_object().unwrap().keys() {
+            assert!(block.contains(&format!("\"{name}\"")), "README's example lacks series {name}");
+        }
+    }
+    for name in ridelab_core::metrics::METRIC_NAMES {
+        assert!(readme.contains(&format!("`{name}`")), "README does not name metric {name}");
+    }
+}

@@ -1,7 +1,7 @@
 //! The command line: `ridelab run ...` and `ridelab serve ...`.
 
 use clap::{Parser, Subcommand, ValueEnum};
-use ridelab_core::{apply_overrides, parse_scenario, presets, Mode, ReportOptions, Scenario};
+use ridelab_core::{presets, Mode, ReportOptions, Scenario};
 use std::io::Write;
 use std::path::PathBuf;
 
@@ -120,7 +120,8 @@ impl CliError {
     }
 }
 
-/// Resolve preset + file + overrides into a validated scenario.
+/// Resolve preset + file + overrides into a validated scenario ([`ridelab_core::resolve`]: the
+/// file's fields over the preset, then the overrides).
 pub fn resolve_scenario(preset: &str, file: Option<&str>, sets: &[String]) -> Result<Scenario, CliError> {
     let base = presets::preset(preset).ok_or_else(|| {
         CliError::Usage(format!(
@@ -128,44 +129,18 @@ pub fn resolve_scenario(preset: &str, file: Option<&str>, sets: &[String]) -> Re
             presets::PRESETS.iter().map(|p| p.name).collect::<Vec<_>>().join(", ")
         ))
     })?;
-    let mut s = match file {
-        Some(text) => {
-            // Merge the file's fields over the preset.
-            let mut v = serde_json::to_value(&base).expect("serializes");
-            let patch: serde_json::Value = serde_json::from_str(text)
-                .map_err(|e| CliError::Usage(format!("scenario file is not valid JSON: {e}")))?;
-            merge(&mut v, patch);
-            parse_scenario(&v.to_string())?
-        }
-        None => base,
+    let patch: Option<serde_json::Value> = match file {
+        Some(text) => Some(
+            serde_json::from_str(text).map_err(|e| CliError::Usage(format!("scenario file is not valid JSON: {e}")))?,
+        ),
+        None => None,
     };
     let mut overrides = Vec::new();
     for kv in sets {
         let (k, v) = kv.split_once('=').ok_or_else(|| CliError::Usage(format!("--set `{kv}`: expected PATH=VALUE")))?;
         overrides.push((k.trim().to_string(), v.to_string()));
     }
-    if !overrides.is_empty() {
-        s = apply_overrides(&s, &overrides)?;
-    }
-    ridelab_core::validate(&s)?;
-    Ok(s)
-}
-
-/// Recursive JSON merge: objects merge key by key, anything else replaces.
-pub fn merge(base: &mut serde_json::Value, patch: serde_json::Value) {
-    match (base, patch) {
-        (serde_json::Value::Object(b), serde_json::Value::Object(p)) => {
-            for (k, v) in p {
-                match b.get_mut(&k) {
-                    Some(slot) if slot.is_object() && v.is_object() => merge(slot, v),
-                    _ => {
-                        b.insert(k, v);
-                    }
-                }
-            }
-        }
-        (b, p) => *b = p,
-    }
+    Ok(ridelab_core::resolve(&base, patch.as_ref(), &overrides).map_err(|e| e.prefixed("", ""))?)
 }
 
 /// Parse a modes list.

@@ -197,3 +197,46 @@ fn the_readme_report_example_is_a_real_run() {
         assert!(readme.contains(&format!("`{name}`")), "README does not name metric {name}");
     }
 }
+
+#[test]
+fn a_scenario_file_may_replace_the_presets_road_profile_with_another_kind() {
+    // The preset's front road is a bump; the file's is a custom profile: it replaces the bump
+    // whole (the bump's height, length and position are not merged into it).
+    let dir = std::env::temp_dir().join(format!("ridelab-cli-custom-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("custom.json");
+    std::fs::write(
+        &file,
+        r#"{"road": {"front": {"kind": "custom", "points": [[0, 0], [3, 0], [3.5, 0.02], [4, 0]]}}}"#,
+    )
+    .unwrap();
+    let out = cli(&["run", "--preset", "case1", "--scenario", file.to_str().unwrap(), "--no-series"]).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["scenario"]["road"]["front"]["kind"], "custom");
+    assert!(v["scenario"]["road"]["front"].get("height").is_none());
+    // The same kind merges field by field: the preset's length and position stay.
+    std::fs::write(&file, r#"{"road": {"front": {"kind": "bump", "height": 0.02}}}"#).unwrap();
+    let out = cli(&["run", "--preset", "case2", "--scenario", file.to_str().unwrap(), "--no-series"]).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let case2 = serde_json::to_value(ridelab_core::presets::case2()).unwrap();
+    assert_eq!(v["scenario"]["road"]["front"]["height"], 0.02);
+    assert_eq!(v["scenario"]["road"]["front"]["length"], case2["road"]["front"]["length"]);
+    assert_eq!(v["scenario"]["road"]["speed"], case2["road"]["speed"]);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn one_resolution_attributes_each_error_to_the_patch_or_the_override() {
+    use ridelab_core::validate::Origin;
+    let base = ridelab_core::presets::case1();
+    let patch = serde_json::json!({"sim": {"dt": -1.0}});
+    let e = ridelab_core::resolve(&base, Some(&patch), &[("road.front.height".into(), "NaN".into())]).unwrap_err();
+    let mut got: Vec<(Origin, String)> = e.errors.iter().map(|(o, f)| (*o, f.path.clone())).collect();
+    got.sort_by(|a, b| a.1.cmp(&b.1));
+    assert_eq!(got, vec![(Origin::Override, "road.front.height".to_string())], "serde stops at the first type error");
+    let e = ridelab_core::resolve(&base, Some(&patch), &[("road.speed".into(), "-2".into())]).unwrap_err();
+    let s = e.prefixed("scenario.", "set.");
+    let mut paths: Vec<&str> = s.errors.iter().map(|f| f.path.as_str()).collect();
+    paths.sort();
+    assert!(paths.contains(&"scenario.sim.dt") && paths.contains(&"set.road.speed"), "{paths:?}");
+}

@@ -30,7 +30,9 @@ pub use integrate::RunError;
 pub use metrics::Metrics;
 pub use scenario::Scenario;
 pub use sim::{report, run, Mode, Report, ReportOptions};
-pub use validate::{apply_overrides, parse_scenario, scenario_from_value, validate, FieldError, ScenarioError};
+pub use validate::{
+    apply_overrides, parse_scenario, resolve, scenario_from_value, validate, FieldError, ResolveError, ScenarioError,
+};
 
 /// Changes whenever results can change (physics, numerics, defaults, presets). The golden
 /// fingerprint test (`tests/`) fails when results move without a new version.

@@ -377,21 +377,124 @@ fn refine_profile_error(root: &serde_json::Value, path: String, rule: String) ->
 /// is read as JSON, and as a string if it is not JSON. Fields that are `null` (optional and
 /// unset, e.g. `road.rear`, `arc.setpoint_deg`) can be set too.
 pub fn apply_overrides(s: &Scenario, overrides: &[(String, String)]) -> Result<Scenario, ScenarioError> {
-    let mut v = serde_json::to_value(s).expect("a scenario always serializes");
+    resolve(s, None, overrides).map_err(|e| e.prefixed("", ""))
+}
+
+/// Set each dotted-path override in a scenario's JSON; the paths that could not be set.
+fn set_overrides(v: &mut serde_json::Value, overrides: &[(String, String)]) -> Vec<FieldError> {
     let mut errors = Vec::new();
     for (path, raw) in overrides {
         let value: serde_json::Value = match raw.trim() {
             "NaN" | "nan" => serde_json::Value::String("NaN".into()),
             t => serde_json::from_str(t).unwrap_or_else(|_| serde_json::Value::String(t.to_string())),
         };
-        if let Err(rule) = set_path(&mut v, path, value) {
+        if let Err(rule) = set_path(v, path, value) {
             errors.push(FieldError { path: path.clone(), rule });
         }
     }
-    if !errors.is_empty() {
-        return Err(ScenarioError { errors });
+    errors
+}
+
+/// Which part of a [`resolve`] call a field error belongs to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Origin {
+    /// The partial scenario laid over the base.
+    Patch,
+    /// A dotted-path override.
+    Override,
+}
+
+/// Why [`resolve`] failed: every failing field, each with the part of the request it is in.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ResolveError {
+    pub errors: Vec<(Origin, FieldError)>,
+}
+
+impl ResolveError {
+    /// The errors with their paths prefixed by where they came from (the API says
+    /// `scenario.` and `set.`, the command line nothing: the path is the scenario's own).
+    pub fn prefixed(self, patch: &str, set: &str) -> ScenarioError {
+        let errors = self
+            .errors
+            .into_iter()
+            .map(|(origin, mut f)| {
+                let prefix = if origin == Origin::Patch { patch } else { set };
+                f.path = if f.path.is_empty() {
+                    prefix.trim_end_matches('.').to_string()
+                } else {
+                    format!("{prefix}{}", f.path)
+                };
+                f
+            })
+            .collect();
+        ScenarioError { errors }
     }
-    scenario_from_value(v)
+}
+
+/// Lay a partial scenario over `base` ([`merge_over`]), then the dotted-path overrides, and
+/// validate the result once. This is the one meaning of a partial scenario, in the command
+/// line (`--scenario FILE` over `--preset`, case1 = the defaults by default) and the API (an
+/// inline `scenario` over the defaults): the fields it gives replace the base's, key by key
+/// in objects; a road profile of another `kind` replaces the base's profile whole; the rest
+/// keeps the base's values. An error whose field an override set is the override's.
+pub fn resolve(
+    base: &Scenario,
+    patch: Option<&serde_json::Value>,
+    overrides: &[(String, String)],
+) -> Result<Scenario, ResolveError> {
+    let mut v = serde_json::to_value(base).expect("a scenario always serializes");
+    if let Some(p) = patch {
+        if !p.is_object() {
+            return Err(ResolveError {
+                errors: vec![(Origin::Patch, FieldError { path: String::new(), rule: "must be a JSON object".into() })],
+            });
+        }
+        merge_over(&mut v, p.clone());
+    }
+    let unset = set_overrides(&mut v, overrides);
+    if !unset.is_empty() {
+        return Err(ResolveError { errors: unset.into_iter().map(|f| (Origin::Override, f)).collect() });
+    }
+    scenario_from_value(v).map_err(|e| {
+        let by_override = |path: &str| {
+            overrides
+                .iter()
+                .any(|(o, _)| path == o || path.strip_prefix(o.as_str()).is_some_and(|r| r.starts_with(['.', '['])))
+        };
+        ResolveError {
+            errors: e
+                .errors
+                .into_iter()
+                .map(|f| (if by_override(&f.path) { Origin::Override } else { Origin::Patch }, f))
+                .collect(),
+        }
+    })
+}
+
+/// Recursive JSON merge of `patch` over `base`: objects merge key by key, anything else
+/// replaces; an object tagged with another `kind` (a road profile) replaces the base's whole,
+/// since its fields are another variant's.
+pub fn merge_over(base: &mut serde_json::Value, patch: serde_json::Value) {
+    match (base, patch) {
+        (serde_json::Value::Object(b), serde_json::Value::Object(p)) => {
+            for (k, v) in p {
+                match b.get_mut(&k) {
+                    Some(slot) if slot.is_object() && v.is_object() && same_kind(slot, &v) => merge_over(slot, v),
+                    _ => {
+                        b.insert(k, v);
+                    }
+                }
+            }
+        }
+        (b, p) => *b = p,
+    }
+}
+
+fn same_kind(a: &serde_json::Value, b: &serde_json::Value) -> bool {
+    match (a.get("kind"), b.get("kind")) {
+        (Some(x), Some(y)) => x == y,
+        _ => true,
+    }
 }
 
 fn set_path(root: &mut serde_json::Value, path: &str, value: serde_json::Value) -> Result<(), String> {

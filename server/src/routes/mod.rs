@@ -7,7 +7,7 @@ pub mod runs;
 pub mod scenarios;
 
 use crate::error::{ApiError, ApiResult};
-use ridelab_core::{apply_overrides, presets, scenario_from_value, validate, Scenario};
+use ridelab_core::{presets, scenario_from_value, Scenario};
 use serde::Deserialize;
 use std::collections::BTreeMap;
 
@@ -85,8 +85,10 @@ impl ScenarioSource {
         if self.revision.is_some() && self.scenario_id.is_none() {
             return Err(ApiError::field(format!("{prefix}revision"), "needs `scenario_id`"));
         }
-        let base = if let Some(v) = &self.scenario {
-            scenario_from_value(v.clone()).map_err(|e| prefixed(e, &format!("{prefix}scenario.")))?
+        // The base, then (for an inline scenario) the partial scenario over the defaults, then
+        // the overrides: one resolution, validated once (ridelab_core::resolve).
+        let (base, patch) = if let Some(v) = &self.scenario {
+            (Scenario::default(), Some(v))
         } else if let Some(id) = self.scenario_id {
             let rev = self.revision;
             let stored = db.call(move |c| crate::db::revision(c, id, rev)).await?.ok_or_else(|| {
@@ -96,10 +98,10 @@ impl ScenarioSource {
                 })
             })?;
             let value = serde_json::from_str(stored.scenario.get()).map_err(ApiError::internal)?;
-            scenario_from_value(value).map_err(|e| prefixed(e, &format!("{prefix}scenario.")))?
+            (scenario_from_value(value).map_err(|e| prefixed(e, &format!("{prefix}scenario.")))?, None)
         } else {
             let name = self.preset.as_deref().unwrap_or_default();
-            presets::preset(name).ok_or_else(|| {
+            let p = presets::preset(name).ok_or_else(|| {
                 ApiError::field(
                     format!("{prefix}preset"),
                     format!(
@@ -107,14 +109,10 @@ impl ScenarioSource {
                         presets::PRESETS.iter().map(|p| p.name).collect::<Vec<_>>().join(", ")
                     ),
                 )
-            })?
+            })?;
+            (p, None)
         };
-        let s = if self.set.is_empty() {
-            base
-        } else {
-            apply_overrides(&base, &overrides(&self.set)).map_err(|e| prefixed(e, &format!("{prefix}set.")))?
-        };
-        validate(&s).map_err(|e| prefixed(e, &format!("{prefix}scenario.")))?;
-        Ok(s)
+        ridelab_core::resolve(&base, patch, &overrides(&self.set))
+            .map_err(|e| ApiError::Invalid(e.prefixed(&format!("{prefix}scenario."), &format!("{prefix}set.")).errors))
     }
 }

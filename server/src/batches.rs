@@ -11,12 +11,49 @@ use std::collections::{BTreeMap, HashMap};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 
+/// Where a batch (or a calibration) is in its life; stored as its snake_case name.
+#[derive(Clone, Copy, Debug, Serialize, serde::Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Status {
+    Queued,
+    Running,
+    Done,
+    Cancelled,
+    /// Cut off by a stop of the server.
+    Interrupted,
+    Failed,
+}
+
+impl Status {
+    pub const fn name(self) -> &'static str {
+        match self {
+            Status::Queued => "queued",
+            Status::Running => "running",
+            Status::Done => "done",
+            Status::Cancelled => "cancelled",
+            Status::Interrupted => "interrupted",
+            Status::Failed => "failed",
+        }
+    }
+
+    /// The stored name back (an unknown one reads as failed).
+    pub fn parse(s: &str) -> Status {
+        [Status::Queued, Status::Running, Status::Done, Status::Cancelled, Status::Interrupted, Status::Failed]
+            .into_iter()
+            .find(|st| st.name() == s)
+            .unwrap_or(Status::Failed)
+    }
+
+    pub const fn finished(self) -> bool {
+        !matches!(self, Status::Queued | Status::Running)
+    }
+}
+
 /// Progress of one batch.
 #[derive(Clone, Debug, Serialize, PartialEq)]
 pub struct Progress {
     pub id: i64,
-    /// queued, running, done, cancelled, interrupted, failed.
-    pub status: String,
+    pub status: Status,
     /// Variant × mode runs finished.
     pub done: usize,
     pub total: usize,
@@ -24,7 +61,7 @@ pub struct Progress {
 
 impl Progress {
     pub fn finished(&self) -> bool {
-        !matches!(self.status.as_str(), "queued" | "running")
+        self.status.finished()
     }
 }
 
@@ -84,6 +121,12 @@ impl BatchManager {
         true
     }
 
+    /// Give back `seconds` reserved with [`BatchManager::reserve`].
+    pub fn release(&self, seconds: f64) {
+        let mut q = self.queued_seconds.lock().unwrap();
+        *q = (*q - seconds).max(0.0);
+    }
+
     /// Live progress of an active batch.
     pub fn progress(&self, id: i64) -> Option<Progress> {
         let a = self.active.lock().unwrap().get(&id).cloned()?;
@@ -111,7 +154,7 @@ impl BatchManager {
     /// thread cannot be started the batch is marked failed, never left queued.
     pub fn start(self: &Arc<Self>, id: i64, variants: Vec<Variant>, modes: Vec<Mode>, seconds: f64) {
         let total = variants.len() * modes.len();
-        let (tx, _) = tokio::sync::watch::channel(Progress { id, status: "queued".into(), done: 0, total });
+        let (tx, _) = tokio::sync::watch::channel(Progress { id, status: Status::Queued, done: 0, total });
         let active = Arc::new(Active { done: AtomicUsize::new(0), cancel: AtomicBool::new(false), tx, seconds });
         self.active.lock().unwrap().insert(id, active.clone());
         let queue = self.dispatcher.get_or_init(|| {
@@ -145,23 +188,20 @@ impl BatchManager {
         let _ = self.db.with(move |c| {
             Ok(c.execute("UPDATE batches SET status = 'failed', finished_at = ?2 WHERE id = ?1", params![id, now()])?)
         });
-        {
-            let mut q = self.queued_seconds.lock().unwrap();
-            *q = (*q - active.seconds).max(0.0);
-        }
+        self.release(active.seconds);
         self.active.lock().unwrap().remove(&id);
-        active.tx.send_modify(|p| p.status = "failed".into());
+        active.tx.send_modify(|p| p.status = Status::Failed);
     }
 
     fn execute(&self, id: i64, variants: Vec<Variant>, modes: Vec<Mode>, active: Arc<Active>) {
         let total = variants.len() * modes.len();
-        let set_status = |status: &str| {
+        let set_status = |status: Status| {
             let done = active.done.load(Ordering::Relaxed);
-            active.tx.send_replace(Progress { id, status: status.into(), done, total });
+            active.tx.send_replace(Progress { id, status, done, total });
         };
         let _ =
             self.db.with(move |c| Ok(c.execute("UPDATE batches SET status = 'running' WHERE id = ?1", params![id])?));
-        set_status("running");
+        set_status(Status::Running);
         let failed = Arc::new(AtomicBool::new(false));
         self.pool.install(|| {
             variants.par_iter().enumerate().for_each(|(i, v)| {
@@ -202,24 +242,21 @@ impl BatchManager {
         let _ = self.db.with(|_| Ok(()));
         let done = active.done.load(Ordering::Relaxed);
         let status = if failed.load(Ordering::Relaxed) {
-            "failed"
+            Status::Failed
         } else if active.cancel.load(Ordering::Relaxed) && done < total {
-            "cancelled"
+            Status::Cancelled
         } else {
-            "done"
+            Status::Done
         };
         let _ = self.db.with(move |c| {
             Ok(c.execute(
                 "UPDATE batches SET status = ?2, done = ?3, finished_at = ?4 WHERE id = ?1",
-                params![id, status, done as i64, now()],
+                params![id, status.name(), done as i64, now()],
             )?)
         });
-        {
-            let mut q = self.queued_seconds.lock().unwrap();
-            *q = (*q - active.seconds).max(0.0);
-        }
+        self.release(active.seconds);
         self.active.lock().unwrap().remove(&id);
         set_status(status);
-        tracing::info!(batch = id, status, done, total, "batch finished");
+        tracing::info!(batch = id, status = status.name(), done, total, "batch finished");
     }
 }

@@ -6,7 +6,7 @@
 //! the boom angle, switched by the counter/threshold state machine of figure 5.3, is added;
 //! the sum is saturated at ±command_limit.
 
-use crate::scenario::{Arc as ArcSpec, FilterKind};
+use crate::scenario::{ArcParams, FilterKind};
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
 
@@ -128,7 +128,7 @@ pub struct Command {
 /// The complete chapter-5 controller.
 #[derive(Clone, Debug)]
 pub struct ActiveRideControl {
-    spec: ArcSpec,
+    spec: ArcParams,
     limit: f64,
     filter: FirstOrder,
     derivative: FirstOrder,
@@ -143,7 +143,7 @@ pub struct ActiveRideControl {
 impl ActiveRideControl {
     /// `first` is the measurement at t = 0 (the static state): the filter starts settled on
     /// it and the set-point defaults to its boom angle.
-    pub fn new(spec: &ArcSpec, command_limit: f64, first: Measurement) -> ActiveRideControl {
+    pub fn new(spec: &ArcParams, command_limit: f64, first: Measurement) -> ActiveRideControl {
         let ts = spec.sample_time;
         let mut filter = match spec.filter {
             FilterKind::HighPass => FirstOrder::high_pass(spec.filter_gain, spec.filter_tau, ts),
@@ -289,8 +289,15 @@ mod tests {
         assert_eq!(saturate(3.0, 10.0), 3.0);
     }
 
-    fn spec() -> ArcSpec {
-        ArcSpec { sample_time: 0.002, filter_gain: 1e-6, filter_tau: 0.01, kp: 100.0, kd: 0.0, ..ArcSpec::default() }
+    fn spec() -> ArcParams {
+        ArcParams {
+            sample_time: 0.002,
+            filter_gain: 1e-6,
+            filter_tau: 0.01,
+            kp: 100.0,
+            kd: 0.0,
+            ..ArcParams::default()
+        }
     }
 
     #[test]
@@ -309,7 +316,7 @@ mod tests {
         let u = c.step(Measurement { pressure_load: 80e5, boom_angle: 0.11 });
         assert!(u.filter_cmd > 10.0 && !u.pd_active && u.valve_cmd == 10.0, "{u:?}");
         // Without the PD the set-point error does nothing.
-        let mut no_pd = ActiveRideControl::new(&ArcSpec { pd_enabled: false, ..spec() }, 10.0, first);
+        let mut no_pd = ActiveRideControl::new(&ArcParams { pd_enabled: false, ..spec() }, 10.0, first);
         let u = no_pd.step(Measurement { pressure_load: 40e5, boom_angle: 0.2 });
         assert_eq!(u.valve_cmd, 0.0);
         assert!(!u.pd_active);
@@ -317,7 +324,7 @@ mod tests {
 
     #[test]
     fn seeded_noise_is_reproducible_and_changes_the_command() {
-        let s = ArcSpec { noise_pressure: 1e4, noise_seed: 42, ..spec() };
+        let s = ArcParams { noise_pressure: 1e4, noise_seed: 42, ..spec() };
         let first = Measurement { pressure_load: 40e5, boom_angle: 0.0 };
         let run = || {
             let mut c = ActiveRideControl::new(&s, 10.0, first);

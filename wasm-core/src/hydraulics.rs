@@ -4,7 +4,7 @@
 //! pressure. The n cylinders are lumped: they share p_A, p_B and the piston position.
 
 use crate::math as m;
-use crate::scenario::{Cylinder as CylSpec, Prc as PrcSpec};
+use crate::scenario::{CylinderParams, PrcParams};
 
 /// Atmospheric pressure, Pa (for the gas law).
 pub const P_ATM: f64 = 101_325.0;
@@ -24,11 +24,11 @@ pub struct Cylinders {
     pub area_b: f64,
     /// α = A_B/A_A.
     pub alpha: f64,
-    pub spec: CylSpec,
+    pub spec: CylinderParams,
 }
 
 impl Cylinders {
-    pub fn new(spec: &CylSpec) -> Cylinders {
+    pub fn new(spec: &CylinderParams) -> Cylinders {
         let area_a = std::f64::consts::PI * spec.bore * spec.bore / 4.0;
         let area_b = area_a - std::f64::consts::PI * spec.rod * spec.rod / 4.0;
         Cylinders { n: spec.count as f64, area_a, area_b, alpha: area_b / area_a, spec: spec.clone() }
@@ -128,13 +128,13 @@ pub const POPPET_CLOSING: f64 = 0.01;
 /// Passive ride control hardware.
 #[derive(Clone, Debug)]
 pub struct Accumulator {
-    pub spec: PrcSpec,
+    pub spec: PrcParams,
     /// Orifice area, m².
     pub area: f64,
 }
 
 impl Accumulator {
-    pub fn new(spec: &PrcSpec) -> Accumulator {
+    pub fn new(spec: &PrcParams) -> Accumulator {
         Accumulator { area: std::f64::consts::PI * spec.orifice_diameter.powi(2) / 4.0, spec: spec.clone() }
     }
 

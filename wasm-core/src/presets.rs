@@ -1,6 +1,6 @@
 //! Built-in scenarios.
 
-use crate::scenario::{Arc, Profile, RoadClass, Scenario};
+use crate::scenario::{ArcParams, Profile, RoadClass, Scenario};
 
 /// A named built-in scenario.
 pub struct Preset {
@@ -65,7 +65,7 @@ pub struct Gains {
 }
 
 impl Gains {
-    pub fn apply(&self, arc: &mut Arc) {
+    pub fn apply(&self, arc: &mut ArcParams) {
         arc.filter_gain = self.filter_gain;
         arc.filter_tau = self.filter_tau;
         arc.raising_gain = self.raising_gain;
@@ -124,7 +124,7 @@ pub fn variants(name: &str) -> Option<Variants> {
     })
 }
 
-/// Thesis case 1; its controller is the default one (`Arc::default`).
+/// Thesis case 1; its controller is the default one (`ArcParams::default`).
 pub fn case1() -> Scenario {
     Scenario::default()
 }

@@ -5,7 +5,7 @@
 //! unless the rear has a profile of its own, which is then read at s_B too.
 
 use crate::math as m;
-use crate::scenario::{Profile, Road as RoadSpec};
+use crate::scenario::{Profile, RoadParams};
 use rand::{Rng, SeedableRng};
 use std::sync::Arc;
 
@@ -369,7 +369,7 @@ pub struct RoadInput {
 
 impl RoadModel {
     /// The road of a run lasting `duration` (s), read through contact patches `patch` (m) long.
-    pub fn new(spec: &RoadSpec, wheelbase: f64, duration: f64, patch: f64) -> RoadModel {
+    pub fn new(spec: &RoadParams, wheelbase: f64, duration: f64, patch: f64) -> RoadModel {
         let s_end = spec.speed * duration;
         RoadModel {
             speed: spec.speed,

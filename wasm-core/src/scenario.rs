@@ -24,11 +24,11 @@ pub struct Scenario {
     pub vehicle: Vehicle,
     pub payload: Payload,
     pub tires: Tires,
-    pub cylinder: Cylinder,
+    pub cylinder: CylinderParams,
     pub valve: Valve,
-    pub prc: Prc,
-    pub arc: Arc,
-    pub road: Road,
+    pub prc: PrcParams,
+    pub arc: ArcParams,
+    pub road: RoadParams,
     pub sim: Sim,
 }
 
@@ -161,7 +161,7 @@ impl Default for Tires {
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
-pub struct Cylinder {
+pub struct CylinderParams {
     /// n, number of lift cylinders in parallel. Default 2 [thesis].
     pub count: u32,
     /// Bore, m. Default 0.130 [sheet, EST].
@@ -198,9 +198,9 @@ pub struct Cylinder {
     pub rod_pressure_static: f64,
 }
 
-impl Default for Cylinder {
+impl Default for CylinderParams {
     fn default() -> Self {
-        Cylinder {
+        CylinderParams {
             count: 2,
             bore: 0.130,
             rod: 0.080,
@@ -252,7 +252,7 @@ impl Default for Valve {
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
-pub struct Prc {
+pub struct PrcParams {
     /// Accumulator gas volume at precharge, m³. Default 4e-3 [sheet, EST].
     pub gas_volume: f64,
     /// Precharge pressure, Pa gauge. Default 28e5 [sheet: below the ~37 bar empty hold].
@@ -273,9 +273,9 @@ pub struct Prc {
     pub rod_vented: bool,
 }
 
-impl Default for Prc {
+impl Default for PrcParams {
     fn default() -> Self {
-        Prc {
+        PrcParams {
             gas_volume: 4e-3,
             precharge: 28e5,
             polytropic_exponent: 1.35,
@@ -304,7 +304,7 @@ pub enum FilterKind {
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
-pub struct Arc {
+pub struct ArcParams {
     /// Controller sample time, s (zero-order hold on the command). Default 0.002 (500 Hz):
     /// 25 samples per period of the fastest valve studied (20 Hz) and ~70 per period of the
     /// boom's ~7 Hz hydraulic mode; the thesis does not give its LabVIEW rate.
@@ -346,14 +346,14 @@ pub struct Arc {
     pub noise_seed: u64,
 }
 
-impl Default for Arc {
+impl Default for ArcParams {
     /// The complete chapter-5 controller tuned for case 1 (empty bucket, 7 km/h bump, short
     /// T): a grid plus Nelder–Mead search over the controller gains only (`examples/tune.rs`,
     /// docs/model.md §10.2), ranking cabin_acc_rms + 0.2·pressure_load_rms change against no
     /// control with a 6 dB gain margin, |boom_angle_final_dev_deg| ≤ 0.2° and the cab no worse
     /// than the filter alone, then rounded to four significant figures.
     fn default() -> Self {
-        Arc {
+        ArcParams {
             sample_time: 0.002,
             filter: FilterKind::HighPass,
             filter_gain: 1.480e-7,
@@ -487,7 +487,7 @@ impl Profile {
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
-pub struct Road {
+pub struct RoadParams {
     /// Travel speed, m/s (constant). Default 1.94 [sheet: 7 km/h, 1st gear max].
     pub speed: f64,
     /// Profile under the front axle.
@@ -496,9 +496,9 @@ pub struct Road {
     pub rear: Option<Profile>,
 }
 
-impl Default for Road {
+impl Default for RoadParams {
     fn default() -> Self {
-        Road { speed: 7.0 / 3.6, front: Profile::bump(), rear: None }
+        RoadParams { speed: 7.0 / 3.6, front: Profile::bump(), rear: None }
     }
 }
 

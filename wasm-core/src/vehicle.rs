@@ -42,12 +42,6 @@ pub fn cross(a: V2, b: V2) -> f64 {
     a[0] * b[1] - a[1] * b[0]
 }
 
-/// k × v (rotate by +90°).
-#[inline]
-pub fn perp(v: V2) -> V2 {
-    [-v[1], v[0]]
-}
-
 /// Mass properties and body-fixed offsets derived from a scenario.
 #[derive(Clone, Debug)]
 pub struct Body {

@@ -2,7 +2,7 @@
 
 use super::{prefixed, ScenarioSource};
 use crate::app::AppState;
-use crate::batches::{Progress, Variant};
+use crate::batches::{Progress, Status, Variant};
 use crate::db::now;
 use crate::error::{ApiError, ApiResult};
 use crate::extract::{ApiJson, ApiPath};
@@ -233,7 +233,7 @@ async fn create(
     let id = match inserted {
         Ok(id) => id,
         Err(e) => {
-            st.batches.reserve(-seconds, f64::INFINITY);
+            st.batches.release(seconds);
             return Err(e);
         }
     };
@@ -287,8 +287,12 @@ async fn load(st: &AppState, id: i64) -> ApiResult<Stored> {
     let (status, total, done, request, columns, created_at, finished_at, model_version) = row;
     let request: Value = serde_json::from_str(&request).map_err(ApiError::internal)?;
     let modes: Vec<Mode> = serde_json::from_value(request["modes"].clone()).map_err(ApiError::internal)?;
-    let progress =
-        st.batches.progress(id).unwrap_or(Progress { id, status, done: done as usize, total: total as usize });
+    let progress = st.batches.progress(id).unwrap_or(Progress {
+        id,
+        status: Status::parse(&status),
+        done: done as usize,
+        total: total as usize,
+    });
     Ok(Stored {
         progress,
         columns: serde_json::from_str(&columns).map_err(ApiError::internal)?,

@@ -112,7 +112,7 @@ async fn create(State(st): State<AppState>, ApiJson(req): ApiJson<CalibrationReq
     let release = {
         let batches = st.batches.clone();
         move || {
-            batches.reserve(-seconds, f64::INFINITY);
+            batches.release(seconds);
         }
     };
     let progress = json!({"evaluations": 0, "max_evaluations": spec.max_evaluations, "cost": null});

@@ -1,108 +1,12 @@
-//! The application: shared state and the router.
+//! The application: the router over the routes (state in [`crate::state`]; re-exported here).
 
-use crate::batches::BatchManager;
-use crate::db::Db;
 use crate::routes;
 use axum::routing::get;
 use axum::Router;
 use std::path::PathBuf;
 use std::sync::Arc;
 
-/// Limits and sizes, each configurable (flags and environment variables of `ridelab serve`).
-#[derive(Clone, Debug)]
-pub struct Config {
-    /// Largest request body, bytes.
-    pub body_limit: usize,
-    /// Most variants in one batch (after expanding a sweep).
-    pub max_variants: usize,
-    /// Most simulated seconds in one run request (duration × modes).
-    pub max_run_seconds: f64,
-    /// Most simulated seconds of batch work queued or running at once.
-    pub max_queued_seconds: f64,
-    /// Most plant steps (duration/dt, summed over modes) in one run request.
-    pub max_run_steps: u64,
-    /// Most output samples (duration/output_dt + 1, summed over modes) one run request returns.
-    pub max_output_samples: u64,
-    /// Most plant steps of one batch (all its variants and modes).
-    pub max_queued_steps: u64,
-    /// Batch worker threads (0: one per core).
-    pub workers: usize,
-    /// Hosts accepted in `Host` and `Origin` besides loopback names (`--allow-origin`).
-    pub allowed_hosts: Vec<String>,
-    /// Runs computing at once (0: one per core); more wait in the run queue.
-    pub run_workers: usize,
-    /// Most runs waiting for a slot; beyond it a run is refused with 429 and Retry-After.
-    pub max_queued_runs: usize,
-    /// Wall-clock limit of one run's computation, s (503 past it; the work is stopped).
-    pub run_deadline_s: f64,
-    /// Memory for the cache of run reports, bytes (0: no cache). Runs are deterministic, so
-    /// a request equal to an earlier one (same resolved scenario, modes and options) is
-    /// answered from the cache; concurrent equal requests share one computation.
-    pub run_cache_bytes: u64,
-}
-
-impl Default for Config {
-    fn default() -> Self {
-        Config {
-            body_limit: 1 << 20,
-            max_variants: 20_000,
-            max_run_seconds: 600.0,
-            max_queued_seconds: 200_000.0,
-            max_run_steps: 3_000_000,
-            max_output_samples: 1_000_000,
-            max_queued_steps: 200_000_000,
-            workers: 0,
-            run_workers: 0,
-            max_queued_runs: 64,
-            run_deadline_s: 60.0,
-            allowed_hosts: Vec::new(),
-            run_cache_bytes: 64 << 20,
-        }
-    }
-}
-
-#[derive(Clone)]
-pub struct AppState {
-    pub db: Db,
-    pub config: Arc<Config>,
-    pub batches: Arc<BatchManager>,
-    /// Run reports by request key (see [`Config::run_cache_bytes`]).
-    pub run_cache: RunCache,
-    /// The bounded queue single runs compute through.
-    pub runs: Arc<crate::compute::RunQueue>,
-    /// Calibrations computing at once: one per batch worker.
-    pub calibration_slots: Arc<tokio::sync::Semaphore>,
-    /// Set to true when the server shuts down: event streams end.
-    pub shutdown: Arc<tokio::sync::watch::Sender<bool>>,
-}
-
-/// Cached run reports: the canonical request → the response body (shared, not copied, on a hit).
-pub type RunCache = moka::future::Cache<String, axum::body::Bytes>;
-
-impl AppState {
-    pub fn new(db: Db, config: Config) -> AppState {
-        let batches = Arc::new(BatchManager::new(db.clone(), config.workers));
-        let run_cache = moka::future::Cache::builder()
-            .max_capacity(config.run_cache_bytes)
-            .weigher(|k: &String, v: &axum::body::Bytes| (k.len() + v.len()).try_into().unwrap_or(u32::MAX))
-            .build();
-        let runs = Arc::new(crate::compute::RunQueue::new(
-            config.run_workers,
-            config.max_queued_runs,
-            std::time::Duration::from_secs_f64(config.run_deadline_s),
-        ));
-        let calibration_slots = Arc::new(tokio::sync::Semaphore::new(batches.workers()));
-        AppState {
-            db,
-            config: Arc::new(config),
-            batches,
-            run_cache,
-            runs,
-            calibration_slots,
-            shutdown: Arc::new(tokio::sync::watch::channel(false).0),
-        }
-    }
-}
+pub use crate::state::{AppState, Config, RunCache};
 
 /// Every API route (method, OpenAPI path). The router below serves exactly these; a test
 /// checks the OpenAPI document lists the same and that each answers on the router.

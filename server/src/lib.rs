@@ -11,3 +11,4 @@ pub mod extract;
 pub mod guard;
 pub mod routes;
 pub mod serve;
+pub mod state;

@@ -1,11 +1,11 @@
 //! /api/batches: variants or full-factorial sweeps, run in parallel, stored, streamed.
 
 use super::{prefixed, ScenarioSource};
-use crate::app::AppState;
 use crate::batches::{Progress, Status, Variant};
 use crate::db::now;
 use crate::error::{ApiError, ApiResult};
 use crate::extract::{ApiJson, ApiPath};
+use crate::state::AppState;
 use axum::extract::State;
 use axum::http::{header, StatusCode};
 use axum::response::sse::{Event, KeepAlive, Sse};

@@ -3,10 +3,10 @@
 //! calibration cut off by a stop is marked `interrupted`).
 
 use super::ScenarioSource;
-use crate::app::AppState;
 use crate::db::now;
 use crate::error::{ApiError, ApiResult};
 use crate::extract::{ApiJson, ApiPath};
+use crate::state::AppState;
 use axum::extract::State;
 use axum::http::StatusCode;
 use axum::response::IntoResponse;

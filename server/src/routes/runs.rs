@@ -1,9 +1,9 @@
 //! /api/runs: one scenario, several modes, the same report as `ridelab run`.
 
 use super::ScenarioSource;
-use crate::app::AppState;
 use crate::error::{ApiError, ApiResult};
 use crate::extract::ApiJson;
+use crate::state::AppState;
 use axum::body::Bytes;
 use axum::http::{header, HeaderName, HeaderValue};
 use axum::response::IntoResponse;

@@ -1,9 +1,9 @@
 //! /api/scenarios: stored, versioned scenarios.
 
-use crate::app::AppState;
 use crate::db::{self, now, Revision, ScenarioSummary};
 use crate::error::{ApiError, ApiResult};
 use crate::extract::{ApiJson, ApiPath};
+use crate::state::AppState;
 use axum::extract::{Query, State};
 use axum::http::StatusCode;
 use axum::routing::get;

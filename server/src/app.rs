@@ -8,28 +8,7 @@ use std::sync::Arc;
 
 pub use crate::state::{AppState, Config, RunCache};
 
-/// Every API route (method, OpenAPI path). The router below serves exactly these; a test
-/// checks the OpenAPI document lists the same and that each answers on the router.
-pub const ROUTES: &[(&str, &str)] = &[
-    ("get", "/api/health"),
-    ("get", "/api/openapi.json"),
-    ("get", "/api/presets"),
-    ("get", "/api/scenarios"),
-    ("post", "/api/scenarios"),
-    ("get", "/api/scenarios/{id}"),
-    ("put", "/api/scenarios/{id}"),
-    ("delete", "/api/scenarios/{id}"),
-    ("get", "/api/scenarios/{id}/revisions"),
-    ("get", "/api/scenarios/{id}/revisions/{n}"),
-    ("post", "/api/runs"),
-    ("post", "/api/batches"),
-    ("get", "/api/batches/{id}"),
-    ("delete", "/api/batches/{id}"),
-    ("get", "/api/batches/{id}/events"),
-    ("get", "/api/batches/{id}/results.csv"),
-    ("post", "/api/calibrations"),
-    ("get", "/api/calibrations/{id}"),
-];
+pub use crate::routes::ROUTES;
 
 /// The API routes (full paths), with unknown /api paths answered by a problem+json 404.
 pub fn api(state: AppState) -> Router {

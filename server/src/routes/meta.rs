@@ -1,7 +1,8 @@
 //! Health, presets, the OpenAPI document and the API's 404.
 
-use crate::app::{AppState, ROUTES};
 use crate::error::ApiError;
+use crate::routes::ROUTES;
+use crate::state::AppState;
 use axum::extract::OriginalUri;
 use axum::Json;
 use serde_json::{json, Value};

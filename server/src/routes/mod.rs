@@ -11,6 +11,29 @@ use ridelab_core::{presets, scenario_from_value, Scenario};
 use serde::Deserialize;
 use std::collections::BTreeMap;
 
+/// Every API route (method, OpenAPI path). The router (`app::api`) serves exactly these; a test
+/// checks the OpenAPI document lists the same and that each answers on the router.
+pub const ROUTES: &[(&str, &str)] = &[
+    ("get", "/api/health"),
+    ("get", "/api/openapi.json"),
+    ("get", "/api/presets"),
+    ("get", "/api/scenarios"),
+    ("post", "/api/scenarios"),
+    ("get", "/api/scenarios/{id}"),
+    ("put", "/api/scenarios/{id}"),
+    ("delete", "/api/scenarios/{id}"),
+    ("get", "/api/scenarios/{id}/revisions"),
+    ("get", "/api/scenarios/{id}/revisions/{n}"),
+    ("post", "/api/runs"),
+    ("post", "/api/batches"),
+    ("get", "/api/batches/{id}"),
+    ("delete", "/api/batches/{id}"),
+    ("get", "/api/batches/{id}/events"),
+    ("get", "/api/batches/{id}/results.csv"),
+    ("post", "/api/calibrations"),
+    ("get", "/api/calibrations/{id}"),
+];
+
 /// Where a request's scenario comes from: exactly one of an inline body, a stored scenario
 /// (latest or a given revision) or a preset; then optional dotted-path overrides.
 #[derive(Debug, Default, Clone, Deserialize, schemars::JsonSchema)]

@@ -3,11 +3,23 @@
 // soonest; more goes to a Web Worker (worker.js), so the page never freezes. Charts are drawn by plotters on the canvases from
 // the page's own WASM Session, into which the worker's runs are loaded; this file wires the
 // controls, the metric cards and the side view.
-import init, { presetsJson, modelVersion, Session, drawSweep } from "./pkg/ridelab_core.js";
+import init, { presetsJson, modesJson, modelVersion, Session, drawSweep } from "./pkg/ridelab_core.js";
 
-const MODES = ["none", "arc", "prc"];
-const NAMES = { none: "no control", arc: "ARC", prc: "PRC" };
-const COLORS = { none: "#6b7280", arc: "#2563eb", prc: "#d97706" };
+// Modes, their labels and colours: filled from the model's one table (MODES in sim.rs) at start.
+const MODES = [];
+const NAMES = {};
+const COLORS = {};
+
+function loadModes() {
+  for (const m of JSON.parse(modesJson())) {
+    MODES.push(m.name);
+    NAMES[m.name] = m.label;
+    COLORS[m.name] = m.css;
+    document.documentElement.style.setProperty(`--${m.name}`, m.css);
+    for (const el of document.querySelectorAll(`[data-mode-label="${m.name}"]`)) el.textContent = m.label;
+    for (const el of document.querySelectorAll(`[data-mode-title="${m.name}"]`)) el.title = m.description;
+  }
+}
 const CHARTS = ["cabin", "pressure", "boom", "valve", "road"];
 
 // Sliders: dotted path into the scenario, display scale (shown = stored × scale), log axis.
@@ -857,6 +869,7 @@ async function main() {
     setStatus("Could not load the simulation model (web/pkg missing: start with `cargo xtask serve`).", true);
     return;
   }
+  loadModes();
   session = new Session();
   // `?inline` keeps every run on the page (for comparison); otherwise long runs use a worker.
   if (!new URLSearchParams(location.search).has("inline")) {

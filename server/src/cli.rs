@@ -143,16 +143,9 @@ pub fn resolve_scenario(preset: &str, file: Option<&str>, sets: &[String]) -> Re
     Ok(ridelab_core::resolve(&base, patch.as_ref(), &overrides).map_err(|e| e.prefixed("", ""))?)
 }
 
-/// Parse a modes list.
+/// Parse a modes list (the values of `--modes`, each possibly comma-separated).
 pub fn parse_modes(list: &[String]) -> Result<Vec<Mode>, CliError> {
-    let mut modes = Vec::new();
-    for m in list {
-        let mode =
-            Mode::parse(m).ok_or_else(|| CliError::Usage(format!("unknown mode `{m}`; known: none, arc, prc")))?;
-        if !modes.contains(&mode) {
-            modes.push(mode);
-        }
-    }
+    let modes = Mode::parse_list(&list.join(",")).map_err(CliError::Usage)?;
     if modes.is_empty() {
         return Err(CliError::Usage("no mode given".into()));
     }

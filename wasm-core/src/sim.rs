@@ -22,22 +22,90 @@ pub enum Mode {
     Prc,
 }
 
+/// One row of [`MODES`], the table every layer reads: the CLI and the API parse names with
+/// it, the charts take labels and colours from it, and the browser gets it through WASM
+/// (labels, CSS colours).
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct ModeInfo {
+    pub mode: Mode,
+    /// The name in the API, the CLI and the report (`none`, `arc`, `prc`).
+    pub name: &'static str,
+    /// The name shown to people.
+    pub label: &'static str,
+    /// Chart and UI colour, sRGB.
+    pub rgb: (u8, u8, u8),
+    /// The same colour for CSS.
+    pub css: &'static str,
+    pub description: &'static str,
+}
+
+/// Every mode, in the order the UI and the reports list them.
+pub const MODES: [ModeInfo; 3] = [
+    ModeInfo {
+        mode: Mode::None,
+        name: "none",
+        label: "no control",
+        rgb: (107, 114, 128),
+        css: "#6b7280",
+        description: "no ride control: the lift cylinders' valve stays closed",
+    },
+    ModeInfo {
+        mode: Mode::Arc,
+        name: "arc",
+        label: "ARC",
+        rgb: (37, 99, 235),
+        css: "#2563eb",
+        description: "active ride control: the load pressure's high-pass filter and the boom's PD drive the valve",
+    },
+    ModeInfo {
+        mode: Mode::Prc,
+        name: "prc",
+        label: "PRC",
+        rgb: (217, 119, 6),
+        css: "#d97706",
+        description: "passive ride control: an accumulator behind an orifice on the piston side",
+    },
+];
+
 impl Mode {
     pub const ALL: [Mode; 3] = [Mode::None, Mode::Arc, Mode::Prc];
+    pub fn info(self) -> &'static ModeInfo {
+        MODES.iter().find(|m| m.mode == self).expect("every mode is in MODES")
+    }
     pub fn name(self) -> &'static str {
-        match self {
-            Mode::None => "none",
-            Mode::Arc => "arc",
-            Mode::Prc => "prc",
-        }
+        self.info().name
+    }
+    pub fn label(self) -> &'static str {
+        self.info().label
+    }
+    pub fn rgb(self) -> (u8, u8, u8) {
+        self.info().rgb
     }
     pub fn parse(s: &str) -> Option<Mode> {
-        match s.trim() {
-            "none" => Some(Mode::None),
-            "arc" => Some(Mode::Arc),
-            "prc" => Some(Mode::Prc),
-            _ => None,
+        let s = s.trim();
+        MODES.iter().find(|m| m.name == s).map(|m| m.mode)
+    }
+    /// A comma-separated list (`none,arc,prc`): each name known; a repeated mode counts once,
+    /// in the order first named; empty parts are skipped (an empty list is the caller's call).
+    pub fn parse_list(list: &str) -> Result<Vec<Mode>, String> {
+        let mut out = Vec::new();
+        for part in list.split(',').map(str::trim).filter(|p| !p.is_empty()) {
+            let m = Mode::parse(part).ok_or_else(|| {
+                format!("unknown mode `{part}`; known: {}", MODES.iter().map(|m| m.name).collect::<Vec<_>>().join(", "))
+            })?;
+            out.push(m);
         }
+        Ok(Mode::unique(out))
+    }
+    /// Each mode once, in the order first given.
+    pub fn unique(modes: Vec<Mode>) -> Vec<Mode> {
+        let mut out: Vec<Mode> = Vec::with_capacity(modes.len());
+        for m in modes {
+            if !out.contains(&m) {
+                out.push(m);
+            }
+        }
+        out
     }
 }
 
@@ -614,5 +682,19 @@ mod tests {
             }
             e => panic!("{e:?}"),
         }
+    }
+
+    #[test]
+    fn the_modes_table_is_complete_and_consistent() {
+        assert_eq!(MODES.map(|m| m.mode), Mode::ALL);
+        for m in MODES {
+            assert_eq!(Mode::parse(m.name), Some(m.mode));
+            assert_eq!(serde_json::to_value(m.mode).unwrap(), m.name, "the serde name is the table's");
+            let (r, g, b) = m.rgb;
+            assert_eq!(m.css, format!("#{r:02x}{g:02x}{b:02x}"), "{}", m.name);
+        }
+        assert_eq!(Mode::parse_list(" arc, none,arc ,,prc").unwrap(), vec![Mode::Arc, Mode::None, Mode::Prc]);
+        assert!(Mode::parse_list("arc,bogus").unwrap_err().contains("known: none, arc, prc"));
+        assert!(Mode::parse_list("").unwrap().is_empty());
     }
 }

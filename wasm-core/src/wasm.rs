@@ -30,14 +30,15 @@ fn invalid(e: crate::ScenarioError) -> JsError {
 }
 
 fn parse_modes(modes: &str) -> Result<Vec<Mode>, JsError> {
-    modes
-        .split(',')
-        .filter(|m| !m.trim().is_empty())
-        .map(|m| {
-            Mode::parse(m)
-                .ok_or_else(|| JsError::new(&serde_json::json!({"kind": "bad_mode", "message": m}).to_string()))
-        })
-        .collect()
+    Mode::parse_list(modes)
+        .map_err(|m| JsError::new(&serde_json::json!({"kind": "bad_mode", "message": m}).to_string()))
+}
+
+/// The modes table ([`crate::sim::MODES`]) as JSON: `[{mode, name, label, rgb, css,
+/// description}]`, for the page's labels and colours.
+#[wasm_bindgen(js_name = modesJson)]
+pub fn modes_json() -> String {
+    serde_json::to_string(&crate::sim::MODES).unwrap_or_default()
 }
 
 /// Run `modes` (comma-separated) on a scenario given as JSON; returns the report as JSON.
@@ -87,19 +88,12 @@ pub struct Session {
 }
 
 fn color(mode: Mode) -> RGBColor {
-    match mode {
-        Mode::None => RGBColor(107, 114, 128),
-        Mode::Arc => RGBColor(37, 99, 235),
-        Mode::Prc => RGBColor(217, 119, 6),
-    }
+    let (r, g, b) = mode.rgb();
+    RGBColor(r, g, b)
 }
 
 fn label(mode: Mode) -> &'static str {
-    match mode {
-        Mode::None => "no control",
-        Mode::Arc => "ARC",
-        Mode::Prc => "PRC",
-    }
+    mode.label()
 }
 
 impl Session {

@@ -58,14 +58,10 @@ pub struct ScenarioSource {
 
 /// The requested modes, each once, in order; at least one.
 pub fn unique_modes(requested: Vec<ridelab_core::Mode>) -> ApiResult<Vec<ridelab_core::Mode>> {
-    let mut modes = Vec::new();
-    for m in requested {
-        if !modes.contains(&m) {
-            modes.push(m);
-        }
-    }
+    let modes = ridelab_core::Mode::unique(requested);
     if modes.is_empty() {
-        return Err(ApiError::field("modes", "must name at least one of none, arc, prc"));
+        let names: Vec<&str> = ridelab_core::sim::MODES.iter().map(|m| m.name).collect();
+        return Err(ApiError::field("modes", format!("must name at least one of {}", names.join(", "))));
     }
     Ok(modes)
 }

@@ -207,15 +207,7 @@ async fn create(
             ),
         });
     }
-    if !st.batches.reserve(seconds, st.config.max_queued_seconds) {
-        return Err(ApiError::Busy {
-            detail: format!(
-                "the batch queue is full ({} simulated seconds at most); retry when running batches finish",
-                st.config.max_queued_seconds
-            ),
-            retry_after_s: 5,
-        });
-    }
+    super::reserve_work(&st, seconds)?;
     let total = variants.len() * modes.len();
     let request = json!({ "columns": columns, "modes": modes, "base": base });
     let cols = serde_json::to_string(&columns).map_err(ApiError::internal)?;

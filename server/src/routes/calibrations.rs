@@ -100,15 +100,7 @@ async fn create(State(st): State<AppState>, ApiJson(req): ApiJson<CalibrationReq
     }
     // Calibrations share the batch queue's budget of simulated seconds (429 when it is full),
     // and one computes per batch worker at a time; the rest wait as `queued`.
-    if !st.batches.reserve(seconds, st.config.max_queued_seconds) {
-        return Err(ApiError::Busy {
-            detail: format!(
-                "the work queue is full ({} simulated seconds of batches and calibrations at most); retry when they finish",
-                st.config.max_queued_seconds
-            ),
-            retry_after_s: 5,
-        });
-    }
+    super::reserve_work(&st, seconds)?;
     let release = {
         let batches = st.batches.clone();
         move || {

@@ -7,6 +7,7 @@ pub mod runs;
 pub mod scenarios;
 
 use crate::error::{ApiError, ApiResult};
+use crate::state::AppState;
 use ridelab_core::{presets, scenario_from_value, Scenario};
 use serde::Deserialize;
 use std::collections::BTreeMap;
@@ -64,6 +65,22 @@ pub fn unique_modes(requested: Vec<ridelab_core::Mode>) -> ApiResult<Vec<ridelab
         return Err(ApiError::field("modes", format!("must name at least one of {}", names.join(", "))));
     }
     Ok(modes)
+}
+
+/// Reserve `seconds` of simulated work in the queue batches and calibrations share
+/// (`--max-queued-seconds`): 429 with Retry-After when it is full. Give it back with
+/// `BatchManager::release`.
+pub fn reserve_work(st: &AppState, seconds: f64) -> ApiResult<()> {
+    if st.batches.reserve(seconds, st.config.max_queued_seconds) {
+        return Ok(());
+    }
+    Err(ApiError::Busy {
+        detail: format!(
+            "the work queue is full ({} simulated seconds of batches and calibrations at most); retry when they finish",
+            st.config.max_queued_seconds
+        ),
+        retry_after_s: 5,
+    })
 }
 
 /// Turn JSON override values into the core's (path, text) form.

@@ -109,88 +109,101 @@ impl Mode {
     }
 }
 
-/// Output series at the output rate. Names are part of the API contract; units in [`UNITS`].
-#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct Series {
-    pub t: Vec<f64>,
-    pub road_front: Vec<f64>,
-    pub road_rear: Vec<f64>,
-    pub cabin_acc: Vec<f64>,
-    pub pitch_rate: Vec<f64>,
-    pub pressure_load: Vec<f64>,
-    pub p_a: Vec<f64>,
-    pub p_b: Vec<f64>,
-    pub boom_angle: Vec<f64>,
-    pub cylinder_position: Vec<f64>,
-    pub valve_cmd: Vec<f64>,
-    pub flow: Vec<f64>,
-    /// Chassis pitch θ1, deg, and CoG heave y_H − y_H(0), m (for the animated side view).
-    pub pitch: Vec<f64>,
-    pub heave: Vec<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub filter_cmd: Option<Vec<f64>>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub pd_active: Option<Vec<f64>>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub accumulator_pressure: Option<Vec<f64>>,
+/// The one table of output series: each column's name (the field, the API's and the CSV's
+/// name), unit and meaning. It generates [`Series`], [`UNITS`], the column list, the packed
+/// form's optional-column bits, pre-allocation and decimation; the run loop says how each is
+/// computed.
+macro_rules! series_table {
+    (
+        always { $($r:ident [$ru:literal] $rdoc:literal,)* }
+        optional { $($o:ident [$ou:literal] $odoc:literal,)* }
+    ) => {
+        /// Output series at the output rate. Names are part of the API contract; units in [`UNITS`].
+        #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
+        #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+        pub struct Series {
+            $(#[doc = $rdoc] pub $r: Vec<f64>,)*
+            $(
+                #[doc = $odoc]
+                #[serde(default, skip_serializing_if = "Option::is_none")]
+                pub $o: Option<Vec<f64>>,
+            )*
+        }
+
+        /// Unit of each series, in column order (the optional ones last).
+        pub const UNITS: [(&str, &str); [$(stringify!($r),)* $(stringify!($o),)*].len()] =
+            [$((stringify!($r), $ru),)* $((stringify!($o), $ou),)*];
+
+        /// The optional columns of [`Series`], in [`UNITS`] order, by their bit in a packed run.
+        const OPTIONAL_COLUMNS: usize = [$(stringify!($o),)*].len();
+
+        impl Series {
+            /// Columns by name, in [`UNITS`] order (present ones only).
+            pub fn columns(&self) -> Vec<(&'static str, &Vec<f64>)> {
+                let mut c = vec![$((stringify!($r), &self.$r),)*];
+                $(if let Some(v) = &self.$o {
+                    c.push((stringify!($o), v));
+                })*
+                c
+            }
+
+            /// Empty series with room for `n` samples; optional column i is there if
+            /// `optional[i]` (in [`UNITS`] order).
+            fn with_capacity(n: usize, optional: [bool; OPTIONAL_COLUMNS]) -> Series {
+                let mut on = optional.into_iter();
+                Series {
+                    $($r: Vec::with_capacity(n),)*
+                    $($o: on.next().unwrap_or(false).then(|| Vec::with_capacity(n)),)*
+                }
+            }
+
+            /// Bit i set: optional column i is present.
+            fn optional_bits(&self) -> u32 {
+                [$(self.$o.is_some(),)*].iter().enumerate().filter(|(_, on)| **on).map(|(i, _)| 1u32 << i).sum()
+            }
+
+            /// Series from columns in [`UNITS`] order: the always-present ones, then the
+            /// optional ones whose bit is set.
+            fn from_columns(bits: u32, mut next: impl FnMut() -> Vec<f64>) -> Series {
+                let flags: [bool; OPTIONAL_COLUMNS] = std::array::from_fn(|i| bits & (1 << i) != 0);
+                let mut on = flags.into_iter();
+                Series {
+                    $($r: next(),)*
+                    $($o: on.next().unwrap_or(false).then(&mut next),)*
+                }
+            }
+
+            /// Every column through `f` (decimation).
+            fn map(&self, f: impl Fn(&Vec<f64>) -> Vec<f64>) -> Series {
+                Series { $($r: f(&self.$r),)* $($o: self.$o.as_ref().map(&f),)* }
+            }
+        }
+    };
 }
 
-/// Unit of each series.
-pub const UNITS: [(&str, &str); 17] = [
-    ("t", "s"),
-    ("road_front", "m"),
-    ("road_rear", "m"),
-    ("cabin_acc", "m/s^2"),
-    ("pitch_rate", "rad/s"),
-    ("pressure_load", "Pa"),
-    ("p_a", "Pa"),
-    ("p_b", "Pa"),
-    ("boom_angle", "deg"),
-    ("cylinder_position", "m"),
-    ("valve_cmd", "V"),
-    ("flow", "m^3/s"),
-    ("pitch", "deg"),
-    ("heave", "m"),
-    ("filter_cmd", "V"),
-    ("pd_active", "0/1"),
-    ("accumulator_pressure", "Pa"),
-];
-
-impl Series {
-    /// Columns by name, in [`UNITS`] order (present ones only).
-    pub fn columns(&self) -> Vec<(&'static str, &Vec<f64>)> {
-        let mut c = vec![
-            ("t", &self.t),
-            ("road_front", &self.road_front),
-            ("road_rear", &self.road_rear),
-            ("cabin_acc", &self.cabin_acc),
-            ("pitch_rate", &self.pitch_rate),
-            ("pressure_load", &self.pressure_load),
-            ("p_a", &self.p_a),
-            ("p_b", &self.p_b),
-            ("boom_angle", &self.boom_angle),
-            ("cylinder_position", &self.cylinder_position),
-            ("valve_cmd", &self.valve_cmd),
-            ("flow", &self.flow),
-            ("pitch", &self.pitch),
-            ("heave", &self.heave),
-        ];
-        if let Some(v) = &self.filter_cmd {
-            c.push(("filter_cmd", v));
-        }
-        if let Some(v) = &self.pd_active {
-            c.push(("pd_active", v));
-        }
-        if let Some(v) = &self.accumulator_pressure {
-            c.push(("accumulator_pressure", v));
-        }
-        c
+series_table! {
+    always {
+        t ["s"] "Time, s.",
+        road_front ["m"] "Road height under the front axle (contact-patch average), m.",
+        road_rear ["m"] "Road height under the rear axle, m.",
+        cabin_acc ["m/s^2"] "Vertical acceleration at the cab point, m/s².",
+        pitch_rate ["rad/s"] "Chassis pitch rate ω1, rad/s.",
+        pressure_load ["Pa"] "Load pressure p_L = p_A − α·p_B, Pa.",
+        p_a ["Pa"] "Piston-side pressure p_A, Pa (gauge).",
+        p_b ["Pa"] "Rod-side pressure p_B, Pa (gauge).",
+        boom_angle ["deg"] "Boom angle relative to the chassis, deg.",
+        cylinder_position ["m"] "Piston position x_cyl, m.",
+        valve_cmd ["V"] "Valve command u, V.",
+        flow ["m^3/s"] "Valve flow Q, m³/s.",
+        pitch ["deg"] "Chassis pitch θ1, deg (for the animated side view).",
+        heave ["m"] "CoG heave y_H − y_H(0), m (for the animated side view).",
+    }
+    optional {
+        filter_cmd ["V"] "ARC: the pressure filter's command, V.",
+        pd_active ["0/1"] "ARC: 1 while the PD boom-angle loop is switched on.",
+        accumulator_pressure ["Pa"] "PRC: accumulator gas pressure, Pa.",
     }
 }
-
-/// The optional columns of [`Series`], in [`UNITS`] order, by their bit in a packed run.
-const OPTIONAL_COLUMNS: usize = 3;
 
 /// A mode's metrics and series as one flat array of f64, to move a run between WASM
 /// instances (the browser's Web Worker and its page) without JSON:
@@ -198,12 +211,7 @@ const OPTIONAL_COLUMNS: usize = 3;
 pub fn pack_run(metrics: &Metrics, series: &Series) -> Vec<f64> {
     let cols = series.columns();
     let n = series.t.len();
-    let bits = [&series.filter_cmd, &series.pd_active, &series.accumulator_pressure]
-        .iter()
-        .enumerate()
-        .filter(|(_, c)| c.is_some())
-        .map(|(i, _)| 1u32 << i)
-        .sum::<u32>();
+    let bits = series.optional_bits();
     let mut out = Vec::with_capacity(2 + METRIC_COUNT + cols.len() * n);
     out.push(n as f64);
     out.push(bits as f64);
@@ -228,33 +236,8 @@ pub fn unpack_run(data: &[f64]) -> Option<(Metrics, Series)> {
     if Some(rest.len() - METRIC_COUNT) != count.checked_mul(n) {
         return None;
     }
-    let mut next = || if n == 0 { Vec::new() } else { cols.next().map(|c| c.to_vec()).unwrap_or_default() };
-    let mut s = Series {
-        t: next(),
-        road_front: next(),
-        road_rear: next(),
-        cabin_acc: next(),
-        pitch_rate: next(),
-        pressure_load: next(),
-        p_a: next(),
-        p_b: next(),
-        boom_angle: next(),
-        cylinder_position: next(),
-        valve_cmd: next(),
-        flow: next(),
-        pitch: next(),
-        heave: next(),
-        ..Series::default()
-    };
-    if bits & 1 != 0 {
-        s.filter_cmd = Some(next());
-    }
-    if bits & 2 != 0 {
-        s.pd_active = Some(next());
-    }
-    if bits & 4 != 0 {
-        s.accumulator_pressure = Some(next());
-    }
+    let next = || if n == 0 { Vec::new() } else { cols.next().map(|c| c.to_vec()).unwrap_or_default() };
+    let s = Series::from_columns(bits, next);
     Some((metrics, s))
 }
 
@@ -349,31 +332,8 @@ pub fn run_cancellable(
     };
     let mut metrics = MetricsAccumulator::new(dt, plant.pressure_load(&x), initial.boom_angle);
     let n_out = if keep { (steps / out_every + 1) as usize } else { 0 };
-    let mut series = Series::default();
-    {
-        let v = |_: ()| Vec::with_capacity(n_out);
-        series.t = v(());
-        series.road_front = v(());
-        series.road_rear = v(());
-        series.cabin_acc = v(());
-        series.pitch_rate = v(());
-        series.pressure_load = v(());
-        series.p_a = v(());
-        series.p_b = v(());
-        series.boom_angle = v(());
-        series.cylinder_position = v(());
-        series.valve_cmd = v(());
-        series.flow = v(());
-        series.pitch = v(());
-        series.heave = v(());
-        if arc.is_some() && keep {
-            series.filter_cmd = Some(v(()));
-            series.pd_active = Some(v(()));
-        }
-        if mode == Mode::Prc && keep {
-            series.accumulator_pressure = Some(v(()));
-        }
-    }
+    let mut series =
+        Series::with_capacity(n_out, [arc.is_some() && keep, arc.is_some() && keep, mode == Mode::Prc && keep]);
     let mut cmd = Command::default();
     let mut tire_force_min = [f64::INFINITY; 2];
     let mut airborne = [0.0; 2];
@@ -504,26 +464,7 @@ fn decimate(s: &Series, k: usize) -> Series {
     if k <= 1 {
         return s.clone();
     }
-    let d = |v: &Vec<f64>| v.iter().step_by(k).copied().collect::<Vec<_>>();
-    Series {
-        t: d(&s.t),
-        road_front: d(&s.road_front),
-        road_rear: d(&s.road_rear),
-        cabin_acc: d(&s.cabin_acc),
-        pitch_rate: d(&s.pitch_rate),
-        pressure_load: d(&s.pressure_load),
-        p_a: d(&s.p_a),
-        p_b: d(&s.p_b),
-        boom_angle: d(&s.boom_angle),
-        cylinder_position: d(&s.cylinder_position),
-        valve_cmd: d(&s.valve_cmd),
-        flow: d(&s.flow),
-        pitch: d(&s.pitch),
-        heave: d(&s.heave),
-        filter_cmd: s.filter_cmd.as_ref().map(d),
-        pd_active: s.pd_active.as_ref().map(d),
-        accumulator_pressure: s.accumulator_pressure.as_ref().map(d),
-    }
+    s.map(|v| v.iter().step_by(k).copied().collect())
 }
 
 /// Run each mode on the same scenario and road; add reductions against `none`.

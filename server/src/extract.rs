@@ -2,6 +2,7 @@
 //! are 400, wrong types and unknown fields 422 with the field's path, oversized bodies 413.
 
 use crate::error::ApiError;
+use crate::routes::ScenarioSource;
 use axum::body::Bytes;
 use axum::extract::{FromRequest, Request};
 use serde::de::DeserializeOwned;
@@ -16,8 +17,48 @@ where
     type Rejection = ApiError;
 
     async fn from_request(req: Request, state: &S) -> Result<Self, Self::Rejection> {
-        // The media type (case-insensitive, parameters allowed) must be JSON: 415 otherwise
-        // (the guard refuses it first on every state-changing route; this covers the rest).
+        // The media type must be JSON (the guard refuses it first on every state-changing
+        // route; this covers the rest).
+        let bytes = body(req, state).await?;
+        parse(&bytes).map(ApiJson)
+    }
+}
+
+/// A request body that names a scenario source ([`ScenarioSource`]: `scenario`,
+/// `scenario_id`, `revision`, `preset`, `set`) beside its own options `T`: the body is split
+/// by field name, and each part is read on its own (unknown fields are still refused, and
+/// every error names its field).
+pub struct ApiSourced<T>(pub ScenarioSource, pub T);
+
+impl<S, T> FromRequest<S> for ApiSourced<T>
+where
+    S: Send + Sync,
+    T: DeserializeOwned,
+{
+    type Rejection = ApiError;
+
+    async fn from_request(req: Request, state: &S) -> Result<Self, Self::Rejection> {
+        let bytes = body(req, state).await?;
+        let mut value: serde_json::Value =
+            serde_json::from_slice(&bytes).map_err(|e| ApiError::MalformedJson(e.to_string()))?;
+        let Some(obj) = value.as_object_mut() else {
+            return Err(ApiError::field("", "the request body must be a JSON object"));
+        };
+        let mut source = serde_json::Map::new();
+        for key in ScenarioSource::FIELDS {
+            if let Some(v) = obj.remove(key) {
+                source.insert(key.to_string(), v);
+            }
+        }
+        let source = from_value(serde_json::Value::Object(source))?;
+        let options = from_value(value)?;
+        Ok(ApiSourced(source, options))
+    }
+}
+
+/// The body of a JSON request: 415 unless it says JSON, 413 past the limit, 408 if it stalls.
+async fn body<S: Send + Sync>(req: Request, state: &S) -> Result<Bytes, ApiError> {
+    {
         let ct = req.headers().get(axum::http::header::CONTENT_TYPE).and_then(|v| v.to_str().ok()).unwrap_or("");
         let essence = ct.split(';').next().unwrap_or("").trim();
         if !essence.eq_ignore_ascii_case("application/json") {
@@ -26,7 +67,9 @@ where
                 if ct.is_empty() { "(none)" } else { ct }
             )));
         }
-        let bytes = Bytes::from_request(req, state).await.map_err(|e| {
+    }
+    {
+        Bytes::from_request(req, state).await.map_err(|e| {
             if e.status() == axum::http::StatusCode::PAYLOAD_TOO_LARGE {
                 ApiError::TooLarge(format!("request body too large: {e}"))
             } else if std::error::Error::source(&e).is_some_and(|s| {
@@ -43,8 +86,7 @@ where
             } else {
                 ApiError::MalformedJson(e.to_string())
             }
-        })?;
-        parse(&bytes).map(ApiJson)
+        })
     }
 }
 
@@ -56,6 +98,11 @@ pub fn parse<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
     if !value.is_object() {
         return Err(ApiError::field("", "the request body must be a JSON object"));
     }
+    from_value(value)
+}
+
+/// A JSON value into T; a shape error is a 422 naming the path.
+fn from_value<T: DeserializeOwned>(value: serde_json::Value) -> Result<T, ApiError> {
     serde_path_to_error::deserialize(value).map_err(|e| {
         let path = e.path().to_string();
         let path = if path == "." { String::new() } else { path };

@@ -1,10 +1,10 @@
 //! /api/batches: variants or full-factorial sweeps, run in parallel, stored, streamed.
 
-use super::{prefixed, ScenarioSource};
+use super::prefixed;
 use crate::batches::{Progress, Status, Variant};
 use crate::db::now;
 use crate::error::{ApiError, ApiResult};
-use crate::extract::{ApiJson, ApiPath};
+use crate::extract::{ApiPath, ApiSourced};
 use crate::state::AppState;
 use axum::extract::State;
 use axum::http::{header, StatusCode};
@@ -57,18 +57,7 @@ fn default_modes() -> Vec<Mode> {
 
 #[derive(Debug, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
-pub struct BatchRequest {
-    #[serde(default)]
-    pub scenario: Option<Value>,
-    #[serde(default)]
-    pub scenario_id: Option<i64>,
-    #[serde(default)]
-    pub revision: Option<i64>,
-    #[serde(default)]
-    pub preset: Option<String>,
-    /// Overrides applied to the base before the variants'.
-    #[serde(default)]
-    pub set: BTreeMap<String, Value>,
+pub struct BatchOptions {
     /// Explicit variants, each a map of dotted-path overrides.
     #[serde(default)]
     pub variants: Option<Vec<BTreeMap<String, Value>>>,
@@ -117,15 +106,8 @@ fn axis_values(i: usize, a: &SweepAxis) -> ApiResult<Vec<Value>> {
 
 async fn create(
     State(st): State<AppState>,
-    ApiJson(req): ApiJson<BatchRequest>,
+    ApiSourced(src, req): ApiSourced<BatchOptions>,
 ) -> ApiResult<(StatusCode, Json<Value>)> {
-    let src = ScenarioSource {
-        scenario: req.scenario,
-        scenario_id: req.scenario_id,
-        revision: req.revision,
-        preset: req.preset,
-        set: req.set,
-    };
     let base = src.resolve(&st.db, "").await?;
     let modes = super::unique_modes(req.modes)?;
     let max = st.config.max_variants;

@@ -2,10 +2,9 @@
 //! job: 202 with its id at once, progress and the result from GET, kept across restarts (a
 //! calibration cut off by a stop is marked `interrupted`).
 
-use super::ScenarioSource;
 use crate::db::now;
 use crate::error::{ApiError, ApiResult};
-use crate::extract::{ApiJson, ApiPath};
+use crate::extract::{ApiPath, ApiSourced};
 use crate::state::AppState;
 use axum::extract::State;
 use axum::http::StatusCode;
@@ -17,7 +16,6 @@ use ridelab_core::Mode;
 use rusqlite::{params, OptionalExtension};
 use serde::Deserialize;
 use serde_json::{json, Value};
-use std::collections::BTreeMap;
 
 pub fn router() -> Router<AppState> {
     Router::new().route("/api/calibrations", post(create)).route("/api/calibrations/{id}", get(status))
@@ -34,18 +32,7 @@ fn default_evaluations() -> usize {
 /// `set`), the parameters to fit with their bounds, and one or more measured runs as CSV.
 #[derive(Debug, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
-pub struct CalibrationRequest {
-    #[serde(default)]
-    pub scenario: Option<Value>,
-    #[serde(default)]
-    pub scenario_id: Option<i64>,
-    #[serde(default)]
-    pub revision: Option<i64>,
-    #[serde(default)]
-    pub preset: Option<String>,
-    /// Dotted-path overrides of the base scenario.
-    #[serde(default)]
-    pub set: BTreeMap<String, Value>,
+pub struct CalibrationOptions {
     /// Ride control the runs were recorded with (default none).
     #[serde(default = "default_mode")]
     pub mode: Mode,
@@ -67,14 +54,10 @@ fn api_error(e: CalibrationError) -> ApiError {
     }
 }
 
-async fn create(State(st): State<AppState>, ApiJson(req): ApiJson<CalibrationRequest>) -> ApiResult<impl IntoResponse> {
-    let src = ScenarioSource {
-        scenario: req.scenario,
-        scenario_id: req.scenario_id,
-        revision: req.revision,
-        preset: req.preset,
-        set: req.set,
-    };
+async fn create(
+    State(st): State<AppState>,
+    ApiSourced(src, req): ApiSourced<CalibrationOptions>,
+) -> ApiResult<impl IntoResponse> {
     let base = src.resolve(&st.db, "").await?;
     let spec = CalibrationSpec {
         mode: req.mode,

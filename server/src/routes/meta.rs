@@ -39,7 +39,7 @@ pub async fn openapi(_: axum::extract::State<AppState>) -> Json<Value> {
 /// The components' schemas: every type named in the document, in one generator so that
 /// nested types are shared definitions and every `$ref` points into `components/schemas`.
 fn component_schemas() -> serde_json::Map<String, Value> {
-    use crate::routes::{batches::BatchRequest, calibrations::CalibrationRequest, runs::RunRequest, scenarios::*};
+    use crate::routes::{batches::BatchOptions, calibrations::CalibrationOptions, runs::RunOptions, scenarios::*};
     let mut g = schemars::generate::SchemaSettings::draft2020_12()
         .with(|s| s.definitions_path = "/components/schemas".into())
         .into_generator();
@@ -52,10 +52,32 @@ fn component_schemas() -> serde_json::Map<String, Value> {
     g.subschema_for::<ScenarioPage>();
     g.subschema_for::<CreateScenario>();
     g.subschema_for::<UpdateScenario>();
-    g.subschema_for::<RunRequest>();
-    g.subschema_for::<BatchRequest>();
-    g.subschema_for::<CalibrationRequest>();
+    g.subschema_for::<crate::routes::ScenarioSource>();
+    g.subschema_for::<RunOptions>();
+    g.subschema_for::<BatchOptions>();
+    g.subschema_for::<CalibrationOptions>();
     let mut defs = g.take_definitions(true);
+    // A run, batch or calibration body is a scenario source's fields beside the request's own
+    // options, in one object (crate::extract::ApiSourced splits it): one closed schema.
+    for (request, options) in
+        [("RunRequest", "RunOptions"), ("BatchRequest", "BatchOptions"), ("CalibrationRequest", "CalibrationOptions")]
+    {
+        let mut merged = defs["ScenarioSource"].clone();
+        let opts = defs.remove(options).expect("options schema");
+        if let (Some(p), Some(q)) = (merged["properties"].as_object_mut(), opts["properties"].as_object()) {
+            p.extend(q.clone());
+        }
+        if let Some(req) = opts.get("required") {
+            merged["required"] = req.clone();
+        }
+        merged["description"] = opts.get("description").cloned().unwrap_or(Value::Null);
+        if merged["description"].is_null() {
+            merged.as_object_mut().unwrap().remove("description");
+        }
+        merged["title"] = json!(request);
+        defs.insert(request.into(), merged);
+    }
+    defs.remove("ScenarioSource");
     for (name, schema) in hand_schemas() {
         defs.insert(name.into(), schema);
     }

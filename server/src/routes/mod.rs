@@ -106,6 +106,9 @@ pub fn prefixed(e: ridelab_core::ScenarioError, prefix: &str) -> ApiError {
 }
 
 impl ScenarioSource {
+    /// Its fields' names, as they appear in a request body.
+    pub const FIELDS: [&'static str; 5] = ["scenario", "scenario_id", "revision", "preset", "set"];
+
     /// Resolve to a validated scenario (reads the store for scenario_id).
     pub async fn resolve(&self, db: &crate::db::Db, prefix: &str) -> ApiResult<Scenario> {
         if self.scenario.as_ref().is_some_and(|v| !v.is_object()) {

@@ -1,8 +1,7 @@
 //! /api/runs: one scenario, several modes, the same report as `ridelab run`.
 
-use super::ScenarioSource;
 use crate::error::{ApiError, ApiResult};
-use crate::extract::ApiJson;
+use crate::extract::ApiSourced;
 use crate::state::AppState;
 use axum::body::Bytes;
 use axum::http::{header, HeaderName, HeaderValue};
@@ -30,18 +29,7 @@ fn one() -> usize {
 
 #[derive(Debug, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
-pub struct RunRequest {
-    #[serde(default)]
-    pub scenario: Option<serde_json::Value>,
-    #[serde(default)]
-    pub scenario_id: Option<i64>,
-    #[serde(default)]
-    pub revision: Option<i64>,
-    #[serde(default)]
-    pub preset: Option<String>,
-    /// Dotted-path overrides, e.g. {"sim.dt": 0.0005}.
-    #[serde(default)]
-    pub set: std::collections::BTreeMap<String, serde_json::Value>,
+pub struct RunOptions {
     /// Modes to run (default ["none"]).
     #[serde(default = "default_modes")]
     pub modes: Vec<Mode>,
@@ -60,15 +48,8 @@ pub struct RunRequest {
 
 async fn run(
     axum::extract::State(st): axum::extract::State<AppState>,
-    ApiJson(req): ApiJson<RunRequest>,
+    ApiSourced(src, req): ApiSourced<RunOptions>,
 ) -> ApiResult<impl IntoResponse> {
-    let src = ScenarioSource {
-        scenario: req.scenario,
-        scenario_id: req.scenario_id,
-        revision: req.revision,
-        preset: req.preset,
-        set: req.set,
-    };
     let s = src.resolve(&st.db, "").await?;
     let measured = match &req.measured {
         Some(csv) => Some(

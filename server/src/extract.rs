@@ -38,12 +38,7 @@ where
     type Rejection = ApiError;
 
     async fn from_request(req: Request, state: &S) -> Result<Self, Self::Rejection> {
-        let bytes = body(req, state).await?;
-        let mut value: serde_json::Value =
-            serde_json::from_slice(&bytes).map_err(|e| ApiError::MalformedJson(e.to_string()))?;
-        let Some(obj) = value.as_object_mut() else {
-            return Err(ApiError::field("", "the request body must be a JSON object"));
-        };
+        let ApiJson(mut obj) = ApiJson::<serde_json::Map<String, serde_json::Value>>::from_request(req, state).await?;
         let mut source = serde_json::Map::new();
         for key in ScenarioSource::FIELDS {
             if let Some(v) = obj.remove(key) {
@@ -51,7 +46,7 @@ where
             }
         }
         let source = from_value(serde_json::Value::Object(source))?;
-        let options = from_value(value)?;
+        let options = from_value(serde_json::Value::Object(obj))?;
         Ok(ApiSourced(source, options))
     }
 }

@@ -7,7 +7,9 @@
 //!    mode none, no series; the same run, served by the run cache, and distinct runs): p50, p99.
 
 use ridelab_server::app::{app, AppState, Config};
-use ridelab_server::client::{request, Client};
+#[path = "../tests/support/client.rs"]
+mod client;
+use client::{request, Client};
 use ridelab_server::db::Db;
 use std::net::SocketAddr;
 use std::time::{Duration, Instant};

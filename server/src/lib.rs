@@ -3,7 +3,6 @@
 pub mod app;
 pub mod batches;
 pub mod cli;
-pub mod client;
 pub mod compute;
 pub mod db;
 pub mod error;

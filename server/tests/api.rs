@@ -1,5 +1,8 @@
 //! The API: router-level tests with `oneshot`, and over a real port.
 
+#[path = "support/client.rs"]
+mod client;
+
 use axum::body::Body;
 use axum::http::{Request, StatusCode};
 use http_body_util::BodyExt;
@@ -99,7 +102,7 @@ async fn spawn(state: AppState) -> std::net::SocketAddr {
 }
 
 async fn http(addr: std::net::SocketAddr, method: &str, path: &str, body: Option<&str>) -> (u16, String) {
-    ridelab_server::client::request(addr, method, path, body).await.unwrap()
+    client::request(addr, method, path, body).await.unwrap()
 }
 
 #[tokio::test]
@@ -1303,7 +1306,7 @@ impl Served {
     /// Wait for `/api/health` to answer (10 s at most).
     async fn wait_until_up(&self) {
         for _ in 0..400 {
-            if matches!(ridelab_server::client::request(self.addr, "GET", "/api/health", None).await, Ok((200, _))) {
+            if matches!(client::request(self.addr, "GET", "/api/health", None).await, Ok((200, _))) {
                 return;
             }
             tokio::time::sleep(std::time::Duration::from_millis(25)).await;
@@ -1392,7 +1395,7 @@ async fn under_an_address_space_limit_every_costly_request_is_a_quick_4xx_and_th
         ),
         ("/api/scenarios", json!({"name": "x", "description": "d".repeat(20_000), "scenario": {}})),
     ];
-    let client = ridelab_server::client::Client::new(addr);
+    let client = client::Client::new(addr);
     for (path, body) in &costly {
         let t0 = std::time::Instant::now();
         let (status, headers, text) = client.request_with_headers("POST", path, Some(&body.to_string())).await.unwrap();

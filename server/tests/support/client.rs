@@ -1,4 +1,5 @@
-//! An HTTP/1.1 client for the tests and the load benchmark, on hyper's client.
+//! An HTTP/1.1 client for the server's tests and the load benchmark (`examples/loadtest.rs`),
+//! on hyper's client; not part of the server.
 //!
 //! [`Client`] keeps its connection open between requests (keep-alive), as a browser or a
 //! harness would; [`request`] is a one-off request on a fresh connection.

@@ -3,12 +3,18 @@
 // soonest; more goes to a Web Worker (worker.js), so the page never freezes. Charts are drawn by plotters on the canvases from
 // the page's own WASM Session, into which the worker's runs are loaded; this file wires the
 // controls, the metric cards and the side view.
-import init, { presetsJson, modesJson, modelVersion, Session, drawSweep } from "./pkg/ridelab_core.js";
+import init, { presetsJson, modesJson, metricsJson, modelVersion, Session, drawSweep } from "./pkg/ridelab_core.js";
 
 // Modes, their labels and colours: filled from the model's one table (MODES in sim.rs) at start.
 const MODES = [];
 const NAMES = {};
 const COLORS = {};
+
+function loadMetrics() {
+  for (const m of JSON.parse(metricsJson())) {
+    if (m.card) METRICS.push([m.name, m.label, m.display_unit, m.display_scale, `${m.help} (${m.sign})`]);
+  }
+}
 
 function loadModes() {
   for (const m of JSON.parse(modesJson())) {
@@ -42,15 +48,9 @@ const ARC_SLIDERS = [
   { path: "arc.threshold", label: "Gate threshold X", unit: "V", min: 0, max: 10, step: 0.005, digits: 3 },
 ];
 
-const METRICS = [
-  ["cabin_acc_rms", "Cab acceleration RMS", "m/s²", 1, "Root mean square of the cab's vertical acceleration over the run (gravity removed)."],
-  ["cabin_acc_peak_to_peak", "Cab acceleration peak-to-peak", "m/s²", 1, "Largest minus smallest cab vertical acceleration."],
-  ["pressure_load_rms", "Load pressure p_L RMS", "bar", 1e-5, "RMS of p_L = p_A − α·p_B about its static value: how hard the boom hammers the cylinders."],
-  ["boom_angle_max_dev_deg", "Boom, largest deviation", "°", 1, "Largest departure of the boom angle from where it started."],
-  ["boom_angle_final_dev_deg", "Boom drift at the end", "°", 1, "Boom angle at the end minus at the start (negative: it ended lower)."],
-  ["iso_aw", "ISO 2631-1 a_w", "m/s²", 1, "Frequency-weighted (Wk) RMS acceleration: the comfort figure of ISO 2631-1."],
-  ["iso_vdv", "ISO 2631-1 VDV", "m/s^1.75", 1, "Vibration dose value (fourth-power dose of Wk-weighted acceleration): sensitive to shocks."],
-];
+// The metrics shown as cards (and offered in the sweep heatmap): [name, label, display unit,
+// display scale, help], from the model's one table (METRICS in metrics.rs) at start.
+const METRICS = [];
 
 const $ = (id) => document.getElementById(id);
 const status = $("status");
@@ -870,6 +870,7 @@ async function main() {
     return;
   }
   loadModes();
+  loadMetrics();
   session = new Session();
   // `?inline` keeps every run on the page (for comparison); otherwise long runs use a worker.
   if (!new URLSearchParams(location.search).has("inline")) {

@@ -55,6 +55,11 @@ pub struct MetricDef {
     /// Whether a change against no control is reported (`reductions`): computed on
     /// magnitudes, 100·(|x| − |x_none|)/|x_none|, so negative always means smaller.
     pub reduce: bool,
+    /// How people read it: the unit shown (`bar`, `m/s²`) and the factor from the SI value.
+    pub display_unit: &'static str,
+    pub display_scale: f64,
+    /// Shown as a card in the browser (and offered in its sweep heatmap).
+    pub card: bool,
 }
 
 /// Number of metrics.
@@ -68,6 +73,9 @@ pub const METRICS: [MetricDef; METRIC_COUNT] = [
         unit: "m/s^2",
         help: "Root mean square of the cab point's vertical acceleration over the run, gravity removed.",
         sign: "non-negative",
+        display_unit: "m/s²",
+        display_scale: 1.0,
+        card: true,
         reduce: true,
     },
     MetricDef {
@@ -76,6 +84,9 @@ pub const METRICS: [MetricDef; METRIC_COUNT] = [
         unit: "m/s^2",
         help: "Largest minus smallest cab vertical acceleration over the run.",
         sign: "non-negative",
+        display_unit: "m/s²",
+        display_scale: 1.0,
+        card: true,
         reduce: true,
     },
     MetricDef {
@@ -84,6 +95,9 @@ pub const METRICS: [MetricDef; METRIC_COUNT] = [
         unit: "Pa",
         help: "RMS of the load pressure p_L = p_A - alpha p_B about its static value at t = 0.",
         sign: "non-negative",
+        display_unit: "bar",
+        display_scale: 1e-5,
+        card: true,
         reduce: true,
     },
     MetricDef {
@@ -92,6 +106,9 @@ pub const METRICS: [MetricDef; METRIC_COUNT] = [
         unit: "Pa",
         help: "Largest minus smallest load pressure over the run.",
         sign: "non-negative",
+        display_unit: "bar",
+        display_scale: 1e-5,
+        card: false,
         reduce: true,
     },
     MetricDef {
@@ -100,6 +117,9 @@ pub const METRICS: [MetricDef; METRIC_COUNT] = [
         unit: "deg",
         help: "Largest |boom angle - its static value| relative to the chassis over the run.",
         sign: "non-negative",
+        display_unit: "°",
+        display_scale: 1.0,
+        card: true,
         reduce: true,
     },
     MetricDef {
@@ -108,6 +128,9 @@ pub const METRICS: [MetricDef; METRIC_COUNT] = [
         unit: "deg",
         help: "Boom angle at the end minus its static value (the drift the PD loop corrects).",
         sign: "signed: negative means the boom ended lower; its reduction compares magnitudes",
+        display_unit: "°",
+        display_scale: 1.0,
+        card: true,
         reduce: true,
     },
     MetricDef {
@@ -116,6 +139,9 @@ pub const METRICS: [MetricDef; METRIC_COUNT] = [
         unit: "m/s^2",
         help: "ISO 2631-1 frequency-weighted (Wk) RMS of the cab's vertical acceleration.",
         sign: "non-negative",
+        display_unit: "m/s²",
+        display_scale: 1.0,
+        card: true,
         reduce: true,
     },
     MetricDef {
@@ -124,6 +150,9 @@ pub const METRICS: [MetricDef; METRIC_COUNT] = [
         unit: "m/s^1.75",
         help: "ISO 2631-1 vibration dose value, (integral of a_w^4 dt)^(1/4), not divided by the duration.",
         sign: "non-negative",
+        display_unit: "m/s^1.75",
+        display_scale: 1.0,
+        card: true,
         reduce: true,
     },
     MetricDef {
@@ -132,6 +161,9 @@ pub const METRICS: [MetricDef; METRIC_COUNT] = [
         unit: "m/s^2",
         help: "ISO 2631-1 maximum transient vibration value: the largest 1 s running RMS of a_w.",
         sign: "non-negative",
+        display_unit: "m/s²",
+        display_scale: 1.0,
+        card: false,
         reduce: true,
     },
     MetricDef {
@@ -140,6 +172,9 @@ pub const METRICS: [MetricDef; METRIC_COUNT] = [
         unit: "s",
         help: "Time the front tires carried no load: the wheels left the ground (a regime the thesis's bilateral tires could not enter).",
         sign: "non-negative; 0 means the tires stayed on the ground",
+        display_unit: "s",
+        display_scale: 1.0,
+        card: false,
         reduce: false,
     },
     MetricDef {
@@ -148,6 +183,9 @@ pub const METRICS: [MetricDef; METRIC_COUNT] = [
         unit: "s",
         help: "Time the rear tires carried no load.",
         sign: "non-negative; 0 means the tires stayed on the ground",
+        display_unit: "s",
+        display_scale: 1.0,
+        card: false,
         reduce: false,
     },
     MetricDef {
@@ -156,6 +194,9 @@ pub const METRICS: [MetricDef; METRIC_COUNT] = [
         unit: "N",
         help: "Smallest vertical force of the front axle's tires over the run (static load about 73 kN empty).",
         sign: "non-negative; 0 means lift-off",
+        display_unit: "kN",
+        display_scale: 1e-3,
+        card: false,
         reduce: false,
     },
     MetricDef {
@@ -164,6 +205,9 @@ pub const METRICS: [MetricDef; METRIC_COUNT] = [
         unit: "N",
         help: "Smallest vertical force of the rear axle's tires over the run.",
         sign: "non-negative; 0 means lift-off",
+        display_unit: "kN",
+        display_scale: 1e-3,
+        card: false,
         reduce: false,
     },
 ];

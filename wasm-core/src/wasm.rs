@@ -34,6 +34,13 @@ fn parse_modes(modes: &str) -> Result<Vec<Mode>, JsError> {
         .map_err(|m| JsError::new(&serde_json::json!({"kind": "bad_mode", "message": m}).to_string()))
 }
 
+/// The metrics table ([`crate::metrics::METRICS`]) as JSON: `[{name, label, unit, help, sign,
+/// reduce, display_unit, display_scale, card}]`, for the page's cards and selectors.
+#[wasm_bindgen(js_name = metricsJson)]
+pub fn metrics_json() -> String {
+    serde_json::to_string(&crate::metrics::METRICS).unwrap_or_default()
+}
+
 /// The modes table ([`crate::sim::MODES`]) as JSON: `[{mode, name, label, rgb, css,
 /// description}]`, for the page's labels and colours.
 #[wasm_bindgen(js_name = modesJson)]

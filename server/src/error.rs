@@ -104,6 +104,17 @@ impl From<ridelab_core::ScenarioError> for ApiError {
     }
 }
 
+impl From<crate::batches::SweepError> for ApiError {
+    fn from(e: crate::batches::SweepError) -> Self {
+        match e {
+            crate::batches::SweepError::Field { path, rule } => ApiError::field(path, rule),
+            e @ crate::batches::SweepError::TooMany { path, .. } => {
+                ApiError::Limit { path: path.into(), detail: e.to_string() }
+            }
+        }
+    }
+}
+
 impl From<rusqlite::Error> for ApiError {
     fn from(e: rusqlite::Error) -> Self {
         ApiError::Internal(format!("database: {e}"))

@@ -15,7 +15,7 @@ use axum::{Json, Router};
 use ridelab_core::metrics::METRIC_NAMES;
 use ridelab_core::{apply_overrides, Mode};
 use rusqlite::{params, OptionalExtension};
-use serde::{Deserialize, Serialize};
+use serde::Deserialize;
 use serde_json::{json, Value};
 use std::collections::BTreeMap;
 
@@ -25,30 +25,6 @@ pub fn router() -> Router<AppState> {
         .route("/api/batches/{id}", get(status).delete(cancel))
         .route("/api/batches/{id}/events", get(events))
         .route("/api/batches/{id}/results.csv", get(csv))
-}
-
-/// Values of one swept path: a list, or a range of `steps` evenly spaced values.
-#[derive(Debug, Clone, Deserialize, Serialize, schemars::JsonSchema)]
-#[serde(deny_unknown_fields)]
-pub struct SweepAxis {
-    /// Dotted path, e.g. `arc.filter_gain`.
-    pub path: String,
-    #[serde(default)]
-    pub values: Option<Vec<Value>>,
-    #[serde(default)]
-    pub range: Option<SweepRange>,
-}
-
-#[derive(Debug, Clone, Deserialize, Serialize, schemars::JsonSchema)]
-#[serde(deny_unknown_fields)]
-pub struct SweepRange {
-    pub start: f64,
-    pub stop: f64,
-    /// Number of values, ≥ 2 (start and stop included).
-    pub steps: usize,
-    /// Space the values logarithmically (start, stop > 0).
-    #[serde(default)]
-    pub log: bool,
 }
 
 fn default_modes() -> Vec<Mode> {
@@ -63,45 +39,10 @@ pub struct BatchOptions {
     pub variants: Option<Vec<BTreeMap<String, Value>>>,
     /// Or a full-factorial sweep over these axes.
     #[serde(default)]
-    pub sweep: Option<Vec<SweepAxis>>,
+    pub sweep: Option<Vec<crate::batches::SweepAxis>>,
     /// Modes (default all three).
     #[serde(default = "default_modes")]
     pub modes: Vec<Mode>,
-}
-
-fn axis_values(i: usize, a: &SweepAxis) -> ApiResult<Vec<Value>> {
-    let at = |f: &str| format!("sweep[{i}].{f}");
-    match (&a.values, &a.range) {
-        (Some(v), None) if !v.is_empty() => Ok(v.clone()),
-        (Some(_), None) => Err(ApiError::field(at("values"), "must not be empty")),
-        (None, Some(r)) => {
-            if r.steps < 2 {
-                return Err(ApiError::field(at("range.steps"), "must be >= 2"));
-            }
-            if !r.start.is_finite() || !r.stop.is_finite() {
-                return Err(ApiError::field(at("range"), "start and stop must be finite"));
-            }
-            if r.log && (r.start <= 0.0 || r.stop <= 0.0) {
-                return Err(ApiError::field(at("range"), "a log range needs start and stop > 0"));
-            }
-            Ok((0..r.steps)
-                .map(|k| {
-                    let f = k as f64 / (r.steps - 1) as f64;
-                    let v = if k == 0 {
-                        r.start
-                    } else if k + 1 == r.steps {
-                        r.stop
-                    } else if r.log {
-                        (r.start.ln() + f * (r.stop / r.start).ln()).exp()
-                    } else {
-                        r.start + f * (r.stop - r.start)
-                    };
-                    json!(v)
-                })
-                .collect())
-        }
-        _ => Err(ApiError::field(format!("sweep[{i}]"), "give exactly one of `values` or `range`")),
-    }
 }
 
 async fn create(
@@ -110,62 +51,7 @@ async fn create(
 ) -> ApiResult<(StatusCode, Json<Value>)> {
     let base = src.resolve(&st.db, "").await?;
     let modes = super::unique_modes(req.modes)?;
-    let max = st.config.max_variants;
-    let (columns, list): (Vec<String>, Vec<BTreeMap<String, Value>>) = match (req.variants, req.sweep) {
-        (Some(_), Some(_)) => return Err(ApiError::field("", "give `variants` or `sweep`, not both")),
-        (Some(v), None) => {
-            if v.len() > max {
-                return Err(ApiError::Limit {
-                    path: "variants".into(),
-                    detail: format!("{} variants exceed this server's limit of {max}", v.len()),
-                });
-            }
-            let mut cols: Vec<String> = v.iter().flat_map(|m| m.keys().cloned()).collect();
-            cols.sort();
-            cols.dedup();
-            (cols, v)
-        }
-        (None, Some(axes)) => {
-            if axes.is_empty() {
-                return Err(ApiError::field("sweep", "needs at least one axis"));
-            }
-            // The full factorial's size is checked, with checked arithmetic, before any axis
-            // is expanded: a huge `steps` must cost nothing but its 422.
-            let count = axes
-                .iter()
-                .map(|a| match (&a.values, &a.range) {
-                    (Some(v), None) => v.len(),
-                    (None, Some(r)) => r.steps,
-                    _ => 1,
-                })
-                .try_fold(1usize, |acc, n| acc.checked_mul(n));
-            if count.is_none_or(|c| c > max) {
-                let what = count.map_or_else(|| "more than 2^64".to_string(), |c| c.to_string());
-                return Err(ApiError::Limit {
-                    path: "sweep".into(),
-                    detail: format!("{what} variants exceed this server's limit of {max}"),
-                });
-            }
-            let mut values = Vec::new();
-            for (i, a) in axes.iter().enumerate() {
-                values.push(axis_values(i, a)?);
-            }
-            let mut list = vec![BTreeMap::new()];
-            for (a, vals) in axes.iter().zip(&values) {
-                let mut next = Vec::with_capacity(list.len() * vals.len());
-                for prev in &list {
-                    for v in vals {
-                        let mut m: BTreeMap<String, Value> = prev.clone();
-                        m.insert(a.path.clone(), v.clone());
-                        next.push(m);
-                    }
-                }
-                list = next;
-            }
-            (axes.iter().map(|a| a.path.clone()).collect(), list)
-        }
-        (None, None) => (Vec::new(), vec![BTreeMap::new()]),
-    };
+    let (columns, list) = crate::batches::expand(req.variants, req.sweep, st.config.max_variants)?;
     // Every variant is validated before anything is stored or run.
     let mut variants = Vec::with_capacity(list.len());
     let mut seconds = 0.0;

@@ -3,7 +3,7 @@
 // soonest; more goes to a Web Worker (worker.js), so the page never freezes. Charts are drawn by plotters on the canvases from
 // the page's own WASM Session, into which the worker's runs are loaded; this file wires the
 // controls, the metric cards and the side view.
-import init, { presetsJson, modesJson, metricsJson, modelVersion, Session, drawSweep } from "./pkg/ridelab_core.js";
+import init, { presetsJson, modesJson, metricsJson, tunablesJson, modelVersion, Session, drawSweep } from "./pkg/ridelab_core.js";
 
 // Modes, their labels and colours: filled from the model's one table (MODES in sim.rs) at start.
 const MODES = [];
@@ -28,25 +28,22 @@ function loadModes() {
 }
 const CHARTS = ["cabin", "pressure", "boom", "valve", "road"];
 
-// Sliders: dotted path into the scenario, display scale (shown = stored × scale), log axis.
-const SCENARIO_SLIDERS = [
-  { path: "road.speed", label: "Travel speed", unit: "km/h", min: 2, max: 20, step: 0.1, scale: 3.6, digits: 1 },
-  { path: "road.front.height", label: "Bump height", unit: "m", min: 0, max: 0.25, step: 0.005, digits: 3, when: "bump" },
-  { path: "road.front.length", label: "Bump length", unit: "m", min: 0.3, max: 3, step: 0.05, digits: 2, when: "bump" },
-  { path: "road.front.seed", label: "Road seed", unit: "", min: 1, max: 50, step: 1, digits: 0, when: "iso8608" },
-  { path: "payload.mass", label: "Payload", unit: "kg", min: 0, max: 4500, step: 50, digits: 0 },
-  { path: "valve.natural_frequency", label: "Valve ω_n", unit: "Hz", min: 2, max: 40, step: 0.5, scale: 1 / (2 * Math.PI), digits: 1 },
-];
-const ARC_SLIDERS = [
-  { path: "arc.filter_gain", label: "Filter gain K_f", unit: "V·s/Pa", min: -9.5, max: -5, step: 0.01, log: true, digits: 3 },
-  { path: "arc.filter_tau", label: "Filter τ", unit: "s", min: -3, max: 0, step: 0.01, log: true, digits: 4 },
-  { path: "arc.lowering_gain", label: "Lowering gain", unit: "–", min: 0, max: 2, step: 0.01, digits: 2 },
-  { path: "arc.raising_gain", label: "Raising gain", unit: "–", min: 0, max: 2, step: 0.01, digits: 2 },
-  { path: "arc.kp", label: "PD Kp", unit: "V/rad", min: 0, max: 500, step: 1, digits: 0 },
-  { path: "arc.kd", label: "PD Kd", unit: "V·s/rad", min: 0, max: 50, step: 0.1, digits: 1 },
-  { path: "arc.period", label: "Gate period T", unit: "s", min: 0, max: 3, step: 0.01, digits: 2 },
-  { path: "arc.threshold", label: "Gate threshold X", unit: "V", min: 0, max: 10, step: 0.005, digits: 3 },
-];
+// Sliders: dotted path into the scenario, display scale (shown = stored × scale), log axis;
+// from the model's one table (TUNABLES in tunables.rs) at start. A log slider moves the
+// shown value's log10.
+const SCENARIO_SLIDERS = [];
+const ARC_SLIDERS = [];
+
+function loadTunables() {
+  for (const d of JSON.parse(tunablesJson())) {
+    const def = {
+      path: d.path, label: d.label, unit: d.unit, scale: d.scale, step: d.step, digits: d.digits,
+      log: d.log, when: d.when ?? undefined,
+      min: d.log ? Math.log10(d.min) : d.min, max: d.log ? Math.log10(d.max) : d.max,
+    };
+    (d.group === "arc" ? ARC_SLIDERS : SCENARIO_SLIDERS).push(def);
+  }
+}
 
 // The metrics shown as cards (and offered in the sweep heatmap): [name, label, display unit,
 // display scale, help], from the model's one table (METRICS in metrics.rs) at start.
@@ -871,6 +868,7 @@ async function main() {
   }
   loadModes();
   loadMetrics();
+  loadTunables();
   session = new Session();
   // `?inline` keeps every run on the page (for comparison); otherwise long runs use a worker.
   if (!new URLSearchParams(location.search).has("inline")) {

@@ -18,6 +18,7 @@ pub fn api(state: AppState) -> Router {
         .route("/api/health", get(routes::meta::health))
         .route("/api/openapi.json", get(routes::meta::openapi))
         .route("/api/presets", get(routes::meta::presets))
+        .route("/api/schema/tunables", get(routes::meta::tunables))
         .merge(routes::scenarios::router())
         .merge(routes::runs::router())
         .merge(routes::batches::router())

@@ -1484,3 +1484,22 @@ async fn calibrations_share_the_work_queue_budget_and_release_it_when_done() {
     }
     assert!(accepted, "the budget was not released");
 }
+
+#[tokio::test]
+async fn the_tunables_table_is_served_and_each_range_end_runs() {
+    let app = api(state());
+    let (s, _, v) = call(&app, "GET", "/api/schema/tunables", None).await;
+    assert_eq!(s, StatusCode::OK);
+    let list = v.as_array().unwrap();
+    assert_eq!(list.len(), ridelab_core::tunables::TUNABLES.len());
+    for d in list {
+        if d["when"] == "iso8608" {
+            continue;
+        }
+        let (path, scale) = (d["path"].as_str().unwrap(), d["scale"].as_f64().unwrap());
+        let top = d["max"].as_f64().unwrap() / scale;
+        let body = json!({"preset": "case1", "series": false, "set": {path: top, "sim.duration": 3.0}});
+        let (s, _, v) = call(&app, "POST", "/api/runs", Some(body)).await;
+        assert_eq!(s, StatusCode::OK, "{path} at its top {top}: {v}");
+    }
+}

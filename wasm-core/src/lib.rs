@@ -20,6 +20,7 @@ pub mod road;
 pub mod scenario;
 pub mod sim;
 pub mod study;
+pub mod tunables;
 pub mod validate;
 pub mod vehicle;
 

@@ -34,6 +34,12 @@ fn parse_modes(modes: &str) -> Result<Vec<Mode>, JsError> {
         .map_err(|m| JsError::new(&serde_json::json!({"kind": "bad_mode", "message": m}).to_string()))
 }
 
+/// The tunables table ([`crate::tunables::TUNABLES`]) as JSON, for the page's sliders.
+#[wasm_bindgen(js_name = tunablesJson)]
+pub fn tunables_json() -> String {
+    serde_json::to_string(&crate::tunables::TUNABLES).unwrap_or_default()
+}
+
 /// The metrics table ([`crate::metrics::METRICS`]) as JSON: `[{name, label, unit, help, sign,
 /// reduce, display_unit, display_scale, card}]`, for the page's cards and selectors.
 #[wasm_bindgen(js_name = metricsJson)]

@@ -24,6 +24,12 @@ pub async fn presets() -> Json<Value> {
     Json(Value::Array(list))
 }
 
+/// The tunable parameters ([`ridelab_core::tunables::TUNABLES`]): path, label, shown unit and
+/// scale, range, log axis, slider step: what the browser's sliders offer, for test harnesses.
+pub async fn tunables() -> Json<Value> {
+    Json(serde_json::to_value(ridelab_core::tunables::TUNABLES).unwrap_or_default())
+}
+
 pub async fn method_not_allowed(method: axum::http::Method, uri: OriginalUri) -> ApiError {
     ApiError::MethodNotAllowed(format!("{method} is not allowed on {}", uri.0.path()))
 }
@@ -130,6 +136,15 @@ fn hand_schemas() -> Vec<(&'static str, Value)> {
         ),
         ("BatchProgress", progress),
         (
+            "Tunable",
+            json!({"type": "object", "required": ["path", "label", "group", "unit", "scale", "min", "max", "log", "step", "digits", "when"],
+            "properties": {"path": {"type": "string"}, "label": {"type": "string"},
+            "group": {"type": "string", "enum": ["scenario", "arc"]}, "unit": {"type": "string"},
+            "scale": {"type": "number"}, "min": {"type": "number"}, "max": {"type": "number"},
+            "log": {"type": "boolean"}, "step": {"type": "number"}, "digits": {"type": "integer"},
+            "when": {"type": ["string", "null"]}}}),
+        ),
+        (
             "CalibrationAccepted",
             json!({"type": "object", "required": ["id", "status", "progress", "model_version", "created_at", "links"],
             "properties": {"id": {"type": "integer"}, "status": status, "progress": {"type": "object"},
@@ -223,6 +238,13 @@ pub fn document() -> Value {
         "/api/presets",
         json!({"summary": "Built-in presets"}),
         ok(200, "presets", json!({"type": "array", "items": r("Preset")})),
+        &[],
+    );
+    add(
+        "get",
+        "/api/schema/tunables",
+        json!({"summary": "The tunable parameters the browser's sliders offer: dotted path, label, shown unit and scale (shown = SI × scale), range of the shown value, log axis, step"}),
+        ok(200, "tunables", json!({"type": "array", "items": r("Tunable")})),
         &[],
     );
     add(

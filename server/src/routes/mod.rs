@@ -18,6 +18,7 @@ pub const ROUTES: &[(&str, &str)] = &[
     ("get", "/api/health"),
     ("get", "/api/openapi.json"),
     ("get", "/api/presets"),
+    ("get", "/api/schema/tunables"),
     ("get", "/api/scenarios"),
     ("post", "/api/scenarios"),
     ("get", "/api/scenarios/{id}"),

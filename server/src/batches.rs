@@ -187,7 +187,9 @@ impl BatchManager {
     /// Mark a batch that could not be started as failed and release its reservation.
     fn fail(&self, id: i64, active: &Active) {
         let _ = self.db.with(move |c| {
-            Ok(c.execute("UPDATE batches SET status = 'failed', finished_at = ?2 WHERE id = ?1", params![id, now()])?)
+            Ok::<_, crate::db::StoreError>(
+                c.execute("UPDATE batches SET status = 'failed', finished_at = ?2 WHERE id = ?1", params![id, now()])?,
+            )
         });
         self.release(active.seconds);
         self.active.lock().unwrap().remove(&id);
@@ -200,8 +202,11 @@ impl BatchManager {
             let done = active.done.load(Ordering::Relaxed);
             active.tx.send_replace(Progress { id, status, done, total });
         };
-        let _ =
-            self.db.with(move |c| Ok(c.execute("UPDATE batches SET status = 'running' WHERE id = ?1", params![id])?));
+        let _ = self.db.with(move |c| {
+            Ok::<_, crate::db::StoreError>(
+                c.execute("UPDATE batches SET status = 'running' WHERE id = ?1", params![id])?,
+            )
+        });
         set_status(Status::Running);
         let failed = Arc::new(AtomicBool::new(false));
         self.pool.install(|| {
@@ -240,7 +245,7 @@ impl BatchManager {
             })
         });
         // Wait for the queued inserts: a round trip behind them on the database thread.
-        let _ = self.db.with(|_| Ok(()));
+        let _ = self.db.with(|_| Ok::<_, crate::db::StoreError>(()));
         let done = active.done.load(Ordering::Relaxed);
         let status = if failed.load(Ordering::Relaxed) {
             Status::Failed
@@ -250,7 +255,7 @@ impl BatchManager {
             Status::Done
         };
         let _ = self.db.with(move |c| {
-            Ok(c.execute(
+            Ok::<_, crate::db::StoreError>(c.execute(
                 "UPDATE batches SET status = ?2, done = ?3, finished_at = ?4 WHERE id = ?1",
                 params![id, status.name(), done as i64, now()],
             )?)

@@ -2,7 +2,6 @@
 //! One connection in WAL mode, owned by one thread: handlers and batch workers send it jobs
 //! and wait for the answers, in arrival order (no lock, no pool of threads contending).
 
-use crate::error::{ApiError, ApiResult};
 use rusqlite::{params, Connection, OptionalExtension};
 use serde::Serialize;
 use std::path::Path;
@@ -132,20 +131,21 @@ impl Db {
         Ok(Db { jobs })
     }
 
-    fn send(&self, job: Job) -> ApiResult<()> {
-        self.jobs.send(job).map_err(|_| ApiError::internal("the database thread has stopped"))
+    fn send(&self, job: Job) -> Result<(), StoreError> {
+        self.jobs.send(job).map_err(|_| StoreError::Stopped)
     }
 
-    /// Run `f` on the database thread and await its answer.
-    pub async fn call<T: Send + 'static>(
+    /// Run `f` on the database thread and await its answer. `f`'s error type is the caller's
+    /// (a route's `ApiError`, say), as long as a store failure converts into it.
+    pub async fn call<T: Send + 'static, E: From<StoreError> + Send + 'static>(
         &self,
-        f: impl FnOnce(&mut Connection) -> ApiResult<T> + Send + 'static,
-    ) -> ApiResult<T> {
+        f: impl FnOnce(&mut Connection) -> Result<T, E> + Send + 'static,
+    ) -> Result<T, E> {
         let (reply, answer) = tokio::sync::oneshot::channel();
         self.send(Box::new(move |c| {
             let _ = reply.send(f(c));
         }))?;
-        answer.await.map_err(|_| ApiError::internal("a database job failed without an answer"))?
+        answer.await.map_err(|_| StoreError::NoAnswer)?
     }
 
     /// Queue `f` on the database thread without waiting (it runs after every job sent before).
@@ -157,16 +157,29 @@ impl Db {
 
     /// Run `f` on the database thread and block until it answers (batch workers, which run
     /// off the async threads).
-    pub fn with<T: Send + 'static>(
+    pub fn with<T: Send + 'static, E: From<StoreError> + Send + 'static>(
         &self,
-        f: impl FnOnce(&mut Connection) -> ApiResult<T> + Send + 'static,
-    ) -> ApiResult<T> {
+        f: impl FnOnce(&mut Connection) -> Result<T, E> + Send + 'static,
+    ) -> Result<T, E> {
         let (reply, answer) = mpsc::sync_channel(1);
         self.send(Box::new(move |c| {
             let _ = reply.send(f(c));
         }))?;
-        answer.recv().map_err(|_| ApiError::internal("a database job failed without an answer"))?
+        answer.recv().map_err(|_| StoreError::NoAnswer)?
     }
+}
+
+/// What the store can fail with; the API turns it into a 500 that is logged, not described.
+#[derive(Debug, thiserror::Error)]
+pub enum StoreError {
+    #[error("database: {0}")]
+    Sqlite(#[from] rusqlite::Error),
+    #[error("the database thread has stopped")]
+    Stopped,
+    #[error("a database job failed without an answer")]
+    NoAnswer,
+    #[error("a stored row is corrupt: {0}")]
+    Corrupt(String),
 }
 
 /// A stored scenario's summary.
@@ -209,13 +222,13 @@ pub fn summary_row(r: &rusqlite::Row) -> rusqlite::Result<ScenarioSummary> {
     })
 }
 
-pub fn summary(c: &Connection, id: i64) -> ApiResult<Option<ScenarioSummary>> {
+pub fn summary(c: &Connection, id: i64) -> Result<Option<ScenarioSummary>, StoreError> {
     Ok(c.prepare_cached(&format!("SELECT {SUMMARY_COLUMNS} FROM scenarios WHERE id = ?1"))?
         .query_row(params![id], summary_row)
         .optional()?)
 }
 
-pub fn revision(c: &Connection, id: i64, rev: Option<i64>) -> ApiResult<Option<Revision>> {
+pub fn revision(c: &Connection, id: i64, rev: Option<i64>) -> Result<Option<Revision>, StoreError> {
     let row = match rev {
         // Prepared once per connection (rusqlite's statement cache).
         Some(n) => c
@@ -241,7 +254,7 @@ pub fn revision(c: &Connection, id: i64, rev: Option<i64>) -> ApiResult<Option<R
             description,
             model_version,
             created_at,
-            scenario: serde_json::value::RawValue::from_string(body).map_err(ApiError::internal)?,
+            scenario: serde_json::value::RawValue::from_string(body).map_err(|e| StoreError::Corrupt(e.to_string()))?,
         })
     })
     .transpose()

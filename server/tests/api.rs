@@ -145,7 +145,7 @@ async fn the_database_survives_a_restart_with_every_revision() {
                  VALUES ('running', 10, '{\"modes\":[\"none\"]}', '[]', 'x', 'now')",
                 [],
             )?;
-            Ok(())
+            Ok::<_, ridelab_server::db::StoreError>(())
         })
         .unwrap();
     }

@@ -124,7 +124,7 @@ async fn load(st: &AppState, id: i64) -> ApiResult<Stored> {
     let row = st
         .db
         .call(move |c| {
-            Ok(c.query_row(
+            Ok::<_, crate::db::StoreError>(c.query_row(
                 "SELECT status, total, done, request, columns, created_at, finished_at, model_version FROM batches WHERE id = ?1",
                 params![id],
                 |r| {
@@ -210,7 +210,9 @@ async fn cancel(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiRes
     if !b.progress.finished() && st.batches.cancel(id) {
         return Ok((StatusCode::OK, Json(json!({"id": id, "status": "cancelling"}))).into_response());
     }
-    st.db.call(move |c| Ok(c.execute("DELETE FROM batches WHERE id = ?1", params![id])?)).await?;
+    st.db
+        .call(move |c| Ok::<_, crate::db::StoreError>(c.execute("DELETE FROM batches WHERE id = ?1", params![id])?))
+        .await?;
     Ok(StatusCode::NO_CONTENT.into_response())
 }
 

@@ -170,7 +170,7 @@ async fn status(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiRes
     let row = st
         .db
         .call(move |c| {
-            Ok(c.query_row(
+            Ok::<_, crate::db::StoreError>(c.query_row(
                 "SELECT status, request, progress, result, error, model_version, created_at, finished_at FROM calibrations WHERE id = ?1",
                 params![id],
                 |r| {

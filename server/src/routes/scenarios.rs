@@ -189,7 +189,7 @@ async fn list(
             ))?;
             let items =
                 stmt.query_map(params![pattern, limit, offset], db::summary_row)?.collect::<Result<Vec<_>, _>>()?;
-            Ok(ScenarioPage { items, total, limit, offset })
+            Ok::<_, crate::db::StoreError>(ScenarioPage { items, total, limit, offset })
         })
         .await?;
     Ok(Json(page))
@@ -294,7 +294,10 @@ async fn update(
 }
 
 async fn remove(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<StatusCode> {
-    let n = st.db.call(move |c| Ok(c.execute("DELETE FROM scenarios WHERE id = ?1", params![id])?)).await?;
+    let n = st
+        .db
+        .call(move |c| Ok::<_, crate::db::StoreError>(c.execute("DELETE FROM scenarios WHERE id = ?1", params![id])?))
+        .await?;
     if n == 0 {
         return Err(ApiError::NotFound(format!("scenario {id}")));
     }

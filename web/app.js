@@ -10,12 +10,6 @@ const MODES = [];
 const NAMES = {};
 const COLORS = {};
 
-function loadMetrics() {
-  for (const m of JSON.parse(metricsJson())) {
-    if (m.card) METRICS.push([m.name, m.label, m.display_unit, m.display_scale, `${m.help} (${m.sign})`]);
-  }
-}
-
 function loadModes() {
   for (const m of JSON.parse(modesJson())) {
     MODES.push(m.name);
@@ -48,6 +42,12 @@ function loadTunables() {
 // The metrics shown as cards (and offered in the sweep heatmap): [name, label, display unit,
 // display scale, help], from the model's one table (METRICS in metrics.rs) at start.
 const METRICS = [];
+
+function loadMetrics() {
+  for (const m of JSON.parse(metricsJson())) {
+    if (m.card) METRICS.push([m.name, m.label, m.display_unit, m.display_scale, `${m.help} (${m.sign})`]);
+  }
+}
 
 const $ = (id) => document.getElementById(id);
 const status = $("status");

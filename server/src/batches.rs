@@ -93,7 +93,7 @@ pub struct BatchManager {
 
 impl BatchManager {
     pub fn new(db: Db, workers: usize) -> BatchManager {
-        let n = if workers == 0 { std::thread::available_parallelism().map(|n| n.get()).unwrap_or(2) } else { workers };
+        let n = crate::state::workers_or_cores(workers);
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(n)
             .thread_name(|i| format!("ridelab-batch-{i}"))

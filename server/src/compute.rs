@@ -1,7 +1,6 @@
-//! The bounded compute queue for single runs (`POST /api/runs`, `POST /api/calibrations`'s
-//! checks excepted): at most `workers` runs compute at once, at most `max_waiting` wait for a
-//! slot, and anything beyond is refused at once with 429 and `Retry-After` instead of piling
-//! threads onto the cores. A run whose client goes away, or whose deadline passes, is told to
+//! The bounded compute queue for single runs (`POST /api/runs`): at most `workers` runs
+//! compute at once, at most `max_waiting` wait for a slot, and anything beyond is refused at
+//! once with 429 and `Retry-After` instead of piling threads onto the cores. A run whose client goes away, or whose deadline passes, is told to
 //! stop ([`ridelab_core::sim::run_cancellable`]) and frees its slot within a few milliseconds.
 
 use crate::error::ApiError;
@@ -58,8 +57,7 @@ impl Drop for Waiting<'_> {
 impl RunQueue {
     /// `workers` 0: one per core.
     pub fn new(workers: usize, max_waiting: usize, deadline: Duration) -> RunQueue {
-        let workers =
-            if workers == 0 { std::thread::available_parallelism().map(|n| n.get()).unwrap_or(2) } else { workers };
+        let workers = crate::state::workers_or_cores(workers);
         RunQueue {
             slots: Arc::new(Semaphore::new(workers)),
             workers,

@@ -53,36 +53,36 @@ where
 
 /// The body of a JSON request: 415 unless it says JSON, 413 past the limit, 408 if it stalls.
 async fn body<S: Send + Sync>(req: Request, state: &S) -> Result<Bytes, ApiError> {
-    {
-        let ct = req.headers().get(axum::http::header::CONTENT_TYPE).and_then(|v| v.to_str().ok()).unwrap_or("");
-        let essence = ct.split(';').next().unwrap_or("").trim();
-        if !essence.eq_ignore_ascii_case("application/json") {
-            return Err(ApiError::UnsupportedMediaType(format!(
-                "Content-Type must be application/json, not `{}`",
-                if ct.is_empty() { "(none)" } else { ct }
-            )));
+    let ct = req.headers().get(axum::http::header::CONTENT_TYPE).and_then(|v| v.to_str().ok()).unwrap_or("");
+    let essence = ct.split(';').next().unwrap_or("").trim();
+    if !essence.eq_ignore_ascii_case("application/json") {
+        return Err(ApiError::UnsupportedMediaType(format!(
+            "Content-Type must be application/json, not `{}`",
+            if ct.is_empty() { "(none)" } else { ct }
+        )));
+    }
+    Bytes::from_request(req, state).await.map_err(|e| {
+        if e.status() == axum::http::StatusCode::PAYLOAD_TOO_LARGE {
+            ApiError::TooLarge(format!("request body too large: {e}"))
+        } else if stalled(&e) {
+            ApiError::Timeout("the request body stalled: no data within this server's body timeout".into())
+        } else {
+            ApiError::MalformedJson(e.to_string())
         }
+    })
+}
+
+/// Whether a body error comes from the body timeout (tower-http's `TimeoutError`, somewhere
+/// down the error's source chain).
+fn stalled(e: &(dyn std::error::Error + 'static)) -> bool {
+    let mut cur = e.source();
+    while let Some(err) = cur {
+        if err.is::<tower_http::timeout::TimeoutError>() {
+            return true;
+        }
+        cur = err.source();
     }
-    {
-        Bytes::from_request(req, state).await.map_err(|e| {
-            if e.status() == axum::http::StatusCode::PAYLOAD_TOO_LARGE {
-                ApiError::TooLarge(format!("request body too large: {e}"))
-            } else if std::error::Error::source(&e).is_some_and(|s| {
-                let mut s: Option<&(dyn std::error::Error + 'static)> = Some(s);
-                while let Some(err) = s {
-                    if err.is::<tower_http::timeout::TimeoutError>() {
-                        return true;
-                    }
-                    s = err.source();
-                }
-                false
-            }) {
-                ApiError::Timeout("the request body stalled: no data within this server's body timeout".into())
-            } else {
-                ApiError::MalformedJson(e.to_string())
-            }
-        })
-    }
+    false
 }
 
 /// Parse JSON bytes into T: syntax errors → 400; shape errors → 422 naming the path. Every

@@ -7,6 +7,8 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Duration;
 
+/// The options of `ridelab serve`; their defaults are [`Config::default`]'s and
+/// [`ConnectionLimits::default`]'s (one place).
 #[derive(clap::Args, Debug, Clone)]
 pub struct ServeArgs {
     /// Address to bind (loopback by default).
@@ -19,37 +21,37 @@ pub struct ServeArgs {
     #[arg(long, env = "RIDELAB_WEB", default_value = "web")]
     pub web: PathBuf,
     /// Largest request body, bytes.
-    #[arg(long, env = "RIDELAB_BODY_LIMIT", default_value_t = 1 << 20)]
+    #[arg(long, env = "RIDELAB_BODY_LIMIT", default_value_t = Config::default().body_limit)]
     pub body_limit: usize,
     /// Most variants in one batch.
-    #[arg(long, env = "RIDELAB_MAX_VARIANTS", default_value_t = 20_000)]
+    #[arg(long, env = "RIDELAB_MAX_VARIANTS", default_value_t = Config::default().max_variants)]
     pub max_variants: usize,
     /// Most simulated seconds in one run request (duration × modes).
-    #[arg(long, env = "RIDELAB_MAX_RUN_SECONDS", default_value_t = 600.0)]
+    #[arg(long, env = "RIDELAB_MAX_RUN_SECONDS", default_value_t = Config::default().max_run_seconds)]
     pub max_run_seconds: f64,
     /// Most plant steps in one run request (Σ over modes of duration/dt).
-    #[arg(long, env = "RIDELAB_MAX_RUN_STEPS", default_value_t = 3_000_000)]
+    #[arg(long, env = "RIDELAB_MAX_RUN_STEPS", default_value_t = Config::default().max_run_steps)]
     pub max_run_steps: u64,
     /// Most output samples one run request returns (Σ over modes of duration/output_dt + 1, with series).
-    #[arg(long, env = "RIDELAB_MAX_OUTPUT_SAMPLES", default_value_t = 1_000_000)]
+    #[arg(long, env = "RIDELAB_MAX_OUTPUT_SAMPLES", default_value_t = Config::default().max_output_samples)]
     pub max_output_samples: u64,
     /// Most plant steps of batch work queued at once.
-    #[arg(long, env = "RIDELAB_MAX_QUEUED_STEPS", default_value_t = 200_000_000)]
+    #[arg(long, env = "RIDELAB_MAX_QUEUED_STEPS", default_value_t = Config::default().max_queued_steps)]
     pub max_queued_steps: u64,
     /// Most simulated seconds of batch work queued at once.
-    #[arg(long, env = "RIDELAB_MAX_QUEUED_SECONDS", default_value_t = 200_000.0)]
+    #[arg(long, env = "RIDELAB_MAX_QUEUED_SECONDS", default_value_t = Config::default().max_queued_seconds)]
     pub max_queued_seconds: f64,
     /// Batch worker threads (0: one per core).
-    #[arg(long, env = "RIDELAB_WORKERS", default_value_t = 0)]
+    #[arg(long, env = "RIDELAB_WORKERS", default_value_t = Config::default().workers)]
     pub workers: usize,
     /// Runs (`POST /api/runs`) computing at once (0: one per core).
-    #[arg(long, env = "RIDELAB_RUN_WORKERS", default_value_t = 0)]
+    #[arg(long, env = "RIDELAB_RUN_WORKERS", default_value_t = Config::default().run_workers)]
     pub run_workers: usize,
     /// Most runs waiting for a free worker; beyond it a run gets 429 with Retry-After.
-    #[arg(long, env = "RIDELAB_MAX_QUEUED_RUNS", default_value_t = 64)]
+    #[arg(long, env = "RIDELAB_MAX_QUEUED_RUNS", default_value_t = Config::default().max_queued_runs)]
     pub max_queued_runs: usize,
     /// Wall-clock limit of one run's computation, s: past it the run is stopped and answered 503.
-    #[arg(long, env = "RIDELAB_RUN_DEADLINE_SECS", default_value_t = 60.0, value_parser = positive_seconds)]
+    #[arg(long, env = "RIDELAB_RUN_DEADLINE_SECS", default_value_t = Config::default().run_deadline_s, value_parser = positive_seconds)]
     pub run_deadline_secs: f64,
     /// A host (`name` or `name:port`) accepted in Host and Origin headers besides loopback
     /// names, for serving beyond this machine (repeatable; comma-separated in the variable).
@@ -57,20 +59,20 @@ pub struct ServeArgs {
     pub allow_origin: Vec<String>,
     /// Seconds a client has to send a request's headers, and the longest a keep-alive
     /// connection may sit idle between requests (slow or stalled clients are closed).
-    #[arg(long, env = "RIDELAB_HEADER_TIMEOUT_SECS", default_value_t = 10.0, value_parser = positive_seconds)]
+    #[arg(long, env = "RIDELAB_HEADER_TIMEOUT_SECS", default_value_t = ConnectionLimits::default().header_timeout.as_secs_f64(), value_parser = positive_seconds)]
     pub header_timeout_secs: f64,
     /// Seconds between two pieces of a request body before the request fails (408).
-    #[arg(long, env = "RIDELAB_BODY_TIMEOUT_SECS", default_value_t = 10.0, value_parser = positive_seconds)]
+    #[arg(long, env = "RIDELAB_BODY_TIMEOUT_SECS", default_value_t = ConnectionLimits::default().body_timeout.as_secs_f64(), value_parser = positive_seconds)]
     pub body_timeout_secs: f64,
     /// Most open client connections; further clients wait in the kernel's accept queue.
-    #[arg(long, env = "RIDELAB_MAX_CONNECTIONS", default_value_t = 512)]
+    #[arg(long, env = "RIDELAB_MAX_CONNECTIONS", default_value_t = ConnectionLimits::default().max_connections)]
     pub max_connections: usize,
     /// On Ctrl-C or SIGTERM: seconds to let open requests finish before closing them (event
     /// streams end at once; running batches are marked `interrupted`).
-    #[arg(long, env = "RIDELAB_SHUTDOWN_GRACE_SECS", default_value_t = 3.0, value_parser = positive_seconds)]
+    #[arg(long, env = "RIDELAB_SHUTDOWN_GRACE_SECS", default_value_t = ConnectionLimits::default().shutdown_grace.as_secs_f64(), value_parser = positive_seconds)]
     pub shutdown_grace_secs: f64,
     /// Memory for cached run reports, MiB (0: no cache; runs are deterministic).
-    #[arg(long, env = "RIDELAB_RUN_CACHE_MIB", default_value_t = 64)]
+    #[arg(long, env = "RIDELAB_RUN_CACHE_MIB", default_value_t = Config::default().run_cache_bytes >> 20)]
     pub run_cache_mib: u64,
 }
 

@@ -100,3 +100,12 @@ impl AppState {
         }
     }
 }
+
+/// A worker count from a flag: `n`, or one per core for 0.
+pub fn workers_or_cores(n: usize) -> usize {
+    if n == 0 {
+        std::thread::available_parallelism().map(|n| n.get()).unwrap_or(2)
+    } else {
+        n
+    }
+}

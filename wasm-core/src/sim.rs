@@ -70,7 +70,8 @@ pub const MODES: [ModeInfo; 3] = [
 impl Mode {
     pub const ALL: [Mode; 3] = [Mode::None, Mode::Arc, Mode::Prc];
     pub fn info(self) -> &'static ModeInfo {
-        MODES.iter().find(|m| m.mode == self).expect("every mode is in MODES")
+        // MODES lists the modes in declaration order (tested).
+        &MODES[self as usize]
     }
     pub fn name(self) -> &'static str {
         self.info().name

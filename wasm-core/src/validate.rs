@@ -31,6 +31,23 @@ impl ScenarioError {
     pub fn single(path: impl Into<String>, rule: impl Into<String>) -> Self {
         ScenarioError { errors: vec![FieldError { path: path.into(), rule: rule.into() }] }
     }
+
+    /// Every path with `prefix` before it (`scenario.` + `sim.dt`); an empty path becomes the
+    /// prefix itself, without its dot.
+    pub fn prefixed(mut self, prefix: &str) -> ScenarioError {
+        for f in &mut self.errors {
+            f.path = prefixed_path(prefix, &f.path);
+        }
+        self
+    }
+}
+
+fn prefixed_path(prefix: &str, path: &str) -> String {
+    if path.is_empty() {
+        prefix.trim_end_matches('.').to_string()
+    } else {
+        format!("{prefix}{path}")
+    }
 }
 
 struct Checker {
@@ -277,19 +294,8 @@ pub const MAX_ROAD_WORK: f64 = 1e9;
 
 /// Parse a scenario from JSON (missing fields take defaults), naming the field on failure.
 pub fn parse_scenario(json: &str) -> Result<Scenario, ScenarioError> {
-    let de = &mut serde_json::Deserializer::from_str(json);
-    let s: Scenario = serde_path_to_error::deserialize(de).map_err(|e| {
-        let path = e.path().to_string();
-        let path = if path == "." { String::new() } else { path };
-        let rule = plain_words(&e.into_inner().to_string());
-        let (path, rule) = match serde_json::from_str::<serde_json::Value>(json) {
-            Ok(v) => refine_profile_error(&v, path, rule),
-            Err(_) => (path, rule),
-        };
-        ScenarioError::single(path, rule)
-    })?;
-    validate(&s)?;
-    Ok(s)
+    let v: serde_json::Value = serde_json::from_str(json).map_err(|e| ScenarioError::single("", e.to_string()))?;
+    scenario_from_value(v)
 }
 
 /// Turn a JSON value into a scenario (missing fields take defaults), naming the field on failure.
@@ -418,12 +424,7 @@ impl ResolveError {
             .errors
             .into_iter()
             .map(|(origin, mut f)| {
-                let prefix = if origin == Origin::Patch { patch } else { set };
-                f.path = if f.path.is_empty() {
-                    prefix.trim_end_matches('.').to_string()
-                } else {
-                    format!("{prefix}{}", f.path)
-                };
+                f.path = prefixed_path(if origin == Origin::Patch { patch } else { set }, &f.path);
                 f
             })
             .collect();

@@ -8,7 +8,7 @@ pub mod scenarios;
 
 use crate::error::{ApiError, ApiResult};
 use crate::state::AppState;
-use ridelab_core::{presets, scenario_from_value, Scenario};
+use ridelab_core::{presets, Scenario};
 use serde::Deserialize;
 use std::collections::BTreeMap;
 
@@ -91,19 +91,7 @@ pub fn overrides(map: &BTreeMap<String, serde_json::Value>) -> Vec<(String, Stri
 
 /// Prefix every error path (e.g. `scenario.` or `variants[3].`).
 pub fn prefixed(e: ridelab_core::ScenarioError, prefix: &str) -> ApiError {
-    ApiError::Invalid(
-        e.errors
-            .into_iter()
-            .map(|mut f| {
-                f.path = if f.path.is_empty() {
-                    prefix.trim_end_matches('.').to_string()
-                } else {
-                    format!("{prefix}{}", f.path)
-                };
-                f
-            })
-            .collect(),
-    )
+    ApiError::Invalid(e.prefixed(prefix).errors)
 }
 
 impl ScenarioSource {
@@ -125,8 +113,9 @@ impl ScenarioSource {
         if self.revision.is_some() && self.scenario_id.is_none() {
             return Err(ApiError::field(format!("{prefix}revision"), "needs `scenario_id`"));
         }
-        // The base, then (for an inline scenario) the partial scenario over the defaults, then
-        // the overrides: one resolution, validated once (ridelab_core::resolve).
+        // The base, then (for an inline or stored scenario) that scenario over the defaults,
+        // then the overrides: one resolution, validated once (ridelab_core::resolve).
+        let stored_value: serde_json::Value;
         let (base, patch) = if let Some(v) = &self.scenario {
             (Scenario::default(), Some(v))
         } else if let Some(id) = self.scenario_id {
@@ -137,8 +126,9 @@ impl ScenarioSource {
                     None => format!("scenario {id}"),
                 })
             })?;
-            let value = serde_json::from_str(stored.scenario.get()).map_err(ApiError::internal)?;
-            (scenario_from_value(value).map_err(|e| prefixed(e, &format!("{prefix}scenario.")))?, None)
+            // A stored scenario is a whole one: over the defaults it is itself.
+            stored_value = serde_json::from_str(stored.scenario.get()).map_err(ApiError::internal)?;
+            (Scenario::default(), Some(&stored_value))
         } else {
             let name = self.preset.as_deref().unwrap_or_default();
             let p = presets::preset(name).ok_or_else(|| {

@@ -2,53 +2,16 @@
 //! default) off the async runtime's threads, results written to SQLite as they finish,
 //! progress published on a watch channel (for GET and server-sent events).
 
-use crate::db::{now, Db};
+use crate::db::batches as store;
+use crate::db::Db;
+pub use crate::db::Status;
 use rayon::prelude::*;
 use ridelab_core::{Mode, Scenario};
-use rusqlite::params;
 use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
 use std::collections::{BTreeMap, HashMap};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
-
-/// Where a batch (or a calibration) is in its life; stored as its snake_case name.
-#[derive(Clone, Copy, Debug, Serialize, serde::Deserialize, PartialEq, Eq)]
-#[serde(rename_all = "snake_case")]
-pub enum Status {
-    Queued,
-    Running,
-    Done,
-    Cancelled,
-    /// Cut off by a stop of the server.
-    Interrupted,
-    Failed,
-}
-
-impl Status {
-    pub const fn name(self) -> &'static str {
-        match self {
-            Status::Queued => "queued",
-            Status::Running => "running",
-            Status::Done => "done",
-            Status::Cancelled => "cancelled",
-            Status::Interrupted => "interrupted",
-            Status::Failed => "failed",
-        }
-    }
-
-    /// The stored name back (an unknown one reads as failed).
-    pub fn parse(s: &str) -> Status {
-        [Status::Queued, Status::Running, Status::Done, Status::Cancelled, Status::Interrupted, Status::Failed]
-            .into_iter()
-            .find(|st| st.name() == s)
-            .unwrap_or(Status::Failed)
-    }
-
-    pub const fn finished(self) -> bool {
-        !matches!(self, Status::Queued | Status::Running)
-    }
-}
 
 /// Progress of one batch.
 #[derive(Clone, Debug, Serialize, PartialEq)]
@@ -63,6 +26,12 @@ pub struct Progress {
 impl Progress {
     pub fn finished(&self) -> bool {
         self.status.finished()
+    }
+}
+
+impl crate::routes::JobProgress for Progress {
+    fn finished(&self) -> bool {
+        Progress::finished(self)
     }
 }
 
@@ -186,11 +155,7 @@ impl BatchManager {
 
     /// Mark a batch that could not be started as failed and release its reservation.
     fn fail(&self, id: i64, active: &Active) {
-        let _ = self.db.with(move |c| {
-            Ok::<_, crate::db::StoreError>(
-                c.execute("UPDATE batches SET status = 'failed', finished_at = ?2 WHERE id = ?1", params![id, now()])?,
-            )
-        });
+        let _ = self.db.with(move |c| store::finish(c, id, Status::Failed, 0));
         self.release(active.seconds);
         self.active.lock().unwrap().remove(&id);
         active.tx.send_modify(|p| p.status = Status::Failed);
@@ -202,11 +167,7 @@ impl BatchManager {
             let done = active.done.load(Ordering::Relaxed);
             active.tx.send_replace(Progress { id, status, done, total });
         };
-        let _ = self.db.with(move |c| {
-            Ok::<_, crate::db::StoreError>(
-                c.execute("UPDATE batches SET status = 'running' WHERE id = ?1", params![id])?,
-            )
-        });
+        let _ = self.db.with(move |c| store::set_running(c, id));
         set_status(Status::Running);
         let failed = Arc::new(AtomicBool::new(false));
         self.pool.install(|| {
@@ -226,12 +187,7 @@ impl BatchManager {
                     let failed = failed.clone();
                     let (i, mode_name) = (i as i64, mode.name());
                     self.db.submit(move |c| {
-                        let res = c
-                            .prepare_cached(
-                                "INSERT INTO batch_results (batch_id, variant, mode, overrides, metrics, error)
-                                 VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
-                            )
-                            .and_then(|mut st| st.execute(params![id, i, mode_name, ov, metrics, error]));
+                        let res = store::insert_result(c, id, i, mode_name, &ov, metrics.as_deref(), error.as_deref());
                         if let Err(e) = res {
                             tracing::error!(batch = id, error = %e, "storing a batch result failed");
                             failed.store(true, Ordering::Relaxed);
@@ -254,12 +210,7 @@ impl BatchManager {
         } else {
             Status::Done
         };
-        let _ = self.db.with(move |c| {
-            Ok::<_, crate::db::StoreError>(c.execute(
-                "UPDATE batches SET status = ?2, done = ?3, finished_at = ?4 WHERE id = ?1",
-                params![id, status.name(), done as i64, now()],
-            )?)
-        });
+        let _ = self.db.with(move |c| store::finish(c, id, status, done));
         self.release(active.seconds);
         self.active.lock().unwrap().remove(&id);
         set_status(status);

@@ -19,6 +19,9 @@ pub enum ApiError {
     /// Optimistic concurrency: the client edited a revision that is no longer the latest.
     #[error("revision {stated} is stale: the latest is {latest}")]
     StaleRevision { stated: i64, latest: i64 },
+    /// The resource is in a state that does not allow this (a job that has already ended).
+    #[error("{0}")]
+    Conflict(String),
     #[error("{0}")]
     TooLarge(String),
     /// The work would exceed a configured limit.
@@ -65,7 +68,7 @@ impl ApiError {
             ApiError::MalformedJson(_) => StatusCode::BAD_REQUEST,
             ApiError::Invalid(_) | ApiError::RunFailed(_) | ApiError::Limit { .. } => StatusCode::UNPROCESSABLE_ENTITY,
             ApiError::NotFound(_) => StatusCode::NOT_FOUND,
-            ApiError::StaleRevision { .. } => StatusCode::CONFLICT,
+            ApiError::StaleRevision { .. } | ApiError::Conflict(_) => StatusCode::CONFLICT,
             ApiError::TooLarge(_) => StatusCode::PAYLOAD_TOO_LARGE,
             ApiError::Busy { .. } => StatusCode::TOO_MANY_REQUESTS,
             ApiError::Deadline(_) => StatusCode::SERVICE_UNAVAILABLE,
@@ -83,6 +86,7 @@ impl ApiError {
             ApiError::Invalid(_) => "validation",
             ApiError::NotFound(_) => "not-found",
             ApiError::StaleRevision { .. } => "stale-revision",
+            ApiError::Conflict(_) => "conflict",
             ApiError::TooLarge(_) => "too-large",
             ApiError::Limit { .. } => "limit",
             ApiError::RunFailed(_) => "run-failed",

@@ -2,6 +2,7 @@
 
 pub mod app;
 pub mod batches;
+pub mod calibrations;
 pub mod cli;
 pub mod compute;
 pub mod db;

@@ -67,8 +67,8 @@ pub struct AppState {
     pub run_cache: RunCache,
     /// The bounded queue single runs compute through.
     pub runs: Arc<crate::compute::RunQueue>,
-    /// Calibrations computing at once: one per batch worker.
-    pub calibration_slots: Arc<tokio::sync::Semaphore>,
+    /// Calibration jobs: one computes per batch worker at a time.
+    pub calibrations: Arc<crate::calibrations::CalibrationManager>,
     /// Set to true when the server shuts down: event streams end.
     pub shutdown: Arc<tokio::sync::watch::Sender<bool>>,
 }
@@ -88,14 +88,14 @@ impl AppState {
             config.max_queued_runs,
             std::time::Duration::from_secs_f64(config.run_deadline_s),
         ));
-        let calibration_slots = Arc::new(tokio::sync::Semaphore::new(batches.workers()));
+        let calibrations = Arc::new(crate::calibrations::CalibrationManager::new(db.clone(), batches.workers()));
         AppState {
             db,
             config: Arc::new(config),
             batches,
             run_cache,
             runs,
-            calibration_slots,
+            calibrations,
             shutdown: Arc::new(tokio::sync::watch::channel(false).0),
         }
     }

@@ -499,13 +499,20 @@ async fn a_running_batch_can_be_cancelled_and_the_queue_limit_is_a_429() {
     // 200 × 10 s queued: another 200 would pass 3000 s.
     let (s, _, v) = call(&app, "POST", "/api/batches", Some(big)).await;
     assert_eq!(s, StatusCode::TOO_MANY_REQUESTS, "{v}");
-    let (s, _, v) = call(&app, "DELETE", &format!("/api/batches/{id}"), None).await;
-    assert_eq!(s, StatusCode::OK, "{v}");
+    let (s, _, v) = call(&app, "POST", &format!("/api/batches/{id}/cancel"), None).await;
+    assert_eq!((s, &v["status"]), (StatusCode::ACCEPTED, &json!("cancelling")), "{v}");
     for _ in 0..200 {
         let (_, _, v) = call(&app, "GET", &format!("/api/batches/{id}"), None).await;
         if v["status"] != "running" && v["status"] != "queued" {
             assert_eq!(v["status"], "cancelled");
-            assert!(v["done"].as_u64().unwrap() < 200);
+            let done = v["done"].as_u64().unwrap();
+            assert!(done < 200);
+            assert_eq!(v["rows"].as_array().unwrap().len() as u64, done, "the rows it stored are kept");
+            // Ended: a second cancel is a conflict, and the batch is still there.
+            let (s, _, v) = call(&app, "POST", &format!("/api/batches/{id}/cancel"), None).await;
+            assert_eq!((s, &v["type"]), (StatusCode::CONFLICT, &json!("/problems/conflict")), "{v}");
+            let (s, _, _) = call(&app, "GET", &format!("/api/batches/{id}"), None).await;
+            assert_eq!(s, StatusCode::OK);
             return;
         }
         tokio::time::sleep(std::time::Duration::from_millis(20)).await;
@@ -1451,6 +1458,93 @@ async fn over_a_real_port_a_run_stops_when_its_client_hangs_up() {
     drop(conn);
     let (ok, q) = wait_queue(&app, 1.0, |q| q["running"] == 0).await;
     assert!(ok, "the run kept computing after its client hung up: {q}");
+}
+
+/// The `data:` objects of an event stream's body.
+fn event_data(events: &str) -> Vec<Value> {
+    events
+        .lines()
+        .filter_map(|l| l.strip_prefix("data: ").or_else(|| l.strip_prefix("data:")))
+        .map(|d| serde_json::from_str(d.trim()).unwrap())
+        .collect()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_calibration_is_watched_over_events_cancelled_running_or_queued_and_then_deleted() {
+    // One slot: the second calibration waits, queued, behind the first.
+    let st = AppState::new(Db::memory().unwrap(), Config { workers: 1, ..Config::default() });
+    let addr = spawn(st).await;
+    let spec = json!({
+        "preset": "case1", "set": {"sim.duration": 5.0},
+        "parameters": [{"path": "tires.vertical_damping", "min": 1000.0, "max": 15000.0},
+                       {"path": "vehicle.chassis_inertia", "min": 20000.0, "max": 60000.0}],
+        "runs": [{"csv": measured_csv(6000.0)}],
+        "max_evaluations": 400,
+    })
+    .to_string();
+    let (s, b) = http(addr, "POST", "/api/calibrations", Some(&spec)).await;
+    assert_eq!(s, 202, "{b}");
+    let first: Value = serde_json::from_str(&b).unwrap();
+    let id = first["id"].as_i64().unwrap();
+    assert_eq!(first["links"]["cancel"], format!("/api/calibrations/{id}/cancel"));
+    let (s, b) = http(addr, "POST", "/api/calibrations", Some(&spec)).await;
+    assert_eq!(s, 202, "{b}");
+    let queued = serde_json::from_str::<Value>(&b).unwrap()["id"].as_i64().unwrap();
+    // Wait until the first has evaluated a few times (live progress in GET).
+    let mut seen = Value::Null;
+    for _ in 0..600 {
+        let (_, b) = http(addr, "GET", &format!("/api/calibrations/{id}"), None).await;
+        seen = serde_json::from_str(&b).unwrap();
+        if seen["status"] == "running" && seen["progress"]["evaluations"].as_u64() >= Some(2) {
+            break;
+        }
+        tokio::time::sleep(std::time::Duration::from_millis(20)).await;
+    }
+    assert_eq!(seen["status"], "running", "{seen}");
+    let (_, b) = http(addr, "GET", &format!("/api/calibrations/{queued}"), None).await;
+    assert_eq!(serde_json::from_str::<Value>(&b).unwrap()["status"], "queued", "{b}");
+    // Cancel both, the queued one first (so that it never starts); the running one stops within
+    // an evaluation. POST .../cancel answers 202; DELETE on an active job cancels it too (200),
+    // as for batches.
+    for (which, method, path, code) in [(queued, "DELETE", "", 200), (id, "POST", "/cancel", 202)] {
+        let (s, b) = http(addr, method, &format!("/api/calibrations/{which}{path}"), None).await;
+        assert_eq!(s, code, "{method} {b}");
+        assert_eq!(serde_json::from_str::<Value>(&b).unwrap()["status"], "cancelling");
+    }
+    // The event stream ends with the final state.
+    let (s, events) = http(addr, "GET", &format!("/api/calibrations/{id}/events"), None).await;
+    assert_eq!(s, 200);
+    let data = event_data(&events);
+    let last = data.last().expect("at least one event");
+    assert!(events.contains("event: end"), "{events}");
+    assert_eq!(last["status"], "cancelled", "{events}");
+    assert!(last["evaluations"].as_u64().unwrap() < 400, "{last}");
+    assert!(data.windows(2).all(|w| w[0]["evaluations"].as_u64() <= w[1]["evaluations"].as_u64()));
+    for (which, evaluations) in [(id, None), (queued, Some(0))] {
+        let mut v = Value::Null;
+        for _ in 0..300 {
+            let (_, b) = http(addr, "GET", &format!("/api/calibrations/{which}"), None).await;
+            v = serde_json::from_str(&b).unwrap();
+            if v["status"] == "cancelled" {
+                break;
+            }
+            tokio::time::sleep(std::time::Duration::from_millis(20)).await;
+        }
+        assert_eq!(v["status"], "cancelled", "{v}");
+        assert!(v["error"].as_str().unwrap().contains("cancelled after"), "{v}");
+        assert!(v["result"].is_null() && v["finished_at"].is_string(), "{v}");
+        if let Some(n) = evaluations {
+            assert_eq!(v["progress"]["evaluations"], n, "{v}");
+        }
+        // Ended: cancelling again is a conflict, DELETE removes it.
+        let (s, b) = http(addr, "POST", &format!("/api/calibrations/{which}/cancel"), None).await;
+        assert_eq!(s, 409, "{b}");
+        assert_eq!(serde_json::from_str::<Value>(&b).unwrap()["type"], "/problems/conflict");
+        let (s, _) = http(addr, "DELETE", &format!("/api/calibrations/{which}"), None).await;
+        assert_eq!(s, 204);
+        let (s, _) = http(addr, "GET", &format!("/api/calibrations/{which}"), None).await;
+        assert_eq!(s, 404);
+    }
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

@@ -2,10 +2,12 @@
 //! then fitted from other start values; the fit must recover the parameters within the
 //! uncertainty it reports.
 
-use ridelab_core::calibrate::{calibrate, scenario_for, Calibration, CalibrationRun, Parameter};
+use ridelab_core::calibrate::{
+    calibrate, calibrate_cancellable, scenario_for, Calibration, CalibrationError, CalibrationRun, Parameter,
+};
 use ridelab_core::measured::Measured;
 use ridelab_core::{apply_overrides, presets, run, Mode};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 /// Deterministic standard normal draws (Box–Muller over a 64-bit LCG): the test's own noise.
 fn normals(seed: u64, n: usize) -> Vec<f64> {
@@ -136,4 +138,45 @@ fn a_calibration_stops_at_its_evaluation_budget_and_says_so() {
     assert!(!r.converged && r.termination.contains("budget"), "{}", r.termination);
     assert!(r.evaluations <= 3 + 2, "{} evaluations", r.evaluations);
     assert!(r.cost_final.is_finite());
+}
+
+#[test]
+fn a_cancelled_calibration_stops_soon_and_an_uncancelled_one_is_unchanged() {
+    let truth = [("tires.vertical_damping", 7000.0)];
+    let measured = Measured::from_csv(&measured_csv(&truth, 7.0 / 3.6, 0.02, 5)).unwrap();
+    let mut base = presets::case1();
+    base.sim.duration = 6.0;
+    let runs = vec![CalibrationRun { scenario: scenario_for(&base, &measured), measured }];
+    let spec = Calibration {
+        mode: Mode::None,
+        parameters: vec![Parameter { path: "tires.vertical_damping".into(), min: 1000.0, max: 15_000.0, start: None }],
+        signals: Some(vec!["cabin_acc".into()]),
+        max_evaluations: 40,
+    };
+    // The flag is set from the progress callback at the third evaluation: the fit must stop
+    // with Cancelled within the next few evaluations (the step and one Jacobian column in
+    // flight), not run on to its budget.
+    let flag = AtomicBool::new(false);
+    let heard = AtomicUsize::new(0);
+    let err = calibrate_cancellable(
+        &runs,
+        &spec,
+        &|p| {
+            heard.store(p.evaluations, Ordering::Relaxed);
+            if p.evaluations >= 3 {
+                flag.store(true, Ordering::Relaxed);
+            }
+        },
+        Some(&flag),
+    )
+    .unwrap_err();
+    match err {
+        CalibrationError::Cancelled { evaluations } => assert!((3..=5).contains(&evaluations), "{evaluations}"),
+        other => panic!("expected Cancelled, got {other}"),
+    }
+    assert!(heard.load(Ordering::Relaxed) <= 5);
+    // An unset flag changes nothing.
+    let spec = Calibration { max_evaluations: 6, ..spec };
+    let free = calibrate_cancellable(&runs, &spec, &|_| {}, Some(&AtomicBool::new(false))).unwrap();
+    assert_eq!(free, calibrate(&runs, &spec, &|_| {}).unwrap());
 }

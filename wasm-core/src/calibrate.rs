@@ -17,7 +17,7 @@
 
 use crate::measured::{compare, interpolate, series_signal, Measured, SignalFit};
 use crate::scenario::{Profile, Scenario};
-use crate::sim::{run, Mode};
+use crate::sim::{run_cancellable, Mode};
 use crate::validate::{apply_overrides, FieldError, ScenarioError};
 use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
 use nalgebra::{DMatrix, DVector, Dyn, Owned};
@@ -120,6 +120,9 @@ pub struct Progress {
 pub enum CalibrationError {
     #[error("invalid calibration: {}", .0.iter().map(|e| format!("{}: {}", e.path, e.rule)).collect::<Vec<_>>().join("; "))]
     Invalid(Vec<FieldError>),
+    /// Stopped by its cancel flag ([`calibrate_cancellable`]) after `evaluations` evaluations.
+    #[error("the calibration was cancelled after {evaluations} evaluations")]
+    Cancelled { evaluations: usize },
 }
 
 impl From<ScenarioError> for CalibrationError {
@@ -187,9 +190,15 @@ struct Problem<'a> {
     evaluations: &'a AtomicUsize,
     budget_spent: &'a AtomicBool,
     progress: &'a (dyn Fn(Progress) + Sync),
+    /// Set by the caller to stop: runs stop at their next check, the solver at its next Jacobian.
+    cancel: Option<&'a AtomicBool>,
 }
 
 impl Problem<'_> {
+    fn cancelled(&self) -> bool {
+        self.cancel.is_some_and(|c| c.load(Ordering::Relaxed))
+    }
+
     fn value(&self, j: usize, x: f64) -> f64 {
         let p = &self.spec.parameters[j];
         p.min + x.clamp(0.0, 1.0) * (p.max - p.min)
@@ -205,7 +214,7 @@ impl Problem<'_> {
 
     /// The residual blocks of run `r` at x (a failed run gives large residuals).
     fn run_residuals(&self, r: usize, x: &DVector<f64>) -> Vec<f64> {
-        let sim = self.scenario(r, x).ok().and_then(|s| run(&s, self.spec.mode).ok());
+        let sim = self.scenario(r, x).ok().and_then(|s| run_cancellable(&s, self.spec.mode, true, self.cancel).ok());
         let m = &self.runs[r].measured;
         let mut out = Vec::new();
         for b in self.blocks.iter().filter(|b| b.run == r) {
@@ -249,6 +258,10 @@ impl LeastSquaresProblem<f64, Dyn, Dyn> for Problem<'_> {
 
     fn set_params(&mut self, z: &DVector<f64>) {
         self.z = z.clone();
+        if self.cancelled() {
+            // No evaluation: `residuals` answers None, which ends the solver.
+            return;
+        }
         self.x = z.map(x_of_z);
         self.residuals = self.all_residuals(&self.x.clone());
         (self.progress)(Progress {
@@ -261,11 +274,17 @@ impl LeastSquaresProblem<f64, Dyn, Dyn> for Problem<'_> {
         self.z.clone()
     }
     fn residuals(&self) -> Option<DVector<f64>> {
+        if self.cancelled() {
+            return None;
+        }
         Some(self.residuals.clone())
     }
     /// The Jacobian in z (chain rule through x = (1 + sin z)/2); None once the next one would
     /// exceed the evaluation budget, which stops the solver at its last accepted point.
     fn jacobian(&self) -> Option<DMatrix<f64>> {
+        if self.cancelled() {
+            return None;
+        }
         let n = self.x.len();
         if self.evaluations.load(Ordering::Relaxed) + n > self.spec.max_evaluations {
             self.budget_spent.store(true, Ordering::Relaxed);
@@ -395,6 +414,18 @@ pub fn calibrate(
     spec: &Calibration,
     progress: &(dyn Fn(Progress) + Sync),
 ) -> Result<CalibrationResult, CalibrationError> {
+    calibrate_cancellable(runs, spec, progress, None)
+}
+
+/// [`calibrate`] that stops with [`CalibrationError::Cancelled`] soon after `cancel` is set:
+/// the run in progress stops at its next cancel check ([`run_cancellable`]) and the solver at
+/// its next Jacobian. Without the flag set, the result is the same as [`calibrate`]'s.
+pub fn calibrate_cancellable(
+    runs: &[CalibrationRun],
+    spec: &Calibration,
+    progress: &(dyn Fn(Progress) + Sync),
+    cancel: Option<&AtomicBool>,
+) -> Result<CalibrationResult, CalibrationError> {
     let (blocks, x0) = setup(runs, spec)?;
     let m: usize = blocks.iter().map(|b| b.len).sum();
     let n = spec.parameters.len();
@@ -411,6 +442,13 @@ pub fn calibrate(
         evaluations: &evaluations,
         budget_spent: &budget_spent,
         progress,
+        cancel,
+    };
+    let stopped = |p: &Problem| -> Result<(), CalibrationError> {
+        match p.cancelled() {
+            true => Err(CalibrationError::Cancelled { evaluations: evaluations.load(Ordering::Relaxed) }),
+            false => Ok(()),
+        }
     };
     problem.set_params(&z0);
     let x_start = problem.x.clone();
@@ -418,13 +456,19 @@ pub fn calibrate(
     let fits = |p: &Problem, x: &DVector<f64>| -> Vec<Vec<SignalFit>> {
         (0..runs.len())
             .map(|r| {
-                let series = p.scenario(r, x).ok().and_then(|s| run(&s, spec.mode).ok()).map(|r| r.series);
+                let series = p
+                    .scenario(r, x)
+                    .ok()
+                    .and_then(|s| run_cancellable(&s, spec.mode, true, cancel).ok())
+                    .map(|r| r.series);
                 series.map(|s| compare(&runs[r].measured, &s)).unwrap_or_default()
             })
             .collect()
     };
+    stopped(&problem)?;
     let before = fits(&problem, &x_start);
     let (problem, report) = LevenbergMarquardt::new().with_patience(spec.max_evaluations.max(1)).minimize(problem);
+    stopped(&problem)?;
     let x = problem.x.clone();
     let r = problem.residuals.clone();
     let cost_final = 0.5 * r.norm_squared();
@@ -482,6 +526,7 @@ pub fn calibrate(
         })
         .collect();
     let after = fits(&problem, &x);
+    stopped(&problem)?;
     let runs_fit = before.into_iter().zip(after).map(|(before, after)| RunFit { before, after }).collect();
     let spent = budget_spent.load(Ordering::Relaxed);
     let converged = !spent && report.termination.was_successful();

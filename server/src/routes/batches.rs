@@ -1,20 +1,18 @@
 //! /api/batches: variants or full-factorial sweeps, run in parallel, stored, streamed.
 
 use super::prefixed;
-use crate::batches::{Progress, Status, Variant};
-use crate::db::now;
+use crate::batches::{Progress, Variant};
+use crate::db::batches::{self as store, ResultRow};
 use crate::error::{ApiError, ApiResult};
 use crate::extract::{ApiPath, ApiSourced};
 use crate::state::AppState;
 use axum::extract::State;
 use axum::http::{header, StatusCode};
-use axum::response::sse::{Event, KeepAlive, Sse};
 use axum::response::{IntoResponse, Response};
 use axum::routing::get;
 use axum::{Json, Router};
 use ridelab_core::metrics::METRIC_NAMES;
 use ridelab_core::{apply_overrides, Mode};
-use rusqlite::{params, OptionalExtension};
 use serde::Deserialize;
 use serde_json::{json, Value};
 use std::collections::BTreeMap;
@@ -22,7 +20,8 @@ use std::collections::BTreeMap;
 pub fn router() -> Router<AppState> {
     Router::new()
         .route("/api/batches", axum::routing::post(create))
-        .route("/api/batches/{id}", get(status).delete(cancel))
+        .route("/api/batches/{id}", get(status).delete(remove))
+        .route("/api/batches/{id}/cancel", axum::routing::post(cancel))
         .route("/api/batches/{id}/events", get(events))
         .route("/api/batches/{id}/results.csv", get(csv))
 }
@@ -80,21 +79,12 @@ async fn create(
     let request = json!({ "columns": columns, "modes": modes, "base": base });
     let cols = serde_json::to_string(&columns).map_err(ApiError::internal)?;
     let req_text = request.to_string();
-    let inserted = st
-        .db
-        .call(move |c| {
-            c.execute(
-                "INSERT INTO batches (status, total, request, columns, model_version, created_at) VALUES ('queued', ?1, ?2, ?3, ?4, ?5)",
-                params![total as i64, req_text, cols, ridelab_core::MODEL_VERSION, now()],
-            )?;
-            Ok(c.last_insert_rowid())
-        })
-        .await;
+    let inserted = st.db.call(move |c| store::insert(c, total, &req_text, &cols)).await;
     let id = match inserted {
         Ok(id) => id,
         Err(e) => {
             st.batches.release(seconds);
-            return Err(e);
+            return Err(e.into());
         }
     };
     st.batches.start(id, variants, modes.clone(), seconds);
@@ -105,6 +95,7 @@ async fn create(
             "links": {
                 "self": format!("/api/batches/{id}"),
                 "events": format!("/api/batches/{id}/events"),
+                "cancel": format!("/api/batches/{id}/cancel"),
                 "csv": format!("/api/batches/{id}/results.csv"),
             }
         })),
@@ -121,62 +112,24 @@ struct Stored {
 }
 
 async fn load(st: &AppState, id: i64) -> ApiResult<Stored> {
-    let row = st
-        .db
-        .call(move |c| {
-            Ok::<_, crate::db::StoreError>(c.query_row(
-                "SELECT status, total, done, request, columns, created_at, finished_at, model_version FROM batches WHERE id = ?1",
-                params![id],
-                |r| {
-                    Ok((
-                        r.get::<_, String>(0)?,
-                        r.get::<_, i64>(1)?,
-                        r.get::<_, i64>(2)?,
-                        r.get::<_, String>(3)?,
-                        r.get::<_, String>(4)?,
-                        r.get::<_, String>(5)?,
-                        r.get::<_, Option<String>>(6)?,
-                        r.get::<_, String>(7)?,
-                    ))
-                },
-            )
-            .optional()?)
-        })
-        .await?
-        .ok_or_else(|| ApiError::NotFound(format!("batch {id}")))?;
-    let (status, total, done, request, columns, created_at, finished_at, model_version) = row;
-    let request: Value = serde_json::from_str(&request).map_err(ApiError::internal)?;
+    let row =
+        st.db.call(move |c| store::load(c, id)).await?.ok_or_else(|| ApiError::NotFound(format!("batch {id}")))?;
+    let request: Value = serde_json::from_str(&row.request).map_err(ApiError::internal)?;
     let modes: Vec<Mode> = serde_json::from_value(request["modes"].clone()).map_err(ApiError::internal)?;
-    let progress = st.batches.progress(id).unwrap_or(Progress {
-        id,
-        status: Status::parse(&status),
-        done: done as usize,
-        total: total as usize,
-    });
+    let progress =
+        st.batches.progress(id).unwrap_or(Progress { id, status: row.status, done: row.done, total: row.total });
     Ok(Stored {
         progress,
-        columns: serde_json::from_str(&columns).map_err(ApiError::internal)?,
+        columns: serde_json::from_str(&row.columns).map_err(ApiError::internal)?,
         modes,
-        created_at,
-        finished_at,
-        model_version,
+        created_at: row.created_at,
+        finished_at: row.finished_at,
+        model_version: row.model_version,
     })
 }
 
-type ResultRow = (i64, String, String, Option<String>, Option<String>);
-
 async fn rows(st: &AppState, id: i64) -> ApiResult<Vec<ResultRow>> {
-    st.db
-        .call(move |c| {
-            let mut stmt = c.prepare(
-                "SELECT variant, mode, overrides, metrics, error FROM batch_results WHERE batch_id = ?1 ORDER BY variant, mode",
-            )?;
-            let r = stmt
-                .query_map(params![id], |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?, r.get(4)?)))?
-                .collect::<Result<Vec<_>, _>>()?;
-            Ok(r)
-        })
-        .await
+    Ok(st.db.call(move |c| store::results(c, id)).await?)
 }
 
 async fn status(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Json<Value>> {
@@ -205,49 +158,32 @@ async fn status(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiRes
     Ok(Json(out))
 }
 
+/// Stop a queued or running batch, keeping the rows it stored; it ends `cancelled` (409 if it
+/// has already ended).
 async fn cancel(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Response> {
+    let b = load(&st, id).await?;
+    if b.progress.finished() || !st.batches.cancel(id) {
+        return Err(ApiError::Conflict(format!(
+            "batch {id} has already ended ({}): there is nothing to cancel",
+            b.progress.status.name()
+        )));
+    }
+    Ok((StatusCode::ACCEPTED, Json(json!({"id": id, "status": "cancelling"}))).into_response())
+}
+
+/// Cancel a running batch (200, as POST .../cancel does), or delete an ended one (204).
+async fn remove(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Response> {
     let b = load(&st, id).await?;
     if !b.progress.finished() && st.batches.cancel(id) {
         return Ok((StatusCode::OK, Json(json!({"id": id, "status": "cancelling"}))).into_response());
     }
-    st.db
-        .call(move |c| Ok::<_, crate::db::StoreError>(c.execute("DELETE FROM batches WHERE id = ?1", params![id])?))
-        .await?;
+    st.db.call(move |c| store::delete(c, id)).await?;
     Ok(StatusCode::NO_CONTENT.into_response())
 }
 
 async fn events(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Response> {
     let b = load(&st, id).await?;
-    let rx = st.batches.subscribe(id);
-    let mut stop = st.shutdown.subscribe();
-    // Ends when the server shuts down, so that a watching client never holds the process.
-    let stream = futures_util::StreamExt::take_until(async_stream(b.progress, rx), async move {
-        let _ = stop.wait_for(|down| *down).await;
-    });
-    Ok(Sse::new(stream).keep_alive(KeepAlive::default()).into_response())
-}
-
-/// `progress` events while the batch runs (at most every 100 ms), then one `end`.
-fn async_stream(
-    first: Progress,
-    rx: Option<tokio::sync::watch::Receiver<Progress>>,
-) -> impl futures_util::Stream<Item = Result<Event, std::convert::Infallible>> {
-    let ev = |name: &str, p: &Progress| Event::default().event(name).data(serde_json::to_string(p).unwrap_or_default());
-    futures_util::stream::unfold((Some(first), rx, false), move |(pending, mut rx, ended)| async move {
-        if ended {
-            return None;
-        }
-        if let Some(p) = pending {
-            let name = if p.finished() { "end" } else { "progress" };
-            let fin = p.finished() || rx.is_none();
-            return Some((Ok(ev(name, &p)), (None, rx, fin)));
-        }
-        let r = rx.as_mut()?;
-        tokio::time::sleep(std::time::Duration::from_millis(100)).await;
-        let p = if r.changed().await.is_ok() { r.borrow_and_update().clone() } else { r.borrow().clone() };
-        let fin = p.finished();
-        Some((Ok(ev(if fin { "end" } else { "progress" }, &p)), (None, rx, fin)))
-    })
+    Ok(super::progress_events(&st, b.progress, st.batches.subscribe(id)))
 }
 
 async fn csv(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Response> {

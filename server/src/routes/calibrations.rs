@@ -1,24 +1,29 @@
 //! /api/calibrations: fit physics parameters to measured runs (least squares), as a persisted
-//! job: 202 with its id at once, progress and the result from GET, kept across restarts (a
-//! calibration cut off by a stop is marked `interrupted`).
+//! job: 202 with its id at once; progress from GET and as server-sent events; cancel while it
+//! waits or runs; the result kept across restarts (a calibration cut off by a stop is marked
+//! `interrupted`).
 
-use crate::db::now;
+use crate::calibrations::CalibrationProgress;
+use crate::db::calibrations as store;
 use crate::error::{ApiError, ApiResult};
 use crate::extract::{ApiPath, ApiSourced};
 use crate::state::AppState;
 use axum::extract::State;
 use axum::http::StatusCode;
-use axum::response::IntoResponse;
+use axum::response::{IntoResponse, Response};
 use axum::routing::{get, post};
 use axum::{Json, Router};
-use ridelab_core::calibrate::{calibrate, CalibrationError, CalibrationSpec, MeasuredRunSpec, Parameter};
+use ridelab_core::calibrate::{CalibrationError, CalibrationSpec, MeasuredRunSpec, Parameter};
 use ridelab_core::Mode;
-use rusqlite::{params, OptionalExtension};
 use serde::Deserialize;
 use serde_json::{json, Value};
 
 pub fn router() -> Router<AppState> {
-    Router::new().route("/api/calibrations", post(create)).route("/api/calibrations/{id}", get(status))
+    Router::new()
+        .route("/api/calibrations", post(create))
+        .route("/api/calibrations/{id}", get(status).delete(remove))
+        .route("/api/calibrations/{id}/cancel", post(cancel))
+        .route("/api/calibrations/{id}/events", get(events))
 }
 
 fn default_mode() -> Mode {
@@ -51,6 +56,7 @@ pub struct CalibrationOptions {
 fn api_error(e: CalibrationError) -> ApiError {
     match e {
         CalibrationError::Invalid(errors) => ApiError::Invalid(errors),
+        e @ CalibrationError::Cancelled { .. } => ApiError::internal(e),
     }
 }
 
@@ -90,118 +96,101 @@ async fn create(
             batches.release(seconds);
         }
     };
-    let progress = json!({"evaluations": 0, "max_evaluations": spec.max_evaluations, "cost": null});
+    let progress = CalibrationProgress {
+        id: 0,
+        status: crate::db::Status::Queued,
+        evaluations: 0,
+        max_evaluations: spec.max_evaluations,
+        cost: None,
+    }
+    .stored();
     let progress_text = progress.to_string();
     let request = serde_json::to_string(&json!({
         "mode": spec.mode, "parameters": spec.parameters, "signals": spec.signals,
         "max_evaluations": spec.max_evaluations, "runs": spec.runs.len(),
     }))
     .expect("request serializes");
-    let created_at = now();
-    let created = created_at.clone();
-    let id = st
-        .db
-        .call(move |c| {
-            c.execute(
-                "INSERT INTO calibrations (status, request, progress, model_version, created_at) VALUES ('queued', ?1, ?2, ?3, ?4)",
-                params![request, progress_text, ridelab_core::MODEL_VERSION, created],
-            )?;
-            Ok(c.last_insert_rowid())
-        })
-        .await;
-    let id = match id {
-        Ok(id) => id,
+    let (id, created_at) = match st.db.call(move |c| store::insert(c, &request, &progress_text)).await {
+        Ok(row) => row,
         Err(e) => {
             release();
-            return Err(e);
+            return Err(e.into());
         }
     };
-    let db = st.db.clone();
-    let slots = st.calibration_slots.clone();
-    let job = move || {
-        db.submit(move |c| {
-            let _ = c.execute("UPDATE calibrations SET status = 'running' WHERE id = ?1", params![id]);
-        });
-        let progress_db = db.clone();
-        // A panic in the fit must not leave the row `running`: it is caught and recorded.
-        let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            calibrate(&runs, &cal, &|p| {
-                let text = serde_json::to_string(&p).unwrap_or_default();
-                progress_db.submit(move |c| {
-                    let _ = c.execute("UPDATE calibrations SET progress = ?1 WHERE id = ?2", params![text, id]);
-                });
-            })
-        }));
-        let (status, result, error) = match outcome {
-            Ok(Ok(r)) => match serde_json::to_string(&r) {
-                Ok(text) => ("done", Some(text), None),
-                Err(e) => ("failed", None, Some(format!("the result could not be serialised: {e}"))),
-            },
-            Ok(Err(e)) => ("failed", None, Some(e.to_string())),
-            Err(_) => ("failed", None, Some("the calibration panicked (an internal error)".to_string())),
-        };
-        db.submit(move |c| {
-            let _ = c.execute(
-                "UPDATE calibrations SET status = ?1, result = ?2, error = ?3, finished_at = ?4 WHERE id = ?5",
-                params![status, result, error, now(), id],
-            );
-        });
-    };
-    tokio::spawn(async move {
-        // Held until the computation ends, even if the runtime stops waiting for it.
-        let permit = slots.acquire_owned().await;
-        let _ = tokio::task::spawn_blocking(move || {
-            let _permit = permit;
-            job();
-            release();
-        })
-        .await;
-    });
+    st.calibrations.start(id, runs, cal, release);
     Ok((
         StatusCode::ACCEPTED,
         Json(json!({
             "id": id, "status": "queued", "progress": progress, "model_version": ridelab_core::MODEL_VERSION,
-            "created_at": created_at, "links": {"self": format!("/api/calibrations/{id}")},
+            "created_at": created_at, "links": {
+                "self": format!("/api/calibrations/{id}"),
+                "events": format!("/api/calibrations/{id}/events"),
+                "cancel": format!("/api/calibrations/{id}/cancel"),
+            },
         })),
     ))
 }
 
-async fn status(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Json<Value>> {
+/// A calibration's stored row, with its live progress while it is active.
+async fn load(st: &AppState, id: i64) -> ApiResult<(store::CalibrationRow, CalibrationProgress)> {
     let row = st
         .db
-        .call(move |c| {
-            Ok::<_, crate::db::StoreError>(c.query_row(
-                "SELECT status, request, progress, result, error, model_version, created_at, finished_at FROM calibrations WHERE id = ?1",
-                params![id],
-                |r| {
-                    Ok((
-                        r.get::<_, String>(0)?,
-                        r.get::<_, String>(1)?,
-                        r.get::<_, String>(2)?,
-                        r.get::<_, Option<String>>(3)?,
-                        r.get::<_, Option<String>>(4)?,
-                        r.get::<_, String>(5)?,
-                        r.get::<_, String>(6)?,
-                        r.get::<_, Option<String>>(7)?,
-                    ))
-                },
-            )
-            .optional()?)
-        })
-        .await?;
-    let Some((status, request, progress, result, error, model_version, created_at, finished_at)) = row else {
-        return Err(ApiError::NotFound(format!("calibration {id}")));
-    };
+        .call(move |c| store::load(c, id))
+        .await?
+        .ok_or_else(|| ApiError::NotFound(format!("calibration {id}")))?;
+    let progress = st.calibrations.progress(id).unwrap_or_else(|| {
+        let stored: Value = serde_json::from_str(&row.progress).unwrap_or(Value::Null);
+        let count = |k: &str| stored[k].as_u64().unwrap_or(0) as usize;
+        CalibrationProgress {
+            id,
+            status: row.status,
+            evaluations: count("evaluations"),
+            max_evaluations: count("max_evaluations"),
+            cost: stored["cost"].as_f64(),
+        }
+    });
+    Ok((row, progress))
+}
+
+async fn status(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Json<Value>> {
+    let (row, progress) = load(&st, id).await?;
     let parse = |s: &str| serde_json::from_str::<Value>(s).unwrap_or(Value::Null);
     Ok(Json(json!({
         "id": id,
-        "status": status,
-        "request": parse(&request),
-        "progress": parse(&progress),
-        "result": result.as_deref().map(parse),
-        "error": error,
-        "model_version": model_version,
-        "created_at": created_at,
-        "finished_at": finished_at,
+        "status": progress.status,
+        "request": parse(&row.request),
+        "progress": progress.stored(),
+        "result": row.result.as_deref().map(parse),
+        "error": row.error,
+        "model_version": row.model_version,
+        "created_at": row.created_at,
+        "finished_at": row.finished_at,
     })))
+}
+
+/// Stop a queued or running calibration; it ends `cancelled` (409 if it has already ended).
+async fn cancel(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Response> {
+    let (_, progress) = load(&st, id).await?;
+    if progress.status.finished() || !st.calibrations.cancel(id) {
+        return Err(ApiError::Conflict(format!(
+            "calibration {id} has already ended ({}): there is nothing to cancel",
+            progress.status.name()
+        )));
+    }
+    Ok((StatusCode::ACCEPTED, Json(json!({"id": id, "status": "cancelling"}))).into_response())
+}
+
+/// As for batches: cancel an active calibration (200), or delete an ended one (204).
+async fn remove(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Response> {
+    let (_, progress) = load(&st, id).await?;
+    if !progress.status.finished() && st.calibrations.cancel(id) {
+        return Ok((StatusCode::OK, Json(json!({"id": id, "status": "cancelling"}))).into_response());
+    }
+    st.db.call(move |c| store::delete(c, id)).await?;
+    Ok(StatusCode::NO_CONTENT.into_response())
+}
+
+async fn events(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Response> {
+    let (_, progress) = load(&st, id).await?;
+    Ok(super::progress_events(&st, progress, st.calibrations.subscribe(id)))
 }

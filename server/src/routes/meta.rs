@@ -119,8 +119,9 @@ fn hand_schemas() -> Vec<(&'static str, Value)> {
             json!({"type": "object", "required": ["id", "status", "done", "total", "modes", "columns", "links"], "properties": {
             "id": {"type": "integer"}, "status": status, "done": {"type": "integer"}, "total": {"type": "integer"},
             "modes": modes, "columns": strings,
-            "links": {"type": "object", "required": ["self", "events", "csv"], "properties": {
-                "self": {"type": "string"}, "events": {"type": "string"}, "csv": {"type": "string"}}}}}),
+            "links": {"type": "object", "required": ["self", "events", "cancel", "csv"], "properties": {
+                "self": {"type": "string"}, "events": {"type": "string"}, "cancel": {"type": "string"},
+                "csv": {"type": "string"}}}}}),
         ),
         (
             "Batch",
@@ -136,6 +137,18 @@ fn hand_schemas() -> Vec<(&'static str, Value)> {
         ),
         ("BatchProgress", progress),
         (
+            "CalibrationProgress",
+            json!({"type": "object", "required": ["id", "status", "evaluations", "max_evaluations", "cost"], "properties": {
+            "id": {"type": "integer"}, "status": status, "evaluations": {"type": "integer", "minimum": 0},
+            "max_evaluations": {"type": "integer", "minimum": 0},
+            "cost": {"type": ["number", "null"], "description": "half the sum of squared normalised residuals at the last evaluation"}}}),
+        ),
+        (
+            "Cancelling",
+            json!({"type": "object", "required": ["id", "status"],
+            "properties": {"id": {"type": "integer"}, "status": {"const": "cancelling"}}}),
+        ),
+        (
             "Tunable",
             json!({"type": "object", "required": ["path", "label", "group", "unit", "scale", "min", "max", "log", "step", "digits", "when"],
             "properties": {"path": {"type": "string"}, "label": {"type": "string"},
@@ -149,7 +162,8 @@ fn hand_schemas() -> Vec<(&'static str, Value)> {
             json!({"type": "object", "required": ["id", "status", "progress", "model_version", "created_at", "links"],
             "properties": {"id": {"type": "integer"}, "status": status, "progress": {"type": "object"},
             "model_version": {"type": "string"}, "created_at": {"type": "string"},
-            "links": {"type": "object", "properties": {"self": {"type": "string"}}}}}),
+            "links": {"type": "object", "required": ["self", "events", "cancel"], "properties": {
+                "self": {"type": "string"}, "events": {"type": "string"}, "cancel": {"type": "string"}}}}}),
         ),
         (
             "Calibration",
@@ -170,7 +184,7 @@ fn problem_description(code: u16) -> &'static str {
         403 => "a foreign Host or a cross-origin Origin",
         404 => "no such resource",
         408 => "the request body stalled",
-        409 => "the stated revision is not the latest",
+        409 => "the stated revision is not the latest, or the job has already ended (nothing to cancel)",
         413 => "the body is larger than the server's limit",
         415 => "the body is not application/json",
         422 => "a field breaks its rule (each listed in `errors`), or the work exceeds a limit",
@@ -219,6 +233,15 @@ pub fn document() -> Value {
     let ok =
         |code: u16, desc: &str, schema: Value| (code, json!({"description": desc, "content": json_content(schema)}));
     let body = |s: &str| json!({"required": true, "content": json_content(r(s))});
+    // An event stream whose events carry a JSON `schema` object as their data.
+    let sse = |schema: &str| {
+        (
+            200,
+            json!({"description": format!("an event stream; each event's data is a {schema} object"),
+            "content": {"text/event-stream": {"schema": {"type": "string"},
+                "x-event-data": {"$ref": format!("#/components/schemas/{schema}")}}}}),
+        )
+    };
     add(
         "get",
         "/api/health",
@@ -333,25 +356,22 @@ pub fn document() -> Value {
         "delete",
         "/api/batches/{id}",
         json!({"summary": "Cancel a running batch (200), or delete a finished one (204)", "parameters": [id.clone()]}),
-        ok(
-            200,
-            "cancelling: the batch stops after its running variants",
-            json!({"type": "object", "required": ["id", "status"],
-            "properties": {"id": {"type": "integer"}, "status": {"const": "cancelling"}}}),
-        ),
+        ok(200, "cancelling: the batch stops after its running variants", r("Cancelling")),
         &[404],
+    );
+    add(
+        "post",
+        "/api/batches/{id}/cancel",
+        json!({"summary": "Stop a queued or running batch; it keeps the rows it stored and ends `cancelled`", "parameters": [id.clone()]}),
+        ok(202, "cancelling: the batch stops after its running variants", r("Cancelling")),
+        &[404, 409],
     );
     add(
         "get",
         "/api/batches/{id}/events",
         json!({"summary": "Progress as server-sent events: `progress` events (data: BatchProgress) at most every 100 ms, then one `end`",
             "parameters": [id.clone()]}),
-        (
-            200,
-            json!({"description": "an event stream; each event's data is a BatchProgress object",
-            "content": {"text/event-stream": {"schema": {"type": "string"},
-                "x-event-data": {"$ref": "#/components/schemas/BatchProgress"}}}}),
-        ),
+        sse("BatchProgress"),
         &[404],
     );
     add(
@@ -370,19 +390,43 @@ pub fn document() -> Value {
         "/api/calibrations",
         json!({"summary": "Start a calibration: fit physics parameters to measured runs (least squares)", "requestBody": body("CalibrationRequest")}),
         ok(202, "accepted", r("CalibrationAccepted")),
-        &[404],
+        &[404, 422, 429],
     );
     add(
         "get",
         "/api/calibrations/{id}",
-        json!({"summary": "A calibration's status, progress and, when done, its result (estimates, standard errors, correlations, fit)", "parameters": [id]}),
+        json!({"summary": "A calibration's status, progress and, when done, its result (estimates, standard errors, correlations, fit)", "parameters": [id.clone()]}),
         ok(200, "calibration", r("Calibration")),
         &[404],
     );
+    add(
+        "delete",
+        "/api/calibrations/{id}",
+        json!({"summary": "Cancel a queued or running calibration (200), or delete an ended one (204)", "parameters": [id.clone()]}),
+        ok(200, "cancelling: the fit stops at its next evaluation", r("Cancelling")),
+        &[404],
+    );
+    add(
+        "post",
+        "/api/calibrations/{id}/cancel",
+        json!({"summary": "Stop a queued or running calibration; it ends `cancelled`", "parameters": [id.clone()]}),
+        ok(202, "cancelling: the fit stops at its next evaluation", r("Cancelling")),
+        &[404, 409],
+    );
+    add(
+        "get",
+        "/api/calibrations/{id}/events",
+        json!({"summary": "Progress as server-sent events: `progress` events (data: CalibrationProgress) at most every 100 ms, then one `end`",
+            "parameters": [id]}),
+        sse("CalibrationProgress"),
+        &[404],
+    );
     debug_assert_eq!(paths.values().map(|p| p.as_object().unwrap().len()).sum::<usize>(), ROUTES.len());
-    // DELETE /api/batches/{id} answers 204 for a finished batch.
-    if let Some(op) = paths.get_mut("/api/batches/{id}").and_then(|p| p.get_mut("delete")) {
-        op["responses"]["204"] = json!({"description": "a finished batch deleted"});
+    // DELETE on a batch or a calibration answers 204 for an ended one.
+    for (path, what) in [("/api/batches/{id}", "batch"), ("/api/calibrations/{id}", "calibration")] {
+        if let Some(op) = paths.get_mut(path).and_then(|p| p.get_mut("delete")) {
+            op["responses"]["204"] = json!({"description": format!("an ended {what} deleted")});
+        }
     }
     json!({
         "openapi": "3.1.0",

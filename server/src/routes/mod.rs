@@ -2,9 +2,12 @@
 
 pub mod batches;
 pub mod calibrations;
+mod events;
 pub mod meta;
 pub mod runs;
 pub mod scenarios;
+
+pub use events::{progress_events, JobProgress};
 
 use crate::error::{ApiError, ApiResult};
 use crate::state::AppState;
@@ -30,10 +33,14 @@ pub const ROUTES: &[(&str, &str)] = &[
     ("post", "/api/batches"),
     ("get", "/api/batches/{id}"),
     ("delete", "/api/batches/{id}"),
+    ("post", "/api/batches/{id}/cancel"),
     ("get", "/api/batches/{id}/events"),
     ("get", "/api/batches/{id}/results.csv"),
     ("post", "/api/calibrations"),
     ("get", "/api/calibrations/{id}"),
+    ("delete", "/api/calibrations/{id}"),
+    ("post", "/api/calibrations/{id}/cancel"),
+    ("get", "/api/calibrations/{id}/events"),
 ];
 
 /// Where a request's scenario comes from: exactly one of an inline body, a stored scenario
@@ -120,7 +127,7 @@ impl ScenarioSource {
             (Scenario::default(), Some(v))
         } else if let Some(id) = self.scenario_id {
             let rev = self.revision;
-            let stored = db.call(move |c| crate::db::revision(c, id, rev)).await?.ok_or_else(|| {
+            let stored = db.call(move |c| crate::db::scenarios::revision(c, id, rev)).await?.ok_or_else(|| {
                 ApiError::NotFound(match rev {
                     Some(n) => format!("scenario {id} revision {n}"),
                     None => format!("scenario {id}"),

@@ -1,6 +1,7 @@
 //! /api/scenarios: stored, versioned scenarios.
 
-use crate::db::{self, now, Revision, ScenarioSummary};
+use crate::db::scenarios::{self as store, Updated};
+use crate::db::{Revision, RevisionInfo, ScenarioSummary};
 use crate::error::{ApiError, ApiResult};
 use crate::extract::{ApiJson, ApiPath};
 use crate::state::AppState;
@@ -9,7 +10,6 @@ use axum::http::StatusCode;
 use axum::routing::get;
 use axum::{Json, Router};
 use ridelab_core::scenario_from_value;
-use rusqlite::params;
 use serde::{Deserialize, Serialize};
 
 pub fn router() -> Router<AppState> {
@@ -52,15 +52,6 @@ pub struct ScenarioPage {
     pub total: i64,
     pub limit: i64,
     pub offset: i64,
-}
-
-#[derive(Debug, Serialize, Deserialize, schemars::JsonSchema)]
-pub struct RevisionInfo {
-    pub revision: i64,
-    pub name: String,
-    pub description: String,
-    pub model_version: String,
-    pub created_at: String,
 }
 
 /// One page of a scenario's revisions, oldest first.
@@ -135,25 +126,7 @@ async fn create(
     check_name(&req.name)?;
     check_description(&req.description)?;
     let body = resolved(req.scenario)?;
-    let summary = st
-        .db
-        .call(move |c| {
-            let tx = c.transaction()?;
-            let t = now();
-            tx.execute(
-                "INSERT INTO scenarios (name, description, latest_revision, created_at, updated_at) VALUES (?1, ?2, 1, ?3, ?3)",
-                params![req.name, req.description, t],
-            )?;
-            let id = tx.last_insert_rowid();
-            tx.execute(
-                "INSERT INTO revisions (scenario_id, revision, name, description, body, model_version, created_at)
-                 VALUES (?1, 1, ?2, ?3, ?4, ?5, ?6)",
-                params![id, req.name, req.description, body, ridelab_core::MODEL_VERSION, t],
-            )?;
-            tx.commit()?;
-            db::summary(c, id)?.ok_or_else(|| ApiError::internal("row vanished"))
-        })
-        .await?;
+    let summary = st.db.call(move |c| store::insert(c, &req.name, &req.description, &body)).await?;
     Ok((StatusCode::CREATED, Json(summary)))
 }
 
@@ -174,34 +147,18 @@ async fn list(
     if name.chars().count() > 200 {
         return Err(ApiError::field("name", "a name filter has at most 200 characters"));
     }
-    // LIKE's own characters match literally: the escape character first.
-    let pattern = format!("%{}%", name.replace('\\', "\\\\").replace('%', "\\%").replace('_', "\\_"));
-    let page = st
-        .db
-        .call(move |c| {
-            let total: i64 =
-                c.query_row("SELECT COUNT(*) FROM scenarios WHERE name LIKE ?1 ESCAPE '\\'", params![pattern], |r| {
-                    r.get(0)
-                })?;
-            let mut stmt = c.prepare(&format!(
-                "SELECT {} FROM scenarios WHERE name LIKE ?1 ESCAPE '\\' ORDER BY id LIMIT ?2 OFFSET ?3",
-                db::SUMMARY_COLUMNS
-            ))?;
-            let items =
-                stmt.query_map(params![pattern, limit, offset], db::summary_row)?.collect::<Result<Vec<_>, _>>()?;
-            Ok::<_, crate::db::StoreError>(ScenarioPage { items, total, limit, offset })
-        })
-        .await?;
+    let (items, total) = st.db.call(move |c| store::list(c, &name, limit, offset)).await?;
+    let page = ScenarioPage { items, total, limit, offset };
     Ok(Json(page))
 }
 
 async fn latest(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Json<Revision>> {
-    let r = st.db.call(move |c| db::revision(c, id, None)).await?;
+    let r = st.db.call(move |c| store::revision(c, id, None)).await?;
     r.map(Json).ok_or_else(|| ApiError::NotFound(format!("scenario {id}")))
 }
 
 async fn one_revision(State(st): State<AppState>, ApiPath((id, n)): ApiPath<(i64, i64)>) -> ApiResult<Json<Revision>> {
-    let r = st.db.call(move |c| db::revision(c, id, Some(n))).await?;
+    let r = st.db.call(move |c| store::revision(c, id, Some(n))).await?;
     r.map(Json).ok_or_else(|| ApiError::NotFound(format!("scenario {id} revision {n}")))
 }
 
@@ -221,28 +178,9 @@ async fn revisions(
     }
     let mut items = st
         .db
-        .call(move |c| {
-            if db::summary(c, id)?.is_none() {
-                return Err(ApiError::NotFound(format!("scenario {id}")));
-            }
-            let mut stmt = c.prepare(
-                "SELECT revision, name, description, model_version, created_at FROM revisions
-                 WHERE scenario_id = ?1 AND revision > ?2 ORDER BY revision LIMIT ?3",
-            )?;
-            let rows = stmt
-                .query_map(params![id, after, limit + 1], |r| {
-                    Ok(RevisionInfo {
-                        revision: r.get(0)?,
-                        name: r.get(1)?,
-                        description: r.get(2)?,
-                        model_version: r.get(3)?,
-                        created_at: r.get(4)?,
-                    })
-                })?
-                .collect::<Result<Vec<_>, _>>()?;
-            Ok(rows)
-        })
-        .await?;
+        .call(move |c| store::revisions(c, id, after, limit + 1))
+        .await?
+        .ok_or_else(|| ApiError::NotFound(format!("scenario {id}")))?;
     // One row beyond the page says whether another follows.
     let next = if items.len() as i64 > limit {
         items.truncate(limit as usize);
@@ -265,40 +203,17 @@ async fn update(
         check_description(d)?;
     }
     let body = resolved(req.scenario)?;
-    let summary = st
-        .db
-        .call(move |c| {
-            let tx = c.transaction()?;
-            let cur = db::summary(&tx, id)?.ok_or_else(|| ApiError::NotFound(format!("scenario {id}")))?;
-            if req.revision != cur.revision {
-                return Err(ApiError::StaleRevision { stated: req.revision, latest: cur.revision });
-            }
-            let name = req.name.unwrap_or(cur.name);
-            let description = req.description.unwrap_or(cur.description);
-            let next = cur.revision + 1;
-            let t = now();
-            tx.execute(
-                "INSERT INTO revisions (scenario_id, revision, name, description, body, model_version, created_at)
-                 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)",
-                params![id, next, name, description, body, ridelab_core::MODEL_VERSION, t],
-            )?;
-            tx.execute(
-                "UPDATE scenarios SET name = ?2, description = ?3, latest_revision = ?4, updated_at = ?5 WHERE id = ?1",
-                params![id, name, description, next, t],
-            )?;
-            tx.commit()?;
-            db::summary(c, id)?.ok_or_else(|| ApiError::internal("row vanished"))
-        })
-        .await?;
+    let (revision, name, description) = (req.revision, req.name, req.description);
+    let summary = match st.db.call(move |c| store::update(c, id, revision, name, description, &body)).await? {
+        Updated::Stored(summary) => summary,
+        Updated::NotFound => return Err(ApiError::NotFound(format!("scenario {id}"))),
+        Updated::Stale { stated, latest } => return Err(ApiError::StaleRevision { stated, latest }),
+    };
     Ok(Json(summary))
 }
 
 async fn remove(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<StatusCode> {
-    let n = st
-        .db
-        .call(move |c| Ok::<_, crate::db::StoreError>(c.execute("DELETE FROM scenarios WHERE id = ?1", params![id])?))
-        .await?;
-    if n == 0 {
+    if !st.db.call(move |c| store::delete(c, id)).await? {
         return Err(ApiError::NotFound(format!("scenario {id}")));
     }
     Ok(StatusCode::NO_CONTENT)

@@ -1,8 +1,19 @@
 //! The SQLite store: scenarios with revisions, batches with their results, calibrations.
 //! One connection in WAL mode, owned by one thread: handlers and batch workers send it jobs
 //! and wait for the answers, in arrival order (no lock, no pool of threads contending).
+//!
+//! Every SQL statement lives here, behind a named function per resource ([`scenarios`],
+//! [`batches`], [`calibrations`]) taking the connection and returning [`StoreError`]; the
+//! routes and the job runners only call them (through [`Db::call`], [`Db::with`] or
+//! [`Db::submit`]) and turn a `StoreError` into the API's error at the edge.
 
-use rusqlite::{params, Connection, OptionalExtension};
+pub mod batches;
+pub mod calibrations;
+pub mod scenarios;
+
+pub use scenarios::{Revision, RevisionInfo, ScenarioSummary};
+
+use rusqlite::{params, Connection};
 use serde::Serialize;
 use std::path::Path;
 use std::sync::mpsc;
@@ -182,86 +193,40 @@ pub enum StoreError {
     Corrupt(String),
 }
 
-/// A stored scenario's summary.
-#[derive(Debug, Clone, Serialize, serde::Deserialize, schemars::JsonSchema)]
-pub struct ScenarioSummary {
-    pub id: i64,
-    pub name: String,
-    pub description: String,
-    /// Latest revision number (1 at creation).
-    pub revision: i64,
-    pub created_at: String,
-    pub updated_at: String,
+/// Where a batch (or a calibration) is in its life; stored as its snake_case name.
+#[derive(Clone, Copy, Debug, Serialize, serde::Deserialize, PartialEq, Eq, schemars::JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Status {
+    Queued,
+    Running,
+    Done,
+    Cancelled,
+    /// Cut off by a stop of the server.
+    Interrupted,
+    Failed,
 }
 
-/// One stored revision with its body.
-#[derive(Debug, Clone, Serialize, serde::Deserialize, schemars::JsonSchema)]
-pub struct Revision {
-    pub id: i64,
-    pub revision: i64,
-    pub name: String,
-    pub description: String,
-    pub model_version: String,
-    pub created_at: String,
-    /// The resolved scenario, passed through as stored (JSON text validated at write).
-    pub scenario: Box<serde_json::value::RawValue>,
-}
+impl Status {
+    pub const fn name(self) -> &'static str {
+        match self {
+            Status::Queued => "queued",
+            Status::Running => "running",
+            Status::Done => "done",
+            Status::Cancelled => "cancelled",
+            Status::Interrupted => "interrupted",
+            Status::Failed => "failed",
+        }
+    }
 
-/// Columns of [`summary_row`].
-pub const SUMMARY_COLUMNS: &str = "id, name, description, latest_revision, created_at, updated_at";
+    /// The stored name back (an unknown one reads as failed).
+    pub fn parse(s: &str) -> Status {
+        [Status::Queued, Status::Running, Status::Done, Status::Cancelled, Status::Interrupted, Status::Failed]
+            .into_iter()
+            .find(|st| st.name() == s)
+            .unwrap_or(Status::Failed)
+    }
 
-/// A scenarios row (selected with [`SUMMARY_COLUMNS`]) as a summary.
-pub fn summary_row(r: &rusqlite::Row) -> rusqlite::Result<ScenarioSummary> {
-    Ok(ScenarioSummary {
-        id: r.get(0)?,
-        name: r.get(1)?,
-        description: r.get(2)?,
-        revision: r.get(3)?,
-        created_at: r.get(4)?,
-        updated_at: r.get(5)?,
-    })
-}
-
-pub fn summary(c: &Connection, id: i64) -> Result<Option<ScenarioSummary>, StoreError> {
-    Ok(c.prepare_cached(&format!("SELECT {SUMMARY_COLUMNS} FROM scenarios WHERE id = ?1"))?
-        .query_row(params![id], summary_row)
-        .optional()?)
-}
-
-pub fn revision(c: &Connection, id: i64, rev: Option<i64>) -> Result<Option<Revision>, StoreError> {
-    let row = match rev {
-        // Prepared once per connection (rusqlite's statement cache).
-        Some(n) => c
-            .prepare_cached(
-                "SELECT revision, name, description, body, model_version, created_at FROM revisions
-                 WHERE scenario_id = ?1 AND revision = ?2",
-            )?
-            .query_row(params![id, n], rev_row)
-            .optional()?,
-        None => c
-            .prepare_cached(
-                "SELECT revision, name, description, body, model_version, created_at FROM revisions
-                 WHERE scenario_id = ?1 ORDER BY revision DESC LIMIT 1",
-            )?
-            .query_row(params![id], rev_row)
-            .optional()?,
-    };
-    row.map(|(revision, name, description, body, model_version, created_at)| {
-        Ok(Revision {
-            id,
-            revision,
-            name,
-            description,
-            model_version,
-            created_at,
-            scenario: serde_json::value::RawValue::from_string(body).map_err(|e| StoreError::Corrupt(e.to_string()))?,
-        })
-    })
-    .transpose()
-}
-
-type RevRow = (i64, String, String, String, String, String);
-
-fn rev_row(r: &rusqlite::Row) -> rusqlite::Result<RevRow> {
-    Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?, r.get(4)?, r.get(5)?))
+    pub const fn finished(self) -> bool {
+        !matches!(self, Status::Queued | Status::Running)
+    }
 }

@@ -200,6 +200,60 @@ async fn screenshot(c: &Client, name: &str) {
     std::fs::write(output_dir().join(name), png).unwrap();
 }
 
+/// The shipped module (web/pkg, the `web` profile's wasm32 build) computes what the native
+/// model computes: case 1's three modes run in the page through the binding, every metric and
+/// every 100th sample of the main series against a native report, within 1e-9 relative (the
+/// two builds share one libm; only float contraction could differ). A bad scenario's error
+/// names the field.
+async fn the_shipped_wasm_matches_the_native_model(c: &Client) {
+    let s = ridelab_core::presets::case1();
+    let script = format!(
+        "const done = arguments[arguments.length - 1];
+         (async () => {{
+           const m = await import('/pkg/ridelab_core.js');
+           await m.default();
+           const out = {{report: JSON.parse(m.runReport({scenario}, 'none,arc,prc', true, 100)), error: null}};
+           try {{ m.runReport('{{\"sim\": {{\"dt\": -1}}}}', 'none', false, 1); }}
+           catch (e) {{ out.error = String(e && e.message || e); }}
+           done(out);
+         }})().catch(e => done({{failed: String(e)}}));",
+        scenario = serde_json::to_string(&serde_json::to_string(&s).unwrap()).unwrap()
+    );
+    let got = c.execute_async(&script, vec![]).await.unwrap_or_else(|e| panic!("script failed: {e}"));
+    assert!(got.get("failed").is_none(), "{got}");
+    let want = ridelab_core::sim::report(
+        &s,
+        &ridelab_core::Mode::ALL,
+        ridelab_core::sim::ReportOptions { series: true, decimate: 100 },
+    )
+    .unwrap();
+    let want = serde_json::to_value(&want).unwrap();
+    let close = |a: f64, b: f64, scale: f64| a == b || (a - b).abs() <= 1e-9 * a.abs().max(b.abs()).max(scale);
+    for mode in ridelab_core::Mode::ALL {
+        let (w, g) = (&want["results"][mode.name()], &got["report"]["results"][mode.name()]);
+        let metrics = w["metrics"].as_object().unwrap();
+        assert!(!metrics.is_empty());
+        for (k, v) in metrics {
+            match (v.as_f64(), g["metrics"][k].as_f64()) {
+                (Some(a), Some(b)) => assert!(close(a, b, 1e-12), "{mode:?} {k}: wasm {b} vs native {a}"),
+                _ => assert_eq!(v, &g["metrics"][k], "{mode:?} {k}"),
+            }
+        }
+        for name in ["cabin_acc", "pressure_load", "boom_angle", "valve_cmd"] {
+            let (a, b) = (w["series"][name].as_array().unwrap(), g["series"][name].as_array().unwrap());
+            assert_eq!(a.len(), b.len(), "{mode:?} {name}");
+            assert!(a.len() >= 10, "{mode:?} {name}: {} samples", a.len());
+            let scale = a.iter().fold(1e-12f64, |m, x| m.max(x.as_f64().unwrap().abs()));
+            for (x, y) in a.iter().zip(b) {
+                let (x, y) = (x.as_f64().unwrap(), y.as_f64().unwrap());
+                assert!(close(x, y, scale), "{mode:?} {name}: wasm {y} vs native {x}");
+            }
+        }
+    }
+    let error = got["error"].as_str().unwrap_or_else(|| panic!("a negative time step was accepted: {got}"));
+    assert!(error.contains("sim.dt"), "the error does not name the field: {error}");
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 #[ignore = "needs chromium, chromium-driver and web/pkg: run by `cargo xtask test`"]
 async fn the_app_in_chromium() {
@@ -228,6 +282,7 @@ async fn the_app_in(browser: Browser) {
     }
     assert!(!card(&c, "cabin_acc_rms", "arc").await.is_empty());
     screenshot(&c, &shot("main-view.png")).await;
+    the_shipped_wasm_matches_the_native_model(&c).await;
     // Case 1 keeps every tire on the ground: no lift-off warning.
     assert_eq!(js(&c, "return document.getElementById('liftoff').hidden").await, Value::Bool(true));
 

@@ -1,9 +1,10 @@
 //! Build helper. `cargo xtask serve` builds everything and serves the app; `cargo xtask test`
 //! checks formatting and runs every test (native, the API fuzz test, browser end-to-end in
-//! Chromium and Firefox, and wasm-core inside WASM). Both install what they need: the wasm32
-//! target, the wasm-bindgen CLI pinned to Cargo.lock's wasm-bindgen, and for the tests Debian's
-//! chromium, chromium-driver and firefox-esr, geckodriver built from crates.io, and schemathesis
-//! from PyPI.
+//! Chromium and Firefox, which also checks the shipped WASM against the native model). Both
+//! install what they need: the wasm32 target (wasm-bindgen's glue is generated in-process by
+//! the pinned `wasm-bindgen-cli-support`), and for the tests Debian's chromium,
+//! chromium-driver and firefox-esr, geckodriver built from crates.io, and schemathesis from
+//! PyPI.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
@@ -66,6 +67,7 @@ fn run(cmd: &mut Command) -> Result<()> {
 }
 
 /// The wasm-bindgen version Cargo.lock resolved.
+#[cfg(test)]
 fn wasm_bindgen_version(root: &Path) -> Result<String> {
     let lock = std::fs::read_to_string(root.join("Cargo.lock")).map_err(|e| format!("Cargo.lock: {e}"))?;
     let mut lines = lock.lines();
@@ -91,28 +93,11 @@ fn ensure_wasm_target() -> Result<()> {
     run(Command::new("rustup").args(["target", "add", "wasm32-unknown-unknown"]))
 }
 
-/// wasm-bindgen and wasm-bindgen-test-runner, pinned to Cargo.lock's version, under
-/// target/tools. `--locked` cannot be used (its lockfile names a crate version the registry
-/// lacks); the pin on the CLI's own version keeps the schema in step with the library.
-fn ensure_bindgen(root: &Path) -> Result<PathBuf> {
-    let version = wasm_bindgen_version(root)?;
-    let tools = root.join("target").join("tools").join(format!("wasm-bindgen-{version}"));
-    let bin = tools.join("bin");
-    if bin.join("wasm-bindgen").exists() && bin.join("wasm-bindgen-test-runner").exists() {
-        return Ok(bin);
-    }
-    // `--debug`: it compiles in about half the time of a release build, and the tools handle one
-    // small module per run (0.4 s instead of 0.1 s), so their own speed does not matter.
-    let mut cmd = cargo();
-    cmd.args(["install", "wasm-bindgen-cli", "--version", &format!("={version}"), "--debug", "--root"]).arg(&tools);
-    run(&mut cmd)?;
-    Ok(bin)
-}
-
-/// Build wasm-core for the browser into web/pkg.
+/// Build wasm-core for the browser into web/pkg: the wasm32 build in the `web` profile, then
+/// wasm-bindgen's JS glue, generated in-process by `wasm-bindgen-cli-support` (pinned with `=`
+/// to the wasm-bindgen in Cargo.lock, which a test checks; no CLI to install).
 fn wasm(root: &Path) -> Result<()> {
     ensure_wasm_target()?;
-    let bin = ensure_bindgen(root)?;
     run(cargo().args([
         "build",
         "--profile",
@@ -125,15 +110,20 @@ fn wasm(root: &Path) -> Result<()> {
     ]))?;
     let wasm = root.join("target/wasm32-unknown-unknown/web/ridelab_core.wasm");
     let out = root.join("web").join("pkg");
-    run(Command::new(bin.join("wasm-bindgen"))
-        .arg(&wasm)
-        .args(["--target", "web", "--no-typescript", "--out-dir"])
-        .arg(&out))?;
+    eprintln!("xtask: wasm-bindgen {} → {}", wasm.display(), out.display());
+    wasm_bindgen_cli_support::Bindgen::new()
+        .input_path(&wasm)
+        .web(true)
+        .map_err(|e| format!("wasm-bindgen: {e:#}"))?
+        .typescript(false)
+        // As the CLI does: `init()` without an argument loads the .wasm beside the .js.
+        .omit_default_module_path(false)
+        .generate(&out)
+        .map_err(|e| format!("wasm-bindgen {}: {e:#}", wasm.display()))?;
     eprintln!("xtask: web/pkg ready");
     Ok(())
 }
 
-/// Debian's chromium, chromium-driver and firefox-esr, for the browser tests.
 fn ensure_browsers() -> Result<()> {
     let wanted = [
         ("chromium", "/usr/bin/chromium"),
@@ -174,8 +164,10 @@ fn start_geckodriver(root: &Path) -> Result<Option<(std::process::Child, PathBuf
     let mut cmd = cargo();
     // `--debug`, like the wasm-bindgen CLI: half the build time, and a WebDriver proxy's own
     // speed does not matter.
+    // No debug info either: about an eighth less CPU (measured on the wasm-bindgen CLI).
     cmd.args(["install", "geckodriver", "--version", &format!("={GECKODRIVER}"), "--locked", "--debug", "--root"])
         .arg(tools.join(format!("geckodriver-{GECKODRIVER}")))
+        .env("CARGO_PROFILE_DEV_DEBUG", "false")
         .stdout(out)
         .stderr(err);
     eprintln!("xtask: building geckodriver {GECKODRIVER} in the background (log: {})", log.display());
@@ -239,7 +231,8 @@ fn finish_install(what: &str, bin: PathBuf, job: Option<(std::process::Child, Pa
     Ok(bin)
 }
 
-/// Every test: native workspace tests, wasm-core's tests inside WASM, browser end-to-end.
+/// Every test: native workspace tests, the API fuzz test, browser end-to-end (which also hold
+/// the shipped WASM to the native model).
 fn test(root: &Path, extra: &[String]) -> Result<()> {
     // Formatting first: it takes a second and fails fast.
     let has_fmt = Command::new("cargo").args(["fmt", "--version"]).output().is_ok_and(|o| o.status.success());
@@ -266,12 +259,6 @@ fn test(root: &Path, extra: &[String]) -> Result<()> {
         .args(["test", "--workspace", "--test", "e2e", "--test", "api"])
         .args(extra)
         .args(["--", "--ignored", "--skip", "benchmark"]))?;
-    // wasm-core's tests compiled to wasm32 and run by wasm-bindgen-test-runner (Node.js).
-    let bin = ensure_bindgen(root)?;
-    let runner = bin.join("wasm-bindgen-test-runner");
-    run(cargo()
-        .args(["test", "--release", "-p", "ridelab-core", "--target", "wasm32-unknown-unknown"])
-        .env("CARGO_TARGET_WASM32_UNKNOWN_UNKNOWN_RUNNER", &runner))?;
     eprintln!("xtask: all tests passed; screenshots in target/test-output/");
     Ok(())
 }
@@ -279,6 +266,20 @@ fn test(root: &Path, extra: &[String]) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::serve_args;
+
+    #[test]
+    fn the_bindgen_support_crate_is_pinned_to_the_wasm_bindgen_in_cargo_lock() {
+        // The glue's schema must match the library's: the pin in xtask/Cargo.toml (`=x.y.z`)
+        // equals Cargo.lock's wasm-bindgen.
+        let root = super::root();
+        let manifest = std::fs::read_to_string(root.join("xtask/Cargo.toml")).unwrap();
+        let pin = manifest
+            .lines()
+            .find_map(|l| l.strip_prefix("wasm-bindgen-cli-support = \"="))
+            .map(|v| v.trim_end_matches('"'))
+            .expect("xtask/Cargo.toml pins wasm-bindgen-cli-support with =");
+        assert_eq!(pin, super::wasm_bindgen_version(&root).unwrap());
+    }
 
     #[test]
     fn serve_takes_its_options_with_or_without_a_leading_double_dash() {

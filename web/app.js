@@ -197,7 +197,8 @@ function workerRunner(onReady) {
           if (runs[m]) session.loadRun(m, runs[m]);
           else session.failRun(m, errors[m] ?? "no result");
         }
-        return { ms };
+        // Every run is in the page's session now: the summary computes nothing.
+        return { ms, summary: JSON.parse(session.run(MODES.join(","))) };
       });
     },
     stop() { w.terminate(); },
@@ -220,13 +221,14 @@ function workerRunner(onReady) {
   return runner;
 }
 
-// On the page, in the drawing session itself (its scenario is already set by `frame`).
+// On the page, in the drawing session itself (its scenario is already set by `frame`): one
+// call runs the stale modes and returns the summary of all.
 const page = {
   kind: "page",
-  async run(_scenarioJson, stale) {
+  async run(_scenarioJson, _stale) {
     const t0 = performance.now();
-    session.run(stale.join(","));
-    return { ms: performance.now() - t0 };
+    const summary = JSON.parse(session.run(MODES.join(",")));
+    return { ms: performance.now() - t0, summary };
   },
 };
 
@@ -235,23 +237,24 @@ function frame() {
   if (!dirty || inFlight) return; // a run in flight picks the latest inputs up when it ends
   dirty = false;
   const json = JSON.stringify(scenario);
+  let stale;
   try {
-    session.setScenario(json); // validates here too: a bad value is reported at once
+    // Validates here too (a bad value is reported at once) and says which runs it leaves stale.
+    stale = session.setScenario(json).split(",").filter(Boolean);
   } catch (e) {
     lastFrameEnd = performance.now();
     return showError(e);
   }
   // Where to run: on the page if the work (modes to re-run × duration) is small, or if there
   // is no worker.
-  const stale = session.stale(MODES.join(",")).split(",").filter(Boolean);
   const work = stale.length * scenario.sim.duration;
   const runner = worker && work > PAGE_BUDGET_SIM_S ? worker : page;
   inFlight = true;
   const roadInputs = JSON.stringify([scenario.road, scenario.vehicle, scenario.sim]);
   runner.run(json, stale).then(
-    ({ ms }) => {
+    ({ ms, summary }) => {
       try {
-        show(stale, ms, runner.kind, roadInputs);
+        show(summary, stale, ms, runner.kind, roadInputs);
       } catch (e) {
         showError(e);
       }
@@ -280,9 +283,8 @@ let shownRoadInputs = "";
 // charts. `stale`: the modes that were computed for it, `ms` how long that took.
 // `roadInputs`: the road, machine and time base the runs were computed for (the scenario
 // object may have moved on while a run was in the worker).
-function show(stale, ms, where, roadInputs) {
+function show(result, stale, ms, where, roadInputs) {
   const t1 = performance.now();
-  const result = JSON.parse(session.run(MODES.join(",")));
   result.recomputed = stale;
   shownRoadInputs = roadInputs;
   last = result;
@@ -304,13 +306,12 @@ function show(stale, ms, where, roadInputs) {
   window.__latency.push({ total: performance.now() - firstInput, run: ms, draw: t2 - t1, where });
 }
 
+// The model's errors are Errors with `kind` and, for a scenario, `errors: [{path, rule}]`.
 function showError(e) {
   let text = String(e?.message ?? e);
-  try {
-    const j = JSON.parse(text);
-    if (j.kind === "invalid_scenario") text = "Invalid value: " + j.errors.map((x) => `${x.path} ${x.rule}`).join("; ");
-    else text = j.message ?? text;
-  } catch (_) { /* plain text */ }
+  if (e?.kind === "invalid_scenario" && e.errors?.length) {
+    text = "Invalid value: " + e.errors.map((x) => `${x.path} ${x.rule}`).join("; ");
+  }
   setStatus(text, true);
 }
 

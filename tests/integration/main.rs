@@ -6,6 +6,7 @@ mod contact;
 mod control;
 mod golden;
 mod model;
+mod session;
 mod validation;
 
 use ridelab_core::{run, Mode, Scenario};

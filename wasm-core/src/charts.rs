@@ -2,16 +2,153 @@
 //! browser). Generic over the drawing backend; long series are decimated to a min/max pair
 //! per pixel column so drawing cost follows the canvas width, not the run length.
 
+use crate::measured::Measured;
+use crate::sim::{Mode, Series};
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use std::borrow::Cow;
 
-/// One line on a chart.
+/// One line on a chart (its values borrowed from a run, or computed for the chart).
 pub struct Line<'a> {
     pub t: &'a [f64],
-    pub y: &'a [f64],
+    pub y: Cow<'a, [f64]>,
     pub color: RGBColor,
     pub dashed: bool,
     pub label: &'a str,
+}
+
+/// The time charts the app shows, one per concept.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ChartKind {
+    /// Cab vertical acceleration, every mode.
+    Cabin,
+    /// Load pressure p_L = p_A − α·p_B in bar, every mode.
+    Pressure,
+    /// Boom angle relative to the chassis, every mode.
+    Boom,
+    /// ARC's valve command, the PD loop's active spans shaded.
+    Valve,
+    /// The road height under each axle.
+    Road,
+}
+
+impl ChartKind {
+    pub const ALL: [ChartKind; 5] =
+        [ChartKind::Cabin, ChartKind::Pressure, ChartKind::Boom, ChartKind::Valve, ChartKind::Road];
+
+    pub const fn name(self) -> &'static str {
+        match self {
+            ChartKind::Cabin => "cabin",
+            ChartKind::Pressure => "pressure",
+            ChartKind::Boom => "boom",
+            ChartKind::Valve => "valve",
+            ChartKind::Road => "road",
+        }
+    }
+
+    pub fn parse(name: &str) -> Option<ChartKind> {
+        ChartKind::ALL.into_iter().find(|k| k.name() == name)
+    }
+
+    /// Title and y-axis label (with its unit).
+    pub const fn labels(self) -> (&'static str, &'static str) {
+        match self {
+            ChartKind::Cabin => ("Cab vertical acceleration", "acceleration (m/s^2)"),
+            ChartKind::Pressure => ("Load pressure p_L = p_A − α·p_B", "p_L (bar)"),
+            ChartKind::Boom => ("Boom angle (relative to the chassis)", "angle (°)"),
+            ChartKind::Valve => ("Valve command (shaded: PD loop active)", "command (V)"),
+            ChartKind::Road => ("Road under each axle (front solid, rear dashed)", "height (m)"),
+        }
+    }
+}
+
+/// A mode's colour on every chart (the modes table's).
+pub fn mode_color(mode: Mode) -> RGBColor {
+    let (r, g, b) = mode.rgb();
+    RGBColor(r, g, b)
+}
+
+/// The spans of time where a 0/1 series is 1 (the PD loop active), s.
+pub fn active_spans(t: &[f64], flag: &[f64]) -> Vec<(f64, f64)> {
+    let mut spans = Vec::new();
+    let mut start = None;
+    for (&ti, &v) in t.iter().zip(flag) {
+        match (start, v > 0.5) {
+            (None, true) => start = Some(ti),
+            (Some(s0), false) => {
+                spans.push((s0, ti));
+                start = None;
+            }
+            _ => {}
+        }
+    }
+    if let Some(s0) = start {
+        spans.push((s0, *t.last().unwrap_or(&s0)));
+    }
+    spans
+}
+
+/// Compose time chart `kind` from the runs shown (mode and series, in drawing order) and an
+/// optional measured run overlaid dashed (with the cylinders' area ratio α for its p_L):
+/// titles, units, colours, the PD spans. Drawing it is [`draw`]'s job.
+pub fn time_chart<'a>(
+    kind: ChartKind,
+    runs: &[(Mode, &'a Series)],
+    measured: Option<(&'a Measured, f64)>,
+    cursor: f64,
+    scale: f64,
+) -> ChartSpec<'a> {
+    let (title, y_label) = kind.labels();
+    let line = |m: Mode, s: &'a Series, y: Cow<'a, [f64]>| Line {
+        t: &s.t,
+        y,
+        color: mode_color(m),
+        dashed: false,
+        label: m.label(),
+    };
+    let mut spans = Vec::new();
+    let mut lines: Vec<Line<'a>> = match kind {
+        ChartKind::Cabin => runs.iter().map(|&(m, s)| line(m, s, Cow::Borrowed(&s.cabin_acc[..]))).collect(),
+        ChartKind::Pressure => runs
+            .iter()
+            .map(|&(m, s)| line(m, s, Cow::Owned(s.pressure_load.iter().map(|p| p / 1e5).collect())))
+            .collect(),
+        ChartKind::Boom => runs.iter().map(|&(m, s)| line(m, s, Cow::Borrowed(&s.boom_angle[..]))).collect(),
+        ChartKind::Valve => {
+            let arc: Vec<_> = runs.iter().filter(|(m, _)| *m == Mode::Arc).collect();
+            if let Some(pd) = arc.first().and_then(|(_, s)| s.pd_active.as_ref().map(|pd| (&s.t, pd))) {
+                spans = active_spans(pd.0, pd.1);
+            }
+            arc.iter().map(|&&(m, s)| line(m, s, Cow::Borrowed(&s.valve_cmd[..]))).collect()
+        }
+        ChartKind::Road => runs
+            .first()
+            .map(|&(_, s)| {
+                vec![
+                    Line {
+                        t: &s.t,
+                        y: Cow::Borrowed(&s.road_front[..]),
+                        color: RGBColor(22, 101, 52),
+                        dashed: false,
+                        label: "front",
+                    },
+                    Line {
+                        t: &s.t,
+                        y: Cow::Borrowed(&s.road_rear[..]),
+                        color: RGBColor(120, 53, 15),
+                        dashed: true,
+                        label: "rear",
+                    },
+                ]
+            })
+            .unwrap_or_default(),
+    };
+    if let Some((m, alpha)) = measured {
+        if let Some((label, y)) = m.chart_line(kind.name(), alpha) {
+            lines.push(Line { t: &m.t, y: Cow::Owned(y), color: RGBColor(17, 24, 39), dashed: true, label });
+        }
+    }
+    ChartSpec { title, y_label, lines, spans, span_color: RGBColor(37, 99, 235), cursor, scale }
 }
 
 /// What to draw.
@@ -71,7 +208,7 @@ fn range(lines: &[Line]) -> (f64, f64, f64, f64) {
             t0 = t0.min(*a);
             t1 = t1.max(*b);
         }
-        for v in l.y {
+        for v in l.y.iter() {
             y0 = y0.min(*v);
             y1 = y1.max(*v);
         }
@@ -145,7 +282,7 @@ where
     }
     let width = area.dim_in_pixel().0 as usize;
     for l in &spec.lines {
-        let pts = minmax(l.t, l.y, t0, t1, width);
+        let pts = minmax(l.t, &l.y, t0, t1, width);
         let style = ShapeStyle { color: l.color.to_rgba(), filled: false, stroke_width: px(1.6).max(1) };
         if l.dashed {
             chart.draw_series(DashedLineSeries::new(pts, px(6.0), px(4.0), style)).map_err(e)?.label(l.label);
@@ -249,6 +386,95 @@ pub struct SweepSpec<'a> {
     pub data: Vec<(String, RGBColor, Vec<f64>)>,
     pub log_x: bool,
     pub scale: f64,
+}
+
+/// A sweep chart as a front end describes it (JSON): every field required, unknown ones
+/// refused, so that a mistake is an error naming the field rather than a silent default.
+#[derive(Clone, Debug, PartialEq, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepChart {
+    pub title: String,
+    /// The axes' labels, with their units.
+    pub x_label: String,
+    pub y_label: String,
+    /// First axis values.
+    pub xs: Vec<f64>,
+    /// Second axis values (empty: a line chart over `xs`).
+    pub ys: Vec<f64>,
+    pub log_x: bool,
+    /// Lines: one per mode, `values` over `xs`. Heatmap: exactly one, row-major [iy][ix].
+    pub data: Vec<SweepData>,
+}
+
+#[derive(Clone, Debug, PartialEq, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepData {
+    pub label: String,
+    /// Its colour is the mode's.
+    pub mode: Mode,
+    /// null: no value (the run failed).
+    pub values: Vec<Option<f64>>,
+}
+
+impl SweepChart {
+    /// Parse and check a sweep chart; the error names the field and the rule.
+    pub fn from_json(text: &str) -> Result<SweepChart, String> {
+        let de = &mut serde_json::Deserializer::from_str(text);
+        let c: SweepChart = serde_path_to_error::deserialize(de).map_err(|e| {
+            let path = e.path().to_string();
+            let inner = crate::validate::plain_words(&e.into_inner().to_string());
+            if path == "." {
+                inner
+            } else {
+                format!("{path}: {inner}")
+            }
+        })?;
+        c.check()?;
+        Ok(c)
+    }
+
+    fn check(&self) -> Result<(), String> {
+        if self.xs.is_empty() {
+            return Err("xs: a sweep needs at least one value".into());
+        }
+        if self.log_x && self.xs.iter().any(|x| *x <= 0.0) {
+            return Err("xs: a log axis needs values > 0".into());
+        }
+        if self.ys.is_empty() {
+            if let Some((i, d)) = self.data.iter().enumerate().find(|(_, d)| d.values.len() != self.xs.len()) {
+                return Err(format!("data[{i}].values: {} values for {} xs", d.values.len(), self.xs.len()));
+            }
+        } else {
+            if self.data.len() != 1 {
+                return Err(format!("data: a heatmap shows exactly one series, not {}", self.data.len()));
+            }
+            let want = self.xs.len() * self.ys.len();
+            if self.data[0].values.len() != want {
+                return Err(format!("data[0].values: {} values for {want} cells (xs × ys)", self.data[0].values.len()));
+            }
+        }
+        Ok(())
+    }
+
+    /// What [`draw_sweep`] draws (missing values as NaN).
+    pub fn spec(&self, scale: f64) -> SweepSpec<'_> {
+        SweepSpec {
+            title: &self.title,
+            x_label: &self.x_label,
+            y_label: &self.y_label,
+            xs: &self.xs,
+            ys: &self.ys,
+            data: self
+                .data
+                .iter()
+                .map(|d| {
+                    (d.label.clone(), mode_color(d.mode), d.values.iter().map(|v| v.unwrap_or(f64::NAN)).collect())
+                })
+                .collect(),
+            log_x: self.log_x,
+            scale,
+        }
+    }
 }
 
 fn heat(f: f64) -> RGBColor {

@@ -18,6 +18,7 @@ pub mod plant;
 pub mod presets;
 pub mod road;
 pub mod scenario;
+pub mod session;
 pub mod sim;
 pub mod study;
 pub mod tunables;

@@ -32,6 +32,26 @@ pub struct Scenario {
     pub sim: Sim,
 }
 
+impl Scenario {
+    /// The part of the scenario a run in `mode` depends on: the other ride controls'
+    /// parameters set to their defaults (no control ignores ARC's and PRC's, ARC ignores
+    /// PRC's, PRC ignores ARC's). Two scenarios with equal `for_mode(m)` give the same run in
+    /// mode m, so a front end can reuse it: moving an ARC slider re-runs ARC alone.
+    pub fn for_mode(&self, mode: crate::sim::Mode) -> Scenario {
+        use crate::sim::Mode;
+        let mut k = self.clone();
+        match mode {
+            Mode::None => {
+                k.arc = Default::default();
+                k.prc = Default::default();
+            }
+            Mode::Arc => k.prc = Default::default(),
+            Mode::Prc => k.arc = Default::default(),
+        }
+        k
+    }
+}
+
 /// The two rigid bodies and the points of the thesis's figure 3.1.
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -182,8 +182,9 @@ async fn remove(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiRes
 }
 
 async fn events(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Response> {
+    let rx = st.batches.subscribe(id);
     let b = load(&st, id).await?;
-    Ok(super::progress_events(&st, b.progress, st.batches.subscribe(id)))
+    Ok(super::progress_events(&st, b.progress, rx))
 }
 
 async fn csv(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Response> {

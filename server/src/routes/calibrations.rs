@@ -191,6 +191,7 @@ async fn remove(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiRes
 }
 
 async fn events(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Response> {
+    let rx = st.calibrations.subscribe(id);
     let (_, progress) = load(&st, id).await?;
-    Ok(super::progress_events(&st, progress, st.calibrations.subscribe(id)))
+    Ok(super::progress_events(&st, progress, rx))
 }

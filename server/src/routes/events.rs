@@ -15,9 +15,18 @@ pub trait JobProgress: Clone + Serialize + Send + Sync + 'static {
     fn finished(&self) -> bool;
 }
 
-/// The event stream of a job: `first` (its state now), then its changes while `rx` (None:
-/// the job is not active) has any.
-pub fn progress_events<P: JobProgress>(st: &AppState, first: P, rx: Option<watch::Receiver<P>>) -> Response {
+/// The event stream of a job: its state now, then its changes while it is active. `rx` is the
+/// job's channel, subscribed *before* `stored` was read (None: the job had ended, and its
+/// stored state, written before it left the active set, is final); while there is one, the
+/// first event is the channel's latest value, so an end in between is never missed.
+pub fn progress_events<P: JobProgress>(st: &AppState, stored: P, rx: Option<watch::Receiver<P>>) -> Response {
+    let (first, rx) = match rx {
+        Some(mut r) => {
+            let now = r.borrow_and_update().clone();
+            (now, Some(r))
+        }
+        None => (stored, None),
+    };
     let mut stop = st.shutdown.subscribe();
     let stream = futures_util::StreamExt::take_until(stream(first, rx), async move {
         let _ = stop.wait_for(|down| *down).await;

@@ -1,0 +1,152 @@
+//! The interactive session behind the browser app (`ridelab_core::session`), natively: which
+//! runs a change leaves stale, reuse, runs moved between sessions, and the charts composed
+//! from them (titles, units, colours, PD spans); the sweep chart's typed spec.
+
+use ridelab_core::charts::{active_spans, mode_color, ChartKind, SweepChart};
+use ridelab_core::session::{ModeSummary, Run, Session};
+use ridelab_core::sim::{pack_run, unpack_run};
+use ridelab_core::{presets, Mode};
+
+fn short_case1() -> ridelab_core::Scenario {
+    let mut s = presets::case1();
+    s.sim.duration = 3.0;
+    s
+}
+
+#[test]
+fn a_change_leaves_stale_exactly_the_modes_that_depend_on_it() {
+    let mut ses = Session::new();
+    let s = short_case1();
+    assert_eq!(ses.set_scenario(s.clone()), Mode::ALL.to_vec(), "nothing has run yet");
+    let first = ses.run(&Mode::ALL);
+    assert_eq!(first.recomputed, Mode::ALL.to_vec());
+    assert!(first.results.values().all(|r| matches!(r, ModeSummary::Ran { .. })));
+    assert_eq!(first.reductions.keys().copied().collect::<Vec<_>>(), vec![Mode::Arc, Mode::Prc]);
+    assert_eq!(ses.set_scenario(s.clone()), vec![], "the same scenario reuses every run");
+    // An ARC gain: ARC alone; a PRC orifice: PRC alone; the speed: everything.
+    let mut arc = s.clone();
+    arc.arc.filter_gain *= 1.5;
+    assert_eq!(ses.set_scenario(arc.clone()), vec![Mode::Arc]);
+    let again = ses.run(&Mode::ALL);
+    assert_eq!(again.recomputed, vec![Mode::Arc]);
+    let mut prc = arc.clone();
+    prc.prc.orifice_diameter *= 1.2;
+    assert_eq!(ses.set_scenario(prc.clone()), vec![Mode::Prc]);
+    let mut speed = prc.clone();
+    speed.road.speed *= 1.1;
+    assert_eq!(ses.set_scenario(speed), Mode::ALL.to_vec());
+    // Nothing ran for the new speed: going back to the PRC change finds the kept no-control
+    // and ARC runs fresh again (their inputs are the same), and PRC still stale.
+    assert_eq!(ses.set_scenario(prc), vec![Mode::Prc]);
+    // A reused run is the run: the metrics equal a fresh session's.
+    let mut fresh = Session::new();
+    fresh.set_scenario(arc.clone());
+    let a = fresh.run(&[Mode::Arc]);
+    ses.set_scenario(arc);
+    let b = ses.run(&[Mode::Arc]);
+    match (&a.results[&Mode::Arc], &b.results[&Mode::Arc]) {
+        (ModeSummary::Ran { metrics: x }, ModeSummary::Ran { metrics: y }) => assert_eq!(x, y),
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn runs_move_between_sessions_and_failures_are_kept_as_failures() {
+    let s = short_case1();
+    let mut worker = Session::new();
+    worker.set_scenario(s.clone());
+    worker.run(&[Mode::Arc]);
+    let packed = worker.packed(Mode::Arc).expect("ARC ran");
+    assert!(worker.packed(Mode::None).is_none(), "no control has not run");
+    let mut page = Session::new();
+    assert_eq!(page.set_scenario(s.clone()), Mode::ALL.to_vec());
+    let (metrics, series) = unpack_run(&packed).unwrap();
+    page.load_run(Mode::Arc, Run { metrics, series });
+    page.fail_run(Mode::Prc, "piston out of stroke");
+    assert_eq!(page.set_scenario(s), vec![Mode::None], "loaded and failed runs count as done");
+    let sum = page.run(&Mode::ALL);
+    assert_eq!(sum.recomputed, vec![Mode::None]);
+    assert!(matches!(&sum.results[&Mode::Prc], ModeSummary::Failed { error } if error.contains("stroke")));
+    assert!(sum.reductions.contains_key(&Mode::Arc) && !sum.reductions.contains_key(&Mode::Prc));
+    let r = page.run_of(Mode::Arc).unwrap();
+    assert_eq!(pack_run(&r.metrics, &r.series), packed, "the loaded run is bit for bit the sent one");
+    assert_eq!(page.series(Mode::Arc, "valve_cmd").unwrap(), &r.series.valve_cmd[..]);
+    assert!(page.series(Mode::Arc, "no_such_series").is_none());
+    assert!(page.series(Mode::Prc, "valve_cmd").is_none(), "a failed mode has no series");
+    let csv = page.csv();
+    assert!(csv.lines().count() > r.series.t.len(), "the CSV holds the kept runs' samples");
+}
+
+#[test]
+fn the_charts_carry_their_units_colours_and_the_pd_spans() {
+    let mut ses = Session::new();
+    let mut s = presets::case1();
+    s.arc.pd_enabled = true;
+    ses.set_scenario(s);
+    ses.run(&Mode::ALL);
+    let arc = &ses.run_of(Mode::Arc).unwrap().series;
+    // Every kind parses back from its name, and an unknown one is refused.
+    for k in ChartKind::ALL {
+        assert_eq!(ChartKind::parse(k.name()), Some(k));
+    }
+    assert_eq!(ChartKind::parse("nope"), None);
+    let cab = ses.chart(ChartKind::Cabin, &Mode::ALL, f64::NAN, 1.0);
+    assert_eq!(cab.y_label, "acceleration (m/s^2)");
+    assert_eq!(cab.lines.len(), 3);
+    for (l, m) in cab.lines.iter().zip(Mode::ALL) {
+        assert_eq!((l.label, l.color), (m.label(), mode_color(m)));
+    }
+    // Pressure in bar: p_L / 1e5, sample for sample.
+    let p = ses.chart(ChartKind::Pressure, &[Mode::Arc], 1.0, 2.0);
+    assert!(p.y_label.contains("bar"));
+    assert_eq!(p.lines[0].y.len(), arc.pressure_load.len());
+    assert!(p.lines[0].y.iter().zip(&arc.pressure_load).all(|(b, pa)| *b == pa / 1e5));
+    assert_eq!((p.cursor, p.scale), (1.0, 2.0));
+    // The valve chart shows ARC only, shaded where its PD loop was on.
+    let v = ses.chart(ChartKind::Valve, &Mode::ALL, f64::NAN, 1.0);
+    assert_eq!(v.lines.len(), 1);
+    assert_eq!(v.lines[0].label, Mode::Arc.label());
+    let pd = arc.pd_active.as_ref().expect("ARC records the PD state");
+    assert_eq!(v.spans, active_spans(&arc.t, pd));
+    assert!(!v.spans.is_empty(), "the PD loop switched on during case 1");
+    // Spans are [on, off); one still on at the end closes at the last sample.
+    let end = *arc.t.last().unwrap();
+    let inside = |t: f64| v.spans.iter().any(|(a, b)| t >= *a && (t < *b || (t == end && *b == end)));
+    for (t, on) in arc.t.iter().zip(pd) {
+        assert_eq!(inside(*t), *on > 0.5, "t = {t}");
+    }
+    // Road: two lines, the rear dashed; no ARC, no valve lines.
+    let road = ses.chart(ChartKind::Road, &[Mode::None], f64::NAN, 1.0);
+    assert_eq!(road.lines.iter().map(|l| l.dashed).collect::<Vec<_>>(), vec![false, true]);
+    assert!(ses.chart(ChartKind::Valve, &[Mode::None, Mode::Prc], f64::NAN, 1.0).lines.is_empty());
+}
+
+#[test]
+fn active_spans_are_the_runs_of_ones() {
+    let t = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0];
+    assert_eq!(active_spans(&t, &[0.0, 1.0, 1.0, 0.0, 1.0, 1.0]), vec![(1.0, 3.0), (4.0, 5.0)]);
+    assert_eq!(active_spans(&t, &[0.0; 6]), vec![]);
+    assert_eq!(active_spans(&t, &[1.0; 6]), vec![(0.0, 5.0)]);
+}
+
+#[test]
+fn a_sweep_chart_spec_names_what_is_wrong_with_it() {
+    let ok = r#"{"title": "t", "x_label": "K_f (V·s/Pa)", "y_label": "a (m/s²)", "xs": [1, 2, 3], "ys": [],
+                 "log_x": true, "data": [{"label": "ARC", "mode": "arc", "values": [1, null, 3]}]}"#;
+    let c = SweepChart::from_json(ok).unwrap();
+    let spec = c.spec(1.0);
+    assert!(spec.data[0].2[1].is_nan(), "a missing value is drawn as a gap");
+    assert_eq!(spec.data[0].1, mode_color(Mode::Arc));
+    for (bad, names) in [
+        (ok.replace(r#""log_x": true, "#, ""), "log_x"),
+        (ok.replace(r#""mode": "arc""#, r#""mode": "fast""#), "data[0].mode"),
+        (ok.replace(r#""xs": [1, 2, 3]"#, r#""xs": []"#), "xs"),
+        (ok.replace(r#"[1, null, 3]"#, "[1, 3]"), "data[0].values"),
+        (ok.replace(r#""xs": [1, 2, 3]"#, r#""xs": [0, 2, 3]"#), "log axis"),
+        (ok.replace(r#""ys": []"#, r#""ys": [5, 6]"#), "6 cells"),
+        (ok.replace(r#""title": "t""#, r#""title": "t", "colour": "red""#), "colour"),
+    ] {
+        let e = SweepChart::from_json(&bad).unwrap_err();
+        assert!(e.contains(names), "{names}: {e}");
+    }
+}

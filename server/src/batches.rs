@@ -294,15 +294,18 @@ fn axis_values(i: usize, a: &SweepAxis) -> Result<Vec<Value>, SweepError> {
     }
 }
 
+/// One variant's overrides: dotted path → value.
+pub type Overrides = BTreeMap<String, Value>;
+
 /// A batch's variants as override maps, and the swept (or overridden) paths as columns:
 /// explicit `variants`, or the full factorial of `sweep`'s axes (its size checked, with
 /// checked arithmetic, before anything is expanded), or one variant with no overrides.
 /// At most `max` variants.
 pub fn expand(
-    variants: Option<Vec<BTreeMap<String, Value>>>,
+    variants: Option<Vec<Overrides>>,
     sweep: Option<Vec<SweepAxis>>,
     max: usize,
-) -> Result<(Vec<String>, Vec<BTreeMap<String, Value>>), SweepError> {
+) -> Result<(Vec<String>, Vec<Overrides>), SweepError> {
     Ok(match (variants, sweep) {
         (Some(_), Some(_)) => return Err(SweepError::field("", "give `variants` or `sweep`, not both")),
         (Some(v), None) => {

@@ -136,7 +136,7 @@ fn invalid(path: impl Into<String>, rule: impl Into<String>) -> CalibrationError
 }
 
 /// The number at a dotted path of a JSON value (`a.b[2]`).
-pub fn number_at(v: &serde_json::Value, path: &str) -> Option<f64> {
+pub(crate) fn number_at(v: &serde_json::Value, path: &str) -> Option<f64> {
     let mut cur = v;
     for part in path.split('.') {
         let (name, index) = match part.find('[') {

@@ -19,7 +19,7 @@ impl Poly {
         self.0.len().saturating_sub(1)
     }
     /// Drop leading (near-)zero coefficients.
-    pub fn trimmed(&self) -> Poly {
+    pub(crate) fn trimmed(&self) -> Poly {
         let scale = self.0.iter().fold(0.0f64, |m, c| m.max(c.abs()));
         let first = self.0.iter().position(|c| c.abs() > 1e-14 * scale).unwrap_or(self.0.len().saturating_sub(1));
         Poly(self.0[first..].to_vec())
@@ -35,7 +35,7 @@ impl Poly {
         }
         Poly(c)
     }
-    pub fn mul(&self, o: &Poly) -> Poly {
+    pub(crate) fn mul(&self, o: &Poly) -> Poly {
         let mut c = vec![0.0; self.0.len() + o.0.len() - 1];
         for (i, a) in self.0.iter().enumerate() {
             for (j, b) in o.0.iter().enumerate() {
@@ -98,9 +98,6 @@ impl TransferFunction {
     }
     pub fn poles(&self) -> Vec<Complex<f64>> {
         self.den.roots()
-    }
-    pub fn zeros(&self) -> Vec<Complex<f64>> {
-        self.num.roots()
     }
 }
 

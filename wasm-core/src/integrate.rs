@@ -30,7 +30,7 @@ pub enum RunError {
 
 /// One classical RK4 step of size h from (t, x), given k1 = f(t, x) already evaluated.
 #[inline]
-pub fn rk4_step<S: System<N>, const N: usize>(sys: &S, t: f64, x: &mut [f64; N], h: f64, k1: &[f64; N]) {
+pub(crate) fn rk4_step<S: System<N>, const N: usize>(sys: &S, t: f64, x: &mut [f64; N], h: f64, k1: &[f64; N]) {
     let mut tmp = [0.0; N];
     let mut k2 = [0.0; N];
     let mut k3 = [0.0; N];
@@ -54,7 +54,7 @@ pub fn rk4_step<S: System<N>, const N: usize>(sys: &S, t: f64, x: &mut [f64; N],
 
 /// Check that every state is finite; name the first that is not.
 #[inline]
-pub fn check_finite<S: System<N>, const N: usize>(sys: &S, t: f64, x: &[f64; N]) -> Result<(), RunError> {
+pub(crate) fn check_finite<S: System<N>, const N: usize>(sys: &S, t: f64, x: &[f64; N]) -> Result<(), RunError> {
     // v·0 is ±0 for finite v and NaN for ±∞ or NaN: one branch for the whole state.
     if x.iter().fold(0.0, |acc, v| acc + v * 0.0) == 0.0 {
         return Ok(());

@@ -32,10 +32,10 @@ impl Row {
     fn pct(&self, f: impl Fn(&Metrics) -> f64) -> f64 {
         change_pct(f(&self.ctrl), f(&self.none))
     }
-    pub fn acc_rms(&self) -> f64 {
+    pub(crate) fn acc_rms(&self) -> f64 {
         self.pct(|m| m.cabin_acc_rms)
     }
-    pub fn pl_rms(&self) -> f64 {
+    pub(crate) fn pl_rms(&self) -> f64 {
         self.pct(|m| m.pressure_load_rms)
     }
 }

@@ -17,18 +17,18 @@ use crate::scenario::{Point, Scenario};
 pub type V2 = [f64; 2];
 
 #[inline]
-pub fn rot(theta: f64, v: V2) -> V2 {
+pub(crate) fn rot(theta: f64, v: V2) -> V2 {
     rot_sc(crate::math::sin_cos(theta), v)
 }
 
 /// Rotate by an angle given as (sin, cos).
 #[inline]
-pub fn rot_sc((s, c): (f64, f64), v: V2) -> V2 {
+pub(crate) fn rot_sc((s, c): (f64, f64), v: V2) -> V2 {
     [c * v[0] - s * v[1], s * v[0] + c * v[1]]
 }
 
 #[inline]
-pub fn sub(a: V2, b: V2) -> V2 {
+pub(crate) fn sub(a: V2, b: V2) -> V2 {
     [a[0] - b[0], a[1] - b[1]]
 }
 

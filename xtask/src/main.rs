@@ -1,6 +1,7 @@
 //! Build helper. `cargo xtask serve` builds everything and serves the app; `cargo xtask test`
-//! checks formatting and runs every test (native, the API fuzz test, browser end-to-end in
-//! Chromium and Firefox, which also checks the shipped WASM against the native model). Both
+//! checks formatting, lints with clippy (native and wasm32, warnings as errors, in the same
+//! builds) and runs every test (native, the API fuzz test, browser end-to-end in Chromium and
+//! Firefox, which also checks the shipped WASM against the native model). Both
 //! install what they need: the wasm32 target (wasm-bindgen's glue is generated in-process by
 //! the pinned `wasm-bindgen-cli-support`), and for the tests Debian's chromium,
 //! chromium-driver and firefox-esr, geckodriver built from crates.io, and schemathesis from
@@ -27,13 +28,13 @@ fn try_main(args: &[String]) -> Result<()> {
     std::env::set_current_dir(&root).map_err(|e| e.to_string())?;
     match args.first().map(String::as_str) {
         Some("serve") => {
-            wasm(&root)?;
+            wasm(&root, None)?;
             let mut cmd = cargo();
             cmd.args(["run", "--release", "-p", "ridelab-server", "--bin", "ridelab", "--", "serve"]);
             cmd.args(serve_args(&args[1..]));
             run(&mut cmd)
         }
-        Some("wasm") => wasm(&root),
+        Some("wasm") => wasm(&root, None),
         Some("test") => test(&root, &args[1..]),
         _ => Err("usage: cargo xtask serve [--bind ADDR] [--db PATH] | cargo xtask test | cargo xtask wasm".into()),
     }
@@ -95,19 +96,16 @@ fn ensure_wasm_target() -> Result<()> {
 
 /// Build wasm-core for the browser into web/pkg: the wasm32 build in the `web` profile, then
 /// wasm-bindgen's JS glue, generated in-process by `wasm-bindgen-cli-support` (pinned with `=`
-/// to the wasm-bindgen in Cargo.lock, which a test checks; no CLI to install).
-fn wasm(root: &Path) -> Result<()> {
+/// to the wasm-bindgen in Cargo.lock, which a test checks; no CLI to install). With `lint`,
+/// the build goes through clippy ([`linted`]).
+fn wasm(root: &Path, lint: Option<&Path>) -> Result<()> {
     ensure_wasm_target()?;
-    run(cargo().args([
-        "build",
-        "--profile",
-        "web",
-        "-p",
-        "ridelab-core",
-        "--lib",
-        "--target",
-        "wasm32-unknown-unknown",
-    ]))?;
+    let mut build = cargo();
+    build.args(["build", "--profile", "web", "-p", "ridelab-core", "--lib", "--target", "wasm32-unknown-unknown"]);
+    if let Some(driver) = lint {
+        linted(&mut build, driver);
+    }
+    run(&mut build)?;
     let wasm = root.join("target/wasm32-unknown-unknown/web/ridelab_core.wasm");
     let out = root.join("web").join("pkg");
     eprintln!("xtask: wasm-bindgen {} → {}", wasm.display(), out.display());
@@ -231,6 +229,24 @@ fn finish_install(what: &str, bin: PathBuf, job: Option<(std::process::Child, Pa
     Ok(bin)
 }
 
+/// clippy-driver beside the toolchain's cargo, adding the clippy component if it is missing.
+fn clippy_driver() -> Result<PathBuf> {
+    let cargo = PathBuf::from(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()));
+    let find = || cargo.parent().map(|d| d.join("clippy-driver")).filter(|p| p.exists());
+    if let Some(p) = find() {
+        return Ok(p);
+    }
+    run(Command::new("rustup").args(["component", "add", "clippy"]))?;
+    find().ok_or_else(|| format!("no clippy-driver beside {} after `rustup component add clippy`", cargo.display()))
+}
+
+/// Lint while building, with warnings as errors: clippy-driver wraps rustc for the workspace's
+/// own crates (what `cargo clippy` does, through the same two variables), so the test build
+/// itself is the clippy run, with no second build of anything. Dependencies build as usual.
+fn linted<'a>(cmd: &'a mut Command, driver: &Path) -> &'a mut Command {
+    cmd.env("RUSTC_WORKSPACE_WRAPPER", driver).env("CLIPPY_ARGS", "-D__CLIPPY_HACKERY__warnings__CLIPPY_HACKERY__")
+}
+
 /// Every test: native workspace tests, the API fuzz test, browser end-to-end (which also hold
 /// the shipped WASM to the native model).
 fn test(root: &Path, extra: &[String]) -> Result<()> {
@@ -240,20 +256,23 @@ fn test(root: &Path, extra: &[String]) -> Result<()> {
         run(Command::new("rustup").args(["component", "add", "rustfmt"]))?;
     }
     run(cargo().args(["fmt", "--all", "--check"]))?;
+    let clippy = clippy_driver()?;
     let gecko = start_geckodriver(root)?;
     let fuzz = start_schemathesis(root)?;
-    // The browser build first: the end-to-end tests load web/pkg.
-    wasm(root)?;
+    // The browser build first (linted for wasm32): the end-to-end tests load web/pkg.
+    wasm(root, Some(&clippy))?;
     ensure_browsers()?;
-    // Native tests (unit, integration, server): output goes straight to the log.
+    // Native tests (unit, integration, server), every workspace target linted as it builds:
+    // output goes straight to the log.
     let mut native = cargo();
-    native.args(["test", "--workspace"]).args(extra);
+    linted(&mut native, &clippy).args(["test", "--workspace"]).args(extra);
     run(&mut native)?;
     // The tests plain `cargo test` ignores: browser end-to-end (Chromium and Firefox) and the
-    // API fuzz test (schemathesis). Same packages and flags as above, so nothing is rebuilt.
+    // API fuzz test (schemathesis). Same packages, flags and wrapper as above, so nothing is
+    // rebuilt.
     let geckodriver = finish_geckodriver(root, gecko)?;
     let schemathesis = finish_install("schemathesis", schemathesis_bin(root), fuzz)?;
-    run(cargo()
+    run(linted(&mut cargo(), &clippy)
         .env("RIDELAB_GECKODRIVER", &geckodriver)
         .env("RIDELAB_SCHEMATHESIS", &schemathesis)
         .args(["test", "--workspace", "--test", "e2e", "--test", "api"])

@@ -9,7 +9,7 @@ use rayon::prelude::*;
 use ridelab_core::{Mode, Scenario};
 use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
-use std::collections::{BTreeMap, HashMap};
+use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 
@@ -41,20 +41,21 @@ pub struct Variant {
     pub scenario: Scenario,
 }
 
-/// A batch waiting for the dispatcher.
-type Job = (i64, Vec<Variant>, Vec<Mode>, Arc<Active>);
-
-struct Active {
+/// What a running batch keeps beside its progress: runs done, its reservation.
+struct Counts {
     done: AtomicUsize,
-    cancel: AtomicBool,
-    tx: tokio::sync::watch::Sender<Progress>,
     seconds: f64,
 }
+
+type Active = crate::jobs::Job<Progress, Counts>;
+
+/// A batch waiting for the dispatcher.
+type Job = (i64, Vec<Variant>, Vec<Mode>, Arc<Active>);
 
 pub struct BatchManager {
     db: Db,
     pool: rayon::ThreadPool,
-    active: Mutex<HashMap<i64, Arc<Active>>>,
+    active: crate::jobs::Jobs<Progress, Counts>,
     queued_seconds: Mutex<f64>,
     /// The dispatcher's queue (None: its thread could not be started).
     dispatcher: std::sync::OnceLock<Option<Mutex<std::sync::mpsc::Sender<Job>>>>,
@@ -71,7 +72,7 @@ impl BatchManager {
         BatchManager {
             db,
             pool,
-            active: Mutex::new(HashMap::new()),
+            active: Default::default(),
             queued_seconds: Mutex::new(0.0),
             dispatcher: std::sync::OnceLock::new(),
         }
@@ -99,24 +100,18 @@ impl BatchManager {
 
     /// Live progress of an active batch.
     pub fn progress(&self, id: i64) -> Option<Progress> {
-        let a = self.active.lock().unwrap().get(&id).cloned()?;
+        let a = self.active.get(id)?;
         let p = a.tx.borrow().clone();
-        Some(Progress { done: a.done.load(Ordering::Relaxed), ..p })
+        Some(Progress { done: a.extra.done.load(Ordering::Relaxed), ..p })
     }
 
     pub fn subscribe(&self, id: i64) -> Option<tokio::sync::watch::Receiver<Progress>> {
-        self.active.lock().unwrap().get(&id).map(|a| a.tx.subscribe())
+        self.active.subscribe(id)
     }
 
     /// Ask an active batch to stop; false if it is not active.
     pub fn cancel(&self, id: i64) -> bool {
-        match self.active.lock().unwrap().get(&id) {
-            Some(a) => {
-                a.cancel.store(true, Ordering::Relaxed);
-                true
-            }
-            None => false,
-        }
+        self.active.cancel(id)
     }
 
     /// Run a stored (queued) batch in the background: batches queue, first in first out, for
@@ -124,9 +119,8 @@ impl BatchManager {
     /// thread cannot be started the batch is marked failed, never left queued.
     pub fn start(self: &Arc<Self>, id: i64, variants: Vec<Variant>, modes: Vec<Mode>, seconds: f64) {
         let total = variants.len() * modes.len();
-        let (tx, _) = tokio::sync::watch::channel(Progress { id, status: Status::Queued, done: 0, total });
-        let active = Arc::new(Active { done: AtomicUsize::new(0), cancel: AtomicBool::new(false), tx, seconds });
-        self.active.lock().unwrap().insert(id, active.clone());
+        let first = Progress { id, status: Status::Queued, done: 0, total };
+        let active = self.active.insert(id, first, Counts { done: AtomicUsize::new(0), seconds });
         let queue = self.dispatcher.get_or_init(|| {
             let (jobs, rx) = std::sync::mpsc::channel::<Job>();
             let me = Arc::downgrade(self);
@@ -156,15 +150,15 @@ impl BatchManager {
     /// Mark a batch that could not be started as failed and release its reservation.
     fn fail(&self, id: i64, active: &Active) {
         let _ = self.db.with(move |c| store::finish(c, id, Status::Failed, 0));
-        self.release(active.seconds);
-        self.active.lock().unwrap().remove(&id);
+        self.release(active.extra.seconds);
+        self.active.remove(id);
         active.tx.send_modify(|p| p.status = Status::Failed);
     }
 
     fn execute(&self, id: i64, variants: Vec<Variant>, modes: Vec<Mode>, active: Arc<Active>) {
         let total = variants.len() * modes.len();
         let set_status = |status: Status| {
-            let done = active.done.load(Ordering::Relaxed);
+            let done = active.extra.done.load(Ordering::Relaxed);
             active.tx.send_replace(Progress { id, status, done, total });
         };
         let _ = self.db.with(move |c| store::set_running(c, id));
@@ -174,7 +168,7 @@ impl BatchManager {
             variants.par_iter().enumerate().for_each(|(i, v)| {
                 let ov = serde_json::to_string(&v.overrides).unwrap_or_default();
                 for mode in &modes {
-                    if active.cancel.load(Ordering::Relaxed) {
+                    if active.cancelled() {
                         return;
                     }
                     let (metrics, error) = match ridelab_core::sim::run_with(&v.scenario, *mode, false) {
@@ -193,7 +187,7 @@ impl BatchManager {
                             failed.store(true, Ordering::Relaxed);
                         }
                     });
-                    let done = active.done.fetch_add(1, Ordering::Relaxed) + 1;
+                    let done = active.extra.done.fetch_add(1, Ordering::Relaxed) + 1;
                     active.tx.send_modify(|p| {
                         p.done = done;
                     });
@@ -202,17 +196,17 @@ impl BatchManager {
         });
         // Wait for the queued inserts: a round trip behind them on the database thread.
         let _ = self.db.with(|_| Ok::<_, crate::db::StoreError>(()));
-        let done = active.done.load(Ordering::Relaxed);
+        let done = active.extra.done.load(Ordering::Relaxed);
         let status = if failed.load(Ordering::Relaxed) {
             Status::Failed
-        } else if active.cancel.load(Ordering::Relaxed) && done < total {
+        } else if active.cancelled() && done < total {
             Status::Cancelled
         } else {
             Status::Done
         };
         let _ = self.db.with(move |c| store::finish(c, id, status, done));
-        self.release(active.seconds);
-        self.active.lock().unwrap().remove(&id);
+        self.release(active.extra.seconds);
+        self.active.remove(id);
         set_status(status);
         tracing::info!(batch = id, status = status.name(), done, total, "batch finished");
     }

@@ -6,9 +6,7 @@ use crate::db::calibrations as store;
 use crate::db::{Db, Status};
 use ridelab_core::calibrate::{calibrate_cancellable, Calibration, CalibrationError, CalibrationRun};
 use serde::Serialize;
-use std::collections::HashMap;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 
 /// Progress of one calibration.
 #[derive(Clone, Debug, Serialize, PartialEq)]
@@ -35,16 +33,13 @@ impl crate::routes::JobProgress for CalibrationProgress {
     }
 }
 
-struct Active {
-    cancel: AtomicBool,
-    tx: tokio::sync::watch::Sender<CalibrationProgress>,
-}
+type Active = crate::jobs::Job<CalibrationProgress, ()>;
 
 pub struct CalibrationManager {
     db: Db,
     /// Calibrations computing at once.
     slots: Arc<tokio::sync::Semaphore>,
-    active: Mutex<HashMap<i64, Arc<Active>>>,
+    active: crate::jobs::Jobs<CalibrationProgress, ()>,
 }
 
 impl CalibrationManager {
@@ -53,28 +48,22 @@ impl CalibrationManager {
         CalibrationManager {
             db,
             slots: Arc::new(tokio::sync::Semaphore::new(slots.max(1))),
-            active: Mutex::new(HashMap::new()),
+            active: Default::default(),
         }
     }
 
     /// Live progress of a queued or running calibration.
     pub fn progress(&self, id: i64) -> Option<CalibrationProgress> {
-        self.active.lock().unwrap().get(&id).map(|a| a.tx.borrow().clone())
+        self.active.progress(id)
     }
 
     pub fn subscribe(&self, id: i64) -> Option<tokio::sync::watch::Receiver<CalibrationProgress>> {
-        self.active.lock().unwrap().get(&id).map(|a| a.tx.subscribe())
+        self.active.subscribe(id)
     }
 
     /// Ask a queued or running calibration to stop; false if it is not active.
     pub fn cancel(&self, id: i64) -> bool {
-        match self.active.lock().unwrap().get(&id) {
-            Some(a) => {
-                a.cancel.store(true, Ordering::Relaxed);
-                true
-            }
-            None => false,
-        }
+        self.active.cancel(id)
     }
 
     /// Run a stored (queued) calibration in the background (call from the async runtime);
@@ -93,8 +82,7 @@ impl CalibrationManager {
             max_evaluations: cal.max_evaluations,
             cost: None,
         };
-        let active = Arc::new(Active { cancel: AtomicBool::new(false), tx: tokio::sync::watch::channel(first).0 });
-        self.active.lock().unwrap().insert(id, active.clone());
+        let active = self.active.insert(id, first, ());
         let me = self.clone();
         tokio::spawn(async move {
             // Held until the computation ends, even if the runtime stops waiting for it.
@@ -110,7 +98,7 @@ impl CalibrationManager {
 
     fn execute(&self, id: i64, runs: &[CalibrationRun], cal: &Calibration, active: &Active) {
         let db = &self.db;
-        let outcome = if active.cancel.load(Ordering::Relaxed) {
+        let outcome = if active.cancelled() {
             Ok(Err(CalibrationError::Cancelled { evaluations: 0 }))
         } else {
             let _ = db.with(move |c| store::set_running(c, id));
@@ -141,7 +129,7 @@ impl CalibrationManager {
         };
         // Stored (behind every progress write) before the watchers hear of the end.
         let _ = db.with(move |c| store::finish(c, id, status, result.as_deref(), error.as_deref()));
-        self.active.lock().unwrap().remove(&id);
+        self.active.remove(id);
         active.tx.send_modify(|p| p.status = status);
         tracing::info!(calibration = id, status = status.name(), "calibration finished");
     }

@@ -9,6 +9,7 @@ pub mod db;
 pub mod error;
 pub mod extract;
 pub mod guard;
+pub mod jobs;
 pub mod routes;
 pub mod serve;
 pub mod state;

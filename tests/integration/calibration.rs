@@ -121,8 +121,9 @@ fn a_calibration_names_what_is_wrong_with_its_spec() {
     assert!(msg(spec("tires.vertical_damping", 5.0, 1.0)).contains("parameters[0].max"));
 }
 
-#[test]
-fn a_calibration_stops_at_its_evaluation_budget_and_says_so() {
+/// One measured run (6 s, c_ty = 7 000 N·s/m, 2 % noise) and a fit of c_ty on the cab
+/// acceleration with `max_evaluations`.
+fn one_run_damping_fit(max_evaluations: usize) -> (Vec<CalibrationRun>, Calibration) {
     let truth = [("tires.vertical_damping", 7000.0)];
     let measured = Measured::from_csv(&measured_csv(&truth, 7.0 / 3.6, 0.02, 5)).unwrap();
     let mut base = presets::case1();
@@ -132,8 +133,14 @@ fn a_calibration_stops_at_its_evaluation_budget_and_says_so() {
         mode: Mode::None,
         parameters: vec![Parameter { path: "tires.vertical_damping".into(), min: 1000.0, max: 15_000.0, start: None }],
         signals: Some(vec!["cabin_acc".into()]),
-        max_evaluations: 3,
+        max_evaluations,
     };
+    (runs, spec)
+}
+
+#[test]
+fn a_calibration_stops_at_its_evaluation_budget_and_says_so() {
+    let (runs, spec) = one_run_damping_fit(3);
     let r = calibrate(&runs, &spec, &|_| {}).unwrap();
     assert!(!r.converged && r.termination.contains("budget"), "{}", r.termination);
     assert!(r.evaluations <= 3 + 2, "{} evaluations", r.evaluations);
@@ -142,17 +149,7 @@ fn a_calibration_stops_at_its_evaluation_budget_and_says_so() {
 
 #[test]
 fn a_cancelled_calibration_stops_soon_and_an_uncancelled_one_is_unchanged() {
-    let truth = [("tires.vertical_damping", 7000.0)];
-    let measured = Measured::from_csv(&measured_csv(&truth, 7.0 / 3.6, 0.02, 5)).unwrap();
-    let mut base = presets::case1();
-    base.sim.duration = 6.0;
-    let runs = vec![CalibrationRun { scenario: scenario_for(&base, &measured), measured }];
-    let spec = Calibration {
-        mode: Mode::None,
-        parameters: vec![Parameter { path: "tires.vertical_damping".into(), min: 1000.0, max: 15_000.0, start: None }],
-        signals: Some(vec!["cabin_acc".into()]),
-        max_evaluations: 40,
-    };
+    let (runs, spec) = one_run_damping_fit(40);
     // The flag is set from the progress callback at the third evaluation: the fit must stop
     // with Cancelled within the next few evaluations (the step and one Jacobian column in
     // flight), not run on to its budget.

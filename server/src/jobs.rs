@@ -1,0 +1,64 @@
+//! The active jobs of one kind (batches, calibrations): each with a cancel flag, a watch
+//! channel carrying its progress (for GET and server-sent events) and what else its runner
+//! keeps. A job is registered before its id is answered and removed once its end is stored.
+
+use std::collections::HashMap;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use tokio::sync::watch;
+
+/// One active job.
+pub struct Job<P, X> {
+    /// Set to ask the job to stop; its runner looks at it between units of work.
+    pub cancel: AtomicBool,
+    pub tx: watch::Sender<P>,
+    pub extra: X,
+}
+
+impl<P, X> Job<P, X> {
+    pub fn cancelled(&self) -> bool {
+        self.cancel.load(Ordering::Relaxed)
+    }
+}
+
+pub struct Jobs<P, X> {
+    active: Mutex<HashMap<i64, Arc<Job<P, X>>>>,
+}
+
+impl<P: Clone, X> Default for Jobs<P, X> {
+    fn default() -> Self {
+        Jobs { active: Mutex::new(HashMap::new()) }
+    }
+}
+
+impl<P: Clone, X> Jobs<P, X> {
+    /// Register job `id` with its first progress.
+    pub fn insert(&self, id: i64, first: P, extra: X) -> Arc<Job<P, X>> {
+        let job = Arc::new(Job { cancel: AtomicBool::new(false), tx: watch::channel(first).0, extra });
+        self.active.lock().unwrap().insert(id, job.clone());
+        job
+    }
+
+    pub fn get(&self, id: i64) -> Option<Arc<Job<P, X>>> {
+        self.active.lock().unwrap().get(&id).cloned()
+    }
+
+    /// The job's progress now (None: not active).
+    pub fn progress(&self, id: i64) -> Option<P> {
+        self.get(id).map(|j| j.tx.borrow().clone())
+    }
+
+    pub fn subscribe(&self, id: i64) -> Option<watch::Receiver<P>> {
+        self.get(id).map(|j| j.tx.subscribe())
+    }
+
+    /// Ask an active job to stop; false if it is not active.
+    pub fn cancel(&self, id: i64) -> bool {
+        self.get(id).map(|j| j.cancel.store(true, Ordering::Relaxed)).is_some()
+    }
+
+    /// Forget an ended job (after its end is stored, before watchers hear of it).
+    pub fn remove(&self, id: i64) {
+        self.active.lock().unwrap().remove(&id);
+    }
+}

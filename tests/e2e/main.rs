@@ -137,7 +137,9 @@ async fn wait_ready(c: &Client) {
         if s.contains("re-ran") || s.contains("reused") {
             return;
         }
-        assert!(Instant::now() < deadline, "the page never finished a run; status: {s}");
+        if Instant::now() >= deadline {
+            panic!("the page never finished a run; status: {s}; page errors: {:?}", errors(c).await);
+        }
         tokio::time::sleep(Duration::from_millis(100)).await;
     }
 }
@@ -437,6 +439,204 @@ async fn the_app_in(browser: Browser) {
     let (ink, _) = canvas_stats(&c, "demo").await;
     assert!(ink > 5000, "the side view looks empty");
     screenshot(&c, &shot("demo-view.png")).await;
+    assert_eq!(errors(&c).await, Vec::<String>::new());
+    c.close().await.unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs chromium, chromium-driver and web/pkg: run by `cargo xtask test`"]
+async fn the_presentation_and_the_charts_in_chromium() {
+    the_presentation_and_the_charts_in(Browser::Chromium).await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs firefox-esr, geckodriver and web/pkg: run by `cargo xtask test`"]
+async fn the_presentation_and_the_charts_in_firefox() {
+    the_presentation_and_the_charts_in(Browser::Firefox).await;
+}
+
+/// Elements of the presentation (or a selector's) outside the viewport, or whose text
+/// overflows its box: each as "tag#id.class: why".
+async fn clipped(c: &Client, root: &str) -> Vec<String> {
+    let v = js(
+        c,
+        &format!(
+            "const out = []; const W = innerWidth, H = innerHeight;
+             for (const el of document.querySelectorAll('{root}, {root} *')) {{
+               const r = el.getBoundingClientRect();
+               if (r.width === 0 && r.height === 0) continue;
+               const name = el.tagName.toLowerCase() + (el.id ? '#' + el.id : '') + (el.className && typeof el.className === 'string' ? '.' + el.className.replaceAll(' ', '.') : '');
+               if (r.left < -0.5 || r.top < -0.5 || r.right > W + 0.5 || r.bottom > H + 0.5)
+                 out.push(`${{name}}: outside the ${{W}}x${{H}} viewport at [${{r.left.toFixed(0)}}, ${{r.top.toFixed(0)}}, ${{r.right.toFixed(0)}}, ${{r.bottom.toFixed(0)}}]`);
+               if (el.scrollWidth > el.clientWidth + 1 && getComputedStyle(el).overflowX !== 'visible')
+                 out.push(`${{name}}: text overflows (${{el.scrollWidth}} > ${{el.clientWidth}})`);
+             }}
+             return out;"
+        ),
+    )
+    .await;
+    v.as_array().unwrap().iter().map(|x| x.as_str().unwrap().to_string()).collect()
+}
+
+async fn is_present(c: &Client) -> bool {
+    js(c, "return document.body.classList.contains('present') && !document.getElementById('present-view').hidden").await
+        == Value::Bool(true)
+}
+
+/// Issue 13's checks: the presentation fills 1920x1080 and 1280x720 with nothing clipped, Esc
+/// leaves it and Present re-enters it; the overlaid (ghost) view; the charts' cursor readout
+/// and one cursor for all views; the instability flag; sweep units and an empty range refused;
+/// the share link keeping the view and the shown modes.
+async fn the_presentation_and_the_charts_in(browser: Browser) {
+    let shot = |name: &str| format!("{}-{name}", format!("{browser:?}").to_lowercase());
+    let base = start_app().await;
+    let (_driver, c) = start_browser(browser).await;
+    c.goto(&base).await.unwrap();
+    wait_ready(&c).await;
+
+    // The cursor readout under each chart names every shown mode with its value and unit.
+    let move_to = |id: &str, f: f64| {
+        format!(
+            "const c = document.getElementById('{id}'); const r = c.getBoundingClientRect();
+             c.dispatchEvent(new MouseEvent('mousemove', {{clientX: r.left + {f} * r.width, clientY: r.top + r.height / 2, bubbles: true}}));
+             return true;"
+        )
+    };
+    js(&c, &move_to("chart-cabin", 0.5)).await;
+    let readout = js(&c, "return document.getElementById('readout-cabin').textContent").await;
+    let readout = readout.as_str().unwrap().to_string();
+    for want in ["t = ", "no control:", "ARC:", "PRC:", "m/s^2"] {
+        assert!(readout.contains(want), "cab readout lacks `{want}`: {readout}");
+    }
+    let pressure = js(&c, "return document.getElementById('readout-pressure').textContent").await;
+    assert!(pressure.as_str().unwrap().contains("bar"), "{pressure}");
+    // One cursor: scrubbing in Demo moves the Tune charts' cursor.
+    c.find(Locator::Id("tab-demo")).await.unwrap().click().await.unwrap();
+    js(
+        &c,
+        "const s = document.getElementById('scrub'); s.value = 2.0; s.dispatchEvent(new Event('input')); return true;",
+    )
+    .await;
+    c.find(Locator::Id("tab-tune")).await.unwrap().click().await.unwrap();
+    let readout = js(&c, "return document.getElementById('readout-cabin').textContent").await;
+    assert!(readout.as_str().unwrap().contains("t = 2.000 s"), "{readout}");
+
+    // The overlaid view draws one machine across the canvas, not a huge one pushed right.
+    c.find(Locator::Id("tab-demo")).await.unwrap().click().await.unwrap();
+    js(&c, "const g = document.getElementById('ghost'); g.checked = true; g.dispatchEvent(new Event('change')); return true;").await;
+    let halves = js(
+        &c,
+        "const c = document.getElementById('demo'); const ctx = c.getContext('2d');
+         const ink = (x0, x1) => { const d = ctx.getImageData(x0, 0, x1 - x0, c.height).data; let n = 0;
+           for (let i = 0; i < d.length; i += 4) if (d[i] < 120 && d[i+1] < 120 && d[i+2] < 160) n++; return n; };
+         return [ink(0, c.width / 3 | 0), ink(c.width / 3 | 0, 2 * c.width / 3 | 0), ink(2 * c.width / 3 | 0, c.width)];",
+    )
+    .await;
+    let h: Vec<u64> = halves.as_array().unwrap().iter().map(|v| v.as_u64().unwrap()).collect();
+    assert!(h.iter().all(|&n| n > 500), "the overlaid machine should span the canvas: ink by thirds {h:?}");
+    screenshot(&c, &shot("demo-overlaid.png")).await;
+    js(&c, "const g = document.getElementById('ghost'); g.checked = false; g.dispatchEvent(new Event('change')); return true;").await;
+
+    // The presentation at both sizes: nothing outside the viewport or overflowing; Esc leaves
+    // it with the sidebar back; Present enters it again (not inverted). Headless browsers'
+    // full screen is their own 800x600 screen: here the page's request is granted without
+    // changing the window, so the layout is checked at the window's size, the viewport a
+    // screen of that size gives; leaving full screen is then signalled as the browser does.
+    js(&c, "document.documentElement.requestFullscreen = () => Promise.resolve(); return true;").await;
+    for (w, h) in [(1920u32, 1080u32), (1280, 720)] {
+        c.set_window_size(w, h).await.unwrap();
+        tokio::time::sleep(Duration::from_millis(300)).await;
+        c.find(Locator::Id("present")).await.unwrap().click().await.unwrap();
+        wait_for(&c, "return document.body.classList.contains('present')").await;
+        tokio::time::sleep(Duration::from_millis(500)).await;
+        assert!(is_present(&c).await);
+        let head = js(&c, "return document.getElementById('p-headline').textContent").await;
+        let head = head.as_str().unwrap().to_string();
+        assert!(
+            head.contains("ARC") && head.contains("PRC") && head.contains("cab vibration") && head.contains('%'),
+            "{head}"
+        );
+        let thesis = js(&c, "return document.getElementById('p-thesis').textContent").await;
+        assert!(
+            thesis.as_str().unwrap().contains("thesis") && thesis.as_str().unwrap().contains("−27.0 %"),
+            "{thesis}"
+        );
+        let bad = clipped(&c, "#present-view").await;
+        assert!(bad.is_empty(), "{w}x{h}: {bad:#?}");
+        let (ink, _) = canvas_stats(&c, "p-stage").await;
+        assert!(ink > 5000, "the stage looks empty at {w}x{h}");
+        let (ink, _) = canvas_stats(&c, "p-strip").await;
+        assert!(ink > 2000, "the strip chart looks empty at {w}x{h}");
+        screenshot(&c, &shot(&format!("present-{w}x{h}.png"))).await;
+        c.find(Locator::Css("body")).await.unwrap().send_keys(&fantoccini::key::Key::Escape.to_string()).await.unwrap();
+        wait_for(&c, "return !document.body.classList.contains('present')").await;
+        assert_eq!(
+            js(&c, "return getComputedStyle(document.getElementById('controls')).display !== 'none'").await,
+            Value::Bool(true),
+            "the sidebar is back after Esc"
+        );
+        c.find(Locator::Id("present")).await.unwrap().click().await.unwrap();
+        wait_for(&c, "return document.body.classList.contains('present')").await;
+        assert!(is_present(&c).await, "Present after Esc presents again");
+        if w == 1920 {
+            // The browser leaving full screen (its own Esc) ends the presentation too.
+            js(&c, "document.dispatchEvent(new Event('fullscreenchange')); return true;").await;
+        } else {
+            c.find(Locator::Id("p-exit")).await.unwrap().click().await.unwrap();
+        }
+        wait_for(&c, "return !document.body.classList.contains('present')").await;
+        // Every view at this size, for the record.
+        for v in ["tune", "demo", "design"] {
+            c.find(Locator::Id(&format!("tab-{v}"))).await.unwrap().click().await.unwrap();
+            tokio::time::sleep(Duration::from_millis(300)).await;
+            screenshot(&c, &shot(&format!("{v}-{w}x{h}.png"))).await;
+        }
+    }
+    c.set_window_size(1400, 1100).await.unwrap();
+    c.find(Locator::Id("tab-tune")).await.unwrap().click().await.unwrap();
+
+    // K_f far past the stability limit: the cards and the slider say so.
+    js(&c, "const s = document.getElementById('s-arc-filter_gain'); s.value = s.max; s.dispatchEvent(new Event('input', {bubbles: true})); return true;").await;
+    wait_for(&c, "return !document.getElementById('instability').hidden").await;
+    let banner = js(&c, "return document.getElementById('instability').textContent").await;
+    assert!(banner.as_str().unwrap().contains("unstable"), "{banner}");
+    wait_for(&c, "return !document.getElementById('s-arc-filter_gain-flag').hidden").await;
+    assert_eq!(js(&c, "return document.querySelectorAll('.card .warn').length > 0").await, Value::Bool(true));
+    screenshot(&c, &shot("instability-flag.png")).await;
+    js(
+        &c,
+        "document.querySelector('#s-arc-filter_gain').closest('.slider').querySelector('.reset').click(); return true;",
+    )
+    .await;
+    wait_for(&c, "return document.getElementById('instability').hidden").await;
+
+    // Sweeps speak the sliders' units, and an empty range is refused with a message.
+    c.find(Locator::Id("tab-design")).await.unwrap().click().await.unwrap();
+    let labels =
+        js(&c, "return Array.from(document.getElementById('sw-p1').options).map(o => o.textContent).join(' | ')").await;
+    let labels = labels.as_str().unwrap().to_string();
+    assert!(labels.contains("(km/h)") && labels.contains("(Hz)") && !labels.contains("road.speed"), "{labels}");
+    js(
+        &c,
+        "const p = document.getElementById('sw-p1'); p.value = 'payload.mass'; p.dispatchEvent(new Event('change'));
+            document.getElementById('sw-a1').value = 0; document.getElementById('sw-b1').value = 0;
+            document.getElementById('sw-run').click(); return true;",
+    )
+    .await;
+    let info = js(&c, "return document.getElementById('sw-info').textContent").await;
+    assert!(info.as_str().unwrap().contains("empty"), "{info}");
+
+    // The share link keeps the view and the shown modes.
+    js(&c, "const b = document.getElementById('show-prc'); b.checked = false; b.dispatchEvent(new Event('change')); return true;").await;
+    c.find(Locator::Id("tab-demo")).await.unwrap().click().await.unwrap();
+    tokio::time::sleep(Duration::from_millis(400)).await;
+    let url = c.current_url().await.unwrap().to_string();
+    c.goto("about:blank").await.unwrap();
+    c.goto(&url).await.unwrap();
+    wait_ready(&c).await;
+    assert_eq!(js(&c, "return document.getElementById('demo-view').hidden").await, Value::Bool(false), "{url}");
+    assert_eq!(js(&c, "return document.getElementById('show-prc').checked").await, Value::Bool(false));
+    assert_eq!(js(&c, "return document.querySelectorAll('.v[data-mode=prc]').length").await, json!(0));
     assert_eq!(errors(&c).await, Vec::<String>::new());
     c.close().await.unwrap();
 }

@@ -150,3 +150,77 @@ fn a_sweep_chart_spec_names_what_is_wrong_with_it() {
         assert!(e.contains(names), "{names}: {e}");
     }
 }
+
+#[test]
+fn a_drawn_chart_has_its_title_units_legend_and_the_readout_at_the_cursor() {
+    use plotters::prelude::*;
+    let mut ses = Session::new();
+    ses.set_scenario(short_case1());
+    ses.run(&Mode::ALL);
+    let spec = ses.chart(ChartKind::Cabin, &Mode::ALL, 1.25, 1.0);
+    let mut svg = String::new();
+    let drawn = {
+        let area = SVGBackend::with_string(&mut svg, (900, 300)).into_drawing_area();
+        ridelab_core::charts::draw(&area, &spec).unwrap()
+    };
+    for text in ["Cab vertical acceleration", "acceleration (m/s^2)", "time (s)", "no control", "ARC", "PRC"] {
+        assert!(svg.contains(text), "the chart lacks `{text}`");
+    }
+    // The plot rectangle lies inside the canvas, right of the y labels and above the x labels.
+    let [l, t, r, b] = drawn.plot;
+    assert!(0 < l && l < r && r <= 900 && 0 < t && t < b && b < 300, "{:?}", drawn.plot);
+    assert_eq!(drawn.t_range, [0.0, 3.0]);
+    // One readout per mode at the cursor, each the series' value there.
+    assert_eq!(drawn.readout.len(), 3);
+    for (ro, m) in drawn.readout.iter().zip(Mode::ALL) {
+        let s = &ses.run_of(m).unwrap().series;
+        let want = ridelab_core::measured::interpolate(&s.t, &s.cabin_acc, 1.25).unwrap();
+        assert_eq!((ro.label.as_str(), ro.value), (m.label(), want));
+    }
+    // No cursor, no readout.
+    let spec = ses.chart(ChartKind::Cabin, &Mode::ALL, f64::NAN, 1.0);
+    let mut svg = String::new();
+    let area = SVGBackend::with_string(&mut svg, (900, 300)).into_drawing_area();
+    assert!(ridelab_core::charts::draw(&area, &spec).unwrap().readout.is_empty());
+}
+
+#[test]
+fn the_thesis_figures_shown_in_the_app_are_the_results_tables() {
+    // The app shows presets::THESIS beside our reductions; docs/results.md's thesis column
+    // (study.rs) states the same figures for the filter-only rows.
+    let md = ridelab_core::study::results_markdown();
+    for f in ridelab_core::presets::THESIS {
+        assert!(ridelab_core::presets::preset(f.preset).is_some(), "{}", f.preset);
+        let want = format!("−{} % / −{} % (sim.)", -f.cabin_acc_rms, -f.pressure_load_rms);
+        assert!(md.contains(&want), "results.md lacks {want}");
+    }
+}
+
+#[test]
+fn an_unstable_filter_gain_and_a_drifting_boom_are_flagged() {
+    use ridelab_core::diagnose::{saturated_share, warnings};
+    let mut ses = Session::new();
+    let s = presets::case1();
+    ses.set_scenario(s.clone());
+    let fine = ses.run(&Mode::ALL);
+    assert!(fine.warnings.is_empty(), "the preset is stable and holds the boom: {:?}", fine.warnings);
+    // Three times the preset's K_f: past the critical gain (about 2.2× the preset's,
+    // docs/results.md), the loop limit-cycles at the valve's limit.
+    let mut hot = s.clone();
+    hot.arc.filter_gain *= 3.0;
+    ses.set_scenario(hot);
+    let sum = ses.run(&Mode::ALL);
+    let w = &sum.warnings[&Mode::Arc];
+    assert_eq!(w[0].kind, "limit_cycle", "{w:?}");
+    assert!(w[0].paths.contains(&"arc.filter_gain"));
+    assert!(!sum.warnings.contains_key(&Mode::None), "no control has no valve");
+    // The thresholds: a quarter of a series at the limit, and a drift of over 1°.
+    assert_eq!(saturated_share(&[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 10.0, -9.6], 10.0, 0.95), 1.0);
+    assert_eq!(saturated_share(&[10.0, 10.0, 10.0, 10.0, 0.0, 0.0, 0.0, 1.0], 10.0, 0.95), 0.0);
+    let r = ses.run_of(Mode::None).unwrap();
+    let mut m = r.metrics.clone();
+    m.boom_angle_final_dev_deg = -1.5;
+    let w = warnings(&s, Mode::None, &m, &r.series);
+    assert_eq!((w.len(), w[0].kind), (1, "boom_drift"));
+    assert!(w[0].message.contains("-1.5°"), "{}", w[0].message);
+}

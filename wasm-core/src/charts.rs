@@ -251,8 +251,48 @@ where
         .map_err(|x| format!("{x:?}"))
 }
 
-/// Draw a chart on a drawing area.
-pub fn draw<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, spec: &ChartSpec) -> Result<(), String>
+/// Where a drawn time chart's plot sits and what it shows at the cursor, for the page's pointer
+/// handling and readout (so it need not guess the chart's insets).
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Drawn {
+    /// The plotting rectangle in device pixels of the canvas: left, top, right, bottom.
+    pub plot: [i32; 4],
+    /// The time axis's range, s: the plot's left and right edges.
+    pub t_range: [f64; 2],
+    /// Each line's value at the cursor (none without a cursor inside the time range).
+    pub readout: Vec<Readout>,
+    /// The y axis's label, with its unit.
+    pub y_label: String,
+}
+
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Readout {
+    pub label: String,
+    /// CSS colour of the line.
+    pub color: String,
+    pub value: f64,
+}
+
+/// Each line's value at time `t` (linear between samples; none outside a line's time span).
+pub fn readout(spec: &ChartSpec, t: f64) -> Vec<Readout> {
+    if !t.is_finite() {
+        return Vec::new();
+    }
+    spec.lines
+        .iter()
+        .filter_map(|l| {
+            crate::measured::interpolate(l.t, &l.y, t).map(|value| Readout {
+                label: l.label.to_string(),
+                color: format!("rgb({}, {}, {})", l.color.0, l.color.1, l.color.2),
+                value,
+            })
+        })
+        .collect()
+}
+
+/// Draw a chart on a drawing area: title, axes with units, a legend naming every line, the
+/// shaded spans and the cursor. Returns where the plot sits and the readout at the cursor.
+pub fn draw<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, spec: &ChartSpec) -> Result<Drawn, String>
 where
     DB::ErrorType: 'static,
 {
@@ -281,16 +321,23 @@ where
             .map_err(e)?;
     }
     let width = area.dim_in_pixel().0 as usize;
+    let key = px(16.0) as i32;
     for l in &spec.lines {
         let pts = minmax(l.t, &l.y, t0, t1, width);
         let style = ShapeStyle { color: l.color.to_rgba(), filled: false, stroke_width: px(1.6).max(1) };
+        let legend = move |(x, y): (i32, i32)| PathElement::new(vec![(x, y), (x + key, y)], style);
         if l.dashed {
-            chart.draw_series(DashedLineSeries::new(pts, px(6.0), px(4.0), style)).map_err(e)?.label(l.label);
+            chart
+                .draw_series(DashedLineSeries::new(pts, px(6.0), px(4.0), style))
+                .map_err(e)?
+                .label(l.label)
+                .legend(legend);
         } else {
-            chart.draw_series(LineSeries::new(pts, style)).map_err(e)?.label(l.label);
+            chart.draw_series(LineSeries::new(pts, style)).map_err(e)?.label(l.label).legend(legend);
         }
     }
-    if spec.cursor.is_finite() && spec.cursor >= t0 && spec.cursor <= t1 {
+    let cursor_in = spec.cursor.is_finite() && spec.cursor >= t0 && spec.cursor <= t1;
+    if cursor_in {
         chart
             .draw_series(std::iter::once(PathElement::new(
                 vec![(spec.cursor, y0), (spec.cursor, y1)],
@@ -298,8 +345,27 @@ where
             )))
             .map_err(e)?;
     }
+    if !spec.lines.is_empty() {
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .label_font(font(11.0))
+            .background_style(WHITE.mix(0.85))
+            .border_style(RGBColor(203, 213, 225))
+            .margin(px(4.0))
+            .draw()
+            .map_err(e)?;
+    }
+    let plot = chart.plotting_area();
+    let (bx, by) = plot.get_base_pixel();
+    let (w, h) = plot.dim_in_pixel();
     area.present().map_err(e)?;
-    Ok(())
+    Ok(Drawn {
+        plot: [bx, by, bx + w as i32, by + h as i32],
+        t_range: [t0, t1],
+        readout: if cursor_in { readout(spec, spec.cursor) } else { Vec::new() },
+        y_label: spec.y_label.to_string(),
+    })
 }
 
 /// A root-locus plot: pole paths per branch (one colour each) and marked poles.

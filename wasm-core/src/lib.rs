@@ -9,6 +9,7 @@ pub mod calibrate;
 pub mod charts;
 pub mod control;
 pub mod design;
+pub mod diagnose;
 pub mod hydraulics;
 pub mod integrate;
 pub mod math;

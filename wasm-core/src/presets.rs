@@ -45,6 +45,39 @@ pub const PRESETS: [Preset; 7] = [
     Preset { name: "flat", description: "Flat road: the machine stands in static equilibrium", build: flat },
 ];
 
+/// A change against no control that the thesis reports for one of its cases (its simulation
+/// of the filter-only ARC), the figure the app shows beside ours.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct ThesisFigure {
+    pub preset: &'static str,
+    pub mode: crate::sim::Mode,
+    /// Cab vertical acceleration RMS change, %.
+    pub cabin_acc_rms: f64,
+    /// Load pressure p_L RMS change, %.
+    pub pressure_load_rms: f64,
+    /// What the figure is (the thesis's result table; docs/results.md gives every row).
+    pub source: &'static str,
+}
+
+/// The thesis's headline figures: ARC with the high-pass filter alone on its two cases
+/// (docs/results.md, column "thesis"); its PRC figures are qualitative ("better than ARC").
+pub const THESIS: [ThesisFigure; 2] = [
+    ThesisFigure {
+        preset: "case1",
+        mode: crate::sim::Mode::Arc,
+        cabin_acc_rms: -27.0,
+        pressure_load_rms: -50.0,
+        source: "thesis, case 1, ARC filter only (simulation)",
+    },
+    ThesisFigure {
+        preset: "case2",
+        mode: crate::sim::Mode::Arc,
+        cabin_acc_rms: -25.0,
+        pressure_load_rms: -45.0,
+        source: "thesis, case 2, ARC filter only (simulation)",
+    },
+];
+
 /// Look a preset up by name.
 pub fn preset(name: &str) -> Option<Scenario> {
     PRESETS.iter().find(|p| p.name == name).map(|p| (p.build)())

@@ -26,6 +26,8 @@ pub struct Summary {
     pub results: BTreeMap<Mode, ModeSummary>,
     /// For ARC and PRC when no control ran: each metric's change against it, %.
     pub reductions: BTreeMap<Mode, BTreeMap<String, f64>>,
+    /// Each mode's warnings ([`crate::diagnose`]: limit cycle, boom drift); only modes with any.
+    pub warnings: BTreeMap<Mode, Vec<crate::diagnose::Warning>>,
     pub recomputed: Vec<Mode>,
 }
 
@@ -144,7 +146,15 @@ impl Session {
                 }
             }
         }
-        Summary { model_version: crate::MODEL_VERSION, results, reductions, recomputed }
+        let warnings = modes
+            .iter()
+            .filter_map(|&m| match fresh(m) {
+                Some(Ok(r)) => Some((m, crate::diagnose::warnings(&self.scenario, m, &r.metrics, &r.series))),
+                _ => None,
+            })
+            .filter(|(_, w)| !w.is_empty())
+            .collect();
+        Summary { model_version: crate::MODEL_VERSION, results, reductions, warnings, recomputed }
     }
 
     /// Take a run computed elsewhere (another session, a Web Worker) as `mode`'s run for the

@@ -70,12 +70,15 @@ pub fn model_version() -> String {
     crate::MODEL_VERSION.to_string()
 }
 
-/// `[{name, description, scenario}]` for every preset, as JSON.
+/// `[{name, description, scenario, thesis: [ThesisFigure]}]` for every preset, as JSON.
 #[wasm_bindgen(js_name = presetsJson)]
 pub fn presets_json() -> String {
     let list: Vec<_> = presets::PRESETS
         .iter()
-        .map(|p| serde_json::json!({"name": p.name, "description": p.description, "scenario": (p.build)()}))
+        .map(|p| {
+            let thesis: Vec<_> = presets::THESIS.iter().filter(|f| f.preset == p.name).collect();
+            serde_json::json!({"name": p.name, "description": p.description, "scenario": (p.build)(), "thesis": thesis})
+        })
         .collect();
     json(&list)
 }
@@ -201,11 +204,21 @@ impl Session {
 
     /// Draw time chart `kind` (cabin, pressure, boom, valve, road) of `modes` on the canvas
     /// `canvas_id`, a cursor at `cursor` s (NaN: none); `scale` is the canvas's device pixel
-    /// ratio.
-    pub fn draw(&self, canvas_id: &str, kind: &str, modes_list: &str, cursor: f64, scale: f64) -> Result<(), JsValue> {
+    /// ratio. Returns JSON [`charts::Drawn`]: the plot rectangle (device px), the time range and
+    /// each line's value at the cursor.
+    pub fn draw(
+        &self,
+        canvas_id: &str,
+        kind: &str,
+        modes_list: &str,
+        cursor: f64,
+        scale: f64,
+    ) -> Result<String, JsValue> {
         let kind = ChartKind::parse(kind).ok_or_else(|| bad_input(format!("unknown chart `{kind}`")))?;
         let spec = self.0.chart(kind, &modes(modes_list)?, cursor, scale);
-        drawn(charts::draw(&canvas(canvas_id)?.into_drawing_area(), &spec))
+        charts::draw(&canvas(canvas_id)?.into_drawing_area(), &spec)
+            .map(|d| json(&d))
+            .map_err(|e| error("draw_failed", &e, &[]))
     }
 
     /// Draw the pressure loop's root locus; returns JSON `[{tau, best_gain, best_damping}]`.

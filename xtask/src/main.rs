@@ -256,6 +256,9 @@ fn test(root: &Path, extra: &[String]) -> Result<()> {
         run(Command::new("rustup").args(["component", "add", "rustfmt"]))?;
     }
     run(cargo().args(["fmt", "--all", "--check"]))?;
+    // The page's pure modules, without a browser (Node.js's test runner).
+    run(Command::new("node").args(["--test", "web/test/"]))
+        .map_err(|e| format!("{e} (the page's unit tests need Node.js 18 or newer on PATH)"))?;
     let clippy = clippy_driver()?;
     let gecko = start_geckodriver(root)?;
     let fuzz = start_schemathesis(root)?;

@@ -1,0 +1,110 @@
+// The Tune view's time charts, drawn by the core (plotters on the canvases) with a legend and
+// the cursor; under each, the value of every shown mode at the cursor. The core returns where
+// it drew the plot, so pointer positions map to time exactly.
+import { state, update, shownModes } from "./state.js";
+import { fmt, timeAt } from "./format.js";
+import { showError } from "./status.js";
+
+const $ = (id) => document.getElementById(id);
+export const CHARTS = ["cabin", "pressure", "boom", "valve", "road"];
+
+// Size a canvas's backing store to its CSS box × the device pixel ratio; returns the ratio.
+export function sizeCanvas(c) {
+  const dpr = window.devicePixelRatio || 1;
+  const w = Math.round(c.clientWidth * dpr);
+  const h = Math.round(c.clientHeight * dpr);
+  if (c.width !== w || c.height !== h) {
+    c.width = w;
+    c.height = h;
+  }
+  return dpr;
+}
+
+// What each canvas last drew (the core's `Drawn`: plot rectangle, time range, readout).
+const drawnOn = {};
+// The road chart depends on the road, the machine and the time base only: an ARC or PRC
+// slider leaves it as drawn.
+let roadKey = "";
+
+// Draw time chart `kind` on canvas `c` for `modes`; returns the core's Drawn. `zoom` enlarges
+// type and lines (the presentation's strip chart, read from across a room).
+export function drawChart(c, kind, modes, cursor, zoom = 1) {
+  const dpr = sizeCanvas(c);
+  const drawn = JSON.parse(state.session.draw(c.id, kind, modes.join(","), cursor, dpr * zoom));
+  drawnOn[c.id] = { ...drawn, dpr };
+  return drawn;
+}
+
+export function drawCharts() {
+  if (!state.last || state.view !== "tune" || state.present) return;
+  const modes = shownModes();
+  for (const kind of CHARTS) {
+    const c = $("chart-" + kind);
+    try {
+      if (kind === "road") {
+        const key = JSON.stringify([state.roadInputs, modes.length > 0, state.cursor, c.clientWidth, c.clientHeight, window.devicePixelRatio]);
+        if (key === roadKey) continue;
+        roadKey = key;
+      }
+      showReadout(kind, drawChart(c, kind, modes, state.cursor));
+    } catch (e) {
+      roadKey = "";
+      showError(e);
+    }
+  }
+}
+
+// The readout under a chart: time and each line's value at the cursor, in the axis's unit.
+function showReadout(kind, drawn) {
+  const box = $("readout-" + kind);
+  if (!box) return;
+  if (!drawn.readout.length) {
+    box.textContent = "Move the pointer over a chart to read values.";
+    box.classList.add("empty");
+    return;
+  }
+  box.classList.remove("empty");
+  const unit = (drawn.y_label.match(/\(([^)]*)\)\s*$/) ?? [, ""])[1];
+  box.replaceChildren();
+  const t = document.createElement("span");
+  t.className = "t";
+  t.textContent = `t = ${state.cursor.toFixed(3)} s`;
+  box.append(t);
+  for (const r of drawn.readout) {
+    const item = document.createElement("span");
+    item.className = "item";
+    item.style.color = r.color;
+    item.textContent = `${r.label}: ${fmt(r.value, 3)} ${unit}`;
+    box.append(item);
+  }
+}
+
+// The time under the pointer on a chart canvas (null before it has drawn).
+export function timeFromEvent(ev) {
+  const c = ev.currentTarget;
+  const d = drawnOn[c.id];
+  if (!d) return null;
+  return timeAt(d, ev.clientX - c.getBoundingClientRect().left, d.dpr);
+}
+
+export function wireCharts() {
+  for (const kind of CHARTS) {
+    const c = $("chart-" + kind);
+    c.addEventListener("mousemove", (ev) => {
+      const t = timeFromEvent(ev);
+      if (t !== null) update({ cursor: t });
+    });
+  }
+  // PNG export: the canvas as drawn (title, axes with units, legend and cursor included).
+  document.querySelectorAll("button.png").forEach((b) => b.addEventListener("click", () => {
+    $(b.dataset.canvas).toBlob((blob) => download(`${b.dataset.canvas}.png`, blob));
+  }));
+}
+
+export function download(name, blob) {
+  const a = document.createElement("a");
+  a.href = URL.createObjectURL(blob);
+  a.download = name;
+  a.click();
+  setTimeout(() => URL.revokeObjectURL(a.href), 1000);
+}

@@ -1,0 +1,87 @@
+// Pure helpers: number formatting, slider mapping, dotted paths, the share link's encoding,
+// sweep axes. No DOM, no model: unit-tested with node's test runner (web/test/).
+
+// A value for a card or a readout: fixed digits, exponent form when very small or large.
+export function fmt(v, digits) {
+  if (!Number.isFinite(v)) return "–";
+  if (Math.abs(v) !== 0 && (Math.abs(v) < 1e-3 || Math.abs(v) >= 1e5)) return v.toExponential(2);
+  return v.toFixed(digits);
+}
+
+// A change against no control, signed, one decimal: "+3.2 %", "−25.7 %". `null` when there is
+// none or when the baseline is too small for a percentage to mean anything (noise on a flat
+// road): the card shows "–" then.
+export function pct(change, baseline, floor) {
+  if (change === undefined || change === null || !Number.isFinite(change)) return null;
+  if (baseline !== undefined && floor !== undefined && Math.abs(baseline) < floor) return null;
+  const s = change > 0 ? "+" : change < 0 ? "−" : "±";
+  return `${s}${Math.abs(change).toFixed(1)} %`;
+}
+
+// Sliders move the shown value (stored × scale), or its log10 for a log slider.
+export function toSlider(def, stored) {
+  const shown = stored * (def.scale ?? 1);
+  return def.log ? Math.log10(shown) : shown;
+}
+export function fromSlider(def, sliderValue) {
+  const shown = def.log ? 10 ** sliderValue : sliderValue;
+  return shown / (def.scale ?? 1);
+}
+
+export function get(obj, path) {
+  return path.split(".").reduce((o, k) => (o == null ? undefined : o[k]), obj);
+}
+export function set(obj, path, value) {
+  const keys = path.split(".");
+  const lastKey = keys.pop();
+  const target = keys.reduce((o, k) => o[k], obj);
+  target[lastKey] = value;
+}
+export const clone = (o) => JSON.parse(JSON.stringify(o));
+
+// The share link: {preset, scenario, view, modes} as URL-safe base64 of its JSON (UTF-8).
+export function encodeShare(obj) {
+  const bytes = new TextEncoder().encode(JSON.stringify(obj));
+  let bin = "";
+  for (const b of bytes) bin += String.fromCharCode(b);
+  return btoa(bin).replaceAll("+", "-").replaceAll("/", "_").replaceAll("=", "");
+}
+// The object back, or null if the text is not a share link's.
+export function decodeShare(text) {
+  try {
+    const b64 = text.replaceAll("-", "+").replaceAll("_", "/");
+    const bin = atob(b64 + "===".slice((b64.length + 3) % 4));
+    const obj = JSON.parse(new TextDecoder().decode(Uint8Array.from(bin, (c) => c.charCodeAt(0))));
+    return obj && typeof obj === "object" ? obj : null;
+  } catch (_) {
+    return null;
+  }
+}
+
+// The values of a sweep axis {start, stop, steps, log}, ends exact (as the server's batch).
+export function axisValues({ start, stop, steps, log }) {
+  return Array.from({ length: steps }, (_, k) => {
+    const f = k / (steps - 1);
+    if (k === 0) return start;
+    if (k === steps - 1) return stop;
+    return log ? Math.exp(Math.log(start) + f * Math.log(stop / start)) : start + f * (stop - start);
+  });
+}
+
+// Why a sweep range cannot be run, or null: the values shown to the user (display units).
+export function rangeProblem({ start, stop, steps, log }) {
+  if (!Number.isFinite(start) || !Number.isFinite(stop)) return "give both ends of the range";
+  if (start === stop) return `the range is empty (${start} to ${stop}): choose two different ends`;
+  if (!Number.isInteger(steps) || steps < 2) return "at least 2 steps";
+  if (log && (start <= 0 || stop <= 0)) return "a log axis needs both ends above 0";
+  return null;
+}
+
+// Time at a pointer: the plot's rectangle (device px) and time range from the core's `draw`,
+// the pointer's x in CSS px from the canvas's left edge, the device pixel ratio. Clamped.
+export function timeAt(drawn, xCss, dpr) {
+  const [left, , right] = drawn.plot;
+  const [t0, t1] = drawn.t_range;
+  const f = (xCss * dpr - left) / Math.max(1, right - left);
+  return t0 + Math.min(1, Math.max(0, f)) * (t1 - t0);
+}

@@ -1,0 +1,34 @@
+// The model (wasm-core, web/pkg) and the tables every view is built from: modes, metrics and
+// tunables come from the core's one table each (sim::MODES, metrics::METRICS,
+// tunables::TUNABLES), never from a second copy here.
+import init, { presetsJson, modesJson, metricsJson, tunablesJson, modelVersion, Session, drawSweep } from "../pkg/ridelab_core.js";
+
+export { Session, drawSweep, modelVersion };
+
+// Load the module and read its tables; throws if web/pkg is missing.
+export async function loadModel() {
+  await init();
+  const modes = [], names = {}, colors = {}, descriptions = {};
+  for (const m of JSON.parse(modesJson())) {
+    modes.push(m.name);
+    names[m.name] = m.label;
+    colors[m.name] = m.css;
+    descriptions[m.name] = m.description;
+  }
+  // Cards: [name, label, display unit, display scale, help].
+  const metrics = JSON.parse(metricsJson())
+    .filter((m) => m.card)
+    .map((m) => ({ name: m.name, label: m.label, unit: m.display_unit, scale: m.display_scale, help: `${m.help} (${m.sign})` }));
+  // Sliders: a log slider moves the shown value's log10.
+  const sliders = { scenario: [], arc: [] };
+  for (const d of JSON.parse(tunablesJson())) {
+    sliders[d.group === "arc" ? "arc" : "scenario"].push({
+      path: d.path, label: d.label, unit: d.unit, scale: d.scale, step: d.step, digits: d.digits,
+      log: d.log, when: d.when ?? undefined,
+      // The range is in shown units.
+      shownMin: d.min, shownMax: d.max,
+      min: d.log ? Math.log10(d.min) : d.min, max: d.log ? Math.log10(d.max) : d.max,
+    });
+  }
+  return { tables: { modes, names, colors, descriptions, metrics, sliders }, presets: JSON.parse(presetsJson()) };
+}

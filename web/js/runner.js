@@ -1,0 +1,159 @@
+// Running the model as the inputs change. A cheap update (up to PAGE_BUDGET_SIM_S simulated
+// seconds to re-run: one mode of a 10-s run, a few ms) runs on the page, where it redraws
+// soonest; more goes to a Web Worker (worker.js), so the page never freezes. Inputs that
+// arrive while a run computes are coalesced into one run of the latest state.
+import { state, update } from "./state.js";
+import { setStatus, showError } from "./status.js";
+
+// Work up to which an update runs on the page (modes to re-run × run duration, simulated s).
+// Measured run times would be a worse guide: a cold first run, or a slow run in the worker,
+// would push cheap updates off the page for good.
+const PAGE_BUDGET_SIM_S = 10;
+
+// Input-to-redrawn latency of each update, ms (read by the browser benchmark).
+window.__latency = [];
+let firstInput = 0;
+let lastFrameEnd = -Infinity;
+let dirty = false;
+let framePending = false;
+let inFlight = false;
+let worker = null; // the worker runner once its model has loaded (null: none yet, or failed)
+
+const allModes = () => state.tables.modes.join(",");
+
+// In a module Web Worker: it runs the stale modes in its own session and sends them back
+// packed (or their errors); they load into the page's session. A rejection means the worker
+// itself failed (the page validated the scenario; run failures come back as errors).
+function workerRunner(onReady) {
+  const w = new Worker(new URL("../worker.js", import.meta.url), { type: "module" });
+  const waiting = new Map();
+  let next = 0;
+  const runner = {
+    kind: "worker",
+    run(scenarioJson, stale) {
+      const id = next++;
+      return new Promise((resolve, reject) => {
+        waiting.set(id, { resolve, reject });
+        w.postMessage({ id, scenario: scenarioJson, modes: stale.join(",") });
+      }).then(({ runs, errors, ms }) => {
+        for (const m of stale) {
+          if (runs[m]) state.session.loadRun(m, runs[m]);
+          else state.session.failRun(m, errors[m] ?? "no result");
+        }
+        // Every run is in the page's session now: the summary computes nothing.
+        return { ms, summary: JSON.parse(state.session.run(allModes())) };
+      });
+    },
+    stop() { w.terminate(); },
+  };
+  w.onmessage = (ev) => {
+    if (ev.data.ready) return onReady(runner);
+    const { id, error } = ev.data;
+    const x = waiting.get(id);
+    if (!x) return;
+    waiting.delete(id);
+    if (error !== undefined) x.reject(new Error(error));
+    else x.resolve(ev.data);
+  };
+  const fail = (what) => {
+    for (const x of waiting.values()) x.reject(new Error(what));
+    waiting.clear();
+  };
+  w.onerror = (ev) => fail(ev.message ?? "error");
+  w.onmessageerror = () => fail("a message could not be read");
+  return runner;
+}
+
+// On the page, in the drawing session itself (its scenario is already set by `frame`): one
+// call runs the stale modes and returns the summary of all.
+const page = {
+  kind: "page",
+  async run() {
+    const t0 = performance.now();
+    const summary = JSON.parse(state.session.run(allModes()));
+    return { ms: performance.now() - t0, summary };
+  },
+};
+
+// Start the worker unless `inline` (every run on the page, for comparison).
+export function startRunner(inline) {
+  if (inline) return;
+  try {
+    workerRunner((r) => { worker = r; });
+  } catch (_) { /* no module workers here: every run on the page */ }
+}
+
+// Ask for a run of the current state. An input after a quiet spell runs at once; inputs that
+// follow within a frame are coalesced into one run on the next animation frame.
+export function schedule() {
+  if (!dirty) firstInput = performance.now();
+  dirty = true;
+  if (framePending) return;
+  if (performance.now() - lastFrameEnd > 8) {
+    frame();
+    return;
+  }
+  framePending = true;
+  requestAnimationFrame(frame);
+}
+
+function frame() {
+  framePending = false;
+  if (!dirty || inFlight) return; // a run in flight picks the latest inputs up when it ends
+  dirty = false;
+  const json = JSON.stringify(state.scenario);
+  let stale;
+  try {
+    // Validates here too (a bad value is reported at once) and says which runs it leaves stale.
+    stale = state.session.setScenario(json).split(",").filter(Boolean);
+  } catch (e) {
+    lastFrameEnd = performance.now();
+    return showError(e);
+  }
+  const work = stale.length * state.scenario.sim.duration;
+  const runner = worker && work > PAGE_BUDGET_SIM_S ? worker : page;
+  inFlight = true;
+  // The road, machine and time base the runs are computed for (the road chart's inputs; the
+  // scenario may move on while a run is in the worker).
+  const roadInputs = JSON.stringify([state.scenario.road, state.scenario.vehicle, state.scenario.sim]);
+  runner.run(json, stale).then(
+    ({ ms, summary }) => {
+      summary.recomputed = stale;
+      const t1 = performance.now();
+      try {
+        update({ last: summary, roadInputs });
+      } catch (e) {
+        showError(e);
+      }
+      const t2 = performance.now();
+      report(summary, ms, runner.kind, t2 - t1);
+      window.__latency.push({ total: performance.now() - firstInput, run: ms, draw: t2 - t1, where: runner.kind });
+    },
+    (e) => {
+      if (runner === worker) {
+        worker.stop();
+        worker = null;
+        setStatus(`The simulation worker failed (${e.message}); running on the page instead.`, true);
+        dirty = true;
+      } else {
+        showError(e);
+      }
+    },
+  ).finally(() => {
+    inFlight = false;
+    lastFrameEnd = performance.now();
+    if (dirty) frame();
+  });
+}
+
+function report(summary, ms, where, drawMs) {
+  const { modes, names } = state.tables;
+  const failed = modes.filter((m) => summary.results[m].error);
+  if (failed.length) {
+    setStatus(failed.map((m) => `${names[m]}: ${summary.results[m].error}`).join(" · "), true);
+    return;
+  }
+  const re = summary.recomputed.length ? `re-ran ${summary.recomputed.map((m) => names[m]).join(", ")}` : "reused every run";
+  const place = where === "worker" ? " (in the background)" : "";
+  setStatus(`${re} in ${ms.toFixed(1)} ms${place}, drew in ${drawMs.toFixed(1)} ms`);
+}

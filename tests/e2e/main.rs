@@ -386,9 +386,18 @@ async fn the_app_in(browser: Browser) {
     assert!(locus_ink > 2000, "root locus drawn");
     js(&c, "document.getElementById('sw-n1').value = 4; document.getElementById('sw-run').click(); return true;").await;
     wait_for(&c, "return document.getElementById('sw-info').textContent.includes('runs done')").await;
-    let (sweep_ink, _) = canvas_stats(&c, "sweep").await;
+    let (sweep_ink, before) = canvas_stats(&c, "sweep").await;
     assert!(sweep_ink > 2000, "sweep chart drawn");
     screenshot(&c, &shot("design-view.png")).await;
+    // A click loads the nearest variant, marks it, and says so beside the chart after the run.
+    js(&c, "const c = document.getElementById('sweep'); const r = c.getBoundingClientRect();
+            c.dispatchEvent(new MouseEvent('click', {clientX: r.left + 0.62 * r.width, clientY: r.top + r.height / 2, bubbles: true})); return true;").await;
+    wait_for(&c, "return document.getElementById('sw-picked').textContent.includes('Loaded into the live view: Filter gain K_f')").await;
+    wait_ready(&c).await;
+    let picked = js(&c, "return document.getElementById('sw-picked').textContent").await;
+    assert!(picked.as_str().unwrap().contains("V·s/Pa"), "{picked}");
+    let (_, after) = canvas_stats(&c, "sweep").await;
+    assert_ne!(before, after, "the picked variant is marked");
     assert_eq!(errors(&c).await, Vec::<String>::new());
 
     // The severe bump launches the machine: the page warns, naming the airborne times.
@@ -625,6 +634,21 @@ async fn the_presentation_and_the_charts_in(browser: Browser) {
     .await;
     let info = js(&c, "return document.getElementById('sw-info').textContent").await;
     assert!(info.as_str().unwrap().contains("empty"), "{info}");
+    // A two-axis sweep is a heatmap with its colour scale (the strip on the right).
+    js(&c, "const set = (id, v) => { const e = document.getElementById(id); e.value = v; e.dispatchEvent(new Event('change')); };
+            set('sw-p1', 'road.speed'); set('sw-p2', 'arc.filter_gain');
+            document.getElementById('sw-a1').value = 5; document.getElementById('sw-b1').value = 9; document.getElementById('sw-n1').value = 3;
+            document.getElementById('sw-n2').value = 3; document.getElementById('sw-run').click(); return true;").await;
+    wait_for(&c, "return document.getElementById('sw-info').textContent.includes('runs done')").await;
+    let strip = js(
+        &c,
+        "const c = document.getElementById('sweep'); const w = Math.round(60 * devicePixelRatio);
+         const d = c.getContext('2d').getImageData(c.width - w, 0, w, c.height).data; let n = 0;
+         for (let i = 0; i < d.length; i += 4) if (Math.abs(d[i] - d[i+2]) > 60) n++; return n;",
+    )
+    .await;
+    assert!(strip.as_u64().unwrap() > 500, "the heatmap's colour scale is missing ({strip} coloured pixels)");
+    screenshot(&c, &shot("sweep-heatmap.png")).await;
 
     // The share link keeps the view and the shown modes.
     js(&c, "const b = document.getElementById('show-prc'); b.checked = false; b.dispatchEvent(new Event('change')); return true;").await;

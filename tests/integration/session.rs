@@ -224,3 +224,22 @@ fn an_unstable_filter_gain_and_a_drifting_boom_are_flagged() {
     assert_eq!((w.len(), w[0].kind), (1, "boom_drift"));
     assert!(w[0].message.contains("-1.5°"), "{}", w[0].message);
 }
+
+#[test]
+fn the_root_locus_zooms_on_the_dominant_poles_and_gives_the_damping_at_the_current_gain() {
+    let mut ses = Session::new();
+    ses.set_scenario(presets::case1());
+    let (spec, locus) = ses.locus(1.0).unwrap();
+    let s = presets::case1();
+    assert_eq!((locus.gain, locus.tau), (s.arc.filter_gain, s.arc.filter_tau));
+    assert!(locus.damping > 0.0 && locus.damping <= 1.0, "ζ = {}", locus.damping);
+    assert_eq!(locus.branches.len(), 3);
+    let (x0, x1, y1) = ridelab_core::charts::locus_window(&spec);
+    // Every oscillatory pole at the current K_f is in the window, and the imaginary axis too;
+    // the filter's fast real pole (1/τ = 1000 rad/s) is not what sets the scale.
+    for p in spec.marked.iter().filter(|p| p[1].abs() > 1e-9) {
+        assert!(p[0] >= x0 && p[0] <= x1 && p[1].abs() <= y1, "{p:?} outside ({x0}, {x1}, {y1})");
+    }
+    assert!(x1 > 0.0 && x0 < 0.0);
+    assert!(-x0 < 1.0 / s.arc.filter_tau, "the window ({x0}) is zoomed in from the filter pole");
+}

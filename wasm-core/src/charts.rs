@@ -387,19 +387,7 @@ where
     let s = spec.scale.max(0.5);
     let px = |v: f64| (v * s).round() as u32;
     area.fill(&WHITE).map_err(e)?;
-    let all = spec.branches.iter().flat_map(|b| b.2.iter()).chain(spec.marked.iter());
-    let (mut x0, mut x1, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, 0.0f64);
-    for p in all {
-        x0 = x0.min(p[0]);
-        x1 = x1.max(p[0]);
-        y1 = y1.max(p[1].abs());
-    }
-    if !x0.is_finite() {
-        (x0, x1, y1) = (-1.0, 1.0, 1.0);
-    }
-    x1 = x1.max(0.0) + 0.05 * (x1 - x0).abs().max(1.0);
-    x0 -= 0.05 * (x1 - x0).abs().max(1.0);
-    let y1 = y1.max(1.0) * 1.1;
+    let (x0, x1, y1) = locus_window(spec);
     let font = |size: f64| ("sans-serif", size * s);
     let mut chart = frame(area, spec.title, x0..x1, -y1..y1, s)?;
     chart
@@ -411,15 +399,17 @@ where
         .light_line_style(RGBColor(241, 245, 249))
         .draw()
         .map_err(e)?;
+    // Only what lies inside the window (plotters would pin the rest to its edges).
+    let inside = |p: &&[f64; 2]| p[0] >= x0 && p[0] <= x1 && p[1].abs() <= y1;
     for (label, color, pts) in &spec.branches {
         chart
-            .draw_series(pts.iter().map(|p| Circle::new((p[0], p[1]), px(1.6), color.filled())))
+            .draw_series(pts.iter().filter(inside).map(|p| Circle::new((p[0], p[1]), px(1.6), color.filled())))
             .map_err(e)?
             .label(label.as_str())
             .legend(move |(x, y)| Circle::new((x, y), 4, color.filled()));
     }
     chart
-        .draw_series(spec.marked.iter().map(|p| {
+        .draw_series(spec.marked.iter().filter(inside).map(|p| {
             Cross::new(
                 (p[0], p[1]),
                 px(6.0),
@@ -429,8 +419,12 @@ where
         .map_err(e)?
         .label("current K_f")
         .legend(|(x, y)| Cross::new((x, y), 5, BLACK));
+    // The legend in the lower left: the region of interest is the right half (the dominant
+    // poles and the imaginary-axis crossing), and the locus is symmetric, so the lower left
+    // quadrant repeats the upper one.
     chart
         .configure_series_labels()
+        .position(SeriesLabelPosition::LowerLeft)
         .label_font(font(11.0))
         .background_style(WHITE.mix(0.85))
         .border_style(RGBColor(203, 213, 225))
@@ -438,6 +432,24 @@ where
         .map_err(e)?;
     area.present().map_err(e)?;
     Ok(())
+}
+
+/// The locus's window (real from, real to, ±imaginary), rad/s: around the poles that matter,
+/// the marked (current K_f) ones nearest the imaginary axis, with the axis itself in view.
+/// Poles far to the left (the fast valve and filter poles) fall outside and are clipped.
+pub fn locus_window(spec: &LocusSpec) -> (f64, f64, f64) {
+    let all: Vec<[f64; 2]> =
+        spec.branches.iter().flat_map(|b| b.2.iter().copied()).chain(spec.marked.iter().copied()).collect();
+    if all.is_empty() {
+        return (-1.0, 1.0, 1.0);
+    }
+    // The dominant marked pole: the least-damped oscillatory one (else the slowest).
+    let norm = |p: &[f64; 2]| (p[0] * p[0] + p[1] * p[1]).sqrt();
+    let oscillatory = spec.marked.iter().filter(|p| p[1].abs() > 1e-9).map(norm).fold(0.0f64, f64::max);
+    let reach = if oscillatory > 0.0 { oscillatory } else { spec.marked.iter().map(norm).fold(0.0f64, f64::min) };
+    let r = if reach > 0.0 { 2.5 * reach } else { all.iter().map(|p| p[0].abs().max(p[1].abs())).fold(1.0, f64::max) };
+    let right = all.iter().map(|p| p[0]).filter(|x| *x > 0.0 && *x < r).fold(0.0f64, f64::max);
+    (-r, right + 0.08 * r, r)
 }
 
 /// A sweep result: a line per mode over one axis, or a heatmap of one mode over two.
@@ -451,6 +463,8 @@ pub struct SweepSpec<'a> {
     /// Lines: (label, colour, values over xs). Heatmap: one entry, values row-major [iy][ix].
     pub data: Vec<(String, RGBColor, Vec<f64>)>,
     pub log_x: bool,
+    /// The variant to mark: [ix] on lines, [ix, iy] on a heatmap.
+    pub picked: Option<Vec<usize>>,
     pub scale: f64,
 }
 
@@ -470,6 +484,9 @@ pub struct SweepChart {
     pub log_x: bool,
     /// Lines: one per mode, `values` over `xs`. Heatmap: exactly one, row-major [iy][ix].
     pub data: Vec<SweepData>,
+    /// The variant to mark (optional): [ix] on lines, [ix, iy] on a heatmap.
+    #[serde(default)]
+    pub picked: Option<Vec<usize>>,
 }
 
 #[derive(Clone, Debug, PartialEq, serde::Deserialize)]
@@ -538,6 +555,7 @@ impl SweepChart {
                 })
                 .collect(),
             log_x: self.log_x,
+            picked: self.picked.clone(),
             scale,
         }
     }
@@ -550,8 +568,29 @@ fn heat(f: f64) -> RGBColor {
     RGBColor(lerp(37.0, 245.0), lerp(99.0, 158.0), lerp(235.0, 11.0))
 }
 
-/// Draw a sweep as lines (1 axis) or a heatmap (2 axes, cells in index space).
-pub fn draw_sweep<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, spec: &SweepSpec) -> Result<(), String>
+/// Where a drawn sweep's plot sits, for the page to map a click to a variant.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct SweepDrawn {
+    /// The plotting rectangle in device pixels: left, top, right, bottom.
+    pub plot: [i32; 4],
+    /// The x axis's range at the plot's left and right edges: log10 of the values with a log
+    /// axis; cell indices −0.5 … nx − 0.5 in a heatmap.
+    pub x_range: [f64; 2],
+    /// The y axis's range at the plot's bottom and top (a heatmap: −0.5 … ny − 0.5).
+    pub y_range: [f64; 2],
+}
+
+fn three(v: f64) -> String {
+    if v != 0.0 && (v.abs() < 1e-2 || v.abs() >= 1e4) {
+        format!("{v:.2e}")
+    } else {
+        format!("{v:.3}")
+    }
+}
+
+/// Draw a sweep as lines (1 axis) or a heatmap (2 axes: a cell per variant, ticks at the cells'
+/// centres, a colour scale with its values), the picked variant marked.
+pub fn draw_sweep<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, spec: &SweepSpec) -> Result<SweepDrawn, String>
 where
     DB::ErrorType: 'static,
 {
@@ -561,6 +600,16 @@ where
     let font = |size: f64| ("sans-serif", size * s);
     area.fill(&WHITE).map_err(e)?;
     let tx = |x: f64| if spec.log_x { x.log10() } else { x };
+    fn geometry<DB: DrawingBackend, C: plotters::coord::CoordTranslate>(
+        plot: &DrawingArea<DB, C>,
+        x: [f64; 2],
+        y: [f64; 2],
+    ) -> SweepDrawn {
+        let (bx, by) = plot.get_base_pixel();
+        let (w, h) = plot.dim_in_pixel();
+        SweepDrawn { plot: [bx, by, bx + w as i32, by + h as i32], x_range: x, y_range: y }
+    }
+    let drawn;
     if spec.ys.is_empty() {
         let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
         for (_, _, v) in &spec.data {
@@ -573,11 +622,13 @@ where
             (lo, hi) = (0.0, 1.0);
         }
         let pad = 0.08 * (hi - lo).max(1e-9);
-        let (x0, x1) = (tx(spec.xs[0]), tx(*spec.xs.last().unwrap()));
-        let mut chart = frame(area, spec.title, x0.min(x1)..x0.max(x1) + 1e-12, lo - pad..hi + pad, s)?;
+        let (a, b) = (tx(spec.xs[0]), tx(*spec.xs.last().unwrap()));
+        let (x0, x1) = (a.min(b), a.max(b) + 1e-12);
+        let mut chart = frame(area, spec.title, x0..x1, lo - pad..hi + pad, s)?;
         chart
             .configure_mesh()
-            .x_desc(if spec.log_x { format!("log10 {}", spec.x_label) } else { spec.x_label.to_string() })
+            .x_desc(if spec.log_x { format!("{} (log axis)", spec.x_label) } else { spec.x_label.to_string() })
+            .x_label_formatter(&|v| if spec.log_x { three(10f64.powf(*v)) } else { three(*v) })
             .y_desc(spec.y_label)
             .label_style(font(11.0))
             .axis_desc_style(font(12.0))
@@ -596,8 +647,15 @@ where
                 .label(label.as_str())
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 14, y)], c));
             chart.draw_series(pts.iter().map(|p| Circle::new(*p, px(3.0), c.filled()))).map_err(e)?;
+            if let Some(&[ix, ..]) = spec.picked.as_deref() {
+                if let (Some(x), Some(z)) = (spec.xs.get(ix), v.get(ix).filter(|z| z.is_finite())) {
+                    let ring = ShapeStyle { color: BLACK.to_rgba(), filled: false, stroke_width: px(2.0) };
+                    chart.draw_series(std::iter::once(Circle::new((tx(*x), *z), px(7.0), ring))).map_err(e)?;
+                }
+            }
         }
         chart.configure_series_labels().label_font(font(11.0)).background_style(WHITE.mix(0.85)).draw().map_err(e)?;
+        drawn = geometry(chart.plotting_area(), [x0, x1], [lo - pad, hi + pad]);
     } else {
         let (nx, ny) = (spec.xs.len(), spec.ys.len());
         let z = &spec.data[0].2;
@@ -606,23 +664,29 @@ where
             lo = lo.min(*v);
             hi = hi.max(*v);
         }
+        if !lo.is_finite() {
+            (lo, hi) = (0.0, 1.0);
+        }
         let span = (hi - lo).max(1e-12);
-        let mut chart = frame(area, spec.title, 0.0..nx as f64, 0.0..ny as f64, s)?;
-        let fx = |v: &f64| {
-            let i = (*v as usize).min(nx - 1);
-            format!("{:.3e}", spec.xs[i])
+        // The colour scale takes a strip on the right.
+        let width = area.dim_in_pixel().0;
+        let (main, bar) = area.split_horizontally(width.saturating_sub(px(96.0)));
+        let (xr, yr) = (-0.5..nx as f64 - 0.5, -0.5..ny as f64 - 0.5);
+        let mut chart = frame(&main, spec.title, xr.clone(), yr.clone(), s)?;
+        // Ticks at the cells' centres (integer positions), labelled with the axis values.
+        let at = |v: f64, n: usize| -> Option<usize> {
+            let i = v.round();
+            ((v - i).abs() < 1e-6 && i >= 0.0 && (i as usize) < n).then_some(i as usize)
         };
-        let fy = |v: &f64| {
-            let i = (*v as usize).min(ny - 1);
-            format!("{:.3}", spec.ys[i])
-        };
+        let fx = |v: &f64| at(*v, nx).map(|i| three(spec.xs[i])).unwrap_or_default();
+        let fy = |v: &f64| at(*v, ny).map(|i| three(spec.ys[i])).unwrap_or_default();
         chart
             .configure_mesh()
             .disable_mesh()
             .x_desc(spec.x_label)
             .y_desc(spec.y_label)
-            .x_labels(nx.min(8))
-            .y_labels(ny.min(8))
+            .x_labels(nx.min(10))
+            .y_labels(ny.min(10))
             .x_label_formatter(&fx)
             .y_label_formatter(&fy)
             .label_style(font(10.0))
@@ -633,17 +697,47 @@ where
             for ix in 0..nx {
                 let v = z.get(iy * nx + ix).copied().unwrap_or(f64::NAN);
                 let c = if v.is_finite() { heat((v - lo) / span) } else { RGBColor(229, 231, 235) };
+                let (x, y) = (ix as f64, iy as f64);
                 chart
-                    .draw_series(std::iter::once(Rectangle::new(
-                        [(ix as f64, iy as f64), (ix as f64 + 1.0, iy as f64 + 1.0)],
-                        c.filled(),
-                    )))
+                    .draw_series(std::iter::once(Rectangle::new([(x - 0.5, y - 0.5), (x + 0.5, y + 0.5)], c.filled())))
                     .map_err(e)?;
             }
         }
+        if let Some(&[ix, iy]) = spec.picked.as_deref() {
+            let (x, y) = (ix as f64, iy as f64);
+            let edge = ShapeStyle { color: BLACK.to_rgba(), filled: false, stroke_width: px(3.0) };
+            chart
+                .draw_series(std::iter::once(Rectangle::new([(x - 0.5, y - 0.5), (x + 0.5, y + 0.5)], edge)))
+                .map_err(e)?;
+        }
+        drawn = geometry(chart.plotting_area(), [xr.start, xr.end], [yr.start, yr.end]);
+        // The colour scale: the metric's values from low (blue) to high (amber).
+        let mut scale = ChartBuilder::on(&bar)
+            .margin_top(px(34.0))
+            .margin_bottom(px(40.0))
+            .margin_right(px(6.0))
+            .y_label_area_size(px(58.0))
+            .build_cartesian_2d(0.0..1.0, lo..lo + span)
+            .map_err(|x| format!("{x:?}"))?;
+        scale
+            .configure_mesh()
+            .disable_mesh()
+            .disable_x_axis()
+            .y_labels(5)
+            .y_label_formatter(&|v| three(*v))
+            .label_style(font(10.0))
+            .draw()
+            .map_err(e)?;
+        let steps = 48;
+        scale
+            .draw_series((0..steps).map(|k| {
+                let (a, b) = (lo + span * k as f64 / steps as f64, lo + span * (k + 1) as f64 / steps as f64);
+                Rectangle::new([(0.0, a), (1.0, b)], heat((k as f64 + 0.5) / steps as f64).filled())
+            }))
+            .map_err(e)?;
     }
     area.present().map_err(e)?;
-    Ok(())
+    Ok(drawn)
 }
 
 #[cfg(test)]

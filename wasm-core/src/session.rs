@@ -50,6 +50,18 @@ pub struct MeasuredInfo {
     pub scenario: Scenario,
 }
 
+/// The root locus drawn by [`Session::locus`]: the current K_f and τ, the damping ratio of the
+/// least-damped closed-loop pole pair there, and each branch's best.
+#[derive(Clone, Debug, Serialize)]
+pub struct Locus {
+    /// Current K_f, V·s/Pa (high-pass) or V/Pa, and τ, s.
+    pub gain: f64,
+    pub tau: f64,
+    /// ζ of the least-damped oscillatory closed-loop pole at the current K_f (1: none oscillates).
+    pub damping: f64,
+    pub branches: Vec<LocusSummary>,
+}
+
 /// One branch of the root locus drawn by [`Session::locus`].
 #[derive(Clone, Debug, Serialize)]
 pub struct LocusSummary {
@@ -241,14 +253,17 @@ impl Session {
 
     /// Root locus of the pressure loop (design tools, with the valve's dynamics) for the
     /// current filter at τ/3, τ and 3τ, the current K_f's poles marked.
-    pub fn locus(&self, scale: f64) -> Result<(LocusSpec<'static>, Vec<LocusSummary>), RunError> {
-        use crate::design::{closed_loop_poles, hydraulic_plant, loop_transfer, root_locus, PlantMass};
+    pub fn locus(&self, scale: f64) -> Result<(LocusSpec<'static>, Locus), RunError> {
+        use crate::design::{
+            closed_loop_poles, dominant_damping, hydraulic_plant, loop_transfer, root_locus, PlantMass,
+        };
         let s = &self.scenario;
         let plant = hydraulic_plant(s, PlantMass::Reflected)?;
         let tau = s.arc.filter_tau;
         let g = |t: f64| loop_transfer(&plant, s, s.arc.filter, t, true);
         let branches = root_locus(g, &[tau / 3.0, tau, tau * 3.0], 1e-10, 1e-5, 90);
         let colors = [RGBColor(16, 185, 129), RGBColor(37, 99, 235), RGBColor(217, 119, 6)];
+        let current = closed_loop_poles(&g(tau), s.arc.filter_gain);
         let spec = LocusSpec {
             title: "Root locus of the pressure loop as K_f grows (× : current K_f)",
             branches: branches
@@ -256,13 +271,13 @@ impl Session {
                 .zip(colors)
                 .map(|(b, c)| (format!("τ = {:.4} s", b.tau), c, b.poles.iter().flatten().copied().collect()))
                 .collect(),
-            marked: closed_loop_poles(&g(tau), s.arc.filter_gain).iter().map(|z| [z.re, z.im]).collect(),
+            marked: current.iter().map(|z| [z.re, z.im]).collect(),
             scale,
         };
-        let summary = branches
+        let branches = branches
             .iter()
             .map(|b| LocusSummary { tau: b.tau, best_gain: b.best_gain, best_damping: b.best_damping })
             .collect();
-        Ok((spec, summary))
+        Ok((spec, Locus { gain: s.arc.filter_gain, tau, damping: dominant_damping(&current), branches }))
     }
 }

@@ -112,11 +112,14 @@ pub fn run_report(scenario_json: &str, modes_list: &str, series: bool, decimate:
     Ok(json(&rep))
 }
 
-/// Draw a sweep's result (JSON, [`SweepChart`]: lines over one axis or a heatmap over two).
+/// Draw a sweep's result (JSON, [`SweepChart`]: lines over one axis or a heatmap over two);
+/// returns JSON [`charts::SweepDrawn`], where the plot sits (for mapping clicks to variants).
 #[wasm_bindgen(js_name = drawSweep)]
-pub fn draw_sweep(canvas_id: &str, spec_json: &str, scale: f64) -> Result<(), JsValue> {
+pub fn draw_sweep(canvas_id: &str, spec_json: &str, scale: f64) -> Result<String, JsValue> {
     let chart = SweepChart::from_json(spec_json).map_err(bad_input)?;
-    drawn(charts::draw_sweep(&canvas(canvas_id)?.into_drawing_area(), &chart.spec(scale)))
+    charts::draw_sweep(&canvas(canvas_id)?.into_drawing_area(), &chart.spec(scale))
+        .map(|d| json(&d))
+        .map_err(|e| error("draw_failed", &e, &[]))
 }
 
 /// A live session ([`crate::session::Session`]). The page runs one in a Web Worker to
@@ -221,7 +224,8 @@ impl Session {
             .map_err(|e| error("draw_failed", &e, &[]))
     }
 
-    /// Draw the pressure loop's root locus; returns JSON `[{tau, best_gain, best_damping}]`.
+    /// Draw the pressure loop's root locus; returns JSON `{gain, tau, damping, branches: [{tau,
+    /// best_gain, best_damping}]}`.
     #[wasm_bindgen(js_name = drawLocus)]
     pub fn draw_locus(&self, canvas_id: &str, scale: f64) -> Result<String, JsValue> {
         let (spec, summary) = self.0.locus(scale).map_err(|e| error("run_failed", &e.to_string(), &[]))?;

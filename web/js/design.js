@@ -19,8 +19,13 @@ export function drawLocusView() {
   const dpr = sizeCanvas(c);
   try {
     const info = JSON.parse(state.session.drawLocus(c.id, dpr));
-    $("locus-info").textContent = "Best damping of the pressure loop (linear design, valve included): " +
-      info.map((b) => `τ = ${b.tau.toPrecision(3)} s → K_f = ${b.best_gain.toExponential(2)} V·s/Pa, ζ = ${b.best_damping.toFixed(2)}`).join(" · ");
+    $("locus-info").textContent =
+      `At the current K_f = ${info.gain.toExponential(2)} V·s/Pa (τ = ${info.tau.toPrecision(3)} s) the least-damped pole pair has ζ = ${info.damping.toFixed(2)}. ` +
+      "Best damping along each branch (linear pressure loop, valve included): " +
+      info.branches.map((b) => `τ = ${b.tau.toPrecision(3)} s → K_f = ${b.best_gain.toExponential(2)}, ζ = ${b.best_damping.toFixed(2)}`).join(" · ") +
+      `. The current K_f is ${(info.gain / info.branches[1].best_gain).toFixed(1)}× the best-damping gain at this τ: the presets' K_f was tuned on whole ` +
+      "nonlinear runs for the least cab vibration under a 6 dB gain margin (docs/results.md), and the cab's bounce keeps falling with gain " +
+      "beyond the pressure loop's best damping, until the margin binds.";
   } catch (e) {
     showError(e);
   }
@@ -98,7 +103,8 @@ async function runSweep() {
     });
     const batch = await api("GET", `/batches/${id}`);
     if (batch.status !== "done") throw new Error(`batch ${batch.status}`);
-    update({ sweep: { axes, batch } });
+    update({ sweep: { axes, batch, picked: null } });
+    $("sw-picked").textContent = "Click a point or a cell to load that variant into the live view.";
     $("sw-info").textContent = `batch ${id}: ${batch.total} runs done`;
   } catch (e) {
     $("sw-info").textContent = e.message;
@@ -135,31 +141,50 @@ export function drawSweepView() {
   const spec = {
     title: ys.length ? `${title}, ${names[$("sw-mode").value]}: blue low, amber high` : title,
     x_label: axisLabel(axes[0].def), y_label: ys.length ? axisLabel(axes[1].def) : title,
-    xs, ys, data, log_x: !ys.length && axes[0].shown.log,
+    xs, ys, data, log_x: !ys.length && axes[0].shown.log, picked: state.sweep.picked ?? null,
   };
-  try { drawSweep(c.id, JSON.stringify(spec), dpr); } catch (e) { showError(e); }
+  try {
+    sweepDrawn = { ...JSON.parse(drawSweep(c.id, JSON.stringify(spec), dpr)), dpr };
+  } catch (e) {
+    showError(e);
+  }
 }
 
+// Where the sweep chart was drawn (the core's SweepDrawn), for mapping a click to a variant.
+let sweepDrawn = null;
+
 function pickSweep(ev) {
-  if (!state.sweep) return;
+  if (!state.sweep || !sweepDrawn) return;
   const { axes } = state.sweep;
   const c = ev.currentTarget;
   const r = c.getBoundingClientRect();
-  const left = 70, right = 30, top = 30, bottom = 42;
-  const fx = (ev.clientX - r.left - left) / (r.width - left - right);
-  const fy = 1 - (ev.clientY - r.top - top) / (r.height - top - bottom);
+  const d = sweepDrawn;
+  const [left, top, right, bottom] = d.plot;
+  const fx = ((ev.clientX - r.left) * d.dpr - left) / (right - left);
+  const fy = (bottom - (ev.clientY - r.top) * d.dpr) / (bottom - top);
+  const xAt = d.x_range[0] + fx * (d.x_range[1] - d.x_range[0]);
+  const yAt = d.y_range[0] + fy * (d.y_range[1] - d.y_range[0]);
   const xs = axisValues(axes[0].shown);
   const ys = axes[1] ? axisValues(axes[1].shown) : [];
-  let ix = ys.length ? Math.floor(fx * xs.length) : Math.round(fx * (xs.length - 1));
-  ix = Math.min(xs.length - 1, Math.max(0, ix));
+  const clampI = (i, n) => Math.min(n - 1, Math.max(0, i));
+  let ix;
+  if (ys.length) ix = clampI(Math.round(xAt), xs.length);
+  else {
+    // The nearest swept value on the (log) axis.
+    const t = (x) => (axes[0].shown.log ? Math.log10(x) : x);
+    ix = xs.reduce((best, x, i) => (Math.abs(t(x) - xAt) < Math.abs(t(xs[best]) - xAt) ? i : best), 0);
+  }
+  const picked = [ix];
   set(state.scenario, axes[0].def.path, xs[ix] / axes[0].def.scale);
   let text = `${axes[0].def.label} = ${xs[ix].toPrecision(4)} ${axes[0].def.unit}`;
   if (ys.length) {
-    const iy = Math.min(ys.length - 1, Math.max(0, Math.floor(fy * ys.length)));
+    const iy = clampI(Math.round(yAt), ys.length);
+    picked.push(iy);
     set(state.scenario, axes[1].def.path, ys[iy] / axes[1].def.scale);
     text += `, ${axes[1].def.label} = ${ys[iy].toPrecision(4)} ${axes[1].def.unit}`;
   }
+  $("sw-picked").textContent = `Loaded into the live view: ${text}.`;
   syncControls();
-  update({ scenario: state.scenario });
+  update({ scenario: state.scenario, sweep: { ...state.sweep, picked } });
   setStatus(`Loaded the variant ${text} into the live view.`);
 }

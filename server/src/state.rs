@@ -65,6 +65,11 @@ pub struct AppState {
     pub batches: Arc<BatchManager>,
     /// Run reports by request key (see [`Config::run_cache_bytes`]).
     pub run_cache: RunCache,
+    /// Each mode's part of a report by the inputs it depends on ([`Scenario::for_mode`]), so
+    /// that a request differing from an earlier one in one controller re-runs that mode alone.
+    ///
+    /// [`Scenario::for_mode`]: ridelab_core::Scenario::for_mode
+    pub part_cache: PartCache,
     /// The bounded queue single runs compute through.
     pub runs: Arc<crate::compute::RunQueue>,
     /// Calibration jobs: one computes per batch worker at a time.
@@ -76,12 +81,28 @@ pub struct AppState {
 /// Cached run reports: the canonical request → the response body (shared, not copied, on a hit).
 pub type RunCache = moka::future::Cache<String, axum::body::Bytes>;
 
+/// Cached mode parts: (the mode's inputs, the mode, the options, the measured run) → the part.
+pub type PartCache = moka::future::Cache<String, Arc<ridelab_core::sim::ModePart>>;
+
+/// Bytes a part takes in memory, roughly: its series' samples, 8 bytes each.
+fn part_weight(p: &ridelab_core::sim::ModePart) -> u32 {
+    let samples: usize = p.result.series.as_ref().map_or(0, |s| s.columns().iter().map(|(_, v)| v.len()).sum());
+    (512 + 8 * samples).try_into().unwrap_or(u32::MAX)
+}
+
 impl AppState {
     pub fn new(db: Db, config: Config) -> AppState {
         let batches = Arc::new(BatchManager::new(db.clone(), config.workers));
         let run_cache = moka::future::Cache::builder()
             .max_capacity(config.run_cache_bytes)
             .weigher(|k: &String, v: &axum::body::Bytes| (k.len() + v.len()).try_into().unwrap_or(u32::MAX))
+            .build();
+        // Half the report cache's budget again, for the parts.
+        let part_cache = moka::future::Cache::builder()
+            .max_capacity(config.run_cache_bytes / 2)
+            .weigher(|k: &String, v: &Arc<ridelab_core::sim::ModePart>| {
+                part_weight(v).saturating_add(k.len().try_into().unwrap_or(u32::MAX))
+            })
             .build();
         let runs = Arc::new(crate::compute::RunQueue::new(
             config.run_workers,
@@ -94,6 +115,7 @@ impl AppState {
             config: Arc::new(config),
             batches,
             run_cache,
+            part_cache,
             runs,
             calibrations,
             shutdown: Arc::new(tokio::sync::watch::channel(false).0),

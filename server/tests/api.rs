@@ -626,12 +626,44 @@ async fn equal_run_requests_share_one_computation_and_the_same_bytes() {
     let full = serde_json::to_value(ridelab_core::presets::case1()).unwrap();
     let (_, c, bytes) = run_call(&app, json!({"scenario": full, "modes": ["none", "arc"], "series": false})).await;
     assert_eq!((c.as_str(), bytes == first), ("hit", true));
-    let (_, c, _) = run_call(&app, json!({"preset": "case1", "modes": ["none"], "series": false})).await;
-    assert_eq!(c, "miss");
-    let (_, c, _) =
-        run_call(&app, json!({"preset": "case1", "modes": ["none", "arc"], "series": false, "set": {"arc.kp": 40}}))
-            .await;
-    assert_eq!(c, "miss");
+    // Another request whose modes all ran before (each mode's inputs equal): assembled from
+    // those runs, nothing run, and the bytes a fresh computation gives.
+    let (_, c, bytes) = run_call(&app, json!({"preset": "case1", "modes": ["none"], "series": false})).await;
+    assert_eq!(c, "reused");
+    let direct = ridelab_core::report(
+        &ridelab_core::presets::case1(),
+        &[ridelab_core::Mode::None],
+        ridelab_core::ReportOptions { series: false, decimate: 1 },
+    )
+    .unwrap();
+    assert_eq!(bytes, serde_json::to_vec(&direct).unwrap(), "a reused part gives the computed bytes");
+    // An ARC gain: ARC alone re-runs; a PRC parameter leaves no control and ARC reused.
+    let ran = |body: Value| {
+        let app = app.clone();
+        async move {
+            let req = Request::builder()
+                .method("POST")
+                .uri("/api/runs")
+                .header("content-type", "application/json")
+                .body(Body::from(body.to_string()))
+                .unwrap();
+            let resp = app.oneshot(req).await.unwrap();
+            let h = |k: &str| resp.headers().get(k).map(|v| v.to_str().unwrap().to_string()).unwrap_or_default();
+            (h("x-ridelab-cache"), h("x-ridelab-ran"))
+        }
+    };
+    let three = |set: Value| json!({"preset": "case1", "modes": ["none", "arc", "prc"], "series": false, "set": set});
+    assert_eq!(ran(three(json!({}))).await, ("miss".into(), "prc".into()), "none and ARC ran before");
+    assert_eq!(ran(three(json!({"arc.kp": 40}))).await, ("miss".into(), "arc".into()));
+    assert_eq!(ran(three(json!({"arc.kp": 40, "prc.orifice_diameter": 0.005}))).await, ("miss".into(), "prc".into()));
+    assert_eq!(
+        ran(json!({"preset": "case1", "modes": ["none", "arc"], "series": false, "set": {"arc.kp": 40, "prc.orifice_diameter": 0.004}}))
+            .await,
+        ("reused".into(), "".into()),
+        "PRC's orifice does not touch no control or ARC"
+    );
+    let (_, c, _) = run_call(&app, json!({"preset": "case1", "modes": ["none", "arc"], "series": true})).await;
+    assert_eq!(c, "miss", "other options are other parts");
     // Concurrent equal requests on a cold cache: one computes, the others wait for it.
     let b = json!({"preset": "case2", "modes": ["prc"], "series": false});
     let calls: Vec<_> = (0..8)

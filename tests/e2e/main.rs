@@ -619,6 +619,19 @@ async fn the_presentation_and_the_charts_in(browser: Browser) {
     .await;
     wait_for(&c, "return document.getElementById('instability').hidden").await;
 
+    // On the flat road no control barely moves: no percentage is made of its noise.
+    js(&c, "const s = document.getElementById('preset'); s.value = 'flat'; s.dispatchEvent(new Event('change')); return true;").await;
+    // (The flat road's no-control RMS is numerical noise, far below a thousandth of a m/s².)
+    wait_for(&c, "return Math.abs(Number(document.querySelector('.card[data-metric=cabin_acc_rms] .v[data-mode=none]').textContent)) < 1e-3").await;
+    let r = js(&c, "return document.querySelector('.card[data-metric=cabin_acc_rms] .v[data-mode=arc]').nextElementSibling.textContent").await;
+    assert_eq!(r.as_str().unwrap(), "–", "a change over a near-zero baseline");
+    // Names and numbers on the cards stay on one line each.
+    let wrapped = js(&c, "return Array.from(document.querySelectorAll('.card .m, .card .v, .card .r')).filter(e => e.getClientRects().length > 1 || e.scrollWidth > e.clientWidth + 1).length").await;
+    assert_eq!(wrapped, json!(0));
+    js(&c, "const s = document.getElementById('preset'); s.value = 'case1'; s.dispatchEvent(new Event('change')); return true;").await;
+    wait_for(&c, "return document.getElementById('preset-description').textContent.includes('case 1')").await;
+    wait_ready(&c).await;
+
     // Sweeps speak the sliders' units, and an empty range is refused with a message.
     c.find(Locator::Id("tab-design")).await.unwrap().click().await.unwrap();
     let labels =

@@ -495,11 +495,40 @@ pub fn report_cancellable(
     measured: Option<&crate::measured::Measured>,
     cancel: Option<&std::sync::atomic::AtomicBool>,
 ) -> Result<Report, RunError> {
+    let parts = mode_parts(s, modes, opts, measured, cancel)?;
+    Ok(assemble(s, modes.iter().copied().zip(parts).collect()))
+}
+
+/// One mode's part of a report: its result (series decimated as asked) and, with a measured
+/// run, its fit to it (on the full-rate series). A function of [`Scenario::for_mode`], the
+/// mode, the options and the measured run only, so a front end may reuse it across reports.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ModePart {
+    pub result: ModeResult,
+    pub fit: Option<Vec<crate::measured::SignalFit>>,
+}
+
+/// The parts of `modes` (in their order), natively in parallel: one task per mode, the
+/// costliest first (PRC's gas law, then ARC's controller), so that on two cores PRC runs alone
+/// while the other two share the second core. Each run is independent, so the parts are the
+/// same bits as sequential ones; the first failing mode in `modes` order is the error.
+pub fn mode_parts(
+    s: &Scenario,
+    modes: &[Mode],
+    opts: ReportOptions,
+    measured: Option<&crate::measured::Measured>,
+    cancel: Option<&std::sync::atomic::AtomicBool>,
+) -> Result<Vec<ModePart>, RunError> {
+    let keep = opts.series || measured.is_some();
+    let part = |m: Mode| -> Result<ModePart, RunError> {
+        let r = run_cancellable(s, m, keep, cancel)?;
+        let fit = measured.map(|meas| crate::measured::compare(meas, &r.series));
+        let result = ModeResult { metrics: r.metrics, series: opts.series.then(|| decimate(&r.series, opts.decimate)) };
+        Ok(ModePart { result, fit })
+    };
     #[cfg(not(target_arch = "wasm32"))]
-    let runs: Vec<Result<Run, RunError>> = {
+    let parts: Vec<Result<ModePart, RunError>> = {
         use rayon::prelude::*;
-        // One task per mode, the costliest first (PRC's gas law, then ARC's controller), so
-        // that on two cores PRC runs alone while the other two share the second core.
         let cost = |m: Mode| match m {
             Mode::Prc => 0,
             Mode::Arc => 1,
@@ -507,26 +536,26 @@ pub fn report_cancellable(
         };
         let mut order: Vec<usize> = (0..modes.len()).collect();
         order.sort_by_key(|&i| cost(modes[i]));
-        let keep = opts.series || measured.is_some();
-        let mut done: Vec<(usize, Result<Run, RunError>)> =
-            order.par_iter().with_max_len(1).map(|&i| (i, run_cancellable(s, modes[i], keep, cancel))).collect();
+        let mut done: Vec<(usize, Result<ModePart, RunError>)> =
+            order.par_iter().with_max_len(1).map(|&i| (i, part(modes[i]))).collect();
         done.sort_by_key(|(i, _)| *i);
         done.into_iter().map(|(_, r)| r).collect()
     };
     #[cfg(target_arch = "wasm32")]
-    let runs: Vec<Result<Run, RunError>> =
-        modes.iter().map(|&m| run_cancellable(s, m, opts.series || measured.is_some(), cancel)).collect();
+    let parts: Vec<Result<ModePart, RunError>> = modes.iter().map(|&m| part(m)).collect();
+    parts.into_iter().collect()
+}
+
+/// The report of `s` from its modes' parts: units, the results, the reductions against `none`
+/// (when it is among them) and the measured fits.
+pub fn assemble(s: &Scenario, parts: Vec<(Mode, ModePart)>) -> Report {
     let mut results = BTreeMap::new();
     let mut fits = BTreeMap::new();
-    for (&m, r) in modes.iter().zip(runs) {
-        let r = r?;
-        if let Some(meas) = measured {
-            fits.insert(m, crate::measured::compare(meas, &r.series));
+    for (m, p) in parts {
+        if let Some(f) = p.fit {
+            fits.insert(m, f);
         }
-        results.insert(
-            m,
-            ModeResult { metrics: r.metrics, series: opts.series.then(|| decimate(&r.series, opts.decimate)) },
-        );
+        results.insert(m, p.result);
     }
     let mut red = BTreeMap::new();
     if let Some(base) = results.get(&Mode::None) {
@@ -536,14 +565,14 @@ pub fn report_cancellable(
             }
         }
     }
-    Ok(Report {
+    Report {
         model_version: crate::MODEL_VERSION.to_string(),
         scenario: s.clone(),
         units: UNITS.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect(),
         results,
         reductions: red,
         measured: fits,
-    })
+    }
 }
 
 /// The report's series as one CSV table: `t`, then `<mode>.<series>` columns (modes that ran

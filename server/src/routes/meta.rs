@@ -328,8 +328,11 @@ pub fn document() -> Value {
     );
     let mut report = ok(200, "report", r("Report"));
     report.1["headers"] = json!({"x-ridelab-cache": {
-        "description": "`miss`: computed for this request; `hit`: the same bytes as an earlier equal request (runs are deterministic)",
-        "schema": {"type": "string", "enum": ["miss", "hit"]}
+        "description": "`miss`: a mode was run for this request; `reused`: assembled from runs made for earlier requests (each mode's inputs equal: the other controllers' parameters do not count); `hit`: the same bytes as an earlier equal request (runs are deterministic)",
+        "schema": {"type": "string", "enum": ["miss", "reused", "hit"]}
+    }, "x-ridelab-ran": {
+        "description": "the modes run for this request, comma-separated (empty when none was)",
+        "schema": {"type": "string"}
     }});
     add(
         "post",

@@ -8,7 +8,7 @@ use axum::http::{header, HeaderName, HeaderValue};
 use axum::response::IntoResponse;
 use axum::routing::post;
 use axum::Router;
-use ridelab_core::sim::report_cancellable;
+use ridelab_core::sim::{assemble, mode_parts, ModePart};
 use ridelab_core::{Mode, ReportOptions};
 use serde::Deserialize;
 use std::sync::Arc;
@@ -113,35 +113,74 @@ async fn run(
     }
     let opts = ReportOptions { series: req.series, decimate: req.decimate };
     // The report is a function of the resolved scenario, the modes and the options (and the
-    // model version, fixed for the process): that is the cache key.
-    let key = if st.config.run_cache_bytes == 0 {
-        None
-    } else {
-        Some(serde_json::to_string(&(&s, &modes, req.series, req.decimate, &measured)).map_err(ApiError::internal)?)
-    };
-    let computed = std::sync::atomic::AtomicBool::new(false);
+    // model version, fixed for the process): that is the cache key. Each mode's part is a
+    // function of that mode's inputs alone: the parts' keys.
+    let caching = st.config.run_cache_bytes > 0;
+    let key = caching
+        .then(|| serde_json::to_string(&(&s, &modes, req.series, req.decimate, &measured)))
+        .transpose()
+        .map_err(ApiError::internal)?;
+    let computed = std::sync::Mutex::new(None::<Vec<Mode>>);
     let compute = async {
-        computed.store(true, std::sync::atomic::Ordering::Relaxed);
-        let rep = st
-            .runs
-            .run(move |cancel| report_cancellable(&s, &modes, opts, measured.as_ref(), Some(cancel)))
-            .await?
-            .map_err(|e| ApiError::RunFailed(e.to_string()))?;
-        serde_json::to_vec(&rep).map(Bytes::from).map_err(ApiError::internal)
+        let mut parts: Vec<Option<Arc<ModePart>>> = vec![None; modes.len()];
+        let mut keys = Vec::new();
+        if caching {
+            for (i, &m) in modes.iter().enumerate() {
+                let k = serde_json::to_string(&(&s.for_mode(m), m, req.series, req.decimate, &measured))
+                    .map_err(ApiError::internal)?;
+                parts[i] = st.part_cache.get(&k).await;
+                keys.push(k);
+            }
+        }
+        let missing: Vec<Mode> = modes.iter().zip(&parts).filter(|(_, p)| p.is_none()).map(|(m, _)| *m).collect();
+        *computed.lock().unwrap() = Some(missing.clone());
+        if !missing.is_empty() {
+            let (sc, ms, meas) = (s.clone(), missing.clone(), measured.clone());
+            let fresh = st
+                .runs
+                .run(move |cancel| mode_parts(&sc, &ms, opts, meas.as_ref(), Some(cancel)))
+                .await?
+                .map_err(|e| ApiError::RunFailed(e.to_string()))?;
+            let mut fresh = fresh.into_iter().map(Arc::new);
+            for (i, slot) in parts.iter_mut().enumerate() {
+                if slot.is_none() {
+                    let p = fresh.next().expect("a part per missing mode");
+                    if caching {
+                        st.part_cache.insert(keys[i].clone(), p.clone()).await;
+                    }
+                    *slot = Some(p);
+                }
+            }
+        }
+        let parts = modes.iter().zip(parts).map(|(m, p)| (*m, ModePart::clone(&p.expect("every part")))).collect();
+        serde_json::to_vec(&assemble(&s, parts)).map(Bytes::from).map_err(ApiError::internal)
     };
     let body = match key {
         None => compute.await?,
         Some(key) => st.run_cache.try_get_with(key, compute).await.map_err(|e: Arc<ApiError>| e.as_ref().clone())?,
     };
-    let cache = if computed.load(std::sync::atomic::Ordering::Relaxed) { "miss" } else { "hit" };
+    // `miss`: a mode was run for this request; `reused`: assembled from the runs of earlier
+    // requests (each mode's inputs equal); `hit`: the bytes of an earlier equal request.
+    let ran = computed.into_inner().unwrap();
+    let cache = match &ran {
+        None => "hit",
+        Some(m) if m.is_empty() => "reused",
+        Some(_) => "miss",
+    };
+    let ran_names = ran.unwrap_or_default().iter().map(|m| m.name()).collect::<Vec<_>>().join(",");
     Ok((
         [
             (header::CONTENT_TYPE, HeaderValue::from_static("application/json")),
             (CACHE_HEADER, HeaderValue::from_static(cache)),
+            (RAN_HEADER, HeaderValue::from_str(&ran_names).map_err(ApiError::internal)?),
         ],
         body,
     ))
 }
+
+/// Response header naming the modes run for this request (comma-separated; empty when every
+/// mode's run was reused).
+pub const RAN_HEADER: HeaderName = HeaderName::from_static("x-ridelab-ran");
 
 /// Response header saying whether a run was computed (`miss`) or answered from the cache
 /// of earlier identical requests (`hit`).

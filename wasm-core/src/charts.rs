@@ -6,6 +6,7 @@ use crate::measured::Measured;
 use crate::sim::{Mode, Series};
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::borrow::Cow;
 
 /// One line on a chart (its values borrowed from a run, or computed for the chart).
@@ -251,6 +252,47 @@ where
         .map_err(|x| format!("{x:?}"))
 }
 
+/// The legend in the plot's upper right corner: a key and the label of every line. Drawn by
+/// hand in pixels with the label widths estimated from the font size, so that drawing a chart
+/// asks the canvas to measure no text (plotters' own legend measures each label, which costs
+/// about 1 ms a chart in the browser, a sixth of a slider step).
+fn legend<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    spec: &ChartSpec,
+    plot: [i32; 3],
+    s: f64,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    if spec.lines.is_empty() {
+        return Ok(());
+    }
+    let p = |v: f64| (v * s).round() as i32;
+    let size = 11.0 * s;
+    let chars = spec.lines.iter().map(|l| l.label.chars().count()).max().unwrap_or(0) as f64;
+    let (key, gap, pad, row) = (p(16.0), p(5.0), p(5.0), p(14.0));
+    let w = pad * 2 + key + gap + (chars * 0.6 * size).ceil() as i32;
+    let h = pad * 2 + row * spec.lines.len() as i32;
+    let [_, top, right] = plot;
+    let (x0, y0) = (right - w - p(6.0), top + p(6.0));
+    area.draw(&Rectangle::new([(x0, y0), (x0 + w, y0 + h)], WHITE.mix(0.85).filled()))?;
+    area.draw(&Rectangle::new([(x0, y0), (x0 + w, y0 + h)], RGBColor(203, 213, 225)))?;
+    for (i, l) in spec.lines.iter().enumerate() {
+        let y = y0 + pad + row * i as i32 + row / 2;
+        let style = ShapeStyle { color: l.color.to_rgba(), filled: false, stroke_width: p(1.6).max(1) as u32 };
+        let x = x0 + pad;
+        if l.dashed {
+            let dash = key / 3;
+            area.draw(&PathElement::new(vec![(x, y), (x + dash, y)], style))?;
+            area.draw(&PathElement::new(vec![(x + 2 * dash, y), (x + key, y)], style))?;
+        } else {
+            area.draw(&PathElement::new(vec![(x, y), (x + key, y)], style))?;
+        }
+        let font =
+            ("sans-serif", size).into_font().color(&RGBColor(17, 24, 39)).pos(Pos::new(HPos::Left, VPos::Center));
+        area.draw(&Text::new(l.label.to_string(), (x + key + gap, y), font))?;
+    }
+    Ok(())
+}
+
 /// Where a drawn time chart's plot sits and what it shows at the cursor, for the page's pointer
 /// handling and readout (so it need not guess the chart's insets).
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
@@ -321,19 +363,13 @@ where
             .map_err(e)?;
     }
     let width = area.dim_in_pixel().0 as usize;
-    let key = px(16.0) as i32;
     for l in &spec.lines {
         let pts = minmax(l.t, &l.y, t0, t1, width);
         let style = ShapeStyle { color: l.color.to_rgba(), filled: false, stroke_width: px(1.6).max(1) };
-        let legend = move |(x, y): (i32, i32)| PathElement::new(vec![(x, y), (x + key, y)], style);
         if l.dashed {
-            chart
-                .draw_series(DashedLineSeries::new(pts, px(6.0), px(4.0), style))
-                .map_err(e)?
-                .label(l.label)
-                .legend(legend);
+            chart.draw_series(DashedLineSeries::new(pts, px(6.0), px(4.0), style)).map_err(e)?;
         } else {
-            chart.draw_series(LineSeries::new(pts, style)).map_err(e)?.label(l.label).legend(legend);
+            chart.draw_series(LineSeries::new(pts, style)).map_err(e)?;
         }
     }
     let cursor_in = spec.cursor.is_finite() && spec.cursor >= t0 && spec.cursor <= t1;
@@ -345,20 +381,10 @@ where
             )))
             .map_err(e)?;
     }
-    if !spec.lines.is_empty() {
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .label_font(font(11.0))
-            .background_style(WHITE.mix(0.85))
-            .border_style(RGBColor(203, 213, 225))
-            .margin(px(4.0))
-            .draw()
-            .map_err(e)?;
-    }
     let plot = chart.plotting_area();
     let (bx, by) = plot.get_base_pixel();
     let (w, h) = plot.dim_in_pixel();
+    legend(area, spec, [bx, by, bx + w as i32], s).map_err(e)?;
     area.present().map_err(e)?;
     Ok(Drawn {
         plot: [bx, by, bx + w as i32, by + h as i32],

@@ -24,6 +24,41 @@ enum Command {
     Results,
     /// Fit physics parameters to measured runs (least squares) and print the result as JSON.
     Calibrate(CalibrateArgs),
+    /// Monte Carlo robustness: sample the uncertain physics, run every mode on each sample,
+    /// print each metric's distribution and how often ARC beats no control and PRC.
+    Robust(RobustArgs),
+}
+
+#[derive(clap::Args, Debug)]
+struct RobustArgs {
+    /// The scenario with the gains to study.
+    #[command(flatten)]
+    source: SourceArgs,
+    /// Samples.
+    #[arg(long, default_value_t = 200)]
+    samples: usize,
+    /// Seed of the draws.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// What varies (JSON: [{path, kind, ...}], docs/model.md §17); default: the machine's
+    /// default uncertainty.
+    #[arg(long, value_name = "FILE.json")]
+    uncertain: Option<PathBuf>,
+    /// Modes to run, comma-separated.
+    #[arg(long, default_value = "none,arc,prc", value_delimiter = ',')]
+    modes: Vec<String>,
+    /// Output: the report as JSON, or a table of the main metrics (Markdown).
+    #[arg(long, value_enum, default_value_t = RobustFormat::Json)]
+    format: RobustFormat,
+    /// No progress on stderr.
+    #[arg(long)]
+    quiet: bool,
+}
+
+#[derive(Copy, Clone, Debug, ValueEnum, PartialEq, Eq)]
+enum RobustFormat {
+    Json,
+    Table,
 }
 
 #[derive(clap::Args, Debug)]
@@ -203,7 +238,82 @@ pub fn try_main(args: &[String], out: &mut dyn Write) -> Result<(), CliError> {
             Ok(())
         }
         Command::Calibrate(a) => calibrate(a, out),
+        Command::Robust(a) => robust(a, out),
     }
+}
+
+fn robust(a: RobustArgs, out: &mut dyn Write) -> Result<(), CliError> {
+    use ridelab_core::robust::{study, RobustSpec, Uncertain};
+    let base = a.source.resolve()?;
+    let uncertain = match &a.uncertain {
+        Some(p) => {
+            let text = read(p)?;
+            let de = &mut serde_json::Deserializer::from_str(&text);
+            let list: Vec<Uncertain> = serde_path_to_error::deserialize(de)
+                .map_err(|e| CliError::Usage(format!("{}: {}: {}", p.display(), e.path(), e.inner())))?;
+            Some(list)
+        }
+        None => None,
+    };
+    let spec = RobustSpec { samples: a.samples, seed: a.seed, uncertain, modes: Some(parse_modes(&a.modes)?) };
+    let quiet = a.quiet;
+    let rep = study(&base, &spec, &|done, total| {
+        if !quiet && (done % 10 == 0 || done == total) {
+            eprint!("\rrobustness: sample {done:>6} of {total}   ");
+        }
+    })?;
+    if !quiet {
+        eprintln!();
+    }
+    match a.format {
+        RobustFormat::Json => {
+            serde_json::to_writer_pretty(&mut *out, &rep).map_err(std::io::Error::other)?;
+            writeln!(out)?;
+        }
+        RobustFormat::Table => {
+            writeln!(
+                out,
+                "{} samples, seed {}; uncertain: {}\n",
+                rep.samples,
+                rep.seed,
+                rep.uncertain.iter().map(|u| u.path.as_str()).collect::<Vec<_>>().join(", ")
+            )?;
+            writeln!(out, "| mode | metric | p5 | median | p95 | max | failed |")?;
+            writeln!(out, "|---|---|---:|---:|---:|---:|---:|")?;
+            for (m, per) in &rep.metrics {
+                for d in ridelab_core::metrics::METRICS.iter().filter(|d| d.card && d.reduce) {
+                    if let Some(sp) = per.get(d.name) {
+                        let f = |v: f64| format!("{:.3} {}", v * d.display_scale, d.display_unit);
+                        writeln!(
+                            out,
+                            "| {} | {} | {} | {} | {} | {} | {} |",
+                            m.label(),
+                            d.label,
+                            f(sp.p5),
+                            f(sp.p50),
+                            f(sp.p95),
+                            f(sp.max),
+                            rep.failed[m].0
+                        )?;
+                    }
+                }
+            }
+            writeln!(out, "\n| metric | ARC beats no control | ARC beats PRC | PRC beats no control |")?;
+            writeln!(out, "|---|---:|---:|---:|")?;
+            let pc = |v: Option<f64>| v.map_or("–".to_string(), |x| format!("{:.0} %", 100.0 * x));
+            for b in &rep.beats {
+                writeln!(
+                    out,
+                    "| {} | {} | {} | {} |",
+                    b.metric,
+                    pc(b.arc_vs_none),
+                    pc(b.arc_vs_prc),
+                    pc(b.prc_vs_none)
+                )?;
+            }
+        }
+    }
+    Ok(())
 }
 
 fn read(p: &PathBuf) -> Result<String, CliError> {

@@ -240,3 +240,50 @@ fn one_resolution_attributes_each_error_to_the_patch_or_the_override() {
     paths.sort();
     assert!(paths.contains(&"scenario.sim.dt") && paths.contains(&"set.road.speed"), "{paths:?}");
 }
+
+#[test]
+fn robust_prints_distributions_and_shares_and_names_bad_input() {
+    let out =
+        cli(&["robust", "--preset", "case1", "--samples", "6", "--seed", "2", "--quiet", "--set", "sim.duration=4"])
+            .unwrap();
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["samples"], 6);
+    let sp = &v["metrics"]["arc"]["cabin_acc_rms"];
+    for k in ["mean", "sd", "min", "p5", "p50", "p95", "max"] {
+        assert!(sp[k].is_number(), "{k}: {sp}");
+    }
+    let cab = v["beats"].as_array().unwrap().iter().find(|b| b["metric"] == "cabin_acc_rms").unwrap();
+    assert!(cab["arc_vs_none"].as_f64().unwrap() >= 0.0);
+    // The same seed prints the same report; the table form names its columns.
+    let again =
+        cli(&["robust", "--preset", "case1", "--samples", "6", "--seed", "2", "--quiet", "--set", "sim.duration=4"])
+            .unwrap();
+    assert_eq!(out, again);
+    let table = cli(&[
+        "robust",
+        "--preset",
+        "case1",
+        "--samples",
+        "3",
+        "--quiet",
+        "--format",
+        "table",
+        "--set",
+        "sim.duration=3",
+    ])
+    .unwrap();
+    assert!(table.contains("| ARC | Cab acceleration RMS |") && table.contains("ARC beats no control"), "{table}");
+    // A bad spec is a usage error (exit code 2) naming the field.
+    let dir = std::env::temp_dir().join(format!("ridelab-robust-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let f = dir.join("u.json");
+    std::fs::write(&f, r#"[{"path": "valve.flow_gain", "kind": "normal_relative", "rel": 2}]"#).unwrap();
+    let e = cli(&["robust", "--samples", "2", "--quiet", "--uncertain", f.to_str().unwrap()]).unwrap_err();
+    assert_eq!(e.exit_code(), 2);
+    assert!(e.to_string().contains("uncertain[0].rel"), "{e}");
+    std::fs::write(&f, r#"[{"path": "valve.flow_gain", "kind": "triangular"}]"#).unwrap();
+    let e = cli(&["robust", "--samples", "2", "--quiet", "--uncertain", f.to_str().unwrap()]).unwrap_err();
+    assert_eq!(e.exit_code(), 2);
+    assert!(e.to_string().contains("triangular"), "{e}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

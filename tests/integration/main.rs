@@ -6,6 +6,7 @@ mod contact;
 mod control;
 mod golden;
 mod model;
+mod robust;
 mod session;
 mod validation;
 

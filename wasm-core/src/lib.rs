@@ -18,6 +18,7 @@ pub mod metrics;
 pub mod plant;
 pub mod presets;
 pub mod road;
+pub mod robust;
 pub mod scenario;
 pub mod session;
 pub mod sim;

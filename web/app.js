@@ -46,8 +46,15 @@ function render(ch) {
     drawDemo();
     drawPresent();
   }
-  if ("last" in ch || "view" in ch || "present" in ch) drawLocusView();
-  if ("sweep" in ch || "view" in ch || "present" in ch) drawSweepView();
+  if (["last", "view", "present", "redraw"].some((k) => k in ch)) drawLocusView();
+  if (["sweep", "view", "present", "redraw"].some((k) => k in ch)) drawSweepView();
+  if ("opened" in ch && !state.opened) {
+    // Back on a preset: no saved scenario is open any more.
+    $("save-rev").disabled = true;
+    $("saved").value = "";
+    $("revisions").replaceChildren(new Option("latest", ""));
+    $("saved-info").textContent = "";
+  }
   if (["playing", "demo", "scenario", "view", "present"].some((k) => k in ch)) syncPlayer();
   if (["last", "view", "shown", "demo"].some((k) => k in ch)) updateShareLink();
 }
@@ -74,7 +81,18 @@ function readShare() {
 
 function choosePreset(name, scenarioOverride) {
   const preset = state.presets.find((p) => p.name === name) ?? state.presets[0];
-  update({ preset, scenario: clone(scenarioOverride ?? preset.scenario), opened: null });
+  let scenario = clone(preset.scenario);
+  if (scenarioOverride) {
+    // A link's scenario may be partial or wrong: the model resolves it (missing fields take
+    // the defaults) or refuses it, and the page then starts from the preset.
+    try {
+      state.session.setScenario(JSON.stringify(scenarioOverride));
+      scenario = JSON.parse(state.session.scenario());
+    } catch (e) {
+      setStatus(`The link's scenario was refused (${e.message}); showing the preset.`, true);
+    }
+  }
+  update({ preset, scenario, opened: null });
   syncControls();
 }
 
@@ -133,6 +151,8 @@ async function main() {
     update({ present: true });
     play(true);
   }
+  // Applied: the address bar keeps the share link only (a reload reopens what is shown).
+  if (location.search) history.replaceState(null, "", location.pathname + location.hash);
 }
 
 main();

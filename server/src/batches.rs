@@ -171,9 +171,14 @@ impl BatchManager {
                     if active.cancelled() {
                         return;
                     }
-                    let (metrics, error) = match ridelab_core::sim::run_with(&v.scenario, *mode, false) {
-                        Ok(r) => (Some(serde_json::to_string(&r.metrics).unwrap_or_default()), None),
-                        Err(e) => (None, Some(e.to_string())),
+                    // A panic in one run is that run's error, not the batch's end.
+                    let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                        ridelab_core::sim::run_with(&v.scenario, *mode, false)
+                    }));
+                    let (metrics, error) = match outcome {
+                        Ok(Ok(r)) => (Some(serde_json::to_string(&r.metrics).unwrap_or_default()), None),
+                        Ok(Err(e)) => (None, Some(e.to_string())),
+                        Err(_) => (None, Some("the run panicked (an internal error)".to_string())),
                     };
                     let ov = ov.clone();
                     // Queued without waiting: the database thread stores results in order,

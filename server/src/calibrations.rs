@@ -85,8 +85,17 @@ impl CalibrationManager {
         let active = self.active.insert(id, first, ());
         let me = self.clone();
         tokio::spawn(async move {
-            // Held until the computation ends, even if the runtime stops waiting for it.
-            let permit = me.slots.clone().acquire_owned().await;
+            // Wait for a slot, looking at the cancel flag meanwhile: a calibration cancelled
+            // while queued ends at once (execute stores it cancelled) without waiting its turn.
+            // The permit is held until the computation ends, even if the runtime stops waiting.
+            let permit = loop {
+                let wait = me.slots.clone().acquire_owned();
+                match tokio::time::timeout(std::time::Duration::from_millis(50), wait).await {
+                    Ok(p) => break p.ok(),
+                    Err(_) if active.cancelled() => break None,
+                    Err(_) => continue,
+                }
+            };
             let _ = tokio::task::spawn_blocking(move || {
                 let _permit = permit;
                 me.execute(id, &runs, &cal, &active);

@@ -118,12 +118,18 @@ struct RunArgs {
     /// mode's fit to it (`measured`: RMS error, correlation, peak timing per signal).
     #[arg(long, value_name = "FILE.csv")]
     measured: Option<PathBuf>,
+    /// Add each mode's spectra and the ISO 2631-1 daily exposure for this daily ride time, h.
+    #[arg(long, value_name = "HOURS")]
+    spectra: Option<f64>,
 }
 
 #[derive(Copy, Clone, Debug, ValueEnum, PartialEq, Eq)]
 enum Format {
     Json,
+    /// The series.
     Csv,
+    /// The spectra (with --spectra): frequency, then each mode's PSDs and transmissibility.
+    SpectraCsv,
 }
 
 /// What went wrong, with the process exit code it maps to.
@@ -215,7 +221,17 @@ pub fn try_main(args: &[String], out: &mut dyn Write) -> Result<(), CliError> {
                 ridelab_core::validate(&scenario)?;
             }
             let modes = parse_modes(&a.modes)?;
-            let opts = ReportOptions { series: !a.no_series || a.format == Format::Csv, decimate: a.decimate.max(1) };
+            if a.format == Format::SpectraCsv && a.spectra.is_none() {
+                return Err(CliError::Usage("--format spectra-csv needs --spectra HOURS".into()));
+            }
+            if a.spectra.is_some_and(|h| !(h > 0.0 && h <= 24.0)) {
+                return Err(CliError::Usage("--spectra: a daily ride time in hours, above 0 and at most 24".into()));
+            }
+            let opts = ReportOptions {
+                series: !a.no_series || a.format == Format::Csv,
+                decimate: a.decimate.max(1),
+                spectra: a.spectra,
+            };
             let rep = ridelab_core::sim::report_against(&scenario, &modes, opts, measured.as_ref())?;
             match a.format {
                 Format::Json => {
@@ -223,6 +239,7 @@ pub fn try_main(args: &[String], out: &mut dyn Write) -> Result<(), CliError> {
                     writeln!(out)?;
                 }
                 Format::Csv => write_csv(out, &rep)?,
+                Format::SpectraCsv => out.write_all(ridelab_core::spectrum::csv(&rep.spectra).as_bytes())?,
             }
             Ok(())
         }

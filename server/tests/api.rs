@@ -633,7 +633,7 @@ async fn equal_run_requests_share_one_computation_and_the_same_bytes() {
     let direct = ridelab_core::report(
         &ridelab_core::presets::case1(),
         &[ridelab_core::Mode::None],
-        ridelab_core::ReportOptions { series: false, decimate: 1 },
+        ridelab_core::ReportOptions { series: false, decimate: 1, spectra: None },
     )
     .unwrap();
     assert_eq!(bytes, serde_json::to_vec(&direct).unwrap(), "a reused part gives the computed bytes");
@@ -1542,6 +1542,21 @@ async fn a_calibration_is_watched_over_events_cancelled_running_or_queued_and_th
         let (s, b) = http(addr, method, &format!("/api/calibrations/{which}{path}"), None).await;
         assert_eq!(s, code, "{method} {b}");
         assert_eq!(serde_json::from_str::<Value>(&b).unwrap()["status"], "cancelling");
+        if which == queued {
+            // The queued one ends at once, without waiting for the running one's slot.
+            let mut v = Value::Null;
+            for _ in 0..100 {
+                let (_, b) = http(addr, "GET", &format!("/api/calibrations/{queued}"), None).await;
+                v = serde_json::from_str(&b).unwrap();
+                if v["status"] == "cancelled" {
+                    break;
+                }
+                tokio::time::sleep(std::time::Duration::from_millis(20)).await;
+            }
+            assert_eq!(v["status"], "cancelled", "{v}");
+            let (_, b) = http(addr, "GET", &format!("/api/calibrations/{id}"), None).await;
+            assert_eq!(serde_json::from_str::<Value>(&b).unwrap()["status"], "running", "the first still runs");
+        }
     }
     // The event stream ends with the final state.
     let (s, events) = http(addr, "GET", &format!("/api/calibrations/{id}/events"), None).await;

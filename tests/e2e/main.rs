@@ -226,7 +226,7 @@ async fn the_shipped_wasm_matches_the_native_model(c: &Client) {
     let want = ridelab_core::sim::report(
         &s,
         &ridelab_core::Mode::ALL,
-        ridelab_core::sim::ReportOptions { series: true, decimate: 100 },
+        ridelab_core::sim::ReportOptions { series: true, decimate: 100, spectra: None },
     )
     .unwrap();
     let want = serde_json::to_value(&want).unwrap();

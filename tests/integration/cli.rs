@@ -287,3 +287,58 @@ fn robust_prints_distributions_and_shares_and_names_bad_input() {
     assert!(e.to_string().contains("triangular"), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn run_adds_spectra_and_the_daily_exposure_when_asked() {
+    let out = cli(&[
+        "run",
+        "--preset",
+        "driveway",
+        "--modes",
+        "none,arc",
+        "--no-series",
+        "--spectra",
+        "4",
+        "--set",
+        "sim.duration=8",
+    ])
+    .unwrap();
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let sp = &v["spectra"]["arc"];
+    let f = sp["cab_psd"]["f"].as_array().unwrap();
+    assert!(f.len() > 100 && sp["cab_psd"]["v"].as_array().unwrap().len() == f.len());
+    // The spectrum's a_w is the time-domain metric's, within the estimate's bias (the Welch
+    // segments' window and the record's ends): 10 %.
+    let (from_psd, metric) =
+        (sp["a_w_from_psd"].as_f64().unwrap(), v["results"]["arc"]["metrics"]["iso_aw"].as_f64().unwrap());
+    assert!((from_psd / metric - 1.0).abs() < 0.1, "a_w {from_psd} from the PSD, {metric} in time");
+    assert_eq!(sp["exposure"]["daily_hours"], 4.0);
+    assert!(sp["exposure"]["zone"].is_string());
+    // Without the option, no spectra; as CSV, a frequency column and three per mode.
+    let plain: serde_json::Value =
+        serde_json::from_str(&cli(&["run", "--preset", "case1", "--no-series", "--set", "sim.duration=2"]).unwrap())
+            .unwrap();
+    assert!(plain.get("spectra").is_none());
+    let csv = cli(&[
+        "run",
+        "--preset",
+        "driveway",
+        "--modes",
+        "none,arc",
+        "--spectra",
+        "8",
+        "--format",
+        "spectra-csv",
+        "--set",
+        "sim.duration=4",
+    ])
+    .unwrap();
+    let header = csv.lines().next().unwrap();
+    assert_eq!(
+        header,
+        "f_hz,none.cab_psd,none.cab_psd_wk,none.transmissibility,arc.cab_psd,arc.cab_psd_wk,arc.transmissibility"
+    );
+    assert!(csv.lines().count() > 30, "{} rows", csv.lines().count());
+    assert_eq!(cli(&["run", "--spectra", "30"]).unwrap_err().exit_code(), 2);
+    assert_eq!(cli(&["run", "--format", "spectra-csv"]).unwrap_err().exit_code(), 2);
+}

@@ -8,6 +8,7 @@ mod golden;
 mod model;
 mod robust;
 mod session;
+mod spectrum;
 mod validation;
 
 use ridelab_core::{run, Mode, Scenario};

@@ -243,3 +243,21 @@ fn the_root_locus_zooms_on_the_dominant_poles_and_gives_the_damping_at_the_curre
     assert!(x1 > 0.0 && x0 < 0.0);
     assert!(-x0 < 1.0 / s.arc.filter_tau, "the window ({x0}) is zoomed in from the filter pole");
 }
+
+#[test]
+fn a_run_being_replaced_is_still_drawn_until_its_replacement_arrives() {
+    let mut ses = Session::new();
+    let s = short_case1();
+    ses.set_scenario(s.clone());
+    ses.run(&Mode::ALL);
+    let before = ses.run_of(Mode::Arc).unwrap().metrics.clone();
+    // The page sets the new scenario and sends ARC to the worker: until it answers, the
+    // summary has no fresh ARC run, but the chart still draws the last one.
+    let mut next = s.clone();
+    next.arc.filter_gain *= 1.5;
+    assert_eq!(ses.set_scenario(next), vec![Mode::Arc]);
+    assert!(ses.run_of(Mode::Arc).is_none());
+    assert_eq!(ses.latest(Mode::Arc).unwrap().metrics, before);
+    assert_eq!(ses.chart(ChartKind::Cabin, &Mode::ALL, f64::NAN, 1.0).lines.len(), 3);
+    assert!(ses.series(Mode::Arc, "cabin_acc").is_some());
+}

@@ -13,7 +13,9 @@ fn runs(c: &mut Criterion) {
         g.bench_function(format!("run_{}", mode.name()), |b| b.iter(|| run(black_box(&s), mode).unwrap()));
     }
     g.bench_function("three_modes_report", |b| {
-        b.iter(|| report(black_box(&s), &Mode::ALL, ReportOptions { series: false, decimate: 1 }).unwrap())
+        b.iter(|| {
+            report(black_box(&s), &Mode::ALL, ReportOptions { series: false, decimate: 1, spectra: None }).unwrap()
+        })
     });
     g.finish();
 }

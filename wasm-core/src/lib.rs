@@ -22,6 +22,7 @@ pub mod robust;
 pub mod scenario;
 pub mod session;
 pub mod sim;
+pub mod spectrum;
 pub mod study;
 pub mod tunables;
 pub mod validate;

@@ -189,14 +189,24 @@ impl Session {
         }
     }
 
+    /// `mode`'s latest successful run, for the current scenario or, while its replacement is
+    /// computing elsewhere (a Web Worker), for an earlier one: what the charts draw, so that a
+    /// redraw in between does not drop the line.
+    pub fn latest(&self, mode: Mode) -> Option<&Run> {
+        match self.runs.get(&mode) {
+            Some((_, Ok(r))) => Some(r),
+            _ => None,
+        }
+    }
+
     /// `mode`'s kept run, packed for [`sim::unpack_run`] (None if there is none).
     pub fn packed(&self, mode: Mode) -> Option<Vec<f64>> {
         self.run_of(mode).map(|r| sim::pack_run(&r.metrics, &r.series))
     }
 
-    /// One output series of `mode`'s kept run, by column name.
+    /// One output series of `mode`'s latest run ([`Session::latest`]), by column name.
     pub fn series(&self, mode: Mode, name: &str) -> Option<&[f64]> {
-        let r = self.run_of(mode)?;
+        let r = self.latest(mode)?;
         r.series.columns().into_iter().find(|(n, _)| *n == name).map(|(_, v)| v.as_slice())
     }
 
@@ -214,6 +224,7 @@ impl Session {
             results,
             reductions: BTreeMap::new(),
             measured: BTreeMap::new(),
+            spectra: BTreeMap::new(),
         };
         sim::report_csv(&rep)
     }
@@ -239,14 +250,14 @@ impl Session {
         let Some(m) = &self.measured else { return BTreeMap::new() };
         modes
             .iter()
-            .filter_map(|&mode| self.run_of(mode).map(|r| (mode, crate::measured::compare(m, &r.series))))
+            .filter_map(|&mode| self.latest(mode).map(|r| (mode, crate::measured::compare(m, &r.series))))
             .collect()
     }
 
-    /// Time chart `kind` of `modes`' kept runs (those that ran), with the measured run
+    /// Time chart `kind` of `modes`' latest runs ([`Session::latest`]), with the measured run
     /// overlaid where it has the signal.
     pub fn chart(&self, kind: ChartKind, modes: &[Mode], cursor: f64, scale: f64) -> ChartSpec<'_> {
-        let runs: Vec<(Mode, &Series)> = modes.iter().filter_map(|&m| self.run_of(m).map(|r| (m, &r.series))).collect();
+        let runs: Vec<(Mode, &Series)> = modes.iter().filter_map(|&m| self.latest(m).map(|r| (m, &r.series))).collect();
         let alpha = crate::hydraulics::Cylinders::new(&self.scenario.cylinder).alpha;
         charts::time_chart(kind, &runs, self.measured.as_ref().map(|m| (m, alpha)), cursor, scale)
     }

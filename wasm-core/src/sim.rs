@@ -444,6 +444,9 @@ pub struct Report {
     /// With a measured run: how each mode's simulation matches it, signal by signal.
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub measured: BTreeMap<Mode, Vec<crate::measured::SignalFit>>,
+    /// When asked for: each mode's cab-acceleration spectra and daily exposure.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub spectra: BTreeMap<Mode, crate::spectrum::Spectra>,
 }
 
 /// Options of a report.
@@ -453,11 +456,13 @@ pub struct ReportOptions {
     pub series: bool,
     /// Keep every k-th output sample (1: all).
     pub decimate: usize,
+    /// With a daily ride time, h: each mode's spectra and daily exposure ([`crate::spectrum`]).
+    pub spectra: Option<f64>,
 }
 
 impl Default for ReportOptions {
     fn default() -> Self {
-        ReportOptions { series: true, decimate: 1 }
+        ReportOptions { series: true, decimate: 1, spectra: None }
     }
 }
 
@@ -506,6 +511,7 @@ pub fn report_cancellable(
 pub struct ModePart {
     pub result: ModeResult,
     pub fit: Option<Vec<crate::measured::SignalFit>>,
+    pub spectra: Option<crate::spectrum::Spectra>,
 }
 
 /// The parts of `modes` (in their order), natively in parallel: one task per mode, the
@@ -519,12 +525,15 @@ pub fn mode_parts(
     measured: Option<&crate::measured::Measured>,
     cancel: Option<&std::sync::atomic::AtomicBool>,
 ) -> Result<Vec<ModePart>, RunError> {
-    let keep = opts.series || measured.is_some();
+    let keep = opts.series || measured.is_some() || opts.spectra.is_some();
     let part = |m: Mode| -> Result<ModePart, RunError> {
         let r = run_cancellable(s, m, keep, cancel)?;
         let fit = measured.map(|meas| crate::measured::compare(meas, &r.series));
+        let spectra = opts
+            .spectra
+            .map(|hours| crate::spectrum::spectra(&r.series.cabin_acc, &r.series.road_front, s.sim.output_dt, hours));
         let result = ModeResult { metrics: r.metrics, series: opts.series.then(|| decimate(&r.series, opts.decimate)) };
-        Ok(ModePart { result, fit })
+        Ok(ModePart { result, fit, spectra })
     };
     #[cfg(not(target_arch = "wasm32"))]
     let parts: Vec<Result<ModePart, RunError>> = {
@@ -551,9 +560,13 @@ pub fn mode_parts(
 pub fn assemble(s: &Scenario, parts: Vec<(Mode, ModePart)>) -> Report {
     let mut results = BTreeMap::new();
     let mut fits = BTreeMap::new();
+    let mut spectra = BTreeMap::new();
     for (m, p) in parts {
         if let Some(f) = p.fit {
             fits.insert(m, f);
+        }
+        if let Some(sp) = p.spectra {
+            spectra.insert(m, sp);
         }
         results.insert(m, p.result);
     }
@@ -572,6 +585,7 @@ pub fn assemble(s: &Scenario, parts: Vec<(Mode, ModePart)>) -> Report {
         results,
         reductions: red,
         measured: fits,
+        spectra,
     }
 }
 

@@ -107,7 +107,7 @@ pub fn modes_json() -> String {
 pub fn run_report(scenario_json: &str, modes_list: &str, series: bool, decimate: usize) -> Result<String, JsValue> {
     let scenario = parse_scenario(scenario_json).map_err(invalid)?;
     let list = modes(modes_list)?;
-    let rep = report(&scenario, &list, ReportOptions { series, decimate: decimate.max(1) })
+    let rep = report(&scenario, &list, ReportOptions { series, decimate: decimate.max(1), spectra: None })
         .map_err(|e| error("run_failed", &e.to_string(), &[]))?;
     Ok(json(&rep))
 }

@@ -42,7 +42,8 @@ export function drawCharts() {
     const c = $("chart-" + kind);
     try {
       if (kind === "road") {
-        const key = JSON.stringify([state.roadInputs, modes.length > 0, state.cursor, c.clientWidth, c.clientHeight, window.devicePixelRatio]);
+        const anyRun = modes.some((m) => state.last.results[m]?.metrics);
+        const key = JSON.stringify([state.roadInputs, anyRun, state.cursor, c.clientWidth, c.clientHeight, window.devicePixelRatio]);
         if (key === roadKey) continue;
         roadKey = key;
       }

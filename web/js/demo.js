@@ -13,16 +13,19 @@ const clockOf = () => (Number.isFinite(state.cursor) ? state.cursor : 0);
 // ---- the clock ----------------------------------------------------------------------------
 let playStart = 0;
 let playFrom = 0;
+let loop = 0; // the one pending animation frame (0: none)
 
 export function play(on) {
   if (on && clockOf() >= state.scenario.sim.duration - 1e-9) update({ cursor: 0 });
   playFrom = clockOf();
   playStart = performance.now();
   update({ playing: on });
-  if (on) requestAnimationFrame(tick);
+  cancelAnimationFrame(loop);
+  loop = on ? requestAnimationFrame(tick) : 0;
 }
 
 function tick(now) {
+  loop = 0;
   if (!state.playing) return;
   const T = state.scenario.sim.duration;
   let t = playFrom + ((now - playStart) / 1000) * state.demo.speed;
@@ -38,7 +41,7 @@ function tick(now) {
     }
   }
   update({ cursor: t });
-  requestAnimationFrame(tick);
+  loop = requestAnimationFrame(tick);
 }
 
 // ---- the Demo view ------------------------------------------------------------------------
@@ -103,6 +106,7 @@ export function drawPresent() {
     const [cab, pl] = div.querySelectorAll(".num");
     cab.textContent = h.cab ?? "–";
     pl.textContent = h.pl ?? "–";
+    for (const el of [cab, pl]) el.classList.toggle("worse", el.textContent.startsWith("+"));
     if (h.warn.length) div.title = h.warn.join("; ");
     head.append(div);
   }
@@ -137,6 +141,7 @@ export function drawPresent() {
 export async function togglePresent() {
   const on = !state.present;
   update({ present: on });
+  if (!on) play(false);
   try {
     if (on && !document.fullscreenElement) await document.documentElement.requestFullscreen();
     if (!on && document.fullscreenElement) await document.exitFullscreen();
@@ -151,11 +156,15 @@ export function wireDemo() {
   $("present").addEventListener("click", togglePresent);
   // Esc (or the browser) leaving full screen ends the presentation: one source of truth.
   document.addEventListener("fullscreenchange", () => {
-    if (!document.fullscreenElement && state.present) update({ present: false });
+    if (!document.fullscreenElement && state.present) {
+      update({ present: false });
+      play(false);
+    }
   });
   document.addEventListener("keydown", (ev) => {
     if (ev.key !== "Escape" || !state.present) return;
     update({ present: false });
+    play(false);
     if (document.fullscreenElement) document.exitFullscreen().catch(() => {});
   });
   $("scrub").addEventListener("input", () => update({ cursor: Number($("scrub").value) }));

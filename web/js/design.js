@@ -160,8 +160,10 @@ function pickSweep(ev) {
   const r = c.getBoundingClientRect();
   const d = sweepDrawn;
   const [left, top, right, bottom] = d.plot;
-  const fx = ((ev.clientX - r.left) * d.dpr - left) / (right - left);
-  const fy = (bottom - (ev.clientY - r.top) * d.dpr) / (bottom - top);
+  // CSS px to the canvas's device px as it was drawn.
+  const kx = c.width / r.width, ky = c.height / r.height;
+  const fx = ((ev.clientX - r.left) * kx - left) / (right - left);
+  const fy = (bottom - (ev.clientY - r.top) * ky) / (bottom - top);
   const xAt = d.x_range[0] + fx * (d.x_range[1] - d.x_range[0]);
   const yAt = d.y_range[0] + fy * (d.y_range[1] - d.y_range[0]);
   const xs = axisValues(axes[0].shown);

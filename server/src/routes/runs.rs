@@ -44,6 +44,11 @@ pub struct RunOptions {
     /// `measured`, each mode's fit to it (RMS error, correlation, peak timing).
     #[serde(default)]
     pub measured: Option<String>,
+    /// A daily ride time, h (above 0, at most 24): the report adds `spectra`, each mode's cab
+    /// acceleration PSD (Welch), its Wk-weighted PSD, the road-to-cab transmissibility and the
+    /// ISO 2631-1 daily exposure A(8) with its health guidance zone (docs/model.md §18).
+    #[serde(default)]
+    pub spectra: Option<f64>,
 }
 
 async fn run(
@@ -111,13 +116,18 @@ async fn run(
             ),
         });
     }
-    let opts = ReportOptions { series: req.series, decimate: req.decimate };
+    if let Some(h) = req.spectra {
+        if !(h > 0.0 && h <= 24.0) {
+            return Err(ApiError::field("spectra", "a daily ride time in hours: above 0, at most 24"));
+        }
+    }
+    let opts = ReportOptions { series: req.series, decimate: req.decimate, spectra: req.spectra };
     // The report is a function of the resolved scenario, the modes and the options (and the
     // model version, fixed for the process): that is the cache key. Each mode's part is a
     // function of that mode's inputs alone: the parts' keys.
     let caching = st.config.run_cache_bytes > 0;
     let key = caching
-        .then(|| serde_json::to_string(&(&s, &modes, req.series, req.decimate, &measured)))
+        .then(|| serde_json::to_string(&(&s, &modes, req.series, req.decimate, &measured, req.spectra)))
         .transpose()
         .map_err(ApiError::internal)?;
     let computed = std::sync::Mutex::new(None::<Vec<Mode>>);
@@ -126,7 +136,7 @@ async fn run(
         let mut keys = Vec::new();
         if caching {
             for (i, &m) in modes.iter().enumerate() {
-                let k = serde_json::to_string(&(&s.for_mode(m), m, req.series, req.decimate, &measured))
+                let k = serde_json::to_string(&(&s.for_mode(m), m, req.series, req.decimate, &measured, req.spectra))
                     .map_err(ApiError::internal)?;
                 parts[i] = st.part_cache.get(&k).await;
                 keys.push(k);

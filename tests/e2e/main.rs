@@ -632,6 +632,26 @@ async fn the_presentation_and_the_charts_in(browser: Browser) {
     wait_for(&c, "return document.getElementById('preset-description').textContent.includes('case 1')").await;
     wait_ready(&c).await;
 
+    // The frequency domain on the random road: spectra drawn on log axes, the daily exposure
+    // with its ISO 2631-1 zone, for the stated ride time.
+    js(&c, "const s = document.getElementById('preset'); s.value = 'driveway'; s.dispatchEvent(new Event('change')); return true;").await;
+    wait_for(&c, "return document.getElementById('preset-description').textContent.includes('ISO 8608')").await;
+    c.find(Locator::Id("tab-design")).await.unwrap().click().await.unwrap();
+    wait_for(&c, "return document.getElementById('sp-info').textContent.includes('A(8)')").await;
+    js(&c, "const h = document.getElementById('sp-hours'); h.value = 4; h.dispatchEvent(new Event('change')); return true;").await;
+    let info = js(&c, "return document.getElementById('sp-info').textContent").await;
+    let info = info.as_str().unwrap().to_string();
+    assert!(info.contains("For 4 h") && info.contains("caution zone") && info.contains("ARC: A(8)"), "{info}");
+    let (ink, _) = canvas_stats(&c, "spectrum").await;
+    assert!(ink > 2000, "the spectrum chart looks empty");
+    for what in ["psd_wk", "transmissibility"] {
+        js(&c, &format!("const s = document.getElementById('sp-what'); s.value = '{what}'; s.dispatchEvent(new Event('change')); return true;")).await;
+        assert!(canvas_stats(&c, "spectrum").await.0 > 2000, "{what} looks empty");
+    }
+    screenshot(&c, &shot("spectrum.png")).await;
+    js(&c, "const s = document.getElementById('preset'); s.value = 'case1'; s.dispatchEvent(new Event('change')); return true;").await;
+    wait_for(&c, "return document.getElementById('preset-description').textContent.includes('case 1')").await;
+
     // Sweeps speak the sliders' units, and an empty range is refused with a message.
     c.find(Locator::Id("tab-design")).await.unwrap().click().await.unwrap();
     let labels =

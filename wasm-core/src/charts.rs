@@ -394,6 +394,81 @@ where
     })
 }
 
+/// A spectrum chart: one line per mode on log-log axes.
+pub struct SpectrumSpec<'a> {
+    pub title: &'a str,
+    pub y_label: &'a str,
+    /// (mode, frequencies Hz, values).
+    pub lines: Vec<(Mode, &'a [f64], &'a [f64])>,
+    pub scale: f64,
+}
+
+/// Draw spectra on log-log axes (frequency 0.2 Hz to the data's top; zero and negative values
+/// are left out), a legend naming each mode.
+pub fn draw_spectrum<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, spec: &SpectrumSpec) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| format!("{x:?}");
+    let s = spec.scale.max(0.5);
+    let px = |v: f64| (v * s).round() as u32;
+    let font = |size: f64| ("sans-serif", size * s);
+    area.fill(&WHITE).map_err(e)?;
+    let f_lo = 0.2;
+    let pts = |f: &[f64], v: &[f64]| -> Vec<(f64, f64)> {
+        f.iter().zip(v).filter(|(f, v)| **f >= f_lo && **v > 0.0 && v.is_finite()).map(|(f, v)| (*f, *v)).collect()
+    };
+    let all: Vec<(f64, f64)> = spec.lines.iter().flat_map(|(_, f, v)| pts(f, v)).collect();
+    let f_hi = all.iter().map(|p| p.0).fold(f_lo * 10.0, f64::max);
+    let (mut lo, mut hi) = all.iter().fold((f64::INFINITY, 0.0f64), |(a, b), p| (a.min(p.1), b.max(p.1)));
+    if !lo.is_finite() || hi <= 0.0 {
+        (lo, hi) = (1e-6, 1.0);
+    }
+    // At most ten decades below the top: the floor of a spectrum is numerical noise.
+    let lo = lo.max(hi * 1e-10) * 0.5;
+    let mut chart = ChartBuilder::on(area)
+        .caption(spec.title, ("sans-serif", 14.0 * s).into_font().color(&RGBColor(17, 24, 39)))
+        .margin(px(8.0))
+        .margin_right(px(22.0))
+        .x_label_area_size(px(34.0))
+        .y_label_area_size(px(70.0))
+        .build_cartesian_2d((f_lo..f_hi).log_scale(), (lo..hi * 2.0).log_scale())
+        .map_err(|x| format!("{x:?}"))?;
+    chart
+        .configure_mesh()
+        .x_desc("frequency (Hz, log axis)")
+        .y_desc(spec.y_label)
+        .x_label_formatter(&|v| format!("{v:.3}"))
+        .y_label_formatter(&|v| format!("{v:.0e}"))
+        .label_style(font(11.0))
+        .axis_desc_style(font(12.0))
+        .light_line_style(RGBColor(241, 245, 249))
+        .bold_line_style(RGBColor(226, 232, 240))
+        .draw()
+        .map_err(e)?;
+    for (m, f, v) in &spec.lines {
+        let c = mode_color(*m);
+        chart
+            .draw_series(LineSeries::new(
+                pts(f, v),
+                ShapeStyle { color: c.to_rgba(), filled: false, stroke_width: px(1.6).max(1) },
+            ))
+            .map_err(e)?
+            .label(m.label())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 14, y)], c));
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .label_font(font(11.0))
+        .background_style(WHITE.mix(0.85))
+        .border_style(RGBColor(203, 213, 225))
+        .draw()
+        .map_err(e)?;
+    area.present().map_err(e)?;
+    Ok(())
+}
+
 /// A root-locus plot: pole paths per branch (one colour each) and marked poles.
 pub struct LocusSpec<'a> {
     pub title: &'a str,

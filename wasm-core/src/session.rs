@@ -262,6 +262,18 @@ impl Session {
         charts::time_chart(kind, &runs, self.measured.as_ref().map(|m| (m, alpha)), cursor, scale)
     }
 
+    /// The spectra of `modes`' latest runs ([`crate::spectrum`]) for `hours` of daily ride.
+    pub fn spectra(&self, modes: &[Mode], hours: f64) -> BTreeMap<Mode, crate::spectrum::Spectra> {
+        let dt = self.scenario.sim.output_dt;
+        modes
+            .iter()
+            .filter_map(|&m| {
+                self.latest(m)
+                    .map(|r| (m, crate::spectrum::spectra(&r.series.cabin_acc, &r.series.road_front, dt, hours)))
+            })
+            .collect()
+    }
+
     /// Root locus of the pressure loop (design tools, with the valve's dynamics) for the
     /// current filter at τ/3, τ and 3τ, the current K_f's poles marked.
     pub fn locus(&self, scale: f64) -> Result<(LocusSpec<'static>, Locus), RunError> {

@@ -224,6 +224,57 @@ impl Session {
             .map_err(|e| error("draw_failed", &e, &[]))
     }
 
+    /// Draw `what` (`psd`, `psd_wk` or `transmissibility`) of `modes`' spectra for `hours` of
+    /// daily ride on log axes; returns JSON `{mode: {exposure, a_w_from_psd, resolution}}`.
+    #[wasm_bindgen(js_name = drawSpectrum)]
+    pub fn draw_spectrum(
+        &self,
+        canvas_id: &str,
+        what: &str,
+        modes_list: &str,
+        hours: f64,
+        scale: f64,
+    ) -> Result<String, JsValue> {
+        if !(hours > 0.0 && hours <= 24.0) {
+            return Err(bad_input("the daily ride time is in hours: above 0, at most 24"));
+        }
+        let sp = self.0.spectra(&modes(modes_list)?, hours);
+        let (title, y_label) = match what {
+            "psd" => ("Cab vertical acceleration PSD", "PSD ((m/s^2)^2/Hz)"),
+            "psd_wk" => ("Cab vertical acceleration PSD, Wk-weighted (ISO 2631-1)", "PSD ((m/s^2)^2/Hz)"),
+            "transmissibility" => {
+                ("Road-to-cab transmissibility (front road height to cab acceleration)", "gain ((m/s^2)/m)")
+            }
+            w => return Err(bad_input(format!("unknown spectrum `{w}`: psd, psd_wk or transmissibility"))),
+        };
+        let lines = sp
+            .iter()
+            .map(|(m, s)| {
+                let x = match what {
+                    "psd" => &s.cab_psd,
+                    "psd_wk" => &s.cab_psd_wk,
+                    _ => &s.transmissibility,
+                };
+                (*m, &x.f[..], &x.v[..])
+            })
+            .collect();
+        let spec = charts::SpectrumSpec { title, y_label, lines, scale };
+        drawn(charts::draw_spectrum(&canvas(canvas_id)?.into_drawing_area(), &spec))?;
+        let summary: std::collections::BTreeMap<&str, serde_json::Value> = sp
+            .iter()
+            .map(|(m, s)| {
+                (m.name(), serde_json::json!({"exposure": s.exposure, "a_w_from_psd": s.a_w_from_psd, "resolution": s.resolution}))
+            })
+            .collect();
+        Ok(json(&summary))
+    }
+
+    /// The spectra of `modes` as CSV (frequency, then each mode's PSD, weighted PSD and gain).
+    #[wasm_bindgen(js_name = spectraCsv)]
+    pub fn spectra_csv(&self, modes_list: &str, hours: f64) -> Result<String, JsValue> {
+        Ok(crate::spectrum::csv(&self.0.spectra(&modes(modes_list)?, hours)))
+    }
+
     /// Draw the pressure loop's root locus; returns JSON `{gain, tau, damping, branches: [{tau,
     /// best_gain, best_damping}]}`.
     #[wasm_bindgen(js_name = drawLocus)]

@@ -1,8 +1,8 @@
 // The Design view: the pressure loop's root locus, and sweeps run as batches on the server,
 // set up and shown in the sliders' display units (km/h, Hz, bar), a click loading a variant.
-import { state, update } from "./state.js";
+import { state, update, shownModes } from "./state.js";
 import { get, set, axisValues, rangeProblem } from "./format.js";
-import { sizeCanvas } from "./charts.js";
+import { sizeCanvas, download } from "./charts.js";
 import { drawSweep } from "./model.js";
 import { api } from "./saved.js";
 import { setStatus, showError } from "./status.js";
@@ -49,7 +49,44 @@ export function resetSweepRanges() {
   setRange("sw-p2", "sw-a2", "sw-b2");
 }
 
+// The spectra of the shown modes' runs (Welch PSD, Wk-weighted, transmissibility), with each
+// mode's daily exposure A(8) and its ISO 2631-1 health guidance zone for the stated ride time.
+export function drawSpectrumView() {
+  if (state.view !== "design" || state.present || !state.last) return;
+  const c = $("spectrum");
+  const dpr = sizeCanvas(c);
+  const hours = Number($("sp-hours").value);
+  const modes = shownModes();
+  try {
+    const info = JSON.parse(state.session.drawSpectrum(c.id, $("sp-what").value, modes.join(","), hours, dpr));
+    const parts = modes.filter((m) => info[m]).map((m) => {
+      const x = info[m].exposure;
+      return `${state.tables.names[m]}: A(8) = ${x.a8.toFixed(2)} m/s² (a_w ${info[m].a_w_from_psd.toFixed(2)} m/s², ${x.zone} the caution zone ` +
+        `${x.zone_lower.toFixed(2)}–${x.zone_upper.toFixed(2)} m/s², ${x.eu})`;
+    });
+    const res = modes.map((m) => info[m]?.resolution).find((r) => r);
+    $("sp-info").textContent = `For ${hours} h of such driving a day: ${parts.join(" · ")}. Welch, Hann, resolution ${res?.toFixed(2) ?? "–"} Hz. ` +
+      "A bump is one event: its spectrum describes that event; the random road (driveway) is what spectra are for.";
+  } catch (e) {
+    $("sp-info").textContent = String(e?.message ?? e);
+  }
+}
+
+function wireSpectrum() {
+  $("sp-what").addEventListener("change", drawSpectrumView);
+  $("sp-hours").addEventListener("change", drawSpectrumView);
+  $("sp-csv").addEventListener("click", () => {
+    try {
+      const csv = state.session.spectraCsv(shownModes().join(","), Number($("sp-hours").value));
+      download(`ridelab-${state.preset.name}-spectra.csv`, new Blob([csv], { type: "text/csv" }));
+    } catch (e) {
+      showError(e);
+    }
+  });
+}
+
 export function fillSweepControls() {
+  wireSpectrum();
   for (const id of ["sw-p1", "sw-p2"]) {
     const sel = $(id);
     for (const d of defs()) sel.append(new Option(axisLabel(d), d.path));

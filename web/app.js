@@ -11,7 +11,7 @@ import { schedule, startRunner } from "./js/runner.js";
 import { drawCharts, wireCharts, download } from "./js/charts.js";
 import { renderCards } from "./js/cards.js";
 import { drawDemo, drawPresent, wireDemo, syncPlayer, play } from "./js/demo.js";
-import { drawLocusView, drawSpectrumView, drawSweepView, fillSweepControls, resetSweepRanges } from "./js/design.js";
+import { drawLocusView, drawRobustView, drawSpectrumView, drawSweepView, fillSweepControls, resetSweepRanges } from "./js/design.js";
 import { wireSaved } from "./js/saved.js";
 import { renderMeasured, wireMeasured } from "./js/measured.js";
 
@@ -48,6 +48,7 @@ function render(ch) {
   }
   if (["last", "view", "present", "redraw"].some((k) => k in ch)) drawLocusView();
   if (["last", "view", "present", "redraw", "shown"].some((k) => k in ch)) drawSpectrumView();
+  if (["view", "present", "redraw"].some((k) => k in ch)) drawRobustView();
   if (["sweep", "view", "present", "redraw"].some((k) => k in ch)) drawSweepView();
   if ("opened" in ch && !state.opened) {
     // Back on a preset: no saved scenario is open any more.

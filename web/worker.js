@@ -2,7 +2,7 @@
 // page stays responsive while a run is computing. It keeps its own Session and sends back
 // each requested mode's packed run (or its error), which the page loads into its drawing
 // Session.
-import init, { Session } from "./pkg/ridelab_core.js";
+import init, { Session, robustStudy } from "./pkg/ridelab_core.js";
 
 let session = null;
 const ready = init().then(() => {
@@ -11,6 +11,7 @@ const ready = init().then(() => {
 });
 
 self.onmessage = async (ev) => {
+  if (ev.data.robust) return robust(ev.data);
   // `modes`: the modes the page lacks; each comes back packed, or as its error.
   const { id, scenario, modes } = ev.data;
   try {
@@ -38,3 +39,14 @@ self.onmessage = async (ev) => {
     self.postMessage({ id, error: String(e?.message ?? e) });
   }
 };
+
+// A Monte Carlo study: progress messages while it runs, then its report (or its error).
+async function robust({ id, robust: { scenario, spec } }) {
+  try {
+    await ready;
+    const report = robustStudy(scenario, spec, (done, total) => self.postMessage({ id, progress: [done, total] }));
+    self.postMessage({ id, report });
+  } catch (e) {
+    self.postMessage({ id, failed: String(e?.message ?? e) });
+  }
+}

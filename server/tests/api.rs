@@ -964,8 +964,15 @@ async fn queued_batches_share_one_dispatcher_instead_of_a_thread_each() {
         assert_eq!(st, StatusCode::ACCEPTED, "{v}");
         ids.push(v["id"].as_i64().unwrap());
     }
-    let during = threads();
-    assert!(during <= before + 2, "40 queued batches grew the process from {before} to {during} threads");
+    // The least of a few looks: other tests in this binary start and stop threads of their
+    // own meanwhile (a few at most, and briefly); a thread per queued batch would add about 40
+    // that stay while the batches wait.
+    let mut during = usize::MAX;
+    for _ in 0..5 {
+        during = during.min(threads());
+        tokio::time::sleep(std::time::Duration::from_millis(5)).await;
+    }
+    assert!(during <= before + 8, "40 queued batches grew the process from {before} to {during} threads");
     // And every one of them runs to the end, in order.
     for id in ids {
         let mut status = Value::Null;

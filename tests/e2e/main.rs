@@ -648,7 +648,18 @@ async fn the_presentation_and_the_charts_in(browser: Browser) {
         js(&c, &format!("const s = document.getElementById('sp-what'); s.value = '{what}'; s.dispatchEvent(new Event('change')); return true;")).await;
         assert!(canvas_stats(&c, "spectrum").await.0 > 2000, "{what} looks empty");
     }
+    js(&c, "document.getElementById('spectrum').scrollIntoView({block: 'center'}); return true;").await;
     screenshot(&c, &shot("spectrum.png")).await;
+    // A small Monte Carlo study in the worker: progress, then box plots and the shares.
+    js(&c, "document.getElementById('mc-samples').value = 8; document.getElementById('mc-run').click(); return true;")
+        .await;
+    wait_for(&c, "return document.getElementById('mc-info').textContent.includes('8 samples (seed 1)')").await;
+    let mc = js(&c, "return document.getElementById('mc-info').textContent").await;
+    assert!(mc.as_str().unwrap().contains("ARC has less cab vibration than no control in"), "{mc}");
+    assert!(canvas_stats(&c, "robust").await.0 > 2000, "the box plots look empty");
+    assert_eq!(js(&c, "return document.getElementById('mc-progress').value").await, json!(1));
+    js(&c, "document.getElementById('robust').scrollIntoView({block: 'center'}); return true;").await;
+    screenshot(&c, &shot("robustness.png")).await;
     js(&c, "const s = document.getElementById('preset'); s.value = 'case1'; s.dispatchEvent(new Event('change')); return true;").await;
     wait_for(&c, "return document.getElementById('preset-description').textContent.includes('case 1')").await;
 

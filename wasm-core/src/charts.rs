@@ -469,6 +469,94 @@ where
     Ok(())
 }
 
+/// Box plots of a Monte Carlo study: per metric panel, one box per mode (5th to 95th
+/// percentile, the median across it, whiskers to the extremes).
+pub fn draw_robust<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    report: &crate::robust::RobustReport,
+    metrics: &[&str],
+    scale: f64,
+) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| format!("{x:?}");
+    let s = scale.max(0.5);
+    let px = |v: f64| (v * s).round() as u32;
+    let font = |size: f64| ("sans-serif", size * s);
+    area.fill(&WHITE).map_err(e)?;
+    let panels = area.split_evenly((1, metrics.len().max(1)));
+    for (panel, name) in panels.iter().zip(metrics) {
+        let Some(def) = crate::metrics::METRICS.iter().find(|d| d.name == *name) else { continue };
+        let k = def.display_scale;
+        let boxes: Vec<(usize, Mode, &crate::robust::Spread)> = report
+            .modes
+            .iter()
+            .enumerate()
+            .filter_map(|(i, m)| report.metrics.get(m).and_then(|per| per.get(*name)).map(|sp| (i, *m, sp)))
+            .collect();
+        let (lo, hi) = boxes
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), (_, _, sp)| (a.min(sp.min * k), b.max(sp.max * k)));
+        let (lo, hi) = if lo.is_finite() { (lo, hi) } else { (0.0, 1.0) };
+        let pad = 0.08 * (hi - lo).max(1e-9);
+        let n = report.modes.len().max(1);
+        let labels: Vec<&str> = report.modes.iter().map(|m| m.label()).collect();
+        let mut chart = ChartBuilder::on(panel)
+            .caption(
+                format!("{} ({})", def.label, def.display_unit),
+                ("sans-serif", 13.0 * s).into_font().color(&RGBColor(17, 24, 39)),
+            )
+            .margin(px(8.0))
+            .x_label_area_size(px(28.0))
+            .y_label_area_size(px(56.0))
+            .build_cartesian_2d(-0.5..n as f64 - 0.5, (lo - pad)..(hi + pad))
+            .map_err(|x| format!("{x:?}"))?;
+        let label_at = |v: &f64| {
+            let i = v.round();
+            if (v - i).abs() < 1e-6 && i >= 0.0 {
+                labels.get(i as usize).map(|l| l.to_string()).unwrap_or_default()
+            } else {
+                String::new()
+            }
+        };
+        chart
+            .configure_mesh()
+            .disable_x_mesh()
+            .x_labels(n)
+            .x_label_formatter(&label_at)
+            .label_style(font(11.0))
+            .draw()
+            .map_err(e)?;
+        for (i, m, sp) in &boxes {
+            let c = mode_color(*m);
+            let x = *i as f64;
+            let line = ShapeStyle { color: c.to_rgba(), filled: false, stroke_width: px(2.0).max(1) };
+            chart
+                .draw_series(std::iter::once(PathElement::new(vec![(x, sp.min * k), (x, sp.max * k)], line)))
+                .map_err(e)?;
+            chart
+                .draw_series(std::iter::once(Rectangle::new(
+                    [(x - 0.25, sp.p5 * k), (x + 0.25, sp.p95 * k)],
+                    c.mix(0.35).filled(),
+                )))
+                .map_err(e)?;
+            chart
+                .draw_series(std::iter::once(Rectangle::new([(x - 0.25, sp.p5 * k), (x + 0.25, sp.p95 * k)], line)))
+                .map_err(e)?;
+            let median = ShapeStyle { color: BLACK.to_rgba(), filled: false, stroke_width: px(2.5).max(1) };
+            chart
+                .draw_series(std::iter::once(PathElement::new(
+                    vec![(x - 0.25, sp.p50 * k), (x + 0.25, sp.p50 * k)],
+                    median,
+                )))
+                .map_err(e)?;
+        }
+    }
+    area.present().map_err(e)?;
+    Ok(())
+}
+
 /// A root-locus plot: pole paths per branch (one colour each) and marked poles.
 pub struct LocusSpec<'a> {
     pub title: &'a str,

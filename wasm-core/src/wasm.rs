@@ -122,6 +122,32 @@ pub fn draw_sweep(canvas_id: &str, spec_json: &str, scale: f64) -> Result<String
         .map_err(|e| error("draw_failed", &e, &[]))
 }
 
+/// A Monte Carlo study of a scenario (JSON) with a spec (JSON, [`crate::robust::RobustSpec`]);
+/// `progress(done, total)` is called every few samples. Returns the report as JSON.
+#[wasm_bindgen(js_name = robustStudy)]
+pub fn robust_study(scenario_json: &str, spec_json: &str, progress: &js_sys::Function) -> Result<String, JsValue> {
+    let scenario = parse_scenario(scenario_json).map_err(invalid)?;
+    let de = &mut serde_json::Deserializer::from_str(spec_json);
+    let spec: crate::robust::RobustSpec =
+        serde_path_to_error::deserialize(de).map_err(|e| bad_input(format!("{}: {}", e.path(), e.inner())))?;
+    let report = crate::robust::study(&scenario, &spec, &|done, total| {
+        if done % 5 == 0 || done == total {
+            let _ = progress.call2(&JsValue::NULL, &JsValue::from(done as f64), &JsValue::from(total as f64));
+        }
+    })
+    .map_err(invalid)?;
+    Ok(json(&report))
+}
+
+/// Draw a Monte Carlo report (JSON, as `robustStudy` returns it): box plots of `metrics`
+/// (comma-separated metric names) per mode.
+#[wasm_bindgen(js_name = drawRobust)]
+pub fn draw_robust(canvas_id: &str, report_json: &str, metrics: &str, scale: f64) -> Result<(), JsValue> {
+    let report: crate::robust::RobustReport = serde_json::from_str(report_json).map_err(bad_input)?;
+    let names: Vec<&str> = metrics.split(',').map(str::trim).filter(|m| !m.is_empty()).collect();
+    drawn(charts::draw_robust(&canvas(canvas_id)?.into_drawing_area(), &report, &names, scale))
+}
+
 /// A live session ([`crate::session::Session`]). The page runs one in a Web Worker to
 /// simulate and one on the page to draw, moving runs between them with `packRun` and
 /// `loadRun`.

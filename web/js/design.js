@@ -3,7 +3,8 @@
 import { state, update, shownModes } from "./state.js";
 import { get, set, axisValues, rangeProblem } from "./format.js";
 import { sizeCanvas, download } from "./charts.js";
-import { drawSweep } from "./model.js";
+import { drawSweep, drawRobust } from "./model.js";
+import { robust } from "./runner.js";
 import { api } from "./saved.js";
 import { setStatus, showError } from "./status.js";
 import { syncControls } from "./controls.js";
@@ -61,7 +62,8 @@ export function drawSpectrumView() {
     const info = JSON.parse(state.session.drawSpectrum(c.id, $("sp-what").value, modes.join(","), hours, dpr));
     const parts = modes.filter((m) => info[m]).map((m) => {
       const x = info[m].exposure;
-      return `${state.tables.names[m]}: A(8) = ${x.a8.toFixed(2)} m/s² (a_w ${info[m].a_w_from_psd.toFixed(2)} m/s², ${x.zone} the caution zone ` +
+      const where = { below: "below", caution: "in", above: "above" }[x.zone] ?? x.zone;
+      return `${state.tables.names[m]}: A(8) = ${x.a8.toFixed(2)} m/s² (a_w ${info[m].a_w_from_psd.toFixed(2)} m/s², ${where} the caution zone ` +
         `${x.zone_lower.toFixed(2)}–${x.zone_upper.toFixed(2)} m/s², ${x.eu})`;
     });
     const res = modes.map((m) => info[m]?.resolution).find((r) => r);
@@ -85,8 +87,54 @@ function wireSpectrum() {
   });
 }
 
+// ---- Monte Carlo robustness (in the Web Worker) -------------------------------------------
+let robustReport = null;
+
+async function runRobust() {
+  const samples = Number($("mc-samples").value), seed = Number($("mc-seed").value);
+  if (!Number.isInteger(samples) || samples < 4 || samples > 2000) {
+    $("mc-info").textContent = "Samples: a whole number from 4 to 2000.";
+    return;
+  }
+  $("mc-run").disabled = true;
+  $("mc-progress").value = 0;
+  $("mc-info").textContent = `running ${samples} samples × ${state.tables.modes.length} modes…`;
+  try {
+    const text = await robust(JSON.stringify(state.scenario), JSON.stringify({ samples, seed }), (done, total) => {
+      $("mc-progress").value = done / total;
+      $("mc-info").textContent = `${done} / ${total} samples`;
+    });
+    robustReport = text;
+    drawRobustView();
+  } catch (e) {
+    $("mc-info").textContent = String(e?.message ?? e);
+  } finally {
+    $("mc-run").disabled = false;
+  }
+}
+
+export function drawRobustView() {
+  if (!robustReport || state.view !== "design" || state.present) return;
+  const c = $("robust");
+  const dpr = sizeCanvas(c);
+  try {
+    drawRobust(c.id, robustReport, "cabin_acc_rms,pressure_load_rms,iso_aw", dpr);
+    const r = JSON.parse(robustReport);
+    const pc = (v) => (v == null ? "–" : `${Math.round(100 * v)} %`);
+    const cab = r.beats.find((b) => b.metric === "cabin_acc_rms");
+    const pl = r.beats.find((b) => b.metric === "pressure_load_rms");
+    const failed = Object.entries(r.failed).filter(([, [n]]) => n > 0).map(([m, [n, e]]) => `${state.tables.names[m]}: ${n} failed (${e})`);
+    $("mc-info").textContent = `${r.samples} samples (seed ${r.seed}). ARC has less cab vibration than no control in ${pc(cab?.arc_vs_none)} of them ` +
+      `and than PRC in ${pc(cab?.arc_vs_prc)}; less load pressure than no control in ${pc(pl?.arc_vs_none)}. ` +
+      `PRC beats no control on cab vibration in ${pc(cab?.prc_vs_none)}.` + (failed.length ? ` ${failed.join("; ")}.` : "");
+  } catch (e) {
+    showError(e);
+  }
+}
+
 export function fillSweepControls() {
   wireSpectrum();
+  $("mc-run").addEventListener("click", runRobust);
   for (const id of ["sw-p1", "sw-p2"]) {
     const sel = $(id);
     for (const d of defs()) sel.append(new Option(axisLabel(d), d.path));

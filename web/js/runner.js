@@ -46,11 +46,28 @@ function workerRunner(onReady) {
     },
     stop() { w.terminate(); },
   };
+  // A Monte Carlo study in the worker: progress through `onProgress`, then the report.
+  runner.robust = (scenarioJson, specJson, onProgress) => {
+    const id = next++;
+    return new Promise((resolve, reject) => {
+      waiting.set(id, { resolve, reject, onProgress });
+      w.postMessage({ id, robust: { scenario: scenarioJson, spec: specJson } });
+    });
+  };
   w.onmessage = (ev) => {
     if (ev.data.ready) return onReady(runner);
     const { id, error } = ev.data;
     const x = waiting.get(id);
     if (!x) return;
+    if (ev.data.progress) return x.onProgress?.(...ev.data.progress);
+    if (ev.data.failed !== undefined) {
+      waiting.delete(id);
+      return x.reject(new Error(ev.data.failed));
+    }
+    if (ev.data.report !== undefined) {
+      waiting.delete(id);
+      return x.resolve(ev.data.report);
+    }
     waiting.delete(id);
     if (error !== undefined) x.reject(new Error(error));
     else x.resolve(ev.data);
@@ -156,4 +173,11 @@ function report(summary, ms, where, drawMs) {
   const re = summary.recomputed.length ? `re-ran ${summary.recomputed.map((m) => names[m]).join(", ")}` : "reused every run";
   const place = where === "worker" ? " (in the background)" : "";
   setStatus(`${re} in ${ms.toFixed(1)} ms${place}, drew in ${drawMs.toFixed(1)} ms`);
+}
+
+// A Monte Carlo study (JSON report text), in the worker when there is one, else on the page.
+export async function robust(scenarioJson, specJson, onProgress) {
+  if (worker?.robust) return worker.robust(scenarioJson, specJson, onProgress);
+  const { robustStudy } = await import("../pkg/ridelab_core.js");
+  return robustStudy(scenarioJson, specJson, onProgress);
 }

@@ -111,3 +111,25 @@ fn on_case_1_ride_control_helps_across_the_default_uncertainty() {
     // The report is reproducible.
     assert_eq!(rep, study(&s, &spec, &|_, _| {}).unwrap());
 }
+
+#[test]
+fn percentiles_of_a_known_distribution_are_right_within_sampling_error() {
+    use ridelab_core::robust::spread;
+    // 20 000 uniform draws on [2, 6] (the crate's own draw path, a uniform parameter): the
+    // p-th percentile is 2 + 4p, with a standard error of 4·√(p(1 − p)/n) ≈ 0.006 at p = 0.5.
+    let s = presets::case1();
+    let list =
+        vec![Uncertain { path: "tires.vertical_damping".into(), dist: Distribution::Uniform { min: 2.0, max: 6.0 } }];
+    let x: Vec<f64> = (0..20_000).map(|i| draw(&s, &list, 5, i)[0].1.parse().unwrap()).collect();
+    let sp = spread(x).unwrap();
+    for (got, p) in [(sp.p5, 0.05), (sp.p50, 0.5), (sp.p95, 0.95)] {
+        let se = 4.0 * (p * (1.0 - p) / 20_000.0f64).sqrt();
+        assert!((got - (2.0 + 4.0 * p)).abs() < 4.0 * se, "p{p}: {got}");
+    }
+    assert!((sp.mean - 4.0).abs() < 4.0 * 4.0 / (12.0f64 * 20_000.0).sqrt());
+    assert!((sp.sd - 4.0 / 12f64.sqrt()).abs() < 0.02);
+    // Exact on a small sample: the type-7 definition.
+    let sp = spread(vec![4.0, 1.0, 3.0, 2.0, 5.0]).unwrap();
+    assert_eq!((sp.min, sp.p50, sp.max), (1.0, 3.0, 5.0));
+    assert!((sp.p5 - 1.2).abs() < 1e-12 && (sp.p95 - 4.8).abs() < 1e-12);
+}

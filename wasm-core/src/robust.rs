@@ -203,7 +203,8 @@ pub fn draw(s: &Scenario, list: &[Uncertain], seed: u64, i: u64) -> Vec<(String,
         .collect()
 }
 
-fn spread(mut v: Vec<f64>) -> Option<Spread> {
+/// The distribution of a sample: mean, sd (n − 1), extremes and type-7 percentiles.
+pub fn spread(mut v: Vec<f64>) -> Option<Spread> {
     if v.is_empty() {
         return None;
     }

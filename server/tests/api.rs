@@ -1499,6 +1499,20 @@ async fn over_a_real_port_a_run_stops_when_its_client_hangs_up() {
     assert!(ok, "the run kept computing after its client hung up: {q}");
 }
 
+/// GET `path` every 20 ms, at most `tries` times, until its `status` is `want`; the last body.
+async fn poll_status(addr: std::net::SocketAddr, path: &str, want: &str, tries: usize) -> Value {
+    let mut v = Value::Null;
+    for _ in 0..tries {
+        let (_, b) = http(addr, "GET", path, None).await;
+        v = serde_json::from_str(&b).unwrap();
+        if v["status"] == want {
+            break;
+        }
+        tokio::time::sleep(std::time::Duration::from_millis(20)).await;
+    }
+    v
+}
+
 /// The `data:` objects of an event stream's body.
 fn event_data(events: &str) -> Vec<Value> {
     events
@@ -1551,15 +1565,7 @@ async fn a_calibration_is_watched_over_events_cancelled_running_or_queued_and_th
         assert_eq!(serde_json::from_str::<Value>(&b).unwrap()["status"], "cancelling");
         if which == queued {
             // The queued one ends at once, without waiting for the running one's slot.
-            let mut v = Value::Null;
-            for _ in 0..100 {
-                let (_, b) = http(addr, "GET", &format!("/api/calibrations/{queued}"), None).await;
-                v = serde_json::from_str(&b).unwrap();
-                if v["status"] == "cancelled" {
-                    break;
-                }
-                tokio::time::sleep(std::time::Duration::from_millis(20)).await;
-            }
+            let v = poll_status(addr, &format!("/api/calibrations/{queued}"), "cancelled", 100).await;
             assert_eq!(v["status"], "cancelled", "{v}");
             let (_, b) = http(addr, "GET", &format!("/api/calibrations/{id}"), None).await;
             assert_eq!(serde_json::from_str::<Value>(&b).unwrap()["status"], "running", "the first still runs");
@@ -1575,15 +1581,7 @@ async fn a_calibration_is_watched_over_events_cancelled_running_or_queued_and_th
     assert!(last["evaluations"].as_u64().unwrap() < 400, "{last}");
     assert!(data.windows(2).all(|w| w[0]["evaluations"].as_u64() <= w[1]["evaluations"].as_u64()));
     for (which, evaluations) in [(id, None), (queued, Some(0))] {
-        let mut v = Value::Null;
-        for _ in 0..300 {
-            let (_, b) = http(addr, "GET", &format!("/api/calibrations/{which}"), None).await;
-            v = serde_json::from_str(&b).unwrap();
-            if v["status"] == "cancelled" {
-                break;
-            }
-            tokio::time::sleep(std::time::Duration::from_millis(20)).await;
-        }
+        let v = poll_status(addr, &format!("/api/calibrations/{which}"), "cancelled", 300).await;
         assert_eq!(v["status"], "cancelled", "{v}");
         assert!(v["error"].as_str().unwrap().contains("cancelled after"), "{v}");
         assert!(v["result"].is_null() && v["finished_at"].is_string(), "{v}");

@@ -594,8 +594,9 @@ async fn the_presentation_and_the_charts_in(browser: Browser) {
             c.find(Locator::Id("p-exit")).await.unwrap().click().await.unwrap();
         }
         wait_for(&c, "return !document.body.classList.contains('present')").await;
-        // Every view at this size, for the record.
-        for v in ["tune", "demo", "design"] {
+        // Every view at this size, for the record (in Chromium: the screenshots are the
+        // deliverable, the layout checks above run in both browsers).
+        for v in ["tune", "demo", "design"].into_iter().filter(|_| browser == Browser::Chromium) {
             c.find(Locator::Id(&format!("tab-{v}"))).await.unwrap().click().await.unwrap();
             tokio::time::sleep(Duration::from_millis(300)).await;
             screenshot(&c, &shot(&format!("{v}-{w}x{h}.png"))).await;

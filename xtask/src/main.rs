@@ -206,7 +206,7 @@ fn start_schemathesis(root: &Path) -> Result<Option<(std::process::Child, PathBu
     let out = std::fs::File::create(&log).map_err(|e| format!("{}: {e}", log.display()))?;
     let err = out.try_clone().map_err(|e| e.to_string())?;
     let script = format!(
-        "python3 -m venv '{v}' && '{v}/bin/pip' install --quiet --disable-pip-version-check 'schemathesis=={SCHEMATHESIS}'",
+        "python3 -m venv '{v}' && '{v}/bin/pip' install --quiet --no-compile --disable-pip-version-check 'schemathesis=={SCHEMATHESIS}'",
         v = venv.display()
     );
     eprintln!("xtask: installing schemathesis {SCHEMATHESIS} in the background (log: {})", log.display());

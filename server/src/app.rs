@@ -22,6 +22,7 @@ pub fn api(state: AppState) -> Router {
         .merge(routes::scenarios::router())
         .merge(routes::runs::router())
         .merge(routes::batches::router())
+        .merge(routes::robustness::router())
         .merge(routes::calibrations::router())
         .route("/api/{*rest}", axum::routing::any(routes::meta::not_found))
         .method_not_allowed_fallback(routes::meta::method_not_allowed)

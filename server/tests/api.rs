@@ -1653,3 +1653,33 @@ async fn the_tunables_table_is_served_and_each_range_end_runs() {
         assert_eq!(s, StatusCode::OK, "{path} at its top {top}: {v}");
     }
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_robustness_study_answers_distributions_and_names_bad_specs() {
+    let app = api(state());
+    let body = json!({"preset": "case1", "set": {"sim.duration": 4.0}, "samples": 6, "seed": 3});
+    let (st, _, v) = call(&app, "POST", "/api/robustness", Some(body.clone())).await;
+    assert_eq!(st, StatusCode::OK, "{v}");
+    assert_eq!(v["samples"], 6);
+    assert!(v["metrics"]["arc"]["cabin_acc_rms"]["p50"].is_number(), "{v}");
+    assert!(v["beats"].as_array().unwrap().iter().any(|b| b["metric"] == "cabin_acc_rms"));
+    // The same request gives the same report (seeded), and the CLI's core agrees.
+    let (_, _, again) = call(&app, "POST", "/api/robustness", Some(body)).await;
+    assert_eq!(v, again);
+    for (body, path) in [
+        (
+            json!({"preset": "case1", "samples": 4, "uncertain": [{"path": "tires.nope", "kind": "uniform", "min": 0, "max": 1}]}),
+            "uncertain[0].path",
+        ),
+        (json!({"preset": "case1", "samples": 0}), "samples"),
+        (json!({"preset": "case1", "samples": 100000}), "samples"),
+        (json!({"preset": "case1", "samples": 4, "colour": "red"}), "colour"),
+    ] {
+        let (st, ct, v) = call(&app, "POST", "/api/robustness", Some(body)).await;
+        assert_eq!((st, ct.as_str()), (StatusCode::UNPROCESSABLE_ENTITY, "application/problem+json"), "{v}");
+        assert!(
+            v["errors"].as_array().unwrap().iter().any(|e| e["path"].as_str().unwrap().contains(path)),
+            "{path}: {v}"
+        );
+    }
+}

@@ -232,6 +232,18 @@ pub fn study(
     spec: &RobustSpec,
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<RobustReport, ScenarioError> {
+    Ok(study_cancellable(s, spec, progress, None)?.expect("uncancelled"))
+}
+
+/// [`study`] that stops soon after `cancel` is set (the runs in progress finish, the others
+/// are skipped): `Ok(None)` then.
+pub fn study_cancellable(
+    s: &Scenario,
+    spec: &RobustSpec,
+    progress: &(dyn Fn(usize, usize) + Sync),
+    cancel: Option<&std::sync::atomic::AtomicBool>,
+) -> Result<Option<RobustReport>, ScenarioError> {
+    let cancelled = || cancel.is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed));
     let (list, modes) = check(s, spec)?;
     // Every sample's scenario is validated before anything runs.
     let scenarios: Vec<Scenario> = (0..spec.samples as u64)
@@ -239,6 +251,9 @@ pub fn study(
         .collect::<Result<_, _>>()?;
     let done = std::sync::atomic::AtomicUsize::new(0);
     let one = |sc: &Scenario| -> Vec<Result<[f64; crate::metrics::METRIC_COUNT], String>> {
+        if cancelled() {
+            return Vec::new();
+        }
         let r = modes
             .iter()
             .map(|&m| crate::sim::run_with(sc, m, false).map(|r| r.metrics.values()).map_err(|e| e.to_string()))
@@ -253,6 +268,9 @@ pub fn study(
     };
     #[cfg(target_arch = "wasm32")]
     let results: Vec<_> = scenarios.iter().map(one).collect();
+    if cancelled() {
+        return Ok(None);
+    }
     let mut metrics = BTreeMap::new();
     let mut failed = BTreeMap::new();
     for (k, &m) in modes.iter().enumerate() {
@@ -284,7 +302,7 @@ pub fn study(
             prc_vs_none: share(Mode::Prc, Mode::None, j),
         })
         .collect();
-    Ok(RobustReport {
+    Ok(Some(RobustReport {
         model_version: crate::MODEL_VERSION.to_string(),
         samples: spec.samples,
         seed: spec.seed,
@@ -293,5 +311,5 @@ pub fn study(
         metrics,
         failed,
         beats,
-    })
+    }))
 }

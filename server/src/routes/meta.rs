@@ -62,12 +62,17 @@ fn component_schemas() -> serde_json::Map<String, Value> {
     g.subschema_for::<RunOptions>();
     g.subschema_for::<BatchOptions>();
     g.subschema_for::<CalibrationOptions>();
+    g.subschema_for::<ridelab_core::robust::RobustSpec>();
+    g.subschema_for::<ridelab_core::robust::RobustReport>();
     let mut defs = g.take_definitions(true);
     // A run, batch or calibration body is a scenario source's fields beside the request's own
     // options, in one object (crate::extract::ApiSourced splits it): one closed schema.
-    for (request, options) in
-        [("RunRequest", "RunOptions"), ("BatchRequest", "BatchOptions"), ("CalibrationRequest", "CalibrationOptions")]
-    {
+    for (request, options) in [
+        ("RunRequest", "RunOptions"),
+        ("BatchRequest", "BatchOptions"),
+        ("CalibrationRequest", "CalibrationOptions"),
+        ("RobustnessRequest", "RobustSpec"),
+    ] {
         let mut merged = defs["ScenarioSource"].clone();
         let opts = defs.remove(options).expect("options schema");
         if let (Some(p), Some(q)) = (merged["properties"].as_object_mut(), opts["properties"].as_object()) {
@@ -339,6 +344,13 @@ pub fn document() -> Value {
         "/api/runs",
         json!({"summary": "Run modes on a scenario; the report `ridelab run` prints", "requestBody": body("RunRequest")}),
         report,
+        &[404, 429, 503],
+    );
+    add(
+        "post",
+        "/api/robustness",
+        json!({"summary": "A Monte Carlo robustness study of a scenario's gains: each metric's distribution and how often ARC beats no control and PRC", "requestBody": body("RobustnessRequest")}),
+        ok(200, "report", r("RobustReport")),
         &[404, 429, 503],
     );
     add(

@@ -4,6 +4,7 @@ pub mod batches;
 pub mod calibrations;
 mod events;
 pub mod meta;
+pub mod robustness;
 pub mod runs;
 pub mod scenarios;
 
@@ -30,6 +31,7 @@ pub const ROUTES: &[(&str, &str)] = &[
     ("get", "/api/scenarios/{id}/revisions"),
     ("get", "/api/scenarios/{id}/revisions/{n}"),
     ("post", "/api/runs"),
+    ("post", "/api/robustness"),
     ("post", "/api/batches"),
     ("get", "/api/batches/{id}"),
     ("delete", "/api/batches/{id}"),

@@ -1,0 +1,45 @@
+//! /api/robustness: a Monte Carlo study of a scenario's gains (docs/model.md §17), computed
+//! through the run queue like a run (the deadline, cancel on disconnect, 429 when full), sized
+//! by the per-request limit of simulated seconds.
+
+use crate::error::{ApiError, ApiResult};
+use crate::extract::ApiSourced;
+use crate::state::AppState;
+use axum::extract::State;
+use axum::routing::post;
+use axum::{Json, Router};
+use ridelab_core::robust::{check, study_cancellable, RobustReport, RobustSpec};
+
+pub fn router() -> Router<AppState> {
+    Router::new().route("/api/robustness", post(create))
+}
+
+/// Simulated seconds a study may take, as a multiple of the per-run limit (`--max-run-seconds`):
+/// with the default 600 s, 6 000 s (200 samples × 3 modes × 10 s), about three seconds of
+/// CPU. Larger studies belong to `ridelab robust`.
+pub const STUDY_RUN_LIMITS: f64 = 10.0;
+
+async fn create(
+    State(st): State<AppState>,
+    ApiSourced(src, spec): ApiSourced<RobustSpec>,
+) -> ApiResult<Json<RobustReport>> {
+    let s = src.resolve(&st.db, "").await?;
+    let (_, modes) = check(&s, &spec)?;
+    let seconds = spec.samples as f64 * modes.len() as f64 * s.sim.duration;
+    let limit = STUDY_RUN_LIMITS * st.config.max_run_seconds;
+    if seconds > limit {
+        return Err(ApiError::Limit {
+            path: "samples".into(),
+            detail: format!(
+                "{seconds:.0} simulated seconds (samples × modes × duration) exceed this server's limit of {limit:.0} per study; \
+                 run larger studies with `ridelab robust`"
+            ),
+        });
+    }
+    let report = st
+        .runs
+        .run(move |cancel| study_cancellable(&s, &spec, &|_, _| {}, Some(cancel)))
+        .await??
+        .ok_or_else(|| ApiError::Deadline("the study was stopped".into()))?;
+    Ok(Json(report))
+}

@@ -599,15 +599,20 @@ async fn the_readme_curl_examples_work() {
     assert!(ran >= 10, "only {ran} examples found");
 }
 
-/// POST /api/runs through the router: status, the cache header, the body bytes.
-async fn run_call(app: &axum::Router, body: Value) -> (StatusCode, String, Vec<u8>) {
+/// POST /api/runs through the router.
+async fn post_run(app: &axum::Router, body: Value) -> axum::response::Response {
     let req = Request::builder()
         .method("POST")
         .uri("/api/runs")
         .header("content-type", "application/json")
         .body(Body::from(body.to_string()))
         .unwrap();
-    let resp = app.clone().oneshot(req).await.unwrap();
+    app.clone().oneshot(req).await.unwrap()
+}
+
+/// POST /api/runs through the router: status, the cache header, the body bytes.
+async fn run_call(app: &axum::Router, body: Value) -> (StatusCode, String, Vec<u8>) {
+    let resp = post_run(app, body).await;
     let status = resp.status();
     let cache = resp.headers().get("x-ridelab-cache").map(|v| v.to_str().unwrap().to_string()).unwrap_or_default();
     (status, cache, resp.into_body().collect().await.unwrap().to_bytes().to_vec())
@@ -641,13 +646,7 @@ async fn equal_run_requests_share_one_computation_and_the_same_bytes() {
     let ran = |body: Value| {
         let app = app.clone();
         async move {
-            let req = Request::builder()
-                .method("POST")
-                .uri("/api/runs")
-                .header("content-type", "application/json")
-                .body(Body::from(body.to_string()))
-                .unwrap();
-            let resp = app.oneshot(req).await.unwrap();
+            let resp = post_run(&app, body).await;
             let h = |k: &str| resp.headers().get(k).map(|v| v.to_str().unwrap().to_string()).unwrap_or_default();
             (h("x-ridelab-cache"), h("x-ridelab-ran"))
         }

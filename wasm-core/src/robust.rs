@@ -181,7 +181,17 @@ pub fn check(s: &Scenario, spec: &RobustSpec) -> Result<(Vec<Uncertain>, Vec<Mod
 
 /// The overrides of sample `i`.
 pub fn draw(s: &Scenario, list: &[Uncertain], seed: u64, i: u64) -> Vec<(String, String)> {
+    draw_around(&nominals(s, list), list, seed, i)
+}
+
+/// The scenario's value at each path of `list` (0 where there is none).
+fn nominals(s: &Scenario, list: &[Uncertain]) -> Vec<f64> {
     let value = serde_json::to_value(s).expect("a scenario serializes");
+    list.iter().map(|u| crate::calibrate::number_at(&value, &u.path).unwrap_or(0.0)).collect()
+}
+
+/// [`draw`] with the nominal values read once for a whole study.
+fn draw_around(nominals: &[f64], list: &[Uncertain], seed: u64, i: u64) -> Vec<(String, String)> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     rng.set_stream(i);
     let normal = |rng: &mut ChaCha8Rng| -> f64 {
@@ -189,8 +199,8 @@ pub fn draw(s: &Scenario, list: &[Uncertain], seed: u64, i: u64) -> Vec<(String,
         z.clamp(-3.0, 3.0)
     };
     list.iter()
-        .map(|u| {
-            let nominal = crate::calibrate::number_at(&value, &u.path).unwrap_or(0.0);
+        .zip(nominals)
+        .map(|(u, &nominal)| {
             let v = match u.dist {
                 Distribution::Uniform { min, max } => min + (max - min) * rng.random::<f64>(),
                 Distribution::Normal { mean, sd } => mean + sd * normal(&mut rng),
@@ -245,9 +255,13 @@ pub fn study_cancellable(
 ) -> Result<Option<RobustReport>, ScenarioError> {
     let cancelled = || cancel.is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed));
     let (list, modes) = check(s, spec)?;
+    let nominal = nominals(s, &list);
     // Every sample's scenario is validated before anything runs.
     let scenarios: Vec<Scenario> = (0..spec.samples as u64)
-        .map(|i| apply_overrides(s, &draw(s, &list, spec.seed, i)).map_err(|e| e.prefixed(&format!("sample[{i}]."))))
+        .map(|i| {
+            apply_overrides(s, &draw_around(&nominal, &list, spec.seed, i))
+                .map_err(|e| e.prefixed(&format!("sample[{i}].")))
+        })
         .collect::<Result<_, _>>()?;
     let done = std::sync::atomic::AtomicUsize::new(0);
     let one = |sc: &Scenario| -> Vec<Result<[f64; crate::metrics::METRIC_COUNT], String>> {

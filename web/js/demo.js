@@ -82,7 +82,7 @@ function label(ctx, dpr, x, title, mode) {
     const red = state.last.reductions[mode]?.cabin_acc_rms;
     ctx.font = `${Math.round(13 * dpr)}px system-ui, sans-serif`;
     ctx.fillStyle = "#0f172a";
-    const extra = red === undefined ? "" : ` (${red > 0 ? "+" : "−"}${Math.abs(red).toFixed(1)} %)`;
+    const extra = red === undefined ? "" : ` (${pct(red)})`;
     ctx.fillText(`cab RMS ${r.metrics.cabin_acc_rms.toFixed(2)} m/s²${extra}`, x + 10 * dpr, 44 * dpr);
   }
 }

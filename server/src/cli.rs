@@ -27,6 +27,29 @@ enum Command {
     /// Monte Carlo robustness: sample the uncertain physics, run every mode on each sample,
     /// print each metric's distribution and how often ARC beats no control and PRC.
     Robust(RobustArgs),
+    /// Auto-tune the ride controller (CMA-ES, Pareto front over a scenario set) and print the
+    /// result as JSON or a table of the front.
+    Tune(TuneArgs),
+}
+
+#[derive(clap::Args, Debug)]
+struct TuneArgs {
+    /// Tuning spec (JSON, as POST /api/tunings takes): scenarios, tunables, objectives,
+    /// constraints, vary, monte_carlo, max_evaluations, population, divisions, seed
+    /// (docs/model.md §19).
+    spec: PathBuf,
+    /// Replace the spec's budget of candidate evaluations.
+    #[arg(long)]
+    max_evaluations: Option<usize>,
+    /// Replace the spec's seed.
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Output: the result as JSON, or the front as a table (Markdown).
+    #[arg(long, value_enum, default_value_t = RobustFormat::Json)]
+    format: RobustFormat,
+    /// No progress on stderr.
+    #[arg(long)]
+    quiet: bool,
 }
 
 #[derive(clap::Args, Debug)]
@@ -147,6 +170,8 @@ pub enum CliError {
     Serve(String),
     #[error("{0}")]
     Calibration(#[from] ridelab_core::calibrate::CalibrationError),
+    #[error("{0}")]
+    Tune(#[from] ridelab_core::tune::TuneError),
 }
 
 impl CliError {
@@ -156,6 +181,8 @@ impl CliError {
             CliError::Usage(_) | CliError::Scenario(_) => 2,
             CliError::Run(_) => 3,
             CliError::Calibration(_) => 2,
+            CliError::Tune(ridelab_core::tune::TuneError::Invalid(_)) => 2,
+            CliError::Tune(_) => 1,
             CliError::Io(_) | CliError::Serve(_) => 1,
         }
     }
@@ -256,6 +283,7 @@ pub fn try_main(args: &[String], out: &mut dyn Write) -> Result<(), CliError> {
         }
         Command::Calibrate(a) => calibrate(a, out),
         Command::Robust(a) => robust(a, out),
+        Command::Tune(a) => tune(a, out),
     }
 }
 
@@ -329,6 +357,62 @@ fn robust(a: RobustArgs, out: &mut dyn Write) -> Result<(), CliError> {
                 )?;
             }
         }
+    }
+    Ok(())
+}
+
+fn tune(a: TuneArgs, out: &mut dyn Write) -> Result<(), CliError> {
+    use ridelab_core::tune::{prepare, tune, TuneSpec};
+    let text = read(&a.spec)?;
+    let de = &mut serde_json::Deserializer::from_str(&text);
+    let mut spec: TuneSpec = serde_path_to_error::deserialize(de)
+        .map_err(|e| CliError::Usage(format!("{}: {}: {}", a.spec.display(), e.path(), e.inner())))?;
+    spec.max_evaluations = a.max_evaluations.unwrap_or(spec.max_evaluations);
+    spec.seed = a.seed.unwrap_or(spec.seed);
+    let problem = prepare(&spec)?;
+    let quiet = a.quiet;
+    if !quiet {
+        eprintln!(
+            "tuning {} over {} scenarios, {} scalarisations, at most {} evaluations",
+            problem.tunables().iter().map(|t| t.path.as_str()).collect::<Vec<_>>().join(", "),
+            problem.members().len(),
+            problem.directions(),
+            problem.max_evaluations()
+        );
+    }
+    let started = std::time::Instant::now();
+    let result = tune(
+        &problem,
+        &|p| {
+            if !quiet {
+                let done = p.evaluations as f64 / p.max_evaluations as f64;
+                let bar: String = (0..30).map(|i| if (i as f64) < 30.0 * done { '#' } else { '.' }).collect();
+                eprint!(
+                    "\r[{bar}] {:>6}/{} evaluations, scalarisation {}/{}, front {} points   ",
+                    p.evaluations,
+                    p.max_evaluations,
+                    p.direction,
+                    p.directions,
+                    p.front.len()
+                );
+            }
+        },
+        None,
+    )?;
+    if !quiet {
+        let secs = started.elapsed().as_secs_f64();
+        eprintln!(
+            "\n{} evaluations in {secs:.1} s ({:.0} evaluations/s)",
+            result.evaluations,
+            result.evaluations as f64 / secs
+        );
+    }
+    match a.format {
+        RobustFormat::Json => {
+            serde_json::to_writer_pretty(&mut *out, &result).map_err(std::io::Error::other)?;
+            writeln!(out)?;
+        }
+        RobustFormat::Table => out.write_all(ridelab_core::tune::front_markdown(&result).as_bytes())?,
     }
     Ok(())
 }

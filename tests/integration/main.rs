@@ -9,6 +9,7 @@ mod model;
 mod robust;
 mod session;
 mod spectrum;
+mod tune;
 mod validation;
 
 use ridelab_core::{run, Mode, Scenario};

@@ -1,0 +1,1104 @@
+//! Auto-tuning of the ride controller: CMA-ES (the `cmaes` crate, chosen by the comparison of
+//! docs/model.md §19.3) over any subset of the tunables, in their natural scales, with
+//! objectives from the metrics table aggregated over a scenario set (the mean or the worst
+//! case), constraints, and the Pareto front gathered over several Chebyshev scalarisations.
+//! docs/model.md §19.
+//!
+//! Each candidate runs ARC on every scenario of the set; no control runs once per scenario
+//! (the controller's gains do not touch it). Candidates of a generation run in parallel
+//! (rayon); the result depends on the seed only, not on the number of threads: every
+//! evaluated point enters the archive in an order fixed by its coordinates.
+//!
+//! Native only (the browser asks the server: a tuning takes seconds to minutes of CPU).
+
+use crate::diagnose::{saturated_share, SATURATED_LEVEL, SATURATED_SHARE};
+use crate::metrics::{change_pct, MetricDef, Metrics, METRICS};
+use crate::robust::Uncertain;
+use crate::scenario::Scenario;
+use crate::sim::{run_cancellable, Mode, Run};
+use crate::tunables::{Group, TUNABLES};
+use crate::validate::{validate, FieldError, ScenarioError};
+use nalgebra::DVector;
+use serde::{Deserialize, Serialize};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::Mutex;
+
+/// One free parameter: a tunable's path and its search range (SI; default: the tunables
+/// table's range, searched in ln space where the table's slider is logarithmic).
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Free {
+    pub path: String,
+    #[serde(default)]
+    pub min: Option<f64>,
+    #[serde(default)]
+    pub max: Option<f64>,
+}
+
+/// How an objective's per-scenario values combine over the set.
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Aggregate {
+    /// The mean over the set.
+    #[default]
+    Mean,
+    /// The largest (worst) value over the set.
+    Worst,
+}
+
+/// One objective, minimised: a name from [`objective_defs`] and its aggregate.
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Objective {
+    pub metric: String,
+    #[serde(default)]
+    pub aggregate: Aggregate,
+}
+
+fn default_drift() -> Option<f64> {
+    Some(crate::diagnose::DRIFT_DEG)
+}
+fn default_stroke() -> Option<f64> {
+    Some(0.01)
+}
+fn yes() -> bool {
+    true
+}
+
+/// What a candidate must hold on every scenario of the set to enter the front.
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Constraints {
+    /// |boom final deviation| at most, deg (default 1.0, where the app warns of drift;
+    /// null: no limit).
+    #[serde(default = "default_drift")]
+    pub boom_drift_max_deg: Option<f64>,
+    /// No sustained limit cycle: the valve command within 95 % of its limit for at most 10 % of
+    /// the run's last quarter (default true; docs/model.md §8.1).
+    #[serde(default = "yes")]
+    pub no_limit_cycle: bool,
+    /// The piston stays at least this far from either end of its stroke, m (default 0.01;
+    /// null: no limit).
+    #[serde(default = "default_stroke")]
+    pub stroke_margin_min: Option<f64>,
+    /// A 6 dB gain margin: with K_f, K_p and K_d doubled the loop still comes to rest
+    /// (`study::settles`; default false: it costs one more run per scenario).
+    #[serde(default)]
+    pub gain_margin: bool,
+}
+
+impl Default for Constraints {
+    fn default() -> Self {
+        Constraints {
+            boom_drift_max_deg: default_drift(),
+            no_limit_cycle: true,
+            stroke_margin_min: default_stroke(),
+            gain_margin: false,
+        }
+    }
+}
+
+/// A parameter varied across the set: every scenario is taken at each value (SI), in a
+/// Cartesian product with the other varied parameters.
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Vary {
+    pub path: String,
+    pub values: Vec<f64>,
+}
+
+/// A Monte Carlo set: every scenario is replaced by `samples` draws of its uncertain physics
+/// (robust tuning; the draws of `robust::draw`, default distributions of docs/model.md §17).
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MonteCarloSet {
+    pub samples: usize,
+    #[serde(default)]
+    pub seed: u64,
+    #[serde(default)]
+    pub uncertain: Option<Vec<Uncertain>>,
+}
+
+fn default_objectives() -> Vec<Objective> {
+    vec![
+        Objective { metric: "iso_aw".into(), aggregate: Aggregate::Mean },
+        Objective { metric: "pressure_load_rms".into(), aggregate: Aggregate::Mean },
+    ]
+}
+fn default_evaluations() -> usize {
+    400
+}
+
+/// A member of the scenario set: a preset (default case1) or a scenario over the defaults,
+/// then dotted overrides, as a run request's.
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SetMember {
+    #[serde(default)]
+    pub preset: Option<String>,
+    /// A scenario over the defaults (its fields replace theirs).
+    #[serde(default)]
+    pub scenario: Option<serde_json::Value>,
+    /// Dotted-path overrides (`{"payload.mass": 2000}`).
+    #[serde(default)]
+    pub set: std::collections::BTreeMap<String, serde_json::Value>,
+    /// How results name it (default: the preset's name, or `scenario`, with its overrides).
+    #[serde(default)]
+    pub label: Option<String>,
+}
+
+impl SetMember {
+    /// The member's label and validated scenario; errors prefixed `scenarios[i].`.
+    pub fn resolve(&self, i: usize) -> Result<(String, Scenario), ScenarioError> {
+        let at = format!("scenarios[{i}].");
+        let base = match (&self.preset, &self.scenario) {
+            (Some(_), Some(_)) => {
+                return Err(invalid(format!("scenarios[{i}]"), "give `preset` or `scenario`, not both"))
+            }
+            (Some(name), None) => crate::presets::preset(name).ok_or_else(|| {
+                let known: Vec<&str> = crate::presets::PRESETS.iter().map(|p| p.name).collect();
+                invalid(format!("{at}preset"), format!("unknown preset `{name}`; known: {}", known.join(", ")))
+            })?,
+            (None, _) => Scenario::default(),
+        };
+        let overrides: Vec<(String, String)> = self.set.iter().map(|(k, v)| (k.clone(), v.to_string())).collect();
+        let s = crate::validate::resolve(&base, self.scenario.as_ref(), &overrides)
+            .map_err(|e| e.prefixed(&format!("{at}scenario."), &format!("{at}set.")))?;
+        let mut label = self.label.clone().unwrap_or_else(|| {
+            self.preset
+                .clone()
+                .unwrap_or_else(|| if self.scenario.is_some() { "scenario".into() } else { "case1".into() })
+        });
+        if self.label.is_none() {
+            for (k, v) in &self.set {
+                label.push_str(&format!(" {k}={v}"));
+            }
+        }
+        Ok((label, s))
+    }
+}
+
+fn default_set() -> Vec<SetMember> {
+    vec![SetMember { preset: Some("case1".into()), ..Default::default() }]
+}
+
+/// A tuning: the scenario set, the free parameters, the objectives and constraints, the budget.
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TuneSpec {
+    /// The scenario set's bases (default: case 1), expanded by `vary` and `monte_carlo`.
+    #[serde(default = "default_set")]
+    pub scenarios: Vec<SetMember>,
+    /// The free parameters (1 to 9): ARC's tunables, and the valve's ω_n as a what-if.
+    pub tunables: Vec<Free>,
+    /// What to minimise (1 to 3; default: ISO a_w and p_L RMS, both the mean over the set).
+    #[serde(default = "default_objectives")]
+    pub objectives: Vec<Objective>,
+    #[serde(default)]
+    pub constraints: Constraints,
+    /// Parameters varied across the set (a payload range, a speed range, road seeds).
+    #[serde(default)]
+    pub vary: Vec<Vary>,
+    /// Replace every scenario by Monte Carlo draws (robust tuning).
+    #[serde(default)]
+    pub monte_carlo: Option<MonteCarloSet>,
+    /// Most candidate evaluations (each runs ARC on the whole set; default 400).
+    #[serde(default = "default_evaluations")]
+    pub max_evaluations: usize,
+    /// CMA-ES population per generation (default 4 + ⌊3 ln n⌋ for n free parameters).
+    #[serde(default)]
+    pub population: Option<usize>,
+    /// Divisions H of the weight simplex: C(H + m − 1, m − 1) scalarisations for m objectives
+    /// (default 5 for two objectives, 3 for three; one objective has one).
+    #[serde(default)]
+    pub divisions: Option<usize>,
+    /// CMA-ES's initial step, as a share of each free parameter's range (default 0.1: a
+    /// search around the set's own gains; 0.3 for a global one).
+    #[serde(default)]
+    pub step: Option<f64>,
+    /// Seed of the search.
+    #[serde(default)]
+    pub seed: u64,
+}
+
+/// An objective the tuner can minimise, its unit and what it is.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct ObjectiveDef {
+    pub name: &'static str,
+    pub label: &'static str,
+    /// Unit of the objective's value: `%` (change against no control on the same scenario),
+    /// `deg` or `V`.
+    pub unit: &'static str,
+    pub help: &'static str,
+}
+
+/// The one extra objective outside the metrics table: the valve effort.
+pub const VALVE_EFFORT: ObjectiveDef = ObjectiveDef {
+    name: "valve_cmd_rms",
+    label: "Valve command RMS",
+    unit: "V",
+    help: "RMS of the valve command over the run: the valve's effort and wear.",
+};
+
+/// Whether a metric is tuned as its change against no control (%) rather than its magnitude.
+/// The boom's deviations are near zero without control, so they are tuned as |value| (deg).
+fn relative(m: &MetricDef) -> bool {
+    !m.name.starts_with("boom_angle")
+}
+
+/// Every objective: each reducible metric of the metrics table, and the valve effort.
+pub fn objective_defs() -> Vec<ObjectiveDef> {
+    METRICS
+        .iter()
+        .filter(|m| m.reduce)
+        .map(|m| ObjectiveDef {
+            name: m.name,
+            label: m.label,
+            unit: if relative(m) { "%" } else { "deg" },
+            help: m.help,
+        })
+        .chain([VALVE_EFFORT])
+        .collect()
+}
+
+/// The tunables the tuner may free: ARC's, and the valve's natural frequency as a what-if.
+fn tunable(path: &str) -> Option<&'static crate::tunables::TunableDef> {
+    TUNABLES.iter().find(|d| d.path == path && (d.group == Group::Arc || d.path == "valve.natural_frequency"))
+}
+
+/// A free parameter's field in the scenario.
+fn field<'a>(s: &'a mut Scenario, path: &str) -> &'a mut f64 {
+    let a = &mut s.arc;
+    match path {
+        "arc.filter_gain" => &mut a.filter_gain,
+        "arc.filter_tau" => &mut a.filter_tau,
+        "arc.lowering_gain" => &mut a.lowering_gain,
+        "arc.raising_gain" => &mut a.raising_gain,
+        "arc.kp" => &mut a.kp,
+        "arc.kd" => &mut a.kd,
+        "arc.period" => &mut a.period,
+        "arc.threshold" => &mut a.threshold,
+        "valve.natural_frequency" => &mut s.valve.natural_frequency,
+        _ => unreachable!("checked against the tunables table"),
+    }
+}
+
+/// A free parameter as searched: its SI range and scale.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FreeInfo {
+    pub path: String,
+    pub label: String,
+    /// SI unit (the tunables table shows it ×`scale` in `unit`).
+    pub unit: String,
+    pub min: f64,
+    pub max: f64,
+    /// Searched in ln space.
+    pub log: bool,
+}
+
+impl FreeInfo {
+    /// The SI value at normalised coordinate z ∈ [0, 1].
+    pub fn value(&self, z: f64) -> f64 {
+        let z = z.clamp(0.0, 1.0);
+        if self.log {
+            (self.min.ln() + z * (self.max.ln() - self.min.ln())).exp()
+        } else {
+            self.min + z * (self.max - self.min)
+        }
+    }
+    /// The normalised coordinate of an SI value (clamped into the range).
+    pub fn coordinate(&self, v: f64) -> f64 {
+        let z = if self.log {
+            (v.max(self.min).ln() - self.min.ln()) / (self.max.ln() - self.min.ln())
+        } else {
+            (v - self.min) / (self.max - self.min)
+        };
+        z.clamp(0.0, 1.0)
+    }
+}
+
+/// An objective as computed: its definition and aggregate.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ObjectiveInfo {
+    pub metric: String,
+    pub label: String,
+    pub unit: String,
+    pub aggregate: Aggregate,
+}
+
+/// An evaluated candidate.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Point {
+    /// The free parameters' SI values, in the tunables' order.
+    pub values: Vec<f64>,
+    /// The objectives' values, in their order (None: a run failed).
+    pub objectives: Vec<Option<f64>>,
+    /// Every constraint held on every scenario and every run ran.
+    pub feasible: bool,
+    /// The constraints that did not hold, in words (the first scenario that broke each).
+    pub violations: Vec<String>,
+}
+
+impl Point {
+    /// The values as `set` overrides (`{"arc.filter_gain": 1.5e-7, ...}`).
+    pub fn set(&self, tunables: &[FreeInfo]) -> std::collections::BTreeMap<String, f64> {
+        tunables.iter().zip(&self.values).map(|(t, v)| (t.path.clone(), *v)).collect()
+    }
+}
+
+/// Live progress of a tuning (after every generation).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Progress {
+    pub evaluations: usize,
+    pub max_evaluations: usize,
+    /// The scalarisation being searched (1-based) and how many there are.
+    pub direction: usize,
+    pub directions: usize,
+    /// Feasible candidates so far.
+    pub feasible: usize,
+    /// The current Pareto front.
+    pub front: Vec<Point>,
+}
+
+/// The result of a tuning.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TuneResult {
+    pub optimiser: String,
+    pub tunables: Vec<FreeInfo>,
+    pub objectives: Vec<ObjectiveInfo>,
+    /// The scenario set's members, by label.
+    pub scenarios: Vec<String>,
+    /// The set's own gains (the first scenario's), evaluated as the start of the search.
+    pub reference: Point,
+    /// The feasible candidates that no other feasible candidate dominates, by the first
+    /// objective ascending.
+    pub front: Vec<Point>,
+    pub evaluations: usize,
+    pub feasible: usize,
+    pub directions: usize,
+    pub seed: u64,
+    /// Why each scalarisation's search stopped (CMA-ES's termination reasons).
+    pub termination: Vec<String>,
+}
+
+impl TuneResult {
+    /// The front point best in objective `k`.
+    pub fn best(&self, k: usize) -> Option<&Point> {
+        self.front.iter().min_by(|a, b| {
+            let key = |p: &Point| p.objectives[k].unwrap_or(f64::INFINITY);
+            key(a).total_cmp(&key(b))
+        })
+    }
+}
+
+/// Why a tuning could not run or did not finish.
+#[derive(Debug, thiserror::Error)]
+pub enum TuneError {
+    #[error("{0}")]
+    Invalid(#[from] ScenarioError),
+    #[error("the tuning was cancelled after {evaluations} evaluations")]
+    Cancelled { evaluations: usize },
+}
+
+fn invalid(path: impl Into<String>, rule: impl Into<String>) -> ScenarioError {
+    ScenarioError::single(path, rule)
+}
+
+/// CMA-ES's default initial step (share of each range).
+pub const DEFAULT_STEP: f64 = 0.1;
+
+/// Most scenarios in a set (each candidate runs them all).
+pub const MAX_SET: usize = 64;
+
+/// One member of the scenario set, with its no-control metrics.
+struct Member {
+    label: String,
+    scenario: Scenario,
+    none: Metrics,
+}
+
+/// A checked tuning: the set, the free parameters and the objectives, ready to run.
+pub struct Problem {
+    members: Vec<Member>,
+    tunables: Vec<FreeInfo>,
+    objectives: Vec<(ObjectiveInfo, Option<&'static MetricDef>)>,
+    constraints: Constraints,
+    max_evaluations: usize,
+    population: usize,
+    weights: Vec<Vec<f64>>,
+    seed: u64,
+    step: f64,
+    /// The start: the first scenario's own values, normalised.
+    start: Vec<f64>,
+}
+
+/// The weight vectors of the simplex lattice with `h` divisions in `m` objectives (Das and
+/// Dennis), in lexicographic order.
+pub fn simplex_lattice(m: usize, h: usize) -> Vec<Vec<f64>> {
+    fn rec(m: usize, left: usize, h: usize, cur: &mut Vec<usize>, out: &mut Vec<Vec<f64>>) {
+        if cur.len() == m - 1 {
+            cur.push(left);
+            out.push(cur.iter().map(|&k| if h == 0 { 1.0 / m as f64 } else { k as f64 / h as f64 }).collect());
+            cur.pop();
+            return;
+        }
+        for k in (0..=left).rev() {
+            cur.push(k);
+            rec(m, left - k, h, cur, out);
+            cur.pop();
+        }
+    }
+    let mut out = Vec::new();
+    if m > 0 {
+        rec(m, h, h, &mut Vec::new(), &mut out);
+    }
+    out
+}
+
+/// Expand the bases by the spec's `vary` and `monte_carlo`, each member validated.
+fn expand(bases: Vec<(String, Scenario)>, spec: &TuneSpec) -> Result<Vec<(String, Scenario)>, ScenarioError> {
+    let mut set = bases;
+    for (i, v) in spec.vary.iter().enumerate() {
+        if v.values.is_empty() || v.values.iter().any(|x| !x.is_finite()) {
+            return Err(invalid(format!("vary[{i}].values"), "must be one or more finite numbers"));
+        }
+        let mut next = Vec::new();
+        for (label, s) in &set {
+            for x in &v.values {
+                if next.len() >= MAX_SET {
+                    return Err(invalid("vary", format!("the scenario set may hold at most {MAX_SET} scenarios")));
+                }
+                let text = if v.path.ends_with("seed") { format!("{}", x.round()) } else { format!("{x:e}") };
+                let s = crate::validate::apply_overrides(s, &[(v.path.clone(), text)])
+                    .map_err(|e| invalid(format!("vary[{i}]"), format!("{label} at {}: {e}", v.path)))?;
+                next.push((format!("{label} {}={x}", v.path), s));
+            }
+        }
+        set = next;
+    }
+    if let Some(mc) = &spec.monte_carlo {
+        if mc.samples == 0 || mc.samples * set.len() > MAX_SET {
+            return Err(invalid(
+                "monte_carlo.samples",
+                format!("must be 1 or more, with at most {MAX_SET} scenarios in the whole set"),
+            ));
+        }
+        let mut next = Vec::new();
+        for (label, s) in &set {
+            let robust = crate::robust::RobustSpec {
+                samples: mc.samples,
+                seed: mc.seed,
+                uncertain: mc.uncertain.clone(),
+                modes: None,
+            };
+            let (list, _) = crate::robust::check(s, &robust).map_err(|e| e.prefixed("monte_carlo"))?;
+            for k in 0..mc.samples as u64 {
+                let draw = crate::robust::draw(s, &list, mc.seed, k);
+                let s = crate::validate::apply_overrides(s, &draw).map_err(|e| e.prefixed("monte_carlo"))?;
+                next.push((format!("{label} #{k}"), s));
+            }
+        }
+        set = next;
+    }
+    if set.is_empty() || set.len() > MAX_SET {
+        return Err(invalid("scenarios", format!("must hold 1 to {MAX_SET} scenarios (after vary and monte_carlo)")));
+    }
+    Ok(set)
+}
+
+/// Check a spec and resolve its scenario set; `Problem::work_seconds` then says what it
+/// costs. Runs no control once on every member of the set.
+pub fn prepare(spec: &TuneSpec) -> Result<Problem, TuneError> {
+    let bases = spec.scenarios.iter().enumerate().map(|(i, m)| m.resolve(i)).collect::<Result<Vec<_>, _>>()?;
+    prepare_with(bases, spec)
+}
+
+/// [`prepare`] over base scenarios given as (label, scenario) instead of `spec.scenarios`.
+pub fn prepare_with(bases: Vec<(String, Scenario)>, spec: &TuneSpec) -> Result<Problem, TuneError> {
+    let mut errors = Vec::new();
+    let n = spec.tunables.len();
+    if !(1..=9).contains(&n) {
+        errors.push(FieldError { path: "tunables".into(), rule: "must name 1 to 9 tunables".into() });
+    }
+    let mut tunables = Vec::new();
+    for (i, f) in spec.tunables.iter().enumerate() {
+        let at = |k: &str| format!("tunables[{i}].{k}");
+        let Some(d) = tunable(&f.path) else {
+            let known: Vec<&str> = TUNABLES.iter().filter_map(|d| tunable(d.path).map(|d| d.path)).collect();
+            errors.push(FieldError {
+                path: at("path"),
+                rule: format!("`{}` is not tunable here; known: {}", f.path, known.join(", ")),
+            });
+            continue;
+        };
+        if spec.tunables[..i].iter().any(|g| g.path == f.path) {
+            errors.push(FieldError { path: at("path"), rule: format!("`{}` is named twice", f.path) });
+        }
+        let (lo, hi) = (d.min / d.scale, d.max / d.scale);
+        let (min, max) = (f.min.unwrap_or(lo), f.max.unwrap_or(hi));
+        let inside = |x: f64| x.is_finite() && x >= lo * (1.0 - 1e-12) && x <= hi * (1.0 + 1e-12);
+        if !inside(min) {
+            errors.push(FieldError {
+                path: at("min"),
+                rule: format!("must lie in the tunable's range [{lo:e}, {hi:e}] (SI)"),
+            });
+        } else if !inside(max) || max <= min {
+            errors.push(FieldError { path: at("max"), rule: format!("must be above min and at most {hi:e} (SI)") });
+        }
+        tunables.push(FreeInfo {
+            path: f.path.clone(),
+            label: d.label.into(),
+            unit: if d.scale == 1.0 { d.unit.into() } else { si_unit(d.path).into() },
+            min,
+            max,
+            log: d.log,
+        });
+    }
+    let defs = objective_defs();
+    let m = spec.objectives.len();
+    if !(1..=3).contains(&m) {
+        errors.push(FieldError { path: "objectives".into(), rule: "must name 1 to 3 objectives".into() });
+    }
+    let mut objectives = Vec::new();
+    for (i, o) in spec.objectives.iter().enumerate() {
+        match defs.iter().find(|d| d.name == o.metric) {
+            None => errors.push(FieldError {
+                path: format!("objectives[{i}].metric"),
+                rule: format!(
+                    "unknown objective `{}`; known: {}",
+                    o.metric,
+                    defs.iter().map(|d| d.name).collect::<Vec<_>>().join(", ")
+                ),
+            }),
+            Some(d) => {
+                if spec.objectives[..i].iter().any(|p| p.metric == o.metric && p.aggregate == o.aggregate) {
+                    errors.push(FieldError { path: format!("objectives[{i}]"), rule: "is named twice".into() });
+                }
+                let info = ObjectiveInfo {
+                    metric: d.name.into(),
+                    label: d.label.into(),
+                    unit: d.unit.into(),
+                    aggregate: o.aggregate,
+                };
+                objectives.push((info, METRICS.iter().find(|x| x.name == d.name)));
+            }
+        }
+    }
+    let c = &spec.constraints;
+    if c.boom_drift_max_deg.is_some_and(|x| !(x.is_finite() && x > 0.0)) {
+        errors.push(FieldError { path: "constraints.boom_drift_max_deg".into(), rule: "must be > 0 (or null)".into() });
+    }
+    if c.stroke_margin_min.is_some_and(|x| !(x.is_finite() && x >= 0.0)) {
+        errors
+            .push(FieldError { path: "constraints.stroke_margin_min".into(), rule: "must be >= 0 m (or null)".into() });
+    }
+    if !(1..=100_000).contains(&spec.max_evaluations) {
+        errors.push(FieldError { path: "max_evaluations".into(), rule: "must be 1 to 100000".into() });
+    }
+    let population = spec.population.unwrap_or(4 + (3.0 * (n.max(1) as f64).ln()).floor() as usize);
+    if !(2..=200).contains(&population) {
+        errors.push(FieldError { path: "population".into(), rule: "must be 2 to 200".into() });
+    }
+    let h = spec.divisions.unwrap_or(match m {
+        2 => 5,
+        3 => 3,
+        _ => 0,
+    });
+    let step = spec.step.unwrap_or(DEFAULT_STEP);
+    if !(step > 0.0 && step <= 1.0) {
+        errors.push(FieldError { path: "step".into(), rule: "must be above 0 and at most 1".into() });
+    }
+    if h > 12 {
+        errors.push(FieldError { path: "divisions".into(), rule: "must be at most 12".into() });
+    }
+    if !errors.is_empty() {
+        return Err(ScenarioError { errors }.into());
+    }
+    let weights = if m == 1 { vec![vec![1.0]] } else { simplex_lattice(m, h) };
+    let need = 1 + weights.len() * population;
+    if spec.max_evaluations < need {
+        return Err(invalid(
+            "max_evaluations",
+            format!(
+                "must be at least {need}: the reference, then a generation of {population} for each of the {} scalarisations",
+                weights.len()
+            ),
+        )
+        .into());
+    }
+    let set = expand(bases, spec)?;
+    if let Some(i) = ["arc.kp", "arc.kd", "arc.period", "arc.threshold"].iter().find_map(|p| {
+        let free = tunables.iter().position(|t| t.path == *p)?;
+        set.iter().any(|(_, s)| !s.arc.pd_enabled).then_some(free)
+    }) {
+        return Err(invalid(
+            format!("tunables[{i}].path"),
+            format!(
+                "`{}` acts through the PD boom-angle loop, which is off in the set (arc.pd_enabled)",
+                tunables[i].path
+            ),
+        )
+        .into());
+    }
+    let first = set[0].1.clone();
+    let start = tunables.iter().map(|t| t.coordinate(*field(&mut first.clone(), &t.path))).collect();
+    let members = set
+        .into_iter()
+        .enumerate()
+        .map(|(i, (label, scenario))| {
+            let none = crate::sim::run_with(&scenario, Mode::None, false)
+                .map_err(|e| invalid(format!("scenarios[{i}]"), format!("no control does not run: {e}")))?
+                .metrics;
+            Ok(Member { label, scenario, none })
+        })
+        .collect::<Result<Vec<_>, ScenarioError>>()?;
+    Ok(Problem {
+        members,
+        tunables,
+        objectives,
+        constraints: spec.constraints.clone(),
+        max_evaluations: spec.max_evaluations,
+        population,
+        weights,
+        seed: spec.seed,
+        step,
+        start,
+    })
+}
+
+/// The SI unit of a tunable shown in other units.
+fn si_unit(path: &str) -> &'static str {
+    match path {
+        "valve.natural_frequency" => "rad/s",
+        "road.speed" => "m/s",
+        _ => "",
+    }
+}
+
+/// What one scenario's ARC run gives: each objective's value, the broken constraints.
+struct Outcome {
+    objectives: Vec<f64>,
+    violations: Vec<String>,
+    /// Sum of the constraints' relative excesses (0 when all hold).
+    excess: f64,
+}
+
+impl Problem {
+    pub fn tunables(&self) -> &[FreeInfo] {
+        &self.tunables
+    }
+    pub fn members(&self) -> Vec<String> {
+        self.members.iter().map(|m| m.label.clone()).collect()
+    }
+    pub fn max_evaluations(&self) -> usize {
+        self.max_evaluations
+    }
+    /// Scalarisations searched.
+    pub fn directions(&self) -> usize {
+        self.weights.len()
+    }
+    /// Simulated seconds the tuning costs at most (each evaluation runs the set, twice with the
+    /// gain margin).
+    pub fn work_seconds(&self) -> f64 {
+        let set: f64 = self.members.iter().map(|m| m.scenario.sim.duration).sum();
+        let runs = if self.constraints.gain_margin { 2.0 } else { 1.0 };
+        set * runs * self.max_evaluations as f64
+    }
+
+    /// The scenario of member `i` at normalised coordinates `z`.
+    pub fn scenario(&self, i: usize, z: &[f64]) -> Scenario {
+        let mut s = self.members[i].scenario.clone();
+        for (t, zi) in self.tunables.iter().zip(z) {
+            *field(&mut s, &t.path) = t.value(*zi);
+        }
+        s
+    }
+
+    fn outcome(&self, i: usize, s: &Scenario, r: &Run, cancel: Option<&AtomicBool>) -> Outcome {
+        let member = &self.members[i];
+        let m = &r.metrics;
+        let (values, base) = (m.values(), member.none.values());
+        let objectives = self
+            .objectives
+            .iter()
+            .map(|(info, def)| match def {
+                Some(d) => {
+                    let k = METRICS.iter().position(|x| x.name == d.name).expect("a metric of the table");
+                    if relative(d) {
+                        change_pct(values[k].abs(), base[k].abs())
+                    } else {
+                        values[k].abs()
+                    }
+                }
+                None => {
+                    debug_assert_eq!(info.metric, VALVE_EFFORT.name);
+                    let u = &r.series.valve_cmd;
+                    (u.iter().map(|x| x * x).sum::<f64>() / u.len().max(1) as f64).sqrt()
+                }
+            })
+            .collect();
+        let mut violations = Vec::new();
+        let mut excess = 0.0;
+        let c = &self.constraints;
+        if let Some(limit) = c.boom_drift_max_deg {
+            let d = m.boom_angle_final_dev_deg.abs();
+            if d > limit {
+                violations.push(format!("boom drift {d:.2}° > {limit}° on {}", member.label));
+                excess += d / limit - 1.0;
+            }
+        }
+        if c.no_limit_cycle {
+            let share = saturated_share(&r.series.valve_cmd, s.valve.command_limit, SATURATED_LEVEL);
+            if share > SATURATED_SHARE {
+                violations.push(format!("limit cycle ({:.0} % saturated) on {}", 100.0 * share, member.label));
+                excess += share / SATURATED_SHARE - 1.0;
+            }
+        }
+        if let Some(limit) = c.stroke_margin_min {
+            let x = &r.series.cylinder_position;
+            let stroke = s.cylinder.stroke;
+            let margin = x.iter().map(|p| p.min(stroke - p)).fold(f64::INFINITY, f64::min);
+            if margin < limit {
+                violations.push(format!(
+                    "stroke margin {:.1} mm < {:.1} mm on {}",
+                    1e3 * margin,
+                    1e3 * limit,
+                    member.label
+                ));
+                excess += (limit - margin) / limit.max(1e-3);
+            }
+        }
+        if c.gain_margin && violations.is_empty() && !cancel.is_some_and(|f| f.load(Ordering::Relaxed)) {
+            if !crate::study::settles(&crate::study::doubled_gains(s)) {
+                violations.push(format!("no 6 dB gain margin on {}", member.label));
+                excess += 1.0;
+            }
+        }
+        Outcome { objectives, violations, excess }
+    }
+
+    /// Evaluate normalised coordinates `z` (clamped into [0, 1]) on the whole set.
+    pub fn evaluate(&self, z: &[f64], cancel: Option<&AtomicBool>) -> (Point, f64) {
+        let z: Vec<f64> = z.iter().map(|x| x.clamp(0.0, 1.0)).collect();
+        let values = self.tunables.iter().zip(&z).map(|(t, zi)| t.value(*zi)).collect();
+        let mut per: Vec<Vec<f64>> = vec![Vec::new(); self.objectives.len()];
+        let mut violations = Vec::new();
+        let mut excess = 0.0;
+        for i in 0..self.members.len() {
+            let s = self.scenario(i, &z);
+            let run = validate(&s)
+                .map_err(|e| e.to_string())
+                .and_then(|_| run_cancellable(&s, Mode::Arc, true, cancel).map_err(|e| e.to_string()));
+            match run {
+                Ok(r) => {
+                    let o = self.outcome(i, &s, &r, cancel);
+                    for (k, v) in o.objectives.into_iter().enumerate() {
+                        per[k].push(v);
+                    }
+                    violations.extend(o.violations);
+                    excess += o.excess;
+                }
+                Err(e) => {
+                    violations.push(format!("the run failed on {}: {e}", self.members[i].label));
+                    let point = Point { values, objectives: vec![None; per.len()], feasible: false, violations };
+                    return (point, f64::INFINITY);
+                }
+            }
+        }
+        let objectives: Vec<Option<f64>> = self
+            .objectives
+            .iter()
+            .zip(&per)
+            .map(|((info, _), v)| {
+                Some(match info.aggregate {
+                    Aggregate::Mean => v.iter().sum::<f64>() / v.len() as f64,
+                    Aggregate::Worst => v.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+                })
+                .filter(|x| x.is_finite())
+            })
+            .collect();
+        let feasible = violations.is_empty() && objectives.iter().all(Option::is_some);
+        (Point { values, objectives, feasible, violations }, excess)
+    }
+
+    /// The scale of each objective (the reference's magnitude, at least 1 % / 0.1° / 0.1 V)
+    /// and the utopia point the Chebyshev scalarisation measures from (one scale better than
+    /// the reference).
+    fn normalisation(&self, reference: &Point) -> (Vec<f64>, Vec<f64>) {
+        let scale: Vec<f64> = self
+            .objectives
+            .iter()
+            .zip(&reference.objectives)
+            .map(|((info, _), r)| {
+                let floor = if info.unit == "%" { 1.0 } else { 0.1 };
+                r.map_or(floor, |r| r.abs().max(floor))
+            })
+            .collect();
+        let utopia = reference.objectives.iter().zip(&scale).map(|(r, s)| r.unwrap_or(0.0) - s).collect();
+        (scale, utopia)
+    }
+}
+
+/// The augmented Chebyshev value of `p` for weights `w` (ρ = 0.05); infeasible points rank
+/// behind every feasible one, by their constraints' excess; a failed run behind them all.
+fn scalar(p: &Point, excess: f64, w: &[f64], scale: &[f64], utopia: &[f64]) -> f64 {
+    if p.objectives.iter().any(Option::is_none) {
+        return 1e9;
+    }
+    let terms: Vec<f64> = p
+        .objectives
+        .iter()
+        .zip(w)
+        .zip(scale.iter().zip(utopia))
+        .map(|((f, w), (s, u))| w * (f.unwrap_or(0.0) - u) / s)
+        .collect();
+    let g = terms.iter().copied().fold(f64::NEG_INFINITY, f64::max) + 0.05 * terms.iter().sum::<f64>();
+    if p.feasible {
+        g
+    } else {
+        1e6 + excess.max(1e-3) * 1e3
+    }
+}
+
+/// Whether `a` dominates `b` (no worse in every objective, better in one).
+pub fn dominates(a: &[f64], b: &[f64]) -> bool {
+    a.iter().zip(b).all(|(x, y)| x <= y) && a.iter().zip(b).any(|(x, y)| x < y)
+}
+
+/// The non-dominated feasible points of `archive` (the first of equal ones), by the first
+/// objective ascending.
+pub fn pareto_front(archive: &[Point]) -> Vec<Point> {
+    let obj = |p: &Point| -> Vec<f64> { p.objectives.iter().map(|x| x.unwrap_or(f64::INFINITY)).collect() };
+    let feasible: Vec<(&Point, Vec<f64>)> = archive.iter().filter(|p| p.feasible).map(|p| (p, obj(p))).collect();
+    let mut front: Vec<Point> = Vec::new();
+    for (i, (p, f)) in feasible.iter().enumerate() {
+        let beaten = feasible.iter().any(|(_, g)| dominates(g, f));
+        let repeated = feasible[..i].iter().any(|(_, g)| g == f);
+        if !beaten && !repeated {
+            front.push((*p).clone());
+        }
+    }
+    front.sort_by(|a, b| obj(a).partial_cmp(&obj(b)).unwrap_or(std::cmp::Ordering::Equal));
+    front
+}
+
+/// The CMA-ES objective: a generation's candidates are evaluated in parallel, each recorded
+/// with its coordinates; the cancel flag turns the value into NaN, which stops CMA-ES.
+struct Search<'a> {
+    problem: &'a Problem,
+    w: &'a [f64],
+    scale: &'a [f64],
+    utopia: &'a [f64],
+    cancel: Option<&'a AtomicBool>,
+    seen: Mutex<Vec<(Vec<f64>, Point)>>,
+    evaluations: &'a AtomicUsize,
+}
+
+impl cmaes::ParallelObjectiveFunction for &Search<'_> {
+    fn evaluate_parallel(&self, x: &DVector<f64>) -> f64 {
+        if self.cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+            return f64::NAN;
+        }
+        let z: Vec<f64> = x.iter().copied().collect();
+        let (point, excess) = self.problem.evaluate(&z, self.cancel);
+        // Outside the box: the clamped point's value plus the squared distance to the box.
+        let outside: f64 = z.iter().map(|v| (v - v.clamp(0.0, 1.0)).powi(2)).sum();
+        let g = scalar(&point, excess, self.w, self.scale, self.utopia) + 10.0 * outside;
+        self.evaluations.fetch_add(1, Ordering::Relaxed);
+        self.seen.lock().expect("not poisoned").push((z, point));
+        g
+    }
+}
+
+/// Run a tuning; `progress` hears after every generation; stops within a generation's runs
+/// (each run looks at `cancel` every ~2 ms) once `cancel` is set.
+pub fn tune(
+    problem: &Problem,
+    progress: &(dyn Fn(&Progress) + Sync),
+    cancel: Option<&AtomicBool>,
+) -> Result<TuneResult, TuneError> {
+    let evaluations = AtomicUsize::new(0);
+    let cancelled = || cancel.is_some_and(|c| c.load(Ordering::Relaxed));
+    let stopped = |n: &AtomicUsize| TuneError::Cancelled { evaluations: n.load(Ordering::Relaxed) };
+    let (reference, _) = problem.evaluate(&problem.start, cancel);
+    evaluations.fetch_add(1, Ordering::Relaxed);
+    if cancelled() {
+        return Err(stopped(&evaluations));
+    }
+    let (scale, utopia) = problem.normalisation(&reference);
+    let mut archive: Vec<Point> = vec![reference.clone()];
+    let directions = problem.weights.len();
+    // Each scalarisation's share of the budget, whole generations only.
+    let lambda = problem.population;
+    let share = ((problem.max_evaluations - 1) / directions / lambda).max(1) * lambda;
+    let mut termination = Vec::new();
+    for (k, w) in problem.weights.iter().enumerate() {
+        let search = Search {
+            problem,
+            w,
+            scale: &scale,
+            utopia: &utopia,
+            cancel,
+            seen: Mutex::new(Vec::new()),
+            evaluations: &evaluations,
+        };
+        let seed = problem.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15).wrapping_add(k as u64);
+        let mut cma = cmaes::CMAESOptions::new(problem.start.clone(), problem.step)
+            .population_size(lambda)
+            .max_function_evals(share)
+            .seed(seed)
+            .build(&search)
+            .map_err(|e| invalid("population", format!("CMA-ES refused its options: {e:?}")))?;
+        let reasons = loop {
+            let end = cma.next_parallel();
+            // The generation's points, in an order fixed by their coordinates.
+            let mut new = std::mem::take(&mut *search.seen.lock().expect("not poisoned"));
+            new.sort_by(|a, b| a.0.partial_cmp(&b.0).unwrap_or(std::cmp::Ordering::Equal));
+            archive.extend(new.into_iter().map(|(_, p)| p));
+            if cancelled() {
+                return Err(stopped(&evaluations));
+            }
+            let front = pareto_front(&archive);
+            progress(&Progress {
+                evaluations: evaluations.load(Ordering::Relaxed),
+                max_evaluations: problem.max_evaluations,
+                direction: k + 1,
+                directions,
+                feasible: archive.iter().filter(|p| p.feasible).count(),
+                front,
+            });
+            if let Some(end) = end {
+                break end.reasons;
+            }
+        };
+        termination.push(format!("{:?}", reasons));
+    }
+    Ok(TuneResult {
+        optimiser: "cma-es".into(),
+        tunables: problem.tunables.clone(),
+        objectives: problem.objectives.iter().map(|(o, _)| o.clone()).collect(),
+        scenarios: problem.members(),
+        front: pareto_front(&archive),
+        feasible: archive.iter().filter(|p| p.feasible).count(),
+        reference,
+        evaluations: evaluations.load(Ordering::Relaxed),
+        directions,
+        seed: problem.seed,
+        termination,
+    })
+}
+
+/// The front as a Markdown table: the reference, then each front point's objectives and values.
+pub fn front_markdown(r: &TuneResult) -> String {
+    let mut out = format!(
+        "{} evaluations ({} feasible), {} scalarisations, seed {}, over: {}\n\n|  |",
+        r.evaluations,
+        r.feasible,
+        r.directions,
+        r.seed,
+        r.scenarios.join("; ")
+    );
+    for o in &r.objectives {
+        out.push_str(&format!(" {} ({:?}, {}) |", o.label, o.aggregate, o.unit));
+    }
+    for t in &r.tunables {
+        out.push_str(&format!(" {} ({}) |", t.path, t.unit));
+    }
+    out.push_str("\n|---|");
+    out.push_str(&"---:|".repeat(r.objectives.len() + r.tunables.len()));
+    out.push('\n');
+    let row = |name: &str, p: &Point| {
+        let mut line = format!("| {name} |");
+        for o in &p.objectives {
+            line.push_str(&o.map_or(" – |".to_string(), |v| format!(" {v:.2} |")));
+        }
+        for (t, v) in r.tunables.iter().zip(&p.values) {
+            line.push_str(&if t.log { format!(" {v:.4e} |") } else { format!(" {v:.4} |") });
+        }
+        if !p.feasible {
+            line.push_str(&format!(" {} |", p.violations.join("; ")));
+        }
+        line + "\n"
+    };
+    out.push_str(&row("reference", &r.reference));
+    for (i, p) in r.front.iter().enumerate() {
+        out.push_str(&row(&format!("front {}", i + 1), p));
+    }
+    out
+}
+
+/// Minimise `f` over the box [0, 1]^n from `start` with the tuner's CMA-ES settings: the
+/// optimiser alone, for its tests against functions with known optima. The best point and
+/// its value.
+pub fn minimise(
+    f: impl Fn(&[f64]) -> f64 + Sync,
+    start: &[f64],
+    population: usize,
+    max_evaluations: usize,
+    seed: u64,
+) -> (Vec<f64>, f64) {
+    let objective = |x: &DVector<f64>| {
+        let z: Vec<f64> = x.iter().copied().collect();
+        let outside: f64 = z.iter().map(|v| (v - v.clamp(0.0, 1.0)).powi(2)).sum();
+        let clamped: Vec<f64> = z.iter().map(|v| v.clamp(0.0, 1.0)).collect();
+        f(&clamped) + 10.0 * outside
+    };
+    let mut cma = cmaes::CMAESOptions::new(start.to_vec(), 0.3)
+        .population_size(population)
+        .max_function_evals(max_evaluations)
+        .seed(seed)
+        .build(objective)
+        .expect("valid options");
+    let end = cma.run();
+    let best = end.overall_best.expect("at least one generation");
+    (best.point.iter().map(|v| v.clamp(0.0, 1.0)).collect(), best.value)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_lattice_covers_the_simplex() {
+        let w = simplex_lattice(2, 5);
+        assert_eq!(w.len(), 6);
+        assert_eq!(w[0], vec![1.0, 0.0]);
+        assert_eq!(w[5], vec![0.0, 1.0]);
+        let w3 = simplex_lattice(3, 3);
+        assert_eq!(w3.len(), 10);
+        for v in w3 {
+            assert!((v.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn the_front_keeps_the_non_dominated_feasible_points() {
+        let p = |a: f64, b: f64, feasible: bool| Point {
+            values: vec![a],
+            objectives: vec![Some(a), Some(b)],
+            feasible,
+            violations: vec![],
+        };
+        let archive =
+            vec![p(1.0, 5.0, true), p(2.0, 2.0, true), p(3.0, 3.0, true), p(0.5, 0.5, false), p(2.0, 2.0, true)];
+        let front = pareto_front(&archive);
+        let got: Vec<_> = front.iter().map(|p| p.objectives.clone()).collect();
+        assert_eq!(got, vec![vec![Some(1.0), Some(5.0)], vec![Some(2.0), Some(2.0)]]);
+    }
+
+    #[test]
+    fn a_log_tunable_maps_its_range_geometrically() {
+        let t = FreeInfo { path: "x".into(), label: "x".into(), unit: "".into(), min: 1e-9, max: 1e-5, log: true };
+        assert!((t.value(0.5) - 1e-7).abs() < 1e-19);
+        assert!((t.coordinate(1e-7) - 0.5).abs() < 1e-12);
+        assert_eq!(t.value(2.0), 1e-5);
+    }
+}

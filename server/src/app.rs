@@ -24,6 +24,7 @@ pub fn api(state: AppState) -> Router {
         .merge(routes::batches::router())
         .merge(routes::robustness::router())
         .merge(routes::calibrations::router())
+        .merge(routes::tunings::router())
         .route("/api/{*rest}", axum::routing::any(routes::meta::not_found))
         .method_not_allowed_fallback(routes::meta::method_not_allowed)
         .layer(axum::extract::DefaultBodyLimit::max(limit))

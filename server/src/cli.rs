@@ -182,6 +182,7 @@ impl CliError {
             CliError::Run(_) => 3,
             CliError::Calibration(_) => 2,
             CliError::Tune(ridelab_core::tune::TuneError::Invalid(_)) => 2,
+            CliError::Tune(ridelab_core::tune::TuneError::Run(_)) => 3,
             CliError::Tune(_) => 1,
             CliError::Io(_) | CliError::Serve(_) => 1,
         }

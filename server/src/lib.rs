@@ -2,7 +2,6 @@
 
 pub mod app;
 pub mod batches;
-pub mod calibrations;
 pub mod cli;
 pub mod compute;
 pub mod db;
@@ -11,5 +10,6 @@ pub mod extract;
 pub mod guard;
 pub mod jobs;
 pub mod routes;
+pub mod searches;
 pub mod serve;
 pub mod state;

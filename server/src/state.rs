@@ -72,8 +72,8 @@ pub struct AppState {
     pub part_cache: PartCache,
     /// The bounded queue single runs compute through.
     pub runs: Arc<crate::compute::RunQueue>,
-    /// Calibration jobs: one computes per batch worker at a time.
-    pub calibrations: Arc<crate::calibrations::CalibrationManager>,
+    /// Search jobs (calibrations, tunings): one computes per batch worker at a time.
+    pub searches: Arc<crate::searches::SearchManager>,
     /// Set to true when the server shuts down: event streams end.
     pub shutdown: Arc<tokio::sync::watch::Sender<bool>>,
 }
@@ -109,7 +109,7 @@ impl AppState {
             config.max_queued_runs,
             std::time::Duration::from_secs_f64(config.run_deadline_s),
         ));
-        let calibrations = Arc::new(crate::calibrations::CalibrationManager::new(db.clone(), batches.workers()));
+        let searches = Arc::new(crate::searches::SearchManager::new(db.clone(), batches.workers()));
         AppState {
             db,
             config: Arc::new(config),
@@ -117,7 +117,7 @@ impl AppState {
             run_cache,
             part_cache,
             runs,
-            calibrations,
+            searches,
             shutdown: Arc::new(tokio::sync::watch::channel(false).0),
         }
     }

@@ -771,6 +771,83 @@ async fn a_calibration_is_a_persisted_job_that_recovers_a_known_parameter() {
 }
 
 #[tokio::test]
+async fn a_tuning_is_a_persisted_job_whose_front_survives_a_restart() {
+    let dir = std::env::temp_dir().join(format!("ridelab-tune-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("tune.db");
+    let _ = std::fs::remove_file(&path);
+    let spec = json!({
+        "scenarios": [{"preset": "case1", "set": {"sim.duration": 4.0}}],
+        "tunables": [{"path": "arc.filter_gain"}, {"path": "arc.filter_tau"}],
+        "objectives": [{"metric": "iso_aw"}, {"metric": "pressure_load_rms", "aggregate": "worst"}],
+        "divisions": 1, "max_evaluations": 25, "seed": 3,
+    });
+    let id = {
+        let app = api(AppState::new(Db::open(&path).unwrap(), Config::default()));
+        let (st, _, v) = call(&app, "POST", "/api/tunings", Some(spec.clone())).await;
+        assert_eq!(st, StatusCode::ACCEPTED, "{v}");
+        let id = v["id"].as_i64().unwrap();
+        assert_eq!(v["links"]["events"], format!("/api/tunings/{id}/events"));
+        assert_eq!(v["progress"]["directions"], 2, "{v}");
+        let mut done = Value::Null;
+        for _ in 0..600 {
+            let (st, _, v) = call(&app, "GET", &format!("/api/tunings/{id}"), None).await;
+            assert_eq!(st, StatusCode::OK);
+            if v["status"] == "done" || v["status"] == "failed" {
+                done = v;
+                break;
+            }
+            tokio::time::sleep(std::time::Duration::from_millis(50)).await;
+        }
+        assert_eq!(done["status"], "done", "{done}");
+        let result = &done["result"];
+        assert!(result["evaluations"].as_u64().unwrap() <= 25, "{result}");
+        assert_eq!(done["progress"]["evaluations"], result["evaluations"], "the last progress is stored");
+        assert!(!result["front"].as_array().unwrap().is_empty(), "{result}");
+        assert_eq!(result["tunables"][1]["path"], "arc.filter_tau");
+        assert_eq!(done["request"]["seed"], 3);
+        // A calibration's routes do not see a tuning.
+        let (st, _, _) = call(&app, "GET", &format!("/api/calibrations/{id}"), None).await;
+        assert_eq!(st, StatusCode::NOT_FOUND);
+        let (st, _, v) = call(&app, "POST", &format!("/api/tunings/{id}/cancel"), None).await;
+        assert_eq!(st, StatusCode::CONFLICT, "{v}");
+        id
+    };
+    // After a restart: the same result; then deleted.
+    let app = api(AppState::new(Db::open(&path).unwrap(), Config::default()));
+    let (_, _, v) = call(&app, "GET", &format!("/api/tunings/{id}"), None).await;
+    assert_eq!(v["status"], "done");
+    let (_, _, again) = call(&app, "POST", "/api/tunings", Some(spec)).await;
+    let again = again["id"].as_i64().unwrap();
+    let mut second = Value::Null;
+    for _ in 0..600 {
+        let (_, _, w) = call(&app, "GET", &format!("/api/tunings/{again}"), None).await;
+        if w["status"] == "done" {
+            second = w;
+            break;
+        }
+        tokio::time::sleep(std::time::Duration::from_millis(50)).await;
+    }
+    assert_eq!(second["result"], v["result"], "the same spec and seed give the same tuning");
+    let (st, _, _) = call(&app, "DELETE", &format!("/api/tunings/{id}"), None).await;
+    assert_eq!(st, StatusCode::NO_CONTENT);
+    let (st, _, _) = call(&app, "GET", &format!("/api/tunings/{id}"), None).await;
+    assert_eq!(st, StatusCode::NOT_FOUND);
+    // Bad specs: 422 naming the field.
+    for (body, field) in [
+        (json!({"tunables": [{"path": "arc.nope"}]}), "tunables[0].path"),
+        (json!({"tunables": [{"path": "arc.kp"}], "objectives": [{"metric": "x"}]}), "objectives[0].metric"),
+        (json!({"tunables": [{"path": "arc.kp"}], "scenarios": [{"preset": "nope"}]}), "scenarios[0].preset"),
+        (json!({"tunables": [{"path": "arc.kp"}], "max_evaluations": 2}), "max_evaluations"),
+        (json!({"tunables": [{"path": "arc.kp"}], "speed": 2}), "speed"),
+    ] {
+        let (st, ct, v) = call(&app, "POST", "/api/tunings", Some(body)).await;
+        assert_eq!((st, ct.as_str()), (StatusCode::UNPROCESSABLE_ENTITY, "application/problem+json"), "{v}");
+        assert!(v["errors"].as_array().unwrap().iter().any(|e| e["path"] == field), "{field}: {v}");
+    }
+}
+
+#[tokio::test]
 async fn a_requests_cost_is_checked_before_anything_is_allocated() {
     let app = api(state());
     // A sweep of 2^40 or 2^64 - 1 steps: a 422 at once, no allocation (it aborted or panicked).

@@ -406,6 +406,8 @@ pub enum TuneError {
     Invalid(#[from] ScenarioError),
     #[error("the tuning was cancelled after {evaluations} evaluations")]
     Cancelled { evaluations: usize },
+    #[error("{0}")]
+    Run(String),
 }
 
 fn invalid(path: impl Into<String>, rule: impl Into<String>) -> ScenarioError {
@@ -418,16 +420,17 @@ pub const DEFAULT_STEP: f64 = 0.1;
 /// Most scenarios in a set (each candidate runs them all).
 pub const MAX_SET: usize = 64;
 
-/// One member of the scenario set, with its no-control metrics.
+/// One member of the scenario set.
 struct Member {
     label: String,
     scenario: Scenario,
-    none: Metrics,
 }
 
 /// A checked tuning: the set, the free parameters and the objectives, ready to run.
 pub struct Problem {
     members: Vec<Member>,
+    /// Each member's no-control metrics, run once when the tuning starts.
+    baseline: std::sync::OnceLock<Result<Vec<Metrics>, String>>,
     tunables: Vec<FreeInfo>,
     objectives: Vec<(ObjectiveInfo, Option<&'static MetricDef>)>,
     constraints: Constraints,
@@ -514,8 +517,8 @@ fn expand(bases: Vec<(String, Scenario)>, spec: &TuneSpec) -> Result<Vec<(String
     Ok(set)
 }
 
-/// Check a spec and resolve its scenario set; `Problem::work_seconds` then says what it
-/// costs. Runs no control once on every member of the set.
+/// Check a spec and resolve its scenario set (cheap: nothing runs); `Problem::work_seconds`
+/// then says what it costs.
 pub fn prepare(spec: &TuneSpec) -> Result<Problem, TuneError> {
     let bases = spec.scenarios.iter().enumerate().map(|(i, m)| m.resolve(i)).collect::<Result<Vec<_>, _>>()?;
     prepare_with(bases, spec)
@@ -650,18 +653,10 @@ pub fn prepare_with(bases: Vec<(String, Scenario)>, spec: &TuneSpec) -> Result<P
     }
     let first = set[0].1.clone();
     let start = tunables.iter().map(|t| t.coordinate(*field(&mut first.clone(), &t.path))).collect();
-    let members = set
-        .into_iter()
-        .enumerate()
-        .map(|(i, (label, scenario))| {
-            let none = crate::sim::run_with(&scenario, Mode::None, false)
-                .map_err(|e| invalid(format!("scenarios[{i}]"), format!("no control does not run: {e}")))?
-                .metrics;
-            Ok(Member { label, scenario, none })
-        })
-        .collect::<Result<Vec<_>, ScenarioError>>()?;
+    let members = set.into_iter().map(|(label, scenario)| Member { label, scenario }).collect();
     Ok(Problem {
         members,
+        baseline: std::sync::OnceLock::new(),
         tunables,
         objectives,
         constraints: spec.constraints.clone(),
@@ -713,6 +708,26 @@ impl Problem {
         set * runs * self.max_evaluations as f64
     }
 
+    /// Run no control on every member (once; in parallel): what the objectives compare with.
+    fn baseline(&self) -> Result<&[Metrics], TuneError> {
+        use rayon::prelude::*;
+        let b = self.baseline.get_or_init(|| {
+            self.members
+                .par_iter()
+                .map(|m| {
+                    crate::sim::run_with(&m.scenario, Mode::None, false)
+                        .map(|r| r.metrics)
+                        .map_err(|e| format!("no control does not run on {}: {e}", m.label))
+                })
+                .collect()
+        });
+        b.as_deref().map_err(|e| TuneError::Run(e.clone()))
+    }
+
+    fn none(&self, i: usize) -> &Metrics {
+        &self.baseline.get().and_then(|b| b.as_ref().ok()).expect("the baseline ran")[i]
+    }
+
     /// The scenario of member `i` at normalised coordinates `z`.
     pub fn scenario(&self, i: usize, z: &[f64]) -> Scenario {
         let mut s = self.members[i].scenario.clone();
@@ -725,7 +740,7 @@ impl Problem {
     fn outcome(&self, i: usize, s: &Scenario, r: &Run, cancel: Option<&AtomicBool>) -> Outcome {
         let member = &self.members[i];
         let m = &r.metrics;
-        let (values, base) = (m.values(), member.none.values());
+        let (values, base) = (m.values(), self.none(i).values());
         let objectives = self
             .objectives
             .iter()
@@ -785,8 +800,9 @@ impl Problem {
         Outcome { objectives, violations, excess }
     }
 
-    /// Evaluate normalised coordinates `z` (clamped into [0, 1]) on the whole set.
-    pub fn evaluate(&self, z: &[f64], cancel: Option<&AtomicBool>) -> (Point, f64) {
+    /// Evaluate normalised coordinates `z` (clamped into [0, 1]) on the whole set (after
+    /// [`Problem::baseline`]).
+    fn evaluate(&self, z: &[f64], cancel: Option<&AtomicBool>) -> (Point, f64) {
         let z: Vec<f64> = z.iter().map(|x| x.clamp(0.0, 1.0)).collect();
         let values = self.tunables.iter().zip(&z).map(|(t, zi)| t.value(*zi)).collect();
         let mut per: Vec<Vec<f64>> = vec![Vec::new(); self.objectives.len()];
@@ -928,6 +944,7 @@ pub fn tune(
     let evaluations = AtomicUsize::new(0);
     let cancelled = || cancel.is_some_and(|c| c.load(Ordering::Relaxed));
     let stopped = |n: &AtomicUsize| TuneError::Cancelled { evaluations: n.load(Ordering::Relaxed) };
+    problem.baseline()?;
     let (reference, _) = problem.evaluate(&problem.start, cancel);
     evaluations.fetch_add(1, Ordering::Relaxed);
     if cancelled() {

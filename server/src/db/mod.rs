@@ -1,15 +1,16 @@
-//! The SQLite store: scenarios with revisions, batches with their results, calibrations.
+//! The SQLite store: scenarios with revisions, batches with their results, searches
+//! (calibrations and tunings).
 //! One connection in WAL mode, owned by one thread: handlers and batch workers send it jobs
 //! and wait for the answers, in arrival order (no lock, no pool of threads contending).
 //!
 //! Every SQL statement lives here, behind a named function per resource ([`scenarios`],
-//! [`batches`], [`calibrations`]) taking the connection and returning [`StoreError`]; the
+//! [`batches`], [`searches`]) taking the connection and returning [`StoreError`]; the
 //! routes and the job runners only call them (through [`Db::call`], [`Db::with`] or
 //! [`Db::submit`]) and turn a `StoreError` into the API's error at the edge.
 
 pub mod batches;
-pub mod calibrations;
 pub mod scenarios;
+pub mod searches;
 
 pub use scenarios::{Revision, RevisionInfo, ScenarioSummary};
 
@@ -74,6 +75,11 @@ CREATE TABLE calibrations (
     finished_at TEXT
 );
 "#,
+    // Tunings are stored as calibrations are: one table of searches, told apart by kind.
+    r#"
+ALTER TABLE calibrations RENAME TO searches;
+ALTER TABLE searches ADD COLUMN kind TEXT NOT NULL DEFAULT 'calibration';
+"#,
 ];
 
 /// A unit of work for the database thread.
@@ -123,7 +129,7 @@ impl Db {
         )
         .map_err(e)?;
         conn.execute(
-            "UPDATE calibrations SET status = 'interrupted', finished_at = ?1 WHERE status IN ('queued', 'running')",
+            "UPDATE searches SET status = 'interrupted', finished_at = ?1 WHERE status IN ('queued', 'running')",
             params![now()],
         )
         .map_err(e)?;

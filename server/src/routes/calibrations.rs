@@ -3,27 +3,22 @@
 //! waits or runs; the result kept across restarts (a calibration cut off by a stop is marked
 //! `interrupted`).
 
-use crate::calibrations::CalibrationProgress;
-use crate::db::calibrations as store;
+use crate::db::searches::{self as store, Kind};
 use crate::error::{ApiError, ApiResult};
-use crate::extract::{ApiPath, ApiSourced};
+use crate::extract::ApiSourced;
+use crate::searches::{Ended, SearchProgress};
 use crate::state::AppState;
 use axum::extract::State;
-use axum::http::StatusCode;
-use axum::response::{IntoResponse, Response};
-use axum::routing::{get, post};
-use axum::{Json, Router};
-use ridelab_core::calibrate::{CalibrationError, CalibrationSpec, MeasuredRunSpec, Parameter};
+use axum::response::Response;
+use axum::routing::post;
+use axum::Router;
+use ridelab_core::calibrate::{calibrate_cancellable, CalibrationError, CalibrationSpec, MeasuredRunSpec, Parameter};
 use ridelab_core::Mode;
 use serde::Deserialize;
-use serde_json::{json, Value};
+use serde_json::json;
 
 pub fn router() -> Router<AppState> {
-    Router::new()
-        .route("/api/calibrations", post(create))
-        .route("/api/calibrations/{id}", get(status).delete(remove))
-        .route("/api/calibrations/{id}/cancel", post(cancel))
-        .route("/api/calibrations/{id}/events", get(events))
+    Router::new().route("/api/calibrations", post(create)).merge(super::searches::router(Kind::Calibration))
 }
 
 fn default_mode() -> Mode {
@@ -63,7 +58,7 @@ fn api_error(e: CalibrationError) -> ApiError {
 async fn create(
     State(st): State<AppState>,
     ApiSourced(src, req): ApiSourced<CalibrationOptions>,
-) -> ApiResult<impl IntoResponse> {
+) -> ApiResult<Response> {
     let base = src.resolve(&st.db, "").await?;
     let spec = CalibrationSpec {
         mode: req.mode,
@@ -96,102 +91,40 @@ async fn create(
             batches.release(seconds);
         }
     };
-    let progress = CalibrationProgress {
-        id: 0,
-        status: crate::db::Status::Queued,
-        evaluations: 0,
-        max_evaluations: spec.max_evaluations,
-        cost: None,
-    }
-    .stored();
+    let mut detail = serde_json::Map::new();
+    detail.insert("cost".into(), serde_json::Value::Null);
+    let progress = SearchProgress::queued(0, spec.max_evaluations, detail).stored();
     let progress_text = progress.to_string();
     let request = serde_json::to_string(&json!({
         "mode": spec.mode, "parameters": spec.parameters, "signals": spec.signals,
         "max_evaluations": spec.max_evaluations, "runs": spec.runs.len(),
     }))
     .expect("request serializes");
-    let (id, created_at) = match st.db.call(move |c| store::insert(c, &request, &progress_text)).await {
-        Ok(row) => row,
-        Err(e) => {
-            release();
-            return Err(e.into());
-        }
-    };
-    st.calibrations.start(id, runs, cal, release);
-    Ok((
-        StatusCode::ACCEPTED,
-        Json(json!({
-            "id": id, "status": "queued", "progress": progress, "model_version": ridelab_core::MODEL_VERSION,
-            "created_at": created_at, "links": {
-                "self": format!("/api/calibrations/{id}"),
-                "events": format!("/api/calibrations/{id}/events"),
-                "cancel": format!("/api/calibrations/{id}/cancel"),
-            },
-        })),
-    ))
-}
-
-/// A calibration's stored row, with its live progress while it is active.
-async fn load(st: &AppState, id: i64) -> ApiResult<(store::CalibrationRow, CalibrationProgress)> {
-    let row = st
-        .db
-        .call(move |c| store::load(c, id))
-        .await?
-        .ok_or_else(|| ApiError::NotFound(format!("calibration {id}")))?;
-    let progress = st.calibrations.progress(id).unwrap_or_else(|| {
-        let stored: Value = serde_json::from_str(&row.progress).unwrap_or(Value::Null);
-        let count = |k: &str| stored[k].as_u64().unwrap_or(0) as usize;
-        CalibrationProgress {
-            id,
-            status: row.status,
-            evaluations: count("evaluations"),
-            max_evaluations: count("max_evaluations"),
-            cost: stored["cost"].as_f64(),
+    let (id, created_at) =
+        match st.db.call(move |c| store::insert(c, Kind::Calibration, &request, &progress_text)).await {
+            Ok(row) => row,
+            Err(e) => {
+                release();
+                return Err(e.into());
+            }
+        };
+    let mut detail = serde_json::Map::new();
+    detail.insert("cost".into(), serde_json::Value::Null);
+    let first = SearchProgress::queued(id, cal.max_evaluations, detail);
+    let work: crate::searches::Work = Box::new(move |report, cancel| {
+        let progress = |p: ridelab_core::calibrate::Progress| {
+            let mut detail = serde_json::Map::new();
+            detail.insert("cost".into(), json!(Some(p.cost).filter(|c| c.is_finite())));
+            report(p.evaluations, detail);
+        };
+        match calibrate_cancellable(&runs, &cal, &progress, Some(cancel)) {
+            Ok(r) => {
+                serde_json::to_value(&r).map_err(|e| Ended::Failed(format!("the result could not be serialised: {e}")))
+            }
+            Err(e @ CalibrationError::Cancelled { .. }) => Err(Ended::Cancelled(e.to_string())),
+            Err(e) => Err(Ended::Failed(e.to_string())),
         }
     });
-    Ok((row, progress))
-}
-
-async fn status(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Json<Value>> {
-    let (row, progress) = load(&st, id).await?;
-    let parse = |s: &str| serde_json::from_str::<Value>(s).unwrap_or(Value::Null);
-    Ok(Json(json!({
-        "id": id,
-        "status": progress.status,
-        "request": parse(&row.request),
-        "progress": progress.stored(),
-        "result": row.result.as_deref().map(parse),
-        "error": row.error,
-        "model_version": row.model_version,
-        "created_at": row.created_at,
-        "finished_at": row.finished_at,
-    })))
-}
-
-/// Stop a queued or running calibration; it ends `cancelled` (409 if it has already ended).
-async fn cancel(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Response> {
-    let (_, progress) = load(&st, id).await?;
-    if progress.status.finished() || !st.calibrations.cancel(id) {
-        return Err(ApiError::Conflict(format!(
-            "calibration {id} has already ended ({}): there is nothing to cancel",
-            progress.status.name()
-        )));
-    }
-    Ok((StatusCode::ACCEPTED, Json(json!({"id": id, "status": "cancelling"}))).into_response())
-}
-
-/// As for batches: cancel an active calibration (200), or delete an ended one (204).
-async fn remove(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Response> {
-    let (_, progress) = load(&st, id).await?;
-    if !progress.status.finished() && st.calibrations.cancel(id) {
-        return Ok((StatusCode::OK, Json(json!({"id": id, "status": "cancelling"}))).into_response());
-    }
-    st.db.call(move |c| store::delete(c, id)).await?;
-    Ok(StatusCode::NO_CONTENT.into_response())
-}
-
-async fn events(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Response> {
-    let rx = st.calibrations.subscribe(id);
-    let (_, progress) = load(&st, id).await?;
-    Ok(super::progress_events(&st, progress, rx))
+    st.searches.start(Kind::Calibration, first, work, release);
+    Ok(super::searches::accepted(Kind::Calibration, id, progress, created_at))
 }

@@ -64,6 +64,7 @@ fn component_schemas() -> serde_json::Map<String, Value> {
     g.subschema_for::<CalibrationOptions>();
     g.subschema_for::<ridelab_core::robust::RobustSpec>();
     g.subschema_for::<ridelab_core::robust::RobustReport>();
+    g.subschema_for::<ridelab_core::tune::TuneSpec>();
     let mut defs = g.take_definitions(true);
     // A run, batch or calibration body is a scenario source's fields beside the request's own
     // options, in one object (crate::extract::ApiSourced splits it): one closed schema.
@@ -89,6 +90,9 @@ fn component_schemas() -> serde_json::Map<String, Value> {
         defs.insert(request.into(), merged);
     }
     defs.remove("ScenarioSource");
+    let mut tuning = defs.remove("TuneSpec").expect("the tuning spec's schema");
+    tuning["title"] = json!("TuningRequest");
+    defs.insert("TuningRequest".into(), tuning);
     for (name, schema) in hand_schemas() {
         defs.insert(name.into(), schema);
     }
@@ -97,7 +101,7 @@ fn component_schemas() -> serde_json::Map<String, Value> {
 
 /// Responses assembled as JSON in their handlers (not Rust types), described here; the API
 /// fuzz test checks every response against them.
-fn hand_schemas() -> Vec<(&'static str, Value)> {
+fn hand_schemas() -> Vec<(String, Value)> {
     let status = json!({"type": "string", "enum": ["queued", "running", "done", "cancelled", "interrupted", "failed"]});
     let modes = json!({"type": "array", "items": {"type": "string", "enum": ["none", "arc", "prc"]}});
     let strings = json!({"type": "array", "items": {"type": "string"}});
@@ -142,6 +146,21 @@ fn hand_schemas() -> Vec<(&'static str, Value)> {
         ),
         ("BatchProgress", progress),
         (
+            "TuningProgress",
+            json!({"type": "object", "required": ["id", "status", "evaluations", "max_evaluations", "direction", "directions", "feasible", "front"],
+            "properties": {
+            "id": {"type": "integer"}, "status": status, "evaluations": {"type": "integer", "minimum": 0},
+            "max_evaluations": {"type": "integer", "minimum": 0},
+            "direction": {"type": "integer", "minimum": 0, "description": "the scalarisation being searched, from 1 (0: not started)"},
+            "directions": {"type": "integer", "minimum": 1},
+            "feasible": {"type": "integer", "minimum": 0, "description": "candidates that held every constraint so far"},
+            "front": {"type": "array", "description": "the current Pareto front", "items": {
+                "type": "object", "required": ["values", "objectives", "feasible", "violations"], "properties": {
+                "values": {"type": "array", "items": {"type": "number"}},
+                "objectives": {"type": "array", "items": {"type": ["number", "null"]}},
+                "feasible": {"type": "boolean"}, "violations": {"type": "array", "items": {"type": "string"}}}}}}}),
+        ),
+        (
             "CalibrationProgress",
             json!({"type": "object", "required": ["id", "status", "evaluations", "max_evaluations", "cost"], "properties": {
             "id": {"type": "integer"}, "status": status, "evaluations": {"type": "integer", "minimum": 0},
@@ -162,8 +181,19 @@ fn hand_schemas() -> Vec<(&'static str, Value)> {
             "log": {"type": "boolean"}, "step": {"type": "number"}, "digits": {"type": "integer"},
             "when": {"type": ["string", "null"]}}}),
         ),
+    ]
+    .into_iter()
+    .map(|(name, schema)| (name.to_string(), schema))
+    .chain(["Calibration", "Tuning"].into_iter().flat_map(|noun| search_schemas(noun, status.clone())))
+    .collect()
+}
+
+/// A search's (calibration's, tuning's) accepted answer and its resource.
+fn search_schemas(noun: &str, status: Value) -> [(String, Value); 2] {
+    let name = |s: &str| format!("{noun}{s}");
+    [
         (
-            "CalibrationAccepted",
+            name("Accepted"),
             json!({"type": "object", "required": ["id", "status", "progress", "model_version", "created_at", "links"],
             "properties": {"id": {"type": "integer"}, "status": status, "progress": {"type": "object"},
             "model_version": {"type": "string"}, "created_at": {"type": "string"},
@@ -171,10 +201,10 @@ fn hand_schemas() -> Vec<(&'static str, Value)> {
                 "self": {"type": "string"}, "events": {"type": "string"}, "cancel": {"type": "string"}}}}}),
         ),
         (
-            "Calibration",
+            name(""),
             json!({"type": "object", "required": ["id", "status", "request", "progress", "result", "error", "model_version", "created_at", "finished_at"],
             "properties": {"id": {"type": "integer"}, "status": status, "request": {"type": "object"},
-            "progress": {"type": "object", "description": "evaluations so far, the budget, the current cost"},
+            "progress": {"type": "object", "description": format!("the {}Progress fields but id and status", noun)},
             "result": {"type": ["object", "null"]}, "error": {"type": ["string", "null"]},
             "model_version": {"type": "string"}, "created_at": {"type": "string"},
             "finished_at": {"type": ["string", "null"]}}}),
@@ -400,45 +430,67 @@ pub fn document() -> Value {
         ),
         &[404],
     );
-    add(
-        "post",
-        "/api/calibrations",
-        json!({"summary": "Start a calibration: fit physics parameters to measured runs (least squares)", "requestBody": body("CalibrationRequest")}),
-        ok(202, "accepted", r("CalibrationAccepted")),
-        &[404, 422, 429],
-    );
-    add(
-        "get",
-        "/api/calibrations/{id}",
-        json!({"summary": "A calibration's status, progress and, when done, its result (estimates, standard errors, correlations, fit)", "parameters": [id.clone()]}),
-        ok(200, "calibration", r("Calibration")),
-        &[404],
-    );
-    add(
-        "delete",
-        "/api/calibrations/{id}",
-        json!({"summary": "Cancel a queued or running calibration (200), or delete an ended one (204)", "parameters": [id.clone()]}),
-        ok(200, "cancelling: the fit stops at its next evaluation", r("Cancelling")),
-        &[404],
-    );
-    add(
-        "post",
-        "/api/calibrations/{id}/cancel",
-        json!({"summary": "Stop a queued or running calibration; it ends `cancelled`", "parameters": [id.clone()]}),
-        ok(202, "cancelling: the fit stops at its next evaluation", r("Cancelling")),
-        &[404, 409],
-    );
-    add(
-        "get",
-        "/api/calibrations/{id}/events",
-        json!({"summary": "Progress as server-sent events: `progress` events (data: CalibrationProgress) at most every 100 ms, then one `end`",
-            "parameters": [id]}),
-        sse("CalibrationProgress"),
-        &[404],
-    );
+    // Calibrations and tunings: the same persisted-search resource (routes::searches).
+    for (noun, plural, start, result, stops) in [
+        (
+            "calibration",
+            "calibrations",
+            "Start a calibration: fit physics parameters to measured runs (least squares)",
+            "its result (estimates, standard errors, correlations, fit)",
+            "the fit stops at its next evaluation",
+        ),
+        (
+            "tuning",
+            "tunings",
+            "Start a tuning: CMA-ES over controller gains on a scenario set, giving the Pareto front (docs/model.md §19)",
+            "its result (the reference, the front, the evaluations)",
+            "the search stops within its current runs",
+        ),
+    ] {
+        let title = |s: &str| format!("{}{}{s}", noun[..1].to_uppercase(), &noun[1..]);
+        let at = format!("/api/{plural}/{{id}}");
+        add(
+            "post",
+            &format!("/api/{plural}"),
+            json!({"summary": start, "requestBody": body(&title("Request"))}),
+            ok(202, "accepted", r(&title("Accepted"))),
+            &[404, 422, 429],
+        );
+        add(
+            "get",
+            &at,
+            json!({"summary": format!("A {noun}'s status, progress and, when done, {result}"), "parameters": [id.clone()]}),
+            ok(200, noun, r(&title(""))),
+            &[404],
+        );
+        add(
+            "delete",
+            &at,
+            json!({"summary": format!("Cancel a queued or running {noun} (200), or delete an ended one (204)"), "parameters": [id.clone()]}),
+            ok(200, &format!("cancelling: {stops}"), r("Cancelling")),
+            &[404],
+        );
+        add(
+            "post",
+            &format!("{at}/cancel"),
+            json!({"summary": format!("Stop a queued or running {noun}; it ends `cancelled`"), "parameters": [id.clone()]}),
+            ok(202, &format!("cancelling: {stops}"), r("Cancelling")),
+            &[404, 409],
+        );
+        add(
+            "get",
+            &format!("{at}/events"),
+            json!({"summary": format!("Progress as server-sent events: `progress` events (data: {}) at most every 100 ms, then one `end`", title("Progress")),
+                "parameters": [id.clone()]}),
+            sse(&title("Progress")),
+            &[404],
+        );
+    }
     debug_assert_eq!(paths.values().map(|p| p.as_object().unwrap().len()).sum::<usize>(), ROUTES.len());
     // DELETE on a batch or a calibration answers 204 for an ended one.
-    for (path, what) in [("/api/batches/{id}", "batch"), ("/api/calibrations/{id}", "calibration")] {
+    for (path, what) in
+        [("/api/batches/{id}", "batch"), ("/api/calibrations/{id}", "calibration"), ("/api/tunings/{id}", "tuning")]
+    {
         if let Some(op) = paths.get_mut(path).and_then(|p| p.get_mut("delete")) {
             op["responses"]["204"] = json!({"description": format!("an ended {what} deleted")});
         }

@@ -7,6 +7,8 @@ pub mod meta;
 pub mod robustness;
 pub mod runs;
 pub mod scenarios;
+pub mod searches;
+pub mod tunings;
 
 pub use events::{progress_events, JobProgress};
 
@@ -43,6 +45,11 @@ pub const ROUTES: &[(&str, &str)] = &[
     ("delete", "/api/calibrations/{id}"),
     ("post", "/api/calibrations/{id}/cancel"),
     ("get", "/api/calibrations/{id}/events"),
+    ("post", "/api/tunings"),
+    ("get", "/api/tunings/{id}"),
+    ("delete", "/api/tunings/{id}"),
+    ("post", "/api/tunings/{id}/cancel"),
+    ("get", "/api/tunings/{id}/events"),
 ];
 
 /// Where a request's scenario comes from: exactly one of an inline body, a stored scenario
@@ -77,7 +84,7 @@ pub fn unique_modes(requested: Vec<ridelab_core::Mode>) -> ApiResult<Vec<ridelab
     Ok(modes)
 }
 
-/// Reserve `seconds` of simulated work in the queue batches and calibrations share
+/// Reserve `seconds` of simulated work in the queue batches, calibrations and tunings share
 /// (`--max-queued-seconds`): 429 with Retry-After when it is full. Give it back with
 /// `BatchManager::release`.
 pub fn reserve_work(st: &AppState, seconds: f64) -> ApiResult<()> {
@@ -86,7 +93,7 @@ pub fn reserve_work(st: &AppState, seconds: f64) -> ApiResult<()> {
     }
     Err(ApiError::Busy {
         detail: format!(
-            "the work queue is full ({} simulated seconds of batches and calibrations at most); retry when they finish",
+            "the work queue is full ({} simulated seconds of batches, calibrations and tunings at most); retry when they finish",
             st.config.max_queued_seconds
         ),
         retry_after_s: 5,

@@ -1,0 +1,112 @@
+//! What calibrations and tunings share as resources: a stored row with its live progress,
+//! GET, cancel, DELETE and server-sent events, each for one [`Kind`].
+
+use crate::db::searches::{self as store, Kind};
+use crate::error::{ApiError, ApiResult};
+use crate::searches::SearchProgress;
+use crate::state::AppState;
+use axum::http::StatusCode;
+use axum::response::{IntoResponse, Response};
+use axum::Json;
+use serde_json::{json, Value};
+
+/// The 202 answer to a new search: its id, first progress and links.
+pub fn accepted(kind: Kind, id: i64, progress: Value, created_at: String) -> Response {
+    let at = format!("{}/{id}", kind.collection());
+    (
+        StatusCode::ACCEPTED,
+        Json(json!({
+            "id": id, "status": "queued", "progress": progress, "model_version": ridelab_core::MODEL_VERSION,
+            "created_at": created_at, "links": {
+                "self": at, "events": format!("{at}/events"), "cancel": format!("{at}/cancel"),
+            },
+        })),
+    )
+        .into_response()
+}
+
+/// A search's stored row, with its live progress while it is active.
+async fn load(st: &AppState, kind: Kind, id: i64) -> ApiResult<(store::SearchRow, SearchProgress)> {
+    let row = st
+        .db
+        .call(move |c| store::load(c, kind, id))
+        .await?
+        .ok_or_else(|| ApiError::NotFound(format!("{} {id}", kind.name())))?;
+    let progress = st.searches.progress(id).unwrap_or_else(|| SearchProgress::from_row(id, &row));
+    Ok((row, progress))
+}
+
+pub async fn status(st: &AppState, kind: Kind, id: i64) -> ApiResult<Json<Value>> {
+    let (row, progress) = load(st, kind, id).await?;
+    let parse = |s: &str| serde_json::from_str::<Value>(s).unwrap_or(Value::Null);
+    Ok(Json(json!({
+        "id": id,
+        "status": progress.status,
+        "request": parse(&row.request),
+        "progress": progress.stored(),
+        "result": row.result.as_deref().map(parse),
+        "error": row.error,
+        "model_version": row.model_version,
+        "created_at": row.created_at,
+        "finished_at": row.finished_at,
+    })))
+}
+
+/// Stop a queued or running search; it ends `cancelled` (409 if it has already ended).
+pub async fn cancel(st: &AppState, kind: Kind, id: i64) -> ApiResult<Response> {
+    let (_, progress) = load(st, kind, id).await?;
+    if progress.status.finished() || !st.searches.cancel(id) {
+        return Err(ApiError::Conflict(format!(
+            "{} {id} has already ended ({}): there is nothing to cancel",
+            kind.name(),
+            progress.status.name()
+        )));
+    }
+    Ok((StatusCode::ACCEPTED, Json(json!({"id": id, "status": "cancelling"}))).into_response())
+}
+
+/// As for batches: cancel an active search (200), or delete an ended one (204).
+pub async fn remove(st: &AppState, kind: Kind, id: i64) -> ApiResult<Response> {
+    let (_, progress) = load(st, kind, id).await?;
+    if !progress.status.finished() && st.searches.cancel(id) {
+        return Ok((StatusCode::OK, Json(json!({"id": id, "status": "cancelling"}))).into_response());
+    }
+    st.db.call(move |c| store::delete(c, kind, id)).await?;
+    Ok(StatusCode::NO_CONTENT.into_response())
+}
+
+pub async fn events(st: &AppState, kind: Kind, id: i64) -> ApiResult<Response> {
+    let rx = st.searches.subscribe(id);
+    let (_, progress) = load(st, kind, id).await?;
+    Ok(super::progress_events(st, progress, rx))
+}
+
+/// The routes of one kind's resources: `{collection}/{id}` (GET, DELETE), `/cancel`, `/events`.
+pub fn router(kind: Kind) -> axum::Router<AppState> {
+    use crate::extract::ApiPath;
+    use axum::extract::State;
+    use axum::routing::{get, post};
+    let at = format!("{}/{{id}}", kind.collection());
+    axum::Router::new()
+        .route(
+            &at,
+            get(
+                move |State(st): State<AppState>, ApiPath(id): ApiPath<i64>| async move { status(&st, kind, id).await },
+            )
+            .delete(move |State(st): State<AppState>, ApiPath(id): ApiPath<i64>| async move {
+                remove(&st, kind, id).await
+            }),
+        )
+        .route(
+            &format!("{at}/cancel"),
+            post(
+                move |State(st): State<AppState>, ApiPath(id): ApiPath<i64>| async move { cancel(&st, kind, id).await },
+            ),
+        )
+        .route(
+            &format!("{at}/events"),
+            get(
+                move |State(st): State<AppState>, ApiPath(id): ApiPath<i64>| async move { events(&st, kind, id).await },
+            ),
+        )
+}

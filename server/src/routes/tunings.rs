@@ -1,0 +1,82 @@
+//! /api/tunings: auto-tune the ride controller (CMA-ES over a scenario set, the Pareto front;
+//! docs/model.md §19) as a persisted job: 202 with its id at once; progress and the current
+//! front from GET and as server-sent events; cancel while it waits or runs; the result kept
+//! across restarts (a tuning cut off by a stop is marked `interrupted`).
+
+use crate::db::searches::{self as store, Kind};
+use crate::error::{ApiError, ApiResult};
+use crate::extract::ApiJson;
+use crate::searches::{Ended, SearchProgress};
+use crate::state::AppState;
+use axum::extract::State;
+use axum::response::Response;
+use axum::routing::post;
+use axum::Router;
+use ridelab_core::tune::{prepare, tune, TuneError, TuneSpec};
+use serde_json::{json, Map, Value};
+
+pub fn router() -> Router<AppState> {
+    Router::new().route("/api/tunings", post(create)).merge(super::searches::router(Kind::Tuning))
+}
+
+/// A tuning's progress fields beside its evaluations: the scalarisation, the feasible count
+/// and the current front.
+fn detail(p: Option<&ridelab_core::tune::Progress>, directions: usize) -> Map<String, Value> {
+    let mut m = Map::new();
+    m.insert("direction".into(), json!(p.map_or(0, |p| p.direction)));
+    m.insert("directions".into(), json!(directions));
+    m.insert("feasible".into(), json!(p.map_or(0, |p| p.feasible)));
+    m.insert("front".into(), json!(p.map_or(&vec![], |p| &p.front)));
+    m
+}
+
+async fn create(State(st): State<AppState>, ApiJson(spec): ApiJson<TuneSpec>) -> ApiResult<Response> {
+    // Checking resolves the set and runs no control on each member (up to 64 runs): off the
+    // async runtime.
+    let checked = spec.clone();
+    let problem = tokio::task::spawn_blocking(move || prepare(&checked)).await.map_err(ApiError::internal)?;
+    let problem = match problem {
+        Ok(p) => p,
+        Err(TuneError::Invalid(e)) => return Err(e.into()),
+        Err(e) => return Err(ApiError::internal(e)),
+    };
+    let seconds = problem.work_seconds();
+    if seconds > st.config.max_queued_seconds {
+        return Err(ApiError::Limit {
+            path: "max_evaluations".into(),
+            detail: format!(
+                "up to {seconds:.0} simulated seconds (evaluations × the set's duration) exceeds this server's limit of {} s",
+                st.config.max_queued_seconds
+            ),
+        });
+    }
+    // Tunings share the batch queue's budget of simulated seconds (429 when it is full).
+    super::reserve_work(&st, seconds)?;
+    let release = {
+        let batches = st.batches.clone();
+        move || batches.release(seconds)
+    };
+    let directions = problem.directions();
+    let progress = SearchProgress::queued(0, problem.max_evaluations(), detail(None, directions)).stored();
+    let (request, progress_text) = (serde_json::to_string(&spec).expect("a spec serializes"), progress.to_string());
+    let (id, created_at) = match st.db.call(move |c| store::insert(c, Kind::Tuning, &request, &progress_text)).await {
+        Ok(row) => row,
+        Err(e) => {
+            release();
+            return Err(e.into());
+        }
+    };
+    let first = SearchProgress::queued(id, problem.max_evaluations(), detail(None, directions));
+    let work: crate::searches::Work = Box::new(move |report, cancel| {
+        let progress = |p: &ridelab_core::tune::Progress| report(p.evaluations, detail(Some(p), directions));
+        match tune(&problem, &progress, Some(cancel)) {
+            Ok(r) => {
+                serde_json::to_value(&r).map_err(|e| Ended::Failed(format!("the result could not be serialised: {e}")))
+            }
+            Err(e @ TuneError::Cancelled { .. }) => Err(Ended::Cancelled(e.to_string())),
+            Err(e) => Err(Ended::Failed(e.to_string())),
+        }
+    });
+    st.searches.start(Kind::Tuning, first, work, release);
+    Ok(super::searches::accepted(Kind::Tuning, id, progress, created_at))
+}

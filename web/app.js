@@ -13,6 +13,7 @@ import { renderCards } from "./js/cards.js";
 import { drawDemo, drawPresent, wireDemo, syncPlayer, play } from "./js/demo.js";
 import { drawLocusView, drawRobustView, drawSpectrumView, drawSweepView, fillSweepControls, resetSweepRanges } from "./js/design.js";
 import { wireSaved } from "./js/saved.js";
+import { wireAutotune, drawFrontView } from "./js/autotune.js";
 import { renderMeasured, wireMeasured } from "./js/measured.js";
 
 const $ = (id) => document.getElementById(id);
@@ -50,6 +51,7 @@ function render(ch) {
   if (["last", "view", "present", "redraw", "shown"].some((k) => k in ch)) drawSpectrumView();
   if (["view", "present", "redraw"].some((k) => k in ch)) drawRobustView();
   if (["sweep", "view", "present", "redraw"].some((k) => k in ch)) drawSweepView();
+  if (["view", "present", "redraw"].some((k) => k in ch)) drawFrontView();
   if ("opened" in ch && !state.opened) {
     // Back on a preset: no saved scenario is open any more.
     $("save-rev").disabled = true;
@@ -122,6 +124,7 @@ async function main() {
   wireSaved();
   wireMeasured();
   fillSweepControls();
+  wireAutotune();
   $("preset").addEventListener("change", () => choosePreset($("preset").value));
   $("reset-all").addEventListener("click", () => {
     update({ scenario: clone(state.preset.scenario) });

@@ -400,6 +400,37 @@ async fn the_app_in(browser: Browser) {
     assert_ne!(before, after, "the picked variant is marked");
     assert_eq!(errors(&c).await, Vec::<String>::new());
 
+    // A small tuning from the Auto-tune panel: its front is drawn live and at the end, and a
+    // click on a point loads that point's gains into the sliders (and the model re-runs).
+    let kf = "return document.getElementById('s-arc-filter_gain').value";
+    let kf_before = js(&c, kf).await;
+    js(
+        &c,
+        "document.getElementById('at-evals').value = 25; document.getElementById('at-margin').checked = false;
+            document.getElementById('at-run').click(); return true;",
+    )
+    .await;
+    wait_for(&c, "return / on the front/.test(document.getElementById('at-info').textContent) && document.getElementById('at-info').textContent.startsWith('tuning')").await;
+    let info = js(&c, "return document.getElementById('at-info').textContent").await;
+    assert!(info.as_str().unwrap().contains("evaluations"), "{info}");
+    let (front_ink, _) = canvas_stats(&c, "front").await;
+    assert!(front_ink > 2000, "front drawn: {info}");
+    js(&c, "const c = document.getElementById('front'); const r = c.getBoundingClientRect();
+            c.dispatchEvent(new MouseEvent('click', {clientX: r.left + 0.5 * r.width, clientY: r.top + 0.5 * r.height, bubbles: true})); return true;").await;
+    wait_for(&c, "return document.getElementById('at-picked').textContent.includes('Loaded front point')").await;
+    wait_ready(&c).await;
+    let picked = js(&c, "return document.getElementById('at-picked').textContent").await;
+    let picked = picked.as_str().unwrap().to_string();
+    assert!(picked.contains("Filter gain K_f =") && picked.contains("V·s/Pa"), "{picked}");
+    // The K_f slider shows the loaded value: the text's value, to its 4 figures.
+    let shown: f64 = picked.split("Filter gain K_f = ").nth(1).unwrap().split(' ').next().unwrap().parse().unwrap();
+    let slider: f64 = js(&c, kf).await.as_str().unwrap().parse().unwrap();
+    assert!((10f64.powf(slider) - shown).abs() <= 0.02 * shown, "slider 10^{slider} vs loaded {shown:e}");
+    assert_ne!(js(&c, kf).await, kf_before, "the sliders moved to the point's gains");
+    js(&c, "document.getElementById('front').scrollIntoView({block: 'center'}); return true;").await;
+    screenshot(&c, &shot("autotune.png")).await;
+    assert_eq!(errors(&c).await, Vec::<String>::new());
+
     // The severe bump launches the machine: the page warns, naming the airborne times.
     js(&c, "const s = document.getElementById('preset'); s.value = 'severe_bump'; s.dispatchEvent(new Event('change')); return true;").await;
     wait_for(&c, "return !document.getElementById('liftoff').hidden").await;

@@ -950,3 +950,119 @@ mod tests {
         assert_eq!(minmax(&t[..100], &y[..100], 0.0, 0.1, 300).len(), 100);
     }
 }
+
+/// A tuning's Pareto front to draw (JSON from the page): the front's points in two
+/// objectives, the reference (the set's own gains) and the picked point.
+#[derive(Clone, Debug, PartialEq, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FrontChart {
+    pub title: String,
+    /// The objectives' labels, with their units.
+    pub x_label: String,
+    pub y_label: String,
+    /// Each front point's (objective 1, objective 2).
+    pub points: Vec<[f64; 2]>,
+    /// The reference point, when known.
+    #[serde(default)]
+    pub reference: Option<[f64; 2]>,
+    /// The front point to mark.
+    #[serde(default)]
+    pub picked: Option<usize>,
+}
+
+impl FrontChart {
+    /// Parse and check a front chart; the error names the field and the rule.
+    pub fn from_json(text: &str) -> Result<FrontChart, String> {
+        let de = &mut serde_json::Deserializer::from_str(text);
+        let c: FrontChart = serde_path_to_error::deserialize(de).map_err(|e| format!("{}: {}", e.path(), e.inner()))?;
+        if let Some(i) = c.points.iter().position(|p| !(p[0].is_finite() && p[1].is_finite())) {
+            return Err(format!("points[{i}]: must be two finite numbers"));
+        }
+        if c.picked.is_some_and(|k| k >= c.points.len()) {
+            return Err(format!(
+                "picked: {} is not a point index (there are {})",
+                c.picked.unwrap_or(0),
+                c.points.len()
+            ));
+        }
+        Ok(c)
+    }
+}
+
+/// Draw a Pareto front: its points joined in order of the first objective, the reference as
+/// a cross, the picked point ringed; an empty front gets a note. Returns where the plot sits
+/// (for mapping a click to the nearest point).
+pub fn draw_front<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    c: &FrontChart,
+    scale: f64,
+) -> Result<SweepDrawn, String>
+where
+    DB::ErrorType: 'static,
+{
+    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| format!("{x:?}");
+    let s = scale.max(0.5);
+    let px = |v: f64| (v * s).round() as u32;
+    let font = |size: f64| ("sans-serif", size * s);
+    area.fill(&WHITE).map_err(e)?;
+    let all: Vec<[f64; 2]> = c.points.iter().copied().chain(c.reference).collect();
+    let range = |k: usize| {
+        let (lo, hi) = all.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p[k]), b.max(p[k])));
+        let (lo, hi) = if lo.is_finite() { (lo, hi) } else { (0.0, 1.0) };
+        let pad = 0.08 * (hi - lo).max(1e-6 * lo.abs().max(1.0));
+        (lo - pad, hi + pad)
+    };
+    let ((x0, x1), (y0, y1)) = (range(0), range(1));
+    let mut chart = frame(area, &c.title, x0..x1, y0..y1, s)?;
+    chart
+        .configure_mesh()
+        .x_desc(c.x_label.as_str())
+        .y_desc(c.y_label.as_str())
+        .x_label_formatter(&|v| three(*v))
+        .y_label_formatter(&|v| three(*v))
+        .label_style(font(11.0))
+        .axis_desc_style(font(12.0))
+        .draw()
+        .map_err(e)?;
+    let arc = mode_color(Mode::Arc);
+    let pts: Vec<(f64, f64)> = c.points.iter().map(|p| (p[0], p[1])).collect();
+    chart
+        .draw_series(LineSeries::new(
+            pts.clone(),
+            ShapeStyle { color: arc.mix(0.5), filled: false, stroke_width: px(1.5) },
+        ))
+        .map_err(e)?
+        .label("Pareto front (click a point to load its gains)")
+        .legend(move |(x, y)| Circle::new((x + 7, y), 4, arc.filled()));
+    chart.draw_series(pts.iter().map(|p| Circle::new(*p, px(4.0), arc.filled()))).map_err(e)?;
+    if let Some(r) = c.reference {
+        let ink = RGBColor(17, 24, 39);
+        chart
+            .draw_series(std::iter::once(Cross::new(
+                (r[0], r[1]),
+                px(6.0),
+                ShapeStyle { color: ink.to_rgba(), filled: false, stroke_width: px(2.0) },
+            )))
+            .map_err(e)?
+            .label("reference: the gains the tuning started from")
+            .legend(move |(x, y)| Cross::new((x + 7, y), 5, ink));
+    }
+    if let Some(k) = c.picked {
+        let ring = ShapeStyle { color: BLACK.to_rgba(), filled: false, stroke_width: px(2.0) };
+        chart.draw_series(std::iter::once(Circle::new(pts[k], px(8.0), ring))).map_err(e)?;
+    }
+    if c.points.is_empty() {
+        let (l, t) = chart.plotting_area().get_base_pixel();
+        let (w, h) = chart.plotting_area().dim_in_pixel();
+        area.draw(&Text::new(
+            "no feasible point yet",
+            (l + w as i32 / 2, t + h as i32 / 2),
+            TextStyle::from(font(13.0)).color(&RGBColor(107, 114, 128)).pos(Pos::new(HPos::Center, VPos::Center)),
+        ))
+        .map_err(e)?;
+    }
+    chart.configure_series_labels().label_font(font(11.0)).background_style(WHITE.mix(0.85)).draw().map_err(e)?;
+    let (bx, by) = chart.plotting_area().get_base_pixel();
+    let (w, h) = chart.plotting_area().dim_in_pixel();
+    Ok(SweepDrawn { plot: [bx, by, bx + w as i32, by + h as i32], x_range: [x0, x1], y_range: [y0, y1] })
+}

@@ -62,6 +62,47 @@ pub struct MetricDef {
     pub card: bool,
 }
 
+/// An objective the tuner can minimise, its unit and what it is.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct ObjectiveDef {
+    pub name: &'static str,
+    pub label: &'static str,
+    /// Unit of the objective's value: `%` (change against no control on the same scenario),
+    /// `deg` or `V`.
+    pub unit: &'static str,
+    pub help: &'static str,
+}
+
+/// The one extra objective outside the metrics table: the valve effort.
+pub const VALVE_EFFORT: ObjectiveDef = ObjectiveDef {
+    name: "valve_cmd_rms",
+    label: "Valve command RMS",
+    unit: "V",
+    help: "RMS of the valve command over the run: the valve's effort and wear.",
+};
+
+/// Whether a metric is tuned as its change against no control (%) rather than its magnitude.
+/// The boom's deviations are near zero without control, so they are tuned as |value| (deg).
+pub(crate) fn relative(m: &MetricDef) -> bool {
+    !m.name.starts_with("boom_angle")
+}
+
+/// Every objective the auto-tuner offers (`tune`): each reducible metric of the metrics
+/// table, and the valve effort.
+pub fn objective_defs() -> Vec<ObjectiveDef> {
+    METRICS
+        .iter()
+        .filter(|m| m.reduce)
+        .map(|m| ObjectiveDef {
+            name: m.name,
+            label: m.label,
+            unit: if relative(m) { "%" } else { "deg" },
+            help: m.help,
+        })
+        .chain([VALVE_EFFORT])
+        .collect()
+}
+
 /// Number of metrics.
 pub const METRIC_COUNT: usize = 13;
 

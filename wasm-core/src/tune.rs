@@ -12,7 +12,8 @@
 //! Native only (the browser asks the server: a tuning takes seconds to minutes of CPU).
 
 use crate::diagnose::{saturated_share, SATURATED_LEVEL, SATURATED_SHARE};
-use crate::metrics::{change_pct, MetricDef, Metrics, METRICS};
+pub use crate::metrics::ObjectiveDef;
+use crate::metrics::{change_pct, objective_defs, relative, MetricDef, Metrics, METRICS, VALVE_EFFORT};
 use crate::robust::Uncertain;
 use crate::scenario::Scenario;
 use crate::sim::{run_cancellable, Mode, Run};
@@ -227,46 +228,6 @@ pub struct TuneSpec {
     /// Seed of the search.
     #[serde(default)]
     pub seed: u64,
-}
-
-/// An objective the tuner can minimise, its unit and what it is.
-#[derive(Clone, Copy, Debug, Serialize)]
-pub struct ObjectiveDef {
-    pub name: &'static str,
-    pub label: &'static str,
-    /// Unit of the objective's value: `%` (change against no control on the same scenario),
-    /// `deg` or `V`.
-    pub unit: &'static str,
-    pub help: &'static str,
-}
-
-/// The one extra objective outside the metrics table: the valve effort.
-pub const VALVE_EFFORT: ObjectiveDef = ObjectiveDef {
-    name: "valve_cmd_rms",
-    label: "Valve command RMS",
-    unit: "V",
-    help: "RMS of the valve command over the run: the valve's effort and wear.",
-};
-
-/// Whether a metric is tuned as its change against no control (%) rather than its magnitude.
-/// The boom's deviations are near zero without control, so they are tuned as |value| (deg).
-fn relative(m: &MetricDef) -> bool {
-    !m.name.starts_with("boom_angle")
-}
-
-/// Every objective: each reducible metric of the metrics table, and the valve effort.
-pub fn objective_defs() -> Vec<ObjectiveDef> {
-    METRICS
-        .iter()
-        .filter(|m| m.reduce)
-        .map(|m| ObjectiveDef {
-            name: m.name,
-            label: m.label,
-            unit: if relative(m) { "%" } else { "deg" },
-            help: m.help,
-        })
-        .chain([VALVE_EFFORT])
-        .collect()
 }
 
 /// The tunables the tuner may free: ARC's, and the valve's natural frequency as a what-if.

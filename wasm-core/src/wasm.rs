@@ -122,6 +122,23 @@ pub fn draw_sweep(canvas_id: &str, spec_json: &str, scale: f64) -> Result<String
         .map_err(|e| error("draw_failed", &e, &[]))
 }
 
+/// Draw a tuning's Pareto front (JSON, [`charts::FrontChart`]); returns JSON
+/// [`charts::SweepDrawn`], where the plot sits (for mapping a click to a point).
+#[wasm_bindgen(js_name = drawFront)]
+pub fn draw_front(canvas_id: &str, spec_json: &str, scale: f64) -> Result<String, JsValue> {
+    let chart = charts::FrontChart::from_json(spec_json).map_err(bad_input)?;
+    charts::draw_front(&canvas(canvas_id)?.into_drawing_area(), &chart, scale)
+        .map(|d| json(&d))
+        .map_err(|e| error("draw_failed", &e, &[]))
+}
+
+/// The auto-tuner's objectives ([`crate::metrics::objective_defs`]) as JSON, for the page's
+/// Auto-tune panel.
+#[wasm_bindgen(js_name = objectivesJson)]
+pub fn objectives_json() -> String {
+    json(&crate::metrics::objective_defs())
+}
+
 /// A Monte Carlo study of a scenario (JSON) with a spec (JSON, [`crate::robust::RobustSpec`]);
 /// `progress(done, total)` is called every few samples. Returns the report as JSON.
 #[wasm_bindgen(js_name = robustStudy)]

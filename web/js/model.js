@@ -1,9 +1,9 @@
 // The model (wasm-core, web/pkg) and the tables every view is built from: modes, metrics and
 // tunables come from the core's one table each (sim::MODES, metrics::METRICS,
 // tunables::TUNABLES), never from a second copy here.
-import init, { presetsJson, modesJson, metricsJson, tunablesJson, modelVersion, Session, drawSweep, drawRobust } from "../pkg/ridelab_core.js";
+import init, { presetsJson, modesJson, metricsJson, tunablesJson, modelVersion, Session, drawSweep, drawRobust, drawFront, objectivesJson } from "../pkg/ridelab_core.js";
 
-export { Session, drawSweep, drawRobust, modelVersion };
+export { Session, drawSweep, drawRobust, drawFront, objectivesJson, modelVersion };
 
 // Load the module and read its tables; throws if web/pkg is missing.
 export async function loadModel() {

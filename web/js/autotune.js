@@ -1,0 +1,181 @@
+// The Auto-tune panel (Design view): a tuning on the server (POST /api/tunings, docs/model.md
+// §19) over the current scenario, or it at several payloads or speeds; its Pareto front drawn
+// live from the job's events, and a click on a point loading that point's gains.
+import { state, update } from "./state.js";
+import { get, set } from "./format.js";
+import { sizeCanvas } from "./charts.js";
+import { drawFront, objectivesJson } from "./model.js";
+import { api } from "./saved.js";
+import { setStatus, showError } from "./status.js";
+import { syncControls } from "./controls.js";
+
+const $ = (id) => document.getElementById(id);
+// Freed by default: the pressure filter's gains (the PD loop's are offered beside them).
+const DEFAULT_FREE = ["arc.filter_gain", "arc.filter_tau", "arc.lowering_gain", "arc.raising_gain"];
+// Tunable here: ARC's sliders, and the valve's bandwidth as a what-if.
+const freeable = () => [...state.tables.sliders.arc, ...state.tables.sliders.scenario.filter((d) => d.path === "valve.natural_frequency")];
+
+let objectives = [];
+// The tuning shown: its request's tunables and objectives, the front, the reference, the pick.
+let tuning = null;
+let drawn = null;
+let running = null;
+
+export function wireAutotune() {
+  objectives = JSON.parse(objectivesJson());
+  for (const d of freeable()) {
+    const id = `at-free-${d.path.replace(/\W/g, "-")}`;
+    const box = Object.assign(document.createElement("input"), { type: "checkbox", id, value: d.path, checked: DEFAULT_FREE.includes(d.path) });
+    const label = Object.assign(document.createElement("label"), { htmlFor: id, title: `${d.shownMin}–${d.shownMax} ${d.unit}` });
+    label.append(box, ` ${d.label}`);
+    $("at-free").append(label);
+  }
+  for (const o of objectives) {
+    const text = `${o.label} (${o.unit === "%" ? "% vs no control" : o.unit})`;
+    $("at-x").append(new Option(text, o.name));
+    $("at-y").append(new Option(text, o.name));
+  }
+  $("at-x").value = "iso_aw";
+  $("at-y").value = "pressure_load_rms";
+  $("at-run").addEventListener("click", runTuning);
+  $("at-cancel").addEventListener("click", () => running && api("POST", `/tunings/${running}/cancel`).catch(showError));
+  $("front").addEventListener("click", pickPoint);
+}
+
+// The request: the current scenario (and its variations), the ticked gains, two objectives.
+function request() {
+  const free = [...$("at-free").querySelectorAll("input:checked")].map((b) => ({ path: b.value }));
+  const x = $("at-x").value, y = $("at-y").value, aggregate = $("at-agg").value;
+  const vary = {
+    one: [],
+    payload: [{ path: "payload.mass", values: [0, 2250, 4500] }],
+    speed: [{ path: "road.speed", values: [-2, 0, 2].map((dv) => Math.max(0.5, get(state.scenario, "road.speed") + dv / 3.6)) }],
+  }[$("at-set").value];
+  // CMA-ES's population for n free gains (as the core's default), and as many scalarisations
+  // (up to 6) as whole generations of the budget allow after the reference run.
+  const evals = Number($("at-evals").value);
+  const population = 4 + Math.floor(3 * Math.log(Math.max(1, free.length)));
+  const divisions = Math.max(1, Math.min(5, Math.floor((evals - 1) / population) - 1));
+  return {
+    scenarios: [{ scenario: state.scenario, label: state.preset.name }],
+    divisions,
+    tunables: free,
+    objectives: [{ metric: x, aggregate }, { metric: y, aggregate }],
+    constraints: { gain_margin: $("at-margin").checked },
+    vary,
+    max_evaluations: evals,
+    seed: Number($("at-seed").value),
+  };
+}
+
+function problem(text) {
+  $("at-info").textContent = text;
+  $("at-info").classList.add("error");
+}
+
+async function runTuning() {
+  const spec = request();
+  if (!spec.tunables.length) return problem("Tick at least one gain to free.");
+  if (spec.objectives[0].metric === spec.objectives[1].metric) return problem("Choose two different objectives.");
+  if (!Number.isInteger(spec.max_evaluations) || spec.max_evaluations < 25 || spec.max_evaluations > 5000) {
+    return problem("Evaluations: a whole number from 25 to 5000.");
+  }
+  $("at-info").classList.remove("error");
+  $("at-run").disabled = true;
+  $("at-progress").value = 0;
+  $("at-info").textContent = "starting…";
+  const paths = spec.tunables.map((t) => t.path);
+  try {
+    const started = await api("POST", "/tunings", spec);
+    running = started.id;
+    $("at-cancel").disabled = false;
+    tuning = { id: running, paths, objectives: spec.objectives.map((o) => o.metric), front: [], reference: null, picked: null };
+    drawFrontView();
+    await new Promise((resolve) => {
+      const es = new EventSource(`/api/tunings/${running}/events`);
+      const progress = (ev) => {
+        const p = JSON.parse(ev.data);
+        $("at-progress").value = p.max_evaluations ? p.evaluations / p.max_evaluations : 1;
+        $("at-info").textContent = `${p.evaluations} / ${p.max_evaluations} evaluations, scalarisation ${p.direction} of ${p.directions}, ` +
+          `${p.feasible} feasible, ${p.front.length} on the front`;
+        if (p.front) {
+          tuning.front = p.front;
+          drawFrontView();
+        }
+        if (ev.type === "end") { es.close(); resolve(); }
+      };
+      es.addEventListener("progress", progress);
+      es.addEventListener("end", progress);
+      es.onerror = () => { es.close(); resolve(); };
+    });
+    const done = await api("GET", `/tunings/${running}`);
+    if (done.status !== "done") throw new Error(`tuning ${done.status}${done.error ? `: ${done.error}` : ""}`);
+    const r = done.result;
+    Object.assign(tuning, { front: r.front, reference: r.reference });
+    drawFrontView();
+    const best = r.front.length ? r.front.reduce((a, b) => (b.objectives[0] < a.objectives[0] ? b : a)) : null;
+    const unit = (k) => objectives.find((o) => o.name === tuning.objectives[k])?.unit ?? "";
+    $("at-info").textContent = `tuning ${r.evaluations} evaluations (${r.feasible} feasible) over ${r.scenarios.length} scenario(s): ` +
+      `${r.front.length} ${r.front.length === 1 ? "point" : "points"} on the front` +
+      (best ? `; best objective 1: ${best.objectives[0].toFixed(2)} ${unit(0)} against ${r.reference.objectives[0]?.toFixed(2) ?? "–"} ${unit(0)} now` : "") + ".";
+  } catch (e) {
+    problem(e.message);
+    setStatus(e.message, true);
+  } finally {
+    running = null;
+    $("at-run").disabled = false;
+    $("at-cancel").disabled = true;
+  }
+}
+
+const label = (k) => {
+  const o = objectives.find((x) => x.name === tuning.objectives[k]);
+  return o ? `${o.label} (${o.unit === "%" ? "% against no control" : o.unit})` : tuning.objectives[k];
+};
+
+export function drawFrontView() {
+  if (!tuning || state.view !== "design" || state.present) return;
+  const c = $("front");
+  const dpr = sizeCanvas(c);
+  const xy = (p) => [p.objectives[0], p.objectives[1]];
+  const spec = {
+    title: `Pareto front: ${tuning.front.length} point(s)`,
+    x_label: label(0), y_label: label(1),
+    points: tuning.front.map(xy),
+    reference: tuning.reference && tuning.reference.objectives.every((v) => v != null) ? xy(tuning.reference) : null,
+    picked: tuning.picked,
+  };
+  try {
+    drawn = JSON.parse(drawFront(c.id, JSON.stringify(spec), dpr));
+  } catch (e) {
+    showError(e);
+  }
+}
+
+// A click loads the nearest front point (in pixels) into the sliders.
+function pickPoint(ev) {
+  if (!tuning || !drawn || !tuning.front.length || running) return;
+  const c = ev.currentTarget;
+  const r = c.getBoundingClientRect();
+  const [left, top, right, bottom] = drawn.plot;
+  const kx = c.width / r.width, ky = c.height / r.height;
+  const cx = (ev.clientX - r.left) * kx, cy = (ev.clientY - r.top) * ky;
+  const at = (p) => [
+    left + ((p.objectives[0] - drawn.x_range[0]) / (drawn.x_range[1] - drawn.x_range[0])) * (right - left),
+    bottom - ((p.objectives[1] - drawn.y_range[0]) / (drawn.y_range[1] - drawn.y_range[0])) * (bottom - top),
+  ];
+  const dist = (p) => Math.hypot(at(p)[0] - cx, at(p)[1] - cy);
+  const k = tuning.front.reduce((best, p, i) => (dist(p) < dist(tuning.front[best]) ? i : best), 0);
+  const point = tuning.front[k];
+  const defs = freeable();
+  const parts = tuning.paths.map((path, i) => {
+    set(state.scenario, path, point.values[i]);
+    const d = defs.find((x) => x.path === path);
+    return `${d.label} = ${(point.values[i] * d.scale).toPrecision(4)} ${d.unit}`;
+  });
+  tuning.picked = k;
+  $("at-picked").textContent = `Loaded front point ${k + 1} (${point.objectives.map((v) => v.toFixed(2)).join(", ")}): ${parts.join(", ")}.`;
+  syncControls();
+  update({ scenario: state.scenario, redraw: true });
+  setStatus(`Loaded the tuned gains of front point ${k + 1} into the sliders.`);
+}

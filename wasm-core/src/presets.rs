@@ -118,6 +118,10 @@ pub struct Variants {
     pub long_t: Gains,
     /// The complete controller on the chapter-7 valve (ω_n = 2π·20 rad/s).
     pub faster_valve: Gains,
+    /// The complete controller (short T) auto-tuned by `ridelab tune docs/tunings/<case>.json`
+    /// (CMA-ES, docs/model.md §19): the least ISO a_w with p_L RMS and the boom's drift no worse
+    /// than the preset's, under the 6 dB gain margin; rounded to four significant figures.
+    pub auto_tuned: Option<Gains>,
 }
 
 /// The tuned variants of a thesis or duty case (None for the other presets).
@@ -137,21 +141,25 @@ pub fn variants(name: &str) -> Option<Variants> {
             filter_only: filter(1.479e-7, 0.001, 1.0),
             long_t: g(1.479e-7, 0.001, 1.0, 356.2, 0.1, 1.0, 0.189),
             faster_valve: g(6.225e-7, 0.4939, 0.984, 39.69, 5.64, 2.327, 0.152),
+            auto_tuned: Some(g(1.614e-7, 0.001, 1.017, 51.22, 12.83, 0.2059, 0.6058)),
         },
         "case2" => Variants {
             filter_only: filter(1.475e-7, 0.001, 1.0),
             long_t: g(1.480e-7, 0.001, 1.0, 339.9, 0.833, 1.0, 0.186),
             faster_valve: g(5.993e-7, 0.4859, 1.0, 195.5, 0.084, 2.0, 0.047),
+            auto_tuned: Some(g(1.558e-7, 0.001027, 1.009, 3.227, 24.12, 0.1827, 1.724)),
         },
         "case1_loaded" => Variants {
             filter_only: filter(1.542e-7, 0.001, 1.0),
             long_t: g(1.542e-7, 0.001, 1.0, 300.0, 0.107, 1.0, 0.34),
             faster_valve: g(6.827e-7, 0.4923, 0.974, 4.984, 0.283, 1.482, 2.391),
+            auto_tuned: None,
         },
         "case2_loaded" => Variants {
             filter_only: filter(1.524e-7, 0.001, 1.0),
             long_t: g(1.524e-7, 0.001, 1.0, 10.17, 0.1, 1.0, 0.211),
             faster_valve: g(5.765e-7, 0.4183, 0.966, 28.91, 0.1, 0.274, 0.097),
+            auto_tuned: None,
         },
         _ => return None,
     })

@@ -75,6 +75,16 @@ pub fn faster_valve(s: &Scenario, v: &Variants) -> Scenario {
     s
 }
 
+/// The complete controller with its auto-tuned gains (docs/tunings/), where the case has them.
+pub fn auto_tuned(s: &Scenario, v: &Variants) -> Option<Scenario> {
+    let mut s = s.clone();
+    v.auto_tuned.as_ref()?.apply(&mut s.arc);
+    Some(s)
+}
+
+/// The auto-tuned row's name.
+pub const AUTO_TUNED: &str = "ARC + PD, auto-tuned (CMA-ES, docs/tunings/)";
+
 /// The ideal-valve what-if: ω_n = 2π·100 rad/s and three times the flow gain, the filter
 /// alone re-tuned for it (examples/tune.rs with RIDELAB_TUNE_WN=628.3 RIDELAB_TUNE_K=9.9e-4):
 /// the ceiling of this ARC structure on each case, under the same 6 dB gain margin.
@@ -171,18 +181,21 @@ fn band_speeds(s: &Scenario) -> Vec<f64> {
 
 /// A case's rows: no control against each controller variant, at the case's speed and over
 /// its speed band (natively in parallel; the rows are the same either way).
-fn case_rows(case: &'static str, name: &str, thesis: [&'static str; 5]) -> Vec<Row> {
+fn case_rows(case: &'static str, name: &str, thesis: [&'static str; 6]) -> Vec<Row> {
     let s = presets::preset(name).expect("preset");
     let v = presets::variants(name).expect("tuned variants");
     let mut short = s.clone();
     short.arc.period = SHORT_T;
-    let variants: [(&'static str, Scenario, Mode); 5] = [
+    let mut variants: Vec<(&'static str, Scenario, Mode)> = vec![
         ("ARC, HP filter only", filter_only(&s, &v), Mode::Arc),
         ("ARC + PD, long T (1.0 s)", long_t(&s, &v), Mode::Arc),
         ("ARC + PD, short T (0.1 s)", short, Mode::Arc),
         ("ARC + PD, faster valve (ω_n = 2π·20 rad/s)", faster_valve(&s, &v), Mode::Arc),
         ("PRC (accumulator + orifice)", s.clone(), Mode::Prc),
     ];
+    if let Some(tuned) = auto_tuned(&s, &v) {
+        variants.push((AUTO_TUNED, tuned, Mode::Arc));
+    }
     let speeds = band_speeds(&s);
     let at = |sc: &Scenario, v: f64| {
         let mut x = sc.clone();
@@ -237,7 +250,7 @@ fn case_rows(case: &'static str, name: &str, thesis: [&'static str; 5]) -> Vec<R
 /// Every row of the comparison, for the empty (`loaded = false`) or loaded bucket.
 pub fn rows(loaded: bool) -> Vec<Row> {
     if loaded {
-        [case_rows("Case 1 loaded", "case1_loaded", [""; 5]), case_rows("Case 2 loaded", "case2_loaded", [""; 5])]
+        [case_rows("Case 1 loaded", "case1_loaded", [""; 6]), case_rows("Case 2 loaded", "case2_loaded", [""; 6])]
             .into_iter()
             .flatten()
             .collect()
@@ -252,9 +265,14 @@ pub fn rows(loaded: bool) -> Vec<Row> {
                     "−40 % (exp.)",
                     "−50 % (sim.), close to PRC",
                     "better than ARC",
+                    "",
                 ],
             ),
-            case_rows("Case 2", "case2", ["−25 % / −45 % (sim.)", "", "", "better than 2π·7 valve", "better than ARC"]),
+            case_rows(
+                "Case 2",
+                "case2",
+                ["−25 % / −45 % (sim.)", "", "", "better than 2π·7 valve", "better than ARC", ""],
+            ),
         ]
         .into_iter()
         .flatten()
@@ -406,8 +424,33 @@ fn target_rows(empty: &[Row]) -> Vec<Target> {
             empty.iter().filter(|r| r.case == case && r.gain_margin_6db == Some(false)).map(|r| r.variant).collect();
         t.push(Target {
             what: format!("{case}: every ARC controller keeps a 6 dB gain margin (settles with its gains doubled)"),
-            got: if without.is_empty() { "all four".into() } else { format!("not: {}", without.join("; ")) },
+            got: if without.is_empty() {
+                format!("all {}", empty.iter().filter(|r| r.case == case && r.gain_margin_6db.is_some()).count())
+            } else {
+                format!("not: {}", without.join("; "))
+            },
             met: without.is_empty(),
+        });
+    }
+    for case in ["Case 1", "Case 2"] {
+        let hand = find(empty, case, "ARC + PD, short T");
+        let tuned = find(empty, case, AUTO_TUNED);
+        let aw = |r: &Row| r.pct(|m| m.iso_aw);
+        let drift = |r: &Row| r.ctrl.boom_angle_final_dev_deg.abs();
+        t.push(Target {
+            what: format!(
+                "{case}: auto-tuned beats the hand-tuned (short T) on a_w at equal or lower p_L RMS and boom drift"
+            ),
+            got: format!(
+                "a_w {:+.2} % vs {:+.2} %, p_L {:+.2} % vs {:+.2} %, drift {:.3}° vs {:.3}° (magnitudes)",
+                aw(tuned),
+                aw(hand),
+                tuned.pl_rms(),
+                hand.pl_rms(),
+                drift(tuned),
+                drift(hand)
+            ),
+            met: aw(tuned) < aw(hand) && tuned.pl_rms() <= hand.pl_rms() && drift(tuned) <= drift(hand),
         });
     }
     for case in ["Case 1", "Case 2"] {
@@ -526,6 +569,28 @@ pub fn results_markdown() -> String {
         c2f.acc_rms(),
         band(&c1f.band_cab),
         band(&c2f.band_cab),
+    )
+    .unwrap();
+    let (t1, t2) = (find(&empty, "Case 1", AUTO_TUNED), find(&empty, "Case 2", AUTO_TUNED));
+    let (h1, h2) = (find(&empty, "Case 1", "ARC + PD, short T"), find(&empty, "Case 2", "ARC + PD, short T"));
+    let kf = |case: &str| presets::variants(case).and_then(|v| v.auto_tuned).map_or(f64::NAN, |g| g.filter_gain);
+    writeln!(
+        out,
+        "\n### Auto-tuned against hand-tuned\n\n\
+         The auto-tuned rows are `ridelab tune docs/tunings/case1.json` and `case2.json` (CMA-ES over the \
+         same seven gains the hand tuning searched, 2 000 evaluations, seed 1; docs/model.md §19): the least \
+         ISO a_w with p_L RMS no worse than the preset's and the boom's final drift within the preset's, \
+         keeping the 6 dB gain margin. They beat the hand-tuned presets on a_w by {:.1} (case 1) and {:.1} \
+         (case 2) points, with p_L RMS lower by {:.1} and {:.1} points. The gain is small because the margin \
+         binds: the tuned K_f is {:.3e} (case 1), {:.2} of the filter-only loop's critical gain above, \
+         the largest the doubled-gain test allows, and τ sits at its lower bound, T_s/2. Without the margin \
+         the front reaches much further in p_L (docs/model.md §19.4).\n",
+        h1.pct(|m| m.iso_aw) - t1.pct(|m| m.iso_aw),
+        h2.pct(|m| m.iso_aw) - t2.pct(|m| m.iso_aw),
+        h1.pl_rms() - t1.pl_rms(),
+        h2.pl_rms() - t2.pl_rms(),
+        kf("case1"),
+        kf("case1") / crit,
     )
     .unwrap();
     writeln!(out, "\n### Contact regime\n").unwrap();

@@ -59,6 +59,18 @@ pub struct Objective {
     pub aggregate: Aggregate,
 }
 
+/// An upper limit on an objective's value over the set: a constraint.
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Limit {
+    pub metric: String,
+    #[serde(default)]
+    pub aggregate: Aggregate,
+    /// At most this value, in the objective's unit (% change, deg or V).
+    pub max: f64,
+}
+
 fn default_drift() -> Option<f64> {
     Some(crate::diagnose::DRIFT_DEG)
 }
@@ -205,6 +217,10 @@ pub struct TuneSpec {
     pub objectives: Vec<Objective>,
     #[serde(default)]
     pub constraints: Constraints,
+    /// Upper limits on objectives, as constraints (the ε-constraint method: minimise a_w with
+    /// p_L RMS no worse than a given change).
+    #[serde(default)]
+    pub limits: Vec<Limit>,
     /// Parameters varied across the set (a payload range, a speed range, road seeds).
     #[serde(default)]
     pub vary: Vec<Vary>,
@@ -221,6 +237,10 @@ pub struct TuneSpec {
     /// (default 5 for two objectives, 3 for three; one objective has one).
     #[serde(default)]
     pub divisions: Option<usize>,
+    /// CMA-ES runs per scalarisation, each from the best feasible point so far (default 3;
+    /// a run that finds nothing feasible halves the next one's step).
+    #[serde(default)]
+    pub restarts: Option<usize>,
     /// CMA-ES's initial step, as a share of each free parameter's range (default 0.1: a
     /// search around the set's own gains; 0.3 for a global one).
     #[serde(default)]
@@ -393,13 +413,17 @@ pub struct Problem {
     /// Each member's no-control metrics, run once when the tuning starts.
     baseline: std::sync::OnceLock<Result<Vec<Metrics>, String>>,
     tunables: Vec<FreeInfo>,
+    /// The objectives, then the limited measures (one per limit, in order).
     objectives: Vec<(ObjectiveInfo, Option<&'static MetricDef>)>,
+    /// Each limit's largest value.
+    limits: Vec<f64>,
     constraints: Constraints,
     max_evaluations: usize,
     population: usize,
     weights: Vec<Vec<f64>>,
     seed: u64,
     step: f64,
+    restarts: usize,
     /// The start: the first scenario's own values, normalised.
     start: Vec<f64>,
 }
@@ -531,30 +555,32 @@ pub fn prepare_with(bases: Vec<(String, Scenario)>, spec: &TuneSpec) -> Result<P
     if !(1..=3).contains(&m) {
         errors.push(FieldError { path: "objectives".into(), rule: "must name 1 to 3 objectives".into() });
     }
+    // Objectives, then the limits' measures (computed alike; the limits' values at the end).
     let mut objectives = Vec::new();
-    for (i, o) in spec.objectives.iter().enumerate() {
-        match defs.iter().find(|d| d.name == o.metric) {
+    let measures = spec.objectives.iter().map(|o| ("objectives", &o.metric, o.aggregate));
+    let limited = spec.limits.iter().map(|l| ("limits", &l.metric, l.aggregate));
+    for (k, (list, metric, aggregate)) in measures.chain(limited).enumerate() {
+        let i = if k < m { k } else { k - m };
+        match defs.iter().find(|d| d.name == metric.as_str()) {
             None => errors.push(FieldError {
-                path: format!("objectives[{i}].metric"),
+                path: format!("{list}[{i}].metric"),
                 rule: format!(
-                    "unknown objective `{}`; known: {}",
-                    o.metric,
+                    "unknown objective `{metric}`; known: {}",
                     defs.iter().map(|d| d.name).collect::<Vec<_>>().join(", ")
                 ),
             }),
             Some(d) => {
-                if spec.objectives[..i].iter().any(|p| p.metric == o.metric && p.aggregate == o.aggregate) {
+                if k < m && spec.objectives[..i].iter().any(|p| &p.metric == metric && p.aggregate == aggregate) {
                     errors.push(FieldError { path: format!("objectives[{i}]"), rule: "is named twice".into() });
                 }
-                let info = ObjectiveInfo {
-                    metric: d.name.into(),
-                    label: d.label.into(),
-                    unit: d.unit.into(),
-                    aggregate: o.aggregate,
-                };
+                let info =
+                    ObjectiveInfo { metric: d.name.into(), label: d.label.into(), unit: d.unit.into(), aggregate };
                 objectives.push((info, METRICS.iter().find(|x| x.name == d.name)));
             }
         }
+    }
+    if let Some(i) = spec.limits.iter().position(|l| !l.max.is_finite()) {
+        errors.push(FieldError { path: format!("limits[{i}].max"), rule: "must be a finite number".into() });
     }
     let c = &spec.constraints;
     if c.boom_drift_max_deg.is_some_and(|x| !(x.is_finite() && x > 0.0)) {
@@ -579,6 +605,9 @@ pub fn prepare_with(bases: Vec<(String, Scenario)>, spec: &TuneSpec) -> Result<P
     let step = spec.step.unwrap_or(DEFAULT_STEP);
     if !(step > 0.0 && step <= 1.0) {
         errors.push(FieldError { path: "step".into(), rule: "must be above 0 and at most 1".into() });
+    }
+    if spec.restarts.is_some_and(|r| !(1..=20).contains(&r)) {
+        errors.push(FieldError { path: "restarts".into(), rule: "must be 1 to 20".into() });
     }
     if h > 12 {
         errors.push(FieldError { path: "divisions".into(), rule: "must be at most 12".into() });
@@ -620,12 +649,14 @@ pub fn prepare_with(bases: Vec<(String, Scenario)>, spec: &TuneSpec) -> Result<P
         baseline: std::sync::OnceLock::new(),
         tunables,
         objectives,
+        limits: spec.limits.iter().map(|l| l.max).collect(),
         constraints: spec.constraints.clone(),
         max_evaluations: spec.max_evaluations,
         population,
         weights,
         seed: spec.seed,
         step,
+        restarts: spec.restarts.unwrap_or(3),
         start,
     })
 }
@@ -785,12 +816,13 @@ impl Problem {
                 }
                 Err(e) => {
                     violations.push(format!("the run failed on {}: {e}", self.members[i].label));
-                    let point = Point { values, objectives: vec![None; per.len()], feasible: false, violations };
+                    let n = self.objectives.len() - self.limits.len();
+                    let point = Point { values, objectives: vec![None; n], feasible: false, violations };
                     return (point, f64::INFINITY);
                 }
             }
         }
-        let objectives: Vec<Option<f64>> = self
+        let mut objectives: Vec<Option<f64>> = self
             .objectives
             .iter()
             .zip(&per)
@@ -802,6 +834,20 @@ impl Problem {
                 .filter(|x| x.is_finite())
             })
             .collect();
+        let measured = objectives.split_off(self.objectives.len() - self.limits.len());
+        for ((value, max), (info, _)) in measured.iter().zip(&self.limits).zip(&self.objectives[objectives.len()..]) {
+            match value {
+                Some(v) if v <= max => {}
+                Some(v) => {
+                    violations.push(format!(
+                        "{} ({:?}) {v:.2} {} > {max} {}",
+                        info.label, info.aggregate, info.unit, info.unit
+                    ));
+                    excess += (v - max) / max.abs().max(1.0);
+                }
+                None => violations.push(format!("{} could not be measured", info.label)),
+            }
+        }
         let feasible = violations.is_empty() && objectives.iter().all(Option::is_some);
         (Point { values, objectives, feasible, violations }, excess)
     }
@@ -810,8 +856,7 @@ impl Problem {
     /// and the utopia point the Chebyshev scalarisation measures from (one scale better than
     /// the reference).
     fn normalisation(&self, reference: &Point) -> (Vec<f64>, Vec<f64>) {
-        let scale: Vec<f64> = self
-            .objectives
+        let scale: Vec<f64> = self.objectives[..self.objectives.len() - self.limits.len()]
             .iter()
             .zip(&reference.objectives)
             .map(|((info, _), r)| {
@@ -913,56 +958,78 @@ pub fn tune(
     }
     let (scale, utopia) = problem.normalisation(&reference);
     let mut archive: Vec<Point> = vec![reference.clone()];
+    // Each point's normalised coordinates, beside it (the restarts start from them).
+    let mut coords: Vec<Vec<f64>> = vec![problem.start.clone()];
     let directions = problem.weights.len();
-    // Each scalarisation's share of the budget, whole generations only.
+    // Each scalarisation's share of the budget, split among its restarts, whole generations only.
     let lambda = problem.population;
-    let share = ((problem.max_evaluations - 1) / directions / lambda).max(1) * lambda;
+    let share = (problem.max_evaluations - 1) / directions;
+    let runs = problem.restarts.min(share / lambda).max(1);
+    let per_run = (share / runs / lambda).max(1) * lambda;
     let mut termination = Vec::new();
     for (k, w) in problem.weights.iter().enumerate() {
-        let search = Search {
-            problem,
-            w,
-            scale: &scale,
-            utopia: &utopia,
-            cancel,
-            seen: Mutex::new(Vec::new()),
-            evaluations: &evaluations,
-        };
-        let seed = problem.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15).wrapping_add(k as u64);
-        let mut cma = cmaes::CMAESOptions::new(problem.start.clone(), problem.step)
-            .population_size(lambda)
-            .max_function_evals(share)
-            .seed(seed)
-            .build(&search)
-            .map_err(|e| invalid("population", format!("CMA-ES refused its options: {e:?}")))?;
-        let reasons = loop {
-            let end = cma.next_parallel();
-            // The generation's points, in an order fixed by their coordinates.
-            let mut new = std::mem::take(&mut *search.seen.lock().expect("not poisoned"));
-            new.sort_by(|a, b| a.0.partial_cmp(&b.0).unwrap_or(std::cmp::Ordering::Equal));
-            archive.extend(new.into_iter().map(|(_, p)| p));
-            if cancelled() {
-                return Err(stopped(&evaluations));
+        let mut step = problem.step;
+        for run in 0..runs {
+            // From the best feasible point so far for these weights (at first the reference,
+            // or what earlier scalarisations found); after a run that found nothing feasible,
+            // with half the step.
+            let g = |p: &Point| if p.feasible { scalar(p, 0.0, w, &scale, &utopia) } else { f64::INFINITY };
+            let best = (0..archive.len()).min_by(|a, b| g(&archive[*a]).total_cmp(&g(&archive[*b]))).unwrap_or(0);
+            let from = if archive[best].feasible { coords[best].clone() } else { problem.start.clone() };
+            let search = Search {
+                problem,
+                w,
+                scale: &scale,
+                utopia: &utopia,
+                cancel,
+                seen: Mutex::new(Vec::new()),
+                evaluations: &evaluations,
+            };
+            let seed = problem.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15).wrapping_add((k * runs + run) as u64);
+            let mut cma = cmaes::CMAESOptions::new(from, step)
+                .population_size(lambda)
+                .max_function_evals(per_run)
+                .seed(seed)
+                .build(&search)
+                .map_err(|e| invalid("population", format!("CMA-ES refused its options: {e:?}")))?;
+            let feasible_before = archive.iter().filter(|p| p.feasible).count();
+            let reasons = loop {
+                let end = cma.next_parallel();
+                // The generation's points, in an order fixed by their coordinates.
+                let mut new = std::mem::take(&mut *search.seen.lock().expect("not poisoned"));
+                new.sort_by(|a, b| a.0.partial_cmp(&b.0).unwrap_or(std::cmp::Ordering::Equal));
+                for (z, p) in new {
+                    coords.push(z.iter().map(|v| v.clamp(0.0, 1.0)).collect());
+                    archive.push(p);
+                }
+                if cancelled() {
+                    return Err(stopped(&evaluations));
+                }
+                progress(&Progress {
+                    evaluations: evaluations.load(Ordering::Relaxed),
+                    max_evaluations: problem.max_evaluations,
+                    direction: k + 1,
+                    directions,
+                    feasible: archive.iter().filter(|p| p.feasible).count(),
+                    front: pareto_front(&archive),
+                });
+                if let Some(end) = end {
+                    break end.reasons;
+                }
+            };
+            if archive.iter().filter(|p| p.feasible).count() == feasible_before {
+                step *= 0.5;
             }
-            let front = pareto_front(&archive);
-            progress(&Progress {
-                evaluations: evaluations.load(Ordering::Relaxed),
-                max_evaluations: problem.max_evaluations,
-                direction: k + 1,
-                directions,
-                feasible: archive.iter().filter(|p| p.feasible).count(),
-                front,
-            });
-            if let Some(end) = end {
-                break end.reasons;
-            }
-        };
-        termination.push(format!("{:?}", reasons));
+            termination.push(format!("scalarisation {} run {}: {:?}", k + 1, run + 1, reasons));
+        }
     }
     Ok(TuneResult {
         optimiser: "cma-es".into(),
         tunables: problem.tunables.clone(),
-        objectives: problem.objectives.iter().map(|(o, _)| o.clone()).collect(),
+        objectives: problem.objectives[..problem.objectives.len() - problem.limits.len()]
+            .iter()
+            .map(|(o, _)| o.clone())
+            .collect(),
         scenarios: problem.members(),
         front: pareto_front(&archive),
         feasible: archive.iter().filter(|p| p.feasible).count(),

@@ -141,13 +141,13 @@ pub fn variants(name: &str) -> Option<Variants> {
             filter_only: filter(1.479e-7, 0.001, 1.0),
             long_t: g(1.479e-7, 0.001, 1.0, 356.2, 0.1, 1.0, 0.189),
             faster_valve: g(6.225e-7, 0.4939, 0.984, 39.69, 5.64, 2.327, 0.152),
-            auto_tuned: Some(g(1.614e-7, 0.001, 1.017, 51.22, 12.83, 0.2059, 0.6058)),
+            auto_tuned: Some(g(1.589e-7, 0.001, 1.07, 22.43, 0.0, 0.06349, 0.8937)),
         },
         "case2" => Variants {
             filter_only: filter(1.475e-7, 0.001, 1.0),
             long_t: g(1.480e-7, 0.001, 1.0, 339.9, 0.833, 1.0, 0.186),
             faster_valve: g(5.993e-7, 0.4859, 1.0, 195.5, 0.084, 2.0, 0.047),
-            auto_tuned: Some(g(1.558e-7, 0.001027, 1.009, 3.227, 24.12, 0.1827, 1.724)),
+            auto_tuned: Some(g(1.625e-7, 0.001, 0.9461, 45.94, 28.14, 0.3064, 1.77)),
         },
         "case1_loaded" => Variants {
             filter_only: filter(1.542e-7, 0.001, 1.0),

@@ -582,8 +582,8 @@ pub fn results_markdown() -> String {
          ISO a_w with p_L RMS no worse than the preset's and the boom's final drift within the preset's, \
          keeping the 6 dB gain margin. They beat the hand-tuned presets on a_w by {:.1} (case 1) and {:.1} \
          (case 2) points, with p_L RMS lower by {:.1} and {:.1} points. The gain is small because the margin \
-         binds: the tuned K_f is {:.3e} (case 1), {:.2} of the filter-only loop's critical gain above, \
-         the largest the doubled-gain test allows, and τ sits at its lower bound, T_s/2. Without the margin \
+         binds: the tuned K_f is {:.3e} (case 1), {:.2} of the filter-only loop's critical gain above \
+         (doubled, it would reach that limit, which the margin forbids), and τ sits at its lower bound, T_s/2. Without the margin \
          the front reaches much further in p_L (docs/model.md §19.4).\n",
         h1.pct(|m| m.iso_aw) - t1.pct(|m| m.iso_aw),
         h2.pct(|m| m.iso_aw) - t2.pct(|m| m.iso_aw),

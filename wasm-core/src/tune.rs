@@ -241,7 +241,7 @@ pub struct TuneSpec {
     /// a run that finds nothing feasible halves the next one's step).
     #[serde(default)]
     pub restarts: Option<usize>,
-    /// CMA-ES's initial step, as a share of each free parameter's range (default 0.1: a
+    /// CMA-ES's initial step, as a share of each free parameter's range (default 0.05: a
     /// search around the set's own gains; 0.3 for a global one).
     #[serde(default)]
     pub step: Option<f64>,
@@ -396,7 +396,7 @@ fn invalid(path: impl Into<String>, rule: impl Into<String>) -> ScenarioError {
 }
 
 /// CMA-ES's default initial step (share of each range).
-pub const DEFAULT_STEP: f64 = 0.1;
+pub const DEFAULT_STEP: f64 = 0.05;
 
 /// Most scenarios in a set (each candidate runs them all).
 pub const MAX_SET: usize = 64;
@@ -412,6 +412,8 @@ pub struct Problem {
     members: Vec<Member>,
     /// Each member's no-control metrics, run once when the tuning starts.
     baseline: std::sync::OnceLock<Result<Vec<Metrics>, String>>,
+    /// The objectives' scales and utopia point, for [`Problem::cost`].
+    normalised: std::sync::OnceLock<(Vec<f64>, Vec<f64>)>,
     tunables: Vec<FreeInfo>,
     /// The objectives, then the limited measures (one per limit, in order).
     objectives: Vec<(ObjectiveInfo, Option<&'static MetricDef>)>,
@@ -647,6 +649,7 @@ pub fn prepare_with(bases: Vec<(String, Scenario)>, spec: &TuneSpec) -> Result<P
     Ok(Problem {
         members,
         baseline: std::sync::OnceLock::new(),
+        normalised: std::sync::OnceLock::new(),
         tunables,
         objectives,
         limits: spec.limits.iter().map(|l| l.max).collect(),
@@ -714,6 +717,24 @@ impl Problem {
                 .collect()
         });
         b.as_deref().map_err(|e| TuneError::Run(e.clone()))
+    }
+
+    /// The scalar CMA-ES minimises at normalised coordinates `z`, with equal weights on the
+    /// objectives (one objective: its value, normalised by the reference's), the constraints as
+    /// penalties, and the point: for comparing optimisers on the same problem
+    /// (examples/optimisers.rs).
+    pub fn cost(&self, z: &[f64]) -> Result<(f64, Point), TuneError> {
+        self.baseline()?;
+        let (scale, utopia) = self.normalised.get_or_init(|| self.normalisation(&self.evaluate(&self.start, None).0));
+        let (p, excess) = self.evaluate(z, None);
+        let w = vec![1.0 / scale.len() as f64; scale.len()];
+        let outside: f64 = z.iter().map(|v| (v - v.clamp(0.0, 1.0)).powi(2)).sum();
+        Ok((scalar(&p, excess, &w, scale, utopia) + 10.0 * outside, p))
+    }
+
+    /// The start: the first scenario's own values, normalised.
+    pub fn start(&self) -> &[f64] {
+        &self.start
     }
 
     fn none(&self, i: usize) -> &Metrics {

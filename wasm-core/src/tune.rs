@@ -288,12 +288,19 @@ pub struct FreeInfo {
 impl FreeInfo {
     /// The SI value at normalised coordinate z ∈ [0, 1].
     pub fn value(&self, z: f64) -> f64 {
-        let z = z.clamp(0.0, 1.0);
-        if self.log {
+        // The bounds exactly at the box's faces (exp∘ln is not the identity in floating point).
+        if z <= 0.0 {
+            return self.min;
+        }
+        if z >= 1.0 {
+            return self.max;
+        }
+        let v = if self.log {
             (self.min.ln() + z * (self.max.ln() - self.min.ln())).exp()
         } else {
             self.min + z * (self.max - self.min)
-        }
+        };
+        v.clamp(self.min, self.max)
     }
     /// The normalised coordinate of an SI value (clamped into the range).
     pub fn coordinate(&self, v: f64) -> f64 {
@@ -804,11 +811,13 @@ impl Problem {
                 excess += (limit - margin) / limit.max(1e-3);
             }
         }
-        if c.gain_margin && violations.is_empty() && !cancel.is_some_and(|f| f.load(Ordering::Relaxed)) {
-            if !crate::study::settles(&crate::study::doubled_gains(s)) {
-                violations.push(format!("no 6 dB gain margin on {}", member.label));
-                excess += 1.0;
-            }
+        if c.gain_margin
+            && violations.is_empty()
+            && !cancel.is_some_and(|f| f.load(Ordering::Relaxed))
+            && !crate::study::settles(&crate::study::doubled_gains(s))
+        {
+            violations.push(format!("no 6 dB gain margin on {}", member.label));
+            excess += 1.0;
         }
         Outcome { objectives, violations, excess }
     }

@@ -94,7 +94,7 @@ fn component_schemas() -> serde_json::Map<String, Value> {
     tuning["title"] = json!("TuningRequest");
     defs.insert("TuningRequest".into(), tuning);
     for (name, schema) in hand_schemas() {
-        defs.insert(name.into(), schema);
+        defs.insert(name, schema);
     }
     defs
 }

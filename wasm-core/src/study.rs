@@ -470,6 +470,49 @@ fn target_rows(empty: &[Row]) -> Vec<Target> {
     t
 }
 
+/// Monte Carlo draws per gain set in the robustness comparison of the auto-tuned gains.
+pub const ROBUST_SAMPLES: usize = 48;
+
+/// The hand-tuned and the auto-tuned gains over the machine's default uncertainty
+/// (docs/model.md §17): the same draws for both (the same seed), ARC and no control on each.
+fn robustness_table(out: &mut String) {
+    writeln!(
+        out,
+        "\nRobustness (docs/model.md §17): both gain sets on the same {ROBUST_SAMPLES} draws of the machine's \
+         default uncertainty (tyres, oil, valve, speed, bump height; seed 1), ARC's absolute figures:\n\n\
+         | case | gains | a_w median | a_w p95 | p_L RMS median | p_L RMS p95 | ARC beats no control (a_w) | failed |\n\
+         |---|---|---:|---:|---:|---:|---:|---:|"
+    )
+    .unwrap();
+    for (case, name) in [("Case 1", "case1"), ("Case 2", "case2")] {
+        let s = presets::preset(name).expect("preset");
+        let v = presets::variants(name).expect("variants");
+        for (what, sc) in [("hand-tuned (short T)", Some(s.clone())), ("auto-tuned", auto_tuned(&s, &v))] {
+            let Some(sc) = sc else { continue };
+            let spec = crate::robust::RobustSpec {
+                samples: ROBUST_SAMPLES,
+                seed: 1,
+                uncertain: None,
+                modes: Some(vec![Mode::None, Mode::Arc]),
+            };
+            let r = crate::robust::study(&sc, &spec, &|_, _| {}).expect("a valid study");
+            let (aw, pl) = (&r.metrics[&Mode::Arc]["iso_aw"], &r.metrics[&Mode::Arc]["pressure_load_rms"]);
+            let beats = r.beats.iter().find(|b| b.metric == "iso_aw").and_then(|b| b.arc_vs_none).unwrap_or(f64::NAN);
+            writeln!(
+                out,
+                "| {case} | {what} | {:.3} m/s² | {:.3} m/s² | {:.2} bar | {:.2} bar | {:.0} % | {} |",
+                aw.p50,
+                aw.p95,
+                pl.p50 / 1e5,
+                pl.p95 / 1e5,
+                100.0 * beats,
+                r.failed[&Mode::Arc].0
+            )
+            .unwrap();
+        }
+    }
+}
+
 /// docs/results.md.
 pub fn results_markdown() -> String {
     let empty = rows(false);
@@ -593,6 +636,7 @@ pub fn results_markdown() -> String {
         kf("case1") / crit,
     )
     .unwrap();
+    robustness_table(&mut out);
     writeln!(out, "\n### Contact regime\n").unwrap();
     contact_table(&mut out, &empty);
 

@@ -1,10 +1,12 @@
-//! Server benchmarks (docs/performance.md): `cargo run --release -p ridelab-server --example loadtest [batch|latency]`.
+//! Server benchmarks (docs/performance.md): `cargo run --release -p ridelab-server --example loadtest [batch|latency|memory]`.
 //!
 //! 1. Batch throughput: a 1 000-variant case-1 sweep (mode arc) through `POST /api/batches`
 //!    with 1 and with 2 worker threads: runs per second and the scaling.
 //! 2. Latency under 50 concurrent clients over loopback: `GET /api/scenarios/{id}` (with
 //!    keep-alive connections and with a connection per request) and `POST /api/runs` (case 1,
 //!    mode none, no series; the same run, served by the run cache, and distinct runs): p50, p99.
+//! 3. Memory (only when asked, `memory`): a 20 000-variant case-1 ARC sweep (the largest a
+//!    batch may be) on 2 workers, the process's resident memory before, at its peak and after.
 
 use ridelab_server::app::{app, AppState, Config};
 #[path = "../tests/support/client.rs"]
@@ -15,18 +17,39 @@ use std::net::SocketAddr;
 use std::time::{Duration, Instant};
 
 async fn start(workers: usize) -> SocketAddr {
+    start_with(workers, Db::memory().unwrap()).await
+}
+
+async fn start_with(workers: usize, db: Db) -> SocketAddr {
     let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
     let addr = listener.local_addr().unwrap();
-    let state = AppState::new(Db::memory().unwrap(), Config { workers, ..Config::default() });
+    let state = AppState::new(db, Config { workers, ..Config::default() });
     tokio::spawn(async move { axum::serve(listener, app(state, None)).await.unwrap() });
     addr
 }
 
+/// A field of /proc/self/status in MiB (`VmRSS`, `VmHWM`: the peak).
+fn status_mib(field: &str) -> f64 {
+    let text = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
+    let kib: f64 = text
+        .lines()
+        .find(|l| l.starts_with(field))
+        .and_then(|l| l.split_whitespace().nth(1))
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(f64::NAN);
+    kib / 1024.0
+}
+
 async fn batch(workers: usize) -> f64 {
+    sweep(workers, 1000).await
+}
+
+/// Runs per second of an `n`-variant case-1 ARC sweep on `workers` threads.
+async fn sweep(workers: usize, n: usize) -> f64 {
     let addr = start(workers).await;
     let body = serde_json::json!({
         "preset": "case1",
-        "sweep": [{"path": "arc.filter_gain", "range": {"start": 1e-8, "stop": 2e-7, "steps": 1000, "log": true}}],
+        "sweep": [{"path": "arc.filter_gain", "range": {"start": 1e-8, "stop": 2e-7, "steps": n, "log": true}}],
         "modes": ["arc"]
     })
     .to_string();
@@ -42,7 +65,7 @@ async fn batch(workers: usize) -> f64 {
         }
         tokio::time::sleep(Duration::from_millis(20)).await;
     }
-    1000.0 / t0.elapsed().as_secs_f64()
+    n as f64 / t0.elapsed().as_secs_f64()
 }
 
 fn pct(v: &mut [f64], p: f64) -> f64 {
@@ -95,6 +118,36 @@ async fn main() {
     println!("machine: {cores} cores");
     // `loadtest batch` or `loadtest latency` runs one half; no argument, both.
     let only = std::env::args().nth(1);
+    if only.as_deref() == Some("memory") {
+        // The server as it is run: a database file. The batch is watched over its event
+        // stream (which ends with the batch), so the peak is the server's, not a client's copy
+        // of the 20 000 rows.
+        let path = std::env::temp_dir().join(format!("ridelab-memory-{}.db", std::process::id()));
+        let _ = std::fs::remove_file(&path);
+        let addr = start_with(2, Db::open(&path).unwrap()).await;
+        let before = status_mib("VmRSS:");
+        let body = serde_json::json!({
+            "preset": "case1",
+            "sweep": [{"path": "arc.filter_gain", "range": {"start": 1e-8, "stop": 2e-7, "steps": 20_000, "log": true}}],
+            "modes": ["arc"]
+        })
+        .to_string();
+        let t0 = Instant::now();
+        let (s, b) = request(addr, "POST", "/api/batches", Some(&body)).await.unwrap();
+        assert_eq!(s, 202, "{b}");
+        let id = serde_json::from_str::<serde_json::Value>(&b).unwrap()["id"].as_i64().unwrap();
+        let (_, events) = request(addr, "GET", &format!("/api/batches/{id}/events"), None).await.unwrap();
+        assert!(events.contains("event: end"), "{events}");
+        let rate = 20_000.0 / t0.elapsed().as_secs_f64();
+        println!(
+            "memory, 20000-variant case1 arc sweep on 2 workers, database file ({rate:.0} runs/s): resident {before:.1} MiB \
+             before, peak {:.1} MiB, {:.1} MiB at the end",
+            status_mib("VmHWM:"),
+            status_mib("VmRSS:")
+        );
+        let _ = std::fs::remove_file(&path);
+        return;
+    }
     if only.as_deref() != Some("latency") {
         let one = batch(1).await;
         let two = batch(2).await;

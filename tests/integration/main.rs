@@ -1,5 +1,6 @@
 //! Cross-crate integration tests, gathered in one binary.
 
+mod alloc;
 mod calibration;
 mod cli;
 mod contact;
@@ -13,6 +14,9 @@ mod tune;
 mod validation;
 
 use ridelab_core::{run, Mode, Scenario};
+
+#[global_allocator]
+static ALLOCATOR: alloc::Counting = alloc::Counting;
 
 /// Run a mode, panicking with the error if it fails.
 pub fn must_run(s: &Scenario, mode: Mode) -> ridelab_core::sim::Run {

@@ -184,6 +184,10 @@ fn bad_tuning_specs_are_refused_naming_the_field() {
     let mut s = spec(&["arc.filter_gain"], &["iso_aw"], 100, 0);
     s.vary = vec![ridelab_core::tune::Vary { path: "payload.nope".into(), values: vec![1.0] }];
     assert_eq!(refused(s), ["vary[0]"]);
+    // A free parameter cannot also vary.
+    let mut s = spec(&["arc.filter_gain"], &["iso_aw"], 100, 0);
+    s.vary = vec![ridelab_core::tune::Vary { path: "arc.filter_gain".into(), values: vec![1e-7] }];
+    assert_eq!(refused(s), ["vary[0].path"]);
 }
 
 #[test]

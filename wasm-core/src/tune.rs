@@ -460,8 +460,13 @@ pub fn simplex_lattice(m: usize, h: usize) -> Vec<Vec<f64>> {
     out
 }
 
-/// Expand the bases by the spec's `vary` and `monte_carlo`, each member validated.
-fn expand(bases: Vec<(String, Scenario)>, spec: &TuneSpec) -> Result<Vec<(String, Scenario)>, ScenarioError> {
+/// Expand the bases by the spec's `vary` and `monte_carlo`, each member validated; the default
+/// uncertainty leaves out the `free` parameters (the tuner sets them).
+fn expand(
+    bases: Vec<(String, Scenario)>,
+    spec: &TuneSpec,
+    free: &[&str],
+) -> Result<Vec<(String, Scenario)>, ScenarioError> {
     let mut set = bases;
     for (i, v) in spec.vary.iter().enumerate() {
         if v.values.is_empty() || v.values.iter().any(|x| !x.is_finite()) {
@@ -473,7 +478,8 @@ fn expand(bases: Vec<(String, Scenario)>, spec: &TuneSpec) -> Result<Vec<(String
                 if next.len() >= MAX_SET {
                     return Err(invalid("vary", format!("the scenario set may hold at most {MAX_SET} scenarios")));
                 }
-                let text = if v.path.ends_with("seed") { format!("{}", x.round()) } else { format!("{x:e}") };
+                // Whole numbers as integers (a count or a seed field takes no `2e0`).
+                let text = if x.fract() == 0.0 && x.abs() < 1e15 { format!("{}", *x as i64) } else { format!("{x:e}") };
                 let s = crate::validate::apply_overrides(s, &[(v.path.clone(), text)])
                     .map_err(|e| invalid(format!("vary[{i}]"), format!("{label} at {}: {e}", v.path)))?;
                 next.push((format!("{label} {}={x}", v.path), s));
@@ -482,7 +488,7 @@ fn expand(bases: Vec<(String, Scenario)>, spec: &TuneSpec) -> Result<Vec<(String
         set = next;
     }
     if let Some(mc) = &spec.monte_carlo {
-        if mc.samples == 0 || mc.samples * set.len() > MAX_SET {
+        if mc.samples == 0 || mc.samples.checked_mul(set.len()).is_none_or(|n| n > MAX_SET) {
             return Err(invalid(
                 "monte_carlo.samples",
                 format!("must be 1 or more, with at most {MAX_SET} scenarios in the whole set"),
@@ -496,7 +502,8 @@ fn expand(bases: Vec<(String, Scenario)>, spec: &TuneSpec) -> Result<Vec<(String
                 uncertain: mc.uncertain.clone(),
                 modes: None,
             };
-            let (list, _) = crate::robust::check(s, &robust).map_err(|e| e.prefixed("monte_carlo"))?;
+            let (mut list, _) = crate::robust::check(s, &robust).map_err(|e| e.prefixed("monte_carlo"))?;
+            list.retain(|u| !free.contains(&u.path.as_str()));
             for k in 0..mc.samples as u64 {
                 let draw = crate::robust::draw(s, &list, mc.seed, k);
                 let s = crate::validate::apply_overrides(s, &draw).map_err(|e| e.prefixed("monte_carlo"))?;
@@ -636,7 +643,35 @@ pub fn prepare_with(bases: Vec<(String, Scenario)>, spec: &TuneSpec) -> Result<P
         )
         .into());
     }
-    let set = expand(bases, spec)?;
+    // A free parameter takes the candidate's value on every member: varying it too, or drawing
+    // it, would be overwritten.
+    let free = |path: &str| tunables.iter().position(|t| t.path == path);
+    for (i, v) in spec.vary.iter().enumerate() {
+        if let Some(j) = free(&v.path) {
+            return Err(invalid(
+                format!("vary[{i}].path"),
+                format!("`{}` is free (tunables[{j}]): it cannot also vary", v.path),
+            )
+            .into());
+        }
+    }
+    if let Some(list) = spec.monte_carlo.as_ref().and_then(|m| m.uncertain.as_ref()) {
+        for (i, u) in list.iter().enumerate() {
+            if let Some(j) = free(&u.path) {
+                return Err(invalid(
+                    format!("monte_carlo.uncertain[{i}].path"),
+                    format!("`{}` is free (tunables[{j}]): it cannot also be drawn", u.path),
+                )
+                .into());
+            }
+        }
+    }
+    // The start (the reference) is the first base's own values, before any variation or draw.
+    let Some(first) = bases.first().map(|(_, s)| s.clone()) else {
+        return Err(invalid("scenarios", format!("must hold 1 to {MAX_SET} scenarios")).into());
+    };
+    let free_paths: Vec<&str> = tunables.iter().map(|t| t.path.as_str()).collect();
+    let set = expand(bases, spec, &free_paths)?;
     if let Some(i) = ["arc.kp", "arc.kd", "arc.period", "arc.threshold"].iter().find_map(|p| {
         let free = tunables.iter().position(|t| t.path == *p)?;
         set.iter().any(|(_, s)| !s.arc.pd_enabled).then_some(free)
@@ -650,7 +685,6 @@ pub fn prepare_with(bases: Vec<(String, Scenario)>, spec: &TuneSpec) -> Result<P
         )
         .into());
     }
-    let first = set[0].1.clone();
     let start = tunables.iter().map(|t| t.coordinate(*field(&mut first.clone(), &t.path))).collect();
     let members = set.into_iter().map(|(label, scenario)| Member { label, scenario }).collect();
     Ok(Problem {
@@ -883,8 +917,7 @@ impl Problem {
     }
 
     /// The scale of each objective (the reference's magnitude, at least 1 % / 0.1° / 0.1 V)
-    /// and the utopia point the Chebyshev scalarisation measures from (one scale better than
-    /// the reference).
+    /// and the ideal point the Chebyshev scalarisation measures from.
     fn normalisation(&self, reference: &Point) -> (Vec<f64>, Vec<f64>) {
         let scale: Vec<f64> = self.objectives[..self.objectives.len() - self.limits.len()]
             .iter()
@@ -894,25 +927,27 @@ impl Problem {
                 r.map_or(floor, |r| r.abs().max(floor))
             })
             .collect();
-        let utopia = reference.objectives.iter().zip(&scale).map(|(r, s)| r.unwrap_or(0.0) - s).collect();
+        // The ideal point: no objective can pass it (a change cannot fall below −100 %, a
+        // magnitude below 0), so every term of the scalarisation stays positive.
+        let utopia = self.objectives[..scale.len()]
+            .iter()
+            .map(|(info, _)| if info.unit == "%" { -100.0 } else { 0.0 })
+            .collect();
         (scale, utopia)
     }
 }
 
-/// The augmented Chebyshev value of `p` for weights `w` (ρ = 0.05); infeasible points rank
-/// behind every feasible one, by their constraints' excess; a failed run behind them all.
+/// The augmented Chebyshev value of `p` for weights `w`, max_i w_i d_i + ρ Σ_i d_i with
+/// d_i = (f_i − u_i)/s_i and ρ = 0.05 (the sum unweighted, so that a weight of 0 does not
+/// leave a weakly optimal point); infeasible points rank behind every feasible one, by their
+/// constraints' excess; a failed run behind them all.
 fn scalar(p: &Point, excess: f64, w: &[f64], scale: &[f64], utopia: &[f64]) -> f64 {
     if p.objectives.iter().any(Option::is_none) {
         return 1e9;
     }
-    let terms: Vec<f64> = p
-        .objectives
-        .iter()
-        .zip(w)
-        .zip(scale.iter().zip(utopia))
-        .map(|((f, w), (s, u))| w * (f.unwrap_or(0.0) - u) / s)
-        .collect();
-    let g = terms.iter().copied().fold(f64::NEG_INFINITY, f64::max) + 0.05 * terms.iter().sum::<f64>();
+    let d: Vec<f64> =
+        p.objectives.iter().zip(scale.iter().zip(utopia)).map(|(f, (s, u))| (f.unwrap_or(0.0) - u) / s).collect();
+    let g = d.iter().zip(w).map(|(d, w)| w * d).fold(f64::NEG_INFINITY, f64::max) + 0.05 * d.iter().sum::<f64>();
     if p.feasible {
         g
     } else {
@@ -923,6 +958,39 @@ fn scalar(p: &Point, excess: f64, w: &[f64], scale: &[f64], utopia: &[f64]) -> f
 /// Whether `a` dominates `b` (no worse in every objective, better in one).
 pub fn dominates(a: &[f64], b: &[f64]) -> bool {
     a.iter().zip(b).all(|(x, y)| x <= y) && a.iter().zip(b).any(|(x, y)| x < y)
+}
+
+/// The objectives of a point, a failed one's as +∞.
+fn objective_values(p: &Point) -> Vec<f64> {
+    p.objectives.iter().map(|x| x.unwrap_or(f64::INFINITY)).collect()
+}
+
+/// A Pareto front kept as points arrive: a feasible point joins it unless a member dominates or
+/// equals it, and pushes out the members it dominates. Fed an archive in order, it holds
+/// [`pareto_front`] of it (dominance is transitive), at the cost of the front's size per point.
+#[derive(Default)]
+struct Front {
+    points: Vec<(Vec<f64>, Point)>,
+}
+
+impl Front {
+    fn offer(&mut self, p: &Point) {
+        if !p.feasible {
+            return;
+        }
+        let f = objective_values(p);
+        if self.points.iter().any(|(g, _)| *g == f || dominates(g, &f)) {
+            return;
+        }
+        self.points.retain(|(g, _)| !dominates(&f, g));
+        self.points.push((f, p.clone()));
+    }
+    /// The front by the first objective ascending.
+    fn sorted(&self) -> Vec<Point> {
+        let mut v: Vec<&(Vec<f64>, Point)> = self.points.iter().collect();
+        v.sort_by(|a, b| a.0.partial_cmp(&b.0).unwrap_or(std::cmp::Ordering::Equal));
+        v.into_iter().map(|(_, p)| p.clone()).collect()
+    }
 }
 
 /// The non-dominated feasible points of `archive` (the first of equal ones), by the first
@@ -988,13 +1056,16 @@ pub fn tune(
     }
     let (scale, utopia) = problem.normalisation(&reference);
     let mut archive: Vec<Point> = vec![reference.clone()];
+    let mut front = Front::default();
+    front.offer(&reference);
     // Each point's normalised coordinates, beside it (the restarts start from them).
     let mut coords: Vec<Vec<f64>> = vec![problem.start.clone()];
     let directions = problem.weights.len();
     // Each scalarisation's share of the budget, split among its restarts, whole generations only.
     let lambda = problem.population;
     let share = (problem.max_evaluations - 1) / directions;
-    let runs = problem.restarts.min(share / lambda).max(1);
+    // At least ten generations a run, so that CMA-ES adapts its step and covariance.
+    let runs = problem.restarts.min(share / (10 * lambda)).max(1);
     let per_run = (share / runs / lambda).max(1) * lambda;
     let mut termination = Vec::new();
     for (k, w) in problem.weights.iter().enumerate() {
@@ -1027,9 +1098,16 @@ pub fn tune(
                 let end = cma.next_parallel();
                 // The generation's points, in an order fixed by their coordinates.
                 let mut new = std::mem::take(&mut *search.seen.lock().expect("not poisoned"));
-                new.sort_by(|a, b| a.0.partial_cmp(&b.0).unwrap_or(std::cmp::Ordering::Equal));
+                new.sort_by(|a, b| {
+                    a.0.iter()
+                        .zip(&b.0)
+                        .map(|(x, y)| x.total_cmp(y))
+                        .find(|o| o.is_ne())
+                        .unwrap_or(std::cmp::Ordering::Equal)
+                });
                 for (z, p) in new {
                     coords.push(z.iter().map(|v| v.clamp(0.0, 1.0)).collect());
+                    front.offer(&p);
                     archive.push(p);
                 }
                 if cancelled() {
@@ -1041,7 +1119,7 @@ pub fn tune(
                     direction: k + 1,
                     directions,
                     feasible: archive.iter().filter(|p| p.feasible).count(),
-                    front: pareto_front(&archive),
+                    front: front.sorted(),
                 });
                 if let Some(end) = end {
                     break end.reasons;
@@ -1061,7 +1139,7 @@ pub fn tune(
             .map(|(o, _)| o.clone())
             .collect(),
         scenarios: problem.members(),
-        front: pareto_front(&archive),
+        front: front.sorted(),
         feasible: archive.iter().filter(|p| p.feasible).count(),
         reference,
         evaluations: evaluations.load(Ordering::Relaxed),
@@ -1167,6 +1245,29 @@ mod tests {
         let front = pareto_front(&archive);
         let got: Vec<_> = front.iter().map(|p| p.objectives.clone()).collect();
         assert_eq!(got, vec![vec![Some(1.0), Some(5.0)], vec![Some(2.0), Some(2.0)]]);
+    }
+
+    #[test]
+    fn the_front_kept_as_points_arrive_is_the_archives_front() {
+        // 400 points on a small grid (ties, dominated and infeasible ones), in a fixed order.
+        let mut archive = Vec::new();
+        let mut x: u64 = 12345;
+        for _ in 0..400 {
+            x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            let (a, b) = (((x >> 33) % 20) as f64, ((x >> 45) % 20) as f64);
+            archive.push(Point {
+                values: vec![a, b],
+                objectives: vec![Some(a), Some(b + (a - 10.0).abs())],
+                feasible: (x >> 20) % 7 != 0,
+                violations: vec![],
+            });
+        }
+        let mut front = Front::default();
+        for p in &archive {
+            front.offer(p);
+        }
+        assert_eq!(front.sorted(), pareto_front(&archive));
+        assert!(front.sorted().len() > 3);
     }
 
     #[test]

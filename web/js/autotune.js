@@ -98,17 +98,21 @@ async function runTuning() {
         $("at-progress").value = p.max_evaluations ? p.evaluations / p.max_evaluations : 1;
         $("at-info").textContent = `${p.evaluations} / ${p.max_evaluations} evaluations, scalarisation ${p.direction} of ${p.directions}, ` +
           `${p.feasible} feasible, ${p.front.length} on the front`;
-        if (p.front) {
-          tuning.front = p.front;
-          drawFrontView();
-        }
+        tuning.front = p.front;
+        drawFrontView();
         if (ev.type === "end") { es.close(); resolve(); }
       };
       es.addEventListener("progress", progress);
       es.addEventListener("end", progress);
+      // A dropped stream: the job goes on; its state is polled below.
       es.onerror = () => { es.close(); resolve(); };
     });
-    const done = await api("GET", `/tunings/${running}`);
+    let done = await api("GET", `/tunings/${running}`);
+    while (done.status === "queued" || done.status === "running") {
+      await new Promise((r) => setTimeout(r, 500));
+      done = await api("GET", `/tunings/${running}`);
+      $("at-progress").value = done.progress.max_evaluations ? done.progress.evaluations / done.progress.max_evaluations : 1;
+    }
     if (done.status !== "done") throw new Error(`tuning ${done.status}${done.error ? `: ${done.error}` : ""}`);
     const r = done.result;
     Object.assign(tuning, { front: r.front, reference: r.reference });
@@ -164,6 +168,8 @@ function pickPoint(ev) {
     left + ((p.objectives[0] - drawn.x_range[0]) / (drawn.x_range[1] - drawn.x_range[0])) * (right - left),
     bottom - ((p.objectives[1] - drawn.y_range[0]) / (drawn.y_range[1] - drawn.y_range[0])) * (bottom - top),
   ];
+  // Only clicks on the plot (not its axes, title or margins) pick.
+  if (cx < left || cx > right || cy < top || cy > bottom) return;
   const dist = (p) => Math.hypot(at(p)[0] - cx, at(p)[1] - cy);
   const k = tuning.front.reduce((best, p, i) => (dist(p) < dist(tuning.front[best]) ? i : best), 0);
   const point = tuning.front[k];

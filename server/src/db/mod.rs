@@ -115,9 +115,10 @@ impl Db {
         conn.pragma_update(None, "synchronous", "NORMAL").map_err(e)?;
         conn.busy_timeout(std::time::Duration::from_secs(5)).map_err(e)?;
         let version: i64 = conn.pragma_query_value(None, "user_version", |r| r.get(0)).map_err(e)?;
+        // Each migration and its version number in one transaction: a stop half-way leaves the
+        // database as it was. (A database migrated past a version is not for older binaries.)
         for (i, m) in MIGRATIONS.iter().enumerate().skip(version as usize) {
-            conn.execute_batch(m).map_err(e)?;
-            conn.pragma_update(None, "user_version", (i + 1) as i64).map_err(e)?;
+            conn.execute_batch(&format!("BEGIN;\n{m}\nPRAGMA user_version = {};\nCOMMIT;", i + 1)).map_err(e)?;
         }
         // A batch that was running when the server stopped cannot resume: say so, with `done`
         // true to the rows it stored.

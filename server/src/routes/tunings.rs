@@ -31,8 +31,8 @@ fn detail(p: Option<&ridelab_core::tune::Progress>, directions: usize) -> Map<St
 }
 
 async fn create(State(st): State<AppState>, ApiJson(spec): ApiJson<TuneSpec>) -> ApiResult<Response> {
-    // Checking resolves the set and runs no control on each member (up to 64 runs): off the
-    // async runtime.
+    // Checking resolves and validates the set (up to 64 scenarios; nothing runs yet: a member
+    // whose no-control run fails ends the job `failed`): off the async runtime.
     let checked = spec.clone();
     let problem = tokio::task::spawn_blocking(move || prepare(&checked)).await.map_err(ApiError::internal)?;
     let problem = match problem {

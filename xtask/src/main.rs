@@ -4,8 +4,9 @@
 //! Firefox, which also checks the shipped WASM against the native model). Both
 //! install what they need: the wasm32 target (wasm-bindgen's glue is generated in-process by
 //! the pinned `wasm-bindgen-cli-support`), and for the tests Debian's chromium,
-//! chromium-driver and firefox-esr, geckodriver built from crates.io, and schemathesis from
-//! PyPI.
+//! chromium-driver and firefox-esr, geckodriver built from crates.io, and schemathesis,
+//! maturin, NumPy and pytest from PyPI (the Python package's wheel is built and tested too).
+//! `cargo xtask wheel` builds the Python package's release wheel into target/wheels.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
@@ -36,7 +37,17 @@ fn try_main(args: &[String]) -> Result<()> {
         }
         Some("wasm") => wasm(&root, None),
         Some("test") => test(&root, &args[1..]),
-        _ => Err("usage: cargo xtask serve [--bind ADDR] [--db PATH] | cargo xtask test | cargo xtask wasm".into()),
+        Some("wheel") => {
+            let job = start_venv(root.as_path(), PYTHON_TOOLS, PYTHON_PACKAGES)?;
+            let maturin = finish_install("maturin", venv_bin(&root, PYTHON_TOOLS, "maturin"), job)?;
+            let wheel = build_wheel(&root, &maturin, &cargo(), "release")?;
+            eprintln!("xtask: built {}; install it with `pip install {}`", wheel.display(), wheel.display());
+            Ok(())
+        }
+        _ => Err(
+            "usage: cargo xtask serve [--bind ADDR] [--db PATH] | cargo xtask test | cargo xtask wasm | cargo xtask wheel"
+                .into(),
+        ),
     }
 }
 
@@ -187,29 +198,38 @@ fn finish_geckodriver(root: &Path, job: Option<(std::process::Child, PathBuf)>) 
 }
 
 /// Schemathesis (the property-based API tester), pinned, in a virtualenv under target/tools.
-const SCHEMATHESIS: &str = "4.32.5";
+const SCHEMATHESIS: &str = "schemathesis-4.32.5";
+const SCHEMATHESIS_PACKAGES: &[&str] = &["schemathesis==4.32.5"];
+/// What builds and tests the Python package, pinned, in another virtualenv.
+const PYTHON_TOOLS: &str = "python-tools-1";
+const PYTHON_PACKAGES: &[&str] = &["maturin==1.9.6", "numpy==2.4.6", "pytest==9.2.0"];
 
-fn schemathesis_bin(root: &Path) -> PathBuf {
-    root.join("target/tools").join(format!("schemathesis-{SCHEMATHESIS}")).join("bin/schemathesis")
+/// A program in one of the virtualenvs under target/tools.
+fn venv_bin(root: &Path, venv: &str, bin: &str) -> PathBuf {
+    root.join("target/tools").join(venv).join("bin").join(bin)
 }
 
-/// Start installing schemathesis in the background (mostly download time). None if there.
-fn start_schemathesis(root: &Path) -> Result<Option<(std::process::Child, PathBuf)>> {
-    let bin = schemathesis_bin(root);
-    if bin.exists() {
+/// Start creating the virtualenv `name` under target/tools with `packages` in the background
+/// (mostly download time). None if it is there (its `pip` and a marker of a finished install).
+fn start_venv(root: &Path, name: &str, packages: &[&str]) -> Result<Option<(std::process::Child, PathBuf)>> {
+    let tools = root.join("target/tools");
+    let venv = tools.join(name);
+    let done = venv.join("installed");
+    if done.exists() {
         return Ok(None);
     }
-    let venv = bin.parent().and_then(Path::parent).ok_or("schemathesis path")?.to_path_buf();
-    let tools = root.join("target/tools");
     std::fs::create_dir_all(&tools).map_err(|e| e.to_string())?;
-    let log = tools.join("schemathesis-install.log");
+    let log = tools.join(format!("{name}-install.log"));
     let out = std::fs::File::create(&log).map_err(|e| format!("{}: {e}", log.display()))?;
     let err = out.try_clone().map_err(|e| e.to_string())?;
+    let list: Vec<String> = packages.iter().map(|p| format!("'{p}'")).collect();
     let script = format!(
-        "python3 -m venv '{v}' && '{v}/bin/pip' install --quiet --no-compile --disable-pip-version-check 'schemathesis=={SCHEMATHESIS}'",
-        v = venv.display()
+        "python3 -m venv '{v}' && '{v}/bin/pip' install --quiet --no-compile --disable-pip-version-check {} && touch '{d}'",
+        list.join(" "),
+        v = venv.display(),
+        d = done.display()
     );
-    eprintln!("xtask: installing schemathesis {SCHEMATHESIS} in the background (log: {})", log.display());
+    eprintln!("xtask: installing {} in the background (log: {})", packages.join(", "), log.display());
     let child =
         Command::new("sh").args(["-c", &script]).stdout(out).stderr(err).spawn().map_err(|e| format!("sh: {e}"))?;
     Ok(Some((child, log)))
@@ -261,7 +281,8 @@ fn test(root: &Path, extra: &[String]) -> Result<()> {
         .map_err(|e| format!("{e} (the page's unit tests need Node.js 18 or newer on PATH)"))?;
     let clippy = clippy_driver()?;
     let gecko = start_geckodriver(root)?;
-    let fuzz = start_schemathesis(root)?;
+    let fuzz = start_venv(root, SCHEMATHESIS, SCHEMATHESIS_PACKAGES)?;
+    let python = start_venv(root, PYTHON_TOOLS, PYTHON_PACKAGES)?;
     // The browser build first (linted for wasm32): the end-to-end tests load web/pkg.
     wasm(root, Some(&clippy))?;
     ensure_browsers()?;
@@ -274,15 +295,47 @@ fn test(root: &Path, extra: &[String]) -> Result<()> {
     // API fuzz test (schemathesis). Same packages, flags and wrapper as above, so nothing is
     // rebuilt.
     let geckodriver = finish_geckodriver(root, gecko)?;
-    let schemathesis = finish_install("schemathesis", schemathesis_bin(root), fuzz)?;
+    let schemathesis = finish_install("schemathesis", venv_bin(root, SCHEMATHESIS, "schemathesis"), fuzz)?;
     run(linted(&mut cargo(), &clippy)
         .env("RIDELAB_GECKODRIVER", &geckodriver)
         .env("RIDELAB_SCHEMATHESIS", &schemathesis)
         .args(["test", "--workspace", "--test", "e2e", "--test", "api"])
         .args(extra)
         .args(["--", "--ignored", "--skip", "benchmark"]))?;
+    // The Python package: its wheel built (linted, in the test build's profile, so the core is
+    // not rebuilt), installed in the tools' virtualenv, and its pytest tests run against the
+    // CLI the native tests built.
+    let maturin = finish_install("maturin", venv_bin(root, PYTHON_TOOLS, "maturin"), python)?;
+    let wheel = build_wheel(root, &maturin, linted(&mut cargo(), &clippy), "dev")?;
+    let pip = venv_bin(root, PYTHON_TOOLS, "pip");
+    run(Command::new(&pip)
+        .args(["install", "--quiet", "--force-reinstall", "--no-deps", "--disable-pip-version-check"])
+        .arg(&wheel))?;
+    run(Command::new(venv_bin(root, PYTHON_TOOLS, "python"))
+        .env("RIDELAB_BIN", root.join("target/debug/ridelab"))
+        .args(["-m", "pytest", "-q", "-p", "no:cacheprovider", "python/tests"]))?;
     eprintln!("xtask: all tests passed; screenshots in target/test-output/");
     Ok(())
+}
+
+/// Build the Python package's wheel (abi3) with maturin in `profile` into target/wheels; the
+/// wheel's path. `env` carries the cargo environment to build with (its program is unused).
+fn build_wheel(root: &Path, maturin: &Path, env: &Command, profile: &str) -> Result<PathBuf> {
+    let out = root.join("target/wheels");
+    let _ = std::fs::remove_dir_all(&out);
+    let mut cmd = Command::new(maturin);
+    for (k, v) in env.get_envs() {
+        match v {
+            Some(v) => cmd.env(k, v),
+            None => cmd.env_remove(k),
+        };
+    }
+    run(cmd.args(["build", "--quiet", "--profile", profile, "-m", "python/Cargo.toml", "-o"]).arg(&out))?;
+    std::fs::read_dir(&out)
+        .map_err(|e| format!("{}: {e}", out.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .find(|p| p.extension().is_some_and(|x| x == "whl"))
+        .ok_or_else(|| format!("maturin left no wheel in {}", out.display()))
 }
 
 #[cfg(test)]

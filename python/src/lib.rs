@@ -1,0 +1,182 @@
+//! `ridelab._native`: the thin PyO3 boundary over ridelab-core. It forwards to the core and
+//! moves data as JSON text and, for the series, raw little-endian f64 bytes (one copy, which
+//! NumPy then reads without another); `ridelab/__init__.py` builds the Python API on it.
+
+use pyo3::create_exception;
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyBytes;
+use ridelab_core::{Mode, ReportOptions, Scenario, ScenarioError};
+use std::collections::BTreeMap;
+
+create_exception!(
+    _native,
+    ScenarioError_,
+    PyValueError,
+    "A scenario or option breaks a rule: args = (message, errors as JSON)."
+);
+create_exception!(_native, RunError_, PyRuntimeError, "A simulation failed (blow-up, a piston past its stroke).");
+
+/// A scenario error as the Python exception: its message and its [{path, rule}] as JSON.
+fn invalid(e: ScenarioError) -> PyErr {
+    let errors = serde_json::to_string(&e.errors).unwrap_or_else(|_| "[]".into());
+    ScenarioError_::new_err((e.to_string(), errors))
+}
+
+fn field(path: &str, rule: impl Into<String>) -> PyErr {
+    invalid(ScenarioError::single(path, rule))
+}
+
+/// The base scenario: a preset (default case1) or a scenario over the defaults (JSON), then
+/// `set` overrides (a JSON object of dotted paths), resolved and validated once.
+fn resolve(scenario: Option<&str>, preset: Option<&str>, set: &str) -> PyResult<Scenario> {
+    let base = match (scenario, preset) {
+        (Some(_), Some(_)) => return Err(field("scenario", "give `scenario` or `preset`, not both")),
+        (None, Some(name)) => ridelab_core::presets::preset(name).ok_or_else(|| {
+            let known: Vec<&str> = ridelab_core::presets::PRESETS.iter().map(|p| p.name).collect();
+            field("preset", format!("unknown preset `{name}`; known: {}", known.join(", ")))
+        })?,
+        (_, None) => Scenario::default(),
+    };
+    let patch: Option<serde_json::Value> = match scenario {
+        Some(text) => Some(serde_json::from_str(text).map_err(|e| field("scenario", format!("is not JSON: {e}")))?),
+        None => None,
+    };
+    let overrides = overrides(set, "set")?;
+    ridelab_core::resolve(&base, patch.as_ref(), &overrides).map_err(|e| invalid(e.prefixed("scenario.", "set.")))
+}
+
+/// A JSON object of dotted-path overrides as the core's (path, text) pairs.
+fn overrides(set: &str, at: &str) -> PyResult<Vec<(String, String)>> {
+    let map: BTreeMap<String, serde_json::Value> =
+        serde_json::from_str(set).map_err(|e| field(at, format!("must be an object of dotted paths: {e}")))?;
+    Ok(map.into_iter().map(|(k, v)| (k, v.to_string())).collect())
+}
+
+fn modes(list: Vec<String>) -> PyResult<Vec<Mode>> {
+    let modes = Mode::parse_list(&list.join(",")).map_err(|e| field("modes", e))?;
+    if modes.is_empty() {
+        return Err(field("modes", "must name at least one mode"));
+    }
+    Ok(modes)
+}
+
+/// The model's version.
+#[pyfunction]
+fn model_version() -> &'static str {
+    ridelab_core::MODEL_VERSION
+}
+
+/// The presets as JSON: [{name, description}].
+#[pyfunction]
+fn presets_json() -> String {
+    let list: Vec<_> = ridelab_core::presets::PRESETS
+        .iter()
+        .map(|p| serde_json::json!({"name": p.name, "description": p.description}))
+        .collect();
+    serde_json::to_string(&list).expect("serializes")
+}
+
+/// The tunables table as JSON (the browser's sliders, the API's /api/schema/tunables).
+#[pyfunction]
+fn tunables_json() -> String {
+    serde_json::to_string(&ridelab_core::tunables::TUNABLES).expect("serializes")
+}
+
+/// One series column: its mode, its name and its values as little-endian f64 bytes.
+type Column<'py> = (String, String, Bound<'py, PyBytes>);
+
+/// Run a report: its JSON without the series (what `ridelab run --no-series` prints), and,
+/// when `series`, each mode's columns as (mode, column, f64 bytes). The GIL is released while
+/// the modes run (in parallel, as natively everywhere).
+#[pyfunction]
+#[pyo3(signature = (scenario, preset, set, modes_list, series))]
+fn run<'py>(
+    py: Python<'py>,
+    scenario: Option<&str>,
+    preset: Option<&str>,
+    set: &str,
+    modes_list: Vec<String>,
+    series: bool,
+) -> PyResult<(String, Vec<Column<'py>>)> {
+    let s = resolve(scenario, preset, set)?;
+    let list = modes(modes_list)?;
+    let mut rep = py
+        .allow_threads(|| ridelab_core::report(&s, &list, ReportOptions { series, decimate: 1, spectra: None }))
+        .map_err(|e| RunError_::new_err(e.to_string()))?;
+    let mut columns = Vec::new();
+    for (mode, result) in rep.results.iter_mut() {
+        if let Some(ser) = result.series.take() {
+            for (name, values) in ser.columns() {
+                let bytes: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
+                columns.push((mode.name().to_string(), name.to_string(), PyBytes::new(py, &bytes)));
+            }
+        }
+    }
+    Ok((serde_json::to_string(&rep).expect("a report serializes"), columns))
+}
+
+/// Run every variant (a JSON list of override objects) in every mode, in parallel in Rust
+/// with the GIL released (`workers` threads; None: one per core). Rows as JSON: [{variant,
+/// mode, overrides, metrics | null, error | null}], variant by variant, modes in order.
+#[pyfunction]
+#[pyo3(signature = (scenario, preset, set, variants, modes_list, workers))]
+fn batch(
+    py: Python<'_>,
+    scenario: Option<&str>,
+    preset: Option<&str>,
+    set: &str,
+    variants: &str,
+    modes_list: Vec<String>,
+    workers: Option<usize>,
+) -> PyResult<String> {
+    use rayon::prelude::*;
+    let base = resolve(scenario, preset, set)?;
+    let list = modes(modes_list)?;
+    let raw: Vec<serde_json::Value> =
+        serde_json::from_str(variants).map_err(|e| field("variants", format!("must be a list of objects: {e}")))?;
+    // Every variant resolved and validated before anything runs; errors name it.
+    let mut jobs = Vec::with_capacity(raw.len());
+    for (i, v) in raw.iter().enumerate() {
+        let over = overrides(&v.to_string(), &format!("variants[{i}]"))?;
+        let s =
+            ridelab_core::apply_overrides(&base, &over).map_err(|e| invalid(e.prefixed(&format!("variants[{i}]."))))?;
+        jobs.push((v.clone(), s));
+    }
+    if workers == Some(0) {
+        return Err(field("workers", "must be at least 1 (or None: one per core)"));
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(workers.unwrap_or(0))
+        .build()
+        .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    let rows: Vec<serde_json::Value> = py.allow_threads(|| {
+        pool.install(|| {
+            jobs.par_iter()
+                .enumerate()
+                .flat_map_iter(|(i, (over, s))| {
+                    list.iter().map(move |m| {
+                        let (metrics, error) = match ridelab_core::sim::run_with(s, *m, false) {
+                            Ok(r) => (serde_json::to_value(&r.metrics).ok(), None),
+                            Err(e) => (None, Some(e.to_string())),
+                        };
+                        serde_json::json!({"variant": i, "mode": m.name(), "overrides": over, "metrics": metrics, "error": error})
+                    })
+                })
+                .collect()
+        })
+    });
+    Ok(serde_json::to_string(&rows).expect("rows serialize"))
+}
+
+#[pymodule]
+fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("ScenarioError", m.py().get_type::<ScenarioError_>())?;
+    m.add("RunError", m.py().get_type::<RunError_>())?;
+    m.add_function(wrap_pyfunction!(model_version, m)?)?;
+    m.add_function(wrap_pyfunction!(presets_json, m)?)?;
+    m.add_function(wrap_pyfunction!(tunables_json, m)?)?;
+    m.add_function(wrap_pyfunction!(run, m)?)?;
+    m.add_function(wrap_pyfunction!(batch, m)?)?;
+    Ok(())
+}

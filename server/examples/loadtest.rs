@@ -44,15 +44,20 @@ async fn batch(workers: usize) -> f64 {
     sweep(workers, 1000).await
 }
 
-/// Runs per second of an `n`-variant case-1 ARC sweep on `workers` threads.
-async fn sweep(workers: usize, n: usize) -> f64 {
-    let addr = start(workers).await;
-    let body = serde_json::json!({
+/// An `n`-variant case-1 ARC sweep of the filter gain, as POST /api/batches takes it.
+fn sweep_body(n: usize) -> String {
+    serde_json::json!({
         "preset": "case1",
         "sweep": [{"path": "arc.filter_gain", "range": {"start": 1e-8, "stop": 2e-7, "steps": n, "log": true}}],
         "modes": ["arc"]
     })
-    .to_string();
+    .to_string()
+}
+
+/// Runs per second of an `n`-variant case-1 ARC sweep on `workers` threads.
+async fn sweep(workers: usize, n: usize) -> f64 {
+    let addr = start(workers).await;
+    let body = sweep_body(n);
     let t0 = Instant::now();
     let (s, b) = request(addr, "POST", "/api/batches", Some(&body)).await.unwrap();
     assert_eq!(s, 202, "{b}");
@@ -126,12 +131,7 @@ async fn main() {
         let _ = std::fs::remove_file(&path);
         let addr = start_with(2, Db::open(&path).unwrap()).await;
         let before = status_mib("VmRSS:");
-        let body = serde_json::json!({
-            "preset": "case1",
-            "sweep": [{"path": "arc.filter_gain", "range": {"start": 1e-8, "stop": 2e-7, "steps": 20_000, "log": true}}],
-            "modes": ["arc"]
-        })
-        .to_string();
+        let body = sweep_body(20_000);
         let t0 = Instant::now();
         let (s, b) = request(addr, "POST", "/api/batches", Some(&body)).await.unwrap();
         assert_eq!(s, 202, "{b}");

@@ -32,6 +32,21 @@ async fn call(app: &axum::Router, method: &str, uri: &str, body: Option<Value>) 
     (status, ct, v)
 }
 
+/// GET `uri` on the router until the job there has ended (done or failed; up to 30 s).
+async fn until_ended(app: &axum::Router, uri: &str) -> Value {
+    let mut v = Value::Null;
+    for _ in 0..600 {
+        let (st, _, got) = call(app, "GET", uri, None).await;
+        assert_eq!(st, StatusCode::OK, "{got}");
+        v = got;
+        if v["status"] == "done" || v["status"] == "failed" {
+            break;
+        }
+        tokio::time::sleep(std::time::Duration::from_millis(50)).await;
+    }
+    v
+}
+
 #[tokio::test]
 async fn health_names_the_model_version() {
     let app = api(state());
@@ -728,16 +743,7 @@ async fn a_calibration_is_a_persisted_job_that_recovers_a_known_parameter() {
     let (st, _, v) = call(&app, "POST", "/api/calibrations", Some(spec)).await;
     assert_eq!(st, StatusCode::ACCEPTED, "{v}");
     let id = v["id"].as_i64().unwrap();
-    let mut done = Value::Null;
-    for _ in 0..600 {
-        let (st, _, v) = call(&app, "GET", &format!("/api/calibrations/{id}"), None).await;
-        assert_eq!(st, StatusCode::OK);
-        if v["status"] == "done" || v["status"] == "failed" {
-            done = v;
-            break;
-        }
-        tokio::time::sleep(std::time::Duration::from_millis(50)).await;
-    }
+    let done = until_ended(&app, &format!("/api/calibrations/{id}")).await;
     assert_eq!(done["status"], "done", "{done}");
     assert!(done["progress"]["evaluations"].as_u64().unwrap() > 1, "progress was recorded: {done}");
     let est = &done["result"]["estimates"][0];
@@ -789,16 +795,7 @@ async fn a_tuning_is_a_persisted_job_whose_front_survives_a_restart() {
         let id = v["id"].as_i64().unwrap();
         assert_eq!(v["links"]["events"], format!("/api/tunings/{id}/events"));
         assert_eq!(v["progress"]["directions"], 2, "{v}");
-        let mut done = Value::Null;
-        for _ in 0..600 {
-            let (st, _, v) = call(&app, "GET", &format!("/api/tunings/{id}"), None).await;
-            assert_eq!(st, StatusCode::OK);
-            if v["status"] == "done" || v["status"] == "failed" {
-                done = v;
-                break;
-            }
-            tokio::time::sleep(std::time::Duration::from_millis(50)).await;
-        }
+        let done = until_ended(&app, &format!("/api/tunings/{id}")).await;
         assert_eq!(done["status"], "done", "{done}");
         let result = &done["result"];
         assert!(result["evaluations"].as_u64().unwrap() <= 25, "{result}");
@@ -819,15 +816,7 @@ async fn a_tuning_is_a_persisted_job_whose_front_survives_a_restart() {
     assert_eq!(v["status"], "done");
     let (_, _, again) = call(&app, "POST", "/api/tunings", Some(spec)).await;
     let again = again["id"].as_i64().unwrap();
-    let mut second = Value::Null;
-    for _ in 0..600 {
-        let (_, _, w) = call(&app, "GET", &format!("/api/tunings/{again}"), None).await;
-        if w["status"] == "done" {
-            second = w;
-            break;
-        }
-        tokio::time::sleep(std::time::Duration::from_millis(50)).await;
-    }
+    let second = until_ended(&app, &format!("/api/tunings/{again}")).await;
     assert_eq!(second["result"], v["result"], "the same spec and seed give the same tuning");
     let (st, _, _) = call(&app, "DELETE", &format!("/api/tunings/{id}"), None).await;
     assert_eq!(st, StatusCode::NO_CONTENT);

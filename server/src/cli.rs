@@ -171,7 +171,7 @@ pub enum CliError {
     #[error("{0}")]
     Calibration(#[from] ridelab_core::calibrate::CalibrationError),
     #[error("{0}")]
-    Tune(#[from] ridelab_core::tune::TuneError),
+    Tune(#[from] ridelab_tune::TuneError),
 }
 
 impl CliError {
@@ -181,8 +181,8 @@ impl CliError {
             CliError::Usage(_) | CliError::Scenario(_) => 2,
             CliError::Run(_) => 3,
             CliError::Calibration(_) => 2,
-            CliError::Tune(ridelab_core::tune::TuneError::Invalid(_)) => 2,
-            CliError::Tune(ridelab_core::tune::TuneError::Run(_)) => 3,
+            CliError::Tune(ridelab_tune::TuneError::Invalid(_)) => 2,
+            CliError::Tune(ridelab_tune::TuneError::Run(_)) => 3,
             CliError::Tune(_) => 1,
             CliError::Io(_) | CliError::Serve(_) => 1,
         }
@@ -363,7 +363,7 @@ fn robust(a: RobustArgs, out: &mut dyn Write) -> Result<(), CliError> {
 }
 
 fn tune(a: TuneArgs, out: &mut dyn Write) -> Result<(), CliError> {
-    use ridelab_core::tune::{prepare, tune, TuneSpec};
+    use ridelab_tune::{prepare, tune, TuneSpec};
     let text = read(&a.spec)?;
     let de = &mut serde_json::Deserializer::from_str(&text);
     let mut spec: TuneSpec = serde_path_to_error::deserialize(de)
@@ -413,7 +413,7 @@ fn tune(a: TuneArgs, out: &mut dyn Write) -> Result<(), CliError> {
             serde_json::to_writer_pretty(&mut *out, &result).map_err(std::io::Error::other)?;
             writeln!(out)?;
         }
-        RobustFormat::Table => out.write_all(ridelab_core::tune::front_markdown(&result).as_bytes())?,
+        RobustFormat::Table => out.write_all(ridelab_tune::front_markdown(&result).as_bytes())?,
     }
     Ok(())
 }

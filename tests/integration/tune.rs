@@ -1,11 +1,9 @@
-//! The auto-tuner (`ridelab_core::tune`): its optimiser on functions with known optima, a
+//! The auto-tuner (`ridelab_tune`, wasm-core/tune): its optimiser on functions with known optima, a
 //! reproducible tuning of case 1 whose front improves on the presets' gains, constraint
 //! handling, cancellation, and specs refused with the field named.
 
 use ridelab_core::presets;
-use ridelab_core::tune::{
-    dominates, minimise, prepare, prepare_with, tune, Aggregate, Free, Objective, TuneError, TuneSpec,
-};
+use ridelab_tune::{dominates, minimise, prepare, prepare_with, tune, Aggregate, Free, Objective, TuneError, TuneSpec};
 use std::sync::atomic::{AtomicBool, Ordering};
 
 fn free(path: &str) -> Free {
@@ -182,11 +180,11 @@ fn bad_tuning_specs_are_refused_naming_the_field() {
     assert!(e.errors[0].rule.contains("pd_enabled"), "{}", e.errors[0].rule);
     // A varied parameter that is not a field.
     let mut s = spec(&["arc.filter_gain"], &["iso_aw"], 100, 0);
-    s.vary = vec![ridelab_core::tune::Vary { path: "payload.nope".into(), values: vec![1.0] }];
+    s.vary = vec![ridelab_tune::Vary { path: "payload.nope".into(), values: vec![1.0] }];
     assert_eq!(refused(s), ["vary[0]"]);
     // A free parameter cannot also vary.
     let mut s = spec(&["arc.filter_gain"], &["iso_aw"], 100, 0);
-    s.vary = vec![ridelab_core::tune::Vary { path: "arc.filter_gain".into(), values: vec![1e-7] }];
+    s.vary = vec![ridelab_tune::Vary { path: "arc.filter_gain".into(), values: vec![1e-7] }];
     assert_eq!(refused(s), ["vary[0].path"]);
 }
 
@@ -212,8 +210,8 @@ fn a_set_member_names_its_errors_and_its_label() {
 fn a_scenario_set_is_the_product_of_its_bases_and_variations() {
     let mut s = spec(&["arc.filter_gain"], &["iso_aw"], 100, 0);
     s.objectives[0].aggregate = Aggregate::Worst;
-    s.vary = vec![ridelab_core::tune::Vary { path: "payload.mass".into(), values: vec![0.0, 2000.0, 4000.0] }];
-    s.monte_carlo = Some(ridelab_core::tune::MonteCarloSet { samples: 2, seed: 4, uncertain: None });
+    s.vary = vec![ridelab_tune::Vary { path: "payload.mass".into(), values: vec![0.0, 2000.0, 4000.0] }];
+    s.monte_carlo = Some(ridelab_tune::MonteCarloSet { samples: 2, seed: 4, uncertain: None });
     let mut bases = case1(2.0);
     let mut b2 = presets::case2();
     b2.sim.duration = 2.0;

@@ -25,8 +25,6 @@ pub mod sim;
 pub mod spectrum;
 pub mod study;
 pub mod tunables;
-#[cfg(not(target_arch = "wasm32"))]
-pub mod tune;
 pub mod validate;
 pub mod vehicle;
 

@@ -83,7 +83,7 @@ pub const VALVE_EFFORT: ObjectiveDef = ObjectiveDef {
 
 /// Whether a metric is tuned as its change against no control (%) rather than its magnitude.
 /// The boom's deviations are near zero without control, so they are tuned as |value| (deg).
-pub(crate) fn relative(m: &MetricDef) -> bool {
+pub fn relative(m: &MetricDef) -> bool {
     !m.name.starts_with("boom_angle")
 }
 

@@ -64,7 +64,7 @@ fn component_schemas() -> serde_json::Map<String, Value> {
     g.subschema_for::<CalibrationOptions>();
     g.subschema_for::<ridelab_core::robust::RobustSpec>();
     g.subschema_for::<ridelab_core::robust::RobustReport>();
-    g.subschema_for::<ridelab_core::tune::TuneSpec>();
+    g.subschema_for::<ridelab_tune::TuneSpec>();
     let mut defs = g.take_definitions(true);
     // A run, batch or calibration body is a scenario source's fields beside the request's own
     // options, in one object (crate::extract::ApiSourced splits it): one closed schema.

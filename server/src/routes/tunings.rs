@@ -12,7 +12,7 @@ use axum::extract::State;
 use axum::response::Response;
 use axum::routing::post;
 use axum::Router;
-use ridelab_core::tune::{prepare, tune, TuneError, TuneSpec};
+use ridelab_tune::{prepare, tune, TuneError, TuneSpec};
 use serde_json::{json, Map, Value};
 
 pub fn router() -> Router<AppState> {
@@ -21,7 +21,7 @@ pub fn router() -> Router<AppState> {
 
 /// A tuning's progress fields beside its evaluations: the scalarisation, the feasible count
 /// and the current front.
-fn detail(p: Option<&ridelab_core::tune::Progress>, directions: usize) -> Map<String, Value> {
+fn detail(p: Option<&ridelab_tune::Progress>, directions: usize) -> Map<String, Value> {
     let mut m = Map::new();
     m.insert("direction".into(), json!(p.map_or(0, |p| p.direction)));
     m.insert("directions".into(), json!(directions));
@@ -68,7 +68,7 @@ async fn create(State(st): State<AppState>, ApiJson(spec): ApiJson<TuneSpec>) ->
     };
     let first = SearchProgress::queued(id, problem.max_evaluations(), detail(None, directions));
     let work: crate::searches::Work = Box::new(move |report, cancel| {
-        let progress = |p: &ridelab_core::tune::Progress| report(p.evaluations, detail(Some(p), directions));
+        let progress = |p: &ridelab_tune::Progress| report(p.evaluations, detail(Some(p), directions));
         match tune(&problem, &progress, Some(cancel)) {
             Ok(r) => {
                 serde_json::to_value(&r).map_err(|e| Ended::Failed(format!("the result could not be serialised: {e}")))

@@ -4,7 +4,7 @@
 //! the same start, for several seeds; printed: the best feasible objective each found, and
 //! how many of its evaluations were feasible.
 //!
-//! `cargo run --release -p ridelab-core --example optimisers -- [SPEC.json] [--budget N] [--seeds K]`
+//! `cargo run --release -p ridelab-tune --example optimisers -- [SPEC.json] [--budget N] [--seeds K]`
 //!
 //! - CMA-ES as the tuner runs it (`tune::tune`: restarts from the best feasible point);
 //! - CMA-ES, one run (`restarts: 1`);
@@ -30,7 +30,7 @@ mod compare {
     use argmin::solver::neldermead::NelderMead;
     use argmin::solver::particleswarm::ParticleSwarm;
     use rand::{Rng, SeedableRng};
-    use ridelab_core::tune::{prepare, tune, Problem, TuneSpec};
+    use ridelab_tune::{prepare, tune, Problem, TuneSpec};
     use std::sync::atomic::{AtomicUsize, Ordering};
     use std::sync::Mutex;
 
@@ -92,7 +92,7 @@ mod compare {
             .iter()
             .find(|a| a.ends_with(".json"))
             .cloned()
-            .unwrap_or_else(|| concat!(env!("CARGO_MANIFEST_DIR"), "/../docs/tunings/case1.json").into());
+            .unwrap_or_else(|| concat!(env!("CARGO_MANIFEST_DIR"), "/../../docs/tunings/case1.json").into());
         let (budget, seeds) = (arg(&args, "--budget", 600), arg(&args, "--seeds", 3));
         let only_cma = args.iter().any(|a| a == "--cma-only");
         let text = std::fs::read_to_string(&path).expect("the spec");

@@ -288,8 +288,10 @@ fn test(root: &Path, extra: &[String]) -> Result<()> {
     ensure_browsers()?;
     // Native tests (unit, integration, server), every workspace target linted as it builds:
     // output goes straight to the log.
+    // Libraries, binaries and tests; not the examples (profilers' workloads, the hand tuner, the
+    // optimiser comparison, the load tool: built when run) nor doc tests (there are none).
     let mut native = cargo();
-    linted(&mut native, &clippy).args(["test", "--workspace"]).args(extra);
+    linted(&mut native, &clippy).args(["test", "--workspace", "--lib", "--bins", "--tests"]).args(extra);
     run(&mut native)?;
     // The tests plain `cargo test` ignores: browser end-to-end (Chromium and Firefox) and the
     // API fuzz test (schemathesis). Same packages, flags and wrapper as above, so nothing is

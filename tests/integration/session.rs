@@ -187,8 +187,9 @@ fn a_drawn_chart_has_its_title_units_legend_and_the_readout_at_the_cursor() {
 #[test]
 fn the_thesis_figures_shown_in_the_app_are_the_results_tables() {
     // The app shows presets::THESIS beside our reductions; docs/results.md's thesis column
-    // (study.rs) states the same figures for the filter-only rows.
-    let md = ridelab_core::study::results_markdown();
+    // (study.rs) states the same figures for the filter-only rows. The committed file, which
+    // `docs_results_md_is_current` holds equal to a fresh `results_markdown()`.
+    let md = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../docs/results.md")).unwrap();
     for f in ridelab_core::presets::THESIS {
         assert!(ridelab_core::presets::preset(f.preset).is_some(), "{}", f.preset);
         let want = format!("−{} % / −{} % (sim.)", -f.cabin_acc_rms, -f.pressure_load_rms);

@@ -20,5 +20,28 @@ fn runs(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, runs);
+/// Four case-1 ARC variants (other payloads), one by one and as one ensemble, metrics only:
+/// the per-run cost that batches, tunings and Monte Carlo studies pay.
+fn ensemble(c: &mut Criterion) {
+    let vs: Vec<_> = (0..ridelab_core::sim::ENSEMBLE_LANES)
+        .map(|i| {
+            let mut s = presets::case1();
+            s.payload.mass *= 1.0 + 0.05 * i as f64;
+            s
+        })
+        .collect();
+    let refs: Vec<_> = vs.iter().collect();
+    let mut g = c.benchmark_group("case1_x4");
+    for mode in Mode::ALL {
+        g.bench_function(format!("scalar_{}", mode.name()), |b| {
+            b.iter(|| refs.iter().map(|s| ridelab_core::sim::run_with(black_box(s), mode, false).unwrap()).count())
+        });
+        g.bench_function(format!("lanes_{}", mode.name()), |b| {
+            b.iter(|| ridelab_core::sim::run_ensemble(black_box(&refs), mode, None))
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, runs, ensemble);
 criterion_main!(benches);

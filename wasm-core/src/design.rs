@@ -161,9 +161,9 @@ impl HydraulicPlant {
     /// G(s) for cylinders at piston position x0 (m) moving a mass m (kg).
     pub fn at(cyl: &Cylinders, x0: f64, m: f64) -> HydraulicPlant {
         let (va, vb) = cyl.volumes(x0);
-        let beta = cyl.spec.bulk_modulus;
+        let beta = cyl.bulk_modulus;
         let o = beta / va + cyl.alpha * cyl.alpha * beta / vb;
-        let f = cyl.n * cyl.spec.viscous_friction;
+        let f = cyl.n * cyl.viscous_friction;
         let a = cyl.n * cyl.area_a;
         let g = TransferFunction { num: Poly(vec![m * o, f * o]), den: Poly(vec![m, f, a * a * o]) };
         HydraulicPlant { mass: m, friction: f, area: a, o, g }

@@ -3,6 +3,7 @@
 //! Pressures are gauge (Pa above atmosphere); the accumulator's gas law uses absolute
 //! pressure. The n cylinders are lumped: they share p_A, p_B and the piston position.
 
+use crate::lanes::Real;
 use crate::math as m;
 use crate::scenario::{CylinderParams, PrcParams};
 
@@ -13,44 +14,116 @@ pub const P_ATM: f64 = 101_325.0;
 /// gauge, 2 bar absolute; EST, the usual range of effective-bulk-modulus curves).
 pub const CAVITATION_KNEE: f64 = 1.0e5;
 
-/// Derived cylinder constants.
+/// Derived cylinder constants, and the parameters their laws read ([`CylinderParams`], same
+/// names and units). Generic over [`Real`] for ensemble lanes; `Cylinders` is one variant.
 #[derive(Clone, Debug)]
-pub struct Cylinders {
+pub struct Cylinders<R: Real = f64> {
     /// n.
-    pub n: f64,
+    pub n: R,
     /// A_A, piston area of one cylinder, m².
-    pub area_a: f64,
+    pub area_a: R,
     /// A_B, annulus area of one cylinder, m².
-    pub area_b: f64,
+    pub area_b: R,
     /// α = A_B/A_A.
-    pub alpha: f64,
-    pub spec: CylinderParams,
+    pub alpha: R,
+    /// Stroke, m.
+    pub stroke: R,
+    /// Pin-to-pin length l_cyl⁰ at x_cyl = 0, m.
+    pub retracted_length: R,
+    /// V_A⁰, V_B⁰: dead volumes of one cylinder, m³.
+    pub dead_volume_piston: R,
+    pub dead_volume_rod: R,
+    /// B, bulk modulus, Pa.
+    pub bulk_modulus: R,
+    /// Viscous friction of one cylinder, N·s/m.
+    pub viscous_friction: R,
+    /// Coulomb friction of one cylinder, N, and its smoothing velocity, m/s.
+    pub coulomb_friction: R,
+    pub coulomb_velocity: R,
+    /// k_Li, internal leakage of one cylinder, m³/(s·Pa).
+    pub leakage: R,
+    /// Relief cracking pressure, Pa gauge.
+    pub relief_pressure: R,
+    /// p_cav, cavitation floor, Pa gauge.
+    pub cavitation_pressure: R,
 }
 
 impl Cylinders {
     pub fn new(spec: &CylinderParams) -> Cylinders {
         let area_a = std::f64::consts::PI * spec.bore * spec.bore / 4.0;
         let area_b = area_a - std::f64::consts::PI * spec.rod * spec.rod / 4.0;
-        Cylinders { n: spec.count as f64, area_a, area_b, alpha: area_b / area_a, spec: spec.clone() }
+        Cylinders {
+            n: spec.count as f64,
+            area_a,
+            area_b,
+            alpha: area_b / area_a,
+            stroke: spec.stroke,
+            retracted_length: spec.retracted_length,
+            dead_volume_piston: spec.dead_volume_piston,
+            dead_volume_rod: spec.dead_volume_rod,
+            bulk_modulus: spec.bulk_modulus,
+            viscous_friction: spec.viscous_friction,
+            coulomb_friction: spec.coulomb_friction,
+            coulomb_velocity: spec.coulomb_velocity,
+            leakage: spec.leakage,
+            relief_pressure: spec.relief_pressure,
+            cavitation_pressure: spec.cavitation_pressure,
+        }
+    }
+
+    /// Oil volume (at 0 bar gauge) that holds pressure p (Pa gauge) in a chamber of volume V.
+    pub fn oil_for_pressure(&self, p: f64, volume: f64) -> f64 {
+        let b_eps = if p >= CAVITATION_KNEE {
+            p
+        } else {
+            let span = CAVITATION_KNEE - self.cavitation_pressure;
+            CAVITATION_KNEE + span * m::ln((p - self.cavitation_pressure).max(1e-9) / span)
+        };
+        volume * (1.0 + b_eps / self.bulk_modulus)
+    }
+}
+
+impl<R: Real> Cylinders<R> {
+    /// The cylinders of `R::LANES` variants side by side, lane i from `each[i]`.
+    pub fn gather(each: &[&Cylinders]) -> Cylinders<R> {
+        let f = |g: fn(&Cylinders) -> f64| R::from_fn(|i| g(each[i]));
+        Cylinders {
+            n: f(|c| c.n),
+            area_a: f(|c| c.area_a),
+            area_b: f(|c| c.area_b),
+            alpha: f(|c| c.alpha),
+            stroke: f(|c| c.stroke),
+            retracted_length: f(|c| c.retracted_length),
+            dead_volume_piston: f(|c| c.dead_volume_piston),
+            dead_volume_rod: f(|c| c.dead_volume_rod),
+            bulk_modulus: f(|c| c.bulk_modulus),
+            viscous_friction: f(|c| c.viscous_friction),
+            coulomb_friction: f(|c| c.coulomb_friction),
+            coulomb_velocity: f(|c| c.coulomb_velocity),
+            leakage: f(|c| c.leakage),
+            relief_pressure: f(|c| c.relief_pressure),
+            cavitation_pressure: f(|c| c.cavitation_pressure),
+        }
     }
 
     /// Hydraulic force minus friction, N, for chamber pressures (Pa) and piston velocity (m/s).
     #[inline]
-    pub fn force(&self, p_a: f64, p_b: f64, velocity: f64) -> f64 {
-        let s = &self.spec;
+    pub fn force(&self, p_a: R, p_b: R, velocity: R) -> R {
         self.n
             * (p_a * self.area_a
                 - p_b * self.area_b
-                - s.viscous_friction * velocity
-                - s.coulomb_friction * m::tanh(velocity / s.coulomb_velocity))
+                - self.viscous_friction * velocity
+                - self.coulomb_friction * (velocity / self.coulomb_velocity).tanh())
     }
 
     /// Chamber volumes (all n cylinders), m³, at piston position x (m):
     /// V_A = n(V_A⁰ + A_A x), V_B = n(V_B⁰ + A_B (stroke − x)) (eqs. 3.47-3.48).
     #[inline]
-    pub fn volumes(&self, x: f64) -> (f64, f64) {
-        let s = &self.spec;
-        (self.n * (s.dead_volume_piston + self.area_a * x), self.n * (s.dead_volume_rod + self.area_b * (s.stroke - x)))
+    pub fn volumes(&self, x: R) -> (R, R) {
+        (
+            self.n * (self.dead_volume_piston + self.area_a * x),
+            self.n * (self.dead_volume_rod + self.area_b * (self.stroke - x)),
+        )
     }
 
     /// Pressure (Pa gauge) of oil whose volume at 0 bar gauge is V_oil in a chamber of volume V,
@@ -62,32 +135,21 @@ impl Cylinders {
     /// floor without crossing it, while the oil volume (the state) keeps its account: a void
     /// opened by an expanding chamber must be compressed away before pressure builds again.
     #[inline]
-    pub fn pressure(&self, oil: f64, volume: f64) -> f64 {
-        let s = &self.spec;
-        let p = s.bulk_modulus * (oil / volume - 1.0);
-        if p >= CAVITATION_KNEE {
-            p
-        } else {
-            let span = CAVITATION_KNEE - s.cavitation_pressure;
-            s.cavitation_pressure + span * m::exp((p - CAVITATION_KNEE) / span)
-        }
-    }
-
-    /// Oil volume (at 0 bar gauge) that holds pressure p (Pa gauge) in a chamber of volume V.
-    pub fn oil_for_pressure(&self, p: f64, volume: f64) -> f64 {
-        let s = &self.spec;
-        let b_eps = if p >= CAVITATION_KNEE {
-            p
-        } else {
-            let span = CAVITATION_KNEE - s.cavitation_pressure;
-            CAVITATION_KNEE + span * m::ln((p - s.cavitation_pressure).max(1e-9) / span)
-        };
-        volume * (1.0 + b_eps / s.bulk_modulus)
+    pub fn pressure(&self, oil: R, volume: R) -> R {
+        let p = self.bulk_modulus * (oil / volume - 1.0);
+        R::select_with(
+            p.ge(R::splat(CAVITATION_KNEE)),
+            || p,
+            || {
+                let span = R::splat(CAVITATION_KNEE) - self.cavitation_pressure;
+                self.cavitation_pressure + span * ((p - CAVITATION_KNEE) / span).exp()
+            },
+        )
     }
 
     /// Chamber pressures (Pa) at piston position x (m) for oil volumes V_oil,A and V_oil,B (m³).
     #[inline]
-    pub fn pressures(&self, x: f64, oil_a: f64, oil_b: f64) -> (f64, f64) {
+    pub fn pressures(&self, x: R, oil_a: R, oil_b: R) -> (R, R) {
         let (va, vb) = self.volumes(x);
         (self.pressure(oil_a, va), self.pressure(oil_b, vb))
     }
@@ -97,12 +159,11 @@ impl Cylinders {
     ///   dV_oil,B/dt = Q_B,in + n k_Li (p_A − p_B) − Q_relief,B
     /// The piston's motion enters through the chamber volumes in [`Self::pressure`].
     #[inline]
-    pub fn oil_rates(&self, p_a: f64, p_b: f64, q_a_in: f64, q_b_in: f64, q_acc: f64) -> (f64, f64) {
-        let s = &self.spec;
-        let leak = self.n * s.leakage * (p_a - p_b);
+    pub fn oil_rates(&self, p_a: R, p_b: R, q_a_in: R, q_b_in: R, q_acc: R) -> (R, R) {
+        let leak = self.n * self.leakage * (p_a - p_b);
         (
-            q_a_in - leak - q_acc - relief_flow(p_a, s.relief_pressure),
-            q_b_in + leak - relief_flow(p_b, s.relief_pressure),
+            q_a_in - leak - q_acc - relief_flow(p_a, self.relief_pressure),
+            q_b_in + leak - relief_flow(p_b, self.relief_pressure),
         )
     }
 }
@@ -113,42 +174,86 @@ pub const RELIEF_CONDUCTANCE: f64 = 3.3e-3 / 5e5;
 
 /// Flow through the relief valve to tank, m³/s, at chamber pressure p (Pa gauge).
 #[inline]
-pub fn relief_flow(p: f64, relief: f64) -> f64 {
-    if p > relief {
-        RELIEF_CONDUCTANCE * (p - relief)
-    } else {
-        0.0
-    }
+pub fn relief_flow<R: Real>(p: R, relief: R) -> R {
+    R::select_with(p.gt(relief), || (p - relief) * RELIEF_CONDUCTANCE, || R::splat(0.0))
 }
 
 /// Oil volume, as a fraction of the gas volume V0, below which the bladder's poppet starts to
 /// close the oil port: 1 %, EST (the poppet's travel against a bladder nearly fully expanded).
 pub const POPPET_CLOSING: f64 = 0.01;
 
-/// Passive ride control hardware.
+/// Passive ride control hardware: the orifice and the accumulator, with the parameters their
+/// laws read ([`PrcParams`], same names and units). Generic over [`Real`] for ensemble lanes.
 #[derive(Clone, Debug)]
-pub struct Accumulator {
-    pub spec: PrcParams,
+pub struct Accumulator<R: Real = f64> {
     /// Orifice area, m².
-    pub area: f64,
+    pub area: R,
+    /// Whether the orifice is open (the same in every lane).
+    pub orifice_open: bool,
+    /// C_d, –.
+    pub discharge_coefficient: R,
+    /// ρ, kg/m³.
+    pub oil_density: R,
+    /// Δp_lam, the laminar-turbulent transition, Pa.
+    pub laminar_pressure: R,
+    /// V0, gas volume at precharge, m³.
+    pub gas_volume: R,
+    /// p0, precharge, Pa gauge.
+    pub precharge: R,
+    /// κ, polytropic exponent, –.
+    pub polytropic_exponent: R,
 }
 
 impl Accumulator {
     pub fn new(spec: &PrcParams) -> Accumulator {
-        Accumulator { area: std::f64::consts::PI * spec.orifice_diameter.powi(2) / 4.0, spec: spec.clone() }
+        Accumulator {
+            area: std::f64::consts::PI * spec.orifice_diameter.powi(2) / 4.0,
+            orifice_open: spec.orifice_open,
+            discharge_coefficient: spec.discharge_coefficient,
+            oil_density: spec.oil_density,
+            laminar_pressure: spec.laminar_pressure,
+            gas_volume: spec.gas_volume,
+            precharge: spec.precharge,
+            polytropic_exponent: spec.polytropic_exponent,
+        }
+    }
+
+    /// Oil volume (m³) at which the accumulator holds pressure p (Pa gauge); 0 below precharge.
+    pub fn oil_volume_at(&self, p: f64) -> f64 {
+        if p <= self.precharge {
+            return 0.0;
+        }
+        self.gas_volume * (1.0 - m::powf((self.precharge + P_ATM) / (p + P_ATM), 1.0 / self.polytropic_exponent))
+    }
+}
+
+impl<R: Real> Accumulator<R> {
+    /// The accumulators of `R::LANES` variants side by side, lane i from `each[i]` (all with
+    /// the orifice open or all closed).
+    pub fn gather(each: &[&Accumulator]) -> Accumulator<R> {
+        let f = |g: fn(&Accumulator) -> f64| R::from_fn(|i| g(each[i]));
+        Accumulator {
+            area: f(|a| a.area),
+            orifice_open: each[0].orifice_open,
+            discharge_coefficient: f(|a| a.discharge_coefficient),
+            oil_density: f(|a| a.oil_density),
+            laminar_pressure: f(|a| a.laminar_pressure),
+            gas_volume: f(|a| a.gas_volume),
+            precharge: f(|a| a.precharge),
+            polytropic_exponent: f(|a| a.polytropic_exponent),
+        }
     }
 
     /// Orifice flow from the piston side to the accumulator, m³/s, for a drop Δp (Pa):
     /// Q = Cd·A·sqrt(2/ρ)·Δp/(Δp² + Δp_lam²)^¼, turbulent (∝ sqrt|Δp|) for |Δp| ≫ Δp_lam,
     /// laminar (∝ Δp) near zero so that it stays smooth and integrable.
     #[inline]
-    pub fn orifice_flow(&self, dp: f64) -> f64 {
-        if !self.spec.orifice_open {
-            return 0.0;
+    pub fn orifice_flow(&self, dp: R) -> R {
+        if !self.orifice_open {
+            return R::splat(0.0);
         }
-        let s = &self.spec;
-        s.discharge_coefficient * self.area * (2.0 / s.oil_density).sqrt() * dp
-            / (dp * dp + s.laminar_pressure * s.laminar_pressure).sqrt().sqrt()
+        self.discharge_coefficient * self.area * (R::splat(2.0) / self.oil_density).sqrt() * dp
+            / (dp * dp + self.laminar_pressure * self.laminar_pressure).sqrt().sqrt()
     }
 
     /// Opening (0-1) of the bladder's anti-extrusion poppet for oil leaving the accumulator
@@ -156,49 +261,31 @@ impl Accumulator {
     /// at V_oil = 0, where the expanded bladder has pushed the poppet onto its seat. Inflow
     /// always passes (the poppet opens to oil coming in).
     #[inline]
-    pub fn poppet_opening(&self, oil_volume: f64) -> f64 {
-        let closing = POPPET_CLOSING * self.spec.gas_volume;
-        if oil_volume >= closing {
-            1.0
-        } else {
-            oil_volume.max(0.0) / closing
-        }
+    pub fn poppet_opening(&self, oil_volume: R) -> R {
+        let closing = self.gas_volume * POPPET_CLOSING;
+        R::select_with(oil_volume.ge(closing), || R::splat(1.0), || oil_volume.max(R::splat(0.0)) / closing)
     }
 
     /// Oil flow from the piston side at p_A (Pa gauge) into the accumulator holding V_oil (m³):
     /// the orifice law at Δp = p_A − p_acc, the outflow throttled by the poppet.
     #[inline]
-    pub fn flow_in(&self, p_a: f64, oil_volume: f64) -> f64 {
+    pub fn flow_in(&self, p_a: R, oil_volume: R) -> R {
         let q = self.orifice_flow(p_a - self.pressure(oil_volume));
-        if q < 0.0 {
-            q * self.poppet_opening(oil_volume)
-        } else {
-            q
-        }
+        R::select_with(q.lt(R::splat(0.0)), || q * self.poppet_opening(oil_volume), || q)
     }
 
     /// Gas (and oil) pressure, Pa gauge, with V_oil (m³) of oil in the accumulator:
     /// (p + p_atm)(V0 − V_oil)^κ = (p0 + p_atm) V0^κ.
     #[inline]
-    pub fn pressure(&self, oil_volume: f64) -> f64 {
-        let s = &self.spec;
-        let gas = (s.gas_volume - oil_volume).max(1e-3 * s.gas_volume);
-        (s.precharge + P_ATM) * m::powf(s.gas_volume / gas, s.polytropic_exponent) - P_ATM
-    }
-
-    /// Oil volume (m³) at which the accumulator holds pressure p (Pa gauge); 0 below precharge.
-    pub fn oil_volume_at(&self, p: f64) -> f64 {
-        let s = &self.spec;
-        if p <= s.precharge {
-            return 0.0;
-        }
-        s.gas_volume * (1.0 - m::powf((s.precharge + P_ATM) / (p + P_ATM), 1.0 / s.polytropic_exponent))
+    pub fn pressure(&self, oil_volume: R) -> R {
+        let gas = (self.gas_volume - oil_volume).max(self.gas_volume * 1e-3);
+        (self.precharge + P_ATM) * (self.gas_volume / gas).powf(self.polytropic_exponent) - P_ATM
     }
 }
 
 /// Valve + supply: flow Q (m³/s, positive lowers the boom) follows the command u (V) as
 /// K ω_n²/(s² + 2ζω_n s + ω_n²) (eq. 3.51). State (Q, Q̇).
 #[inline]
-pub fn valve_rates(k: f64, wn: f64, zeta: f64, u: f64, q: f64, qd: f64) -> (f64, f64) {
-    (qd, wn * wn * (k * u - q) - 2.0 * zeta * wn * qd)
+pub fn valve_rates<R: Real>(k: R, wn: R, zeta: R, u: R, q: R, qd: R) -> (R, R) {
+    (qd, wn * wn * (k * u - q) - zeta * 2.0 * wn * qd)
 }

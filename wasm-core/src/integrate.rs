@@ -1,11 +1,13 @@
 //! Fixed-step integration of a [`System`] and the errors that say where and why it failed.
 
+use crate::lanes::Real;
 use serde::Serialize;
 
-/// The right-hand side ẋ = f(t, x) of an ODE with N states.
-pub trait System<const N: usize> {
+/// The right-hand side ẋ = f(t, x) of an ODE with N states, for one variant (`R = f64`) or
+/// several in ensemble lanes ([`crate::lanes`]).
+pub trait System<const N: usize, R: Real = f64> {
     /// Write f(t, x) into `dx`.
-    fn derivatives(&self, t: f64, x: &[f64; N], dx: &mut [f64; N]);
+    fn derivatives(&self, t: f64, x: &[R; N], dx: &mut [R; N]);
     /// Name of state i, for error messages.
     fn state_name(&self, i: usize) -> &'static str;
 }
@@ -30,25 +32,27 @@ pub enum RunError {
 
 /// One classical RK4 step of size h from (t, x), given k1 = f(t, x) already evaluated.
 #[inline]
-pub(crate) fn rk4_step<S: System<N>, const N: usize>(sys: &S, t: f64, x: &mut [f64; N], h: f64, k1: &[f64; N]) {
-    let mut tmp = [0.0; N];
-    let mut k2 = [0.0; N];
-    let mut k3 = [0.0; N];
-    let mut k4 = [0.0; N];
+pub(crate) fn rk4_step<S: System<N, R>, R: Real, const N: usize>(sys: &S, t: f64, x: &mut [R; N], h: f64, k1: &[R; N]) {
+    let zero = R::splat(0.0);
+    let mut tmp = [zero; N];
+    let mut k2 = [zero; N];
+    let mut k3 = [zero; N];
+    let mut k4 = [zero; N];
+    // Each product in the order x + (h/2)·k, and so on: the same bits in every lane.
     for i in 0..N {
-        tmp[i] = x[i] + 0.5 * h * k1[i];
+        tmp[i] = x[i] + k1[i] * (0.5 * h);
     }
     sys.derivatives(t + 0.5 * h, &tmp, &mut k2);
     for i in 0..N {
-        tmp[i] = x[i] + 0.5 * h * k2[i];
+        tmp[i] = x[i] + k2[i] * (0.5 * h);
     }
     sys.derivatives(t + 0.5 * h, &tmp, &mut k3);
     for i in 0..N {
-        tmp[i] = x[i] + h * k3[i];
+        tmp[i] = x[i] + k3[i] * h;
     }
     sys.derivatives(t + h, &tmp, &mut k4);
     for i in 0..N {
-        x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        x[i] += (k1[i] + k2[i] * 2.0 + k3[i] * 2.0 + k4[i]) * (h / 6.0);
     }
 }
 

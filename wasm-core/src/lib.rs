@@ -12,6 +12,7 @@ pub mod design;
 pub mod diagnose;
 pub mod hydraulics;
 pub mod integrate;
+pub mod lanes;
 pub mod math;
 pub mod measured;
 pub mod metrics;

@@ -3,9 +3,12 @@
 
 use crate::hydraulics::{valve_rates, Accumulator, Cylinders};
 use crate::integrate::{RunError, System};
+use crate::lanes::Real;
 use crate::road::{RoadInput, RoadModel};
 use crate::scenario::{Scenario, Tires};
-use crate::vehicle::{accelerations, chassis_point_vertical_acc, cross, sub, Body, GenForce, Kinematics};
+use crate::vehicle::{
+    accelerations, add, chassis_point_vertical_acc, cross, rot_sc, sub, Body, GenForce, Kinematics, V2,
+};
 
 /// Number of plant states.
 pub const N: usize = 13;
@@ -61,42 +64,93 @@ pub enum Circuit {
     Passive,
 }
 
-/// Everything the right-hand side needs, derived once from a scenario.
+/// The tire law's parameters ([`Tires`], same names and units; the count as a number).
 #[derive(Clone, Debug)]
-pub struct Plant {
-    pub body: Body,
-    pub cyl: Cylinders,
-    pub acc: Accumulator,
-    pub road: RoadModel,
-    pub tires: Tires,
+pub struct TireLaw<R: Real = f64> {
+    /// Tires per axle, –.
+    pub per_axle: R,
+    /// Free radius, m.
+    pub free_radius: R,
+    /// Vertical stiffness (N/m) and damping (N·s/m) of one tire.
+    pub vertical_stiffness: R,
+    pub vertical_damping: R,
+    /// Horizontal (longitudinal) stiffness (N/m) and damping (N·s/m) of one tire.
+    pub horizontal_stiffness: R,
+    pub horizontal_damping: R,
+    /// The contact normal tilts with the road's slope (the same in every lane).
+    pub slope_force: bool,
+}
+
+impl TireLaw {
+    pub fn new(t: &Tires) -> TireLaw {
+        TireLaw {
+            per_axle: t.per_axle as f64,
+            free_radius: t.free_radius,
+            vertical_stiffness: t.vertical_stiffness,
+            vertical_damping: t.vertical_damping,
+            horizontal_stiffness: t.horizontal_stiffness,
+            horizontal_damping: t.horizontal_damping,
+            slope_force: t.slope_force,
+        }
+    }
+}
+
+/// Everything the right-hand side needs, derived once from a scenario: one variant (`Plant`),
+/// or `R::LANES` of them side by side for an ensemble run ([`crate::lanes`]).
+#[derive(Clone, Debug)]
+pub struct Plant<R: Real = f64> {
+    pub body: Body<R>,
+    pub cyl: Cylinders<R>,
+    pub acc: Accumulator<R>,
+    /// Each lane's road.
+    pub road: R::Each<RoadModel>,
+    pub tires: TireLaw<R>,
     /// Valve constants K (m³/(s·V)), ω_n (rad/s), ζ.
-    pub valve_k: f64,
-    pub valve_wn: f64,
-    pub valve_zeta: f64,
+    pub valve_k: R,
+    pub valve_wn: R,
+    pub valve_zeta: R,
+    /// The hydraulic circuit (the same in every lane).
     pub circuit: Circuit,
-    /// Rod side held at tank pressure (PRC with the rod vented).
+    /// Rod side held at tank pressure (PRC with the rod vented; the same in every lane).
     pub rod_vented: bool,
     /// Angle of D–G in the reference configuration, rad.
-    pub boom_angle_ref: f64,
+    pub boom_angle_ref: R,
 }
 
 /// Quantities observed at one state (besides the states themselves).
-#[derive(Clone, Copy, Debug, Default)]
-pub struct Observation {
-    pub road: RoadInput,
+#[derive(Clone, Copy, Debug)]
+pub struct Observation<R: Real = f64> {
+    pub road: RoadInput<R>,
     /// Vertical acceleration of the cab point, gravity removed, m/s².
-    pub cabin_acc: f64,
+    pub cabin_acc: R,
     /// Piston position x_cyl, m, and velocity, m/s.
-    pub cyl_position: f64,
-    pub cyl_velocity: f64,
+    pub cyl_position: R,
+    pub cyl_velocity: R,
     /// Force of the cylinders along C–E, N.
-    pub cyl_force: f64,
+    pub cyl_force: R,
     /// Chamber pressures, Pa gauge.
-    pub p_a: f64,
-    pub p_b: f64,
+    pub p_a: R,
+    pub p_b: R,
     /// Vertical tire forces on the front and rear axles, N (≥ 0).
-    pub tire_front: f64,
-    pub tire_rear: f64,
+    pub tire_front: R,
+    pub tire_rear: R,
+}
+
+impl<R: Real> Default for Observation<R> {
+    fn default() -> Self {
+        let z = R::splat(0.0);
+        Observation {
+            road: RoadInput::default(),
+            cabin_acc: z,
+            cyl_position: z,
+            cyl_velocity: z,
+            cyl_force: z,
+            p_a: z,
+            p_b: z,
+            tire_front: z,
+            tire_rear: z,
+        }
+    }
 }
 
 impl Plant {
@@ -106,8 +160,8 @@ impl Plant {
         Plant {
             cyl: Cylinders::new(&s.cylinder),
             acc: Accumulator::new(&s.prc),
-            road,
-            tires: s.tires.clone(),
+            road: [road],
+            tires: TireLaw::new(&s.tires),
             valve_k: s.valve.flow_gain,
             valve_wn: s.valve.natural_frequency,
             valve_zeta: s.valve.damping_ratio,
@@ -115,6 +169,36 @@ impl Plant {
             boom_angle_ref: crate::math::atan2(body.g_d[1], body.g_d[0]),
             circuit,
             body,
+        }
+    }
+}
+
+impl<R: Real> Plant<R> {
+    /// The plants of `R::LANES` variants side by side, lane i from `each[i]`. They must share
+    /// the discrete settings: the circuit, the vented rod, the orifice, the slope force.
+    pub fn gather(each: &[&Plant]) -> Plant<R> {
+        let f = |g: fn(&Plant) -> f64| R::from_fn(|i| g(each[i]));
+        let t = |g: fn(&TireLaw) -> f64| R::from_fn(|i| g(&each[i].tires));
+        Plant {
+            body: Body::gather(&each.iter().map(|p| &p.body).collect::<Vec<_>>()),
+            cyl: Cylinders::gather(&each.iter().map(|p| &p.cyl).collect::<Vec<_>>()),
+            acc: Accumulator::gather(&each.iter().map(|p| &p.acc).collect::<Vec<_>>()),
+            road: R::each(|i| each[i].road[0].clone()),
+            tires: TireLaw {
+                per_axle: t(|t| t.per_axle),
+                free_radius: t(|t| t.free_radius),
+                vertical_stiffness: t(|t| t.vertical_stiffness),
+                vertical_damping: t(|t| t.vertical_damping),
+                horizontal_stiffness: t(|t| t.horizontal_stiffness),
+                horizontal_damping: t(|t| t.horizontal_damping),
+                slope_force: each[0].tires.slope_force,
+            },
+            valve_k: f(|p| p.valve_k),
+            valve_wn: f(|p| p.valve_wn),
+            valve_zeta: f(|p| p.valve_zeta),
+            circuit: each[0].circuit,
+            rod_vented: each[0].rod_vented,
+            boom_angle_ref: f(|p| p.boom_angle_ref),
         }
     }
 
@@ -125,40 +209,43 @@ impl Plant {
     #[allow(clippy::too_many_arguments)]
     pub fn tire_force(
         &self,
-        p: [f64; 2],
-        v: [f64; 2],
-        x_ref: f64,
-        y_road: f64,
-        vy_road: f64,
-        slope: f64,
-        x_road: f64,
-        vx_road: f64,
-    ) -> [f64; 2] {
+        p: V2<R>,
+        v: V2<R>,
+        x_ref: R,
+        y_road: R,
+        vy_road: R,
+        slope: R,
+        x_road: R,
+        vx_road: R,
+    ) -> [R; 2] {
         let t = &self.tires;
-        let n = t.per_axle as f64;
+        let n = t.per_axle;
+        let zero = R::splat(0.0);
         let deflection = t.free_radius - (p[1] - y_road);
-        if deflection <= 0.0 {
-            return [0.0, 0.0];
+        let touching = deflection.gt(zero);
+        if !R::any(touching) {
+            return [zero, zero];
         }
-        let fy = (n * (t.vertical_stiffness * deflection - t.vertical_damping * (v[1] - vy_road))).max(0.0);
-        if fy == 0.0 {
-            // Rebounding faster than the tire recovers: no contact force, vertical or horizontal.
-            return [0.0, 0.0];
+        let fy = (n * (t.vertical_stiffness * deflection - t.vertical_damping * (v[1] - vy_road))).max(zero);
+        // Rebounding faster than the tire recovers: no contact force, vertical or horizontal.
+        let contact = touching & fy.gt(zero);
+        if !R::any(contact) {
+            return [zero, zero];
         }
         let mut fx = -n * (t.horizontal_stiffness * (p[0] - x_ref - x_road) + t.horizontal_damping * (v[0] - vx_road));
         if t.slope_force {
             fx -= fy * slope;
         }
-        [fx, fy]
+        [R::select(contact, fx, zero), R::select(contact, fy, zero)]
     }
 
     /// ẋ = f(t, x) for a held valve command u (V); optionally the observed quantities.
-    pub fn rates(&self, t: f64, x: &[f64; N], u: f64, dx: &mut [f64; N], obs: Option<&mut Observation>) {
+    pub fn rates(&self, t: f64, x: &[R; N], u: R, dx: &mut [R; N], obs: Option<&mut Observation<R>>) {
         let q = [x[ix::X_H], x[ix::Y_H], x[ix::THETA1], x[ix::THETA2]];
         let qd = [x[ix::VX_H], x[ix::VY_H], x[ix::OMEGA1], x[ix::OMEGA2]];
         let b = &self.body;
         let k = Kinematics::new(b, &q, &qd);
-        let road = self.road.at(t);
+        let road = RoadInput::gather(&R::each(|i| self.road[i].at(t)));
 
         let mut gf = GenForce::default();
         // Tires under A and B, horizontal references at the reference axle positions.
@@ -193,14 +280,14 @@ impl Plant {
         let dir = [ce[0] / len, ce[1] / len];
         let rel_v = sub(k.v_e, k.v_c);
         let l_dot = dir[0] * rel_v[0] + dir[1] * rel_v[1];
-        let x_cyl = len - self.cyl.spec.retracted_length;
+        let x_cyl = len - self.cyl.retracted_length;
         let (p_a, p_b) = self.chamber_pressures(x_cyl, x);
         let f_cyl = self.cyl.force(p_a, p_b, l_dot) + self.end_stop_force(x_cyl, l_dot);
         let f_e = [f_cyl * dir[0], f_cyl * dir[1]];
         gf.on_implement(k.r_dh, k.r_ed, f_e);
         gf.on_chassis(k.r_ch, [-f_e[0], -f_e[1]]);
 
-        let qdd = accelerations(b, &k, &qd, gf).unwrap_or([f64::NAN; 4]);
+        let qdd = accelerations(b, &k, &qd, gf);
         dx[ix::X_H] = qd[0];
         dx[ix::Y_H] = qd[1];
         dx[ix::THETA1] = qd[2];
@@ -217,15 +304,15 @@ impl Plant {
         dx[ix::FLOW_RATE] = dqd;
         let q_acc = match self.circuit {
             Circuit::Passive => self.acc.flow_in(p_a, x[ix::ACC_OIL]),
-            Circuit::Valve => 0.0,
+            Circuit::Valve => R::splat(0.0),
         };
         let (dva, dvb) = self.cyl.oil_rates(p_a, p_b, -flow, self.cyl.alpha * flow, q_acc);
         dx[ix::OIL_A] = dva;
-        dx[ix::OIL_B] = if self.rod_vented { 0.0 } else { dvb };
+        dx[ix::OIL_B] = if self.rod_vented { R::splat(0.0) } else { dvb };
         dx[ix::ACC_OIL] = q_acc;
 
         if let Some(o) = obs {
-            let r_cab = crate::vehicle::rot(q[2], b.cab_h);
+            let r_cab = rot_sc(q[2].sin_cos(), b.cab_h);
             *o = Observation {
                 road,
                 cabin_acc: chassis_point_vertical_acc(r_cab, &qd, &qdd),
@@ -243,63 +330,73 @@ impl Plant {
     /// Force of the cylinders' end stops, N (positive extends): a stiff spring-damper against
     /// the piston once it passes either end of its stroke, pushing only (cushioned contact).
     #[inline]
-    pub fn end_stop_force(&self, x: f64, v: f64) -> f64 {
-        let stroke = self.cyl.spec.stroke;
-        if x < 0.0 {
-            (-END_STOP_STIFFNESS * x - END_STOP_DAMPING * v).max(0.0)
-        } else if x > stroke {
-            (-END_STOP_STIFFNESS * (x - stroke) - END_STOP_DAMPING * v).min(0.0)
-        } else {
-            0.0
-        }
+    pub fn end_stop_force(&self, x: R, v: R) -> R {
+        let stroke = self.cyl.stroke;
+        let zero = R::splat(0.0);
+        R::select_with(
+            x.lt(zero),
+            || (x * -END_STOP_STIFFNESS - v * END_STOP_DAMPING).max(zero),
+            || {
+                R::select_with(
+                    x.gt(stroke),
+                    || ((x - stroke) * -END_STOP_STIFFNESS - v * END_STOP_DAMPING).min(zero),
+                    || zero,
+                )
+            },
+        )
     }
 
     /// Boom angle relative to the chassis: the angle of the line D–G in the chassis frame, rad.
-    pub fn boom_angle(&self, x: &[f64; N]) -> f64 {
+    pub fn boom_angle(&self, x: &[R; N]) -> R {
         self.boom_angle_ref + x[ix::THETA2] - x[ix::THETA1]
     }
 
     /// Piston position x_cyl = |E − C| − l_cyl⁰, m. The cylinder length depends on the boom
     /// angle relative to the chassis only: E − C = R(θ1)(D⁰ − C⁰) + R(θ2)(E⁰ − D⁰).
-    pub fn piston_position(&self, x: &[f64; N]) -> f64 {
+    pub fn piston_position(&self, x: &[R; N]) -> R {
         let b = &self.body;
-        let ce = add2(crate::vehicle::rot(x[ix::THETA1], sub(b.d_h, b.c_h)), crate::vehicle::rot(x[ix::THETA2], b.e_d));
-        (ce[0] * ce[0] + ce[1] * ce[1]).sqrt() - self.cyl.spec.retracted_length
+        let ce = add(rot_sc(x[ix::THETA1].sin_cos(), sub(b.d_h, b.c_h)), rot_sc(x[ix::THETA2].sin_cos(), b.e_d));
+        (ce[0] * ce[0] + ce[1] * ce[1]).sqrt() - self.cyl.retracted_length
     }
 
     /// Chamber pressures p_A, p_B (Pa) at piston position x_cyl (m); p_B is tank (0) when
     /// the rod side is vented.
     #[inline]
-    pub fn chamber_pressures(&self, x_cyl: f64, x: &[f64; N]) -> (f64, f64) {
+    pub fn chamber_pressures(&self, x_cyl: R, x: &[R; N]) -> (R, R) {
         let (p_a, p_b) = self.cyl.pressures(x_cyl, x[ix::OIL_A], x[ix::OIL_B]);
-        (p_a, if self.rod_vented { 0.0 } else { p_b })
+        (p_a, if self.rod_vented { R::splat(0.0) } else { p_b })
     }
 
     /// Chamber pressures p_A, p_B (Pa) of a state.
-    pub fn pressures(&self, x: &[f64; N]) -> (f64, f64) {
+    pub fn pressures(&self, x: &[R; N]) -> (R, R) {
         self.chamber_pressures(self.piston_position(x), x)
     }
 
     /// Load pressure p_L = p_A − α·p_B (eq. 4.4), Pa.
-    pub fn pressure_load(&self, x: &[f64; N]) -> f64 {
+    pub fn pressure_load(&self, x: &[R; N]) -> R {
         let (p_a, p_b) = self.pressures(x);
         p_a - self.cyl.alpha * p_b
     }
+}
 
-    /// Check the states that have a physical range: the piston may rest on an end stop, but
-    /// not sink 5 cm past it.
+/// Check the states that have a physical range: the piston (at x_cyl, m) may rest on an end
+/// stop of a stroke (m), but not sink 5 cm past it.
+pub fn check_piston_range(t: f64, x_cyl: f64, stroke: f64) -> Result<(), RunError> {
+    if x_cyl < -END_STOP_LIMIT || x_cyl > stroke + END_STOP_LIMIT {
+        return Err(RunError::OutOfRange {
+            time: t,
+            what: format!(
+                "lift cylinder piston at {x_cyl:.4} m, far outside its stroke [0, {stroke}] m: the end stop could not hold it"
+            ),
+        });
+    }
+    Ok(())
+}
+
+impl Plant {
+    /// [`check_piston_range`] of an observation.
     pub fn check_range(&self, t: f64, obs: &Observation) -> Result<(), RunError> {
-        let stroke = self.cyl.spec.stroke;
-        if obs.cyl_position < -END_STOP_LIMIT || obs.cyl_position > stroke + END_STOP_LIMIT {
-            return Err(RunError::OutOfRange {
-                time: t,
-                what: format!(
-                    "lift cylinder piston at {:.4} m, far outside its stroke [0, {stroke}] m: the end stop could not hold it",
-                    obs.cyl_position
-                ),
-            });
-        }
-        Ok(())
+        check_piston_range(t, obs.cyl_position, self.cyl.stroke)
     }
 
     /// Static equilibrium at t = 0: solve (x_H, y_H, θ1, p_A) so that every generalized
@@ -311,11 +408,11 @@ impl Plant {
         let b = &self.body;
         // Initial guess: reference pose, holding pressure from the moment balance about D.
         // Sink by the mean static tire deflection so that both axles start in contact.
-        let k_all = 2.0 * self.tires.per_axle as f64 * self.tires.vertical_stiffness;
+        let k_all = 2.0 * self.tires.per_axle * self.tires.vertical_stiffness;
         let mut z = [b.h0[0], b.h0[1] - (b.m1 + b.m2) * b.g / k_all, 0.0, 0.0];
         {
             let m_d = b.m2 * b.g * b.g_d[0];
-            let ce = sub(add2(b.d_h, b.e_d), b.c_h);
+            let ce = sub(add(b.d_h, b.e_d), b.c_h);
             let len = (ce[0] * ce[0] + ce[1] * ce[1]).sqrt();
             let arm = cross(b.e_d, [ce[0] / len, ce[1] / len]);
             z[3] = (m_d / arm / self.cyl.n + p_b * self.cyl.area_b) / self.cyl.area_a;
@@ -349,17 +446,17 @@ impl Plant {
             }
             if norm < 1e-9 {
                 let x = state(&z);
-                if self.circuit == Circuit::Passive && self.acc.spec.orifice_open && z[3] <= self.acc.spec.precharge {
+                if self.circuit == Circuit::Passive && self.acc.orifice_open && z[3] <= self.acc.precharge {
                     return Err(RunError::Equilibrium {
                         reason: format!(
                             "the accumulator's precharge ({:.1} bar) is at or above the holding pressure ({:.1} bar): \
                              it would hold no oil and the boom would sink onto it",
-                            self.acc.spec.precharge / 1e5,
+                            self.acc.precharge / 1e5,
                             z[3] / 1e5
                         ),
                     });
                 }
-                if z[3] > self.cyl.spec.relief_pressure {
+                if z[3] > self.cyl.relief_pressure {
                     return Err(RunError::Equilibrium {
                         reason: format!(
                             "holding the boom needs p_A = {:.1} bar, above the relief pressure",
@@ -395,20 +492,15 @@ impl Plant {
     }
 }
 
-#[inline]
-fn add2(a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
-    [a[0] + b[0], a[1] + b[1]]
-}
-
 /// The plant with its valve command held (zero-order hold between controller samples).
-pub struct Held<'a> {
-    pub plant: &'a Plant,
-    pub u: f64,
+pub struct Held<'a, R: Real = f64> {
+    pub plant: &'a Plant<R>,
+    pub u: R,
 }
 
-impl System<N> for Held<'_> {
+impl<R: Real> System<N, R> for Held<'_, R> {
     #[inline]
-    fn derivatives(&self, t: f64, x: &[f64; N], dx: &mut [f64; N]) {
+    fn derivatives(&self, t: f64, x: &[R; N], dx: &mut [R; N]) {
         self.plant.rates(t, x, self.u, dx, None);
     }
     fn state_name(&self, i: usize) -> &'static str {

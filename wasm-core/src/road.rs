@@ -4,6 +4,7 @@
 //! t and the rear axle s_B = v·t − wheelbase (it meets the same track wheelbase/v later)
 //! unless the rear has a profile of its own, which is then read at s_B too.
 
+use crate::lanes::Real;
 use crate::math as m;
 use crate::scenario::{Profile, RoadParams};
 use rand::{Rng, SeedableRng};
@@ -353,18 +354,55 @@ pub struct RoadModel {
 /// Road input at one instant: heights (m), vertical velocities (m/s) and slopes (–) under A
 /// and B as the tires read them, and the horizontal road displacement and velocity (zero for
 /// every profile here; the terms stay in the tire model).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct RoadInput {
-    pub y_front: f64,
-    pub vy_front: f64,
-    pub y_rear: f64,
-    pub vy_rear: f64,
-    pub slope_front: f64,
-    pub slope_rear: f64,
-    pub x_front: f64,
-    pub vx_front: f64,
-    pub x_rear: f64,
-    pub vx_rear: f64,
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RoadInput<R: Real = f64> {
+    pub y_front: R,
+    pub vy_front: R,
+    pub y_rear: R,
+    pub vy_rear: R,
+    pub slope_front: R,
+    pub slope_rear: R,
+    pub x_front: R,
+    pub vx_front: R,
+    pub x_rear: R,
+    pub vx_rear: R,
+}
+
+impl<R: Real> Default for RoadInput<R> {
+    fn default() -> Self {
+        let z = R::splat(0.0);
+        RoadInput {
+            y_front: z,
+            vy_front: z,
+            y_rear: z,
+            vy_rear: z,
+            slope_front: z,
+            slope_rear: z,
+            x_front: z,
+            vx_front: z,
+            x_rear: z,
+            vx_rear: z,
+        }
+    }
+}
+
+impl<R: Real> RoadInput<R> {
+    /// The road inputs of `R::LANES` variants side by side.
+    #[inline]
+    pub fn gather(each: &R::Each<RoadInput>) -> RoadInput<R> {
+        RoadInput {
+            y_front: R::from_fn(|i| each[i].y_front),
+            vy_front: R::from_fn(|i| each[i].vy_front),
+            y_rear: R::from_fn(|i| each[i].y_rear),
+            vy_rear: R::from_fn(|i| each[i].vy_rear),
+            slope_front: R::from_fn(|i| each[i].slope_front),
+            slope_rear: R::from_fn(|i| each[i].slope_rear),
+            x_front: R::from_fn(|i| each[i].x_front),
+            vx_front: R::from_fn(|i| each[i].vx_front),
+            x_rear: R::from_fn(|i| each[i].x_rear),
+            vx_rear: R::from_fn(|i| each[i].vx_rear),
+        }
+    }
 }
 
 impl RoadModel {

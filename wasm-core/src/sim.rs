@@ -304,129 +304,265 @@ pub fn run_cancellable(
     series: bool,
     cancel: Option<&std::sync::atomic::AtomicBool>,
 ) -> Result<Run, RunError> {
-    let keep = series;
-    let circuit = if mode == Mode::Prc { Circuit::Passive } else { Circuit::Valve };
-    let plant = Plant::new(s, circuit);
-    let mut x = plant.equilibrium(s.cylinder.rod_pressure_static)?;
+    run_lanes::<f64>(&[s], mode, series, cancel).pop().expect("one lane")
+}
+
+/// Variants stepped together in an ensemble ([`run_ensemble`]).
+pub const ENSEMBLE_LANES: usize = 4;
+
+/// What variants must share to run in one ensemble: the time grid and the model's discrete
+/// settings (the circuit follows from the mode).
+fn ensemble_key(s: &Scenario, mode: Mode) -> (u64, u64, u64, bool, bool, bool) {
     let dt = s.sim.dt;
     let steps = (s.sim.duration / dt).round() as u64;
-    let out_every = ((s.sim.output_dt / dt).round() as u64).max(1);
-    let ctrl_every = ((s.arc.sample_time / dt).round() as u64).max(1);
+    let ctrl_every = if mode == Mode::Arc { ((s.arc.sample_time / dt).round() as u64).max(1) } else { 0 };
+    let prc = mode == Mode::Prc;
+    (dt.to_bits(), steps, ctrl_every, prc && s.prc.rod_vented, prc && s.prc.orifice_open, s.tires.slope_force)
+}
 
-    let measure = |x: &[f64; N]| Measurement { pressure_load: plant.pressure_load(x), boom_angle: plant.boom_angle(x) };
-    let mut arc = match mode {
-        Mode::Arc => Some(ActiveRideControl::new(&s.arc, s.valve.command_limit, measure(&x))),
-        _ => None,
+/// Run one mode of many valid scenarios without series, [`ENSEMBLE_LANES`] at a time in
+/// ensemble lanes ([`crate::lanes`]) where they share a time grid and discrete settings
+/// (one lane at a time otherwise). Each result is bit for bit the one [`run_with`] gives
+/// without series: batches, tunings and Monte Carlo studies call this. Stops with
+/// [`RunError::Cancelled`] in every unfinished run soon after `cancel` is set.
+pub fn run_ensemble(
+    scenarios: &[&Scenario],
+    mode: Mode,
+    cancel: Option<&std::sync::atomic::AtomicBool>,
+) -> Vec<Result<Run, RunError>> {
+    let mut groups: Vec<((u64, u64, u64, bool, bool, bool), Vec<usize>)> = Vec::new();
+    for (i, s) in scenarios.iter().enumerate() {
+        let k = ensemble_key(s, mode);
+        match groups.iter_mut().find(|(g, _)| *g == k) {
+            Some((_, members)) => members.push(i),
+            None => groups.push((k, vec![i])),
+        }
+    }
+    let mut out: Vec<Option<Result<Run, RunError>>> = scenarios.iter().map(|_| None).collect();
+    for (_, members) in groups {
+        for chunk in members.chunks(ENSEMBLE_LANES) {
+            if chunk.len() == 1 {
+                out[chunk[0]] = Some(run_lanes::<f64>(&[scenarios[chunk[0]]], mode, false, cancel).remove(0));
+                continue;
+            }
+            // A short chunk is padded with copies of its first variant, their results dropped.
+            let lanes: Vec<&Scenario> = (0..ENSEMBLE_LANES).map(|l| scenarios[chunk[l.min(chunk.len() - 1)]]).collect();
+            let runs = run_lanes::<crate::lanes::Lanes<ENSEMBLE_LANES>>(&lanes, mode, false, cancel);
+            for (&i, r) in chunk.iter().zip(runs) {
+                out[i] = Some(r);
+            }
+        }
+    }
+    out.into_iter().map(|r| r.expect("every scenario ran")).collect()
+}
+
+/// The run loop, for one variant (`R = f64`) or `R::LANES` in ensemble lanes sharing a time
+/// grid and discrete settings. Lane by lane it does what the scalar loop does, in the same
+/// order, and a lane that fails stops there (its error kept) while the others go on.
+fn run_lanes<R: crate::lanes::Real>(
+    scenarios: &[&Scenario],
+    mode: Mode,
+    keep: bool,
+    cancel: Option<&std::sync::atomic::AtomicBool>,
+) -> Vec<Result<Run, RunError>> {
+    let lanes = R::LANES;
+    debug_assert_eq!(scenarios.len(), lanes);
+    let s0 = scenarios[0];
+    let circuit = if mode == Mode::Prc { Circuit::Passive } else { Circuit::Valve };
+    let plants: Vec<Plant> = scenarios.iter().map(|s| Plant::new(s, circuit)).collect();
+    let mut failed: Vec<Option<RunError>> = vec![None; lanes];
+    let mut x0 = Vec::with_capacity(lanes);
+    for (l, (p, s)) in plants.iter().zip(scenarios).enumerate() {
+        match p.equilibrium(s.cylinder.rod_pressure_static) {
+            Ok(x) => x0.push(Some(x)),
+            Err(e) => {
+                failed[l] = Some(e);
+                x0.push(None);
+            }
+        }
+    }
+    // A lane without an equilibrium rides along from another lane's (its results dropped).
+    let Some(&Some(fill)) = x0.iter().find(|x| x.is_some()) else {
+        return failed.into_iter().map(|e| Err(e.expect("every lane failed"))).collect();
     };
-    let mut k1 = [0.0; N];
-    let mut obs = Observation::default();
-    plant.rates(0.0, &x, 0.0, &mut k1, Some(&mut obs));
-    let initial = StaticState {
-        p_a: obs.p_a,
-        p_b: obs.p_b,
-        boom_angle: plant.boom_angle(&x).to_degrees(),
-        pitch: x[ix::THETA1].to_degrees(),
-        y_h: x[ix::Y_H],
-        cylinder_position: obs.cyl_position,
-        axle_load_front: obs.tire_front,
-        axle_load_rear: obs.tire_rear,
+    let x0: Vec<[f64; N]> = x0.into_iter().map(|x| x.unwrap_or(fill)).collect();
+    let plant = Plant::<R>::gather(&plants.iter().collect::<Vec<_>>());
+    let mut x: [R; N] = std::array::from_fn(|j| R::from_fn(|l| x0[l][j]));
+    let dt = s0.sim.dt;
+    let steps = (s0.sim.duration / dt).round() as u64;
+    let out_every = ((s0.sim.output_dt / dt).round() as u64).max(1);
+    let ctrl_every = ((s0.arc.sample_time / dt).round() as u64).max(1);
+
+    // The controller's inputs in lane l, from p_L (Pa) and the boom angle (rad) of all lanes.
+    let measure = |l: usize, p_l: R, angle: R| Measurement { pressure_load: p_l.lane(l), boom_angle: angle.lane(l) };
+    let mut arc: Vec<Option<ActiveRideControl>> = match mode {
+        Mode::Arc => {
+            let (p_l, angle) = (plant.pressure_load(&x), plant.boom_angle(&x));
+            scenarios
+                .iter()
+                .enumerate()
+                .map(|(l, s)| Some(ActiveRideControl::new(&s.arc, s.valve.command_limit, measure(l, p_l, angle))))
+                .collect()
+        }
+        _ => vec![None; lanes],
     };
-    let mut metrics = MetricsAccumulator::new(dt, plant.pressure_load(&x), initial.boom_angle);
+    let zero = R::splat(0.0);
+    let mut k1 = [zero; N];
+    let mut obs = Observation::<R>::default();
+    plant.rates(0.0, &x, zero, &mut k1, Some(&mut obs));
+    let initial: Vec<StaticState> = (0..lanes)
+        .map(|l| StaticState {
+            p_a: obs.p_a.lane(l),
+            p_b: obs.p_b.lane(l),
+            boom_angle: plant.boom_angle(&x).lane(l).to_degrees(),
+            pitch: x[ix::THETA1].lane(l).to_degrees(),
+            y_h: x[ix::Y_H].lane(l),
+            cylinder_position: obs.cyl_position.lane(l),
+            axle_load_front: obs.tire_front.lane(l),
+            axle_load_rear: obs.tire_rear.lane(l),
+        })
+        .collect();
+    let p_l0 = plant.pressure_load(&x);
+    let mut metrics: Vec<MetricsAccumulator> =
+        (0..lanes).map(|l| MetricsAccumulator::new(dt, p_l0.lane(l), initial[l].boom_angle)).collect();
     let n_out = if keep { (steps / out_every + 1) as usize } else { 0 };
-    let mut series =
-        Series::with_capacity(n_out, [arc.is_some() && keep, arc.is_some() && keep, mode == Mode::Prc && keep]);
-    let mut cmd = Command::default();
-    let mut tire_force_min = [f64::INFINITY; 2];
-    let mut airborne = [0.0; 2];
-    let mut lift_off_time = 0.0;
+    let has_arc = arc[0].is_some();
+    let mut series: Vec<Series> = (0..lanes)
+        .map(|_| Series::with_capacity(n_out, [has_arc && keep, has_arc && keep, mode == Mode::Prc && keep]))
+        .collect();
+    let mut cmd = vec![Command::default(); lanes];
+    let mut tire_force_min = vec![[f64::INFINITY; 2]; lanes];
+    let mut airborne = vec![[0.0; 2]; lanes];
+    let mut lift_off_time = vec![0.0; lanes];
+    let stroke: Vec<f64> = plants.iter().map(|p| p.cyl.stroke).collect();
+    let alive = |failed: &[Option<RunError>]| failed.iter().any(|f| f.is_none());
     for i in 0..=steps {
         let t = i as f64 * dt;
         if let Some(flag) = cancel {
             if i % CANCEL_EVERY == 0 && flag.load(std::sync::atomic::Ordering::Relaxed) {
-                return Err(RunError::Cancelled { time: t });
+                for f in failed.iter_mut().filter(|f| f.is_none()) {
+                    *f = Some(RunError::Cancelled { time: t });
+                }
+                break;
             }
         }
-        if let Some(c) = arc.as_mut() {
-            if i % ctrl_every == 0 {
-                cmd = c.step(measure(&x));
-            }
-        }
-        let u = cmd.valve_cmd;
-        plant.rates(t, &x, u, &mut k1, Some(&mut obs));
-        check_finite(&Held { plant: &plant, u }, t, &k1)?;
-        plant.check_range(t, &obs)?;
-        tire_force_min = [tire_force_min[0].min(obs.tire_front), tire_force_min[1].min(obs.tire_rear)];
-        if i < steps {
-            // Time is counted per step, from the state at its start.
-            let off = [obs.tire_front <= 0.0, obs.tire_rear <= 0.0];
-            for (a, o) in airborne.iter_mut().zip(off) {
-                if o {
-                    *a += dt;
+        if has_arc && i % ctrl_every == 0 {
+            let (p_l, angle) = (plant.pressure_load(&x), plant.boom_angle(&x));
+            for (l, c) in arc.iter_mut().enumerate() {
+                if let (Some(c), None) = (c.as_mut(), &failed[l]) {
+                    cmd[l] = c.step(measure(l, p_l, angle));
                 }
             }
-            if off[0] || off[1] {
-                lift_off_time += dt;
-            }
         }
+        let u = R::from_fn(|l| cmd[l].valve_cmd);
+        plant.rates(t, &x, u, &mut k1, Some(&mut obs));
         let p_l = obs.p_a - plant.cyl.alpha * obs.p_b;
         let angle = plant.boom_angle(&x).to_degrees();
-        // The outputs must be finite too (a state can stay finite while an output, e.g. the
-        // cab point's acceleration with an absurd offset, overflows).
-        for (what, v) in [
-            ("cabin_acc", obs.cabin_acc),
-            ("pressure_load", p_l),
-            ("valve_cmd", u),
-            ("road_front", obs.road.y_front),
-            ("road_rear", obs.road.y_rear),
-        ] {
-            if !v.is_finite() {
-                return Err(RunError::NonFinite { time: t, state: format!("output {what}"), value: format!("{v}") });
+        for l in 0..lanes {
+            if failed[l].is_some() {
+                continue;
+            }
+            let k1_l: [f64; N] = std::array::from_fn(|j| k1[j].lane(l));
+            let checked = check_finite(&Held { plant: &plants[l], u: u.lane(l) }, t, &k1_l)
+                .and_then(|_| crate::plant::check_piston_range(t, obs.cyl_position.lane(l), stroke[l]));
+            if let Err(e) = checked {
+                failed[l] = Some(e);
+                continue;
+            }
+            let (front, rear) = (obs.tire_front.lane(l), obs.tire_rear.lane(l));
+            tire_force_min[l] = [tire_force_min[l][0].min(front), tire_force_min[l][1].min(rear)];
+            if i < steps {
+                // Time is counted per step, from the state at its start.
+                let off = [front <= 0.0, rear <= 0.0];
+                for (a, o) in airborne[l].iter_mut().zip(off) {
+                    if o {
+                        *a += dt;
+                    }
+                }
+                if off[0] || off[1] {
+                    lift_off_time[l] += dt;
+                }
+            }
+            let (p_l, angle, cabin_acc) = (p_l.lane(l), angle.lane(l), obs.cabin_acc.lane(l));
+            // The outputs must be finite too (a state can stay finite while an output, e.g. the
+            // cab point's acceleration with an absurd offset, overflows).
+            let outputs = [
+                ("cabin_acc", cabin_acc),
+                ("pressure_load", p_l),
+                ("valve_cmd", u.lane(l)),
+                ("road_front", obs.road.y_front.lane(l)),
+                ("road_rear", obs.road.y_rear.lane(l)),
+            ];
+            if let Some((what, v)) = outputs.into_iter().find(|(_, v)| !v.is_finite()) {
+                failed[l] =
+                    Some(RunError::NonFinite { time: t, state: format!("output {what}"), value: format!("{v}") });
+                continue;
+            }
+            metrics[l].push(cabin_acc, p_l, angle);
+            if keep && i % out_every == 0 {
+                let series = &mut series[l];
+                let x_l = |j: usize| x[j].lane(l);
+                series.t.push(t);
+                series.road_front.push(obs.road.y_front.lane(l));
+                series.road_rear.push(obs.road.y_rear.lane(l));
+                series.cabin_acc.push(cabin_acc);
+                series.pitch_rate.push(x_l(ix::OMEGA1));
+                series.pressure_load.push(p_l);
+                series.p_a.push(obs.p_a.lane(l));
+                series.p_b.push(obs.p_b.lane(l));
+                series.boom_angle.push(angle);
+                series.cylinder_position.push(obs.cyl_position.lane(l));
+                series.valve_cmd.push(u.lane(l));
+                series.flow.push(x_l(ix::FLOW));
+                series.pitch.push(x_l(ix::THETA1).to_degrees());
+                series.heave.push(x_l(ix::Y_H) - initial[l].y_h);
+                if let (Some(f), Some(p)) = (series.filter_cmd.as_mut(), series.pd_active.as_mut()) {
+                    f.push(cmd[l].filter_cmd);
+                    p.push(if cmd[l].pd_active { 1.0 } else { 0.0 });
+                }
+                if let Some(a) = series.accumulator_pressure.as_mut() {
+                    a.push(plants[l].acc.pressure(x_l(ix::ACC_OIL)));
+                }
             }
         }
-        metrics.push(obs.cabin_acc, p_l, angle);
-        if keep && i % out_every == 0 {
-            series.t.push(t);
-            series.road_front.push(obs.road.y_front);
-            series.road_rear.push(obs.road.y_rear);
-            series.cabin_acc.push(obs.cabin_acc);
-            series.pitch_rate.push(x[ix::OMEGA1]);
-            series.pressure_load.push(p_l);
-            series.p_a.push(obs.p_a);
-            series.p_b.push(obs.p_b);
-            series.boom_angle.push(angle);
-            series.cylinder_position.push(obs.cyl_position);
-            series.valve_cmd.push(u);
-            series.flow.push(x[ix::FLOW]);
-            series.pitch.push(x[ix::THETA1].to_degrees());
-            series.heave.push(x[ix::Y_H] - initial.y_h);
-            if let (Some(f), Some(p)) = (series.filter_cmd.as_mut(), series.pd_active.as_mut()) {
-                f.push(cmd.filter_cmd);
-                p.push(if cmd.pd_active { 1.0 } else { 0.0 });
-            }
-            if let Some(a) = series.accumulator_pressure.as_mut() {
-                a.push(plant.acc.pressure(x[ix::ACC_OIL]));
-            }
-        }
-        if i == steps {
+        if i == steps || !alive(&failed) {
             break;
         }
         let held = Held { plant: &plant, u };
         rk4_step(&held, t, &mut x, dt, &k1);
-        check_finite(&held, t + dt, &x)?;
+        for l in 0..lanes {
+            if failed[l].is_none() {
+                let x_l: [f64; N] = std::array::from_fn(|j| x[j].lane(l));
+                if let Err(e) = check_finite(&Held { plant: &plants[l], u: u.lane(l) }, t + dt, &x_l) {
+                    failed[l] = Some(e);
+                }
+            }
+        }
     }
-    let mut metrics = metrics.finish();
-    if let Some((name, v)) = crate::metrics::METRIC_NAMES.iter().zip(metrics.values()).find(|(_, v)| !v.is_finite()) {
-        return Err(RunError::NonFinite {
-            time: s.sim.duration,
-            state: format!("metric {name}"),
-            value: format!("{v}"),
-        });
-    }
-    metrics.airborne_time_front = airborne[0];
-    metrics.airborne_time_rear = airborne[1];
-    metrics.tire_force_min_front = tire_force_min[0];
-    metrics.tire_force_min_rear = tire_force_min[1];
-    Ok(Run { metrics, series, initial, final_state: x, lift_off_time })
+    let mut series = series.into_iter();
+    let mut initial = initial.into_iter();
+    (0..lanes)
+        .map(|l| {
+            let (series, initial) = (series.next().expect("a lane"), initial.next().expect("a lane"));
+            if let Some(e) = failed[l].take() {
+                return Err(e);
+            }
+            let mut m = metrics[l].finish();
+            if let Some((name, v)) = crate::metrics::METRIC_NAMES.iter().zip(m.values()).find(|(_, v)| !v.is_finite()) {
+                return Err(RunError::NonFinite {
+                    time: s0.sim.duration,
+                    state: format!("metric {name}"),
+                    value: format!("{v}"),
+                });
+            }
+            m.airborne_time_front = airborne[l][0];
+            m.airborne_time_rear = airborne[l][1];
+            m.tire_force_min_front = tire_force_min[l][0];
+            m.tire_force_min_rear = tire_force_min[l][1];
+            let final_state = std::array::from_fn(|j| x[j].lane(l));
+            Ok(Run { metrics: m, series, initial, final_state, lift_off_time: lift_off_time[l] })
+        })
+        .collect()
 }
 
 /// The report that `ridelab run`, the API and the browser share.

@@ -11,76 +11,72 @@
 //! with M = diag(m1, m1, J1, J2) + m2 J_Gᵀ J_G, and each applied force F at a point P adding
 //! J_Pᵀ F to Q.
 
-use crate::scenario::{Point, Scenario};
+use crate::lanes::Real;
+use crate::scenario::Scenario;
 
 /// A 2-D vector, m or N.
-pub type V2 = [f64; 2];
-
-#[inline]
-pub(crate) fn rot(theta: f64, v: V2) -> V2 {
-    rot_sc(crate::math::sin_cos(theta), v)
-}
+pub type V2<R = f64> = [R; 2];
 
 /// Rotate by an angle given as (sin, cos).
 #[inline]
-pub(crate) fn rot_sc((s, c): (f64, f64), v: V2) -> V2 {
+pub(crate) fn rot_sc<R: Real>((s, c): (R, R), v: V2<R>) -> V2<R> {
     [c * v[0] - s * v[1], s * v[0] + c * v[1]]
 }
 
 #[inline]
-pub(crate) fn sub(a: V2, b: V2) -> V2 {
+pub(crate) fn sub<R: Real>(a: V2<R>, b: V2<R>) -> V2<R> {
     [a[0] - b[0], a[1] - b[1]]
 }
 
 #[inline]
-pub fn add(a: V2, b: V2) -> V2 {
+pub fn add<R: Real>(a: V2<R>, b: V2<R>) -> V2<R> {
     [a[0] + b[0], a[1] + b[1]]
 }
 
 #[inline]
-pub fn cross(a: V2, b: V2) -> f64 {
+pub fn cross<R: Real>(a: V2<R>, b: V2<R>) -> R {
     a[0] * b[1] - a[1] * b[0]
 }
 
 /// Mass properties and body-fixed offsets derived from a scenario.
 #[derive(Clone, Debug)]
-pub struct Body {
+pub struct Body<R: Real = f64> {
     /// m1, kg.
-    pub m1: f64,
+    pub m1: R,
     /// J1 about H, kg·m².
-    pub j1: f64,
+    pub j1: R,
     /// m2 including payload and the lumped pistons, kg.
-    pub m2: f64,
+    pub m2: R,
     /// J2 about the combined G, kg·m².
-    pub j2: f64,
+    pub j2: R,
     /// g, m/s².
-    pub g: f64,
+    pub g: R,
     /// m1 + m2, kg.
-    pub m_total: f64,
+    pub m_total: R,
     /// m2/(m1 + m2), –.
-    pub m2_share: f64,
+    pub m2_share: R,
     /// Reduced mass μ = m1 m2/(m1 + m2), kg.
-    pub mu: f64,
+    pub mu: R,
     /// Constant diagonal of the angular Schur complement: J1 + μ|r_DH|², J2 + μ|r_GD|², kg·m².
-    pub s00: f64,
-    pub s11: f64,
+    pub s00: R,
+    pub s11: R,
     /// Reference positions, m.
-    pub h0: Point,
-    pub d0: Point,
+    pub h0: V2<R>,
+    pub d0: V2<R>,
     /// Combined implement CoG in the reference configuration, m.
-    pub g0: Point,
+    pub g0: V2<R>,
     /// Offsets on the chassis from H, m.
-    pub a_h: V2,
-    pub b_h: V2,
-    pub c_h: V2,
-    pub d_h: V2,
-    pub cab_h: V2,
+    pub a_h: V2<R>,
+    pub b_h: V2<R>,
+    pub c_h: V2<R>,
+    pub d_h: V2<R>,
+    pub cab_h: V2<R>,
     /// Offsets on the implement from D, m.
-    pub g_d: V2,
-    pub e_d: V2,
+    pub g_d: V2<R>,
+    pub e_d: V2<R>,
 }
 
-impl Body {
+impl Body<f64> {
     pub fn new(s: &Scenario) -> Body {
         let v = &s.vehicle;
         let p = &s.payload;
@@ -133,46 +129,76 @@ impl Body {
     }
 }
 
-/// Positions and velocities of the points that carry forces, for one state.
-#[derive(Clone, Copy, Debug)]
-pub struct Kinematics {
-    /// Rotated chassis offsets from H.
-    pub r_ah: V2,
-    pub r_bh: V2,
-    pub r_ch: V2,
-    pub r_dh: V2,
-    /// Rotated implement offsets from D.
-    pub r_gd: V2,
-    pub r_ed: V2,
-    /// Absolute positions.
-    pub p_a: V2,
-    pub p_b: V2,
-    pub p_c: V2,
-    pub p_e: V2,
-    /// Absolute velocities.
-    pub v_a: V2,
-    pub v_b: V2,
-    pub v_c: V2,
-    pub v_e: V2,
+impl<R: Real> Body<R> {
+    /// The bodies of `R::LANES` variants side by side, lane i from `each[i]`.
+    pub fn gather(each: &[&Body]) -> Body<R> {
+        let f = |g: fn(&Body) -> f64| R::from_fn(|i| g(each[i]));
+        let v = |g: fn(&Body) -> V2| [R::from_fn(|i| g(each[i])[0]), R::from_fn(|i| g(each[i])[1])];
+        Body {
+            m1: f(|b| b.m1),
+            j1: f(|b| b.j1),
+            m2: f(|b| b.m2),
+            j2: f(|b| b.j2),
+            g: f(|b| b.g),
+            m_total: f(|b| b.m_total),
+            m2_share: f(|b| b.m2_share),
+            mu: f(|b| b.mu),
+            s00: f(|b| b.s00),
+            s11: f(|b| b.s11),
+            h0: v(|b| b.h0),
+            d0: v(|b| b.d0),
+            g0: v(|b| b.g0),
+            a_h: v(|b| b.a_h),
+            b_h: v(|b| b.b_h),
+            c_h: v(|b| b.c_h),
+            d_h: v(|b| b.d_h),
+            cab_h: v(|b| b.cab_h),
+            g_d: v(|b| b.g_d),
+            e_d: v(|b| b.e_d),
+        }
+    }
 }
 
-impl Kinematics {
+/// Positions and velocities of the points that carry forces, for one state.
+#[derive(Clone, Copy, Debug)]
+pub struct Kinematics<R: Real = f64> {
+    /// Rotated chassis offsets from H.
+    pub r_ah: V2<R>,
+    pub r_bh: V2<R>,
+    pub r_ch: V2<R>,
+    pub r_dh: V2<R>,
+    /// Rotated implement offsets from D.
+    pub r_gd: V2<R>,
+    pub r_ed: V2<R>,
+    /// Absolute positions.
+    pub p_a: V2<R>,
+    pub p_b: V2<R>,
+    pub p_c: V2<R>,
+    pub p_e: V2<R>,
+    /// Absolute velocities.
+    pub v_a: V2<R>,
+    pub v_b: V2<R>,
+    pub v_c: V2<R>,
+    pub v_e: V2<R>,
+}
+
+impl<R: Real> Kinematics<R> {
     /// q = (x_H, y_H, θ1, θ2), qd = q̇.
     #[inline]
-    pub fn new(b: &Body, q: &[f64; 4], qd: &[f64; 4]) -> Kinematics {
+    pub fn new(b: &Body<R>, q: &[R; 4], qd: &[R; 4]) -> Kinematics<R> {
         let rh = [q[0], q[1]];
         let vh = [qd[0], qd[1]];
         let (w1, w2) = (qd[2], qd[3]);
         // One sine/cosine per body, shared by all its points.
-        let sc1 = crate::math::sin_cos(q[2]);
-        let sc2 = crate::math::sin_cos(q[3]);
+        let sc1 = q[2].sin_cos();
+        let sc2 = q[3].sin_cos();
         let r_ah = rot_sc(sc1, b.a_h);
         let r_bh = rot_sc(sc1, b.b_h);
         let r_ch = rot_sc(sc1, b.c_h);
         let r_dh = rot_sc(sc1, b.d_h);
         let r_gd = rot_sc(sc2, b.g_d);
         let r_ed = rot_sc(sc2, b.e_d);
-        let chassis_v = |r: V2| add(vh, [-w1 * r[1], w1 * r[0]]);
+        let chassis_v = |r: V2<R>| add(vh, [-w1 * r[1], w1 * r[0]]);
         let p_d = add(rh, r_dh);
         let v_d = chassis_v(r_dh);
         Kinematics {
@@ -195,20 +221,26 @@ impl Kinematics {
 }
 
 /// Generalized-force accumulator for the 4 coordinates.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct GenForce(pub [f64; 4]);
+#[derive(Clone, Copy, Debug)]
+pub struct GenForce<R: Real = f64>(pub [R; 4]);
 
-impl GenForce {
+impl<R: Real> Default for GenForce<R> {
+    fn default() -> Self {
+        GenForce([R::splat(0.0); 4])
+    }
+}
+
+impl<R: Real> GenForce<R> {
     /// Force F (N) at a chassis point with rotated offset r from H.
     #[inline]
-    pub fn on_chassis(&mut self, r: V2, f: V2) {
+    pub fn on_chassis(&mut self, r: V2<R>, f: V2<R>) {
         self.0[0] += f[0];
         self.0[1] += f[1];
         self.0[2] += cross(r, f);
     }
     /// Force F (N) at an implement point with rotated offset r from D (r_dh: D from H).
     #[inline]
-    pub fn on_implement(&mut self, r_dh: V2, r: V2, f: V2) {
+    pub fn on_implement(&mut self, r_dh: V2<R>, r: V2<R>, f: V2<R>) {
         self.0[0] += f[0];
         self.0[1] += f[1];
         self.0[2] += cross(r_dh, f);
@@ -240,7 +272,7 @@ pub fn mass_matrix(b: &Body, k: &Kinematics) -> nalgebra::Matrix4<f64> {
 }
 
 /// q̈ = M⁻¹(Q + Q_g + m2 J_Gᵀ(θ̇1² r_DH + θ̇2² r_GD)): applied forces Q, gravity Q_g, and the
-/// velocity-product term from a_G = J_G q̈ − θ̇1² r_DH − θ̇2² r_GD. None if M is singular.
+/// velocity-product term from a_G = J_G q̈ − θ̇1² r_DH − θ̇2² r_GD. NaN (in that lane) if M is singular.
 ///
 /// M has the block form [[m I, B], [Bᵀ, C]] with m = m1 + m2, r1 = r_DH, r2 = r_GD,
 /// B = m2·[[−r1y, −r2y], [r1x, r2x]] and C = diag(J1, J2) + BᵀB/m2. The translations are
@@ -250,10 +282,10 @@ pub fn mass_matrix(b: &Body, k: &Kinematics) -> nalgebra::Matrix4<f64> {
 /// form: θ̈ = S⁻¹(g − Bᵀf/m), then (ẍ_H, ÿ_H) = (f − B θ̈)/m. Same solution as the full 4×4
 /// factorisation of [`mass_matrix`] (checked by a test), a fraction of the work.
 #[inline]
-pub fn accelerations(b: &Body, k: &Kinematics, qd: &[f64; 4], mut q_force: GenForce) -> Option<[f64; 4]> {
+pub fn accelerations<R: Real>(b: &Body<R>, k: &Kinematics<R>, qd: &[R; 4], mut q_force: GenForce<R>) -> [R; 4] {
     let (r1, r2) = (k.r_dh, k.r_gd);
     q_force.0[1] -= b.m1 * b.g;
-    q_force.on_implement(r1, r2, [0.0, -b.m2 * b.g]);
+    q_force.on_implement(r1, r2, [R::splat(0.0), -b.m2 * b.g]);
     // Velocity-product term m2 J_Gᵀ c with c = θ̇1² r1 + θ̇2² r2.
     let (w1, w2) = (qd[2] * qd[2], qd[3] * qd[3]);
     let c = [b.m2 * (w1 * r1[0] + w2 * r2[0]), b.m2 * (w1 * r1[1] + w2 * r2[1])];
@@ -263,9 +295,7 @@ pub fn accelerations(b: &Body, k: &Kinematics, qd: &[f64; 4], mut q_force: GenFo
     let s01 = b.mu * (r1[0] * r2[0] + r1[1] * r2[1]);
     let det = b.s00 * b.s11 - s01 * s01;
     // Also refuses a NaN determinant.
-    if det.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
-        return None;
-    }
+    let regular = det.gt(R::splat(0.0));
     let k_bf = b.m2_share;
     let h0 = g[0] - k_bf * cross(r1, f);
     let h1 = g[1] - k_bf * cross(r2, f);
@@ -274,13 +304,14 @@ pub fn accelerations(b: &Body, k: &Kinematics, qd: &[f64; 4], mut q_force: GenFo
     // B θ̈ = m2 (−r1y a1 − r2y a2, r1x a1 + r2x a2).
     let xdd = (f[0] + b.m2 * (r1[1] * a1 + r2[1] * a2)) / b.m_total;
     let ydd = (f[1] - b.m2 * (r1[0] * a1 + r2[0] * a2)) / b.m_total;
-    Some([xdd, ydd, a1, a2])
+    let nan = R::splat(f64::NAN);
+    [xdd, ydd, a1, a2].map(|v| R::select(regular, v, nan))
 }
 
 /// Vertical acceleration of a chassis point with rotated offset r from H, m/s² (kinematic,
 /// gravity removed): ÿ_H + θ̈1 r_x − θ̇1² r_y.
 #[inline]
-pub fn chassis_point_vertical_acc(r: V2, qd: &[f64; 4], qdd: &[f64; 4]) -> f64 {
+pub fn chassis_point_vertical_acc<R: Real>(r: V2<R>, qd: &[R; 4], qdd: &[R; 4]) -> R {
     qdd[1] + qdd[2] * r[0] - qd[2] * qd[2] * r[1]
 }
 
@@ -300,7 +331,7 @@ mod tests {
                 ([-0.02, 1.21, -0.05, 0.4], [-0.2, 0.2, -0.7, 0.9], [1e4, 1e5, 3e4, -2e4]),
             ] {
                 let k = Kinematics::new(&b, &q, &qd);
-                let got = accelerations(&b, &k, &qd, GenForce(f)).unwrap();
+                let got = accelerations(&b, &k, &qd, GenForce(f));
                 // Reference: the generalized forces assembled term by term, M solved by LU.
                 let mut rhs = GenForce(f);
                 rhs.0[1] -= b.m1 * b.g;

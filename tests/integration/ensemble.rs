@@ -1,0 +1,111 @@
+//! Ensemble lanes (wasm-core/src/lanes.rs): every lane of an ensemble run is its scalar run,
+//! bit for bit, and a lane that fails fails as its scalar run does without stopping the others.
+
+use ridelab_core::presets;
+use ridelab_core::sim::{run_ensemble, run_with, Run, ENSEMBLE_LANES};
+use ridelab_core::{Mode, Scenario};
+
+/// Four different variants of a base: the base, a heavier payload, a slower pass, other gains
+/// (the road's seed too where it is random), so that every lane's numbers differ.
+fn variants(base: &Scenario) -> Vec<Scenario> {
+    let mut out = vec![base.clone(); ENSEMBLE_LANES];
+    out[1].payload.mass *= 1.2;
+    out[2].road.speed *= 0.8;
+    out[3].arc.lowering_gain *= 1.5;
+    out[3].arc.kp *= 0.7;
+    out[3].payload.mass *= 0.9;
+    if let ridelab_core::scenario::Profile::Iso8608 { seed, .. } = &mut out[3].road.front {
+        *seed += 1;
+    }
+    out
+}
+
+fn assert_same(got: &Run, want: &Run, what: &str) {
+    let (g, w) = (got.metrics.values(), want.metrics.values());
+    for (i, (a, b)) in g.iter().zip(w.iter()).enumerate() {
+        assert_eq!(
+            a.to_bits(),
+            b.to_bits(),
+            "{what}: metric {} {a} against {b}",
+            ridelab_core::metrics::METRIC_NAMES[i]
+        );
+    }
+    for (j, (a, b)) in got.final_state.iter().zip(want.final_state.iter()).enumerate() {
+        assert_eq!(a.to_bits(), b.to_bits(), "{what}: final state {j}");
+    }
+    assert_eq!(got.initial, want.initial, "{what}: static state");
+    assert_eq!(got.lift_off_time.to_bits(), want.lift_off_time.to_bits(), "{what}: lift-off time");
+    assert!(got.series.t.is_empty(), "{what}: an ensemble keeps no series");
+}
+
+#[test]
+fn every_lane_of_an_ensemble_equals_its_scalar_run_bit_for_bit() {
+    let bases = [
+        ("case1", presets::case1()),
+        ("case2", presets::case2()),
+        ("driveway", presets::driveway()),
+        ("case1_loaded", presets::case1_loaded()),
+        ("severe_bump", presets::severe_bump()),
+    ];
+    let mut lifted = false;
+    for (name, base) in bases {
+        let vs = variants(&base);
+        let refs: Vec<&Scenario> = vs.iter().collect();
+        for mode in Mode::ALL {
+            let got = run_ensemble(&refs, mode, None);
+            assert_eq!(got.len(), vs.len());
+            for (l, (g, s)) in got.iter().zip(&vs).enumerate() {
+                let want = run_with(s, mode, false).unwrap_or_else(|e| panic!("{name} {mode:?} lane {l}: {e}"));
+                let g = g.as_ref().unwrap_or_else(|e| panic!("{name} {mode:?} lane {l} failed in the ensemble: {e}"));
+                assert_same(g, &want, &format!("{name} {mode:?} lane {l}"));
+                lifted |= g.lift_off_time > 0.0;
+            }
+        }
+    }
+    assert!(lifted, "some lane lifts a wheel off (the tire law's per-lane selects)");
+}
+
+#[test]
+fn mixed_grids_short_chunks_and_failing_lanes_give_each_scenario_its_scalar_result() {
+    let base = presets::case1();
+    let mut vs = variants(&base);
+    // A different time grid (its own group), a padded chunk of two, and lanes that fail.
+    let mut short = base.clone();
+    short.sim.duration = 3.0;
+    vs.push(short.clone());
+    let mut other = base.clone();
+    other.payload.mass *= 1.1;
+    vs.push(other);
+    // Past validation: an absurd cab offset overflows an output; a relief valve set below the
+    // holding pressure leaves no equilibrium.
+    let mut wild = base.clone();
+    wild.vehicle.cab_point = [1e300, 2.5];
+    vs.insert(2, wild);
+    let mut weak = base.clone();
+    weak.cylinder.relief_pressure = 1e5;
+    vs.insert(4, weak);
+    short.payload.mass *= 0.5;
+    vs.push(short);
+    let refs: Vec<&Scenario> = vs.iter().collect();
+    for mode in Mode::ALL {
+        let got = run_ensemble(&refs, mode, None);
+        assert!(got[2].is_err() && got[4].is_err(), "the wild lanes fail");
+        for (l, (g, s)) in got.iter().zip(&vs).enumerate() {
+            match (g, run_with(s, mode, false)) {
+                (Ok(g), Ok(want)) => assert_same(g, &want, &format!("{mode:?} scenario {l}")),
+                (Err(g), Err(want)) => assert_eq!(g, &want, "{mode:?} scenario {l}: the same error"),
+                (g, want) => panic!("{mode:?} scenario {l}: ensemble {:?}, scalar {:?}", g.as_ref().err(), want.err()),
+            }
+        }
+    }
+}
+
+#[test]
+fn a_cancelled_ensemble_stops_every_unfinished_lane() {
+    let vs = variants(&presets::case1());
+    let refs: Vec<&Scenario> = vs.iter().collect();
+    let flag = std::sync::atomic::AtomicBool::new(true);
+    for r in run_ensemble(&refs, Mode::Arc, Some(&flag)) {
+        assert_eq!(r.unwrap_err(), ridelab_core::RunError::Cancelled { time: 0.0 });
+    }
+}

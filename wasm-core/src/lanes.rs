@@ -1,0 +1,432 @@
+//! Ensemble lanes: the number type the plant's right-hand side is generic over.
+//!
+//! `f64` is one variant: the scalar run. [`Lanes<L>`] holds L variants side by side
+//! (structure of arrays): every operation acts lane by lane in the scalar code's IEEE order, so
+//! each lane's bits equal its own scalar run's (no fused multiply-adds, no reassociation; the
+//! compiler vectorises the lane loops). The model's branches (tire lift-off, cavitation, end
+//! stops, relief, the poppet) are per-lane selects; [`Real::select_with`] evaluates a side only
+//! when some lane takes it, so the scalar run keeps its branches. Transcendental functions run
+//! lane by lane through the same `libm` calls as the scalar model ([`crate::math`]).
+
+use std::fmt::Debug;
+use std::ops::{Add, AddAssign, BitAnd, BitOr, Div, Index, Mul, Neg, Not, Sub, SubAssign};
+
+/// A number of the model: one variant (`f64`) or several in lanes ([`Lanes`]).
+pub trait Real:
+    Copy
+    + Debug
+    + PartialEq
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+    + Add<f64, Output = Self>
+    + Sub<f64, Output = Self>
+    + Mul<f64, Output = Self>
+    + Div<f64, Output = Self>
+    + AddAssign
+    + SubAssign
+{
+    /// The result of a comparison, lane by lane.
+    type Mask: Copy + BitAnd<Output = Self::Mask> + BitOr<Output = Self::Mask> + Not<Output = Self::Mask>;
+    /// One value of `T` per lane.
+    type Each<T: Clone + Debug>: Clone + Debug + Index<usize, Output = T>;
+    /// Number of variants.
+    const LANES: usize;
+    fn splat(v: f64) -> Self;
+    fn from_fn(f: impl FnMut(usize) -> f64) -> Self;
+    fn each<T: Clone + Debug>(f: impl FnMut(usize) -> T) -> Self::Each<T>;
+    fn lane(self, i: usize) -> f64;
+    fn sqrt(self) -> Self;
+    /// `f64::max` lane by lane (the non-NaN operand if one is NaN).
+    fn max(self, o: Self) -> Self;
+    fn min(self, o: Self) -> Self;
+    fn lt(self, o: Self) -> Self::Mask;
+    fn le(self, o: Self) -> Self::Mask;
+    fn gt(self, o: Self) -> Self::Mask;
+    fn ge(self, o: Self) -> Self::Mask;
+    fn eq(self, o: Self) -> Self::Mask;
+    /// A mask with every lane set to `b`.
+    fn mask(b: bool) -> Self::Mask;
+    fn any(m: Self::Mask) -> bool;
+    fn all(m: Self::Mask) -> bool;
+    fn mask_lane(m: Self::Mask, i: usize) -> bool;
+    /// `a` where the mask is set, else `b`.
+    fn select(m: Self::Mask, a: Self, b: Self) -> Self;
+    /// [`Real::select`], evaluating `a` only if some lane is set and `b` only if some is not.
+    #[inline]
+    fn select_with(m: Self::Mask, a: impl FnOnce() -> Self, b: impl FnOnce() -> Self) -> Self {
+        if Self::all(m) {
+            a()
+        } else if !Self::any(m) {
+            b()
+        } else {
+            Self::select(m, a(), b())
+        }
+    }
+    /// A scalar function lane by lane.
+    fn map(self, f: impl Fn(f64) -> f64) -> Self;
+    /// Sine and cosine (libm's `sincos`), lane by lane.
+    fn sin_cos(self) -> (Self, Self);
+    #[inline]
+    fn tanh(self) -> Self {
+        self.map(crate::math::tanh)
+    }
+    #[inline]
+    fn exp(self) -> Self {
+        self.map(crate::math::exp)
+    }
+    #[inline]
+    fn powf(self, y: Self) -> Self {
+        Self::from_fn(|i| crate::math::powf(self.lane(i), y.lane(i)))
+    }
+    #[inline]
+    fn to_degrees(self) -> Self {
+        self.map(f64::to_degrees)
+    }
+}
+
+impl Real for f64 {
+    type Mask = bool;
+    type Each<T: Clone + Debug> = [T; 1];
+    const LANES: usize = 1;
+    #[inline]
+    fn splat(v: f64) -> f64 {
+        v
+    }
+    #[inline]
+    fn from_fn(mut f: impl FnMut(usize) -> f64) -> f64 {
+        f(0)
+    }
+    #[inline]
+    fn each<T: Clone + Debug>(mut f: impl FnMut(usize) -> T) -> [T; 1] {
+        [f(0)]
+    }
+    #[inline]
+    fn lane(self, _i: usize) -> f64 {
+        self
+    }
+    #[inline]
+    fn sqrt(self) -> f64 {
+        f64::sqrt(self)
+    }
+    #[inline]
+    fn max(self, o: f64) -> f64 {
+        f64::max(self, o)
+    }
+    #[inline]
+    fn min(self, o: f64) -> f64 {
+        f64::min(self, o)
+    }
+    #[inline]
+    fn lt(self, o: f64) -> bool {
+        self < o
+    }
+    #[inline]
+    fn le(self, o: f64) -> bool {
+        self <= o
+    }
+    #[inline]
+    fn gt(self, o: f64) -> bool {
+        self > o
+    }
+    #[inline]
+    fn ge(self, o: f64) -> bool {
+        self >= o
+    }
+    #[inline]
+    fn eq(self, o: f64) -> bool {
+        self == o
+    }
+    #[inline]
+    fn mask(b: bool) -> bool {
+        b
+    }
+    #[inline]
+    fn any(m: bool) -> bool {
+        m
+    }
+    #[inline]
+    fn all(m: bool) -> bool {
+        m
+    }
+    #[inline]
+    fn mask_lane(m: bool, _i: usize) -> bool {
+        m
+    }
+    #[inline]
+    fn select(m: bool, a: f64, b: f64) -> f64 {
+        if m {
+            a
+        } else {
+            b
+        }
+    }
+    #[inline]
+    fn select_with(m: bool, a: impl FnOnce() -> f64, b: impl FnOnce() -> f64) -> f64 {
+        if m {
+            a()
+        } else {
+            b()
+        }
+    }
+    #[inline]
+    fn map(self, f: impl Fn(f64) -> f64) -> f64 {
+        f(self)
+    }
+    #[inline]
+    fn sin_cos(self) -> (f64, f64) {
+        crate::math::sin_cos(self)
+    }
+}
+
+/// L variants of one quantity, lane i the i-th variant's.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(transparent)]
+pub struct Lanes<const L: usize>(pub [f64; L]);
+
+/// A comparison's result per lane: all bits set where true.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(transparent)]
+pub struct LaneMask<const L: usize>(pub [u64; L]);
+
+macro_rules! lane_op {
+    ($tr:ident, $f:ident, $op:tt) => {
+        impl<const L: usize> $tr for Lanes<L> {
+            type Output = Lanes<L>;
+            #[inline(always)]
+            fn $f(self, o: Lanes<L>) -> Lanes<L> {
+                let mut r = self;
+                for i in 0..L {
+                    r.0[i] = self.0[i] $op o.0[i];
+                }
+                r
+            }
+        }
+        impl<const L: usize> $tr<f64> for Lanes<L> {
+            type Output = Lanes<L>;
+            #[inline(always)]
+            fn $f(self, o: f64) -> Lanes<L> {
+                let mut r = self;
+                for i in 0..L {
+                    r.0[i] = self.0[i] $op o;
+                }
+                r
+            }
+        }
+    };
+}
+lane_op!(Add, add, +);
+lane_op!(Sub, sub, -);
+lane_op!(Mul, mul, *);
+lane_op!(Div, div, /);
+
+impl<const L: usize> Neg for Lanes<L> {
+    type Output = Lanes<L>;
+    #[inline(always)]
+    fn neg(self) -> Lanes<L> {
+        let mut r = self;
+        for v in r.0.iter_mut() {
+            *v = -*v;
+        }
+        r
+    }
+}
+impl<const L: usize> AddAssign for Lanes<L> {
+    #[inline(always)]
+    fn add_assign(&mut self, o: Lanes<L>) {
+        *self = *self + o;
+    }
+}
+impl<const L: usize> SubAssign for Lanes<L> {
+    #[inline(always)]
+    fn sub_assign(&mut self, o: Lanes<L>) {
+        *self = *self - o;
+    }
+}
+impl<const L: usize> BitAnd for LaneMask<L> {
+    type Output = LaneMask<L>;
+    #[inline(always)]
+    fn bitand(self, o: LaneMask<L>) -> LaneMask<L> {
+        let mut r = self;
+        for i in 0..L {
+            r.0[i] = self.0[i] & o.0[i];
+        }
+        r
+    }
+}
+impl<const L: usize> BitOr for LaneMask<L> {
+    type Output = LaneMask<L>;
+    #[inline(always)]
+    fn bitor(self, o: LaneMask<L>) -> LaneMask<L> {
+        let mut r = self;
+        for i in 0..L {
+            r.0[i] = self.0[i] | o.0[i];
+        }
+        r
+    }
+}
+impl<const L: usize> Not for LaneMask<L> {
+    type Output = LaneMask<L>;
+    #[inline(always)]
+    fn not(self) -> LaneMask<L> {
+        let mut r = self;
+        for v in r.0.iter_mut() {
+            *v = !*v;
+        }
+        r
+    }
+}
+
+macro_rules! lane_cmp {
+    ($f:ident, $op:tt) => {
+        #[inline(always)]
+        fn $f(self, o: Lanes<L>) -> LaneMask<L> {
+            let mut m = LaneMask([0; L]);
+            for i in 0..L {
+                m.0[i] = if self.0[i] $op o.0[i] { u64::MAX } else { 0 };
+            }
+            m
+        }
+    };
+}
+
+impl<const L: usize> Real for Lanes<L> {
+    type Mask = LaneMask<L>;
+    type Each<T: Clone + Debug> = [T; L];
+    const LANES: usize = L;
+    #[inline(always)]
+    fn splat(v: f64) -> Lanes<L> {
+        Lanes([v; L])
+    }
+    #[inline(always)]
+    fn from_fn(f: impl FnMut(usize) -> f64) -> Lanes<L> {
+        Lanes(std::array::from_fn(f))
+    }
+    #[inline(always)]
+    fn each<T: Clone + Debug>(f: impl FnMut(usize) -> T) -> [T; L] {
+        std::array::from_fn(f)
+    }
+    #[inline(always)]
+    fn lane(self, i: usize) -> f64 {
+        self.0[i]
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Lanes<L> {
+        let mut r = self;
+        for v in r.0.iter_mut() {
+            *v = v.sqrt();
+        }
+        r
+    }
+    #[inline(always)]
+    fn max(self, o: Lanes<L>) -> Lanes<L> {
+        let mut r = self;
+        for i in 0..L {
+            r.0[i] = f64::max(self.0[i], o.0[i]);
+        }
+        r
+    }
+    #[inline(always)]
+    fn min(self, o: Lanes<L>) -> Lanes<L> {
+        let mut r = self;
+        for i in 0..L {
+            r.0[i] = f64::min(self.0[i], o.0[i]);
+        }
+        r
+    }
+    lane_cmp!(lt, <);
+    lane_cmp!(le, <=);
+    lane_cmp!(gt, >);
+    lane_cmp!(ge, >=);
+    lane_cmp!(eq, ==);
+    #[inline(always)]
+    fn mask(b: bool) -> LaneMask<L> {
+        LaneMask([if b { u64::MAX } else { 0 }; L])
+    }
+    #[inline(always)]
+    fn any(m: LaneMask<L>) -> bool {
+        m.0.iter().fold(0, |a, v| a | v) != 0
+    }
+    #[inline(always)]
+    fn all(m: LaneMask<L>) -> bool {
+        m.0.iter().fold(u64::MAX, |a, v| a & v) != 0
+    }
+    #[inline(always)]
+    fn mask_lane(m: LaneMask<L>, i: usize) -> bool {
+        m.0[i] != 0
+    }
+    #[inline(always)]
+    fn select(m: LaneMask<L>, a: Lanes<L>, b: Lanes<L>) -> Lanes<L> {
+        let mut r = a;
+        for i in 0..L {
+            r.0[i] = f64::from_bits((a.0[i].to_bits() & m.0[i]) | (b.0[i].to_bits() & !m.0[i]));
+        }
+        r
+    }
+    #[inline(always)]
+    fn map(self, f: impl Fn(f64) -> f64) -> Lanes<L> {
+        let mut r = self;
+        for v in r.0.iter_mut() {
+            *v = f(*v);
+        }
+        r
+    }
+    #[inline(always)]
+    fn sin_cos(self) -> (Lanes<L>, Lanes<L>) {
+        let (mut s, mut c) = (self, self);
+        for i in 0..L {
+            (s.0[i], c.0[i]) = crate::math::sin_cos(self.0[i]);
+        }
+        (s, c)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lanes_compute_each_lane_as_f64_does() {
+        // Opaque inputs: computed at run time in both forms, not folded by the compiler.
+        let a = std::hint::black_box(Lanes([1.5, -2.0, 0.0, f64::NAN]));
+        let b = std::hint::black_box(Lanes([0.25, 3.0, -0.0, 1.0]));
+        let lanes = [(a + b) * b / 3.0 - a, a.max(b), a.min(b), (a * a).sqrt(), a.tanh(), a.sin_cos().1];
+        for i in 0..4 {
+            let (x, y) = (a.0[i], b.0[i]);
+            let scalar = [
+                (x + y) * y / 3.0 - x,
+                x.max(y),
+                x.min(y),
+                (x * x).sqrt(),
+                crate::math::tanh(x),
+                crate::math::sin_cos(x).1,
+            ];
+            for (l, s) in lanes.iter().zip(scalar) {
+                assert_eq!(l.0[i].to_bits(), s.to_bits(), "lane {i}");
+            }
+        }
+    }
+
+    #[test]
+    fn selects_take_each_lane_from_its_side_and_evaluate_a_side_only_when_needed() {
+        let a = Lanes([1.0, 2.0, 3.0, 4.0]);
+        let m = a.gt(Lanes::splat(2.5));
+        assert_eq!(Lanes::select(m, a, -a), Lanes([-1.0, -2.0, 3.0, 4.0]));
+        assert!(Lanes::any(m) && !Lanes::all(m));
+        let mut called = false;
+        let all = a.gt(Lanes::splat(0.0));
+        let r = Lanes::select_with(
+            all,
+            || a,
+            || {
+                called = true;
+                a
+            },
+        );
+        assert_eq!(r, a);
+        assert!(!called, "no lane takes the else side");
+        assert_eq!(<f64 as Real>::select_with(false, || 1.0, || 2.0), 2.0);
+    }
+}

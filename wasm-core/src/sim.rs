@@ -310,9 +310,11 @@ pub fn run_cancellable(
 /// Variants stepped together in an ensemble ([`run_ensemble`]).
 pub const ENSEMBLE_LANES: usize = 4;
 
-/// What variants must share to run in one ensemble: the time grid and the model's discrete
-/// settings (the circuit follows from the mode).
-fn ensemble_key(s: &Scenario, mode: Mode) -> (u64, u64, u64, bool, bool, bool) {
+/// What variants must share to run in one ensemble: the time grid (dt's bits, steps, controller
+/// period in steps) and the model's discrete settings (the circuit follows from the mode).
+type EnsembleKey = (u64, u64, u64, bool, bool, bool);
+
+fn ensemble_key(s: &Scenario, mode: Mode) -> EnsembleKey {
     let dt = s.sim.dt;
     let steps = (s.sim.duration / dt).round() as u64;
     let ctrl_every = if mode == Mode::Arc { ((s.arc.sample_time / dt).round() as u64).max(1) } else { 0 };
@@ -330,7 +332,7 @@ pub fn run_ensemble(
     mode: Mode,
     cancel: Option<&std::sync::atomic::AtomicBool>,
 ) -> Vec<Result<Run, RunError>> {
-    let mut groups: Vec<((u64, u64, u64, bool, bool, bool), Vec<usize>)> = Vec::new();
+    let mut groups: Vec<(EnsembleKey, Vec<usize>)> = Vec::new();
     for (i, s) in scenarios.iter().enumerate() {
         let k = ensemble_key(s, mode);
         match groups.iter_mut().find(|(g, _)| *g == k) {

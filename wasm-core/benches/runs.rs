@@ -34,7 +34,9 @@ fn ensemble(c: &mut Criterion) {
     let mut g = c.benchmark_group("case1_x4");
     for mode in Mode::ALL {
         g.bench_function(format!("scalar_{}", mode.name()), |b| {
-            b.iter(|| refs.iter().map(|s| ridelab_core::sim::run_with(black_box(s), mode, false).unwrap()).count())
+            b.iter(|| {
+                refs.iter().map(|s| ridelab_core::sim::run_with(black_box(s), mode, false).unwrap()).collect::<Vec<_>>()
+            })
         });
         g.bench_function(format!("lanes_{}", mode.name()), |b| {
             b.iter(|| ridelab_core::sim::run_ensemble(black_box(&refs), mode, None))

@@ -152,16 +152,24 @@ fn batch(
         .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
     let rows: Vec<serde_json::Value> = py.allow_threads(|| {
         pool.install(|| {
-            jobs.par_iter()
+            // Variants run in ensembles of four lanes (bit for bit their single runs).
+            let lanes = ridelab_core::sim::ENSEMBLE_LANES;
+            jobs.par_chunks(lanes)
                 .enumerate()
-                .flat_map_iter(|(i, (over, s))| {
-                    list.iter().map(move |m| {
-                        let (metrics, error) = match ridelab_core::sim::run_with(s, *m, false) {
-                            Ok(r) => (serde_json::to_value(&r.metrics).ok(), None),
-                            Err(e) => (None, Some(e.to_string())),
-                        };
-                        serde_json::json!({"variant": i, "mode": m.name(), "overrides": over, "metrics": metrics, "error": error})
-                    })
+                .flat_map_iter(|(k, chunk)| {
+                    let scenarios: Vec<&ridelab_core::Scenario> = chunk.iter().map(|(_, s)| s).collect();
+                    let runs: Vec<_> = list.iter().map(|m| ridelab_core::sim::run_ensemble(&scenarios, *m, None)).collect();
+                    let mut rows = Vec::with_capacity(chunk.len() * list.len());
+                    for (j, (over, _)) in chunk.iter().enumerate() {
+                        for (m, r) in list.iter().zip(&runs) {
+                            let (metrics, error) = match &r[j] {
+                                Ok(r) => (serde_json::to_value(&r.metrics).ok(), None),
+                                Err(e) => (None, Some(e.to_string())),
+                            };
+                            rows.push(serde_json::json!({"variant": k * lanes + j, "mode": m.name(), "overrides": over, "metrics": metrics, "error": error}));
+                        }
+                    }
+                    rows
                 })
                 .collect()
         })

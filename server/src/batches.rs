@@ -165,34 +165,51 @@ impl BatchManager {
         set_status(Status::Running);
         let failed = Arc::new(AtomicBool::new(false));
         self.pool.install(|| {
-            variants.par_iter().enumerate().for_each(|(i, v)| {
-                let ov = serde_json::to_string(&v.overrides).unwrap_or_default();
+            // Variants run in ensembles of four lanes (bit for bit their single runs; see
+            // ridelab_core::sim::run_ensemble), the chunks spread over the pool.
+            let lanes = ridelab_core::sim::ENSEMBLE_LANES;
+            variants.par_chunks(lanes).enumerate().for_each(|(k, chunk)| {
+                let scenarios: Vec<&ridelab_core::Scenario> = chunk.iter().map(|v| &v.scenario).collect();
+                let overrides: Vec<String> =
+                    chunk.iter().map(|v| serde_json::to_string(&v.overrides).unwrap_or_default()).collect();
                 for mode in &modes {
                     if active.cancelled() {
                         return;
                     }
-                    // A panic in one run is that run's error, not the batch's end.
+                    // A panic in one run is its chunk's error, not the batch's end.
                     let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                        ridelab_core::sim::run_with(&v.scenario, *mode, false)
+                        ridelab_core::sim::run_ensemble(&scenarios, *mode, None)
                     }));
-                    let (metrics, error) = match outcome {
-                        Ok(Ok(r)) => (Some(serde_json::to_string(&r.metrics).unwrap_or_default()), None),
-                        Ok(Err(e)) => (None, Some(e.to_string())),
-                        Err(_) => (None, Some("the run panicked (an internal error)".to_string())),
+                    let results: Vec<(Option<String>, Option<String>)> = match outcome {
+                        Ok(runs) => runs
+                            .into_iter()
+                            .map(|r| match r {
+                                Ok(r) => (Some(serde_json::to_string(&r.metrics).unwrap_or_default()), None),
+                                Err(e) => (None, Some(e.to_string())),
+                            })
+                            .collect(),
+                        Err(_) => {
+                            vec![(None, Some("the run panicked (an internal error)".to_string())); chunk.len()]
+                        }
                     };
-                    let ov = ov.clone();
+                    let n = results.len();
                     // Queued without waiting: the database thread stores results in order,
                     // before the final status update sent below.
                     let failed = failed.clone();
-                    let (i, mode_name) = (i as i64, mode.name());
+                    let overrides = overrides.clone();
+                    let mode_name = mode.name();
                     self.db.submit(move |c| {
-                        let res = store::insert_result(c, id, i, mode_name, &ov, metrics.as_deref(), error.as_deref());
-                        if let Err(e) = res {
-                            tracing::error!(batch = id, error = %e, "storing a batch result failed");
-                            failed.store(true, Ordering::Relaxed);
+                        for (j, ((metrics, error), ov)) in results.iter().zip(&overrides).enumerate() {
+                            let i = (k * lanes + j) as i64;
+                            let res =
+                                store::insert_result(c, id, i, mode_name, ov, metrics.as_deref(), error.as_deref());
+                            if let Err(e) = res {
+                                tracing::error!(batch = id, error = %e, "storing a batch result failed");
+                                failed.store(true, Ordering::Relaxed);
+                            }
                         }
                     });
-                    let done = active.extra.done.fetch_add(1, Ordering::Relaxed) + 1;
+                    let done = active.extra.done.fetch_add(n, Ordering::Relaxed) + n;
                     active.tx.send_modify(|p| {
                         p.done = done;
                     });

@@ -31,7 +31,7 @@ pub enum RunError {
 }
 
 /// One classical RK4 step of size h from (t, x), given k1 = f(t, x) already evaluated.
-#[inline]
+#[inline(always)]
 pub(crate) fn rk4_step<S: System<N, R>, R: Real, const N: usize>(sys: &S, t: f64, x: &mut [R; N], h: f64, k1: &[R; N]) {
     let zero = R::splat(0.0);
     let mut tmp = [zero; N];

@@ -240,6 +240,8 @@ impl<R: Real> Plant<R> {
     }
 
     /// ẋ = f(t, x) for a held valve command u (V); optionally the observed quantities.
+    /// Always inlined: into the run loop, compiled there for the lanes' vector width.
+    #[inline(always)]
     pub fn rates(&self, t: f64, x: &[R; N], u: R, dx: &mut [R; N], obs: Option<&mut Observation<R>>) {
         let q = [x[ix::X_H], x[ix::Y_H], x[ix::THETA1], x[ix::THETA2]];
         let qd = [x[ix::VX_H], x[ix::VY_H], x[ix::OMEGA1], x[ix::OMEGA2]];
@@ -499,7 +501,7 @@ pub struct Held<'a, R: Real = f64> {
 }
 
 impl<R: Real> System<N, R> for Held<'_, R> {
-    #[inline]
+    #[inline(always)]
     fn derivatives(&self, t: f64, x: &[R; N], dx: &mut [R; N]) {
         self.plant.rates(t, x, self.u, dx, None);
     }

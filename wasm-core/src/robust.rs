@@ -264,24 +264,32 @@ pub fn study_cancellable(
         })
         .collect::<Result<_, _>>()?;
     let done = std::sync::atomic::AtomicUsize::new(0);
-    let one = |sc: &Scenario| -> Vec<Result<[f64; crate::metrics::METRIC_COUNT], String>> {
+    // Samples run in ensembles of four lanes (bit for bit their single runs).
+    type Sample = Vec<Result<[f64; crate::metrics::METRIC_COUNT], String>>;
+    let chunk = |group: &[Scenario]| -> Vec<Sample> {
         if cancelled() {
             return Vec::new();
         }
-        let r = modes
-            .iter()
-            .map(|&m| crate::sim::run_with(sc, m, false).map(|r| r.metrics.values()).map_err(|e| e.to_string()))
-            .collect();
-        progress(done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1, spec.samples);
-        r
+        let refs: Vec<&Scenario> = group.iter().collect();
+        let mut out: Vec<Sample> = group.iter().map(|_| Vec::with_capacity(modes.len())).collect();
+        for &m in &modes {
+            for (o, r) in out.iter_mut().zip(crate::sim::run_ensemble(&refs, m, None)) {
+                o.push(r.map(|r| r.metrics.values()).map_err(|e| e.to_string()));
+            }
+        }
+        for _ in group {
+            progress(done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1, spec.samples);
+        }
+        out
     };
+    let lanes = crate::sim::ENSEMBLE_LANES;
     #[cfg(not(target_arch = "wasm32"))]
     let results: Vec<_> = {
         use rayon::prelude::*;
-        scenarios.par_iter().map(one).collect()
+        scenarios.par_chunks(lanes).flat_map_iter(chunk).collect()
     };
     #[cfg(target_arch = "wasm32")]
-    let results: Vec<_> = scenarios.iter().map(one).collect();
+    let results: Vec<_> = scenarios.chunks(lanes).flat_map(chunk).collect();
     if cancelled() {
         return Ok(None);
     }

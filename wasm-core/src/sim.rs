@@ -349,7 +349,7 @@ pub fn run_ensemble(
             }
             // A short chunk is padded with copies of its first variant, their results dropped.
             let lanes: Vec<&Scenario> = (0..ENSEMBLE_LANES).map(|l| scenarios[chunk[l.min(chunk.len() - 1)]]).collect();
-            let runs = run_lanes::<crate::lanes::Lanes<ENSEMBLE_LANES>>(&lanes, mode, false, cancel);
+            let runs = run_lanes4(&lanes, mode, cancel);
             for (&i, r) in chunk.iter().zip(runs) {
                 out[i] = Some(r);
             }
@@ -358,9 +358,36 @@ pub fn run_ensemble(
     out.into_iter().map(|r| r.expect("every scenario ran")).collect()
 }
 
+/// [`run_lanes`] of four lanes, in 4-wide AVX2 vectors where the processor has them (the
+/// same IEEE operations, so the same bits; the baseline x86-64 build has 2-wide SSE2 only).
+fn run_lanes4(
+    lanes: &[&Scenario],
+    mode: Mode,
+    cancel: Option<&std::sync::atomic::AtomicBool>,
+) -> Vec<Result<Run, RunError>> {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the processor has AVX2, checked just above.
+        return unsafe { run_lanes4_avx2(lanes, mode, cancel) };
+    }
+    run_lanes::<crate::lanes::Lanes<ENSEMBLE_LANES>>(lanes, mode, false, cancel)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn run_lanes4_avx2(
+    lanes: &[&Scenario],
+    mode: Mode,
+    cancel: Option<&std::sync::atomic::AtomicBool>,
+) -> Vec<Result<Run, RunError>> {
+    run_lanes::<crate::lanes::Lanes<ENSEMBLE_LANES>>(lanes, mode, false, cancel)
+}
+
 /// The run loop, for one variant (`R = f64`) or `R::LANES` in ensemble lanes sharing a time
 /// grid and discrete settings. Lane by lane it does what the scalar loop does, in the same
-/// order, and a lane that fails stops there (its error kept) while the others go on.
+/// order, and a lane that fails stops there (its error kept) while the others go on. Inlined
+/// into its callers so that [`run_lanes4_avx2`] compiles the whole loop with AVX2.
+#[inline(always)]
 fn run_lanes<R: crate::lanes::Real>(
     scenarios: &[&Scenario],
     mode: Mode,

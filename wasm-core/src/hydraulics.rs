@@ -107,7 +107,7 @@ impl<R: Real> Cylinders<R> {
     }
 
     /// Hydraulic force minus friction, N, for chamber pressures (Pa) and piston velocity (m/s).
-    #[inline]
+    #[inline(always)]
     pub fn force(&self, p_a: R, p_b: R, velocity: R) -> R {
         self.n
             * (p_a * self.area_a
@@ -118,7 +118,7 @@ impl<R: Real> Cylinders<R> {
 
     /// Chamber volumes (all n cylinders), m³, at piston position x (m):
     /// V_A = n(V_A⁰ + A_A x), V_B = n(V_B⁰ + A_B (stroke − x)) (eqs. 3.47-3.48).
-    #[inline]
+    #[inline(always)]
     pub fn volumes(&self, x: R) -> (R, R) {
         (
             self.n * (self.dead_volume_piston + self.area_a * x),
@@ -134,7 +134,7 @@ impl<R: Real> Cylinders<R> {
     /// effective bulk modulus dp/dε falls toward zero so the pressure approaches the cavitation
     /// floor without crossing it, while the oil volume (the state) keeps its account: a void
     /// opened by an expanding chamber must be compressed away before pressure builds again.
-    #[inline]
+    #[inline(always)]
     pub fn pressure(&self, oil: R, volume: R) -> R {
         let p = self.bulk_modulus * (oil / volume - 1.0);
         R::select_with(
@@ -148,7 +148,7 @@ impl<R: Real> Cylinders<R> {
     }
 
     /// Chamber pressures (Pa) at piston position x (m) for oil volumes V_oil,A and V_oil,B (m³).
-    #[inline]
+    #[inline(always)]
     pub fn pressures(&self, x: R, oil_a: R, oil_b: R) -> (R, R) {
         let (va, vb) = self.volumes(x);
         (self.pressure(oil_a, va), self.pressure(oil_b, vb))
@@ -158,7 +158,7 @@ impl<R: Real> Cylinders<R> {
     ///   dV_oil,A/dt = Q_A,in − n k_Li (p_A − p_B) − Q_acc − Q_relief,A
     ///   dV_oil,B/dt = Q_B,in + n k_Li (p_A − p_B) − Q_relief,B
     /// The piston's motion enters through the chamber volumes in [`Self::pressure`].
-    #[inline]
+    #[inline(always)]
     pub fn oil_rates(&self, p_a: R, p_b: R, q_a_in: R, q_b_in: R, q_acc: R) -> (R, R) {
         let leak = self.n * self.leakage * (p_a - p_b);
         (
@@ -173,7 +173,7 @@ impl<R: Real> Cylinders<R> {
 pub const RELIEF_CONDUCTANCE: f64 = 3.3e-3 / 5e5;
 
 /// Flow through the relief valve to tank, m³/s, at chamber pressure p (Pa gauge).
-#[inline]
+#[inline(always)]
 pub fn relief_flow<R: Real>(p: R, relief: R) -> R {
     R::select_with(p.gt(relief), || (p - relief) * RELIEF_CONDUCTANCE, || R::splat(0.0))
 }
@@ -247,7 +247,7 @@ impl<R: Real> Accumulator<R> {
     /// Orifice flow from the piston side to the accumulator, m³/s, for a drop Δp (Pa):
     /// Q = Cd·A·sqrt(2/ρ)·Δp/(Δp² + Δp_lam²)^¼, turbulent (∝ sqrt|Δp|) for |Δp| ≫ Δp_lam,
     /// laminar (∝ Δp) near zero so that it stays smooth and integrable.
-    #[inline]
+    #[inline(always)]
     pub fn orifice_flow(&self, dp: R) -> R {
         if !self.orifice_open {
             return R::splat(0.0);
@@ -260,7 +260,7 @@ impl<R: Real> Accumulator<R> {
     /// with V_oil (m³) of oil left: 1 down to [`POPPET_CLOSING`]·V0, then falling linearly to 0
     /// at V_oil = 0, where the expanded bladder has pushed the poppet onto its seat. Inflow
     /// always passes (the poppet opens to oil coming in).
-    #[inline]
+    #[inline(always)]
     pub fn poppet_opening(&self, oil_volume: R) -> R {
         let closing = self.gas_volume * POPPET_CLOSING;
         R::select_with(oil_volume.ge(closing), || R::splat(1.0), || oil_volume.max(R::splat(0.0)) / closing)
@@ -268,7 +268,7 @@ impl<R: Real> Accumulator<R> {
 
     /// Oil flow from the piston side at p_A (Pa gauge) into the accumulator holding V_oil (m³):
     /// the orifice law at Δp = p_A − p_acc, the outflow throttled by the poppet.
-    #[inline]
+    #[inline(always)]
     pub fn flow_in(&self, p_a: R, oil_volume: R) -> R {
         let q = self.orifice_flow(p_a - self.pressure(oil_volume));
         R::select_with(q.lt(R::splat(0.0)), || q * self.poppet_opening(oil_volume), || q)
@@ -276,7 +276,7 @@ impl<R: Real> Accumulator<R> {
 
     /// Gas (and oil) pressure, Pa gauge, with V_oil (m³) of oil in the accumulator:
     /// (p + p_atm)(V0 − V_oil)^κ = (p0 + p_atm) V0^κ.
-    #[inline]
+    #[inline(always)]
     pub fn pressure(&self, oil_volume: R) -> R {
         let gas = (self.gas_volume - oil_volume).max(self.gas_volume * 1e-3);
         (self.precharge + P_ATM) * (self.gas_volume / gas).powf(self.polytropic_exponent) - P_ATM
@@ -285,7 +285,7 @@ impl<R: Real> Accumulator<R> {
 
 /// Valve + supply: flow Q (m³/s, positive lowers the boom) follows the command u (V) as
 /// K ω_n²/(s² + 2ζω_n s + ω_n²) (eq. 3.51). State (Q, Q̇).
-#[inline]
+#[inline(always)]
 pub fn valve_rates<R: Real>(k: R, wn: R, zeta: R, u: R, q: R, qd: R) -> (R, R) {
     (qd, wn * wn * (k * u - q) - zeta * 2.0 * wn * qd)
 }

@@ -38,6 +38,7 @@ pub trait Real:
     fn from_fn(f: impl FnMut(usize) -> f64) -> Self;
     fn each<T: Clone + Debug>(f: impl FnMut(usize) -> T) -> Self::Each<T>;
     fn lane(self, i: usize) -> f64;
+    fn set_lane(&mut self, i: usize, v: f64);
     fn sqrt(self) -> Self;
     /// `f64::max` lane by lane (the non-NaN operand if one is NaN).
     fn max(self, o: Self) -> Self;
@@ -106,6 +107,10 @@ impl Real for f64 {
     #[inline]
     fn lane(self, _i: usize) -> f64 {
         self
+    }
+    #[inline]
+    fn set_lane(&mut self, _i: usize, v: f64) {
+        *self = v;
     }
     #[inline]
     fn sqrt(self) -> f64 {
@@ -313,6 +318,10 @@ impl<const L: usize> Real for Lanes<L> {
         self.0[i]
     }
     #[inline(always)]
+    fn set_lane(&mut self, i: usize, v: f64) {
+        self.0[i] = v;
+    }
+    #[inline(always)]
     fn sqrt(self) -> Lanes<L> {
         let mut r = self;
         for v in r.0.iter_mut() {
@@ -373,14 +382,61 @@ impl<const L: usize> Real for Lanes<L> {
         }
         r
     }
+    /// libm's `sincos` in vectors where every lane is in its reduction-free range
+    /// (2⁻²⁷·√2 ≲ |x| ≲ π/4, as the bodies' small rotations are), lane by lane otherwise.
     #[inline(always)]
     fn sin_cos(self) -> (Lanes<L>, Lanes<L>) {
+        let in_range = self.0.iter().fold(true, |ok, v| {
+            let ix = (v.to_bits() >> 32) as u32 & 0x7fff_ffff;
+            ok & ((0x3e46_a09e..=0x3fe9_21fb).contains(&ix))
+        });
+        if in_range {
+            return (k_sin(self), k_cos(self));
+        }
         let (mut s, mut c) = (self, self);
         for i in 0..L {
             (s.0[i], c.0[i]) = crate::math::sin_cos(self.0[i]);
         }
         (s, c)
     }
+}
+
+// libm 0.2's kernels (k_sin.rs, k_cos.rs, from FreeBSD's msun) for a reduced argument with no
+// tail (y = 0): the same operations in the same order, each sum written with its operands
+// swapped where that reads better (IEEE addition and multiplication are commutative).
+const S1: f64 = -1.666_666_666_666_663_243_48e-1;
+const S2: f64 = 8.333_333_333_322_489_461_24e-3;
+const S3: f64 = -1.984_126_982_985_794_931_34e-4;
+const S4: f64 = 2.755_731_370_707_006_767_89e-6;
+const S5: f64 = -2.505_076_025_340_686_341_95e-8;
+const S6: f64 = 1.589_690_995_211_550_102_21e-10;
+const C1: f64 = 4.166_666_666_666_660_190_37e-2;
+const C2: f64 = -1.388_888_888_887_410_957_49e-3;
+const C3: f64 = 2.480_158_728_947_672_941_78e-5;
+const C4: f64 = -2.755_731_435_139_066_330_35e-7;
+const C5: f64 = 2.087_572_321_298_174_827_90e-9;
+const C6: f64 = -1.135_964_755_778_819_482_65e-11;
+
+/// `k_sin(x, 0, 0)`: x + v(S1 + z r), z = x², v = z x.
+#[inline(always)]
+fn k_sin<const L: usize>(x: Lanes<L>) -> Lanes<L> {
+    let z = x * x;
+    let w = z * z;
+    let r = (z * (z * S4 + S3) + S2) + z * w * (z * S6 + S5);
+    let v = z * x;
+    x + v * (z * r + S1)
+}
+
+/// `k_cos(x, 0)`: w + (((1 − w) − z/2) + (z r − x·0)), w = 1 − z/2.
+#[inline(always)]
+fn k_cos<const L: usize>(x: Lanes<L>) -> Lanes<L> {
+    let y = Lanes::splat(0.0);
+    let z = x * x;
+    let w = z * z;
+    let r = z * (z * (z * C3 + C2) + C1) + w * w * (z * (z * C6 + C5) + C4);
+    let hz = z * 0.5;
+    let w = Lanes::splat(1.0) - hz;
+    w + (((Lanes::splat(1.0) - w) - hz) + (z * r - x * y))
 }
 
 #[cfg(test)]
@@ -405,6 +461,25 @@ mod tests {
             ];
             for (l, s) in lanes.iter().zip(scalar) {
                 assert_eq!(l.0[i].to_bits(), s.to_bits(), "lane {i}");
+            }
+        }
+    }
+
+    #[test]
+    fn vector_sincos_gives_libms_bits_in_and_out_of_its_fast_range() {
+        // Small angles (the kernel), one lane needing reduction (every lane falls back), tiny
+        // and huge arguments, 10 000 angles across the kernel's range.
+        let mut cases = vec![[0.01, -0.3, 0.7, -0.78], [0.01, 0.2, 2.5, -0.1], [1e-9, 0.0, -1e-300, 1e5]];
+        for i in 0..2500 {
+            let a = -0.7853 + 1.5706 * i as f64 / 2500.0;
+            cases.push([a, -a * 0.5, a * 0.999, 1e-8 + a.abs() * 0.3]);
+        }
+        for c in cases {
+            let x = std::hint::black_box(Lanes(c));
+            let (s, co) = x.sin_cos();
+            for i in 0..4 {
+                let (ws, wc) = crate::math::sin_cos(c[i]);
+                assert_eq!((s.0[i].to_bits(), co.0[i].to_bits()), (ws.to_bits(), wc.to_bits()), "sincos({})", c[i]);
             }
         }
     }

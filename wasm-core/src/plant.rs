@@ -205,7 +205,7 @@ impl<R: Real> Plant<R> {
     /// Horizontal and vertical force of one axle's tires on the axle, N: the vertical
     /// spring-damper on the deflection (pushing only), the horizontal spring-damper on the
     /// surge, and with `slope_force` the tilt of the contact normal, −F_y·h'(s).
-    #[inline]
+    #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     pub fn tire_force(
         &self,
@@ -247,7 +247,10 @@ impl<R: Real> Plant<R> {
         let qd = [x[ix::VX_H], x[ix::VY_H], x[ix::OMEGA1], x[ix::OMEGA2]];
         let b = &self.body;
         let k = Kinematics::new(b, &q, &qd);
-        let road = RoadInput::gather(&R::each(|i| self.road[i].at(t)));
+        let mut road = RoadInput::<R>::default();
+        for i in 0..R::LANES {
+            road.set_lane(i, &self.road[i].at(t));
+        }
 
         let mut gf = GenForce::default();
         // Tires under A and B, horizontal references at the reference axle positions.
@@ -331,7 +334,7 @@ impl<R: Real> Plant<R> {
 
     /// Force of the cylinders' end stops, N (positive extends): a stiff spring-damper against
     /// the piston once it passes either end of its stroke, pushing only (cushioned contact).
-    #[inline]
+    #[inline(always)]
     pub fn end_stop_force(&self, x: R, v: R) -> R {
         let stroke = self.cyl.stroke;
         let zero = R::splat(0.0);
@@ -349,12 +352,14 @@ impl<R: Real> Plant<R> {
     }
 
     /// Boom angle relative to the chassis: the angle of the line D–G in the chassis frame, rad.
+    #[inline(always)]
     pub fn boom_angle(&self, x: &[R; N]) -> R {
         self.boom_angle_ref + x[ix::THETA2] - x[ix::THETA1]
     }
 
     /// Piston position x_cyl = |E − C| − l_cyl⁰, m. The cylinder length depends on the boom
     /// angle relative to the chassis only: E − C = R(θ1)(D⁰ − C⁰) + R(θ2)(E⁰ − D⁰).
+    #[inline(always)]
     pub fn piston_position(&self, x: &[R; N]) -> R {
         let b = &self.body;
         let ce = add(rot_sc(x[ix::THETA1].sin_cos(), sub(b.d_h, b.c_h)), rot_sc(x[ix::THETA2].sin_cos(), b.e_d));
@@ -363,18 +368,20 @@ impl<R: Real> Plant<R> {
 
     /// Chamber pressures p_A, p_B (Pa) at piston position x_cyl (m); p_B is tank (0) when
     /// the rod side is vented.
-    #[inline]
+    #[inline(always)]
     pub fn chamber_pressures(&self, x_cyl: R, x: &[R; N]) -> (R, R) {
         let (p_a, p_b) = self.cyl.pressures(x_cyl, x[ix::OIL_A], x[ix::OIL_B]);
         (p_a, if self.rod_vented { R::splat(0.0) } else { p_b })
     }
 
     /// Chamber pressures p_A, p_B (Pa) of a state.
+    #[inline(always)]
     pub fn pressures(&self, x: &[R; N]) -> (R, R) {
         self.chamber_pressures(self.piston_position(x), x)
     }
 
     /// Load pressure p_L = p_A − α·p_B (eq. 4.4), Pa.
+    #[inline(always)]
     pub fn pressure_load(&self, x: &[R; N]) -> R {
         let (p_a, p_b) = self.pressures(x);
         p_a - self.cyl.alpha * p_b

@@ -387,21 +387,19 @@ impl<R: Real> Default for RoadInput<R> {
 }
 
 impl<R: Real> RoadInput<R> {
-    /// The road inputs of `R::LANES` variants side by side.
+    /// Set lane i to a variant's road input.
     #[inline]
-    pub fn gather(each: &R::Each<RoadInput>) -> RoadInput<R> {
-        RoadInput {
-            y_front: R::from_fn(|i| each[i].y_front),
-            vy_front: R::from_fn(|i| each[i].vy_front),
-            y_rear: R::from_fn(|i| each[i].y_rear),
-            vy_rear: R::from_fn(|i| each[i].vy_rear),
-            slope_front: R::from_fn(|i| each[i].slope_front),
-            slope_rear: R::from_fn(|i| each[i].slope_rear),
-            x_front: R::from_fn(|i| each[i].x_front),
-            vx_front: R::from_fn(|i| each[i].vx_front),
-            x_rear: R::from_fn(|i| each[i].x_rear),
-            vx_rear: R::from_fn(|i| each[i].vx_rear),
-        }
+    pub fn set_lane(&mut self, i: usize, r: &RoadInput) {
+        self.y_front.set_lane(i, r.y_front);
+        self.vy_front.set_lane(i, r.vy_front);
+        self.y_rear.set_lane(i, r.y_rear);
+        self.vy_rear.set_lane(i, r.vy_rear);
+        self.slope_front.set_lane(i, r.slope_front);
+        self.slope_rear.set_lane(i, r.slope_rear);
+        self.x_front.set_lane(i, r.x_front);
+        self.vx_front.set_lane(i, r.vx_front);
+        self.x_rear.set_lane(i, r.x_rear);
+        self.vx_rear.set_lane(i, r.vx_rear);
     }
 }
 

@@ -18,22 +18,22 @@ use crate::scenario::Scenario;
 pub type V2<R = f64> = [R; 2];
 
 /// Rotate by an angle given as (sin, cos).
-#[inline]
+#[inline(always)]
 pub(crate) fn rot_sc<R: Real>((s, c): (R, R), v: V2<R>) -> V2<R> {
     [c * v[0] - s * v[1], s * v[0] + c * v[1]]
 }
 
-#[inline]
+#[inline(always)]
 pub(crate) fn sub<R: Real>(a: V2<R>, b: V2<R>) -> V2<R> {
     [a[0] - b[0], a[1] - b[1]]
 }
 
-#[inline]
+#[inline(always)]
 pub fn add<R: Real>(a: V2<R>, b: V2<R>) -> V2<R> {
     [a[0] + b[0], a[1] + b[1]]
 }
 
-#[inline]
+#[inline(always)]
 pub fn cross<R: Real>(a: V2<R>, b: V2<R>) -> R {
     a[0] * b[1] - a[1] * b[0]
 }
@@ -184,7 +184,7 @@ pub struct Kinematics<R: Real = f64> {
 
 impl<R: Real> Kinematics<R> {
     /// q = (x_H, y_H, θ1, θ2), qd = q̇.
-    #[inline]
+    #[inline(always)]
     pub fn new(b: &Body<R>, q: &[R; 4], qd: &[R; 4]) -> Kinematics<R> {
         let rh = [q[0], q[1]];
         let vh = [qd[0], qd[1]];
@@ -232,14 +232,14 @@ impl<R: Real> Default for GenForce<R> {
 
 impl<R: Real> GenForce<R> {
     /// Force F (N) at a chassis point with rotated offset r from H.
-    #[inline]
+    #[inline(always)]
     pub fn on_chassis(&mut self, r: V2<R>, f: V2<R>) {
         self.0[0] += f[0];
         self.0[1] += f[1];
         self.0[2] += cross(r, f);
     }
     /// Force F (N) at an implement point with rotated offset r from D (r_dh: D from H).
-    #[inline]
+    #[inline(always)]
     pub fn on_implement(&mut self, r_dh: V2<R>, r: V2<R>, f: V2<R>) {
         self.0[0] += f[0];
         self.0[1] += f[1];
@@ -281,7 +281,7 @@ pub fn mass_matrix(b: &Body, k: &Kinematics) -> nalgebra::Matrix4<f64> {
 /// symmetric positive definite (J1, J2 > 0, the Gram matrix semi-definite), solved in closed
 /// form: θ̈ = S⁻¹(g − Bᵀf/m), then (ẍ_H, ÿ_H) = (f − B θ̈)/m. Same solution as the full 4×4
 /// factorisation of [`mass_matrix`] (checked by a test), a fraction of the work.
-#[inline]
+#[inline(always)]
 pub fn accelerations<R: Real>(b: &Body<R>, k: &Kinematics<R>, qd: &[R; 4], mut q_force: GenForce<R>) -> [R; 4] {
     let (r1, r2) = (k.r_dh, k.r_gd);
     q_force.0[1] -= b.m1 * b.g;
@@ -310,7 +310,7 @@ pub fn accelerations<R: Real>(b: &Body<R>, k: &Kinematics<R>, qd: &[R; 4], mut q
 
 /// Vertical acceleration of a chassis point with rotated offset r from H, m/s² (kinematic,
 /// gravity removed): ÿ_H + θ̈1 r_x − θ̇1² r_y.
-#[inline]
+#[inline(always)]
 pub fn chassis_point_vertical_acc<R: Real>(r: V2<R>, qd: &[R; 4], qdd: &[R; 4]) -> R {
     qdd[1] + qdd[2] * r[0] - qd[2] * qd[2] * r[1]
 }

@@ -403,19 +403,20 @@ impl<const L: usize> Real for Lanes<L> {
 
 // libm 0.2's kernels (k_sin.rs, k_cos.rs, from FreeBSD's msun) for a reduced argument with no
 // tail (y = 0): the same operations in the same order, each sum written with its operands
-// swapped where that reads better (IEEE addition and multiplication are commutative).
-const S1: f64 = -1.666_666_666_666_663_243_48e-1;
-const S2: f64 = 8.333_333_333_322_489_461_24e-3;
-const S3: f64 = -1.984_126_982_985_794_931_34e-4;
-const S4: f64 = 2.755_731_370_707_006_767_89e-6;
-const S5: f64 = -2.505_076_025_340_686_341_95e-8;
-const S6: f64 = 1.589_690_995_211_550_102_21e-10;
-const C1: f64 = 4.166_666_666_666_660_190_37e-2;
-const C2: f64 = -1.388_888_888_887_410_957_49e-3;
-const C3: f64 = 2.480_158_728_947_672_941_78e-5;
-const C4: f64 = -2.755_731_435_139_066_330_35e-7;
-const C5: f64 = 2.087_572_321_298_174_827_90e-9;
-const C6: f64 = -1.135_964_755_778_819_482_65e-11;
+// swapped where that reads better (IEEE addition and multiplication are commutative). The
+// coefficients by their bits, as libm's comments give them.
+const S1: f64 = f64::from_bits(0xBFC5_5555_5555_5549);
+const S2: f64 = f64::from_bits(0x3F81_1111_1110_F8A6);
+const S3: f64 = f64::from_bits(0xBF2A_01A0_19C1_61D5);
+const S4: f64 = f64::from_bits(0x3EC7_1DE3_57B1_FE7D);
+const S5: f64 = f64::from_bits(0xBE5A_E5E6_8A2B_9CEB);
+const S6: f64 = f64::from_bits(0x3DE5_D93A_5ACF_D57C);
+const C1: f64 = f64::from_bits(0x3FA5_5555_5555_554C);
+const C2: f64 = f64::from_bits(0xBF56_C16C_16C1_5177);
+const C3: f64 = f64::from_bits(0x3EFA_01A0_19CB_1590);
+const C4: f64 = f64::from_bits(0xBE92_7E4F_809C_52AD);
+const C5: f64 = f64::from_bits(0x3E21_EE9E_BDB4_B1C4);
+const C6: f64 = f64::from_bits(0xBDA8_FAE9_BE88_38D4);
 
 /// `k_sin(x, 0, 0)`: x + v(S1 + z r), z = x², v = z x.
 #[inline(always)]
@@ -471,15 +472,15 @@ mod tests {
         // and huge arguments, 10 000 angles across the kernel's range.
         let mut cases = vec![[0.01, -0.3, 0.7, -0.78], [0.01, 0.2, 2.5, -0.1], [1e-9, 0.0, -1e-300, 1e5]];
         for i in 0..2500 {
-            let a = -0.7853 + 1.5706 * i as f64 / 2500.0;
+            let a = 0.9999 * std::f64::consts::FRAC_PI_4 * (2.0 * i as f64 / 2500.0 - 1.0);
             cases.push([a, -a * 0.5, a * 0.999, 1e-8 + a.abs() * 0.3]);
         }
         for c in cases {
             let x = std::hint::black_box(Lanes(c));
             let (s, co) = x.sin_cos();
-            for i in 0..4 {
-                let (ws, wc) = crate::math::sin_cos(c[i]);
-                assert_eq!((s.0[i].to_bits(), co.0[i].to_bits()), (ws.to_bits(), wc.to_bits()), "sincos({})", c[i]);
+            for (i, v) in c.into_iter().enumerate() {
+                let (ws, wc) = crate::math::sin_cos(v);
+                assert_eq!((s.0[i].to_bits(), co.0[i].to_bits()), (ws.to_bits(), wc.to_bits()), "sincos({v})");
             }
         }
     }

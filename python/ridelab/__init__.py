@@ -20,7 +20,7 @@ import numpy as np
 from . import _native
 
 __all__ = [
-    "MODEL_VERSION", "Report", "ScenarioError", "RunError", "run", "batch", "presets", "tunables",
+    "MODEL_VERSION", "Report", "ScenarioError", "RunError", "run", "batch", "expand", "presets", "tunables",
 ]
 
 #: The model's version: changes whenever results can change.
@@ -113,18 +113,37 @@ def run(
     return Report(text, columns)
 
 
+def expand(
+    variants: Optional[Sequence[Mapping[str, Any]]] = None, sweep: Optional[Sequence[Mapping[str, Any]]] = None
+) -> List[Dict[str, Any]]:
+    """A batch's variants as the server's `POST /api/batches` builds them: the explicit
+    `variants` (dicts of dotted-path overrides), or the full factorial of `sweep`'s axes, each
+    {"path", "values": [...]} or {"path", "range": {"start", "stop", "steps", "log"}}, the
+    first axis slowest; neither: one variant with no overrides."""
+    text = _call(
+        _native.expand,
+        None if variants is None else json.dumps([dict(v) for v in variants]),
+        None if sweep is None else json.dumps([dict(a) for a in sweep]),
+    )
+    return json.loads(text)["variants"]
+
+
 def batch(
-    variants: Sequence[Mapping[str, Any]],
+    variants: Optional[Sequence[Mapping[str, Any]]] = None,
     modes: Iterable[str] = MODES,
     workers: Optional[int] = None,
     *,
+    sweep: Optional[Sequence[Mapping[str, Any]]] = None,
     scenario: Optional[Mapping[str, Any]] = None,
     preset: Optional[str] = None,
     set: Optional[Mapping[str, Any]] = None,
 ) -> List[Dict[str, Any]]:
-    """Run every variant (a dict of dotted-path overrides over the base) in every mode, in
-    parallel in Rust with the GIL released (`workers` threads; None: one per core). Rows
+    """Run every variant (a dict of dotted-path overrides over the base), or the full factorial
+    of `sweep` (see `expand`), in every mode, in parallel in Rust with the GIL released
+    (`workers` threads; None: one per core), four variants at a time in ensemble lanes. Rows
     {variant, mode, overrides, metrics, error}, as the server's batch stores them."""
+    if sweep is not None or variants is None:
+        variants = expand(variants, sweep)
     text = _call(
         _native.batch, *_source(scenario, preset, set), json.dumps([dict(v) for v in variants]), list(modes), workers
     )

@@ -33,11 +33,15 @@ def run(
     set: Optional[Mapping[str, Any]] = None,
     series: bool = True,
 ) -> Report: ...
+def expand(
+    variants: Optional[Sequence[Mapping[str, Any]]] = None, sweep: Optional[Sequence[Mapping[str, Any]]] = None
+) -> List[Dict[str, Any]]: ...
 def batch(
-    variants: Sequence[Mapping[str, Any]],
+    variants: Optional[Sequence[Mapping[str, Any]]] = None,
     modes: Iterable[str] = ...,
     workers: Optional[int] = None,
     *,
+    sweep: Optional[Sequence[Mapping[str, Any]]] = None,
     scenario: Optional[Mapping[str, Any]] = None,
     preset: Optional[str] = None,
     set: Optional[Mapping[str, Any]] = None,

@@ -119,8 +119,11 @@ fn run<'py>(
 /// Run every variant (a JSON list of override objects) in every mode, in parallel in Rust
 /// with the GIL released (`workers` threads; None: one per core). Rows as JSON: [{variant,
 /// mode, overrides, metrics | null, error | null}], variant by variant, modes in order.
+/// `first` numbers the variants from there (a chunk of a larger batch: rows and errors carry
+/// the batch's indices); `dry_run` validates every variant and runs nothing ("[]").
 #[pyfunction]
-#[pyo3(signature = (scenario, preset, set, variants, modes_list, workers))]
+#[pyo3(signature = (scenario, preset, set, variants, modes_list, workers, first = 0, dry_run = false))]
+#[allow(clippy::too_many_arguments)]
 fn batch(
     py: Python<'_>,
     scenario: Option<&str>,
@@ -129,6 +132,8 @@ fn batch(
     variants: &str,
     modes_list: Vec<String>,
     workers: Option<usize>,
+    first: usize,
+    dry_run: bool,
 ) -> PyResult<String> {
     use rayon::prelude::*;
     let base = resolve(scenario, preset, set)?;
@@ -138,6 +143,7 @@ fn batch(
     // Every variant resolved and validated before anything runs; errors name it.
     let mut jobs = Vec::with_capacity(raw.len());
     for (i, v) in raw.iter().enumerate() {
+        let i = first + i;
         let over = overrides(&v.to_string(), &format!("variants[{i}]"))?;
         let s =
             ridelab_core::apply_overrides(&base, &over).map_err(|e| invalid(e.prefixed(&format!("variants[{i}]."))))?;
@@ -145,6 +151,9 @@ fn batch(
     }
     if workers == Some(0) {
         return Err(field("workers", "must be at least 1 (or None: one per core)"));
+    }
+    if dry_run {
+        return Ok("[]".into());
     }
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(workers.unwrap_or(0))
@@ -166,7 +175,7 @@ fn batch(
                                 Ok(r) => (serde_json::to_value(&r.metrics).ok(), None),
                                 Err(e) => (None, Some(e.to_string())),
                             };
-                            rows.push(serde_json::json!({"variant": k * lanes + j, "mode": m.name(), "overrides": over, "metrics": metrics, "error": error}));
+                            rows.push(serde_json::json!({"variant": first + k * lanes + j, "mode": m.name(), "overrides": over, "metrics": metrics, "error": error}));
                         }
                     }
                     rows
@@ -175,6 +184,30 @@ fn batch(
         })
     });
     Ok(serde_json::to_string(&rows).expect("rows serialize"))
+}
+
+/// Most variants one expansion gives (a sweep's full factorial is counted, with checked
+/// arithmetic, before it is built).
+const MAX_VARIANTS: usize = 1_000_000;
+
+/// A batch spec's variants, as the server expands them (ridelab_core::sweep): explicit
+/// `variants` (a JSON list of override objects) or the full factorial of `sweep` (a JSON list
+/// of axes). JSON: {"columns": [paths], "variants": [override objects]}.
+#[pyfunction]
+#[pyo3(signature = (variants, sweep))]
+fn expand(variants: Option<&str>, sweep: Option<&str>) -> PyResult<String> {
+    use ridelab_core::sweep::{Overrides, SweepAxis, SweepError};
+    let variants: Option<Vec<Overrides>> = variants
+        .map(|v| serde_json::from_str(v).map_err(|e| field("variants", format!("must be a list of objects: {e}"))))
+        .transpose()?;
+    let sweep: Option<Vec<SweepAxis>> = sweep
+        .map(|v| serde_json::from_str(v).map_err(|e| field("sweep", format!("must be a list of axes: {e}"))))
+        .transpose()?;
+    let (columns, list) = ridelab_core::sweep::expand(variants, sweep, MAX_VARIANTS).map_err(|e| match e {
+        SweepError::Field { path, rule } => field(&path, rule),
+        e @ SweepError::TooMany { path, .. } => field(path, e.to_string()),
+    })?;
+    Ok(serde_json::json!({"columns": columns, "variants": list}).to_string())
 }
 
 #[pymodule]
@@ -186,5 +219,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(tunables_json, m)?)?;
     m.add_function(wrap_pyfunction!(run, m)?)?;
     m.add_function(wrap_pyfunction!(batch, m)?)?;
+    m.add_function(wrap_pyfunction!(expand, m)?)?;
     Ok(())
 }

@@ -25,6 +25,7 @@ pub mod session;
 pub mod sim;
 pub mod spectrum;
 pub mod study;
+pub mod sweep;
 pub mod tunables;
 pub mod validate;
 pub mod vehicle;

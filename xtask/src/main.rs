@@ -200,9 +200,10 @@ fn finish_geckodriver(root: &Path, job: Option<(std::process::Child, PathBuf)>) 
 /// Schemathesis (the property-based API tester), pinned, in a virtualenv under target/tools.
 const SCHEMATHESIS: &str = "schemathesis-4.32.5";
 const SCHEMATHESIS_PACKAGES: &[&str] = &["schemathesis==4.32.5"];
-/// What builds and tests the Python package, pinned, in another virtualenv.
-const PYTHON_TOOLS: &str = "python-tools-1";
-const PYTHON_PACKAGES: &[&str] = &["maturin==1.9.6", "numpy==2.4.6", "pytest==9.2.0"];
+/// What builds and tests the Python package and its Ray extra (ray, pandas), pinned, in another
+/// virtualenv.
+const PYTHON_TOOLS: &str = "python-tools-2";
+const PYTHON_PACKAGES: &[&str] = &["maturin==1.9.6", "numpy==2.4.6", "pytest==9.2.0", "ray==2.61.0", "pandas==2.3.3"];
 
 /// A program in one of the virtualenvs under target/tools.
 fn venv_bin(root: &Path, venv: &str, bin: &str) -> PathBuf {

@@ -20,7 +20,7 @@ import numpy as np
 from . import _native
 
 __all__ = [
-    "MODEL_VERSION", "Report", "ScenarioError", "RunError", "run", "batch", "expand", "presets", "tunables",
+    "MODEL_VERSION", "Report", "ScenarioError", "RunError", "run", "batch", "expand", "robust", "presets", "tunables",
 ]
 
 #: The model's version: changes whenever results can change.
@@ -148,6 +148,22 @@ def batch(
         _native.batch, *_source(scenario, preset, set), json.dumps([dict(v) for v in variants]), list(modes), workers
     )
     return json.loads(text)
+
+
+def robust(
+    spec: Mapping[str, Any],
+    *,
+    scenario: Optional[Mapping[str, Any]] = None,
+    preset: Optional[str] = None,
+    set: Optional[Mapping[str, Any]] = None,
+    workers: Optional[int] = None,
+) -> Dict[str, Any]:
+    """A Monte Carlo robustness study (docs/model.md §17) of the base: `spec` is the API's
+    {"samples", "seed", "uncertain", "modes"}; run here in parallel in Rust (`workers`
+    threads; None: one per core). The report as `POST /api/robustness` gives it: per mode and
+    metric the spread (mean, sd, min, p5, p50, p95, max), failures, and how often ARC beats no
+    control and PRC."""
+    return json.loads(_call(_native.robust, *_source(scenario, preset, set), json.dumps(dict(spec)), workers))
 
 
 def presets() -> List[Dict[str, str]]:

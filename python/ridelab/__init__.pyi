@@ -46,5 +46,13 @@ def batch(
     preset: Optional[str] = None,
     set: Optional[Mapping[str, Any]] = None,
 ) -> List[Dict[str, Any]]: ...
+def robust(
+    spec: Mapping[str, Any],
+    *,
+    scenario: Optional[Mapping[str, Any]] = None,
+    preset: Optional[str] = None,
+    set: Optional[Mapping[str, Any]] = None,
+    workers: Optional[int] = None,
+) -> Dict[str, Any]: ...
 def presets() -> List[Dict[str, str]]: ...
 def tunables() -> List[Dict[str, Any]]: ...

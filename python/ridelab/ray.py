@@ -31,7 +31,7 @@ import ray
 
 from . import MODES, ScenarioError, _call, _native, expand
 
-__all__ = ["batch", "chunks_for"]
+__all__ = ["batch", "robust", "chunks_for"]
 
 #: Variants in one ensemble: chunks are multiples of it.
 LANES = 4
@@ -51,13 +51,17 @@ def _run_chunk(source: tuple, variants: str, modes: List[str], first: int) -> st
     return _call(_native.batch, *source, variants, modes, 1, first)
 
 
-def _source(spec: Mapping[str, Any]) -> tuple:
+@ray.remote(num_cpus=1)
+def _run_samples(source: tuple, spec: str, start: int, end: int) -> str:
+    return _call(_native.robust_samples, *source, spec, start, end)
+
+
+def _source(spec: Mapping[str, Any], known=frozenset({"scenario", "preset", "set", "variants", "sweep", "modes"})) -> tuple:
     if "scenario_id" in spec or "revision" in spec:
         raise ScenarioError(
             "scenario_id: stored scenarios live in a server; give `scenario` or `preset`",
             [{"path": "scenario_id", "rule": "stored scenarios live in a server; give `scenario` or `preset`"}],
         )
-    known = {"scenario", "preset", "set", "variants", "sweep", "modes"}
     unknown = sorted(set(spec) - known)
     if unknown:
         rule = "unknown field; known: " + ", ".join(sorted(known))
@@ -67,6 +71,18 @@ def _source(spec: Mapping[str, Any]) -> tuple:
         rule = "give exactly one of `scenario` or `preset`"
         raise ScenarioError(rule, [{"path": "", "rule": rule}])
     return (None if scenario is None else json.dumps(scenario), preset, json.dumps(dict(spec.get("set") or {})))
+
+
+def _gather(pending: Dict[Any, int], unit: int, total: int, report: Callable[[int, int], None]) -> Dict[Any, str]:
+    """Wait for every task, reporting done units (a task's count × `unit`) as each finishes."""
+    done, out = 0, {}
+    while pending:
+        ready, _ = ray.wait(list(pending), num_returns=1)
+        for ref in ready:
+            out[ref] = ray.get(ref)
+            done += pending.pop(ref) * unit
+        report(done, total)
+    return out
 
 
 def _report(done: int, total: int) -> None:
@@ -112,14 +128,8 @@ def batch(
         _run_chunk.remote(source_ref, json.dumps(variants[i : i + size]), modes, i): min(size, len(variants) - i)
         for i in range(0, len(variants), size)
     }
-    total, done = len(variants) * len(modes), 0
-    rows: List[Dict[str, Any]] = []
-    while pending:
-        ready, _ = ray.wait(list(pending), num_returns=1)
-        for ref in ready:
-            rows.extend(json.loads(ray.get(ref)))
-            done += pending.pop(ref) * len(modes)
-        report(done, total)
+    results = _gather(dict(pending), len(modes), len(variants) * len(modes), report)
+    rows: List[Dict[str, Any]] = [row for ref in pending for row in json.loads(results[ref])]
     order = {m: k for k, m in enumerate(modes)}
     rows.sort(key=lambda r: (r["variant"], order[r["mode"]]))
     records = []
@@ -131,3 +141,35 @@ def batch(
         rec["error"] = r["error"]
         records.append(rec)
     return pd.DataFrame.from_records(records)
+
+
+def robust(
+    spec: Mapping[str, Any],
+    *,
+    chunk_size: Optional[int] = None,
+    progress: Optional[Callable[[int, int], None]] = None,
+) -> Dict[str, Any]:
+    """Run a Monte Carlo spec ({"scenario" | "preset", "set", "samples", "seed", "uncertain",
+    "modes"}, the API's `POST /api/robustness` fields) as Ray tasks over chunks of samples
+    (each sample drawn from its own index, so the split changes nothing) and summarise them:
+    the same report as the API and `ridelab.robust`, bit for bit. `progress(done_samples,
+    samples)` after each chunk (default: a line on stderr)."""
+    source = _source(spec, frozenset({"scenario", "preset", "set", "samples", "seed", "uncertain", "modes"}))
+    study = json.dumps({k: v for k, v in spec.items() if k not in ("scenario", "preset", "set")})
+    samples = spec.get("samples")
+    # The spec and every sample's draw validated before any task starts.
+    _call(_native.robust_samples, *source, study, 0, samples, True)
+    if not ray.is_initialized():
+        ray.init()
+    cpus = int(ray.cluster_resources().get("CPU", 1))
+    size = chunk_size or chunks_for(samples, cpus)
+    if size < 1:
+        raise ScenarioError("chunk_size: must be at least 1", [{"path": "chunk_size", "rule": "must be at least 1"}])
+    source_ref = ray.put(source)
+    pending = {
+        _run_samples.remote(source_ref, study, i, min(i + size, samples)): min(size, samples - i)
+        for i in range(0, samples, size)
+    }
+    results = _gather(dict(pending), 1, samples, progress or _report)
+    joined = [sample for ref in pending for sample in json.loads(results[ref])]
+    return json.loads(_call(_native.robust_summary, *source, study, json.dumps(joined)))

@@ -210,6 +210,87 @@ fn expand(variants: Option<&str>, sweep: Option<&str>) -> PyResult<String> {
     Ok(serde_json::json!({"columns": columns, "variants": list}).to_string())
 }
 
+/// A Monte Carlo spec (the API's RobustSpec: samples, seed, uncertain, modes) from JSON.
+fn robust_spec(spec: &str) -> PyResult<ridelab_core::robust::RobustSpec> {
+    serde_json::from_str(spec).map_err(|e| field("spec", format!("is not a Monte Carlo spec: {e}")))
+}
+
+/// Samples `start..end` of a Monte Carlo study over the base, run on this thread in ensemble
+/// lanes with the GIL released (a chunk of a study; each sample is drawn from its own index).
+/// JSON: per sample, per mode, {"Ok": metrics in METRIC_NAMES order} or {"Err": why}.
+/// `dry_run` validates the spec and the samples' draws and runs nothing ("[]").
+#[pyfunction]
+#[pyo3(signature = (scenario, preset, set, spec, start, end, dry_run = false))]
+#[allow(clippy::too_many_arguments)]
+fn robust_samples(
+    py: Python<'_>,
+    scenario: Option<&str>,
+    preset: Option<&str>,
+    set: &str,
+    spec: &str,
+    start: u64,
+    end: u64,
+    dry_run: bool,
+) -> PyResult<String> {
+    let base = resolve(scenario, preset, set)?;
+    let spec = robust_spec(spec)?;
+    let (_, modes) = ridelab_core::robust::check(&base, &spec).map_err(invalid)?;
+    if start > end || end > spec.samples as u64 {
+        return Err(field("end", format!("must satisfy start <= end <= samples ({})", spec.samples)));
+    }
+    let scenarios = ridelab_core::robust::sample_scenarios(&base, &spec, start..end).map_err(invalid)?;
+    if dry_run {
+        return Ok("[]".into());
+    }
+    let results = py.allow_threads(|| ridelab_core::robust::run_samples(&scenarios, &modes));
+    Ok(serde_json::to_string(&results).expect("results serialize"))
+}
+
+/// A Monte Carlo study's report from all its samples' results (robust_samples' lists joined
+/// in sample order), as the API's `POST /api/robustness` gives it (JSON).
+#[pyfunction]
+#[pyo3(signature = (scenario, preset, set, spec, results))]
+fn robust_summary(
+    scenario: Option<&str>,
+    preset: Option<&str>,
+    set: &str,
+    spec: &str,
+    results: &str,
+) -> PyResult<String> {
+    let base = resolve(scenario, preset, set)?;
+    let spec = robust_spec(spec)?;
+    let results: Vec<ridelab_core::robust::Sample> =
+        serde_json::from_str(results).map_err(|e| field("results", format!("are not sample results: {e}")))?;
+    let report = ridelab_core::robust::summarise(&base, &spec, &results).map_err(invalid)?;
+    Ok(serde_json::to_string(&report).expect("report serializes"))
+}
+
+/// A whole Monte Carlo study here, in parallel in Rust with the GIL released (`workers`
+/// threads; None: one per core). The report as JSON.
+#[pyfunction]
+#[pyo3(signature = (scenario, preset, set, spec, workers))]
+fn robust(
+    py: Python<'_>,
+    scenario: Option<&str>,
+    preset: Option<&str>,
+    set: &str,
+    spec: &str,
+    workers: Option<usize>,
+) -> PyResult<String> {
+    let base = resolve(scenario, preset, set)?;
+    let spec = robust_spec(spec)?;
+    if workers == Some(0) {
+        return Err(field("workers", "must be at least 1 (or None: one per core)"));
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(workers.unwrap_or(0))
+        .build()
+        .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    let report =
+        py.allow_threads(|| pool.install(|| ridelab_core::robust::study(&base, &spec, &|_, _| {}))).map_err(invalid)?;
+    Ok(serde_json::to_string(&report).expect("report serializes"))
+}
+
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("ScenarioError", m.py().get_type::<ScenarioError_>())?;
@@ -220,5 +301,8 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(run, m)?)?;
     m.add_function(wrap_pyfunction!(batch, m)?)?;
     m.add_function(wrap_pyfunction!(expand, m)?)?;
+    m.add_function(wrap_pyfunction!(robust_samples, m)?)?;
+    m.add_function(wrap_pyfunction!(robust_summary, m)?)?;
+    m.add_function(wrap_pyfunction!(robust, m)?)?;
     Ok(())
 }

@@ -119,3 +119,20 @@ def test_chunks_are_multiples_of_the_lanes():
     assert ridelab.ray.chunks_for(10_000, 2) == 1024
     assert ridelab.ray.chunks_for(100, 2) == 16
     assert ridelab.ray.chunks_for(3, 8) == 4
+
+
+ROBUST = {"preset": "case1", "set": {"sim.duration": 2.0}, "samples": 10, "seed": 5, "modes": ["none", "arc"]}
+
+
+def test_a_monte_carlo_study_on_ray_equals_the_servers_and_the_local_one(cluster, server):
+    heard = []
+    got = ridelab.ray.robust(ROBUST, chunk_size=4, progress=lambda d, t: heard.append((d, t)))
+    assert heard[-1] == (10, 10) and len(heard) == 3
+    want = http(server, "POST", "/api/robustness", ROBUST)
+    assert got == want  # every spread and share, bit for bit
+    local = ridelab.robust({k: ROBUST[k] for k in ("samples", "seed", "modes")}, preset="case1", set=ROBUST["set"])
+    assert local == want
+    assert got["metrics"]["arc"]["cabin_acc_rms"]["sd"] > 0, "the draws spread the result"
+    with pytest.raises(ridelab.ScenarioError) as e:
+        ridelab.ray.robust(dict(ROBUST, samples=0))
+    assert e.value.errors[0]["path"] == "samples", e.value.errors

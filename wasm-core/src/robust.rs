@@ -245,6 +245,39 @@ pub fn study(
     Ok(study_cancellable(s, spec, progress, None)?.expect("uncancelled"))
 }
 
+/// One sample's results: per mode (in the study's order), its metrics in
+/// [`crate::metrics::METRIC_NAMES`] order, or why the run failed.
+pub type Sample = Vec<Result<[f64; crate::metrics::METRIC_COUNT], String>>;
+
+/// The scenarios of samples `range` (each drawn from its own index, so any range of a study
+/// gives the same draws as the whole), each validated; errors name `sample[i]`.
+pub fn sample_scenarios(
+    s: &Scenario,
+    spec: &RobustSpec,
+    range: std::ops::Range<u64>,
+) -> Result<Vec<Scenario>, ScenarioError> {
+    let (list, _) = check(s, spec)?;
+    let nominal = nominals(s, &list);
+    range
+        .map(|i| {
+            apply_overrides(s, &draw_around(&nominal, &list, spec.seed, i))
+                .map_err(|e| e.prefixed(&format!("sample[{i}].")))
+        })
+        .collect()
+}
+
+/// Run samples in every mode, in ensembles of four lanes (bit for bit their single runs).
+pub fn run_samples(scenarios: &[Scenario], modes: &[Mode]) -> Vec<Sample> {
+    let refs: Vec<&Scenario> = scenarios.iter().collect();
+    let mut out: Vec<Sample> = scenarios.iter().map(|_| Vec::with_capacity(modes.len())).collect();
+    for &m in modes {
+        for (o, r) in out.iter_mut().zip(crate::sim::run_ensemble(&refs, m, None)) {
+            o.push(r.map(|r| r.metrics.values()).map_err(|e| e.to_string()));
+        }
+    }
+    out
+}
+
 /// [`study`] that stops soon after `cancel` is set (the runs in progress finish, the others
 /// are skipped): `Ok(None)` then.
 pub fn study_cancellable(
@@ -254,29 +287,15 @@ pub fn study_cancellable(
     cancel: Option<&std::sync::atomic::AtomicBool>,
 ) -> Result<Option<RobustReport>, ScenarioError> {
     let cancelled = || cancel.is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed));
-    let (list, modes) = check(s, spec)?;
-    let nominal = nominals(s, &list);
+    let (_, modes) = check(s, spec)?;
     // Every sample's scenario is validated before anything runs.
-    let scenarios: Vec<Scenario> = (0..spec.samples as u64)
-        .map(|i| {
-            apply_overrides(s, &draw_around(&nominal, &list, spec.seed, i))
-                .map_err(|e| e.prefixed(&format!("sample[{i}].")))
-        })
-        .collect::<Result<_, _>>()?;
+    let scenarios = sample_scenarios(s, spec, 0..spec.samples as u64)?;
     let done = std::sync::atomic::AtomicUsize::new(0);
-    // Samples run in ensembles of four lanes (bit for bit their single runs).
-    type Sample = Vec<Result<[f64; crate::metrics::METRIC_COUNT], String>>;
     let chunk = |group: &[Scenario]| -> Vec<Sample> {
         if cancelled() {
             return Vec::new();
         }
-        let refs: Vec<&Scenario> = group.iter().collect();
-        let mut out: Vec<Sample> = group.iter().map(|_| Vec::with_capacity(modes.len())).collect();
-        for &m in &modes {
-            for (o, r) in out.iter_mut().zip(crate::sim::run_ensemble(&refs, m, None)) {
-                o.push(r.map(|r| r.metrics.values()).map_err(|e| e.to_string()));
-            }
-        }
+        let out = run_samples(group, &modes);
         for _ in group {
             progress(done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1, spec.samples);
         }
@@ -292,6 +311,19 @@ pub fn study_cancellable(
     let results: Vec<_> = scenarios.chunks(lanes).flat_map(chunk).collect();
     if cancelled() {
         return Ok(None);
+    }
+    summarise(s, spec, &results).map(Some)
+}
+
+/// The study's report from every sample's results (in sample order; from [`run_samples`] over
+/// any split of the samples).
+pub fn summarise(s: &Scenario, spec: &RobustSpec, results: &[Sample]) -> Result<RobustReport, ScenarioError> {
+    let (list, modes) = check(s, spec)?;
+    if results.len() != spec.samples || results.iter().any(|r| r.len() != modes.len()) {
+        return Err(invalid(
+            "results".into(),
+            format!("must hold {} samples of {} modes each", spec.samples, modes.len()),
+        ));
     }
     let mut metrics = BTreeMap::new();
     let mut failed = BTreeMap::new();
@@ -324,7 +356,7 @@ pub fn study_cancellable(
             prc_vs_none: share(Mode::Prc, Mode::None, j),
         })
         .collect();
-    Ok(Some(RobustReport {
+    Ok(RobustReport {
         model_version: crate::MODEL_VERSION.to_string(),
         samples: spec.samples,
         seed: spec.seed,
@@ -333,5 +365,5 @@ pub fn study_cancellable(
         metrics,
         failed,
         beats,
-    }))
+    })
 }

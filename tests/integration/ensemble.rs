@@ -69,7 +69,7 @@ fn every_lane_of_an_ensemble_equals_its_scalar_run_bit_for_bit() {
 fn mixed_grids_short_chunks_and_failing_lanes_give_each_scenario_its_scalar_result() {
     let base = presets::case1();
     let mut vs = variants(&base);
-    // A different time grid (its own group), a padded chunk of two, and lanes that fail.
+    // Groups by time grid chunked into 4 + 3 (padded), 2 and 1 lanes, and lanes that fail.
     let mut short = base.clone();
     short.sim.duration = 3.0;
     vs.push(short.clone());
@@ -86,6 +86,11 @@ fn mixed_grids_short_chunks_and_failing_lanes_give_each_scenario_its_scalar_resu
     vs.insert(4, weak);
     short.payload.mass *= 0.5;
     vs.push(short);
+    // A group of one (its own step).
+    let mut fine = base.clone();
+    fine.sim.dt = 0.0005;
+    fine.sim.duration = 2.0;
+    vs.push(fine);
     let refs: Vec<&Scenario> = vs.iter().collect();
     for mode in Mode::ALL {
         let got = run_ensemble(&refs, mode, None);

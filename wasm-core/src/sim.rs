@@ -347,7 +347,15 @@ pub fn run_ensemble(
                 out[chunk[0]] = Some(run_lanes::<f64>(&[scenarios[chunk[0]]], mode, false, cancel).remove(0));
                 continue;
             }
-            // A short chunk is padded with copies of its first variant, their results dropped.
+            if chunk.len() == 2 {
+                // Two lanes (SSE2's width) cost less than four with two padded.
+                let pair = [scenarios[chunk[0]], scenarios[chunk[1]]];
+                for (&i, r) in chunk.iter().zip(run_lanes::<crate::lanes::Lanes<2>>(&pair, mode, false, cancel)) {
+                    out[i] = Some(r);
+                }
+                continue;
+            }
+            // A chunk of three is padded with a copy of its first variant, its results dropped.
             let lanes: Vec<&Scenario> = (0..ENSEMBLE_LANES).map(|l| scenarios[chunk[l.min(chunk.len() - 1)]]).collect();
             let runs = run_lanes4(&lanes, mode, cancel);
             for (&i, r) in chunk.iter().zip(runs) {

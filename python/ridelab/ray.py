@@ -29,7 +29,7 @@ from typing import Any, Callable, Dict, List, Mapping, Optional
 
 import ray
 
-from . import MODES, ScenarioError, _call, _native, expand
+from . import MODES, ScenarioError, _call, _native
 
 __all__ = ["batch", "robust", "chunks_for"]
 
@@ -76,20 +76,29 @@ def _source(spec: Mapping[str, Any], known=frozenset({"scenario", "preset", "set
 def _gather(pending: Dict[Any, int], unit: int, total: int, report: Callable[[int, int], None]) -> Dict[Any, str]:
     """Wait for every task, reporting done units (a task's count × `unit`) as each finishes."""
     done, out = 0, {}
-    while pending:
-        ready, _ = ray.wait(list(pending), num_returns=1)
-        for ref in ready:
-            out[ref] = ray.get(ref)
-            done += pending.pop(ref) * unit
-        report(done, total)
+    try:
+        while pending:
+            ready, _ = ray.wait(list(pending), num_returns=1)
+            for ref in ready:
+                out[ref] = ray.get(ref)
+                done += pending.pop(ref) * unit
+            report(done, total)
+    except BaseException:
+        # A failed task (or an interrupt) stops the rest of the work.
+        for ref in pending:
+            ray.cancel(ref)
+        raise
     return out
 
 
-def _report(done: int, total: int) -> None:
-    sys.stderr.write(f"\rridelab.ray: {done}/{total} runs")
-    if done == total:
-        sys.stderr.write("\n")
-    sys.stderr.flush()
+def _reporter(unit: str) -> Callable[[int, int], None]:
+    def report(done: int, total: int) -> None:
+        sys.stderr.write(f"\rridelab.ray: {done}/{total} {unit}")
+        if done == total:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+    return report
 
 
 def batch(
@@ -111,18 +120,18 @@ def batch(
     import pandas as pd
 
     source = _source(spec)
-    modes = list(spec.get("modes") or MODES)
     expanded = json.loads(_call(_native.expand, *[None if spec.get(k) is None else json.dumps(spec[k]) for k in ("variants", "sweep")]))
     columns, variants = expanded["columns"], expanded["variants"]
-    # Every variant validated before anything runs (ScenarioError naming variants[i]).
-    _call(_native.batch, *source, json.dumps(variants), modes, 1, 0, True)
+    # Every variant validated before anything runs (ScenarioError naming variants[i]); the
+    # modes as they will run (each once, in order).
+    modes = json.loads(_call(_native.batch, *source, json.dumps(variants), list(spec.get("modes") or MODES), 1, 0, True))
     if not ray.is_initialized():
         ray.init()
     cpus = int(ray.cluster_resources().get("CPU", 1))
     size = chunk_size or chunks_for(len(variants), cpus)
     if size < 1:
         raise ScenarioError("chunk_size: must be at least 1", [{"path": "chunk_size", "rule": "must be at least 1"}])
-    report = progress or _report
+    report = progress or _reporter("runs")
     source_ref = ray.put(source)
     pending = {
         _run_chunk.remote(source_ref, json.dumps(variants[i : i + size]), modes, i): min(size, len(variants) - i)
@@ -156,8 +165,9 @@ def robust(
     samples)` after each chunk (default: a line on stderr)."""
     source = _source(spec, frozenset({"scenario", "preset", "set", "samples", "seed", "uncertain", "modes"}))
     study = json.dumps({k: v for k, v in spec.items() if k not in ("scenario", "preset", "set")})
-    samples = spec.get("samples")
-    # The spec and every sample's draw validated before any task starts.
+    # The spec, then every sample's draw, validated before any task starts.
+    _call(_native.robust_samples, *source, study, 0, 0, True)
+    samples = int(spec["samples"])
     _call(_native.robust_samples, *source, study, 0, samples, True)
     if not ray.is_initialized():
         ray.init()
@@ -170,6 +180,6 @@ def robust(
         _run_samples.remote(source_ref, study, i, min(i + size, samples)): min(size, samples - i)
         for i in range(0, samples, size)
     }
-    results = _gather(dict(pending), 1, samples, progress or _report)
+    results = _gather(dict(pending), 1, samples, progress or _reporter("samples"))
     joined = [sample for ref in pending for sample in json.loads(results[ref])]
     return json.loads(_call(_native.robust_summary, *source, study, json.dumps(joined)))

@@ -120,7 +120,8 @@ fn run<'py>(
 /// with the GIL released (`workers` threads; None: one per core). Rows as JSON: [{variant,
 /// mode, overrides, metrics | null, error | null}], variant by variant, modes in order.
 /// `first` numbers the variants from there (a chunk of a larger batch: rows and errors carry
-/// the batch's indices); `dry_run` validates every variant and runs nothing ("[]").
+/// the batch's indices); `dry_run` validates every variant and runs nothing: it returns the
+/// modes as they will run (names, each once, in order) as JSON.
 #[pyfunction]
 #[pyo3(signature = (scenario, preset, set, variants, modes_list, workers, first = 0, dry_run = false))]
 #[allow(clippy::too_many_arguments)]
@@ -153,7 +154,8 @@ fn batch(
         return Err(field("workers", "must be at least 1 (or None: one per core)"));
     }
     if dry_run {
-        return Ok("[]".into());
+        let names: Vec<&str> = list.iter().map(|m| m.name()).collect();
+        return Ok(serde_json::to_string(&names).expect("names serialize"));
     }
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(workers.unwrap_or(0))

@@ -110,6 +110,9 @@ def test_the_ray_batch_equals_ridelab_batch_and_names_bad_variants(cluster):
     with pytest.raises(ridelab.ScenarioError) as e:
         ridelab.ray.batch(bad)
     assert e.value.errors[0]["path"].startswith("variants[9].payload.mass"), e.value.errors
+    # Modes as the API takes them: each once, in order.
+    twice = ridelab.ray.batch(dict(spec, modes=["arc", "arc"]), progress=lambda d, t: None)
+    assert list(twice["mode"]) == ["arc"] * 9
     with pytest.raises(ridelab.ScenarioError) as e:
         ridelab.ray.batch(dict(spec, scenario_id=3))
     assert e.value.errors[0]["path"] == "scenario_id"
@@ -136,3 +139,6 @@ def test_a_monte_carlo_study_on_ray_equals_the_servers_and_the_local_one(cluster
     with pytest.raises(ridelab.ScenarioError) as e:
         ridelab.ray.robust(dict(ROBUST, samples=0))
     assert e.value.errors[0]["path"] == "samples", e.value.errors
+    with pytest.raises(ridelab.ScenarioError) as e:
+        ridelab.ray.robust({"preset": "case1"})
+    assert "samples" in str(e.value), e.value

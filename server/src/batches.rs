@@ -187,9 +187,16 @@ impl BatchManager {
                                 Err(e) => (None, Some(e.to_string())),
                             })
                             .collect(),
-                        Err(_) => {
-                            vec![(None, Some("the run panicked (an internal error)".to_string())); chunk.len()]
-                        }
+                        // A panic in an ensemble: each of its variants again on its own, so
+                        // that only the one that panics is that run's error.
+                        Err(_) => scenarios
+                            .iter()
+                            .map(|s| match std::panic::catch_unwind(|| ridelab_core::sim::run_with(s, *mode, false)) {
+                                Ok(Ok(r)) => (Some(serde_json::to_string(&r.metrics).unwrap_or_default()), None),
+                                Ok(Err(e)) => (None, Some(e.to_string())),
+                                Err(_) => (None, Some("the run panicked (an internal error)".to_string())),
+                            })
+                            .collect(),
                     };
                     let n = results.len();
                     // Queued without waiting: the database thread stores results in order,

@@ -62,3 +62,49 @@ pub fn close(a: &serde_json::Value, b: &serde_json::Value, tol: f64) -> bool {
         _ => a == b,
     }
 }
+
+const BITS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../wasm-core/tests/golden/bits.txt");
+
+/// Every preset (at most 12 s) in every mode: the bits of each metric, of the final state, a
+/// hash of the cab-acceleration and load-pressure series' bits, and the lift-off time's bits,
+/// a line each. Exact, unlike the tolerance above: a refactoring of the model's code (the
+/// ensemble lanes' generic plant, say) must not move a single bit. First generated at commit
+/// f99570d, before the plant became generic.
+fn bits() -> String {
+    let mut out = Vec::new();
+    for p in ridelab_core::presets::PRESETS.iter() {
+        let mut s = (p.build)();
+        s.sim.duration = s.sim.duration.min(12.0);
+        for mode in Mode::ALL {
+            match ridelab_core::sim::run_with(&s, mode, true) {
+                Ok(r) => {
+                    let m: Vec<u64> = r.metrics.values().iter().map(|v| v.to_bits()).collect();
+                    let x: Vec<u64> = r.final_state.iter().map(|v| v.to_bits()).collect();
+                    let series = r.series.cabin_acc.iter().chain(&r.series.pressure_load);
+                    let h = series.fold(0u64, |h, v| h.rotate_left(5) ^ v.to_bits());
+                    out.push(format!("{} {:?} {:?} {:?} {} {}", p.name, mode, m, x, h, r.lift_off_time.to_bits()));
+                }
+                Err(e) => out.push(format!("{} {:?} error {e}", p.name, mode)),
+            }
+        }
+    }
+    out.join("\n") + "\n"
+}
+
+#[test]
+fn every_preset_gives_the_committed_bits_for_this_model_version() {
+    let now = bits();
+    if std::env::var("RIDELAB_BLESS").is_ok() {
+        std::fs::write(BITS, &now).unwrap();
+        return;
+    }
+    let golden = std::fs::read_to_string(BITS).expect("golden bits missing: run with RIDELAB_BLESS=1");
+    let golden_version = serde_json::from_str::<serde_json::Value>(&std::fs::read_to_string(GOLDEN).unwrap()).unwrap()
+        ["model_version"]
+        .clone();
+    assert_eq!(golden_version, ridelab_core::MODEL_VERSION, "MODEL_VERSION changed: RIDELAB_BLESS=1 regenerates both");
+    for (g, n) in golden.lines().zip(now.lines()) {
+        assert_eq!(g, n, "results changed bit for bit but MODEL_VERSION did not");
+    }
+    assert_eq!(golden.lines().count(), now.lines().count(), "the presets changed");
+}

@@ -6,7 +6,8 @@
 //! compiler vectorises the lane loops). The model's branches (tire lift-off, cavitation, end
 //! stops, relief, the poppet) are per-lane selects; [`Real::select_with`] evaluates a side only
 //! when some lane takes it, so the scalar run keeps its branches. Transcendental functions run
-//! lane by lane through the same `libm` calls as the scalar model ([`crate::math`]).
+//! lane by lane through the same `libm` calls as the scalar model ([`crate::math`]), but for
+//! `sincos`, which runs libm's kernels in vectors when every lane is in their range.
 
 use std::fmt::Debug;
 use std::ops::{Add, AddAssign, BitAnd, BitOr, Div, Index, Mul, Neg, Not, Sub, SubAssign};

@@ -355,7 +355,7 @@ pub fn run_ensemble(
                 }
                 continue;
             }
-            // A chunk of three is padded with a copy of its first variant, its results dropped.
+            // A chunk of three is padded with a copy of its last variant, its results dropped.
             let lanes: Vec<&Scenario> = (0..ENSEMBLE_LANES).map(|l| scenarios[chunk[l.min(chunk.len() - 1)]]).collect();
             let runs = run_lanes4(&lanes, mode, cancel);
             for (&i, r) in chunk.iter().zip(runs) {
@@ -575,6 +575,18 @@ fn run_lanes<R: crate::lanes::Real>(
                 }
             }
         }
+        if lanes > 1 {
+            // A failed lane rides on from a live lane's state (its results are dropped), so
+            // that its NaNs or wild angles do not send every lane down the slow paths.
+            if let Some(live) = failed.iter().position(|f| f.is_none()) {
+                for l in (0..lanes).filter(|&l| failed[l].is_some()) {
+                    for v in x.iter_mut() {
+                        let from = v.lane(live);
+                        v.set_lane(l, from);
+                    }
+                }
+            }
+        }
     }
     let mut series = series.into_iter();
     let mut initial = initial.into_iter();
@@ -587,7 +599,7 @@ fn run_lanes<R: crate::lanes::Real>(
             let mut m = metrics[l].finish();
             if let Some((name, v)) = crate::metrics::METRIC_NAMES.iter().zip(m.values()).find(|(_, v)| !v.is_finite()) {
                 return Err(RunError::NonFinite {
-                    time: s0.sim.duration,
+                    time: scenarios[l].sim.duration,
                     state: format!("metric {name}"),
                     value: format!("{v}"),
                 });

@@ -1,7 +1,8 @@
 //! A batch's variants: explicit lists of dotted-path overrides, or the full factorial of a
 //! sweep's axes (values or ranges, linear or logarithmic). The server's `POST /api/batches`
 //! and the Python package's batch and Ray specs expand them here, so they give the same
-//! variants in the same order.
+//! variants in the same order (log ranges through libm, [`crate::math`]: the same values on
+//! every platform).
 
 use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
@@ -71,7 +72,7 @@ fn axis_values(i: usize, a: &SweepAxis) -> Result<Vec<Value>, SweepError> {
                     } else if k + 1 == r.steps {
                         r.stop
                     } else if r.log {
-                        (r.start.ln() + f * (r.stop / r.start).ln()).exp()
+                        crate::math::exp(crate::math::ln(r.start) + f * crate::math::ln(r.stop / r.start))
                     } else {
                         r.start + f * (r.stop - r.start)
                     };

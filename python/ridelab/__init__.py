@@ -20,7 +20,7 @@ import numpy as np
 from . import _native
 
 __all__ = [
-    "MODEL_VERSION", "Report", "ScenarioError", "RunError", "run", "batch", "expand", "robust", "presets", "tunables",
+    "MODEL_VERSION", "Report", "ScenarioError", "RunError", "run", "batch", "expand", "robust", "tune", "presets", "tunables",
 ]
 
 #: The model's version: changes whenever results can change.
@@ -164,6 +164,15 @@ def robust(
     metric the spread (mean, sd, min, p5, p50, p95, max), failures, and how often ARC beats no
     control and PRC."""
     return json.loads(_call(_native.robust, *_source(scenario, preset, set), json.dumps(dict(spec)), workers))
+
+
+def tune(spec: Mapping[str, Any], *, workers: Optional[int] = None) -> Dict[str, Any]:
+    """An auto-tuning (docs/model.md §19): `spec` is the API's `POST /api/tunings` body (the
+    scenario set, the free tunables, objectives, constraints, limits, budget, seed), searched
+    here by CMA-ES over its Chebyshev scalarisations, in parallel in Rust (`workers` threads;
+    None: one per core). The result as `ridelab tune` prints it: the Pareto front (each point's
+    values, objectives and feasibility), the reference, evaluations and termination reasons."""
+    return json.loads(_call(_native.tune, json.dumps(dict(spec)), None, workers))
 
 
 def presets() -> List[Dict[str, str]]:

@@ -1,4 +1,5 @@
-"""RideLab batches on Ray: the API's batch spec run as Ray tasks over chunks of variants.
+"""RideLab on Ray: the API's batch and Monte Carlo specs as Ray tasks over chunks of variants
+or samples, and tunings as islands of search directions.
 
 Install the extra (`pip install "ridelab[ray]"`: Ray and pandas), start or join a cluster,
 and pass the same spec `POST /api/batches` takes:
@@ -31,7 +32,7 @@ import ray
 
 from . import MODES, ScenarioError, _call, _native
 
-__all__ = ["batch", "robust", "chunks_for"]
+__all__ = ["batch", "robust", "tune", "chunks_for"]
 
 #: Variants in one ensemble: chunks are multiples of it.
 LANES = 4
@@ -54,6 +55,11 @@ def _run_chunk(source: tuple, variants: str, modes: List[str], first: int) -> st
 @ray.remote(num_cpus=1)
 def _run_samples(source: tuple, spec: str, start: int, end: int) -> str:
     return _call(_native.robust_samples, *source, spec, start, end)
+
+
+@ray.remote
+def _tune_island(spec: str, directions: List[int], cpus: int) -> str:
+    return _call(_native.tune, spec, directions, cpus)
 
 
 def _source(spec: Mapping[str, Any], known=frozenset({"scenario", "preset", "set", "variants", "sweep", "modes"})) -> tuple:
@@ -183,3 +189,32 @@ def robust(
     results = _gather(dict(pending), 1, samples, progress or _reporter("samples"))
     joined = [sample for ref in pending for sample in json.loads(results[ref])]
     return json.loads(_call(_native.robust_summary, *source, study, json.dumps(joined)))
+
+
+def tune(
+    spec: Mapping[str, Any],
+    *,
+    directions_per_task: int = 1,
+    cpus_per_task: int = 2,
+    progress: Optional[Callable[[int, int], None]] = None,
+) -> Dict[str, Any]:
+    """Run a tuning spec (the API's `POST /api/tunings` body) as islands on Ray: its
+    scalarisations (search directions, docs/model.md §19.2) split into tasks of
+    `directions_per_task`, each with its share of the evaluation budget and its CMA-ES
+    generation evaluated on `cpus_per_task` threads; the islands' fronts merged into one
+    (the non-dominated feasible points of all). Each direction keeps the seeds it has in a
+    tuning on one machine but starts from its own island's best point, so the front is a
+    tuning of the same budget, not the same points as `ridelab.tune` (docs/scaling.md).
+    `progress(done_directions, directions)` after each island."""
+    text = json.dumps(dict(spec))
+    n = _call(_native.tune_directions, text)
+    if directions_per_task < 1:
+        rule = "must be at least 1"
+        raise ScenarioError(f"directions_per_task: {rule}", [{"path": "directions_per_task", "rule": rule}])
+    if not ray.is_initialized():
+        ray.init()
+    cpus = max(1, int(cpus_per_task))
+    islands = [list(range(i, min(i + directions_per_task, n))) for i in range(0, n, directions_per_task)]
+    pending = {_tune_island.options(num_cpus=cpus).remote(text, d, cpus): len(d) for d in islands}
+    results = _gather(dict(pending), 1, n, progress or _reporter("directions"))
+    return json.loads(_call(_native.tune_merge, json.dumps([json.loads(results[ref]) for ref in pending])))

@@ -293,6 +293,59 @@ fn robust(
     Ok(serde_json::to_string(&report).expect("report serializes"))
 }
 
+/// A tuning error as the Python exception: the spec's fields as ScenarioError, a failed
+/// reference run as RunError.
+fn tune_error(e: ridelab_tune::TuneError) -> PyErr {
+    match e {
+        ridelab_tune::TuneError::Invalid(e) => invalid(e),
+        e => RunError_::new_err(e.to_string()),
+    }
+}
+
+/// A tuning spec (the API's `POST /api/tunings` body, TuneSpec) from JSON, checked.
+fn tuning(spec: &str) -> PyResult<ridelab_tune::Problem> {
+    let spec: ridelab_tune::TuneSpec =
+        serde_json::from_str(spec).map_err(|e| field("spec", format!("is not a tuning spec: {e}")))?;
+    ridelab_tune::prepare(&spec).map_err(tune_error)
+}
+
+/// The number of scalarisations (search directions) a tuning spec has.
+#[pyfunction]
+fn tune_directions(spec: &str) -> PyResult<usize> {
+    Ok(tuning(spec)?.directions())
+}
+
+/// Run a tuning here, in parallel in Rust with the GIL released (`workers` threads; None: one
+/// per core), over all its scalarisations or only `directions` (an island of a split tuning,
+/// with their share of the budget; see ridelab_tune::Problem::split). The result as JSON.
+#[pyfunction]
+#[pyo3(signature = (spec, directions, workers))]
+fn tune(py: Python<'_>, spec: &str, directions: Option<Vec<usize>>, workers: Option<usize>) -> PyResult<String> {
+    let mut problem = tuning(spec)?;
+    if let Some(which) = directions {
+        problem = problem.split(&which).map_err(tune_error)?;
+    }
+    if workers == Some(0) {
+        return Err(field("workers", "must be at least 1 (or None: one per core)"));
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(workers.unwrap_or(0))
+        .build()
+        .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    let result =
+        py.allow_threads(|| pool.install(|| ridelab_tune::tune(&problem, &|_| {}, None))).map_err(tune_error)?;
+    Ok(serde_json::to_string(&result).expect("result serializes"))
+}
+
+/// The islands' results of a split tuning as one (ridelab_tune::merge), JSON in and out.
+#[pyfunction]
+fn tune_merge(results: &str) -> PyResult<String> {
+    let parts: Vec<ridelab_tune::TuneResult> =
+        serde_json::from_str(results).map_err(|e| field("results", format!("are not tuning results: {e}")))?;
+    let merged = ridelab_tune::merge(parts).map_err(tune_error)?;
+    Ok(serde_json::to_string(&merged).expect("result serializes"))
+}
+
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("ScenarioError", m.py().get_type::<ScenarioError_>())?;
@@ -306,5 +359,8 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(robust_samples, m)?)?;
     m.add_function(wrap_pyfunction!(robust_summary, m)?)?;
     m.add_function(wrap_pyfunction!(robust, m)?)?;
+    m.add_function(wrap_pyfunction!(tune_directions, m)?)?;
+    m.add_function(wrap_pyfunction!(tune, m)?)?;
+    m.add_function(wrap_pyfunction!(tune_merge, m)?)?;
     Ok(())
 }

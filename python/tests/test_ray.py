@@ -142,3 +142,37 @@ def test_a_monte_carlo_study_on_ray_equals_the_servers_and_the_local_one(cluster
     with pytest.raises(ridelab.ScenarioError) as e:
         ridelab.ray.robust({"preset": "case1"})
     assert "samples" in str(e.value), e.value
+
+
+TUNE = {
+    "scenarios": [{"preset": "case1", "set": {"sim.duration": 2.0}}],
+    "tunables": [{"path": "arc.filter_gain"}, {"path": "arc.lowering_gain"}],
+    "objectives": [{"metric": "iso_aw"}, {"metric": "pressure_load_rms"}],
+    "divisions": 2,
+    "restarts": 1,
+    "max_evaluations": 37,
+    "seed": 3,
+}
+
+
+def test_a_tuning_on_ray_in_islands_and_in_one(cluster):
+    # One island holding every direction is the tuning itself, bit for bit.
+    whole = ridelab.tune(TUNE, workers=2)
+    one = ridelab.ray.tune(TUNE, directions_per_task=3, progress=lambda d, t: None)
+    assert one == whole
+    # Three islands of one direction: each ran as it runs here, and their fronts merged.
+    heard = []
+    split = ridelab.ray.tune(TUNE, cpus_per_task=1, progress=lambda d, t: heard.append((d, t)))
+    assert len(heard) == 3 and heard[-1] == (3, 3)
+    parts = [json.loads(ridelab._native.tune(json.dumps(TUNE), [k], 1)) for k in range(3)]
+    assert split == json.loads(ridelab._native.tune_merge(json.dumps(parts)))
+    assert split["directions"] == 3 and split["evaluations"] == sum(p["evaluations"] for p in parts)
+    front = split["front"]
+    assert front and all(p["feasible"] for p in front)
+    for a in front:
+        for b in front:
+            worse = all(x >= y for x, y in zip(a["objectives"], b["objectives"]))
+            assert a is b or not (worse and a["objectives"] != b["objectives"]), "the front is non-dominated"
+    with pytest.raises(ridelab.ScenarioError) as e:
+        ridelab.ray.tune(dict(TUNE, tunables=[{"path": "no.such"}]))
+    assert e.value.errors[0]["path"].startswith("tunables[0]"), e.value.errors

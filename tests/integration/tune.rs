@@ -223,3 +223,39 @@ fn a_scenario_set_is_the_product_of_its_bases_and_variations() {
     assert!(members[11].starts_with("case2 payload.mass=4000 #1"), "{members:?}");
     assert_eq!(p.work_seconds(), 12.0 * 2.0 * 100.0);
 }
+
+#[test]
+fn a_tuning_split_into_islands_keeps_each_directions_seeds_and_merges_their_fronts() {
+    let mut sp = spec(&["arc.filter_gain", "arc.lowering_gain"], &["iso_aw", "pressure_load_rms"], 37, 3);
+    sp.divisions = Some(2);
+    sp.restarts = Some(1);
+    let problem = || prepare_with(case1(2.0), &sp).unwrap();
+    let whole = tune(&problem(), &|_| {}, None).unwrap();
+    assert_eq!(whole.directions, 3);
+    // All directions in one island: the tuning itself.
+    let all = problem().split(&[0, 1, 2]).unwrap();
+    assert_eq!(ridelab_tune::merge(vec![tune(&all, &|_| {}, None).unwrap()]).unwrap(), whole);
+    // One island per direction: each with a third of the budget, merged into one front.
+    let parts: Vec<_> = (0..3).map(|k| tune(&problem().split(&[k]).unwrap(), &|_| {}, None).unwrap()).collect();
+    assert!(parts.iter().all(|p| p.evaluations <= 1 + 12 && p.directions == 1));
+    assert!(parts[1].termination[0].starts_with("scalarisation 2 "), "{:?}", parts[1].termination);
+    let merged = ridelab_tune::merge(parts.clone()).unwrap();
+    assert_eq!(merged.evaluations, parts.iter().map(|p| p.evaluations).sum::<usize>());
+    assert!(!merged.front.is_empty() && merged.front.iter().all(|p| p.feasible));
+    let obj = |p: &ridelab_tune::Point| p.objectives.iter().map(|x| x.unwrap()).collect::<Vec<_>>();
+    for a in &merged.front {
+        assert!(!merged.front.iter().any(|b| dominates(&obj(b), &obj(a))), "the merged front is non-dominated");
+        assert!(parts.iter().any(|p| p.front.contains(a)), "every point comes from an island's front");
+    }
+    // Bad splits name the field.
+    for bad in [&[][..], &[3], &[1, 1]] {
+        match problem().split(bad) {
+            Err(TuneError::Invalid(e)) => assert_eq!(e.errors[0].path, "directions"),
+            _ => panic!("{bad:?} accepted"),
+        }
+    }
+    let mut other = sp.clone();
+    other.seed = 4;
+    let foreign = tune(&prepare_with(case1(2.0), &other).unwrap().split(&[0]).unwrap(), &|_| {}, None).unwrap();
+    assert!(ridelab_tune::merge(vec![merged, foreign]).is_err(), "islands of different tunings do not merge");
+}

@@ -432,6 +432,10 @@ pub struct Problem {
     max_evaluations: usize,
     population: usize,
     weights: Vec<Vec<f64>>,
+    /// Each weight vector's index in the whole lattice (its search's seed; see [`Problem::split`]).
+    direction_ids: Vec<usize>,
+    /// Scalarisations in the whole lattice.
+    lattice: usize,
     seed: u64,
     step: f64,
     restarts: usize,
@@ -699,6 +703,8 @@ pub fn prepare_with(bases: Vec<(String, Scenario)>, spec: &TuneSpec) -> Result<P
         constraints: spec.constraints.clone(),
         max_evaluations: spec.max_evaluations,
         population,
+        direction_ids: (0..weights.len()).collect(),
+        lattice: weights.len(),
         weights,
         seed: spec.seed,
         step,
@@ -737,6 +743,33 @@ impl Problem {
     /// Scalarisations searched.
     pub fn directions(&self) -> usize {
         self.weights.len()
+    }
+
+    /// The tuning restricted to the scalarisations `which` (indices into the whole lattice, each
+    /// once), with their share of the evaluation budget: one island of a tuning split across
+    /// machines (`ridelab.ray.tune`). Each direction's searches keep the seeds they have in the
+    /// whole tuning; they start from the best point of their own island, so the union of the
+    /// islands' fronts ([`merge`]) is a tuning of the same budget, not the same points.
+    pub fn split(mut self, which: &[usize]) -> Result<Problem, TuneError> {
+        let mut seen = vec![false; self.lattice];
+        if which.is_empty() {
+            return Err(invalid("directions", "must name at least one scalarisation").into());
+        }
+        for &k in which {
+            if k >= self.lattice || std::mem::replace(&mut seen[k], true) {
+                return Err(invalid(
+                    "directions",
+                    format!("each must be a different index below {} (the scalarisations)", self.lattice),
+                )
+                .into());
+            }
+        }
+        let share = (self.max_evaluations - 1) / self.lattice;
+        let all = std::mem::take(&mut self.weights);
+        self.weights = which.iter().map(|&k| all[k].clone()).collect();
+        self.direction_ids = which.to_vec();
+        self.max_evaluations = 1 + share * which.len();
+        Ok(self)
     }
     /// Simulated seconds the tuning costs at most (each evaluation runs the set, twice with the
     /// gain margin).
@@ -995,6 +1028,35 @@ impl Front {
     }
 }
 
+/// One result from the islands of a split tuning ([`Problem::split`]): the non-dominated
+/// feasible points of their fronts together, their evaluations, feasible counts, scalarisations
+/// and termination reasons added up (each island evaluates the reference once).
+pub fn merge(mut parts: Vec<TuneResult>) -> Result<TuneResult, TuneError> {
+    let Some(first) = parts.first() else {
+        return Err(invalid("results", "must hold at least one island's result").into());
+    };
+    let same = |r: &TuneResult| {
+        r.tunables == first.tunables
+            && r.objectives == first.objectives
+            && r.scenarios == first.scenarios
+            && r.seed == first.seed
+            && r.reference == first.reference
+    };
+    if !parts.iter().all(same) {
+        return Err(invalid("results", "must be islands of one tuning (the same spec)").into());
+    }
+    let points: Vec<Point> = parts.iter().flat_map(|r| r.front.iter().cloned()).collect();
+    let mut out = parts.remove(0);
+    for r in parts {
+        out.evaluations += r.evaluations;
+        out.feasible += r.feasible;
+        out.directions += r.directions;
+        out.termination.extend(r.termination);
+    }
+    out.front = pareto_front(&points);
+    Ok(out)
+}
+
 /// The non-dominated feasible points of `archive` (the first of equal ones), by the first
 /// objective ascending.
 pub fn pareto_front(archive: &[Point]) -> Vec<Point> {
@@ -1088,7 +1150,8 @@ pub fn tune(
                 seen: Mutex::new(Vec::new()),
                 evaluations: &evaluations,
             };
-            let seed = problem.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15).wrapping_add((k * runs + run) as u64);
+            let id = problem.direction_ids[k];
+            let seed = problem.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15).wrapping_add((id * runs + run) as u64);
             let mut cma = cmaes::CMAESOptions::new(from, step)
                 .population_size(lambda)
                 .max_function_evals(per_run)
@@ -1130,7 +1193,7 @@ pub fn tune(
             if archive.iter().filter(|p| p.feasible).count() == feasible_before {
                 step *= 0.5;
             }
-            termination.push(format!("scalarisation {} run {}: {:?}", k + 1, run + 1, reasons));
+            termination.push(format!("scalarisation {} run {}: {:?}", problem.direction_ids[k] + 1, run + 1, reasons));
         }
     }
     Ok(TuneResult {

@@ -264,8 +264,12 @@ fn clippy_driver() -> Result<PathBuf> {
 /// Lint while building, with warnings as errors: clippy-driver wraps rustc for the workspace's
 /// own crates (what `cargo clippy` does, through the same two variables), so the test build
 /// itself is the clippy run, with no second build of anything. Dependencies build as usual.
+/// Without incremental compilation: a fresh build (CI's) spends a fifth more CPU writing an
+/// incremental cache it never reads (the opt-level-2 core: 89.8 s against 70.7 s of CPU).
 fn linted<'a>(cmd: &'a mut Command, driver: &Path) -> &'a mut Command {
-    cmd.env("RUSTC_WORKSPACE_WRAPPER", driver).env("CLIPPY_ARGS", "-D__CLIPPY_HACKERY__warnings__CLIPPY_HACKERY__")
+    cmd.env("RUSTC_WORKSPACE_WRAPPER", driver)
+        .env("CLIPPY_ARGS", "-D__CLIPPY_HACKERY__warnings__CLIPPY_HACKERY__")
+        .env("CARGO_INCREMENTAL", "0")
 }
 
 /// Every test: native workspace tests, the API fuzz test, browser end-to-end (which also hold

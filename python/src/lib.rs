@@ -150,17 +150,11 @@ fn batch(
             ridelab_core::apply_overrides(&base, &over).map_err(|e| invalid(e.prefixed(&format!("variants[{i}]."))))?;
         jobs.push((v.clone(), s));
     }
-    if workers == Some(0) {
-        return Err(field("workers", "must be at least 1 (or None: one per core)"));
-    }
     if dry_run {
         let names: Vec<&str> = list.iter().map(|m| m.name()).collect();
         return Ok(serde_json::to_string(&names).expect("names serialize"));
     }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(workers.unwrap_or(0))
-        .build()
-        .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    let pool = pool(workers)?;
     let rows: Vec<serde_json::Value> = py.allow_threads(|| {
         pool.install(|| {
             // Variants run in ensembles of four lanes (bit for bit their single runs).
@@ -210,6 +204,17 @@ fn expand(variants: Option<&str>, sweep: Option<&str>) -> PyResult<String> {
         e @ SweepError::TooMany { path, .. } => field(path, e.to_string()),
     })?;
     Ok(serde_json::json!({"columns": columns, "variants": list}).to_string())
+}
+
+/// The thread pool of a call: `workers` threads (None: one per core; 0 is refused).
+fn pool(workers: Option<usize>) -> PyResult<rayon::ThreadPool> {
+    if workers == Some(0) {
+        return Err(field("workers", "must be at least 1 (or None: one per core)"));
+    }
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(workers.unwrap_or(0))
+        .build()
+        .map_err(|e| PyRuntimeError::new_err(e.to_string()))
 }
 
 /// A Monte Carlo spec (the API's RobustSpec: samples, seed, uncertain, modes) from JSON.
@@ -281,13 +286,7 @@ fn robust(
 ) -> PyResult<String> {
     let base = resolve(scenario, preset, set)?;
     let spec = robust_spec(spec)?;
-    if workers == Some(0) {
-        return Err(field("workers", "must be at least 1 (or None: one per core)"));
-    }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(workers.unwrap_or(0))
-        .build()
-        .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    let pool = pool(workers)?;
     let report =
         py.allow_threads(|| pool.install(|| ridelab_core::robust::study(&base, &spec, &|_, _| {}))).map_err(invalid)?;
     Ok(serde_json::to_string(&report).expect("report serializes"))
@@ -325,13 +324,7 @@ fn tune(py: Python<'_>, spec: &str, directions: Option<Vec<usize>>, workers: Opt
     if let Some(which) = directions {
         problem = problem.split(&which).map_err(tune_error)?;
     }
-    if workers == Some(0) {
-        return Err(field("workers", "must be at least 1 (or None: one per core)"));
-    }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(workers.unwrap_or(0))
-        .build()
-        .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    let pool = pool(workers)?;
     let result =
         py.allow_threads(|| pool.install(|| ridelab_tune::tune(&problem, &|_| {}, None))).map_err(tune_error)?;
     Ok(serde_json::to_string(&result).expect("result serializes"))

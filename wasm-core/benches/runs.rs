@@ -20,17 +20,22 @@ fn runs(c: &mut Criterion) {
     g.finish();
 }
 
-/// Four case-1 variants (other payloads), one by one and as one ensemble, metrics only: the
-/// per-run cost that batches and Monte Carlo studies pay; and two (a batch's remainder), in
-/// two lanes.
-fn ensemble(c: &mut Criterion) {
-    let pair: Vec<_> = (0..2)
+/// `n` case-1 variants, the payload 5 % heavier each.
+fn payloads(n: usize) -> Vec<ridelab_core::Scenario> {
+    (0..n)
         .map(|i| {
             let mut s = presets::case1();
             s.payload.mass *= 1.0 + 0.05 * i as f64;
             s
         })
-        .collect();
+        .collect()
+}
+
+/// Four case-1 variants (other payloads), one by one and as one ensemble, metrics only: the
+/// per-run cost that batches and Monte Carlo studies pay; and two (a batch's remainder), in
+/// two lanes.
+fn ensemble(c: &mut Criterion) {
+    let pair = payloads(2);
     let pair: Vec<_> = pair.iter().collect();
     let mut g = c.benchmark_group("case1_x2");
     g.bench_function("scalar_arc", |b| {
@@ -42,13 +47,7 @@ fn ensemble(c: &mut Criterion) {
     });
     g.bench_function("lanes_arc", |b| b.iter(|| ridelab_core::sim::run_ensemble(black_box(&pair), Mode::Arc, None)));
     g.finish();
-    let vs: Vec<_> = (0..ridelab_core::sim::ENSEMBLE_LANES)
-        .map(|i| {
-            let mut s = presets::case1();
-            s.payload.mass *= 1.0 + 0.05 * i as f64;
-            s
-        })
-        .collect();
+    let vs = payloads(ridelab_core::sim::ENSEMBLE_LANES);
     let refs: Vec<_> = vs.iter().collect();
     let mut g = c.benchmark_group("case1_x4");
     for mode in Mode::ALL {

@@ -249,7 +249,10 @@ impl<R: Real> Plant<R> {
         let k = Kinematics::new(b, &q, &qd);
         let mut road = RoadInput::<R>::default();
         for i in 0..R::LANES {
-            road.set_lane(i, &self.road[i].at(t));
+            // Off the bumps the input is exactly zero, as `at` would give it.
+            if !self.road[i].quiet(t) {
+                road.set_lane(i, &self.road[i].at(t));
+            }
         }
 
         let mut gf = GenForce::default();

@@ -235,6 +235,18 @@ impl Track {
         }
     }
 
+    /// The distances (m) outside which the road under a tire is exactly flat: a bump's, widened
+    /// by half the patch; None for a flat track; everywhere for random and custom profiles.
+    fn span(&self) -> Option<(f64, f64)> {
+        match *self {
+            Track::Flat => None,
+            Track::Bump { length, position, patch, .. } => {
+                Some((position - 0.5 * patch, position + length + 0.5 * patch))
+            }
+            Track::Random { .. } | Track::Custom { .. } => Some((f64::NEG_INFINITY, f64::INFINITY)),
+        }
+    }
+
     /// Height h (m) and slope dh/ds (–) under the tire at distance s (m): the profile itself
     /// for point contact, else its average over the patch, H(s) = (F(s + ℓ/2) − F(s − ℓ/2))/ℓ
     /// with F = ∫h, whose slope is (h(s + ℓ/2) − h(s − ℓ/2))/ℓ.
@@ -349,6 +361,9 @@ pub struct RoadModel {
     pub wheelbase: f64,
     front: Track,
     rear: Option<Track>,
+    /// Times (s) outside which both axles' road input is exactly zero (flat before and after
+    /// the bumps), widened by a microsecond: [`RoadModel::quiet`].
+    active: (f64, f64),
 }
 
 /// Road input at one instant: heights (m), vertical velocities (m/s) and slopes (–) under A
@@ -407,12 +422,29 @@ impl RoadModel {
     /// The road of a run lasting `duration` (s), read through contact patches `patch` (m) long.
     pub fn new(spec: &RoadParams, wheelbase: f64, duration: f64, patch: f64) -> RoadModel {
         let s_end = spec.speed * duration;
-        RoadModel {
-            speed: spec.speed,
-            wheelbase,
-            front: Track::new(&spec.front, s_end, patch),
-            rear: spec.rear.as_ref().map(|p| Track::new(p, s_end, patch)),
-        }
+        let front = Track::new(&spec.front, s_end, patch);
+        let rear = spec.rear.as_ref().map(|p| Track::new(p, s_end, patch));
+        // Each axle's span in distance where its road can be nonzero, as times; the union,
+        // a microsecond wider (far beyond the rounding of speed·t).
+        let speed = spec.speed;
+        let span = |t: &Track, shift: f64| t.span().map(|(lo, hi)| ((lo + shift) / speed, (hi + shift) / speed));
+        let spans = [span(&front, 0.0), span(rear.as_ref().unwrap_or(&front), wheelbase)];
+        let active = if speed > 0.0 {
+            spans.into_iter().flatten().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), (lo, hi)| {
+                (a.min(lo - 1e-6 - 1e-9 * lo.abs()), b.max(hi + 1e-6 + 1e-9 * hi.abs()))
+            })
+        } else {
+            (f64::NEG_INFINITY, f64::INFINITY)
+        };
+        RoadModel { speed, wheelbase, front, rear, active }
+    }
+
+    /// Whether the road input at time t (s) is exactly zero, known without evaluating it: before
+    /// the first bump reaches a tire's patch or after the last has left it (any random or
+    /// custom profile: never). Lets a run skip the road most of the time.
+    #[inline]
+    pub fn quiet(&self, t: f64) -> bool {
+        t < self.active.0 || t > self.active.1
     }
 
     pub fn at(&self, t: f64) -> RoadInput {
@@ -435,6 +467,28 @@ impl RoadModel {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_quiet_road_is_exactly_zero_and_the_bump_is_never_quiet() {
+        for s in [crate::presets::case1(), crate::presets::case2(), crate::presets::severe_bump()] {
+            let road = RoadModel::new(&s.road, 3.0, s.sim.duration, s.tires.contact_length);
+            let (mut quiet, mut loud) = (0, 0);
+            for i in 0..=200_000 {
+                let t = s.sim.duration * i as f64 / 200_000.0;
+                let r = road.at(t);
+                if road.quiet(t) {
+                    quiet += 1;
+                    assert_eq!(r, RoadInput::default(), "quiet at t = {t} but the road is not zero");
+                } else if r != RoadInput::default() {
+                    loud += 1;
+                }
+            }
+            assert!(quiet > 100_000 && loud > 1000, "{quiet} quiet, {loud} on the bump");
+        }
+        let d = crate::presets::driveway();
+        let random = RoadModel::new(&d.road, 3.0, d.sim.duration, d.tires.contact_length);
+        assert!(!random.quiet(0.0) && !random.quiet(5.0), "a random road is never quiet");
+    }
 
     #[test]
     fn tabulated_random_road_matches_the_sum_of_cosines() {

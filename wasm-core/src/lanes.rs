@@ -57,7 +57,7 @@ pub trait Real:
     /// `a` where the mask is set, else `b`.
     fn select(m: Self::Mask, a: Self, b: Self) -> Self;
     /// [`Real::select`], evaluating `a` only if some lane is set and `b` only if some is not.
-    #[inline]
+    #[inline(always)]
     fn select_with(m: Self::Mask, a: impl FnOnce() -> Self, b: impl FnOnce() -> Self) -> Self {
         if Self::all(m) {
             a()

@@ -391,6 +391,13 @@ fn run_lanes4_avx2(
     run_lanes::<crate::lanes::Lanes<ENSEMBLE_LANES>>(lanes, mode, false, cancel)
 }
 
+/// Σ v·0 over a state, lane by lane: ±0 where every value is finite, NaN where one is not
+/// (`check_finite`'s one-branch test).
+#[inline(always)]
+fn finite_probe<R: crate::lanes::Real>(x: &[R; N]) -> R {
+    x.iter().fold(R::splat(0.0), |acc, v| acc + *v * 0.0)
+}
+
 /// The run loop, for one variant (`R = f64`) or `R::LANES` in ensemble lanes sharing a time
 /// grid and discrete settings. Lane by lane it does what the scalar loop does, in the same
 /// order, and a lane that fails stops there (its error kept) while the others go on. Inlined
@@ -495,13 +502,20 @@ fn run_lanes<R: crate::lanes::Real>(
         plant.rates(t, &x, u, &mut k1, Some(&mut obs));
         let p_l = obs.p_a - plant.cyl.alpha * obs.p_b;
         let angle = plant.boom_angle(&x).to_degrees();
+        // The finiteness test of `check_finite` (Σ v·0 is 0 for finite v) in every lane at once;
+        // a lane that fails it is scanned for the state to name.
+        let finite = finite_probe(&k1);
         for l in 0..lanes {
             if failed[l].is_some() {
                 continue;
             }
-            let k1_l: [f64; N] = std::array::from_fn(|j| k1[j].lane(l));
-            let checked = check_finite(&Held { plant: &plants[l], u: u.lane(l) }, t, &k1_l)
-                .and_then(|_| crate::plant::check_piston_range(t, obs.cyl_position.lane(l), stroke[l]));
+            let checked = if finite.lane(l) == 0.0 {
+                Ok(())
+            } else {
+                let k1_l: [f64; N] = std::array::from_fn(|j| k1[j].lane(l));
+                check_finite(&Held { plant: &plants[l], u: u.lane(l) }, t, &k1_l)
+            }
+            .and_then(|_| crate::plant::check_piston_range(t, obs.cyl_position.lane(l), stroke[l]));
             if let Err(e) = checked {
                 failed[l] = Some(e);
                 continue;
@@ -567,8 +581,9 @@ fn run_lanes<R: crate::lanes::Real>(
         }
         let held = Held { plant: &plant, u };
         rk4_step(&held, t, &mut x, dt, &k1);
+        let finite = finite_probe(&x);
         for l in 0..lanes {
-            if failed[l].is_none() {
+            if failed[l].is_none() && finite.lane(l) != 0.0 {
                 let x_l: [f64; N] = std::array::from_fn(|j| x[j].lane(l));
                 if let Err(e) = check_finite(&Held { plant: &plants[l], u: u.lane(l) }, t + dt, &x_l) {
                     failed[l] = Some(e);

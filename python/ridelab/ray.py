@@ -31,6 +31,7 @@ from typing import Any, Callable, Dict, List, Mapping, Optional
 import ray
 
 from . import MODES, ScenarioError, _call, _native
+from . import _source as _base
 
 __all__ = ["batch", "robust", "tune", "chunks_for"]
 
@@ -76,7 +77,7 @@ def _source(spec: Mapping[str, Any], known=frozenset({"scenario", "preset", "set
     if (scenario is None) == (preset is None):
         rule = "give exactly one of `scenario` or `preset`"
         raise ScenarioError(rule, [{"path": "", "rule": rule}])
-    return (None if scenario is None else json.dumps(scenario), preset, json.dumps(dict(spec.get("set") or {})))
+    return _base(scenario, preset, spec.get("set"))
 
 
 def _gather(pending: Dict[Any, int], unit: int, total: int, report: Callable[[int, int], None]) -> Dict[Any, str]:

@@ -257,10 +257,20 @@ pub fn sample_scenarios(
     range: std::ops::Range<u64>,
 ) -> Result<Vec<Scenario>, ScenarioError> {
     let (list, _) = check(s, spec)?;
-    let nominal = nominals(s, &list);
+    draws(s, spec, &list, range)
+}
+
+/// [`sample_scenarios`] of a checked spec's uncertain list.
+fn draws(
+    s: &Scenario,
+    spec: &RobustSpec,
+    list: &[Uncertain],
+    range: std::ops::Range<u64>,
+) -> Result<Vec<Scenario>, ScenarioError> {
+    let nominal = nominals(s, list);
     range
         .map(|i| {
-            apply_overrides(s, &draw_around(&nominal, &list, spec.seed, i))
+            apply_overrides(s, &draw_around(&nominal, list, spec.seed, i))
                 .map_err(|e| e.prefixed(&format!("sample[{i}].")))
         })
         .collect()
@@ -287,9 +297,9 @@ pub fn study_cancellable(
     cancel: Option<&std::sync::atomic::AtomicBool>,
 ) -> Result<Option<RobustReport>, ScenarioError> {
     let cancelled = || cancel.is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed));
-    let (_, modes) = check(s, spec)?;
+    let (list, modes) = check(s, spec)?;
     // Every sample's scenario is validated before anything runs.
-    let scenarios = sample_scenarios(s, spec, 0..spec.samples as u64)?;
+    let scenarios = draws(s, spec, &list, 0..spec.samples as u64)?;
     let done = std::sync::atomic::AtomicUsize::new(0);
     let chunk = |group: &[Scenario]| -> Vec<Sample> {
         if cancelled() {
@@ -312,13 +322,23 @@ pub fn study_cancellable(
     if cancelled() {
         return Ok(None);
     }
-    summarise(s, spec, &results).map(Some)
+    summarise_checked(spec, list, modes, &results).map(Some)
 }
 
 /// The study's report from every sample's results (in sample order; from [`run_samples`] over
 /// any split of the samples).
 pub fn summarise(s: &Scenario, spec: &RobustSpec, results: &[Sample]) -> Result<RobustReport, ScenarioError> {
     let (list, modes) = check(s, spec)?;
+    summarise_checked(spec, list, modes, results)
+}
+
+/// [`summarise`] of a checked spec's uncertain list and modes.
+fn summarise_checked(
+    spec: &RobustSpec,
+    list: Vec<Uncertain>,
+    modes: Vec<Mode>,
+    results: &[Sample],
+) -> Result<RobustReport, ScenarioError> {
     if results.len() != spec.samples || results.iter().any(|r| r.len() != modes.len()) {
         return Err(invalid(
             "results".into(),

@@ -46,7 +46,7 @@ fn json_report_has_the_documented_shape() {
         assert!(none["metrics"][m].is_number(), "metric {m} missing");
     }
     let n = none["series"]["t"].as_array().unwrap().len();
-    assert_eq!(n, 601);
+    assert_eq!(n, samples(3.0));
     for s in SERIES {
         assert_eq!(none["series"][s].as_array().map(|a| a.len()), Some(n), "series {s}");
     }
@@ -72,7 +72,7 @@ fn csv_output_parses_with_one_column_per_mode_and_series() {
     assert_eq!(header[0], "t");
     assert!(header.contains(&"none.cabin_acc"));
     let rows: Vec<Vec<f64>> = lines.map(|l| l.split(',').map(|x| x.parse().unwrap()).collect()).collect();
-    assert_eq!(rows.len(), 201);
+    assert_eq!(rows.len(), samples(1.0));
     assert!(rows.iter().all(|r| r.len() == header.len()));
 }
 
@@ -341,4 +341,9 @@ fn run_adds_spectra_and_the_daily_exposure_when_asked() {
     assert!(csv.lines().count() > 30, "{} rows", csv.lines().count());
     assert_eq!(cli(&["run", "--spectra", "30"]).unwrap_err().exit_code(), 2);
     assert_eq!(cli(&["run", "--format", "spectra-csv"]).unwrap_err().exit_code(), 2);
+}
+
+/// Output samples of a run of `duration` s at the default output interval (both ends included).
+fn samples(duration: f64) -> usize {
+    (duration / ridelab_core::scenario::Sim::default().output_dt).round() as usize + 1
 }

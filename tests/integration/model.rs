@@ -324,3 +324,29 @@ fn a_wheel_lifts_off_rather_than_pulling_the_road() {
     assert!(!g.metrics.lifted_off());
     assert!(g.metrics.tire_force_min_front > 0.0 && g.metrics.tire_force_min_rear > 0.0);
 }
+
+/// The run loop samples the controller on the rates it evaluated with the held command, then
+/// rewrites the command's part (`Plant::command_rates`): that must be the rates with the new
+/// command, bit for bit, in every state component, so the command may enter nowhere else.
+#[test]
+fn the_valve_command_enters_the_rates_only_through_command_rates() {
+    use ridelab_core::plant::{Circuit, Plant, N};
+    let s = presets::case2_loaded();
+    let plant = Plant::new(&s, Circuit::Valve);
+    let x0 = plant.equilibrium(s.cylinder.rod_pressure_static).unwrap();
+    for (j, (t, u_held, u_new)) in [(0.0, 0.0, 3.5), (1.3, -2.0, 9.0), (2.1, 10.0, -10.0)].into_iter().enumerate() {
+        // A state off equilibrium: moving, with flow through the valve.
+        let mut x = x0;
+        for (i, v) in x.iter_mut().enumerate() {
+            *v += 1e-3 * ((i + j) as f64 - 4.0) * v.abs().max(1e-2);
+        }
+        let (mut want, mut got) = ([0.0; N], [0.0; N]);
+        plant.rates(t, &x, u_new, &mut want, None);
+        plant.rates(t, &x, u_held, &mut got, None);
+        assert_ne!(got, want, "the command must change the rates");
+        plant.command_rates(&x, u_new, &mut got);
+        for i in 0..N {
+            assert_eq!(got[i].to_bits(), want[i].to_bits(), "state {i}: {} against {}", got[i], want[i]);
+        }
+    }
+}

@@ -1,6 +1,7 @@
 //! Native speed of whole runs: `cargo bench -p ridelab-core --bench runs`.
-//! One case-1 run (10 simulated seconds at the default 1 ms step) per mode, and the
-//! three-mode comparison. Real-time factor = 10 s / time per run (docs/performance.md).
+//! One case-1 run (10 simulated seconds at the default 2 ms step) per mode, the same ARC run at
+//! model 2.0.0's 1 ms step as the baseline, and the three-mode comparison. Real-time factor =
+//! 10 s / time per run (docs/performance.md).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use ridelab_core::{presets, report, run, Mode, ReportOptions};
@@ -12,6 +13,9 @@ fn runs(c: &mut Criterion) {
     for mode in Mode::ALL {
         g.bench_function(format!("run_{}", mode.name()), |b| b.iter(|| run(black_box(&s), mode).unwrap()));
     }
+    let mut at_1ms = s.clone();
+    (at_1ms.sim.dt, at_1ms.sim.output_dt) = (0.001, 0.005);
+    g.bench_function("run_arc_dt_1ms", |b| b.iter(|| run(black_box(&at_1ms), Mode::Arc).unwrap()));
     g.bench_function("three_modes_report", |b| {
         b.iter(|| {
             report(black_box(&s), &Mode::ALL, ReportOptions { series: false, decimate: 1, spectra: None }).unwrap()

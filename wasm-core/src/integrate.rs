@@ -30,33 +30,30 @@ pub enum RunError {
     Cancelled { time: f64 },
 }
 
-/// One classical RK4 step of size h from (t, x), given k1 = f(t, x) already evaluated.
+/// One step of Kutta's third-order method (RK3) of size h from (t, x), given k1 = f(t, x)
+/// already evaluated: k2 = f(t + h/2, x + h/2·k1), k3 = f(t + h, x + h·(2k2 − k1)),
+/// x ← x + h/6·(k1 + 4k2 + k3). Three evaluations a step; stable for λh on the negative real
+/// axis down to −2.51 and on the imaginary axis to ±1.73 (docs/model.md §10.1 for why third
+/// order, not RK4's fourth).
 #[inline(always)]
-pub(crate) fn rk4_step<S: System<N, R>, R: Real, const N: usize>(sys: &S, t: f64, x: &mut [R; N], h: f64, k1: &[R; N]) {
+pub(crate) fn rk3_step<S: System<N, R>, R: Real, const N: usize>(sys: &S, t: f64, x: &mut [R; N], h: f64, k1: &[R; N]) {
     let zero = R::splat(0.0);
     let mut tmp = [zero; N];
     let mut k2 = [zero; N];
     let mut k3 = [zero; N];
-    let mut k4 = [zero; N];
-    // Each product in the order x + (h/2)·k, and so on: the same bits in every lane.
     for i in 0..N {
         tmp[i] = x[i] + k1[i] * (0.5 * h);
     }
     sys.derivatives(t + 0.5 * h, &tmp, &mut k2);
     for i in 0..N {
-        tmp[i] = x[i] + k2[i] * (0.5 * h);
+        tmp[i] = x[i] + (k2[i] * 2.0 - k1[i]) * h;
     }
-    sys.derivatives(t + 0.5 * h, &tmp, &mut k3);
+    sys.derivatives(t + h, &tmp, &mut k3);
     for i in 0..N {
-        tmp[i] = x[i] + k3[i] * h;
-    }
-    sys.derivatives(t + h, &tmp, &mut k4);
-    for i in 0..N {
-        x[i] += (k1[i] + k2[i] * 2.0 + k3[i] * 2.0 + k4[i]) * (h / 6.0);
+        x[i] += (k1[i] + k2[i] * 4.0 + k3[i]) * (h / 6.0);
     }
 }
 
-/// Check that every state is finite; name the first that is not.
 #[inline]
 pub(crate) fn check_finite<S: System<N>, const N: usize>(sys: &S, t: f64, x: &[f64; N]) -> Result<(), RunError> {
     // v·0 is ±0 for finite v and NaN for ±∞ or NaN: one branch for the whole state.
@@ -71,7 +68,7 @@ pub(crate) fn check_finite<S: System<N>, const N: usize>(sys: &S, t: f64, x: &[f
     Ok(())
 }
 
-/// Integrate from t0 to t1 with n fixed RK4 steps (for tests and design tools).
+/// Integrate from t0 to t1 with n fixed steps of [`rk3_step`] (for tests).
 pub fn integrate<S: System<N>, const N: usize>(
     sys: &S,
     t0: f64,
@@ -85,7 +82,7 @@ pub fn integrate<S: System<N>, const N: usize>(
     for i in 0..steps {
         let t = t0 + i as f64 * h;
         sys.derivatives(t, &x, &mut k1);
-        rk4_step(sys, t, &mut x, h, &k1);
+        rk3_step(sys, t, &mut x, h, &k1);
         check_finite(sys, t + h, &x)?;
     }
     Ok(x)
@@ -112,16 +109,16 @@ mod tests {
     }
 
     #[test]
-    fn rk4_matches_analytic_damped_oscillator_with_fourth_order_convergence() {
+    fn rk3_matches_analytic_damped_oscillator_with_third_order_convergence() {
         let (w, z) = (10.0, 0.1);
         let sys = Osc { w, z };
         let wd = w * (1.0 - z * z).sqrt();
         let exact = |t: f64| (-z * w * t).exp() * ((wd * t).cos() + z * w / wd * (wd * t).sin());
-        let e1 = (integrate(&sys, 0.0, [1.0, 0.0], 2.0, 200).unwrap()[0] - exact(2.0)).abs();
-        let e2 = (integrate(&sys, 0.0, [1.0, 0.0], 2.0, 400).unwrap()[0] - exact(2.0)).abs();
-        assert_relative_eq!(integrate(&sys, 0.0, [1.0, 0.0], 2.0, 400).unwrap()[0], exact(2.0), epsilon = 1e-6);
+        let e1 = (integrate(&sys, 0.0, [1.0, 0.0], 2.0, 400).unwrap()[0] - exact(2.0)).abs();
+        let e2 = (integrate(&sys, 0.0, [1.0, 0.0], 2.0, 800).unwrap()[0] - exact(2.0)).abs();
+        assert_relative_eq!(integrate(&sys, 0.0, [1.0, 0.0], 2.0, 800).unwrap()[0], exact(2.0), epsilon = 1e-6);
         let order = (e1 / e2).log2();
-        assert!(order > 3.8 && order < 4.2, "observed order {order}");
+        assert!(order > 2.8 && order < 3.2, "observed order {order} ({e1:e}, {e2:e})");
     }
 
     #[test]

@@ -306,10 +306,8 @@ impl<R: Real> Plant<R> {
         dx[ix::OMEGA2] = qdd[3];
 
         // Valve flow Q > 0 lowers: out of the piston side, α·Q into the rod side.
-        let (flow, flow_rate) = (x[ix::FLOW], x[ix::FLOW_RATE]);
-        let (dq, dqd) = valve_rates(self.valve_k, self.valve_wn, self.valve_zeta, u, flow, flow_rate);
-        dx[ix::FLOW] = dq;
-        dx[ix::FLOW_RATE] = dqd;
+        let flow = x[ix::FLOW];
+        self.command_rates(x, u, dx);
         let q_acc = match self.circuit {
             Circuit::Passive => self.acc.flow_in(p_a, x[ix::ACC_OIL]),
             Circuit::Valve => R::splat(0.0),
@@ -320,7 +318,7 @@ impl<R: Real> Plant<R> {
         dx[ix::ACC_OIL] = q_acc;
 
         if let Some(o) = obs {
-            let r_cab = rot_sc(q[2].sin_cos(), b.cab_h);
+            let r_cab = rot_sc(k.sc1, b.cab_h);
             *o = Observation {
                 road,
                 cabin_acc: chassis_point_vertical_acc(r_cab, &qd, &qdd),
@@ -333,6 +331,17 @@ impl<R: Real> Plant<R> {
                 tire_rear: fb[1],
             };
         }
+    }
+
+    /// The only rates the valve command u (V) enters: the valve's second-order flow law,
+    /// (dQ/dt, dQ̇/dt). The run loop evaluates [`Plant::rates`] with the held command, samples
+    /// the controller on that evaluation's observation, and rewrites these two for the new
+    /// command (a test checks that this equals `rates` with the new command, bit for bit).
+    #[inline(always)]
+    pub fn command_rates(&self, x: &[R; N], u: R, dx: &mut [R; N]) {
+        let (dq, dqd) = valve_rates(self.valve_k, self.valve_wn, self.valve_zeta, u, x[ix::FLOW], x[ix::FLOW_RATE]);
+        dx[ix::FLOW] = dq;
+        dx[ix::FLOW_RATE] = dqd;
     }
 
     /// Force of the cylinders' end stops, N (positive extends): a stiff spring-damper against

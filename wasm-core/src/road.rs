@@ -155,6 +155,8 @@ pub enum Track {
         position: f64,
         /// ℓ, contact patch length, m (0: point contact).
         patch: f64,
+        /// sin(π ℓ/L), for a patch wholly on the bump (0 for point contact).
+        half_patch_sin: f64,
     },
     /// Sum of cosines a_i·cos(2π n_i s + φ_i), faded in over `fade_in` metres; tabulated
     /// over the run's distance when that table is small enough. The patch average is folded
@@ -190,7 +192,8 @@ impl Track {
         match p {
             Profile::Flat => Track::Flat,
             Profile::Bump { height, length, position } => {
-                Track::Bump { height: *height, length: *length, position: *position, patch }
+                let half_patch_sin = m::sin(std::f64::consts::PI * patch / length);
+                Track::Bump { height: *height, length: *length, position: *position, patch, half_patch_sin }
             }
             Profile::Iso8608 { class, seed, n_min, n_max, count, fade_in } => {
                 // Log-spaced bands between n_min and n_max; each band's cosine carries the
@@ -253,11 +256,21 @@ impl Track {
     pub fn at(&self, s: f64) -> (f64, f64) {
         match self {
             Track::Flat => (0.0, 0.0),
-            &Track::Bump { height, length, position, patch } => {
+            &Track::Bump { height, length, position, patch, half_patch_sin } => {
                 if patch > 0.0 {
                     let (a, b) = (s - position - 0.5 * patch, s - position + 0.5 * patch);
                     if b <= 0.0 || a >= length {
                         return (0.0, 0.0);
+                    }
+                    if a > 0.0 && b < length {
+                        // The patch wholly on the bump: with x = s − s0 its centre and
+                        // w = 2π/L, sin w·b − sin w·a = 2 cos(w x) sin(w ℓ/2) and
+                        // cos w·b − cos w·a = −2 sin(w x) sin(w ℓ/2): one sine and cosine.
+                        let w = std::f64::consts::TAU / length;
+                        let (sn, cs) = m::sin_cos(w * (s - position));
+                        let h = 0.5 * height * (1.0 - 2.0 * half_patch_sin * cs / (w * patch));
+                        let dh = height * half_patch_sin * sn / patch;
+                        return (h, dh);
                     }
                     let h = (bump_area(height, length, b) - bump_area(height, length, a)) / patch;
                     let dh = (bump_height(height, length, b) - bump_height(height, length, a)) / patch;
@@ -467,6 +480,33 @@ impl RoadModel {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The patch wholly on the bump takes the sum-to-product form; it must agree with the
+    /// antiderivative's difference (§3.3) that the partly-on patch uses, and join it
+    /// continuously at the switch.
+    #[test]
+    fn the_patch_average_on_the_bump_equals_the_antiderivatives_difference() {
+        let (height, length, position, patch) = (0.025, 0.9, 2.0, 0.3);
+        let track = Track::new(&Profile::Bump { height, length, position }, 10.0, patch);
+        let direct = |s: f64| {
+            let (a, b) = (s - position - 0.5 * patch, s - position + 0.5 * patch);
+            (
+                (bump_area(height, length, b) - bump_area(height, length, a)) / patch,
+                (bump_height(height, length, b) - bump_height(height, length, a)) / patch,
+            )
+        };
+        let (mut inside, mut worst) = (0, 0.0f64);
+        for i in 0..=10_000 {
+            let s = position - patch + (length + 2.0 * patch) * i as f64 / 10_000.0;
+            let ((h, dh), (h0, dh0)) = (track.at(s), direct(s));
+            if s - position > 0.5 * patch && s - position < length - 0.5 * patch {
+                inside += 1;
+            }
+            worst = worst.max((h - h0).abs() / height).max((dh - dh0).abs() * length / height);
+        }
+        assert!(inside > 3000, "{inside} samples wholly on the bump");
+        assert!(worst < 1e-13, "largest difference {worst:e} of the bump's height");
+    }
 
     #[test]
     fn a_quiet_road_is_exactly_zero_and_the_bump_is_never_quiet() {

@@ -529,14 +529,15 @@ impl Default for RoadParams {
 pub struct Sim {
     /// Simulated duration, s. Default 10.
     pub duration: f64,
-    /// Plant step of the fixed-step RK4, s. Default 0.001 (convergence study in docs/model.md).
+    /// Plant step of the fixed-step RK3 (Kutta's third-order method), s. Default 0.002, the controller's sample time
+    /// (convergence study in docs/model.md §10.1).
     pub dt: f64,
-    /// Output sample interval, s, an integer multiple of dt. Default 0.005 (200 Hz).
+    /// Output sample interval, s, an integer multiple of dt. Default 0.004 (250 Hz).
     pub output_dt: f64,
 }
 
 impl Default for Sim {
     fn default() -> Self {
-        Sim { duration: 10.0, dt: 0.001, output_dt: 0.005 }
+        Sim { duration: 10.0, dt: 0.002, output_dt: 0.004 }
     }
 }

@@ -1,8 +1,8 @@
-//! Whole runs: equilibrium, fixed-step RK4 of the plant, sampled controller with zero-order
+//! Whole runs: equilibrium, fixed-step RK3 of the plant, sampled controller with zero-order
 //! hold, outputs at the output rate and metrics at the plant rate; and the multi-mode report.
 
 use crate::control::{ActiveRideControl, Command, Measurement};
-use crate::integrate::{check_finite, rk4_step, RunError};
+use crate::integrate::{check_finite, rk3_step, RunError};
 use crate::metrics::{reductions, Metrics, MetricsAccumulator, METRIC_COUNT};
 use crate::plant::{ix, Circuit, Held, Observation, Plant, N};
 use crate::scenario::Scenario;
@@ -439,21 +439,23 @@ fn run_lanes<R: crate::lanes::Real>(
 
     // The controller's inputs in lane l, from p_L (Pa) and the boom angle (rad) of all lanes.
     let measure = |l: usize, p_l: R, angle: R| Measurement { pressure_load: p_l.lane(l), boom_angle: angle.lane(l) };
-    let mut arc: Vec<Option<ActiveRideControl>> = match mode {
-        Mode::Arc => {
-            let (p_l, angle) = (plant.pressure_load(&x), plant.boom_angle(&x));
-            scenarios
-                .iter()
-                .enumerate()
-                .map(|(l, s)| Some(ActiveRideControl::new(&s.arc, s.valve.command_limit, measure(l, p_l, angle))))
-                .collect()
-        }
-        _ => vec![None; lanes],
-    };
     let zero = R::splat(0.0);
     let mut k1 = [zero; N];
     let mut obs = Observation::<R>::default();
     plant.rates(0.0, &x, zero, &mut k1, Some(&mut obs));
+    // p_L as the run loop observes it (eq. 4.4 on the observed chamber pressures).
+    let p_l0 = obs.p_a - plant.cyl.alpha * obs.p_b;
+    let mut arc: Vec<Option<ActiveRideControl>> = match mode {
+        Mode::Arc => {
+            let angle = plant.boom_angle(&x);
+            scenarios
+                .iter()
+                .enumerate()
+                .map(|(l, s)| Some(ActiveRideControl::new(&s.arc, s.valve.command_limit, measure(l, p_l0, angle))))
+                .collect()
+        }
+        _ => vec![None; lanes],
+    };
     let initial: Vec<StaticState> = (0..lanes)
         .map(|l| StaticState {
             p_a: obs.p_a.lane(l),
@@ -466,7 +468,6 @@ fn run_lanes<R: crate::lanes::Real>(
             axle_load_rear: obs.tire_rear.lane(l),
         })
         .collect();
-    let p_l0 = plant.pressure_load(&x);
     let mut metrics: Vec<MetricsAccumulator> =
         (0..lanes).map(|l| MetricsAccumulator::new(dt, p_l0.lane(l), initial[l].boom_angle)).collect();
     let n_out = if keep { (steps / out_every + 1) as usize } else { 0 };
@@ -475,6 +476,7 @@ fn run_lanes<R: crate::lanes::Real>(
         .map(|_| Series::with_capacity(n_out, [has_arc && keep, has_arc && keep, mode == Mode::Prc && keep]))
         .collect();
     let mut cmd = vec![Command::default(); lanes];
+    let mut u = zero;
     let mut tire_force_min = vec![[f64::INFINITY; 2]; lanes];
     let mut airborne = vec![[0.0; 2]; lanes];
     let mut lift_off_time = vec![0.0; lanes];
@@ -490,18 +492,21 @@ fn run_lanes<R: crate::lanes::Real>(
                 break;
             }
         }
+        // The rates with the command held from the last sample; the observation (which the
+        // command does not enter) is the controller's measurement.
+        plant.rates(t, &x, u, &mut k1, Some(&mut obs));
+        let p_l = obs.p_a - plant.cyl.alpha * obs.p_b;
+        let angle = plant.boom_angle(&x);
         if has_arc && i % ctrl_every == 0 {
-            let (p_l, angle) = (plant.pressure_load(&x), plant.boom_angle(&x));
             for (l, c) in arc.iter_mut().enumerate() {
                 if let (Some(c), None) = (c.as_mut(), &failed[l]) {
                     cmd[l] = c.step(measure(l, p_l, angle));
                 }
             }
+            u = R::from_fn(|l| cmd[l].valve_cmd);
+            plant.command_rates(&x, u, &mut k1);
         }
-        let u = R::from_fn(|l| cmd[l].valve_cmd);
-        plant.rates(t, &x, u, &mut k1, Some(&mut obs));
-        let p_l = obs.p_a - plant.cyl.alpha * obs.p_b;
-        let angle = plant.boom_angle(&x).to_degrees();
+        let angle = angle.to_degrees();
         // The finiteness test of `check_finite` (Σ v·0 is 0 for finite v) in every lane at once;
         // a lane that fails it is scanned for the state to name.
         let finite = finite_probe(&k1);
@@ -580,7 +585,7 @@ fn run_lanes<R: crate::lanes::Real>(
             break;
         }
         let held = Held { plant: &plant, u };
-        rk4_step(&held, t, &mut x, dt, &k1);
+        rk3_step(&held, t, &mut x, dt, &k1);
         let finite = finite_probe(&x);
         for l in 0..lanes {
             if failed[l].is_none() && finite.lane(l) != 0.0 {

@@ -531,10 +531,11 @@ pub fn results_markdown() -> String {
         crate::scenario::Profile::Bump { height, length, .. } => format!("{height} m × {length} m haversine bump"),
         _ => "bump".into(),
     };
+    let (duration, rate) = (s1.sim.duration, (1.0 / s1.sim.dt).round());
     writeln!(
         out,
         "Each figure is the change of the metric against no control on the same scenario and road, over the \
-         whole run (10 s, metrics at the 1 kHz plant rate; p_L RMS about its static value; changes of \
+         whole run ({duration} s, metrics at the {rate} Hz plant rate; p_L RMS about its static value; changes of \
          magnitudes, so negative is smaller). Physics at its defaults (docs/model.md, model 2.0.0: re-sourced \
          tire damping, chassis pitch inertia and CoG, a 0.3 m contact patch, §14); the thesis's cases are a {bump} that keeps every tire on the ground. Only controller gains \
          were tuned, per case and variant (`examples/tune.rs`: a grid, then Nelder–Mead, ranking \

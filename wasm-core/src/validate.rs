@@ -101,8 +101,8 @@ pub const MAX_DURATION: f64 = 600.0;
 /// Smallest plant step accepted, s.
 pub const MIN_DT: f64 = 1e-5;
 /// Largest plant step accepted, s: keeps the Wk weighting's 100 Hz section below Nyquist and
-/// RK4 inside its stability limit on the fastest modes (PRC orifice ~300 rad/s, open relief
-/// valve ~700 rad/s: limits 9 ms and 4 ms).
+/// RK3 inside its stability limit on the fastest modes (PRC orifice ~300 rad/s, open relief
+/// valve ~700 rad/s: limits 8 ms and 3.6 ms).
 pub const MAX_DT: f64 = 0.002;
 
 /// Check every rule; return all failures.
@@ -223,8 +223,8 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
             let per_cosine = if nodes <= crate::road::ROAD_TABLE_MAX_NODES as f64 {
                 nodes
             } else {
-                // 4 RK4 stages a step, a sine and cosine each: about ten rotations' work.
-                40.0 * s.sim.duration / s.sim.dt
+                // 3 RK3 stages a step, a sine and cosine each: about ten rotations' work.
+                30.0 * s.sim.duration / s.sim.dt
             };
             let cost = *count as f64 * per_cosine;
             if cost > MAX_ROAD_WORK {

@@ -162,6 +162,8 @@ impl<R: Real> Body<R> {
 /// Positions and velocities of the points that carry forces, for one state.
 #[derive(Clone, Copy, Debug)]
 pub struct Kinematics<R: Real = f64> {
+    /// (sin θ1, cos θ1) of the chassis, shared by all its points.
+    pub sc1: (R, R),
     /// Rotated chassis offsets from H.
     pub r_ah: V2<R>,
     pub r_bh: V2<R>,
@@ -202,6 +204,7 @@ impl<R: Real> Kinematics<R> {
         let p_d = add(rh, r_dh);
         let v_d = chassis_v(r_dh);
         Kinematics {
+            sc1,
             r_ah,
             r_bh,
             r_ch,

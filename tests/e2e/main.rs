@@ -256,6 +256,36 @@ async fn the_shipped_wasm_matches_the_native_model(c: &Client) {
     assert!(error.contains("sim.dt"), "the error does not name the field: {error}");
 }
 
+/// Bit for bit: the shipped module computes `wasm-core/tests/golden/bits.txt` (every preset in
+/// every mode: metric, final-state and lift-off bits and a hash of the main series), as the
+/// native build does, both run by run and through the ensemble lanes (which WASM compiles
+/// without SIMD; no series hash there).
+async fn the_shipped_wasm_gives_the_committed_bits(c: &Client) {
+    let got = c
+        .execute_async(
+            "const done = arguments[arguments.length - 1];
+             (async () => {
+               const m = await import('/pkg/ridelab_core.js');
+               await m.default();
+               done({runs: m.goldenBits(false), lanes: m.goldenBits(true)});
+             })().catch(e => done({failed: String(e)}));",
+            vec![],
+        )
+        .await
+        .unwrap_or_else(|e| panic!("script failed: {e}"));
+    assert!(got.get("failed").is_none(), "{got}");
+    let golden = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../wasm-core/tests/golden/bits.txt"))
+        .expect("wasm-core/tests/golden/bits.txt");
+    let (runs, lanes) = (got["runs"].as_str().unwrap(), got["lanes"].as_str().unwrap());
+    assert_eq!(runs.lines().count(), golden.lines().count());
+    for (w, g) in golden.lines().zip(runs.lines()) {
+        assert_eq!(g, w, "wasm run against the committed bits");
+    }
+    for (w, g) in ridelab_core::golden::without_series(&golden).lines().zip(lanes.lines()) {
+        assert_eq!(g, w, "wasm ensemble lanes against the committed bits");
+    }
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 #[ignore = "needs chromium, chromium-driver and web/pkg: run by `cargo xtask test`"]
 async fn the_app_in_chromium() {
@@ -285,6 +315,7 @@ async fn the_app_in(browser: Browser) {
     assert!(!card(&c, "cabin_acc_rms", "arc").await.is_empty());
     screenshot(&c, &shot("main-view.png")).await;
     the_shipped_wasm_matches_the_native_model(&c).await;
+    the_shipped_wasm_gives_the_committed_bits(&c).await;
     // Case 1 keeps every tire on the ground: no lift-off warning.
     assert_eq!(js(&c, "return document.getElementById('liftoff').hidden").await, Value::Bool(true));
 

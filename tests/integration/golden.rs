@@ -63,32 +63,14 @@ pub fn close(a: &serde_json::Value, b: &serde_json::Value, tol: f64) -> bool {
     }
 }
 
+/// Every preset (at most 12 s) in every mode, bit for bit (`ridelab_core::golden`). Exact,
+/// unlike the tolerance above: a refactoring of the model's code (the ensemble lanes' generic
+/// plant, say) must not move a single bit. First generated at commit f99570d, before the plant
+/// became generic; regenerated under each new MODEL_VERSION.
 const BITS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../wasm-core/tests/golden/bits.txt");
 
-/// Every preset (at most 12 s) in every mode: the bits of each metric, of the final state, a
-/// hash of the cab-acceleration and load-pressure series' bits, and the lift-off time's bits,
-/// a line each. Exact, unlike the tolerance above: a refactoring of the model's code (the
-/// ensemble lanes' generic plant, say) must not move a single bit. First generated at commit
-/// f99570d, before the plant became generic.
 fn bits() -> String {
-    let mut out = Vec::new();
-    for p in ridelab_core::presets::PRESETS.iter() {
-        let mut s = (p.build)();
-        s.sim.duration = s.sim.duration.min(12.0);
-        for mode in Mode::ALL {
-            match ridelab_core::sim::run_with(&s, mode, true) {
-                Ok(r) => {
-                    let m: Vec<u64> = r.metrics.values().iter().map(|v| v.to_bits()).collect();
-                    let x: Vec<u64> = r.final_state.iter().map(|v| v.to_bits()).collect();
-                    let series = r.series.cabin_acc.iter().chain(&r.series.pressure_load);
-                    let h = series.fold(0u64, |h, v| h.rotate_left(5) ^ v.to_bits());
-                    out.push(format!("{} {:?} {:?} {:?} {} {}", p.name, mode, m, x, h, r.lift_off_time.to_bits()));
-                }
-                Err(e) => out.push(format!("{} {:?} error {e}", p.name, mode)),
-            }
-        }
-    }
-    out.join("\n") + "\n"
+    ridelab_core::golden::signature(false)
 }
 
 #[test]
@@ -107,4 +89,18 @@ fn every_preset_gives_the_committed_bits_for_this_model_version() {
         assert_eq!(g, n, "results changed bit for bit but MODEL_VERSION did not");
     }
     assert_eq!(golden.lines().count(), now.lines().count(), "the presets changed");
+}
+
+/// The ensemble lanes give the committed bits too: every preset of a mode through
+/// `run_ensemble` at once (grouped into lanes by time grid), the series hash aside (an
+/// ensemble keeps no series).
+#[test]
+fn every_preset_gives_the_committed_bits_in_ensemble_lanes() {
+    let golden = std::fs::read_to_string(BITS).expect("golden bits missing: run with RIDELAB_BLESS=1");
+    let want = ridelab_core::golden::without_series(&golden);
+    let got = ridelab_core::golden::signature(true);
+    for (w, g) in want.lines().zip(got.lines()) {
+        assert_eq!(w, g);
+    }
+    assert_eq!(want.lines().count(), got.lines().count());
 }

@@ -10,6 +10,7 @@ pub mod charts;
 pub mod control;
 pub mod design;
 pub mod diagnose;
+pub mod golden;
 pub mod hydraulics;
 pub mod integrate;
 pub mod lanes;

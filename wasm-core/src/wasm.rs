@@ -70,6 +70,14 @@ pub fn model_version() -> String {
     crate::MODEL_VERSION.to_string()
 }
 
+/// The exact signature of every preset's runs (`crate::golden::signature`): what
+/// `wasm-core/tests/golden/bits.txt` holds, computed by this build; with `ensemble`, through
+/// the ensemble lanes (no series hash).
+#[wasm_bindgen(js_name = goldenBits)]
+pub fn golden_bits(ensemble: bool) -> String {
+    crate::golden::signature(ensemble)
+}
+
 /// `[{name, description, scenario, thesis: [ThesisFigure]}]` for every preset, as JSON.
 #[wasm_bindgen(js_name = presetsJson)]
 pub fn presets_json() -> String {

@@ -348,22 +348,23 @@ async fn the_app_in(browser: Browser) {
     assert_eq!(shown.as_str().unwrap(), "7.94e-8", "the slider shows its value");
     assert_eq!(errors(&c).await, Vec::<String>::new());
 
-    // A scenario change re-runs all three modes: too long for the page's frame budget, so it
-    // runs in the Web Worker while the page stays free, and every card follows.
+    // A scenario change re-runs all three modes: more than the page's frame budget, so the
+    // Web Worker runs PRC on the other core while the page runs the other two, and every card
+    // follows.
     wait_for(&c, "return document.getElementById('status').textContent.includes('re-ran') && true").await;
     js(&c, "const s = document.getElementById('s-road-speed'); s.value = 8.0; s.dispatchEvent(new Event('input', {bubbles: true})); return true;").await;
     wait_for(&c, "return document.getElementById('status').textContent.includes('re-ran no control, ARC, PRC')").await;
     let status = js(&c, "return document.getElementById('status').textContent").await;
-    assert!(status.as_str().unwrap().contains("(in the background)"), "three runs belong in the worker: {status}");
+    assert!(
+        status.as_str().unwrap().contains("(on the page and in the background at once)"),
+        "three runs are shared with the worker: {status}"
+    );
     assert_ne!(none_before, card(&c, "cabin_acc_rms", "none").await, "no control follows the speed");
     js(&c, "const s = document.getElementById('s-road-speed'); s.value = 7.0; s.dispatchEvent(new Event('input', {bubbles: true})); return true;").await;
     wait_for(&c, &format!("return document.querySelector('.card[data-metric=cabin_acc_rms] .v[data-mode=none]').textContent === {none_before:?}")).await;
     wait_ready(&c).await;
-    assert_eq!(
-        arc_after,
-        card(&c, "cabin_acc_rms", "arc").await,
-        "back at 7 km/h, the worker's ARC run equals the page's"
-    );
+    assert_eq!(arc_after, card(&c, "cabin_acc_rms", "arc").await, "back at 7 km/h, ARC's run is the same");
+    assert_eq!(prc_before, card(&c, "cabin_acc_rms", "prc").await, "back at 7 km/h, the worker's PRC run is the same");
     assert_eq!(errors(&c).await, Vec::<String>::new());
 
     // A shared link reproduces the same metrics in a fresh page (the address bar follows the
@@ -775,7 +776,9 @@ async fn the_presentation_and_the_charts_in(browser: Browser) {
 /// The browser loop benchmark (docs/performance.md):
 /// `cargo test --release -p ridelab-tests --test e2e browser_loop -- --ignored --nocapture`.
 /// 100 scripted K_f slider moves, one per frame: from the `input` event to the last chart
-/// redrawn (median, 95th percentile), and the WASM ARC run alone.
+/// redrawn (median, 95th percentile), and the WASM ARC run alone. `RIDELAB_BENCH_SLIDER=s-payload-mass`
+/// (any slider's id) moves that slider instead, over 20 % to 35 % of its range: a scenario
+/// slider re-runs all three modes.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 #[ignore = "benchmark: run explicitly"]
 async fn browser_loop_benchmark() {
@@ -786,6 +789,7 @@ async fn browser_loop_benchmark() {
         _ => Browser::Chromium,
     };
     let inline = std::env::var("RIDELAB_BENCH_INLINE").is_ok_and(|v| v == "1");
+    let slider = std::env::var("RIDELAB_BENCH_SLIDER").unwrap_or_else(|_| "s-arc-filter_gain".to_string());
     let base = start_app().await;
     let (_driver, c) = start_browser(browser).await;
     c.goto(&format!("{base}/{}", if inline { "?inline" } else { "" })).await.unwrap();
@@ -794,11 +798,16 @@ async fn browser_loop_benchmark() {
         .execute_async(
             "const done = arguments[arguments.length - 1];
              (async () => {
-               const s = document.getElementById('s-arc-filter_gain');
+               const s = document.getElementById(arguments[0]);
+               // K_f's slider is logarithmic (the figures in docs/performance.md move it over
+               // -7.6 to -7.0); any other over 20 % to 35 % of its range.
+               const kf = arguments[0] === 's-arc-filter_gain';
+               const [lo, hi] = [Number(s.min), Number(s.max)];
+               const at = (f) => kf ? -7.6 + 0.6 * f : lo + (hi - lo) * (0.2 + 0.15 * f);
                const frame0 = () => new Promise(r => requestAnimationFrame(() => r()));
                // Warm-up: ten moves first (the JIT tiers up, the run-time estimates settle).
                for (let i = 0; i < 10; i++) {
-                 s.value = -7.6 + 0.03 * i;
+                 s.value = at(0.05 * i);
                  s.dispatchEvent(new Event('input', {bubbles: true}));
                  await frame0(); await frame0();
                }
@@ -806,7 +815,7 @@ async fn browser_loop_benchmark() {
                window.__latency.length = 0;
                const frame = () => new Promise(r => requestAnimationFrame(() => r()));
                for (let i = 0; i < 100; i++) {
-                 s.value = -7.6 + 0.6 * (i % 20) / 20;
+                 s.value = at((i % 20) / 20);
                  s.dispatchEvent(new Event('input', {bubbles: true}));
                  await frame(); await frame();
                }
@@ -817,11 +826,11 @@ async fn browser_loop_benchmark() {
                const onPage = window.__latency.filter(l => l.where === 'page').length;
                done({n: total.length, p50: q(total, 0.5), p95: q(total, 0.95), run50: q(run, 0.5), draw50: q(draw, 0.5), onPage});
              })();",
-            vec![],
+            vec![json!(slider)],
         )
         .await
         .unwrap();
-    println!("{browser:?}, runs {} ({} on the page): browser loop over {} slider moves: input→redrawn median {:.1} ms, p95 {:.1} ms; WASM ARC run median {:.1} ms; five charts median {:.1} ms",
+    println!("{browser:?}, {slider}, runs {} ({} on the page): browser loop over {} slider moves: input→redrawn median {:.1} ms, p95 {:.1} ms; WASM ARC run median {:.1} ms; five charts median {:.1} ms",
         if inline { "all on the page" } else { "adaptive" }, v["onPage"], v["n"], v["p50"].as_f64().unwrap(), v["p95"].as_f64().unwrap(), v["run50"].as_f64().unwrap(), v["draw50"].as_f64().unwrap());
     assert!(v["n"].as_u64().unwrap() >= 90);
     c.close().await.unwrap();

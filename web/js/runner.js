@@ -1,14 +1,38 @@
 // Running the model as the inputs change. A cheap update (up to PAGE_BUDGET_SIM_S simulated
-// seconds to re-run: one mode of a 10-s run, a few ms) runs on the page, where it redraws
-// soonest; more goes to a Web Worker (worker.js), so the page never freezes. Inputs that
-// arrive while a run computes are coalesced into one run of the latest state.
+// seconds to re-run: two modes of a 10-s run, about 5 ms) runs on the page, where it redraws
+// soonest. A larger one is shared: the Web Worker (worker.js) runs part of the stale modes on
+// the other core while the page runs the rest, and the page draws once both are in; an update
+// too large for that (a long run) goes to the worker whole, so the page never freezes. Inputs
+// that arrive while a run computes are coalesced into one run of the latest state.
 import { state, update } from "./state.js";
 import { setStatus, showError } from "./status.js";
 
 // Work up to which an update runs on the page (modes to re-run × run duration, simulated s).
 // Measured run times would be a worse guide: a cold first run, or a slow run in the worker,
 // would push cheap updates off the page for good.
-const PAGE_BUDGET_SIM_S = 10;
+const PAGE_BUDGET_SIM_S = 20;
+
+// Relative cost of a run per simulated second, by mode (native criterion figures, model 2.1.0:
+// none 2.17, arc 2.36, prc 3.78 ms for case 1's 10 s; docs/performance.md), and the worker's
+// overhead (posting the scenario, packing and loading its runs back) in the same unit.
+const MODE_COST = { none: 1.0, arc: 1.1, prc: 1.75 };
+const WORKER_OVERHEAD = 0.2;
+
+// Split the stale modes between the page and the worker so that the later of the two ends
+// soonest, the page's share within its budget; null when no split helps (then one side runs
+// all). Few modes, so every partition is tried.
+function share(stale, duration) {
+  const cost = (ms) => ms.reduce((c, m) => c + (MODE_COST[m] ?? 1.0), 0);
+  let best = null;
+  for (let bits = 1; bits < (1 << stale.length) - 1; bits++) {
+    const toWorker = stale.filter((_, i) => bits & (1 << i));
+    const onPage = stale.filter((_, i) => !(bits & (1 << i)));
+    if (onPage.length * duration > PAGE_BUDGET_SIM_S) continue;
+    const span = Math.max(cost(onPage), cost(toWorker) + WORKER_OVERHEAD);
+    if (!best || span < best.span) best = { onPage, toWorker, span };
+  }
+  return best;
+}
 
 // Input-to-redrawn latency of each update, ms (read by the browser benchmark).
 window.__latency = [];
@@ -31,17 +55,24 @@ function workerRunner(onReady) {
   const runner = {
     kind: "worker",
     run(scenarioJson, stale) {
+      return runner.runOnly(scenarioJson, stale).then(({ ms }) => {
+        // Every run is in the page's session now: the summary computes nothing.
+        return { ms, summary: JSON.parse(state.session.run(allModes())) };
+      });
+    },
+    // Run `modes` in the worker and load them into the page's session (the message is posted
+    // at once, so the page may compute meanwhile).
+    runOnly(scenarioJson, modes) {
       const id = next++;
       return new Promise((resolve, reject) => {
         waiting.set(id, { resolve, reject });
-        w.postMessage({ id, scenario: scenarioJson, modes: stale.join(",") });
+        w.postMessage({ id, scenario: scenarioJson, modes: modes.join(",") });
       }).then(({ runs, errors, ms }) => {
-        for (const m of stale) {
+        for (const m of modes) {
           if (runs[m]) state.session.loadRun(m, runs[m]);
           else state.session.failRun(m, errors[m] ?? "no result");
         }
-        // Every run is in the page's session now: the summary computes nothing.
-        return { ms, summary: JSON.parse(state.session.run(allModes())) };
+        return { ms };
       });
     },
     stop() { w.terminate(); },
@@ -92,6 +123,21 @@ const page = {
   },
 };
 
+// Shared between the page and the worker: the worker's share is posted first, the page runs
+// its own meanwhile, and the summary is taken once the worker's runs are loaded.
+function splitRunner(parts) {
+  return {
+    kind: "split",
+    async run(scenarioJson) {
+      const t0 = performance.now();
+      const away = worker.runOnly(scenarioJson, parts.toWorker);
+      state.session.run(parts.onPage.join(","));
+      await away;
+      return { ms: performance.now() - t0, summary: JSON.parse(state.session.run(allModes())) };
+    },
+  };
+}
+
 // Start the worker unless `inline` (every run on the page, for comparison).
 export function startRunner(inline) {
   if (inline) return;
@@ -127,8 +173,10 @@ function frame() {
     lastFrameEnd = performance.now();
     return showError(e);
   }
-  const work = stale.length * state.scenario.sim.duration;
-  const runner = worker && work > PAGE_BUDGET_SIM_S ? worker : page;
+  const duration = state.scenario.sim.duration;
+  const work = stale.length * duration;
+  const parts = worker && work > PAGE_BUDGET_SIM_S ? share(stale, duration) : null;
+  const runner = parts ? splitRunner(parts) : worker && work > PAGE_BUDGET_SIM_S ? worker : page;
   inFlight = true;
   // The road, machine and time base the runs are computed for (the road chart's inputs; the
   // scenario may move on while a run is in the worker).
@@ -147,7 +195,7 @@ function frame() {
       window.__latency.push({ total: performance.now() - firstInput, run: ms, draw: t2 - t1, where: runner.kind });
     },
     (e) => {
-      if (runner === worker) {
+      if (runner !== page && worker) {
         worker.stop();
         worker = null;
         setStatus(`The simulation worker failed (${e.message}); running on the page instead.`, true);
@@ -171,7 +219,7 @@ function report(summary, ms, where, drawMs) {
     return;
   }
   const re = summary.recomputed.length ? `re-ran ${summary.recomputed.map((m) => names[m]).join(", ")}` : "reused every run";
-  const place = where === "worker" ? " (in the background)" : "";
+  const place = { worker: " (in the background)", split: " (on the page and in the background at once)" }[where] ?? "";
   setStatus(`${re} in ${ms.toFixed(1)} ms${place}, drew in ${drawMs.toFixed(1)} ms`);
 }
 

@@ -71,9 +71,10 @@ pub trait Real:
     fn map(self, f: impl Fn(f64) -> f64) -> Self;
     /// Sine and cosine (libm's `sincos`), lane by lane.
     fn sin_cos(self) -> (Self, Self);
-    #[inline]
+    /// tanh by [`crate::math::tanh_lanes`]: in vectors, each lane the scalar's bits.
+    #[inline(always)]
     fn tanh(self) -> Self {
-        self.map(crate::math::tanh)
+        crate::math::tanh_lanes(self)
     }
     #[inline]
     fn exp(self) -> Self {
@@ -453,14 +454,8 @@ mod tests {
         let lanes = [(a + b) * b / 3.0 - a, a.max(b), a.min(b), (a * a).sqrt(), a.tanh(), a.sin_cos().1];
         for i in 0..4 {
             let (x, y) = (a.0[i], b.0[i]);
-            let scalar = [
-                (x + y) * y / 3.0 - x,
-                x.max(y),
-                x.min(y),
-                (x * x).sqrt(),
-                crate::math::tanh(x),
-                crate::math::sin_cos(x).1,
-            ];
+            let scalar =
+                [(x + y) * y / 3.0 - x, x.max(y), x.min(y), (x * x).sqrt(), x.tanh(), crate::math::sin_cos(x).1];
             for (l, s) in lanes.iter().zip(scalar) {
                 assert_eq!(l.0[i].to_bits(), s.to_bits(), "lane {i}");
             }

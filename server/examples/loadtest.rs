@@ -14,7 +14,7 @@ mod client;
 use client::{request, Client};
 use ridelab_server::db::Db;
 use std::net::SocketAddr;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 async fn start(workers: usize) -> SocketAddr {
     start_with(workers, Db::memory().unwrap()).await
@@ -62,14 +62,9 @@ async fn sweep(workers: usize, n: usize) -> f64 {
     let (s, b) = request(addr, "POST", "/api/batches", Some(&body)).await.unwrap();
     assert_eq!(s, 202, "{b}");
     let id = serde_json::from_str::<serde_json::Value>(&b).unwrap()["id"].as_i64().unwrap();
-    loop {
-        let (_, b) = request(addr, "GET", &format!("/api/batches/{id}"), None).await.unwrap();
-        let v: serde_json::Value = serde_json::from_str(&b).unwrap();
-        if v["status"] == "done" {
-            break;
-        }
-        tokio::time::sleep(Duration::from_millis(20)).await;
-    }
+    // Waiting on the event stream (it ends with the batch), not polling its status.
+    let (_, events) = request(addr, "GET", &format!("/api/batches/{id}/events"), None).await.unwrap();
+    assert!(events.contains("event: end"), "{events}");
     n as f64 / t0.elapsed().as_secs_f64()
 }
 

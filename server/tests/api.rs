@@ -502,6 +502,27 @@ async fn fifty_concurrent_runs_all_succeed_with_correct_results() {
     }
 }
 
+#[tokio::test]
+async fn of_many_variants_checked_in_parallel_the_first_bad_one_is_reported() {
+    let app = api(state());
+    // Variants 7 and 990 are bad (validated on several threads): the error names 7 alone, as
+    // one by one would, and nothing is stored.
+    let variants: Vec<Value> = (0..1000)
+        .map(|i| match i {
+            7 => json!({"road.speed": -3}),
+            990 => json!({"payload.mass": -1}),
+            _ => json!({"road.speed": 1.0 + 1e-3 * i as f64}),
+        })
+        .collect();
+    let body = json!({"preset": "case1", "variants": variants, "modes": ["none"]});
+    let (s, _, v) = call(&app, "POST", "/api/batches", Some(body)).await;
+    assert_eq!(s, StatusCode::UNPROCESSABLE_ENTITY, "{v}");
+    let paths: Vec<&str> = v["errors"].as_array().unwrap().iter().map(|e| e["path"].as_str().unwrap()).collect();
+    assert_eq!(paths, ["variants[7].road.speed"], "{v}");
+    let (s, _, v) = call(&app, "GET", "/api/batches/1", None).await;
+    assert_eq!(s, StatusCode::NOT_FOUND, "{v}");
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_running_batch_can_be_cancelled_and_the_queue_limit_is_a_429() {
     let st =

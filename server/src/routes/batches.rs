@@ -11,6 +11,7 @@ use axum::http::{header, StatusCode};
 use axum::response::{IntoResponse, Response};
 use axum::routing::get;
 use axum::{Json, Router};
+use rayon::prelude::*;
 use ridelab_core::metrics::METRIC_NAMES;
 use ridelab_core::{apply_overrides, Mode};
 use serde::Deserialize;
@@ -51,20 +52,31 @@ async fn create(
     let base = src.resolve(&st.db, "").await?;
     let modes = super::unique_modes(req.modes)?;
     let (columns, list) = crate::batches::expand(req.variants, req.sweep, st.config.max_variants)?;
-    // Every variant is validated before anything is stored or run.
-    let mut variants = Vec::with_capacity(list.len());
-    let mut seconds = 0.0;
-    let mut steps = 0.0;
-    for (i, ov) in list.into_iter().enumerate() {
-        let s = if ov.is_empty() {
-            base.clone()
-        } else {
-            apply_overrides(&base, &super::overrides(&ov)).map_err(|e| prefixed(e, &format!("variants[{i}].")))?
-        };
-        seconds += s.sim.duration * modes.len() as f64;
-        steps += (s.sim.duration / s.sim.dt).round() * modes.len() as f64;
-        variants.push(Variant { overrides: ov, scenario: s });
-    }
+    // Every variant is validated before anything is stored or run: off the async runtime, on
+    // rayon's shared pool (not the batch pool, where it would wait behind a running batch),
+    // the first bad variant by index being the one reported whatever the threads' order.
+    let prepare_base = base.clone();
+    let variants = tokio::task::spawn_blocking(move || {
+        let checked: Vec<ApiResult<Variant>> = list
+            .into_par_iter()
+            .enumerate()
+            .map(|(i, ov)| {
+                let scenario = if ov.is_empty() {
+                    prepare_base.clone()
+                } else {
+                    apply_overrides(&prepare_base, &super::overrides(&ov))
+                        .map_err(|e| prefixed(e, &format!("variants[{i}].")))?
+                };
+                Ok(Variant { overrides: ov, scenario })
+            })
+            .collect();
+        checked.into_iter().collect::<ApiResult<Vec<Variant>>>()
+    })
+    .await
+    .map_err(ApiError::internal)??;
+    let per_variant = modes.len() as f64;
+    let seconds: f64 = variants.iter().map(|v| v.scenario.sim.duration * per_variant).sum();
+    let steps: f64 = variants.iter().map(|v| (v.scenario.sim.duration / v.scenario.sim.dt).round() * per_variant).sum();
     if steps > st.config.max_queued_steps as f64 {
         return Err(ApiError::Limit {
             path: "sweep".into(),

@@ -1,7 +1,7 @@
 //! Server-sent progress events, one stream shape for every job (batches, calibrations):
 //! `progress` events while the job is active (at most every 100 ms), then one `end` with the
-//! final state. The stream ends when the server shuts down, so a watching client never holds
-//! the process.
+//! final state as soon as the job ends. The stream ends when the server shuts down, so a
+//! watching client never holds the process.
 
 use crate::state::AppState;
 use axum::response::sse::{Event, KeepAlive, Sse};
@@ -34,6 +34,9 @@ pub fn progress_events<P: JobProgress>(st: &AppState, stored: P, rx: Option<watc
     Sse::new(stream).keep_alive(KeepAlive::default()).into_response()
 }
 
+/// Progress events are at most this often; the `end` is sent as soon as the job ends.
+const PROGRESS_INTERVAL: std::time::Duration = std::time::Duration::from_millis(100);
+
 fn stream<P: JobProgress>(
     first: P,
     rx: Option<watch::Receiver<P>>,
@@ -42,18 +45,83 @@ fn stream<P: JobProgress>(
         let name = if p.finished() { "end" } else { "progress" };
         Event::default().event(name).data(serde_json::to_string(p).unwrap_or_default())
     };
-    futures_util::stream::unfold((Some(first), rx, false), move |(pending, mut rx, ended)| async move {
+    let state = (Some(first), rx, false, tokio::time::Instant::now());
+    futures_util::stream::unfold(state, move |(pending, mut rx, ended, last)| async move {
         if ended {
             return None;
         }
         if let Some(p) = pending {
             let fin = p.finished() || rx.is_none();
-            return Some((Ok(ev(&p)), (None, rx, fin)));
+            return Some((Ok(ev(&p)), (None, rx, fin, tokio::time::Instant::now())));
         }
         let r = rx.as_mut()?;
-        tokio::time::sleep(std::time::Duration::from_millis(100)).await;
-        let p = if r.changed().await.is_ok() { r.borrow_and_update().clone() } else { r.borrow().clone() };
-        let fin = p.finished();
-        Some((Ok(ev(&p)), (None, rx, fin)))
+        // A change, then (unless it is the end) the rest of the interval since the last event,
+        // cut short by the end: progress is throttled, the end never waits.
+        let gone = r.changed().await.is_err();
+        if !gone && !r.borrow().finished() {
+            tokio::select! {
+                _ = tokio::time::sleep_until(last + PROGRESS_INTERVAL) => {}
+                _ = r.wait_for(|p| p.finished()) => {}
+            }
+        }
+        let p = r.borrow_and_update().clone();
+        let fin = p.finished() || gone;
+        Some((Ok(ev(&p)), (None, rx, fin, tokio::time::Instant::now())))
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use futures_util::StreamExt;
+    use tokio::time::{Duration, Instant};
+
+    #[derive(Clone, Serialize)]
+    struct Job {
+        done: u32,
+        finished: bool,
+    }
+
+    impl JobProgress for Job {
+        fn finished(&self) -> bool {
+            self.finished
+        }
+    }
+
+    /// The events' names and when (since the start) each came, on tokio's paused clock.
+    async fn watch(steps: Vec<(u64, Job)>) -> Vec<(String, Duration)> {
+        let (tx, rx) = watch::channel(Job { done: 0, finished: false });
+        let t0 = Instant::now();
+        tokio::spawn(async move {
+            for (at_ms, job) in steps {
+                tokio::time::sleep_until(t0 + Duration::from_millis(at_ms)).await;
+                tx.send_replace(job);
+            }
+            std::future::pending::<()>().await
+        });
+        let mut events = std::pin::pin!(stream(Job { done: 0, finished: false }, Some(rx)));
+        let mut got = Vec::new();
+        while let Some(e) = events.next().await {
+            // An axum Event prints as its wire text, `event: end` for the last.
+            let name = if format!("{:?}", e.unwrap()).contains("end") { "end" } else { "progress" };
+            got.push((name.to_string(), t0.elapsed()));
+        }
+        got
+    }
+
+    #[tokio::test(start_paused = true)]
+    async fn the_end_comes_as_the_job_ends_and_progress_at_most_every_interval() {
+        let job = |done, finished| Job { done, finished };
+        // Progress at 10, 20, 30 ms; the end at 40 ms.
+        let got = watch(vec![(10, job(1, false)), (20, job(2, false)), (30, job(3, false)), (40, job(4, true))]).await;
+        let names: Vec<&str> = got.iter().map(|(n, _)| n.as_str()).collect();
+        assert_eq!(names, ["progress", "end"], "{got:?}");
+        // The end at 40 ms, not after the 100-ms interval.
+        assert_eq!(got[1].1, Duration::from_millis(40), "{got:?}");
+        // Progress throttled: changes 10 ms apart after a quiet start give events 100 ms apart.
+        let got =
+            watch(vec![(10, job(1, false)), (20, job(2, false)), (150, job(3, false)), (400, job(4, true))]).await;
+        let times: Vec<u128> = got.iter().map(|(_, t)| t.as_millis()).collect();
+        assert_eq!(times, [0, 100, 200, 400], "{got:?}");
+    }
 }

@@ -58,11 +58,20 @@ pub fn tanh_lanes<R: crate::lanes::Real>(x: R) -> R {
     let t = R::select_with(
         a.lt(R::splat(TANH_SERIES_EDGE)),
         || {
+            // p(z) = Σ c_k z^k (k = 0 … 19) as four Horner chains in z⁴ (Estrin's split),
+            // p = q0 + z q1 + z² q2 + z³ q3 with q_j = Σ c_(4i+j) z^(4i): the same operation
+            // count as one chain of 19 steps, a quarter of its latency for the scalar run.
             let z = a * a;
-            let mut p = R::splat(TANH_SERIES[TANH_SERIES.len() - 1]);
-            for &c in TANH_SERIES[..TANH_SERIES.len() - 1].iter().rev() {
-                p = p * z + c;
-            }
+            let z2 = z * z;
+            let z4 = z2 * z2;
+            let q = |j: usize| {
+                let mut q = R::splat(TANH_SERIES[16 + j]);
+                for i in (0..4).rev() {
+                    q = q * z4 + TANH_SERIES[4 * i + j];
+                }
+                q
+            };
+            let p = (q(0) + z * q(1)) + z2 * (q(2) + z * q(3));
             a + a * (z * p)
         },
         || {

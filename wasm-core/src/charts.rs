@@ -166,6 +166,13 @@ pub struct ChartSpec<'a> {
     pub scale: f64,
 }
 
+/// A time chart's lines, CSS px (times the device pixel ratio and the presentation's zoom).
+/// One pixel, as dense time plots draw them (three modes overlap less): on a plain screen
+/// Firefox strokes a one-pixel line by its hairline rasteriser, about eight times faster than
+/// a two-pixel one (0.12 against 1.03 ms for a 300-point oscillating path, measured in the
+/// browser), the difference between a slider redraw inside a frame and not.
+pub const TIME_LINE_WIDTH: f64 = 1.0;
+
 /// Min/max decimation: for `width` columns over [t0, t1], the points (t, min) and (t, max) of
 /// each column in time order, so that every extreme of the series survives.
 pub fn minmax(t: &[f64], y: &[f64], t0: f64, t1: f64, width: usize) -> Vec<(f64, f64)> {
@@ -200,6 +207,75 @@ pub fn minmax(t: &[f64], y: &[f64], t0: f64, t1: f64, width: usize) -> Vec<(f64,
         }
     }
     out
+}
+
+/// The points of a polyline (in pixels, x non-decreasing) that draw it to within `tol` pixels:
+/// every point left out lies within `tol` of the segment drawn across it, the first and last
+/// always kept. Zhao and Saalfeld's sleeve: from the last kept point, the directions a chord
+/// may take to pass within `tol` of every point since form a cone, narrowed by each point; the
+/// first point outside it closes the chord at the one before. A 10-s series decimated to two
+/// points a pixel column (see [`minmax`]) keeps its oscillations point for point and draws
+/// its quiet stretches (before the bump, the decay) as a few segments: fewer canvas calls.
+pub fn simplify(p: &[(f64, f64)], tol: f64) -> Vec<usize> {
+    let n = p.len();
+    if n <= 2 || !(tol > 0.0) {
+        return (0..n).collect();
+    }
+    let cross = |a: (f64, f64), b: (f64, f64)| a.0 * b.1 - a.1 * b.0;
+    let tol2 = tol * tol;
+    let mut keep = vec![0];
+    let mut anchor = 0;
+    // The cone as its two bounding unit directions, clockwise `lo` to counterclockwise `hi`
+    // (None: no point beyond `tol` yet, every direction open); `empty` once they cross.
+    let mut cone: Option<((f64, f64), (f64, f64))> = None;
+    let mut empty = false;
+    // The squared distance from the anchor of the last point taken (the farthest so far).
+    let mut reach2 = 0.0f64;
+    let mut i = 1;
+    while i < n {
+        let v = (p[i].0 - p[anchor].0, p[i].1 - p[anchor].1);
+        let d2 = v.0 * v.0 + v.1 * v.1;
+        let beyond = d2 > tol2;
+        // A chord ending at p[i] must reach every point since (so that each lies beside it,
+        // not beyond its end) and point into the cone.
+        let outside = beyond
+            && (empty
+                || cone.is_some_and(|(lo, hi)| {
+                    let mid = (lo.0 + hi.0, lo.1 + hi.1);
+                    v.0 * mid.0 + v.1 * mid.1 <= 0.0 || cross(lo, v) < 0.0 || cross(v, hi) < 0.0
+                }));
+        if d2 < reach2 || outside {
+            // p[i] cannot end this chord: it ends at p[i − 1], which starts the next.
+            anchor = i - 1;
+            keep.push(anchor);
+            (cone, empty, reach2) = (None, false, 0.0);
+            continue;
+        }
+        if beyond {
+            // The tangents from the anchor to the circle of radius `tol` about p[i]: v turned
+            // by ∓δ, sin δ = tol/d, as unit vectors.
+            let inv_d = 1.0 / d2.sqrt();
+            let (sn, cs) = (tol * inv_d, (1.0 - tol2 / d2).sqrt());
+            let (ux, uy) = (v.0 * inv_d, v.1 * inv_d);
+            let lo_new = (ux * cs + uy * sn, uy * cs - ux * sn);
+            let hi_new = (ux * cs - uy * sn, uy * cs + ux * sn);
+            let (lo, hi) = match cone {
+                None => (lo_new, hi_new),
+                Some((lo, hi)) => (
+                    if cross(lo, lo_new) > 0.0 { lo_new } else { lo },
+                    if cross(hi_new, hi) > 0.0 { hi_new } else { hi },
+                ),
+            };
+            empty = cross(lo, hi) < 0.0;
+            cone = Some((lo, hi));
+        }
+        reach2 = d2;
+        i += 1;
+    }
+    if keep.last() != Some(&(n - 1)) {
+        keep.push(n - 1);
+    }
+    keep
 }
 
 fn range(lines: &[Line]) -> (f64, f64, f64, f64) {
@@ -277,7 +353,8 @@ fn legend<DB: DrawingBackend>(
     area.draw(&Rectangle::new([(x0, y0), (x0 + w, y0 + h)], RGBColor(203, 213, 225)))?;
     for (i, l) in spec.lines.iter().enumerate() {
         let y = y0 + pad + row * i as i32 + row / 2;
-        let style = ShapeStyle { color: l.color.to_rgba(), filled: false, stroke_width: p(1.6).max(1) as u32 };
+        let style =
+            ShapeStyle { color: l.color.to_rgba(), filled: false, stroke_width: p(TIME_LINE_WIDTH).max(1) as u32 };
         let x = x0 + pad;
         if l.dashed {
             let dash = key / 3;
@@ -355,6 +432,9 @@ where
         .bold_line_style(RGBColor(226, 232, 240))
         .x_labels(10)
         .y_labels(6)
+        // A minor line or two between labels (plotters' default, ten, is a hundred strokes a
+        // chart, each a canvas call: most of a redraw's calls once the lines are simplified).
+        .max_light_lines(2)
         .draw()
         .map_err(e)?;
     for (a, b) in &spec.spans {
@@ -362,10 +442,14 @@ where
             .draw_series(std::iter::once(Rectangle::new([(*a, y0), (*b, y1)], spec.span_color.mix(0.18).filled())))
             .map_err(e)?;
     }
-    let width = area.dim_in_pixel().0 as usize;
+    // Two points a pixel column, then only those that move the line by a quarter pixel.
+    let (pw, ph) = chart.plotting_area().dim_in_pixel();
+    let (sx, sy) = (pw.max(1) as f64 / (t1 - t0), ph.max(1) as f64 / (y1 - y0));
     for l in &spec.lines {
-        let pts = minmax(l.t, &l.y, t0, t1, width);
-        let style = ShapeStyle { color: l.color.to_rgba(), filled: false, stroke_width: px(1.6).max(1) };
+        let pts = minmax(l.t, &l.y, t0, t1, pw as usize);
+        let in_px: Vec<(f64, f64)> = pts.iter().map(|&(t, y)| ((t - t0) * sx, (y - y0) * sy)).collect();
+        let pts: Vec<(f64, f64)> = simplify(&in_px, 0.25).into_iter().map(|i| pts[i]).collect();
+        let style = ShapeStyle { color: l.color.to_rgba(), filled: false, stroke_width: px(TIME_LINE_WIDTH).max(1) };
         if l.dashed {
             chart.draw_series(DashedLineSeries::new(pts, px(6.0), px(4.0), style)).map_err(e)?;
         } else {
@@ -948,6 +1032,64 @@ mod tests {
         assert_eq!(min, -4.0);
         // Short series pass through untouched.
         assert_eq!(minmax(&t[..100], &y[..100], 0.0, 0.1, 300).len(), 100);
+    }
+
+    /// Distance from q to the segment a–b.
+    fn to_segment(q: (f64, f64), a: (f64, f64), b: (f64, f64)) -> f64 {
+        let (vx, vy) = (b.0 - a.0, b.1 - a.1);
+        let len2 = vx * vx + vy * vy;
+        let u = if len2 > 0.0 { (((q.0 - a.0) * vx + (q.1 - a.1) * vy) / len2).clamp(0.0, 1.0) } else { 0.0 };
+        (q.0 - a.0 - u * vx).hypot(q.1 - a.1 - u * vy)
+    }
+
+    #[test]
+    fn the_simplified_line_stays_within_its_tolerance_and_drops_the_quiet_stretches() {
+        // A flat start, a decaying 8-Hz ring with a spike, as a 600-px chart decimates it.
+        let t: Vec<f64> = (0..2500).map(|i| i as f64 * 4e-3).collect();
+        let y: Vec<f64> = t
+            .iter()
+            .map(|&t| if t < 2.0 { 0.0 } else { (-(t - 2.0) / 1.5).exp() * (50.0 * (t - 2.0)).sin() })
+            .collect();
+        let mut y = y;
+        y[1500] = 3.0;
+        let pts = minmax(&t, &y, 0.0, 10.0, 600);
+        let px: Vec<(f64, f64)> = pts.iter().map(|&(t, y)| (t * 60.0, y * 100.0)).collect();
+        for tol in [0.25, 1.0] {
+            let keep = simplify(&px, tol);
+            assert_eq!((keep[0], *keep.last().unwrap()), (0, px.len() - 1));
+            assert!(keep.windows(2).all(|w| w[0] < w[1]));
+            for w in keep.windows(2) {
+                for q in &px[w[0] + 1..w[1]] {
+                    let d = to_segment(*q, px[w[0]], px[w[1]]);
+                    assert!(d <= tol + 1e-9, "a point {d} px off its segment (tolerance {tol})");
+                }
+            }
+            // The spike survives; the flat 2 s are one segment; the whole far fewer points.
+            assert!(keep.iter().any(|&i| pts[i].1 == 3.0));
+            assert!(keep.iter().filter(|&&i| pts[i].0 < 1.99).count() <= 1, "{tol}");
+            assert!(keep.len() < px.len() * 3 / 4, "{} of {}", keep.len(), px.len());
+        }
+        // A rough line (a deterministic random walk with jumps), every point checked.
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut walk = Vec::new();
+        let mut yv = 0.0;
+        for k in 0..5000 {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            let u = (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+            yv += if k % 97 == 0 { 40.0 * u } else { 0.6 * u };
+            walk.push((k as f64 * 0.13 * (k % 3) as f64 / 2.0 + k as f64 * 0.1, yv));
+        }
+        let keep = simplify(&walk, 0.25);
+        for w in keep.windows(2) {
+            for q in &walk[w[0] + 1..w[1]] {
+                assert!(to_segment(*q, walk[w[0]], walk[w[1]]) <= 0.25 + 1e-9);
+            }
+        }
+        // Nothing to simplify: two points, or no tolerance.
+        assert_eq!(simplify(&px[..2], 0.25), [0, 1]);
+        assert_eq!(simplify(&px[..50], 0.0).len(), 50);
     }
 }
 

@@ -37,7 +37,9 @@ function share(stale, duration) {
 // Input-to-redrawn latency of each update, ms (read by the browser benchmark).
 window.__latency = [];
 let firstInput = 0;
-let lastFrameEnd = -Infinity;
+// Whether a frame has begun since the last run ended (its results are on screen or about to
+// be): an input then runs at once; one within the same frame waits for the next.
+let presented = true;
 let dirty = false;
 let framePending = false;
 let inFlight = false;
@@ -146,18 +148,24 @@ export function startRunner(inline) {
   } catch (_) { /* no module workers here: every run on the page */ }
 }
 
-// Ask for a run of the current state. An input after a quiet spell runs at once; inputs that
-// follow within a frame are coalesced into one run on the next animation frame.
+// Ask for a run of the current state. An input in a frame after the last run's runs at once
+// (that run is on screen); inputs within the frame of a run are coalesced into one run on the
+// next animation frame, so no frame computes a result it never shows.
 export function schedule() {
   if (!dirty) firstInput = performance.now();
   dirty = true;
   if (framePending) return;
-  if (performance.now() - lastFrameEnd > 8) {
+  if (presented) {
     frame();
     return;
   }
   framePending = true;
   requestAnimationFrame(frame);
+}
+
+function endRun() {
+  presented = false;
+  requestAnimationFrame(() => { presented = true; });
 }
 
 function frame() {
@@ -170,7 +178,7 @@ function frame() {
     // Validates here too (a bad value is reported at once) and says which runs it leaves stale.
     stale = state.session.setScenario(json).split(",").filter(Boolean);
   } catch (e) {
-    lastFrameEnd = performance.now();
+    endRun();
     return showError(e);
   }
   const duration = state.scenario.sim.duration;
@@ -206,7 +214,7 @@ function frame() {
     },
   ).finally(() => {
     inFlight = false;
-    lastFrameEnd = performance.now();
+    endRun();
     if (dirty) frame();
   });
 }

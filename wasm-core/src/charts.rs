@@ -218,7 +218,7 @@ pub fn minmax(t: &[f64], y: &[f64], t0: f64, t1: f64, width: usize) -> Vec<(f64,
 /// its quiet stretches (before the bump, the decay) as a few segments: fewer canvas calls.
 pub fn simplify(p: &[(f64, f64)], tol: f64) -> Vec<usize> {
     let n = p.len();
-    if n <= 2 || !(tol > 0.0) {
+    if n <= 2 || tol.is_nan() || tol <= 0.0 {
         return (0..n).collect();
     }
     let cross = |a: (f64, f64), b: (f64, f64)| a.0 * b.1 - a.1 * b.0;
@@ -447,8 +447,13 @@ where
     let (sx, sy) = (pw.max(1) as f64 / (t1 - t0), ph.max(1) as f64 / (y1 - y0));
     for l in &spec.lines {
         let pts = minmax(l.t, &l.y, t0, t1, pw as usize);
-        let in_px: Vec<(f64, f64)> = pts.iter().map(|&(t, y)| ((t - t0) * sx, (y - y0) * sy)).collect();
-        let pts: Vec<(f64, f64)> = simplify(&in_px, 0.25).into_iter().map(|i| pts[i]).collect();
+        // (A single sample spans no time: nothing to simplify, and no finite scale.)
+        let pts: Vec<(f64, f64)> = if sx.is_finite() && sy.is_finite() {
+            let in_px: Vec<(f64, f64)> = pts.iter().map(|&(t, y)| ((t - t0) * sx, (y - y0) * sy)).collect();
+            simplify(&in_px, 0.25).into_iter().map(|i| pts[i]).collect()
+        } else {
+            pts
+        };
         let style = ShapeStyle { color: l.color.to_rgba(), filled: false, stroke_width: px(TIME_LINE_WIDTH).max(1) };
         if l.dashed {
             chart.draw_series(DashedLineSeries::new(pts, px(6.0), px(4.0), style)).map_err(e)?;

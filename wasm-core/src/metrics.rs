@@ -1,5 +1,6 @@
 //! Run metrics, including ISO 2631-1 comfort figures with the Wk weighting.
 
+use crate::lanes::Real;
 use serde::{Deserialize, Serialize};
 
 /// Metrics over one run. Names are part of the API contract; [`METRICS`] gives each one's
@@ -419,62 +420,68 @@ impl WkFilter {
     }
 }
 
-/// Accumulates the metrics sample by sample at the plant rate.
+/// Accumulates the metrics sample by sample at the plant rate, for one variant (`f64`) or an
+/// ensemble's lanes ([`crate::lanes::Lanes`]) at once: the same operations in every lane, so
+/// each lane's metrics are the bits its own run would give.
 #[derive(Clone, Debug)]
-pub struct MetricsAccumulator {
+pub struct MetricsAccumulator<R: Real = f64> {
     ts: f64,
     n: u64,
-    acc_sq: f64,
-    acc_min: f64,
-    acc_max: f64,
-    pl0: f64,
-    pl_sq: f64,
-    pl_min: f64,
-    pl_max: f64,
-    angle0: f64,
-    angle_dev_max: f64,
-    angle_last: f64,
+    acc_sq: R,
+    acc_min: R,
+    acc_max: R,
+    pl0: R,
+    pl_sq: R,
+    pl_min: R,
+    pl_max: R,
+    angle0: R,
+    angle_dev_max: R,
+    angle_last: R,
+    /// The Wk weighting's coefficients, and each biquad's state.
     wk: WkFilter,
-    aw_sq: f64,
-    aw_4: f64,
-    window: Vec<f64>,
+    wk_state: [[R; 2]; 4],
+    aw_sq: R,
+    aw_4: R,
+    window: Vec<R>,
     window_pos: usize,
-    window_sum: f64,
+    window_sum: R,
     window_filled: usize,
-    mtvv: f64,
+    mtvv: R,
 }
 
-impl MetricsAccumulator {
+impl<R: Real> MetricsAccumulator<R> {
     /// ts: sample time (s); pressure_load0 (Pa) and boom_angle0 (deg): the static values.
-    pub fn new(ts: f64, pressure_load0: f64, boom_angle0_deg: f64) -> Self {
+    pub fn new(ts: f64, pressure_load0: R, boom_angle0_deg: R) -> Self {
         let len = ((1.0 / ts).round() as usize).max(1);
+        let zero = R::splat(0.0);
         MetricsAccumulator {
             ts,
             n: 0,
-            acc_sq: 0.0,
-            acc_min: f64::INFINITY,
-            acc_max: f64::NEG_INFINITY,
+            acc_sq: zero,
+            acc_min: R::splat(f64::INFINITY),
+            acc_max: R::splat(f64::NEG_INFINITY),
             pl0: pressure_load0,
-            pl_sq: 0.0,
-            pl_min: f64::INFINITY,
-            pl_max: f64::NEG_INFINITY,
+            pl_sq: zero,
+            pl_min: R::splat(f64::INFINITY),
+            pl_max: R::splat(f64::NEG_INFINITY),
             angle0: boom_angle0_deg,
-            angle_dev_max: 0.0,
+            angle_dev_max: zero,
             angle_last: boom_angle0_deg,
             wk: WkFilter::new(ts),
-            aw_sq: 0.0,
-            aw_4: 0.0,
-            window: vec![0.0; len],
+            wk_state: [[zero; 2]; 4],
+            aw_sq: zero,
+            aw_4: zero,
+            window: vec![zero; len],
             window_pos: 0,
-            window_sum: 0.0,
+            window_sum: zero,
             window_filled: 0,
-            mtvv: 0.0,
+            mtvv: zero,
         }
     }
 
     /// One sample: cab acceleration (m/s²), p_L (Pa), boom angle (deg).
-    #[inline]
-    pub fn push(&mut self, cabin_acc: f64, pressure_load: f64, boom_angle_deg: f64) {
+    #[inline(always)]
+    pub fn push(&mut self, cabin_acc: R, pressure_load: R, boom_angle_deg: R) {
         self.n += 1;
         self.acc_sq += cabin_acc * cabin_acc;
         self.acc_min = self.acc_min.min(cabin_acc);
@@ -484,9 +491,16 @@ impl MetricsAccumulator {
         self.pl_min = self.pl_min.min(pressure_load);
         self.pl_max = self.pl_max.max(pressure_load);
         let da = boom_angle_deg - self.angle0;
-        self.angle_dev_max = self.angle_dev_max.max(da.abs());
+        self.angle_dev_max = self.angle_dev_max.max(da.map(f64::abs));
         self.angle_last = boom_angle_deg;
-        let aw = self.wk.step(cabin_acc);
+        // The Wk cascade, each biquad in transposed direct form II (see [`Biquad::step`]).
+        let mut aw = cabin_acc;
+        for (st, s) in self.wk.stages.iter().zip(self.wk_state.iter_mut()) {
+            let y = aw * st.b[0] + s[0];
+            s[0] = aw * st.b[1] - y * st.a[0] + s[1];
+            s[1] = aw * st.b[2] - y * st.a[1];
+            aw = y;
+        }
         let aw2 = aw * aw;
         self.aw_sq += aw2;
         self.aw_4 += aw2 * aw2 * self.ts;
@@ -496,29 +510,29 @@ impl MetricsAccumulator {
         self.window_pos = (self.window_pos + 1) % self.window.len();
         self.window_filled = (self.window_filled + 1).min(self.window.len());
         if self.window_filled == self.window.len() {
-            self.mtvv = self.mtvv.max((self.window_sum.max(0.0) / self.window.len() as f64).sqrt());
+            self.mtvv = self.mtvv.max((self.window_sum.max(R::splat(0.0)) / self.window.len() as f64).sqrt());
         }
     }
 
-    /// The metrics of the samples pushed; the contact metrics (airborne times, least tire
+    /// The metrics of lane `l`'s samples; the contact metrics (airborne times, least tire
     /// forces) are left at 0 for the run loop to fill in.
-    pub fn finish(&self) -> Metrics {
+    pub fn finish(&self, l: usize) -> Metrics {
         let n = self.n.max(1) as f64;
         let mtvv = if self.window_filled < self.window.len() {
             // Run shorter than 1 s: the RMS over what there is.
-            (self.window_sum.max(0.0) / self.window_filled.max(1) as f64).sqrt()
+            (self.window_sum.lane(l).max(0.0) / self.window_filled.max(1) as f64).sqrt()
         } else {
-            self.mtvv
+            self.mtvv.lane(l)
         };
         Metrics {
-            cabin_acc_rms: (self.acc_sq / n).sqrt(),
-            cabin_acc_peak_to_peak: self.acc_max - self.acc_min,
-            pressure_load_rms: (self.pl_sq / n).sqrt(),
-            pressure_load_peak_to_peak: self.pl_max - self.pl_min,
-            boom_angle_max_dev_deg: self.angle_dev_max,
-            boom_angle_final_dev_deg: self.angle_last - self.angle0,
-            iso_aw: (self.aw_sq / n).sqrt(),
-            iso_vdv: crate::math::powf(self.aw_4, 0.25),
+            cabin_acc_rms: (self.acc_sq.lane(l) / n).sqrt(),
+            cabin_acc_peak_to_peak: self.acc_max.lane(l) - self.acc_min.lane(l),
+            pressure_load_rms: (self.pl_sq.lane(l) / n).sqrt(),
+            pressure_load_peak_to_peak: self.pl_max.lane(l) - self.pl_min.lane(l),
+            boom_angle_max_dev_deg: self.angle_dev_max.lane(l),
+            boom_angle_final_dev_deg: self.angle_last.lane(l) - self.angle0.lane(l),
+            iso_aw: (self.aw_sq.lane(l) / n).sqrt(),
+            iso_vdv: crate::math::powf(self.aw_4.lane(l), 0.25),
             iso_mtvv: mtvv,
             ..Metrics::default()
         }
@@ -589,13 +603,13 @@ mod tests {
     #[test]
     fn metrics_of_a_sine_are_its_rms_and_peak_to_peak() {
         let ts = 0.001;
-        let mut m = MetricsAccumulator::new(ts, 0.0, 0.0);
+        let mut m = MetricsAccumulator::<f64>::new(ts, 0.0, 0.0);
         for i in 0..10_000 {
             let t = i as f64 * ts;
             let a = 2.0 * (2.0 * std::f64::consts::PI * 2.0 * t).sin();
             m.push(a, 1e5 + a, 0.0);
         }
-        let r = m.finish();
+        let r = m.finish(0);
         assert!((r.cabin_acc_rms - 2.0 / 2f64.sqrt()).abs() < 1e-3);
         assert!((r.cabin_acc_peak_to_peak - 4.0).abs() < 1e-3);
         assert!((r.pressure_load_rms - 1e5).abs() / 1e5 < 1e-3);
@@ -606,5 +620,33 @@ mod tests {
         // MTVV: the worst 1 s, here the start (Wk's 0.4 Hz high-pass rings up) or the steady RMS.
         let steady = aw / 2f64.sqrt();
         assert!(r.iso_mtvv >= 0.99 * steady && r.iso_mtvv < 1.1 * steady, "mtvv {} vs {steady}", r.iso_mtvv);
+    }
+
+    #[test]
+    fn each_lane_of_an_ensemble_accumulator_gives_its_own_runs_bits() {
+        use crate::lanes::Lanes;
+        let ts = 0.002;
+        let signal = |l: usize, i: usize| {
+            let t = i as f64 * ts;
+            let f = 1.0 + l as f64;
+            ((2.0 * std::f64::consts::PI * f * t).sin() * (1.0 + 0.3 * l as f64), 1e5 + 300.0 * t * f, -0.01 * t * f)
+        };
+        let mut lanes = MetricsAccumulator::<Lanes<4>>::new(ts, Lanes::splat(1e5), Lanes::splat(0.5));
+        let mut alone: Vec<_> = (0..4).map(|_| MetricsAccumulator::<f64>::new(ts, 1e5, 0.5)).collect();
+        // 0.6 s (the 1-s window not yet full) and then 3 s.
+        for (i, end) in [(0, 300), (300, 1500)] {
+            for k in i..end {
+                let v: [(f64, f64, f64); 4] = std::array::from_fn(|l| signal(l, k));
+                lanes.push(Lanes::from_fn(|l| v[l].0), Lanes::from_fn(|l| v[l].1), Lanes::from_fn(|l| v[l].2));
+                for (l, a) in alone.iter_mut().enumerate() {
+                    a.push(v[l].0, v[l].1, v[l].2);
+                }
+            }
+            for (l, a) in alone.iter().enumerate() {
+                let (x, y) = (lanes.finish(l), a.finish(0));
+                let bits = |m: &Metrics| m.values().map(f64::to_bits);
+                assert_eq!(bits(&x), bits(&y), "lane {l} after {end} samples");
+            }
+        }
     }
 }

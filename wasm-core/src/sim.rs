@@ -468,8 +468,7 @@ fn run_lanes<R: crate::lanes::Real>(
             axle_load_rear: obs.tire_rear.lane(l),
         })
         .collect();
-    let mut metrics: Vec<MetricsAccumulator> =
-        (0..lanes).map(|l| MetricsAccumulator::new(dt, p_l0.lane(l), initial[l].boom_angle)).collect();
+    let mut metrics = MetricsAccumulator::<R>::new(dt, p_l0, R::from_fn(|l| initial[l].boom_angle));
     let n_out = if keep { (steps / out_every + 1) as usize } else { 0 };
     let has_arc = arc[0].is_some();
     let mut series: Vec<Series> = (0..lanes)
@@ -554,7 +553,6 @@ fn run_lanes<R: crate::lanes::Real>(
                     Some(RunError::NonFinite { time: t, state: format!("output {what}"), value: format!("{v}") });
                 continue;
             }
-            metrics[l].push(cabin_acc, p_l, angle);
             if keep && i % out_every == 0 {
                 let series = &mut series[l];
                 let x_l = |j: usize| x[j].lane(l);
@@ -581,6 +579,8 @@ fn run_lanes<R: crate::lanes::Real>(
                 }
             }
         }
+        // Every lane's sample at once (a lane failed by now has its results dropped).
+        metrics.push(obs.cabin_acc, p_l, angle);
         if i == steps || !alive(&failed) {
             break;
         }
@@ -616,7 +616,7 @@ fn run_lanes<R: crate::lanes::Real>(
             if let Some(e) = failed[l].take() {
                 return Err(e);
             }
-            let mut m = metrics[l].finish();
+            let mut m = metrics.finish(l);
             if let Some((name, v)) = crate::metrics::METRIC_NAMES.iter().zip(m.values()).find(|(_, v)| !v.is_finite()) {
                 return Err(RunError::NonFinite {
                     time: scenarios[l].sim.duration,

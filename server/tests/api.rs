@@ -503,10 +503,9 @@ async fn fifty_concurrent_runs_all_succeed_with_correct_results() {
 }
 
 #[tokio::test]
-async fn of_many_variants_checked_in_parallel_the_first_bad_one_is_reported() {
+async fn of_many_variants_the_first_bad_one_is_reported_and_nothing_is_stored() {
     let app = api(state());
-    // Variants 7 and 990 are bad (validated on several threads): the error names 7 alone, as
-    // one by one would, and nothing is stored.
+    // Variants 7 and 990 are bad: the error names 7 alone, and nothing is stored.
     let variants: Vec<Value> = (0..1000)
         .map(|i| match i {
             7 => json!({"road.speed": -3}),

@@ -454,8 +454,14 @@ mod tests {
         let lanes = [(a + b) * b / 3.0 - a, a.max(b), a.min(b), (a * a).sqrt(), a.tanh(), a.sin_cos().1];
         for i in 0..4 {
             let (x, y) = (a.0[i], b.0[i]);
-            let scalar =
-                [(x + y) * y / 3.0 - x, x.max(y), x.min(y), (x * x).sqrt(), x.tanh(), crate::math::sin_cos(x).1];
+            let scalar = [
+                (x + y) * y / 3.0 - x,
+                x.max(y),
+                x.min(y),
+                (x * x).sqrt(),
+                <f64 as Real>::tanh(x),
+                crate::math::sin_cos(x).1,
+            ];
             for (l, s) in lanes.iter().zip(scalar) {
                 assert_eq!(l.0[i].to_bits(), s.to_bits(), "lane {i}");
             }

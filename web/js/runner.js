@@ -155,7 +155,8 @@ export function schedule() {
   if (!dirty) firstInput = performance.now();
   dirty = true;
   if (framePending) return;
-  if (presented) {
+  // (A hidden page draws no frames: its inputs run at once, as they would wait for ever.)
+  if (presented || document.hidden) {
     frame();
     return;
   }

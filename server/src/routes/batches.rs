@@ -11,7 +11,6 @@ use axum::http::{header, StatusCode};
 use axum::response::{IntoResponse, Response};
 use axum::routing::get;
 use axum::{Json, Router};
-use rayon::prelude::*;
 use ridelab_core::metrics::METRIC_NAMES;
 use ridelab_core::{apply_overrides, Mode};
 use serde::Deserialize;
@@ -52,13 +51,12 @@ async fn create(
     let base = src.resolve(&st.db, "").await?;
     let modes = super::unique_modes(req.modes)?;
     let (columns, list) = crate::batches::expand(req.variants, req.sweep, st.config.max_variants)?;
-    // Every variant is validated before anything is stored or run: off the async runtime, on
-    // rayon's shared pool (not the batch pool, where it would wait behind a running batch),
-    // the first bad variant by index being the one reported whatever the threads' order.
+    // Every variant is validated before anything is stored or run, off the async runtime
+    // (20 000 variants take about 0.4 s), one by one: rayon's pools would make it wait for a
+    // running batch, search or study; the first bad variant by index is the one reported.
     let prepare_base = base.clone();
     let variants = tokio::task::spawn_blocking(move || {
-        let checked: Vec<ApiResult<Variant>> = list
-            .into_par_iter()
+        list.into_iter()
             .enumerate()
             .map(|(i, ov)| {
                 let scenario = if ov.is_empty() {
@@ -69,8 +67,7 @@ async fn create(
                 };
                 Ok(Variant { overrides: ov, scenario })
             })
-            .collect();
-        checked.into_iter().collect::<ApiResult<Vec<Variant>>>()
+            .collect::<ApiResult<Vec<Variant>>>()
     })
     .await
     .map_err(ApiError::internal)??;

@@ -41,8 +41,10 @@ fn stream<P: JobProgress>(
     first: P,
     rx: Option<watch::Receiver<P>>,
 ) -> impl futures_util::Stream<Item = Result<Event, std::convert::Infallible>> {
-    let ev = |p: &P| {
-        let name = if p.finished() { "end" } else { "progress" };
+    // The last event is the `end`: the job's final state, or its last known one if the job
+    // went away unfinished (its channel closed).
+    let ev = |p: &P, last: bool| {
+        let name = if last { "end" } else { "progress" };
         Event::default().event(name).data(serde_json::to_string(p).unwrap_or_default())
     };
     let state = (Some(first), rx, false, tokio::time::Instant::now());
@@ -52,7 +54,7 @@ fn stream<P: JobProgress>(
         }
         if let Some(p) = pending {
             let fin = p.finished() || rx.is_none();
-            return Some((Ok(ev(&p)), (None, rx, fin, tokio::time::Instant::now())));
+            return Some((Ok(ev(&p, fin)), (None, rx, fin, tokio::time::Instant::now())));
         }
         let r = rx.as_mut()?;
         // A change, then (unless it is the end) the rest of the interval since the last event,
@@ -65,8 +67,9 @@ fn stream<P: JobProgress>(
             }
         }
         let p = r.borrow_and_update().clone();
-        let fin = p.finished() || gone;
-        Some((Ok(ev(&p)), (None, rx, fin, tokio::time::Instant::now())))
+        // Closed during the wait too: this is the last event.
+        let fin = p.finished() || gone || r.has_changed().is_err();
+        Some((Ok(ev(&p, fin)), (None, rx, fin, tokio::time::Instant::now())))
     })
 }
 
@@ -90,12 +93,20 @@ mod tests {
 
     /// The events' names and when (since the start) each came, on tokio's paused clock.
     async fn watch(steps: Vec<(u64, Job)>) -> Vec<(String, Duration)> {
+        watch_then(steps, false).await
+    }
+
+    /// As [`watch`]; with `drop` the job's sender goes away after its last step.
+    async fn watch_then(steps: Vec<(u64, Job)>, drop: bool) -> Vec<(String, Duration)> {
         let (tx, rx) = watch::channel(Job { done: 0, finished: false });
         let t0 = Instant::now();
         tokio::spawn(async move {
             for (at_ms, job) in steps {
                 tokio::time::sleep_until(t0 + Duration::from_millis(at_ms)).await;
                 tx.send_replace(job);
+            }
+            if drop {
+                return;
             }
             std::future::pending::<()>().await
         });
@@ -123,5 +134,10 @@ mod tests {
             watch(vec![(10, job(1, false)), (20, job(2, false)), (150, job(3, false)), (400, job(4, true))]).await;
         let times: Vec<u128> = got.iter().map(|(_, t)| t.as_millis()).collect();
         assert_eq!(times, [0, 100, 200, 400], "{got:?}");
+        // A job that goes away unfinished: its last state once, as the `end`, at once.
+        let got = watch_then(vec![(10, job(1, false)), (20, job(2, false))], true).await;
+        let names: Vec<&str> = got.iter().map(|(n, _)| n.as_str()).collect();
+        assert_eq!(names, ["progress", "end"], "{got:?}");
+        assert_eq!(got[1].1, Duration::from_millis(20), "{got:?}");
     }
 }

@@ -54,10 +54,17 @@ pub(crate) fn rk3_step<S: System<N, R>, R: Real, const N: usize>(sys: &S, t: f64
     }
 }
 
+/// Σ v·0 over a state, lane by lane: ±0 where every value is finite, NaN where one is not
+/// (v·0 is NaN for ±∞ or NaN): one branch for a whole state, in every lane at once.
+#[inline(always)]
+pub(crate) fn finite_probe<R: Real, const N: usize>(x: &[R; N]) -> R {
+    x.iter().fold(R::splat(0.0), |acc, v| acc + *v * 0.0)
+}
+
+/// Check that every state is finite; name the first that is not.
 #[inline]
 pub(crate) fn check_finite<S: System<N>, const N: usize>(sys: &S, t: f64, x: &[f64; N]) -> Result<(), RunError> {
-    // v·0 is ±0 for finite v and NaN for ±∞ or NaN: one branch for the whole state.
-    if x.iter().fold(0.0, |acc, v| acc + v * 0.0) == 0.0 {
+    if finite_probe(x) == 0.0 {
         return Ok(());
     }
     for (i, v) in x.iter().enumerate() {

@@ -384,9 +384,18 @@ impl Biquad {
     }
     #[inline]
     pub fn step(&mut self, x: f64) -> f64 {
-        let y = self.b[0] * x + self.s[0];
-        self.s[0] = self.b[1] * x - self.a[0] * y + self.s[1];
-        self.s[1] = self.b[2] * x - self.a[1] * y;
+        let mut s = self.s;
+        let y = self.step_state(&mut s, x);
+        self.s = s;
+        y
+    }
+    /// One sample through these coefficients with the state `s` kept elsewhere (transposed
+    /// direct form II), for one variant or an ensemble's lanes.
+    #[inline(always)]
+    pub fn step_state<R: Real>(&self, s: &mut [R; 2], x: R) -> R {
+        let y = x * self.b[0] + s[0];
+        s[0] = x * self.b[1] - y * self.a[0] + s[1];
+        s[1] = x * self.b[2] - y * self.a[1];
         y
     }
     /// |H(e^{jωT})|.
@@ -493,14 +502,8 @@ impl<R: Real> MetricsAccumulator<R> {
         let da = boom_angle_deg - self.angle0;
         self.angle_dev_max = self.angle_dev_max.max(da.map(f64::abs));
         self.angle_last = boom_angle_deg;
-        // The Wk cascade, each biquad in transposed direct form II (see [`Biquad::step`]).
-        let mut aw = cabin_acc;
-        for (st, s) in self.wk.stages.iter().zip(self.wk_state.iter_mut()) {
-            let y = aw * st.b[0] + s[0];
-            s[0] = aw * st.b[1] - y * st.a[0] + s[1];
-            s[1] = aw * st.b[2] - y * st.a[1];
-            aw = y;
-        }
+        // The Wk cascade, each lane's biquad states here.
+        let aw = self.wk.stages.iter().zip(self.wk_state.iter_mut()).fold(cabin_acc, |v, (st, s)| st.step_state(s, v));
         let aw2 = aw * aw;
         self.aw_sq += aw2;
         self.aw_4 += aw2 * aw2 * self.ts;

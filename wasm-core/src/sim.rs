@@ -2,7 +2,7 @@
 //! hold, outputs at the output rate and metrics at the plant rate; and the multi-mode report.
 
 use crate::control::{ActiveRideControl, Command, Measurement};
-use crate::integrate::{check_finite, rk3_step, RunError};
+use crate::integrate::{check_finite, finite_probe, rk3_step, RunError};
 use crate::metrics::{reductions, Metrics, MetricsAccumulator, METRIC_COUNT};
 use crate::plant::{ix, Circuit, Held, Observation, Plant, N};
 use crate::scenario::Scenario;
@@ -389,13 +389,6 @@ fn run_lanes4_avx2(
     cancel: Option<&std::sync::atomic::AtomicBool>,
 ) -> Vec<Result<Run, RunError>> {
     run_lanes::<crate::lanes::Lanes<ENSEMBLE_LANES>>(lanes, mode, false, cancel)
-}
-
-/// Σ v·0 over a state, lane by lane: ±0 where every value is finite, NaN where one is not
-/// (`check_finite`'s one-branch test).
-#[inline(always)]
-fn finite_probe<R: crate::lanes::Real>(x: &[R; N]) -> R {
-    x.iter().fold(R::splat(0.0), |acc, v| acc + *v * 0.0)
 }
 
 /// The run loop, for one variant (`R = f64`) or `R::LANES` in ensemble lanes sharing a time

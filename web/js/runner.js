@@ -125,6 +125,11 @@ const page = {
   },
 };
 
+// A failure of the page's share of a split run (not the worker's).
+class PageError {
+  constructor(error) { this.error = error; }
+}
+
 // Shared between the page and the worker: the worker's share is posted first, the page runs
 // its own meanwhile, and the summary is taken once the worker's runs are loaded.
 function splitRunner(parts) {
@@ -133,7 +138,13 @@ function splitRunner(parts) {
     async run(scenarioJson) {
       const t0 = performance.now();
       const away = worker.runOnly(scenarioJson, parts.toWorker);
-      state.session.run(parts.onPage.join(","));
+      try {
+        state.session.run(parts.onPage.join(","));
+      } catch (error) {
+        // The page's own share failed: the worker is not to blame (its share still lands).
+        await away.catch(() => {});
+        throw new PageError(error);
+      }
       await away;
       return { ms: performance.now() - t0, summary: JSON.parse(state.session.run(allModes())) };
     },
@@ -204,7 +215,9 @@ function frame() {
       window.__latency.push({ total: performance.now() - firstInput, run: ms, draw: t2 - t1, where: runner.kind });
     },
     (e) => {
-      if (runner !== page && worker) {
+      if (e instanceof PageError) {
+        showError(e.error);
+      } else if (runner !== page && worker) {
         worker.stop();
         worker = null;
         setStatus(`The simulation worker failed (${e.message}); running on the page instead.`, true);

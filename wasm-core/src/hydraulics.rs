@@ -37,9 +37,10 @@ pub struct Cylinders<R: Real = f64> {
     pub bulk_modulus: R,
     /// Viscous friction of one cylinder, N·s/m.
     pub viscous_friction: R,
-    /// Coulomb friction of one cylinder, N, and its smoothing velocity, m/s.
+    /// Coulomb friction of one cylinder, N, and the reciprocal of its smoothing velocity
+    /// v_c, s/m (the force multiplies by it, model 2.2.0).
     pub coulomb_friction: R,
-    pub coulomb_velocity: R,
+    pub inv_coulomb_velocity: R,
     /// k_Li, internal leakage of one cylinder, m³/(s·Pa).
     pub leakage: R,
     /// Relief cracking pressure, Pa gauge.
@@ -64,7 +65,7 @@ impl Cylinders {
             bulk_modulus: spec.bulk_modulus,
             viscous_friction: spec.viscous_friction,
             coulomb_friction: spec.coulomb_friction,
-            coulomb_velocity: spec.coulomb_velocity,
+            inv_coulomb_velocity: 1.0 / spec.coulomb_velocity,
             leakage: spec.leakage,
             relief_pressure: spec.relief_pressure,
             cavitation_pressure: spec.cavitation_pressure,
@@ -99,7 +100,7 @@ impl<R: Real> Cylinders<R> {
             bulk_modulus: f(|c| c.bulk_modulus),
             viscous_friction: f(|c| c.viscous_friction),
             coulomb_friction: f(|c| c.coulomb_friction),
-            coulomb_velocity: f(|c| c.coulomb_velocity),
+            inv_coulomb_velocity: f(|c| c.inv_coulomb_velocity),
             leakage: f(|c| c.leakage),
             relief_pressure: f(|c| c.relief_pressure),
             cavitation_pressure: f(|c| c.cavitation_pressure),
@@ -113,7 +114,7 @@ impl<R: Real> Cylinders<R> {
             * (p_a * self.area_a
                 - p_b * self.area_b
                 - self.viscous_friction * velocity
-                - self.coulomb_friction * (velocity / self.coulomb_velocity).tanh())
+                - self.coulomb_friction * (velocity * self.inv_coulomb_velocity).tanh())
     }
 
     /// Chamber volumes (all n cylinders), m³, at piston position x (m):

@@ -41,6 +41,8 @@ pub trait Real:
     fn lane(self, i: usize) -> f64;
     fn set_lane(&mut self, i: usize, v: f64);
     fn sqrt(self) -> Self;
+    /// |self| with the sign of `sign` (`f64::copysign`), lane by lane.
+    fn copysign(self, sign: Self) -> Self;
     /// `f64::max` lane by lane (the non-NaN operand if one is NaN).
     fn max(self, o: Self) -> Self;
     fn min(self, o: Self) -> Self;
@@ -71,6 +73,12 @@ pub trait Real:
     fn map(self, f: impl Fn(f64) -> f64) -> Self;
     /// Sine and cosine (libm's `sincos`), lane by lane.
     fn sin_cos(self) -> (Self, Self);
+    /// [`Real::sin_cos`] of two angles (the two bodies' rotations): for one variant the pair
+    /// goes through one two-lane vector evaluation, the same bits as two calls.
+    #[inline(always)]
+    fn sin_cos_pair(a: Self, b: Self) -> [(Self, Self); 2] {
+        [a.sin_cos(), b.sin_cos()]
+    }
     /// tanh by [`crate::math::tanh_lanes`]: in vectors, each lane the scalar's bits.
     #[inline(always)]
     fn tanh(self) -> Self {
@@ -117,6 +125,10 @@ impl Real for f64 {
     #[inline]
     fn sqrt(self) -> f64 {
         f64::sqrt(self)
+    }
+    #[inline]
+    fn copysign(self, sign: f64) -> f64 {
+        f64::copysign(self, sign)
     }
     #[inline]
     fn max(self, o: f64) -> f64 {
@@ -170,7 +182,7 @@ impl Real for f64 {
             b
         }
     }
-    #[inline]
+    #[inline(always)]
     fn select_with(m: bool, a: impl FnOnce() -> f64, b: impl FnOnce() -> f64) -> f64 {
         if m {
             a()
@@ -185,6 +197,11 @@ impl Real for f64 {
     #[inline]
     fn sin_cos(self) -> (f64, f64) {
         crate::math::sin_cos(self)
+    }
+    #[inline(always)]
+    fn sin_cos_pair(a: f64, b: f64) -> [(f64, f64); 2] {
+        let (s, c) = Lanes([a, b]).sin_cos();
+        [(s.0[0], c.0[0]), (s.0[1], c.0[1])]
     }
 }
 
@@ -332,6 +349,14 @@ impl<const L: usize> Real for Lanes<L> {
         r
     }
     #[inline(always)]
+    fn copysign(self, sign: Lanes<L>) -> Lanes<L> {
+        let mut r = self;
+        for (v, s) in r.0.iter_mut().zip(sign.0) {
+            *v = v.copysign(s);
+        }
+        r
+    }
+    #[inline(always)]
     fn max(self, o: Lanes<L>) -> Lanes<L> {
         let mut r = self;
         for i in 0..L {
@@ -388,10 +413,7 @@ impl<const L: usize> Real for Lanes<L> {
     /// (2⁻²⁷·√2 ≲ |x| ≲ π/4, as the bodies' small rotations are), lane by lane otherwise.
     #[inline(always)]
     fn sin_cos(self) -> (Lanes<L>, Lanes<L>) {
-        let in_range = self.0.iter().fold(true, |ok, v| {
-            let ix = (v.to_bits() >> 32) as u32 & 0x7fff_ffff;
-            ok & ((0x3e46_a09e..=0x3fe9_21fb).contains(&ix))
-        });
+        let in_range = self.0.iter().fold(true, |ok, &v| ok & kernel_range(v));
         if in_range {
             return (k_sin(self), k_cos(self));
         }
@@ -419,6 +441,14 @@ const C3: f64 = f64::from_bits(0x3EFA_01A0_19CB_1590);
 const C4: f64 = f64::from_bits(0xBE92_7E4F_809C_52AD);
 const C5: f64 = f64::from_bits(0x3E21_EE9E_BDB4_B1C4);
 const C6: f64 = f64::from_bits(0xBDA8_FAE9_BE88_38D4);
+
+/// Whether libm's `sincos` takes x straight to its kernels (no reduction, not tiny):
+/// 2⁻²⁷·√2 ≲ |x| ≲ π/4 by the high word, as libm tests it.
+#[inline(always)]
+fn kernel_range(x: f64) -> bool {
+    let ix = (x.to_bits() >> 32) as u32 & 0x7fff_ffff;
+    (0x3e46_a09e..=0x3fe9_21fb).contains(&ix)
+}
 
 /// `k_sin(x, 0, 0)`: x + v(S1 + z r), z = x², v = z x.
 #[inline(always)]

@@ -104,6 +104,8 @@ pub struct Plant<R: Real = f64> {
     pub acc: Accumulator<R>,
     /// Each lane's road.
     pub road: R::Each<RoadModel>,
+    /// Every lane has the same road (a batch over other parameters): it is evaluated once.
+    pub road_shared: bool,
     pub tires: TireLaw<R>,
     /// Valve constants K (m³/(s·V)), ω_n (rad/s), ζ.
     pub valve_k: R,
@@ -161,6 +163,7 @@ impl Plant {
             cyl: Cylinders::new(&s.cylinder),
             acc: Accumulator::new(&s.prc),
             road: [road],
+            road_shared: true,
             tires: TireLaw::new(&s.tires),
             valve_k: s.valve.flow_gain,
             valve_wn: s.valve.natural_frequency,
@@ -184,6 +187,7 @@ impl<R: Real> Plant<R> {
             cyl: Cylinders::gather(&each.iter().map(|p| &p.cyl).collect::<Vec<_>>()),
             acc: Accumulator::gather(&each.iter().map(|p| &p.acc).collect::<Vec<_>>()),
             road: R::each(|i| each[i].road[0].clone()),
+            road_shared: each.iter().all(|p| p.road[0] == each[0].road[0]),
             tires: TireLaw {
                 per_axle: t(|t| t.per_axle),
                 free_radius: t(|t| t.free_radius),
@@ -248,10 +252,16 @@ impl<R: Real> Plant<R> {
         let b = &self.body;
         let k = Kinematics::new(b, &q, &qd);
         let mut road = RoadInput::<R>::default();
-        for i in 0..R::LANES {
+        if self.road_shared {
             // Off the bumps the input is exactly zero, as `at` would give it.
-            if !self.road[i].quiet(t) {
-                road.set_lane(i, &self.road[i].at(t));
+            if !self.road[0].quiet(t) {
+                road = RoadInput::splat(&self.road[0].at(t));
+            }
+        } else {
+            for i in 0..R::LANES {
+                if !self.road[i].quiet(t) {
+                    road.set_lane(i, &self.road[i].at(t));
+                }
             }
         }
 
@@ -285,9 +295,11 @@ impl<R: Real> Plant<R> {
         // Lift cylinders between C (chassis) and E (implement).
         let ce = sub(k.p_e, k.p_c);
         let len = (ce[0] * ce[0] + ce[1] * ce[1]).sqrt();
-        let dir = [ce[0] / len, ce[1] / len];
+        // One division for the direction and the rate of length, l̇ = (CE·v_CE)/|CE|.
+        let inv_len = R::splat(1.0) / len;
+        let dir = [ce[0] * inv_len, ce[1] * inv_len];
         let rel_v = sub(k.v_e, k.v_c);
-        let l_dot = dir[0] * rel_v[0] + dir[1] * rel_v[1];
+        let l_dot = (ce[0] * rel_v[0] + ce[1] * rel_v[1]) * inv_len;
         let x_cyl = len - self.cyl.retracted_length;
         let (p_a, p_b) = self.chamber_pressures(x_cyl, x);
         let f_cyl = self.cyl.force(p_a, p_b, l_dot) + self.end_stop_force(x_cyl, l_dot);

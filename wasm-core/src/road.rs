@@ -146,7 +146,7 @@ fn table_for(c: &Cosines, n_max: f64, s_end: f64) -> Option<Arc<Table>> {
 
 /// A profile ready to evaluate, as the tire reads it: averaged over the contact patch
 /// [s − ℓ/2, s + ℓ/2] when ℓ > 0 (docs/model.md §3.3).
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq)]
 pub enum Track {
     Flat,
     Bump {
@@ -368,7 +368,7 @@ fn custom_area(xs: &[f64], hs: &[f64], area: &[f64], s: f64) -> f64 {
 }
 
 /// The road under both axles.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct RoadModel {
     pub speed: f64,
     pub wheelbase: f64,
@@ -415,6 +415,22 @@ impl<R: Real> Default for RoadInput<R> {
 }
 
 impl<R: Real> RoadInput<R> {
+    /// One variant's road input in every lane.
+    #[inline]
+    pub fn splat(r: &RoadInput) -> RoadInput<R> {
+        RoadInput {
+            y_front: R::splat(r.y_front),
+            vy_front: R::splat(r.vy_front),
+            y_rear: R::splat(r.y_rear),
+            vy_rear: R::splat(r.vy_rear),
+            slope_front: R::splat(r.slope_front),
+            slope_rear: R::splat(r.slope_rear),
+            x_front: R::splat(r.x_front),
+            vx_front: R::splat(r.vx_front),
+            x_rear: R::splat(r.x_rear),
+            vx_rear: R::splat(r.vx_rear),
+        }
+    }
     /// Set lane i to a variant's road input.
     #[inline]
     pub fn set_lane(&mut self, i: usize, r: &RoadInput) {

@@ -51,8 +51,8 @@ pub struct Body<R: Real = f64> {
     pub j2: R,
     /// g, m/s².
     pub g: R,
-    /// m1 + m2, kg.
-    pub m_total: R,
+    /// 1/(m1 + m2), 1/kg: the translational accelerations multiply by it (model 2.2.0).
+    pub inv_m_total: R,
     /// m2/(m1 + m2), –.
     pub m2_share: R,
     /// Reduced mass μ = m1 m2/(m1 + m2), kg.
@@ -100,7 +100,7 @@ impl Body<f64> {
         let norm2 = |a: V2| a[0] * a[0] + a[1] * a[1];
         let (d_h, g_d) = (sub(d0, h0), sub(g0, d0));
         Body {
-            m_total: m1 + m2,
+            inv_m_total: 1.0 / (m1 + m2),
             m2_share: m2 / (m1 + m2),
             mu,
             s00: v.chassis_inertia + mu * norm2(d_h),
@@ -140,7 +140,7 @@ impl<R: Real> Body<R> {
             m2: f(|b| b.m2),
             j2: f(|b| b.j2),
             g: f(|b| b.g),
-            m_total: f(|b| b.m_total),
+            inv_m_total: f(|b| b.inv_m_total),
             m2_share: f(|b| b.m2_share),
             mu: f(|b| b.mu),
             s00: f(|b| b.s00),
@@ -192,8 +192,7 @@ impl<R: Real> Kinematics<R> {
         let vh = [qd[0], qd[1]];
         let (w1, w2) = (qd[2], qd[3]);
         // One sine/cosine per body, shared by all its points.
-        let sc1 = q[2].sin_cos();
-        let sc2 = q[3].sin_cos();
+        let [sc1, sc2] = R::sin_cos_pair(q[2], q[3]);
         let r_ah = rot_sc(sc1, b.a_h);
         let r_bh = rot_sc(sc1, b.b_h);
         let r_ch = rot_sc(sc1, b.c_h);
@@ -302,11 +301,13 @@ pub fn accelerations<R: Real>(b: &Body<R>, k: &Kinematics<R>, qd: &[R; 4], mut q
     let k_bf = b.m2_share;
     let h0 = g[0] - k_bf * cross(r1, f);
     let h1 = g[1] - k_bf * cross(r2, f);
-    let a1 = (b.s11 * h0 - s01 * h1) / det;
-    let a2 = (b.s00 * h1 - s01 * h0) / det;
+    // One division for both (model 2.2.0).
+    let inv_det = R::splat(1.0) / det;
+    let a1 = (b.s11 * h0 - s01 * h1) * inv_det;
+    let a2 = (b.s00 * h1 - s01 * h0) * inv_det;
     // B θ̈ = m2 (−r1y a1 − r2y a2, r1x a1 + r2x a2).
-    let xdd = (f[0] + b.m2 * (r1[1] * a1 + r2[1] * a2)) / b.m_total;
-    let ydd = (f[1] - b.m2 * (r1[0] * a1 + r2[0] * a2)) / b.m_total;
+    let xdd = (f[0] + b.m2 * (r1[1] * a1 + r2[1] * a2)) * b.inv_m_total;
+    let ydd = (f[1] - b.m2 * (r1[0] * a1 + r2[0] * a2)) * b.inv_m_total;
     let nan = R::splat(f64::NAN);
     [xdd, ydd, a1, a2].map(|v| R::select(regular, v, nan))
 }

@@ -10,7 +10,7 @@
 //! `sincos`, which runs libm's kernels in vectors when every lane is in their range.
 
 use std::fmt::Debug;
-use std::ops::{Add, AddAssign, BitAnd, BitOr, Div, Index, Mul, Neg, Not, Sub, SubAssign};
+use std::ops::{Add, AddAssign, BitAnd, BitOr, Div, Index, IndexMut, Mul, Neg, Not, Sub, SubAssign};
 
 /// A number of the model: one variant (`f64`) or several in lanes ([`Lanes`]).
 pub trait Real:
@@ -32,7 +32,13 @@ pub trait Real:
     /// The result of a comparison, lane by lane.
     type Mask: Copy + BitAnd<Output = Self::Mask> + BitOr<Output = Self::Mask> + Not<Output = Self::Mask>;
     /// One value of `T` per lane.
-    type Each<T: Clone + Debug>: Clone + Debug + Index<usize, Output = T>;
+    type Each<T: Clone + Debug>: Clone
+        + Debug
+        + Index<usize, Output = T>
+        + IndexMut<usize>
+        + AsRef<[T]>
+        + AsMut<[T]>
+        + IntoIterator<Item = T>;
     /// Number of variants.
     const LANES: usize;
     fn splat(v: f64) -> Self;

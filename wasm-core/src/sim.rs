@@ -304,6 +304,34 @@ pub fn run_cancellable(
     series: bool,
     cancel: Option<&std::sync::atomic::AtomicBool>,
 ) -> Result<Run, RunError> {
+    run_scalar(s, mode, series, cancel)
+}
+
+/// [`run_lanes`] of one variant, compiled for AVX2 where the processor has it: the same IEEE
+/// operations (no FMA), so the same bits; VEX's three-operand forms save the register copies
+/// that the baseline SSE2 build spends on every other arithmetic instruction.
+fn run_scalar(
+    s: &Scenario,
+    mode: Mode,
+    series: bool,
+    cancel: Option<&std::sync::atomic::AtomicBool>,
+) -> Result<Run, RunError> {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the processor has AVX2, checked just above.
+        return unsafe { run_scalar_avx2(s, mode, series, cancel) };
+    }
+    run_lanes::<f64>(&[s], mode, series, cancel).pop().expect("one lane")
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn run_scalar_avx2(
+    s: &Scenario,
+    mode: Mode,
+    series: bool,
+    cancel: Option<&std::sync::atomic::AtomicBool>,
+) -> Result<Run, RunError> {
     run_lanes::<f64>(&[s], mode, series, cancel).pop().expect("one lane")
 }
 
@@ -344,7 +372,7 @@ pub fn run_ensemble(
     for (_, members) in groups {
         for chunk in members.chunks(ENSEMBLE_LANES) {
             if chunk.len() == 1 {
-                out[chunk[0]] = Some(run_lanes::<f64>(&[scenarios[chunk[0]]], mode, false, cancel).remove(0));
+                out[chunk[0]] = Some(run_scalar(scenarios[chunk[0]], mode, false, cancel));
                 continue;
             }
             if chunk.len() == 2 {
@@ -407,7 +435,9 @@ fn run_lanes<R: crate::lanes::Real>(
     let s0 = scenarios[0];
     let circuit = if mode == Mode::Prc { Circuit::Passive } else { Circuit::Valve };
     let plants: Vec<Plant> = scenarios.iter().map(|s| Plant::new(s, circuit)).collect();
-    let mut failed: Vec<Option<RunError>> = vec![None; lanes];
+    // Per-lane bookkeeping in fixed-size arrays (`R::Each`): one element for a single run, its
+    // loops and indices resolved at compile time.
+    let mut failed: R::Each<Option<RunError>> = R::each(|_| None);
     let mut x0 = Vec::with_capacity(lanes);
     for (l, (p, s)) in plants.iter().zip(scenarios).enumerate() {
         match p.equilibrium(s.cylinder.rod_pressure_static) {
@@ -438,47 +468,43 @@ fn run_lanes<R: crate::lanes::Real>(
     plant.rates(0.0, &x, zero, &mut k1, Some(&mut obs));
     // p_L as the run loop observes it (eq. 4.4 on the observed chamber pressures).
     let p_l0 = obs.p_a - plant.cyl.alpha * obs.p_b;
-    let mut arc: Vec<Option<ActiveRideControl>> = match mode {
+    let mut arc: R::Each<Option<ActiveRideControl>> = match mode {
         Mode::Arc => {
             let angle = plant.boom_angle(&x);
-            scenarios
-                .iter()
-                .enumerate()
-                .map(|(l, s)| Some(ActiveRideControl::new(&s.arc, s.valve.command_limit, measure(l, p_l0, angle))))
-                .collect()
+            R::each(|l| {
+                let s = scenarios[l];
+                Some(ActiveRideControl::new(&s.arc, s.valve.command_limit, measure(l, p_l0, angle)))
+            })
         }
-        _ => vec![None; lanes],
+        _ => R::each(|_| None),
     };
-    let initial: Vec<StaticState> = (0..lanes)
-        .map(|l| StaticState {
-            p_a: obs.p_a.lane(l),
-            p_b: obs.p_b.lane(l),
-            boom_angle: plant.boom_angle(&x).lane(l).to_degrees(),
-            pitch: x[ix::THETA1].lane(l).to_degrees(),
-            y_h: x[ix::Y_H].lane(l),
-            cylinder_position: obs.cyl_position.lane(l),
-            axle_load_front: obs.tire_front.lane(l),
-            axle_load_rear: obs.tire_rear.lane(l),
-        })
-        .collect();
+    let initial: R::Each<StaticState> = R::each(|l| StaticState {
+        p_a: obs.p_a.lane(l),
+        p_b: obs.p_b.lane(l),
+        boom_angle: plant.boom_angle(&x).lane(l).to_degrees(),
+        pitch: x[ix::THETA1].lane(l).to_degrees(),
+        y_h: x[ix::Y_H].lane(l),
+        cylinder_position: obs.cyl_position.lane(l),
+        axle_load_front: obs.tire_front.lane(l),
+        axle_load_rear: obs.tire_rear.lane(l),
+    });
     let mut metrics = MetricsAccumulator::<R>::new(dt, p_l0, R::from_fn(|l| initial[l].boom_angle));
     let n_out = if keep { (steps / out_every + 1) as usize } else { 0 };
     let has_arc = arc[0].is_some();
-    let mut series: Vec<Series> = (0..lanes)
-        .map(|_| Series::with_capacity(n_out, [has_arc && keep, has_arc && keep, mode == Mode::Prc && keep]))
-        .collect();
-    let mut cmd = vec![Command::default(); lanes];
+    let mut series: R::Each<Series> =
+        R::each(|_| Series::with_capacity(n_out, [has_arc && keep, has_arc && keep, mode == Mode::Prc && keep]));
+    let mut cmd: R::Each<Command> = R::each(|_| Command::default());
     let mut u = zero;
-    let mut tire_force_min = vec![[f64::INFINITY; 2]; lanes];
-    let mut airborne = vec![[0.0; 2]; lanes];
-    let mut lift_off_time = vec![0.0; lanes];
-    let stroke: Vec<f64> = plants.iter().map(|p| p.cyl.stroke).collect();
-    let alive = |failed: &[Option<RunError>]| failed.iter().any(|f| f.is_none());
+    let mut tire_force_min: R::Each<[f64; 2]> = R::each(|_| [f64::INFINITY; 2]);
+    let mut airborne: R::Each<[f64; 2]> = R::each(|_| [0.0; 2]);
+    let mut lift_off_time: R::Each<f64> = R::each(|_| 0.0);
+    let stroke: R::Each<f64> = R::each(|l| plants[l].cyl.stroke);
+    let alive = |failed: &R::Each<Option<RunError>>| failed.as_ref().iter().any(|f| f.is_none());
     for i in 0..=steps {
         let t = i as f64 * dt;
         if let Some(flag) = cancel {
             if i % CANCEL_EVERY == 0 && flag.load(std::sync::atomic::Ordering::Relaxed) {
-                for f in failed.iter_mut().filter(|f| f.is_none()) {
+                for f in failed.as_mut().iter_mut().filter(|f| f.is_none()) {
                     *f = Some(RunError::Cancelled { time: t });
                 }
                 break;
@@ -490,7 +516,7 @@ fn run_lanes<R: crate::lanes::Real>(
         let p_l = obs.p_a - plant.cyl.alpha * obs.p_b;
         let angle = plant.boom_angle(&x);
         if has_arc && i % ctrl_every == 0 {
-            for (l, c) in arc.iter_mut().enumerate() {
+            for (l, c) in arc.as_mut().iter_mut().enumerate() {
                 if let (Some(c), None) = (c.as_mut(), &failed[l]) {
                     cmd[l] = c.step(measure(l, p_l, angle));
                 }
@@ -534,14 +560,12 @@ fn run_lanes<R: crate::lanes::Real>(
             let (p_l, angle, cabin_acc) = (p_l.lane(l), angle.lane(l), obs.cabin_acc.lane(l));
             // The outputs must be finite too (a state can stay finite while an output, e.g. the
             // cab point's acceleration with an absurd offset, overflows).
-            let outputs = [
-                ("cabin_acc", cabin_acc),
-                ("pressure_load", p_l),
-                ("valve_cmd", u.lane(l)),
-                ("road_front", obs.road.y_front.lane(l)),
-                ("road_rear", obs.road.y_rear.lane(l)),
-            ];
-            if let Some((what, v)) = outputs.into_iter().find(|(_, v)| !v.is_finite()) {
+            let outputs = [cabin_acc, p_l, u.lane(l), obs.road.y_front.lane(l), obs.road.y_rear.lane(l)];
+            // One test for all (as `finite_probe`), the names only when one fails.
+            if finite_probe(&outputs) != 0.0 {
+                let names = ["cabin_acc", "pressure_load", "valve_cmd", "road_front", "road_rear"];
+                let (what, v) =
+                    names.into_iter().zip(outputs).find(|(_, v)| !v.is_finite()).expect("a non-finite output");
                 failed[l] =
                     Some(RunError::NonFinite { time: t, state: format!("output {what}"), value: format!("{v}") });
                 continue;
@@ -591,7 +615,7 @@ fn run_lanes<R: crate::lanes::Real>(
         if lanes > 1 {
             // A failed lane rides on from a live lane's state (its results are dropped), so
             // that its NaNs or wild angles do not send every lane down the slow paths.
-            if let Some(live) = failed.iter().position(|f| f.is_none()) {
+            if let Some(live) = failed.as_ref().iter().position(|f| f.is_none()) {
                 for l in (0..lanes).filter(|&l| failed[l].is_some()) {
                     for v in x.iter_mut() {
                         let from = v.lane(live);

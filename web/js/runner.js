@@ -12,10 +12,10 @@ import { setStatus, showError } from "./status.js";
 // would push cheap updates off the page for good.
 const PAGE_BUDGET_SIM_S = 20;
 
-// Relative cost of a run per simulated second, by mode (native criterion figures, model 2.1.0:
-// none 2.17, arc 2.36, prc 3.78 ms for case 1's 10 s; docs/performance.md), and the worker's
+// Relative cost of a run per simulated second, by mode (native criterion figures, model 2.2.0:
+// none 2.18, arc 2.13, prc 3.83 ms for case 1's 10 s; docs/performance.md), and the worker's
 // overhead (posting the scenario, packing and loading its runs back) in the same unit.
-const MODE_COST = { none: 1.0, arc: 1.1, prc: 1.75 };
+const MODE_COST = { none: 1.0, arc: 1.0, prc: 1.75 };
 const WORKER_OVERHEAD = 0.2;
 
 // Split the stale modes between the page and the worker so that the later of the two ends

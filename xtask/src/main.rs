@@ -70,12 +70,36 @@ fn cargo() -> Command {
 
 fn run(cmd: &mut Command) -> Result<()> {
     eprintln!("xtask: running {cmd:?}");
+    let (wall, cpu) = (std::time::Instant::now(), children_cpu_s());
     let status = cmd.status().map_err(|e| format!("{cmd:?}: {e}"))?;
+    report_cost(&format!("{:?}", cmd.get_program()), wall, cpu);
     if status.success() {
         Ok(())
     } else {
         Err(format!("{cmd:?} failed with {status}"))
     }
+}
+
+/// CPU time (user + system, s) of this process's finished and waited-for children, from
+/// /proc/self/stat (Linux; clock ticks at the usual 100 Hz). None elsewhere.
+fn children_cpu_s() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // Fields after the command name (which may hold spaces, inside parentheses): cutime and
+    // cstime are the stat's 16th and 17th, the 14th and 15th after ")".
+    let rest = stat.rsplit_once(')')?.1;
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let ticks = f.get(13)?.parse::<f64>().ok()? + f.get(14)?.parse::<f64>().ok()?;
+    Some(ticks / 100.0)
+}
+
+/// Print a step's wall time and its children's CPU time (the test command's cost, by step:
+/// docs/performance.md keeps a fresh run under 12 minutes of CPU).
+fn report_cost(what: &str, wall: std::time::Instant, cpu_before: Option<f64>) {
+    let cpu = match (cpu_before, children_cpu_s()) {
+        (Some(a), Some(b)) => format!(", {:.1} s CPU", b - a),
+        _ => String::new(),
+    };
+    eprintln!("xtask: {what} took {:.1} s{cpu}", wall.elapsed().as_secs_f64());
 }
 
 /// The wasm-bindgen version Cargo.lock resolved.
@@ -177,6 +201,8 @@ fn start_geckodriver(root: &Path) -> Result<Option<(std::process::Child, PathBuf
     cmd.args(["install", "geckodriver", "--version", &format!("={GECKODRIVER}"), "--locked", "--debug", "--root"])
         .arg(tools.join(format!("geckodriver-{GECKODRIVER}")))
         .env("CARGO_PROFILE_DEV_DEBUG", "false")
+        // A one-off build: incremental compilation's bookkeeping is pure cost.
+        .env("CARGO_INCREMENTAL", "0")
         .stdout(out)
         .stderr(err);
     eprintln!("xtask: building geckodriver {GECKODRIVER} in the background (log: {})", log.display());
@@ -186,7 +212,10 @@ fn start_geckodriver(root: &Path) -> Result<Option<(std::process::Child, PathBuf
 
 fn finish_geckodriver(root: &Path, job: Option<(std::process::Child, PathBuf)>) -> Result<PathBuf> {
     if let Some((mut child, log)) = job {
+        let (wall, cpu) = (std::time::Instant::now(), children_cpu_s());
         let status = child.wait().map_err(|e| e.to_string())?;
+        // The build's whole CPU time lands with the wait; the wall time is only the wait's.
+        report_cost("the geckodriver build (waited for)", wall, cpu);
         if !status.success() {
             let text = std::fs::read_to_string(&log).unwrap_or_default();
             let tail: Vec<&str> = text.lines().rev().take(30).collect();
@@ -239,7 +268,9 @@ fn start_venv(root: &Path, name: &str, packages: &[&str]) -> Result<Option<(std:
 /// Wait for a background install; its binary, or the log's tail on failure.
 fn finish_install(what: &str, bin: PathBuf, job: Option<(std::process::Child, PathBuf)>) -> Result<PathBuf> {
     if let Some((mut child, log)) = job {
+        let (wall, cpu) = (std::time::Instant::now(), children_cpu_s());
         let status = child.wait().map_err(|e| e.to_string())?;
+        report_cost(&format!("installing {what} (waited for)"), wall, cpu);
         if !status.success() || !bin.exists() {
             let text = std::fs::read_to_string(&log).unwrap_or_default();
             let tail: Vec<&str> = text.lines().rev().take(30).collect();

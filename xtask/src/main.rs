@@ -136,7 +136,8 @@ fn ensure_wasm_target() -> Result<()> {
 fn wasm(root: &Path, lint: Option<&Path>) -> Result<()> {
     ensure_wasm_target()?;
     let mut build = cargo();
-    build.args(["build", "--profile", "web", "-p", "ridelab-core", "--lib", "--target", "wasm32-unknown-unknown"]);
+    build.args(["rustc", "--profile", "web", "-p", "ridelab-core", "--lib", "--target", "wasm32-unknown-unknown"]);
+    build.args(["--crate-type", "cdylib"]);
     if let Some(driver) = lint {
         linted(&mut build, driver);
     }
@@ -327,7 +328,11 @@ fn test(root: &Path, extra: &[String]) -> Result<()> {
     // Libraries, binaries and tests; not the examples (profilers' workloads, the hand tuner, the
     // optimiser comparison, the load tool: built when run) nor doc tests (there are none).
     let mut native = cargo();
-    linted(&mut native, &clippy).args(["test", "--workspace", "--lib", "--bins", "--tests"]).args(extra);
+    // Not the Python extension (no Rust tests; its own build below, with maturin's
+    // interpreter settings, would otherwise rebuild pyo3 for both).
+    linted(&mut native, &clippy)
+        .args(["test", "--workspace", "--exclude", "ridelab-python", "--lib", "--bins", "--tests"])
+        .args(extra);
     run(&mut native)?;
     // The tests plain `cargo test` ignores: browser end-to-end (Chromium and Firefox) and the
     // API fuzz test (schemathesis). Same packages, flags and wrapper as above, so nothing is
@@ -337,7 +342,7 @@ fn test(root: &Path, extra: &[String]) -> Result<()> {
     run(linted(&mut cargo(), &clippy)
         .env("RIDELAB_GECKODRIVER", &geckodriver)
         .env("RIDELAB_SCHEMATHESIS", &schemathesis)
-        .args(["test", "--workspace", "--test", "e2e", "--test", "api"])
+        .args(["test", "--workspace", "--exclude", "ridelab-python", "--test", "e2e", "--test", "api"])
         .args(extra)
         .args(["--", "--ignored", "--skip", "benchmark"]))?;
     // The Python package: its wheel built (linted, in the test build's profile, so the core is

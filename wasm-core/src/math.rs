@@ -49,7 +49,8 @@ pub fn atan2(y: f64, x: f64) -> f64 {
 /// wasm-core/tools/tanh_table.py), t by its Maclaurin series to d¹³ (the first omitted term
 /// is below 10⁻¹⁹ of t). Both terms are ≥ 0, so nothing cancels. |x| > 19: ±1.
 ///
-/// Within 2 ulp of libm's (a unit test sweeps 10⁶ arguments); odd, NaN in NaN out.
+/// Within 1 ulp of the correctly rounded value (4 000 reference points) and 3 of libm's tanh,
+/// whose own error reaches 2 (unit tests); odd, NaN in NaN out.
 #[inline(always)]
 pub fn tanh_lanes<R: crate::lanes::Real>(x: R) -> R {
     let a = x.copysign(R::splat(1.0));
@@ -60,7 +61,8 @@ pub fn tanh_lanes<R: crate::lanes::Real>(x: R) -> R {
     let v = (ac * (1.0 / TANH_GRID_STEP) - 0.5) + ROUND_MAGIC;
     let j = v - ROUND_MAGIC;
     let d = a - j * TANH_GRID_STEP;
-    // The whole number sits in v's low mantissa bits (ulp 1 at 1.5·2⁵²), 0 … 304.
+    // The whole number sits in v's low mantissa bits (ulp 1 at 1.5·2⁵²), 0 … 304 since
+    // 0 ≤ ac ≤ 19 (a row past the table would be a bounds-check panic, not a wrong value).
     let grid = |l: usize, k: usize| f64::from_bits(TANH_GRID[(v.lane(l).to_bits() & 0x1ff) as usize][k]);
     let (tg, tl, sg) = (R::from_fn(|l| grid(l, 0)), R::from_fn(|l| grid(l, 1)), R::from_fn(|l| grid(l, 2)));
     // t = d + d³ p(d²), p by Estrin's split in z = d².

@@ -105,6 +105,8 @@ pub struct Plant<R: Real = f64> {
     /// Each lane's road.
     pub road: R::Each<RoadModel>,
     /// Every lane has the same road (a batch over other parameters): it is evaluated once.
+    /// Equal by value: roads that differ only in the sign of a zero count as the same, and
+    /// their lanes read lane 0's (physically the same input).
     pub road_shared: bool,
     pub tires: TireLaw<R>,
     /// Valve constants K (m³/(s·V)), ω_n (rad/s), ζ.

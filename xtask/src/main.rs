@@ -72,7 +72,8 @@ fn run(cmd: &mut Command) -> Result<()> {
     eprintln!("xtask: running {cmd:?}");
     let (wall, cpu) = (std::time::Instant::now(), children_cpu_s());
     let status = cmd.status().map_err(|e| format!("{cmd:?}: {e}"))?;
-    report_cost(&format!("{:?}", cmd.get_program()), wall, cpu);
+    let first = cmd.get_args().next().map(|a| format!(" {}", a.to_string_lossy())).unwrap_or_default();
+    report_cost(&format!("{}{first}", cmd.get_program().to_string_lossy()), wall, cpu);
     if status.success() {
         Ok(())
     } else {

@@ -188,7 +188,7 @@ impl Real for f64 {
             b
         }
     }
-    #[inline(always)]
+    #[inline]
     fn select_with(m: bool, a: impl FnOnce() -> f64, b: impl FnOnce() -> f64) -> f64 {
         if m {
             a()

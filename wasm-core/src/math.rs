@@ -63,8 +63,9 @@ pub fn tanh_lanes<R: crate::lanes::Real>(x: R) -> R {
     let d = a - j * TANH_GRID_STEP;
     // The whole number sits in v's low mantissa bits (ulp 1 at 1.5·2⁵²), 0 … 304 since
     // 0 ≤ ac ≤ 19 (a row past the table would be a bounds-check panic, not a wrong value).
-    let grid = |l: usize, k: usize| f64::from_bits(TANH_GRID[(v.lane(l).to_bits() & 0x1ff) as usize][k]);
-    let (tg, tl, sg) = (R::from_fn(|l| grid(l, 0)), R::from_fn(|l| grid(l, 1)), R::from_fn(|l| grid(l, 2)));
+    let rows = R::each(|l| TANH_GRID[(v.lane(l).to_bits() & 0x1ff) as usize]);
+    let column = |k: usize| R::from_fn(|l| f64::from_bits(rows[l][k]));
+    let (tg, tl, sg) = (column(0), column(1), column(2));
     // t = d + d³ p(d²), p by Estrin's split in z = d².
     let c = TANH_TAYLOR;
     let z = d * d;

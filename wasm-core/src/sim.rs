@@ -304,35 +304,7 @@ pub fn run_cancellable(
     series: bool,
     cancel: Option<&std::sync::atomic::AtomicBool>,
 ) -> Result<Run, RunError> {
-    run_scalar(s, mode, series, cancel)
-}
-
-/// [`run_lanes`] of one variant, compiled for AVX2 where the processor has it: the same IEEE
-/// operations (no FMA), so the same bits; VEX's three-operand forms save the register copies
-/// that the baseline SSE2 build spends on every other arithmetic instruction.
-fn run_scalar(
-    s: &Scenario,
-    mode: Mode,
-    series: bool,
-    cancel: Option<&std::sync::atomic::AtomicBool>,
-) -> Result<Run, RunError> {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the processor has AVX2, checked just above.
-        return unsafe { run_scalar_avx2(s, mode, series, cancel) };
-    }
-    run_lanes::<f64>(&[s], mode, series, cancel).pop().expect("one lane")
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn run_scalar_avx2(
-    s: &Scenario,
-    mode: Mode,
-    series: bool,
-    cancel: Option<&std::sync::atomic::AtomicBool>,
-) -> Result<Run, RunError> {
-    run_lanes::<f64>(&[s], mode, series, cancel).pop().expect("one lane")
+    run_compiled::<f64>(&[s], mode, series, cancel).pop().expect("one lane")
 }
 
 /// Variants stepped together in an ensemble ([`run_ensemble`]).
@@ -372,20 +344,20 @@ pub fn run_ensemble(
     for (_, members) in groups {
         for chunk in members.chunks(ENSEMBLE_LANES) {
             if chunk.len() == 1 {
-                out[chunk[0]] = Some(run_scalar(scenarios[chunk[0]], mode, false, cancel));
+                out[chunk[0]] = Some(run_compiled::<f64>(&[scenarios[chunk[0]]], mode, false, cancel).remove(0));
                 continue;
             }
             if chunk.len() == 2 {
                 // Two lanes (SSE2's width) cost less than four with two padded.
                 let pair = [scenarios[chunk[0]], scenarios[chunk[1]]];
-                for (&i, r) in chunk.iter().zip(run_lanes::<crate::lanes::Lanes<2>>(&pair, mode, false, cancel)) {
+                for (&i, r) in chunk.iter().zip(run_compiled::<crate::lanes::Lanes<2>>(&pair, mode, false, cancel)) {
                     out[i] = Some(r);
                 }
                 continue;
             }
             // A chunk of three is padded with a copy of its last variant, its results dropped.
             let lanes: Vec<&Scenario> = (0..ENSEMBLE_LANES).map(|l| scenarios[chunk[l.min(chunk.len() - 1)]]).collect();
-            let runs = run_lanes4(&lanes, mode, cancel);
+            let runs = run_compiled::<crate::lanes::Lanes<ENSEMBLE_LANES>>(&lanes, mode, false, cancel);
             for (&i, r) in chunk.iter().zip(runs) {
                 out[i] = Some(r);
             }
@@ -394,35 +366,39 @@ pub fn run_ensemble(
     out.into_iter().map(|r| r.expect("every scenario ran")).collect()
 }
 
-/// [`run_lanes`] of four lanes, in 4-wide AVX2 vectors where the processor has them (the
-/// same IEEE operations, so the same bits; the baseline x86-64 build has 2-wide SSE2 only).
-fn run_lanes4(
-    lanes: &[&Scenario],
+/// [`run_lanes`] compiled for AVX2 where the processor has it, baseline x86-64 (SSE2)
+/// otherwise: the same IEEE operations (AVX2 does not bring FMA), so the same bits. AVX2 gives
+/// four lanes one vector, and every width VEX's three-operand forms, which save the register
+/// copies the SSE2 build spends on about every other arithmetic instruction.
+fn run_compiled<R: crate::lanes::Real>(
+    scenarios: &[&Scenario],
     mode: Mode,
+    keep: bool,
     cancel: Option<&std::sync::atomic::AtomicBool>,
 ) -> Vec<Result<Run, RunError>> {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the processor has AVX2, checked just above.
-        return unsafe { run_lanes4_avx2(lanes, mode, cancel) };
+        return unsafe { run_lanes_avx2::<R>(scenarios, mode, keep, cancel) };
     }
-    run_lanes::<crate::lanes::Lanes<ENSEMBLE_LANES>>(lanes, mode, false, cancel)
+    run_lanes::<R>(scenarios, mode, keep, cancel)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn run_lanes4_avx2(
-    lanes: &[&Scenario],
+fn run_lanes_avx2<R: crate::lanes::Real>(
+    scenarios: &[&Scenario],
     mode: Mode,
+    keep: bool,
     cancel: Option<&std::sync::atomic::AtomicBool>,
 ) -> Vec<Result<Run, RunError>> {
-    run_lanes::<crate::lanes::Lanes<ENSEMBLE_LANES>>(lanes, mode, false, cancel)
+    run_lanes::<R>(scenarios, mode, keep, cancel)
 }
 
 /// The run loop, for one variant (`R = f64`) or `R::LANES` in ensemble lanes sharing a time
 /// grid and discrete settings. Lane by lane it does what the scalar loop does, in the same
 /// order, and a lane that fails stops there (its error kept) while the others go on. Inlined
-/// into its callers so that [`run_lanes4_avx2`] compiles the whole loop with AVX2.
+/// into its callers so that [`run_lanes_avx2`] compiles the whole loop with AVX2.
 #[inline(always)]
 fn run_lanes<R: crate::lanes::Real>(
     scenarios: &[&Scenario],

@@ -1610,11 +1610,12 @@ fn event_data(events: &str) -> Vec<Value> {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_calibration_is_watched_over_events_cancelled_running_or_queued_and_then_deleted() {
     // One slot: the second calibration waits, queued, behind the first.
-    // Long runs (60 s each), so that the first is still running when it is cancelled.
+    // Long runs (60 s at a 0.2-ms step each, about 30x a default case-1 run), so that the first
+    // is still running when it is cancelled however fast the model gets.
     let st = AppState::new(Db::memory().unwrap(), Config { workers: 1, ..Config::default() });
     let addr = spawn(st).await;
     let spec = json!({
-        "preset": "case1", "set": {"sim.duration": 60.0},
+        "preset": "case1", "set": {"sim.duration": 60.0, "sim.dt": 0.0002},
         "parameters": [{"path": "tires.vertical_damping", "min": 1000.0, "max": 15000.0},
                        {"path": "vehicle.chassis_inertia", "min": 20000.0, "max": 60000.0}],
         "runs": [{"csv": measured_csv(6000.0)}],

@@ -36,6 +36,7 @@ fn try_main(args: &[String]) -> Result<()> {
             run(&mut cmd)
         }
         Some("wasm") => wasm(&root, None),
+        Some("features") => check_wheel_features(),
         Some("test") => test(&root, &args[1..]),
         Some("wheel") => {
             let job = start_venv(root.as_path(), PYTHON_TOOLS, PYTHON_PACKAGES)?;
@@ -45,7 +46,7 @@ fn try_main(args: &[String]) -> Result<()> {
             Ok(())
         }
         _ => Err(
-            "usage: cargo xtask serve [--bind ADDR] [--db PATH] | cargo xtask test | cargo xtask wasm | cargo xtask wheel"
+            "usage: cargo xtask serve [--bind ADDR] [--db PATH] | cargo xtask test | cargo xtask wasm | cargo xtask wheel | cargo xtask features"
                 .into(),
         ),
     }
@@ -349,6 +350,7 @@ fn test(root: &Path, extra: &[String]) -> Result<()> {
     // The Python package: its wheel built (linted, in the test build's profile, so the core is
     // not rebuilt), installed in the tools' virtualenv, and its pytest tests run against the
     // CLI the native tests built.
+    check_wheel_features()?;
     let maturin = finish_install("maturin", venv_bin(root, PYTHON_TOOLS, "maturin"), python)?;
     let wheel = build_wheel(root, &maturin, linted(&mut cargo(), &clippy), "dev")?;
     let pip = venv_bin(root, PYTHON_TOOLS, "pip");
@@ -360,6 +362,55 @@ fn test(root: &Path, extra: &[String]) -> Result<()> {
         .args(["-m", "pytest", "-q", "-p", "no:cacheprovider", "python/tests"]))?;
     eprintln!("xtask: all tests passed; screenshots in target/test-output/");
     Ok(())
+}
+
+/// Each crate with its enabled features, as Cargo resolves them for a selection of packages
+/// (`cargo tree`, which resolves like a build of that selection: nothing is built).
+fn resolved_features(selection: &[&str], edges: &str) -> Result<std::collections::BTreeSet<String>> {
+    let out = cargo()
+        .arg("tree")
+        .args(selection)
+        .args(["-e", edges, "--prefix", "none", "-f", "{p} {f}"])
+        .output()
+        .map_err(|e| format!("cargo tree: {e}"))?;
+    if !out.status.success() {
+        return Err(format!("cargo tree {selection:?}: {}", String::from_utf8_lossy(&out.stderr)));
+    }
+    // `(*)` marks a subtree already printed; a workspace member's line carries its path.
+    Ok(String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(|l| l.trim_end_matches(" (*)").to_string())
+        .filter(|l| !l.is_empty())
+        .collect())
+}
+
+/// The crates the wheel's build (one package, by maturin) shares with the test build but would
+/// build with other features, i.e. compile a second time. The crate
+/// `python/workspace-hack` exists to keep this list empty; `cargo xtask test` runs the check
+/// before building the wheel, so a dependency change that reopens the gap fails with the names
+/// of what to add there instead of quietly costing a fresh test run a minute or more.
+fn check_wheel_features() -> Result<()> {
+    let tests = resolved_features(&["--workspace", "--exclude", "ridelab-python"], "normal,build,dev")?;
+    let wheel = resolved_features(&["-p", "ridelab-python"], "normal,build")?;
+    let name = |l: &String| l.split(' ').take(2).collect::<Vec<_>>().join(" ");
+    let shared: std::collections::BTreeSet<String> = tests.iter().map(name).collect();
+    let apart: Vec<&String> = wheel.iter().filter(|l| shared.contains(&name(l)) && !tests.contains(*l)).collect();
+    if apart.is_empty() {
+        eprintln!("xtask: the wheel's build shares every crate with the test build (same features)");
+        return Ok(());
+    }
+    let lines: Vec<String> = apart
+        .iter()
+        .map(|l| {
+            let there: Vec<&String> = tests.iter().filter(|t| name(t) == name(l)).collect();
+            format!("  {l}   (test build: {})", there.iter().map(|t| t.as_str()).collect::<Vec<_>>().join(" | "))
+        })
+        .collect();
+    Err(format!(
+        "the wheel's build would compile these crates again with other features than the test build's; \
+         add the test build's features to python/workspace-hack/Cargo.toml:\n{}",
+        lines.join("\n")
+    ))
 }
 
 /// Build the Python package's wheel (abi3) with maturin in `profile` into target/wheels; the

@@ -47,6 +47,8 @@ pub trait Real:
     fn lane(self, i: usize) -> f64;
     fn set_lane(&mut self, i: usize, v: f64);
     fn sqrt(self) -> Self;
+    /// ⌊x⌋ lane by lane (`f64::floor`: one instruction with SSE4.1, AVX2 and WASM).
+    fn floor(self) -> Self;
     /// |self| with the sign of `sign` (`f64::copysign`), lane by lane.
     fn copysign(self, sign: Self) -> Self;
     /// `f64::max` lane by lane (the non-NaN operand if one is NaN).
@@ -131,6 +133,10 @@ impl Real for f64 {
     #[inline]
     fn sqrt(self) -> f64 {
         f64::sqrt(self)
+    }
+    #[inline]
+    fn floor(self) -> f64 {
+        f64::floor(self)
     }
     #[inline]
     fn copysign(self, sign: f64) -> f64 {
@@ -351,6 +357,14 @@ impl<const L: usize> Real for Lanes<L> {
         let mut r = self;
         for v in r.0.iter_mut() {
             *v = v.sqrt();
+        }
+        r
+    }
+    #[inline(always)]
+    fn floor(self) -> Lanes<L> {
+        let mut r = self;
+        for v in r.0.iter_mut() {
+            *v = v.floor();
         }
         r
     }

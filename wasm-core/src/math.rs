@@ -57,12 +57,16 @@ pub fn tanh_lanes<R: crate::lanes::Real>(x: R) -> R {
     let huge = a.gt(R::splat(TANH_GRID_END));
     // NaN stays NaN through d below (min gives the grid's end for a NaN).
     let ac = a.min(R::splat(TANH_GRID_END));
-    // ⌊16a⌋ by rounding 16a − 1/2 to a whole number (a tie gives j or j − 1: d is 0 or 1/16).
-    let v = (ac * (1.0 / TANH_GRID_STEP) - 0.5) + ROUND_MAGIC;
-    let j = v - ROUND_MAGIC;
+    // j = ⌊16a⌋ (16a is exact). The friction's velocity chain runs through here, so d comes
+    // first and by the fewest dependent operations: one instruction for the floor (SSE4.1,
+    // AVX2, WASM) where 2.2.0 rounded 16a − 1/2 by adding and subtracting 1.5·2⁵² (9 cycles
+    // more; the same j but at an exact grid point, where a tie could give j − 1, d = 1/16).
+    let j = (ac * (1.0 / TANH_GRID_STEP)).floor();
     let d = a - j * TANH_GRID_STEP;
-    // The whole number sits in v's low mantissa bits (ulp 1 at 1.5·2⁵²), 0 … 304 since
-    // 0 ≤ ac ≤ 19 (a row past the table would be a bounds-check panic, not a wrong value).
+    // The row: the whole number j in the low mantissa bits of j + 1.5·2⁵² (ulp 1 there),
+    // 0 … 304 since 0 ≤ ac ≤ 19 (a row past the table would be a bounds-check panic, not a
+    // wrong value). Off the chain to d.
+    let v = j + ROUND_MAGIC;
     let rows = R::each(|l| TANH_GRID[(v.lane(l).to_bits() & 0x1ff) as usize]);
     let column = |k: usize| R::from_fn(|l| f64::from_bits(rows[l][k]));
     let (tg, tl, sg) = (column(0), column(1), column(2));

@@ -294,22 +294,17 @@ impl<R: Real> Plant<R> {
         gf.on_chassis(k.r_ah, fa);
         gf.on_chassis(k.r_bh, fb);
 
-        // Lift cylinders between C (chassis) and E (implement).
-        let ce = sub(k.p_e, k.p_c);
-        let len = (ce[0] * ce[0] + ce[1] * ce[1]).sqrt();
-        // One division for the direction and the rate of length, l̇ = (CE·v_CE)/|CE|.
-        let inv_len = R::splat(1.0) / len;
-        let dir = [ce[0] * inv_len, ce[1] * inv_len];
-        let rel_v = sub(k.v_e, k.v_c);
-        let l_dot = (ce[0] * rel_v[0] + ce[1] * rel_v[1]) * inv_len;
+        // Lift cylinders between C (chassis) and E (implement), through their length's
+        // Jacobian (model 2.3.0, docs/model.md §2.5).
+        let (len, jac) = cylinder_jacobian(&k);
+        let l_dot = qd[2] * jac[0] + qd[3] * jac[1];
         let x_cyl = len - self.cyl.retracted_length;
         let (p_a, p_b) = self.chamber_pressures(x_cyl, x);
         let f_cyl = self.cyl.force(p_a, p_b, l_dot) + self.end_stop_force(x_cyl, l_dot);
-        let f_e = [f_cyl * dir[0], f_cyl * dir[1]];
-        gf.on_implement(k.r_dh, k.r_ed, f_e);
-        gf.on_chassis(k.r_ch, [-f_e[0], -f_e[1]]);
 
-        let qdd = accelerations(b, &k, &qd, gf);
+        // The cylinder's generalized force enters last: it is on the chain from this stage's
+        // velocities to its accelerations, the rest is not.
+        let qdd = accelerations(b, &k, &qd, gf, [f_cyl * jac[0], f_cyl * jac[1]]);
         dx[ix::X_H] = qd[0];
         dx[ix::Y_H] = qd[1];
         dx[ix::THETA1] = qd[2];
@@ -412,6 +407,22 @@ impl<R: Real> Plant<R> {
         let (p_a, p_b) = self.pressures(x);
         p_a - self.cyl.alpha * p_b
     }
+}
+
+/// The lift cylinders' length l = |CE| (m) and the angular part of its Jacobian
+/// J = ∂l/∂q = (0, 0, J_θ1, J_θ2), m/rad, at the points of `k` (its velocities are not read):
+///   J_θ1 = ((D − C) × (E − C))/l,  J_θ2 = ((E − D) × (E − C))/l
+/// (rotated offsets r_DH − r_CH and r_ED; the chassis translation moves C and E alike, so its
+/// entries are zero). Then l̇ = J·q̇, and by virtual work the cylinder force F along CE (on E,
+/// reversed on C) enters the equations of motion as the generalized force J F alone: the
+/// same as summing its point contributions (§2.3), without the terms that cancel.
+#[inline(always)]
+pub fn cylinder_jacobian<R: Real>(k: &Kinematics<R>) -> (R, [R; 2]) {
+    let ce = sub(k.p_e, k.p_c);
+    let len = (ce[0] * ce[0] + ce[1] * ce[1]).sqrt();
+    // One division for both entries.
+    let inv_len = R::splat(1.0) / len;
+    (len, [cross(sub(k.r_dh, k.r_ch), ce) * inv_len, cross(k.r_ed, ce) * inv_len])
 }
 
 /// Check the states that have a physical range: the piston (at x_cyl, m) may rest on an end
@@ -540,5 +551,53 @@ impl<R: Real> System<N, R> for Held<'_, R> {
     }
     fn state_name(&self, i: usize) -> &'static str {
         STATE_NAMES[i]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The Jacobian form of l̇ and of the cylinder's generalized force against the points'
+    /// velocities and forces (§2.3, §2.5) and against a finite difference of the length.
+    #[test]
+    fn the_cylinder_jacobian_gives_the_points_velocity_and_force() {
+        let mut s = crate::presets::case1();
+        for payload in [0.0, 4500.0] {
+            s.payload.mass = payload;
+            let plant = Plant::new(&s, Circuit::Valve);
+            let b = &plant.body;
+            for (q, qd) in [
+                ([0.0, 1.2, 0.0, 0.0], [0.3, -0.2, 0.5, -0.7]),
+                ([0.01, 1.19, 0.03, -0.2], [0.1, -0.3, 0.5, -1.2]),
+                ([-0.02, 1.21, -0.05, 0.4], [-0.2, 0.2, -0.7, 0.9]),
+            ] {
+                let k = Kinematics::new(b, &q, &qd);
+                let (len, jac) = cylinder_jacobian(&k);
+                let ce = sub(k.p_e, k.p_c);
+                let e = [ce[0] / len, ce[1] / len];
+                // l̇ = e·(v_E − v_C).
+                let rel_v = sub(k.v_e, k.v_c);
+                let l_dot_points = e[0] * rel_v[0] + e[1] * rel_v[1];
+                let l_dot = qd[2] * jac[0] + qd[3] * jac[1];
+                approx::assert_relative_eq!(l_dot, l_dot_points, max_relative = 1e-12, epsilon = 1e-15);
+                // l̇ = dl/dt along q̇, by a central difference of the length.
+                let h = 1e-6;
+                let length = |sign: f64| {
+                    let qh: [f64; 4] = std::array::from_fn(|i| q[i] + sign * h * qd[i]);
+                    cylinder_jacobian(&Kinematics::new(b, &qh, &[0.0; 4])).0
+                };
+                approx::assert_relative_eq!(l_dot, (length(1.0) - length(-1.0)) / (2.0 * h), max_relative = 1e-7);
+                // F along e on E (an implement point) and −F on C (a chassis point).
+                let f = 3.7e5;
+                let mut points = GenForce::default();
+                points.on_implement(k.r_dh, k.r_ed, [f * e[0], f * e[1]]);
+                points.on_chassis(k.r_ch, [-f * e[0], -f * e[1]]);
+                let want = [0.0, 0.0, f * jac[0], f * jac[1]];
+                for i in 0..4 {
+                    approx::assert_abs_diff_eq!(points.0[i], want[i], epsilon = 1e-9 * f);
+                }
+            }
+        }
     }
 }

@@ -283,8 +283,20 @@ pub fn mass_matrix(b: &Body, k: &Kinematics) -> nalgebra::Matrix4<f64> {
 /// symmetric positive definite (J1, J2 > 0, the Gram matrix semi-definite), solved in closed
 /// form: θ̈ = S⁻¹(g − Bᵀf/m), then (ẍ_H, ÿ_H) = (f − B θ̈)/m. Same solution as the full 4×4
 /// factorisation of [`mass_matrix`] (checked by a test), a fraction of the work.
+///
+/// Q is `q_force` plus `q_angles` (N·m) on (θ1, θ2), which enters last, after the reduced
+/// right-hand side h is formed: the lift cylinders' J F (§2.5), the one term on the chain from
+/// a stage's velocities to its accelerations (the friction's tanh of l̇): four dependent
+/// operations from here to θ̈, against about a dozen when the cylinder's force was summed
+/// into `q_force` as two point forces (model 2.2.0).
 #[inline(always)]
-pub fn accelerations<R: Real>(b: &Body<R>, k: &Kinematics<R>, qd: &[R; 4], mut q_force: GenForce<R>) -> [R; 4] {
+pub fn accelerations<R: Real>(
+    b: &Body<R>,
+    k: &Kinematics<R>,
+    qd: &[R; 4],
+    mut q_force: GenForce<R>,
+    q_angles: [R; 2],
+) -> [R; 4] {
     let (r1, r2) = (k.r_dh, k.r_gd);
     q_force.0[1] -= b.m1 * b.g;
     q_force.on_implement(r1, r2, [R::splat(0.0), -b.m2 * b.g]);
@@ -299,8 +311,8 @@ pub fn accelerations<R: Real>(b: &Body<R>, k: &Kinematics<R>, qd: &[R; 4], mut q
     // Also refuses a NaN determinant.
     let regular = det.gt(R::splat(0.0));
     let k_bf = b.m2_share;
-    let h0 = g[0] - k_bf * cross(r1, f);
-    let h1 = g[1] - k_bf * cross(r2, f);
+    let h0 = (g[0] - k_bf * cross(r1, f)) + q_angles[0];
+    let h1 = (g[1] - k_bf * cross(r2, f)) + q_angles[1];
     // One division for both (model 2.2.0).
     let inv_det = R::splat(1.0) / det;
     let a1 = (b.s11 * h0 - s01 * h1) * inv_det;
@@ -335,7 +347,7 @@ mod tests {
                 ([-0.02, 1.21, -0.05, 0.4], [-0.2, 0.2, -0.7, 0.9], [1e4, 1e5, 3e4, -2e4]),
             ] {
                 let k = Kinematics::new(&b, &q, &qd);
-                let got = accelerations(&b, &k, &qd, GenForce(f));
+                let got = accelerations(&b, &k, &qd, GenForce(f), [0.0; 2]);
                 // Reference: the generalized forces assembled term by term, M solved by LU.
                 let mut rhs = GenForce(f);
                 rhs.0[1] -= b.m1 * b.g;

@@ -54,6 +54,81 @@ pub(crate) fn rk3_step<S: System<N, R>, R: Real, const N: usize>(sys: &S, t: f64
     }
 }
 
+/// A [`System`] whose right-hand side splits into a part that only the time and some states
+/// enter (the *pose*: for a mechanism, its positions) and the rest, with each of those states'
+/// rate another state: ẋ_p = x_v exactly for every (p, v) in [`Posed::KINEMATIC`].
+///
+/// Then an RK stage's positions follow from the stage before it without its rates
+/// (x_p + c·h·k_p with k_p = x_v of that stage), and [`rk3_step_posed`] computes each stage's
+/// pose ahead of the stage before it. The processor overlaps the two: the pose's work (sines,
+/// square roots, divisions) leaves the chain from one stage's velocities to the next's. Same
+/// operations on the same values as [`rk3_step`] with [`System::derivatives`], so the same bits.
+pub trait Posed<const N: usize, R: Real = f64>: System<N, R> {
+    /// What [`Posed::pose`] computes.
+    type Pose: Copy;
+    /// (position state, velocity state) pairs with ẋ_p = x_v; the pose reads only the states
+    /// p listed here.
+    const KINEMATIC: &'static [(usize, usize)];
+    /// The pose at time t of the states `x` (only the positions are read).
+    fn pose(&self, t: f64, x: &[R; N]) -> Self::Pose;
+    /// f(t, x), given `pose` = `self.pose(t, x)`.
+    fn derivatives_at(&self, pose: &Self::Pose, x: &[R; N], dx: &mut [R; N]);
+}
+
+/// [`rk3_step`] for a [`Posed`] system, each stage's pose computed before the stage ahead of it
+/// is evaluated: `pose2` (at t + h/2, from `x + h/2·k1`'s positions, i.e. x_p + h/2·x_v) is the
+/// caller's, computed before k1; stage 3's pose is computed before k2, and the next step's first
+/// pose (at `t_next`, the next step's time as its caller computes it) before k3 and returned.
+#[inline(always)]
+pub(crate) fn rk3_step_posed<S: Posed<N, R>, R: Real, const N: usize>(
+    sys: &S,
+    t: f64,
+    t_next: f64,
+    x: &mut [R; N],
+    h: f64,
+    k1: &[R; N],
+    pose2: &S::Pose,
+) -> S::Pose {
+    let zero = R::splat(0.0);
+    let mut tmp = [zero; N];
+    let mut k2 = [zero; N];
+    let mut k3 = [zero; N];
+    for i in 0..N {
+        tmp[i] = x[i] + k1[i] * (0.5 * h);
+    }
+    // Stage 3's positions x_p + h·(2k2_p − k1_p), with k2_p = x_v of stage 2 (tmp).
+    let mut ahead = [zero; N];
+    for &(p, v) in S::KINEMATIC {
+        ahead[p] = x[p] + (tmp[v] * 2.0 - k1[p]) * h;
+    }
+    let pose3 = sys.pose(t + h, &ahead);
+    sys.derivatives_at(pose2, &tmp, &mut k2);
+    for i in 0..N {
+        tmp[i] = x[i] + (k2[i] * 2.0 - k1[i]) * h;
+    }
+    // The next step's positions x_p + h/6·(k1_p + 4k2_p + k3_p), with k3_p = x_v of stage 3.
+    for &(p, v) in S::KINEMATIC {
+        ahead[p] = x[p] + (k1[p] + k2[p] * 4.0 + tmp[v]) * (h / 6.0);
+    }
+    let pose_next = sys.pose(t_next, &ahead);
+    sys.derivatives_at(&pose3, &tmp, &mut k3);
+    for i in 0..N {
+        x[i] += (k1[i] + k2[i] * 4.0 + k3[i]) * (h / 6.0);
+    }
+    pose_next
+}
+
+/// Stage 2's positions of an RK3 step from x (x_p + h/2·x_v, as [`rk3_step_posed`] forms
+/// them), for [`Posed::pose`] before k1 is evaluated.
+#[inline(always)]
+pub(crate) fn half_step_positions<S: Posed<N, R>, R: Real, const N: usize>(x: &[R; N], h: f64) -> [R; N] {
+    let mut ahead = [R::splat(0.0); N];
+    for &(p, v) in S::KINEMATIC {
+        ahead[p] = x[p] + x[v] * (0.5 * h);
+    }
+    ahead
+}
+
 /// Σ v·0 over a state, lane by lane: ±0 where every value is finite, NaN where one is not
 /// (v·0 is NaN for ±∞ or NaN): one branch for a whole state, in every lane at once.
 #[inline(always)]
@@ -126,6 +201,48 @@ mod tests {
         assert_relative_eq!(integrate(&sys, 0.0, [1.0, 0.0], 2.0, 800).unwrap()[0], exact(2.0), epsilon = 1e-6);
         let order = (e1 / e2).log2();
         assert!(order > 2.8 && order < 3.2, "observed order {order} ({e1:e}, {e2:e})");
+    }
+
+    /// The oscillator with its spring force as the pose (it reads only the position).
+    impl Posed<2> for Osc {
+        type Pose = f64;
+        const KINEMATIC: &'static [(usize, usize)] = &[(0, 1)];
+        fn pose(&self, t: f64, x: &[f64; 2]) -> f64 {
+            // A time dependence too, so that a stage's pose at the wrong time would show.
+            -self.w * self.w * x[0] * (1.0 + 0.1 * t)
+        }
+        fn derivatives_at(&self, spring: &f64, x: &[f64; 2], dx: &mut [f64; 2]) {
+            dx[0] = x[1];
+            dx[1] = *spring - 2.0 * self.z * self.w * x[1];
+        }
+    }
+
+    #[test]
+    fn the_posed_step_gives_the_plain_steps_bits() {
+        struct Timed(Osc);
+        impl System<2> for Timed {
+            fn derivatives(&self, t: f64, x: &[f64; 2], dx: &mut [f64; 2]) {
+                self.0.derivatives_at(&self.0.pose(t, x), x, dx);
+            }
+            fn state_name(&self, i: usize) -> &'static str {
+                self.0.state_name(i)
+            }
+        }
+        let sys = Timed(Osc { w: 10.0, z: 0.1 });
+        let h = 0.01;
+        let (mut plain, mut posed) = ([1.0, 0.0], [1.0, 0.0]);
+        let mut pose = sys.0.pose(0.0, &posed);
+        for i in 0..500 {
+            let t = i as f64 * h;
+            let mut k1 = [0.0; 2];
+            sys.derivatives(t, &plain, &mut k1);
+            rk3_step(&sys, t, &mut plain, h, &k1);
+            let pose2 = sys.0.pose(t + 0.5 * h, &half_step_positions::<Osc, f64, 2>(&posed, h));
+            let mut k1 = [0.0; 2];
+            sys.0.derivatives_at(&pose, &posed, &mut k1);
+            pose = rk3_step_posed(&sys.0, t, (i + 1) as f64 * h, &mut posed, h, &k1, &pose2);
+            assert_eq!(plain.map(f64::to_bits), posed.map(f64::to_bits), "step {i}");
+        }
     }
 
     #[test]

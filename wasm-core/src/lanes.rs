@@ -30,7 +30,7 @@ pub trait Real:
     + SubAssign
 {
     /// The result of a comparison, lane by lane.
-    type Mask: Copy + BitAnd<Output = Self::Mask> + BitOr<Output = Self::Mask> + Not<Output = Self::Mask>;
+    type Mask: Copy + Debug + BitAnd<Output = Self::Mask> + BitOr<Output = Self::Mask> + Not<Output = Self::Mask>;
     /// One value of `T` per lane.
     type Each<T: Clone + Debug>: Clone
         + Debug

@@ -249,10 +249,18 @@ impl<R: Real> Plant<R> {
     /// Always inlined: into the run loop, compiled there for the lanes' vector width.
     #[inline(always)]
     pub fn rates(&self, t: f64, x: &[R; N], u: R, dx: &mut [R; N], obs: Option<&mut Observation<R>>) {
+        let pose = self.pose(t, x);
+        self.rates_at(&pose, x, u, dx, obs);
+    }
+
+    /// The part of f(t, x) that only the time and the positions (x_H, y_H, θ1, θ2) enter: the
+    /// bodies' pose, the road input, the cylinders' geometry. The other states of `x` are not
+    /// read (a test checks it), so the run loop can compute a stage's pose from its positions
+    /// alone, ahead of the stage before ([`crate::integrate::Posed`]).
+    #[inline(always)]
+    pub fn pose(&self, t: f64, x: &[R; N]) -> PlantPose<R> {
         let q = [x[ix::X_H], x[ix::Y_H], x[ix::THETA1], x[ix::THETA2]];
-        let qd = [x[ix::VX_H], x[ix::VY_H], x[ix::OMEGA1], x[ix::OMEGA2]];
-        let b = &self.body;
-        let k = Kinematics::new(b, &q, &qd);
+        let body = crate::vehicle::Pose::new(&self.body, &q);
         let mut road = RoadInput::<R>::default();
         if self.road_shared {
             // Off the bumps the input is exactly zero, as `at` would give it.
@@ -266,13 +274,27 @@ impl<R: Real> Plant<R> {
                 }
             }
         }
+        // Lift cylinders between C (chassis) and E (implement).
+        let (len, jac) = cylinder_jacobian(&body);
+        let x_cyl = len - self.cyl.retracted_length;
+        PlantPose { body, road, jac, x_cyl, volumes: self.cyl.volumes(x_cyl) }
+    }
+
+    /// ẋ = f(t, x) at the pose of (t, x) ([`Self::pose`]); the same operations as
+    /// [`Self::rates`], so the same bits.
+    #[inline(always)]
+    pub fn rates_at(&self, pose: &PlantPose<R>, x: &[R; N], u: R, dx: &mut [R; N], obs: Option<&mut Observation<R>>) {
+        let qd = [x[ix::VX_H], x[ix::VY_H], x[ix::OMEGA1], x[ix::OMEGA2]];
+        let b = &self.body;
+        let k = Kinematics::at(pose.body, &qd);
+        let road = pose.road;
 
         let mut gf = GenForce::default();
         // Tires under A and B, horizontal references at the reference axle positions.
         let x_ref_a = b.h0[0] + b.a_h[0];
         let x_ref_b = b.h0[0] + b.b_h[0];
         let fa = self.tire_force(
-            k.p_a,
+            k.pose.p_a,
             k.v_a,
             x_ref_a,
             road.y_front,
@@ -282,7 +304,7 @@ impl<R: Real> Plant<R> {
             road.vx_front,
         );
         let fb = self.tire_force(
-            k.p_b,
+            k.pose.p_b,
             k.v_b,
             x_ref_b,
             road.y_rear,
@@ -291,15 +313,14 @@ impl<R: Real> Plant<R> {
             road.x_rear,
             road.vx_rear,
         );
-        gf.on_chassis(k.r_ah, fa);
-        gf.on_chassis(k.r_bh, fb);
+        gf.on_chassis(k.pose.r_ah, fa);
+        gf.on_chassis(k.pose.r_bh, fb);
 
         // Lift cylinders between C (chassis) and E (implement), through their length's
-        // Jacobian (model 2.3.0, docs/model.md §2.5).
-        let (len, jac) = cylinder_jacobian(&k);
+        // Jacobian (model 2.3.0, docs/model.md §2.5), from the pose.
+        let (jac, x_cyl) = (pose.jac, pose.x_cyl);
         let l_dot = qd[2] * jac[0] + qd[3] * jac[1];
-        let x_cyl = len - self.cyl.retracted_length;
-        let (p_a, p_b) = self.chamber_pressures(x_cyl, x);
+        let (p_a, p_b) = self.pressures_at(pose.volumes, x);
         let f_cyl = self.cyl.force(p_a, p_b, l_dot) + self.end_stop_force(x_cyl, l_dot);
 
         // The cylinder's generalized force enters last: it is on the chain from this stage's
@@ -327,7 +348,7 @@ impl<R: Real> Plant<R> {
         dx[ix::ACC_OIL] = q_acc;
 
         if let Some(o) = obs {
-            let r_cab = rot_sc(k.sc1, b.cab_h);
+            let r_cab = rot_sc(k.pose.sc1, b.cab_h);
             *o = Observation {
                 road,
                 cabin_acc: chassis_point_vertical_acc(r_cab, &qd, &qdd),
@@ -391,7 +412,14 @@ impl<R: Real> Plant<R> {
     /// the rod side is vented.
     #[inline(always)]
     pub fn chamber_pressures(&self, x_cyl: R, x: &[R; N]) -> (R, R) {
-        let (p_a, p_b) = self.cyl.pressures(x_cyl, x[ix::OIL_A], x[ix::OIL_B]);
+        self.pressures_at(self.cyl.volumes(x_cyl), x)
+    }
+
+    /// Chamber pressures p_A, p_B (Pa) in chambers of volumes (V_A, V_B) (m³); p_B is tank (0)
+    /// when the rod side is vented.
+    #[inline(always)]
+    pub fn pressures_at(&self, (va, vb): (R, R), x: &[R; N]) -> (R, R) {
+        let (p_a, p_b) = (self.cyl.pressure(x[ix::OIL_A], va), self.cyl.pressure(x[ix::OIL_B], vb));
         (p_a, if self.rod_vented { R::splat(0.0) } else { p_b })
     }
 
@@ -410,14 +438,14 @@ impl<R: Real> Plant<R> {
 }
 
 /// The lift cylinders' length l = |CE| (m) and the angular part of its Jacobian
-/// J = ∂l/∂q = (0, 0, J_θ1, J_θ2), m/rad, at the points of `k` (its velocities are not read):
+/// J = ∂l/∂q = (0, 0, J_θ1, J_θ2), m/rad, at a pose:
 ///   J_θ1 = ((D − C) × (E − C))/l,  J_θ2 = ((E − D) × (E − C))/l
 /// (rotated offsets r_DH − r_CH and r_ED; the chassis translation moves C and E alike, so its
 /// entries are zero). Then l̇ = J·q̇, and by virtual work the cylinder force F along CE (on E,
 /// reversed on C) enters the equations of motion as the generalized force J F alone: the
 /// same as summing its point contributions (§2.3), without the terms that cancel.
 #[inline(always)]
-pub fn cylinder_jacobian<R: Real>(k: &Kinematics<R>) -> (R, [R; 2]) {
+pub fn cylinder_jacobian<R: Real>(k: &crate::vehicle::Pose<R>) -> (R, [R; 2]) {
     let ce = sub(k.p_e, k.p_c);
     let len = (ce[0] * ce[0] + ce[1] * ce[1]).sqrt();
     // One division for both entries.
@@ -538,10 +566,39 @@ impl Plant {
     }
 }
 
+/// What [`Plant::pose`] computes from a stage's time and positions.
+#[derive(Clone, Copy, Debug)]
+pub struct PlantPose<R: Real = f64> {
+    /// The bodies' points and the mass matrix's reduced form.
+    pub body: crate::vehicle::Pose<R>,
+    /// The road under the tires at the stage's time.
+    pub road: RoadInput<R>,
+    /// The cylinders' length Jacobian (J_θ1, J_θ2), m/rad ([`cylinder_jacobian`]).
+    pub jac: [R; 2],
+    /// Piston position x_cyl = |CE| − l_cyl⁰, m.
+    pub x_cyl: R,
+    /// Chamber volumes (V_A, V_B) of all n cylinders at x_cyl, m³.
+    pub volumes: (R, R),
+}
+
 /// The plant with its valve command held (zero-order hold between controller samples).
 pub struct Held<'a, R: Real = f64> {
     pub plant: &'a Plant<R>,
     pub u: R,
+}
+
+impl<R: Real> crate::integrate::Posed<N, R> for Held<'_, R> {
+    type Pose = PlantPose<R>;
+    const KINEMATIC: &'static [(usize, usize)] =
+        &[(ix::X_H, ix::VX_H), (ix::Y_H, ix::VY_H), (ix::THETA1, ix::OMEGA1), (ix::THETA2, ix::OMEGA2)];
+    #[inline(always)]
+    fn pose(&self, t: f64, x: &[R; N]) -> PlantPose<R> {
+        self.plant.pose(t, x)
+    }
+    #[inline(always)]
+    fn derivatives_at(&self, pose: &PlantPose<R>, x: &[R; N], dx: &mut [R; N]) {
+        self.plant.rates_at(pose, x, self.u, dx, None);
+    }
 }
 
 impl<R: Real> System<N, R> for Held<'_, R> {
@@ -558,6 +615,27 @@ impl<R: Real> System<N, R> for Held<'_, R> {
 mod tests {
     use super::*;
 
+    /// The run loop computes a stage's pose from its positions alone (`rk3_step_posed`), so
+    /// the pose must not read any other state: every other state changed, the same bits.
+    #[test]
+    fn the_pose_reads_only_the_time_and_the_positions() {
+        let s = crate::presets::case1();
+        for circuit in [Circuit::Valve, Circuit::Passive] {
+            let plant = Plant::new(&s, circuit);
+            let x = plant.equilibrium(s.cylinder.rod_pressure_static).unwrap();
+            let mut other = x;
+            for (i, v) in other.iter_mut().enumerate().skip(ix::VX_H) {
+                *v = *v * 1.5 + 0.01 * i as f64;
+            }
+            // On the bump, so the road input is not zero.
+            let t = 1.3;
+            assert_eq!(format!("{:?}", plant.pose(t, &x)), format!("{:?}", plant.pose(t, &other)));
+            let mut moved = x;
+            moved[ix::THETA2] += 1e-3;
+            assert_ne!(format!("{:?}", plant.pose(t, &x)), format!("{:?}", plant.pose(t, &moved)));
+        }
+    }
+
     /// The Jacobian form of l̇ and of the cylinder's generalized force against the points'
     /// velocities and forces (§2.3, §2.5) and against a finite difference of the length.
     #[test]
@@ -573,8 +651,8 @@ mod tests {
                 ([-0.02, 1.21, -0.05, 0.4], [-0.2, 0.2, -0.7, 0.9]),
             ] {
                 let k = Kinematics::new(b, &q, &qd);
-                let (len, jac) = cylinder_jacobian(&k);
-                let ce = sub(k.p_e, k.p_c);
+                let (len, jac) = cylinder_jacobian(&k.pose);
+                let ce = sub(k.pose.p_e, k.pose.p_c);
                 let e = [ce[0] / len, ce[1] / len];
                 // l̇ = e·(v_E − v_C).
                 let rel_v = sub(k.v_e, k.v_c);
@@ -585,17 +663,17 @@ mod tests {
                 let h = 1e-6;
                 let length = |sign: f64| {
                     let qh: [f64; 4] = std::array::from_fn(|i| q[i] + sign * h * qd[i]);
-                    cylinder_jacobian(&Kinematics::new(b, &qh, &[0.0; 4])).0
+                    cylinder_jacobian(&crate::vehicle::Pose::new(b, &qh)).0
                 };
                 approx::assert_relative_eq!(l_dot, (length(1.0) - length(-1.0)) / (2.0 * h), max_relative = 1e-7);
                 // F along e on E (an implement point) and −F on C (a chassis point).
                 let f = 3.7e5;
                 let mut points = GenForce::default();
-                points.on_implement(k.r_dh, k.r_ed, [f * e[0], f * e[1]]);
-                points.on_chassis(k.r_ch, [-f * e[0], -f * e[1]]);
+                points.on_implement(k.pose.r_dh, k.pose.r_ed, [f * e[0], f * e[1]]);
+                points.on_chassis(k.pose.r_ch, [-f * e[0], -f * e[1]]);
                 let want = [0.0, 0.0, f * jac[0], f * jac[1]];
-                for i in 0..4 {
-                    approx::assert_abs_diff_eq!(points.0[i], want[i], epsilon = 1e-9 * f);
+                for (got, want) in points.0.iter().zip(want) {
+                    approx::assert_abs_diff_eq!(*got, want, epsilon = 1e-9 * f);
                 }
             }
         }

@@ -2,7 +2,7 @@
 //! hold, outputs at the output rate and metrics at the plant rate; and the multi-mode report.
 
 use crate::control::{ActiveRideControl, Command, Measurement};
-use crate::integrate::{check_finite, finite_probe, rk3_step, RunError};
+use crate::integrate::{check_finite, finite_probe, half_step_positions, rk3_step, rk3_step_posed, RunError};
 use crate::metrics::{reductions, Metrics, MetricsAccumulator, METRIC_COUNT};
 use crate::plant::{ix, Circuit, Held, Observation, Plant, N};
 use crate::scenario::Scenario;
@@ -476,6 +476,15 @@ fn run_lanes<R: crate::lanes::Real>(
     let mut lift_off_time: R::Each<f64> = R::each(|_| 0.0);
     let stroke: R::Each<f64> = R::each(|l| plants[l].cyl.stroke);
     let alive = |failed: &R::Each<Option<RunError>>| failed.as_ref().iter().any(|f| f.is_none());
+    // A single run computes each RK stage's pose ahead, while the stage before it is evaluated
+    // (`rk3_step_posed`: the same operations, so the same bits): it is bound by the latency of
+    // the chain from a stage's velocities to the next's, which the pose's sines, square root
+    // and divisions then leave. Ensemble lanes are bound by their instruction count instead,
+    // which keeping the poses between stages raises (measured: a single run about 10 % faster,
+    // an ensemble of four about 4 % slower), so they step as before.
+    let posed = R::LANES == 1;
+    // The pose of each step's first stage, computed by the step before.
+    let mut pose = plant.pose(0.0, &x);
     for i in 0..=steps {
         let t = i as f64 * dt;
         if let Some(flag) = cancel {
@@ -486,9 +495,17 @@ fn run_lanes<R: crate::lanes::Real>(
                 break;
             }
         }
+        // Stage 2's pose first: it needs only x, and the processor computes it while the
+        // rates below wait on their own chain.
+        // (Ensembles: a stand-in the loop never reads, which the compiler drops.)
+        let pose2 = if posed { plant.pose(t + 0.5 * dt, &half_step_positions::<Held<R>, R, N>(&x, dt)) } else { pose };
         // The rates with the command held from the last sample; the observation (which the
         // command does not enter) is the controller's measurement.
-        plant.rates(t, &x, u, &mut k1, Some(&mut obs));
+        if posed {
+            plant.rates_at(&pose, &x, u, &mut k1, Some(&mut obs));
+        } else {
+            plant.rates(t, &x, u, &mut k1, Some(&mut obs));
+        }
         let p_l = obs.p_a - plant.cyl.alpha * obs.p_b;
         let angle = plant.boom_angle(&x);
         if has_arc && i % ctrl_every == 0 {
@@ -578,7 +595,12 @@ fn run_lanes<R: crate::lanes::Real>(
             break;
         }
         let held = Held { plant: &plant, u };
-        rk3_step(&held, t, &mut x, dt, &k1);
+        let t_next = (i + 1) as f64 * dt;
+        if posed {
+            pose = rk3_step_posed(&held, t, t_next, &mut x, dt, &k1, &pose2);
+        } else {
+            rk3_step(&held, t, &mut x, dt, &k1);
+        }
         let finite = finite_probe(&x);
         for l in 0..lanes {
             if failed[l].is_none() && finite.lane(l) != 0.0 {

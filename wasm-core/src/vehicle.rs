@@ -159,9 +159,13 @@ impl<R: Real> Body<R> {
     }
 }
 
-/// Positions and velocities of the points that carry forces, for one state.
+/// The positions of the points that carry forces and the mass matrix's reduced form, for one
+/// configuration q = (x_H, y_H, θ1, θ2): everything of the right-hand side that the velocities
+/// do not enter. The run loop computes a stage's pose while the stage before it is still being
+/// evaluated ([`crate::integrate::Posed`]): the positions of an RK stage follow from the
+/// velocities of the one before, not from its accelerations.
 #[derive(Clone, Copy, Debug)]
-pub struct Kinematics<R: Real = f64> {
+pub struct Pose<R: Real = f64> {
     /// (sin θ1, cos θ1) of the chassis, shared by all its points.
     pub sc1: (R, R),
     /// Rotated chassis offsets from H.
@@ -177,20 +181,17 @@ pub struct Kinematics<R: Real = f64> {
     pub p_b: V2<R>,
     pub p_c: V2<R>,
     pub p_e: V2<R>,
-    /// Absolute velocities.
-    pub v_a: V2<R>,
-    pub v_b: V2<R>,
-    pub v_c: V2<R>,
-    pub v_e: V2<R>,
+    /// The Schur complement S of [`accelerations`]: its off-diagonal μ r1·r2, kg·m², and
+    /// 1/det S, 1/(kg·m²)²; `regular` where det S > 0 (false for a NaN determinant too).
+    pub s01: R,
+    pub inv_det: R,
+    pub regular: R::Mask,
 }
 
-impl<R: Real> Kinematics<R> {
-    /// q = (x_H, y_H, θ1, θ2), qd = q̇.
+impl<R: Real> Pose<R> {
     #[inline(always)]
-    pub fn new(b: &Body<R>, q: &[R; 4], qd: &[R; 4]) -> Kinematics<R> {
+    pub fn new(b: &Body<R>, q: &[R; 4]) -> Pose<R> {
         let rh = [q[0], q[1]];
-        let vh = [qd[0], qd[1]];
-        let (w1, w2) = (qd[2], qd[3]);
         // One sine/cosine per body, shared by all its points.
         let [sc1, sc2] = R::sin_cos_pair(q[2], q[3]);
         let r_ah = rot_sc(sc1, b.a_h);
@@ -199,10 +200,13 @@ impl<R: Real> Kinematics<R> {
         let r_dh = rot_sc(sc1, b.d_h);
         let r_gd = rot_sc(sc2, b.g_d);
         let r_ed = rot_sc(sc2, b.e_d);
-        let chassis_v = |r: V2<R>| add(vh, [-w1 * r[1], w1 * r[0]]);
         let p_d = add(rh, r_dh);
-        let v_d = chassis_v(r_dh);
-        Kinematics {
+        let (r1, r2) = (r_dh, r_gd);
+        let s01 = b.mu * (r1[0] * r2[0] + r1[1] * r2[1]);
+        let det = b.s00 * b.s11 - s01 * s01;
+        // One division for both angular accelerations (model 2.2.0).
+        let inv_det = R::splat(1.0) / det;
+        Pose {
             sc1,
             r_ah,
             r_bh,
@@ -214,10 +218,45 @@ impl<R: Real> Kinematics<R> {
             p_b: add(rh, r_bh),
             p_c: add(rh, r_ch),
             p_e: add(p_d, r_ed),
-            v_a: chassis_v(r_ah),
-            v_b: chassis_v(r_bh),
-            v_c: chassis_v(r_ch),
-            v_e: add(v_d, [-w2 * r_ed[1], w2 * r_ed[0]]),
+            s01,
+            inv_det,
+            regular: det.gt(R::splat(0.0)),
+        }
+    }
+}
+
+/// Positions and velocities of the points that carry forces, for one state.
+#[derive(Clone, Copy, Debug)]
+pub struct Kinematics<R: Real = f64> {
+    /// The positions (and the mass matrix's reduced form).
+    pub pose: Pose<R>,
+    /// Absolute velocities.
+    pub v_a: V2<R>,
+    pub v_b: V2<R>,
+    pub v_c: V2<R>,
+    pub v_e: V2<R>,
+}
+
+impl<R: Real> Kinematics<R> {
+    /// q = (x_H, y_H, θ1, θ2), qd = q̇.
+    #[inline(always)]
+    pub fn new(b: &Body<R>, q: &[R; 4], qd: &[R; 4]) -> Kinematics<R> {
+        Kinematics::at(Pose::new(b, q), qd)
+    }
+
+    /// The velocities qd = q̇ at a pose.
+    #[inline(always)]
+    pub fn at(pose: Pose<R>, qd: &[R; 4]) -> Kinematics<R> {
+        let vh = [qd[0], qd[1]];
+        let (w1, w2) = (qd[2], qd[3]);
+        let chassis_v = |r: V2<R>| add(vh, [-w1 * r[1], w1 * r[0]]);
+        let v_d = chassis_v(pose.r_dh);
+        Kinematics {
+            v_a: chassis_v(pose.r_ah),
+            v_b: chassis_v(pose.r_bh),
+            v_c: chassis_v(pose.r_ch),
+            v_e: add(v_d, [-w2 * pose.r_ed[1], w2 * pose.r_ed[0]]),
+            pose,
         }
     }
 }
@@ -253,7 +292,7 @@ impl<R: Real> GenForce<R> {
 /// J_G = ∂v_G/∂q̇ = [[1, 0, −r1y, −r2y], [0, 1, r1x, r2x]] with r1 = r_DH, r2 = r_GD.
 #[inline]
 fn jacobian_g(k: &Kinematics) -> [[f64; 4]; 2] {
-    let (r1, r2) = (k.r_dh, k.r_gd);
+    let (r1, r2) = (k.pose.r_dh, k.pose.r_gd);
     [[1.0, 0.0, -r1[1], -r2[1]], [0.0, 1.0, r1[0], r2[0]]]
 }
 
@@ -297,7 +336,8 @@ pub fn accelerations<R: Real>(
     mut q_force: GenForce<R>,
     q_angles: [R; 2],
 ) -> [R; 4] {
-    let (r1, r2) = (k.r_dh, k.r_gd);
+    let pose = &k.pose;
+    let (r1, r2) = (pose.r_dh, pose.r_gd);
     q_force.0[1] -= b.m1 * b.g;
     q_force.on_implement(r1, r2, [R::splat(0.0), -b.m2 * b.g]);
     // Velocity-product term m2 J_Gᵀ c with c = θ̇1² r1 + θ̇2² r2.
@@ -305,23 +345,18 @@ pub fn accelerations<R: Real>(
     let c = [b.m2 * (w1 * r1[0] + w2 * r2[0]), b.m2 * (w1 * r1[1] + w2 * r2[1])];
     let f = [q_force.0[0] + c[0], q_force.0[1] + c[1]];
     let g = [q_force.0[2] + cross(r1, c), q_force.0[3] + cross(r2, c)];
-    // S and the reduced right-hand side g − Bᵀf/m (Bᵀf = m2 (r1 × f, r2 × f)).
-    let s01 = b.mu * (r1[0] * r2[0] + r1[1] * r2[1]);
-    let det = b.s00 * b.s11 - s01 * s01;
-    // Also refuses a NaN determinant.
-    let regular = det.gt(R::splat(0.0));
+    // S (from the pose) and the reduced right-hand side g − Bᵀf/m (Bᵀf = m2 (r1 × f, r2 × f)).
+    let (s01, inv_det) = (pose.s01, pose.inv_det);
     let k_bf = b.m2_share;
     let h0 = (g[0] - k_bf * cross(r1, f)) + q_angles[0];
     let h1 = (g[1] - k_bf * cross(r2, f)) + q_angles[1];
-    // One division for both (model 2.2.0).
-    let inv_det = R::splat(1.0) / det;
     let a1 = (b.s11 * h0 - s01 * h1) * inv_det;
     let a2 = (b.s00 * h1 - s01 * h0) * inv_det;
     // B θ̈ = m2 (−r1y a1 − r2y a2, r1x a1 + r2x a2).
     let xdd = (f[0] + b.m2 * (r1[1] * a1 + r2[1] * a2)) * b.inv_m_total;
     let ydd = (f[1] - b.m2 * (r1[0] * a1 + r2[0] * a2)) * b.inv_m_total;
     let nan = R::splat(f64::NAN);
-    [xdd, ydd, a1, a2].map(|v| R::select(regular, v, nan))
+    [xdd, ydd, a1, a2].map(|v| R::select(pose.regular, v, nan))
 }
 
 /// Vertical acceleration of a chassis point with rotated offset r from H, m/s² (kinematic,
@@ -351,11 +386,11 @@ mod tests {
                 // Reference: the generalized forces assembled term by term, M solved by LU.
                 let mut rhs = GenForce(f);
                 rhs.0[1] -= b.m1 * b.g;
-                rhs.on_implement(k.r_dh, k.r_gd, [0.0, -b.m2 * b.g]);
+                rhs.on_implement(k.pose.r_dh, k.pose.r_gd, [0.0, -b.m2 * b.g]);
                 let jg = jacobian_g(&k);
                 let cen = [
-                    b.m2 * (qd[2] * qd[2] * k.r_dh[0] + qd[3] * qd[3] * k.r_gd[0]),
-                    b.m2 * (qd[2] * qd[2] * k.r_dh[1] + qd[3] * qd[3] * k.r_gd[1]),
+                    b.m2 * (qd[2] * qd[2] * k.pose.r_dh[0] + qd[3] * qd[3] * k.pose.r_gd[0]),
+                    b.m2 * (qd[2] * qd[2] * k.pose.r_dh[1] + qd[3] * qd[3] * k.pose.r_gd[1]),
                 ];
                 let v = nalgebra::Vector4::from_fn(|i, _| rhs.0[i] + jg[0][i] * cen[0] + jg[1][i] * cen[1]);
                 let want = mass_matrix(&b, &k).lu().solve(&v).unwrap();

@@ -38,20 +38,41 @@ pub enum RunError {
 #[inline(always)]
 pub(crate) fn rk3_step<S: System<N, R>, R: Real, const N: usize>(sys: &S, t: f64, x: &mut [R; N], h: f64, k1: &[R; N]) {
     let zero = R::splat(0.0);
-    let mut tmp = [zero; N];
     let mut k2 = [zero; N];
     let mut k3 = [zero; N];
-    for i in 0..N {
-        tmp[i] = x[i] + k1[i] * (0.5 * h);
-    }
+    let mut tmp = stage2_states(x, k1, h);
     sys.derivatives(t + 0.5 * h, &tmp, &mut k2);
     for i in 0..N {
-        tmp[i] = x[i] + (k2[i] * 2.0 - k1[i]) * h;
+        tmp[i] = stage3(x[i], k1[i], k2[i], h);
     }
     sys.derivatives(t + h, &tmp, &mut k3);
     for i in 0..N {
-        x[i] += (k1[i] + k2[i] * 4.0 + k3[i]) * (h / 6.0);
+        x[i] = advance(x[i], k1[i], k2[i], k3[i], h);
     }
+}
+
+/// RK3's stage states and its update, one state at a time, shared by [`rk3_step`] and
+/// [`rk3_step_posed`] (whose positions ahead must be these very operations): stage 2's
+/// x + h/2·k1, stage 3's x + h·(2k2 − k1), the step's x + h/6·(k1 + 4k2 + k3).
+#[inline(always)]
+fn stage2_states<R: Real, const N: usize>(x: &[R; N], k1: &[R; N], h: f64) -> [R; N] {
+    let mut tmp = [R::splat(0.0); N];
+    for i in 0..N {
+        tmp[i] = stage2(x[i], k1[i], h);
+    }
+    tmp
+}
+#[inline(always)]
+fn stage2<R: Real>(x: R, k1: R, h: f64) -> R {
+    x + k1 * (0.5 * h)
+}
+#[inline(always)]
+fn stage3<R: Real>(x: R, k1: R, k2: R, h: f64) -> R {
+    x + (k2 * 2.0 - k1) * h
+}
+#[inline(always)]
+fn advance<R: Real>(x: R, k1: R, k2: R, k3: R, h: f64) -> R {
+    x + (k1 + k2 * 4.0 + k3) * (h / 6.0)
 }
 
 /// A [`System`] whose right-hand side splits into a part that only the time and some states
@@ -90,30 +111,27 @@ pub(crate) fn rk3_step_posed<S: Posed<N, R>, R: Real, const N: usize>(
     pose2: &S::Pose,
 ) -> S::Pose {
     let zero = R::splat(0.0);
-    let mut tmp = [zero; N];
     let mut k2 = [zero; N];
     let mut k3 = [zero; N];
-    for i in 0..N {
-        tmp[i] = x[i] + k1[i] * (0.5 * h);
-    }
-    // Stage 3's positions x_p + h·(2k2_p − k1_p), with k2_p = x_v of stage 2 (tmp).
+    let mut tmp = stage2_states(x, k1, h);
+    // Stage 3's positions, with k2_p = x_v of stage 2 (tmp).
     let mut ahead = [zero; N];
     for &(p, v) in S::KINEMATIC {
-        ahead[p] = x[p] + (tmp[v] * 2.0 - k1[p]) * h;
+        ahead[p] = stage3(x[p], k1[p], tmp[v], h);
     }
     let pose3 = sys.pose(t + h, &ahead);
     sys.derivatives_at(pose2, &tmp, &mut k2);
     for i in 0..N {
-        tmp[i] = x[i] + (k2[i] * 2.0 - k1[i]) * h;
+        tmp[i] = stage3(x[i], k1[i], k2[i], h);
     }
-    // The next step's positions x_p + h/6·(k1_p + 4k2_p + k3_p), with k3_p = x_v of stage 3.
+    // The next step's positions, with k3_p = x_v of stage 3.
     for &(p, v) in S::KINEMATIC {
-        ahead[p] = x[p] + (k1[p] + k2[p] * 4.0 + tmp[v]) * (h / 6.0);
+        ahead[p] = advance(x[p], k1[p], k2[p], tmp[v], h);
     }
     let pose_next = sys.pose(t_next, &ahead);
     sys.derivatives_at(&pose3, &tmp, &mut k3);
     for i in 0..N {
-        x[i] += (k1[i] + k2[i] * 4.0 + k3[i]) * (h / 6.0);
+        x[i] = advance(x[i], k1[i], k2[i], k3[i], h);
     }
     pose_next
 }
@@ -124,7 +142,7 @@ pub(crate) fn rk3_step_posed<S: Posed<N, R>, R: Real, const N: usize>(
 pub(crate) fn half_step_positions<S: Posed<N, R>, R: Real, const N: usize>(x: &[R; N], h: f64) -> [R; N] {
     let mut ahead = [R::splat(0.0); N];
     for &(p, v) in S::KINEMATIC {
-        ahead[p] = x[p] + x[v] * (0.5 * h);
+        ahead[p] = stage2(x[p], x[v], h);
     }
     ahead
 }

@@ -471,10 +471,13 @@ fn run_lanes<R: crate::lanes::Real>(
         R::each(|_| Series::with_capacity(n_out, [has_arc && keep, has_arc && keep, mode == Mode::Prc && keep]));
     let mut cmd: R::Each<Command> = R::each(|_| Command::default());
     let mut u = zero;
-    let mut tire_force_min: R::Each<[f64; 2]> = R::each(|_| [f64::INFINITY; 2]);
-    let mut airborne: R::Each<[f64; 2]> = R::each(|_| [0.0; 2]);
-    let mut lift_off_time: R::Each<f64> = R::each(|_| 0.0);
+    // The least tire forces (N), the airborne time of each axle and the time with either
+    // wheel off the ground (s), lane by lane in vectors.
+    let mut tire_force_min = [R::splat(f64::INFINITY); 2];
+    let mut airborne = [zero; 2];
+    let mut lift_off_time = zero;
     let stroke: R::Each<f64> = R::each(|l| plants[l].cyl.stroke);
+    let stroke_limit = plant.cyl.stroke + crate::plant::END_STOP_LIMIT;
     let alive = |failed: &R::Each<Option<RunError>>| failed.as_ref().iter().any(|f| f.is_none());
     // A single run computes each RK stage's pose ahead, while the stage before it is evaluated
     // (`rk3_step_posed`: the same operations, so the same bits): it is bound by the latency of
@@ -521,47 +524,75 @@ fn run_lanes<R: crate::lanes::Real>(
         // The finiteness test of `check_finite` (Σ v·0 is 0 for finite v) in every lane at once;
         // a lane that fails it is scanned for the state to name.
         let finite = finite_probe(&k1);
+        // The outputs must be finite too (a state can stay finite while an output, e.g. the
+        // cab point's acceleration with an absurd offset, overflows).
+        let outputs = [obs.cabin_acc, p_l, u, obs.road.y_front, obs.road.y_rear];
+        let outputs_finite = finite_probe(&outputs);
+        // `check_piston_range` in every lane at once (NaN passes it, as there).
+        let off_range =
+            obs.cyl_position.lt(R::splat(-crate::plant::END_STOP_LIMIT)) | obs.cyl_position.gt(stroke_limit);
+        // The common step: every lane alive and every check passed, the bookkeeping in vectors
+        // (the same operations lane by lane as below: adding +0 leaves a time unchanged).
+        let healthy = failed.as_ref().iter().all(|f| f.is_none())
+            && R::all(finite.eq(zero) & outputs_finite.eq(zero))
+            && !R::any(off_range);
+        if healthy {
+            tire_force_min = [tire_force_min[0].min(obs.tire_front), tire_force_min[1].min(obs.tire_rear)];
+            if i < steps {
+                // Time is counted per step, from the state at its start.
+                let off = [obs.tire_front.le(zero), obs.tire_rear.le(zero)];
+                let step = R::splat(dt);
+                airborne[0] += R::select(off[0], step, zero);
+                airborne[1] += R::select(off[1], step, zero);
+                lift_off_time += R::select(off[0] | off[1], step, zero);
+            }
+        }
         for l in 0..lanes {
+            if healthy && !(keep && i % out_every == 0) {
+                break;
+            }
             if failed[l].is_some() {
                 continue;
             }
-            let checked = if finite.lane(l) == 0.0 {
-                Ok(())
-            } else {
-                let k1_l: [f64; N] = std::array::from_fn(|j| k1[j].lane(l));
-                check_finite(&Held { plant: &plants[l], u: u.lane(l) }, t, &k1_l)
-            }
-            .and_then(|_| crate::plant::check_piston_range(t, obs.cyl_position.lane(l), stroke[l]));
-            if let Err(e) = checked {
-                failed[l] = Some(e);
-                continue;
-            }
-            let (front, rear) = (obs.tire_front.lane(l), obs.tire_rear.lane(l));
-            tire_force_min[l] = [tire_force_min[l][0].min(front), tire_force_min[l][1].min(rear)];
-            if i < steps {
-                // Time is counted per step, from the state at its start.
-                let off = [front <= 0.0, rear <= 0.0];
-                for (a, o) in airborne[l].iter_mut().zip(off) {
-                    if o {
-                        *a += dt;
+            let (p_l, angle, cabin_acc) = (p_l.lane(l), angle.lane(l), obs.cabin_acc.lane(l));
+            if !healthy {
+                let checked = if finite.lane(l) == 0.0 {
+                    Ok(())
+                } else {
+                    let k1_l: [f64; N] = std::array::from_fn(|j| k1[j].lane(l));
+                    check_finite(&Held { plant: &plants[l], u: u.lane(l) }, t, &k1_l)
+                }
+                .and_then(|_| crate::plant::check_piston_range(t, obs.cyl_position.lane(l), stroke[l]));
+                if let Err(e) = checked {
+                    failed[l] = Some(e);
+                    continue;
+                }
+                let (front, rear) = (obs.tire_front.lane(l), obs.tire_rear.lane(l));
+                tire_force_min[0].set_lane(l, tire_force_min[0].lane(l).min(front));
+                tire_force_min[1].set_lane(l, tire_force_min[1].lane(l).min(rear));
+                if i < steps {
+                    let off = [front <= 0.0, rear <= 0.0];
+                    for (a, o) in airborne.iter_mut().zip(off) {
+                        if o {
+                            a.set_lane(l, a.lane(l) + dt);
+                        }
+                    }
+                    if off[0] || off[1] {
+                        lift_off_time.set_lane(l, lift_off_time.lane(l) + dt);
                     }
                 }
-                if off[0] || off[1] {
-                    lift_off_time[l] += dt;
+                // One test for all outputs (as `finite_probe`), the names only when one fails.
+                if outputs_finite.lane(l) != 0.0 {
+                    let names = ["cabin_acc", "pressure_load", "valve_cmd", "road_front", "road_rear"];
+                    let (what, v) = names
+                        .into_iter()
+                        .zip(outputs.map(|o| o.lane(l)))
+                        .find(|(_, v)| !v.is_finite())
+                        .expect("a non-finite output");
+                    failed[l] =
+                        Some(RunError::NonFinite { time: t, state: format!("output {what}"), value: format!("{v}") });
+                    continue;
                 }
-            }
-            let (p_l, angle, cabin_acc) = (p_l.lane(l), angle.lane(l), obs.cabin_acc.lane(l));
-            // The outputs must be finite too (a state can stay finite while an output, e.g. the
-            // cab point's acceleration with an absurd offset, overflows).
-            let outputs = [cabin_acc, p_l, u.lane(l), obs.road.y_front.lane(l), obs.road.y_rear.lane(l)];
-            // One test for all (as `finite_probe`), the names only when one fails.
-            if finite_probe(&outputs) != 0.0 {
-                let names = ["cabin_acc", "pressure_load", "valve_cmd", "road_front", "road_rear"];
-                let (what, v) =
-                    names.into_iter().zip(outputs).find(|(_, v)| !v.is_finite()).expect("a non-finite output");
-                failed[l] =
-                    Some(RunError::NonFinite { time: t, state: format!("output {what}"), value: format!("{v}") });
-                continue;
             }
             if keep && i % out_every == 0 {
                 let series = &mut series[l];
@@ -639,12 +670,12 @@ fn run_lanes<R: crate::lanes::Real>(
                     value: format!("{v}"),
                 });
             }
-            m.airborne_time_front = airborne[l][0];
-            m.airborne_time_rear = airborne[l][1];
-            m.tire_force_min_front = tire_force_min[l][0];
-            m.tire_force_min_rear = tire_force_min[l][1];
+            m.airborne_time_front = airborne[0].lane(l);
+            m.airborne_time_rear = airborne[1].lane(l);
+            m.tire_force_min_front = tire_force_min[0].lane(l);
+            m.tire_force_min_rear = tire_force_min[1].lane(l);
             let final_state = std::array::from_fn(|j| x[j].lane(l));
-            Ok(Run { metrics: m, series, initial, final_state, lift_off_time: lift_off_time[l] })
+            Ok(Run { metrics: m, series, initial, final_state, lift_off_time: lift_off_time.lane(l) })
         })
         .collect()
 }

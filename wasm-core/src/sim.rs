@@ -643,7 +643,8 @@ fn run_lanes<R: crate::lanes::Real>(
         }
         if lanes > 1 {
             // A failed lane rides on from a live lane's state (its results are dropped), so
-            // that its NaNs or wild angles do not send every lane down the slow paths.
+            // that its NaNs or wild angles do not send the plant's per-lane selects down both
+            // sides (the run loop's own bookkeeping stays on its per-lane path from then on).
             if let Some(live) = failed.as_ref().iter().position(|f| f.is_none()) {
                 for l in (0..lanes).filter(|&l| failed[l].is_some()) {
                     for v in x.iter_mut() {

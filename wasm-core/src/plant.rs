@@ -453,10 +453,17 @@ pub fn cylinder_jacobian<R: Real>(k: &crate::vehicle::Pose<R>) -> (R, [R; 2]) {
     (len, [cross(sub(k.r_dh, k.r_ch), ce) * inv_len, cross(k.r_ed, ce) * inv_len])
 }
 
+/// Where the piston (at x_cyl, m) has sunk more than [`END_STOP_LIMIT`] past either end of its
+/// stroke (m), lane by lane; a NaN position is not (the finiteness checks catch it).
+#[inline(always)]
+pub fn piston_out_of_range<R: Real>(x_cyl: R, stroke: R) -> R::Mask {
+    x_cyl.lt(R::splat(-END_STOP_LIMIT)) | x_cyl.gt(stroke + END_STOP_LIMIT)
+}
+
 /// Check the states that have a physical range: the piston (at x_cyl, m) may rest on an end
 /// stop of a stroke (m), but not sink 5 cm past it.
 pub fn check_piston_range(t: f64, x_cyl: f64, stroke: f64) -> Result<(), RunError> {
-    if x_cyl < -END_STOP_LIMIT || x_cyl > stroke + END_STOP_LIMIT {
+    if piston_out_of_range(x_cyl, stroke) {
         return Err(RunError::OutOfRange {
             time: t,
             what: format!(

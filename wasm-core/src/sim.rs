@@ -477,7 +477,6 @@ fn run_lanes<R: crate::lanes::Real>(
     let mut airborne = [zero; 2];
     let mut lift_off_time = zero;
     let stroke: R::Each<f64> = R::each(|l| plants[l].cyl.stroke);
-    let stroke_limit = plant.cyl.stroke + crate::plant::END_STOP_LIMIT;
     let alive = |failed: &R::Each<Option<RunError>>| failed.as_ref().iter().any(|f| f.is_none());
     // A single run computes each RK stage's pose ahead, while the stage before it is evaluated
     // (`rk3_step_posed`: the same operations, so the same bits): it is bound by the latency of
@@ -528,9 +527,8 @@ fn run_lanes<R: crate::lanes::Real>(
         // cab point's acceleration with an absurd offset, overflows).
         let outputs = [obs.cabin_acc, p_l, u, obs.road.y_front, obs.road.y_rear];
         let outputs_finite = finite_probe(&outputs);
-        // `check_piston_range` in every lane at once (NaN passes it, as there).
-        let off_range =
-            obs.cyl_position.lt(R::splat(-crate::plant::END_STOP_LIMIT)) | obs.cyl_position.gt(stroke_limit);
+        // `check_piston_range`'s rule in every lane at once.
+        let off_range = crate::plant::piston_out_of_range(obs.cyl_position, plant.cyl.stroke);
         // The common step: every lane alive and every check passed, the bookkeeping in vectors
         // (the same operations lane by lane as below: adding +0 leaves a time unchanged).
         let healthy = failed.as_ref().iter().all(|f| f.is_none())

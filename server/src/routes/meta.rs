@@ -268,12 +268,17 @@ pub fn document() -> Value {
     let ok =
         |code: u16, desc: &str, schema: Value| (code, json!({"description": desc, "content": json_content(schema)}));
     let body = |s: &str| json!({"required": true, "content": json_content(r(s))});
-    // An event stream whose events carry a JSON `schema` object as their data.
+    // An event stream whose events carry a JSON `schema` object as their data. The schema
+    // admits the body as one string (OpenAPI 3.1's reading) and each parsed event, the
+    // `{event, data, id, retry}` object that tools following OpenAPI 3.2's sequential media
+    // types validate event by event (schemathesis's stateful phase does).
     let sse = |schema: &str| {
         (
             200,
             json!({"description": format!("an event stream; each event's data is a {schema} object"),
-            "content": {"text/event-stream": {"schema": {"type": "string"},
+            "content": {"text/event-stream": {"schema": {"type": ["string", "object"],
+                    "properties": {"event": {"type": "string"}, "data": {"type": "string"},
+                        "id": {"type": "string"}, "retry": {"type": "integer"}}},
                 "x-event-data": {"$ref": format!("#/components/schemas/{schema}")}}}}),
         )
     };

@@ -8,7 +8,7 @@ import { clone, encodeShare, decodeShare } from "./js/format.js";
 import { setStatus } from "./js/status.js";
 import { buildSliders, syncControls } from "./js/controls.js";
 import { schedule, startRunner } from "./js/runner.js";
-import { drawCharts, wireCharts, download } from "./js/charts.js";
+import { drawCharts, wireCharts, download, onCanvasResize } from "./js/charts.js";
 import { renderCards } from "./js/cards.js";
 import { drawDemo, drawPresent, wireDemo, syncPlayer, play } from "./js/demo.js";
 import { drawLocusView, drawRobustView, drawSpectrumView, drawSweepView, fillSweepControls, resetSweepRanges } from "./js/design.js";
@@ -138,6 +138,7 @@ async function main() {
   $("export-csv").addEventListener("click", () => download(`ridelab-${state.preset.name}.csv`, new Blob([state.session.csv()], { type: "text/csv" })));
   for (const v of VIEWS) $(`tab-${v}`).addEventListener("click", () => update({ view: v }));
   window.addEventListener("resize", () => update({ redraw: true }));
+  onCanvasResize(() => update({ redraw: true }));
   // The opening state: a shared link's, else case 1 (ride control at its best among the
   // thesis's cases); `?view=` opens a view.
   const shared = readShare();

@@ -302,6 +302,33 @@ fn range(lines: &[Line]) -> (f64, f64, f64, f64) {
     (t0, t1, y0 - pad, y1 + pad)
 }
 
+/// A chart's title at the top centre of `area` inside its margins (`margin` on the left and the
+/// top, `margin_right` on the right, px), as plotters' `caption` places it; returns the top margin
+/// the chart's builder takes (the margin, the title and its padding). Plotters' `caption` measures
+/// the title first, and on the web a measurement lays out a hidden element in the document
+/// (plotters' `estimate_layout` appends a span and reads its `offsetHeight`): a forced layout of
+/// the whole page for every chart, most of a redraw's time. The title's height here is its line
+/// box, 1.2 × the font size (CSS `line-height: normal` of the common sans-serif fonts is
+/// 1.15-1.2), so drawing a chart measures no text.
+fn caption<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    title: &str,
+    size: f64,
+    margin: u32,
+    margin_right: u32,
+) -> Result<u32, String>
+where
+    DB::ErrorType: 'static,
+{
+    let text_h = (1.2 * size).ceil() as u32;
+    let pad = (text_h / 2).min(5);
+    let width = area.dim_in_pixel().0;
+    let x = margin as i32 + (width.saturating_sub(margin + margin_right) / 2) as i32;
+    let font = ("sans-serif", size).into_font().color(&RGBColor(17, 24, 39)).pos(Pos::new(HPos::Center, VPos::Top));
+    area.draw(&Text::new(title.to_string(), (x, (margin + pad) as i32), font)).map_err(|x| format!("{x:?}"))?;
+    Ok(margin + 2 * pad + text_h)
+}
+
 /// The chart frame every plot here shares: caption, margins and label areas scaled by the
 /// device pixel ratio `s`, f64 axes over the given ranges.
 fn frame<'a, DB: DrawingBackend>(
@@ -318,10 +345,11 @@ where
     DB::ErrorType: 'static,
 {
     let px = |v: f64| (v * s).round() as u32;
+    let top = caption(area, title, 14.0 * s, px(8.0), px(22.0))?;
     ChartBuilder::on(area)
-        .caption(title, ("sans-serif", 14.0 * s).into_font().color(&RGBColor(17, 24, 39)))
         .margin(px(8.0))
         .margin_right(px(22.0))
+        .margin_top(top)
         .x_label_area_size(px(34.0))
         .y_label_area_size(px(62.0))
         .build_cartesian_2d(x, y)
@@ -515,10 +543,11 @@ where
     }
     // At most ten decades below the top: the floor of a spectrum is numerical noise.
     let lo = lo.max(hi * 1e-10) * 0.5;
+    let top = caption(area, spec.title, 14.0 * s, px(8.0), px(22.0))?;
     let mut chart = ChartBuilder::on(area)
-        .caption(spec.title, ("sans-serif", 14.0 * s).into_font().color(&RGBColor(17, 24, 39)))
         .margin(px(8.0))
         .margin_right(px(22.0))
+        .margin_top(top)
         .x_label_area_size(px(34.0))
         .y_label_area_size(px(70.0))
         .build_cartesian_2d((f_lo..f_hi).log_scale(), (lo..hi * 2.0).log_scale())
@@ -591,12 +620,10 @@ where
         let pad = 0.08 * (hi - lo).max(1e-9);
         let n = report.modes.len().max(1);
         let labels: Vec<&str> = report.modes.iter().map(|m| m.label()).collect();
+        let top = caption(panel, &format!("{} ({})", def.label, def.display_unit), 13.0 * s, px(8.0), px(8.0))?;
         let mut chart = ChartBuilder::on(panel)
-            .caption(
-                format!("{} ({})", def.label, def.display_unit),
-                ("sans-serif", 13.0 * s).into_font().color(&RGBColor(17, 24, 39)),
-            )
             .margin(px(8.0))
+            .margin_top(top)
             .x_label_area_size(px(28.0))
             .y_label_area_size(px(56.0))
             .build_cartesian_2d(-0.5..n as f64 - 0.5, (lo - pad)..(hi + pad))

@@ -8,11 +8,48 @@ import { showError } from "./status.js";
 const $ = (id) => document.getElementById(id);
 export const CHARTS = ["cabin", "pressure", "boom", "valve", "road"];
 
+// Each canvas's CSS box (px) as a ResizeObserver last reported it. Reading a box (clientWidth)
+// after the page changed forces a layout of the whole page there and then, and a redraw changes
+// the page (cards, readouts, the presentation's texts): read between the charts, that was a
+// layout a chart, most of a slider step's redraw. So a redraw reads no box; a canvas not yet
+// reported (or reported hidden, 0 × 0) is read once, and a box that changes asks for a redraw.
+const boxes = new WeakMap();
+let resized = () => {};
+const observer = typeof ResizeObserver === "function"
+  ? new ResizeObserver((entries) => {
+    let changed = false;
+    for (const e of entries) {
+      const box = [e.contentRect.width, e.contentRect.height];
+      const old = boxes.get(e.target);
+      changed ||= !old || old[0] !== box[0] || old[1] !== box[1];
+      boxes.set(e.target, box);
+    }
+    if (changed) resized();
+  })
+  : null;
+
+// `f` runs when an observed canvas's box changes (the app redraws).
+export function onCanvasResize(f) {
+  resized = f;
+}
+
+function cssBox(c) {
+  const known = boxes.get(c);
+  if (known && known[0] > 0 && known[1] > 0) return known;
+  const box = [c.clientWidth, c.clientHeight];
+  if (observer) {
+    boxes.set(c, box);
+    observer.observe(c);
+  }
+  return box;
+}
+
 // Size a canvas's backing store to its CSS box × the device pixel ratio; returns the ratio.
 export function sizeCanvas(c) {
   const dpr = window.devicePixelRatio || 1;
-  const w = Math.round(c.clientWidth * dpr);
-  const h = Math.round(c.clientHeight * dpr);
+  const [cw, ch] = cssBox(c);
+  const w = Math.round(cw * dpr);
+  const h = Math.round(ch * dpr);
   if (c.width !== w || c.height !== h) {
     c.width = w;
     c.height = h;
@@ -38,21 +75,26 @@ export function drawChart(c, kind, modes, cursor, zoom = 1) {
 export function drawCharts() {
   if (!state.last || state.view !== "tune" || state.present) return;
   const modes = shownModes();
+  // The readouts are written once every chart is drawn: a canvas's font is resolved against the
+  // page's styles, so setting one after a change to the page recomputes them (a chart's text
+  // between two readouts' writes cost a style recalculation a chart).
+  const readouts = [];
   for (const kind of CHARTS) {
     const c = $("chart-" + kind);
     try {
       if (kind === "road") {
         const anyRun = modes.some((m) => state.last.results[m]?.metrics);
-        const key = JSON.stringify([state.roadInputs, anyRun, state.cursor, c.clientWidth, c.clientHeight, window.devicePixelRatio]);
+        const key = JSON.stringify([state.roadInputs, anyRun, state.cursor, cssBox(c), window.devicePixelRatio]);
         if (key === roadKey) continue;
         roadKey = key;
       }
-      showReadout(kind, drawChart(c, kind, modes, state.cursor));
+      readouts.push([kind, drawChart(c, kind, modes, state.cursor)]);
     } catch (e) {
       roadKey = "";
       showError(e);
     }
   }
+  for (const [kind, drawn] of readouts) showReadout(kind, drawn);
 }
 
 // The readout under a chart: time and each line's value at the cursor, in the axis's unit.

@@ -582,6 +582,29 @@ async fn the_presentation_and_the_charts_in(browser: Browser) {
     }
     let pressure = js(&c, "return document.getElementById('readout-pressure').textContent").await;
     assert!(pressure.as_str().unwrap().contains("bar"), "{pressure}");
+
+    // A slider step's redraw measures no text: plotters measures text in the browser by laying
+    // out a hidden span in the body, a layout of the whole page each time (it was one a chart).
+    js(
+        &c,
+        "window.__spans = 0; window.__runs = window.__latency.length;
+         new MutationObserver((ms) => { for (const m of ms) for (const n of m.addedNodes) if (n.nodeName === 'SPAN') window.__spans++; })
+           .observe(document.body, {childList: true});
+         const s = document.getElementById('s-arc-filter_gain');
+         s.value = Number(s.value) + 0.05; s.dispatchEvent(new Event('input', {bubbles: true}));
+         return true;",
+    )
+    .await;
+    wait_for(&c, "return window.__latency.length > window.__runs").await;
+    assert_eq!(js(&c, "return window.__spans").await, json!(0), "a redraw measured text in the page");
+    // The canvases follow their boxes (kept by a ResizeObserver, not read at each redraw).
+    c.set_window_size(1100, 900).await.unwrap();
+    wait_for(
+        &c,
+        "const c = document.getElementById('chart-cabin');
+         return c.clientWidth > 0 && c.width === Math.round(c.clientWidth * (window.devicePixelRatio || 1));",
+    )
+    .await;
     // One cursor: scrubbing in Demo moves the Tune charts' cursor.
     c.find(Locator::Id("tab-demo")).await.unwrap().click().await.unwrap();
     js(

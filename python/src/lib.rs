@@ -143,11 +143,11 @@ fn batch(
         serde_json::from_str(variants).map_err(|e| field("variants", format!("must be a list of objects: {e}")))?;
     // Every variant resolved and validated before anything runs; errors name it.
     let mut jobs = Vec::with_capacity(raw.len());
+    let json = ridelab_core::VariantBase::new(&base);
     for (i, v) in raw.iter().enumerate() {
         let i = first + i;
         let over = overrides(&v.to_string(), &format!("variants[{i}]"))?;
-        let s =
-            ridelab_core::apply_overrides(&base, &over).map_err(|e| invalid(e.prefixed(&format!("variants[{i}]."))))?;
+        let s = json.apply(&over).map_err(|e| invalid(e.prefixed(&format!("variants[{i}]."))))?;
         jobs.push((v.clone(), s));
     }
     if dry_run {

@@ -61,11 +61,18 @@ async fn sweep(workers: usize, n: usize) -> f64 {
     let t0 = Instant::now();
     let (s, b) = request(addr, "POST", "/api/batches", Some(&body)).await.unwrap();
     assert_eq!(s, 202, "{b}");
+    let accepted = t0.elapsed().as_secs_f64();
     let id = serde_json::from_str::<serde_json::Value>(&b).unwrap()["id"].as_i64().unwrap();
     // Waiting on the event stream (it ends with the batch), not polling its status.
     let (_, events) = request(addr, "GET", &format!("/api/batches/{id}/events"), None).await.unwrap();
     assert!(events.contains("event: end"), "{events}");
-    n as f64 / t0.elapsed().as_secs_f64()
+    let total = t0.elapsed().as_secs_f64();
+    eprintln!(
+        "  {workers} worker(s): accepted (variants expanded, validated, stored) in {:.1} ms of {:.1} ms",
+        accepted * 1e3,
+        total * 1e3
+    );
+    n as f64 / total
 }
 
 fn pct(v: &mut [f64], p: f64) -> f64 {

@@ -163,6 +163,13 @@ impl BatchManager {
         let _ = self.db.with(move |c| store::set_running(c, id));
         set_status(Status::Running);
         let failed = Arc::new(AtomicBool::new(false));
+        let pending = Pending {
+            rows: Mutex::new(Vec::with_capacity(FLUSH_ROWS)),
+            db: &self.db,
+            id,
+            failed: &failed,
+            active: &active,
+        };
         self.pool.install(|| {
             // Variants run in ensembles of four lanes (bit for bit their single runs; see
             // ridelab_core::sim::run_ensemble), the chunks spread over the pool.
@@ -199,29 +206,18 @@ impl BatchManager {
                             .collect(),
                     };
                     let n = results.len();
-                    // Queued without waiting: the database thread stores results in order,
-                    // before the final status update sent below.
-                    let failed = failed.clone();
-                    let overrides = overrides.clone();
-                    let mode_name = mode.name();
-                    self.db.submit(move |c| {
-                        for (j, ((metrics, error), ov)) in results.iter().zip(&overrides).enumerate() {
-                            let i = (k * lanes + j) as i64;
-                            let res =
-                                store::insert_result(c, id, i, mode_name, ov, metrics.as_deref(), error.as_deref());
-                            if let Err(e) = res {
-                                tracing::error!(batch = id, error = %e, "storing a batch result failed");
-                                failed.store(true, Ordering::Relaxed);
-                            }
-                        }
+                    let rows = results.into_iter().zip(&overrides).enumerate().map(|(j, ((metrics, error), ov))| Row {
+                        variant: (k * lanes + j) as i64,
+                        mode: mode.name(),
+                        overrides: ov.clone(),
+                        metrics,
+                        error,
                     });
-                    let done = active.extra.done.fetch_add(n, Ordering::Relaxed) + n;
-                    active.tx.send_modify(|p| {
-                        p.done = done;
-                    });
+                    pending.add(rows, n);
                 }
             })
         });
+        pending.flush();
         // Wait for the queued inserts: a round trip behind them on the database thread.
         let _ = self.db.with(|_| Ok::<_, crate::db::StoreError>(()));
         let done = active.extra.done.load(Ordering::Relaxed);
@@ -237,6 +233,80 @@ impl BatchManager {
         self.active.remove(id);
         set_status(status);
         tracing::info!(batch = id, status = status.name(), done, total, "batch finished");
+    }
+}
+
+/// Result rows a batch's workers gather before they go to the database thread together, in
+/// one transaction: 64 rows are about 25 ms of two workers' runs. One job and one commit a
+/// chunk of four (and a progress wake-up with it) cost the batch about 3 % of its speed.
+const FLUSH_ROWS: usize = 64;
+
+/// One run's stored result.
+struct Row {
+    variant: i64,
+    mode: &'static str,
+    overrides: String,
+    metrics: Option<String>,
+    error: Option<String>,
+}
+
+/// The rows computed and not yet sent to the database thread, and where they go.
+struct Pending<'a> {
+    rows: Mutex<Vec<Row>>,
+    db: &'a Db,
+    id: i64,
+    failed: &'a Arc<AtomicBool>,
+    active: &'a Active,
+}
+
+impl Pending<'_> {
+    /// Add a chunk's `n` rows and count them done; past [`FLUSH_ROWS`], send them all.
+    fn add(&self, rows: impl Iterator<Item = Row>, n: usize) {
+        let full = {
+            let mut pending = self.rows.lock().unwrap();
+            pending.extend(rows);
+            self.active.extra.done.fetch_add(n, Ordering::Relaxed);
+            (pending.len() >= FLUSH_ROWS).then(|| std::mem::replace(&mut *pending, Vec::with_capacity(FLUSH_ROWS)))
+        };
+        if let Some(rows) = full {
+            self.send(rows);
+        }
+    }
+
+    /// Send whatever is pending (the batch's end, or its cancellation).
+    fn flush(&self) {
+        let rows = std::mem::take(&mut *self.rows.lock().unwrap());
+        if !rows.is_empty() {
+            self.send(rows);
+        }
+    }
+
+    /// Queue the rows on the database thread without waiting (it stores them in order, before
+    /// the batch's final status), then publish the count done.
+    fn send(&self, rows: Vec<Row>) {
+        let (id, failed) = (self.id, self.failed.clone());
+        self.db.submit(move |c| {
+            let stored = c.transaction().map_err(crate::db::StoreError::from).and_then(|tx| {
+                for r in &rows {
+                    store::insert_result(
+                        &tx,
+                        id,
+                        r.variant,
+                        r.mode,
+                        &r.overrides,
+                        r.metrics.as_deref(),
+                        r.error.as_deref(),
+                    )?;
+                }
+                tx.commit().map_err(crate::db::StoreError::from)
+            });
+            if let Err(e) = stored {
+                tracing::error!(batch = id, error = %e, "storing batch results failed");
+                failed.store(true, Ordering::Relaxed);
+            }
+        });
+        let done = self.active.extra.done.load(Ordering::Relaxed);
+        self.active.tx.send_modify(|p| p.done = done);
     }
 }
 

@@ -518,6 +518,15 @@ async fn of_many_variants_the_first_bad_one_is_reported_and_nothing_is_stored() 
     assert_eq!(s, StatusCode::UNPROCESSABLE_ENTITY, "{v}");
     let paths: Vec<&str> = v["errors"].as_array().unwrap().iter().map(|e| e["path"].as_str().unwrap()).collect();
     assert_eq!(paths, ["variants[7].road.speed"], "{v}");
+    // The list is validated in parts, a thread each: a bad variant in a later part is named by
+    // its index in the whole list.
+    let mut variants = variants;
+    variants[7] = json!({"road.speed": 1.5});
+    let body = json!({"preset": "case1", "variants": variants, "modes": ["none"]});
+    let (s, _, v) = call(&app, "POST", "/api/batches", Some(body)).await;
+    assert_eq!(s, StatusCode::UNPROCESSABLE_ENTITY, "{v}");
+    let paths: Vec<&str> = v["errors"].as_array().unwrap().iter().map(|e| e["path"].as_str().unwrap()).collect();
+    assert_eq!(paths, ["variants[990].payload.mass"], "{v}");
     let (s, _, v) = call(&app, "GET", "/api/batches/1", None).await;
     assert_eq!(s, StatusCode::NOT_FOUND, "{v}");
 }

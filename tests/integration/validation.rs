@@ -65,6 +65,28 @@ fn dotted_overrides_set_fields_and_reject_unknown_paths_and_nan() {
 }
 
 #[test]
+fn a_variant_base_applies_overrides_as_apply_overrides_does() {
+    // Batches and studies apply many variants' overrides to one base through its JSON built
+    // once: the same scenarios, and the same errors, as one call each.
+    let s = presets::case2();
+    let base = ridelab_core::VariantBase::new(&s);
+    let o = |k: &str, v: &str| vec![(k.to_string(), v.to_string())];
+    for set in [
+        o("arc.filter_gain", "3e-8"),
+        o("road.front.height", "0.2"),
+        vec![],
+        o("sim.dtt", "1"),
+        o("payload.mass", "-1"),
+    ] {
+        assert_eq!(base.apply(&set), apply_overrides(&s, &set), "{set:?}");
+    }
+    // Each variant starts from the base, not from the one before.
+    let a = base.apply(&o("payload.mass", "1000")).unwrap();
+    let b = base.apply(&o("arc.filter_gain", "3e-8")).unwrap();
+    assert_eq!((a.payload.mass, b.payload.mass), (1000.0, s.payload.mass));
+}
+
+#[test]
 fn every_preset_is_valid() {
     for p in presets::PRESETS.iter() {
         validate(&(p.build)()).unwrap_or_else(|e| panic!("preset {}: {e}", p.name));

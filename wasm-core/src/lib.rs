@@ -40,6 +40,7 @@ pub use scenario::Scenario;
 pub use sim::{report, run, Mode, Report, ReportOptions};
 pub use validate::{
     apply_overrides, parse_scenario, resolve, scenario_from_value, validate, FieldError, ResolveError, ScenarioError,
+    VariantBase,
 };
 
 /// Changes whenever results can change (physics, numerics, defaults, presets). The golden

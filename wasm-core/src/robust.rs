@@ -9,7 +9,7 @@
 use crate::metrics::{METRICS, METRIC_NAMES};
 use crate::scenario::Scenario;
 use crate::sim::Mode;
-use crate::validate::{apply_overrides, FieldError, ScenarioError};
+use crate::validate::{FieldError, ScenarioError, VariantBase};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -268,10 +268,10 @@ fn draws(
     range: std::ops::Range<u64>,
 ) -> Result<Vec<Scenario>, ScenarioError> {
     let nominal = nominals(s, list);
+    let base = VariantBase::new(s);
     range
         .map(|i| {
-            apply_overrides(s, &draw_around(&nominal, list, spec.seed, i))
-                .map_err(|e| e.prefixed(&format!("sample[{i}].")))
+            base.apply(&draw_around(&nominal, list, spec.seed, i)).map_err(|e| e.prefixed(&format!("sample[{i}].")))
         })
         .collect()
 }

@@ -386,6 +386,24 @@ pub fn apply_overrides(s: &Scenario, overrides: &[(String, String)]) -> Result<S
     resolve(s, None, overrides).map_err(|e| e.prefixed("", ""))
 }
 
+/// [`apply_overrides`] for many variants of one base scenario (a batch's, a Monte Carlo
+/// study's): the base's JSON is built once, not for every variant (about half of one call's
+/// 17 µs for case 1), and each variant is read from its own copy of it.
+pub struct VariantBase {
+    json: serde_json::Value,
+}
+
+impl VariantBase {
+    pub fn new(base: &Scenario) -> VariantBase {
+        VariantBase { json: serde_json::to_value(base).expect("a scenario always serializes") }
+    }
+
+    /// The base with `overrides` applied, validated: as [`apply_overrides`] gives it.
+    pub fn apply(&self, overrides: &[(String, String)]) -> Result<Scenario, ScenarioError> {
+        resolve_json(self.json.clone(), None, overrides).map_err(|e| e.prefixed("", ""))
+    }
+}
+
 /// Set each dotted-path override in a scenario's JSON; the paths that could not be set.
 fn set_overrides(v: &mut serde_json::Value, overrides: &[(String, String)]) -> Vec<FieldError> {
     let mut errors = Vec::new();
@@ -443,7 +461,15 @@ pub fn resolve(
     patch: Option<&serde_json::Value>,
     overrides: &[(String, String)],
 ) -> Result<Scenario, ResolveError> {
-    let mut v = serde_json::to_value(base).expect("a scenario always serializes");
+    resolve_json(serde_json::to_value(base).expect("a scenario always serializes"), patch, overrides)
+}
+
+/// [`resolve`] on the base scenario's JSON.
+fn resolve_json(
+    mut v: serde_json::Value,
+    patch: Option<&serde_json::Value>,
+    overrides: &[(String, String)],
+) -> Result<Scenario, ResolveError> {
     if let Some(p) = patch {
         if !p.is_object() {
             return Err(ResolveError {

@@ -12,7 +12,7 @@ use axum::response::{IntoResponse, Response};
 use axum::routing::get;
 use axum::{Json, Router};
 use ridelab_core::metrics::METRIC_NAMES;
-use ridelab_core::{apply_overrides, Mode};
+use ridelab_core::{Mode, VariantBase};
 use serde::Deserialize;
 use serde_json::{json, Value};
 use std::collections::BTreeMap;
@@ -52,22 +52,49 @@ async fn create(
     let modes = super::unique_modes(req.modes)?;
     let (columns, list) = crate::batches::expand(req.variants, req.sweep, st.config.max_variants)?;
     // Every variant is validated before anything is stored or run, off the async runtime
-    // (20 000 variants take about 0.4 s), one by one: rayon's pools would make it wait for a
-    // running batch, search or study; the first bad variant by index is the one reported.
+    // (20 000 variants take about 0.26 s of one core), on plain threads, one per core for a
+    // long list: rayon's pools would make it wait for a running batch, search or study. The
+    // first bad variant by index is the one reported.
     let prepare_base = base.clone();
     let variants = tokio::task::spawn_blocking(move || {
-        list.into_iter()
-            .enumerate()
-            .map(|(i, ov)| {
-                let scenario = if ov.is_empty() {
-                    prepare_base.clone()
-                } else {
-                    apply_overrides(&prepare_base, &super::overrides(&ov))
-                        .map_err(|e| prefixed(e, &format!("variants[{i}].")))?
-                };
-                Ok(Variant { overrides: ov, scenario })
-            })
-            .collect::<ApiResult<Vec<Variant>>>()
+        let json = VariantBase::new(&prepare_base);
+        let prepare = |first: usize, part: Vec<BTreeMap<String, Value>>| -> ApiResult<Vec<Variant>> {
+            part.into_iter()
+                .enumerate()
+                .map(|(j, ov)| {
+                    let scenario = if ov.is_empty() {
+                        prepare_base.clone()
+                    } else {
+                        json.apply(&super::overrides(&ov))
+                            .map_err(|e| prefixed(e, &format!("variants[{}].", first + j)))?
+                    };
+                    Ok(Variant { overrides: ov, scenario })
+                })
+                .collect()
+        };
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let threads = cores.min(list.len() / 256).max(1);
+        let size = list.len().div_ceil(threads).max(1);
+        let mut parts = Vec::with_capacity(threads);
+        let mut rest = list;
+        while !rest.is_empty() {
+            let tail = rest.split_off(size.min(rest.len()));
+            parts.push(std::mem::replace(&mut rest, tail));
+        }
+        let prepare = &prepare;
+        let done: Vec<ApiResult<Vec<Variant>>> = std::thread::scope(|scope| {
+            let handles: Vec<_> =
+                parts.into_iter().enumerate().map(|(k, part)| scope.spawn(move || prepare(k * size, part))).collect();
+            handles
+                .into_iter()
+                .map(|h| h.join().unwrap_or_else(|_| Err(ApiError::internal("preparing variants panicked"))))
+                .collect()
+        });
+        let mut variants = Vec::new();
+        for part in done {
+            variants.extend(part?);
+        }
+        Ok::<_, ApiError>(variants)
     })
     .await
     .map_err(ApiError::internal)??;

@@ -33,7 +33,9 @@ fn free_port() -> u16 {
 }
 
 async fn start_app() -> String {
-    let web = root().join("web");
+    // `RIDELAB_BENCH_WEB`: another build of the web app (for the benchmark's baseline, e.g. a
+    // worktree's web/ after its `cargo xtask wasm`).
+    let web = std::env::var_os("RIDELAB_BENCH_WEB").map_or_else(|| root().join("web"), PathBuf::from);
     assert!(web.join("pkg").join("ridelab_core_bg.wasm").exists(), "web/pkg is not built: run `cargo xtask test`");
     let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
     let addr = listener.local_addr().unwrap();
@@ -801,7 +803,8 @@ async fn the_presentation_and_the_charts_in(browser: Browser) {
 /// 100 scripted K_f slider moves, one per frame: from the `input` event to the last chart
 /// redrawn (median, 95th percentile), and the WASM ARC run alone. `RIDELAB_BENCH_SLIDER=s-payload-mass`
 /// (any slider's id) moves that slider instead, over 20 % to 35 % of its range: a scenario
-/// slider re-runs all three modes.
+/// slider re-runs all three modes. `RIDELAB_BENCH_WEB=<dir>` serves another build of the app
+/// (a baseline) from the same test binary.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 #[ignore = "benchmark: run explicitly"]
 async fn browser_loop_benchmark() {

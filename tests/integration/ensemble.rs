@@ -66,6 +66,40 @@ fn every_lane_of_an_ensemble_equals_its_scalar_run_bit_for_bit() {
 }
 
 #[test]
+fn the_lanes_controllers_in_vectors_give_each_lane_its_scalar_run() {
+    // ARC's controllers step in vectors in an ensemble: lanes that differ in every part of the
+    // controller (no PD loop; another gate X and T; the low-pass form with a set-point; other
+    // gains), and an ensemble with sensor noise in one lane (then each lane's own controller).
+    use ridelab_core::scenario::FilterKind;
+    for base in [presets::case1(), presets::case2()] {
+        let mut vs = vec![base.clone(); ENSEMBLE_LANES];
+        vs[0].arc.pd_enabled = false;
+        vs[1].arc.threshold *= 0.5;
+        vs[1].arc.period *= 3.0;
+        vs[2].arc.filter = FilterKind::LowPass;
+        vs[2].arc.filter_gain *= 2e-3;
+        vs[2].arc.setpoint_deg = Some(-10.0);
+        vs[3].arc.raising_gain *= 0.4;
+        vs[3].arc.kd *= 2.0;
+        let mut noisy = vs.clone();
+        noisy[1].arc.noise_pressure = 2e4;
+        noisy[1].arc.noise_angle = 1e-4;
+        let mut toggled = false;
+        for set in [&vs, &noisy] {
+            let refs: Vec<&Scenario> = set.iter().collect();
+            for (l, (g, s)) in run_ensemble(&refs, Mode::Arc, None).iter().zip(set.iter()).enumerate() {
+                let want = run_with(s, Mode::Arc, true).unwrap();
+                assert_same(g.as_ref().unwrap(), &run_with(s, Mode::Arc, false).unwrap(), &format!("lane {l}"));
+                // The gate switches in these runs (off at a bump, on again after T).
+                let pd = want.series.pd_active.as_ref().unwrap();
+                toggled |= pd.contains(&0.0) && pd.contains(&1.0) && s.arc.pd_enabled;
+            }
+        }
+        assert!(toggled, "some lane's PD gate switches off and on");
+    }
+}
+
+#[test]
 fn mixed_grids_short_chunks_and_failing_lanes_give_each_scenario_its_scalar_result() {
     let base = presets::case1();
     let mut vs = variants(&base);

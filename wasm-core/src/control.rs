@@ -6,6 +6,7 @@
 //! the boom angle, switched by the counter/threshold state machine of figure 5.3, is added;
 //! the sum is saturated at ±command_limit.
 
+use crate::lanes::Real;
 use crate::scenario::{ArcParams, FilterKind};
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
@@ -181,6 +182,131 @@ impl ActiveRideControl {
             (false, 0.0)
         };
         Command { valve_cmd: saturate(filter_cmd + pd, self.limit), filter_cmd, pd_active }
+    }
+}
+
+/// The filter of [`FirstOrder`] in ensemble lanes: each lane's coefficients and state.
+#[derive(Clone, Debug)]
+struct FirstOrderLanes<R: Real> {
+    b0: R,
+    b1: R,
+    a1: R,
+    x_prev: R,
+    y_prev: R,
+}
+
+impl<R: Real> FirstOrderLanes<R> {
+    fn gather(each: &[&FirstOrder]) -> Self {
+        let g = |f: fn(&FirstOrder) -> f64| R::from_fn(|l| f(each[l]));
+        FirstOrderLanes {
+            b0: g(|f| f.b0),
+            b1: g(|f| f.b1),
+            a1: g(|f| f.a1),
+            x_prev: g(|f| f.x_prev),
+            y_prev: g(|f| f.y_prev),
+        }
+    }
+    /// [`FirstOrder::step`] in every lane.
+    #[inline(always)]
+    fn step(&mut self, x: R) -> R {
+        let y = self.b0 * x + self.b1 * self.x_prev + self.a1 * self.y_prev;
+        self.x_prev = x;
+        self.y_prev = y;
+        y
+    }
+}
+
+/// What the controllers of an ensemble's lanes decided in one sample ([`Command`] in lanes).
+#[derive(Clone, Copy, Debug)]
+pub struct LaneCommand<R: Real> {
+    /// Valve command after saturation, V.
+    pub valve_cmd: R,
+    /// Pressure-filter branch after the lowering/raising gains, V.
+    pub filter_cmd: R,
+    /// 1 where the PD loop was on, else 0.
+    pub pd_active: R,
+}
+
+/// The [`ActiveRideControl`]s of an ensemble's lanes stepped in vectors: the same operations
+/// lane by lane as each lane's own controller, so the same bits (the ensemble tests compare
+/// every lane with its scalar run). The PD gate's counter is held as a float, exact far past
+/// any run's sample count (2⁵³). Sensor noise is drawn lane by lane from each lane's own
+/// generator, so an ensemble with noise in any lane steps the lanes' own controllers instead.
+#[derive(Clone, Debug)]
+pub struct ArcLanes<R: Real> {
+    filter: FirstOrderLanes<R>,
+    derivative: FirstOrderLanes<R>,
+    lowering_gain: R,
+    raising_gain: R,
+    kp: R,
+    kd: R,
+    p_l0: R,
+    setpoint: R,
+    limit: R,
+    /// 1 in a lane whose PD loop is enabled, else 0.
+    pd_enabled: R,
+    /// X, V.
+    threshold: R,
+    /// T in samples.
+    period_samples: R,
+    /// i.
+    counter: R,
+    /// 1 where the gate is on, else 0.
+    active: R,
+}
+
+impl<R: Real> ArcLanes<R> {
+    /// The lanes' controllers as they stand (just built: settled on the static state); None
+    /// if any has sensor noise.
+    pub fn gather(each: &[&ActiveRideControl]) -> Option<Self> {
+        if each.len() != R::LANES || each.iter().any(|c| c.noise_p.is_some() || c.noise_a.is_some()) {
+            return None;
+        }
+        let g = |f: &dyn Fn(&ActiveRideControl) -> f64| R::from_fn(|l| f(each[l]));
+        let flag = |b: bool| if b { 1.0 } else { 0.0 };
+        Some(ArcLanes {
+            filter: FirstOrderLanes::gather(&each.iter().map(|c| &c.filter).collect::<Vec<_>>()),
+            derivative: FirstOrderLanes::gather(&each.iter().map(|c| &c.derivative).collect::<Vec<_>>()),
+            lowering_gain: g(&|c| c.spec.lowering_gain),
+            raising_gain: g(&|c| c.spec.raising_gain),
+            kp: g(&|c| c.spec.kp),
+            kd: g(&|c| c.spec.kd),
+            p_l0: g(&|c| c.p_l0),
+            setpoint: g(&|c| c.setpoint),
+            limit: g(&|c| c.limit),
+            pd_enabled: g(&|c| flag(c.spec.pd_enabled)),
+            threshold: g(&|c| c.gate.threshold),
+            period_samples: g(&|c| c.gate.period_samples as f64),
+            counter: g(&|c| c.gate.counter as f64),
+            active: g(&|c| flag(c.gate.active)),
+        })
+    }
+
+    /// One controller sample in every lane: [`ActiveRideControl::step`] lane by lane.
+    #[inline(always)]
+    pub fn step(&mut self, pressure_load: R, boom_angle: R) -> LaneCommand<R> {
+        let (zero, one) = (R::splat(0.0), R::splat(1.0));
+        // The scalar controller adds its noise, 0 without any (which turns −0 into +0).
+        let (p, a) = (pressure_load + 0.0, boom_angle + 0.0);
+        let raw = self.filter.step(p - self.p_l0);
+        let filter_cmd = R::select(raw.gt(zero), self.lowering_gain * raw, self.raising_gain * raw);
+        let rate = self.derivative.step(a);
+        // The gate (PdGate::step) where the PD loop is enabled: an exceedance resets it, a calm
+        // sample counts and switches it on past T.
+        let enabled = self.pd_enabled.eq(one);
+        let calm = !filter_cmd.copysign(one).gt(self.threshold);
+        let counter = R::select(calm, self.counter + 1.0, zero);
+        let on = calm & (self.active.eq(one) | counter.gt(self.period_samples));
+        self.counter = R::select(enabled, counter, self.counter);
+        self.active = R::select(enabled, R::select(on, one, zero), self.active);
+        let on = enabled & on;
+        let pd = R::select(on, self.kp * (a - self.setpoint) + self.kd * rate, zero);
+        // `f64::clamp(−limit, limit)`: below the floor, then above the ceiling.
+        let u = filter_cmd + pd;
+        let floor = -self.limit;
+        let u = R::select(u.lt(floor), floor, u);
+        let u = R::select(u.gt(self.limit), self.limit, u);
+        LaneCommand { valve_cmd: u, filter_cmd, pd_active: R::select(on, one, zero) }
     }
 }
 

@@ -1,7 +1,7 @@
 //! Whole runs: equilibrium, fixed-step RK3 of the plant, sampled controller with zero-order
 //! hold, outputs at the output rate and metrics at the plant rate; and the multi-mode report.
 
-use crate::control::{ActiveRideControl, Command, Measurement};
+use crate::control::{ActiveRideControl, ArcLanes, Command, Measurement};
 use crate::integrate::{check_finite, finite_probe, half_step_positions, rk3_step, rk3_step_posed, RunError};
 use crate::metrics::{reductions, Metrics, MetricsAccumulator, METRIC_COUNT};
 use crate::plant::{ix, Circuit, Held, Observation, Plant, N};
@@ -470,6 +470,15 @@ fn run_lanes<R: crate::lanes::Real>(
     let mut series: R::Each<Series> =
         R::each(|_| Series::with_capacity(n_out, [has_arc && keep, has_arc && keep, mode == Mode::Prc && keep]));
     let mut cmd: R::Each<Command> = R::each(|_| Command::default());
+    // An ensemble steps its lanes' controllers in vectors (`ArcLanes`: the same operations lane
+    // by lane, so the same bits), unless a lane's sensors are noisy; a single run keeps its own.
+    let mut arc_lanes: Option<ArcLanes<R>> = if R::LANES > 1 && has_arc {
+        ArcLanes::gather(&arc.as_ref().iter().filter_map(Option::as_ref).collect::<Vec<_>>())
+    } else {
+        None
+    };
+    // The filter branch and the PD flag of the last sample, lane by lane, when `arc_lanes` runs.
+    let (mut filter_cmd, mut pd_active) = (zero, zero);
     let mut u = zero;
     // The least tire forces (N), the airborne time of each axle and the time with either
     // wheel off the ground (s), lane by lane in vectors.
@@ -511,12 +520,17 @@ fn run_lanes<R: crate::lanes::Real>(
         let p_l = obs.p_a - plant.cyl.alpha * obs.p_b;
         let angle = plant.boom_angle(&x);
         if has_arc && i % ctrl_every == 0 {
-            for (l, c) in arc.as_mut().iter_mut().enumerate() {
-                if let (Some(c), None) = (c.as_mut(), &failed[l]) {
-                    cmd[l] = c.step(measure(l, p_l, angle));
+            if let Some(lanes) = arc_lanes.as_mut() {
+                let c = lanes.step(p_l, angle);
+                (u, filter_cmd, pd_active) = (c.valve_cmd, c.filter_cmd, c.pd_active);
+            } else {
+                for (l, c) in arc.as_mut().iter_mut().enumerate() {
+                    if let (Some(c), None) = (c.as_mut(), &failed[l]) {
+                        cmd[l] = c.step(measure(l, p_l, angle));
+                    }
                 }
+                u = R::from_fn(|l| cmd[l].valve_cmd);
             }
-            u = R::from_fn(|l| cmd[l].valve_cmd);
             plant.command_rates(&x, u, &mut k1);
         }
         let angle = angle.to_degrees();
@@ -610,8 +624,13 @@ fn run_lanes<R: crate::lanes::Real>(
                 series.pitch.push(x_l(ix::THETA1).to_degrees());
                 series.heave.push(x_l(ix::Y_H) - initial[l].y_h);
                 if let (Some(f), Some(p)) = (series.filter_cmd.as_mut(), series.pd_active.as_mut()) {
-                    f.push(cmd[l].filter_cmd);
-                    p.push(if cmd[l].pd_active { 1.0 } else { 0.0 });
+                    if arc_lanes.is_some() {
+                        f.push(filter_cmd.lane(l));
+                        p.push(pd_active.lane(l));
+                    } else {
+                        f.push(cmd[l].filter_cmd);
+                        p.push(if cmd[l].pd_active { 1.0 } else { 0.0 });
+                    }
                 }
                 if let Some(a) = series.accumulator_pressure.as_mut() {
                     a.push(plants[l].acc.pressure(x_l(ix::ACC_OIL)));

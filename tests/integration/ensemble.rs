@@ -100,6 +100,37 @@ fn the_lanes_controllers_in_vectors_give_each_lane_its_scalar_run() {
 }
 
 #[test]
+fn lanes_on_the_end_stops_give_their_scalar_runs() {
+    // An ensemble's end stops are selects over both sides in every lane: lanes driven onto the
+    // bottom stop (lowering only) and onto the top (raising only), beside ordinary ones.
+    let base = presets::case1();
+    let mut vs = vec![base.clone(); ENSEMBLE_LANES];
+    for (l, v) in vs.iter_mut().enumerate().take(2) {
+        v.arc.pd_enabled = false;
+        v.arc.filter_gain = 3e-6;
+        if l == 0 {
+            v.arc.raising_gain = 0.0;
+        } else {
+            // A shorter stroke, which the raised boom runs past.
+            v.arc.lowering_gain = 0.0;
+            v.cylinder.stroke = 0.47;
+        }
+    }
+    vs[3].payload.mass *= 1.3;
+    let refs: Vec<&Scenario> = vs.iter().collect();
+    let got = run_ensemble(&refs, Mode::Arc, None);
+    let (mut low, mut past_top) = (f64::INFINITY, f64::NEG_INFINITY);
+    for (l, (g, s)) in got.iter().zip(&vs).enumerate() {
+        assert_same(g.as_ref().unwrap(), &run_with(s, Mode::Arc, false).unwrap(), &format!("lane {l}"));
+        let x = &run_with(s, Mode::Arc, true).unwrap().series.cylinder_position;
+        low = x.iter().fold(low, |m, v| m.min(*v));
+        past_top = x.iter().fold(past_top, |m, v| m.max(*v - s.cylinder.stroke));
+    }
+    assert!(low < 0.0, "a lane presses on the bottom stop: lowest piston position {low} m");
+    assert!(past_top > 0.0, "a lane presses on the top stop: {past_top} m past it at most");
+}
+
+#[test]
 fn mixed_grids_short_chunks_and_failing_lanes_give_each_scenario_its_scalar_result() {
     let base = presets::case1();
     let mut vs = variants(&base);

@@ -380,6 +380,13 @@ impl<R: Real> Plant<R> {
     pub fn end_stop_force(&self, x: R, v: R) -> R {
         let stroke = self.cyl.stroke;
         let zero = R::splat(0.0);
+        if R::LANES > 1 {
+            // Ensembles: both sides in every lane and selects, the same values lane by lane (a
+            // few operations; the branches' calls cost more).
+            let below = (x * -END_STOP_STIFFNESS - v * END_STOP_DAMPING).max(zero);
+            let above = ((x - stroke) * -END_STOP_STIFFNESS - v * END_STOP_DAMPING).min(zero);
+            return R::select(x.lt(zero), below, R::select(x.gt(stroke), above, zero));
+        }
         R::select_with(
             x.lt(zero),
             || (x * -END_STOP_STIFFNESS - v * END_STOP_DAMPING).max(zero),

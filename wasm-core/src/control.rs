@@ -12,14 +12,38 @@ use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
 
 /// First-order discrete filter y = (b0 x + b1 x⁻ ) + a1 y⁻ from a Tustin (bilinear) map
-/// s → (2/T)(z − 1)/(z + 1) of a continuous first-order section.
+/// s → (2/T)(z − 1)/(z + 1) of a continuous first-order section; in ensemble lanes
+/// (`FirstOrder<Lanes<L>>`), each lane's coefficients and state.
 #[derive(Clone, Debug)]
-pub struct FirstOrder {
-    b0: f64,
-    b1: f64,
-    a1: f64,
-    x_prev: f64,
-    y_prev: f64,
+pub struct FirstOrder<R: Real = f64> {
+    b0: R,
+    b1: R,
+    a1: R,
+    x_prev: R,
+    y_prev: R,
+}
+
+impl<R: Real> FirstOrder<R> {
+    /// One sample, lane by lane.
+    #[inline(always)]
+    pub fn step(&mut self, x: R) -> R {
+        let y = self.b0 * x + self.b1 * self.x_prev + self.a1 * self.y_prev;
+        self.x_prev = x;
+        self.y_prev = y;
+        y
+    }
+
+    /// The lanes' filters side by side.
+    fn gather(each: &[&FirstOrder]) -> Self {
+        let g = |f: fn(&FirstOrder) -> f64| R::from_fn(|l| f(each[l]));
+        FirstOrder {
+            b0: g(|f| f.b0),
+            b1: g(|f| f.b1),
+            a1: g(|f| f.a1),
+            x_prev: g(|f| f.x_prev),
+            y_prev: g(|f| f.y_prev),
+        }
+    }
 }
 
 impl FirstOrder {
@@ -37,13 +61,6 @@ impl FirstOrder {
     pub fn settle(&mut self, x0: f64) {
         self.x_prev = x0;
         self.y_prev = (self.b0 + self.b1) * x0 / (1.0 - self.a1);
-    }
-    #[inline]
-    pub fn step(&mut self, x: f64) -> f64 {
-        let y = self.b0 * x + self.b1 * self.x_prev + self.a1 * self.y_prev;
-        self.x_prev = x;
-        self.y_prev = y;
-        y
     }
     /// Discrete frequency response at ω (rad/s) for sample time ts: H(e^{jωT}) as (re, im).
     pub fn response(&self, w: f64, ts: f64) -> (f64, f64) {
@@ -185,37 +202,6 @@ impl ActiveRideControl {
     }
 }
 
-/// The filter of [`FirstOrder`] in ensemble lanes: each lane's coefficients and state.
-#[derive(Clone, Debug)]
-struct FirstOrderLanes<R: Real> {
-    b0: R,
-    b1: R,
-    a1: R,
-    x_prev: R,
-    y_prev: R,
-}
-
-impl<R: Real> FirstOrderLanes<R> {
-    fn gather(each: &[&FirstOrder]) -> Self {
-        let g = |f: fn(&FirstOrder) -> f64| R::from_fn(|l| f(each[l]));
-        FirstOrderLanes {
-            b0: g(|f| f.b0),
-            b1: g(|f| f.b1),
-            a1: g(|f| f.a1),
-            x_prev: g(|f| f.x_prev),
-            y_prev: g(|f| f.y_prev),
-        }
-    }
-    /// [`FirstOrder::step`] in every lane.
-    #[inline(always)]
-    fn step(&mut self, x: R) -> R {
-        let y = self.b0 * x + self.b1 * self.x_prev + self.a1 * self.y_prev;
-        self.x_prev = x;
-        self.y_prev = y;
-        y
-    }
-}
-
 /// What the controllers of an ensemble's lanes decided in one sample ([`Command`] in lanes).
 #[derive(Clone, Copy, Debug)]
 pub struct LaneCommand<R: Real> {
@@ -234,8 +220,8 @@ pub struct LaneCommand<R: Real> {
 /// generator, so an ensemble with noise in any lane steps the lanes' own controllers instead.
 #[derive(Clone, Debug)]
 pub struct ArcLanes<R: Real> {
-    filter: FirstOrderLanes<R>,
-    derivative: FirstOrderLanes<R>,
+    filter: FirstOrder<R>,
+    derivative: FirstOrder<R>,
     lowering_gain: R,
     raising_gain: R,
     kp: R,
@@ -265,8 +251,8 @@ impl<R: Real> ArcLanes<R> {
         let g = |f: &dyn Fn(&ActiveRideControl) -> f64| R::from_fn(|l| f(each[l]));
         let flag = |b: bool| if b { 1.0 } else { 0.0 };
         Some(ArcLanes {
-            filter: FirstOrderLanes::gather(&each.iter().map(|c| &c.filter).collect::<Vec<_>>()),
-            derivative: FirstOrderLanes::gather(&each.iter().map(|c| &c.derivative).collect::<Vec<_>>()),
+            filter: FirstOrder::gather(&each.iter().map(|c| &c.filter).collect::<Vec<_>>()),
+            derivative: FirstOrder::gather(&each.iter().map(|c| &c.derivative).collect::<Vec<_>>()),
             lowering_gain: g(&|c| c.spec.lowering_gain),
             raising_gain: g(&|c| c.spec.raising_gain),
             kp: g(&|c| c.spec.kp),

@@ -163,13 +163,7 @@ impl BatchManager {
         let _ = self.db.with(move |c| store::set_running(c, id));
         set_status(Status::Running);
         let failed = Arc::new(AtomicBool::new(false));
-        let pending = Pending {
-            rows: Mutex::new(Vec::with_capacity(FLUSH_ROWS)),
-            db: &self.db,
-            id,
-            failed: &failed,
-            active: &active,
-        };
+        let pending = Pending::new(&self.db, id, &failed, &active);
         self.pool.install(|| {
             // Variants run in ensembles of four lanes (bit for bit their single runs; see
             // ridelab_core::sim::run_ensemble), the chunks spread over the pool.
@@ -241,6 +235,10 @@ impl BatchManager {
 /// chunk of four (and a progress wake-up with it) cost the batch about 3 % of its speed.
 const FLUSH_ROWS: usize = 64;
 
+/// Progress is published at least this often while rows gather (a batch of a few slow runs
+/// still shows it moving; the event stream sends at most one event every 100 ms).
+const PUBLISH_EVERY: std::time::Duration = std::time::Duration::from_millis(50);
+
 /// One run's stored result.
 struct Row {
     variant: i64,
@@ -250,63 +248,96 @@ struct Row {
     error: Option<String>,
 }
 
-/// The rows computed and not yet sent to the database thread, and where they go.
+/// The rows computed and not yet sent to the database thread (and when progress was last
+/// published), and where they go.
 struct Pending<'a> {
-    rows: Mutex<Vec<Row>>,
+    rows: Mutex<(Vec<Row>, std::time::Instant)>,
     db: &'a Db,
     id: i64,
     failed: &'a Arc<AtomicBool>,
     active: &'a Active,
 }
 
-impl Pending<'_> {
+impl<'a> Pending<'a> {
+    fn new(db: &'a Db, id: i64, failed: &'a Arc<AtomicBool>, active: &'a Active) -> Self {
+        Pending {
+            rows: Mutex::new((Vec::with_capacity(FLUSH_ROWS), std::time::Instant::now())),
+            db,
+            id,
+            failed,
+            active,
+        }
+    }
+
     /// Add a chunk's `n` rows and count them done; past [`FLUSH_ROWS`], send them all.
     fn add(&self, rows: impl Iterator<Item = Row>, n: usize) {
-        let full = {
+        let (full, publish) = {
             let mut pending = self.rows.lock().unwrap();
-            pending.extend(rows);
+            pending.0.extend(rows);
             self.active.extra.done.fetch_add(n, Ordering::Relaxed);
-            (pending.len() >= FLUSH_ROWS).then(|| std::mem::replace(&mut *pending, Vec::with_capacity(FLUSH_ROWS)))
+            let full = (pending.0.len() >= FLUSH_ROWS)
+                .then(|| std::mem::replace(&mut pending.0, Vec::with_capacity(FLUSH_ROWS)));
+            let publish = full.is_some() || pending.1.elapsed() >= PUBLISH_EVERY;
+            if publish {
+                pending.1 = std::time::Instant::now();
+            }
+            (full, publish)
         };
         if let Some(rows) = full {
             self.send(rows);
+        }
+        if publish {
+            self.publish();
         }
     }
 
     /// Send whatever is pending (the batch's end, or its cancellation).
     fn flush(&self) {
-        let rows = std::mem::take(&mut *self.rows.lock().unwrap());
+        let rows = std::mem::take(&mut self.rows.lock().unwrap().0);
         if !rows.is_empty() {
             self.send(rows);
         }
+        self.publish();
+    }
+
+    /// The count done on the batch's channel (never back: two workers may publish out of order).
+    fn publish(&self) {
+        let done = self.active.extra.done.load(Ordering::Relaxed);
+        self.active.tx.send_modify(|p| p.done = p.done.max(done));
     }
 
     /// Queue the rows on the database thread without waiting (it stores them in order, before
-    /// the batch's final status), then publish the count done.
+    /// the batch's final status). A row that cannot be stored is logged and fails the batch;
+    /// the others are stored.
     fn send(&self, rows: Vec<Row>) {
         let (id, failed) = (self.id, self.failed.clone());
         self.db.submit(move |c| {
-            let stored = c.transaction().map_err(crate::db::StoreError::from).and_then(|tx| {
-                for r in &rows {
-                    store::insert_result(
-                        &tx,
-                        id,
-                        r.variant,
-                        r.mode,
-                        &r.overrides,
-                        r.metrics.as_deref(),
-                        r.error.as_deref(),
-                    )?;
-                }
-                tx.commit().map_err(crate::db::StoreError::from)
-            });
-            if let Err(e) = stored {
-                tracing::error!(batch = id, error = %e, "storing batch results failed");
+            let fail = |e: &dyn std::fmt::Display| {
+                tracing::error!(batch = id, error = %e, "storing a batch result failed");
                 failed.store(true, Ordering::Relaxed);
+            };
+            let tx = match c.transaction() {
+                Ok(tx) => tx,
+                Err(e) => return fail(&e),
+            };
+            for r in &rows {
+                let res = store::insert_result(
+                    &tx,
+                    id,
+                    r.variant,
+                    r.mode,
+                    &r.overrides,
+                    r.metrics.as_deref(),
+                    r.error.as_deref(),
+                );
+                if let Err(e) = res {
+                    fail(&e);
+                }
+            }
+            if let Err(e) = tx.commit() {
+                fail(&e);
             }
         });
-        let done = self.active.extra.done.load(Ordering::Relaxed);
-        self.active.tx.send_modify(|p| p.done = done);
     }
 }
 

@@ -12,16 +12,23 @@ export const CHARTS = ["cabin", "pressure", "boom", "valve", "road"];
 // after the page changed forces a layout of the whole page there and then, and a redraw changes
 // the page (cards, readouts, the presentation's texts): read between the charts, that was a
 // layout a chart, most of a slider step's redraw. So a redraw reads no box; a canvas not yet
-// reported (or reported hidden, 0 × 0) is read once, and a box that changes asks for a redraw.
+// seen at a size is read (once it has one, it is observed), and a box that changes asks for a
+// redraw (before the frame is painted: a draw at a stale size, e.g. a view shown again after a
+// resize while hidden, is redrawn in the same frame).
 const boxes = new WeakMap();
 let resized = () => {};
+// (A hidden canvas reports 0 × 0: its last box is kept until it is shown again. A change is
+// one of device pixels, what the backing store is sized to.)
 const observer = typeof ResizeObserver === "function"
   ? new ResizeObserver((entries) => {
+    const dpr = window.devicePixelRatio || 1;
+    const px = (b) => `${Math.round(b[0] * dpr)}x${Math.round(b[1] * dpr)}`;
     let changed = false;
     for (const e of entries) {
       const box = [e.contentRect.width, e.contentRect.height];
+      if (!(box[0] > 0 && box[1] > 0)) continue;
       const old = boxes.get(e.target);
-      changed ||= !old || old[0] !== box[0] || old[1] !== box[1];
+      changed ||= !old || px(old) !== px(box);
       boxes.set(e.target, box);
     }
     if (changed) resized();
@@ -35,11 +42,11 @@ export function onCanvasResize(f) {
 
 function cssBox(c) {
   const known = boxes.get(c);
-  if (known && known[0] > 0 && known[1] > 0) return known;
+  if (known) return known;
   const box = [c.clientWidth, c.clientHeight];
-  if (observer) {
-    boxes.set(c, box);
+  if (observer && box[0] > 0 && box[1] > 0) {
     observer.observe(c);
+    boxes.set(c, box);
   }
   return box;
 }
@@ -94,7 +101,13 @@ export function drawCharts() {
       showError(e);
     }
   }
-  for (const [kind, drawn] of readouts) showReadout(kind, drawn);
+  for (const [kind, drawn] of readouts) {
+    try {
+      showReadout(kind, drawn);
+    } catch (e) {
+      showError(e);
+    }
+  }
 }
 
 // The readout under a chart: time and each line's value at the cursor, in the axis's unit.

@@ -309,7 +309,7 @@ fn range(lines: &[Line]) -> (f64, f64, f64, f64) {
 /// (plotters' `estimate_layout` appends a span and reads its `offsetHeight`): a forced layout of
 /// the whole page for every chart, most of a redraw's time. The title's height here is its line
 /// box, 1.2 × the font size (CSS `line-height: normal` of the common sans-serif fonts is
-/// 1.15-1.2), so drawing a chart measures no text.
+/// 1.15-1.2), so drawing a chart measures no text. No title takes no room.
 fn caption<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     title: &str,
@@ -320,6 +320,9 @@ fn caption<DB: DrawingBackend>(
 where
     DB::ErrorType: 'static,
 {
+    if title.is_empty() {
+        return Ok(margin);
+    }
     let text_h = (1.2 * size).ceil() as u32;
     let pad = (text_h / 2).min(5);
     let width = area.dim_in_pixel().0;

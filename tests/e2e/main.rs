@@ -607,6 +607,20 @@ async fn the_presentation_and_the_charts_in(browser: Browser) {
          return c.clientWidth > 0 && c.width === Math.round(c.clientWidth * (window.devicePixelRatio || 1));",
     )
     .await;
+    // Nor in the Design view, whose locus and spectrum redraw with every run (their legends are
+    // drawn by hand too).
+    c.find(Locator::Id("tab-design")).await.unwrap().click().await.unwrap();
+    js(
+        &c,
+        "window.__spans = 0; window.__runs = window.__latency.length;
+         const s = document.getElementById('s-arc-filter_gain');
+         s.value = Number(s.value) - 0.05; s.dispatchEvent(new Event('input', {bubbles: true}));
+         return true;",
+    )
+    .await;
+    wait_for(&c, "return window.__latency.length > window.__runs").await;
+    assert_eq!(js(&c, "return window.__spans").await, json!(0), "a Design view redraw measured text in the page");
+    c.find(Locator::Id("tab-tune")).await.unwrap().click().await.unwrap();
     // One cursor: scrubbing in Demo moves the Tune charts' cursor.
     c.find(Locator::Id("tab-demo")).await.unwrap().click().await.unwrap();
     js(

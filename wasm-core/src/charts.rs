@@ -359,46 +359,86 @@ where
         .map_err(|x| format!("{x:?}"))
 }
 
-/// The legend in the plot's upper right corner: a key and the label of every line. Drawn by
-/// hand in pixels with the label widths estimated from the font size, so that drawing a chart
-/// asks the canvas to measure no text (plotters' own legend measures each label, which costs
-/// about 1 ms a chart in the browser, a sixth of a slider step).
-fn legend<DB: DrawingBackend>(
+/// What a legend entry's key shows.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Key {
+    /// A line (dashed or solid).
+    Line { dashed: bool },
+    /// A filled dot, as a scatter's points.
+    Dot,
+    /// A cross, as a marked point.
+    Cross,
+}
+
+/// Where a legend sits in the plot.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Corner {
+    UpperRight,
+    MiddleRight,
+    LowerLeft,
+}
+
+/// A legend in a corner of the plot (`plot`: left, top, right, bottom, px): a key and the label
+/// of every entry. Drawn by hand with the labels' widths estimated from the font size (0.6 em
+/// a character), so that drawing a chart asks the page to measure no text: plotters' series
+/// labels measure each label, which in the browser lays out a hidden element in the page (a
+/// layout of the whole page each, about 1 ms a chart).
+fn key_legend<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
-    spec: &ChartSpec,
-    plot: [i32; 3],
+    entries: &[(&str, RGBColor, Key)],
+    plot: [i32; 4],
+    corner: Corner,
     s: f64,
 ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
-    if spec.lines.is_empty() {
+    if entries.is_empty() {
         return Ok(());
     }
     let p = |v: f64| (v * s).round() as i32;
     let size = 11.0 * s;
-    let chars = spec.lines.iter().map(|l| l.label.chars().count()).max().unwrap_or(0) as f64;
+    let chars = entries.iter().map(|e| e.0.chars().count()).max().unwrap_or(0) as f64;
     let (key, gap, pad, row) = (p(16.0), p(5.0), p(5.0), p(14.0));
     let w = pad * 2 + key + gap + (chars * 0.6 * size).ceil() as i32;
-    let h = pad * 2 + row * spec.lines.len() as i32;
-    let [_, top, right] = plot;
-    let (x0, y0) = (right - w - p(6.0), top + p(6.0));
+    let h = pad * 2 + row * entries.len() as i32;
+    let [left, top, right, bottom] = plot;
+    let (x0, y0) = match corner {
+        Corner::UpperRight => (right - w - p(6.0), top + p(6.0)),
+        Corner::MiddleRight => (right - w - p(6.0), (top + bottom - h) / 2),
+        Corner::LowerLeft => (left + p(6.0), bottom - h - p(6.0)),
+    };
     area.draw(&Rectangle::new([(x0, y0), (x0 + w, y0 + h)], WHITE.mix(0.85).filled()))?;
     area.draw(&Rectangle::new([(x0, y0), (x0 + w, y0 + h)], RGBColor(203, 213, 225)))?;
-    for (i, l) in spec.lines.iter().enumerate() {
+    for (i, (label, color, kind)) in entries.iter().enumerate() {
         let y = y0 + pad + row * i as i32 + row / 2;
-        let style =
-            ShapeStyle { color: l.color.to_rgba(), filled: false, stroke_width: p(TIME_LINE_WIDTH).max(1) as u32 };
         let x = x0 + pad;
-        if l.dashed {
-            let dash = key / 3;
-            area.draw(&PathElement::new(vec![(x, y), (x + dash, y)], style))?;
-            area.draw(&PathElement::new(vec![(x + 2 * dash, y), (x + key, y)], style))?;
-        } else {
-            area.draw(&PathElement::new(vec![(x, y), (x + key, y)], style))?;
+        let style =
+            ShapeStyle { color: color.to_rgba(), filled: false, stroke_width: p(TIME_LINE_WIDTH).max(1) as u32 };
+        match kind {
+            Key::Line { dashed: true } => {
+                let dash = key / 3;
+                area.draw(&PathElement::new(vec![(x, y), (x + dash, y)], style))?;
+                area.draw(&PathElement::new(vec![(x + 2 * dash, y), (x + key, y)], style))?;
+            }
+            Key::Line { dashed: false } => area.draw(&PathElement::new(vec![(x, y), (x + key, y)], style))?,
+            Key::Dot => area.draw(&Circle::new((x + key / 2, y), p(4.0).max(1) as u32, color.filled()))?,
+            Key::Cross => area.draw(&Cross::new(
+                (x + key / 2, y),
+                p(5.0).max(1) as u32,
+                ShapeStyle { color: color.to_rgba(), filled: false, stroke_width: p(2.0).max(1) as u32 },
+            ))?,
         }
         let font =
             ("sans-serif", size).into_font().color(&RGBColor(17, 24, 39)).pos(Pos::new(HPos::Left, VPos::Center));
-        area.draw(&Text::new(l.label.to_string(), (x + key + gap, y), font))?;
+        area.draw(&Text::new(label.to_string(), (x + key + gap, y), font))?;
     }
     Ok(())
+}
+
+/// The plot rectangle of a chart in its drawing area's pixels: left, top, right, bottom.
+fn plot_rect<DB: DrawingBackend, C: plotters::coord::CoordTranslate>(chart: &ChartContext<'_, DB, C>) -> [i32; 4] {
+    let plot = chart.plotting_area();
+    let (bx, by) = plot.get_base_pixel();
+    let (w, h) = plot.dim_in_pixel();
+    [bx, by, bx + w as i32, by + h as i32]
 }
 
 /// Where a drawn time chart's plot sits and what it shows at the cursor, for the page's pointer
@@ -504,7 +544,9 @@ where
     let plot = chart.plotting_area();
     let (bx, by) = plot.get_base_pixel();
     let (w, h) = plot.dim_in_pixel();
-    legend(area, spec, [bx, by, bx + w as i32], s).map_err(e)?;
+    let keys: Vec<(&str, RGBColor, Key)> =
+        spec.lines.iter().map(|l| (l.label, l.color, Key::Line { dashed: l.dashed })).collect();
+    key_legend(area, &keys, [bx, by, bx + w as i32, by + h as i32], Corner::UpperRight, s).map_err(e)?;
     area.present().map_err(e)?;
     Ok(Drawn {
         plot: [bx, by, bx + w as i32, by + h as i32],
@@ -574,18 +616,11 @@ where
                 pts(f, v),
                 ShapeStyle { color: c.to_rgba(), filled: false, stroke_width: px(1.6).max(1) },
             ))
-            .map_err(e)?
-            .label(m.label())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 14, y)], c));
+            .map_err(e)?;
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .label_font(font(11.0))
-        .background_style(WHITE.mix(0.85))
-        .border_style(RGBColor(203, 213, 225))
-        .draw()
-        .map_err(e)?;
+    let keys: Vec<(&str, RGBColor, Key)> =
+        spec.lines.iter().map(|(m, _, _)| (m.label(), mode_color(*m), Key::Line { dashed: false })).collect();
+    key_legend(area, &keys, plot_rect(&chart), Corner::UpperRight, s).map_err(e)?;
     area.present().map_err(e)?;
     Ok(())
 }
@@ -709,12 +744,10 @@ where
         .map_err(e)?;
     // Only what lies inside the window (plotters would pin the rest to its edges).
     let inside = |p: &&[f64; 2]| p[0] >= x0 && p[0] <= x1 && p[1].abs() <= y1;
-    for (label, color, pts) in &spec.branches {
+    for (_, color, pts) in &spec.branches {
         chart
             .draw_series(pts.iter().filter(inside).map(|p| Circle::new((p[0], p[1]), px(1.6), color.filled())))
-            .map_err(e)?
-            .label(label.as_str())
-            .legend(move |(x, y)| Circle::new((x, y), 4, color.filled()));
+            .map_err(e)?;
     }
     chart
         .draw_series(spec.marked.iter().filter(inside).map(|p| {
@@ -724,20 +757,14 @@ where
                 ShapeStyle { color: BLACK.to_rgba(), filled: false, stroke_width: px(2.0) },
             )
         }))
-        .map_err(e)?
-        .label("current K_f")
-        .legend(|(x, y)| Cross::new((x, y), 5, BLACK));
+        .map_err(e)?;
     // The legend in the lower left: the region of interest is the right half (the dominant
     // poles and the imaginary-axis crossing), and the locus is symmetric, so the lower left
     // quadrant repeats the upper one.
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::LowerLeft)
-        .label_font(font(11.0))
-        .background_style(WHITE.mix(0.85))
-        .border_style(RGBColor(203, 213, 225))
-        .draw()
-        .map_err(e)?;
+    let mut keys: Vec<(&str, RGBColor, Key)> =
+        spec.branches.iter().map(|(l, c, _)| (l.as_str(), *c, Key::Dot)).collect();
+    keys.push(("current K_f", BLACK, Key::Cross));
+    key_legend(area, &keys, plot_rect(&chart), Corner::LowerLeft, s).map_err(e)?;
     area.present().map_err(e)?;
     Ok(())
 }
@@ -942,7 +969,7 @@ where
             .axis_desc_style(font(12.0))
             .draw()
             .map_err(e)?;
-        for (label, color, v) in &spec.data {
+        for (_, color, v) in &spec.data {
             let pts: Vec<(f64, f64)> =
                 spec.xs.iter().zip(v).filter(|(_, z)| z.is_finite()).map(|(x, z)| (tx(*x), *z)).collect();
             let c = *color;
@@ -951,9 +978,7 @@ where
                     pts.clone(),
                     ShapeStyle { color: c.to_rgba(), filled: false, stroke_width: px(2.0) },
                 ))
-                .map_err(e)?
-                .label(label.as_str())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 14, y)], c));
+                .map_err(e)?;
             chart.draw_series(pts.iter().map(|p| Circle::new(*p, px(3.0), c.filled()))).map_err(e)?;
             if let Some(&[ix, ..]) = spec.picked.as_deref() {
                 if let (Some(x), Some(z)) = (spec.xs.get(ix), v.get(ix).filter(|z| z.is_finite())) {
@@ -962,7 +987,9 @@ where
                 }
             }
         }
-        chart.configure_series_labels().label_font(font(11.0)).background_style(WHITE.mix(0.85)).draw().map_err(e)?;
+        let keys: Vec<(&str, RGBColor, Key)> =
+            spec.data.iter().map(|(l, c, _)| (l.as_str(), *c, Key::Line { dashed: false })).collect();
+        key_legend(area, &keys, plot_rect(&chart), Corner::MiddleRight, s).map_err(e)?;
         drawn = geometry(chart.plotting_area(), [x0, x1], [lo - pad, hi + pad]);
     } else {
         let (nx, ny) = (spec.xs.len(), spec.ys.len());
@@ -1208,9 +1235,8 @@ where
             pts.clone(),
             ShapeStyle { color: arc.mix(0.5), filled: false, stroke_width: px(1.5) },
         ))
-        .map_err(e)?
-        .label("Pareto front (click a point to load its gains)")
-        .legend(move |(x, y)| Circle::new((x + 7, y), 4, arc.filled()));
+        .map_err(e)?;
+    let mut keys: Vec<(&str, RGBColor, Key)> = vec![("Pareto front (click a point to load its gains)", arc, Key::Dot)];
     chart.draw_series(pts.iter().map(|p| Circle::new(*p, px(4.0), arc.filled()))).map_err(e)?;
     if let Some(r) = c.reference {
         let ink = RGBColor(17, 24, 39);
@@ -1220,9 +1246,8 @@ where
                 px(6.0),
                 ShapeStyle { color: ink.to_rgba(), filled: false, stroke_width: px(2.0) },
             )))
-            .map_err(e)?
-            .label("reference: the gains the tuning started from")
-            .legend(move |(x, y)| Cross::new((x + 7, y), 5, ink));
+            .map_err(e)?;
+        keys.push(("reference: the gains the tuning started from", ink, Key::Cross));
     }
     if let Some(k) = c.picked {
         let ring = ShapeStyle { color: BLACK.to_rgba(), filled: false, stroke_width: px(2.0) };
@@ -1238,7 +1263,7 @@ where
         ))
         .map_err(e)?;
     }
-    chart.configure_series_labels().label_font(font(11.0)).background_style(WHITE.mix(0.85)).draw().map_err(e)?;
+    key_legend(area, &keys, plot_rect(&chart), Corner::MiddleRight, s).map_err(e)?;
     let (bx, by) = chart.plotting_area().get_base_pixel();
     let (w, h) = chart.plotting_area().dim_in_pixel();
     Ok(SweepDrawn { plot: [bx, by, bx + w as i32, by + h as i32], x_range: [x0, x1], y_range: [y0, y1] })

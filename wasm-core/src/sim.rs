@@ -477,8 +477,6 @@ fn run_lanes<R: crate::lanes::Real>(
     } else {
         None
     };
-    // The filter branch and the PD flag of the last sample, lane by lane, when `arc_lanes` runs.
-    let (mut filter_cmd, mut pd_active) = (zero, zero);
     let mut u = zero;
     // The least tire forces (N), the airborne time of each axle and the time with either
     // wheel off the ground (s), lane by lane in vectors.
@@ -522,7 +520,13 @@ fn run_lanes<R: crate::lanes::Real>(
         if has_arc && i % ctrl_every == 0 {
             if let Some(lanes) = arc_lanes.as_mut() {
                 let c = lanes.step(p_l, angle);
-                (u, filter_cmd, pd_active) = (c.valve_cmd, c.filter_cmd, c.pd_active);
+                u = c.valve_cmd;
+                if keep {
+                    for (l, cmd) in cmd.as_mut().iter_mut().enumerate() {
+                        let (valve_cmd, filter_cmd) = (u.lane(l), c.filter_cmd.lane(l));
+                        *cmd = Command { valve_cmd, filter_cmd, pd_active: c.pd_active.lane(l) == 1.0 };
+                    }
+                }
             } else {
                 for (l, c) in arc.as_mut().iter_mut().enumerate() {
                     if let (Some(c), None) = (c.as_mut(), &failed[l]) {
@@ -624,13 +628,8 @@ fn run_lanes<R: crate::lanes::Real>(
                 series.pitch.push(x_l(ix::THETA1).to_degrees());
                 series.heave.push(x_l(ix::Y_H) - initial[l].y_h);
                 if let (Some(f), Some(p)) = (series.filter_cmd.as_mut(), series.pd_active.as_mut()) {
-                    if arc_lanes.is_some() {
-                        f.push(filter_cmd.lane(l));
-                        p.push(pd_active.lane(l));
-                    } else {
-                        f.push(cmd[l].filter_cmd);
-                        p.push(if cmd[l].pd_active { 1.0 } else { 0.0 });
-                    }
+                    f.push(cmd[l].filter_cmd);
+                    p.push(if cmd[l].pd_active { 1.0 } else { 0.0 });
                 }
                 if let Some(a) = series.accumulator_pressure.as_mut() {
                     a.push(plants[l].acc.pressure(x_l(ix::ACC_OIL)));

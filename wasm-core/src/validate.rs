@@ -383,7 +383,7 @@ fn refine_profile_error(root: &serde_json::Value, path: String, rule: String) ->
 /// is read as JSON, and as a string if it is not JSON. Fields that are `null` (optional and
 /// unset, e.g. `road.rear`, `arc.setpoint_deg`) can be set too.
 pub fn apply_overrides(s: &Scenario, overrides: &[(String, String)]) -> Result<Scenario, ScenarioError> {
-    resolve(s, None, overrides).map_err(|e| e.prefixed("", ""))
+    VariantBase::new(s).apply(overrides)
 }
 
 /// [`apply_overrides`] for many variants of one base scenario (a batch's, a Monte Carlo

@@ -203,3 +203,72 @@ fn the_presets_controllers_keep_a_6_db_gain_margin() {
     s.arc.filter_gain = 1.5e-7;
     assert!(settles(&s) && settles(&doubled_gains(&s)));
 }
+
+#[test]
+fn the_design_tools_gain_margin_warns_before_the_limit_cycle() {
+    use ridelab_core::design::{gain_margin, MIN_GAIN_MARGIN_DB};
+    use ridelab_core::diagnose::warnings;
+    use ridelab_core::study::settles;
+    // Every preset keeps the margin by the design tools too: no warning on its ARC run.
+    for name in ["case1", "case2", "case1_loaded", "case2_loaded", "severe_bump", "driveway"] {
+        let s = presets::preset(name).unwrap();
+        let gm = gain_margin(&s).unwrap().expect("a stability limit");
+        assert!(gm.margin_db >= MIN_GAIN_MARGIN_DB, "{name}: {gm:?}");
+        let r = must_run(&s, Mode::Arc);
+        let w = warnings(&s, Mode::Arc, &r.metrics, &r.series);
+        assert!(w.iter().all(|w| !w.invalid), "{name}: {w:?}");
+    }
+    // At 0.8 of the limit the loop still comes to rest and looks like a better result, but
+    // its margin is under 2 dB: flagged as no result, naming the margin.
+    let mut s = presets::case1();
+    let crit = gain_margin(&s).unwrap().unwrap().critical_gain;
+    s.arc.filter_gain = 0.8 * crit;
+    assert!(settles(&s), "0.8 of the limit should still settle");
+    let r = must_run(&s, Mode::Arc);
+    let w = warnings(&s, Mode::Arc, &r.metrics, &r.series);
+    let low = w.iter().find(|w| w.kind == "low_gain_margin").unwrap_or_else(|| panic!("not flagged: {w:?}"));
+    assert!(low.invalid && low.message.contains("1.9 dB") && low.paths.contains(&"arc.filter_gain"), "{low:?}");
+    // Just under the margin flags; just over does not.
+    for (f, flagged) in [(0.49, false), (0.51, true)] {
+        s.arc.filter_gain = f * crit;
+        let r = must_run(&s, Mode::Arc);
+        let w = warnings(&s, Mode::Arc, &r.metrics, &r.series);
+        assert_eq!(w.iter().any(|w| w.kind == "low_gain_margin"), flagged, "{f} of the limit: {w:?}");
+    }
+}
+
+#[test]
+fn the_presentations_figures_hold_in_the_runs() {
+    use ridelab_core::study::{doubled_gains, edge_of_stability, settles, valve_option, FAST_VALVE};
+    let s = presets::case1();
+    // The edge of stability: what the thesis's −50 % load pressure needs.
+    let e = edge_of_stability(&s).expect("a limit between K_f and 4 K_f");
+    assert!(e.pressure_load_rms < -45.0 && e.pressure_load_rms > -55.0, "{e:?}");
+    let mut at = s.clone();
+    at.arc.filter_gain = e.critical_gain;
+    assert!(
+        settles(&at)
+            && !settles(&{
+                at.arc.filter_gain *= 1.02;
+                at
+            }),
+        "{e:?}: not the limit"
+    );
+    // The faster valve, re-tuned at the 6 dB margin by the design tools: the runs keep that
+    // margin (doubled gains settle), and it buys a further cut in load pressure.
+    let o = valve_option(&s, FAST_VALVE).expect("an option");
+    let mut x = s.clone();
+    x.valve.natural_frequency = FAST_VALVE;
+    x.arc.filter_tau = o.tau;
+    x.arc.filter_gain = o.gain;
+    assert!(settles(&x) && settles(&doubled_gains(&x)), "{o:?}: the margin does not hold in the runs");
+    let none = must_run(&s, Mode::None).metrics;
+    let arc = must_run(&x, Mode::Arc).metrics;
+    assert!(
+        rel(ridelab_core::metrics::change_pct(arc.pressure_load_rms, none.pressure_load_rms), o.pressure_load_rms)
+            < 1e-12
+    );
+    let preset =
+        ridelab_core::metrics::change_pct(must_run(&s, Mode::Arc).metrics.pressure_load_rms, none.pressure_load_rms);
+    assert!(o.pressure_load_rms < preset - 10.0, "{o:?} against the preset's {preset}");
+}

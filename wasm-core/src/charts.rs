@@ -15,6 +15,8 @@ pub struct Line<'a> {
     pub y: Cow<'a, [f64]>,
     pub color: RGBColor,
     pub dashed: bool,
+    /// × [`TIME_LINE_WIDTH`].
+    pub width: f64,
     pub label: &'a str,
 }
 
@@ -49,6 +51,18 @@ impl ChartKind {
 
     pub fn parse(name: &str) -> Option<ChartKind> {
         ChartKind::ALL.into_iter().find(|k| k.name() == name)
+    }
+
+    /// The y-axis label of a chart without a title (the presentation's strip chart): the
+    /// quantity's symbol and unit.
+    pub const fn short_label(self) -> &'static str {
+        match self {
+            ChartKind::Cabin => "a (m/s^2)",
+            ChartKind::Pressure => "p_L (bar)",
+            ChartKind::Boom => "angle (°)",
+            ChartKind::Valve => "u (V)",
+            ChartKind::Road => "height (m)",
+        }
     }
 
     /// Title and y-axis label (with its unit).
@@ -105,6 +119,7 @@ pub fn time_chart<'a>(
         y,
         color: mode_color(m),
         dashed: false,
+        width: m.info().line_width,
         label: m.label(),
     };
     let mut spans = Vec::new();
@@ -131,6 +146,7 @@ pub fn time_chart<'a>(
                         y: Cow::Borrowed(&s.road_front[..]),
                         color: RGBColor(22, 101, 52),
                         dashed: false,
+                        width: 1.0,
                         label: "front",
                     },
                     Line {
@@ -138,6 +154,7 @@ pub fn time_chart<'a>(
                         y: Cow::Borrowed(&s.road_rear[..]),
                         color: RGBColor(120, 53, 15),
                         dashed: true,
+                        width: 1.0,
                         label: "rear",
                     },
                 ]
@@ -146,7 +163,14 @@ pub fn time_chart<'a>(
     };
     if let Some((m, alpha)) = measured {
         if let Some((label, y)) = m.chart_line(kind.name(), alpha) {
-            lines.push(Line { t: &m.t, y: Cow::Owned(y), color: RGBColor(17, 24, 39), dashed: true, label });
+            lines.push(Line {
+                t: &m.t,
+                y: Cow::Owned(y),
+                color: RGBColor(17, 24, 39),
+                dashed: true,
+                width: 1.0,
+                label,
+            });
         }
     }
     ChartSpec { title, y_label, lines, spans, span_color: RGBColor(37, 99, 235), cursor, scale }
@@ -362,8 +386,8 @@ where
 /// What a legend entry's key shows.
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Key {
-    /// A line (dashed or solid).
-    Line { dashed: bool },
+    /// A line (dashed or solid), its width × [`TIME_LINE_WIDTH`].
+    Line { dashed: bool, width: f64 },
     /// A filled dot, as a scatter's points.
     Dot,
     /// A cross, as a marked point.
@@ -410,15 +434,22 @@ fn key_legend<DB: DrawingBackend>(
     for (i, (label, color, kind)) in entries.iter().enumerate() {
         let y = y0 + pad + row * i as i32 + row / 2;
         let x = x0 + pad;
-        let style =
-            ShapeStyle { color: color.to_rgba(), filled: false, stroke_width: p(TIME_LINE_WIDTH).max(1) as u32 };
+        let width = match kind {
+            Key::Line { width, .. } => *width,
+            _ => 1.0,
+        };
+        let style = ShapeStyle {
+            color: color.to_rgba(),
+            filled: false,
+            stroke_width: p(TIME_LINE_WIDTH * width).max(1) as u32,
+        };
         match kind {
-            Key::Line { dashed: true } => {
+            Key::Line { dashed: true, .. } => {
                 let dash = key / 3;
                 area.draw(&PathElement::new(vec![(x, y), (x + dash, y)], style))?;
                 area.draw(&PathElement::new(vec![(x + 2 * dash, y), (x + key, y)], style))?;
             }
-            Key::Line { dashed: false } => area.draw(&PathElement::new(vec![(x, y), (x + key, y)], style))?,
+            Key::Line { dashed: false, .. } => area.draw(&PathElement::new(vec![(x, y), (x + key, y)], style))?,
             Key::Dot => area.draw(&Circle::new((x + key / 2, y), p(4.0).max(1) as u32, color.filled()))?,
             Key::Cross => area.draw(&Cross::new(
                 (x + key / 2, y),
@@ -525,7 +556,8 @@ where
         } else {
             pts
         };
-        let style = ShapeStyle { color: l.color.to_rgba(), filled: false, stroke_width: px(TIME_LINE_WIDTH).max(1) };
+        let style =
+            ShapeStyle { color: l.color.to_rgba(), filled: false, stroke_width: px(TIME_LINE_WIDTH * l.width).max(1) };
         if l.dashed {
             chart.draw_series(DashedLineSeries::new(pts, px(6.0), px(4.0), style)).map_err(e)?;
         } else {
@@ -545,7 +577,7 @@ where
     let (bx, by) = plot.get_base_pixel();
     let (w, h) = plot.dim_in_pixel();
     let keys: Vec<(&str, RGBColor, Key)> =
-        spec.lines.iter().map(|l| (l.label, l.color, Key::Line { dashed: l.dashed })).collect();
+        spec.lines.iter().map(|l| (l.label, l.color, Key::Line { dashed: l.dashed, width: l.width })).collect();
     key_legend(area, &keys, [bx, by, bx + w as i32, by + h as i32], Corner::UpperRight, s).map_err(e)?;
     area.present().map_err(e)?;
     Ok(Drawn {
@@ -618,8 +650,11 @@ where
             ))
             .map_err(e)?;
     }
-    let keys: Vec<(&str, RGBColor, Key)> =
-        spec.lines.iter().map(|(m, _, _)| (m.label(), mode_color(*m), Key::Line { dashed: false })).collect();
+    let keys: Vec<(&str, RGBColor, Key)> = spec
+        .lines
+        .iter()
+        .map(|(m, _, _)| (m.label(), mode_color(*m), Key::Line { dashed: false, width: 1.0 }))
+        .collect();
     key_legend(area, &keys, plot_rect(&chart), Corner::UpperRight, s).map_err(e)?;
     area.present().map_err(e)?;
     Ok(())
@@ -988,7 +1023,7 @@ where
             }
         }
         let keys: Vec<(&str, RGBColor, Key)> =
-            spec.data.iter().map(|(l, c, _)| (l.as_str(), *c, Key::Line { dashed: false })).collect();
+            spec.data.iter().map(|(l, c, _)| (l.as_str(), *c, Key::Line { dashed: false, width: 1.0 })).collect();
         key_legend(area, &keys, plot_rect(&chart), Corner::MiddleRight, s).map_err(e)?;
         drawn = geometry(chart.plotting_area(), [x0, x1], [lo - pad, hi + pad]);
     } else {

@@ -201,6 +201,76 @@ pub fn loop_transfer(
     TransferFunction { num, den }
 }
 
+/// The gain margin the design tools give the pressure loop, and a warning's threshold: the
+/// presets keep 6 dB (every loop gain doubled, the loop still settles; docs/results.md).
+pub const MIN_GAIN_MARGIN_DB: f64 = 6.0;
+
+/// The pressure loop's stability limit in the frequency domain.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct GainMargin {
+    /// K_f at which the filter loop reaches the limit of stability, in K_f's units (V·s/Pa
+    /// for the high-pass, V/Pa for the low-pass), for the scenario's lowering/raising gains.
+    pub critical_gain: f64,
+    /// 20·log10(critical K_f / K_f), dB: 6 dB means the gain may double before the loop
+    /// oscillates; negative, past the limit.
+    pub margin_db: f64,
+    /// Frequency at which it would oscillate there (the phase crossover), Hz.
+    pub frequency: f64,
+}
+
+/// The pressure loop's gain margin: the loop K_f·g·G'(jω)·e^(−jωT_s/2) (the filter, the
+/// valve's second-order lag, the linear hydraulic plant with the implement's reflected mass,
+/// and the sample-and-hold's half-sample delay), g the larger of the lowering and raising
+/// gains (the side that limits), reaches −1 at the phase crossover below the controller's
+/// Nyquist frequency where its magnitude is largest. None when the loop has no crossover
+/// there (no finite gain makes it oscillate).
+pub fn gain_margin(s: &Scenario) -> Result<Option<GainMargin>, RunError> {
+    let plant = hydraulic_plant(s, PlantMass::Reflected)?;
+    let g = loop_transfer(&plant, s, s.arc.filter, s.arc.filter_tau, true);
+    let side = s.arc.lowering_gain.max(s.arc.raising_gain);
+    let delay = 0.5 * s.arc.sample_time;
+    let at = |w: f64| g.eval(Complex::new(0.0, w)) * Complex::from_polar(1.0, -w * delay);
+    // Crossings of the negative real axis on a log grid (0.1 Hz to Nyquist), refined by
+    // bisection on the imaginary part's sign change.
+    let (w0, w1) = (2.0 * std::f64::consts::PI * 0.1, std::f64::consts::PI / s.arc.sample_time);
+    let n = 4000;
+    let w_at = |i: usize| w0 * (w1 / w0).powf(i as f64 / n as f64);
+    let mut best: Option<(f64, f64)> = None; // (critical K of the loop, ω)
+    let mut prev = at(w_at(0));
+    for i in 1..=n {
+        let cur = at(w_at(i));
+        if (prev.im < 0.0) != (cur.im < 0.0) {
+            let (mut a, mut b) = (w_at(i - 1), w_at(i));
+            let sign_a = prev.im < 0.0;
+            for _ in 0..60 {
+                let m = (a * b).sqrt();
+                if (at(m).im < 0.0) == sign_a {
+                    a = m;
+                } else {
+                    b = m;
+                }
+            }
+            let w = (a * b).sqrt();
+            let l = at(w);
+            if l.re < 0.0 {
+                let k = -1.0 / l.re;
+                if best.is_none_or(|(kb, _)| k < kb) {
+                    best = Some((k, w));
+                }
+            }
+        }
+        prev = cur;
+    }
+    Ok(best.map(|(k, w)| {
+        let critical_gain = k / side;
+        GainMargin {
+            critical_gain,
+            margin_db: 20.0 * (critical_gain / s.arc.filter_gain).log10(),
+            frequency: w / (2.0 * std::f64::consts::PI),
+        }
+    }))
+}
+
 /// Closed-loop poles of 1 + K_f·G'(s) = 0: roots of den + K_f·num.
 pub fn closed_loop_poles(g: &TransferFunction, kf: f64) -> Vec<Complex<f64>> {
     g.den.add(&g.num.scale(kf)).roots()
@@ -416,6 +486,45 @@ mod tests {
         let got = Poly::from_roots(&roots).roots();
         for (g, w) in got.iter().zip(want) {
             assert_relative_eq!(g.re, w, max_relative = 1e-6);
+        }
+    }
+
+    #[test]
+    fn the_gain_margin_finds_the_simulated_stability_limit() {
+        // The frequency-domain limit against the runs' own: K_f bisected until the ARC run
+        // stops settling (study::critical_filter_gain), on the thesis's two cases, filter only;
+        // the figures docs/model.md §7.3.1 prints.
+        let mut printed = Vec::new();
+        for (name, s) in [("case1", crate::presets::case1()), ("case2", crate::presets::case2())] {
+            let s = crate::study::filter_only(&s, &crate::presets::variants(name).unwrap());
+            let gm = gain_margin(&s).unwrap().expect("a phase crossover");
+            let sim = crate::study::critical_filter_gain(&s, s.arc.filter_gain, 4.0 * s.arc.filter_gain).unwrap();
+            printed.push(format!(
+                "{name}: {:.3e} at {:.1} Hz, {:.2} dB; runs {:.3e}, {:.1} % above",
+                gm.critical_gain,
+                gm.frequency,
+                gm.margin_db,
+                sim,
+                100.0 * (gm.critical_gain / sim - 1.0)
+            ));
+        }
+        assert_eq!(
+            printed,
+            [
+                "case1: 3.415e-7 at 28.3 Hz, 7.27 dB; runs 3.261e-7, 4.7 % above",
+                "case2: 3.415e-7 at 28.3 Hz, 7.29 dB; runs 3.252e-7, 5.0 % above"
+            ]
+        );
+        // On the 20 Hz valve, over τ from T_s/2 to 1 s, the design tools stay 2-10 % above
+        // the runs' limit (docs/model.md: "3-9 %").
+        let mut s = crate::study::filter_only(&crate::presets::case1(), &crate::presets::variants("case1").unwrap());
+        s.valve.natural_frequency = crate::study::FAST_VALVE;
+        for i in 0..10 {
+            s.arc.filter_tau = 0.001 * 1000f64.powf(i as f64 / 9.0);
+            let k = gain_margin(&s).unwrap().unwrap().critical_gain;
+            let sim = crate::study::critical_filter_gain(&s, 0.25 * k, 1.5 * k).unwrap();
+            let above = k / sim - 1.0;
+            assert!((0.025..0.095).contains(&above), "τ = {}: {k} against {sim}", s.arc.filter_tau);
         }
     }
 

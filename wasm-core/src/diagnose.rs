@@ -1,7 +1,9 @@
 //! Warnings a front end shows beside a run's metrics, so that a result past the model's
 //! sensible range is never read as a good one: an ARC loop that limit-cycles at the valve's
 //! command limit (the gains are past the pressure loop's stability limit; docs/results.md
-//! gives the critical K_f), and a boom that drifts. The thresholds are stated here and in
+//! gives the critical K_f), an ARC loop closer to that limit than the presets' 6 dB gain margin
+//! (the design tools' [`crate::design::gain_margin`]: the warning comes before the limit cycle,
+//! while the run still looks like a better one), and a boom that drifts. The thresholds are stated here and in
 //! docs/model.md §8.
 
 use crate::sim::{Mode, Series};
@@ -20,8 +22,12 @@ pub const DRIFT_DEG: f64 = 1.0;
 /// One warning about a mode's run.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Warning {
-    /// `limit_cycle` or `boom_drift`.
+    /// `limit_cycle`, `low_gain_margin` or `boom_drift`.
     pub kind: &'static str,
+    /// Whether the run's figures must not be read as a result (front ends show them as
+    /// invalid, never as an improvement): the loop oscillates, or is within the presets'
+    /// margin of doing so. A drifting boom is a result, with its warning.
+    pub invalid: bool,
     pub message: String,
     /// The tunables it concerns (the sliders to flag).
     pub paths: Vec<&'static str>,
@@ -45,6 +51,7 @@ pub fn warnings(s: &Scenario, mode: Mode, metrics: &Metrics, series: &Series) ->
         if share > SATURATED_SHARE {
             out.push(Warning {
                 kind: "limit_cycle",
+                invalid: true,
                 message: format!(
                     "unstable: the valve command sits at its ±{limit:.0} V limit for {:.0} % of the run's last quarter \
                      (a limit cycle; lower the filter gain K_f or the lowering/raising gains)",
@@ -52,12 +59,29 @@ pub fn warnings(s: &Scenario, mode: Mode, metrics: &Metrics, series: &Series) ->
                 ),
                 paths: vec!["arc.filter_gain", "arc.lowering_gain", "arc.raising_gain"],
             });
+        } else if let Ok(Some(gm)) = crate::design::gain_margin(s) {
+            if gm.margin_db < crate::design::MIN_GAIN_MARGIN_DB {
+                out.push(Warning {
+                    kind: "low_gain_margin",
+                    invalid: true,
+                    message: format!(
+                        "near the stability limit: gain margin {:.1} dB, under the presets' {:.0} dB (limit K_f = {:.2e}, \
+                         {:.0} Hz): not a result",
+                        gm.margin_db,
+                        crate::design::MIN_GAIN_MARGIN_DB,
+                        gm.critical_gain,
+                        gm.frequency
+                    ),
+                    paths: vec!["arc.filter_gain", "arc.filter_tau", "arc.lowering_gain", "arc.raising_gain"],
+                });
+            }
         }
     }
     let drift = metrics.boom_angle_final_dev_deg;
     if drift.abs() > DRIFT_DEG {
         out.push(Warning {
             kind: "boom_drift",
+            invalid: false,
             message: format!(
                 "the boom drifts {drift:+.1}° over the run{}",
                 if mode == Mode::Arc && !s.arc.pd_enabled { " (the PD boom-angle loop is off)" } else { "" }

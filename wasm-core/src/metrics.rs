@@ -309,6 +309,63 @@ impl Metrics {
     }
 }
 
+/// One of ISO 2631-1:1997 Annex C's likely reactions to the overall vibration total value a_w
+/// (C.2.3, public transport): the range of a_w, m/s², it is given for.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct ComfortBand {
+    pub label: &'static str,
+    /// Lower bound of a_w, m/s² (inclusive).
+    pub from: f64,
+    /// Upper bound of a_w, m/s² (exclusive); None: no upper bound.
+    pub to: Option<f64>,
+}
+
+/// Annex C's comfort scale, mildest first. The standard's bands overlap (0.5-0.63, 0.8-1,
+/// 1.25-1.6 and 2-2.5 m/s² each belong to two): [`comfort`] names both there.
+pub const COMFORT_BANDS: [ComfortBand; 6] = [
+    ComfortBand { label: "not uncomfortable", from: 0.0, to: Some(0.315) },
+    ComfortBand { label: "a little uncomfortable", from: 0.315, to: Some(0.63) },
+    ComfortBand { label: "fairly uncomfortable", from: 0.5, to: Some(1.0) },
+    ComfortBand { label: "uncomfortable", from: 0.8, to: Some(1.6) },
+    ComfortBand { label: "very uncomfortable", from: 1.25, to: Some(2.5) },
+    ComfortBand { label: "extremely uncomfortable", from: 2.0, to: None },
+];
+
+/// The likely reaction to a_w (m/s²) on Annex C's scale: one band's label, or "a little to
+/// fairly uncomfortable" where two overlap. Empty for a value that is not a finite a_w ≥ 0.
+pub fn comfort(a_w: f64) -> String {
+    if !(a_w.is_finite() && a_w >= 0.0) {
+        return String::new();
+    }
+    let hit: Vec<&ComfortBand> =
+        COMFORT_BANDS.iter().filter(|b| a_w >= b.from && b.to.is_none_or(|to| a_w < to)).collect();
+    match hit.as_slice() {
+        [one] => one.label.to_string(),
+        [a, b, ..] => format!("{} to {}", a.label.trim_end_matches(" uncomfortable"), b.label),
+        [] => String::new(),
+    }
+}
+
+/// The running r.m.s. of the Wk-weighted acceleration over the last `window` seconds (ISO
+/// 2631-1's running r.m.s., 1 s for the MTVV) at each sample of `acc` (m/s², sampled every
+/// `dt` s), m/s²: the live reading of a vibration meter. Before a whole window has passed,
+/// the r.m.s. over the samples so far.
+pub fn running_aw(acc: &[f64], dt: f64, window: f64) -> Vec<f64> {
+    let mut wk = WkFilter::new(dt);
+    let n = ((window / dt).round() as usize).max(1);
+    let sq: Vec<f64> = acc.iter().map(|&a| wk.step(a).powi(2)).collect();
+    let mut sum = 0.0;
+    let mut out = Vec::with_capacity(acc.len());
+    for i in 0..sq.len() {
+        sum += sq[i];
+        if i >= n {
+            sum -= sq[i - n];
+        }
+        out.push((sum.max(0.0) / (i + 1).min(n) as f64).sqrt());
+    }
+    out
+}
+
 /// Percentage change of a metric against a baseline, on magnitudes: 100·(|x| − |base|)/|base|
 /// (0 if base is 0), so that a negative change always means a smaller value.
 pub fn change_pct(x: f64, base: f64) -> f64 {
@@ -554,6 +611,39 @@ pub fn reductions(m: &Metrics, base: &Metrics) -> std::collections::BTreeMap<Str
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn the_comfort_scale_names_annex_cs_bands_and_their_overlaps() {
+        assert_eq!(comfort(0.2), "not uncomfortable");
+        assert_eq!(comfort(0.4), "a little uncomfortable");
+        assert_eq!(comfort(0.55), "a little to fairly uncomfortable");
+        assert_eq!(comfort(0.7), "fairly uncomfortable");
+        assert_eq!(comfort(0.9), "fairly to uncomfortable");
+        assert_eq!(comfort(1.0), "uncomfortable");
+        assert_eq!(comfort(3.0), "extremely uncomfortable");
+        assert_eq!(comfort(f64::NAN), "");
+        // Every a_w ≥ 0 falls in one band or two, and the bands climb.
+        for i in 0..400 {
+            let a = i as f64 * 0.01;
+            assert!(!comfort(a).is_empty(), "{a}");
+        }
+        assert!(COMFORT_BANDS.windows(2).all(|w| w[1].from > w[0].from && w[1].from <= w[0].to.unwrap()));
+    }
+
+    #[test]
+    fn the_running_aw_of_a_steady_sine_reads_its_weighted_rms() {
+        // 4 Hz, where Wk is near 1 (check table: 1.04), amplitude 1: the meter settles at the
+        // weighted r.m.s., and its square's mean over the run is the a_w of the whole run.
+        let dt = 0.004;
+        let acc: Vec<f64> = (0..2500).map(|i| (2.0 * std::f64::consts::PI * 4.0 * i as f64 * dt).sin()).collect();
+        let r = running_aw(&acc, dt, 1.0);
+        assert_eq!(r.len(), acc.len());
+        let want = WkFilter::new(dt).magnitude(4.0, dt) / 2f64.sqrt();
+        for &v in &r[1000..] {
+            assert!((v / want - 1.0).abs() < 0.03, "{v} vs {want}");
+        }
+        assert!(r.iter().all(|v| v.is_finite() && *v >= 0.0));
+    }
+
     use super::*;
 
     const CHECK: [(f64, f64); 9] = [

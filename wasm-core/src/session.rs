@@ -28,6 +28,9 @@ pub struct Summary {
     pub reductions: BTreeMap<Mode, BTreeMap<String, f64>>,
     /// Each mode's warnings ([`crate::diagnose`]: limit cycle, boom drift); only modes with any.
     pub warnings: BTreeMap<Mode, Vec<crate::diagnose::Warning>>,
+    /// The ARC pressure loop's gain margin (design tools) when ARC is summarised and the loop
+    /// has a stability limit.
+    pub gain_margin: Option<crate::design::GainMargin>,
     pub recomputed: Vec<Mode>,
 }
 
@@ -166,7 +169,9 @@ impl Session {
             })
             .filter(|(_, w)| !w.is_empty())
             .collect();
-        Summary { model_version: crate::MODEL_VERSION, results, reductions, warnings, recomputed }
+        let gain_margin =
+            if modes.contains(&Mode::Arc) { crate::design::gain_margin(&self.scenario).ok().flatten() } else { None };
+        Summary { model_version: crate::MODEL_VERSION, results, reductions, warnings, gain_margin, recomputed }
     }
 
     /// Take a run computed elsewhere (another session, a Web Worker) as `mode`'s run for the
@@ -208,6 +213,14 @@ impl Session {
     pub fn series(&self, mode: Mode, name: &str) -> Option<&[f64]> {
         let r = self.latest(mode)?;
         r.series.columns().into_iter().find(|(n, _)| *n == name).map(|(_, v)| v.as_slice())
+    }
+
+    /// A vibration meter's reading through `mode`'s latest run: the 1-s running r.m.s. of the
+    /// Wk-weighted cab acceleration at each output sample, m/s² ([`crate::metrics::running_aw`]).
+    pub fn running_aw(&self, mode: Mode) -> Option<Vec<f64>> {
+        let r = self.latest(mode)?;
+        let dt = r.series.t.get(1).zip(r.series.t.first()).map_or(self.scenario.sim.output_dt, |(b, a)| b - a);
+        Some(crate::metrics::running_aw(&r.series.cabin_acc, dt, 1.0))
     }
 
     /// The kept runs as the CLI's CSV table.

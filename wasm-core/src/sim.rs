@@ -36,6 +36,10 @@ pub struct ModeInfo {
     pub rgb: (u8, u8, u8),
     /// The same colour for CSS.
     pub css: &'static str,
+    /// Line width on the time charts, × the charts' line width: the modes differ in width as
+    /// well as in hue and lightness, so that they stay apart on a projector, in grey and for
+    /// colour-blind viewers.
+    pub line_width: f64,
     pub description: &'static str,
 }
 
@@ -45,8 +49,11 @@ pub const MODES: [ModeInfo; 3] = [
         mode: Mode::None,
         name: "none",
         label: "no control",
-        rgb: (107, 114, 128),
-        css: "#6b7280",
+        // Charcoal: 2.8:1 in luminance against ARC's blue, so that the two stay apart on a
+        // projector (a mid grey is as light as the blue); 15:1 on white.
+        rgb: (31, 41, 55),
+        css: "#1f2937",
+        line_width: 2.0,
         description: "no ride control: the lift cylinders' valve stays closed",
     },
     ModeInfo {
@@ -55,14 +62,17 @@ pub const MODES: [ModeInfo; 3] = [
         label: "ARC",
         rgb: (37, 99, 235),
         css: "#2563eb",
+        line_width: 1.0,
         description: "active ride control: the load pressure's high-pass filter and the boom's PD drive the valve",
     },
     ModeInfo {
         mode: Mode::Prc,
         name: "prc",
         label: "PRC",
-        rgb: (217, 119, 6),
-        css: "#d97706",
+        // A dark orange: 5.2:1 on white, readable as text (WCAG asks 4.5:1).
+        rgb: (194, 65, 12),
+        css: "#c2410c",
+        line_width: 1.0,
         description: "passive ride control: an accumulator behind an orifice on the piston side",
     },
 ];
@@ -946,6 +956,28 @@ mod tests {
             let (r, g, b) = m.rgb;
             assert_eq!(m.css, format!("#{r:02x}{g:02x}{b:02x}"), "{}", m.name);
         }
+        // Colours that stay apart: WCAG relative luminance and contrast ratios.
+        let lum = |(r, g, b): (u8, u8, u8)| {
+            let c = |v: u8| {
+                let v = v as f64 / 255.0;
+                if v <= 0.04045 {
+                    v / 12.92
+                } else {
+                    ((v + 0.055) / 1.055).powf(2.4)
+                }
+            };
+            0.2126 * c(r) + 0.7152 * c(g) + 0.0722 * c(b)
+        };
+        let contrast = |a: f64, b: f64| (a.max(b) + 0.05) / (a.min(b) + 0.05);
+        for m in MODES {
+            assert!(contrast(lum(m.rgb), 1.0) >= 4.5, "{} text on white: {:.2}", m.name, contrast(lum(m.rgb), 1.0));
+        }
+        let [none, arc, prc] = MODES.map(|m| lum(m.rgb));
+        assert!(contrast(none, arc) >= 2.5, "no control against ARC: {:.2}", contrast(none, arc));
+        assert!(contrast(none, prc) >= 2.5, "no control against PRC: {:.2}", contrast(none, prc));
+        // ARC and PRC are as light as each other: hue (blue against orange, apart for the
+        // common colour blindnesses) and the no-control line's width tell them from the rest.
+        assert!(MODES[0].line_width > MODES[1].line_width && MODES[0].line_width > MODES[2].line_width);
         assert_eq!(Mode::parse_list(" arc, none,arc ,,prc").unwrap(), vec![Mode::Arc, Mode::None, Mode::Prc]);
         assert!(Mode::parse_list("arc,bogus").unwrap_err().contains("known: none, arc, prc"));
         assert!(Mode::parse_list("").unwrap().is_empty());

@@ -163,6 +163,121 @@ pub fn critical_filter_gain(s: &Scenario, lo: f64, hi: f64) -> Option<f64> {
     Some(lo)
 }
 
+/// A controller at the edge of its loop's stability, against no control on the same road.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Edge {
+    /// The K_f at which the ARC run stops settling ([`critical_filter_gain`]), V·s/Pa or V/Pa.
+    pub critical_gain: f64,
+    /// The K_f run: [`EDGE_SHARE`] of the critical gain.
+    pub gain: f64,
+    /// Its changes against no control, %: cab acceleration RMS and load pressure RMS.
+    pub cabin_acc_rms: f64,
+    pub pressure_load_rms: f64,
+}
+
+/// The share of the critical gain the edge is run at: no margin left (0.95).
+pub const EDGE_SHARE: f64 = 0.95;
+
+/// The ARC of `s` with K_f at [`EDGE_SHARE`] × its stability limit: what the thesis's −50 %
+/// load pressure needs (docs/results.md). None when the run at `s`'s own K_f does not settle
+/// (already past the limit), no limit lies below 4 × K_f, or a run fails.
+pub fn edge_of_stability(s: &Scenario) -> Option<Edge> {
+    let k = s.arc.filter_gain;
+    let critical_gain = critical_filter_gain(s, k, 4.0 * k)?;
+    let mut edge = s.clone();
+    edge.arc.filter_gain = EDGE_SHARE * critical_gain;
+    let none = run(s, Mode::None).ok()?.metrics;
+    let m = run(&edge, Mode::Arc).ok()?.metrics;
+    Some(Edge {
+        critical_gain,
+        gain: edge.arc.filter_gain,
+        cabin_acc_rms: change_pct(m.cabin_acc_rms, none.cabin_acc_rms),
+        pressure_load_rms: change_pct(m.pressure_load_rms, none.pressure_load_rms),
+    })
+}
+
+/// ARC of `s` on a valve of natural frequency `natural_frequency` (rad/s), its filter re-tuned
+/// for that valve, against no control: what the faster valve buys. τ from a log grid, each
+/// screened at K_f half the design tools' critical gain and ranked as the presets are (cab RMS
+/// change + 0.2 × load-pressure RMS change); for the best τ, K_f is set from the runs' own
+/// limit ([`critical_filter_gain`]) at [`VALVE_OPTION_SHARE`] of it, the presets' 6 dB margin
+/// with an allowance (the design tools' limit reads 3-9 % above the runs'). A faster valve
+/// moves the loop's phase crossover up to where the sample-and-hold's delay dominates, so at
+/// the slow valve's τ its gain limit falls: only a re-tuned filter shows the gain.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct ValveOption {
+    /// The valve's natural frequency, Hz.
+    pub frequency: f64,
+    /// The filter chosen: τ, s, the loop's limit there in the runs, and the K_f run.
+    pub tau: f64,
+    pub critical_gain: f64,
+    pub gain: f64,
+    /// Changes against no control, %.
+    pub cabin_acc_rms: f64,
+    pub pressure_load_rms: f64,
+}
+
+/// The share of the runs' stability limit the faster valve's K_f is set at: under half (a
+/// 6 dB margin), by 5 % (the limit's 1 % bisection, and the PD gains doubled with it).
+pub const VALVE_OPTION_SHARE: f64 = 0.475;
+
+/// The τ grid [`valve_option`] searches: T_s/2 (the discrete filter's least, docs/model.md) up
+/// to 1 s, ten values evenly spaced in log τ.
+pub const VALVE_OPTION_TAUS: usize = 10;
+
+/// [`ValveOption`] for `s` on a valve of natural frequency `natural_frequency`, rad/s; None if
+/// no τ of the grid gives the loop a stability limit or a run fails.
+pub fn valve_option(s: &Scenario, natural_frequency: f64) -> Option<ValveOption> {
+    let none = run(s, Mode::None).ok()?.metrics;
+    let change = |m: &Metrics| {
+        (change_pct(m.cabin_acc_rms, none.cabin_acc_rms), change_pct(m.pressure_load_rms, none.pressure_load_rms))
+    };
+    let (lo, hi) = (0.5 * s.arc.sample_time, 1.0f64);
+    let mut best: Option<(f64, Scenario, f64)> = None; // (rank, scenario, design tools' limit)
+    for i in 0..VALVE_OPTION_TAUS {
+        let mut x = s.clone();
+        x.valve.natural_frequency = natural_frequency;
+        x.arc.filter_tau = lo * (hi / lo).powf(i as f64 / (VALVE_OPTION_TAUS - 1) as f64);
+        let Ok(Some(gm)) = crate::design::gain_margin(&x) else { continue };
+        x.arc.filter_gain = 0.5 * gm.critical_gain;
+        let Ok(r) = run(&x, Mode::Arc) else { continue };
+        let (cab, pl) = change(&r.metrics);
+        if best.as_ref().is_none_or(|(b, _, _)| cab + 0.2 * pl < *b) {
+            best = Some((cab + 0.2 * pl, x, gm.critical_gain));
+        }
+    }
+    let (_, mut x, design) = best?;
+    let critical_gain = critical_filter_gain(&x, 0.25 * design, 1.5 * design)?;
+    x.arc.filter_gain = VALVE_OPTION_SHARE * critical_gain;
+    let (cabin_acc_rms, pressure_load_rms) = change(&run(&x, Mode::Arc).ok()?.metrics);
+    Some(ValveOption {
+        frequency: natural_frequency / (2.0 * std::f64::consts::PI),
+        tau: x.arc.filter_tau,
+        critical_gain,
+        gain: x.arc.filter_gain,
+        cabin_acc_rms,
+        pressure_load_rms,
+    })
+}
+
+/// The figures a presentation of `s` tells beside its runs: its ARC at the edge of stability,
+/// and on the faster valve of chapter 7 at the presets' margin.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Story {
+    /// The scenario's own valve, Hz.
+    pub valve_frequency: f64,
+    pub edge: Option<Edge>,
+    pub faster_valve: Option<ValveOption>,
+}
+
+pub fn story(s: &Scenario) -> Story {
+    Story {
+        valve_frequency: s.valve.natural_frequency / (2.0 * std::f64::consts::PI),
+        edge: edge_of_stability(s),
+        faster_valve: valve_option(s, FAST_VALVE),
+    }
+}
+
 /// Long and short T of the PD gate (thesis §5.3), s.
 pub const LONG_T: f64 = 1.0;
 pub const SHORT_T: f64 = 0.1;
@@ -562,11 +677,8 @@ pub fn results_markdown() -> String {
     // The pressure loop's stability limit on case 1, filter only, and what it gives there.
     let c1 = filter_only(&presets::case1(), &presets::variants("case1").expect("variants"));
     let tuned = c1.arc.filter_gain;
-    let crit = critical_filter_gain(&c1, tuned, 4.0 * tuned).expect("a stability limit between K_f and 4 K_f");
-    let mut edge = c1.clone();
-    edge.arc.filter_gain = 0.95 * crit;
-    let c1none = metrics(&c1, Mode::None);
-    let edge_m = metrics(&edge, Mode::Arc);
+    let edge = edge_of_stability(&c1).expect("a stability limit between K_f and 4 K_f");
+    let crit = edge.critical_gain;
     let c2fast = find(&empty, "Case 2", "ARC + PD, faster valve");
     writeln!(
         out,
@@ -599,8 +711,8 @@ pub fn results_markdown() -> String {
         c1.arc.filter_tau * 1e3,
         tuned,
         tuned / crit,
-        change_pct(edge_m.cabin_acc_rms, c1none.cabin_acc_rms),
-        change_pct(edge_m.pressure_load_rms, c1none.pressure_load_rms),
+        edge.cabin_acc_rms,
+        edge.pressure_load_rms,
         c1fast.pl_rms(),
         c2fast.pl_rms(),
         c1fast.acc_rms(),

@@ -109,6 +109,26 @@ pub fn modes_json() -> String {
     json(&crate::sim::MODES)
 }
 
+/// ISO 2631-1 Annex C's comfort scale ([`crate::metrics::COMFORT_BANDS`]) as JSON.
+#[wasm_bindgen(js_name = comfortJson)]
+pub fn comfort_json() -> String {
+    json(&crate::metrics::COMFORT_BANDS)
+}
+
+/// The likely reaction to a_w (m/s²) on Annex C's scale ([`crate::metrics::comfort`]).
+#[wasm_bindgen]
+pub fn comfort(a_w: f64) -> String {
+    crate::metrics::comfort(a_w)
+}
+
+/// The presentation's figures for a scenario given as JSON ([`crate::study::story`]): its ARC
+/// at the edge of stability, and on the faster valve at the presets' margin, as JSON.
+#[wasm_bindgen(js_name = storyJson)]
+pub fn story_json(scenario_json: &str) -> Result<String, JsValue> {
+    let scenario = parse_scenario(scenario_json).map_err(invalid)?;
+    Ok(json(&crate::study::story(&scenario)))
+}
+
 /// Run `modes` (comma-separated) on a scenario given as JSON; returns the report as JSON
 /// (what `ridelab run` prints).
 #[wasm_bindgen(js_name = runReport)]
@@ -232,6 +252,13 @@ impl Session {
         Ok(self.0.series(mode(mode_name)?, name).map(<[f64]>::to_vec).unwrap_or_default())
     }
 
+    /// The 1-s running r.m.s. of a mode's Wk-weighted cab acceleration, m/s² (empty if it has no
+    /// kept run): the presentation's vibration meters.
+    #[wasm_bindgen(js_name = runningAw)]
+    pub fn running_aw(&self, mode_name: &str) -> Result<Vec<f64>, JsValue> {
+        Ok(self.0.running_aw(mode(mode_name)?).unwrap_or_default())
+    }
+
     /// The kept runs as the CLI's CSV table.
     pub fn csv(&self) -> String {
         self.0.csv()
@@ -270,6 +297,26 @@ impl Session {
     ) -> Result<String, JsValue> {
         let kind = ChartKind::parse(kind).ok_or_else(|| bad_input(format!("unknown chart `{kind}`")))?;
         let spec = self.0.chart(kind, &modes(modes_list)?, cursor, scale);
+        charts::draw(&canvas(canvas_id)?.into_drawing_area(), &spec)
+            .map(|d| json(&d))
+            .map_err(|e| error("draw_failed", &e, &[]))
+    }
+
+    /// [`Session::draw`] without the title, the y axis named by its symbol and unit: a chart
+    /// given the most room for its lines (the presentation's strip chart).
+    #[wasm_bindgen(js_name = drawCompact)]
+    pub fn draw_compact(
+        &self,
+        canvas_id: &str,
+        kind: &str,
+        modes_list: &str,
+        cursor: f64,
+        scale: f64,
+    ) -> Result<String, JsValue> {
+        let kind = ChartKind::parse(kind).ok_or_else(|| bad_input(format!("unknown chart `{kind}`")))?;
+        let mut spec = self.0.chart(kind, &modes(modes_list)?, cursor, scale);
+        spec.title = "";
+        spec.y_label = kind.short_label();
         charts::draw(&canvas(canvas_id)?.into_drawing_area(), &spec)
             .map(|d| json(&d))
             .map_err(|e| error("draw_failed", &e, &[]))

@@ -10,7 +10,8 @@ import { buildSliders, syncControls } from "./js/controls.js";
 import { schedule, startRunner } from "./js/runner.js";
 import { drawCharts, wireCharts, download, onCanvasResize } from "./js/charts.js";
 import { renderCards } from "./js/cards.js";
-import { drawDemo, drawPresent, wireDemo, syncPlayer, play } from "./js/demo.js";
+import { drawDemo, wireDemo, syncPlayer, play } from "./js/demo.js";
+import { drawPresent, wirePresent, syncPresentPlayer, SCENES } from "./js/present.js";
 import { drawLocusView, drawRobustView, drawSpectrumView, drawSweepView, fillSweepControls, resetSweepRanges } from "./js/design.js";
 import { wireSaved } from "./js/saved.js";
 import { wireAutotune, drawFrontView } from "./js/autotune.js";
@@ -28,6 +29,7 @@ function render(ch) {
   }
   if ("present" in ch) document.body.classList.toggle("present", state.present);
   if ("view" in ch || "present" in ch) {
+    for (const v of VIEWS) document.body.classList.toggle(`view-${v}`, v === state.view);
     for (const v of VIEWS) {
       $(`${v}-view`).hidden = state.present || v !== state.view;
       $(`tab-${v}`).classList.toggle("active", v === state.view);
@@ -41,7 +43,7 @@ function render(ch) {
     renderCards();
     renderMeasured();
   }
-  const layout = results || ["view", "present", "demo", "redraw"].some((k) => k in ch);
+  const layout = results || ["view", "present", "demo", "redraw", "scene", "presentEx", "autoAdvance"].some((k) => k in ch);
   if (layout || "cursor" in ch) {
     drawCharts();
     drawDemo();
@@ -59,7 +61,10 @@ function render(ch) {
     $("revisions").replaceChildren(new Option("latest", ""));
     $("saved-info").textContent = "";
   }
-  if (["playing", "demo", "scenario", "view", "present"].some((k) => k in ch)) syncPlayer();
+  if (["playing", "demo", "scenario", "view", "present"].some((k) => k in ch)) {
+    syncPlayer();
+    syncPresentPlayer();
+  }
   if (["last", "view", "shown", "demo"].some((k) => k in ch)) updateShareLink();
 }
 
@@ -121,6 +126,7 @@ async function main() {
   buildSliders();
   wireCharts();
   wireDemo();
+  wirePresent();
   wireSaved();
   wireMeasured();
   fillSweepControls();
@@ -151,10 +157,13 @@ async function main() {
   if (wanted === "demo") update({ view: "demo", cursor: 1.5 });
   else if (VIEWS.includes(wanted)) update({ view: wanted });
   else update({ view: "tune" });
-  // `?present`: straight into the presentation (full screen needs a click: the layout still
-  // fills the window).
-  if (new URLSearchParams(location.search).has("present")) {
-    update({ present: true });
+  // `?present` (or `?present=N`, scene N): straight into the presentation at t = 0 (full
+  // screen needs a click: the layout still fills the window); `&auto`: scenes on a timer.
+  const params = new URLSearchParams(location.search);
+  if (params.has("present")) {
+    const n = Number(params.get("present"));
+    const scene = Number.isInteger(n) && n >= 1 && n <= SCENES.length ? n - 1 : 0;
+    update({ present: true, scene, cursor: 0, autoAdvance: params.has("auto") });
     play(true);
   }
   // Applied: the address bar keeps the share link only (a reload reopens what is shown).

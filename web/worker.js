@@ -2,7 +2,7 @@
 // page stays responsive while a run is computing. It keeps its own Session and sends back
 // each requested mode's packed run (or its error), which the page loads into its drawing
 // Session.
-import init, { Session, robustStudy } from "./pkg/ridelab_core.js";
+import init, { Session, robustStudy, storyJson } from "./pkg/ridelab_core.js";
 
 let session = null;
 const ready = init().then(() => {
@@ -12,6 +12,7 @@ const ready = init().then(() => {
 
 self.onmessage = async (ev) => {
   if (ev.data.robust) return robust(ev.data);
+  if (ev.data.story) return story(ev.data);
   // `modes`: the modes the page lacks; each comes back packed, or as its error.
   const { id, scenario, modes } = ev.data;
   try {
@@ -46,6 +47,16 @@ async function robust({ id, robust: { scenario, spec } }) {
     await ready;
     const report = robustStudy(scenario, spec, (done, total) => self.postMessage({ id, progress: [done, total] }));
     self.postMessage({ id, report });
+  } catch (e) {
+    self.postMessage({ id, failed: String(e?.message ?? e) });
+  }
+}
+
+// The presentation's figures (edge of stability, faster valve): the report is their JSON.
+async function story({ id, story: { scenario } }) {
+  try {
+    await ready;
+    self.postMessage({ id, report: storyJson(scenario) });
   } catch (e) {
     self.postMessage({ id, failed: String(e?.message ?? e) });
   }

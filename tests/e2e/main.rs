@@ -661,13 +661,20 @@ async fn the_presentation_and_the_charts_in(browser: Browser) {
         wait_for(&c, "return document.body.classList.contains('present')").await;
         tokio::time::sleep(Duration::from_millis(500)).await;
         assert!(is_present(&c).await);
+        // The scenes in turn: the problem, then ARC and PRC against it with the thesis's figures.
+        let head = js(&c, "return document.getElementById('p-headline').textContent").await;
+        assert!(head.as_str().unwrap().contains("no control") && head.as_str().unwrap().contains("m/s²"), "{head}");
+        for _ in 0..2 {
+            c.find(Locator::Id("p-next")).await.unwrap().click().await.unwrap();
+        }
         let head = js(&c, "return document.getElementById('p-headline').textContent").await;
         let head = head.as_str().unwrap().to_string();
         assert!(
             head.contains("ARC") && head.contains("PRC") && head.contains("cab vibration") && head.contains('%'),
             "{head}"
         );
-        let thesis = js(&c, "return document.getElementById('p-thesis').textContent").await;
+        c.find(Locator::Id("p-prev")).await.unwrap().click().await.unwrap();
+        let thesis = js(&c, "return document.getElementById('p-notes').textContent").await;
         assert!(
             thesis.as_str().unwrap().contains("thesis") && thesis.as_str().unwrap().contains("−27.0 %"),
             "{thesis}"
@@ -808,6 +815,306 @@ async fn the_presentation_and_the_charts_in(browser: Browser) {
     assert_eq!(js(&c, "return document.getElementById('demo-view').hidden").await, Value::Bool(false), "{url}");
     assert_eq!(js(&c, "return document.getElementById('show-prc').checked").await, Value::Bool(false));
     assert_eq!(js(&c, "return document.querySelectorAll('.v[data-mode=prc]').length").await, json!(0));
+    assert_eq!(errors(&c).await, Vec::<String>::new());
+    c.close().await.unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs chromium, chromium-driver and web/pkg: run by `cargo xtask test`"]
+async fn the_story_in_chromium() {
+    the_story_in(Browser::Chromium).await;
+}
+
+/// Open the presentation at scene `scene` (1-based) at `w`x`h`, paused at t = 0.
+async fn present_at(c: &Client, base: &str, w: u32, h: u32, scene: usize) {
+    viewport(c, w, h).await;
+    c.goto(&format!("{base}/?present={scene}")).await.unwrap();
+    wait_for(c, "return document.body.classList.contains('present') && document.getElementById('p-headline').children.length > 0").await;
+    send(c, "p").await;
+    wait_for(c, "return document.getElementById('p-play').textContent.includes('Play')").await;
+    js(
+        c,
+        "const s = document.getElementById('p-scrub'); s.value = 0; s.dispatchEvent(new Event('input')); return true;",
+    )
+    .await;
+}
+
+/// Size the window so that the page's viewport is `w`x`h` (a screen of that size in full
+/// screen): the window's own frame is measured and added.
+async fn viewport(c: &Client, w: u32, h: u32) {
+    let (mut ow, mut oh) = (w, h);
+    for _ in 0..10 {
+        c.set_window_size(ow, oh).await.unwrap();
+        tokio::time::sleep(Duration::from_millis(150)).await;
+        let v = js(c, "return [innerWidth, innerHeight]").await;
+        let (iw, ih) = (v[0].as_i64().unwrap(), v[1].as_i64().unwrap());
+        if (iw, ih) == (w as i64, h as i64) {
+            return;
+        }
+        ow = (ow as i64 + w as i64 - iw).max(100) as u32;
+        oh = (oh as i64 + h as i64 - ih).max(100) as u32;
+    }
+    panic!("the viewport could not be made {w}x{h}");
+}
+
+/// A key pressed in the presentation, as a clicker or a keyboard sends it.
+async fn send(c: &Client, key: &str) {
+    c.find(Locator::Id("present-view")).await.unwrap().send_keys(key).await.unwrap();
+}
+
+async fn text(c: &Client, id: &str) -> String {
+    js(c, &format!("return document.getElementById('{id}').textContent")).await.as_str().unwrap_or_default().to_string()
+}
+
+/// The height (px from the stage's top) of each machine's highest pixel of its own colour at
+/// each time in `times`: the cab roof (the machine's highest point; trails are drawn
+/// translucent, the meters and labels in no mode's colour). Scrubbed by the presentation's
+/// own time slider. `[left machine, right machine]` per time.
+async fn roof_tops(c: &Client, modes: [&str; 2], times: &[f64]) -> Vec<[f64; 2]> {
+    let v = js(
+        c,
+        &format!(
+            "const modes = {modes:?}; const times = {times:?};
+             const hex = (m) => getComputedStyle(document.documentElement).getPropertyValue('--' + m).trim();
+             const rgb = (h) => [1, 3, 5].map((i) => parseInt(h.slice(i, i + 2), 16));
+             const cols = modes.map((m) => rgb(hex(m)));
+             const s = document.getElementById('p-scrub'); const c = document.getElementById('p-stage');
+             const ctx = c.getContext('2d'); const out = [];
+             for (const t of times) {{
+               s.value = t; s.dispatchEvent(new Event('input'));
+               const d = ctx.getImageData(0, 0, c.width, c.height).data; const row = [];
+               for (let k = 0; k < 2; k++) {{
+                 const [r, g, b] = cols[k]; const x0 = Math.round(k * c.width / 2), x1 = Math.round(x0 + 0.4 * c.width);
+                 let top = NaN;
+                 search: for (let y = 0; y < c.height; y++) for (let x = x0; x < x1; x++) {{
+                   const i = 4 * (y * c.width + x);
+                   if (Math.abs(d[i] - r) < 10 && Math.abs(d[i+1] - g) < 10 && Math.abs(d[i+2] - b) < 10) {{ top = y; break search; }}
+                 }}
+                 row.push(top);
+               }}
+               out.push(row);
+             }}
+             return out;"
+        ),
+    )
+    .await;
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|r| [r[0].as_f64().unwrap_or(f64::NAN), r[1].as_f64().unwrap_or(f64::NAN)])
+        .collect()
+}
+
+/// Issue 27's checks: the story told in scenes from the back of a room. At 1280x720 and
+/// 1920x1080 the no-control cab travels at least 5 % of the stage and, once the bump has
+/// passed (t ≥ 5 s), at least 1.5 times as far as ARC's, read from the canvas with both at one
+/// exaggeration; the presenter's keys; a speed change keeping the clock; 3840x2160 with nothing
+/// clipped; the Demo view at 1280x720; a near-limit K_f's figures shown as invalid; and a
+/// screenshot of every scene at the three sizes.
+async fn the_story_in(browser: Browser) {
+    let shot = |name: &str| format!("{}-{name}", format!("{browser:?}").to_lowercase());
+    let base = start_app().await;
+    let (_driver, c) = start_browser(browser).await;
+    c.goto(&base).await.unwrap();
+    wait_ready(&c).await;
+    js(&c, "document.documentElement.requestFullscreen = () => Promise.resolve(); return true;").await;
+
+    // The difference, visible: both cabs' travel read from the canvas over the loop.
+    let times: Vec<f64> = (0..=100).map(|i| i as f64 * 0.1).collect();
+    for (w, h) in [(1280u32, 720u32), (1920, 1080)] {
+        present_at(&c, &base, w, h, 2).await;
+        let stage = js(&c, "return document.getElementById('p-stage').height").await.as_f64().unwrap();
+        let tops = roof_tops(&c, ["none", "arc"], &times).await;
+        assert!(
+            tops.iter().all(|r| r[0].is_finite() && r[1].is_finite()),
+            "{w}x{h}: a machine was not found: {tops:?}"
+        );
+        let travel = |k: usize, from: f64| {
+            let v: Vec<f64> = tops.iter().zip(&times).filter(|(_, t)| **t >= from - 1e-9).map(|(r, _)| r[k]).collect();
+            v.iter().cloned().fold(f64::MIN, f64::max) - v.iter().cloned().fold(f64::MAX, f64::min)
+        };
+        let (none_all, none_late, arc_late) = (travel(0, 0.0), travel(0, 5.0), travel(1, 5.0));
+        let ex = text(&c, "p-ex").await;
+        println!(
+            "{w}x{h}: stage {stage} px, {ex}; no control's cab travels {none_all} px over the loop ({:.1} %), from 5 s {none_late} px against ARC's {arc_late} px ({:.2}x)",
+            100.0 * none_all / stage,
+            none_late / arc_late
+        );
+        assert!(none_all >= 0.05 * stage, "{w}x{h}: the no-control cab moves {none_all} px of {stage}");
+        assert!(none_late >= 1.5 * arc_late, "{w}x{h}: from 5 s, no control {none_late} px against ARC {arc_late} px");
+        assert!(ex.contains("auto") && ex.contains("both machines"), "{ex}");
+        js(&c, "const s = document.getElementById('p-scrub'); s.value = 5; s.dispatchEvent(new Event('input')); return true;").await;
+        assert_eq!(text(&c, "p-clock").await, "t = 5.00 s");
+        let bad = clipped(&c, "#present-view").await;
+        assert!(bad.is_empty(), "{w}x{h}: {bad:#?}");
+    }
+
+    // The presenter's keys.
+    present_at(&c, &base, 1920, 1080, 1).await;
+    assert!(text(&c, "p-step").await.starts_with("1 / 4"));
+    for (key, want) in [
+        (fantoccini::key::Key::PageDown.to_string(), "2 / 4"),
+        (" ".to_string(), "3 / 4"),
+        (fantoccini::key::Key::Right.to_string(), "4 / 4"),
+        (fantoccini::key::Key::PageUp.to_string(), "3 / 4"),
+        (fantoccini::key::Key::Left.to_string(), "2 / 4"),
+    ] {
+        send(&c, &key).await;
+        let step = text(&c, "p-step").await;
+        assert!(step.starts_with(want), "after {key:?}: {step}");
+    }
+    let ex0 = text(&c, "p-ex").await;
+    send(&c, "+").await;
+    let ex1 = text(&c, "p-ex").await;
+    assert!(ex1 != ex0 && !ex1.contains("auto"), "{ex0} → {ex1}");
+    send(&c, "-").await;
+    send(&c, "-").await;
+    assert!(text(&c, "p-ex").await != ex1);
+    send(&c, "a").await;
+    assert_eq!(text(&c, "p-ex").await, ex0, "A returns to the automatic exaggeration");
+    send(&c, ".").await;
+    send(&c, ".").await;
+    assert_eq!(text(&c, "p-clock").await, "t = 1.00 s");
+    send(&c, &fantoccini::key::Key::Home.to_string()).await;
+    assert_eq!(text(&c, "p-clock").await, "t = 0.00 s");
+    send(&c, "p").await;
+    wait_for(&c, "return document.getElementById('p-play').textContent.includes('Pause')").await;
+    // A speed change keeps the clock: across it the clock moves no more than the frames
+    // between the two readings played at the faster speed.
+    let v = c
+        .execute_async(
+            "const done = arguments[arguments.length - 1];
+             const frame = () => new Promise((r) => requestAnimationFrame(() => r(performance.now())));
+             const clock = () => Number(document.getElementById('p-clock').textContent.replace(/[^0-9.]/g, ''));
+             (async () => {
+               await new Promise((r) => setTimeout(r, 1200));
+               const out = [];
+               for (const key of [']', '[', '[']) {
+                 const a = await frame(); const t0 = clock();
+                 document.getElementById('present-view').dispatchEvent(new KeyboardEvent('keydown', {key, bubbles: true}));
+                 const b = await frame(); await frame(); const t1 = clock();
+                 out.push({key, dt: t1 - t0, wall: (performance.now() - a) / 1000, speed: document.getElementById('p-speed').textContent});
+               }
+               done(out);
+             })();",
+            vec![],
+        )
+        .await
+        .unwrap();
+    for x in v.as_array().unwrap() {
+        let (dt, wall) = (x["dt"].as_f64().unwrap(), x["wall"].as_f64().unwrap());
+        assert!(dt >= -0.011 && dt <= 2.0 * wall + 0.011, "speed change {x}: the clock jumped");
+    }
+    assert!(text(&c, "p-speed").await.starts_with("0.5×"), "] then [ [ from 1×");
+    send(&c, &fantoccini::key::Key::Escape.to_string()).await;
+    wait_for(&c, "return !document.body.classList.contains('present')").await;
+    // Present starts at t = 0, whatever the clock was.
+    js(&c, "document.getElementById('tab-demo').click(); const s = document.getElementById('scrub'); s.value = 6; s.dispatchEvent(new Event('input')); return true;").await;
+    c.find(Locator::Id("present")).await.unwrap().click().await.unwrap();
+    wait_for(&c, "return document.body.classList.contains('present')").await;
+    let t = text(&c, "p-clock").await;
+    let t: f64 = t.trim_start_matches("t = ").trim_end_matches(" s").parse().unwrap();
+    assert!(t < 1.0, "Present started at t = {t}");
+    send(&c, &fantoccini::key::Key::Escape.to_string()).await;
+
+    // Every scene at the three sizes, nothing clipped; at 3840x2160 the type grows with the
+    // screen (the headline at least 4 % of the height) and the labels stay on the stage.
+    for (w, h) in [(1280u32, 720u32), (1920, 1080), (3840, 2160)] {
+        for scene in 1..=4 {
+            present_at(&c, &base, w, h, scene).await;
+            if scene == 4 {
+                wait_for(&c, "return document.getElementById('p-notes').textContent.includes('machines drawn')").await;
+                let head = text(&c, "p-headline").await;
+                assert!(head.contains("ARC") && head.contains('%'), "{head}");
+            }
+            js(&c, "const s = document.getElementById('p-scrub'); s.value = 2.5; s.dispatchEvent(new Event('input')); return true;").await;
+            let bad = clipped(&c, "#present-view").await;
+            assert!(bad.is_empty(), "{w}x{h} scene {scene}: {bad:#?}");
+            let sizes = js(
+                &c,
+                "const px = (sel) => parseFloat(getComputedStyle(document.querySelector(sel)).fontSize);
+                 const st = document.getElementById('p-stage').getBoundingClientRect();
+                 const tags = Array.from(document.querySelectorAll('.p-tag')).map((t) => t.getBoundingClientRect());
+                 return {line: px('.p-line'), h: innerHeight, tagsIn: tags.every((r) => r.top >= st.top && r.bottom <= st.bottom && r.right <= st.right)};",
+            )
+            .await;
+            assert!(sizes["line"].as_f64().unwrap() >= 0.04 * sizes["h"].as_f64().unwrap(), "{w}x{h}: {sizes}");
+            assert_eq!(sizes["tagsIn"], Value::Bool(true), "{w}x{h} scene {scene}: a label leaves the stage");
+            let (ink, _) = canvas_stats(&c, "p-stage").await;
+            assert!(ink > 5000, "the stage looks empty at {w}x{h}, scene {scene}");
+            screenshot(&c, &shot(&format!("present-scene{scene}-{w}x{h}.png"))).await;
+        }
+    }
+    // The ARC scene names the thesis's figure and why ours differs, from a live study.
+    present_at(&c, &base, 1920, 1080, 2).await;
+    wait_for(&c, "return document.getElementById('p-notes').textContent.includes('of the critical gain ours gives')")
+        .await;
+    let notes = text(&c, "p-notes").await;
+    assert!(notes.contains("thesis") && notes.contains("−50.0 %") && notes.contains("6 dB"), "{notes}");
+    send(&c, &fantoccini::key::Key::Escape.to_string()).await;
+
+    // The Demo view fits 1280x720: the machine and its road above the fold, the player on one
+    // line; overlaid, no control's outline is drawn over ARC.
+    viewport(&c, 1280, 720).await;
+    c.goto(&format!("{base}/?view=demo")).await.unwrap();
+    wait_ready(&c).await;
+    let fit = js(
+        &c,
+        "const r = document.getElementById('demo').getBoundingClientRect();
+         const p = document.querySelector('#demo-view .player');
+         const tallest = Math.max(...Array.from(p.children).map((e) => e.getBoundingClientRect().height));
+         return {bottom: r.bottom, h: innerHeight, lines: p.getBoundingClientRect().height < 1.6 * tallest ? 1 : 2, height: r.height};",
+    )
+    .await;
+    screenshot(&c, &shot("demo-1280x720.png")).await;
+    assert!(
+        fit["bottom"].as_f64().unwrap() <= fit["h"].as_f64().unwrap(),
+        "the demo canvas ends below the fold: {fit}"
+    );
+    assert!(fit["height"].as_f64().unwrap() >= 300.0, "{fit}");
+    assert_eq!(fit["lines"], json!(1), "the player wraps: {fit}");
+    js(&c, "const g = document.getElementById('ghost'); g.checked = true; g.dispatchEvent(new Event('change')); return true;").await;
+    let outline = js(
+        &c,
+        "const hex = getComputedStyle(document.documentElement).getPropertyValue('--none').trim();
+         const [r, g, b] = [1, 3, 5].map((i) => parseInt(hex.slice(i, i + 2), 16));
+         const c = document.getElementById('demo'); const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+         let n = 0; for (let i = 0; i < d.length; i += 4) if (Math.abs(d[i] - r) < 10 && Math.abs(d[i+1] - g) < 10 && Math.abs(d[i+2] - b) < 10) n++;
+         return n;",
+    )
+    .await;
+    assert!(outline.as_u64().unwrap() > 300, "no control's outline is not visible over ARC ({outline} px)");
+    screenshot(&c, &shot("demo-overlaid-1280x720.png")).await;
+
+    // Near the limit: K_f at 0.8 of the loop's critical gain settles, yet its margin is under
+    // 6 dB: ARC's figures are struck through, never green, and the reserved banner says why
+    // without moving the cards.
+    c.set_window_size(1400, 1100).await.unwrap();
+    c.goto(&base).await.unwrap();
+    wait_ready(&c).await;
+    let cards_top = js(&c, "return document.getElementById('cards').getBoundingClientRect().top").await;
+    js(&c, "const s = document.getElementById('s-arc-filter_gain'); s.value = Math.log10(2.6e-7); s.dispatchEvent(new Event('input', {bubbles: true})); return true;").await;
+    wait_for(&c, "return !document.getElementById('instability').hidden").await;
+    let banner = text(&c, "instability").await;
+    assert!(banner.contains("near the stability limit") && banner.contains("dB"), "{banner}");
+    assert_eq!(
+        js(&c, "return document.getElementById('cards').getBoundingClientRect().top").await,
+        cards_top,
+        "the banner moved the cards"
+    );
+    let cab = js(&c, "const r = document.querySelector('.card[data-metric=cabin_acc_rms] .v[data-mode=arc]').nextElementSibling; return [r.className, r.textContent]").await;
+    assert!(cab[0].as_str().unwrap().contains("invalid") && !cab[0].as_str().unwrap().contains("better"), "{cab}");
+    let green = js(&c, "return Array.from(document.querySelectorAll('.v[data-mode=arc]')).filter((v) => v.nextElementSibling.classList.contains('better')).length").await;
+    assert_eq!(green, json!(0), "a near-limit ARC figure is shown as an improvement");
+    assert!(!text(&c, "s-arc-filter_gain-flag").await.is_empty());
+    screenshot(&c, &shot("near-limit.png")).await;
+    c.find(Locator::Id("present")).await.unwrap().click().await.unwrap();
+    wait_for(&c, "return document.body.classList.contains('present')").await;
+    send(&c, &fantoccini::key::Key::PageDown.to_string()).await;
+    wait_for(&c, "return document.querySelectorAll('#p-headline .num.invalid').length === 2").await;
+    assert_eq!(js(&c, "return document.querySelectorAll('#p-headline .arc .num.better').length").await, json!(0));
+    assert!(text(&c, "p-headline").await.contains("not a result"));
+    screenshot(&c, &shot("present-near-limit.png")).await;
     assert_eq!(errors(&c).await, Vec::<String>::new());
     c.close().await.unwrap();
 }

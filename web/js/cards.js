@@ -1,5 +1,5 @@
 // The metric cards (every shown mode's value and its change against no control), the
-// lift-off and instability warnings, and the headline the presentation leads with.
+// lift-off and instability warnings, and the loop's gain margin in their place when none.
 import { state, shownModes } from "./state.js";
 import { fmt, pct } from "./format.js";
 import { flagSlider } from "./controls.js";
@@ -30,10 +30,13 @@ export function renderCards() {
       const v = r.metrics ? r.metrics[key] * scale : NaN;
       const red = state.last.reductions[m]?.[key];
       const text = key.startsWith("boom") ? null : change(key, m, scale);
-      const cls = text === null || red === undefined ? "" : red < 0 ? "better" : "worse";
+      // A run near or past the stability limit is no result: its figures are struck through,
+      // never coloured as an improvement.
+      const bad = (state.last.warnings?.[m] ?? []).some((w) => w.invalid);
+      const cls = bad ? "invalid" : text === null || red === undefined ? "" : red < 0 ? "better" : "worse";
       const warn = state.last.warnings?.[m]?.length ? ` <span class="warn" title="${state.last.warnings[m].map((w) => w.message).join("; ")}">⚠</span>` : "";
-      rows += `<span class="m ${m}">${names[m]}${warn}</span><span class="v" data-mode="${m}">${fmt(v, 3)}</span>` +
-        `<span class="r ${cls}">${text ?? (m === "none" || key.startsWith("boom") ? "" : "–")}</span>`;
+      rows += `<span class="m ${m}">${names[m]}${warn}</span><span class="v${bad ? " invalid" : ""}" data-mode="${m}">${fmt(v, 3)}</span>` +
+        `<span class="r ${cls}"${bad ? ' title="not a result: the loop is near or past its stability limit"' : ""}>${text ?? (m === "none" || key.startsWith("boom") ? "" : "–")}</span>`;
     }
     card.innerHTML = `<h3>${label} <span class="unit">(${unit})</span></h3><div class="vals">${rows}</div>`;
     box.append(card);
@@ -64,24 +67,19 @@ function renderWarnings() {
   for (const m of shownModes()) {
     for (const w of state.last.warnings?.[m] ?? []) {
       lines.push(`${state.tables.names[m]}: ${w.message}`);
-      for (const p of w.paths) flagged[p] = w.kind === "limit_cycle" ? "⚠ past the stability limit: the loop limit-cycles" : "⚠ the boom drifts";
+      for (const p of w.paths) flagged[p] = { limit_cycle: "⚠ past the stability limit: the loop limit-cycles", low_gain_margin: "⚠ near the stability limit: gain margin under 6 dB" }[w.kind] ?? "⚠ the boom drifts";
     }
   }
   const box = $("instability");
   box.hidden = lines.length === 0;
   box.textContent = lines.length ? `⚠ ${lines.join(" · ")}` : "";
   for (const def of state.tables.sliders.arc) flagSlider(def.path, flagged[def.path]);
-}
-
-// "ARC: −25.7 % cab vibration, −27.7 % load pressure vs no control": one line per controller.
-export function headline() {
-  const out = [];
-  if (!state.last?.results.none?.metrics) return out;
-  for (const m of state.tables.modes.filter((x) => x !== "none")) {
-    if (!state.last.results[m]?.metrics) continue;
-    const cab = change("cabin_acc_rms", m, 1);
-    const pl = change("pressure_load_rms", m, 1e-5);
-    out.push({ mode: m, cab, pl, warn: (state.last.warnings?.[m] ?? []).map((w) => w.message) });
-  }
-  return out;
+  // The loop's margin in the banner's reserved place while nothing is flagged.
+  const gm = state.last.gain_margin;
+  const margin = $("margin");
+  margin.hidden = lines.length > 0 || !$("liftoff").hidden || !state.shown.arc;
+  margin.title = "The pressure loop's gain margin from the design tools (filter, valve, hydraulics, sample-and-hold): how far the gains may grow before the loop oscillates.";
+  margin.textContent = gm
+    ? `ARC's pressure loop: gain margin ${gm.margin_db.toFixed(1)} dB (presets keep ≥ 6 dB; limit K_f = ${gm.critical_gain.toExponential(2)}, ${gm.frequency.toFixed(0)} Hz)`
+    : "";
 }

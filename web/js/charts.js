@@ -72,9 +72,11 @@ let roadKey = "";
 
 // Draw time chart `kind` on canvas `c` for `modes`; returns the core's Drawn. `zoom` enlarges
 // type and lines (the presentation's strip chart, read from across a room).
-export function drawChart(c, kind, modes, cursor, zoom = 1) {
+// `compact`: no title, the y axis named by its symbol (the most room for the lines).
+export function drawChart(c, kind, modes, cursor, zoom = 1, compact = false) {
   const dpr = sizeCanvas(c);
-  const drawn = JSON.parse(state.session.draw(c.id, kind, modes.join(","), cursor, dpr * zoom));
+  const draw = compact ? "drawCompact" : "draw";
+  const drawn = JSON.parse(state.session[draw](c.id, kind, modes.join(","), cursor, dpr * zoom));
   drawnOn[c.id] = { ...drawn, dpr };
   return drawn;
 }

@@ -1,19 +1,20 @@
 // The model (wasm-core, web/pkg) and the tables every view is built from: modes, metrics and
 // tunables come from the core's one table each (sim::MODES, metrics::METRICS,
 // tunables::TUNABLES), never from a second copy here.
-import init, { presetsJson, modesJson, metricsJson, tunablesJson, modelVersion, Session, drawSweep, drawRobust, drawFront, objectivesJson } from "../pkg/ridelab_core.js";
+import init, { presetsJson, modesJson, metricsJson, tunablesJson, comfortJson, comfort, modelVersion, Session, drawSweep, drawRobust, drawFront, objectivesJson } from "../pkg/ridelab_core.js";
 
-export { Session, drawSweep, drawRobust, drawFront, objectivesJson, modelVersion };
+export { Session, drawSweep, drawRobust, drawFront, objectivesJson, modelVersion, comfort };
 
 // Load the module and read its tables; throws if web/pkg is missing.
 export async function loadModel() {
   await init();
-  const modes = [], names = {}, colors = {}, descriptions = {};
+  const modes = [], names = {}, colors = {}, descriptions = {}, widths = {};
   for (const m of JSON.parse(modesJson())) {
     modes.push(m.name);
     names[m.name] = m.label;
     colors[m.name] = m.css;
     descriptions[m.name] = m.description;
+    widths[m.name] = m.line_width;
   }
   // Cards: [name, label, display unit, display scale, help].
   const metrics = JSON.parse(metricsJson())
@@ -30,5 +31,7 @@ export async function loadModel() {
       min: d.log ? Math.log10(d.min) : d.min, max: d.log ? Math.log10(d.max) : d.max,
     });
   }
-  return { tables: { modes, names, colors, descriptions, metrics, sliders }, presets: JSON.parse(presetsJson()) };
+  // ISO 2631-1 Annex C's comfort scale: [{label, from, to}], m/s².
+  const comfortBands = JSON.parse(comfortJson());
+  return { tables: { modes, names, colors, descriptions, widths, metrics, sliders, comfortBands }, presets: JSON.parse(presetsJson()) };
 }

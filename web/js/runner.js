@@ -87,6 +87,14 @@ function workerRunner(onReady) {
       w.postMessage({ id, robust: { scenario: scenarioJson, spec: specJson } });
     });
   };
+  // The presentation's figures (the core's study::story) in the worker.
+  runner.story = (scenarioJson) => {
+    const id = next++;
+    return new Promise((resolve, reject) => {
+      waiting.set(id, { resolve, reject });
+      w.postMessage({ id, story: { scenario: scenarioJson } });
+    });
+  };
   w.onmessage = (ev) => {
     if (ev.data.ready) return onReady(runner);
     const { id, error } = ev.data;
@@ -250,4 +258,13 @@ export async function robust(scenarioJson, specJson, onProgress) {
   if (worker?.robust) return worker.robust(scenarioJson, specJson, onProgress);
   const { robustStudy } = await import("../pkg/ridelab_core.js");
   return robustStudy(scenarioJson, specJson, onProgress);
+}
+
+// The presentation's figures for a scenario (JSON text of the core's study::story): its ARC at
+// the edge of stability and on the faster valve. In the worker when there is one (about a
+// dozen runs), else on the page.
+export async function story(scenarioJson) {
+  if (worker?.story) return worker.story(scenarioJson);
+  const { storyJson } = await import("../pkg/ridelab_core.js");
+  return storyJson(scenarioJson);
 }

@@ -43,12 +43,11 @@ function poly(ctx, pts, X, Y) {
   ctx.closePath();
 }
 
-// Draw one machine at time t in layout `at` ({scale, ox, ground}); `road` draws its road too.
-export function drawMachine(ctx, s, t, at, color, alpha, exaggerate, road = true) {
-  const sc = state.scenario;
-  const v = sc.vehicle;
-  const dt = sc.sim.output_dt;
-  const ex = exaggerate;
+// The machine's pose at time t, its vertical motions exaggerated `ex` times about the static
+// pose: maps from the chassis's and the implement's points (m, static frame) to the world.
+export function pose(s, t, ex) {
+  const v = state.scenario.vehicle;
+  const dt = state.scenario.sim.output_dt;
   const deg = Math.PI / 180;
   const pitch = ((s.pitch[0] ?? 0) + ex * (sample(s.pitch, t, dt) - (s.pitch[0] ?? 0))) * deg;
   const heave = ex * (sample(s.heave, t, dt) - (s.heave[0] ?? 0));
@@ -61,6 +60,48 @@ export function drawMachine(ctx, s, t, at, color, alpha, exaggerate, road = true
   const chassis = (p) => { const q = rot(p, H, pitch); return [q[0], q[1] + heave]; };
   const Dw = chassis(D);
   const impl = (p) => { const q = rot(p, D, pitch + dBoom); return [q[0] - D[0] + Dw[0], q[1] - D[1] + Dw[1]]; };
+  return { chassis, impl, Dw };
+}
+
+// The cab roof's corners in the static frame (the machine's highest points).
+const roofCorners = () => {
+  const cab = state.scenario.vehicle.cab_point;
+  return [[cab[0] - 0.62, cab[1] + 0.75], [cab[0] + 0.62, cab[1] + 0.75]];
+};
+
+// The cab roof's top at time t (m, world), motions exaggerated `ex` times.
+export function roofTop(s, t, ex) {
+  const { chassis } = pose(s, t, ex);
+  return Math.max(...roofCorners().map((p) => chassis(p)[1]));
+}
+
+// How far the cab roof's top travels up and down over [t0, t1] (m, true size), sampled at the
+// run's output steps.
+export function roofExcursion(s, t0 = 0, t1 = Infinity) {
+  const key = `${t0},${t1}`;
+  s.travel ??= {};
+  if (key in s.travel) return s.travel[key];
+  const dt = state.scenario.sim.output_dt;
+  let lo = Infinity, hi = -Infinity;
+  for (let i = 0; i < s.t.length; i++) {
+    if (s.t[i] < t0 || s.t[i] > t1) continue;
+    const y = roofTop(s, i * dt, 1);
+    lo = Math.min(lo, y);
+    hi = Math.max(hi, y);
+  }
+  s.travel[key] = hi > lo ? hi - lo : 0;
+  return s.travel[key];
+}
+
+// Draw one machine at time t in layout `at` ({scale, ox, ground}): filled in `color`, or with
+// `outline` as its outline only (drawn over another machine, it stays visible); `road` draws
+// its road too; `alpha` fades it.
+export function drawMachine(ctx, s, t, at, color, { alpha = 1, ex = 1, road = true, outline = false } = {}) {
+  const sc = state.scenario;
+  const v = sc.vehicle;
+  const dt = sc.sim.output_dt;
+  const { chassis, impl, Dw } = pose(s, t, ex);
+  const D = v.boom_pivot;
   const X = (p) => at.ox + p[0] * at.scale;
   const Y = (p) => at.ground - p[1] * at.scale;
   const A = v.front_axle, B = v.rear_axle, cab = v.cab_point, r = sc.tires.free_radius;
@@ -101,11 +142,40 @@ export function drawMachine(ctx, s, t, at, color, alpha, exaggerate, road = true
   // Rear frame: counterweight, engine hood, up to the articulation.
   const rear = [[B[0] - 1.55, 0.75], [joint, 0.75], [joint, 1.55], [cab[0] + 0.55, 1.6], [cab[0] - 0.75, 1.75],
     [B[0] - 1.2, 1.85], [B[0] - 1.6, 1.6]].map(chassis);
+  const cabBox = [[cab[0] - 0.7, 1.6], [cab[0] + 0.55, 1.6], [cab[0] + 0.62, cab[1] + 0.75], [cab[0] - 0.62, cab[1] + 0.75]].map(chassis);
+  const front = [[joint, 0.8], [A[0] + 0.55, 0.85], [A[0] + 0.55, 1.35], [D[0] + 0.25, D[1] - 0.25], [D[0] - 0.25, D[1] + 0.1], [joint + 0.2, 1.45]].map(chassis);
+  const P = sc.payload.position;
+  const hinge = impl([P[0] - 0.45, P[1] - 0.05]);
+  const knee = impl([(D[0] + P[0]) / 2 + 0.2, (D[1] + P[1]) / 2 + 0.35]);
+  const bucket = [[P[0] - 0.55, P[1] + 0.55], [P[0] + 0.45, P[1] + 0.35], [P[0] + 0.65, P[1] - 0.45], [P[0] - 0.25, P[1] - 0.5], [P[0] - 0.6, P[1] - 0.15]].map(impl);
+  if (outline) {
+    // The frames, cab, boom, bucket and tires as dashed strokes: another machine drawn under
+    // it shows through.
+    ctx.strokeStyle = color;
+    ctx.lineWidth = Math.max(2, 0.045 * at.scale);
+    ctx.setLineDash([0.16 * at.scale, 0.08 * at.scale]);
+    for (const pts of [rear, cabBox, front, bucket]) {
+      poly(ctx, pts, X, Y);
+      ctx.stroke();
+    }
+    ctx.beginPath();
+    ctx.moveTo(X(Dw), Y(Dw));
+    ctx.lineTo(X(knee), Y(knee));
+    ctx.lineTo(X(hinge), Y(hinge));
+    ctx.stroke();
+    for (const a of [A, B]) {
+      const c = chassis(a);
+      ctx.beginPath();
+      ctx.arc(X(c), Y(c), r * at.scale, 0, 2 * Math.PI);
+      ctx.stroke();
+    }
+    ctx.restore();
+    return;
+  }
   ctx.fillStyle = color;
   poly(ctx, rear, X, Y);
   ctx.fill();
   // Cab around the cab point: posts, roof and glass.
-  const cabBox = [[cab[0] - 0.7, 1.6], [cab[0] + 0.55, 1.6], [cab[0] + 0.62, cab[1] + 0.75], [cab[0] - 0.62, cab[1] + 0.75]].map(chassis);
   poly(ctx, cabBox, X, Y);
   ctx.fill();
   const glass = [[cab[0] - 0.5, 1.95], [cab[0] + 0.42, 1.95], [cab[0] + 0.47, cab[1] + 0.6], [cab[0] - 0.46, cab[1] + 0.6]].map(chassis);
@@ -114,7 +184,6 @@ export function drawMachine(ctx, s, t, at, color, alpha, exaggerate, road = true
   ctx.fill();
   // Articulation joint and front frame with the tower carrying the boom pivot D.
   ctx.fillStyle = color;
-  const front = [[joint, 0.8], [A[0] + 0.55, 0.85], [A[0] + 0.55, 1.35], [D[0] + 0.25, D[1] - 0.25], [D[0] - 0.25, D[1] + 0.1], [joint + 0.2, 1.45]].map(chassis);
   poly(ctx, front, X, Y);
   ctx.fill();
   const J = chassis([joint, 1.1]);
@@ -131,13 +200,11 @@ export function drawMachine(ctx, s, t, at, color, alpha, exaggerate, road = true
   ctx.lineTo(X(E), Y(E));
   ctx.stroke();
   // Boom: pivot D to the bucket hinge, near the payload point.
-  const P = sc.payload.position;
-  const hinge = impl([P[0] - 0.45, P[1] - 0.05]);
   ctx.strokeStyle = color;
   ctx.lineWidth = 0.26 * at.scale;
   ctx.beginPath();
   ctx.moveTo(X(Dw), Y(Dw));
-  ctx.lineTo(X(impl([(D[0] + P[0]) / 2 + 0.2, (D[1] + P[1]) / 2 + 0.35])), Y(impl([(D[0] + P[0]) / 2 + 0.2, (D[1] + P[1]) / 2 + 0.35])));
+  ctx.lineTo(X(knee), Y(knee));
   ctx.lineTo(X(hinge), Y(hinge));
   ctx.stroke();
   // Z-bar: tilt cylinder from the tower to the bell crank on the boom, link to the bucket.
@@ -152,7 +219,6 @@ export function drawMachine(ctx, s, t, at, color, alpha, exaggerate, road = true
   ctx.lineTo(X(link), Y(link));
   ctx.stroke();
   // Bucket at the payload point, with the load when there is one.
-  const bucket = [[P[0] - 0.55, P[1] + 0.55], [P[0] + 0.45, P[1] + 0.35], [P[0] + 0.65, P[1] - 0.45], [P[0] - 0.25, P[1] - 0.5], [P[0] - 0.6, P[1] - 0.15]].map(impl);
   ctx.fillStyle = "#334155";
   poly(ctx, bucket, X, Y);
   ctx.fill();

@@ -13,6 +13,12 @@ export const state = {
   // What is shown.
   view: "tune", // tune | demo | design
   present: false, // the full-screen presentation
+  // The presentation: its scene (index into present.js's SCENES), whether scenes advance by
+  // themselves at the end of each loop, and its exaggeration of the vertical motions (auto:
+  // chosen from the run, present.js's SHARE).
+  scene: 0,
+  autoAdvance: false,
+  presentEx: { auto: true, value: 1 },
   shown: { none: true, arc: true, prc: true },
   // One cursor for every view: the charts' cursor and the animation's clock, s (NaN: none).
   cursor: NaN,

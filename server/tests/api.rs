@@ -1538,6 +1538,22 @@ async fn under_an_address_space_limit_every_costly_request_is_a_quick_4xx_and_th
             "set": {"sim.dt": 1e-5, "sim.output_dt": 1e-5, "sim.duration": 600}, "variants": [{}, {}, {}, {}]}),
         ),
         ("/api/scenarios", json!({"name": "x", "description": "d".repeat(20_000), "scenario": {}})),
+        // Jobs keep each evaluation's series: the same per-run limits as a run (issue 29, 1-3).
+        (
+            "/api/tunings",
+            json!({"scenarios": [{"scenario": {"sim": {"duration": 600, "dt": 1e-5, "output_dt": 1e-5}}}],
+            "tunables": [{"path": "arc.filter_gain"}], "objectives": [{"metric": "iso_aw"}], "population": 2, "max_evaluations": 3}),
+        ),
+        (
+            "/api/calibrations",
+            json!({"preset": "case1", "set": {"sim.dt": 1e-5, "sim.output_dt": 1e-5},
+            "parameters": [{"path": "tires.vertical_damping", "min": 1000, "max": 15000}],
+            "runs": [{"csv": "t,cabin_acc\n0,0\n1,1\n599,0\n"}], "max_evaluations": 1}),
+        ),
+        (
+            "/api/robustness",
+            json!({"preset": "case1", "set": {"sim.duration": 600, "sim.dt": 1e-5}, "samples": 10, "modes": ["none"]}),
+        ),
     ];
     let client = client::Client::new(addr);
     for (path, body) in &costly {
@@ -1593,6 +1609,34 @@ async fn over_a_real_port_a_run_stops_when_its_client_hangs_up() {
     assert!(ok, "the run kept computing after its client hung up: {q}");
 }
 
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn over_a_real_port_a_robustness_study_stops_when_its_client_hangs_up() {
+    use tokio::io::AsyncWriteExt;
+    let st = AppState::new(Db::memory().unwrap(), heavy_config());
+    let app = api(st.clone());
+    let addr = spawn_with(st, Default::default()).await;
+    // Four samples of a 600-s run at 0.1 ms: one ensemble, seconds of work in each lane.
+    let body =
+        json!({"preset": "case1", "set": {"sim.duration": 600.0, "sim.dt": 1e-4}, "samples": 4, "modes": ["none"]})
+            .to_string();
+    let mut conn = tokio::net::TcpStream::connect(addr).await.unwrap();
+    conn.write_all(
+        format!(
+            "POST /api/robustness HTTP/1.1\r\nHost: {addr}\r\nContent-Type: application/json\r\nContent-Length: {}\r\n\r\n{body}",
+            body.len()
+        )
+        .as_bytes(),
+    )
+    .await
+    .unwrap();
+    let (ok, q) = wait_queue(&app, 5.0, |q| q["running"] == 1).await;
+    assert!(ok, "{q}");
+    tokio::time::sleep(std::time::Duration::from_millis(200)).await;
+    drop(conn);
+    let (ok, q) = wait_queue(&app, 1.0, |q| q["running"] == 0).await;
+    assert!(ok, "the study kept computing after its client hung up: {q}");
+}
+
 /// GET `path` every 20 ms, at most `tries` times, until its `status` is `want`; the last body.
 async fn poll_status(addr: std::net::SocketAddr, path: &str, want: &str, tries: usize) -> Value {
     let mut v = Value::Null;
@@ -1628,7 +1672,8 @@ async fn a_calibration_is_watched_over_events_cancelled_running_or_queued_and_th
         "parameters": [{"path": "tires.vertical_damping", "min": 1000.0, "max": 15000.0},
                        {"path": "vehicle.chassis_inertia", "min": 20000.0, "max": 60000.0}],
         "runs": [{"csv": measured_csv(6000.0)}],
-        "max_evaluations": 400,
+        // 1.8e8 plant steps at most, within the queue's 2e8 per job.
+        "max_evaluations": 200,
     })
     .to_string();
     let (s, b) = http(addr, "POST", "/api/calibrations", Some(&spec)).await;

@@ -648,4 +648,10 @@ impl CalibrationSpec {
         let per_eval: f64 = runs.iter().map(|r| r.scenario.sim.duration).sum();
         per_eval * (cal.max_evaluations as f64) * (cal.parameters.len() as f64 + 1.0)
     }
+
+    /// Plant steps the calibration may cost at most, counted as [`CalibrationSpec::work_seconds`].
+    pub fn work_steps(runs: &[CalibrationRun], cal: &Calibration) -> f64 {
+        let per_eval: f64 = runs.iter().map(|r| (r.scenario.sim.duration / r.scenario.sim.dt).round()).sum();
+        per_eval * (cal.max_evaluations as f64) * (cal.parameters.len() as f64 + 1.0)
+    }
 }

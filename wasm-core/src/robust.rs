@@ -278,18 +278,28 @@ fn draws(
 
 /// Run samples in every mode, in ensembles of four lanes (bit for bit their single runs).
 pub fn run_samples(scenarios: &[Scenario], modes: &[Mode]) -> Vec<Sample> {
+    run_samples_cancellable(scenarios, modes, None)
+}
+
+/// [`run_samples`] whose runs stop soon after `cancel` is set (their results are then
+/// `RunError::Cancelled`'s message).
+pub fn run_samples_cancellable(
+    scenarios: &[Scenario],
+    modes: &[Mode],
+    cancel: Option<&std::sync::atomic::AtomicBool>,
+) -> Vec<Sample> {
     let refs: Vec<&Scenario> = scenarios.iter().collect();
     let mut out: Vec<Sample> = scenarios.iter().map(|_| Vec::with_capacity(modes.len())).collect();
     for &m in modes {
-        for (o, r) in out.iter_mut().zip(crate::sim::run_ensemble(&refs, m, None)) {
+        for (o, r) in out.iter_mut().zip(crate::sim::run_ensemble(&refs, m, cancel)) {
             o.push(r.map(|r| r.metrics.values()).map_err(|e| e.to_string()));
         }
     }
     out
 }
 
-/// [`study`] that stops soon after `cancel` is set (the runs in progress finish, the others
-/// are skipped): `Ok(None)` then.
+/// [`study`] that stops soon after `cancel` is set (the runs in progress stop within a few
+/// thousand plant steps, the others are skipped): `Ok(None)` then.
 pub fn study_cancellable(
     s: &Scenario,
     spec: &RobustSpec,
@@ -305,7 +315,9 @@ pub fn study_cancellable(
         if cancelled() {
             return Vec::new();
         }
-        let out = run_samples(group, &modes);
+        // The runs themselves look at the flag too: one sample of a long scenario is itself
+        // long work.
+        let out = run_samples_cancellable(group, &modes, cancel);
         for _ in group {
             progress(done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1, spec.samples);
         }

@@ -101,15 +101,7 @@ async fn create(
     let per_variant = modes.len() as f64;
     let seconds: f64 = variants.iter().map(|v| v.scenario.sim.duration * per_variant).sum();
     let steps: f64 = variants.iter().map(|v| (v.scenario.sim.duration / v.scenario.sim.dt).round() * per_variant).sum();
-    if steps > st.config.max_queued_steps as f64 {
-        return Err(ApiError::Limit {
-            path: "sweep".into(),
-            detail: format!(
-                "{steps:.0} plant steps (variants × modes × duration/dt) exceed this server's limit of {} per batch",
-                st.config.max_queued_steps
-            ),
-        });
-    }
+    crate::limits::check_job_steps(&st.config, steps, "sweep", "variants × modes × duration/dt")?;
     super::reserve_work(&st, seconds)?;
     let total = variants.len() * modes.len();
     let request = json!({ "columns": columns, "modes": modes, "base": base });

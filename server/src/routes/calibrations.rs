@@ -68,6 +68,17 @@ async fn create(
         runs: req.runs,
     };
     let (runs, cal) = spec.prepare(&base).map_err(api_error)?;
+    // Every evaluation runs each measured run's scenario and keeps its series (the fit reads
+    // them): each within the per-run limits, the whole within the queue's steps.
+    for (i, r) in runs.iter().enumerate() {
+        crate::limits::check_run(&st.config, &r.scenario, 1, true, "scenario.", &format!("measured run {i}"))?;
+    }
+    crate::limits::check_job_steps(
+        &st.config,
+        CalibrationSpec::work_steps(&runs, &cal),
+        "max_evaluations",
+        "runs × evaluations × (parameters + 1) × duration/dt",
+    )?;
     let seconds = CalibrationSpec::work_seconds(&runs, &cal);
     if seconds > st.config.max_queued_seconds {
         return Err(ApiError::Limit {

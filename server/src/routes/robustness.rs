@@ -14,9 +14,9 @@ pub fn router() -> Router<AppState> {
     Router::new().route("/api/robustness", post(create))
 }
 
-/// Simulated seconds a study may take, as a multiple of the per-run limit (`--max-run-seconds`):
-/// with the default 600 s, 6 000 s (200 samples × 3 modes × 10 s), about three seconds of
-/// CPU. Larger studies belong to `ridelab robust`.
+/// Simulated seconds and plant steps a study may take, as a multiple of the per-run limits
+/// (`--max-run-seconds`, `--max-run-steps`): with the defaults, 6 000 s (200 samples × 3 modes
+/// × 10 s, about three seconds of CPU) and 3e7 steps. Larger studies belong to `ridelab robust`.
 pub const STUDY_RUN_LIMITS: f64 = 10.0;
 
 async fn create(
@@ -25,14 +25,19 @@ async fn create(
 ) -> ApiResult<Json<RobustReport>> {
     let s = src.resolve(&st.db, "").await?;
     let (_, modes) = check(&s, &spec)?;
-    let seconds = spec.samples as f64 * modes.len() as f64 * s.sim.duration;
-    let limit = STUDY_RUN_LIMITS * st.config.max_run_seconds;
-    if seconds > limit {
+    // Each sample is one run of every mode (no series kept): within the per-run limits, and
+    // the study within STUDY_RUN_LIMITS runs' worth of simulated seconds and plant steps.
+    let run = crate::limits::check_run(&st.config, &s, modes.len(), false, "scenario.", "each sample")?;
+    let n = spec.samples as f64;
+    let (seconds, steps) = (n * run.seconds, n * run.steps);
+    let (limit, step_limit) =
+        (STUDY_RUN_LIMITS * st.config.max_run_seconds, STUDY_RUN_LIMITS * st.config.max_run_steps as f64);
+    if seconds > limit || steps > step_limit {
         return Err(ApiError::Limit {
             path: "samples".into(),
             detail: format!(
-                "{seconds:.0} simulated seconds (samples × modes × duration) exceed this server's limit of {limit:.0} per study; \
-                 run larger studies with `ridelab robust`"
+                "{seconds:.0} simulated seconds and {steps:.0} plant steps (samples × modes × the run's) exceed this \
+                 server's limit of {limit:.0} s and {step_limit:.0} steps per study; run larger studies with `ridelab robust`"
             ),
         });
     }

@@ -84,38 +84,7 @@ async fn run(
     if req.decimate == 0 {
         return Err(ApiError::field("decimate", "must be >= 1"));
     }
-    let work = s.sim.duration * modes.len() as f64;
-    if work > st.config.max_run_seconds {
-        return Err(ApiError::Limit {
-            path: "scenario.sim.duration".into(),
-            detail: format!(
-                "{work} simulated seconds (duration × modes) exceeds this server's limit of {} s per run",
-                st.config.max_run_seconds
-            ),
-        });
-    }
-    let m = modes.len() as f64;
-    let steps = (s.sim.duration / s.sim.dt).round() * m;
-    if steps > st.config.max_run_steps as f64 {
-        return Err(ApiError::Limit {
-            path: "scenario.sim.dt".into(),
-            detail: format!(
-                "{steps:.0} plant steps (duration/dt × modes) exceed this server's limit of {} per run",
-                st.config.max_run_steps
-            ),
-        });
-    }
-    let samples = ((s.sim.duration / s.sim.output_dt).round() + 1.0) * m;
-    if req.series && samples > st.config.max_output_samples as f64 {
-        return Err(ApiError::Limit {
-            path: "scenario.sim.output_dt".into(),
-            detail: format!(
-                "{samples:.0} output samples (duration/output_dt + 1, × modes) exceed this server's limit of {}; \
-                 raise sim.output_dt or ask for \"series\": false",
-                st.config.max_output_samples
-            ),
-        });
-    }
+    crate::limits::check_run(&st.config, &s, modes.len(), req.series, "scenario.", "")?;
     if let Some(h) = req.spectra {
         if !(h > 0.0 && h <= 24.0) {
             return Err(ApiError::field("spectra", "a daily ride time in hours: above 0, at most 24"));

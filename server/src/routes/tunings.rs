@@ -40,6 +40,17 @@ async fn create(State(st): State<AppState>, ApiJson(spec): ApiJson<TuneSpec>) ->
         Err(TuneError::Invalid(e)) => return Err(e.into()),
         Err(e) => return Err(ApiError::internal(e)),
     };
+    // Every evaluation runs ARC on each member and keeps its series (the constraints read
+    // them): each member within the per-run limits, the whole within the queue's steps.
+    for (label, s) in problem.member_scenarios() {
+        crate::limits::check_run(&st.config, s, 1, true, "scenarios.scenario.", &format!("member `{label}`"))?;
+    }
+    crate::limits::check_job_steps(
+        &st.config,
+        problem.work_steps(),
+        "max_evaluations",
+        "evaluations × the set's plant steps",
+    )?;
     let seconds = problem.work_seconds();
     if seconds > st.config.max_queued_seconds {
         return Err(ApiError::Limit {

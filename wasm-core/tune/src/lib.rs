@@ -737,6 +737,10 @@ impl Problem {
     pub fn members(&self) -> Vec<String> {
         self.members.iter().map(|m| m.label.clone()).collect()
     }
+    /// Each member's label and scenario (what every evaluation runs ARC on).
+    pub fn member_scenarios(&self) -> impl Iterator<Item = (&str, &Scenario)> {
+        self.members.iter().map(|m| (m.label.as_str(), &m.scenario))
+    }
     pub fn max_evaluations(&self) -> usize {
         self.max_evaluations
     }
@@ -775,8 +779,21 @@ impl Problem {
     /// gain margin).
     pub fn work_seconds(&self) -> f64 {
         let set: f64 = self.members.iter().map(|m| m.scenario.sim.duration).sum();
-        let runs = if self.constraints.gain_margin { 2.0 } else { 1.0 };
-        set * runs * self.max_evaluations as f64
+        self.runs_per_member() * set * self.max_evaluations as f64
+    }
+
+    /// Plant steps the tuning costs at most, as [`Problem::work_seconds`] counts them.
+    pub fn work_steps(&self) -> f64 {
+        let set: f64 = self.members.iter().map(|m| (m.scenario.sim.duration / m.scenario.sim.dt).round()).sum();
+        self.runs_per_member() * set * self.max_evaluations as f64
+    }
+
+    fn runs_per_member(&self) -> f64 {
+        if self.constraints.gain_margin {
+            2.0
+        } else {
+            1.0
+        }
     }
 
     /// Run no control on every member (once; in parallel): what the objectives compare with.

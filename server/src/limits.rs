@@ -1,0 +1,88 @@
+//! The per-run limits (`--max-run-seconds`, `--max-run-steps`, `--max-output-samples`) that
+//! every job kind applies to each scenario it runs: a run, each variant of a batch, each member
+//! of a tuning, each measured run of a calibration, the scenario of a robustness study. One
+//! place, so that no job kind can run, or keep the series of, a scenario a run would refuse.
+
+use crate::error::{ApiError, ApiResult};
+use crate::state::Config;
+use ridelab_core::Scenario;
+
+/// What running a scenario in `modes` modes costs: simulated seconds, plant steps, and output
+/// samples when its series are kept.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RunCost {
+    pub seconds: f64,
+    pub steps: f64,
+    pub samples: f64,
+}
+
+impl RunCost {
+    pub fn of(s: &Scenario, modes: usize) -> RunCost {
+        let m = modes as f64;
+        RunCost {
+            seconds: s.sim.duration * m,
+            steps: (s.sim.duration / s.sim.dt).round() * m,
+            samples: ((s.sim.duration / s.sim.output_dt).round() + 1.0) * m,
+        }
+    }
+}
+
+/// Check `s` run in `modes` modes against the per-run limits (`series`: its series are kept),
+/// naming the field `{prefix}sim.duration`, `sim.dt` or `sim.output_dt`, and `what` the
+/// scenario is in the message when it is one of a job's ("" for a run's own).
+pub fn check_run(
+    config: &Config,
+    s: &Scenario,
+    modes: usize,
+    series: bool,
+    prefix: &str,
+    what: &str,
+) -> ApiResult<RunCost> {
+    let c = RunCost::of(s, modes);
+    let of = if what.is_empty() { String::new() } else { format!(" of {what}") };
+    if c.seconds > config.max_run_seconds {
+        return Err(ApiError::Limit {
+            path: format!("{prefix}sim.duration"),
+            detail: format!(
+                "{} simulated seconds (duration × modes){of} exceeds this server's limit of {} s per run",
+                c.seconds, config.max_run_seconds
+            ),
+        });
+    }
+    if c.steps > config.max_run_steps as f64 {
+        return Err(ApiError::Limit {
+            path: format!("{prefix}sim.dt"),
+            detail: format!(
+                "{:.0} plant steps (duration/dt × modes){of} exceed this server's limit of {} per run",
+                c.steps, config.max_run_steps
+            ),
+        });
+    }
+    if series && c.samples > config.max_output_samples as f64 {
+        return Err(ApiError::Limit {
+            path: format!("{prefix}sim.output_dt"),
+            detail: format!(
+                "{:.0} output samples (duration/output_dt + 1, × modes){of} exceed this server's limit of {}; \
+                 raise sim.output_dt{}",
+                c.samples,
+                config.max_output_samples,
+                if what.is_empty() { " or ask for \"series\": false" } else { "" }
+            ),
+        });
+    }
+    Ok(c)
+}
+
+/// Check a job's total plant steps against the queue's limit (`--max-queued-steps`).
+pub fn check_job_steps(config: &Config, steps: f64, path: &str, counted: &str) -> ApiResult<()> {
+    if steps > config.max_queued_steps as f64 {
+        return Err(ApiError::Limit {
+            path: path.into(),
+            detail: format!(
+                "{steps:.0} plant steps ({counted}) exceed this server's limit of {} per job",
+                config.max_queued_steps
+            ),
+        });
+    }
+    Ok(())
+}

@@ -9,7 +9,7 @@ use rayon::prelude::*;
 use ridelab_core::{Mode, Scenario};
 use serde::Serialize;
 use std::collections::BTreeMap;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU8, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 
 /// Progress of one batch.
@@ -40,11 +40,18 @@ pub struct Variant {
     pub scenario: Scenario,
 }
 
-/// What a running batch keeps beside its progress: runs done, its reservation.
+/// What a running batch keeps beside its progress: runs done, its reservation, and whether it
+/// has begun or ended (`QUEUED`, `STARTED`, `ENDED`): whoever moves it off `QUEUED` first
+/// owns its end, so a queued batch cancelled ends at once and the dispatcher skips it.
 struct Counts {
     done: AtomicUsize,
     seconds: f64,
+    stage: AtomicU8,
 }
+
+const QUEUED: u8 = 0;
+const STARTED: u8 = 1;
+const ENDED: u8 = 2;
 
 type Active = crate::jobs::Job<Progress, Counts>;
 
@@ -58,6 +65,8 @@ pub struct BatchManager {
     queued_seconds: Mutex<f64>,
     /// The dispatcher's queue (None: its thread could not be started).
     dispatcher: std::sync::OnceLock<Option<Mutex<std::sync::mpsc::Sender<Job>>>>,
+    /// Set when the server stops: batches cut off end `interrupted`, not `cancelled`.
+    stopping: AtomicBool,
 }
 
 impl BatchManager {
@@ -74,6 +83,7 @@ impl BatchManager {
             active: Default::default(),
             queued_seconds: Mutex::new(0.0),
             dispatcher: std::sync::OnceLock::new(),
+            stopping: AtomicBool::new(false),
         }
     }
 
@@ -108,9 +118,43 @@ impl BatchManager {
         self.active.subscribe(id)
     }
 
-    /// Ask an active batch to stop; false if it is not active.
+    /// Ask an active batch to stop; false if it is not active. One still queued ends now,
+    /// `cancelled` with nothing done, and gives its budget back at once (it would otherwise
+    /// hold it until every batch ahead of it had run).
     pub fn cancel(&self, id: i64) -> bool {
-        self.active.cancel(id)
+        let Some(active) = self.active.get(id) else { return false };
+        active.cancel.store(true, Ordering::Relaxed);
+        if active.extra.stage.compare_exchange(QUEUED, ENDED, Ordering::AcqRel, Ordering::Acquire).is_ok() {
+            let status = self.cut_off();
+            let _ = self.db.with(move |c| store::finish(c, id, status, 0));
+            self.release(active.extra.seconds);
+            self.active.remove(id);
+            active.tx.send_modify(|p| p.status = status);
+        }
+        true
+    }
+
+    /// The server stops: every batch, queued or running, ends now as `interrupted` (a running
+    /// one after the runs in hand; the rows it stored are kept and counted).
+    pub fn stop(&self) {
+        self.stopping.store(true, Ordering::Relaxed);
+        for id in self.active.ids() {
+            self.cancel(id);
+        }
+    }
+
+    /// Whether every job has stored its end (after [`Self::stop`], the server may exit).
+    pub fn idle(&self) -> bool {
+        self.active.is_empty()
+    }
+
+    /// How a batch stopped before its end ends: `interrupted` when the server stops.
+    fn cut_off(&self) -> Status {
+        if self.stopping.load(Ordering::Relaxed) {
+            Status::Interrupted
+        } else {
+            Status::Cancelled
+        }
     }
 
     /// Run a stored (queued) batch in the background: batches queue, first in first out, for
@@ -119,7 +163,8 @@ impl BatchManager {
     pub fn start(self: &Arc<Self>, id: i64, variants: Vec<Variant>, modes: Vec<Mode>, seconds: f64) {
         let total = variants.len() * modes.len();
         let first = Progress { id, status: Status::Queued, done: 0, total };
-        let active = self.active.insert(id, first, Counts { done: AtomicUsize::new(0), seconds });
+        let active =
+            self.active.insert(id, first, Counts { done: AtomicUsize::new(0), seconds, stage: AtomicU8::new(QUEUED) });
         let queue = self.dispatcher.get_or_init(|| {
             let (jobs, rx) = std::sync::mpsc::channel::<Job>();
             let me = Arc::downgrade(self);
@@ -148,6 +193,9 @@ impl BatchManager {
 
     /// Mark a batch that could not be started as failed and release its reservation.
     fn fail(&self, id: i64, active: &Active) {
+        if active.extra.stage.swap(ENDED, Ordering::AcqRel) == ENDED {
+            return;
+        }
         let _ = self.db.with(move |c| store::finish(c, id, Status::Failed, 0));
         self.release(active.extra.seconds);
         self.active.remove(id);
@@ -155,6 +203,9 @@ impl BatchManager {
     }
 
     fn execute(&self, id: i64, variants: Vec<Variant>, modes: Vec<Mode>, active: Arc<Active>) {
+        if active.extra.stage.compare_exchange(QUEUED, STARTED, Ordering::AcqRel, Ordering::Acquire).is_err() {
+            return; // cancelled while queued: already ended
+        }
         let total = variants.len() * modes.len();
         let set_status = |status: Status| {
             let done = active.extra.done.load(Ordering::Relaxed);
@@ -218,7 +269,7 @@ impl BatchManager {
         let status = if failed.load(Ordering::Relaxed) {
             Status::Failed
         } else if active.cancelled() && done < total {
-            Status::Cancelled
+            self.cut_off()
         } else {
             Status::Done
         };

@@ -117,12 +117,23 @@ pub fn static_path_ok(root: &std::path::Path, uri_path: &str) -> bool {
     true
 }
 
-/// Middleware for the static files: a refused path is a plain 404, as if it did not exist.
+/// Middleware for the static files: a refused path is a 404, as if it did not exist, and the
+/// file server's own errors (a missing file, a method other than GET or HEAD) are
+/// problem+json like every other error the server writes.
 pub async fn static_files(State(root): State<Arc<std::path::PathBuf>>, req: Request, next: Next) -> Response {
-    if static_path_ok(&root, req.uri().path()) {
-        next.run(req).await
-    } else {
-        (axum::http::StatusCode::NOT_FOUND, "not found").into_response()
+    use crate::error::ApiError;
+    let (method, path) = (req.method().clone(), req.uri().path().to_string());
+    if !static_path_ok(&root, &path) {
+        return ApiError::NotFound(format!("file {path}")).into_response();
+    }
+    let res = next.run(req).await;
+    match res.status() {
+        axum::http::StatusCode::NOT_FOUND => ApiError::NotFound(format!("file {path}")).into_response(),
+        axum::http::StatusCode::METHOD_NOT_ALLOWED => {
+            ApiError::MethodNotAllowed(format!("{method} is not allowed on {path} (files are read with GET)"))
+                .into_response()
+        }
+        _ => res,
     }
 }
 

@@ -57,6 +57,16 @@ impl<P: Clone, X> Jobs<P, X> {
         self.get(id).map(|j| j.cancel.store(true, Ordering::Relaxed)).is_some()
     }
 
+    /// Whether no job is active (every one has stored its end).
+    pub fn is_empty(&self) -> bool {
+        self.active.lock().unwrap().is_empty()
+    }
+
+    /// The ids of every active job.
+    pub fn ids(&self) -> Vec<i64> {
+        self.active.lock().unwrap().keys().copied().collect()
+    }
+
     /// Forget an ended job (after its end is stored, before watchers hear of it).
     pub fn remove(&self, id: i64) {
         self.active.lock().unwrap().remove(&id);

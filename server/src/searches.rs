@@ -72,12 +72,24 @@ pub struct SearchManager {
     /// Searches computing at once.
     slots: Arc<tokio::sync::Semaphore>,
     active: crate::jobs::Jobs<SearchProgress, ()>,
+    /// Set when the server stops: searches cut off end `interrupted`, not `cancelled`.
+    stopping: std::sync::atomic::AtomicBool,
 }
 
 impl SearchManager {
     /// `slots`: how many compute at once.
     pub fn new(db: Db, slots: usize) -> SearchManager {
-        SearchManager { db, slots: Arc::new(tokio::sync::Semaphore::new(slots.max(1))), active: Default::default() }
+        SearchManager {
+            db,
+            slots: Arc::new(tokio::sync::Semaphore::new(slots.max(1))),
+            active: Default::default(),
+            stopping: Default::default(),
+        }
+    }
+
+    /// Whether every job has stored its end (after [`Self::stop`], the server may exit).
+    pub fn idle(&self) -> bool {
+        self.active.is_empty()
     }
 
     /// Live progress of a queued or running search.
@@ -92,6 +104,15 @@ impl SearchManager {
     /// Ask a queued or running search to stop; false if it is not active.
     pub fn cancel(&self, id: i64) -> bool {
         self.active.cancel(id)
+    }
+
+    /// The server stops: every search, queued or running, is asked to stop now (within one
+    /// run's cancel check) and ends `interrupted`.
+    pub fn stop(&self) {
+        self.stopping.store(true, std::sync::atomic::Ordering::Relaxed);
+        for id in self.active.ids() {
+            self.active.cancel(id);
+        }
     }
 
     /// Run a stored (queued) search in the background (call from the async runtime);
@@ -151,6 +172,9 @@ impl SearchManager {
         };
         let (status, result, error) = match outcome {
             Ok(Ok(r)) => (Status::Done, Some(r.to_string()), None),
+            Ok(Err(Ended::Cancelled(_))) if self.stopping.load(std::sync::atomic::Ordering::Relaxed) => {
+                (Status::Interrupted, None, Some(format!("the server stopped during the {}", kind.name())))
+            }
             Ok(Err(Ended::Cancelled(e))) => (Status::Cancelled, None, Some(e)),
             Ok(Err(Ended::Failed(e))) => (Status::Failed, None, Some(e)),
             Err(_) => (Status::Failed, None, Some(format!("the {} panicked (an internal error)", kind.name()))),

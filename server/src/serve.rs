@@ -143,11 +143,26 @@ pub fn serve_blocking(args: ServeArgs) -> Result<(), String> {
             args.web.display()
         );
         let limits = args.connection_limits();
+        let grace = limits.shutdown_grace;
         let shutdown = state.shutdown.clone();
+        let (batches, searches) = (state.batches.clone(), state.searches.clone());
         serve_on(listener, app(state, Some(args.web)), limits, async move {
             shutdown_signal().await;
-            // Event streams end now, so that their connections can close.
+            // Event streams end now, so that their connections can close; jobs stop now (they
+            // end `interrupted`), so that none outlives the grace.
             let _ = shutdown.send(true);
+            batches.stop();
+            searches.stop();
+            // Each stores what it has done and its end before the process may exit (within
+            // the grace; a run in hand looks at its cancel flag every few thousand steps).
+            let ended = async {
+                while !(batches.idle() && searches.idle()) {
+                    tokio::time::sleep(Duration::from_millis(10)).await;
+                }
+            };
+            if tokio::time::timeout(grace, ended).await.is_err() {
+                tracing::warn!("jobs still running {grace:?} after the stop; they are marked interrupted at the next start");
+            }
         })
         .await
         .map_err(|e| e.to_string())

@@ -564,6 +564,41 @@ async fn a_running_batch_can_be_cancelled_and_the_queue_limit_is_a_429() {
     panic!("batch did not stop");
 }
 
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_cancelled_queued_batch_ends_at_once_and_gives_its_budget_back() {
+    // Issue 29, point 5: it stayed `queued`, holding its budget, until the batches ahead of it
+    // had run, and other clients got 429 meanwhile.
+    let st =
+        AppState::new(Db::memory().unwrap(), Config { max_queued_seconds: 50_000.0, workers: 1, ..Config::default() });
+    let app = api(st);
+    // 400 runs of 60 s each: 24 000 s of budget, seconds of work on one worker.
+    let big = json!({"preset": "case1", "set": {"sim.duration": 60.0},
+        "variants": (0..400).map(|i| json!({"road.speed": 1.0 + 0.01 * i as f64})).collect::<Vec<_>>(), "modes": ["none"]});
+    let post = |app: axum::Router, body: Value| async move { call(&app, "POST", "/api/batches", Some(body)).await };
+    let (s, _, a) = post(app.clone(), big.clone()).await;
+    assert_eq!(s, StatusCode::ACCEPTED, "{a}");
+    let (s, _, b) = post(app.clone(), big.clone()).await;
+    assert_eq!(s, StatusCode::ACCEPTED, "{b}");
+    let (a, b) = (a["id"].as_i64().unwrap(), b["id"].as_i64().unwrap());
+    let (s, _, v) = post(app.clone(), big.clone()).await;
+    assert_eq!(s, StatusCode::TOO_MANY_REQUESTS, "a third fits only once one gives its budget back: {v}");
+    let (_, _, v) = call(&app, "GET", &format!("/api/batches/{b}"), None).await;
+    assert_eq!(v["status"], "queued", "{v}");
+    let t0 = std::time::Instant::now();
+    let (s, _, v) = call(&app, "POST", &format!("/api/batches/{b}/cancel"), None).await;
+    assert_eq!(s, StatusCode::ACCEPTED, "{v}");
+    let (_, _, v) = call(&app, "GET", &format!("/api/batches/{b}"), None).await;
+    assert_eq!((&v["status"], &v["done"]), (&json!("cancelled"), &json!(0)), "{v}");
+    let (s, _, c) = post(app.clone(), big).await;
+    assert_eq!(s, StatusCode::ACCEPTED, "the budget was not given back: {c}");
+    assert!(t0.elapsed() < std::time::Duration::from_secs(1), "{:?}", t0.elapsed());
+    let (_, _, v) = call(&app, "GET", &format!("/api/batches/{a}"), None).await;
+    assert_eq!(v["status"], "running", "the batch ahead still runs: {v}");
+    for id in [a, c["id"].as_i64().unwrap()] {
+        call(&app, "POST", &format!("/api/batches/{id}/cancel"), None).await;
+    }
+}
+
 /// Split a shell line into words (single and double quotes, no escapes needed here).
 fn shell_words(line: &str) -> Vec<String> {
     let mut words = Vec::new();
@@ -1276,7 +1311,13 @@ async fn sigterm_with_an_event_stream_attached_stops_within_seconds_and_marks_th
     let n = sse.read(&mut buf).await.unwrap();
     assert!(String::from_utf8_lossy(&buf[..n]).contains("text/event-stream"));
     // Let it store some rows.
-    tokio::time::sleep(std::time::Duration::from_millis(300)).await;
+    for _ in 0..500 {
+        let (_, b) = http(addr, "GET", &format!("/api/batches/{id}"), None).await;
+        if serde_json::from_str::<Value>(&b).unwrap()["done"].as_u64() > Some(0) {
+            break;
+        }
+        tokio::time::sleep(std::time::Duration::from_millis(20)).await;
+    }
     let t0 = std::time::Instant::now();
     assert!(std::process::Command::new("kill").args(["-TERM", &server.id().to_string()]).status().unwrap().success());
     let status = loop {
@@ -1304,6 +1345,76 @@ async fn sigterm_with_an_event_stream_attached_stops_within_seconds_and_marks_th
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn sigterm_with_a_calibration_and_a_tuning_running_exits_within_the_grace() {
+    // Issue 29, point 10: with a calibration or tuning computing, the server exited 1 s past
+    // its 3-s grace (the runtime waited for them); now they are stopped at the signal and
+    // stored `interrupted`.
+    let dir = std::env::temp_dir().join(format!("ridelab-sigterm-jobs-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let db = dir.join("ridelab.db");
+    let _ = std::fs::remove_file(&db);
+    let port = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
+    let addr: std::net::SocketAddr = format!("127.0.0.1:{port}").parse().unwrap();
+    let child = std::process::Command::new(env!("CARGO_BIN_EXE_ridelab"))
+        .args(["serve", "--bind", &addr.to_string(), "--workers", "2", "--db"])
+        .arg(&db)
+        .env("RUST_LOG", "warn")
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut served = Served { child, addr, dir: dir.clone() };
+    served.wait_until_up().await;
+    let calibration = json!({
+        "preset": "case1", "set": {"sim.duration": 60.0, "sim.dt": 0.0002},
+        "parameters": [{"path": "tires.vertical_damping", "min": 1000.0, "max": 15000.0}],
+        "runs": [{"csv": measured_csv(6000.0)}], "max_evaluations": 200,
+    });
+    let tuning = json!({"scenarios": [{"preset": "case1", "set": {"sim.duration": 60.0, "sim.dt": 0.0002}}],
+        "tunables": [{"path": "arc.filter_gain"}], "objectives": [{"metric": "iso_aw"}], "max_evaluations": 400});
+    let mut ids = Vec::new();
+    for (path, body) in [("/api/calibrations", calibration), ("/api/tunings", tuning)] {
+        let (s, b) = http(addr, "POST", path, Some(&body.to_string())).await;
+        assert_eq!(s, 202, "{path}: {b}");
+        let id = serde_json::from_str::<Value>(&b).unwrap()["id"].as_i64().unwrap();
+        poll_status(addr, &format!("{path}/{id}"), "running", 500).await;
+        ids.push((path, id));
+    }
+    let server = &mut served.child;
+    let t0 = std::time::Instant::now();
+    assert!(std::process::Command::new("kill").args(["-TERM", &server.id().to_string()]).status().unwrap().success());
+    let status = loop {
+        if let Some(s) = server.try_wait().unwrap() {
+            break s;
+        }
+        if t0.elapsed() > std::time::Duration::from_secs(10) {
+            let _ = server.kill();
+            panic!("still running 10 s after SIGTERM");
+        }
+        tokio::time::sleep(std::time::Duration::from_millis(20)).await;
+    };
+    assert!(status.success(), "{status}");
+    assert!(t0.elapsed() < std::time::Duration::from_secs(3), "stopped after {:?}, past the 3-s grace", t0.elapsed());
+    // Stored as they stopped, by the stopping server itself (not left `running` for the next
+    // start to find).
+    {
+        let c = rusqlite::Connection::open(&db).unwrap();
+        for (path, id) in &ids {
+            let (status, error): (String, Option<String>) = c
+                .query_row("SELECT status, error FROM searches WHERE id = ?1", [id], |r| Ok((r.get(0)?, r.get(1)?)))
+                .unwrap();
+            assert_eq!(status, "interrupted", "{path} {id}: {error:?}");
+            assert!(error.unwrap_or_default().contains("the server stopped"), "{path} {id}");
+        }
+    }
+    let st = AppState::new(Db::open(&db).unwrap(), Config::default());
+    let app = api(st);
+    for (path, id) in ids {
+        let (s, _, v) = call(&app, "GET", &format!("{path}/{id}"), None).await;
+        assert_eq!((s, &v["status"]), (StatusCode::OK, &json!("interrupted")), "{path}: {v}");
+    }
+}
+
 #[tokio::test]
 async fn the_static_route_serves_neither_dot_files_nor_symlinks() {
     let web = std::env::temp_dir().join(format!("ridelab-web-{}", std::process::id()));
@@ -1318,6 +1429,19 @@ async fn the_static_route_serves_neither_dot_files_nor_symlinks() {
     {
         let r = raw(&app, "GET", path, &[], "").await;
         assert_eq!(r.status().as_u16(), want, "{path}");
+    }
+    // Its errors are problem+json too (issue 29, point 11): a refused or missing file, and a
+    // method files do not take.
+    for (method, path, want) in
+        [("GET", "/.env", 404), ("GET", "/missing.js", 404), ("POST", "/", 405), ("DELETE", "/index.html", 405)]
+    {
+        let r = raw(&app, method, path, &[], "").await;
+        assert_eq!(r.status().as_u16(), want, "{method} {path}");
+        assert_eq!(r.headers()["content-type"], "application/problem+json", "{method} {path}");
+        let body = axum::body::to_bytes(r.into_body(), 1 << 16).await.unwrap();
+        let v: Value = serde_json::from_slice(&body).unwrap();
+        assert_eq!(v["status"], want, "{v}");
+        assert!(v["detail"].as_str().unwrap().contains(path), "{v}");
     }
     let _ = std::fs::remove_dir_all(&web);
 }
@@ -1607,6 +1731,38 @@ async fn over_a_real_port_a_run_stops_when_its_client_hangs_up() {
     drop(conn);
     let (ok, q) = wait_queue(&app, 1.0, |q| q["running"] == 0).await;
     assert!(ok, "the run kept computing after its client hung up: {q}");
+}
+
+#[tokio::test]
+async fn implausible_measured_data_is_refused_naming_the_line_and_column_and_no_fit_is_null() {
+    // Issue 29, point 4: values of ±1e200 overflowed the fit's sums (a calibration "converged"
+    // at cost 0 with a null error); subnormal values and samples 1e-300 s apart gave nulls.
+    let app = api(state());
+    let bad = [
+        ("t,cabin_acc\n0,0\n1,1e200\n599,0\n", "line 3, column `cabin_acc`"),
+        ("t,cabin_acc\n0,0\n1,-1e200\n2,0\n", "line 3, column `cabin_acc`"),
+        ("t,cabin_acc\n0,1e-310\n1,0\n", "line 2, column `cabin_acc`"),
+        ("t,p_a\n0,1\n1e-300,2\n1,3\n", "column `t`"),
+    ];
+    for (csv, named) in bad {
+        let body = json!({"preset": "case1", "parameters": [{"path": "tires.vertical_damping", "min": 1000, "max": 15000}],
+            "runs": [{"csv": csv}], "max_evaluations": 1});
+        let (st, ct, v) = call(&app, "POST", "/api/calibrations", Some(body)).await;
+        assert_eq!((st, ct.as_str()), (StatusCode::UNPROCESSABLE_ENTITY, "application/problem+json"), "{csv}: {v}");
+        assert!(v.to_string().contains(named), "{csv}: {v}");
+        let (st, _, v) =
+            call(&app, "POST", "/api/runs", Some(json!({"preset": "case1", "series": false, "measured": csv}))).await;
+        assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY, "{csv}: {v}");
+        assert!(v.to_string().contains(named), "{csv}: {v}");
+    }
+    // A plausible run's fit: every figure a number.
+    let body = json!({"preset": "case1", "series": false, "modes": ["none"], "measured": measured_csv(6000.0)});
+    let (st, _, v) = call(&app, "POST", "/api/runs", Some(body)).await;
+    assert_eq!(st, StatusCode::OK, "{v}");
+    let fit = &v["measured"]["none"][0];
+    for k in ["rms_error", "normalized_rms_error", "correlation", "peak_time_error"] {
+        assert!(fit[k].as_f64().is_some_and(f64::is_finite), "{k}: {fit}");
+    }
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

@@ -13,6 +13,29 @@ use serde::{Deserialize, Serialize};
 /// The signals a measured run can be compared on, with the report series each one matches.
 pub const SIGNALS: [&str; 4] = ["cabin_acc", "p_a", "p_b", "boom_angle"];
 
+/// The plausible range of each column (inclusive, in its SI unit): a value outside it is a
+/// wrong unit, a sensor fault or a corrupt file, refused with its line named, never fitted
+/// (values of ±1e200 overflowed the fit's sums to infinity and its figures to null).
+pub const RANGES: [(&str, f64, f64, &str); 7] = [
+    // The longest run a scenario allows (sim.duration ≤ 600 s); its start is the rule below
+    // (0 s or later).
+    ("t", f64::MIN, 600.0, "s"),
+    // 100 g: far past any accelerometer on a loader's cab.
+    ("cabin_acc", -1000.0, 1000.0, "m/s²"),
+    // Gauge: a chamber cannot fall under vacuum (−1 bar); 1e9 Pa is 10 000 bar, over ten
+    // times any mobile hydraulics' rating.
+    ("p_a", -1.0e5, 1.0e9, "Pa"),
+    ("p_b", -1.0e5, 1.0e9, "Pa"),
+    ("boom_angle", -360.0, 360.0, "deg"),
+    // 180 km/h.
+    ("speed", -50.0, 50.0, "m/s"),
+    ("road", -10.0, 10.0, "m"),
+];
+
+/// The least time between two samples, s: 1 MHz, far past any data logger's rate (samples
+/// 1e-300 s apart made the fit's interpolation meaningless).
+pub const MIN_SPACING: f64 = 1e-6;
+
 /// A measured run.
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -92,6 +115,24 @@ impl Measured {
                     .ok()
                     .filter(|v: &f64| v.is_finite())
                     .ok_or_else(|| err(i + 1, Some(&names[k]), format!("`{}` is not a finite number", c.trim())))?;
+                if v != 0.0 && v.abs() < f64::MIN_POSITIVE {
+                    return Err(err(
+                        i + 1,
+                        Some(&names[k]),
+                        format!("{v:e} is subnormal, below any sensor's resolution: write 0"),
+                    ));
+                }
+                if let Some(&(_, lo, hi, unit)) = RANGES.iter().find(|r| r.0 == names[k]) {
+                    if !(lo..=hi).contains(&v) {
+                        return Err(err(
+                            i + 1,
+                            Some(&names[k]),
+                            format!(
+                                "{v} {unit} is outside the plausible {lo} to {hi} {unit} (a unit or a sensor fault?)"
+                            ),
+                        ));
+                    }
+                }
                 cols[k].push(v);
             }
         }
@@ -105,6 +146,18 @@ impl Measured {
         }
         if let Some(k) = t.windows(2).position(|w| w[1] <= w[0]) {
             return Err(err(0, Some("t"), format!("must increase strictly (sample {} after {})", k + 2, k + 1)));
+        }
+        if let Some(k) = t.windows(2).position(|w| w[1] - w[0] < MIN_SPACING) {
+            return Err(err(
+                0,
+                Some("t"),
+                format!(
+                    "samples {} and {} are {:e} s apart, under the {MIN_SPACING:e} s a logger can sample at",
+                    k + 1,
+                    k + 2,
+                    t[k + 1] - t[k]
+                ),
+            ));
         }
         let signals = SIGNALS.iter().filter_map(|s| col(s).map(|v| (s.to_string(), v))).collect();
         Ok(Measured { t, signals, speed: col("speed"), road: col("road") })
@@ -214,12 +267,15 @@ pub fn compare(m: &Measured, sim: &Series) -> Vec<SignalFit> {
             };
             let rms_error = (sse / nf).sqrt();
             let spread = (vm / nf).sqrt();
+            // A ratio over a spread too small to divide by (a constant, or a subnormal
+            // signal) is none, never an infinity.
+            let finite = |x: f64| x.is_finite().then_some(x);
             Some(SignalFit {
                 signal: name.clone(),
                 samples: n,
                 rms_error,
-                normalized_rms_error: (spread > 0.0).then(|| rms_error / spread),
-                correlation: (vs > 0.0 && vm > 0.0).then(|| cov / (vs * vm).sqrt()),
+                normalized_rms_error: (spread > 0.0).then(|| rms_error / spread).and_then(finite),
+                correlation: (vs > 0.0 && vm > 0.0).then(|| cov / (vs * vm).sqrt()).and_then(finite),
                 peak_time_error: peak(1, mean_s).zip(peak(2, mean_m)).map(|(a, b)| a - b),
             })
         })
@@ -245,6 +301,24 @@ mod tests {
         assert!(Measured::from_csv("t,p_a\n0,1\n0,2\n").unwrap_err().rule.contains("increase"));
         assert!(Measured::from_csv("t,p_a\n0,1,3\n").unwrap_err().rule.contains("fields"));
         assert!(Measured::from_csv("t,p_a\n-1,1\n0,2\n").unwrap_err().rule.contains("0 s or later"));
+        // Implausible magnitudes and spacings: the line and the column named.
+        let e = Measured::from_csv("t,cabin_acc\n0,0\n1,1e200\n2,0\n").unwrap_err();
+        assert_eq!((e.line, e.column.as_deref()), (3, Some("cabin_acc")), "{e}");
+        assert!(e.rule.contains("plausible"), "{e}");
+        let e = Measured::from_csv("t,p_a\n0,1\n1,-2e5\n").unwrap_err();
+        assert_eq!((e.line, e.column.as_deref()), (3, Some("p_a")), "{e}");
+        let e = Measured::from_csv("t,p_a\n0,1\n1e-300,2\n1,3\n").unwrap_err();
+        assert!(e.column.as_deref() == Some("t") && e.rule.contains("apart"), "{e}");
+        assert!(Measured::from_csv("t,p_a\n0,1\n700,2\n").unwrap_err().rule.contains("plausible"));
+        assert!(Measured::from_csv("t,cabin_acc\n0,1e-310\n1,0\n").unwrap_err().rule.contains("subnormal"));
+        // Every value at the ends of its range is taken.
+        for (name, lo, hi, _) in RANGES.iter().filter(|r| r.0 != "t") {
+            // (speed and road need a signal beside them.)
+            let extra = if SIGNALS.contains(name) { "" } else { ",0" };
+            let head = if extra.is_empty() { String::new() } else { ",p_a".into() };
+            let csv = format!("t,{name}{head}\n0,{lo}{extra}\n1,{hi}{extra}\n");
+            assert!(Measured::from_csv(&csv).is_ok(), "{csv}");
+        }
         assert_eq!(Measured::from_csv("\u{feff}t,p_a\n0,1\n1,2\n").unwrap().t, vec![0.0, 1.0], "a BOM is skipped");
     }
 

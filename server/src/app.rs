@@ -28,6 +28,7 @@ pub fn api(state: AppState) -> Router {
         .route("/api/{*rest}", axum::routing::any(routes::meta::not_found))
         .method_not_allowed_fallback(routes::meta::method_not_allowed)
         .layer(axum::extract::DefaultBodyLimit::max(limit))
+        .layer(axum::middleware::from_fn_with_state(state.config.clone(), crate::extract::body_deadline))
         .layer(axum::middleware::from_fn_with_state(allowed, crate::guard::guard))
         .with_state(state)
 }

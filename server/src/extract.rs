@@ -74,7 +74,7 @@ async fn body<S: Send + Sync>(req: Request, state: &S) -> Result<Bytes, ApiError
 
 /// Whether a body error comes from the body timeout (tower-http's `TimeoutError`, somewhere
 /// down the error's source chain).
-fn stalled(e: &(dyn std::error::Error + 'static)) -> bool {
+pub fn stalled(e: &(dyn std::error::Error + 'static)) -> bool {
     let mut cur = e.source();
     while let Some(err) = cur {
         if err.is::<tower_http::timeout::TimeoutError>() {
@@ -121,5 +121,40 @@ where
             Ok(axum::extract::Path(v)) => Ok(ApiPath(v)),
             Err(_) => Err(ApiError::BadPath("the ids in this path must be integers (e.g. /api/scenarios/12)".into())),
         }
+    }
+}
+
+/// The whole body within [`crate::state::Config::body_deadline_s`] (the gap between its pieces
+/// is the connection's body timeout; a body dripped a byte at a time within that gap held its
+/// connection for ever): read here, at most one byte past the body limit, then handed on whole
+/// to the extractors (which refuse one past the limit with 413). 408 problem+json past it.
+pub async fn body_deadline(
+    axum::extract::State(cfg): axum::extract::State<std::sync::Arc<crate::state::Config>>,
+    req: Request,
+    next: axum::middleware::Next,
+) -> axum::response::Response {
+    use axum::response::IntoResponse;
+    let deadline = std::time::Duration::from_secs_f64(cfg.body_deadline_s);
+    let (parts, body) = req.into_parts();
+    match tokio::time::timeout(deadline, axum::body::to_bytes(body, cfg.body_limit.saturating_add(1))).await {
+        Ok(Ok(bytes)) => next.run(Request::from_parts(parts, axum::body::Body::from(bytes))).await,
+        Ok(Err(e)) => {
+            let err: &(dyn std::error::Error + 'static) = &e;
+            let mut cur = err.source();
+            let mut too_large = false;
+            while let Some(x) = cur {
+                too_large |= x.is::<http_body_util::LengthLimitError>();
+                cur = x.source();
+            }
+            if too_large {
+                ApiError::TooLarge(format!("request body too large: more than {} bytes", cfg.body_limit))
+            } else if stalled(err) {
+                ApiError::Timeout("the request body stalled: no data within this server's body timeout".into())
+            } else {
+                ApiError::MalformedJson(format!("the request body could not be read: {e}"))
+            }
+            .into_response()
+        }
+        Err(_) => ApiError::Timeout(format!("the request body did not arrive within {deadline:?}")).into_response(),
     }
 }

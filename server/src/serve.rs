@@ -74,6 +74,20 @@ pub struct ServeArgs {
     /// Memory for cached run reports, MiB (0: no cache; runs are deterministic).
     #[arg(long, env = "RIDELAB_RUN_CACHE_MIB", default_value_t = Config::default().run_cache_bytes >> 20)]
     pub run_cache_mib: u64,
+    /// Seconds a whole request body may take to arrive (however it is dripped), then 408.
+    #[arg(long, env = "RIDELAB_BODY_DEADLINE_SECS", default_value_t = Config::default().body_deadline_s, value_parser = positive_seconds)]
+    pub body_deadline_secs: f64,
+    /// Seconds an answer may wait for a client that does not read it; then the connection is
+    /// dropped and the answer freed.
+    #[arg(long, env = "RIDELAB_WRITE_TIMEOUT_SECS", default_value_t = ConnectionLimits::default().write_timeout.as_secs_f64(), value_parser = positive_seconds)]
+    pub write_timeout_secs: f64,
+    /// Most event streams open at once (their own budget, so that they cannot take the
+    /// connections API requests need); beyond it 429.
+    #[arg(long, env = "RIDELAB_MAX_EVENT_STREAMS", default_value_t = Config::default().max_event_streams)]
+    pub max_event_streams: usize,
+    /// Longest life of one event stream, s (then it ends; a client may open another).
+    #[arg(long, env = "RIDELAB_EVENT_STREAM_SECS", default_value_t = Config::default().event_stream_secs, value_parser = positive_seconds)]
+    pub event_stream_secs: f64,
 }
 
 fn positive_seconds(s: &str) -> Result<f64, String> {
@@ -91,6 +105,7 @@ impl ServeArgs {
             body_timeout: Duration::from_secs_f64(self.body_timeout_secs),
             max_connections: self.max_connections.max(1),
             shutdown_grace: Duration::from_secs_f64(self.shutdown_grace_secs),
+            write_timeout: Duration::from_secs_f64(self.write_timeout_secs),
         }
     }
 
@@ -109,6 +124,9 @@ impl ServeArgs {
             run_deadline_s: self.run_deadline_secs,
             allowed_hosts: self.allow_origin.clone(),
             run_cache_bytes: self.run_cache_mib << 20,
+            body_deadline_s: self.body_deadline_secs,
+            max_event_streams: self.max_event_streams,
+            event_stream_secs: self.event_stream_secs,
         }
     }
 }
@@ -185,6 +203,9 @@ pub struct ConnectionLimits {
     pub max_connections: usize,
     /// After the shutdown signal: time for open requests to finish.
     pub shutdown_grace: Duration,
+    /// Time an answer's write may wait on a client that does not read (the connection is
+    /// then dropped, and the answer with it).
+    pub write_timeout: Duration,
 }
 
 impl Default for ConnectionLimits {
@@ -194,6 +215,7 @@ impl Default for ConnectionLimits {
             body_timeout: Duration::from_secs(10),
             max_connections: 512,
             shutdown_grace: Duration::from_secs(3),
+            write_timeout: Duration::from_secs(30),
         }
     }
 }
@@ -239,7 +261,7 @@ pub async fn serve_on(
         let conn = hyper::server::conn::http1::Builder::new()
             .timer(TokioTimer::new())
             .header_read_timeout(limits.header_timeout)
-            .serve_connection(TokioIo::new(stream), service);
+            .serve_connection(TokioIo::new(WriteDeadline::new(stream, limits.write_timeout)), service);
         let conn = graceful.watch(conn);
         tokio::spawn(async move {
             if let Err(e) = conn.await {
@@ -276,4 +298,80 @@ async fn shutdown_signal() {
         _ = term => {},
     }
     tracing::info!("shutting down: finishing in-flight requests");
+}
+
+/// A connection whose writes may not stall longer than `limit`: a write the client does not
+/// take (its receive window full, it does not read) fails with `TimedOut` once it has waited
+/// that long, so the connection and the answer it holds are dropped. Progress resets it.
+pub struct WriteDeadline<T> {
+    inner: T,
+    limit: Duration,
+    stalled: Option<std::pin::Pin<Box<tokio::time::Sleep>>>,
+}
+
+impl<T> WriteDeadline<T> {
+    pub fn new(inner: T, limit: Duration) -> Self {
+        WriteDeadline { inner, limit, stalled: None }
+    }
+
+    /// After a pending write: arm the timer (once) and say whether it has run out.
+    fn expired(&mut self, cx: &mut std::task::Context<'_>) -> bool {
+        let limit = self.limit;
+        let timer = self.stalled.get_or_insert_with(|| Box::pin(tokio::time::sleep(limit)));
+        std::future::Future::poll(timer.as_mut(), cx).is_ready()
+    }
+}
+
+fn stalled_error() -> std::io::Error {
+    std::io::Error::new(std::io::ErrorKind::TimedOut, "the client stopped reading the answer")
+}
+
+impl<T: tokio::io::AsyncRead + Unpin> tokio::io::AsyncRead for WriteDeadline<T> {
+    fn poll_read(
+        mut self: std::pin::Pin<&mut Self>,
+        cx: &mut std::task::Context<'_>,
+        buf: &mut tokio::io::ReadBuf<'_>,
+    ) -> std::task::Poll<std::io::Result<()>> {
+        std::pin::Pin::new(&mut self.inner).poll_read(cx, buf)
+    }
+}
+
+impl<T: tokio::io::AsyncWrite + Unpin> tokio::io::AsyncWrite for WriteDeadline<T> {
+    fn poll_write(
+        mut self: std::pin::Pin<&mut Self>,
+        cx: &mut std::task::Context<'_>,
+        buf: &[u8],
+    ) -> std::task::Poll<std::io::Result<usize>> {
+        use std::task::Poll;
+        match std::pin::Pin::new(&mut self.inner).poll_write(cx, buf) {
+            Poll::Pending if self.expired(cx) => Poll::Ready(Err(stalled_error())),
+            Poll::Pending => Poll::Pending,
+            done => {
+                self.stalled = None;
+                done
+            }
+        }
+    }
+
+    fn poll_flush(
+        mut self: std::pin::Pin<&mut Self>,
+        cx: &mut std::task::Context<'_>,
+    ) -> std::task::Poll<std::io::Result<()>> {
+        use std::task::Poll;
+        match std::pin::Pin::new(&mut self.inner).poll_flush(cx) {
+            Poll::Pending if self.expired(cx) => Poll::Ready(Err(stalled_error())),
+            Poll::Pending => Poll::Pending,
+            done => {
+                self.stalled = None;
+                done
+            }
+        }
+    }
+
+    fn poll_shutdown(
+        mut self: std::pin::Pin<&mut Self>,
+        cx: &mut std::task::Context<'_>,
+    ) -> std::task::Poll<std::io::Result<()>> {
+        std::pin::Pin::new(&mut self.inner).poll_shutdown(cx)
+    }
 }

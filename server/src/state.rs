@@ -36,6 +36,14 @@ pub struct Config {
     /// a request equal to an earlier one (same resolved scenario, modes and options) is
     /// answered from the cache; concurrent equal requests share one computation.
     pub run_cache_bytes: u64,
+    /// Time a whole request body may take to arrive, s, however slowly it is sent (408 past
+    /// it; the gap between its pieces is the connection's body timeout).
+    pub body_deadline_s: f64,
+    /// Most event streams open at once (a budget of their own: streams cannot take every
+    /// connection from API requests); beyond it a stream is refused with 429.
+    pub max_event_streams: usize,
+    /// Longest life of one event stream, s: then it ends (a client may open another).
+    pub event_stream_secs: f64,
 }
 
 impl Default for Config {
@@ -54,6 +62,9 @@ impl Default for Config {
             run_deadline_s: 60.0,
             allowed_hosts: Vec::new(),
             run_cache_bytes: 64 << 20,
+            body_deadline_s: 30.0,
+            max_event_streams: 64,
+            event_stream_secs: 3600.0,
         }
     }
 }
@@ -76,6 +87,8 @@ pub struct AppState {
     pub searches: Arc<crate::searches::SearchManager>,
     /// Set to true when the server shuts down: event streams end.
     pub shutdown: Arc<tokio::sync::watch::Sender<bool>>,
+    /// One permit per open event stream ([`Config::max_event_streams`]).
+    pub streams: Arc<tokio::sync::Semaphore>,
 }
 
 /// Cached run reports: the canonical request → the response body (shared, not copied, on a hit).
@@ -110,8 +123,10 @@ impl AppState {
             std::time::Duration::from_secs_f64(config.run_deadline_s),
         ));
         let searches = Arc::new(crate::searches::SearchManager::new(db.clone(), batches.workers()));
+        let streams = Arc::new(tokio::sync::Semaphore::new(config.max_event_streams.max(1)));
         AppState {
             db,
+            streams,
             config: Arc::new(config),
             batches,
             run_cache,

@@ -1346,6 +1346,128 @@ async fn sigterm_with_an_event_stream_attached_stops_within_seconds_and_marks_th
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_dripped_body_has_a_deadline_and_a_client_that_does_not_read_is_dropped() {
+    use tokio::io::{AsyncReadExt, AsyncWriteExt};
+    // Issue 29, point 8: a body dripped a byte every few seconds (inside the gap timeout) was
+    // never closed. The whole body now has a deadline.
+    let config = Config { body_deadline_s: 1.0, ..Config::default() };
+    let limits = ridelab_server::serve::ConnectionLimits {
+        body_timeout: std::time::Duration::from_secs(5),
+        write_timeout: std::time::Duration::from_millis(800),
+        ..Default::default()
+    };
+    let addr = spawn_with(AppState::new(Db::memory().unwrap(), config), limits).await;
+    let mut drip = tokio::net::TcpStream::connect(addr).await.unwrap();
+    drip.write_all(b"POST /api/scenarios HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\nContent-Length: 100\r\n\r\n")
+        .await
+        .unwrap();
+    let t0 = std::time::Instant::now();
+    let dripping = tokio::spawn(async move {
+        for b in b"{\"name\": \"dripped\"" {
+            if drip.write_all(&[*b]).await.is_err() {
+                break;
+            }
+            tokio::time::sleep(std::time::Duration::from_millis(250)).await;
+        }
+        drip
+    });
+    let mut drip = dripping.await.unwrap();
+    let got = read_until_closed(&mut drip, 3.0).await.expect("the dripped request is answered and closed");
+    assert!(got.starts_with("HTTP/1.1 408") && got.contains("/problems/timeout"), "{got}");
+    assert!(t0.elapsed() < std::time::Duration::from_secs(5), "{:?}", t0.elapsed());
+    // Point 6: a client that posts a run with a large answer and never reads it held the
+    // answer (tens of MB) for ever. The write now has a deadline: the connection is dropped.
+    let body = json!({"preset": "case1", "modes": ["none"], "set": {"sim.duration": 300.0, "sim.output_dt": 0.002}})
+        .to_string();
+    let mut lazy = tokio::net::TcpStream::connect(addr).await.unwrap();
+    lazy.write_all(
+        format!("POST /api/runs HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\nContent-Length: {}\r\n\r\n{body}", body.len())
+            .as_bytes(),
+    )
+    .await
+    .unwrap();
+    // Not reading while it computes and writes, then long past the write timeout.
+    tokio::time::sleep(std::time::Duration::from_secs(5)).await;
+    let mut got = Vec::new();
+    let mut buf = vec![0u8; 1 << 16];
+    let deadline = tokio::time::Instant::now() + std::time::Duration::from_secs(5);
+    loop {
+        match tokio::time::timeout_at(deadline, lazy.read(&mut buf)).await {
+            Ok(Ok(0)) | Ok(Err(_)) => break,
+            Ok(Ok(n)) => got.extend_from_slice(&buf[..n]),
+            Err(_) => panic!("the connection is still open: {} bytes read", got.len()),
+        }
+    }
+    let text = String::from_utf8_lossy(&got[..got.len().min(400)]).to_string();
+    assert!(text.starts_with("HTTP/1.1 200"), "{text}");
+    let length: usize = text
+        .lines()
+        .find_map(|l| l.to_ascii_lowercase().strip_prefix("content-length: ").map(|v| v.trim().parse().unwrap()))
+        .expect("a content length");
+    let header = got.windows(4).position(|w| w == b"\r\n\r\n").unwrap() + 4;
+    assert!(
+        got.len() - header < length,
+        "the whole answer was sent ({} of {length} bytes): nothing to drop",
+        got.len() - header
+    );
+    let (s, _) = http(addr, "GET", "/api/health", None).await;
+    assert_eq!(s, 200);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn event_streams_have_a_budget_of_their_own_and_health_answers_beside_them() {
+    use tokio::io::AsyncWriteExt;
+    // Issue 29, point 7: 512 event streams (they never timed out) filled --max-connections and
+    // /api/health got no answer while the job ran. Streams now have their own budget.
+    let config = Config { max_event_streams: 4, workers: 1, ..Config::default() };
+    let limits = ridelab_server::serve::ConnectionLimits { max_connections: 8, ..Default::default() };
+    let addr = spawn_with(AppState::new(Db::memory().unwrap(), config), limits).await;
+    let batch = json!({"preset": "case1", "modes": ["none", "arc", "prc"],
+        "variants": (0..2000).map(|i| json!({"road.speed": 1.0 + 0.005 * i as f64})).collect::<Vec<_>>()});
+    let (s, b) = http(addr, "POST", "/api/batches", Some(&batch.to_string())).await;
+    assert_eq!(s, 202, "{b}");
+    let id = serde_json::from_str::<Value>(&b).unwrap()["id"].as_i64().unwrap();
+    let mut open = Vec::new();
+    for _ in 0..4 {
+        let mut c = tokio::net::TcpStream::connect(addr).await.unwrap();
+        c.write_all(format!("GET /api/batches/{id}/events HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n").as_bytes())
+            .await
+            .unwrap();
+        let mut buf = vec![0u8; 4096];
+        let n = tokio::io::AsyncReadExt::read(&mut c, &mut buf).await.unwrap();
+        assert!(String::from_utf8_lossy(&buf[..n]).contains("text/event-stream"));
+        open.push(c);
+    }
+    // A fifth is refused at once, naming the limit, and health answers within a second.
+    let (s, b) = http(addr, "GET", &format!("/api/batches/{id}/events"), None).await;
+    assert_eq!(s, 429, "{b}");
+    assert!(b.contains("event streams"), "{b}");
+    let t0 = std::time::Instant::now();
+    let (s, _) = http(addr, "GET", "/api/health", None).await;
+    assert_eq!(s, 200);
+    assert!(t0.elapsed() < std::time::Duration::from_secs(1), "{:?}", t0.elapsed());
+    // A stream's client leaving gives its place back.
+    drop(open.pop());
+    let mut again = 0;
+    for _ in 0..100 {
+        let mut c = tokio::net::TcpStream::connect(addr).await.unwrap();
+        c.write_all(format!("GET /api/batches/{id}/events HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n").as_bytes())
+            .await
+            .unwrap();
+        let mut buf = vec![0u8; 4096];
+        let n = tokio::io::AsyncReadExt::read(&mut c, &mut buf).await.unwrap();
+        if String::from_utf8_lossy(&buf[..n]).contains("text/event-stream") {
+            again += 1;
+            open.push(c);
+            break;
+        }
+        tokio::time::sleep(std::time::Duration::from_millis(20)).await;
+    }
+    assert_eq!(again, 1, "the freed place was not given back");
+    http(addr, "POST", &format!("/api/batches/{id}/cancel"), None).await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn sigterm_with_a_calibration_and_a_tuning_running_exits_within_the_grace() {
     // Issue 29, point 10: with a calibration or tuning computing, the server exited 1 s past
     // its 3-s grace (the runtime waited for them); now they are stopped at the signal and

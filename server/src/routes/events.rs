@@ -27,9 +27,30 @@ pub fn progress_events<P: JobProgress>(st: &AppState, stored: P, rx: Option<watc
         }
         None => (stored, None),
     };
+    // Streams have a budget of their own (they hold a connection each for as long as the job
+    // runs) and a lifetime.
+    let Ok(permit) = st.streams.clone().try_acquire_owned() else {
+        return crate::error::ApiError::Busy {
+            detail: format!(
+                "{} event streams are open, this server's limit; poll the job's GET instead, or retry",
+                st.config.max_event_streams
+            ),
+            retry_after_s: 5,
+        }
+        .into_response();
+    };
     let mut stop = st.shutdown.subscribe();
+    let life = std::time::Duration::from_secs_f64(st.config.event_stream_secs);
     let stream = futures_util::StreamExt::take_until(stream(first, rx), async move {
-        let _ = stop.wait_for(|down| *down).await;
+        tokio::select! {
+            _ = stop.wait_for(|down| *down) => {}
+            _ = tokio::time::sleep(life) => {}
+        }
+    });
+    // The permit is given back when the stream is dropped (ended, or its client gone).
+    let stream = futures_util::StreamExt::map(stream, move |e| {
+        let _held = &permit;
+        e
     });
     Sse::new(stream).keep_alive(KeepAlive::default()).into_response()
 }

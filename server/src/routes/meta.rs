@@ -422,7 +422,7 @@ pub fn document() -> Value {
         json!({"summary": "Progress as server-sent events: `progress` events (data: BatchProgress) at most every 100 ms, then one `end`",
             "parameters": [id.clone()]}),
         sse("BatchProgress"),
-        &[404],
+        &[404, 429],
     );
     add(
         "get",
@@ -488,7 +488,7 @@ pub fn document() -> Value {
             json!({"summary": format!("Progress as server-sent events: `progress` events (data: {}) at most every 100 ms, then one `end`", title("Progress")),
                 "parameters": [id.clone()]}),
             sse(&title("Progress")),
-            &[404],
+            &[404, 429],
         );
     }
     debug_assert_eq!(paths.values().map(|p| p.as_object().unwrap().len()).sum::<usize>(), ROUTES.len());

@@ -314,16 +314,28 @@ impl<T> WriteDeadline<T> {
         WriteDeadline { inner, limit, stalled: None }
     }
 
-    /// After a pending write: arm the timer (once) and say whether it has run out.
-    fn expired(&mut self, cx: &mut std::task::Context<'_>) -> bool {
+    /// A write's or a flush's outcome through the deadline: pending arms the timer (once) and
+    /// fails once it has run out; progress disarms it.
+    fn watch<R>(
+        &mut self,
+        cx: &mut std::task::Context<'_>,
+        polled: std::task::Poll<std::io::Result<R>>,
+    ) -> std::task::Poll<std::io::Result<R>> {
+        use std::task::Poll;
+        if polled.is_ready() {
+            self.stalled = None;
+            return polled;
+        }
         let limit = self.limit;
         let timer = self.stalled.get_or_insert_with(|| Box::pin(tokio::time::sleep(limit)));
-        std::future::Future::poll(timer.as_mut(), cx).is_ready()
+        match std::future::Future::poll(timer.as_mut(), cx) {
+            Poll::Ready(()) => Poll::Ready(Err(std::io::Error::new(
+                std::io::ErrorKind::TimedOut,
+                "the client stopped reading the answer",
+            ))),
+            Poll::Pending => Poll::Pending,
+        }
     }
-}
-
-fn stalled_error() -> std::io::Error {
-    std::io::Error::new(std::io::ErrorKind::TimedOut, "the client stopped reading the answer")
 }
 
 impl<T: tokio::io::AsyncRead + Unpin> tokio::io::AsyncRead for WriteDeadline<T> {
@@ -342,30 +354,16 @@ impl<T: tokio::io::AsyncWrite + Unpin> tokio::io::AsyncWrite for WriteDeadline<T
         cx: &mut std::task::Context<'_>,
         buf: &[u8],
     ) -> std::task::Poll<std::io::Result<usize>> {
-        use std::task::Poll;
-        match std::pin::Pin::new(&mut self.inner).poll_write(cx, buf) {
-            Poll::Pending if self.expired(cx) => Poll::Ready(Err(stalled_error())),
-            Poll::Pending => Poll::Pending,
-            done => {
-                self.stalled = None;
-                done
-            }
-        }
+        let polled = std::pin::Pin::new(&mut self.inner).poll_write(cx, buf);
+        self.watch(cx, polled)
     }
 
     fn poll_flush(
         mut self: std::pin::Pin<&mut Self>,
         cx: &mut std::task::Context<'_>,
     ) -> std::task::Poll<std::io::Result<()>> {
-        use std::task::Poll;
-        match std::pin::Pin::new(&mut self.inner).poll_flush(cx) {
-            Poll::Pending if self.expired(cx) => Poll::Ready(Err(stalled_error())),
-            Poll::Pending => Poll::Pending,
-            done => {
-                self.stalled = None;
-                done
-            }
-        }
+        let polled = std::pin::Pin::new(&mut self.inner).poll_flush(cx);
+        self.watch(cx, polled)
     }
 
     fn poll_shutdown(

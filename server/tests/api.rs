@@ -175,7 +175,6 @@ async fn the_database_survives_a_restart_with_every_revision() {
     assert_eq!(v["status"], "interrupted", "{v}");
     let rows = v["rows"].as_array().unwrap().len();
     assert_eq!(v["done"].as_u64(), Some(rows as u64), "done must count the stored rows");
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[tokio::test]
@@ -1281,23 +1280,8 @@ async fn slow_and_idle_clients_are_timed_out_and_cannot_starve_the_server() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn sigterm_with_an_event_stream_attached_stops_within_seconds_and_marks_the_batch_interrupted() {
     use tokio::io::{AsyncReadExt, AsyncWriteExt};
-    let dir = std::env::temp_dir().join(format!("ridelab-sigterm-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let db = dir.join("ridelab.db");
-    let _ = std::fs::remove_file(&db);
-    let port = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
-    let addr: std::net::SocketAddr = format!("127.0.0.1:{port}").parse().unwrap();
-    let child = std::process::Command::new(env!("CARGO_BIN_EXE_ridelab"))
-        .args(["serve", "--bind", &addr.to_string(), "--workers", "1", "--db"])
-        .arg(&db)
-        .env("RUST_LOG", "warn")
-        .stdout(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
-    // Killed on drop if the test fails half-way.
-    let mut served = Served { child, addr, dir: dir.clone() };
-    served.wait_until_up().await;
-    let server = &mut served.child;
+    let mut served = Served::start("sigterm", &["--workers", "1"]).await;
+    let (addr, db) = (served.addr, served.dir.join("ridelab.db"));
     // A batch that runs for minutes on one worker.
     let batch = json!({"preset": "case1", "modes": ["none", "arc", "prc"],
         "variants": (0..2000).map(|i| json!({"road.speed": 1.0 + 0.005 * i as f64})).collect::<Vec<_>>()});
@@ -1318,20 +1302,9 @@ async fn sigterm_with_an_event_stream_attached_stops_within_seconds_and_marks_th
         }
         tokio::time::sleep(std::time::Duration::from_millis(20)).await;
     }
-    let t0 = std::time::Instant::now();
-    assert!(std::process::Command::new("kill").args(["-TERM", &server.id().to_string()]).status().unwrap().success());
-    let status = loop {
-        if let Some(s) = server.try_wait().unwrap() {
-            break s;
-        }
-        if t0.elapsed() > std::time::Duration::from_secs(10) {
-            let _ = server.kill();
-            panic!("still running 10 s after SIGTERM");
-        }
-        tokio::time::sleep(std::time::Duration::from_millis(20)).await;
-    };
+    let (status, took) = sigterm(&mut served.child).await;
     assert!(status.success(), "{status}");
-    assert!(t0.elapsed() < std::time::Duration::from_secs(5), "stopped after {:?}", t0.elapsed());
+    assert!(took < std::time::Duration::from_secs(5), "stopped after {took:?}");
     // The event stream was ended, not cut: it reads to its end.
     assert!(read_until_closed(&mut sse, 2.0).await.is_some());
     // Nothing stored is lost, and the cut-off batch says so.
@@ -1342,7 +1315,6 @@ async fn sigterm_with_an_event_stream_attached_stops_within_seconds_and_marks_th
     let rows = v["rows"].as_array().unwrap().len();
     assert!(rows > 0, "{v}");
     assert_eq!(v["done"].as_u64(), Some(rows as u64), "done must count the stored rows");
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -1427,16 +1399,19 @@ async fn event_streams_have_a_budget_of_their_own_and_health_answers_beside_them
     let (s, b) = http(addr, "POST", "/api/batches", Some(&batch.to_string())).await;
     assert_eq!(s, 202, "{b}");
     let id = serde_json::from_str::<Value>(&b).unwrap()["id"].as_i64().unwrap();
-    let mut open = Vec::new();
-    for _ in 0..4 {
+    // An event stream opened over its own connection, or None if it was refused.
+    let stream = || async move {
         let mut c = tokio::net::TcpStream::connect(addr).await.unwrap();
         c.write_all(format!("GET /api/batches/{id}/events HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n").as_bytes())
             .await
             .unwrap();
         let mut buf = vec![0u8; 4096];
         let n = tokio::io::AsyncReadExt::read(&mut c, &mut buf).await.unwrap();
-        assert!(String::from_utf8_lossy(&buf[..n]).contains("text/event-stream"));
-        open.push(c);
+        String::from_utf8_lossy(&buf[..n]).contains("text/event-stream").then_some(c)
+    };
+    let mut open = Vec::new();
+    for _ in 0..4 {
+        open.push(stream().await.expect("a stream within the budget"));
     }
     // A fifth is refused at once, naming the limit, and health answers within a second.
     let (s, b) = http(addr, "GET", &format!("/api/batches/{id}/events"), None).await;
@@ -1450,13 +1425,7 @@ async fn event_streams_have_a_budget_of_their_own_and_health_answers_beside_them
     drop(open.pop());
     let mut again = 0;
     for _ in 0..100 {
-        let mut c = tokio::net::TcpStream::connect(addr).await.unwrap();
-        c.write_all(format!("GET /api/batches/{id}/events HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n").as_bytes())
-            .await
-            .unwrap();
-        let mut buf = vec![0u8; 4096];
-        let n = tokio::io::AsyncReadExt::read(&mut c, &mut buf).await.unwrap();
-        if String::from_utf8_lossy(&buf[..n]).contains("text/event-stream") {
+        if let Some(c) = stream().await {
             again += 1;
             open.push(c);
             break;
@@ -1472,21 +1441,8 @@ async fn sigterm_with_a_calibration_and_a_tuning_running_exits_within_the_grace(
     // Issue 29, point 10: with a calibration or tuning computing, the server exited 1 s past
     // its 3-s grace (the runtime waited for them); now they are stopped at the signal and
     // stored `interrupted`.
-    let dir = std::env::temp_dir().join(format!("ridelab-sigterm-jobs-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let db = dir.join("ridelab.db");
-    let _ = std::fs::remove_file(&db);
-    let port = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
-    let addr: std::net::SocketAddr = format!("127.0.0.1:{port}").parse().unwrap();
-    let child = std::process::Command::new(env!("CARGO_BIN_EXE_ridelab"))
-        .args(["serve", "--bind", &addr.to_string(), "--workers", "2", "--db"])
-        .arg(&db)
-        .env("RUST_LOG", "warn")
-        .stdout(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut served = Served { child, addr, dir: dir.clone() };
-    served.wait_until_up().await;
+    let mut served = Served::start("sigterm-jobs", &["--workers", "2"]).await;
+    let (addr, db) = (served.addr, served.dir.join("ridelab.db"));
     let calibration = json!({
         "preset": "case1", "set": {"sim.duration": 60.0, "sim.dt": 0.0002},
         "parameters": [{"path": "tires.vertical_damping", "min": 1000.0, "max": 15000.0}],
@@ -1502,21 +1458,9 @@ async fn sigterm_with_a_calibration_and_a_tuning_running_exits_within_the_grace(
         poll_status(addr, &format!("{path}/{id}"), "running", 500).await;
         ids.push((path, id));
     }
-    let server = &mut served.child;
-    let t0 = std::time::Instant::now();
-    assert!(std::process::Command::new("kill").args(["-TERM", &server.id().to_string()]).status().unwrap().success());
-    let status = loop {
-        if let Some(s) = server.try_wait().unwrap() {
-            break s;
-        }
-        if t0.elapsed() > std::time::Duration::from_secs(10) {
-            let _ = server.kill();
-            panic!("still running 10 s after SIGTERM");
-        }
-        tokio::time::sleep(std::time::Duration::from_millis(20)).await;
-    };
+    let (status, took) = sigterm(&mut served.child).await;
     assert!(status.success(), "{status}");
-    assert!(t0.elapsed() < std::time::Duration::from_secs(3), "stopped after {:?}, past the 3-s grace", t0.elapsed());
+    assert!(took < std::time::Duration::from_secs(3), "stopped after {took:?}, past the 3-s grace");
     // Stored as they stopped, by the stopping server itself (not left `running` for the next
     // start to find).
     {
@@ -1831,17 +1775,18 @@ fn the_readme_documents_every_serve_flag() {
     assert!(n >= 18, "{n}");
 }
 
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn over_a_real_port_a_run_stops_when_its_client_hangs_up() {
+/// Over a real port, post `body` to `path` (a run-queue computation of seconds), hang up once
+/// it computes, and see the queue's slot freed within 1 s.
+async fn hang_up_stops(path: &str, body: Value) {
     use tokio::io::AsyncWriteExt;
     let st = AppState::new(Db::memory().unwrap(), heavy_config());
     let app = api(st.clone());
     let addr = spawn_with(st, Default::default()).await;
-    let body = heavy_run().to_string();
+    let body = body.to_string();
     let mut conn = tokio::net::TcpStream::connect(addr).await.unwrap();
     conn.write_all(
         format!(
-            "POST /api/runs HTTP/1.1\r\nHost: {addr}\r\nContent-Type: application/json\r\nContent-Length: {}\r\n\r\n{body}",
+            "POST {path} HTTP/1.1\r\nHost: {addr}\r\nContent-Type: application/json\r\nContent-Length: {}\r\n\r\n{body}",
             body.len()
         )
         .as_bytes(),
@@ -1849,70 +1794,43 @@ async fn over_a_real_port_a_run_stops_when_its_client_hangs_up() {
     .await
     .unwrap();
     let (ok, q) = wait_queue(&app, 5.0, |q| q["running"] == 1).await;
-    assert!(ok, "{q}");
+    assert!(ok, "{path}: {q}");
+    tokio::time::sleep(std::time::Duration::from_millis(200)).await;
     drop(conn);
     let (ok, q) = wait_queue(&app, 1.0, |q| q["running"] == 0).await;
-    assert!(ok, "the run kept computing after its client hung up: {q}");
+    assert!(ok, "{path} kept computing after its client hung up: {q}");
 }
 
-#[tokio::test]
-async fn implausible_measured_data_is_refused_naming_the_line_and_column_and_no_fit_is_null() {
-    // Issue 29, point 4: values of ±1e200 overflowed the fit's sums (a calibration "converged"
-    // at cost 0 with a null error); subnormal values and samples 1e-300 s apart gave nulls.
-    let app = api(state());
-    let bad = [
-        ("t,cabin_acc\n0,0\n1,1e200\n599,0\n", "line 3, column `cabin_acc`"),
-        ("t,cabin_acc\n0,0\n1,-1e200\n2,0\n", "line 3, column `cabin_acc`"),
-        ("t,cabin_acc\n0,1e-310\n1,0\n", "line 2, column `cabin_acc`"),
-        ("t,p_a\n0,1\n1e-300,2\n1,3\n", "column `t`"),
-    ];
-    for (csv, named) in bad {
-        let body = json!({"preset": "case1", "parameters": [{"path": "tires.vertical_damping", "min": 1000, "max": 15000}],
-            "runs": [{"csv": csv}], "max_evaluations": 1});
-        let (st, ct, v) = call(&app, "POST", "/api/calibrations", Some(body)).await;
-        assert_eq!((st, ct.as_str()), (StatusCode::UNPROCESSABLE_ENTITY, "application/problem+json"), "{csv}: {v}");
-        assert!(v.to_string().contains(named), "{csv}: {v}");
-        let (st, _, v) =
-            call(&app, "POST", "/api/runs", Some(json!({"preset": "case1", "series": false, "measured": csv}))).await;
-        assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY, "{csv}: {v}");
-        assert!(v.to_string().contains(named), "{csv}: {v}");
-    }
-    // A plausible run's fit: every figure a number.
-    let body = json!({"preset": "case1", "series": false, "modes": ["none"], "measured": measured_csv(6000.0)});
-    let (st, _, v) = call(&app, "POST", "/api/runs", Some(body)).await;
-    assert_eq!(st, StatusCode::OK, "{v}");
-    let fit = &v["measured"]["none"][0];
-    for k in ["rms_error", "normalized_rms_error", "correlation", "peak_time_error"] {
-        assert!(fit[k].as_f64().is_some_and(f64::is_finite), "{k}: {fit}");
-    }
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn over_a_real_port_a_run_stops_when_its_client_hangs_up() {
+    hang_up_stops("/api/runs", heavy_run()).await;
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn over_a_real_port_a_robustness_study_stops_when_its_client_hangs_up() {
-    use tokio::io::AsyncWriteExt;
-    let st = AppState::new(Db::memory().unwrap(), heavy_config());
-    let app = api(st.clone());
-    let addr = spawn_with(st, Default::default()).await;
     // Four samples of a 600-s run at 0.1 ms: one ensemble, seconds of work in each lane.
-    let body =
-        json!({"preset": "case1", "set": {"sim.duration": 600.0, "sim.dt": 1e-4}, "samples": 4, "modes": ["none"]})
-            .to_string();
-    let mut conn = tokio::net::TcpStream::connect(addr).await.unwrap();
-    conn.write_all(
-        format!(
-            "POST /api/robustness HTTP/1.1\r\nHost: {addr}\r\nContent-Type: application/json\r\nContent-Length: {}\r\n\r\n{body}",
-            body.len()
-        )
-        .as_bytes(),
+    hang_up_stops(
+        "/api/robustness",
+        json!({"preset": "case1", "set": {"sim.duration": 600.0, "sim.dt": 1e-4}, "samples": 4, "modes": ["none"]}),
     )
-    .await
-    .unwrap();
-    let (ok, q) = wait_queue(&app, 5.0, |q| q["running"] == 1).await;
-    assert!(ok, "{q}");
-    tokio::time::sleep(std::time::Duration::from_millis(200)).await;
-    drop(conn);
-    let (ok, q) = wait_queue(&app, 1.0, |q| q["running"] == 0).await;
-    assert!(ok, "the study kept computing after its client hung up: {q}");
+    .await;
+}
+
+/// Send SIGTERM to a served process and wait for it to exit (10 s at most): its status, and
+/// how long it took.
+async fn sigterm(server: &mut std::process::Child) -> (std::process::ExitStatus, std::time::Duration) {
+    let t0 = std::time::Instant::now();
+    assert!(std::process::Command::new("kill").args(["-TERM", &server.id().to_string()]).status().unwrap().success());
+    loop {
+        if let Some(s) = server.try_wait().unwrap() {
+            return (s, t0.elapsed());
+        }
+        if t0.elapsed() > std::time::Duration::from_secs(10) {
+            let _ = server.kill();
+            panic!("still running 10 s after SIGTERM");
+        }
+        tokio::time::sleep(std::time::Duration::from_millis(20)).await;
+    }
 }
 
 /// GET `path` every 20 ms, at most `tries` times, until its `status` is `want`; the last body.

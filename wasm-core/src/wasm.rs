@@ -285,8 +285,9 @@ impl Session {
 
     /// Draw time chart `kind` (cabin, pressure, boom, valve, road) of `modes` on the canvas
     /// `canvas_id`, a cursor at `cursor` s (NaN: none); `scale` is the canvas's device pixel
-    /// ratio. Returns JSON [`charts::Drawn`]: the plot rectangle (device px), the time range and
-    /// each line's value at the cursor.
+    /// ratio; `compact`: no title, the y axis named by its symbol and unit (the most room for
+    /// the lines: the presentation's strip chart). Returns JSON [`charts::Drawn`]: the plot
+    /// rectangle (device px), the time range and each line's value at the cursor.
     pub fn draw(
         &self,
         canvas_id: &str,
@@ -294,29 +295,14 @@ impl Session {
         modes_list: &str,
         cursor: f64,
         scale: f64,
-    ) -> Result<String, JsValue> {
-        let kind = ChartKind::parse(kind).ok_or_else(|| bad_input(format!("unknown chart `{kind}`")))?;
-        let spec = self.0.chart(kind, &modes(modes_list)?, cursor, scale);
-        charts::draw(&canvas(canvas_id)?.into_drawing_area(), &spec)
-            .map(|d| json(&d))
-            .map_err(|e| error("draw_failed", &e, &[]))
-    }
-
-    /// [`Session::draw`] without the title, the y axis named by its symbol and unit: a chart
-    /// given the most room for its lines (the presentation's strip chart).
-    #[wasm_bindgen(js_name = drawCompact)]
-    pub fn draw_compact(
-        &self,
-        canvas_id: &str,
-        kind: &str,
-        modes_list: &str,
-        cursor: f64,
-        scale: f64,
+        compact: bool,
     ) -> Result<String, JsValue> {
         let kind = ChartKind::parse(kind).ok_or_else(|| bad_input(format!("unknown chart `{kind}`")))?;
         let mut spec = self.0.chart(kind, &modes(modes_list)?, cursor, scale);
-        spec.title = "";
-        spec.y_label = kind.short_label();
+        if compact {
+            spec.title = "";
+            spec.y_label = kind.short_label();
+        }
         charts::draw(&canvas(canvas_id)?.into_drawing_area(), &spec)
             .map(|d| json(&d))
             .map_err(|e| error("draw_failed", &e, &[]))

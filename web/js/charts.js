@@ -75,8 +75,7 @@ let roadKey = "";
 // `compact`: no title, the y axis named by its symbol (the most room for the lines).
 export function drawChart(c, kind, modes, cursor, zoom = 1, compact = false) {
   const dpr = sizeCanvas(c);
-  const draw = compact ? "drawCompact" : "draw";
-  const drawn = JSON.parse(state.session[draw](c.id, kind, modes.join(","), cursor, dpr * zoom));
+  const drawn = JSON.parse(state.session.draw(c.id, kind, modes.join(","), cursor, dpr * zoom, compact));
   drawnOn[c.id] = { ...drawn, dpr };
   return drawn;
 }

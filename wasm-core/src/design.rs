@@ -230,10 +230,11 @@ pub fn gain_margin(s: &Scenario) -> Result<Option<GainMargin>, RunError> {
     let side = s.arc.lowering_gain.max(s.arc.raising_gain);
     let delay = 0.5 * s.arc.sample_time;
     let at = |w: f64| g.eval(Complex::new(0.0, w)) * Complex::from_polar(1.0, -w * delay);
-    // Crossings of the negative real axis on a log grid (0.1 Hz to Nyquist), refined by
-    // bisection on the imaginary part's sign change.
+    // Crossings of the negative real axis on a log grid (0.1 Hz to Nyquist, about 170 points
+    // a decade: the loop's phase turns far slower than that), refined by bisection on the
+    // imaginary part's sign change.
     let (w0, w1) = (2.0 * std::f64::consts::PI * 0.1, std::f64::consts::PI / s.arc.sample_time);
-    let n = 4000;
+    let n = 600;
     let w_at = |i: usize| w0 * (w1 / w0).powf(i as f64 / n as f64);
     let mut best: Option<(f64, f64)> = None; // (critical K of the loop, ω)
     let mut prev = at(w_at(0));

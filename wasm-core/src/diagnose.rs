@@ -44,6 +44,19 @@ pub fn saturated_share(cmd: &[f64], limit: f64, level: f64) -> f64 {
 
 /// The warnings for `mode`'s run on `s`.
 pub fn warnings(s: &Scenario, mode: Mode, metrics: &Metrics, series: &Series) -> Vec<Warning> {
+    let margin = if mode == Mode::Arc { crate::design::gain_margin(s).ok().flatten() } else { None };
+    warnings_with(s, mode, metrics, series, margin)
+}
+
+/// [`warnings`] with the loop's gain margin already computed (`margin`: `s`'s
+/// [`crate::design::gain_margin`], None if it has none).
+pub fn warnings_with(
+    s: &Scenario,
+    mode: Mode,
+    metrics: &Metrics,
+    series: &Series,
+    margin: Option<crate::design::GainMargin>,
+) -> Vec<Warning> {
     let mut out = Vec::new();
     if mode == Mode::Arc {
         let limit = s.valve.command_limit;
@@ -59,7 +72,7 @@ pub fn warnings(s: &Scenario, mode: Mode, metrics: &Metrics, series: &Series) ->
                 ),
                 paths: vec!["arc.filter_gain", "arc.lowering_gain", "arc.raising_gain"],
             });
-        } else if let Ok(Some(gm)) = crate::design::gain_margin(s) {
+        } else if let Some(gm) = margin {
             if gm.margin_db < crate::design::MIN_GAIN_MARGIN_DB {
                 out.push(Warning {
                     kind: "low_gain_margin",

@@ -161,16 +161,18 @@ impl Session {
                 }
             }
         }
+        let gain_margin =
+            if modes.contains(&Mode::Arc) { crate::design::gain_margin(&self.scenario).ok().flatten() } else { None };
         let warnings = modes
             .iter()
             .filter_map(|&m| match fresh(m) {
-                Some(Ok(r)) => Some((m, crate::diagnose::warnings(&self.scenario, m, &r.metrics, &r.series))),
+                Some(Ok(r)) => {
+                    Some((m, crate::diagnose::warnings_with(&self.scenario, m, &r.metrics, &r.series, gain_margin)))
+                }
                 _ => None,
             })
             .filter(|(_, w)| !w.is_empty())
             .collect();
-        let gain_margin =
-            if modes.contains(&Mode::Arc) { crate::design::gain_margin(&self.scenario).ok().flatten() } else { None };
         Summary { model_version: crate::MODEL_VERSION, results, reductions, warnings, gain_margin, recomputed }
     }
 

@@ -331,7 +331,7 @@ pub struct ArcParams {
     pub sample_time: f64,
     /// Filter form. Default high_pass [thesis].
     pub filter: FilterKind,
-    /// K_f, filter gain, V·s/Pa for the high-pass, V/Pa for the low-pass. Default 1.479e-7
+    /// K_f, filter gain, V·s/Pa for the high-pass, V/Pa for the low-pass. Default 1.48e-7
     /// (half the loop's stability limit on case 1: a 6 dB gain margin).
     pub filter_gain: f64,
     /// τ, filter time constant, s. Default 0.001 (T_s/2: below it the Tustin pole turns

@@ -45,8 +45,28 @@ pub struct Variant {
 /// owns its end, so a queued batch cancelled ends at once and the dispatcher skips it.
 struct Counts {
     done: AtomicUsize,
-    seconds: f64,
+    booking: Booking,
     stage: AtomicU8,
+}
+
+/// What one job holds of the work budget ([`BatchManager::reserve`]), and for whom.
+#[derive(Clone, Copy, Debug)]
+pub struct Booking {
+    pub seconds: f64,
+    pub client: crate::extract::Client,
+}
+
+/// The share of the work budget one client (IP address) may hold at once: one client cannot
+/// queue the whole of it and keep every other out.
+pub const CLIENT_SHARE: f64 = 0.5;
+
+/// Why a reservation was refused.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Refused {
+    /// The budget is full.
+    Full,
+    /// The client holds its share ([`CLIENT_SHARE`]) already.
+    Share,
 }
 
 const QUEUED: u8 = 0;
@@ -62,7 +82,8 @@ pub struct BatchManager {
     db: Db,
     pool: rayon::ThreadPool,
     active: crate::jobs::Jobs<Progress, Counts>,
-    queued_seconds: Mutex<f64>,
+    /// Simulated seconds booked in all, and by client.
+    queued_seconds: Mutex<(f64, std::collections::HashMap<crate::extract::Client, f64>)>,
     /// The dispatcher's queue (None: its thread could not be started).
     dispatcher: std::sync::OnceLock<Option<Mutex<std::sync::mpsc::Sender<Job>>>>,
     /// Set when the server stops: batches cut off end `interrupted`, not `cancelled`.
@@ -81,7 +102,7 @@ impl BatchManager {
             db,
             pool,
             active: Default::default(),
-            queued_seconds: Mutex::new(0.0),
+            queued_seconds: Mutex::new((0.0, Default::default())),
             dispatcher: std::sync::OnceLock::new(),
             stopping: AtomicBool::new(false),
         }
@@ -91,20 +112,35 @@ impl BatchManager {
         self.pool.current_num_threads()
     }
 
-    /// Reserve `seconds` of simulated work against `limit`; false if it does not fit.
-    pub fn reserve(&self, seconds: f64, limit: f64) -> bool {
+    /// Reserve `seconds` of simulated work for `client` against `limit`, of which one client
+    /// may hold [`CLIENT_SHARE`] (a job larger than that share alone is allowed while the
+    /// client holds nothing else).
+    pub fn reserve(&self, seconds: f64, limit: f64, client: crate::extract::Client) -> Result<Booking, Refused> {
         let mut q = self.queued_seconds.lock().unwrap();
-        if *q + seconds > limit {
-            return false;
+        let (total, by_client) = &mut *q;
+        if *total + seconds > limit {
+            return Err(Refused::Full);
         }
-        *q += seconds;
-        true
+        let mine = by_client.entry(client).or_insert(0.0);
+        if *mine > 0.0 && *mine + seconds > CLIENT_SHARE * limit {
+            return Err(Refused::Share);
+        }
+        *total += seconds;
+        *mine += seconds;
+        Ok(Booking { seconds, client })
     }
 
-    /// Give back `seconds` reserved with [`BatchManager::reserve`].
-    pub fn release(&self, seconds: f64) {
+    /// Give back what [`BatchManager::reserve`] booked.
+    pub fn release(&self, b: Booking) {
         let mut q = self.queued_seconds.lock().unwrap();
-        *q = (*q - seconds).max(0.0);
+        let (total, by_client) = &mut *q;
+        *total = (*total - b.seconds).max(0.0);
+        if let Some(mine) = by_client.get_mut(&b.client) {
+            *mine -= b.seconds;
+            if *mine <= 1e-9 {
+                by_client.remove(&b.client);
+            }
+        }
     }
 
     /// Live progress of an active batch.
@@ -127,7 +163,7 @@ impl BatchManager {
         if active.extra.stage.compare_exchange(QUEUED, ENDED, Ordering::AcqRel, Ordering::Acquire).is_ok() {
             let status = self.cut_off();
             let _ = self.db.with(move |c| store::finish(c, id, status, 0));
-            self.release(active.extra.seconds);
+            self.release(active.extra.booking);
             self.active.remove(id);
             active.tx.send_modify(|p| p.status = status);
         }
@@ -160,11 +196,11 @@ impl BatchManager {
     /// Run a stored (queued) batch in the background: batches queue, first in first out, for
     /// one dispatcher thread that runs each on the worker pool (no thread per batch). If that
     /// thread cannot be started the batch is marked failed, never left queued.
-    pub fn start(self: &Arc<Self>, id: i64, variants: Vec<Variant>, modes: Vec<Mode>, seconds: f64) {
+    pub fn start(self: &Arc<Self>, id: i64, variants: Vec<Variant>, modes: Vec<Mode>, booking: Booking) {
         let total = variants.len() * modes.len();
         let first = Progress { id, status: Status::Queued, done: 0, total };
         let active =
-            self.active.insert(id, first, Counts { done: AtomicUsize::new(0), seconds, stage: AtomicU8::new(QUEUED) });
+            self.active.insert(id, first, Counts { done: AtomicUsize::new(0), booking, stage: AtomicU8::new(QUEUED) });
         let queue = self.dispatcher.get_or_init(|| {
             let (jobs, rx) = std::sync::mpsc::channel::<Job>();
             let me = Arc::downgrade(self);
@@ -197,7 +233,7 @@ impl BatchManager {
             return;
         }
         let _ = self.db.with(move |c| store::finish(c, id, Status::Failed, 0));
-        self.release(active.extra.seconds);
+        self.release(active.extra.booking);
         self.active.remove(id);
         active.tx.send_modify(|p| p.status = Status::Failed);
     }
@@ -274,7 +310,7 @@ impl BatchManager {
             Status::Done
         };
         let _ = self.db.with(move |c| store::finish(c, id, status, done));
-        self.release(active.extra.seconds);
+        self.release(active.extra.booking);
         self.active.remove(id);
         set_status(status);
         tracing::info!(batch = id, status = status.name(), done, total, "batch finished");

@@ -158,3 +158,17 @@ pub async fn body_deadline(
         Err(_) => ApiError::Timeout(format!("the request body did not arrive within {deadline:?}")).into_response(),
     }
 }
+
+/// The client a request came from: the peer's IP address (the connection's, set by
+/// [`crate::serve::serve_on`]); None when the request did not come over a connection (tests
+/// calling the router directly), which then counts as one client.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct Client(pub Option<std::net::IpAddr>);
+
+impl<S: Send + Sync> axum::extract::FromRequestParts<S> for Client {
+    type Rejection = std::convert::Infallible;
+
+    async fn from_request_parts(parts: &mut axum::http::request::Parts, _: &S) -> Result<Self, Self::Rejection> {
+        Ok(Client(parts.extensions.get::<axum::extract::ConnectInfo<std::net::SocketAddr>>().map(|c| c.0.ip())))
+    }
+}

@@ -85,6 +85,9 @@ pub struct ServeArgs {
     /// connections API requests need); beyond it 429.
     #[arg(long, env = "RIDELAB_MAX_EVENT_STREAMS", default_value_t = Config::default().max_event_streams)]
     pub max_event_streams: usize,
+    /// Most event streams one client (IP address) may hold at once; beyond it 429.
+    #[arg(long, env = "RIDELAB_MAX_EVENT_STREAMS_PER_CLIENT", default_value_t = Config::default().max_event_streams_per_client)]
+    pub max_event_streams_per_client: usize,
     /// Longest life of one event stream, s (then it ends; a client may open another).
     #[arg(long, env = "RIDELAB_EVENT_STREAM_SECS", default_value_t = Config::default().event_stream_secs, value_parser = positive_seconds)]
     pub event_stream_secs: f64,
@@ -126,6 +129,7 @@ impl ServeArgs {
             run_cache_bytes: self.run_cache_mib << 20,
             body_deadline_s: self.body_deadline_secs,
             max_event_streams: self.max_event_streams,
+            max_event_streams_per_client: self.max_event_streams_per_client,
             event_stream_secs: self.event_stream_secs,
         }
     }
@@ -244,9 +248,9 @@ pub async fn serve_on(
             p = slots.clone().acquire_owned() => p.map_err(std::io::Error::other)?,
             _ = &mut shutdown => break,
         };
-        let stream = tokio::select! {
+        let (stream, peer) = tokio::select! {
             a = listener.accept() => match a {
-                Ok((stream, _)) => stream,
+                Ok(accepted) => accepted,
                 Err(e) => {
                     // Out of file descriptors and the like: back off instead of spinning.
                     tracing::warn!("accept failed: {e}");
@@ -257,7 +261,11 @@ pub async fn serve_on(
             _ = &mut shutdown => break,
         };
         let _ = stream.set_nodelay(true);
-        let service = hyper_util::service::TowerToHyperService::new(router.clone());
+        // Each request knows its client (per-client shares of the queue and the streams).
+        let service = hyper_util::service::TowerToHyperService::new(tower_http::add_extension::AddExtension::new(
+            router.clone(),
+            axum::extract::ConnectInfo(peer),
+        ));
         let conn = hyper::server::conn::http1::Builder::new()
             .timer(TokioTimer::new())
             .header_read_timeout(limits.header_timeout)

@@ -42,6 +42,9 @@ pub struct Config {
     /// Most event streams open at once (a budget of their own: streams cannot take every
     /// connection from API requests); beyond it a stream is refused with 429.
     pub max_event_streams: usize,
+    /// Most event streams one client (IP address) may hold at once, within
+    /// [`Config::max_event_streams`].
+    pub max_event_streams_per_client: usize,
     /// Longest life of one event stream, s: then it ends (a client may open another).
     pub event_stream_secs: f64,
 }
@@ -64,6 +67,7 @@ impl Default for Config {
             run_cache_bytes: 64 << 20,
             body_deadline_s: 30.0,
             max_event_streams: 64,
+            max_event_streams_per_client: 16,
             event_stream_secs: 3600.0,
         }
     }
@@ -89,6 +93,8 @@ pub struct AppState {
     pub shutdown: Arc<tokio::sync::watch::Sender<bool>>,
     /// One permit per open event stream ([`Config::max_event_streams`]).
     pub streams: Arc<tokio::sync::Semaphore>,
+    /// Open event streams by client ([`Config::max_event_streams_per_client`]).
+    pub stream_clients: Arc<std::sync::Mutex<std::collections::HashMap<crate::extract::Client, usize>>>,
 }
 
 /// Cached run reports: the canonical request → the response body (shared, not copied, on a hit).
@@ -127,6 +133,7 @@ impl AppState {
         AppState {
             db,
             streams,
+            stream_clients: Default::default(),
             config: Arc::new(config),
             batches,
             run_cache,

@@ -568,7 +568,7 @@ async fn a_cancelled_queued_batch_ends_at_once_and_gives_its_budget_back() {
     // Issue 29, point 5: it stayed `queued`, holding its budget, until the batches ahead of it
     // had run, and other clients got 429 meanwhile.
     let st =
-        AppState::new(Db::memory().unwrap(), Config { max_queued_seconds: 50_000.0, workers: 1, ..Config::default() });
+        AppState::new(Db::memory().unwrap(), Config { max_queued_seconds: 100_000.0, workers: 1, ..Config::default() });
     let app = api(st);
     // 400 runs of 60 s each: 24 000 s of budget, seconds of work on one worker.
     let big = json!({"preset": "case1", "set": {"sim.duration": 60.0},
@@ -1434,6 +1434,73 @@ async fn event_streams_have_a_budget_of_their_own_and_health_answers_beside_them
     }
     assert_eq!(again, 1, "the freed place was not given back");
     http(addr, "POST", &format!("/api/batches/{id}/cancel"), None).await;
+}
+
+/// `request` sent over a connection from the loopback address `from` (127.0.0.x: another
+/// client); the status and body.
+async fn http_from(from: [u8; 4], addr: std::net::SocketAddr, request: String) -> (u16, String, tokio::net::TcpStream) {
+    use tokio::io::{AsyncReadExt, AsyncWriteExt};
+    let sock = tokio::net::TcpSocket::new_v4().unwrap();
+    sock.bind(std::net::SocketAddr::from((from, 0))).unwrap();
+    let mut c = sock.connect(addr).await.unwrap();
+    c.write_all(request.as_bytes()).await.unwrap();
+    let mut buf = vec![0u8; 8192];
+    let n = c.read(&mut buf).await.unwrap();
+    let text = String::from_utf8_lossy(&buf[..n]).to_string();
+    let status = text.split(' ').nth(1).and_then(|s| s.parse().ok()).unwrap_or(0);
+    (status, text, c)
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn one_client_holds_a_share_of_the_queue_and_of_the_event_streams() {
+    // Issue 29, point 9 (in part): one client could queue the whole work budget (and hold
+    // every event stream); now it holds half of the budget and a share of the streams, and
+    // another client still gets in.
+    let config = Config {
+        max_queued_seconds: 100_000.0,
+        max_event_streams: 8,
+        max_event_streams_per_client: 2,
+        workers: 1,
+        ..Config::default()
+    };
+    let addr = spawn_with(AppState::new(Db::memory().unwrap(), config), Default::default()).await;
+    let post = |body: &str| {
+        format!("POST /api/batches HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n\r\n{body}", body.len())
+    };
+    // 400 runs of 60 s: 24 000 s each.
+    let big = json!({"preset": "case1", "set": {"sim.duration": 60.0},
+        "variants": (0..400).map(|i| json!({"road.speed": 1.0 + 0.01 * i as f64})).collect::<Vec<_>>(), "modes": ["none"]})
+    .to_string();
+    let (a, b) = ([127, 0, 0, 1], [127, 0, 0, 2]);
+    let mut ids = Vec::new();
+    for _ in 0..2 {
+        let (s, t, _) = http_from(a, addr, post(&big)).await;
+        assert_eq!(s, 202, "{t}");
+        ids.push(t.split("\"id\":").nth(1).unwrap().split(',').next().unwrap().trim().parse::<i64>().unwrap());
+    }
+    // A third from the same client passes its half (72 000 of 100 000 in all would fit).
+    let (s, t, _) = http_from(a, addr, post(&big)).await;
+    assert_eq!(s, 429, "{t}");
+    assert!(t.contains("share"), "{t}");
+    // Another client's is taken.
+    let (s, t, _) = http_from(b, addr, post(&big)).await;
+    assert_eq!(s, 202, "{t}");
+    // Event streams: two for client a, the third refused; client b still opens one.
+    let get = format!("GET /api/batches/{}/events HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n", ids[0]);
+    let mut held = Vec::new();
+    for _ in 0..2 {
+        let (s, t, c) = http_from(a, addr, get.clone()).await;
+        assert_eq!(s, 200, "{t}");
+        held.push(c);
+    }
+    let (s, t, _) = http_from(a, addr, get.clone()).await;
+    assert_eq!(s, 429, "{t}");
+    assert!(t.contains("this client"), "{t}");
+    let (s, t, _c) = http_from(b, addr, get.clone()).await;
+    assert_eq!(s, 200, "{t}");
+    for id in ids {
+        http(addr, "POST", &format!("/api/batches/{id}/cancel"), None).await;
+    }
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

@@ -46,6 +46,7 @@ pub struct BatchOptions {
 
 async fn create(
     State(st): State<AppState>,
+    client: crate::extract::Client,
     ApiSourced(src, req): ApiSourced<BatchOptions>,
 ) -> ApiResult<(StatusCode, Json<Value>)> {
     let base = src.resolve(&st.db, "").await?;
@@ -102,7 +103,7 @@ async fn create(
     let seconds: f64 = variants.iter().map(|v| v.scenario.sim.duration * per_variant).sum();
     let steps: f64 = variants.iter().map(|v| (v.scenario.sim.duration / v.scenario.sim.dt).round() * per_variant).sum();
     crate::limits::check_job_steps(&st.config, steps, "sweep", "variants × modes × duration/dt")?;
-    super::reserve_work(&st, seconds)?;
+    let booking = super::reserve_work(&st, seconds, client)?;
     let total = variants.len() * modes.len();
     let request = json!({ "columns": columns, "modes": modes, "base": base });
     let cols = serde_json::to_string(&columns).map_err(ApiError::internal)?;
@@ -111,11 +112,11 @@ async fn create(
     let id = match inserted {
         Ok(id) => id,
         Err(e) => {
-            st.batches.release(seconds);
+            st.batches.release(booking);
             return Err(e.into());
         }
     };
-    st.batches.start(id, variants, modes.clone(), seconds);
+    st.batches.start(id, variants, modes.clone(), booking);
     Ok((
         StatusCode::ACCEPTED,
         Json(json!({
@@ -209,10 +210,14 @@ async fn remove(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiRes
     Ok(StatusCode::NO_CONTENT.into_response())
 }
 
-async fn events(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Response> {
+async fn events(
+    State(st): State<AppState>,
+    client: crate::extract::Client,
+    ApiPath(id): ApiPath<i64>,
+) -> ApiResult<Response> {
     let rx = st.batches.subscribe(id);
     let b = load(&st, id).await?;
-    Ok(super::progress_events(&st, b.progress, rx))
+    Ok(super::progress_events(&st, client, b.progress, rx))
 }
 
 async fn csv(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Response> {

@@ -57,6 +57,7 @@ fn api_error(e: CalibrationError) -> ApiError {
 
 async fn create(
     State(st): State<AppState>,
+    client: crate::extract::Client,
     ApiSourced(src, req): ApiSourced<CalibrationOptions>,
 ) -> ApiResult<Response> {
     let base = src.resolve(&st.db, "").await?;
@@ -95,11 +96,11 @@ async fn create(
     }
     // Calibrations share the batch queue's budget of simulated seconds (429 when it is full),
     // and one computes per batch worker at a time; the rest wait as `queued`.
-    super::reserve_work(&st, seconds)?;
+    let booking = super::reserve_work(&st, seconds, client)?;
     let release = {
         let batches = st.batches.clone();
         move || {
-            batches.release(seconds);
+            batches.release(booking);
         }
     };
     let mut detail = serde_json::Map::new();

@@ -84,18 +84,22 @@ pub fn unique_modes(requested: Vec<ridelab_core::Mode>) -> ApiResult<Vec<ridelab
     Ok(modes)
 }
 
-/// Reserve `seconds` of simulated work in the queue batches, calibrations and tunings share
-/// (`--max-queued-seconds`): 429 with Retry-After when it is full. Give it back with
-/// `BatchManager::release`.
-pub fn reserve_work(st: &AppState, seconds: f64) -> ApiResult<()> {
-    if st.batches.reserve(seconds, st.config.max_queued_seconds) {
-        return Ok(());
-    }
-    Err(ApiError::Busy {
-        detail: format!(
-            "the work queue is full ({} simulated seconds of batches, calibrations and tunings at most); retry when they finish",
-            st.config.max_queued_seconds
-        ),
+/// Reserve `seconds` of simulated work for `client` in the queue batches, calibrations and
+/// tunings share (`--max-queued-seconds`, of which one client holds at most half): 429 with
+/// Retry-After when it is full. Give it back with `BatchManager::release`.
+pub fn reserve_work(st: &AppState, seconds: f64, client: crate::extract::Client) -> ApiResult<crate::batches::Booking> {
+    use crate::batches::{Refused, CLIENT_SHARE};
+    let limit = st.config.max_queued_seconds;
+    st.batches.reserve(seconds, limit, client).map_err(|why| ApiError::Busy {
+        detail: match why {
+            Refused::Full => format!(
+                "the work queue is full ({limit} simulated seconds of batches, calibrations and tunings at most); retry when they finish"
+            ),
+            Refused::Share => format!(
+                "this client holds its share of the work queue ({:.0} of its {limit} simulated seconds); retry when its jobs finish",
+                CLIENT_SHARE * limit
+            ),
+        },
         retry_after_s: 5,
     })
 }

@@ -75,10 +75,10 @@ pub async fn remove(st: &AppState, kind: Kind, id: i64) -> ApiResult<Response> {
     Ok(StatusCode::NO_CONTENT.into_response())
 }
 
-pub async fn events(st: &AppState, kind: Kind, id: i64) -> ApiResult<Response> {
+pub async fn events(st: &AppState, client: crate::extract::Client, kind: Kind, id: i64) -> ApiResult<Response> {
     let rx = st.searches.subscribe(id);
     let (_, progress) = load(st, kind, id).await?;
-    Ok(super::progress_events(st, progress, rx))
+    Ok(super::progress_events(st, client, progress, rx))
 }
 
 /// The routes of one kind's resources: `{collection}/{id}` (GET, DELETE), `/cancel`, `/events`.
@@ -106,7 +106,9 @@ pub fn router(kind: Kind) -> axum::Router<AppState> {
         .route(
             &format!("{at}/events"),
             get(
-                move |State(st): State<AppState>, ApiPath(id): ApiPath<i64>| async move { events(&st, kind, id).await },
+                move |State(st): State<AppState>, client: crate::extract::Client, ApiPath(id): ApiPath<i64>| async move {
+                    events(&st, client, kind, id).await
+                },
             ),
         )
 }

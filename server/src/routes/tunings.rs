@@ -30,7 +30,11 @@ fn detail(p: Option<&ridelab_tune::Progress>, directions: usize) -> Map<String, 
     m
 }
 
-async fn create(State(st): State<AppState>, ApiJson(spec): ApiJson<TuneSpec>) -> ApiResult<Response> {
+async fn create(
+    State(st): State<AppState>,
+    client: crate::extract::Client,
+    ApiJson(spec): ApiJson<TuneSpec>,
+) -> ApiResult<Response> {
     // Checking resolves and validates the set (up to 64 scenarios; nothing runs yet: a member
     // whose no-control run fails ends the job `failed`): off the async runtime.
     let checked = spec.clone();
@@ -62,10 +66,10 @@ async fn create(State(st): State<AppState>, ApiJson(spec): ApiJson<TuneSpec>) ->
         });
     }
     // Tunings share the batch queue's budget of simulated seconds (429 when it is full).
-    super::reserve_work(&st, seconds)?;
+    let booking = super::reserve_work(&st, seconds, client)?;
     let release = {
         let batches = st.batches.clone();
-        move || batches.release(seconds)
+        move || batches.release(booking)
     };
     let directions = problem.directions();
     let progress = SearchProgress::queued(0, problem.max_evaluations(), detail(None, directions)).stored();

@@ -45,15 +45,39 @@ pub struct Variant {
 /// owns its end, so a queued batch cancelled ends at once and the dispatcher skips it.
 struct Counts {
     done: AtomicUsize,
-    booking: Booking,
+    /// Its budget, given back (dropped) when it ends.
+    booking: Mutex<Option<Booking>>,
+    /// Its variants and modes until it starts (a batch cancelled while queued drops them at
+    /// once, not when the dispatcher reaches it).
+    work: Mutex<Option<(Vec<Variant>, Vec<Mode>)>>,
     stage: AtomicU8,
 }
 
-/// What one job holds of the work budget ([`BatchManager::reserve`]), and for whom.
-#[derive(Clone, Copy, Debug)]
+/// The work budget's books: simulated seconds booked in all, and by client.
+type Budget = (f64, std::collections::HashMap<crate::extract::Client, f64>);
+
+/// What one job holds of the work budget ([`BatchManager::reserve`]), and for whom; given
+/// back when dropped, so that no path between the reservation and the job's end (an error,
+/// a client that hangs up mid-request) can keep it.
+#[derive(Debug)]
 pub struct Booking {
     pub seconds: f64,
     pub client: crate::extract::Client,
+    budget: Arc<Mutex<Budget>>,
+}
+
+impl Drop for Booking {
+    fn drop(&mut self) {
+        let mut q = self.budget.lock().unwrap();
+        let (total, by_client) = &mut *q;
+        *total = (*total - self.seconds).max(0.0);
+        if let Some(mine) = by_client.get_mut(&self.client) {
+            *mine -= self.seconds;
+            if *mine <= 1e-9 {
+                by_client.remove(&self.client);
+            }
+        }
+    }
 }
 
 /// The share of the work budget one client (IP address) may hold at once: one client cannot
@@ -76,14 +100,14 @@ const ENDED: u8 = 2;
 type Active = crate::jobs::Job<Progress, Counts>;
 
 /// A batch waiting for the dispatcher.
-type Job = (i64, Vec<Variant>, Vec<Mode>, Arc<Active>);
+type Job = (i64, Arc<Active>);
 
 pub struct BatchManager {
     db: Db,
     pool: rayon::ThreadPool,
     active: crate::jobs::Jobs<Progress, Counts>,
     /// Simulated seconds booked in all, and by client.
-    queued_seconds: Mutex<(f64, std::collections::HashMap<crate::extract::Client, f64>)>,
+    queued_seconds: Arc<Mutex<Budget>>,
     /// The dispatcher's queue (None: its thread could not be started).
     dispatcher: std::sync::OnceLock<Option<Mutex<std::sync::mpsc::Sender<Job>>>>,
     /// Set when the server stops: batches cut off end `interrupted`, not `cancelled`.
@@ -102,7 +126,7 @@ impl BatchManager {
             db,
             pool,
             active: Default::default(),
-            queued_seconds: Mutex::new((0.0, Default::default())),
+            queued_seconds: Default::default(),
             dispatcher: std::sync::OnceLock::new(),
             stopping: AtomicBool::new(false),
         }
@@ -127,20 +151,12 @@ impl BatchManager {
         }
         *total += seconds;
         *mine += seconds;
-        Ok(Booking { seconds, client })
+        Ok(Booking { seconds, client, budget: self.queued_seconds.clone() })
     }
 
-    /// Give back what [`BatchManager::reserve`] booked.
+    /// Give back what [`BatchManager::reserve`] booked (dropping it does the same).
     pub fn release(&self, b: Booking) {
-        let mut q = self.queued_seconds.lock().unwrap();
-        let (total, by_client) = &mut *q;
-        *total = (*total - b.seconds).max(0.0);
-        if let Some(mine) = by_client.get_mut(&b.client) {
-            *mine -= b.seconds;
-            if *mine <= 1e-9 {
-                by_client.remove(&b.client);
-            }
-        }
+        drop(b);
     }
 
     /// Live progress of an active batch.
@@ -161,9 +177,10 @@ impl BatchManager {
         let Some(active) = self.active.get(id) else { return false };
         active.cancel.store(true, Ordering::Relaxed);
         if active.extra.stage.compare_exchange(QUEUED, ENDED, Ordering::AcqRel, Ordering::Acquire).is_ok() {
+            drop(active.extra.work.lock().unwrap().take());
             let status = self.cut_off();
             let _ = self.db.with(move |c| store::finish(c, id, status, 0));
-            self.release(active.extra.booking);
+            drop(active.extra.booking.lock().unwrap().take());
             self.active.remove(id);
             active.tx.send_modify(|p| p.status = status);
         }
@@ -173,7 +190,7 @@ impl BatchManager {
     /// The server stops: every batch, queued or running, ends now as `interrupted` (a running
     /// one after the runs in hand; the rows it stored are kept and counted).
     pub fn stop(&self) {
-        self.stopping.store(true, Ordering::Relaxed);
+        self.stopping.store(true, Ordering::Release);
         for id in self.active.ids() {
             self.cancel(id);
         }
@@ -186,7 +203,7 @@ impl BatchManager {
 
     /// How a batch stopped before its end ends: `interrupted` when the server stops.
     fn cut_off(&self) -> Status {
-        if self.stopping.load(Ordering::Relaxed) {
+        if self.stopping.load(Ordering::Acquire) {
             Status::Interrupted
         } else {
             Status::Cancelled
@@ -199,15 +216,25 @@ impl BatchManager {
     pub fn start(self: &Arc<Self>, id: i64, variants: Vec<Variant>, modes: Vec<Mode>, booking: Booking) {
         let total = variants.len() * modes.len();
         let first = Progress { id, status: Status::Queued, done: 0, total };
-        let active =
-            self.active.insert(id, first, Counts { done: AtomicUsize::new(0), booking, stage: AtomicU8::new(QUEUED) });
+        let counts = Counts {
+            done: AtomicUsize::new(0),
+            booking: Mutex::new(Some(booking)),
+            work: Mutex::new(Some((variants, modes))),
+            stage: AtomicU8::new(QUEUED),
+        };
+        let active = self.active.insert(id, first, counts);
+        if self.stopping.load(Ordering::Acquire) {
+            // Accepted while the server stops: it ends now, interrupted, like the others.
+            self.cancel(id);
+            return;
+        }
         let queue = self.dispatcher.get_or_init(|| {
             let (jobs, rx) = std::sync::mpsc::channel::<Job>();
             let me = Arc::downgrade(self);
             let spawned = std::thread::Builder::new().name("ridelab-batches".into()).spawn(move || {
-                for (id, variants, modes, active) in rx {
+                for (id, active) in rx {
                     match me.upgrade() {
-                        Some(m) => m.execute(id, variants, modes, active),
+                        Some(m) => m.execute(id, active),
                         None => return,
                     }
                 }
@@ -220,8 +247,7 @@ impl BatchManager {
                 }
             }
         });
-        let sent =
-            queue.as_ref().is_some_and(|q| q.lock().unwrap().send((id, variants, modes, active.clone())).is_ok());
+        let sent = queue.as_ref().is_some_and(|q| q.lock().unwrap().send((id, active.clone())).is_ok());
         if !sent {
             self.fail(id, &active);
         }
@@ -229,19 +255,21 @@ impl BatchManager {
 
     /// Mark a batch that could not be started as failed and release its reservation.
     fn fail(&self, id: i64, active: &Active) {
-        if active.extra.stage.swap(ENDED, Ordering::AcqRel) == ENDED {
+        if active.extra.stage.compare_exchange(QUEUED, ENDED, Ordering::AcqRel, Ordering::Acquire).is_err() {
             return;
         }
         let _ = self.db.with(move |c| store::finish(c, id, Status::Failed, 0));
-        self.release(active.extra.booking);
+        drop(active.extra.work.lock().unwrap().take());
+        drop(active.extra.booking.lock().unwrap().take());
         self.active.remove(id);
         active.tx.send_modify(|p| p.status = Status::Failed);
     }
 
-    fn execute(&self, id: i64, variants: Vec<Variant>, modes: Vec<Mode>, active: Arc<Active>) {
+    fn execute(&self, id: i64, active: Arc<Active>) {
         if active.extra.stage.compare_exchange(QUEUED, STARTED, Ordering::AcqRel, Ordering::Acquire).is_err() {
             return; // cancelled while queued: already ended
         }
+        let Some((variants, modes)) = active.extra.work.lock().unwrap().take() else { return };
         let total = variants.len() * modes.len();
         let set_status = |status: Status| {
             let done = active.extra.done.load(Ordering::Relaxed);
@@ -265,8 +293,12 @@ impl BatchManager {
                     }
                     // A panic in one run is its chunk's error, not the batch's end.
                     let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                        ridelab_core::sim::run_ensemble(&scenarios, *mode, None)
+                        ridelab_core::sim::run_ensemble(&scenarios, *mode, Some(&active.cancel))
                     }));
+                    // Stopped mid-run: those runs are not results.
+                    if active.cancelled() {
+                        return;
+                    }
                     let results: Vec<(Option<String>, Option<String>)> = match outcome {
                         Ok(runs) => runs
                             .into_iter()
@@ -310,7 +342,7 @@ impl BatchManager {
             Status::Done
         };
         let _ = self.db.with(move |c| store::finish(c, id, status, done));
-        self.release(active.extra.booking);
+        drop(active.extra.booking.lock().unwrap().take());
         self.active.remove(id);
         set_status(status);
         tracing::info!(batch = id, status = status.name(), done, total, "batch finished");
@@ -431,3 +463,26 @@ impl<'a> Pending<'a> {
 // ---- Variants: explicit lists and full-factorial sweeps (in the core, shared with Python) ---
 
 pub use ridelab_core::sweep::{expand, Overrides, SweepAxis, SweepError, SweepRange};
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_booking_is_given_back_when_dropped_and_a_client_holds_half() {
+        let m = BatchManager::new(Db::memory().unwrap(), 1);
+        let (a, b) = (crate::extract::Client(None), crate::extract::Client(Some([127, 0, 0, 2].into())));
+        let first = m.reserve(40.0, 100.0, a).unwrap();
+        assert_eq!(m.reserve(20.0, 100.0, a).unwrap_err(), Refused::Share, "40 + 20 is past a's half");
+        let other = m.reserve(50.0, 100.0, b).unwrap();
+        assert_eq!(m.reserve(20.0, 100.0, b).unwrap_err(), Refused::Full, "90 + 20 is past the whole");
+        // Dropped on any path (an error, a request cut off): given back.
+        drop(first);
+        drop(other);
+        let all = m.reserve(100.0, 100.0, a).expect("everything given back");
+        assert_eq!(m.reserve(1.0, 100.0, b).unwrap_err(), Refused::Full);
+        drop(all);
+        assert_eq!(m.queued_seconds.lock().unwrap().0, 0.0);
+        assert!(m.queued_seconds.lock().unwrap().1.is_empty());
+    }
+}

@@ -130,8 +130,11 @@ pub async fn static_files(State(root): State<Arc<std::path::PathBuf>>, req: Requ
     match res.status() {
         axum::http::StatusCode::NOT_FOUND => ApiError::NotFound(format!("file {path}")).into_response(),
         axum::http::StatusCode::METHOD_NOT_ALLOWED => {
-            ApiError::MethodNotAllowed(format!("{method} is not allowed on {path} (files are read with GET)"))
-                .into_response()
+            let mut r =
+                ApiError::MethodNotAllowed(format!("{method} is not allowed on {path} (files are read with GET)"))
+                    .into_response();
+            r.headers_mut().insert(axum::http::header::ALLOW, axum::http::HeaderValue::from_static("GET, HEAD"));
+            r
         }
         _ => res,
     }

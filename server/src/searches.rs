@@ -109,7 +109,7 @@ impl SearchManager {
     /// The server stops: every search, queued or running, is asked to stop now (within one
     /// run's cancel check) and ends `interrupted`.
     pub fn stop(&self) {
-        self.stopping.store(true, std::sync::atomic::Ordering::Relaxed);
+        self.stopping.store(true, std::sync::atomic::Ordering::Release);
         for id in self.active.ids() {
             self.active.cancel(id);
         }
@@ -126,6 +126,10 @@ impl SearchManager {
     ) {
         let id = first.id;
         let active = self.active.insert(id, first, ());
+        if self.stopping.load(std::sync::atomic::Ordering::Acquire) {
+            // Accepted while the server stops: it ends at once, interrupted, like the others.
+            active.cancel.store(true, std::sync::atomic::Ordering::Relaxed);
+        }
         let me = self.clone();
         tokio::spawn(async move {
             // Wait for a slot, looking at the cancel flag meanwhile: a search cancelled while
@@ -172,7 +176,7 @@ impl SearchManager {
         };
         let (status, result, error) = match outcome {
             Ok(Ok(r)) => (Status::Done, Some(r.to_string()), None),
-            Ok(Err(Ended::Cancelled(_))) if self.stopping.load(std::sync::atomic::Ordering::Relaxed) => {
+            Ok(Err(Ended::Cancelled(_))) if self.stopping.load(std::sync::atomic::Ordering::Acquire) => {
                 (Status::Interrupted, None, Some(format!("the server stopped during the {}", kind.name())))
             }
             Ok(Err(Ended::Cancelled(e))) => (Status::Cancelled, None, Some(e)),

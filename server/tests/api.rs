@@ -927,6 +927,13 @@ async fn a_requests_cost_is_checked_before_anything_is_allocated() {
     let (st, _, v) = call(&app, "POST", "/api/runs", Some(body)).await;
     assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY, "{v}");
     assert!(v["detail"].as_str().unwrap().contains("output samples"), "{v}");
+    // One variant past a run's step limit (6e7 steps, within the batch's 2e8): refused as a
+    // run of its own would be.
+    let body =
+        json!({"preset": "case1", "modes": ["none"], "set": {"sim.dt": 1e-5, "sim.duration": 600}, "variants": [{}]});
+    let (st, _, v) = call(&app, "POST", "/api/batches", Some(body)).await;
+    assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY, "{v}");
+    assert!(v["detail"].as_str().unwrap().contains("of variant 0"), "{v}");
     // A batch whose plant steps exceed the queue's step limit.
     let body = json!({"preset": "case1", "modes": ["none"], "set": {"sim.dt": 1e-5, "sim.output_dt": 1e-5, "sim.duration": 600},
         "variants": [{}, {}, {}, {}]});
@@ -1571,6 +1578,9 @@ async fn the_static_route_serves_neither_dot_files_nor_symlinks() {
         let r = raw(&app, method, path, &[], "").await;
         assert_eq!(r.status().as_u16(), want, "{method} {path}");
         assert_eq!(r.headers()["content-type"], "application/problem+json", "{method} {path}");
+        if want == 405 {
+            assert_eq!(r.headers()["allow"], "GET, HEAD", "{method} {path}");
+        }
         let body = axum::body::to_bytes(r.into_body(), 1 << 16).await.unwrap();
         let v: Value = serde_json::from_slice(&body).unwrap();
         assert_eq!(v["status"], want, "{v}");

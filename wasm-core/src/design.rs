@@ -225,9 +225,13 @@ pub struct GainMargin {
 /// Nyquist frequency where its magnitude is largest. None when the loop has no crossover
 /// there (no finite gain makes it oscillate).
 pub fn gain_margin(s: &Scenario) -> Result<Option<GainMargin>, RunError> {
+    let side = s.arc.lowering_gain.max(s.arc.raising_gain);
+    // A loop with no gain has no margin to speak of (and no finite one).
+    if !(side > 0.0 && s.arc.filter_gain > 0.0) {
+        return Ok(None);
+    }
     let plant = hydraulic_plant(s, PlantMass::Reflected)?;
     let g = loop_transfer(&plant, s, s.arc.filter, s.arc.filter_tau, true);
-    let side = s.arc.lowering_gain.max(s.arc.raising_gain);
     let delay = 0.5 * s.arc.sample_time;
     let at = |w: f64| g.eval(Complex::new(0.0, w)) * Complex::from_polar(1.0, -w * delay);
     // Crossings of the negative real axis on a log grid (0.1 Hz to Nyquist, about 170 points
@@ -262,14 +266,16 @@ pub fn gain_margin(s: &Scenario) -> Result<Option<GainMargin>, RunError> {
         }
         prev = cur;
     }
-    Ok(best.map(|(k, w)| {
-        let critical_gain = k / side;
-        GainMargin {
-            critical_gain,
-            margin_db: 20.0 * (critical_gain / s.arc.filter_gain).log10(),
-            frequency: w / (2.0 * std::f64::consts::PI),
-        }
-    }))
+    Ok(best
+        .map(|(k, w)| {
+            let critical_gain = k / side;
+            GainMargin {
+                critical_gain,
+                margin_db: 20.0 * (critical_gain / s.arc.filter_gain).log10(),
+                frequency: w / (2.0 * std::f64::consts::PI),
+            }
+        })
+        .filter(|g| g.critical_gain.is_finite() && g.margin_db.is_finite()))
 }
 
 /// Closed-loop poles of 1 + K_f·G'(s) = 0: roots of den + K_f·num.
@@ -516,6 +522,11 @@ mod tests {
                 "case2: 3.415e-7 at 28.3 Hz, 7.29 dB; runs 3.252e-7, 5.0 % above"
             ]
         );
+        // No gain, no margin (never an infinite one).
+        let mut z = crate::presets::case1();
+        z.arc.lowering_gain = 0.0;
+        z.arc.raising_gain = 0.0;
+        assert_eq!(gain_margin(&z).unwrap(), None);
         // On the 20 Hz valve, over τ from T_s/2 to 1 s, the design tools stay 2-10 % above
         // the runs' limit (docs/model.md: "3-9 %").
         let mut s = crate::study::filter_only(&crate::presets::case1(), &crate::presets::variants("case1").unwrap());

@@ -79,7 +79,7 @@ function renderWarnings() {
   const margin = $("margin");
   margin.hidden = lines.length > 0 || !$("liftoff").hidden || !state.shown.arc;
   margin.title = "The pressure loop's gain margin from the design tools (filter, valve, hydraulics, sample-and-hold): how far the gains may grow before the loop oscillates.";
-  margin.textContent = gm
+  margin.textContent = Number.isFinite(gm?.margin_db)
     ? `ARC's pressure loop: gain margin ${gm.margin_db.toFixed(1)} dB (presets keep ≥ 6 dB; limit K_f = ${gm.critical_gain.toExponential(2)}, ${gm.frequency.toFixed(0)} Hz)`
     : "";
 }

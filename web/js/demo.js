@@ -48,7 +48,8 @@ function tick(now) {
   loop = 0;
   if (!state.playing) return;
   const T = state.scenario.sim.duration;
-  let t = playFrom + ((now - playStart) / 1000) * state.demo.speed;
+  // (A frame's timestamp may precede a seek's own instant by a little: never before t = 0.)
+  let t = Math.max(0, playFrom + ((now - playStart) / 1000) * state.demo.speed);
   if (t >= T) {
     // The presentation loops; the Demo view stops at the end.
     if (state.present) {

@@ -43,7 +43,7 @@ function changeCells(m) {
   const bad = invalid(m).length > 0;
   return [cell(pct(change(m, "cabin_acc_rms")) ?? "–", "cab vibration", bad), cell(pct(change(m, "pressure_load_rms")) ?? "–", "load pressure", bad)];
 }
-const changeLine = (m) => ({ mode: m, cells: changeCells(m), warn: invalid(m).map((w) => w.message) });
+const changeLine = (m) => ({ mode: m, cells: changeCells(m), warn: invalid(m).map((w) => w.message), kinds: invalid(m).map((w) => w.kind) });
 
 // The thesis's figures for a mode, with why ours differ.
 function thesisNote(m) {
@@ -52,9 +52,13 @@ function thesisNote(m) {
   const said = `The thesis (its simulation): ${names()[m]} ${pct(f.cabin_acc_rms)} cab vibration, ${pct(f.pressure_load_rms)} load pressure.`;
   if (m !== "arc") return said;
   const edge = figures.story?.edge;
+  const gm = state.last?.gain_margin?.margin_db;
+  const ours = invalid("arc").length || !(gm >= 6)
+    ? `these settings are themselves near the limit${Number.isFinite(gm) ? ` (gain margin ${fmt(gm, 1)} dB)` : ""}`
+    : `our settings keep a 6 dB gain margin (${fmt(gm, 1)} dB)`;
   const why = edge
-    ? ` Its load pressure figure needs a loop at the edge of oscillation: at ${fmt(edge.gain / edge.critical_gain, 2)} of the critical gain ours gives ${pct(edge.cabin_acc_rms)} / ${pct(edge.pressure_load_rms)}; our settings keep a 6 dB gain margin.`
-    : figures.story ? " Its load pressure figure needs a loop at the edge of oscillation; ours keeps a 6 dB gain margin." : " (Computing the edge of stability…)";
+    ? ` Its load pressure figure needs a loop at the edge of oscillation: at ${fmt(edge.gain / edge.critical_gain, 2)} of the critical gain ours gives ${pct(edge.cabin_acc_rms)} / ${pct(edge.pressure_load_rms)}; ${ours}.`
+    : figures.story ? ` Its load pressure figure needs a loop at the edge of oscillation; ${ours}.` : " (Computing the edge of stability…)";
   return said + why;
 }
 
@@ -150,7 +154,11 @@ function refreshFigures() {
         figures.story = JSON.parse(text);
         drawPresent();
       }
-    }, showError);
+    }, (e) => {
+      // Shown without the study's figures (the notes say so in general terms).
+      if (figures.storyFor === k) figures.story = { edge: null, faster_valve: null };
+      showError(e);
+    });
   }
   if (figures.robustFor !== k && SCENES[state.scene]?.key === "robust") {
     figures.robustFor = k;
@@ -222,7 +230,7 @@ function writeText() {
     if (line.warn?.length) {
       const w = document.createElement("span");
       w.className = "p-invalid";
-      w.textContent = "⚠ not a result: near the stability limit";
+      w.textContent = line.kinds?.includes("limit_cycle") ? "⚠ not a result: past the stability limit" : "⚠ not a result: near the stability limit";
       w.title = line.warn.join("; ");
       div.append(w);
     }
@@ -450,8 +458,10 @@ const KEYS = {
 };
 function onKey(ev) {
   if (!state.present || ev.ctrlKey || ev.metaKey || ev.altKey) return;
-  // A focused slider or list keeps its own keys (but for Esc).
-  if (ev.key !== "Escape" && ev.target instanceof HTMLElement && ev.target.matches("input, select, textarea")) return;
+  // A focused slider or list keeps its own keys, but for Esc and a clicker's (PageUp,
+  // PageDown, Space): those always move the story.
+  const clicker = ["Escape", "PageUp", "PageDown", " "].includes(ev.key);
+  if (!clicker && ev.target instanceof HTMLElement && ev.target.matches("input, select, textarea")) return;
   const k = ev.key;
   let handled = true;
   if (k === "Escape") {

@@ -99,6 +99,10 @@ async fn create(
     })
     .await
     .map_err(ApiError::internal)??;
+    // Each variant within the per-run limits (no series kept), as a run of its own would be.
+    for (i, v) in variants.iter().enumerate() {
+        crate::limits::check_run(&st.config, &v.scenario, modes.len(), false, "", &format!("variant {i}"))?;
+    }
     let per_variant = modes.len() as f64;
     let seconds: f64 = variants.iter().map(|v| v.scenario.sim.duration * per_variant).sum();
     let steps: f64 = variants.iter().map(|v| (v.scenario.sim.duration / v.scenario.sim.dt).round() * per_variant).sum();

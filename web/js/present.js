@@ -5,7 +5,7 @@
 // that its cab's travel takes SHARE of the picture, and a vibration meter (ISO 2631-1's running
 // a_w on Annex C's comfort scale) stands beside each.
 import { state, update } from "./state.js";
-import { seriesOf, drawMachine, fit, roofTop, roofExcursion } from "./scene.js";
+import { seriesOf, runningAwOf, drawMachine, fit, roofTop, roofExcursion } from "./scene.js";
 import { sizeCanvas, drawChart } from "./charts.js";
 import { play, setSpeed, seek, onLoop } from "./demo.js";
 import { pct, fmt } from "./format.js";
@@ -142,7 +142,16 @@ export const SCENES = [
 
 // ---- the live figures: the core's story of this scenario and a Monte Carlo study ------------
 const figures = { storyFor: "", story: null, robustFor: "", robust: null, robustProgress: "" };
-const key = () => JSON.stringify(state.scenario);
+// The scenario the figures are for, as text: encoded once per summary, not every frame.
+let keyFor = null;
+let keyText = "";
+const key = () => {
+  if (keyFor !== state.last) {
+    keyFor = state.last;
+    keyText = JSON.stringify(state.scenario);
+  }
+  return keyText;
+};
 
 function refreshFigures() {
   const k = key();
@@ -372,7 +381,7 @@ export function drawPresent() {
     const at = fit(machine);
     drawMachine(ctx, s, t, at, colors[mode], { ex });
     drawTrail(ctx, s, t, at, colors[mode], ex, dpr);
-    const aw = state.session.runningAw(mode);
+    const aw = runningAwOf(mode);
     const now = aw.length ? aw[Math.min(aw.length - 1, Math.round(t / state.scenario.sim.output_dt))] : NaN;
     drawMeter(ctx, meter, now, metricsOf(mode).iso_aw, dpr);
     tags.push({ mode, left: machine.x / c.width, now });

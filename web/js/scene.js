@@ -17,6 +17,14 @@ export function seriesOf(mode) {
   return cache[mode];
 }
 
+// A mode's vibration meter reading over its run (the 1-s running a_w, m/s²), from the core once
+// per summary.
+export function runningAwOf(mode) {
+  const s = seriesOf(mode);
+  s.aw ??= state.session.runningAw(mode);
+  return s.aw;
+}
+
 export function sample(arr, t, dt) {
   if (!arr.length) return 0;
   const x = t / dt;

@@ -154,11 +154,6 @@ impl BatchManager {
         Ok(Booking { seconds, client, budget: self.queued_seconds.clone() })
     }
 
-    /// Give back what [`BatchManager::reserve`] booked (dropping it does the same).
-    pub fn release(&self, b: Booking) {
-        drop(b);
-    }
-
     /// Live progress of an active batch.
     pub fn progress(&self, id: i64) -> Option<Progress> {
         let a = self.active.get(id)?;

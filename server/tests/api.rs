@@ -1956,14 +1956,19 @@ async fn a_calibration_is_watched_over_events_cancelled_running_or_queued_and_th
     assert_eq!(first["links"]["cancel"], format!("/api/calibrations/{id}/cancel"));
     let (s, b) = http(addr, "POST", "/api/calibrations", Some(&spec)).await;
     assert_eq!(s, 202, "{b}");
-    let queued = serde_json::from_str::<Value>(&b).unwrap()["id"].as_i64().unwrap();
-    // Wait until the first has evaluated a few times (live progress in GET).
+    let second = serde_json::from_str::<Value>(&b).unwrap()["id"].as_i64().unwrap();
+    // Wait until one has evaluated a few times (live progress in GET). Which of the two takes
+    // the slot first is the scheduler's choice: the other is the queued one.
     let mut seen = Value::Null;
-    for _ in 0..600 {
-        let (_, b) = http(addr, "GET", &format!("/api/calibrations/{id}"), None).await;
-        seen = serde_json::from_str(&b).unwrap();
-        if seen["status"] == "running" && seen["progress"]["evaluations"].as_u64() >= Some(2) {
-            break;
+    let (mut id, mut queued) = (id, second);
+    'wait: for _ in 0..600 {
+        for (a, b) in [(id, queued), (queued, id)] {
+            let (_, body) = http(addr, "GET", &format!("/api/calibrations/{a}"), None).await;
+            seen = serde_json::from_str(&body).unwrap();
+            if seen["status"] == "running" && seen["progress"]["evaluations"].as_u64() >= Some(2) {
+                (id, queued) = (a, b);
+                break 'wait;
+            }
         }
         tokio::time::sleep(std::time::Duration::from_millis(20)).await;
     }

@@ -113,13 +113,8 @@ async fn create(
     let cols = serde_json::to_string(&columns).map_err(ApiError::internal)?;
     let req_text = request.to_string();
     let inserted = st.db.call(move |c| store::insert(c, total, &req_text, &cols)).await;
-    let id = match inserted {
-        Ok(id) => id,
-        Err(e) => {
-            st.batches.release(booking);
-            return Err(e.into());
-        }
-    };
+    // (On an error the booking is dropped, and its budget given back, with the request.)
+    let id = inserted?;
     st.batches.start(id, variants, modes.clone(), booking);
     Ok((
         StatusCode::ACCEPTED,

@@ -97,12 +97,8 @@ async fn create(
     // Calibrations share the batch queue's budget of simulated seconds (429 when it is full),
     // and one computes per batch worker at a time; the rest wait as `queued`.
     let booking = super::reserve_work(&st, seconds, client)?;
-    let release = {
-        let batches = st.batches.clone();
-        move || {
-            batches.release(booking);
-        }
-    };
+    // The booking gives its budget back when dropped: when the job ends, or with the request.
+    let release = move || drop(booking);
     let mut detail = serde_json::Map::new();
     detail.insert("cost".into(), serde_json::Value::Null);
     let progress = SearchProgress::queued(0, spec.max_evaluations, detail).stored();

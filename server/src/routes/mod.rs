@@ -86,7 +86,7 @@ pub fn unique_modes(requested: Vec<ridelab_core::Mode>) -> ApiResult<Vec<ridelab
 
 /// Reserve `seconds` of simulated work for `client` in the queue batches, calibrations and
 /// tunings share (`--max-queued-seconds`, of which one client holds at most half): 429 with
-/// Retry-After when it is full. Give it back with `BatchManager::release`.
+/// Retry-After when it is full. The booking gives it back when dropped.
 pub fn reserve_work(st: &AppState, seconds: f64, client: crate::extract::Client) -> ApiResult<crate::batches::Booking> {
     use crate::batches::{Refused, CLIENT_SHARE};
     let limit = st.config.max_queued_seconds;

@@ -67,10 +67,8 @@ async fn create(
     }
     // Tunings share the batch queue's budget of simulated seconds (429 when it is full).
     let booking = super::reserve_work(&st, seconds, client)?;
-    let release = {
-        let batches = st.batches.clone();
-        move || batches.release(booking)
-    };
+    // The booking gives its budget back when dropped: when the job ends, or with the request.
+    let release = move || drop(booking);
     let directions = problem.directions();
     let progress = SearchProgress::queued(0, problem.max_evaluations(), detail(None, directions)).stored();
     let (request, progress_text) = (serde_json::to_string(&spec).expect("a spec serializes"), progress.to_string());

@@ -2,7 +2,7 @@
 // page stays responsive while a run is computing. It keeps its own Session and sends back
 // each requested mode's packed run (or its error), which the page loads into its drawing
 // Session.
-import init, { Session, robustStudy, storyJson } from "./pkg/ridelab_core.js";
+import init, { Session, robustStudy, storyJson } from "./pkg/ridelab_browser.js";
 
 let session = null;
 const ready = init().then(() => {

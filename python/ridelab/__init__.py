@@ -1,6 +1,6 @@
 """RideLab: a wheel loader's ride control simulated (no control, ARC, PRC), from Python.
 
-The same model as the `ridelab` CLI, the server and the browser (Rust, ridelab-core), with
+The same model as the `ridelab` CLI, the server and the browser (Rust, ridelab-model), with
 the same scenarios, overrides, metrics and errors. SI units throughout (pressures in Pa,
 gauge), angles in degrees where a name says so; docs/model.md has every equation and unit.
 

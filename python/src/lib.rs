@@ -1,4 +1,4 @@
-//! `ridelab._native`: the thin PyO3 boundary over ridelab-core. It forwards to the core and
+//! `ridelab._native`: the thin PyO3 boundary over ridelab-model and ridelab-analysis. It forwards to the core and
 //! moves data as JSON text and, for the series, raw little-endian f64 bytes (one copy, which
 //! NumPy then reads without another); `ridelab/__init__.py` builds the Python API on it.
 
@@ -6,7 +6,7 @@ use pyo3::create_exception;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyBytes;
-use ridelab_core::{Mode, ReportOptions, Scenario, ScenarioError};
+use ridelab_model::{Mode, ReportOptions, Scenario, ScenarioError};
 use std::collections::BTreeMap;
 
 create_exception!(
@@ -32,8 +32,8 @@ fn field(path: &str, rule: impl Into<String>) -> PyErr {
 fn resolve(scenario: Option<&str>, preset: Option<&str>, set: &str) -> PyResult<Scenario> {
     let base = match (scenario, preset) {
         (Some(_), Some(_)) => return Err(field("scenario", "give `scenario` or `preset`, not both")),
-        (None, Some(name)) => ridelab_core::presets::preset(name).ok_or_else(|| {
-            let known: Vec<&str> = ridelab_core::presets::PRESETS.iter().map(|p| p.name).collect();
+        (None, Some(name)) => ridelab_model::presets::preset(name).ok_or_else(|| {
+            let known: Vec<&str> = ridelab_model::presets::PRESETS.iter().map(|p| p.name).collect();
             field("preset", format!("unknown preset `{name}`; known: {}", known.join(", ")))
         })?,
         (_, None) => Scenario::default(),
@@ -43,7 +43,7 @@ fn resolve(scenario: Option<&str>, preset: Option<&str>, set: &str) -> PyResult<
         None => None,
     };
     let overrides = overrides(set, "set")?;
-    ridelab_core::resolve(&base, patch.as_ref(), &overrides).map_err(|e| invalid(e.prefixed("scenario.", "set.")))
+    ridelab_model::resolve(&base, patch.as_ref(), &overrides).map_err(|e| invalid(e.prefixed("scenario.", "set.")))
 }
 
 /// A JSON object of dotted-path overrides as the core's (path, text) pairs.
@@ -64,13 +64,13 @@ fn modes(list: Vec<String>) -> PyResult<Vec<Mode>> {
 /// The model's version.
 #[pyfunction]
 fn model_version() -> &'static str {
-    ridelab_core::MODEL_VERSION
+    ridelab_model::MODEL_VERSION
 }
 
 /// The presets as JSON: [{name, description}].
 #[pyfunction]
 fn presets_json() -> String {
-    let list: Vec<_> = ridelab_core::presets::PRESETS
+    let list: Vec<_> = ridelab_model::presets::PRESETS
         .iter()
         .map(|p| serde_json::json!({"name": p.name, "description": p.description}))
         .collect();
@@ -80,7 +80,7 @@ fn presets_json() -> String {
 /// The tunables table as JSON (the browser's sliders, the API's /api/schema/tunables).
 #[pyfunction]
 fn tunables_json() -> String {
-    serde_json::to_string(&ridelab_core::tunables::TUNABLES).expect("serializes")
+    serde_json::to_string(&ridelab_model::tunables::TUNABLES).expect("serializes")
 }
 
 /// One series column: its mode, its name and its values as little-endian f64 bytes.
@@ -102,7 +102,7 @@ fn run<'py>(
     let s = resolve(scenario, preset, set)?;
     let list = modes(modes_list)?;
     let mut rep = py
-        .allow_threads(|| ridelab_core::report(&s, &list, ReportOptions { series, decimate: 1, spectra: None }))
+        .allow_threads(|| ridelab_model::report(&s, &list, ReportOptions { series, decimate: 1, spectra: None }))
         .map_err(|e| RunError_::new_err(e.to_string()))?;
     let mut columns = Vec::new();
     for (mode, result) in rep.results.iter_mut() {
@@ -143,7 +143,7 @@ fn batch(
         serde_json::from_str(variants).map_err(|e| field("variants", format!("must be a list of objects: {e}")))?;
     // Every variant resolved and validated before anything runs; errors name it.
     let mut jobs = Vec::with_capacity(raw.len());
-    let json = ridelab_core::VariantBase::new(&base);
+    let json = ridelab_model::VariantBase::new(&base);
     for (i, v) in raw.iter().enumerate() {
         let i = first + i;
         let over = overrides(&v.to_string(), &format!("variants[{i}]"))?;
@@ -158,12 +158,12 @@ fn batch(
     let rows: Vec<serde_json::Value> = py.allow_threads(|| {
         pool.install(|| {
             // Variants run in ensembles of four lanes (bit for bit their single runs).
-            let lanes = ridelab_core::sim::ENSEMBLE_LANES;
+            let lanes = ridelab_model::sim::ENSEMBLE_LANES;
             jobs.par_chunks(lanes)
                 .enumerate()
                 .flat_map_iter(|(k, chunk)| {
-                    let scenarios: Vec<&ridelab_core::Scenario> = chunk.iter().map(|(_, s)| s).collect();
-                    let runs: Vec<_> = list.iter().map(|m| ridelab_core::sim::run_ensemble(&scenarios, *m, None)).collect();
+                    let scenarios: Vec<&ridelab_model::Scenario> = chunk.iter().map(|(_, s)| s).collect();
+                    let runs: Vec<_> = list.iter().map(|m| ridelab_model::sim::run_ensemble(&scenarios, *m, None)).collect();
                     let mut rows = Vec::with_capacity(chunk.len() * list.len());
                     for (j, (over, _)) in chunk.iter().enumerate() {
                         for (m, r) in list.iter().zip(&runs) {
@@ -186,20 +186,20 @@ fn batch(
 /// arithmetic, before it is built).
 const MAX_VARIANTS: usize = 1_000_000;
 
-/// A batch spec's variants, as the server expands them (ridelab_core::sweep): explicit
+/// A batch spec's variants, as the server expands them (ridelab_analysis::sweep): explicit
 /// `variants` (a JSON list of override objects) or the full factorial of `sweep` (a JSON list
 /// of axes). JSON: {"columns": [paths], "variants": [override objects]}.
 #[pyfunction]
 #[pyo3(signature = (variants, sweep))]
 fn expand(variants: Option<&str>, sweep: Option<&str>) -> PyResult<String> {
-    use ridelab_core::sweep::{Overrides, SweepAxis, SweepError};
+    use ridelab_analysis::sweep::{Overrides, SweepAxis, SweepError};
     let variants: Option<Vec<Overrides>> = variants
         .map(|v| serde_json::from_str(v).map_err(|e| field("variants", format!("must be a list of objects: {e}"))))
         .transpose()?;
     let sweep: Option<Vec<SweepAxis>> = sweep
         .map(|v| serde_json::from_str(v).map_err(|e| field("sweep", format!("must be a list of axes: {e}"))))
         .transpose()?;
-    let (columns, list) = ridelab_core::sweep::expand(variants, sweep, MAX_VARIANTS).map_err(|e| match e {
+    let (columns, list) = ridelab_analysis::sweep::expand(variants, sweep, MAX_VARIANTS).map_err(|e| match e {
         SweepError::Field { path, rule } => field(&path, rule),
         e @ SweepError::TooMany { path, .. } => field(path, e.to_string()),
     })?;
@@ -218,7 +218,7 @@ fn pool(workers: Option<usize>) -> PyResult<rayon::ThreadPool> {
 }
 
 /// A Monte Carlo spec (the API's RobustSpec: samples, seed, uncertain, modes) from JSON.
-fn robust_spec(spec: &str) -> PyResult<ridelab_core::robust::RobustSpec> {
+fn robust_spec(spec: &str) -> PyResult<ridelab_analysis::robust::RobustSpec> {
     serde_json::from_str(spec).map_err(|e| field("spec", format!("is not a Monte Carlo spec: {e}")))
 }
 
@@ -241,15 +241,15 @@ fn robust_samples(
 ) -> PyResult<String> {
     let base = resolve(scenario, preset, set)?;
     let spec = robust_spec(spec)?;
-    let (_, modes) = ridelab_core::robust::check(&base, &spec).map_err(invalid)?;
+    let (_, modes) = ridelab_analysis::robust::check(&base, &spec).map_err(invalid)?;
     if start > end || end > spec.samples as u64 {
         return Err(field("end", format!("must satisfy start <= end <= samples ({})", spec.samples)));
     }
-    let scenarios = ridelab_core::robust::sample_scenarios(&base, &spec, start..end).map_err(invalid)?;
+    let scenarios = ridelab_analysis::robust::sample_scenarios(&base, &spec, start..end).map_err(invalid)?;
     if dry_run {
         return Ok("[]".into());
     }
-    let results = py.allow_threads(|| ridelab_core::robust::run_samples(&scenarios, &modes));
+    let results = py.allow_threads(|| ridelab_analysis::robust::run_samples(&scenarios, &modes));
     Ok(serde_json::to_string(&results).expect("results serialize"))
 }
 
@@ -266,9 +266,9 @@ fn robust_summary(
 ) -> PyResult<String> {
     let base = resolve(scenario, preset, set)?;
     let spec = robust_spec(spec)?;
-    let results: Vec<ridelab_core::robust::Sample> =
+    let results: Vec<ridelab_analysis::robust::Sample> =
         serde_json::from_str(results).map_err(|e| field("results", format!("are not sample results: {e}")))?;
-    let report = ridelab_core::robust::summarise(&base, &spec, &results).map_err(invalid)?;
+    let report = ridelab_analysis::robust::summarise(&base, &spec, &results).map_err(invalid)?;
     Ok(serde_json::to_string(&report).expect("report serializes"))
 }
 
@@ -287,8 +287,9 @@ fn robust(
     let base = resolve(scenario, preset, set)?;
     let spec = robust_spec(spec)?;
     let pool = pool(workers)?;
-    let report =
-        py.allow_threads(|| pool.install(|| ridelab_core::robust::study(&base, &spec, &|_, _| {}))).map_err(invalid)?;
+    let report = py
+        .allow_threads(|| pool.install(|| ridelab_analysis::robust::study(&base, &spec, &|_, _| {})))
+        .map_err(invalid)?;
     Ok(serde_json::to_string(&report).expect("report serializes"))
 }
 

@@ -6,7 +6,7 @@ use crate::db::batches as store;
 use crate::db::Db;
 pub use crate::db::Status;
 use rayon::prelude::*;
-use ridelab_core::{Mode, Scenario};
+use ridelab_model::{Mode, Scenario};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicBool, AtomicU8, AtomicUsize, Ordering};
@@ -276,10 +276,10 @@ impl BatchManager {
         let pending = Pending::new(&self.db, id, &failed, &active);
         self.pool.install(|| {
             // Variants run in ensembles of four lanes (bit for bit their single runs; see
-            // ridelab_core::sim::run_ensemble), the chunks spread over the pool.
-            let lanes = ridelab_core::sim::ENSEMBLE_LANES;
+            // ridelab_model::sim::run_ensemble), the chunks spread over the pool.
+            let lanes = ridelab_model::sim::ENSEMBLE_LANES;
             variants.par_chunks(lanes).enumerate().for_each(|(k, chunk)| {
-                let scenarios: Vec<&ridelab_core::Scenario> = chunk.iter().map(|v| &v.scenario).collect();
+                let scenarios: Vec<&ridelab_model::Scenario> = chunk.iter().map(|v| &v.scenario).collect();
                 let overrides: Vec<String> =
                     chunk.iter().map(|v| serde_json::to_string(&v.overrides).unwrap_or_default()).collect();
                 for mode in &modes {
@@ -288,7 +288,7 @@ impl BatchManager {
                     }
                     // A panic in one run is its chunk's error, not the batch's end.
                     let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                        ridelab_core::sim::run_ensemble(&scenarios, *mode, Some(&active.cancel))
+                        ridelab_model::sim::run_ensemble(&scenarios, *mode, Some(&active.cancel))
                     }));
                     // Stopped mid-run: those runs are not results.
                     if active.cancelled() {
@@ -306,7 +306,7 @@ impl BatchManager {
                         // that only the one that panics is that run's error.
                         Err(_) => scenarios
                             .iter()
-                            .map(|s| match std::panic::catch_unwind(|| ridelab_core::sim::run_with(s, *mode, false)) {
+                            .map(|s| match std::panic::catch_unwind(|| ridelab_model::sim::run_with(s, *mode, false)) {
                                 Ok(Ok(r)) => (Some(serde_json::to_string(&r.metrics).unwrap_or_default()), None),
                                 Ok(Err(e)) => (None, Some(e.to_string())),
                                 Err(_) => (None, Some("the run panicked (an internal error)".to_string())),
@@ -457,7 +457,7 @@ impl<'a> Pending<'a> {
 
 // ---- Variants: explicit lists and full-factorial sweeps (in the core, shared with Python) ---
 
-pub use ridelab_core::sweep::{expand, Overrides, SweepAxis, SweepError, SweepRange};
+pub use ridelab_analysis::sweep::{expand, Overrides, SweepAxis, SweepError, SweepRange};
 
 #[cfg(test)]
 mod tests {

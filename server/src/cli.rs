@@ -1,7 +1,7 @@
 //! The command line: `ridelab run ...` and `ridelab serve ...`.
 
 use clap::{Parser, Subcommand, ValueEnum};
-use ridelab_core::{presets, Mode, ReportOptions, Scenario};
+use ridelab_model::{presets, Mode, ReportOptions, Scenario};
 use std::io::Write;
 use std::path::PathBuf;
 
@@ -161,15 +161,15 @@ pub enum CliError {
     #[error("{0}")]
     Usage(String),
     #[error("{0}")]
-    Scenario(#[from] ridelab_core::ScenarioError),
+    Scenario(#[from] ridelab_model::ScenarioError),
     #[error("run failed: {0}")]
-    Run(#[from] ridelab_core::RunError),
+    Run(#[from] ridelab_model::RunError),
     #[error("{0}")]
     Io(#[from] std::io::Error),
     #[error("server: {0}")]
     Serve(String),
     #[error("{0}")]
-    Calibration(#[from] ridelab_core::calibrate::CalibrationError),
+    Calibration(#[from] ridelab_analysis::calibrate::CalibrationError),
     #[error("{0}")]
     Tune(#[from] ridelab_tune::TuneError),
 }
@@ -189,7 +189,7 @@ impl CliError {
     }
 }
 
-/// Resolve preset + file + overrides into a validated scenario ([`ridelab_core::resolve`]: the
+/// Resolve preset + file + overrides into a validated scenario ([`ridelab_model::resolve`]: the
 /// file's fields over the preset, then the overrides).
 pub fn resolve_scenario(preset: &str, file: Option<&str>, sets: &[String]) -> Result<Scenario, CliError> {
     let base = presets::preset(preset).ok_or_else(|| {
@@ -209,7 +209,7 @@ pub fn resolve_scenario(preset: &str, file: Option<&str>, sets: &[String]) -> Re
         let (k, v) = kv.split_once('=').ok_or_else(|| CliError::Usage(format!("--set `{kv}`: expected PATH=VALUE")))?;
         overrides.push((k.trim().to_string(), v.to_string()));
     }
-    Ok(ridelab_core::resolve(&base, patch.as_ref(), &overrides).map_err(|e| e.prefixed("", ""))?)
+    Ok(ridelab_model::resolve(&base, patch.as_ref(), &overrides).map_err(|e| e.prefixed("", ""))?)
 }
 
 /// Parse a modes list (the values of `--modes`, each possibly comma-separated).
@@ -239,14 +239,14 @@ pub fn try_main(args: &[String], out: &mut dyn Write) -> Result<(), CliError> {
             let mut scenario = a.source.resolve()?;
             let measured = match &a.measured {
                 Some(p) => Some(
-                    ridelab_core::measured::Measured::from_csv(&read(p)?)
+                    ridelab_model::measured::Measured::from_csv(&read(p)?)
                         .map_err(|e| CliError::Usage(format!("{}: {e}", p.display())))?,
                 ),
                 None => None,
             };
             if let Some(m) = &measured {
-                scenario = ridelab_core::calibrate::scenario_for(&scenario, m);
-                ridelab_core::validate(&scenario)?;
+                scenario = ridelab_analysis::calibrate::scenario_for(&scenario, m);
+                ridelab_model::validate(&scenario)?;
             }
             let modes = parse_modes(&a.modes)?;
             if a.format == Format::SpectraCsv && a.spectra.is_none() {
@@ -260,20 +260,20 @@ pub fn try_main(args: &[String], out: &mut dyn Write) -> Result<(), CliError> {
                 decimate: a.decimate.max(1),
                 spectra: a.spectra,
             };
-            let rep = ridelab_core::sim::report_against(&scenario, &modes, opts, measured.as_ref())?;
+            let rep = ridelab_model::sim::report_against(&scenario, &modes, opts, measured.as_ref())?;
             match a.format {
                 Format::Json => {
                     serde_json::to_writer_pretty(&mut *out, &rep).map_err(std::io::Error::other)?;
                     writeln!(out)?;
                 }
                 Format::Csv => write_csv(out, &rep)?,
-                Format::SpectraCsv => out.write_all(ridelab_core::spectrum::csv(&rep.spectra).as_bytes())?,
+                Format::SpectraCsv => out.write_all(ridelab_model::spectrum::csv(&rep.spectra).as_bytes())?,
             }
             Ok(())
         }
         Command::Serve(a) => crate::serve::serve_blocking(a).map_err(CliError::Serve),
         Command::Results => {
-            write!(out, "{}", ridelab_core::study::results_markdown())?;
+            write!(out, "{}", ridelab_analysis::study::results_markdown())?;
             Ok(())
         }
         Command::Presets => {
@@ -289,7 +289,7 @@ pub fn try_main(args: &[String], out: &mut dyn Write) -> Result<(), CliError> {
 }
 
 fn robust(a: RobustArgs, out: &mut dyn Write) -> Result<(), CliError> {
-    use ridelab_core::robust::{study, RobustSpec, Uncertain};
+    use ridelab_analysis::robust::{study, RobustSpec, Uncertain};
     let base = a.source.resolve()?;
     let uncertain = match &a.uncertain {
         Some(p) => {
@@ -327,7 +327,7 @@ fn robust(a: RobustArgs, out: &mut dyn Write) -> Result<(), CliError> {
             writeln!(out, "| mode | metric | p5 | median | p95 | max | failed |")?;
             writeln!(out, "|---|---|---:|---:|---:|---:|---:|")?;
             for (m, per) in &rep.metrics {
-                for d in ridelab_core::metrics::METRICS.iter().filter(|d| d.card && d.reduce) {
+                for d in ridelab_model::metrics::METRICS.iter().filter(|d| d.card && d.reduce) {
                     if let Some(sp) = per.get(d.name) {
                         let f = |v: f64| format!("{:.3} {}", v * d.display_scale, d.display_unit);
                         writeln!(
@@ -423,7 +423,7 @@ fn read(p: &PathBuf) -> Result<String, CliError> {
 }
 
 fn calibrate(a: CalibrateArgs, out: &mut dyn Write) -> Result<(), CliError> {
-    use ridelab_core::calibrate::{calibrate, CalibrationSpec, MeasuredRunSpec};
+    use ridelab_analysis::calibrate::{calibrate, CalibrationSpec, MeasuredRunSpec};
     let base = a.source.resolve()?;
     let spec_text = read(&a.spec)?;
     let de = &mut serde_json::Deserializer::from_str(&spec_text);
@@ -450,7 +450,7 @@ fn calibrate(a: CalibrateArgs, out: &mut dyn Write) -> Result<(), CliError> {
     Ok(())
 }
 
-/// The report's series as one CSV table (see [`ridelab_core::sim::report_csv`]).
-pub fn write_csv(out: &mut dyn Write, rep: &ridelab_core::Report) -> std::io::Result<()> {
-    out.write_all(ridelab_core::sim::report_csv(rep).as_bytes())
+/// The report's series as one CSV table (see [`ridelab_model::sim::report_csv`]).
+pub fn write_csv(out: &mut dyn Write, rep: &ridelab_model::Report) -> std::io::Result<()> {
+    out.write_all(ridelab_model::sim::report_csv(rep).as_bytes())
 }

@@ -1,7 +1,7 @@
 //! The bounded compute queue for single runs (`POST /api/runs`): at most `workers` runs
 //! compute at once, at most `max_waiting` wait for a slot, and anything beyond is refused at
 //! once with 429 and `Retry-After` instead of piling threads onto the cores. A run whose client goes away, or whose deadline passes, is told to
-//! stop ([`ridelab_core::sim::run_cancellable`]) and frees its slot within a few milliseconds.
+//! stop ([`ridelab_model::sim::run_cancellable`]) and frees its slot within a few milliseconds.
 
 use crate::error::ApiError;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};

@@ -2,7 +2,7 @@
 
 use axum::http::{header, StatusCode};
 use axum::response::{IntoResponse, Response};
-use ridelab_core::FieldError;
+use ridelab_model::FieldError;
 use serde::Serialize;
 
 /// Everything a handler can fail with.
@@ -102,8 +102,8 @@ impl ApiError {
     }
 }
 
-impl From<ridelab_core::ScenarioError> for ApiError {
-    fn from(e: ridelab_core::ScenarioError) -> Self {
+impl From<ridelab_model::ScenarioError> for ApiError {
+    fn from(e: ridelab_model::ScenarioError) -> Self {
         ApiError::Invalid(e.errors)
     }
 }

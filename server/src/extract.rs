@@ -101,7 +101,7 @@ fn from_value<T: DeserializeOwned>(value: serde_json::Value) -> Result<T, ApiErr
     serde_path_to_error::deserialize(value).map_err(|e| {
         let path = e.path().to_string();
         let path = if path == "." { String::new() } else { path };
-        ApiError::field(path, ridelab_core::validate::plain_words(&e.into_inner().to_string()))
+        ApiError::field(path, ridelab_model::validate::plain_words(&e.into_inner().to_string()))
     })
 }
 

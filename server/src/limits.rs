@@ -5,7 +5,7 @@
 
 use crate::error::{ApiError, ApiResult};
 use crate::state::Config;
-use ridelab_core::Scenario;
+use ridelab_model::Scenario;
 
 /// What running a scenario in `modes` modes costs: simulated seconds, plant steps, and output
 /// samples when its series are kept.

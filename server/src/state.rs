@@ -83,7 +83,7 @@ pub struct AppState {
     /// Each mode's part of a report by the inputs it depends on ([`Scenario::for_mode`]), so
     /// that a request differing from an earlier one in one controller re-runs that mode alone.
     ///
-    /// [`Scenario::for_mode`]: ridelab_core::Scenario::for_mode
+    /// [`Scenario::for_mode`]: ridelab_model::Scenario::for_mode
     pub part_cache: PartCache,
     /// The bounded queue single runs compute through.
     pub runs: Arc<crate::compute::RunQueue>,
@@ -101,10 +101,10 @@ pub struct AppState {
 pub type RunCache = moka::future::Cache<String, axum::body::Bytes>;
 
 /// Cached mode parts: (the mode's inputs, the mode, the options, the measured run) → the part.
-pub type PartCache = moka::future::Cache<String, Arc<ridelab_core::sim::ModePart>>;
+pub type PartCache = moka::future::Cache<String, Arc<ridelab_model::sim::ModePart>>;
 
 /// Bytes a part takes in memory, roughly: its series' samples, 8 bytes each.
-fn part_weight(p: &ridelab_core::sim::ModePart) -> u32 {
+fn part_weight(p: &ridelab_model::sim::ModePart) -> u32 {
     let samples: usize = p.result.series.as_ref().map_or(0, |s| s.columns().iter().map(|(_, v)| v.len()).sum());
     (512 + 8 * samples).try_into().unwrap_or(u32::MAX)
 }
@@ -119,7 +119,7 @@ impl AppState {
         // Half the report cache's budget again, for the parts.
         let part_cache = moka::future::Cache::builder()
             .max_capacity(config.run_cache_bytes / 2)
-            .weigher(|k: &String, v: &Arc<ridelab_core::sim::ModePart>| {
+            .weigher(|k: &String, v: &Arc<ridelab_model::sim::ModePart>| {
                 part_weight(v).saturating_add(k.len().try_into().unwrap_or(u32::MAX))
             })
             .build();

@@ -52,7 +52,7 @@ async fn health_names_the_model_version() {
     let app = api(state());
     let (s, _, v) = call(&app, "GET", "/api/health", None).await;
     assert_eq!(s, StatusCode::OK);
-    assert_eq!(v["model_version"], ridelab_core::MODEL_VERSION);
+    assert_eq!(v["model_version"], ridelab_model::MODEL_VERSION);
 }
 
 #[tokio::test]
@@ -463,11 +463,11 @@ async fn a_sweep_of_120_variants_completes_with_progress_and_csv() {
         assert!(acc.is_finite() && acc > 0.0);
     }
     // The metrics of a variant equal a direct run of it.
-    let mut s1 = ridelab_core::presets::case1();
+    let mut s1 = ridelab_model::presets::case1();
     s1.sim.duration = 2.0;
     s1.road.speed = 1.0;
     s1.arc.filter_gain = 1e-8;
-    let direct = ridelab_core::run(&s1, ridelab_core::Mode::Arc).unwrap().metrics;
+    let direct = ridelab_model::run(&s1, ridelab_model::Mode::Arc).unwrap().metrics;
     let row = rows.iter().find(|r| r[0] == "0" && r[3] == "arc").unwrap();
     assert_eq!(row[4].parse::<f64>().unwrap(), direct.cabin_acc_rms);
 }
@@ -477,9 +477,9 @@ async fn fifty_concurrent_runs_all_succeed_with_correct_results() {
     let addr = spawn(state()).await;
     let expect: Vec<f64> = (0..5)
         .map(|k| {
-            let mut s = ridelab_core::presets::case1();
+            let mut s = ridelab_model::presets::case1();
             s.road.speed = 1.5 + 0.25 * k as f64;
-            ridelab_core::run(&s, ridelab_core::Mode::None).unwrap().metrics.cabin_acc_rms
+            ridelab_model::run(&s, ridelab_model::Mode::None).unwrap().metrics.cabin_acc_rms
         })
         .collect();
     let tasks: Vec<_> = (0..50)
@@ -706,17 +706,17 @@ async fn equal_run_requests_share_one_computation_and_the_same_bytes() {
     assert_eq!((s, c.as_str()), (StatusCode::OK, "hit"));
     assert_eq!(first, again, "a cached report is byte-identical to the computed one");
     // The same scenario written out in full is the same request; other options are not.
-    let full = serde_json::to_value(ridelab_core::presets::case1()).unwrap();
+    let full = serde_json::to_value(ridelab_model::presets::case1()).unwrap();
     let (_, c, bytes) = run_call(&app, json!({"scenario": full, "modes": ["none", "arc"], "series": false})).await;
     assert_eq!((c.as_str(), bytes == first), ("hit", true));
     // Another request whose modes all ran before (each mode's inputs equal): assembled from
     // those runs, nothing run, and the bytes a fresh computation gives.
     let (_, c, bytes) = run_call(&app, json!({"preset": "case1", "modes": ["none"], "series": false})).await;
     assert_eq!(c, "reused");
-    let direct = ridelab_core::report(
-        &ridelab_core::presets::case1(),
-        &[ridelab_core::Mode::None],
-        ridelab_core::ReportOptions { series: false, decimate: 1, spectra: None },
+    let direct = ridelab_model::report(
+        &ridelab_model::presets::case1(),
+        &[ridelab_model::Mode::None],
+        ridelab_model::ReportOptions { series: false, decimate: 1, spectra: None },
     )
     .unwrap();
     assert_eq!(bytes, serde_json::to_vec(&direct).unwrap(), "a reused part gives the computed bytes");
@@ -777,10 +777,10 @@ async fn equal_run_requests_share_one_computation_and_the_same_bytes() {
 /// A measured CSV from a run with a known tire damping, with deterministic noise of 3 % of the
 /// signal's spread.
 fn measured_csv(damping: f64) -> String {
-    let mut s = ridelab_core::presets::case1();
+    let mut s = ridelab_model::presets::case1();
     s.sim.duration = 5.0;
     s.tires.vertical_damping = damping;
-    let r = ridelab_core::run(&s, ridelab_core::Mode::None).unwrap().series;
+    let r = ridelab_model::run(&s, ridelab_model::Mode::None).unwrap().series;
     let spread = {
         let m = r.cabin_acc.iter().sum::<f64>() / r.t.len() as f64;
         (r.cabin_acc.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / r.t.len() as f64).sqrt()
@@ -813,7 +813,7 @@ async fn a_calibration_is_a_persisted_job_that_recovers_a_known_parameter() {
     let (value, se) = (est["value"].as_f64().unwrap(), est["std_error"].as_f64().unwrap());
     assert!((value - 6000.0).abs() < 4.0 * se + 1.0, "{value} ± {se}");
     assert!(se < 300.0, "standard error {se}");
-    assert_eq!(done["model_version"], ridelab_core::MODEL_VERSION);
+    assert_eq!(done["model_version"], ridelab_model::MODEL_VERSION);
     // Unknown id: 404; bad specs: 422 naming the field, nothing stored.
     let (st, ct, _) = call(&app, "GET", "/api/calibrations/999", None).await;
     assert_eq!((st, ct.as_str()), (StatusCode::NOT_FOUND, "application/problem+json"));
@@ -2060,7 +2060,7 @@ async fn the_tunables_table_is_served_and_each_range_end_runs() {
     let (s, _, v) = call(&app, "GET", "/api/schema/tunables", None).await;
     assert_eq!(s, StatusCode::OK);
     let list = v.as_array().unwrap();
-    assert_eq!(list.len(), ridelab_core::tunables::TUNABLES.len());
+    assert_eq!(list.len(), ridelab_model::tunables::TUNABLES.len());
     for d in list {
         if d["when"] == "iso8608" {
             continue;

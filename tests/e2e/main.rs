@@ -36,7 +36,7 @@ async fn start_app() -> String {
     // `RIDELAB_BENCH_WEB`: another build of the web app (for the benchmark's baseline, e.g. a
     // worktree's web/ after its `cargo xtask wasm`).
     let web = std::env::var_os("RIDELAB_BENCH_WEB").map_or_else(|| root().join("web"), PathBuf::from);
-    assert!(web.join("pkg").join("ridelab_core_bg.wasm").exists(), "web/pkg is not built: run `cargo xtask test`");
+    assert!(web.join("pkg").join("ridelab_browser_bg.wasm").exists(), "web/pkg is not built: run `cargo xtask test`");
     let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
     let addr = listener.local_addr().unwrap();
     let state = ridelab_server::app::AppState::new(ridelab_server::db::Db::memory().unwrap(), Default::default());
@@ -210,11 +210,11 @@ async fn screenshot(c: &Client, name: &str) {
 /// two builds share one libm; only float contraction could differ). A bad scenario's error
 /// names the field.
 async fn the_shipped_wasm_matches_the_native_model(c: &Client) {
-    let s = ridelab_core::presets::case1();
+    let s = ridelab_model::presets::case1();
     let script = format!(
         "const done = arguments[arguments.length - 1];
          (async () => {{
-           const m = await import('/pkg/ridelab_core.js');
+           const m = await import('/pkg/ridelab_browser.js');
            await m.default();
            const out = {{report: JSON.parse(m.runReport({scenario}, 'none,arc,prc', true, 100)), error: null}};
            try {{ m.runReport('{{\"sim\": {{\"dt\": -1}}}}', 'none', false, 1); }}
@@ -225,15 +225,15 @@ async fn the_shipped_wasm_matches_the_native_model(c: &Client) {
     );
     let got = c.execute_async(&script, vec![]).await.unwrap_or_else(|e| panic!("script failed: {e}"));
     assert!(got.get("failed").is_none(), "{got}");
-    let want = ridelab_core::sim::report(
+    let want = ridelab_model::sim::report(
         &s,
-        &ridelab_core::Mode::ALL,
-        ridelab_core::sim::ReportOptions { series: true, decimate: 100, spectra: None },
+        &ridelab_model::Mode::ALL,
+        ridelab_model::sim::ReportOptions { series: true, decimate: 100, spectra: None },
     )
     .unwrap();
     let want = serde_json::to_value(&want).unwrap();
     let close = |a: f64, b: f64, scale: f64| a == b || (a - b).abs() <= 1e-9 * a.abs().max(b.abs()).max(scale);
-    for mode in ridelab_core::Mode::ALL {
+    for mode in ridelab_model::Mode::ALL {
         let (w, g) = (&want["results"][mode.name()], &got["report"]["results"][mode.name()]);
         let metrics = w["metrics"].as_object().unwrap();
         assert!(!metrics.is_empty());
@@ -258,7 +258,7 @@ async fn the_shipped_wasm_matches_the_native_model(c: &Client) {
     assert!(error.contains("sim.dt"), "the error does not name the field: {error}");
 }
 
-/// Bit for bit: the shipped module computes `wasm-core/tests/golden/bits.txt` (every preset in
+/// Bit for bit: the shipped module computes `wasm-core/model/tests/golden/bits.txt` (every preset in
 /// every mode: metric, final-state and lift-off bits and a hash of the main series), as the
 /// native build does, both run by run and through the ensemble lanes (which WASM compiles
 /// without SIMD; no series hash there).
@@ -267,7 +267,7 @@ async fn the_shipped_wasm_gives_the_committed_bits(c: &Client) {
         .execute_async(
             "const done = arguments[arguments.length - 1];
              (async () => {
-               const m = await import('/pkg/ridelab_core.js');
+               const m = await import('/pkg/ridelab_browser.js');
                await m.default();
                done({runs: m.goldenBits(false), lanes: m.goldenBits(true)});
              })().catch(e => done({failed: String(e)}));",
@@ -276,14 +276,15 @@ async fn the_shipped_wasm_gives_the_committed_bits(c: &Client) {
         .await
         .unwrap_or_else(|e| panic!("script failed: {e}"));
     assert!(got.get("failed").is_none(), "{got}");
-    let golden = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../wasm-core/tests/golden/bits.txt"))
-        .expect("wasm-core/tests/golden/bits.txt");
+    let golden =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../wasm-core/model/tests/golden/bits.txt"))
+            .expect("wasm-core/model/tests/golden/bits.txt");
     let (runs, lanes) = (got["runs"].as_str().unwrap(), got["lanes"].as_str().unwrap());
     assert_eq!(runs.lines().count(), golden.lines().count());
     for (w, g) in golden.lines().zip(runs.lines()) {
         assert_eq!(g, w, "wasm run against the committed bits");
     }
-    for (w, g) in ridelab_core::golden::without_series(&golden).lines().zip(lanes.lines()) {
+    for (w, g) in ridelab_model::golden::without_series(&golden).lines().zip(lanes.lines()) {
         assert_eq!(g, w, "wasm ensemble lanes against the committed bits");
     }
 }

@@ -35,7 +35,7 @@ fn allocated_by<T>(f: impl FnOnce() -> T) -> (usize, T) {
 
 #[test]
 fn a_run_without_series_allocates_nothing_proportional_to_its_length() {
-    use ridelab_core::{presets, sim::run_with, Mode};
+    use ridelab_model::{presets, sim::run_with, Mode};
     for (name, mut s) in [("case1", presets::case1()), ("driveway", presets::driveway())] {
         for mode in Mode::ALL {
             let mut bytes = Vec::new();
@@ -54,6 +54,6 @@ fn a_run_without_series_allocates_nothing_proportional_to_its_length() {
     }
     // The counter counts: a run with its series allocates in proportion to them.
     let s = presets::case1();
-    let (with_series, _) = allocated_by(|| ridelab_core::run(&s, Mode::Arc).unwrap());
+    let (with_series, _) = allocated_by(|| ridelab_model::run(&s, Mode::Arc).unwrap());
     assert!(with_series > 8 * 2000 * 14, "{with_series} bytes with the series");
 }

@@ -2,11 +2,11 @@
 //! then fitted from other start values; the fit must recover the parameters within the
 //! uncertainty it reports.
 
-use ridelab_core::calibrate::{
+use ridelab_analysis::calibrate::{
     calibrate, calibrate_cancellable, scenario_for, Calibration, CalibrationError, CalibrationRun, Parameter,
 };
-use ridelab_core::measured::Measured;
-use ridelab_core::{apply_overrides, presets, run, Mode};
+use ridelab_model::measured::Measured;
+use ridelab_model::{apply_overrides, presets, run, Mode};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 /// Deterministic standard normal draws (Box–Muller over a 64-bit LCG): the test's own noise.

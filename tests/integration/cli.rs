@@ -39,7 +39,7 @@ const METRICS: [&str; 8] = [
 fn json_report_has_the_documented_shape() {
     let out = cli(&["run", "--preset", "case1", "--set", "sim.duration=3"]).unwrap();
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
-    assert_eq!(v["model_version"], ridelab_core::MODEL_VERSION);
+    assert_eq!(v["model_version"], ridelab_model::MODEL_VERSION);
     assert_eq!(v["scenario"]["sim"]["duration"], 3.0);
     let none = &v["results"]["none"];
     for m in METRICS {
@@ -104,10 +104,10 @@ fn every_preset_runs_from_the_cli() {
 #[test]
 fn calibrate_fits_a_measured_csv_and_names_bad_input() {
     // "Measured": case 1 on a 4 s run with a stiffer tire than the default.
-    let mut s = ridelab_core::presets::case1();
+    let mut s = ridelab_model::presets::case1();
     s.sim.duration = 4.0;
     s.tires.vertical_stiffness = 1.15e6;
-    let r = ridelab_core::run(&s, ridelab_core::Mode::None).unwrap().series;
+    let r = ridelab_model::run(&s, ridelab_model::Mode::None).unwrap().series;
     let dir = std::env::temp_dir().join(format!("ridelab-cli-calibrate-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let csv = dir.join("bump.csv");
@@ -166,7 +166,7 @@ fn the_readme_report_example_is_a_real_run() {
         .expect("README.md has the report example");
     let out = cli(&["run", "--preset", "case1", "--modes", "none,arc,prc", "--no-series"]).unwrap();
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
-    assert!(block.contains(&format!("\"model_version\": \"{}\"", ridelab_core::MODEL_VERSION)));
+    assert!(block.contains(&format!("\"model_version\": \"{}\"", ridelab_model::MODEL_VERSION)));
     for mode in ["none", "arc", "prc"] {
         let m = &v["results"][mode]["metrics"];
         let line = format!(
@@ -193,7 +193,7 @@ fn the_readme_report_example_is_a_real_run() {
             assert!(block.contains(&format!("\"{name}\"")), "README's example lacks series {name}");
         }
     }
-    for name in ridelab_core::metrics::METRIC_NAMES {
+    for name in ridelab_model::metrics::METRIC_NAMES {
         assert!(readme.contains(&format!("`{name}`")), "README does not name metric {name}");
     }
 }
@@ -218,7 +218,7 @@ fn a_scenario_file_may_replace_the_presets_road_profile_with_another_kind() {
     std::fs::write(&file, r#"{"road": {"front": {"kind": "bump", "height": 0.02}}}"#).unwrap();
     let out = cli(&["run", "--preset", "case2", "--scenario", file.to_str().unwrap(), "--no-series"]).unwrap();
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
-    let case2 = serde_json::to_value(ridelab_core::presets::case2()).unwrap();
+    let case2 = serde_json::to_value(ridelab_model::presets::case2()).unwrap();
     assert_eq!(v["scenario"]["road"]["front"]["height"], 0.02);
     assert_eq!(v["scenario"]["road"]["front"]["length"], case2["road"]["front"]["length"]);
     assert_eq!(v["scenario"]["road"]["speed"], case2["road"]["speed"]);
@@ -227,14 +227,14 @@ fn a_scenario_file_may_replace_the_presets_road_profile_with_another_kind() {
 
 #[test]
 fn one_resolution_attributes_each_error_to_the_patch_or_the_override() {
-    use ridelab_core::validate::Origin;
-    let base = ridelab_core::presets::case1();
+    use ridelab_model::validate::Origin;
+    let base = ridelab_model::presets::case1();
     let patch = serde_json::json!({"sim": {"dt": -1.0}});
-    let e = ridelab_core::resolve(&base, Some(&patch), &[("road.front.height".into(), "NaN".into())]).unwrap_err();
+    let e = ridelab_model::resolve(&base, Some(&patch), &[("road.front.height".into(), "NaN".into())]).unwrap_err();
     let mut got: Vec<(Origin, String)> = e.errors.iter().map(|(o, f)| (*o, f.path.clone())).collect();
     got.sort_by(|a, b| a.1.cmp(&b.1));
     assert_eq!(got, vec![(Origin::Override, "road.front.height".to_string())], "serde stops at the first type error");
-    let e = ridelab_core::resolve(&base, Some(&patch), &[("road.speed".into(), "-2".into())]).unwrap_err();
+    let e = ridelab_model::resolve(&base, Some(&patch), &[("road.speed".into(), "-2".into())]).unwrap_err();
     let s = e.prefixed("scenario.", "set.");
     let mut paths: Vec<&str> = s.errors.iter().map(|f| f.path.as_str()).collect();
     paths.sort();
@@ -345,5 +345,5 @@ fn run_adds_spectra_and_the_daily_exposure_when_asked() {
 
 /// Output samples of a run of `duration` s at the default output interval (both ends included).
 fn samples(duration: f64) -> usize {
-    (duration / ridelab_core::scenario::Sim::default().output_dt).round() as usize + 1
+    (duration / ridelab_model::scenario::Sim::default().output_dt).round() as usize + 1
 }

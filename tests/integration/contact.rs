@@ -2,11 +2,11 @@
 //! force of a sloped contact normal, each against a hand-derived case (docs/model.md §3.3).
 
 use crate::{must_run, rel};
-use ridelab_core::plant::ix;
-use ridelab_core::presets;
-use ridelab_core::road::{sinc, Track};
-use ridelab_core::scenario::{Profile, RoadClass};
-use ridelab_core::Mode;
+use ridelab_model::plant::ix;
+use ridelab_model::presets;
+use ridelab_model::road::{sinc, Track};
+use ridelab_model::scenario::{Profile, RoadClass};
+use ridelab_model::Mode;
 use std::f64::consts::PI;
 
 /// A haversine read through a patch ℓ long: the moving average of h over [s − ℓ/2, s + ℓ/2].
@@ -112,7 +112,7 @@ fn on_a_ramp_the_sloped_contact_normal_pushes_the_machine_back_by_sigma_m_g() {
     let want = -sigma * m * s.vehicle.gravity / k;
     // The axles sit below H: their surge is x_H − r_y·θ1 (r_y = axle height − H height).
     let r_y = s.vehicle.front_axle[1] - s.vehicle.chassis_cog[1];
-    let axle_x = |r: &ridelab_core::sim::Run| r.final_state[ix::X_H] - r_y * r.final_state[ix::THETA1];
+    let axle_x = |r: &ridelab_model::sim::Run| r.final_state[ix::X_H] - r_y * r.final_state[ix::THETA1];
     let got = axle_x(&on) - axle_x(&off);
     assert!(rel(got, want) < 0.02, "axle surge {got:e} m, hand-derived {want:e} m");
     // The surge settled: the last second of the cab's acceleration is quiet.

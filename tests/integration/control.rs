@@ -1,9 +1,9 @@
 //! Ride control on the whole machine: PRC plumbing, ARC behaviour, mode comparison.
 
 use crate::{must_run, rel};
-use ridelab_core::design::boom_natural_frequency;
-use ridelab_core::plant::Circuit;
-use ridelab_core::{presets, Mode};
+use ridelab_analysis::design::boom_natural_frequency;
+use ridelab_model::plant::Circuit;
+use ridelab_model::{presets, Mode};
 
 #[test]
 fn prc_with_orifice_closed_and_rod_blocked_equals_no_control() {
@@ -75,7 +75,7 @@ fn arc_series_carry_the_gate_and_the_filter_command() {
 fn docs_results_md_is_current() {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../docs/results.md");
     let committed = std::fs::read_to_string(path).unwrap_or_default();
-    let now = ridelab_core::study::results_markdown();
+    let now = ridelab_analysis::study::results_markdown();
     assert!(
         committed == now,
         "docs/results.md is stale: run `cargo run --release -p ridelab-server -- results > docs/results.md`"
@@ -107,8 +107,8 @@ const OUT_OF_REACH: [&str; 3] = [
 
 #[test]
 fn every_target_of_docs_results_md_holds_but_the_documented_ones() {
-    let empty = ridelab_core::study::rows(false);
-    let targets = ridelab_core::study::targets(&empty);
+    let empty = ridelab_analysis::study::rows(false);
+    let targets = ridelab_analysis::study::targets(&empty);
     assert!(targets.len() >= 14);
     for (what, met) in &targets {
         if !OUT_OF_REACH.contains(&what.as_str()) {
@@ -144,14 +144,14 @@ fn every_preset_is_labelled_with_its_contact_regime() {
 fn the_faster_valve_is_one_set_away_and_cuts_the_load_pressure_further() {
     // The chapter-7 study's controller (docs/results.md) on the default valve and on the
     // faster one, the latter reached by one dotted override.
-    let tuned = ridelab_core::study::faster_valve(&presets::case1(), &presets::variants("case1").unwrap());
+    let tuned = ridelab_analysis::study::faster_valve(&presets::case1(), &presets::variants("case1").unwrap());
     let mut slow = tuned.clone();
     slow.valve.natural_frequency = presets::case1().valve.natural_frequency;
-    let fast = ridelab_core::apply_overrides(&slow, &[("valve.natural_frequency".into(), "125.66".into())]).unwrap();
+    let fast = ridelab_model::apply_overrides(&slow, &[("valve.natural_frequency".into(), "125.66".into())]).unwrap();
     assert_eq!(fast.valve.natural_frequency, 125.66);
     let none = must_run(&slow, Mode::None).metrics;
     let quick = must_run(&fast, Mode::Arc).metrics;
-    let sluggish = ridelab_core::run(&slow, Mode::Arc).map(|r| r.metrics.pressure_load_rms).unwrap_or(f64::INFINITY);
+    let sluggish = ridelab_model::run(&slow, Mode::Arc).map(|r| r.metrics.pressure_load_rms).unwrap_or(f64::INFINITY);
     assert!(quick.pressure_load_rms < sluggish, "{} vs {sluggish}", quick.pressure_load_rms);
     assert!(quick.pressure_load_rms < 0.7 * none.pressure_load_rms);
 }
@@ -174,7 +174,7 @@ fn an_emptying_accumulator_closes_its_poppet_instead_of_expanding_the_gas() {
     // piston side falls far below the precharge and the accumulator empties.
     let mut s = presets::case1();
     s.prc.precharge = 38e5;
-    if let ridelab_core::scenario::Profile::Bump { height, .. } = &mut s.road.front {
+    if let ridelab_model::scenario::Profile::Bump { height, .. } = &mut s.road.front {
         *height = 0.15;
     }
     let r = must_run(&s, Mode::Prc);
@@ -182,12 +182,12 @@ fn an_emptying_accumulator_closes_its_poppet_instead_of_expanding_the_gas() {
     let min = p.iter().fold(f64::INFINITY, |m, v| m.min(*v));
     assert!(min < s.prc.precharge + 5e3, "the accumulator should have emptied: lowest {min} Pa");
     assert!(min >= s.prc.precharge * (1.0 - 1e-9), "gas expanded past its precharge volume: {min} Pa");
-    assert!(r.final_state[ridelab_core::plant::ix::ACC_OIL] >= 0.0);
+    assert!(r.final_state[ridelab_model::plant::ix::ACC_OIL] >= 0.0);
 }
 
 #[test]
 fn the_presets_controllers_keep_a_6_db_gain_margin() {
-    use ridelab_core::study::{doubled_gains, settles};
+    use ridelab_analysis::study::{doubled_gains, settles};
     for name in ["case1", "case2", "case1_loaded", "case2_loaded", "severe_bump"] {
         let s = presets::preset(name).unwrap();
         assert!(settles(&s), "{name}: the ARC run does not come to rest");
@@ -206,9 +206,9 @@ fn the_presets_controllers_keep_a_6_db_gain_margin() {
 
 #[test]
 fn the_design_tools_gain_margin_warns_before_the_limit_cycle() {
-    use ridelab_core::design::{gain_margin, MIN_GAIN_MARGIN_DB};
-    use ridelab_core::diagnose::warnings;
-    use ridelab_core::study::settles;
+    use ridelab_analysis::design::{gain_margin, MIN_GAIN_MARGIN_DB};
+    use ridelab_analysis::diagnose::warnings;
+    use ridelab_analysis::study::settles;
     // Every preset keeps the margin by the design tools too: no warning on its ARC run.
     for name in ["case1", "case2", "case1_loaded", "case2_loaded", "severe_bump", "driveway"] {
         let s = presets::preset(name).unwrap();
@@ -239,7 +239,7 @@ fn the_design_tools_gain_margin_warns_before_the_limit_cycle() {
 
 #[test]
 fn the_presentations_figures_hold_in_the_runs() {
-    use ridelab_core::study::{doubled_gains, edge_of_stability, settles, valve_option, FAST_VALVE};
+    use ridelab_analysis::study::{doubled_gains, edge_of_stability, settles, valve_option, FAST_VALVE};
     let s = presets::case1();
     // The edge of stability: what the thesis's −50 % load pressure needs.
     let e = edge_of_stability(&s).expect("a limit between K_f and 4 K_f");
@@ -265,10 +265,10 @@ fn the_presentations_figures_hold_in_the_runs() {
     let none = must_run(&s, Mode::None).metrics;
     let arc = must_run(&x, Mode::Arc).metrics;
     assert!(
-        rel(ridelab_core::metrics::change_pct(arc.pressure_load_rms, none.pressure_load_rms), o.pressure_load_rms)
+        rel(ridelab_model::metrics::change_pct(arc.pressure_load_rms, none.pressure_load_rms), o.pressure_load_rms)
             < 1e-12
     );
     let preset =
-        ridelab_core::metrics::change_pct(must_run(&s, Mode::Arc).metrics.pressure_load_rms, none.pressure_load_rms);
+        ridelab_model::metrics::change_pct(must_run(&s, Mode::Arc).metrics.pressure_load_rms, none.pressure_load_rms);
     assert!(o.pressure_load_rms < preset - 10.0, "{o:?} against the preset's {preset}");
 }

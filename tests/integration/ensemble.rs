@@ -1,9 +1,9 @@
-//! Ensemble lanes (wasm-core/src/lanes.rs): every lane of an ensemble run is its scalar run,
+//! Ensemble lanes (wasm-core/model/src/lanes.rs): every lane of an ensemble run is its scalar run,
 //! bit for bit, and a lane that fails fails as its scalar run does without stopping the others.
 
-use ridelab_core::presets;
-use ridelab_core::sim::{run_ensemble, run_with, Run, ENSEMBLE_LANES};
-use ridelab_core::{Mode, Scenario};
+use ridelab_model::presets;
+use ridelab_model::sim::{run_ensemble, run_with, Run, ENSEMBLE_LANES};
+use ridelab_model::{Mode, Scenario};
 
 /// Four different variants of a base: the base, a heavier payload, a slower pass, other gains
 /// (the road's seed too where it is random), so that every lane's numbers differ.
@@ -14,7 +14,7 @@ fn variants(base: &Scenario) -> Vec<Scenario> {
     out[3].arc.lowering_gain *= 1.5;
     out[3].arc.kp *= 0.7;
     out[3].payload.mass *= 0.9;
-    if let ridelab_core::scenario::Profile::Iso8608 { seed, .. } = &mut out[3].road.front {
+    if let ridelab_model::scenario::Profile::Iso8608 { seed, .. } = &mut out[3].road.front {
         *seed += 1;
     }
     out
@@ -27,7 +27,7 @@ fn assert_same(got: &Run, want: &Run, what: &str) {
             a.to_bits(),
             b.to_bits(),
             "{what}: metric {} {a} against {b}",
-            ridelab_core::metrics::METRIC_NAMES[i]
+            ridelab_model::metrics::METRIC_NAMES[i]
         );
     }
     for (j, (a, b)) in got.final_state.iter().zip(want.final_state.iter()).enumerate() {
@@ -70,7 +70,7 @@ fn the_lanes_controllers_in_vectors_give_each_lane_its_scalar_run() {
     // ARC's controllers step in vectors in an ensemble: lanes that differ in every part of the
     // controller (no PD loop; another gate X and T; the low-pass form with a set-point; other
     // gains), and an ensemble with sensor noise in one lane (then each lane's own controller).
-    use ridelab_core::scenario::FilterKind;
+    use ridelab_model::scenario::FilterKind;
     for base in [presets::case1(), presets::case2()] {
         let mut vs = vec![base.clone(); ENSEMBLE_LANES];
         vs[0].arc.pd_enabled = false;
@@ -176,6 +176,6 @@ fn a_cancelled_ensemble_stops_every_unfinished_lane() {
     let refs: Vec<&Scenario> = vs.iter().collect();
     let flag = std::sync::atomic::AtomicBool::new(true);
     for r in run_ensemble(&refs, Mode::Arc, Some(&flag)) {
-        assert_eq!(r.unwrap_err(), ridelab_core::RunError::Cancelled { time: 0.0 });
+        assert_eq!(r.unwrap_err(), ridelab_model::RunError::Cancelled { time: 0.0 });
     }
 }

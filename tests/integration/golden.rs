@@ -3,15 +3,15 @@
 //! `RIDELAB_BLESS=1 cargo test -p ridelab-tests --test integration golden` after bumping
 //! MODEL_VERSION.
 
-use ridelab_core::{presets, Mode};
+use ridelab_model::{presets, Mode};
 
-const GOLDEN: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../wasm-core/tests/golden/case1.json");
+const GOLDEN: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../wasm-core/model/tests/golden/case1.json");
 
 fn current() -> serde_json::Value {
     let s = presets::case1();
     let mut results = serde_json::Map::new();
     for mode in Mode::ALL {
-        let r = ridelab_core::run(&s, mode).unwrap();
+        let r = ridelab_model::run(&s, mode).unwrap();
         // Every 100th output sample of a few series.
         let pick = |v: &Vec<f64>| v.iter().step_by(100).copied().collect::<Vec<_>>();
         results.insert(
@@ -27,7 +27,7 @@ fn current() -> serde_json::Value {
             }),
         );
     }
-    serde_json::json!({ "model_version": ridelab_core::MODEL_VERSION, "preset": "case1", "results": results })
+    serde_json::json!({ "model_version": ridelab_model::MODEL_VERSION, "preset": "case1", "results": results })
 }
 
 #[test]
@@ -44,7 +44,10 @@ fn golden_reference_is_current_for_this_model_version() {
         "MODEL_VERSION changed: regenerate the golden file (RIDELAB_BLESS=1)"
     );
     let same = crate::golden::close(&golden["results"], &now["results"], 1e-12);
-    assert!(same, "results changed but MODEL_VERSION did not: bump it in wasm-core/src/lib.rs, then RIDELAB_BLESS=1");
+    assert!(
+        same,
+        "results changed but MODEL_VERSION did not: bump it in wasm-core/model/src/lib.rs, then RIDELAB_BLESS=1"
+    );
 }
 
 /// Numbers equal within a relative tolerance, structure identical.
@@ -63,14 +66,14 @@ pub fn close(a: &serde_json::Value, b: &serde_json::Value, tol: f64) -> bool {
     }
 }
 
-/// Every preset (at most 12 s) in every mode, bit for bit (`ridelab_core::golden`). Exact,
+/// Every preset (at most 12 s) in every mode, bit for bit (`ridelab_model::golden`). Exact,
 /// unlike the tolerance above: a refactoring of the model's code (the ensemble lanes' generic
 /// plant, say) must not move a single bit. First generated at commit f99570d, before the plant
 /// became generic; regenerated under each new MODEL_VERSION.
-const BITS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../wasm-core/tests/golden/bits.txt");
+const BITS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../wasm-core/model/tests/golden/bits.txt");
 
 fn bits() -> String {
-    ridelab_core::golden::signature(false)
+    ridelab_model::golden::signature(false)
 }
 
 #[test]
@@ -84,7 +87,7 @@ fn every_preset_gives_the_committed_bits_for_this_model_version() {
     let golden_version = serde_json::from_str::<serde_json::Value>(&std::fs::read_to_string(GOLDEN).unwrap()).unwrap()
         ["model_version"]
         .clone();
-    assert_eq!(golden_version, ridelab_core::MODEL_VERSION, "MODEL_VERSION changed: RIDELAB_BLESS=1 regenerates both");
+    assert_eq!(golden_version, ridelab_model::MODEL_VERSION, "MODEL_VERSION changed: RIDELAB_BLESS=1 regenerates both");
     for (g, n) in golden.lines().zip(now.lines()) {
         assert_eq!(g, n, "results changed bit for bit but MODEL_VERSION did not");
     }
@@ -97,8 +100,8 @@ fn every_preset_gives_the_committed_bits_for_this_model_version() {
 #[test]
 fn every_preset_gives_the_committed_bits_in_ensemble_lanes() {
     let golden = std::fs::read_to_string(BITS).expect("golden bits missing: run with RIDELAB_BLESS=1");
-    let want = ridelab_core::golden::without_series(&golden);
-    let got = ridelab_core::golden::signature(true);
+    let want = ridelab_model::golden::without_series(&golden);
+    let got = ridelab_model::golden::signature(true);
     for (w, g) in want.lines().zip(got.lines()) {
         assert_eq!(w, g);
     }

@@ -14,13 +14,13 @@ mod spectrum;
 mod tune;
 mod validation;
 
-use ridelab_core::{run, Mode, Scenario};
+use ridelab_model::{run, Mode, Scenario};
 
 #[global_allocator]
 static ALLOCATOR: alloc::Counting = alloc::Counting;
 
 /// Run a mode, panicking with the error if it fails.
-pub fn must_run(s: &Scenario, mode: Mode) -> ridelab_core::sim::Run {
+pub fn must_run(s: &Scenario, mode: Mode) -> ridelab_model::sim::Run {
     run(s, mode).unwrap_or_else(|e| panic!("{mode:?} run failed: {e}"))
 }
 

@@ -2,12 +2,12 @@
 
 use crate::{must_run, rel};
 use nalgebra::{Complex, DMatrix, DVector};
-use ridelab_core::design::{hydraulic_plant, locked_boom_modes, HydraulicPlant, PlantMass, Poly};
-use ridelab_core::hydraulics::Cylinders;
-use ridelab_core::plant::ix;
-use ridelab_core::presets;
-use ridelab_core::scenario::Profile;
-use ridelab_core::Mode;
+use ridelab_analysis::design::{hydraulic_plant, locked_boom_modes, HydraulicPlant, PlantMass, Poly};
+use ridelab_model::hydraulics::Cylinders;
+use ridelab_model::plant::ix;
+use ridelab_model::presets;
+use ridelab_model::scenario::Profile;
+use ridelab_model::Mode;
 
 #[test]
 fn flat_road_without_leakage_stays_in_static_equilibrium() {
@@ -130,7 +130,7 @@ fn the_benchmarked_step_keeps_every_metric_within_half_a_percent_of_dt_over_8() 
         let a = must_run(&s, mode).metrics;
         let b = must_run(&fine, mode).metrics;
         for (i, (x, y)) in a.values().into_iter().zip(b.values()).enumerate() {
-            let name = ridelab_core::metrics::METRIC_NAMES[i];
+            let name = ridelab_model::metrics::METRIC_NAMES[i];
             if name == "boom_angle_final_dev_deg" {
                 assert!((x - y).abs() < 0.005, "{mode:?} {name}: {x} vs {y}");
             } else {
@@ -269,8 +269,8 @@ fn linearised_hydraulics_match_the_thesis_plant_g_of_s() {
 fn same_scenario_gives_bit_identical_output_twice() {
     for s in [presets::case1(), presets::driveway()] {
         for mode in Mode::ALL {
-            let a = ridelab_core::run(&s, mode);
-            let b = ridelab_core::run(&s, mode);
+            let a = ridelab_model::run(&s, mode);
+            let b = ridelab_model::run(&s, mode);
             match (a, b) {
                 (Ok(a), Ok(b)) => {
                     let ja = serde_json::to_string(&(a.metrics, a.series)).unwrap();
@@ -330,7 +330,7 @@ fn a_wheel_lifts_off_rather_than_pulling_the_road() {
 /// command, bit for bit, in every state component, so the command may enter nowhere else.
 #[test]
 fn the_valve_command_enters_the_rates_only_through_command_rates() {
-    use ridelab_core::plant::{Circuit, Plant, N};
+    use ridelab_model::plant::{Circuit, Plant, N};
     let s = presets::case2_loaded();
     let plant = Plant::new(&s, Circuit::Valve);
     let x0 = plant.equilibrium(s.cylinder.rod_pressure_static).unwrap();

@@ -1,11 +1,11 @@
-//! Monte Carlo robustness (`ridelab_core::robust`): seeded and reproducible draws that follow
+//! Monte Carlo robustness (`ridelab_analysis::robust`): seeded and reproducible draws that follow
 //! their distributions, a degenerate study equal to the nominal run, and on case 1 the share
 //! of machines and uses where ride control helps.
 
-use ridelab_core::robust::{check, draw, study, Distribution, RobustSpec, Uncertain};
-use ridelab_core::{presets, Mode};
+use ridelab_analysis::robust::{check, draw, study, Distribution, RobustSpec, Uncertain};
+use ridelab_model::{presets, Mode};
 
-fn quick(mut s: ridelab_core::Scenario) -> ridelab_core::Scenario {
+fn quick(mut s: ridelab_model::Scenario) -> ridelab_model::Scenario {
     s.sim.duration = 6.0;
     s
 }
@@ -52,7 +52,7 @@ fn a_study_without_spread_is_the_nominal_run_and_bad_specs_are_named() {
     let spec = RobustSpec { samples: 3, seed: 1, uncertain: Some(vec![none("tires.vertical_damping")]), modes: None };
     let rep = study(&s, &spec, &|_, _| {}).unwrap();
     for m in Mode::ALL {
-        let nominal = ridelab_core::run(&s, m).unwrap().metrics;
+        let nominal = ridelab_model::run(&s, m).unwrap().metrics;
         let sp = &rep.metrics[&m]["cabin_acc_rms"];
         assert_eq!(
             (sp.min, sp.p50, sp.max, sp.sd),
@@ -114,7 +114,7 @@ fn on_case_1_ride_control_helps_across_the_default_uncertainty() {
 
 #[test]
 fn percentiles_of_a_known_distribution_are_right_within_sampling_error() {
-    use ridelab_core::robust::spread;
+    use ridelab_analysis::robust::spread;
     // 20 000 uniform draws on [2, 6] (the crate's own draw path, a uniform parameter): the
     // p-th percentile is 2 + 4p, with a standard error of 4·√(p(1 − p)/n) ≈ 0.006 at p = 0.5.
     let s = presets::case1();

@@ -1,13 +1,13 @@
-//! The interactive session behind the browser app (`ridelab_core::session`), natively: which
+//! The interactive session behind the browser app (`ridelab_browser::session`), natively: which
 //! runs a change leaves stale, reuse, runs moved between sessions, and the charts composed
 //! from them (titles, units, colours, PD spans); the sweep chart's typed spec.
 
-use ridelab_core::charts::{active_spans, mode_color, ChartKind, SweepChart};
-use ridelab_core::session::{ModeSummary, Run, Session};
-use ridelab_core::sim::{pack_run, unpack_run};
-use ridelab_core::{presets, Mode};
+use ridelab_browser::charts::{active_spans, mode_color, ChartKind, SweepChart};
+use ridelab_browser::session::{ModeSummary, Run, Session};
+use ridelab_model::sim::{pack_run, unpack_run};
+use ridelab_model::{presets, Mode};
 
-fn short_case1() -> ridelab_core::Scenario {
+fn short_case1() -> ridelab_model::Scenario {
     let mut s = presets::case1();
     s.sim.duration = 3.0;
     s
@@ -161,7 +161,7 @@ fn a_drawn_chart_has_its_title_units_legend_and_the_readout_at_the_cursor() {
     let mut svg = String::new();
     let drawn = {
         let area = SVGBackend::with_string(&mut svg, (900, 300)).into_drawing_area();
-        ridelab_core::charts::draw(&area, &spec).unwrap()
+        ridelab_browser::charts::draw(&area, &spec).unwrap()
     };
     for text in ["Cab vertical acceleration", "acceleration (m/s^2)", "time (s)", "no control", "ARC", "PRC"] {
         assert!(svg.contains(text), "the chart lacks `{text}`");
@@ -174,14 +174,14 @@ fn a_drawn_chart_has_its_title_units_legend_and_the_readout_at_the_cursor() {
     assert_eq!(drawn.readout.len(), 3);
     for (ro, m) in drawn.readout.iter().zip(Mode::ALL) {
         let s = &ses.run_of(m).unwrap().series;
-        let want = ridelab_core::measured::interpolate(&s.t, &s.cabin_acc, 1.25).unwrap();
+        let want = ridelab_model::measured::interpolate(&s.t, &s.cabin_acc, 1.25).unwrap();
         assert_eq!((ro.label.as_str(), ro.value), (m.label(), want));
     }
     // No cursor, no readout.
     let spec = ses.chart(ChartKind::Cabin, &Mode::ALL, f64::NAN, 1.0);
     let mut svg = String::new();
     let area = SVGBackend::with_string(&mut svg, (900, 300)).into_drawing_area();
-    assert!(ridelab_core::charts::draw(&area, &spec).unwrap().readout.is_empty());
+    assert!(ridelab_browser::charts::draw(&area, &spec).unwrap().readout.is_empty());
 }
 
 #[test]
@@ -190,8 +190,8 @@ fn the_thesis_figures_shown_in_the_app_are_the_results_tables() {
     // (study.rs) states the same figures for the filter-only rows. The committed file, which
     // `docs_results_md_is_current` holds equal to a fresh `results_markdown()`.
     let md = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../docs/results.md")).unwrap();
-    for f in ridelab_core::presets::THESIS {
-        assert!(ridelab_core::presets::preset(f.preset).is_some(), "{}", f.preset);
+    for f in ridelab_model::presets::THESIS {
+        assert!(ridelab_model::presets::preset(f.preset).is_some(), "{}", f.preset);
         let want = format!("−{} % / −{} % (sim.)", -f.cabin_acc_rms, -f.pressure_load_rms);
         assert!(md.contains(&want), "results.md lacks {want}");
     }
@@ -199,7 +199,7 @@ fn the_thesis_figures_shown_in_the_app_are_the_results_tables() {
 
 #[test]
 fn an_unstable_filter_gain_and_a_drifting_boom_are_flagged() {
-    use ridelab_core::diagnose::{saturated_share, warnings};
+    use ridelab_analysis::diagnose::{saturated_share, warnings};
     let mut ses = Session::new();
     let s = presets::case1();
     ses.set_scenario(s.clone());
@@ -235,7 +235,7 @@ fn the_root_locus_zooms_on_the_dominant_poles_and_gives_the_damping_at_the_curre
     assert_eq!((locus.gain, locus.tau), (s.arc.filter_gain, s.arc.filter_tau));
     assert!(locus.damping > 0.0 && locus.damping <= 1.0, "ζ = {}", locus.damping);
     assert_eq!(locus.branches.len(), 3);
-    let (x0, x1, y1) = ridelab_core::charts::locus_window(&spec);
+    let (x0, x1, y1) = ridelab_browser::charts::locus_window(&spec);
     // Every oscillatory pole at the current K_f is in the window, and the imaginary axis too;
     // the filter's fast real pole (1/τ = 1000 rad/s) is not what sets the scale.
     for p in spec.marked.iter().filter(|p| p[1].abs() > 1e-9) {

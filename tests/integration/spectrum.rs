@@ -1,7 +1,7 @@
-//! Frequency-domain analysis (`ridelab_core::spectrum`) against analytic results: a sine's
+//! Frequency-domain analysis (`ridelab_model::spectrum`) against analytic results: a sine's
 //! and white noise's PSD, Parseval, a known filter's gain, the exposure arithmetic.
 
-use ridelab_core::spectrum::{exposure, rms, transmissibility, welch, wk_weighted, HGCZ_8H};
+use ridelab_model::spectrum::{exposure, rms, transmissibility, welch, wk_weighted, HGCZ_8H};
 
 /// Deterministic white noise, uniform in ±√3 (unit variance), from a 64-bit LCG.
 fn noise(n: usize, seed: u64) -> Vec<f64> {
@@ -64,7 +64,7 @@ fn the_transmissibility_of_a_first_order_filter_is_its_gain() {
 #[test]
 fn wk_weighting_and_the_daily_exposure_follow_iso_2631() {
     // Wk passes 4-8 Hz at about unity and cuts 0.3 Hz and 80 Hz.
-    let p = ridelab_core::spectrum::Spectrum { f: vec![0.3, 5.0, 80.0], v: vec![1.0, 1.0, 1.0] };
+    let p = ridelab_model::spectrum::Spectrum { f: vec![0.3, 5.0, 80.0], v: vec![1.0, 1.0, 1.0] };
     let w = wk_weighted(&p);
     assert!(w.v[1] > 0.9 && w.v[1] < 1.15, "{:?}", w.v);
     assert!(w.v[0] < 0.5 && w.v[2] < 0.1, "{:?}", w.v);

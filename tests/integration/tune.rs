@@ -2,7 +2,7 @@
 //! reproducible tuning of case 1 whose front improves on the presets' gains, constraint
 //! handling, cancellation, and specs refused with the field named.
 
-use ridelab_core::presets;
+use ridelab_model::presets;
 use ridelab_tune::{dominates, minimise, prepare, prepare_with, tune, Aggregate, Free, Objective, TuneError, TuneSpec};
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -23,7 +23,7 @@ fn spec(tunables: &[&str], objectives: &[&str], max_evaluations: usize, seed: u6
     s
 }
 
-fn case1(duration: f64) -> Vec<(String, ridelab_core::Scenario)> {
+fn case1(duration: f64) -> Vec<(String, ridelab_model::Scenario)> {
     let mut s = presets::case1();
     s.sim.duration = duration;
     vec![("case1".into(), s)]
@@ -119,8 +119,8 @@ fn constraints_keep_a_limit_cycling_candidate_off_the_front() {
     let best = r.best(0).unwrap();
     assert!(best.values[0] < 1e-6, "K_f = {:e}", best.values[0]);
     let s = problem.scenario(0, &[r.tunables[0].coordinate(best.values[0])]);
-    let run = ridelab_core::run(&s, ridelab_core::Mode::Arc).unwrap();
-    let w = ridelab_core::diagnose::warnings(&s, ridelab_core::Mode::Arc, &run.metrics, &run.series);
+    let run = ridelab_model::run(&s, ridelab_model::Mode::Arc).unwrap();
+    let w = ridelab_analysis::diagnose::warnings(&s, ridelab_model::Mode::Arc, &run.metrics, &run.series);
     assert!(w.iter().all(|w| w.kind != "limit_cycle"), "{w:?}");
     assert!(r.feasible < r.evaluations, "the search met candidates past the stability limit");
 }

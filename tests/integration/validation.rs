@@ -1,8 +1,8 @@
 //! Bad scenarios are refused with every failing field's path and rule.
 
-use ridelab_core::{apply_overrides, parse_scenario, presets, validate, Scenario};
+use ridelab_model::{apply_overrides, parse_scenario, presets, validate, Scenario};
 
-fn paths(e: &ridelab_core::ScenarioError) -> Vec<String> {
+fn paths(e: &ridelab_model::ScenarioError) -> Vec<String> {
     e.errors.iter().map(|f| f.path.clone()).collect()
 }
 
@@ -50,7 +50,7 @@ fn dotted_overrides_set_fields_and_reject_unknown_paths_and_nan() {
     let t = apply_overrides(&s, &o("sim.dt", "0.0005")).unwrap();
     assert_eq!(t.sim.dt, 0.0005);
     let t = apply_overrides(&s, &o("road.front.height", "0.2")).unwrap();
-    assert!(matches!(t.road.front, ridelab_core::scenario::Profile::Bump { height, .. } if height == 0.2));
+    assert!(matches!(t.road.front, ridelab_model::scenario::Profile::Bump { height, .. } if height == 0.2));
     let t = apply_overrides(&s, &o("vehicle.cab_point[1]", "2.7")).unwrap();
     assert_eq!(t.vehicle.cab_point, [1.5, 2.7]);
     let e = apply_overrides(&s, &o("sim.dtt", "0.1")).unwrap_err();
@@ -69,7 +69,7 @@ fn a_variant_base_applies_overrides_as_apply_overrides_does() {
     // Batches and studies apply many variants' overrides to one base through its JSON built
     // once: the same scenarios, and the same errors, as one call each.
     let s = presets::case2();
-    let base = ridelab_core::VariantBase::new(&s);
+    let base = ridelab_model::VariantBase::new(&s);
     let o = |k: &str, v: &str| vec![(k.to_string(), v.to_string())];
     for set in [
         o("arc.filter_gain", "3e-8"),
@@ -120,7 +120,7 @@ fn a_non_finite_output_is_a_failed_run_naming_it_never_a_null_metric() {
     let mut s = presets::case1();
     s.vehicle.cab_point = [1e300, 2.5];
     s.sim.duration = 0.5;
-    let e = ridelab_core::run(&s, ridelab_core::Mode::None).unwrap_err();
+    let e = ridelab_model::run(&s, ridelab_model::Mode::None).unwrap_err();
     assert!(e.to_string().contains("cabin_acc"), "{e}");
 }
 
@@ -141,7 +141,7 @@ fn an_error_inside_a_road_profile_names_the_field_not_the_profile() {
         let e = parse_scenario(json).unwrap_err();
         assert_eq!(paths(&e), [path], "{json}: {e}");
         let v: serde_json::Value = serde_json::from_str(json).unwrap();
-        let e = ridelab_core::scenario_from_value(v).unwrap_err();
+        let e = ridelab_model::scenario_from_value(v).unwrap_err();
         assert_eq!(paths(&e), [path], "{json}: {e}");
     }
 }

@@ -1,7 +1,7 @@
 // The model (wasm-core, web/pkg) and the tables every view is built from: modes, metrics and
 // tunables come from the core's one table each (sim::MODES, metrics::METRICS,
 // tunables::TUNABLES), never from a second copy here.
-import init, { presetsJson, modesJson, metricsJson, tunablesJson, comfortJson, comfort, modelVersion, Session, drawSweep, drawRobust, drawFront, objectivesJson } from "../pkg/ridelab_core.js";
+import init, { presetsJson, modesJson, metricsJson, tunablesJson, comfortJson, comfort, modelVersion, Session, drawSweep, drawRobust, drawFront, objectivesJson } from "../pkg/ridelab_browser.js";
 
 export { Session, drawSweep, drawRobust, drawFront, objectivesJson, modelVersion, comfort };
 

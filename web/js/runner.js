@@ -256,7 +256,7 @@ function report(summary, ms, where, drawMs) {
 // A Monte Carlo study (JSON report text), in the worker when there is one, else on the page.
 export async function robust(scenarioJson, specJson, onProgress) {
   if (worker?.robust) return worker.robust(scenarioJson, specJson, onProgress);
-  const { robustStudy } = await import("../pkg/ridelab_core.js");
+  const { robustStudy } = await import("../pkg/ridelab_browser.js");
   return robustStudy(scenarioJson, specJson, onProgress);
 }
 
@@ -265,6 +265,6 @@ export async function robust(scenarioJson, specJson, onProgress) {
 // dozen runs), else on the page.
 export async function story(scenarioJson) {
   if (worker?.story) return worker.story(scenarioJson);
-  const { storyJson } = await import("../pkg/ridelab_core.js");
+  const { storyJson } = await import("../pkg/ridelab_browser.js");
   return storyJson(scenarioJson);
 }

@@ -131,22 +131,26 @@ fn ensure_wasm_target() -> Result<()> {
     run(Command::new("rustup").args(["target", "add", "wasm32-unknown-unknown"]))
 }
 
-/// Build wasm-core for the browser into web/pkg: the wasm32 build in the `web` profile, then
+/// Build the browser bindings (wasm-core/browser) into web/pkg: the wasm32 build in the `web` profile, then
 /// wasm-bindgen's JS glue, generated in-process by `wasm-bindgen-cli-support` (pinned with `=`
 /// to the wasm-bindgen in Cargo.lock, which a test checks; no CLI to install). With `lint`,
 /// the build goes through clippy ([`linted`]).
 fn wasm(root: &Path, lint: Option<&Path>) -> Result<()> {
     ensure_wasm_target()?;
     let mut build = cargo();
-    build.args(["rustc", "--profile", "web", "-p", "ridelab-core", "--lib", "--target", "wasm32-unknown-unknown"]);
+    build.args(["rustc", "--profile", "web", "-p", "ridelab-browser", "--lib", "--target", "wasm32-unknown-unknown"]);
     build.args(["--crate-type", "cdylib"]);
     if let Some(driver) = lint {
         linted(&mut build, driver);
     }
     run(&mut build)?;
-    let wasm = root.join("target/wasm32-unknown-unknown/web/ridelab_core.wasm");
+    let wasm = root.join("target/wasm32-unknown-unknown/web/ridelab_browser.wasm");
     let out = root.join("web").join("pkg");
     eprintln!("xtask: wasm-bindgen {} → {}", wasm.display(), out.display());
+    // A module renamed leaves its old glue behind otherwise, which the page would not load.
+    if out.exists() {
+        std::fs::remove_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
+    }
     wasm_bindgen_cli_support::Bindgen::new()
         .input_path(&wasm)
         .web(true)

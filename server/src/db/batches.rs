@@ -26,7 +26,7 @@ pub type ResultRow = (i64, String, String, Option<String>, Option<String>);
 pub fn insert(c: &Connection, total: usize, request: &str, columns: &str) -> Result<i64, StoreError> {
     c.execute(
         "INSERT INTO batches (status, total, request, columns, model_version, created_at) VALUES ('queued', ?1, ?2, ?3, ?4, ?5)",
-        params![total as i64, request, columns, ridelab_core::MODEL_VERSION, now()],
+        params![total as i64, request, columns, ridelab_model::MODEL_VERSION, now()],
     )?;
     Ok(c.last_insert_rowid())
 }

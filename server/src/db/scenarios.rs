@@ -113,7 +113,7 @@ pub fn insert(c: &mut Connection, name: &str, description: &str, body: &str) -> 
     tx.execute(
         "INSERT INTO revisions (scenario_id, revision, name, description, body, model_version, created_at)
          VALUES (?1, 1, ?2, ?3, ?4, ?5, ?6)",
-        params![id, name, description, body, ridelab_core::MODEL_VERSION, t],
+        params![id, name, description, body, ridelab_model::MODEL_VERSION, t],
     )?;
     let summary = summary(&tx, id)?.ok_or_else(|| StoreError::Corrupt(format!("scenario {id} vanished")))?;
     tx.commit()?;
@@ -193,7 +193,7 @@ pub fn update(
     tx.execute(
         "INSERT INTO revisions (scenario_id, revision, name, description, body, model_version, created_at)
          VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)",
-        params![id, next, name, description, body, ridelab_core::MODEL_VERSION, t],
+        params![id, next, name, description, body, ridelab_model::MODEL_VERSION, t],
     )?;
     tx.execute(
         "UPDATE scenarios SET name = ?2, description = ?3, latest_revision = ?4, updated_at = ?5 WHERE id = ?1",

@@ -48,7 +48,7 @@ pub fn insert(c: &Connection, kind: Kind, request: &str, progress: &str) -> Resu
     let t = now();
     c.execute(
         "INSERT INTO searches (kind, status, request, progress, model_version, created_at) VALUES (?1, 'queued', ?2, ?3, ?4, ?5)",
-        params![kind.name(), request, progress, ridelab_core::MODEL_VERSION, t],
+        params![kind.name(), request, progress, ridelab_model::MODEL_VERSION, t],
     )?;
     Ok((c.last_insert_rowid(), t))
 }

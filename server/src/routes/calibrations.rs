@@ -12,8 +12,10 @@ use axum::extract::State;
 use axum::response::Response;
 use axum::routing::post;
 use axum::Router;
-use ridelab_core::calibrate::{calibrate_cancellable, CalibrationError, CalibrationSpec, MeasuredRunSpec, Parameter};
-use ridelab_core::Mode;
+use ridelab_analysis::calibrate::{
+    calibrate_cancellable, CalibrationError, CalibrationSpec, MeasuredRunSpec, Parameter,
+};
+use ridelab_model::Mode;
 use serde::Deserialize;
 use serde_json::json;
 
@@ -91,7 +93,7 @@ async fn create(
         });
     }
     // Refuse a spec whose parameters are wrong now, not in the job (cheap checks only).
-    if let Err(e) = ridelab_core::calibrate::check(&runs, &cal) {
+    if let Err(e) = ridelab_analysis::calibrate::check(&runs, &cal) {
         return Err(api_error(e));
     }
     // Calibrations share the batch queue's budget of simulated seconds (429 when it is full),
@@ -120,7 +122,7 @@ async fn create(
     detail.insert("cost".into(), serde_json::Value::Null);
     let first = SearchProgress::queued(id, cal.max_evaluations, detail);
     let work: crate::searches::Work = Box::new(move |report, cancel| {
-        let progress = |p: ridelab_core::calibrate::Progress| {
+        let progress = |p: ridelab_analysis::calibrate::Progress| {
             let mut detail = serde_json::Map::new();
             detail.insert("cost".into(), json!(Some(p.cost).filter(|c| c.is_finite())));
             report(p.evaluations, detail);

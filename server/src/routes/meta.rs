@@ -11,23 +11,23 @@ pub async fn health(axum::extract::State(st): axum::extract::State<AppState>) ->
     Json(json!({
         "status": "ok",
         "version": env!("CARGO_PKG_VERSION"),
-        "model_version": ridelab_core::MODEL_VERSION,
+        "model_version": ridelab_model::MODEL_VERSION,
         "runs": st.runs.state(),
     }))
 }
 
 pub async fn presets() -> Json<Value> {
-    let list: Vec<Value> = ridelab_core::presets::PRESETS
+    let list: Vec<Value> = ridelab_model::presets::PRESETS
         .iter()
         .map(|p| json!({"name": p.name, "description": p.description, "scenario": (p.build)()}))
         .collect();
     Json(Value::Array(list))
 }
 
-/// The tunable parameters ([`ridelab_core::tunables::TUNABLES`]): path, label, shown unit and
+/// The tunable parameters ([`ridelab_model::tunables::TUNABLES`]): path, label, shown unit and
 /// scale, range, log axis, slider step: what the browser's sliders offer, for test harnesses.
 pub async fn tunables() -> Json<Value> {
-    Json(serde_json::to_value(ridelab_core::tunables::TUNABLES).unwrap_or_default())
+    Json(serde_json::to_value(ridelab_model::tunables::TUNABLES).unwrap_or_default())
 }
 
 pub async fn method_not_allowed(method: axum::http::Method, uri: OriginalUri) -> ApiError {
@@ -50,8 +50,8 @@ fn component_schemas() -> serde_json::Map<String, Value> {
         .with(|s| s.definitions_path = "/components/schemas".into())
         .into_generator();
     g.subschema_for::<crate::error::Problem>();
-    g.subschema_for::<ridelab_core::Scenario>();
-    g.subschema_for::<ridelab_core::Report>();
+    g.subschema_for::<ridelab_model::Scenario>();
+    g.subschema_for::<ridelab_model::Report>();
     g.subschema_for::<crate::db::ScenarioSummary>();
     g.subschema_for::<crate::db::Revision>();
     g.subschema_for::<RevisionList>();
@@ -62,8 +62,8 @@ fn component_schemas() -> serde_json::Map<String, Value> {
     g.subschema_for::<RunOptions>();
     g.subschema_for::<BatchOptions>();
     g.subschema_for::<CalibrationOptions>();
-    g.subschema_for::<ridelab_core::robust::RobustSpec>();
-    g.subschema_for::<ridelab_core::robust::RobustReport>();
+    g.subschema_for::<ridelab_analysis::robust::RobustSpec>();
+    g.subschema_for::<ridelab_analysis::robust::RobustReport>();
     g.subschema_for::<ridelab_tune::TuneSpec>();
     let mut defs = g.take_definitions(true);
     // A run, batch or calibration body is a scenario source's fields beside the request's own
@@ -503,7 +503,7 @@ pub fn document() -> Value {
     json!({
         "openapi": "3.1.0",
         "info": {"title": "RideLab API", "version": env!("CARGO_PKG_VERSION"),
-                 "description": format!("Wheel loader ride-control simulator. Model version {}.", ridelab_core::MODEL_VERSION)},
+                 "description": format!("Wheel loader ride-control simulator. Model version {}.", ridelab_model::MODEL_VERSION)},
         "paths": paths,
         "components": {"schemas": component_schemas()},
     })

@@ -14,7 +14,7 @@ pub use events::{progress_events, JobProgress};
 
 use crate::error::{ApiError, ApiResult};
 use crate::state::AppState;
-use ridelab_core::{presets, Scenario};
+use ridelab_model::{presets, Scenario};
 use serde::Deserialize;
 use std::collections::BTreeMap;
 
@@ -75,10 +75,10 @@ pub struct ScenarioSource {
 }
 
 /// The requested modes, each once, in order; at least one.
-pub fn unique_modes(requested: Vec<ridelab_core::Mode>) -> ApiResult<Vec<ridelab_core::Mode>> {
-    let modes = ridelab_core::Mode::unique(requested);
+pub fn unique_modes(requested: Vec<ridelab_model::Mode>) -> ApiResult<Vec<ridelab_model::Mode>> {
+    let modes = ridelab_model::Mode::unique(requested);
     if modes.is_empty() {
-        let names: Vec<&str> = ridelab_core::sim::MODES.iter().map(|m| m.name).collect();
+        let names: Vec<&str> = ridelab_model::sim::MODES.iter().map(|m| m.name).collect();
         return Err(ApiError::field("modes", format!("must name at least one of {}", names.join(", "))));
     }
     Ok(modes)
@@ -110,7 +110,7 @@ pub fn overrides(map: &BTreeMap<String, serde_json::Value>) -> Vec<(String, Stri
 }
 
 /// Prefix every error path (e.g. `scenario.` or `variants[3].`).
-pub fn prefixed(e: ridelab_core::ScenarioError, prefix: &str) -> ApiError {
+pub fn prefixed(e: ridelab_model::ScenarioError, prefix: &str) -> ApiError {
     ApiError::Invalid(e.prefixed(prefix).errors)
 }
 
@@ -134,7 +134,7 @@ impl ScenarioSource {
             return Err(ApiError::field(format!("{prefix}revision"), "needs `scenario_id`"));
         }
         // The base, then (for an inline or stored scenario) that scenario over the defaults,
-        // then the overrides: one resolution, validated once (ridelab_core::resolve).
+        // then the overrides: one resolution, validated once (ridelab_model::resolve).
         let stored_value: serde_json::Value;
         let (base, patch) = if let Some(v) = &self.scenario {
             (Scenario::default(), Some(v))
@@ -162,7 +162,7 @@ impl ScenarioSource {
             })?;
             (p, None)
         };
-        ridelab_core::resolve(&base, patch, &overrides(&self.set))
+        ridelab_model::resolve(&base, patch, &overrides(&self.set))
             .map_err(|e| ApiError::Invalid(e.prefixed(&format!("{prefix}scenario."), &format!("{prefix}set.")).errors))
     }
 }

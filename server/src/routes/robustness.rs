@@ -8,7 +8,7 @@ use crate::state::AppState;
 use axum::extract::State;
 use axum::routing::post;
 use axum::{Json, Router};
-use ridelab_core::robust::{check, study_cancellable, RobustReport, RobustSpec};
+use ridelab_analysis::robust::{check, study_cancellable, RobustReport, RobustSpec};
 
 pub fn router() -> Router<AppState> {
     Router::new().route("/api/robustness", post(create))

@@ -8,8 +8,8 @@ use axum::http::{header, HeaderName, HeaderValue};
 use axum::response::IntoResponse;
 use axum::routing::post;
 use axum::Router;
-use ridelab_core::sim::{assemble, mode_parts, ModePart};
-use ridelab_core::{Mode, ReportOptions};
+use ridelab_model::sim::{assemble, mode_parts, ModePart};
+use ridelab_model::{Mode, ReportOptions};
 use serde::Deserialize;
 use std::sync::Arc;
 
@@ -58,18 +58,18 @@ async fn run(
     let s = src.resolve(&st.db, "").await?;
     let measured = match &req.measured {
         Some(csv) => Some(
-            ridelab_core::measured::Measured::from_csv(csv).map_err(|e| ApiError::field("measured", e.to_string()))?,
+            ridelab_model::measured::Measured::from_csv(csv).map_err(|e| ApiError::field("measured", e.to_string()))?,
         ),
         None => None,
     };
     let s = match &measured {
         Some(m) => {
-            let s = ridelab_core::calibrate::scenario_for(&s, m);
-            ridelab_core::validate(&s).map_err(|e| {
+            let s = ridelab_analysis::calibrate::scenario_for(&s, m);
+            ridelab_model::validate(&s).map_err(|e| {
                 ApiError::Invalid(
                     e.errors
                         .into_iter()
-                        .map(|f| ridelab_core::FieldError {
+                        .map(|f| ridelab_model::FieldError {
                             path: "measured".into(),
                             rule: format!("the run it defines has `{}`, which {}", f.path, f.rule),
                         })

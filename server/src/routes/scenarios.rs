@@ -9,7 +9,7 @@ use axum::extract::{Query, State};
 use axum::http::StatusCode;
 use axum::routing::get;
 use axum::{Json, Router};
-use ridelab_core::scenario_from_value;
+use ridelab_model::scenario_from_value;
 use serde::{Deserialize, Serialize};
 
 pub fn router() -> Router<AppState> {

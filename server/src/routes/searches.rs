@@ -16,7 +16,7 @@ pub fn accepted(kind: Kind, id: i64, progress: Value, created_at: String) -> Res
     (
         StatusCode::ACCEPTED,
         Json(json!({
-            "id": id, "status": "queued", "progress": progress, "model_version": ridelab_core::MODEL_VERSION,
+            "id": id, "status": "queued", "progress": progress, "model_version": ridelab_model::MODEL_VERSION,
             "created_at": created_at, "links": {
                 "self": at, "events": format!("{at}/events"), "cancel": format!("{at}/cancel"),
             },

@@ -14,14 +14,14 @@
 //! development builds (a tuning's time is in the core's runs, which are optimised).
 
 use nalgebra::DVector;
-use ridelab_core::diagnose::{saturated_share, SATURATED_LEVEL, SATURATED_SHARE};
-pub use ridelab_core::metrics::ObjectiveDef;
-use ridelab_core::metrics::{change_pct, objective_defs, relative, MetricDef, Metrics, METRICS, VALVE_EFFORT};
-use ridelab_core::robust::Uncertain;
-use ridelab_core::scenario::Scenario;
-use ridelab_core::sim::{run_cancellable, Mode, Run};
-use ridelab_core::tunables::{Group, TUNABLES};
-use ridelab_core::validate::{validate, FieldError, ScenarioError};
+use ridelab_analysis::diagnose::{saturated_share, SATURATED_LEVEL, SATURATED_SHARE};
+use ridelab_analysis::robust::Uncertain;
+pub use ridelab_model::metrics::ObjectiveDef;
+use ridelab_model::metrics::{change_pct, objective_defs, relative, MetricDef, Metrics, METRICS, VALVE_EFFORT};
+use ridelab_model::scenario::Scenario;
+use ridelab_model::sim::{run_cancellable, Mode, Run};
+use ridelab_model::tunables::{Group, TUNABLES};
+use ridelab_model::validate::{validate, FieldError, ScenarioError};
 use serde::{Deserialize, Serialize};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Mutex;
@@ -74,7 +74,7 @@ pub struct Limit {
 }
 
 fn default_drift() -> Option<f64> {
-    Some(ridelab_core::diagnose::DRIFT_DEG)
+    Some(ridelab_analysis::diagnose::DRIFT_DEG)
 }
 fn default_stroke() -> Option<f64> {
     Some(0.01)
@@ -177,14 +177,14 @@ impl SetMember {
             (Some(_), Some(_)) => {
                 return Err(invalid(format!("scenarios[{i}]"), "give `preset` or `scenario`, not both"))
             }
-            (Some(name), None) => ridelab_core::presets::preset(name).ok_or_else(|| {
-                let known: Vec<&str> = ridelab_core::presets::PRESETS.iter().map(|p| p.name).collect();
+            (Some(name), None) => ridelab_model::presets::preset(name).ok_or_else(|| {
+                let known: Vec<&str> = ridelab_model::presets::PRESETS.iter().map(|p| p.name).collect();
                 invalid(format!("{at}preset"), format!("unknown preset `{name}`; known: {}", known.join(", ")))
             })?,
             (None, _) => Scenario::default(),
         };
         let overrides: Vec<(String, String)> = self.set.iter().map(|(k, v)| (k.clone(), v.to_string())).collect();
-        let s = ridelab_core::validate::resolve(&base, self.scenario.as_ref(), &overrides)
+        let s = ridelab_model::validate::resolve(&base, self.scenario.as_ref(), &overrides)
             .map_err(|e| e.prefixed(&format!("{at}scenario."), &format!("{at}set.")))?;
         let mut label = self.label.clone().unwrap_or_else(|| {
             self.preset
@@ -253,7 +253,7 @@ pub struct TuneSpec {
 }
 
 /// The tunables the tuner may free: ARC's, and the valve's natural frequency as a what-if.
-fn tunable(path: &str) -> Option<&'static ridelab_core::tunables::TunableDef> {
+fn tunable(path: &str) -> Option<&'static ridelab_model::tunables::TunableDef> {
     TUNABLES.iter().find(|d| d.path == path && (d.group == Group::Arc || d.path == "valve.natural_frequency"))
 }
 
@@ -486,7 +486,7 @@ fn expand(
                 }
                 // Whole numbers as integers (a count or a seed field takes no `2e0`).
                 let text = if x.fract() == 0.0 && x.abs() < 1e15 { format!("{}", *x as i64) } else { format!("{x:e}") };
-                let s = ridelab_core::validate::apply_overrides(s, &[(v.path.clone(), text)])
+                let s = ridelab_model::validate::apply_overrides(s, &[(v.path.clone(), text)])
                     .map_err(|e| invalid(format!("vary[{i}]"), format!("{label} at {}: {e}", v.path)))?;
                 next.push((format!("{label} {}={x}", v.path), s));
             }
@@ -502,17 +502,17 @@ fn expand(
         }
         let mut next = Vec::new();
         for (label, s) in &set {
-            let robust = ridelab_core::robust::RobustSpec {
+            let robust = ridelab_analysis::robust::RobustSpec {
                 samples: mc.samples,
                 seed: mc.seed,
                 uncertain: mc.uncertain.clone(),
                 modes: None,
             };
-            let (mut list, _) = ridelab_core::robust::check(s, &robust).map_err(|e| e.prefixed("monte_carlo"))?;
+            let (mut list, _) = ridelab_analysis::robust::check(s, &robust).map_err(|e| e.prefixed("monte_carlo"))?;
             list.retain(|u| !free.contains(&u.path.as_str()));
             for k in 0..mc.samples as u64 {
-                let draw = ridelab_core::robust::draw(s, &list, mc.seed, k);
-                let s = ridelab_core::validate::apply_overrides(s, &draw).map_err(|e| e.prefixed("monte_carlo"))?;
+                let draw = ridelab_analysis::robust::draw(s, &list, mc.seed, k);
+                let s = ridelab_model::validate::apply_overrides(s, &draw).map_err(|e| e.prefixed("monte_carlo"))?;
                 next.push((format!("{label} #{k}"), s));
             }
         }
@@ -803,7 +803,7 @@ impl Problem {
             self.members
                 .par_iter()
                 .map(|m| {
-                    ridelab_core::sim::run_with(&m.scenario, Mode::None, false)
+                    ridelab_model::sim::run_with(&m.scenario, Mode::None, false)
                         .map(|r| r.metrics)
                         .map_err(|e| format!("no control does not run on {}: {e}", m.label))
                 })
@@ -900,7 +900,7 @@ impl Problem {
         if c.gain_margin
             && violations.is_empty()
             && !cancel.is_some_and(|f| f.load(Ordering::Relaxed))
-            && !ridelab_core::study::settles(&ridelab_core::study::doubled_gains(s))
+            && !ridelab_analysis::study::settles(&ridelab_analysis::study::doubled_gains(s))
         {
             violations.push(format!("no 6 dB gain margin on {}", member.label));
             excess += 1.0;

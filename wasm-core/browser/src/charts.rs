@@ -1,0 +1,1305 @@
+//! Time-series charts drawn with plotters (on an HTML canvas through plotters-canvas in the
+//! browser). Generic over the drawing backend; long series are decimated to a min/max pair
+//! per pixel column so drawing cost follows the canvas width, not the run length.
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
+use ridelab_model::measured::Measured;
+use ridelab_model::sim::{Mode, Series};
+use std::borrow::Cow;
+
+/// One line on a chart (its values borrowed from a run, or computed for the chart).
+pub struct Line<'a> {
+    pub t: &'a [f64],
+    pub y: Cow<'a, [f64]>,
+    pub color: RGBColor,
+    pub dashed: bool,
+    /// × [`TIME_LINE_WIDTH`].
+    pub width: f64,
+    pub label: &'a str,
+}
+
+/// The time charts the app shows, one per concept.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ChartKind {
+    /// Cab vertical acceleration, every mode.
+    Cabin,
+    /// Load pressure p_L = p_A − α·p_B in bar, every mode.
+    Pressure,
+    /// Boom angle relative to the chassis, every mode.
+    Boom,
+    /// ARC's valve command, the PD loop's active spans shaded.
+    Valve,
+    /// The road height under each axle.
+    Road,
+}
+
+impl ChartKind {
+    pub const ALL: [ChartKind; 5] =
+        [ChartKind::Cabin, ChartKind::Pressure, ChartKind::Boom, ChartKind::Valve, ChartKind::Road];
+
+    pub const fn name(self) -> &'static str {
+        match self {
+            ChartKind::Cabin => "cabin",
+            ChartKind::Pressure => "pressure",
+            ChartKind::Boom => "boom",
+            ChartKind::Valve => "valve",
+            ChartKind::Road => "road",
+        }
+    }
+
+    pub fn parse(name: &str) -> Option<ChartKind> {
+        ChartKind::ALL.into_iter().find(|k| k.name() == name)
+    }
+
+    /// The y-axis label of a chart without a title (the presentation's strip chart): the
+    /// quantity's symbol and unit.
+    pub const fn short_label(self) -> &'static str {
+        match self {
+            ChartKind::Cabin => "a (m/s^2)",
+            ChartKind::Pressure => "p_L (bar)",
+            ChartKind::Boom => "angle (°)",
+            ChartKind::Valve => "u (V)",
+            ChartKind::Road => "height (m)",
+        }
+    }
+
+    /// Title and y-axis label (with its unit).
+    pub const fn labels(self) -> (&'static str, &'static str) {
+        match self {
+            ChartKind::Cabin => ("Cab vertical acceleration", "acceleration (m/s^2)"),
+            ChartKind::Pressure => ("Load pressure p_L = p_A − α·p_B", "p_L (bar)"),
+            ChartKind::Boom => ("Boom angle (relative to the chassis)", "angle (°)"),
+            ChartKind::Valve => ("Valve command (shaded: PD loop active)", "command (V)"),
+            ChartKind::Road => ("Road under each axle (front solid, rear dashed)", "height (m)"),
+        }
+    }
+}
+
+/// A mode's colour on every chart (the modes table's).
+pub fn mode_color(mode: Mode) -> RGBColor {
+    let (r, g, b) = mode.rgb();
+    RGBColor(r, g, b)
+}
+
+/// The spans of time where a 0/1 series is 1 (the PD loop active), s.
+pub fn active_spans(t: &[f64], flag: &[f64]) -> Vec<(f64, f64)> {
+    let mut spans = Vec::new();
+    let mut start = None;
+    for (&ti, &v) in t.iter().zip(flag) {
+        match (start, v > 0.5) {
+            (None, true) => start = Some(ti),
+            (Some(s0), false) => {
+                spans.push((s0, ti));
+                start = None;
+            }
+            _ => {}
+        }
+    }
+    if let Some(s0) = start {
+        spans.push((s0, *t.last().unwrap_or(&s0)));
+    }
+    spans
+}
+
+/// Compose time chart `kind` from the runs shown (mode and series, in drawing order) and an
+/// optional measured run overlaid dashed (with the cylinders' area ratio α for its p_L):
+/// titles, units, colours, the PD spans. Drawing it is [`draw`]'s job.
+pub fn time_chart<'a>(
+    kind: ChartKind,
+    runs: &[(Mode, &'a Series)],
+    measured: Option<(&'a Measured, f64)>,
+    cursor: f64,
+    scale: f64,
+) -> ChartSpec<'a> {
+    let (title, y_label) = kind.labels();
+    let line = |m: Mode, s: &'a Series, y: Cow<'a, [f64]>| Line {
+        t: &s.t,
+        y,
+        color: mode_color(m),
+        dashed: false,
+        width: m.info().line_width,
+        label: m.label(),
+    };
+    let mut spans = Vec::new();
+    let mut lines: Vec<Line<'a>> = match kind {
+        ChartKind::Cabin => runs.iter().map(|&(m, s)| line(m, s, Cow::Borrowed(&s.cabin_acc[..]))).collect(),
+        ChartKind::Pressure => runs
+            .iter()
+            .map(|&(m, s)| line(m, s, Cow::Owned(s.pressure_load.iter().map(|p| p / 1e5).collect())))
+            .collect(),
+        ChartKind::Boom => runs.iter().map(|&(m, s)| line(m, s, Cow::Borrowed(&s.boom_angle[..]))).collect(),
+        ChartKind::Valve => {
+            let arc: Vec<_> = runs.iter().filter(|(m, _)| *m == Mode::Arc).collect();
+            if let Some(pd) = arc.first().and_then(|(_, s)| s.pd_active.as_ref().map(|pd| (&s.t, pd))) {
+                spans = active_spans(pd.0, pd.1);
+            }
+            arc.iter().map(|&&(m, s)| line(m, s, Cow::Borrowed(&s.valve_cmd[..]))).collect()
+        }
+        ChartKind::Road => runs
+            .first()
+            .map(|&(_, s)| {
+                vec![
+                    Line {
+                        t: &s.t,
+                        y: Cow::Borrowed(&s.road_front[..]),
+                        color: RGBColor(22, 101, 52),
+                        dashed: false,
+                        width: 1.0,
+                        label: "front",
+                    },
+                    Line {
+                        t: &s.t,
+                        y: Cow::Borrowed(&s.road_rear[..]),
+                        color: RGBColor(120, 53, 15),
+                        dashed: true,
+                        width: 1.0,
+                        label: "rear",
+                    },
+                ]
+            })
+            .unwrap_or_default(),
+    };
+    if let Some((m, alpha)) = measured {
+        if let Some((label, y)) = m.chart_line(kind.name(), alpha) {
+            lines.push(Line {
+                t: &m.t,
+                y: Cow::Owned(y),
+                color: RGBColor(17, 24, 39),
+                dashed: true,
+                width: 1.0,
+                label,
+            });
+        }
+    }
+    ChartSpec { title, y_label, lines, spans, span_color: RGBColor(37, 99, 235), cursor, scale }
+}
+
+/// What to draw.
+pub struct ChartSpec<'a> {
+    pub title: &'a str,
+    pub y_label: &'a str,
+    pub lines: Vec<Line<'a>>,
+    /// Spans of time to shade (e.g. PD active), s.
+    pub spans: Vec<(f64, f64)>,
+    pub span_color: RGBColor,
+    /// Cursor time, s (NaN: none).
+    pub cursor: f64,
+    /// Device pixel ratio (fonts and lines scale with it).
+    pub scale: f64,
+}
+
+/// A time chart's lines, CSS px (times the device pixel ratio and the presentation's zoom).
+/// One pixel, as dense time plots draw them (three modes overlap less): on a plain screen
+/// Firefox strokes a one-pixel line by its hairline rasteriser, about eight times faster than
+/// a two-pixel one (0.12 against 1.03 ms for a 300-point oscillating path, measured in the
+/// browser), the difference between a slider redraw inside a frame and not.
+pub const TIME_LINE_WIDTH: f64 = 1.0;
+
+/// Min/max decimation: for `width` columns over [t0, t1], the points (t, min) and (t, max) of
+/// each column in time order, so that every extreme of the series survives.
+pub fn minmax(t: &[f64], y: &[f64], t0: f64, t1: f64, width: usize) -> Vec<(f64, f64)> {
+    let n = t.len().min(y.len());
+    if n <= 2 * width.max(1) {
+        return t.iter().zip(y).map(|(a, b)| (*a, *b)).collect();
+    }
+    let w = width.max(1);
+    let dt = (t1 - t0) / w as f64;
+    let mut out = Vec::with_capacity(2 * w + 2);
+    let mut i = 0;
+    for col in 0..w {
+        let end = if col + 1 == w { f64::INFINITY } else { t0 + dt * (col + 1) as f64 };
+        let start = i;
+        let (mut lo, mut hi) = (usize::MAX, usize::MAX);
+        while i < n && t[i] < end {
+            if lo == usize::MAX || y[i] < y[lo] {
+                lo = i;
+            }
+            if hi == usize::MAX || y[i] > y[hi] {
+                hi = i;
+            }
+            i += 1;
+        }
+        if i == start {
+            continue;
+        }
+        let (a, b) = if lo <= hi { (lo, hi) } else { (hi, lo) };
+        out.push((t[a], y[a]));
+        if b != a {
+            out.push((t[b], y[b]));
+        }
+    }
+    out
+}
+
+/// The points of a polyline (in pixels, x non-decreasing) that draw it to within `tol` pixels:
+/// every point left out lies within `tol` of the segment drawn across it, the first and last
+/// always kept. Zhao and Saalfeld's sleeve: from the last kept point, the directions a chord
+/// may take to pass within `tol` of every point since form a cone, narrowed by each point; the
+/// first point outside it closes the chord at the one before. A 10-s series decimated to two
+/// points a pixel column (see [`minmax`]) keeps its oscillations point for point and draws
+/// its quiet stretches (before the bump, the decay) as a few segments: fewer canvas calls.
+pub fn simplify(p: &[(f64, f64)], tol: f64) -> Vec<usize> {
+    let n = p.len();
+    if n <= 2 || tol.is_nan() || tol <= 0.0 {
+        return (0..n).collect();
+    }
+    let cross = |a: (f64, f64), b: (f64, f64)| a.0 * b.1 - a.1 * b.0;
+    let tol2 = tol * tol;
+    let mut keep = vec![0];
+    let mut anchor = 0;
+    // The cone as its two bounding unit directions, clockwise `lo` to counterclockwise `hi`
+    // (None: no point beyond `tol` yet, every direction open); `empty` once they cross.
+    let mut cone: Option<((f64, f64), (f64, f64))> = None;
+    let mut empty = false;
+    // The squared distance from the anchor of the last point taken (the farthest so far).
+    let mut reach2 = 0.0f64;
+    let mut i = 1;
+    while i < n {
+        let v = (p[i].0 - p[anchor].0, p[i].1 - p[anchor].1);
+        let d2 = v.0 * v.0 + v.1 * v.1;
+        let beyond = d2 > tol2;
+        // A chord ending at p[i] must reach every point since (so that each lies beside it,
+        // not beyond its end) and point into the cone.
+        let outside = beyond
+            && (empty
+                || cone.is_some_and(|(lo, hi)| {
+                    let mid = (lo.0 + hi.0, lo.1 + hi.1);
+                    v.0 * mid.0 + v.1 * mid.1 <= 0.0 || cross(lo, v) < 0.0 || cross(v, hi) < 0.0
+                }));
+        if d2 < reach2 || outside {
+            // p[i] cannot end this chord: it ends at p[i − 1], which starts the next.
+            anchor = i - 1;
+            keep.push(anchor);
+            (cone, empty, reach2) = (None, false, 0.0);
+            continue;
+        }
+        if beyond {
+            // The tangents from the anchor to the circle of radius `tol` about p[i]: v turned
+            // by ∓δ, sin δ = tol/d, as unit vectors.
+            let inv_d = 1.0 / d2.sqrt();
+            let (sn, cs) = (tol * inv_d, (1.0 - tol2 / d2).sqrt());
+            let (ux, uy) = (v.0 * inv_d, v.1 * inv_d);
+            let lo_new = (ux * cs + uy * sn, uy * cs - ux * sn);
+            let hi_new = (ux * cs - uy * sn, uy * cs + ux * sn);
+            let (lo, hi) = match cone {
+                None => (lo_new, hi_new),
+                Some((lo, hi)) => (
+                    if cross(lo, lo_new) > 0.0 { lo_new } else { lo },
+                    if cross(hi_new, hi) > 0.0 { hi_new } else { hi },
+                ),
+            };
+            empty = cross(lo, hi) < 0.0;
+            cone = Some((lo, hi));
+        }
+        reach2 = d2;
+        i += 1;
+    }
+    if keep.last() != Some(&(n - 1)) {
+        keep.push(n - 1);
+    }
+    keep
+}
+
+fn range(lines: &[Line]) -> (f64, f64, f64, f64) {
+    let (mut t0, mut t1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    for l in lines {
+        if let (Some(a), Some(b)) = (l.t.first(), l.t.last()) {
+            t0 = t0.min(*a);
+            t1 = t1.max(*b);
+        }
+        for v in l.y.iter() {
+            y0 = y0.min(*v);
+            y1 = y1.max(*v);
+        }
+    }
+    if !t0.is_finite() {
+        return (0.0, 1.0, -1.0, 1.0);
+    }
+    if y1 - y0 < 1e-12 {
+        let c = 0.5 * (y0 + y1);
+        let h = c.abs().max(1e-6) * 0.05 + 1e-9;
+        return (t0, t1, c - h, c + h);
+    }
+    let pad = 0.06 * (y1 - y0);
+    (t0, t1, y0 - pad, y1 + pad)
+}
+
+/// A chart's title at the top centre of `area` inside its margins (`margin` on the left and the
+/// top, `margin_right` on the right, px), as plotters' `caption` places it; returns the top margin
+/// the chart's builder takes (the margin, the title and its padding). Plotters' `caption` measures
+/// the title first, and on the web a measurement lays out a hidden element in the document
+/// (plotters' `estimate_layout` appends a span and reads its `offsetHeight`): a forced layout of
+/// the whole page for every chart, most of a redraw's time. The title's height here is its line
+/// box, 1.2 × the font size (CSS `line-height: normal` of the common sans-serif fonts is
+/// 1.15-1.2), so drawing a chart measures no text. No title takes no room.
+fn caption<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    title: &str,
+    size: f64,
+    margin: u32,
+    margin_right: u32,
+) -> Result<u32, String>
+where
+    DB::ErrorType: 'static,
+{
+    if title.is_empty() {
+        return Ok(margin);
+    }
+    let text_h = (1.2 * size).ceil() as u32;
+    let pad = (text_h / 2).min(5);
+    let width = area.dim_in_pixel().0;
+    let x = margin as i32 + (width.saturating_sub(margin + margin_right) / 2) as i32;
+    let font = ("sans-serif", size).into_font().color(&RGBColor(17, 24, 39)).pos(Pos::new(HPos::Center, VPos::Top));
+    area.draw(&Text::new(title.to_string(), (x, (margin + pad) as i32), font)).map_err(|x| format!("{x:?}"))?;
+    Ok(margin + 2 * pad + text_h)
+}
+
+/// The chart frame every plot here shares: caption, margins and label areas scaled by the
+/// device pixel ratio `s`, f64 axes over the given ranges.
+fn frame<'a, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, Shift>,
+    title: &str,
+    x: std::ops::Range<f64>,
+    y: std::ops::Range<f64>,
+    s: f64,
+) -> Result<
+    ChartContext<'a, DB, Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>>,
+    String,
+>
+where
+    DB::ErrorType: 'static,
+{
+    let px = |v: f64| (v * s).round() as u32;
+    let top = caption(area, title, 14.0 * s, px(8.0), px(22.0))?;
+    ChartBuilder::on(area)
+        .margin(px(8.0))
+        .margin_right(px(22.0))
+        .margin_top(top)
+        .x_label_area_size(px(34.0))
+        .y_label_area_size(px(62.0))
+        .build_cartesian_2d(x, y)
+        .map_err(|x| format!("{x:?}"))
+}
+
+/// What a legend entry's key shows.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Key {
+    /// A line (dashed or solid), its width × [`TIME_LINE_WIDTH`].
+    Line { dashed: bool, width: f64 },
+    /// A filled dot, as a scatter's points.
+    Dot,
+    /// A cross, as a marked point.
+    Cross,
+}
+
+/// Where a legend sits in the plot.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Corner {
+    UpperRight,
+    MiddleRight,
+    LowerLeft,
+}
+
+/// A legend in a corner of the plot (`plot`: left, top, right, bottom, px): a key and the label
+/// of every entry. Drawn by hand with the labels' widths estimated from the font size (0.6 em
+/// a character), so that drawing a chart asks the page to measure no text: plotters' series
+/// labels measure each label, which in the browser lays out a hidden element in the page (a
+/// layout of the whole page each, about 1 ms a chart).
+fn key_legend<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    entries: &[(&str, RGBColor, Key)],
+    plot: [i32; 4],
+    corner: Corner,
+    s: f64,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    if entries.is_empty() {
+        return Ok(());
+    }
+    let p = |v: f64| (v * s).round() as i32;
+    let size = 11.0 * s;
+    let chars = entries.iter().map(|e| e.0.chars().count()).max().unwrap_or(0) as f64;
+    let (key, gap, pad, row) = (p(16.0), p(5.0), p(5.0), p(14.0));
+    let w = pad * 2 + key + gap + (chars * 0.6 * size).ceil() as i32;
+    let h = pad * 2 + row * entries.len() as i32;
+    let [left, top, right, bottom] = plot;
+    let (x0, y0) = match corner {
+        Corner::UpperRight => (right - w - p(6.0), top + p(6.0)),
+        Corner::MiddleRight => (right - w - p(6.0), (top + bottom - h) / 2),
+        Corner::LowerLeft => (left + p(6.0), bottom - h - p(6.0)),
+    };
+    area.draw(&Rectangle::new([(x0, y0), (x0 + w, y0 + h)], WHITE.mix(0.85).filled()))?;
+    area.draw(&Rectangle::new([(x0, y0), (x0 + w, y0 + h)], RGBColor(203, 213, 225)))?;
+    for (i, (label, color, kind)) in entries.iter().enumerate() {
+        let y = y0 + pad + row * i as i32 + row / 2;
+        let x = x0 + pad;
+        let width = match kind {
+            Key::Line { width, .. } => *width,
+            _ => 1.0,
+        };
+        let style = ShapeStyle {
+            color: color.to_rgba(),
+            filled: false,
+            stroke_width: p(TIME_LINE_WIDTH * width).max(1) as u32,
+        };
+        match kind {
+            Key::Line { dashed: true, .. } => {
+                let dash = key / 3;
+                area.draw(&PathElement::new(vec![(x, y), (x + dash, y)], style))?;
+                area.draw(&PathElement::new(vec![(x + 2 * dash, y), (x + key, y)], style))?;
+            }
+            Key::Line { dashed: false, .. } => area.draw(&PathElement::new(vec![(x, y), (x + key, y)], style))?,
+            Key::Dot => area.draw(&Circle::new((x + key / 2, y), p(4.0).max(1) as u32, color.filled()))?,
+            Key::Cross => area.draw(&Cross::new(
+                (x + key / 2, y),
+                p(5.0).max(1) as u32,
+                ShapeStyle { color: color.to_rgba(), filled: false, stroke_width: p(2.0).max(1) as u32 },
+            ))?,
+        }
+        let font =
+            ("sans-serif", size).into_font().color(&RGBColor(17, 24, 39)).pos(Pos::new(HPos::Left, VPos::Center));
+        area.draw(&Text::new(label.to_string(), (x + key + gap, y), font))?;
+    }
+    Ok(())
+}
+
+/// The plot rectangle of a chart in its drawing area's pixels: left, top, right, bottom.
+fn plot_rect<DB: DrawingBackend, C: plotters::coord::CoordTranslate>(chart: &ChartContext<'_, DB, C>) -> [i32; 4] {
+    let plot = chart.plotting_area();
+    let (bx, by) = plot.get_base_pixel();
+    let (w, h) = plot.dim_in_pixel();
+    [bx, by, bx + w as i32, by + h as i32]
+}
+
+/// Where a drawn time chart's plot sits and what it shows at the cursor, for the page's pointer
+/// handling and readout (so it need not guess the chart's insets).
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Drawn {
+    /// The plotting rectangle in device pixels of the canvas: left, top, right, bottom.
+    pub plot: [i32; 4],
+    /// The time axis's range, s: the plot's left and right edges.
+    pub t_range: [f64; 2],
+    /// Each line's value at the cursor (none without a cursor inside the time range).
+    pub readout: Vec<Readout>,
+    /// The y axis's label, with its unit.
+    pub y_label: String,
+}
+
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Readout {
+    pub label: String,
+    /// CSS colour of the line.
+    pub color: String,
+    pub value: f64,
+}
+
+/// Each line's value at time `t` (linear between samples; none outside a line's time span).
+pub fn readout(spec: &ChartSpec, t: f64) -> Vec<Readout> {
+    if !t.is_finite() {
+        return Vec::new();
+    }
+    spec.lines
+        .iter()
+        .filter_map(|l| {
+            ridelab_model::measured::interpolate(l.t, &l.y, t).map(|value| Readout {
+                label: l.label.to_string(),
+                color: format!("rgb({}, {}, {})", l.color.0, l.color.1, l.color.2),
+                value,
+            })
+        })
+        .collect()
+}
+
+/// Draw a chart on a drawing area: title, axes with units, a legend naming every line, the
+/// shaded spans and the cursor. Returns where the plot sits and the readout at the cursor.
+pub fn draw<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, spec: &ChartSpec) -> Result<Drawn, String>
+where
+    DB::ErrorType: 'static,
+{
+    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| format!("{x:?}");
+    let s = spec.scale.max(0.5);
+    let px = |v: f64| (v * s).round() as u32;
+    area.fill(&WHITE).map_err(e)?;
+    let (t0, t1, y0, y1) = range(&spec.lines);
+    let font = |size: f64| ("sans-serif", size * s);
+    let mut chart = frame(area, spec.title, t0..t1, y0..y1, s)?;
+    chart
+        .configure_mesh()
+        .x_desc("time (s)")
+        .y_desc(spec.y_label)
+        .label_style(font(11.0))
+        .axis_desc_style(font(12.0))
+        .light_line_style(RGBColor(241, 245, 249))
+        .bold_line_style(RGBColor(226, 232, 240))
+        .x_labels(10)
+        .y_labels(6)
+        // A minor line or two between labels (plotters' default, ten, is a hundred strokes a
+        // chart, each a canvas call: most of a redraw's calls once the lines are simplified).
+        .max_light_lines(2)
+        .draw()
+        .map_err(e)?;
+    for (a, b) in &spec.spans {
+        chart
+            .draw_series(std::iter::once(Rectangle::new([(*a, y0), (*b, y1)], spec.span_color.mix(0.18).filled())))
+            .map_err(e)?;
+    }
+    // Two points a pixel column, then only those that move the line by a quarter pixel.
+    let (pw, ph) = chart.plotting_area().dim_in_pixel();
+    let (sx, sy) = (pw.max(1) as f64 / (t1 - t0), ph.max(1) as f64 / (y1 - y0));
+    for l in &spec.lines {
+        let pts = minmax(l.t, &l.y, t0, t1, pw as usize);
+        // (A single sample spans no time: nothing to simplify, and no finite scale.)
+        let pts: Vec<(f64, f64)> = if sx.is_finite() && sy.is_finite() {
+            let in_px: Vec<(f64, f64)> = pts.iter().map(|&(t, y)| ((t - t0) * sx, (y - y0) * sy)).collect();
+            simplify(&in_px, 0.25).into_iter().map(|i| pts[i]).collect()
+        } else {
+            pts
+        };
+        let style =
+            ShapeStyle { color: l.color.to_rgba(), filled: false, stroke_width: px(TIME_LINE_WIDTH * l.width).max(1) };
+        if l.dashed {
+            chart.draw_series(DashedLineSeries::new(pts, px(6.0), px(4.0), style)).map_err(e)?;
+        } else {
+            chart.draw_series(LineSeries::new(pts, style)).map_err(e)?;
+        }
+    }
+    let cursor_in = spec.cursor.is_finite() && spec.cursor >= t0 && spec.cursor <= t1;
+    if cursor_in {
+        chart
+            .draw_series(std::iter::once(PathElement::new(
+                vec![(spec.cursor, y0), (spec.cursor, y1)],
+                ShapeStyle { color: RGBColor(15, 23, 42).mix(0.6), filled: false, stroke_width: px(1.0).max(1) },
+            )))
+            .map_err(e)?;
+    }
+    let plot = chart.plotting_area();
+    let (bx, by) = plot.get_base_pixel();
+    let (w, h) = plot.dim_in_pixel();
+    let keys: Vec<(&str, RGBColor, Key)> =
+        spec.lines.iter().map(|l| (l.label, l.color, Key::Line { dashed: l.dashed, width: l.width })).collect();
+    key_legend(area, &keys, [bx, by, bx + w as i32, by + h as i32], Corner::UpperRight, s).map_err(e)?;
+    area.present().map_err(e)?;
+    Ok(Drawn {
+        plot: [bx, by, bx + w as i32, by + h as i32],
+        t_range: [t0, t1],
+        readout: if cursor_in { readout(spec, spec.cursor) } else { Vec::new() },
+        y_label: spec.y_label.to_string(),
+    })
+}
+
+/// A spectrum chart: one line per mode on log-log axes.
+pub struct SpectrumSpec<'a> {
+    pub title: &'a str,
+    pub y_label: &'a str,
+    /// (mode, frequencies Hz, values).
+    pub lines: Vec<(Mode, &'a [f64], &'a [f64])>,
+    pub scale: f64,
+}
+
+/// Draw spectra on log-log axes (frequency 0.2 Hz to the data's top; zero and negative values
+/// are left out), a legend naming each mode.
+pub fn draw_spectrum<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, spec: &SpectrumSpec) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| format!("{x:?}");
+    let s = spec.scale.max(0.5);
+    let px = |v: f64| (v * s).round() as u32;
+    let font = |size: f64| ("sans-serif", size * s);
+    area.fill(&WHITE).map_err(e)?;
+    let f_lo = 0.2;
+    let pts = |f: &[f64], v: &[f64]| -> Vec<(f64, f64)> {
+        f.iter().zip(v).filter(|(f, v)| **f >= f_lo && **v > 0.0 && v.is_finite()).map(|(f, v)| (*f, *v)).collect()
+    };
+    let all: Vec<(f64, f64)> = spec.lines.iter().flat_map(|(_, f, v)| pts(f, v)).collect();
+    let f_hi = all.iter().map(|p| p.0).fold(f_lo * 10.0, f64::max);
+    let (mut lo, mut hi) = all.iter().fold((f64::INFINITY, 0.0f64), |(a, b), p| (a.min(p.1), b.max(p.1)));
+    if !lo.is_finite() || hi <= 0.0 {
+        (lo, hi) = (1e-6, 1.0);
+    }
+    // At most ten decades below the top: the floor of a spectrum is numerical noise.
+    let lo = lo.max(hi * 1e-10) * 0.5;
+    let top = caption(area, spec.title, 14.0 * s, px(8.0), px(22.0))?;
+    let mut chart = ChartBuilder::on(area)
+        .margin(px(8.0))
+        .margin_right(px(22.0))
+        .margin_top(top)
+        .x_label_area_size(px(34.0))
+        .y_label_area_size(px(70.0))
+        .build_cartesian_2d((f_lo..f_hi).log_scale(), (lo..hi * 2.0).log_scale())
+        .map_err(|x| format!("{x:?}"))?;
+    chart
+        .configure_mesh()
+        .x_desc("frequency (Hz, log axis)")
+        .y_desc(spec.y_label)
+        .x_label_formatter(&|v| format!("{v:.3}"))
+        .y_label_formatter(&|v| format!("{v:.0e}"))
+        .label_style(font(11.0))
+        .axis_desc_style(font(12.0))
+        .light_line_style(RGBColor(241, 245, 249))
+        .bold_line_style(RGBColor(226, 232, 240))
+        .draw()
+        .map_err(e)?;
+    for (m, f, v) in &spec.lines {
+        let c = mode_color(*m);
+        chart
+            .draw_series(LineSeries::new(
+                pts(f, v),
+                ShapeStyle { color: c.to_rgba(), filled: false, stroke_width: px(1.6).max(1) },
+            ))
+            .map_err(e)?;
+    }
+    let keys: Vec<(&str, RGBColor, Key)> = spec
+        .lines
+        .iter()
+        .map(|(m, _, _)| (m.label(), mode_color(*m), Key::Line { dashed: false, width: 1.0 }))
+        .collect();
+    key_legend(area, &keys, plot_rect(&chart), Corner::UpperRight, s).map_err(e)?;
+    area.present().map_err(e)?;
+    Ok(())
+}
+
+/// Box plots of a Monte Carlo study: per metric panel, one box per mode (5th to 95th
+/// percentile, the median across it, whiskers to the extremes).
+pub fn draw_robust<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    report: &ridelab_analysis::robust::RobustReport,
+    metrics: &[&str],
+    scale: f64,
+) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| format!("{x:?}");
+    let s = scale.max(0.5);
+    let px = |v: f64| (v * s).round() as u32;
+    let font = |size: f64| ("sans-serif", size * s);
+    area.fill(&WHITE).map_err(e)?;
+    let panels = area.split_evenly((1, metrics.len().max(1)));
+    for (panel, name) in panels.iter().zip(metrics) {
+        let Some(def) = ridelab_model::metrics::METRICS.iter().find(|d| d.name == *name) else { continue };
+        let k = def.display_scale;
+        let boxes: Vec<(usize, Mode, &ridelab_analysis::robust::Spread)> = report
+            .modes
+            .iter()
+            .enumerate()
+            .filter_map(|(i, m)| report.metrics.get(m).and_then(|per| per.get(*name)).map(|sp| (i, *m, sp)))
+            .collect();
+        let (lo, hi) = boxes
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), (_, _, sp)| (a.min(sp.min * k), b.max(sp.max * k)));
+        let (lo, hi) = if lo.is_finite() { (lo, hi) } else { (0.0, 1.0) };
+        let pad = 0.08 * (hi - lo).max(1e-9);
+        let n = report.modes.len().max(1);
+        let labels: Vec<&str> = report.modes.iter().map(|m| m.label()).collect();
+        let top = caption(panel, &format!("{} ({})", def.label, def.display_unit), 13.0 * s, px(8.0), px(8.0))?;
+        let mut chart = ChartBuilder::on(panel)
+            .margin(px(8.0))
+            .margin_top(top)
+            .x_label_area_size(px(28.0))
+            .y_label_area_size(px(56.0))
+            .build_cartesian_2d(-0.5..n as f64 - 0.5, (lo - pad)..(hi + pad))
+            .map_err(|x| format!("{x:?}"))?;
+        let label_at = |v: &f64| {
+            let i = v.round();
+            if (v - i).abs() < 1e-6 && i >= 0.0 {
+                labels.get(i as usize).map(|l| l.to_string()).unwrap_or_default()
+            } else {
+                String::new()
+            }
+        };
+        chart
+            .configure_mesh()
+            .disable_x_mesh()
+            .x_labels(n)
+            .x_label_formatter(&label_at)
+            .label_style(font(11.0))
+            .draw()
+            .map_err(e)?;
+        for (i, m, sp) in &boxes {
+            let c = mode_color(*m);
+            let x = *i as f64;
+            let line = ShapeStyle { color: c.to_rgba(), filled: false, stroke_width: px(2.0).max(1) };
+            chart
+                .draw_series(std::iter::once(PathElement::new(vec![(x, sp.min * k), (x, sp.max * k)], line)))
+                .map_err(e)?;
+            chart
+                .draw_series(std::iter::once(Rectangle::new(
+                    [(x - 0.25, sp.p5 * k), (x + 0.25, sp.p95 * k)],
+                    c.mix(0.35).filled(),
+                )))
+                .map_err(e)?;
+            chart
+                .draw_series(std::iter::once(Rectangle::new([(x - 0.25, sp.p5 * k), (x + 0.25, sp.p95 * k)], line)))
+                .map_err(e)?;
+            let median = ShapeStyle { color: BLACK.to_rgba(), filled: false, stroke_width: px(2.5).max(1) };
+            chart
+                .draw_series(std::iter::once(PathElement::new(
+                    vec![(x - 0.25, sp.p50 * k), (x + 0.25, sp.p50 * k)],
+                    median,
+                )))
+                .map_err(e)?;
+        }
+    }
+    area.present().map_err(e)?;
+    Ok(())
+}
+
+/// A root-locus plot: pole paths per branch (one colour each) and marked poles.
+pub struct LocusSpec<'a> {
+    pub title: &'a str,
+    /// For each branch: label, colour, poles [re, im] (rad/s) along the gain sweep.
+    pub branches: Vec<(String, RGBColor, Vec<[f64; 2]>)>,
+    /// Poles at the current gain, marked.
+    pub marked: Vec<[f64; 2]>,
+    pub scale: f64,
+}
+
+/// Draw a root locus (real part vs imaginary part, rad/s).
+pub fn draw_locus<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, spec: &LocusSpec) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| format!("{x:?}");
+    let s = spec.scale.max(0.5);
+    let px = |v: f64| (v * s).round() as u32;
+    area.fill(&WHITE).map_err(e)?;
+    let (x0, x1, y1) = locus_window(spec);
+    let font = |size: f64| ("sans-serif", size * s);
+    let mut chart = frame(area, spec.title, x0..x1, -y1..y1, s)?;
+    chart
+        .configure_mesh()
+        .x_desc("real part (rad/s)")
+        .y_desc("imaginary part (rad/s)")
+        .label_style(font(11.0))
+        .axis_desc_style(font(12.0))
+        .light_line_style(RGBColor(241, 245, 249))
+        .draw()
+        .map_err(e)?;
+    // Only what lies inside the window (plotters would pin the rest to its edges).
+    let inside = |p: &&[f64; 2]| p[0] >= x0 && p[0] <= x1 && p[1].abs() <= y1;
+    for (_, color, pts) in &spec.branches {
+        chart
+            .draw_series(pts.iter().filter(inside).map(|p| Circle::new((p[0], p[1]), px(1.6), color.filled())))
+            .map_err(e)?;
+    }
+    chart
+        .draw_series(spec.marked.iter().filter(inside).map(|p| {
+            Cross::new(
+                (p[0], p[1]),
+                px(6.0),
+                ShapeStyle { color: BLACK.to_rgba(), filled: false, stroke_width: px(2.0) },
+            )
+        }))
+        .map_err(e)?;
+    // The legend in the lower left: the region of interest is the right half (the dominant
+    // poles and the imaginary-axis crossing), and the locus is symmetric, so the lower left
+    // quadrant repeats the upper one.
+    let mut keys: Vec<(&str, RGBColor, Key)> =
+        spec.branches.iter().map(|(l, c, _)| (l.as_str(), *c, Key::Dot)).collect();
+    keys.push(("current K_f", BLACK, Key::Cross));
+    key_legend(area, &keys, plot_rect(&chart), Corner::LowerLeft, s).map_err(e)?;
+    area.present().map_err(e)?;
+    Ok(())
+}
+
+/// The locus's window (real from, real to, ±imaginary), rad/s: around the poles that matter,
+/// the marked (current K_f) ones nearest the imaginary axis, with the axis itself in view.
+/// Poles far to the left (the fast valve and filter poles) fall outside and are clipped.
+pub fn locus_window(spec: &LocusSpec) -> (f64, f64, f64) {
+    let all: Vec<[f64; 2]> =
+        spec.branches.iter().flat_map(|b| b.2.iter().copied()).chain(spec.marked.iter().copied()).collect();
+    if all.is_empty() {
+        return (-1.0, 1.0, 1.0);
+    }
+    // The dominant marked pole: the least-damped oscillatory one (else the slowest).
+    let norm = |p: &[f64; 2]| (p[0] * p[0] + p[1] * p[1]).sqrt();
+    let oscillatory = spec.marked.iter().filter(|p| p[1].abs() > 1e-9).map(norm).fold(0.0f64, f64::max);
+    let reach = if oscillatory > 0.0 { oscillatory } else { spec.marked.iter().map(norm).fold(0.0f64, f64::min) };
+    let r = if reach > 0.0 { 2.5 * reach } else { all.iter().map(|p| p[0].abs().max(p[1].abs())).fold(1.0, f64::max) };
+    let right = all.iter().map(|p| p[0]).filter(|x| *x > 0.0 && *x < r).fold(0.0f64, f64::max);
+    (-r, right + 0.08 * r, r)
+}
+
+/// A sweep result: a line per mode over one axis, or a heatmap of one mode over two.
+pub struct SweepSpec<'a> {
+    pub title: &'a str,
+    pub x_label: &'a str,
+    pub y_label: &'a str,
+    pub xs: &'a [f64],
+    /// Second axis values (empty: a line chart).
+    pub ys: &'a [f64],
+    /// Lines: (label, colour, values over xs). Heatmap: one entry, values row-major [iy][ix].
+    pub data: Vec<(String, RGBColor, Vec<f64>)>,
+    pub log_x: bool,
+    /// The variant to mark: [ix] on lines, [ix, iy] on a heatmap.
+    pub picked: Option<Vec<usize>>,
+    pub scale: f64,
+}
+
+/// A sweep chart as a front end describes it (JSON): every field required, unknown ones
+/// refused, so that a mistake is an error naming the field rather than a silent default.
+#[derive(Clone, Debug, PartialEq, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepChart {
+    pub title: String,
+    /// The axes' labels, with their units.
+    pub x_label: String,
+    pub y_label: String,
+    /// First axis values.
+    pub xs: Vec<f64>,
+    /// Second axis values (empty: a line chart over `xs`).
+    pub ys: Vec<f64>,
+    pub log_x: bool,
+    /// Lines: one per mode, `values` over `xs`. Heatmap: exactly one, row-major [iy][ix].
+    pub data: Vec<SweepData>,
+    /// The variant to mark (optional): [ix] on lines, [ix, iy] on a heatmap.
+    #[serde(default)]
+    pub picked: Option<Vec<usize>>,
+}
+
+#[derive(Clone, Debug, PartialEq, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepData {
+    pub label: String,
+    /// Its colour is the mode's.
+    pub mode: Mode,
+    /// null: no value (the run failed).
+    pub values: Vec<Option<f64>>,
+}
+
+impl SweepChart {
+    /// Parse and check a sweep chart; the error names the field and the rule.
+    pub fn from_json(text: &str) -> Result<SweepChart, String> {
+        let de = &mut serde_json::Deserializer::from_str(text);
+        let c: SweepChart = serde_path_to_error::deserialize(de).map_err(|e| {
+            let path = e.path().to_string();
+            let inner = ridelab_model::validate::plain_words(&e.into_inner().to_string());
+            if path == "." {
+                inner
+            } else {
+                format!("{path}: {inner}")
+            }
+        })?;
+        c.check()?;
+        Ok(c)
+    }
+
+    fn check(&self) -> Result<(), String> {
+        if self.xs.is_empty() {
+            return Err("xs: a sweep needs at least one value".into());
+        }
+        if self.log_x && self.xs.iter().any(|x| *x <= 0.0) {
+            return Err("xs: a log axis needs values > 0".into());
+        }
+        if self.ys.is_empty() {
+            if let Some((i, d)) = self.data.iter().enumerate().find(|(_, d)| d.values.len() != self.xs.len()) {
+                return Err(format!("data[{i}].values: {} values for {} xs", d.values.len(), self.xs.len()));
+            }
+        } else {
+            if self.data.len() != 1 {
+                return Err(format!("data: a heatmap shows exactly one series, not {}", self.data.len()));
+            }
+            let want = self.xs.len() * self.ys.len();
+            if self.data[0].values.len() != want {
+                return Err(format!("data[0].values: {} values for {want} cells (xs × ys)", self.data[0].values.len()));
+            }
+        }
+        Ok(())
+    }
+
+    /// What [`draw_sweep`] draws (missing values as NaN).
+    pub fn spec(&self, scale: f64) -> SweepSpec<'_> {
+        SweepSpec {
+            title: &self.title,
+            x_label: &self.x_label,
+            y_label: &self.y_label,
+            xs: &self.xs,
+            ys: &self.ys,
+            data: self
+                .data
+                .iter()
+                .map(|d| {
+                    (d.label.clone(), mode_color(d.mode), d.values.iter().map(|v| v.unwrap_or(f64::NAN)).collect())
+                })
+                .collect(),
+            log_x: self.log_x,
+            picked: self.picked.clone(),
+            scale,
+        }
+    }
+}
+
+fn heat(f: f64) -> RGBColor {
+    // Blue (low) to amber (high).
+    let f = f.clamp(0.0, 1.0);
+    let lerp = |a: f64, b: f64| (a + (b - a) * f).round() as u8;
+    RGBColor(lerp(37.0, 245.0), lerp(99.0, 158.0), lerp(235.0, 11.0))
+}
+
+/// Where a drawn sweep's plot sits, for the page to map a click to a variant.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct SweepDrawn {
+    /// The plotting rectangle in device pixels: left, top, right, bottom.
+    pub plot: [i32; 4],
+    /// The x axis's range at the plot's left and right edges: log10 of the values with a log
+    /// axis; cell indices −0.5 … nx − 0.5 in a heatmap.
+    pub x_range: [f64; 2],
+    /// The y axis's range at the plot's bottom and top (a heatmap: −0.5 … ny − 0.5).
+    pub y_range: [f64; 2],
+}
+
+fn three(v: f64) -> String {
+    if v != 0.0 && (v.abs() < 1e-2 || v.abs() >= 1e4) {
+        format!("{v:.2e}")
+    } else {
+        format!("{v:.3}")
+    }
+}
+
+/// Draw a sweep as lines (1 axis) or a heatmap (2 axes: a cell per variant, ticks at the cells'
+/// centres, a colour scale with its values), the picked variant marked.
+pub fn draw_sweep<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, spec: &SweepSpec) -> Result<SweepDrawn, String>
+where
+    DB::ErrorType: 'static,
+{
+    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| format!("{x:?}");
+    let s = spec.scale.max(0.5);
+    let px = |v: f64| (v * s).round() as u32;
+    let font = |size: f64| ("sans-serif", size * s);
+    area.fill(&WHITE).map_err(e)?;
+    let tx = |x: f64| if spec.log_x { x.log10() } else { x };
+    fn geometry<DB: DrawingBackend, C: plotters::coord::CoordTranslate>(
+        plot: &DrawingArea<DB, C>,
+        x: [f64; 2],
+        y: [f64; 2],
+    ) -> SweepDrawn {
+        let (bx, by) = plot.get_base_pixel();
+        let (w, h) = plot.dim_in_pixel();
+        SweepDrawn { plot: [bx, by, bx + w as i32, by + h as i32], x_range: x, y_range: y }
+    }
+    let drawn;
+    if spec.ys.is_empty() {
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for (_, _, v) in &spec.data {
+            for z in v.iter().filter(|z| z.is_finite()) {
+                lo = lo.min(*z);
+                hi = hi.max(*z);
+            }
+        }
+        if !lo.is_finite() {
+            (lo, hi) = (0.0, 1.0);
+        }
+        let pad = 0.08 * (hi - lo).max(1e-9);
+        let (a, b) = (tx(spec.xs[0]), tx(*spec.xs.last().unwrap()));
+        let (x0, x1) = (a.min(b), a.max(b) + 1e-12);
+        let mut chart = frame(area, spec.title, x0..x1, lo - pad..hi + pad, s)?;
+        chart
+            .configure_mesh()
+            .x_desc(if spec.log_x { format!("{} (log axis)", spec.x_label) } else { spec.x_label.to_string() })
+            .x_label_formatter(&|v| if spec.log_x { three(10f64.powf(*v)) } else { three(*v) })
+            .y_desc(spec.y_label)
+            .label_style(font(11.0))
+            .axis_desc_style(font(12.0))
+            .draw()
+            .map_err(e)?;
+        for (_, color, v) in &spec.data {
+            let pts: Vec<(f64, f64)> =
+                spec.xs.iter().zip(v).filter(|(_, z)| z.is_finite()).map(|(x, z)| (tx(*x), *z)).collect();
+            let c = *color;
+            chart
+                .draw_series(LineSeries::new(
+                    pts.clone(),
+                    ShapeStyle { color: c.to_rgba(), filled: false, stroke_width: px(2.0) },
+                ))
+                .map_err(e)?;
+            chart.draw_series(pts.iter().map(|p| Circle::new(*p, px(3.0), c.filled()))).map_err(e)?;
+            if let Some(&[ix, ..]) = spec.picked.as_deref() {
+                if let (Some(x), Some(z)) = (spec.xs.get(ix), v.get(ix).filter(|z| z.is_finite())) {
+                    let ring = ShapeStyle { color: BLACK.to_rgba(), filled: false, stroke_width: px(2.0) };
+                    chart.draw_series(std::iter::once(Circle::new((tx(*x), *z), px(7.0), ring))).map_err(e)?;
+                }
+            }
+        }
+        let keys: Vec<(&str, RGBColor, Key)> =
+            spec.data.iter().map(|(l, c, _)| (l.as_str(), *c, Key::Line { dashed: false, width: 1.0 })).collect();
+        key_legend(area, &keys, plot_rect(&chart), Corner::MiddleRight, s).map_err(e)?;
+        drawn = geometry(chart.plotting_area(), [x0, x1], [lo - pad, hi + pad]);
+    } else {
+        let (nx, ny) = (spec.xs.len(), spec.ys.len());
+        let z = &spec.data[0].2;
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for v in z.iter().filter(|v| v.is_finite()) {
+            lo = lo.min(*v);
+            hi = hi.max(*v);
+        }
+        if !lo.is_finite() {
+            (lo, hi) = (0.0, 1.0);
+        }
+        let span = (hi - lo).max(1e-12);
+        // The colour scale takes a strip on the right.
+        let width = area.dim_in_pixel().0;
+        let (main, bar) = area.split_horizontally(width.saturating_sub(px(96.0)));
+        let (xr, yr) = (-0.5..nx as f64 - 0.5, -0.5..ny as f64 - 0.5);
+        let mut chart = frame(&main, spec.title, xr.clone(), yr.clone(), s)?;
+        // Ticks at the cells' centres (integer positions), labelled with the axis values.
+        let at = |v: f64, n: usize| -> Option<usize> {
+            let i = v.round();
+            ((v - i).abs() < 1e-6 && i >= 0.0 && (i as usize) < n).then_some(i as usize)
+        };
+        let fx = |v: &f64| at(*v, nx).map(|i| three(spec.xs[i])).unwrap_or_default();
+        let fy = |v: &f64| at(*v, ny).map(|i| three(spec.ys[i])).unwrap_or_default();
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_desc(spec.x_label)
+            .y_desc(spec.y_label)
+            .x_labels(nx.min(10))
+            .y_labels(ny.min(10))
+            .x_label_formatter(&fx)
+            .y_label_formatter(&fy)
+            .label_style(font(10.0))
+            .axis_desc_style(font(12.0))
+            .draw()
+            .map_err(e)?;
+        for iy in 0..ny {
+            for ix in 0..nx {
+                let v = z.get(iy * nx + ix).copied().unwrap_or(f64::NAN);
+                let c = if v.is_finite() { heat((v - lo) / span) } else { RGBColor(229, 231, 235) };
+                let (x, y) = (ix as f64, iy as f64);
+                chart
+                    .draw_series(std::iter::once(Rectangle::new([(x - 0.5, y - 0.5), (x + 0.5, y + 0.5)], c.filled())))
+                    .map_err(e)?;
+            }
+        }
+        if let Some(&[ix, iy]) = spec.picked.as_deref() {
+            let (x, y) = (ix as f64, iy as f64);
+            let edge = ShapeStyle { color: BLACK.to_rgba(), filled: false, stroke_width: px(3.0) };
+            chart
+                .draw_series(std::iter::once(Rectangle::new([(x - 0.5, y - 0.5), (x + 0.5, y + 0.5)], edge)))
+                .map_err(e)?;
+        }
+        drawn = geometry(chart.plotting_area(), [xr.start, xr.end], [yr.start, yr.end]);
+        // The colour scale: the metric's values from low (blue) to high (amber).
+        let mut scale = ChartBuilder::on(&bar)
+            .margin_top(px(34.0))
+            .margin_bottom(px(40.0))
+            .margin_right(px(6.0))
+            .y_label_area_size(px(58.0))
+            .build_cartesian_2d(0.0..1.0, lo..lo + span)
+            .map_err(|x| format!("{x:?}"))?;
+        scale
+            .configure_mesh()
+            .disable_mesh()
+            .disable_x_axis()
+            .y_labels(5)
+            .y_label_formatter(&|v| three(*v))
+            .label_style(font(10.0))
+            .draw()
+            .map_err(e)?;
+        let steps = 48;
+        scale
+            .draw_series((0..steps).map(|k| {
+                let (a, b) = (lo + span * k as f64 / steps as f64, lo + span * (k + 1) as f64 / steps as f64);
+                Rectangle::new([(0.0, a), (1.0, b)], heat((k as f64 + 0.5) / steps as f64).filled())
+            }))
+            .map_err(e)?;
+    }
+    area.present().map_err(e)?;
+    Ok(drawn)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn minmax_keeps_every_extreme_and_time_order() {
+        let t: Vec<f64> = (0..10_000).map(|i| i as f64 * 1e-3).collect();
+        let mut y: Vec<f64> = t.iter().map(|t| (7.0 * t).sin()).collect();
+        y[1234] = 5.0; // a one-sample spike
+        y[8765] = -4.0;
+        let d = minmax(&t, &y, 0.0, 10.0, 300);
+        assert!(d.len() <= 600);
+        assert!(d.windows(2).all(|w| w[0].0 <= w[1].0));
+        let max = d.iter().fold(f64::NEG_INFINITY, |m, p| m.max(p.1));
+        let min = d.iter().fold(f64::INFINITY, |m, p| m.min(p.1));
+        assert_eq!(max, 5.0);
+        assert_eq!(min, -4.0);
+        // Short series pass through untouched.
+        assert_eq!(minmax(&t[..100], &y[..100], 0.0, 0.1, 300).len(), 100);
+    }
+
+    /// Distance from q to the segment a–b.
+    fn to_segment(q: (f64, f64), a: (f64, f64), b: (f64, f64)) -> f64 {
+        let (vx, vy) = (b.0 - a.0, b.1 - a.1);
+        let len2 = vx * vx + vy * vy;
+        let u = if len2 > 0.0 { (((q.0 - a.0) * vx + (q.1 - a.1) * vy) / len2).clamp(0.0, 1.0) } else { 0.0 };
+        (q.0 - a.0 - u * vx).hypot(q.1 - a.1 - u * vy)
+    }
+
+    #[test]
+    fn the_simplified_line_stays_within_its_tolerance_and_drops_the_quiet_stretches() {
+        // A flat start, a decaying 8-Hz ring with a spike, as a 600-px chart decimates it.
+        let t: Vec<f64> = (0..2500).map(|i| i as f64 * 4e-3).collect();
+        let y: Vec<f64> = t
+            .iter()
+            .map(|&t| if t < 2.0 { 0.0 } else { (-(t - 2.0) / 1.5).exp() * (50.0 * (t - 2.0)).sin() })
+            .collect();
+        let mut y = y;
+        y[1500] = 3.0;
+        let pts = minmax(&t, &y, 0.0, 10.0, 600);
+        let px: Vec<(f64, f64)> = pts.iter().map(|&(t, y)| (t * 60.0, y * 100.0)).collect();
+        for tol in [0.25, 1.0] {
+            let keep = simplify(&px, tol);
+            assert_eq!((keep[0], *keep.last().unwrap()), (0, px.len() - 1));
+            assert!(keep.windows(2).all(|w| w[0] < w[1]));
+            for w in keep.windows(2) {
+                for q in &px[w[0] + 1..w[1]] {
+                    let d = to_segment(*q, px[w[0]], px[w[1]]);
+                    assert!(d <= tol + 1e-9, "a point {d} px off its segment (tolerance {tol})");
+                }
+            }
+            // The spike survives; the flat 2 s are one segment; the whole far fewer points.
+            assert!(keep.iter().any(|&i| pts[i].1 == 3.0));
+            assert!(keep.iter().filter(|&&i| pts[i].0 < 1.99).count() <= 1, "{tol}");
+            assert!(keep.len() < px.len() * 3 / 4, "{} of {}", keep.len(), px.len());
+        }
+        // A rough line (a deterministic random walk with jumps), every point checked.
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut walk = Vec::new();
+        let mut yv = 0.0;
+        for k in 0..5000 {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            let u = (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+            yv += if k % 97 == 0 { 40.0 * u } else { 0.6 * u };
+            walk.push((k as f64 * 0.13 * (k % 3) as f64 / 2.0 + k as f64 * 0.1, yv));
+        }
+        let keep = simplify(&walk, 0.25);
+        for w in keep.windows(2) {
+            for q in &walk[w[0] + 1..w[1]] {
+                assert!(to_segment(*q, walk[w[0]], walk[w[1]]) <= 0.25 + 1e-9);
+            }
+        }
+        // Nothing to simplify: two points, or no tolerance.
+        assert_eq!(simplify(&px[..2], 0.25), [0, 1]);
+        assert_eq!(simplify(&px[..50], 0.0).len(), 50);
+    }
+}
+
+/// A tuning's Pareto front to draw (JSON from the page): the front's points in two
+/// objectives, the reference (the set's own gains) and the picked point.
+#[derive(Clone, Debug, PartialEq, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FrontChart {
+    pub title: String,
+    /// The objectives' labels, with their units.
+    pub x_label: String,
+    pub y_label: String,
+    /// Each front point's (objective 1, objective 2).
+    pub points: Vec<[f64; 2]>,
+    /// The reference point, when known.
+    #[serde(default)]
+    pub reference: Option<[f64; 2]>,
+    /// The front point to mark.
+    #[serde(default)]
+    pub picked: Option<usize>,
+}
+
+impl FrontChart {
+    /// Parse and check a front chart; the error names the field and the rule.
+    pub fn from_json(text: &str) -> Result<FrontChart, String> {
+        let de = &mut serde_json::Deserializer::from_str(text);
+        let c: FrontChart = serde_path_to_error::deserialize(de).map_err(|e| format!("{}: {}", e.path(), e.inner()))?;
+        if let Some(i) = c.points.iter().position(|p| !(p[0].is_finite() && p[1].is_finite())) {
+            return Err(format!("points[{i}]: must be two finite numbers"));
+        }
+        if c.picked.is_some_and(|k| k >= c.points.len()) {
+            return Err(format!(
+                "picked: {} is not a point index (there are {})",
+                c.picked.unwrap_or(0),
+                c.points.len()
+            ));
+        }
+        Ok(c)
+    }
+}
+
+/// Draw a Pareto front: its points joined in order of the first objective, the reference as
+/// a cross, the picked point ringed; an empty front gets a note. Returns where the plot sits
+/// (for mapping a click to the nearest point).
+pub fn draw_front<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    c: &FrontChart,
+    scale: f64,
+) -> Result<SweepDrawn, String>
+where
+    DB::ErrorType: 'static,
+{
+    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| format!("{x:?}");
+    let s = scale.max(0.5);
+    let px = |v: f64| (v * s).round() as u32;
+    let font = |size: f64| ("sans-serif", size * s);
+    area.fill(&WHITE).map_err(e)?;
+    let all: Vec<[f64; 2]> = c.points.iter().copied().chain(c.reference).collect();
+    let range = |k: usize| {
+        let (lo, hi) = all.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p[k]), b.max(p[k])));
+        let (lo, hi) = if lo.is_finite() { (lo, hi) } else { (0.0, 1.0) };
+        let pad = 0.08 * (hi - lo).max(1e-6 * lo.abs().max(1.0));
+        (lo - pad, hi + pad)
+    };
+    let ((x0, x1), (y0, y1)) = (range(0), range(1));
+    let mut chart = frame(area, &c.title, x0..x1, y0..y1, s)?;
+    chart
+        .configure_mesh()
+        .x_desc(c.x_label.as_str())
+        .y_desc(c.y_label.as_str())
+        .x_label_formatter(&|v| three(*v))
+        .y_label_formatter(&|v| three(*v))
+        .label_style(font(11.0))
+        .axis_desc_style(font(12.0))
+        .draw()
+        .map_err(e)?;
+    let arc = mode_color(Mode::Arc);
+    let pts: Vec<(f64, f64)> = c.points.iter().map(|p| (p[0], p[1])).collect();
+    chart
+        .draw_series(LineSeries::new(
+            pts.clone(),
+            ShapeStyle { color: arc.mix(0.5), filled: false, stroke_width: px(1.5) },
+        ))
+        .map_err(e)?;
+    let mut keys: Vec<(&str, RGBColor, Key)> = vec![("Pareto front (click a point to load its gains)", arc, Key::Dot)];
+    chart.draw_series(pts.iter().map(|p| Circle::new(*p, px(4.0), arc.filled()))).map_err(e)?;
+    if let Some(r) = c.reference {
+        let ink = RGBColor(17, 24, 39);
+        chart
+            .draw_series(std::iter::once(Cross::new(
+                (r[0], r[1]),
+                px(6.0),
+                ShapeStyle { color: ink.to_rgba(), filled: false, stroke_width: px(2.0) },
+            )))
+            .map_err(e)?;
+        keys.push(("reference: the gains the tuning started from", ink, Key::Cross));
+    }
+    if let Some(k) = c.picked {
+        let ring = ShapeStyle { color: BLACK.to_rgba(), filled: false, stroke_width: px(2.0) };
+        chart.draw_series(std::iter::once(Circle::new(pts[k], px(8.0), ring))).map_err(e)?;
+    }
+    if c.points.is_empty() {
+        let (l, t) = chart.plotting_area().get_base_pixel();
+        let (w, h) = chart.plotting_area().dim_in_pixel();
+        area.draw(&Text::new(
+            "no feasible point yet",
+            (l + w as i32 / 2, t + h as i32 / 2),
+            TextStyle::from(font(13.0)).color(&RGBColor(107, 114, 128)).pos(Pos::new(HPos::Center, VPos::Center)),
+        ))
+        .map_err(e)?;
+    }
+    key_legend(area, &keys, plot_rect(&chart), Corner::MiddleRight, s).map_err(e)?;
+    let (bx, by) = chart.plotting_area().get_base_pixel();
+    let (w, h) = chart.plotting_area().dim_in_pixel();
+    Ok(SweepDrawn { plot: [bx, by, bx + w as i32, by + h as i32], x_range: [x0, x1], y_range: [y0, y1] })
+}

@@ -1,0 +1,370 @@
+//! The wasm-bindgen boundary, and the only wasm-bindgen code: thin functions and one
+//! [`Session`] newtype that forward to the core ([`crate::session`], [`crate::charts`]).
+//! Whole runs happen inside WASM; the page sends scenarios and asks for summaries and charts.
+//!
+//! Values cross as JSON text (reports, tables) or typed arrays (series, packed runs). Errors
+//! cross as JavaScript `Error`s with typed properties, never JSON inside a message:
+//! `message` (a sentence naming the field), `kind` (`invalid_scenario`, `run_failed`,
+//! `bad_input`, `no_canvas`, `draw_failed`) and, for an invalid scenario, `errors`: an array
+//! of `{path, rule}`.
+
+use crate::charts::{self, ChartKind, SweepChart};
+use plotters::drawing::IntoDrawingArea;
+use ridelab_model::sim::{self, Mode, ReportOptions};
+use ridelab_model::{parse_scenario, presets, report, FieldError};
+use wasm_bindgen::prelude::*;
+
+/// A JavaScript `Error` with `kind` and `errors` properties.
+fn error(kind: &str, message: &str, errors: &[FieldError]) -> JsValue {
+    let e = js_sys::Error::new(message);
+    let set = |k: &str, v: &JsValue| {
+        let _ = js_sys::Reflect::set(&e, &JsValue::from_str(k), v);
+    };
+    set("kind", &JsValue::from_str(kind));
+    let list = js_sys::Array::new();
+    for f in errors {
+        let o = js_sys::Object::new();
+        let _ = js_sys::Reflect::set(&o, &"path".into(), &JsValue::from_str(&f.path));
+        let _ = js_sys::Reflect::set(&o, &"rule".into(), &JsValue::from_str(&f.rule));
+        list.push(&o);
+    }
+    set("errors", &list);
+    e.into()
+}
+
+fn invalid(e: ridelab_model::ScenarioError) -> JsValue {
+    error("invalid_scenario", &e.to_string(), &e.errors)
+}
+
+fn bad_input(message: impl std::fmt::Display) -> JsValue {
+    error("bad_input", &message.to_string(), &[])
+}
+
+fn modes(list: &str) -> Result<Vec<Mode>, JsValue> {
+    Mode::parse_list(list).map_err(bad_input)
+}
+
+fn mode(name: &str) -> Result<Mode, JsValue> {
+    Mode::parse(name).ok_or_else(|| bad_input(format!("unknown mode `{name}`")))
+}
+
+fn names(list: &[Mode]) -> String {
+    list.iter().map(|m| m.name()).collect::<Vec<_>>().join(",")
+}
+
+fn json(v: &impl serde::Serialize) -> String {
+    serde_json::to_string(v).expect("a model value serializes")
+}
+
+fn canvas(id: &str) -> Result<plotters_canvas::CanvasBackend, JsValue> {
+    plotters_canvas::CanvasBackend::new(id).ok_or_else(|| error("no_canvas", &format!("no canvas `{id}`"), &[]))
+}
+
+fn drawn(r: Result<(), String>) -> Result<(), JsValue> {
+    r.map_err(|e| error("draw_failed", &e, &[]))
+}
+
+/// The model version (changes whenever results can change).
+#[wasm_bindgen(js_name = modelVersion)]
+pub fn model_version() -> String {
+    ridelab_model::MODEL_VERSION.to_string()
+}
+
+/// The exact signature of every preset's runs (`ridelab_model::golden::signature`): what
+/// `wasm-core/model/tests/golden/bits.txt` holds, computed by this build; with `ensemble`, through
+/// the ensemble lanes (no series hash).
+#[wasm_bindgen(js_name = goldenBits)]
+pub fn golden_bits(ensemble: bool) -> String {
+    ridelab_model::golden::signature(ensemble)
+}
+
+/// `[{name, description, scenario, thesis: [ThesisFigure]}]` for every preset, as JSON.
+#[wasm_bindgen(js_name = presetsJson)]
+pub fn presets_json() -> String {
+    let list: Vec<_> = presets::PRESETS
+        .iter()
+        .map(|p| {
+            let thesis: Vec<_> = presets::THESIS.iter().filter(|f| f.preset == p.name).collect();
+            serde_json::json!({"name": p.name, "description": p.description, "scenario": (p.build)(), "thesis": thesis})
+        })
+        .collect();
+    json(&list)
+}
+
+/// The tunables table ([`ridelab_model::tunables::TUNABLES`]) as JSON, for the page's sliders.
+#[wasm_bindgen(js_name = tunablesJson)]
+pub fn tunables_json() -> String {
+    json(&ridelab_model::tunables::TUNABLES)
+}
+
+/// The metrics table ([`ridelab_model::metrics::METRICS`]) as JSON, for the page's cards and selectors.
+#[wasm_bindgen(js_name = metricsJson)]
+pub fn metrics_json() -> String {
+    json(&ridelab_model::metrics::METRICS)
+}
+
+/// The modes table ([`ridelab_model::sim::MODES`]) as JSON, for the page's labels and colours.
+#[wasm_bindgen(js_name = modesJson)]
+pub fn modes_json() -> String {
+    json(&ridelab_model::sim::MODES)
+}
+
+/// ISO 2631-1 Annex C's comfort scale ([`ridelab_model::metrics::COMFORT_BANDS`]) as JSON.
+#[wasm_bindgen(js_name = comfortJson)]
+pub fn comfort_json() -> String {
+    json(&ridelab_model::metrics::COMFORT_BANDS)
+}
+
+/// The likely reaction to a_w (m/s²) on Annex C's scale ([`ridelab_model::metrics::comfort`]).
+#[wasm_bindgen]
+pub fn comfort(a_w: f64) -> String {
+    ridelab_model::metrics::comfort(a_w)
+}
+
+/// The presentation's figures for a scenario given as JSON ([`ridelab_analysis::study::story`]): its ARC
+/// at the edge of stability, and on the faster valve at the presets' margin, as JSON.
+#[wasm_bindgen(js_name = storyJson)]
+pub fn story_json(scenario_json: &str) -> Result<String, JsValue> {
+    let scenario = parse_scenario(scenario_json).map_err(invalid)?;
+    Ok(json(&ridelab_analysis::study::story(&scenario)))
+}
+
+/// Run `modes` (comma-separated) on a scenario given as JSON; returns the report as JSON
+/// (what `ridelab run` prints).
+#[wasm_bindgen(js_name = runReport)]
+pub fn run_report(scenario_json: &str, modes_list: &str, series: bool, decimate: usize) -> Result<String, JsValue> {
+    let scenario = parse_scenario(scenario_json).map_err(invalid)?;
+    let list = modes(modes_list)?;
+    let rep = report(&scenario, &list, ReportOptions { series, decimate: decimate.max(1), spectra: None })
+        .map_err(|e| error("run_failed", &e.to_string(), &[]))?;
+    Ok(json(&rep))
+}
+
+/// Draw a sweep's result (JSON, [`SweepChart`]: lines over one axis or a heatmap over two);
+/// returns JSON [`charts::SweepDrawn`], where the plot sits (for mapping clicks to variants).
+#[wasm_bindgen(js_name = drawSweep)]
+pub fn draw_sweep(canvas_id: &str, spec_json: &str, scale: f64) -> Result<String, JsValue> {
+    let chart = SweepChart::from_json(spec_json).map_err(bad_input)?;
+    charts::draw_sweep(&canvas(canvas_id)?.into_drawing_area(), &chart.spec(scale))
+        .map(|d| json(&d))
+        .map_err(|e| error("draw_failed", &e, &[]))
+}
+
+/// Draw a tuning's Pareto front (JSON, [`charts::FrontChart`]); returns JSON
+/// [`charts::SweepDrawn`], where the plot sits (for mapping a click to a point).
+#[wasm_bindgen(js_name = drawFront)]
+pub fn draw_front(canvas_id: &str, spec_json: &str, scale: f64) -> Result<String, JsValue> {
+    let chart = charts::FrontChart::from_json(spec_json).map_err(bad_input)?;
+    charts::draw_front(&canvas(canvas_id)?.into_drawing_area(), &chart, scale)
+        .map(|d| json(&d))
+        .map_err(|e| error("draw_failed", &e, &[]))
+}
+
+/// The auto-tuner's objectives ([`ridelab_model::metrics::objective_defs`]) as JSON, for the page's
+/// Auto-tune panel.
+#[wasm_bindgen(js_name = objectivesJson)]
+pub fn objectives_json() -> String {
+    json(&ridelab_model::metrics::objective_defs())
+}
+
+/// A Monte Carlo study of a scenario (JSON) with a spec (JSON, [`ridelab_analysis::robust::RobustSpec`]);
+/// `progress(done, total)` is called every few samples. Returns the report as JSON.
+#[wasm_bindgen(js_name = robustStudy)]
+pub fn robust_study(scenario_json: &str, spec_json: &str, progress: &js_sys::Function) -> Result<String, JsValue> {
+    let scenario = parse_scenario(scenario_json).map_err(invalid)?;
+    let de = &mut serde_json::Deserializer::from_str(spec_json);
+    let spec: ridelab_analysis::robust::RobustSpec =
+        serde_path_to_error::deserialize(de).map_err(|e| bad_input(format!("{}: {}", e.path(), e.inner())))?;
+    let report = ridelab_analysis::robust::study(&scenario, &spec, &|done, total| {
+        if done % 5 == 0 || done == total {
+            let _ = progress.call2(&JsValue::NULL, &JsValue::from(done as f64), &JsValue::from(total as f64));
+        }
+    })
+    .map_err(invalid)?;
+    Ok(json(&report))
+}
+
+/// Draw a Monte Carlo report (JSON, as `robustStudy` returns it): box plots of `metrics`
+/// (comma-separated metric names) per mode.
+#[wasm_bindgen(js_name = drawRobust)]
+pub fn draw_robust(canvas_id: &str, report_json: &str, metrics: &str, scale: f64) -> Result<(), JsValue> {
+    let report: ridelab_analysis::robust::RobustReport = serde_json::from_str(report_json).map_err(bad_input)?;
+    let names: Vec<&str> = metrics.split(',').map(str::trim).filter(|m| !m.is_empty()).collect();
+    drawn(charts::draw_robust(&canvas(canvas_id)?.into_drawing_area(), &report, &names, scale))
+}
+
+/// A live session ([`crate::session::Session`]). The page runs one in a Web Worker to
+/// simulate and one on the page to draw, moving runs between them with `packRun` and
+/// `loadRun`.
+#[wasm_bindgen]
+#[derive(Default)]
+pub struct Session(crate::session::Session);
+
+#[wasm_bindgen]
+impl Session {
+    #[wasm_bindgen(constructor)]
+    pub fn new() -> Session {
+        Session::default()
+    }
+
+    /// Set the scenario (JSON, validated; every failing field in the error); returns the
+    /// modes (comma-separated) whose kept run it leaves stale.
+    #[wasm_bindgen(js_name = setScenario)]
+    pub fn set_scenario(&mut self, scenario_json: &str) -> Result<String, JsValue> {
+        Ok(names(&self.0.set_scenario(parse_scenario(scenario_json).map_err(invalid)?)))
+    }
+
+    /// The current scenario, resolved, as JSON.
+    pub fn scenario(&self) -> String {
+        json(self.0.scenario())
+    }
+
+    /// Bring the runs of `modes` up to date; returns the summary as JSON (`{model_version,
+    /// results: {mode: {metrics} | {error}}, reductions, recomputed}`).
+    pub fn run(&mut self, modes_list: &str) -> Result<String, JsValue> {
+        Ok(json(&self.0.run(&modes(modes_list)?)))
+    }
+
+    /// A mode's kept run packed into one array (empty if there is none), for `loadRun`.
+    #[wasm_bindgen(js_name = packRun)]
+    pub fn pack_run(&self, mode_name: &str) -> Result<Vec<f64>, JsValue> {
+        Ok(self.0.packed(mode(mode_name)?).unwrap_or_default())
+    }
+
+    /// Take a run computed by another session (`packRun`'s array) as this mode's run.
+    #[wasm_bindgen(js_name = loadRun)]
+    pub fn load_run(&mut self, mode_name: &str, data: &[f64]) -> Result<(), JsValue> {
+        let m = mode(mode_name)?;
+        let (metrics, series) = sim::unpack_run(data).ok_or_else(|| bad_input("not a packed run"))?;
+        self.0.load_run(m, crate::session::Run { metrics, series });
+        Ok(())
+    }
+
+    /// Record that a mode's run for the current scenario failed elsewhere.
+    #[wasm_bindgen(js_name = failRun)]
+    pub fn fail_run(&mut self, mode_name: &str, message: &str) -> Result<(), JsValue> {
+        self.0.fail_run(mode(mode_name)?, message);
+        Ok(())
+    }
+
+    /// One output series of a mode's kept run (empty if there is none).
+    pub fn series(&self, mode_name: &str, name: &str) -> Result<Vec<f64>, JsValue> {
+        Ok(self.0.series(mode(mode_name)?, name).map(<[f64]>::to_vec).unwrap_or_default())
+    }
+
+    /// The 1-s running r.m.s. of a mode's Wk-weighted cab acceleration, m/s² (empty if it has no
+    /// kept run): the presentation's vibration meters.
+    #[wasm_bindgen(js_name = runningAw)]
+    pub fn running_aw(&self, mode_name: &str) -> Result<Vec<f64>, JsValue> {
+        Ok(self.0.running_aw(mode(mode_name)?).unwrap_or_default())
+    }
+
+    /// The kept runs as the CLI's CSV table.
+    pub fn csv(&self) -> String {
+        self.0.csv()
+    }
+
+    /// Import a measured run (CSV, docs/model.md §16); returns JSON `{samples, duration,
+    /// signals, scenario}`. Errors name the line and column.
+    #[wasm_bindgen(js_name = setMeasured)]
+    pub fn set_measured(&mut self, csv: &str) -> Result<String, JsValue> {
+        let m = ridelab_model::measured::Measured::from_csv(csv).map_err(bad_input)?;
+        Ok(json(&self.0.set_measured(m)))
+    }
+
+    #[wasm_bindgen(js_name = clearMeasured)]
+    pub fn clear_measured(&mut self) {
+        self.0.clear_measured();
+    }
+
+    /// How each of `modes`' kept runs matches the measured run: JSON `{mode: [SignalFit]}`.
+    #[wasm_bindgen(js_name = measuredFit)]
+    pub fn measured_fit(&self, modes_list: &str) -> Result<String, JsValue> {
+        Ok(json(&self.0.measured_fit(&modes(modes_list)?)))
+    }
+
+    /// Draw time chart `kind` (cabin, pressure, boom, valve, road) of `modes` on the canvas
+    /// `canvas_id`, a cursor at `cursor` s (NaN: none); `scale` is the canvas's device pixel
+    /// ratio; `compact`: no title, the y axis named by its symbol and unit (the most room for
+    /// the lines: the presentation's strip chart). Returns JSON [`charts::Drawn`]: the plot
+    /// rectangle (device px), the time range and each line's value at the cursor.
+    pub fn draw(
+        &self,
+        canvas_id: &str,
+        kind: &str,
+        modes_list: &str,
+        cursor: f64,
+        scale: f64,
+        compact: bool,
+    ) -> Result<String, JsValue> {
+        let kind = ChartKind::parse(kind).ok_or_else(|| bad_input(format!("unknown chart `{kind}`")))?;
+        let mut spec = self.0.chart(kind, &modes(modes_list)?, cursor, scale);
+        if compact {
+            spec.title = "";
+            spec.y_label = kind.short_label();
+        }
+        charts::draw(&canvas(canvas_id)?.into_drawing_area(), &spec)
+            .map(|d| json(&d))
+            .map_err(|e| error("draw_failed", &e, &[]))
+    }
+
+    /// Draw `what` (`psd`, `psd_wk` or `transmissibility`) of `modes`' spectra for `hours` of
+    /// daily ride on log axes; returns JSON `{mode: {exposure, a_w_from_psd, resolution}}`.
+    #[wasm_bindgen(js_name = drawSpectrum)]
+    pub fn draw_spectrum(
+        &self,
+        canvas_id: &str,
+        what: &str,
+        modes_list: &str,
+        hours: f64,
+        scale: f64,
+    ) -> Result<String, JsValue> {
+        if !(hours > 0.0 && hours <= 24.0) {
+            return Err(bad_input("the daily ride time is in hours: above 0, at most 24"));
+        }
+        let sp = self.0.spectra(&modes(modes_list)?, hours);
+        let (title, y_label) = match what {
+            "psd" => ("Cab vertical acceleration PSD", "PSD ((m/s^2)^2/Hz)"),
+            "psd_wk" => ("Cab vertical acceleration PSD, Wk-weighted (ISO 2631-1)", "PSD ((m/s^2)^2/Hz)"),
+            "transmissibility" => {
+                ("Road-to-cab transmissibility (front road height to cab acceleration)", "gain ((m/s^2)/m)")
+            }
+            w => return Err(bad_input(format!("unknown spectrum `{w}`: psd, psd_wk or transmissibility"))),
+        };
+        let lines = sp
+            .iter()
+            .map(|(m, s)| {
+                let x = match what {
+                    "psd" => &s.cab_psd,
+                    "psd_wk" => &s.cab_psd_wk,
+                    _ => &s.transmissibility,
+                };
+                (*m, &x.f[..], &x.v[..])
+            })
+            .collect();
+        let spec = charts::SpectrumSpec { title, y_label, lines, scale };
+        drawn(charts::draw_spectrum(&canvas(canvas_id)?.into_drawing_area(), &spec))?;
+        let summary: std::collections::BTreeMap<&str, serde_json::Value> = sp
+            .iter()
+            .map(|(m, s)| {
+                (m.name(), serde_json::json!({"exposure": s.exposure, "a_w_from_psd": s.a_w_from_psd, "resolution": s.resolution}))
+            })
+            .collect();
+        Ok(json(&summary))
+    }
+
+    /// The spectra of `modes` as CSV (frequency, then each mode's PSD, weighted PSD and gain).
+    #[wasm_bindgen(js_name = spectraCsv)]
+    pub fn spectra_csv(&self, modes_list: &str, hours: f64) -> Result<String, JsValue> {
+        Ok(ridelab_model::spectrum::csv(&self.0.spectra(&modes(modes_list)?, hours)))
+    }
+
+    /// Draw the pressure loop's root locus; returns JSON `{gain, tau, damping, branches: [{tau,
+    /// best_gain, best_damping}]}`.
+    #[wasm_bindgen(js_name = drawLocus)]
+    pub fn draw_locus(&self, canvas_id: &str, scale: f64) -> Result<String, JsValue> {
+        let (spec, summary) = self.0.locus(scale).map_err(|e| error("run_failed", &e.to_string(), &[]))?;
+        drawn(charts::draw_locus(&canvas(canvas_id)?.into_drawing_area(), &spec))?;
+        Ok(json(&summary))
+    }
+}

@@ -2,9 +2,9 @@
 //! force of a sloped contact normal, each against a hand-derived case (docs/model.md §3.3).
 
 use crate::{must_run, rel};
-use ridelab_model::plant::ix;
+use ridelab_model::physics::plant::ix;
+use ridelab_model::physics::road::{sinc, Track};
 use ridelab_model::presets;
-use ridelab_model::road::{sinc, Track};
 use ridelab_model::scenario::{Profile, RoadClass};
 use ridelab_model::Mode;
 use std::f64::consts::PI;

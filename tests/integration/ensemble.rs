@@ -1,4 +1,4 @@
-//! Ensemble lanes (wasm-core/model/src/lanes.rs): every lane of an ensemble run is its scalar run,
+//! Ensemble lanes (wasm-core/model/src/numerics/lanes.rs): every lane of an ensemble run is its scalar run,
 //! bit for bit, and a lane that fails fails as its scalar run does without stopping the others.
 
 use ridelab_model::presets;

@@ -3,8 +3,8 @@
 use crate::{must_run, rel};
 use nalgebra::{Complex, DMatrix, DVector};
 use ridelab_analysis::design::{hydraulic_plant, locked_boom_modes, HydraulicPlant, PlantMass, Poly};
-use ridelab_model::hydraulics::Cylinders;
-use ridelab_model::plant::ix;
+use ridelab_model::physics::hydraulics::Cylinders;
+use ridelab_model::physics::plant::ix;
 use ridelab_model::presets;
 use ridelab_model::scenario::Profile;
 use ridelab_model::Mode;
@@ -330,7 +330,7 @@ fn a_wheel_lifts_off_rather_than_pulling_the_road() {
 /// command, bit for bit, in every state component, so the command may enter nowhere else.
 #[test]
 fn the_valve_command_enters_the_rates_only_through_command_rates() {
-    use ridelab_model::plant::{Circuit, Plant, N};
+    use ridelab_model::physics::plant::{Circuit, Plant, N};
     let s = presets::case2_loaded();
     let plant = Plant::new(&s, Circuit::Valve);
     let x0 = plant.equilibrium(s.cylinder.rod_pressure_static).unwrap();

@@ -4,7 +4,7 @@
 
 use ridelab_browser::charts::{active_spans, mode_color, ChartKind, SweepChart};
 use ridelab_browser::session::{ModeSummary, Run, Session};
-use ridelab_model::sim::{pack_run, unpack_run};
+use ridelab_model::series::{pack_run, unpack_run};
 use ridelab_model::{presets, Mode};
 
 fn short_case1() -> ridelab_model::Scenario {

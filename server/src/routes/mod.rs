@@ -78,7 +78,7 @@ pub struct ScenarioSource {
 pub fn unique_modes(requested: Vec<ridelab_model::Mode>) -> ApiResult<Vec<ridelab_model::Mode>> {
     let modes = ridelab_model::Mode::unique(requested);
     if modes.is_empty() {
-        let names: Vec<&str> = ridelab_model::sim::MODES.iter().map(|m| m.name).collect();
+        let names: Vec<&str> = ridelab_model::modes::MODES.iter().map(|m| m.name).collect();
         return Err(ApiError::field("modes", format!("must name at least one of {}", names.join(", "))));
     }
     Ok(modes)

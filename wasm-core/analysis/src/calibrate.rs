@@ -18,8 +18,9 @@
 use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
 use nalgebra::{DMatrix, DVector, Dyn, Owned};
 use ridelab_model::measured::{compare, interpolate, series_signal, Measured, SignalFit};
+use ridelab_model::modes::Mode;
 use ridelab_model::scenario::{Profile, Scenario};
-use ridelab_model::sim::{run_cancellable, Mode};
+use ridelab_model::sim::run_cancellable;
 use ridelab_model::validate::{apply_overrides, FieldError, ScenarioError};
 use serde::{Deserialize, Serialize};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};

@@ -3,11 +3,11 @@
 //! loci over K_f for a set of τ, and the locked-boom rigid-body modes.
 
 use nalgebra::{Complex, DMatrix};
-use ridelab_model::hydraulics::Cylinders;
-use ridelab_model::integrate::RunError;
-use ridelab_model::plant::{ix, Circuit, Plant, N};
+use ridelab_model::numerics::integrate::RunError;
+use ridelab_model::physics::hydraulics::Cylinders;
+use ridelab_model::physics::plant::{ix, Circuit, Plant, N};
+use ridelab_model::physics::vehicle::{mass_matrix, Kinematics};
 use ridelab_model::scenario::{FilterKind, Scenario};
-use ridelab_model::vehicle::{mass_matrix, Kinematics};
 use serde::Serialize;
 
 /// A real polynomial, coefficients in descending powers: c[0] sⁿ + … + c[n].
@@ -493,53 +493,6 @@ mod tests {
         let got = Poly::from_roots(&roots).roots();
         for (g, w) in got.iter().zip(want) {
             assert_relative_eq!(g.re, w, max_relative = 1e-6);
-        }
-    }
-
-    #[test]
-    fn the_gain_margin_finds_the_simulated_stability_limit() {
-        // The frequency-domain limit against the runs' own: K_f bisected until the ARC run
-        // stops settling (study::critical_filter_gain), on the thesis's two cases, filter only;
-        // the figures docs/model.md §7.3.1 prints.
-        let mut printed = Vec::new();
-        for (name, s) in [("case1", ridelab_model::presets::case1()), ("case2", ridelab_model::presets::case2())] {
-            let s = crate::study::filter_only(&s, &ridelab_model::presets::variants(name).unwrap());
-            let gm = gain_margin(&s).unwrap().expect("a phase crossover");
-            let sim = crate::study::critical_filter_gain(&s, s.arc.filter_gain, 4.0 * s.arc.filter_gain).unwrap();
-            printed.push(format!(
-                "{name}: {:.3e} at {:.1} Hz, {:.2} dB; runs {:.3e}, {:.1} % above",
-                gm.critical_gain,
-                gm.frequency,
-                gm.margin_db,
-                sim,
-                100.0 * (gm.critical_gain / sim - 1.0)
-            ));
-        }
-        assert_eq!(
-            printed,
-            [
-                "case1: 3.415e-7 at 28.3 Hz, 7.27 dB; runs 3.261e-7, 4.7 % above",
-                "case2: 3.415e-7 at 28.3 Hz, 7.29 dB; runs 3.252e-7, 5.0 % above"
-            ]
-        );
-        // No gain, no margin (never an infinite one).
-        let mut z = ridelab_model::presets::case1();
-        z.arc.lowering_gain = 0.0;
-        z.arc.raising_gain = 0.0;
-        assert_eq!(gain_margin(&z).unwrap(), None);
-        // On the 20 Hz valve, over τ from T_s/2 to 1 s, the design tools stay 2-10 % above
-        // the runs' limit (docs/model.md: "3-9 %").
-        let mut s = crate::study::filter_only(
-            &ridelab_model::presets::case1(),
-            &ridelab_model::presets::variants("case1").unwrap(),
-        );
-        s.valve.natural_frequency = crate::study::FAST_VALVE;
-        for i in 0..10 {
-            s.arc.filter_tau = 0.001 * 1000f64.powf(i as f64 / 9.0);
-            let k = gain_margin(&s).unwrap().unwrap().critical_gain;
-            let sim = crate::study::critical_filter_gain(&s, 0.25 * k, 1.5 * k).unwrap();
-            let above = k / sim - 1.0;
-            assert!((0.025..0.095).contains(&above), "τ = {}: {k} against {sim}", s.arc.filter_tau);
         }
     }
 

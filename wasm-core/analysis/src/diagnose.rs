@@ -6,7 +6,8 @@
 //! while the run still looks like a better one), and a boom that drifts. The thresholds are stated here and in
 //! docs/model.md §8.
 
-use ridelab_model::sim::{Mode, Series};
+use ridelab_model::modes::Mode;
+use ridelab_model::series::Series;
 use ridelab_model::{Metrics, Scenario};
 use serde::Serialize;
 

@@ -9,8 +9,8 @@
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use ridelab_model::metrics::{METRICS, METRIC_NAMES};
+use ridelab_model::modes::Mode;
 use ridelab_model::scenario::Scenario;
-use ridelab_model::sim::Mode;
 use ridelab_model::validate::{FieldError, ScenarioError, VariantBase};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;

@@ -3,9 +3,10 @@
 //! checks that the committed file is current.
 
 use ridelab_model::metrics::{change_pct, Metrics};
-use ridelab_model::presets::{self, Variants};
+use ridelab_model::modes::Mode;
+use ridelab_model::presets::{self, filter_only, Variants};
 use ridelab_model::scenario::Scenario;
-use ridelab_model::sim::{run, Mode};
+use ridelab_model::sim::run;
 use std::fmt::Write;
 
 /// Half-width of the speed band each case is also reported over, km/h, and its step.
@@ -47,16 +48,6 @@ fn band(v: &[f64]) -> String {
     let n = s.len();
     let median = if n % 2 == 1 { s[n / 2] } else { 0.5 * (s[n / 2 - 1] + s[n / 2]) };
     format!("{:+.1} ({:+.1} … {:+.1})", median, s[0], s[n - 1])
-}
-
-/// The filter-only controller (chapter 4): PD off, symmetric lowering gain, the preset's
-/// filter-only gains.
-pub fn filter_only(s: &Scenario, v: &Variants) -> Scenario {
-    let mut s = s.clone();
-    v.filter_only.apply(&mut s.arc);
-    s.arc.pd_enabled = false;
-    s.arc.lowering_gain = 1.0;
-    s
 }
 
 /// The complete controller with a long T (1 s), its gains tuned for it.
@@ -801,4 +792,56 @@ pub fn results_markdown() -> String {
         .unwrap();
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_gain_margin_finds_the_simulated_stability_limit() {
+        // The frequency-domain limit against the runs' own: K_f bisected until the ARC run
+        // stops settling (study::critical_filter_gain), on the thesis's two cases, filter only;
+        // the figures docs/model.md §7.3.1 prints.
+        let mut printed = Vec::new();
+        for (name, s) in [("case1", ridelab_model::presets::case1()), ("case2", ridelab_model::presets::case2())] {
+            let s = ridelab_model::presets::filter_only(&s, &ridelab_model::presets::variants(name).unwrap());
+            let gm = crate::design::gain_margin(&s).unwrap().expect("a phase crossover");
+            let sim = critical_filter_gain(&s, s.arc.filter_gain, 4.0 * s.arc.filter_gain).unwrap();
+            printed.push(format!(
+                "{name}: {:.3e} at {:.1} Hz, {:.2} dB; runs {:.3e}, {:.1} % above",
+                gm.critical_gain,
+                gm.frequency,
+                gm.margin_db,
+                sim,
+                100.0 * (gm.critical_gain / sim - 1.0)
+            ));
+        }
+        assert_eq!(
+            printed,
+            [
+                "case1: 3.415e-7 at 28.3 Hz, 7.27 dB; runs 3.261e-7, 4.7 % above",
+                "case2: 3.415e-7 at 28.3 Hz, 7.29 dB; runs 3.252e-7, 5.0 % above"
+            ]
+        );
+        // No gain, no margin (never an infinite one).
+        let mut z = ridelab_model::presets::case1();
+        z.arc.lowering_gain = 0.0;
+        z.arc.raising_gain = 0.0;
+        assert_eq!(crate::design::gain_margin(&z).unwrap(), None);
+        // On the 20 Hz valve, over τ from T_s/2 to 1 s, the design tools stay 2-10 % above
+        // the runs' limit (docs/model.md: "3-9 %").
+        let mut s = ridelab_model::presets::filter_only(
+            &ridelab_model::presets::case1(),
+            &ridelab_model::presets::variants("case1").unwrap(),
+        );
+        s.valve.natural_frequency = FAST_VALVE;
+        for i in 0..10 {
+            s.arc.filter_tau = 0.001 * 1000f64.powf(i as f64 / 9.0);
+            let k = crate::design::gain_margin(&s).unwrap().unwrap().critical_gain;
+            let sim = critical_filter_gain(&s, 0.25 * k, 1.5 * k).unwrap();
+            let above = k / sim - 1.0;
+            assert!((0.025..0.095).contains(&above), "τ = {}: {k} against {sim}", s.arc.filter_tau);
+        }
+    }
 }

@@ -1,7 +1,7 @@
 //! A batch's variants: explicit lists of dotted-path overrides, or the full factorial of a
 //! sweep's axes (values or ranges, linear or logarithmic). The server's `POST /api/batches`
 //! and the Python package's batch and Ray specs expand them here, so they give the same
-//! variants in the same order (log ranges through libm, [`ridelab_model::math`]: the same values on
+//! variants in the same order (log ranges through libm, [`ridelab_model::numerics::math`]: the same values on
 //! every platform).
 
 use serde::{Deserialize, Serialize};
@@ -72,8 +72,9 @@ fn axis_values(i: usize, a: &SweepAxis) -> Result<Vec<Value>, SweepError> {
                     } else if k + 1 == r.steps {
                         r.stop
                     } else if r.log {
-                        ridelab_model::math::exp(
-                            ridelab_model::math::ln(r.start) + f * ridelab_model::math::ln(r.stop / r.start),
+                        ridelab_model::numerics::math::exp(
+                            ridelab_model::numerics::math::ln(r.start)
+                                + f * ridelab_model::numerics::math::ln(r.stop / r.start),
                         )
                     } else {
                         r.start + f * (r.stop - r.start)

@@ -6,7 +6,8 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use ridelab_model::measured::Measured;
-use ridelab_model::sim::{Mode, Series};
+use ridelab_model::modes::Mode;
+use ridelab_model::series::Series;
 use std::borrow::Cow;
 
 /// One line on a chart (its values borrowed from a run, or computed for the chart).

@@ -6,7 +6,9 @@
 use crate::charts::{self, ChartKind, ChartSpec, LocusSpec};
 use plotters::style::RGBColor;
 use ridelab_model::measured::{Measured, SignalFit};
-use ridelab_model::sim::{self, Mode, ModeResult, Report, Series};
+use ridelab_model::modes::Mode;
+use ridelab_model::series::Series;
+use ridelab_model::sim::{self, ModeResult, Report};
 use ridelab_model::{Metrics, RunError, Scenario};
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -210,9 +212,9 @@ impl Session {
         }
     }
 
-    /// `mode`'s kept run, packed for [`sim::unpack_run`] (None if there is none).
+    /// `mode`'s kept run, packed for [`ridelab_model::series::unpack_run`] (None if there is none).
     pub fn packed(&self, mode: Mode) -> Option<Vec<f64>> {
-        self.run_of(mode).map(|r| sim::pack_run(&r.metrics, &r.series))
+        self.run_of(mode).map(|r| ridelab_model::series::pack_run(&r.metrics, &r.series))
     }
 
     /// One output series of `mode`'s latest run ([`Session::latest`]), by column name.
@@ -277,7 +279,7 @@ impl Session {
     /// overlaid where it has the signal.
     pub fn chart(&self, kind: ChartKind, modes: &[Mode], cursor: f64, scale: f64) -> ChartSpec<'_> {
         let runs: Vec<(Mode, &Series)> = modes.iter().filter_map(|&m| self.latest(m).map(|r| (m, &r.series))).collect();
-        let alpha = ridelab_model::hydraulics::Cylinders::new(&self.scenario.cylinder).alpha;
+        let alpha = ridelab_model::physics::hydraulics::Cylinders::new(&self.scenario.cylinder).alpha;
         charts::time_chart(kind, &runs, self.measured.as_ref().map(|m| (m, alpha)), cursor, scale)
     }
 

@@ -10,7 +10,8 @@
 
 use crate::charts::{self, ChartKind, SweepChart};
 use plotters::drawing::IntoDrawingArea;
-use ridelab_model::sim::{self, Mode, ReportOptions};
+use ridelab_model::modes::Mode;
+use ridelab_model::sim::ReportOptions;
 use ridelab_model::{parse_scenario, presets, report, FieldError};
 use wasm_bindgen::prelude::*;
 
@@ -103,10 +104,10 @@ pub fn metrics_json() -> String {
     json(&ridelab_model::metrics::METRICS)
 }
 
-/// The modes table ([`ridelab_model::sim::MODES`]) as JSON, for the page's labels and colours.
+/// The modes table ([`ridelab_model::modes::MODES`]) as JSON, for the page's labels and colours.
 #[wasm_bindgen(js_name = modesJson)]
 pub fn modes_json() -> String {
-    json(&ridelab_model::sim::MODES)
+    json(&ridelab_model::modes::MODES)
 }
 
 /// ISO 2631-1 Annex C's comfort scale ([`ridelab_model::metrics::COMFORT_BANDS`]) as JSON.
@@ -235,7 +236,7 @@ impl Session {
     #[wasm_bindgen(js_name = loadRun)]
     pub fn load_run(&mut self, mode_name: &str, data: &[f64]) -> Result<(), JsValue> {
         let m = mode(mode_name)?;
-        let (metrics, series) = sim::unpack_run(data).ok_or_else(|| bad_input("not a packed run"))?;
+        let (metrics, series) = ridelab_model::series::unpack_run(data).ok_or_else(|| bad_input("not a packed run"))?;
         self.0.load_run(m, crate::session::Run { metrics, series });
         Ok(())
     }

@@ -1,6 +1,6 @@
 //! Eigenvalues of the plant's Jacobian at static equilibrium: what bounds the fixed step.
 //! `cargo run --release -p ridelab-model --example stiffness [preset] [none|prc]`
-use ridelab_model::plant::{Circuit, Plant, N};
+use ridelab_model::physics::plant::{Circuit, Plant, N};
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();

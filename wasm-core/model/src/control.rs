@@ -6,7 +6,7 @@
 //! the boom angle, switched by the counter/threshold state machine of figure 5.3, is added;
 //! the sum is saturated at ±command_limit.
 
-use crate::lanes::Real;
+use crate::numerics::lanes::Real;
 use crate::scenario::{ArcParams, FilterKind};
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};

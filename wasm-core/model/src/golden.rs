@@ -4,7 +4,8 @@
 //! (tests/integration/golden.rs), the ensemble lanes and the shipped WASM module
 //! (tests/e2e: `goldenBits` in the page) must reproduce it bit for bit.
 
-use crate::sim::{run_ensemble, run_with, Mode, Run};
+use crate::modes::Mode;
+use crate::sim::{run_ensemble, run_with, Run};
 
 /// One line per preset and mode: `name Mode [metric bits] [final state bits] series-hash
 /// lift-off-bits`, or `name Mode error ...`. With `ensemble`, the runs go through

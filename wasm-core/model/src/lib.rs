@@ -7,28 +7,34 @@
 //! SI units throughout unless a name says otherwise (`_deg`). Equations and symbols:
 //! `docs/model.md`.
 
-pub mod control;
-pub mod golden;
-pub mod hydraulics;
-pub mod integrate;
-pub mod lanes;
-pub mod math;
-pub mod measured;
+// The tables every layer reads: one entry per mode, series, metric, tunable.
 pub mod metrics;
-pub mod plant;
+pub mod modes;
+pub mod series;
+pub mod tunables;
+
+// What a run is given: the scenario, its presets and their validation.
 pub mod presets;
-pub mod road;
 pub mod scenario;
+pub mod validate;
+
+// The machine and the controllers.
+pub mod control;
+pub mod physics;
+
+// Whole runs, and what is computed from their series.
+pub mod measured;
 pub mod sim;
 pub mod spectrum;
-pub mod tunables;
-pub mod validate;
-pub mod vehicle;
 
-pub use integrate::RunError;
+pub mod golden;
+pub mod numerics;
+
 pub use metrics::Metrics;
+pub use modes::Mode;
+pub use numerics::integrate::RunError;
 pub use scenario::Scenario;
-pub use sim::{report, run, Mode, Report, ReportOptions};
+pub use sim::{report, run, Report, ReportOptions};
 pub use validate::{
     apply_overrides, parse_scenario, resolve, scenario_from_value, validate, FieldError, ResolveError, ScenarioError,
     VariantBase,

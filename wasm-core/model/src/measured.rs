@@ -7,7 +7,7 @@
 //! `road` (m, the road height under the front axle at that time, which becomes a custom
 //! profile). Blank lines and lines starting with `#` are skipped.
 
-use crate::sim::Series;
+use crate::series::Series;
 use serde::{Deserialize, Serialize};
 
 /// The signals a measured run can be compared on, with the report series each one matches.

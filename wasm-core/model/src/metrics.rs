@@ -1,6 +1,6 @@
 //! Run metrics, including ISO 2631-1 comfort figures with the Wk weighting.
 
-use crate::lanes::Real;
+use crate::numerics::lanes::Real;
 use serde::{Deserialize, Serialize};
 
 /// Metrics over one run. Names are part of the API contract; [`METRICS`] gives each one's
@@ -431,7 +431,7 @@ impl Biquad {
     /// Bilinear map of a continuous section, pre-warped at its own frequency:
     /// s = c (1 − z⁻¹)/(1 + z⁻¹), c = ω_w / tan(ω_w T/2).
     pub fn from_section(sec: &Section, ts: f64) -> Biquad {
-        let c = sec.warp / crate::math::tan(sec.warp * ts / 2.0);
+        let c = sec.warp / crate::numerics::math::tan(sec.warp * ts / 2.0);
         let c2 = c * c;
         let [b0, b1, b2] = sec.b;
         let [a0, a1, a2] = sec.a;
@@ -487,7 +487,7 @@ impl WkFilter {
 }
 
 /// Accumulates the metrics sample by sample at the plant rate, for one variant (`f64`) or an
-/// ensemble's lanes ([`crate::lanes::Lanes`]) at once: the same operations in every lane, so
+/// ensemble's lanes ([`crate::numerics::lanes::Lanes`]) at once: the same operations in every lane, so
 /// each lane's metrics are the bits its own run would give.
 #[derive(Clone, Debug)]
 pub struct MetricsAccumulator<R: Real = f64> {
@@ -592,7 +592,7 @@ impl<R: Real> MetricsAccumulator<R> {
             boom_angle_max_dev_deg: self.angle_dev_max.lane(l),
             boom_angle_final_dev_deg: self.angle_last.lane(l) - self.angle0.lane(l),
             iso_aw: (self.aw_sq.lane(l) / n).sqrt(),
-            iso_vdv: crate::math::powf(self.aw_4.lane(l), 0.25),
+            iso_vdv: crate::numerics::math::powf(self.aw_4.lane(l), 0.25),
             iso_mtvv: mtvv,
             ..Metrics::default()
         }
@@ -717,7 +717,7 @@ mod tests {
 
     #[test]
     fn each_lane_of_an_ensemble_accumulator_gives_its_own_runs_bits() {
-        use crate::lanes::Lanes;
+        use crate::numerics::lanes::Lanes;
         let ts = 0.002;
         let signal = |l: usize, i: usize| {
             let t = i as f64 * ts;

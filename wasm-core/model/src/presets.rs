@@ -50,7 +50,7 @@ pub const PRESETS: [Preset; 7] = [
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct ThesisFigure {
     pub preset: &'static str,
-    pub mode: crate::sim::Mode,
+    pub mode: crate::modes::Mode,
     /// Cab vertical acceleration RMS change, %.
     pub cabin_acc_rms: f64,
     /// Load pressure p_L RMS change, %.
@@ -64,14 +64,14 @@ pub struct ThesisFigure {
 pub const THESIS: [ThesisFigure; 2] = [
     ThesisFigure {
         preset: "case1",
-        mode: crate::sim::Mode::Arc,
+        mode: crate::modes::Mode::Arc,
         cabin_acc_rms: -27.0,
         pressure_load_rms: -50.0,
         source: "thesis, case 1, ARC filter only (simulation)",
     },
     ThesisFigure {
         preset: "case2",
-        mode: crate::sim::Mode::Arc,
+        mode: crate::modes::Mode::Arc,
         cabin_acc_rms: -25.0,
         pressure_load_rms: -45.0,
         source: "thesis, case 2, ARC filter only (simulation)",
@@ -122,6 +122,16 @@ pub struct Variants {
     /// (CMA-ES, docs/model.md §19): the least ISO a_w with p_L RMS and the boom's drift no worse
     /// than the preset's, under the 6 dB gain margin; rounded to four significant figures.
     pub auto_tuned: Option<Gains>,
+}
+
+/// The filter-only controller (chapter 4): PD off, symmetric lowering gain, the preset's
+/// filter-only gains.
+pub fn filter_only(s: &Scenario, v: &Variants) -> Scenario {
+    let mut s = s.clone();
+    v.filter_only.apply(&mut s.arc);
+    s.arc.pd_enabled = false;
+    s.arc.lowering_gain = 1.0;
+    s
 }
 
 /// The tuned variants of a thesis or duty case (None for the other presets).

@@ -37,8 +37,8 @@ impl Scenario {
     /// parameters set to their defaults (no control ignores ARC's and PRC's, ARC ignores
     /// PRC's, PRC ignores ARC's). Two scenarios with equal `for_mode(m)` give the same run in
     /// mode m, so a front end can reuse it: moving an ARC slider re-runs ARC alone.
-    pub fn for_mode(&self, mode: crate::sim::Mode) -> Scenario {
-        use crate::sim::Mode;
+    pub fn for_mode(&self, mode: crate::modes::Mode) -> Scenario {
+        use crate::modes::Mode;
         let mut k = self.clone();
         match mode {
             Mode::None => {

@@ -191,7 +191,7 @@ pub fn spectra(cab_acc: &[f64], road_front: &[f64], dt: f64, hours: f64) -> Spec
 /// Every mode's spectra as one CSV table: `f_hz`, then `<mode>.cab_psd`, `<mode>.cab_psd_wk`,
 /// `<mode>.transmissibility` (the modes share the frequencies when their runs share the time
 /// base, as a report's do).
-pub fn csv(spectra: &std::collections::BTreeMap<crate::sim::Mode, Spectra>) -> String {
+pub fn csv(spectra: &std::collections::BTreeMap<crate::modes::Mode, Spectra>) -> String {
     use std::fmt::Write;
     let Some(first) = spectra.values().next() else { return String::from("f_hz\n") };
     let mut out = String::from("f_hz");

@@ -219,8 +219,8 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
     for (path, p) in [("road.front", Some(&rd.front)), ("road.rear", rd.rear.as_ref())] {
         if let Some(Profile::Iso8608 { n_max, count, .. }) = p {
             let s_end = rd.speed * s.sim.duration;
-            let nodes = s_end * crate::road::ROAD_NODES_PER_WAVELENGTH * n_max + 3.0;
-            let per_cosine = if nodes <= crate::road::ROAD_TABLE_MAX_NODES as f64 {
+            let nodes = s_end * crate::physics::road::ROAD_NODES_PER_WAVELENGTH * n_max + 3.0;
+            let per_cosine = if nodes <= crate::physics::road::ROAD_TABLE_MAX_NODES as f64 {
                 nodes
             } else {
                 // 3 RK3 stages a step, a sine and cosine each: about ten rotations' work.

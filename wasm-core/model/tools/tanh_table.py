@@ -1,10 +1,10 @@
 #!/usr/bin/env python3
-"""Generate wasm-core/model/src/tanh_table.rs: tanh(j/16) (as a sum of two doubles) and sech²(j/16)
+"""Generate wasm-core/model/src/numerics/tanh_table.rs: tanh(j/16) (as a sum of two doubles) and sech²(j/16)
 for j = 0 … 304, and tanh's Maclaurin coefficients x³ … x¹³, each the double nearest the
 exact value (mpmath at 60 digits, then an exact rational rounded by Python's float()).
 With --reference, the test points instead: 2000 arguments (seeded) and the correctly
 rounded tanh of each, as hex bit patterns. Run from the repository root:
-    python3 wasm-core/model/tools/tanh_table.py > wasm-core/model/src/tanh_table.rs
+    python3 wasm-core/model/tools/tanh_table.py > wasm-core/model/src/numerics/tanh_table.rs
     python3 wasm-core/model/tools/tanh_table.py --reference > wasm-core/model/tools/tanh_reference.txt
 """
 import math

@@ -18,8 +18,9 @@ use ridelab_analysis::diagnose::{saturated_share, SATURATED_LEVEL, SATURATED_SHA
 use ridelab_analysis::robust::Uncertain;
 pub use ridelab_model::metrics::ObjectiveDef;
 use ridelab_model::metrics::{change_pct, objective_defs, relative, MetricDef, Metrics, METRICS, VALVE_EFFORT};
+use ridelab_model::modes::Mode;
 use ridelab_model::scenario::Scenario;
-use ridelab_model::sim::{run_cancellable, Mode, Run};
+use ridelab_model::sim::{run_cancellable, Run};
 use ridelab_model::tunables::{Group, TUNABLES};
 use ridelab_model::validate::{validate, FieldError, ScenarioError};
 use serde::{Deserialize, Serialize};

@@ -1,40 +1,5 @@
-//! Transcendental functions from the pure-Rust `libm`, so that native and wasm32 builds
-//! compute the same bits (the platforms' own libms differ in the last ulp, and a run of
-//! ten thousand steps carries such differences into its results). +, −, ×, ÷ and sqrt are
-//! IEEE-exact on both already.
-
-#[inline]
-pub fn sin_cos(x: f64) -> (f64, f64) {
-    libm::sincos(x)
-}
-#[inline]
-pub fn sin(x: f64) -> f64 {
-    libm::sin(x)
-}
-#[inline]
-pub fn cos(x: f64) -> f64 {
-    libm::cos(x)
-}
-#[inline]
-pub fn tan(x: f64) -> f64 {
-    libm::tan(x)
-}
-#[inline]
-pub fn exp(x: f64) -> f64 {
-    libm::exp(x)
-}
-#[inline]
-pub fn ln(x: f64) -> f64 {
-    libm::log(x)
-}
-#[inline]
-pub fn powf(x: f64, y: f64) -> f64 {
-    libm::pow(x, y)
-}
-#[inline]
-pub fn atan2(y: f64, x: f64) -> f64 {
-    libm::atan2(y, x)
-}
+//! tanh in ensemble lanes: one path for every lane and for the scalar alike, so each lane's bits
+//! are the scalar's (the Coulomb friction's smooth sign).
 
 /// tanh(x), for one variant or for ensemble lanes alike (the Coulomb friction's smooth sign,
 /// §4 of docs/model.md): the same operations in every lane, so each lane's bits are the
@@ -52,7 +17,7 @@ pub fn atan2(y: f64, x: f64) -> f64 {
 /// Within 1 ulp of the correctly rounded value (4 000 reference points) and 3 of libm's tanh,
 /// whose own error reaches 2 (unit tests); odd, NaN in NaN out.
 #[inline(always)]
-pub fn tanh_lanes<R: crate::lanes::Real>(x: R) -> R {
+pub fn tanh_lanes<R: super::Real>(x: R) -> R {
     let a = x.copysign(R::splat(1.0));
     let huge = a.gt(R::splat(TANH_GRID_END));
     // NaN stays NaN through d below (min gives the grid's end for a NaN).
@@ -81,7 +46,7 @@ pub fn tanh_lanes<R: crate::lanes::Real>(x: R) -> R {
     R::select(huge, R::splat(1.0), r).copysign(x)
 }
 
-include!("tanh_table.rs");
+include!("../tanh_table.rs");
 
 /// Above this |x|, [`tanh_lanes`] is ±1 (tanh(19 + d), d ≤ 1/16, is within an ulp of 1).
 const TANH_GRID_END: f64 = 19.0;
@@ -92,7 +57,7 @@ const ROUND_MAGIC: f64 = 6755399441055744.0;
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::lanes::{Lanes, Real};
+    use crate::numerics::lanes::{Lanes, Real};
 
     fn ulps(a: f64, b: f64) -> u64 {
         if a == b {
@@ -108,7 +73,7 @@ mod tests {
         // wasm-core/model/tools/tanh_table.py --reference.
         let mut n = 0;
         let mut exact = 0;
-        for line in include_str!("../tools/tanh_reference.txt").lines().filter(|l| !l.starts_with('#')) {
+        for line in include_str!("../../../tools/tanh_reference.txt").lines().filter(|l| !l.starts_with('#')) {
             let mut bits = line.split(' ').map(|h| f64::from_bits(u64::from_str_radix(h, 16).unwrap()));
             let (x, want) = (bits.next().unwrap(), bits.next().unwrap());
             for (x, want) in [(x, want), (-x, -want)] {

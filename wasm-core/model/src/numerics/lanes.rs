@@ -6,8 +6,10 @@
 //! compiler vectorises the lane loops). The model's branches (tire lift-off, cavitation, end
 //! stops, relief, the poppet) are per-lane selects; [`Real::select_with`] evaluates a side only
 //! when some lane takes it, so the scalar run keeps its branches. Transcendental functions run
-//! lane by lane through the same `libm` calls as the scalar model ([`crate::math`]), but for
+//! lane by lane through the same `libm` calls as the scalar model ([`crate::numerics::math`]), but for
 //! `sincos`, which runs libm's kernels in vectors when every lane is in their range.
+
+pub mod tanh;
 
 use std::fmt::Debug;
 use std::ops::{Add, AddAssign, BitAnd, BitOr, Div, Index, IndexMut, Mul, Neg, Not, Sub, SubAssign};
@@ -87,18 +89,18 @@ pub trait Real:
     fn sin_cos_pair(a: Self, b: Self) -> [(Self, Self); 2] {
         [a.sin_cos(), b.sin_cos()]
     }
-    /// tanh by [`crate::math::tanh_lanes`]: in vectors, each lane the scalar's bits.
+    /// tanh by [`tanh::tanh_lanes`]: in vectors, each lane the scalar's bits.
     #[inline(always)]
     fn tanh(self) -> Self {
-        crate::math::tanh_lanes(self)
+        tanh::tanh_lanes(self)
     }
     #[inline]
     fn exp(self) -> Self {
-        self.map(crate::math::exp)
+        self.map(crate::numerics::math::exp)
     }
     #[inline]
     fn powf(self, y: Self) -> Self {
-        Self::from_fn(|i| crate::math::powf(self.lane(i), y.lane(i)))
+        Self::from_fn(|i| crate::numerics::math::powf(self.lane(i), y.lane(i)))
     }
     #[inline]
     fn to_degrees(self) -> Self {
@@ -208,7 +210,7 @@ impl Real for f64 {
     }
     #[inline]
     fn sin_cos(self) -> (f64, f64) {
-        crate::math::sin_cos(self)
+        crate::numerics::math::sin_cos(self)
     }
     #[inline(always)]
     fn sin_cos_pair(a: f64, b: f64) -> [(f64, f64); 2] {
@@ -439,7 +441,7 @@ impl<const L: usize> Real for Lanes<L> {
         }
         let (mut s, mut c) = (self, self);
         for i in 0..L {
-            (s.0[i], c.0[i]) = crate::math::sin_cos(self.0[i]);
+            (s.0[i], c.0[i]) = crate::numerics::math::sin_cos(self.0[i]);
         }
         (s, c)
     }
@@ -510,7 +512,7 @@ mod tests {
                 x.min(y),
                 (x * x).sqrt(),
                 <f64 as Real>::tanh(x),
-                crate::math::sin_cos(x).1,
+                crate::numerics::math::sin_cos(x).1,
             ];
             for (l, s) in lanes.iter().zip(scalar) {
                 assert_eq!(l.0[i].to_bits(), s.to_bits(), "lane {i}");
@@ -531,7 +533,7 @@ mod tests {
             let x = std::hint::black_box(Lanes(c));
             let (s, co) = x.sin_cos();
             for (i, v) in c.into_iter().enumerate() {
-                let (ws, wc) = crate::math::sin_cos(v);
+                let (ws, wc) = crate::numerics::math::sin_cos(v);
                 assert_eq!((s.0[i].to_bits(), co.0[i].to_bits()), (ws.to_bits(), wc.to_bits()), "sincos({v})");
             }
         }

@@ -11,7 +11,7 @@
 //! with M = diag(m1, m1, J1, J2) + m2 J_Gᵀ J_G, and each applied force F at a point P adding
 //! J_Pᵀ F to Q.
 
-use crate::lanes::Real;
+use crate::numerics::lanes::Real;
 use crate::scenario::Scenario;
 
 /// A 2-D vector, m or N.
@@ -162,7 +162,7 @@ impl<R: Real> Body<R> {
 /// The positions of the points that carry forces and the mass matrix's reduced form, for one
 /// configuration q = (x_H, y_H, θ1, θ2): everything of the right-hand side that the velocities
 /// do not enter. The run loop computes a stage's pose while the stage before it is still being
-/// evaluated ([`crate::integrate::Posed`]): the positions of an RK stage follow from the
+/// evaluated ([`crate::numerics::integrate::Posed`]): the positions of an RK stage follow from the
 /// velocities of the one before, not from its accelerations.
 #[derive(Clone, Copy, Debug)]
 pub struct Pose<R: Real = f64> {

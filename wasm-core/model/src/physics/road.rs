@@ -4,8 +4,8 @@
 //! t and the rear axle s_B = v·t − wheelbase (it meets the same track wheelbase/v later)
 //! unless the rear has a profile of its own, which is then read at s_B too.
 
-use crate::lanes::Real;
-use crate::math as m;
+use crate::numerics::lanes::Real;
+use crate::numerics::math as m;
 use crate::scenario::{Profile, RoadParams};
 use rand::{Rng, SeedableRng};
 use std::sync::Arc;

@@ -3,8 +3,8 @@
 //! Pressures are gauge (Pa above atmosphere); the accumulator's gas law uses absolute
 //! pressure. The n cylinders are lumped: they share p_A, p_B and the piston position.
 
-use crate::lanes::Real;
-use crate::math as m;
+use crate::numerics::lanes::Real;
+use crate::numerics::math as m;
 use crate::scenario::{CylinderParams, PrcParams};
 
 /// Atmospheric pressure, Pa (for the gas law).

@@ -1,14 +1,14 @@
 //! The complete plant: multibody mechanics + tires + road + cylinders + valve (+ PRC), as one
 //! ODE with 13 states, and its static equilibrium.
 
-use crate::hydraulics::{valve_rates, Accumulator, Cylinders};
-use crate::integrate::{RunError, System};
-use crate::lanes::Real;
-use crate::road::{RoadInput, RoadModel};
-use crate::scenario::{Scenario, Tires};
-use crate::vehicle::{
+use crate::numerics::integrate::{RunError, System};
+use crate::numerics::lanes::Real;
+use crate::physics::hydraulics::{valve_rates, Accumulator, Cylinders};
+use crate::physics::road::{RoadInput, RoadModel};
+use crate::physics::vehicle::{
     accelerations, add, chassis_point_vertical_acc, cross, rot_sc, sub, Body, GenForce, Kinematics, V2,
 };
+use crate::scenario::{Scenario, Tires};
 
 /// Number of plant states.
 pub const N: usize = 13;
@@ -96,7 +96,7 @@ impl TireLaw {
 }
 
 /// Everything the right-hand side needs, derived once from a scenario: one variant (`Plant`),
-/// or `R::LANES` of them side by side for an ensemble run ([`crate::lanes`]).
+/// or `R::LANES` of them side by side for an ensemble run ([`crate::numerics::lanes`]).
 #[derive(Clone, Debug)]
 pub struct Plant<R: Real = f64> {
     pub body: Body<R>,
@@ -171,7 +171,7 @@ impl Plant {
             valve_wn: s.valve.natural_frequency,
             valve_zeta: s.valve.damping_ratio,
             rod_vented: circuit == Circuit::Passive && s.prc.rod_vented,
-            boom_angle_ref: crate::math::atan2(body.g_d[1], body.g_d[0]),
+            boom_angle_ref: crate::numerics::math::atan2(body.g_d[1], body.g_d[0]),
             circuit,
             body,
         }
@@ -256,11 +256,11 @@ impl<R: Real> Plant<R> {
     /// The part of f(t, x) that only the time and the positions (x_H, y_H, θ1, θ2) enter: the
     /// bodies' pose, the road input, the cylinders' geometry. The other states of `x` are not
     /// read (a test checks it), so the run loop can compute a stage's pose from its positions
-    /// alone, ahead of the stage before ([`crate::integrate::Posed`]).
+    /// alone, ahead of the stage before ([`crate::numerics::integrate::Posed`]).
     #[inline(always)]
     pub fn pose(&self, t: f64, x: &[R; N]) -> PlantPose<R> {
         let q = [x[ix::X_H], x[ix::Y_H], x[ix::THETA1], x[ix::THETA2]];
-        let body = crate::vehicle::Pose::new(&self.body, &q);
+        let body = crate::physics::vehicle::Pose::new(&self.body, &q);
         let mut road = RoadInput::<R>::default();
         if self.road_shared {
             // Off the bumps the input is exactly zero, as `at` would give it.
@@ -452,7 +452,7 @@ impl<R: Real> Plant<R> {
 /// reversed on C) enters the equations of motion as the generalized force J F alone: the
 /// same as summing its point contributions (§2.3), without the terms that cancel.
 #[inline(always)]
-pub fn cylinder_jacobian<R: Real>(k: &crate::vehicle::Pose<R>) -> (R, [R; 2]) {
+pub fn cylinder_jacobian<R: Real>(k: &crate::physics::vehicle::Pose<R>) -> (R, [R; 2]) {
     let ce = sub(k.p_e, k.p_c);
     let len = (ce[0] * ce[0] + ce[1] * ce[1]).sqrt();
     // One division for both entries.
@@ -584,7 +584,7 @@ impl Plant {
 #[derive(Clone, Copy, Debug)]
 pub struct PlantPose<R: Real = f64> {
     /// The bodies' points and the mass matrix's reduced form.
-    pub body: crate::vehicle::Pose<R>,
+    pub body: crate::physics::vehicle::Pose<R>,
     /// The road under the tires at the stage's time.
     pub road: RoadInput<R>,
     /// The cylinders' length Jacobian (J_θ1, J_θ2), m/rad ([`cylinder_jacobian`]).
@@ -601,7 +601,7 @@ pub struct Held<'a, R: Real = f64> {
     pub u: R,
 }
 
-impl<R: Real> crate::integrate::Posed<N, R> for Held<'_, R> {
+impl<R: Real> crate::numerics::integrate::Posed<N, R> for Held<'_, R> {
     type Pose = PlantPose<R>;
     const KINEMATIC: &'static [(usize, usize)] =
         &[(ix::X_H, ix::VX_H), (ix::Y_H, ix::VY_H), (ix::THETA1, ix::OMEGA1), (ix::THETA2, ix::OMEGA2)];
@@ -677,7 +677,7 @@ mod tests {
                 let h = 1e-6;
                 let length = |sign: f64| {
                     let qh: [f64; 4] = std::array::from_fn(|i| q[i] + sign * h * qd[i]);
-                    cylinder_jacobian(&crate::vehicle::Pose::new(b, &qh)).0
+                    cylinder_jacobian(&crate::physics::vehicle::Pose::new(b, &qh)).0
                 };
                 approx::assert_relative_eq!(l_dot, (length(1.0) - length(-1.0)) / (2.0 * h), max_relative = 1e-7);
                 // F along e on E (an implement point) and −F on C (a chassis point).

@@ -1,10 +1,10 @@
 //! Fixed-step integration of a [`System`] and the errors that say where and why it failed.
 
-use crate::lanes::Real;
+use crate::numerics::lanes::Real;
 use serde::Serialize;
 
 /// The right-hand side ẋ = f(t, x) of an ODE with N states, for one variant (`R = f64`) or
-/// several in ensemble lanes ([`crate::lanes`]).
+/// several in ensemble lanes ([`crate::numerics::lanes`]).
 pub trait System<const N: usize, R: Real = f64> {
     /// Write f(t, x) into `dx`.
     fn derivatives(&self, t: f64, x: &[R; N], dx: &mut [R; N]);

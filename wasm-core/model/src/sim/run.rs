@@ -1,0 +1,459 @@
+//! One run: equilibrium, fixed-step RK3 of the plant, the sampled controller with zero-order
+//! hold, outputs at the output rate and metrics at the plant rate; for one variant or for
+//! ensemble lanes of variants that share a time grid.
+
+use crate::control::{ActiveRideControl, ArcLanes, Command, Measurement};
+use crate::metrics::{Metrics, MetricsAccumulator};
+use crate::modes::Mode;
+use crate::numerics::integrate::{check_finite, finite_probe, half_step_positions, rk3_step, rk3_step_posed, RunError};
+use crate::physics::plant::{ix, Circuit, Held, Observation, Plant, N};
+use crate::scenario::Scenario;
+use crate::series::Series;
+use serde::{Deserialize, Serialize};
+
+/// One mode's result.
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ModeResult {
+    pub metrics: Metrics,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub series: Option<Series>,
+}
+
+/// Static state the run started from (for the report and the tests).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StaticState {
+    /// Piston-side and rod-side pressures, Pa.
+    pub p_a: f64,
+    pub p_b: f64,
+    /// Boom angle relative to the chassis, deg.
+    pub boom_angle: f64,
+    /// Chassis pitch, deg; CoG height, m.
+    pub pitch: f64,
+    pub y_h: f64,
+    /// Piston position, m.
+    pub cylinder_position: f64,
+    /// Vertical load on the front and rear axles, N.
+    pub axle_load_front: f64,
+    pub axle_load_rear: f64,
+}
+
+/// A run's full detail (native callers: tests, benches, design tools).
+#[derive(Clone, Debug)]
+pub struct Run {
+    pub metrics: Metrics,
+    pub series: Series,
+    pub initial: StaticState,
+    /// The plant state at the end.
+    pub final_state: [f64; N],
+    /// Time during which at least one axle carried no load, s (per axle: the metrics).
+    pub lift_off_time: f64,
+}
+
+/// Run one mode of a scenario. The scenario must be valid ([`crate::validate::validate`]).
+pub fn run(s: &Scenario, mode: Mode) -> Result<Run, RunError> {
+    run_with(s, mode, true)
+}
+
+/// [`run`], keeping the output series only when `series` is set: without them a run allocates
+/// nothing proportional to its length (batches, tunings, metrics-only reports).
+pub fn run_with(s: &Scenario, mode: Mode, series: bool) -> Result<Run, RunError> {
+    run_cancellable(s, mode, series, None)
+}
+
+/// Plant steps between two looks at a cancel flag (about 2 ms of work on a desktop core).
+const CANCEL_EVERY: u64 = 1024;
+
+/// [`run_with`] that stops with [`RunError::Cancelled`] soon after `cancel` is set (it is
+/// read every [`CANCEL_EVERY`] plant steps): servers set it when a client goes away or a
+/// deadline passes.
+pub fn run_cancellable(
+    s: &Scenario,
+    mode: Mode,
+    series: bool,
+    cancel: Option<&std::sync::atomic::AtomicBool>,
+) -> Result<Run, RunError> {
+    run_compiled::<f64>(&[s], mode, series, cancel).pop().expect("one lane")
+}
+
+/// [`run_lanes`] compiled for AVX2 where the processor has it, baseline x86-64 (SSE2)
+/// otherwise: the same IEEE operations (AVX2 does not bring FMA), so the same bits. AVX2 gives
+/// four lanes one vector, and every width VEX's three-operand forms, which save the register
+/// copies the SSE2 build spends on about every other arithmetic instruction.
+pub(crate) fn run_compiled<R: crate::numerics::lanes::Real>(
+    scenarios: &[&Scenario],
+    mode: Mode,
+    keep: bool,
+    cancel: Option<&std::sync::atomic::AtomicBool>,
+) -> Vec<Result<Run, RunError>> {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the processor has AVX2, checked just above.
+        return unsafe { run_lanes_avx2::<R>(scenarios, mode, keep, cancel) };
+    }
+    run_lanes::<R>(scenarios, mode, keep, cancel)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn run_lanes_avx2<R: crate::numerics::lanes::Real>(
+    scenarios: &[&Scenario],
+    mode: Mode,
+    keep: bool,
+    cancel: Option<&std::sync::atomic::AtomicBool>,
+) -> Vec<Result<Run, RunError>> {
+    run_lanes::<R>(scenarios, mode, keep, cancel)
+}
+
+/// The run loop, for one variant (`R = f64`) or `R::LANES` in ensemble lanes sharing a time
+/// grid and discrete settings. Lane by lane it does what the scalar loop does, in the same
+/// order, and a lane that fails stops there (its error kept) while the others go on. Inlined
+/// into its callers so that [`run_lanes_avx2`] compiles the whole loop with AVX2.
+#[inline(always)]
+fn run_lanes<R: crate::numerics::lanes::Real>(
+    scenarios: &[&Scenario],
+    mode: Mode,
+    keep: bool,
+    cancel: Option<&std::sync::atomic::AtomicBool>,
+) -> Vec<Result<Run, RunError>> {
+    let lanes = R::LANES;
+    debug_assert_eq!(scenarios.len(), lanes);
+    let s0 = scenarios[0];
+    let circuit = if mode == Mode::Prc { Circuit::Passive } else { Circuit::Valve };
+    let plants: Vec<Plant> = scenarios.iter().map(|s| Plant::new(s, circuit)).collect();
+    // Per-lane bookkeeping in fixed-size arrays (`R::Each`): one element for a single run, its
+    // loops and indices resolved at compile time.
+    let mut failed: R::Each<Option<RunError>> = R::each(|_| None);
+    let mut x0 = Vec::with_capacity(lanes);
+    for (l, (p, s)) in plants.iter().zip(scenarios).enumerate() {
+        match p.equilibrium(s.cylinder.rod_pressure_static) {
+            Ok(x) => x0.push(Some(x)),
+            Err(e) => {
+                failed[l] = Some(e);
+                x0.push(None);
+            }
+        }
+    }
+    // A lane without an equilibrium rides along from another lane's (its results dropped).
+    let Some(&Some(fill)) = x0.iter().find(|x| x.is_some()) else {
+        return failed.into_iter().map(|e| Err(e.expect("every lane failed"))).collect();
+    };
+    let x0: Vec<[f64; N]> = x0.into_iter().map(|x| x.unwrap_or(fill)).collect();
+    let plant = Plant::<R>::gather(&plants.iter().collect::<Vec<_>>());
+    let mut x: [R; N] = std::array::from_fn(|j| R::from_fn(|l| x0[l][j]));
+    let dt = s0.sim.dt;
+    let steps = (s0.sim.duration / dt).round() as u64;
+    let out_every = ((s0.sim.output_dt / dt).round() as u64).max(1);
+    let ctrl_every = ((s0.arc.sample_time / dt).round() as u64).max(1);
+
+    // The controller's inputs in lane l, from p_L (Pa) and the boom angle (rad) of all lanes.
+    let measure = |l: usize, p_l: R, angle: R| Measurement { pressure_load: p_l.lane(l), boom_angle: angle.lane(l) };
+    let zero = R::splat(0.0);
+    let mut k1 = [zero; N];
+    let mut obs = Observation::<R>::default();
+    plant.rates(0.0, &x, zero, &mut k1, Some(&mut obs));
+    // p_L as the run loop observes it (eq. 4.4 on the observed chamber pressures).
+    let p_l0 = obs.p_a - plant.cyl.alpha * obs.p_b;
+    let mut arc: R::Each<Option<ActiveRideControl>> = match mode {
+        Mode::Arc => {
+            let angle = plant.boom_angle(&x);
+            R::each(|l| {
+                let s = scenarios[l];
+                Some(ActiveRideControl::new(&s.arc, s.valve.command_limit, measure(l, p_l0, angle)))
+            })
+        }
+        _ => R::each(|_| None),
+    };
+    let initial: R::Each<StaticState> = R::each(|l| StaticState {
+        p_a: obs.p_a.lane(l),
+        p_b: obs.p_b.lane(l),
+        boom_angle: plant.boom_angle(&x).lane(l).to_degrees(),
+        pitch: x[ix::THETA1].lane(l).to_degrees(),
+        y_h: x[ix::Y_H].lane(l),
+        cylinder_position: obs.cyl_position.lane(l),
+        axle_load_front: obs.tire_front.lane(l),
+        axle_load_rear: obs.tire_rear.lane(l),
+    });
+    let mut metrics = MetricsAccumulator::<R>::new(dt, p_l0, R::from_fn(|l| initial[l].boom_angle));
+    let n_out = if keep { (steps / out_every + 1) as usize } else { 0 };
+    let has_arc = arc[0].is_some();
+    let mut series: R::Each<Series> =
+        R::each(|_| Series::with_capacity(n_out, [has_arc && keep, has_arc && keep, mode == Mode::Prc && keep]));
+    let mut cmd: R::Each<Command> = R::each(|_| Command::default());
+    // An ensemble steps its lanes' controllers in vectors (`ArcLanes`: the same operations lane
+    // by lane, so the same bits), unless a lane's sensors are noisy; a single run keeps its own.
+    let mut arc_lanes: Option<ArcLanes<R>> = if R::LANES > 1 && has_arc {
+        ArcLanes::gather(&arc.as_ref().iter().filter_map(Option::as_ref).collect::<Vec<_>>())
+    } else {
+        None
+    };
+    let mut u = zero;
+    // The least tire forces (N), the airborne time of each axle and the time with either
+    // wheel off the ground (s), lane by lane in vectors.
+    let mut tire_force_min = [R::splat(f64::INFINITY); 2];
+    let mut airborne = [zero; 2];
+    let mut lift_off_time = zero;
+    let stroke: R::Each<f64> = R::each(|l| plants[l].cyl.stroke);
+    let alive = |failed: &R::Each<Option<RunError>>| failed.as_ref().iter().any(|f| f.is_none());
+    // A single run computes each RK stage's pose ahead, while the stage before it is evaluated
+    // (`rk3_step_posed`: the same operations, so the same bits): it is bound by the latency of
+    // the chain from a stage's velocities to the next's, which the pose's sines, square root
+    // and divisions then leave. Ensemble lanes are bound by their instruction count instead,
+    // which keeping the poses between stages raises (measured: a single run about 10 % faster,
+    // an ensemble of four about 4 % slower), so they step as before.
+    let posed = R::LANES == 1;
+    // The pose of each step's first stage, computed by the step before.
+    let mut pose = plant.pose(0.0, &x);
+    for i in 0..=steps {
+        let t = i as f64 * dt;
+        if let Some(flag) = cancel {
+            if i % CANCEL_EVERY == 0 && flag.load(std::sync::atomic::Ordering::Relaxed) {
+                for f in failed.as_mut().iter_mut().filter(|f| f.is_none()) {
+                    *f = Some(RunError::Cancelled { time: t });
+                }
+                break;
+            }
+        }
+        // Stage 2's pose first: it needs only x, and the processor computes it while the
+        // rates below wait on their own chain.
+        // (Ensembles: a stand-in the loop never reads, which the compiler drops.)
+        let pose2 = if posed { plant.pose(t + 0.5 * dt, &half_step_positions::<Held<R>, R, N>(&x, dt)) } else { pose };
+        // The rates with the command held from the last sample; the observation (which the
+        // command does not enter) is the controller's measurement.
+        if posed {
+            plant.rates_at(&pose, &x, u, &mut k1, Some(&mut obs));
+        } else {
+            plant.rates(t, &x, u, &mut k1, Some(&mut obs));
+        }
+        let p_l = obs.p_a - plant.cyl.alpha * obs.p_b;
+        let angle = plant.boom_angle(&x);
+        if has_arc && i % ctrl_every == 0 {
+            if let Some(lanes) = arc_lanes.as_mut() {
+                let c = lanes.step(p_l, angle);
+                u = c.valve_cmd;
+                if keep {
+                    for (l, cmd) in cmd.as_mut().iter_mut().enumerate() {
+                        let (valve_cmd, filter_cmd) = (u.lane(l), c.filter_cmd.lane(l));
+                        *cmd = Command { valve_cmd, filter_cmd, pd_active: c.pd_active.lane(l) == 1.0 };
+                    }
+                }
+            } else {
+                for (l, c) in arc.as_mut().iter_mut().enumerate() {
+                    if let (Some(c), None) = (c.as_mut(), &failed[l]) {
+                        cmd[l] = c.step(measure(l, p_l, angle));
+                    }
+                }
+                u = R::from_fn(|l| cmd[l].valve_cmd);
+            }
+            plant.command_rates(&x, u, &mut k1);
+        }
+        let angle = angle.to_degrees();
+        // The finiteness test of `check_finite` (Σ v·0 is 0 for finite v) in every lane at once;
+        // a lane that fails it is scanned for the state to name.
+        let finite = finite_probe(&k1);
+        // The outputs must be finite too (a state can stay finite while an output, e.g. the
+        // cab point's acceleration with an absurd offset, overflows).
+        let outputs = [obs.cabin_acc, p_l, u, obs.road.y_front, obs.road.y_rear];
+        let outputs_finite = finite_probe(&outputs);
+        // `check_piston_range`'s rule in every lane at once.
+        let off_range = crate::physics::plant::piston_out_of_range(obs.cyl_position, plant.cyl.stroke);
+        // The common step: every lane alive and every check passed, the bookkeeping in vectors
+        // (the same operations lane by lane as below: adding +0 leaves a time unchanged).
+        let healthy = failed.as_ref().iter().all(|f| f.is_none())
+            && R::all(finite.eq(zero) & outputs_finite.eq(zero))
+            && !R::any(off_range);
+        if healthy {
+            tire_force_min = [tire_force_min[0].min(obs.tire_front), tire_force_min[1].min(obs.tire_rear)];
+            if i < steps {
+                // Time is counted per step, from the state at its start.
+                let off = [obs.tire_front.le(zero), obs.tire_rear.le(zero)];
+                let step = R::splat(dt);
+                airborne[0] += R::select(off[0], step, zero);
+                airborne[1] += R::select(off[1], step, zero);
+                lift_off_time += R::select(off[0] | off[1], step, zero);
+            }
+        }
+        for l in 0..lanes {
+            if healthy && !(keep && i % out_every == 0) {
+                break;
+            }
+            if failed[l].is_some() {
+                continue;
+            }
+            let (p_l, angle, cabin_acc) = (p_l.lane(l), angle.lane(l), obs.cabin_acc.lane(l));
+            if !healthy {
+                let checked = if finite.lane(l) == 0.0 {
+                    Ok(())
+                } else {
+                    let k1_l: [f64; N] = std::array::from_fn(|j| k1[j].lane(l));
+                    check_finite(&Held { plant: &plants[l], u: u.lane(l) }, t, &k1_l)
+                }
+                .and_then(|_| crate::physics::plant::check_piston_range(t, obs.cyl_position.lane(l), stroke[l]));
+                if let Err(e) = checked {
+                    failed[l] = Some(e);
+                    continue;
+                }
+                let (front, rear) = (obs.tire_front.lane(l), obs.tire_rear.lane(l));
+                tire_force_min[0].set_lane(l, tire_force_min[0].lane(l).min(front));
+                tire_force_min[1].set_lane(l, tire_force_min[1].lane(l).min(rear));
+                if i < steps {
+                    let off = [front <= 0.0, rear <= 0.0];
+                    for (a, o) in airborne.iter_mut().zip(off) {
+                        if o {
+                            a.set_lane(l, a.lane(l) + dt);
+                        }
+                    }
+                    if off[0] || off[1] {
+                        lift_off_time.set_lane(l, lift_off_time.lane(l) + dt);
+                    }
+                }
+                // One test for all outputs (as `finite_probe`), the names only when one fails.
+                if outputs_finite.lane(l) != 0.0 {
+                    let names = ["cabin_acc", "pressure_load", "valve_cmd", "road_front", "road_rear"];
+                    let (what, v) = names
+                        .into_iter()
+                        .zip(outputs.map(|o| o.lane(l)))
+                        .find(|(_, v)| !v.is_finite())
+                        .expect("a non-finite output");
+                    failed[l] =
+                        Some(RunError::NonFinite { time: t, state: format!("output {what}"), value: format!("{v}") });
+                    continue;
+                }
+            }
+            if keep && i % out_every == 0 {
+                let series = &mut series[l];
+                let x_l = |j: usize| x[j].lane(l);
+                series.t.push(t);
+                series.road_front.push(obs.road.y_front.lane(l));
+                series.road_rear.push(obs.road.y_rear.lane(l));
+                series.cabin_acc.push(cabin_acc);
+                series.pitch_rate.push(x_l(ix::OMEGA1));
+                series.pressure_load.push(p_l);
+                series.p_a.push(obs.p_a.lane(l));
+                series.p_b.push(obs.p_b.lane(l));
+                series.boom_angle.push(angle);
+                series.cylinder_position.push(obs.cyl_position.lane(l));
+                series.valve_cmd.push(u.lane(l));
+                series.flow.push(x_l(ix::FLOW));
+                series.pitch.push(x_l(ix::THETA1).to_degrees());
+                series.heave.push(x_l(ix::Y_H) - initial[l].y_h);
+                if let (Some(f), Some(p)) = (series.filter_cmd.as_mut(), series.pd_active.as_mut()) {
+                    f.push(cmd[l].filter_cmd);
+                    p.push(if cmd[l].pd_active { 1.0 } else { 0.0 });
+                }
+                if let Some(a) = series.accumulator_pressure.as_mut() {
+                    a.push(plants[l].acc.pressure(x_l(ix::ACC_OIL)));
+                }
+            }
+        }
+        // Every lane's sample at once (a lane failed by now has its results dropped).
+        metrics.push(obs.cabin_acc, p_l, angle);
+        if i == steps || !alive(&failed) {
+            break;
+        }
+        let held = Held { plant: &plant, u };
+        let t_next = (i + 1) as f64 * dt;
+        if posed {
+            pose = rk3_step_posed(&held, t, t_next, &mut x, dt, &k1, &pose2);
+        } else {
+            rk3_step(&held, t, &mut x, dt, &k1);
+        }
+        let finite = finite_probe(&x);
+        for l in 0..lanes {
+            if failed[l].is_none() && finite.lane(l) != 0.0 {
+                let x_l: [f64; N] = std::array::from_fn(|j| x[j].lane(l));
+                if let Err(e) = check_finite(&Held { plant: &plants[l], u: u.lane(l) }, t + dt, &x_l) {
+                    failed[l] = Some(e);
+                }
+            }
+        }
+        if lanes > 1 {
+            // A failed lane rides on from a live lane's state (its results are dropped), so
+            // that its NaNs or wild angles do not send the plant's per-lane selects down both
+            // sides (the run loop's own bookkeeping stays on its per-lane path from then on).
+            if let Some(live) = failed.as_ref().iter().position(|f| f.is_none()) {
+                for l in (0..lanes).filter(|&l| failed[l].is_some()) {
+                    for v in x.iter_mut() {
+                        let from = v.lane(live);
+                        v.set_lane(l, from);
+                    }
+                }
+            }
+        }
+    }
+    let mut series = series.into_iter();
+    let mut initial = initial.into_iter();
+    (0..lanes)
+        .map(|l| {
+            let (series, initial) = (series.next().expect("a lane"), initial.next().expect("a lane"));
+            if let Some(e) = failed[l].take() {
+                return Err(e);
+            }
+            let mut m = metrics.finish(l);
+            if let Some((name, v)) = crate::metrics::METRIC_NAMES.iter().zip(m.values()).find(|(_, v)| !v.is_finite()) {
+                return Err(RunError::NonFinite {
+                    time: scenarios[l].sim.duration,
+                    state: format!("metric {name}"),
+                    value: format!("{v}"),
+                });
+            }
+            m.airborne_time_front = airborne[0].lane(l);
+            m.airborne_time_rear = airborne[1].lane(l);
+            m.tire_force_min_front = tire_force_min[0].lane(l);
+            m.tire_force_min_rear = tire_force_min[1].lane(l);
+            let final_state = std::array::from_fn(|j| x[j].lane(l));
+            Ok(Run { metrics: m, series, initial, final_state, lift_off_time: lift_off_time.lane(l) })
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_cancelled_run_stops_where_it_is_and_an_uncancelled_one_is_unchanged() {
+        use std::sync::atomic::{AtomicBool, Ordering};
+        let s = crate::presets::case1();
+        let flag = AtomicBool::new(false);
+        let free = run_cancellable(&s, Mode::Arc, false, Some(&flag)).unwrap();
+        assert_eq!(free.metrics, run_with(&s, Mode::Arc, false).unwrap().metrics);
+        flag.store(true, Ordering::Relaxed);
+        assert_eq!(run_cancellable(&s, Mode::Arc, false, Some(&flag)).unwrap_err(), RunError::Cancelled { time: 0.0 });
+        // Set from another thread mid-run: the run ends early, at a cancel check.
+        let flag = AtomicBool::new(false);
+        let long = Scenario { sim: crate::scenario::Sim { duration: 600.0, ..s.sim.clone() }, ..s.clone() };
+        let err = std::thread::scope(|sc| {
+            let h = sc.spawn(|| run_cancellable(&long, Mode::Prc, false, Some(&flag)));
+            std::thread::sleep(std::time::Duration::from_millis(50));
+            flag.store(true, Ordering::Relaxed);
+            h.join().unwrap().unwrap_err()
+        });
+        match err {
+            RunError::Cancelled { time } => {
+                assert!(time > 0.0 && time < long.sim.duration, "{time}");
+                let step = (time / s.sim.dt).round() as u64;
+                assert_eq!(step % CANCEL_EVERY, 0, "stops at a check");
+            }
+            e => panic!("{e:?}"),
+        }
+    }
+
+    #[test]
+    fn a_packed_run_unpacks_to_the_same_metrics_and_series() {
+        let s = crate::presets::case1();
+        for mode in Mode::ALL {
+            let r = run(&s, mode).unwrap();
+            let packed = crate::series::pack_run(&r.metrics, &r.series);
+            let (m, series) = crate::series::unpack_run(&packed).expect("unpacks");
+            assert_eq!(m, r.metrics, "{mode:?}");
+            assert_eq!(series, r.series, "{mode:?}");
+            // Truncated or corrupted data is refused, not misread.
+            assert!(crate::series::unpack_run(&packed[..packed.len() - 1]).is_none());
+            let mut bad = packed.clone();
+            bad[1] = 9.0;
+            assert!(crate::series::unpack_run(&bad).is_none());
+        }
+        assert!(crate::series::unpack_run(&[]).is_none());
+    }
+}

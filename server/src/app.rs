@@ -6,7 +6,8 @@ use axum::Router;
 use std::path::PathBuf;
 use std::sync::Arc;
 
-pub use crate::state::{AppState, Config, RunCache};
+pub use crate::config::Config;
+pub use crate::state::{AppState, RunCache};
 
 pub use crate::routes::ROUTES;
 

@@ -108,11 +108,11 @@ impl From<ridelab_model::ScenarioError> for ApiError {
     }
 }
 
-impl From<crate::batches::SweepError> for ApiError {
-    fn from(e: crate::batches::SweepError) -> Self {
+impl From<ridelab_analysis::sweep::SweepError> for ApiError {
+    fn from(e: ridelab_analysis::sweep::SweepError) -> Self {
         match e {
-            crate::batches::SweepError::Field { path, rule } => ApiError::field(path, rule),
-            e @ crate::batches::SweepError::TooMany { path, .. } => {
+            ridelab_analysis::sweep::SweepError::Field { path, rule } => ApiError::field(path, rule),
+            e @ ridelab_analysis::sweep::SweepError::TooMany { path, .. } => {
                 ApiError::Limit { path: path.into(), detail: e.to_string() }
             }
         }

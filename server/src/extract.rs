@@ -2,7 +2,7 @@
 //! are 400, wrong types and unknown fields 422 with the field's path, oversized bodies 413.
 
 use crate::error::ApiError;
-use crate::routes::ScenarioSource;
+use crate::source::ScenarioSource;
 use axum::body::Bytes;
 use axum::extract::{FromRequest, Request};
 use serde::de::DeserializeOwned;
@@ -124,12 +124,12 @@ where
     }
 }
 
-/// The whole body within [`crate::state::Config::body_deadline_s`] (the gap between its pieces
+/// The whole body within `Config::body_deadline_s` (the gap between its pieces
 /// is the connection's body timeout; a body dripped a byte at a time within that gap held its
 /// connection for ever): read here, at most one byte past the body limit, then handed on whole
 /// to the extractors (which refuse one past the limit with 413). 408 problem+json past it.
 pub async fn body_deadline(
-    axum::extract::State(cfg): axum::extract::State<std::sync::Arc<crate::state::Config>>,
+    axum::extract::State(cfg): axum::extract::State<std::sync::Arc<crate::config::Config>>,
     req: Request,
     next: axum::middleware::Next,
 ) -> axum::response::Response {
@@ -156,19 +156,5 @@ pub async fn body_deadline(
             .into_response()
         }
         Err(_) => ApiError::Timeout(format!("the request body did not arrive within {deadline:?}")).into_response(),
-    }
-}
-
-/// The client a request came from: the peer's IP address (the connection's, set by
-/// [`crate::serve::serve_on`]); None when the request did not come over a connection (tests
-/// calling the router directly), which then counts as one client.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub struct Client(pub Option<std::net::IpAddr>);
-
-impl<S: Send + Sync> axum::extract::FromRequestParts<S> for Client {
-    type Rejection = std::convert::Infallible;
-
-    async fn from_request_parts(parts: &mut axum::http::request::Parts, _: &S) -> Result<Self, Self::Rejection> {
-        Ok(Client(parts.extensions.get::<axum::extract::ConnectInfo<std::net::SocketAddr>>().map(|c| c.0.ip())))
     }
 }

@@ -3,8 +3,8 @@
 //! of a tuning, each measured run of a calibration, the scenario of a robustness study. One
 //! place, so that no job kind can run, or keep the series of, a scenario a run would refuse.
 
+use crate::config::Config;
 use crate::error::{ApiError, ApiResult};
-use crate::state::Config;
 use ridelab_model::Scenario;
 
 /// What running a scenario in `modes` modes costs: simulated seconds, plant steps, and output

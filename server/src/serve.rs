@@ -1,14 +1,15 @@
 //! `ridelab serve`: the web app at / and the API under /api.
 
-use crate::app::{app, AppState, Config};
+use crate::app::{app, AppState};
+pub use crate::config::{Config, ConnectionLimits};
 use crate::db::Db;
 use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Duration;
 
-/// The options of `ridelab serve`; their defaults are [`Config::default`]'s and
-/// [`ConnectionLimits::default`]'s (one place).
+/// The options of `ridelab serve`: where it listens and what it serves, then the API's limits
+/// ([`Config`]) and the connections' ([`ConnectionLimits`]), each declared once.
 #[derive(clap::Args, Debug, Clone)]
 pub struct ServeArgs {
     /// Address to bind (loopback by default).
@@ -20,119 +21,10 @@ pub struct ServeArgs {
     /// Folder of the web app's static files.
     #[arg(long, env = "RIDELAB_WEB", default_value = "web")]
     pub web: PathBuf,
-    /// Largest request body, bytes.
-    #[arg(long, env = "RIDELAB_BODY_LIMIT", default_value_t = Config::default().body_limit)]
-    pub body_limit: usize,
-    /// Most variants in one batch.
-    #[arg(long, env = "RIDELAB_MAX_VARIANTS", default_value_t = Config::default().max_variants)]
-    pub max_variants: usize,
-    /// Most simulated seconds in one run request (duration × modes).
-    #[arg(long, env = "RIDELAB_MAX_RUN_SECONDS", default_value_t = Config::default().max_run_seconds)]
-    pub max_run_seconds: f64,
-    /// Most plant steps in one run request (Σ over modes of duration/dt).
-    #[arg(long, env = "RIDELAB_MAX_RUN_STEPS", default_value_t = Config::default().max_run_steps)]
-    pub max_run_steps: u64,
-    /// Most output samples one run request returns (Σ over modes of duration/output_dt + 1, with series).
-    #[arg(long, env = "RIDELAB_MAX_OUTPUT_SAMPLES", default_value_t = Config::default().max_output_samples)]
-    pub max_output_samples: u64,
-    /// Most plant steps of batch work queued at once.
-    #[arg(long, env = "RIDELAB_MAX_QUEUED_STEPS", default_value_t = Config::default().max_queued_steps)]
-    pub max_queued_steps: u64,
-    /// Most simulated seconds of batch work queued at once.
-    #[arg(long, env = "RIDELAB_MAX_QUEUED_SECONDS", default_value_t = Config::default().max_queued_seconds)]
-    pub max_queued_seconds: f64,
-    /// Batch worker threads (0: one per core).
-    #[arg(long, env = "RIDELAB_WORKERS", default_value_t = Config::default().workers)]
-    pub workers: usize,
-    /// Runs (`POST /api/runs`) computing at once (0: one per core).
-    #[arg(long, env = "RIDELAB_RUN_WORKERS", default_value_t = Config::default().run_workers)]
-    pub run_workers: usize,
-    /// Most runs waiting for a free worker; beyond it a run gets 429 with Retry-After.
-    #[arg(long, env = "RIDELAB_MAX_QUEUED_RUNS", default_value_t = Config::default().max_queued_runs)]
-    pub max_queued_runs: usize,
-    /// Wall-clock limit of one run's computation, s: past it the run is stopped and answered 503.
-    #[arg(long, env = "RIDELAB_RUN_DEADLINE_SECS", default_value_t = Config::default().run_deadline_s, value_parser = positive_seconds)]
-    pub run_deadline_secs: f64,
-    /// A host (`name` or `name:port`) accepted in Host and Origin headers besides loopback
-    /// names, for serving beyond this machine (repeatable; comma-separated in the variable).
-    #[arg(long = "allow-origin", env = "RIDELAB_ALLOW_ORIGIN", value_delimiter = ',')]
-    pub allow_origin: Vec<String>,
-    /// Seconds a client has to send a request's headers, and the longest a keep-alive
-    /// connection may sit idle between requests (slow or stalled clients are closed).
-    #[arg(long, env = "RIDELAB_HEADER_TIMEOUT_SECS", default_value_t = ConnectionLimits::default().header_timeout.as_secs_f64(), value_parser = positive_seconds)]
-    pub header_timeout_secs: f64,
-    /// Seconds between two pieces of a request body before the request fails (408).
-    #[arg(long, env = "RIDELAB_BODY_TIMEOUT_SECS", default_value_t = ConnectionLimits::default().body_timeout.as_secs_f64(), value_parser = positive_seconds)]
-    pub body_timeout_secs: f64,
-    /// Most open client connections; further clients wait in the kernel's accept queue.
-    #[arg(long, env = "RIDELAB_MAX_CONNECTIONS", default_value_t = ConnectionLimits::default().max_connections)]
-    pub max_connections: usize,
-    /// On Ctrl-C or SIGTERM: seconds to let open requests finish before closing them (event
-    /// streams end at once; running batches are marked `interrupted`).
-    #[arg(long, env = "RIDELAB_SHUTDOWN_GRACE_SECS", default_value_t = ConnectionLimits::default().shutdown_grace.as_secs_f64(), value_parser = positive_seconds)]
-    pub shutdown_grace_secs: f64,
-    /// Memory for cached run reports, MiB (0: no cache; runs are deterministic).
-    #[arg(long, env = "RIDELAB_RUN_CACHE_MIB", default_value_t = Config::default().run_cache_bytes >> 20)]
-    pub run_cache_mib: u64,
-    /// Seconds a whole request body may take to arrive (however it is dripped), then 408.
-    #[arg(long, env = "RIDELAB_BODY_DEADLINE_SECS", default_value_t = Config::default().body_deadline_s, value_parser = positive_seconds)]
-    pub body_deadline_secs: f64,
-    /// Seconds an answer may wait for a client that does not read it; then the connection is
-    /// dropped and the answer freed.
-    #[arg(long, env = "RIDELAB_WRITE_TIMEOUT_SECS", default_value_t = ConnectionLimits::default().write_timeout.as_secs_f64(), value_parser = positive_seconds)]
-    pub write_timeout_secs: f64,
-    /// Most event streams open at once (their own budget, so that they cannot take the
-    /// connections API requests need); beyond it 429.
-    #[arg(long, env = "RIDELAB_MAX_EVENT_STREAMS", default_value_t = Config::default().max_event_streams)]
-    pub max_event_streams: usize,
-    /// Most event streams one client (IP address) may hold at once; beyond it 429.
-    #[arg(long, env = "RIDELAB_MAX_EVENT_STREAMS_PER_CLIENT", default_value_t = Config::default().max_event_streams_per_client)]
-    pub max_event_streams_per_client: usize,
-    /// Longest life of one event stream, s (then it ends; a client may open another).
-    #[arg(long, env = "RIDELAB_EVENT_STREAM_SECS", default_value_t = Config::default().event_stream_secs, value_parser = positive_seconds)]
-    pub event_stream_secs: f64,
-}
-
-fn positive_seconds(s: &str) -> Result<f64, String> {
-    match s.parse::<f64>() {
-        Ok(v) if v.is_finite() && v > 0.0 && v <= 1e6 => Ok(v),
-        Ok(_) => Err("must be a number of seconds > 0 and <= 1e6".into()),
-        Err(e) => Err(e.to_string()),
-    }
-}
-
-impl ServeArgs {
-    pub fn connection_limits(&self) -> ConnectionLimits {
-        ConnectionLimits {
-            header_timeout: Duration::from_secs_f64(self.header_timeout_secs),
-            body_timeout: Duration::from_secs_f64(self.body_timeout_secs),
-            max_connections: self.max_connections.max(1),
-            shutdown_grace: Duration::from_secs_f64(self.shutdown_grace_secs),
-            write_timeout: Duration::from_secs_f64(self.write_timeout_secs),
-        }
-    }
-
-    pub fn config(&self) -> Config {
-        Config {
-            body_limit: self.body_limit,
-            max_variants: self.max_variants,
-            max_run_seconds: self.max_run_seconds,
-            max_queued_seconds: self.max_queued_seconds,
-            max_run_steps: self.max_run_steps,
-            max_output_samples: self.max_output_samples,
-            max_queued_steps: self.max_queued_steps,
-            workers: self.workers,
-            run_workers: self.run_workers,
-            max_queued_runs: self.max_queued_runs,
-            run_deadline_s: self.run_deadline_secs,
-            allowed_hosts: self.allow_origin.clone(),
-            run_cache_bytes: self.run_cache_mib << 20,
-            body_deadline_s: self.body_deadline_secs,
-            max_event_streams: self.max_event_streams,
-            max_event_streams_per_client: self.max_event_streams_per_client,
-            event_stream_secs: self.event_stream_secs,
-        }
-    }
+    #[command(flatten)]
+    pub config: Config,
+    #[command(flatten)]
+    pub connection: ConnectionLimits,
 }
 
 /// Start the server and block until Ctrl-C or SIGTERM; in-flight requests finish first.
@@ -146,7 +38,7 @@ pub fn serve_blocking(args: ServeArgs) -> Result<(), String> {
         .try_init()
         .ok();
     let db = Db::open(&args.db)?;
-    let state = AppState::new(db, args.config());
+    let state = AppState::new(db, args.config.clone());
     let rt = tokio::runtime::Runtime::new().map_err(|e| e.to_string())?;
     let served = rt.block_on(async move {
         let listener =
@@ -155,7 +47,7 @@ pub fn serve_blocking(args: ServeArgs) -> Result<(), String> {
             tracing::warn!(
                 "listening on {}, beyond this machine: the API has no authentication; requests must name an allowed host (--allow-origin {:?})",
                 args.bind,
-                args.allow_origin
+                args.config.allowed_hosts
             );
         }
         tracing::info!(
@@ -164,7 +56,7 @@ pub fn serve_blocking(args: ServeArgs) -> Result<(), String> {
             args.db.display(),
             args.web.display()
         );
-        let limits = args.connection_limits();
+        let limits = args.connection.clone();
         let grace = limits.shutdown_grace;
         let shutdown = state.shutdown.clone();
         let (batches, searches) = (state.batches.clone(), state.searches.clone());
@@ -193,35 +85,6 @@ pub fn serve_blocking(args: ServeArgs) -> Result<(), String> {
     // when their requests are dropped, so this only bounds a straggler.
     rt.shutdown_timeout(Duration::from_secs(1));
     served
-}
-
-/// How the server treats connections (flags of `ridelab serve`).
-#[derive(Clone, Debug)]
-pub struct ConnectionLimits {
-    /// Time to send a request's headers; also the longest idle time between two requests on
-    /// a keep-alive connection.
-    pub header_timeout: Duration,
-    /// Longest gap while a request body arrives (408 past it).
-    pub body_timeout: Duration,
-    /// Most connections served at once.
-    pub max_connections: usize,
-    /// After the shutdown signal: time for open requests to finish.
-    pub shutdown_grace: Duration,
-    /// Time an answer's write may wait on a client that does not read (the connection is
-    /// then dropped, and the answer with it).
-    pub write_timeout: Duration,
-}
-
-impl Default for ConnectionLimits {
-    fn default() -> Self {
-        ConnectionLimits {
-            header_timeout: Duration::from_secs(10),
-            body_timeout: Duration::from_secs(10),
-            max_connections: 512,
-            shutdown_grace: Duration::from_secs(3),
-            write_timeout: Duration::from_secs(30),
-        }
-    }
 }
 
 /// Serve `router` on `listener` (HTTP/1.1) until `shutdown` completes, then stop accepting,

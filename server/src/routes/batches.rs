@@ -1,10 +1,10 @@
 //! /api/batches: variants or full-factorial sweeps, run in parallel, stored, streamed.
 
 use super::prefixed;
-use crate::batches::{Progress, Variant};
 use crate::db::batches::{self as store, ResultRow};
 use crate::error::{ApiError, ApiResult};
 use crate::extract::{ApiPath, ApiSourced};
+use crate::jobs::batch::{Progress, Variant};
 use crate::state::AppState;
 use axum::extract::State;
 use axum::http::{header, StatusCode};
@@ -38,7 +38,7 @@ pub struct BatchOptions {
     pub variants: Option<Vec<BTreeMap<String, Value>>>,
     /// Or a full-factorial sweep over these axes.
     #[serde(default)]
-    pub sweep: Option<Vec<crate::batches::SweepAxis>>,
+    pub sweep: Option<Vec<crate::jobs::batch::SweepAxis>>,
     /// Modes (default all three).
     #[serde(default = "default_modes")]
     pub modes: Vec<Mode>,
@@ -46,12 +46,12 @@ pub struct BatchOptions {
 
 async fn create(
     State(st): State<AppState>,
-    client: crate::extract::Client,
+    client: crate::client::Client,
     ApiSourced(src, req): ApiSourced<BatchOptions>,
 ) -> ApiResult<(StatusCode, Json<Value>)> {
     let base = src.resolve(&st.db, "").await?;
     let modes = super::unique_modes(req.modes)?;
-    let (columns, list) = crate::batches::expand(req.variants, req.sweep, st.config.max_variants)?;
+    let (columns, list) = crate::jobs::batch::expand(req.variants, req.sweep, st.config.max_variants)?;
     // Every variant is validated before anything is stored or run, off the async runtime
     // (20 000 variants take about 0.26 s of one core), on plain threads, one per core for a
     // long list: rayon's pools would make it wait for a running batch, search or study. The
@@ -66,7 +66,7 @@ async fn create(
                     let scenario = if ov.is_empty() {
                         prepare_base.clone()
                     } else {
-                        json.apply(&super::overrides(&ov))
+                        json.apply(&crate::source::overrides(&ov))
                             .map_err(|e| prefixed(e, &format!("variants[{}].", first + j)))?
                     };
                     Ok(Variant { overrides: ov, scenario })
@@ -107,7 +107,7 @@ async fn create(
     let seconds: f64 = variants.iter().map(|v| v.scenario.sim.duration * per_variant).sum();
     let steps: f64 = variants.iter().map(|v| (v.scenario.sim.duration / v.scenario.sim.dt).round() * per_variant).sum();
     crate::limits::check_job_steps(&st.config, steps, "sweep", "variants × modes × duration/dt")?;
-    let booking = super::reserve_work(&st, seconds, client)?;
+    let booking = st.budget.reserve(seconds, client)?;
     let total = variants.len() * modes.len();
     let request = json!({ "columns": columns, "modes": modes, "base": base });
     let cols = serde_json::to_string(&columns).map_err(ApiError::internal)?;
@@ -211,7 +211,7 @@ async fn remove(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiRes
 
 async fn events(
     State(st): State<AppState>,
-    client: crate::extract::Client,
+    client: crate::client::Client,
     ApiPath(id): ApiPath<i64>,
 ) -> ApiResult<Response> {
     let rx = st.batches.subscribe(id);

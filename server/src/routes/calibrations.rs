@@ -6,7 +6,7 @@
 use crate::db::searches::{self as store, Kind};
 use crate::error::{ApiError, ApiResult};
 use crate::extract::ApiSourced;
-use crate::searches::{Ended, SearchProgress};
+use crate::jobs::search::{Ended, SearchProgress};
 use crate::state::AppState;
 use axum::extract::State;
 use axum::response::Response;
@@ -59,7 +59,7 @@ fn api_error(e: CalibrationError) -> ApiError {
 
 async fn create(
     State(st): State<AppState>,
-    client: crate::extract::Client,
+    client: crate::client::Client,
     ApiSourced(src, req): ApiSourced<CalibrationOptions>,
 ) -> ApiResult<Response> {
     let base = src.resolve(&st.db, "").await?;
@@ -96,11 +96,9 @@ async fn create(
     if let Err(e) = ridelab_analysis::calibrate::check(&runs, &cal) {
         return Err(api_error(e));
     }
-    // Calibrations share the batch queue's budget of simulated seconds (429 when it is full),
+    // Calibrations book the work budget's simulated seconds (429 when it is full),
     // and one computes per batch worker at a time; the rest wait as `queued`.
-    let booking = super::reserve_work(&st, seconds, client)?;
-    // The booking gives its budget back when dropped: when the job ends, or with the request.
-    let release = move || drop(booking);
+    let booking = st.budget.reserve(seconds, client)?;
     let mut detail = serde_json::Map::new();
     detail.insert("cost".into(), serde_json::Value::Null);
     let progress = SearchProgress::queued(0, spec.max_evaluations, detail).stored();
@@ -113,15 +111,12 @@ async fn create(
     let (id, created_at) =
         match st.db.call(move |c| store::insert(c, Kind::Calibration, &request, &progress_text)).await {
             Ok(row) => row,
-            Err(e) => {
-                release();
-                return Err(e.into());
-            }
+            Err(e) => return Err(e.into()),
         };
     let mut detail = serde_json::Map::new();
     detail.insert("cost".into(), serde_json::Value::Null);
     let first = SearchProgress::queued(id, cal.max_evaluations, detail);
-    let work: crate::searches::Work = Box::new(move |report, cancel| {
+    let work: crate::jobs::search::Work = Box::new(move |report, cancel| {
         let progress = |p: ridelab_analysis::calibrate::Progress| {
             let mut detail = serde_json::Map::new();
             detail.insert("cost".into(), json!(Some(p.cost).filter(|c| c.is_finite())));
@@ -135,6 +130,6 @@ async fn create(
             Err(e) => Err(Ended::Failed(e.to_string())),
         }
     });
-    st.searches.start(Kind::Calibration, first, work, release);
+    st.searches.start(Kind::Calibration, first, work, booking);
     Ok(super::searches::accepted(Kind::Calibration, id, progress, created_at))
 }

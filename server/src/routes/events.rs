@@ -3,17 +3,11 @@
 //! final state as soon as the job ends. The stream ends when the server shuts down, so a
 //! watching client never holds the process.
 
+use crate::jobs::registry::JobProgress;
 use crate::state::AppState;
 use axum::response::sse::{Event, KeepAlive, Sse};
 use axum::response::{IntoResponse, Response};
-use serde::Serialize;
 use tokio::sync::watch;
-
-/// A job's progress as its events carry it.
-pub trait JobProgress: Clone + Serialize + Send + Sync + 'static {
-    /// Whether the job has ended (its last event is `end`).
-    fn finished(&self) -> bool;
-}
 
 /// The event stream of a job: its state now, then its changes while it is active. `rx` is the
 /// job's channel, subscribed *before* `stored` was read (None: the job had ended, and its
@@ -21,7 +15,7 @@ pub trait JobProgress: Clone + Serialize + Send + Sync + 'static {
 /// first event is the channel's latest value, so an end in between is never missed.
 pub fn progress_events<P: JobProgress>(
     st: &AppState,
-    client: crate::extract::Client,
+    client: crate::client::Client,
     stored: P,
     rx: Option<watch::Receiver<P>>,
 ) -> Response {
@@ -65,13 +59,13 @@ pub fn progress_events<P: JobProgress>(
 
 /// One client's place among the open streams: counted while it lives.
 struct ClientStream {
-    clients: std::sync::Arc<std::sync::Mutex<std::collections::HashMap<crate::extract::Client, usize>>>,
-    client: crate::extract::Client,
+    clients: std::sync::Arc<std::sync::Mutex<std::collections::HashMap<crate::client::Client, usize>>>,
+    client: crate::client::Client,
 }
 
 impl ClientStream {
     /// A place for `client`, or None if it holds its share already.
-    fn open(st: &AppState, client: crate::extract::Client) -> Option<ClientStream> {
+    fn open(st: &AppState, client: crate::client::Client) -> Option<ClientStream> {
         let mut open = st.stream_clients.lock().unwrap();
         let n = open.entry(client).or_insert(0);
         if *n >= st.config.max_event_streams_per_client {
@@ -139,7 +133,7 @@ mod tests {
     use futures_util::StreamExt;
     use tokio::time::{Duration, Instant};
 
-    #[derive(Clone, Serialize)]
+    #[derive(Clone, serde::Serialize)]
     struct Job {
         done: u32,
         finished: bool,

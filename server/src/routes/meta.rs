@@ -58,7 +58,7 @@ fn component_schemas() -> serde_json::Map<String, Value> {
     g.subschema_for::<ScenarioPage>();
     g.subschema_for::<CreateScenario>();
     g.subschema_for::<UpdateScenario>();
-    g.subschema_for::<crate::routes::ScenarioSource>();
+    g.subschema_for::<crate::source::ScenarioSource>();
     g.subschema_for::<RunOptions>();
     g.subschema_for::<BatchOptions>();
     g.subschema_for::<CalibrationOptions>();

@@ -10,13 +10,9 @@ pub mod scenarios;
 pub mod searches;
 pub mod tunings;
 
-pub use events::{progress_events, JobProgress};
+pub use events::progress_events;
 
 use crate::error::{ApiError, ApiResult};
-use crate::state::AppState;
-use ridelab_model::{presets, Scenario};
-use serde::Deserialize;
-use std::collections::BTreeMap;
 
 /// Every API route (method, OpenAPI path). The router (`app::api`) serves exactly these; a test
 /// checks the OpenAPI document lists the same and that each answers on the router.
@@ -52,28 +48,6 @@ pub const ROUTES: &[(&str, &str)] = &[
     ("get", "/api/tunings/{id}/events"),
 ];
 
-/// Where a request's scenario comes from: exactly one of an inline body, a stored scenario
-/// (latest or a given revision) or a preset; then optional dotted-path overrides.
-#[derive(Debug, Default, Clone, Deserialize, schemars::JsonSchema)]
-#[serde(deny_unknown_fields)]
-pub struct ScenarioSource {
-    /// An inline scenario (any subset; missing fields take the defaults).
-    #[serde(default)]
-    pub scenario: Option<serde_json::Value>,
-    /// A stored scenario's id.
-    #[serde(default)]
-    pub scenario_id: Option<i64>,
-    /// With scenario_id: the revision (default: the latest).
-    #[serde(default)]
-    pub revision: Option<i64>,
-    /// A built-in preset's name.
-    #[serde(default)]
-    pub preset: Option<String>,
-    /// Dotted-path overrides applied last, e.g. {"sim.dt": 0.0005}.
-    #[serde(default)]
-    pub set: BTreeMap<String, serde_json::Value>,
-}
-
 /// The requested modes, each once, in order; at least one.
 pub fn unique_modes(requested: Vec<ridelab_model::Mode>) -> ApiResult<Vec<ridelab_model::Mode>> {
     let modes = ridelab_model::Mode::unique(requested);
@@ -84,85 +58,7 @@ pub fn unique_modes(requested: Vec<ridelab_model::Mode>) -> ApiResult<Vec<ridela
     Ok(modes)
 }
 
-/// Reserve `seconds` of simulated work for `client` in the queue batches, calibrations and
-/// tunings share (`--max-queued-seconds`, of which one client holds at most half): 429 with
-/// Retry-After when it is full. The booking gives it back when dropped.
-pub fn reserve_work(st: &AppState, seconds: f64, client: crate::extract::Client) -> ApiResult<crate::batches::Booking> {
-    use crate::batches::{Refused, CLIENT_SHARE};
-    let limit = st.config.max_queued_seconds;
-    st.batches.reserve(seconds, limit, client).map_err(|why| ApiError::Busy {
-        detail: match why {
-            Refused::Full => format!(
-                "the work queue is full ({limit} simulated seconds of batches, calibrations and tunings at most); retry when they finish"
-            ),
-            Refused::Share => format!(
-                "this client holds its share of the work queue ({:.0} of its {limit} simulated seconds); retry when its jobs finish",
-                CLIENT_SHARE * limit
-            ),
-        },
-        retry_after_s: 5,
-    })
-}
-
-/// Turn JSON override values into the core's (path, text) form.
-pub fn overrides(map: &BTreeMap<String, serde_json::Value>) -> Vec<(String, String)> {
-    map.iter().map(|(k, v)| (k.clone(), v.to_string())).collect()
-}
-
 /// Prefix every error path (e.g. `scenario.` or `variants[3].`).
 pub fn prefixed(e: ridelab_model::ScenarioError, prefix: &str) -> ApiError {
     ApiError::Invalid(e.prefixed(prefix).errors)
-}
-
-impl ScenarioSource {
-    /// Its fields' names, as they appear in a request body.
-    pub const FIELDS: [&'static str; 5] = ["scenario", "scenario_id", "revision", "preset", "set"];
-
-    /// Resolve to a validated scenario (reads the store for scenario_id).
-    pub async fn resolve(&self, db: &crate::db::Db, prefix: &str) -> ApiResult<Scenario> {
-        if self.scenario.as_ref().is_some_and(|v| !v.is_object()) {
-            return Err(ApiError::field(format!("{prefix}scenario").trim_start_matches('.'), "must be a JSON object"));
-        }
-        let given = self.scenario.is_some() as u8 + self.scenario_id.is_some() as u8 + self.preset.is_some() as u8;
-        if given != 1 {
-            return Err(ApiError::field(
-                prefix.trim_end_matches('.'),
-                "give exactly one of `scenario`, `scenario_id` or `preset`",
-            ));
-        }
-        if self.revision.is_some() && self.scenario_id.is_none() {
-            return Err(ApiError::field(format!("{prefix}revision"), "needs `scenario_id`"));
-        }
-        // The base, then (for an inline or stored scenario) that scenario over the defaults,
-        // then the overrides: one resolution, validated once (ridelab_model::resolve).
-        let stored_value: serde_json::Value;
-        let (base, patch) = if let Some(v) = &self.scenario {
-            (Scenario::default(), Some(v))
-        } else if let Some(id) = self.scenario_id {
-            let rev = self.revision;
-            let stored = db.call(move |c| crate::db::scenarios::revision(c, id, rev)).await?.ok_or_else(|| {
-                ApiError::NotFound(match rev {
-                    Some(n) => format!("scenario {id} revision {n}"),
-                    None => format!("scenario {id}"),
-                })
-            })?;
-            // A stored scenario is a whole one: over the defaults it is itself.
-            stored_value = serde_json::from_str(stored.scenario.get()).map_err(ApiError::internal)?;
-            (Scenario::default(), Some(&stored_value))
-        } else {
-            let name = self.preset.as_deref().unwrap_or_default();
-            let p = presets::preset(name).ok_or_else(|| {
-                ApiError::field(
-                    format!("{prefix}preset"),
-                    format!(
-                        "unknown preset `{name}`; known: {}",
-                        presets::PRESETS.iter().map(|p| p.name).collect::<Vec<_>>().join(", ")
-                    ),
-                )
-            })?;
-            (p, None)
-        };
-        ridelab_model::resolve(&base, patch, &overrides(&self.set))
-            .map_err(|e| ApiError::Invalid(e.prefixed(&format!("{prefix}scenario."), &format!("{prefix}set.")).errors))
-    }
 }

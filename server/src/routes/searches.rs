@@ -3,7 +3,7 @@
 
 use crate::db::searches::{self as store, Kind};
 use crate::error::{ApiError, ApiResult};
-use crate::searches::SearchProgress;
+use crate::jobs::search::SearchProgress;
 use crate::state::AppState;
 use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
@@ -75,7 +75,7 @@ pub async fn remove(st: &AppState, kind: Kind, id: i64) -> ApiResult<Response> {
     Ok(StatusCode::NO_CONTENT.into_response())
 }
 
-pub async fn events(st: &AppState, client: crate::extract::Client, kind: Kind, id: i64) -> ApiResult<Response> {
+pub async fn events(st: &AppState, client: crate::client::Client, kind: Kind, id: i64) -> ApiResult<Response> {
     let rx = st.searches.subscribe(id);
     let (_, progress) = load(st, kind, id).await?;
     Ok(super::progress_events(st, client, progress, rx))
@@ -106,7 +106,7 @@ pub fn router(kind: Kind) -> axum::Router<AppState> {
         .route(
             &format!("{at}/events"),
             get(
-                move |State(st): State<AppState>, client: crate::extract::Client, ApiPath(id): ApiPath<i64>| async move {
+                move |State(st): State<AppState>, client: crate::client::Client, ApiPath(id): ApiPath<i64>| async move {
                     events(&st, client, kind, id).await
                 },
             ),

@@ -6,7 +6,7 @@
 use crate::db::searches::{self as store, Kind};
 use crate::error::{ApiError, ApiResult};
 use crate::extract::ApiJson;
-use crate::searches::{Ended, SearchProgress};
+use crate::jobs::search::{Ended, SearchProgress};
 use crate::state::AppState;
 use axum::extract::State;
 use axum::response::Response;
@@ -32,7 +32,7 @@ fn detail(p: Option<&ridelab_tune::Progress>, directions: usize) -> Map<String, 
 
 async fn create(
     State(st): State<AppState>,
-    client: crate::extract::Client,
+    client: crate::client::Client,
     ApiJson(spec): ApiJson<TuneSpec>,
 ) -> ApiResult<Response> {
     // Checking resolves and validates the set (up to 64 scenarios; nothing runs yet: a member
@@ -65,22 +65,17 @@ async fn create(
             ),
         });
     }
-    // Tunings share the batch queue's budget of simulated seconds (429 when it is full).
-    let booking = super::reserve_work(&st, seconds, client)?;
-    // The booking gives its budget back when dropped: when the job ends, or with the request.
-    let release = move || drop(booking);
+    // Tunings book the work budget's simulated seconds (429 when it is full).
+    let booking = st.budget.reserve(seconds, client)?;
     let directions = problem.directions();
     let progress = SearchProgress::queued(0, problem.max_evaluations(), detail(None, directions)).stored();
     let (request, progress_text) = (serde_json::to_string(&spec).expect("a spec serializes"), progress.to_string());
     let (id, created_at) = match st.db.call(move |c| store::insert(c, Kind::Tuning, &request, &progress_text)).await {
         Ok(row) => row,
-        Err(e) => {
-            release();
-            return Err(e.into());
-        }
+        Err(e) => return Err(e.into()),
     };
     let first = SearchProgress::queued(id, problem.max_evaluations(), detail(None, directions));
-    let work: crate::searches::Work = Box::new(move |report, cancel| {
+    let work: crate::jobs::search::Work = Box::new(move |report, cancel| {
         let progress = |p: &ridelab_tune::Progress| report(p.evaluations, detail(Some(p), directions));
         match tune(&problem, &progress, Some(cancel)) {
             Ok(r) => {
@@ -90,6 +85,6 @@ async fn create(
             Err(e) => Err(Ended::Failed(e.to_string())),
         }
     });
-    st.searches.start(Kind::Tuning, first, work, release);
+    st.searches.start(Kind::Tuning, first, work, booking);
     Ok(super::searches::accepted(Kind::Tuning, id, progress, created_at))
 }

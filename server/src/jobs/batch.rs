@@ -5,6 +5,7 @@
 use crate::db::batches as store;
 use crate::db::Db;
 pub use crate::db::Status;
+use crate::jobs::budget::Booking;
 use rayon::prelude::*;
 use ridelab_model::{Mode, Scenario};
 use serde::Serialize;
@@ -28,7 +29,7 @@ impl Progress {
     }
 }
 
-impl crate::routes::JobProgress for Progress {
+impl crate::jobs::registry::JobProgress for Progress {
     fn finished(&self) -> bool {
         Progress::finished(self)
     }
@@ -53,51 +54,11 @@ struct Counts {
     stage: AtomicU8,
 }
 
-/// The work budget's books: simulated seconds booked in all, and by client.
-type Budget = (f64, std::collections::HashMap<crate::extract::Client, f64>);
-
-/// What one job holds of the work budget ([`BatchManager::reserve`]), and for whom; given
-/// back when dropped, so that no path between the reservation and the job's end (an error,
-/// a client that hangs up mid-request) can keep it.
-#[derive(Debug)]
-pub struct Booking {
-    pub seconds: f64,
-    pub client: crate::extract::Client,
-    budget: Arc<Mutex<Budget>>,
-}
-
-impl Drop for Booking {
-    fn drop(&mut self) {
-        let mut q = self.budget.lock().unwrap();
-        let (total, by_client) = &mut *q;
-        *total = (*total - self.seconds).max(0.0);
-        if let Some(mine) = by_client.get_mut(&self.client) {
-            *mine -= self.seconds;
-            if *mine <= 1e-9 {
-                by_client.remove(&self.client);
-            }
-        }
-    }
-}
-
-/// The share of the work budget one client (IP address) may hold at once: one client cannot
-/// queue the whole of it and keep every other out.
-pub const CLIENT_SHARE: f64 = 0.5;
-
-/// Why a reservation was refused.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Refused {
-    /// The budget is full.
-    Full,
-    /// The client holds its share ([`CLIENT_SHARE`]) already.
-    Share,
-}
-
 const QUEUED: u8 = 0;
 const STARTED: u8 = 1;
 const ENDED: u8 = 2;
 
-type Active = crate::jobs::Job<Progress, Counts>;
+type Active = crate::jobs::registry::Job<Progress, Counts>;
 
 /// A batch waiting for the dispatcher.
 type Job = (i64, Arc<Active>);
@@ -105,9 +66,7 @@ type Job = (i64, Arc<Active>);
 pub struct BatchManager {
     db: Db,
     pool: rayon::ThreadPool,
-    active: crate::jobs::Jobs<Progress, Counts>,
-    /// Simulated seconds booked in all, and by client.
-    queued_seconds: Arc<Mutex<Budget>>,
+    active: crate::jobs::registry::Jobs<Progress, Counts>,
     /// The dispatcher's queue (None: its thread could not be started).
     dispatcher: std::sync::OnceLock<Option<Mutex<std::sync::mpsc::Sender<Job>>>>,
     /// Set when the server stops: batches cut off end `interrupted`, not `cancelled`.
@@ -116,7 +75,7 @@ pub struct BatchManager {
 
 impl BatchManager {
     pub fn new(db: Db, workers: usize) -> BatchManager {
-        let n = crate::state::workers_or_cores(workers);
+        let n = crate::config::workers_or_cores(workers);
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(n)
             .thread_name(|i| format!("ridelab-batch-{i}"))
@@ -126,7 +85,6 @@ impl BatchManager {
             db,
             pool,
             active: Default::default(),
-            queued_seconds: Default::default(),
             dispatcher: std::sync::OnceLock::new(),
             stopping: AtomicBool::new(false),
         }
@@ -134,24 +92,6 @@ impl BatchManager {
 
     pub fn workers(&self) -> usize {
         self.pool.current_num_threads()
-    }
-
-    /// Reserve `seconds` of simulated work for `client` against `limit`, of which one client
-    /// may hold [`CLIENT_SHARE`] (a job larger than that share alone is allowed while the
-    /// client holds nothing else).
-    pub fn reserve(&self, seconds: f64, limit: f64, client: crate::extract::Client) -> Result<Booking, Refused> {
-        let mut q = self.queued_seconds.lock().unwrap();
-        let (total, by_client) = &mut *q;
-        if *total + seconds > limit {
-            return Err(Refused::Full);
-        }
-        let mine = by_client.entry(client).or_insert(0.0);
-        if *mine > 0.0 && *mine + seconds > CLIENT_SHARE * limit {
-            return Err(Refused::Share);
-        }
-        *total += seconds;
-        *mine += seconds;
-        Ok(Booking { seconds, client, budget: self.queued_seconds.clone() })
     }
 
     /// Live progress of an active batch.
@@ -458,26 +398,3 @@ impl<'a> Pending<'a> {
 // ---- Variants: explicit lists and full-factorial sweeps (in the core, shared with Python) ---
 
 pub use ridelab_analysis::sweep::{expand, Overrides, SweepAxis, SweepError, SweepRange};
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn a_booking_is_given_back_when_dropped_and_a_client_holds_half() {
-        let m = BatchManager::new(Db::memory().unwrap(), 1);
-        let (a, b) = (crate::extract::Client(None), crate::extract::Client(Some([127, 0, 0, 2].into())));
-        let first = m.reserve(40.0, 100.0, a).unwrap();
-        assert_eq!(m.reserve(20.0, 100.0, a).unwrap_err(), Refused::Share, "40 + 20 is past a's half");
-        let other = m.reserve(50.0, 100.0, b).unwrap();
-        assert_eq!(m.reserve(20.0, 100.0, b).unwrap_err(), Refused::Full, "90 + 20 is past the whole");
-        // Dropped on any path (an error, a request cut off): given back.
-        drop(first);
-        drop(other);
-        let all = m.reserve(100.0, 100.0, a).expect("everything given back");
-        assert_eq!(m.reserve(1.0, 100.0, b).unwrap_err(), Refused::Full);
-        drop(all);
-        assert_eq!(m.queued_seconds.lock().unwrap().0, 0.0);
-        assert!(m.queued_seconds.lock().unwrap().1.is_empty());
-    }
-}

@@ -2,10 +2,17 @@
 //! channel carrying its progress (for GET and server-sent events) and what else its runner
 //! keeps. A job is registered before its id is answered and removed once its end is stored.
 
+use serde::Serialize;
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use tokio::sync::watch;
+
+/// A job's progress as its events carry it.
+pub trait JobProgress: Clone + Serialize + Send + Sync + 'static {
+    /// Whether the job has ended (its last event is `end`).
+    fn finished(&self) -> bool;
+}
 
 /// One active job.
 pub struct Job<P, X> {

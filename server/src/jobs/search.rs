@@ -47,7 +47,7 @@ impl SearchProgress {
     }
 }
 
-impl crate::routes::JobProgress for SearchProgress {
+impl crate::jobs::registry::JobProgress for SearchProgress {
     fn finished(&self) -> bool {
         self.status.finished()
     }
@@ -65,13 +65,13 @@ pub type Report<'a> = &'a (dyn Fn(usize, Map<String, Value>) + Sync);
 /// A search's computation: reports progress, looks at the cancel flag, gives its result.
 pub type Work = Box<dyn FnOnce(Report, &AtomicBool) -> Result<Value, Ended> + Send>;
 
-type Active = crate::jobs::Job<SearchProgress, ()>;
+type Active = crate::jobs::registry::Job<SearchProgress, ()>;
 
 pub struct SearchManager {
     db: Db,
     /// Searches computing at once.
     slots: Arc<tokio::sync::Semaphore>,
-    active: crate::jobs::Jobs<SearchProgress, ()>,
+    active: crate::jobs::registry::Jobs<SearchProgress, ()>,
     /// Set when the server stops: searches cut off end `interrupted`, not `cancelled`.
     stopping: std::sync::atomic::AtomicBool,
 }
@@ -115,14 +115,14 @@ impl SearchManager {
         }
     }
 
-    /// Run a stored (queued) search in the background (call from the async runtime);
-    /// `release` runs when it ends, however it ends.
+    /// Run a stored (queued) search in the background (call from the async runtime); its
+    /// `booking` is given back when it ends, however it ends.
     pub fn start(
         self: &Arc<Self>,
         kind: Kind,
         first: SearchProgress,
         work: Work,
-        release: impl FnOnce() + Send + 'static,
+        booking: crate::jobs::budget::Booking,
     ) {
         let id = first.id;
         let active = self.active.insert(id, first, ());
@@ -146,7 +146,7 @@ impl SearchManager {
             let _ = tokio::task::spawn_blocking(move || {
                 let _permit = permit;
                 me.execute(kind, id, work, &active);
-                release();
+                drop(booking);
             })
             .await;
         });

@@ -57,7 +57,7 @@ impl Drop for Waiting<'_> {
 impl RunQueue {
     /// `workers` 0: one per core.
     pub fn new(workers: usize, max_waiting: usize, deadline: Duration) -> RunQueue {
-        let workers = crate::state::workers_or_cores(workers);
+        let workers = crate::config::workers_or_cores(workers);
         RunQueue {
             slots: Arc::new(Semaphore::new(workers)),
             workers,

@@ -105,6 +105,30 @@ function choosePreset(name, scenarioOverride) {
   syncControls();
 }
 
+// Every control and colour that names a mode, from the model's mode table: the Shown
+// checkboxes, the side view's and the heatmap's choices, and each mode's colour wherever a
+// mode's name is its class. No control is the reference the others are compared with.
+function buildModes() {
+  const { modes, names, colors, descriptions } = state.tables;
+  state.shown = Object.fromEntries(modes.map((m) => [m, true]));
+  const controlled = modes.filter((m) => m !== "none");
+  for (const m of modes) {
+    const label = document.createElement("label");
+    label.className = `mode ${m}`;
+    label.title = descriptions[m];
+    label.innerHTML = `<input type="checkbox" id="show-${m}" checked> <span></span>`;
+    label.querySelector("span").textContent = names[m];
+    $("show-modes").append(label);
+  }
+  for (const m of controlled) $("demo-mode").append(new Option(names[m], m));
+  for (const m of [...controlled, "none"]) $("sw-mode").append(new Option(names[m], m));
+  const style = document.createElement("style");
+  style.textContent = modes
+    .map((m) => `:root { --${m}: ${colors[m]}; } .mode.${m}, .card .m.${m}, .p-line.${m} .who, .p-tag.${m} .who { color: var(--${m}); }`)
+    .join("\n");
+  document.head.append(style);
+}
+
 async function main() {
   let model;
   try {
@@ -115,11 +139,7 @@ async function main() {
   }
   Object.assign(state, { tables: model.tables, presets: model.presets, session: new Session() });
   subscribe(render);
-  for (const m of state.tables.modes) {
-    document.documentElement.style.setProperty(`--${m}`, state.tables.colors[m]);
-    for (const el of document.querySelectorAll(`[data-mode-label="${m}"]`)) el.textContent = state.tables.names[m];
-    for (const el of document.querySelectorAll(`[data-mode-title="${m}"]`)) el.title = state.tables.descriptions[m];
-  }
+  buildModes();
   startRunner(new URLSearchParams(location.search).has("inline"));
   $("model-version").textContent = modelVersion();
   for (const p of state.presets) $("preset").append(new Option(p.name, p.name));

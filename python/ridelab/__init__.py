@@ -20,13 +20,14 @@ import numpy as np
 from . import _native
 
 __all__ = [
-    "MODEL_VERSION", "Report", "ScenarioError", "RunError", "run", "batch", "expand", "robust", "tune", "presets", "tunables",
+    "MODEL_VERSION", "Report", "ScenarioError", "RunError", "run", "batch", "expand", "robust", "tune", "presets", "tunables", "modes", "metrics",
 ]
 
 #: The model's version: changes whenever results can change.
 MODEL_VERSION: str = _native.model_version()
 
-MODES = ("none", "arc", "prc")
+#: Every mode's name, in the model's table order.
+MODES = tuple(m["name"] for m in json.loads(_native.modes_json()))
 
 
 class ScenarioError(ValueError):
@@ -183,3 +184,14 @@ def presets() -> List[Dict[str, str]]:
 def tunables() -> List[Dict[str, Any]]:
     """The tunable parameters (the browser's sliders): path, label, unit, shown range and scale."""
     return json.loads(_native.tunables_json())
+
+
+def modes() -> List[Dict[str, Any]]:
+    """The modes (no control, ARC, PRC): name, label, colour, description."""
+    return json.loads(_native.modes_json())
+
+
+def metrics() -> List[Dict[str, Any]]:
+    """The metrics of a run: name, label, SI unit, meaning, sign, shown unit and scale, and
+    whether it is compared as a change against no control (`relative`)."""
+    return json.loads(_native.metrics_json())

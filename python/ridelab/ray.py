@@ -35,8 +35,8 @@ from . import _source as _base
 
 __all__ = ["batch", "robust", "tune", "chunks_for"]
 
-#: Variants in one ensemble: chunks are multiples of it.
-LANES = 4
+#: Variants in one ensemble (the core's): chunks are multiples of it.
+LANES = _native.ENSEMBLE_LANES
 
 
 def chunks_for(n_variants: int, cpus: int, per_cpu: int = 4) -> int:

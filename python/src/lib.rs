@@ -83,6 +83,18 @@ fn tunables_json() -> String {
     serde_json::to_string(&ridelab_model::tunables::TUNABLES).expect("serializes")
 }
 
+/// The modes table as JSON (name, label, colour, description, cost).
+#[pyfunction]
+fn modes_json() -> String {
+    serde_json::to_string(&ridelab_model::modes::MODES).expect("serializes")
+}
+
+/// The metrics table as JSON (name, label, unit, meaning, sign, how it is shown and compared).
+#[pyfunction]
+fn metrics_json() -> String {
+    serde_json::to_string(&ridelab_model::metrics::METRICS).expect("serializes")
+}
+
 /// One series column: its mode, its name and its values as little-endian f64 bytes.
 type Column<'py> = (String, String, Bound<'py, PyBytes>);
 
@@ -136,7 +148,6 @@ fn batch(
     first: usize,
     dry_run: bool,
 ) -> PyResult<String> {
-    use rayon::prelude::*;
     let base = resolve(scenario, preset, set)?;
     let list = modes(modes_list)?;
     let raw: Vec<serde_json::Value> =
@@ -155,30 +166,26 @@ fn batch(
         return Ok(serde_json::to_string(&names).expect("names serialize"));
     }
     let pool = pool(workers)?;
-    let rows: Vec<serde_json::Value> = py.allow_threads(|| {
+    let scenarios: Vec<&ridelab_model::Scenario> = jobs.iter().map(|(_, s)| s).collect();
+    let cells: Vec<std::sync::Mutex<Option<serde_json::Value>>> =
+        (0..jobs.len() * list.len()).map(|_| std::sync::Mutex::new(None)).collect();
+    py.allow_threads(|| {
         pool.install(|| {
-            // Variants run in ensembles of four lanes (bit for bit their single runs).
-            let lanes = ridelab_model::sim::ENSEMBLE_LANES;
-            jobs.par_chunks(lanes)
-                .enumerate()
-                .flat_map_iter(|(k, chunk)| {
-                    let scenarios: Vec<&ridelab_model::Scenario> = chunk.iter().map(|(_, s)| s).collect();
-                    let runs: Vec<_> = list.iter().map(|m| ridelab_model::sim::run_ensemble(&scenarios, *m, None)).collect();
-                    let mut rows = Vec::with_capacity(chunk.len() * list.len());
-                    for (j, (over, _)) in chunk.iter().enumerate() {
-                        for (m, r) in list.iter().zip(&runs) {
-                            let (metrics, error) = match &r[j] {
-                                Ok(r) => (serde_json::to_value(&r.metrics).ok(), None),
-                                Err(e) => (None, Some(e.to_string())),
-                            };
-                            rows.push(serde_json::json!({"variant": first + k * lanes + j, "mode": m.name(), "overrides": over, "metrics": metrics, "error": error}));
-                        }
-                    }
-                    rows
-                })
-                .collect()
+            ridelab_model::sim::run_batch(&scenarios, &list, None, |at, mode, outcomes| {
+                let k = list.iter().position(|m| *m == mode).expect("a mode of the batch");
+                for (j, o) in outcomes.into_iter().enumerate() {
+                    let (metrics, error) = match o {
+                        Ok(m) => (serde_json::to_value(&m).ok(), None),
+                        Err(e) => (None, Some(e)),
+                    };
+                    let row = serde_json::json!({"variant": first + at + j, "mode": mode.name(), "overrides": jobs[at + j].0, "metrics": metrics, "error": error});
+                    *cells[(at + j) * list.len() + k].lock().unwrap() = Some(row);
+                }
+            })
         })
     });
+    let rows: Vec<serde_json::Value> =
+        cells.into_iter().map(|c| c.into_inner().unwrap().expect("every run has a row")).collect();
     Ok(serde_json::to_string(&rows).expect("rows serialize"))
 }
 
@@ -347,6 +354,9 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(model_version, m)?)?;
     m.add_function(wrap_pyfunction!(presets_json, m)?)?;
     m.add_function(wrap_pyfunction!(tunables_json, m)?)?;
+    m.add_function(wrap_pyfunction!(modes_json, m)?)?;
+    m.add_function(wrap_pyfunction!(metrics_json, m)?)?;
+    m.add("ENSEMBLE_LANES", ridelab_model::sim::ENSEMBLE_LANES)?;
     m.add_function(wrap_pyfunction!(run, m)?)?;
     m.add_function(wrap_pyfunction!(batch, m)?)?;
     m.add_function(wrap_pyfunction!(expand, m)?)?;

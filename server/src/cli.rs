@@ -1,6 +1,7 @@
 //! The command line: `ridelab run ...` and `ridelab serve ...`.
 
 use clap::{Parser, Subcommand, ValueEnum};
+use ridelab_model::modes::MODES;
 use ridelab_model::{presets, Mode, ReportOptions, Scenario};
 use std::io::Write;
 use std::path::PathBuf;
@@ -67,8 +68,8 @@ struct RobustArgs {
     /// default uncertainty.
     #[arg(long, value_name = "FILE.json")]
     uncertain: Option<PathBuf>,
-    /// Modes to run, comma-separated.
-    #[arg(long, default_value = "none,arc,prc", value_delimiter = ',')]
+    /// Modes to run, comma-separated (default: every mode).
+    #[arg(long, value_delimiter = ',', value_parser = mode_names(), default_values_t = MODES.map(|m| m.name.to_string()))]
     modes: Vec<String>,
     /// Output: the report as JSON, or a table of the main metrics (Markdown).
     #[arg(long, value_enum, default_value_t = RobustFormat::Json)]
@@ -121,12 +122,17 @@ impl SourceArgs {
     }
 }
 
+/// The modes' names, from the model's table (clap lists them in the help and refuses others).
+fn mode_names() -> clap::builder::PossibleValuesParser {
+    clap::builder::PossibleValuesParser::new(MODES.map(|m| m.name))
+}
+
 #[derive(clap::Args, Debug)]
 struct RunArgs {
     #[command(flatten)]
     source: SourceArgs,
-    /// Modes to run, comma-separated: none, arc, prc.
-    #[arg(long, default_value = "none", value_delimiter = ',')]
+    /// Modes to run, comma-separated.
+    #[arg(long, default_value = "none", value_delimiter = ',', value_parser = mode_names())]
     modes: Vec<String>,
     /// Output format.
     #[arg(long, value_enum, default_value_t = Format::Json)]

@@ -788,7 +788,7 @@ async fn the_presentation_and_the_charts_in(browser: Browser) {
     )
     .await;
     let info = js(&c, "return document.getElementById('sw-info').textContent").await;
-    assert!(info.as_str().unwrap().contains("empty"), "{info}");
+    assert!(info.as_str().unwrap().contains("must differ"), "{info}");
     // A two-axis sweep is a heatmap with its colour scale (the strip on the right).
     js(&c, "const set = (id, v) => { const e = document.getElementById(id); e.value = v; e.dispatchEvent(new Event('change')); };
             set('sw-p1', 'road.speed'); set('sw-p2', 'arc.filter_gain');

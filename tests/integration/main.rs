@@ -11,6 +11,7 @@ mod model;
 mod robust;
 mod session;
 mod spectrum;
+mod structure;
 mod tune;
 mod validation;
 

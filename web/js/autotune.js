@@ -12,8 +12,8 @@ import { syncControls } from "./controls.js";
 const $ = (id) => document.getElementById(id);
 // Freed by default: the pressure filter's gains (the PD loop's are offered beside them).
 const DEFAULT_FREE = ["arc.filter_gain", "arc.filter_tau", "arc.lowering_gain", "arc.raising_gain"];
-// Tunable here: ARC's sliders, and the valve's bandwidth as a what-if.
-const freeable = () => [...state.tables.sliders.arc, ...state.tables.sliders.scenario.filter((d) => d.path === "valve.natural_frequency")];
+// What the tuner may free (the tunables table's `tune`: ARC's gains, the valve's bandwidth).
+const freeable = () => [...state.tables.sliders.arc, ...state.tables.sliders.scenario].filter((d) => d.tune);
 
 let objectives = [];
 // The tuning shown: its request's tunables and objectives, the front, the reference, the pick.
@@ -51,14 +51,10 @@ function request() {
     payload: [{ path: "payload.mass", values: [0, 2250, 4500] }],
     speed: [{ path: "road.speed", values: [-2, 0, 2].map((dv) => Math.max(0.5, get(state.scenario, "road.speed") + dv / 3.6)) }],
   }[$("at-set").value];
-  // CMA-ES's population for n free gains (as the core's default), and as many scalarisations
-  // (up to 6) as whole generations of the budget allow after the reference run.
+  // The population and the scalarisations are the core's defaults for the budget.
   const evals = Number($("at-evals").value);
-  const population = 4 + Math.floor(3 * Math.log(Math.max(1, free.length)));
-  const divisions = Math.max(1, Math.min(5, Math.floor((evals - 1) / population) - 1));
   return {
     scenarios: [{ scenario: state.scenario, label: state.preset.name }],
-    divisions,
     tunables: free,
     objectives: [{ metric: x, aggregate }, { metric: y, aggregate }],
     constraints: { gain_margin: $("at-margin").checked },

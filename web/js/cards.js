@@ -1,7 +1,8 @@
 // The metric cards (every shown mode's value and its change against no control), the
 // lift-off and instability warnings, and the loop's gain margin in their place when none.
 import { state, shownModes } from "./state.js";
-import { fmt, pct } from "./format.js";
+import { pct } from "./format.js";
+import { fmt } from "./model.js";
 import { flagSlider } from "./controls.js";
 
 const $ = (id) => document.getElementById(id);
@@ -19,7 +20,7 @@ export function renderCards() {
   const { names } = state.tables;
   const box = $("cards");
   box.replaceChildren();
-  for (const { name: key, label, unit, scale, help } of state.tables.metrics) {
+  for (const { name: key, label, unit, scale, help, relative } of state.tables.metrics) {
     const card = document.createElement("div");
     card.className = "card";
     card.title = help;
@@ -29,14 +30,14 @@ export function renderCards() {
       const r = state.last.results[m];
       const v = r.metrics ? r.metrics[key] * scale : NaN;
       const red = state.last.reductions[m]?.[key];
-      const text = key.startsWith("boom") ? null : change(key, m, scale);
+      const text = relative ? change(key, m, scale) : null;
       // A run near or past the stability limit is no result: its figures are struck through,
       // never coloured as an improvement.
       const bad = (state.last.warnings?.[m] ?? []).some((w) => w.invalid);
       const cls = bad ? "invalid" : text === null || red === undefined ? "" : red < 0 ? "better" : "worse";
       const warn = state.last.warnings?.[m]?.length ? ` <span class="warn" title="${state.last.warnings[m].map((w) => w.message).join("; ")}">⚠</span>` : "";
       rows += `<span class="m ${m}">${names[m]}${warn}</span><span class="v${bad ? " invalid" : ""}" data-mode="${m}">${fmt(v, 3)}</span>` +
-        `<span class="r ${cls}"${bad ? ' title="not a result: the loop is near or past its stability limit"' : ""}>${text ?? (m === "none" || key.startsWith("boom") ? "" : "–")}</span>`;
+        `<span class="r ${cls}"${bad ? ' title="not a result: the loop is near or past its stability limit"' : ""}>${text ?? (m === "none" || !relative ? "" : "–")}</span>`;
     }
     card.innerHTML = `<h3>${label} <span class="unit">(${unit})</span></h3><div class="vals">${rows}</div>`;
     box.append(card);

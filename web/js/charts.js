@@ -2,7 +2,8 @@
 // the cursor; under each, the value of every shown mode at the cursor. The core returns where
 // it drew the plot, so pointer positions map to time exactly.
 import { state, update, shownModes } from "./state.js";
-import { fmt, timeAt } from "./format.js";
+import { timeAt } from "./format.js";
+import { fmt } from "./model.js";
 import { showError } from "./status.js";
 
 const $ = (id) => document.getElementById(id);
@@ -121,7 +122,7 @@ function showReadout(kind, drawn) {
     return;
   }
   box.classList.remove("empty");
-  const unit = (drawn.y_label.match(/\(([^)]*)\)\s*$/) ?? [, ""])[1];
+  const unit = drawn.unit;
   box.replaceChildren();
   const t = document.createElement("span");
   t.className = "t";

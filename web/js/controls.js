@@ -2,7 +2,8 @@
 // shown modes; each input changes the state through `update`, and `syncControls` makes the
 // panel show the state.
 import { state, update } from "./state.js";
-import { fmt, toSlider, fromSlider, get, set } from "./format.js";
+import { toSlider, fromSlider, get, set } from "./format.js";
+import { fmt } from "./model.js";
 
 const $ = (id) => document.getElementById(id);
 const sliderId = (def) => "s-" + def.path.replaceAll(".", "-");

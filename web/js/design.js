@@ -1,9 +1,9 @@
 // The Design view: the pressure loop's root locus, and sweeps run as batches on the server,
 // set up and shown in the sliders' display units (km/h, Hz, bar), a click loading a variant.
 import { state, update, shownModes } from "./state.js";
-import { get, set, axisValues, rangeProblem } from "./format.js";
+import { get, set } from "./format.js";
 import { sizeCanvas, download } from "./charts.js";
-import { drawSweep, drawRobust } from "./model.js";
+import { drawSweep, drawRobust, sweepValues } from "./model.js";
 import { robust } from "./runner.js";
 import { api } from "./saved.js";
 import { setStatus, showError } from "./status.js";
@@ -157,11 +157,27 @@ function sweepAxis(p, a, b, n) {
   return { def: d, shown, api: { path: d.path, range: { ...shown, start: shown.start / d.scale, stop: shown.stop / d.scale } } };
 }
 
+// An axis's values as the core expands it for the batch (SI; the server's rule, so the chart's
+// variants are the batch's), and the reason it cannot be expanded, or null.
+function axisSI(ax) {
+  const r = ax.api.range;
+  return Array.from(sweepValues(r.start, r.stop, r.steps, r.log));
+}
+const shownValues = (ax) => axisSI(ax).map((v) => v * ax.def.scale);
+function rangeProblem(ax) {
+  try {
+    axisSI(ax);
+    return null;
+  } catch (e) {
+    return e.errors?.[0]?.rule ?? String(e.message ?? e);
+  }
+}
+
 async function runSweep() {
   const axes = [sweepAxis("sw-p1", "sw-a1", "sw-b1", "sw-n1")];
   if ($("sw-p2").value) axes.push(sweepAxis("sw-p2", "sw-a2", "sw-b2", "sw-n2"));
   for (const ax of axes) {
-    const why = rangeProblem(ax.shown);
+    const why = rangeProblem(ax);
     if (why) {
       $("sw-info").textContent = `${ax.def.label}: ${why}.`;
       $("sw-info").classList.add("error");
@@ -203,8 +219,8 @@ export function drawSweepView() {
   if (!state.sweep || state.view !== "design" || state.present) return;
   const { axes, batch } = state.sweep;
   const metric = state.tables.metrics.find((m) => m.name === $("sw-metric").value) ?? state.tables.metrics[0];
-  const xs = axisValues(axes[0].shown);
-  const ys = axes[1] ? axisValues(axes[1].shown) : [];
+  const xs = shownValues(axes[0]);
+  const ys = axes[1] ? shownValues(axes[1]) : [];
   const value = (variant, mode) => {
     const row = batch.rows.find((r) => r.variant === variant && r.mode === mode);
     return row?.metrics ? row.metrics[metric.name] * metric.scale : null;
@@ -251,8 +267,8 @@ function pickSweep(ev) {
   const fy = (bottom - (ev.clientY - r.top) * ky) / (bottom - top);
   const xAt = d.x_range[0] + fx * (d.x_range[1] - d.x_range[0]);
   const yAt = d.y_range[0] + fy * (d.y_range[1] - d.y_range[0]);
-  const xs = axisValues(axes[0].shown);
-  const ys = axes[1] ? axisValues(axes[1].shown) : [];
+  const xs = shownValues(axes[0]);
+  const ys = axes[1] ? shownValues(axes[1]) : [];
   const clampI = (i, n) => Math.min(n - 1, Math.max(0, i));
   let ix;
   if (ys.length) ix = clampI(Math.round(xAt), xs.length);
@@ -262,12 +278,12 @@ function pickSweep(ev) {
     ix = xs.reduce((best, x, i) => (Math.abs(t(x) - xAt) < Math.abs(t(xs[best]) - xAt) ? i : best), 0);
   }
   const picked = [ix];
-  set(state.scenario, axes[0].def.path, xs[ix] / axes[0].def.scale);
+  set(state.scenario, axes[0].def.path, axisSI(axes[0])[ix]);
   let text = `${axes[0].def.label} = ${xs[ix].toPrecision(4)} ${axes[0].def.unit}`;
   if (ys.length) {
     const iy = clampI(Math.round(yAt), ys.length);
     picked.push(iy);
-    set(state.scenario, axes[1].def.path, ys[iy] / axes[1].def.scale);
+    set(state.scenario, axes[1].def.path, axisSI(axes[1])[iy]);
     text += `, ${axes[1].def.label} = ${ys[iy].toPrecision(4)} ${axes[1].def.unit}`;
   }
   $("sw-picked").textContent = `Loaded into the live view: ${text}.`;

@@ -1,13 +1,6 @@
 // Pure helpers: number formatting, slider mapping, dotted paths, the share link's encoding,
 // sweep axes. No DOM, no model: unit-tested with node's test runner (web/test/).
 
-// A value for a card or a readout: fixed digits, exponent form when very small or large.
-export function fmt(v, digits) {
-  if (!Number.isFinite(v)) return "–";
-  if (Math.abs(v) !== 0 && (Math.abs(v) < 1e-3 || Math.abs(v) >= 1e5)) return v.toExponential(2);
-  return v.toFixed(digits);
-}
-
 // A change against no control, signed, one decimal: "+3.2 %", "−25.7 %". `null` when there is
 // none or when the baseline is too small for a percentage to mean anything (noise on a flat
 // road): the card shows "–" then.
@@ -56,25 +49,6 @@ export function decodeShare(text) {
   } catch (_) {
     return null;
   }
-}
-
-// The values of a sweep axis {start, stop, steps, log}, ends exact (as the server's batch).
-export function axisValues({ start, stop, steps, log }) {
-  return Array.from({ length: steps }, (_, k) => {
-    const f = k / (steps - 1);
-    if (k === 0) return start;
-    if (k === steps - 1) return stop;
-    return log ? Math.exp(Math.log(start) + f * Math.log(stop / start)) : start + f * (stop - start);
-  });
-}
-
-// Why a sweep range cannot be run, or null: the values shown to the user (display units).
-export function rangeProblem({ start, stop, steps, log }) {
-  if (!Number.isFinite(start) || !Number.isFinite(stop)) return "give both ends of the range";
-  if (start === stop) return `the range is empty (${start} to ${stop}): choose two different ends`;
-  if (!Number.isInteger(steps) || steps < 2) return "at least 2 steps";
-  if (log && (start <= 0 || stop <= 0)) return "a log axis needs both ends above 0";
-  return null;
 }
 
 // Time at a pointer: the plot's rectangle (device px) and time range from the core's `draw`,

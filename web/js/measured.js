@@ -1,7 +1,7 @@
 // A measured run: imported as CSV into the page's session, overlaid dashed on the charts, and
 // each shown mode's fit to it (RMS error, normalised RMS error, correlation, peak timing).
 import { state, update, shownModes } from "./state.js";
-import { fmt } from "./format.js";
+import { fmt } from "./model.js";
 import { showError } from "./status.js";
 import { syncControls } from "./controls.js";
 

@@ -8,9 +8,9 @@ import { state, update } from "./state.js";
 import { seriesOf, runningAwOf, drawMachine, fit, roofTop, roofExcursion } from "./scene.js";
 import { sizeCanvas, drawChart } from "./charts.js";
 import { play, setSpeed, seek, onLoop } from "./demo.js";
-import { pct, fmt } from "./format.js";
+import { pct } from "./format.js";
 import { showError } from "./status.js";
-import { comfort, drawRobust } from "./model.js";
+import { comfort, drawRobust, fmt } from "./model.js";
 import { robust, story } from "./runner.js";
 
 const $ = (id) => document.getElementById(id);

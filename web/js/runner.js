@@ -12,17 +12,15 @@ import { setStatus, showError } from "./status.js";
 // would push cheap updates off the page for good.
 const PAGE_BUDGET_SIM_S = 20;
 
-// Relative cost of a run per simulated second, by mode (native criterion figures, model 2.2.0:
-// none 2.18, arc 2.13, prc 3.83 ms for case 1's 10 s; docs/performance.md), and the worker's
-// overhead (posting the scenario, packing and loading its runs back) in the same unit.
-const MODE_COST = { none: 1.0, arc: 1.0, prc: 1.75 };
+// The worker's overhead (posting the scenario, packing and loading its runs back), in the unit
+// of the modes' table's `cost`: no control's run.
 const WORKER_OVERHEAD = 0.2;
 
 // Split the stale modes between the page and the worker so that the later of the two ends
 // soonest, the page's share within its budget; null when no split helps (then one side runs
 // all). Few modes, so every partition is tried.
 function share(stale, duration) {
-  const cost = (ms) => ms.reduce((c, m) => c + (MODE_COST[m] ?? 1.0), 0);
+  const cost = (ms) => ms.reduce((c, m) => c + state.tables.costs[m], 0);
   let best = null;
   for (let bits = 1; bits < (1 << stale.length) - 1; bits++) {
     const toWorker = stale.filter((_, i) => bits & (1 << i));

@@ -19,7 +19,7 @@ export const state = {
   scene: 0,
   autoAdvance: false,
   presentEx: { auto: true, value: 1 },
-  shown: { none: true, arc: true, prc: true },
+  shown: {}, // by mode: every mode of the model's table, shown at start (app.js)
   // One cursor for every view: the charts' cursor and the animation's clock, s (NaN: none).
   cursor: NaN,
   playing: false,

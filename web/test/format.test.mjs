@@ -2,15 +2,7 @@
 // `cargo xtask test`.
 import { test } from "node:test";
 import assert from "node:assert/strict";
-import { fmt, pct, toSlider, fromSlider, get, set, encodeShare, decodeShare, axisValues, rangeProblem, timeAt } from "../js/format.js";
-
-test("numbers keep their digits and switch to exponents at the extremes", () => {
-  assert.equal(fmt(1.23456, 3), "1.235");
-  assert.equal(fmt(7.94e-8, 3), "7.94e-8");
-  assert.equal(fmt(123456, 1), "1.23e+5");
-  assert.equal(fmt(0, 2), "0.00");
-  assert.equal(fmt(NaN, 2), "–");
-});
+import { pct, toSlider, fromSlider, get, set, encodeShare, decodeShare, timeAt } from "../js/format.js";
 
 test("a change reads with its sign, and not at all over a baseline that reads as zero", () => {
   assert.equal(pct(-25.73, 1.058, 1e-3), "−25.7 %");
@@ -48,18 +40,6 @@ test("a share link round-trips the state, UTF-8 included, and refuses garbage", 
   // Links made by the page before (btoa of the UTF-8 bytes) still open.
   const old = Buffer.from(JSON.stringify({ preset: "case2" })).toString("base64").replaceAll("=", "");
   assert.deepEqual(decodeShare(old), { preset: "case2" });
-});
-
-test("sweep axes match the server's values and bad ranges are named", () => {
-  assert.deepEqual(axisValues({ start: 2, stop: 8, steps: 4, log: false }), [2, 4, 6, 8]);
-  const log = axisValues({ start: 1e-8, stop: 1e-6, steps: 3, log: true });
-  assert.equal(log[0], 1e-8);
-  assert.ok(Math.abs(log[1] / 1e-7 - 1) < 1e-12);
-  assert.equal(log[2], 1e-6);
-  assert.match(rangeProblem({ start: 0, stop: 0, steps: 8, log: false }), /empty/);
-  assert.match(rangeProblem({ start: 0, stop: 1, steps: 8, log: true }), /log axis/);
-  assert.match(rangeProblem({ start: 0, stop: 1, steps: 1, log: false }), /2 steps/);
-  assert.equal(rangeProblem({ start: 1, stop: 2, steps: 5, log: true }), null);
 });
 
 test("a pointer maps to time through the plot rectangle the core drew", () => {

@@ -6,7 +6,6 @@ use crate::db::batches as store;
 use crate::db::Db;
 pub use crate::db::Status;
 use crate::jobs::budget::Booking;
-use rayon::prelude::*;
 use ridelab_model::{Mode, Scenario};
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -214,55 +213,26 @@ impl BatchManager {
         set_status(Status::Running);
         let failed = Arc::new(AtomicBool::new(false));
         let pending = Pending::new(&self.db, id, &failed, &active);
+        let scenarios: Vec<&ridelab_model::Scenario> = variants.iter().map(|v| &v.scenario).collect();
+        let overrides: Vec<String> =
+            variants.iter().map(|v| serde_json::to_string(&v.overrides).unwrap_or_default()).collect();
         self.pool.install(|| {
-            // Variants run in ensembles of four lanes (bit for bit their single runs; see
-            // ridelab_model::sim::run_ensemble), the chunks spread over the pool.
-            let lanes = ridelab_model::sim::ENSEMBLE_LANES;
-            variants.par_chunks(lanes).enumerate().for_each(|(k, chunk)| {
-                let scenarios: Vec<&ridelab_model::Scenario> = chunk.iter().map(|v| &v.scenario).collect();
-                let overrides: Vec<String> =
-                    chunk.iter().map(|v| serde_json::to_string(&v.overrides).unwrap_or_default()).collect();
-                for mode in &modes {
-                    if active.cancelled() {
-                        return;
-                    }
-                    // A panic in one run is its chunk's error, not the batch's end.
-                    let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                        ridelab_model::sim::run_ensemble(&scenarios, *mode, Some(&active.cancel))
-                    }));
-                    // Stopped mid-run: those runs are not results.
-                    if active.cancelled() {
-                        return;
-                    }
-                    let results: Vec<(Option<String>, Option<String>)> = match outcome {
-                        Ok(runs) => runs
-                            .into_iter()
-                            .map(|r| match r {
-                                Ok(r) => (Some(serde_json::to_string(&r.metrics).unwrap_or_default()), None),
-                                Err(e) => (None, Some(e.to_string())),
-                            })
-                            .collect(),
-                        // A panic in an ensemble: each of its variants again on its own, so
-                        // that only the one that panics is that run's error.
-                        Err(_) => scenarios
-                            .iter()
-                            .map(|s| match std::panic::catch_unwind(|| ridelab_model::sim::run_with(s, *mode, false)) {
-                                Ok(Ok(r)) => (Some(serde_json::to_string(&r.metrics).unwrap_or_default()), None),
-                                Ok(Err(e)) => (None, Some(e.to_string())),
-                                Err(_) => (None, Some("the run panicked (an internal error)".to_string())),
-                            })
-                            .collect(),
+            ridelab_model::sim::run_batch(&scenarios, &modes, Some(&active.cancel), |first, mode, outcomes| {
+                let n = outcomes.len();
+                let rows = outcomes.into_iter().enumerate().map(|(j, o)| {
+                    let (metrics, error) = match o {
+                        Ok(m) => (Some(serde_json::to_string(&m).unwrap_or_default()), None),
+                        Err(e) => (None, Some(e)),
                     };
-                    let n = results.len();
-                    let rows = results.into_iter().zip(&overrides).enumerate().map(|(j, ((metrics, error), ov))| Row {
-                        variant: (k * lanes + j) as i64,
+                    Row {
+                        variant: (first + j) as i64,
                         mode: mode.name(),
-                        overrides: ov.clone(),
+                        overrides: overrides[first + j].clone(),
                         metrics,
                         error,
-                    });
-                    pending.add(rows, n);
-                }
+                    }
+                });
+                pending.add(rows, n);
             })
         });
         pending.flush();

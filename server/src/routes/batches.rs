@@ -27,7 +27,7 @@ pub fn router() -> Router<AppState> {
 }
 
 fn default_modes() -> Vec<Mode> {
-    vec![Mode::None, Mode::Arc, Mode::Prc]
+    Mode::ALL.to_vec()
 }
 
 #[derive(Debug, Deserialize, schemars::JsonSchema)]
@@ -39,7 +39,7 @@ pub struct BatchOptions {
     /// Or a full-factorial sweep over these axes.
     #[serde(default)]
     pub sweep: Option<Vec<crate::jobs::batch::SweepAxis>>,
-    /// Modes (default all three).
+    /// Modes (default: every mode).
     #[serde(default = "default_modes")]
     pub modes: Vec<Mode>,
 }

@@ -103,7 +103,8 @@ fn component_schemas() -> serde_json::Map<String, Value> {
 /// fuzz test checks every response against them.
 fn hand_schemas() -> Vec<(String, Value)> {
     let status = json!({"type": "string", "enum": ["queued", "running", "done", "cancelled", "interrupted", "failed"]});
-    let modes = json!({"type": "array", "items": {"type": "string", "enum": ["none", "arc", "prc"]}});
+    let modes =
+        json!({"type": "array", "items": {"type": "string", "enum": ridelab_model::modes::MODES.map(|m| m.name)}});
     let strings = json!({"type": "array", "items": {"type": "string"}});
     let progress = json!({"type": "object", "required": ["id", "status", "done", "total"], "properties": {
         "id": {"type": "integer"}, "status": status, "done": {"type": "integer", "minimum": 0},

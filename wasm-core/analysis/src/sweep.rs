@@ -49,40 +49,49 @@ impl SweepError {
     }
 }
 
+/// A range's values: `steps` evenly spaced from `start` to `stop` (both included), linearly or
+/// on a log axis (through libm, the same values on every platform). Errors name the range's
+/// field (`steps`, or "" for the range itself) and the rule.
+pub fn range_values(r: &SweepRange) -> Result<Vec<f64>, (&'static str, &'static str)> {
+    if r.steps < 2 {
+        return Err(("steps", "must be >= 2"));
+    }
+    if !r.start.is_finite() || !r.stop.is_finite() {
+        return Err(("", "start and stop must be finite"));
+    }
+    if r.start == r.stop {
+        return Err(("", "start and stop must differ (the range would repeat one value)"));
+    }
+    if r.log && (r.start <= 0.0 || r.stop <= 0.0) {
+        return Err(("", "a log range needs start and stop > 0"));
+    }
+    use ridelab_model::numerics::math::{exp, ln};
+    Ok((0..r.steps)
+        .map(|k| {
+            let f = k as f64 / (r.steps - 1) as f64;
+            if k == 0 {
+                r.start
+            } else if k + 1 == r.steps {
+                r.stop
+            } else if r.log {
+                exp(ln(r.start) + f * ln(r.stop / r.start))
+            } else {
+                r.start + f * (r.stop - r.start)
+            }
+        })
+        .collect())
+}
+
 fn axis_values(i: usize, a: &SweepAxis) -> Result<Vec<Value>, SweepError> {
     let at = |f: &str| format!("sweep[{i}].{f}");
     match (&a.values, &a.range) {
         (Some(v), None) if !v.is_empty() => Ok(v.clone()),
         (Some(_), None) => Err(SweepError::field(at("values"), "must not be empty")),
-        (None, Some(r)) => {
-            if r.steps < 2 {
-                return Err(SweepError::field(at("range.steps"), "must be >= 2"));
-            }
-            if !r.start.is_finite() || !r.stop.is_finite() {
-                return Err(SweepError::field(at("range"), "start and stop must be finite"));
-            }
-            if r.log && (r.start <= 0.0 || r.stop <= 0.0) {
-                return Err(SweepError::field(at("range"), "a log range needs start and stop > 0"));
-            }
-            Ok((0..r.steps)
-                .map(|k| {
-                    let f = k as f64 / (r.steps - 1) as f64;
-                    let v = if k == 0 {
-                        r.start
-                    } else if k + 1 == r.steps {
-                        r.stop
-                    } else if r.log {
-                        ridelab_model::numerics::math::exp(
-                            ridelab_model::numerics::math::ln(r.start)
-                                + f * ridelab_model::numerics::math::ln(r.stop / r.start),
-                        )
-                    } else {
-                        r.start + f * (r.stop - r.start)
-                    };
-                    json!(v)
-                })
-                .collect())
-        }
+        (None, Some(r)) => match range_values(r) {
+            Ok(v) => Ok(v.into_iter().map(|v| json!(v)).collect()),
+            Err(("", rule)) => Err(SweepError::field(at("range"), rule)),
+            Err((field, rule)) => Err(SweepError::field(at(&format!("range.{field}")), rule)),
+        },
         _ => Err(SweepError::field(format!("sweep[{i}]"), "give exactly one of `values` or `range`")),
     }
 }
@@ -187,5 +196,21 @@ mod tests {
         assert!(matches!(&e, SweepError::TooMany { what, .. } if what == "more than 2^64"), "{e}");
         assert!(matches!(expand(None, Some(vec![huge(1)]), 10).unwrap_err(), SweepError::Field { .. }));
         assert!(matches!(expand(Some(vec![]), Some(vec![]), 10).unwrap_err(), SweepError::Field { .. }));
+    }
+
+    #[test]
+    fn a_range_is_refused_by_the_field_and_rule_that_it_breaks() {
+        let r = |start, stop, steps, log| range_values(&SweepRange { start, stop, steps, log });
+        assert_eq!(r(2.0, 8.0, 4, false).unwrap(), [2.0, 4.0, 6.0, 8.0]);
+        assert_eq!(r(0.0, 1.0, 1, false).unwrap_err().0, "steps");
+        assert!(r(3.0, 3.0, 8, false).unwrap_err().1.contains("differ"));
+        assert!(r(0.0, 1.0, 8, true).unwrap_err().1.contains("log range"));
+        assert!(r(f64::NAN, 1.0, 8, false).unwrap_err().1.contains("finite"));
+        let e = expand(
+            None,
+            Some(vec![axis("arc.kp", None, Some(SweepRange { start: 1.0, stop: 1.0, steps: 3, log: false }))]),
+            10,
+        );
+        assert!(matches!(e.unwrap_err(), SweepError::Field { path, .. } if path == "sweep[0].range"));
     }
 }

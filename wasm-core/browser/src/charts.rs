@@ -54,27 +54,34 @@ impl ChartKind {
         ChartKind::ALL.into_iter().find(|k| k.name() == name)
     }
 
-    /// The y-axis label of a chart without a title (the presentation's strip chart): the
-    /// quantity's symbol and unit.
-    pub const fn short_label(self) -> &'static str {
+    /// The chart's row: its title, the quantity on its y axis, the quantity's symbol and its
+    /// unit. Every label below is made from it.
+    pub const fn axis(self) -> (&'static str, &'static str, &'static str, &'static str) {
         match self {
-            ChartKind::Cabin => "a (m/s^2)",
-            ChartKind::Pressure => "p_L (bar)",
-            ChartKind::Boom => "angle (°)",
-            ChartKind::Valve => "u (V)",
-            ChartKind::Road => "height (m)",
+            ChartKind::Cabin => ("Cab vertical acceleration", "acceleration", "a", "m/s^2"),
+            ChartKind::Pressure => ("Load pressure p_L = p_A − α·p_B", "p_L", "p_L", "bar"),
+            ChartKind::Boom => ("Boom angle (relative to the chassis)", "angle", "angle", "°"),
+            ChartKind::Valve => ("Valve command (shaded: PD loop active)", "command", "u", "V"),
+            ChartKind::Road => ("Road under each axle (front solid, rear dashed)", "height", "height", "m"),
         }
     }
 
-    /// Title and y-axis label (with its unit).
-    pub const fn labels(self) -> (&'static str, &'static str) {
-        match self {
-            ChartKind::Cabin => ("Cab vertical acceleration", "acceleration (m/s^2)"),
-            ChartKind::Pressure => ("Load pressure p_L = p_A − α·p_B", "p_L (bar)"),
-            ChartKind::Boom => ("Boom angle (relative to the chassis)", "angle (°)"),
-            ChartKind::Valve => ("Valve command (shaded: PD loop active)", "command (V)"),
-            ChartKind::Road => ("Road under each axle (front solid, rear dashed)", "height (m)"),
-        }
+    /// The unit of the chart's y axis.
+    pub const fn unit(self) -> &'static str {
+        self.axis().3
+    }
+
+    /// The y-axis label: the quantity and its unit.
+    pub fn y_label(self) -> String {
+        let (_, quantity, _, unit) = self.axis();
+        format!("{quantity} ({unit})")
+    }
+
+    /// The y-axis label of a chart without a title (the presentation's strip chart): the
+    /// quantity's symbol and unit.
+    pub fn short_label(self) -> String {
+        let (_, _, symbol, unit) = self.axis();
+        format!("{symbol} ({unit})")
     }
 }
 
@@ -114,7 +121,8 @@ pub fn time_chart<'a>(
     cursor: f64,
     scale: f64,
 ) -> ChartSpec<'a> {
-    let (title, y_label) = kind.labels();
+    let title = kind.axis().0;
+    let (y_label, unit) = (kind.y_label(), kind.unit());
     let line = |m: Mode, s: &'a Series, y: Cow<'a, [f64]>| Line {
         t: &s.t,
         y,
@@ -174,13 +182,24 @@ pub fn time_chart<'a>(
             });
         }
     }
-    ChartSpec { title, y_label, lines, spans, span_color: RGBColor(37, 99, 235), cursor, scale }
+    ChartSpec {
+        title,
+        y_label: Cow::Owned(y_label),
+        unit,
+        lines,
+        spans,
+        span_color: RGBColor(37, 99, 235),
+        cursor,
+        scale,
+    }
 }
 
 /// What to draw.
 pub struct ChartSpec<'a> {
     pub title: &'a str,
-    pub y_label: &'a str,
+    pub y_label: Cow<'a, str>,
+    /// The y axis's unit (the readouts show it).
+    pub unit: &'a str,
     pub lines: Vec<Line<'a>>,
     /// Spans of time to shade (e.g. PD active), s.
     pub spans: Vec<(f64, f64)>,
@@ -325,6 +344,51 @@ fn range(lines: &[Line]) -> (f64, f64, f64, f64) {
     }
     let pad = 0.06 * (y1 - y0);
     (t0, t1, y0 - pad, y1 + pad)
+}
+
+/// A chart's sizes at its scale (the device pixel ratio): pixels and fonts.
+#[derive(Clone, Copy, Debug)]
+struct Pen {
+    s: f64,
+}
+
+impl Pen {
+    /// The pen of a chart drawn at `scale` on `area`, which it clears to white.
+    fn start<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, scale: f64) -> Result<Pen, String>
+    where
+        DB::ErrorType: 'static,
+    {
+        area.fill(&WHITE).map_err(err)?;
+        Ok(Pen { s: scale.max(0.5) })
+    }
+
+    fn px(self, v: f64) -> u32 {
+        (v * self.s).round() as u32
+    }
+
+    fn font(self, size: f64) -> (&'static str, f64) {
+        ("sans-serif", size * self.s)
+    }
+}
+
+fn err<E: std::fmt::Debug>(x: E) -> String {
+    format!("{x:?}")
+}
+
+/// The page's look of a chart's mesh: label and description fonts, light and bold grid lines.
+trait PageMesh {
+    fn page(&mut self, pen: Pen) -> &mut Self;
+}
+
+impl<X: plotters::coord::ranged1d::Ranged, Y: plotters::coord::ranged1d::Ranged, DB: DrawingBackend> PageMesh
+    for plotters::chart::MeshStyle<'_, '_, X, Y, DB>
+{
+    fn page(&mut self, pen: Pen) -> &mut Self {
+        self.label_style(pen.font(11.0))
+            .axis_desc_style(pen.font(12.0))
+            .light_line_style(RGBColor(241, 245, 249))
+            .bold_line_style(RGBColor(226, 232, 240))
+    }
 }
 
 /// A chart's title at the top centre of `area` inside its margins (`margin` on the left and the
@@ -485,6 +549,8 @@ pub struct Drawn {
     pub readout: Vec<Readout>,
     /// The y axis's label, with its unit.
     pub y_label: String,
+    /// The y axis's unit alone.
+    pub unit: String,
 }
 
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
@@ -518,32 +584,25 @@ pub fn draw<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, spec: &ChartSpec)
 where
     DB::ErrorType: 'static,
 {
-    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| format!("{x:?}");
-    let s = spec.scale.max(0.5);
-    let px = |v: f64| (v * s).round() as u32;
-    area.fill(&WHITE).map_err(e)?;
+    let pen = Pen::start(area, spec.scale)?;
     let (t0, t1, y0, y1) = range(&spec.lines);
-    let font = |size: f64| ("sans-serif", size * s);
-    let mut chart = frame(area, spec.title, t0..t1, y0..y1, s)?;
+    let mut chart = frame(area, spec.title, t0..t1, y0..y1, pen.s)?;
     chart
         .configure_mesh()
         .x_desc("time (s)")
-        .y_desc(spec.y_label)
-        .label_style(font(11.0))
-        .axis_desc_style(font(12.0))
-        .light_line_style(RGBColor(241, 245, 249))
-        .bold_line_style(RGBColor(226, 232, 240))
+        .y_desc(spec.y_label.as_ref())
+        .page(pen)
         .x_labels(10)
         .y_labels(6)
         // A minor line or two between labels (plotters' default, ten, is a hundred strokes a
         // chart, each a canvas call: most of a redraw's calls once the lines are simplified).
         .max_light_lines(2)
         .draw()
-        .map_err(e)?;
+        .map_err(err)?;
     for (a, b) in &spec.spans {
         chart
             .draw_series(std::iter::once(Rectangle::new([(*a, y0), (*b, y1)], spec.span_color.mix(0.18).filled())))
-            .map_err(e)?;
+            .map_err(err)?;
     }
     // Two points a pixel column, then only those that move the line by a quarter pixel.
     let (pw, ph) = chart.plotting_area().dim_in_pixel();
@@ -557,12 +616,15 @@ where
         } else {
             pts
         };
-        let style =
-            ShapeStyle { color: l.color.to_rgba(), filled: false, stroke_width: px(TIME_LINE_WIDTH * l.width).max(1) };
+        let style = ShapeStyle {
+            color: l.color.to_rgba(),
+            filled: false,
+            stroke_width: pen.px(TIME_LINE_WIDTH * l.width).max(1),
+        };
         if l.dashed {
-            chart.draw_series(DashedLineSeries::new(pts, px(6.0), px(4.0), style)).map_err(e)?;
+            chart.draw_series(DashedLineSeries::new(pts, pen.px(6.0), pen.px(4.0), style)).map_err(err)?;
         } else {
-            chart.draw_series(LineSeries::new(pts, style)).map_err(e)?;
+            chart.draw_series(LineSeries::new(pts, style)).map_err(err)?;
         }
     }
     let cursor_in = spec.cursor.is_finite() && spec.cursor >= t0 && spec.cursor <= t1;
@@ -570,22 +632,23 @@ where
         chart
             .draw_series(std::iter::once(PathElement::new(
                 vec![(spec.cursor, y0), (spec.cursor, y1)],
-                ShapeStyle { color: RGBColor(15, 23, 42).mix(0.6), filled: false, stroke_width: px(1.0).max(1) },
+                ShapeStyle { color: RGBColor(15, 23, 42).mix(0.6), filled: false, stroke_width: pen.px(1.0).max(1) },
             )))
-            .map_err(e)?;
+            .map_err(err)?;
     }
     let plot = chart.plotting_area();
     let (bx, by) = plot.get_base_pixel();
     let (w, h) = plot.dim_in_pixel();
     let keys: Vec<(&str, RGBColor, Key)> =
         spec.lines.iter().map(|l| (l.label, l.color, Key::Line { dashed: l.dashed, width: l.width })).collect();
-    key_legend(area, &keys, [bx, by, bx + w as i32, by + h as i32], Corner::UpperRight, s).map_err(e)?;
-    area.present().map_err(e)?;
+    key_legend(area, &keys, [bx, by, bx + w as i32, by + h as i32], Corner::UpperRight, pen.s).map_err(err)?;
+    area.present().map_err(err)?;
     Ok(Drawn {
         plot: [bx, by, bx + w as i32, by + h as i32],
         t_range: [t0, t1],
         readout: if cursor_in { readout(spec, spec.cursor) } else { Vec::new() },
         y_label: spec.y_label.to_string(),
+        unit: spec.unit.to_string(),
     })
 }
 
@@ -604,11 +667,7 @@ pub fn draw_spectrum<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, spec: &S
 where
     DB::ErrorType: 'static,
 {
-    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| format!("{x:?}");
-    let s = spec.scale.max(0.5);
-    let px = |v: f64| (v * s).round() as u32;
-    let font = |size: f64| ("sans-serif", size * s);
-    area.fill(&WHITE).map_err(e)?;
+    let pen = Pen::start(area, spec.scale)?;
     let f_lo = 0.2;
     let pts = |f: &[f64], v: &[f64]| -> Vec<(f64, f64)> {
         f.iter().zip(v).filter(|(f, v)| **f >= f_lo && **v > 0.0 && v.is_finite()).map(|(f, v)| (*f, *v)).collect()
@@ -621,13 +680,13 @@ where
     }
     // At most ten decades below the top: the floor of a spectrum is numerical noise.
     let lo = lo.max(hi * 1e-10) * 0.5;
-    let top = caption(area, spec.title, 14.0 * s, px(8.0), px(22.0))?;
+    let top = caption(area, spec.title, 14.0 * pen.s, pen.px(8.0), pen.px(22.0))?;
     let mut chart = ChartBuilder::on(area)
-        .margin(px(8.0))
-        .margin_right(px(22.0))
+        .margin(pen.px(8.0))
+        .margin_right(pen.px(22.0))
         .margin_top(top)
-        .x_label_area_size(px(34.0))
-        .y_label_area_size(px(70.0))
+        .x_label_area_size(pen.px(34.0))
+        .y_label_area_size(pen.px(70.0))
         .build_cartesian_2d((f_lo..f_hi).log_scale(), (lo..hi * 2.0).log_scale())
         .map_err(|x| format!("{x:?}"))?;
     chart
@@ -636,28 +695,25 @@ where
         .y_desc(spec.y_label)
         .x_label_formatter(&|v| format!("{v:.3}"))
         .y_label_formatter(&|v| format!("{v:.0e}"))
-        .label_style(font(11.0))
-        .axis_desc_style(font(12.0))
-        .light_line_style(RGBColor(241, 245, 249))
-        .bold_line_style(RGBColor(226, 232, 240))
+        .page(pen)
         .draw()
-        .map_err(e)?;
+        .map_err(err)?;
     for (m, f, v) in &spec.lines {
         let c = mode_color(*m);
         chart
             .draw_series(LineSeries::new(
                 pts(f, v),
-                ShapeStyle { color: c.to_rgba(), filled: false, stroke_width: px(1.6).max(1) },
+                ShapeStyle { color: c.to_rgba(), filled: false, stroke_width: pen.px(1.6).max(1) },
             ))
-            .map_err(e)?;
+            .map_err(err)?;
     }
     let keys: Vec<(&str, RGBColor, Key)> = spec
         .lines
         .iter()
         .map(|(m, _, _)| (m.label(), mode_color(*m), Key::Line { dashed: false, width: 1.0 }))
         .collect();
-    key_legend(area, &keys, plot_rect(&chart), Corner::UpperRight, s).map_err(e)?;
-    area.present().map_err(e)?;
+    key_legend(area, &keys, plot_rect(&chart), Corner::UpperRight, pen.s).map_err(err)?;
+    area.present().map_err(err)?;
     Ok(())
 }
 
@@ -672,11 +728,7 @@ pub fn draw_robust<DB: DrawingBackend>(
 where
     DB::ErrorType: 'static,
 {
-    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| format!("{x:?}");
-    let s = scale.max(0.5);
-    let px = |v: f64| (v * s).round() as u32;
-    let font = |size: f64| ("sans-serif", size * s);
-    area.fill(&WHITE).map_err(e)?;
+    let pen = Pen::start(area, scale)?;
     let panels = area.split_evenly((1, metrics.len().max(1)));
     for (panel, name) in panels.iter().zip(metrics) {
         let Some(def) = ridelab_model::metrics::METRICS.iter().find(|d| d.name == *name) else { continue };
@@ -694,12 +746,13 @@ where
         let pad = 0.08 * (hi - lo).max(1e-9);
         let n = report.modes.len().max(1);
         let labels: Vec<&str> = report.modes.iter().map(|m| m.label()).collect();
-        let top = caption(panel, &format!("{} ({})", def.label, def.display_unit), 13.0 * s, px(8.0), px(8.0))?;
+        let top =
+            caption(panel, &format!("{} ({})", def.label, def.display_unit), 13.0 * pen.s, pen.px(8.0), pen.px(8.0))?;
         let mut chart = ChartBuilder::on(panel)
-            .margin(px(8.0))
+            .margin(pen.px(8.0))
             .margin_top(top)
-            .x_label_area_size(px(28.0))
-            .y_label_area_size(px(56.0))
+            .x_label_area_size(pen.px(28.0))
+            .y_label_area_size(pen.px(56.0))
             .build_cartesian_2d(-0.5..n as f64 - 0.5, (lo - pad)..(hi + pad))
             .map_err(|x| format!("{x:?}"))?;
         let label_at = |v: &f64| {
@@ -715,35 +768,35 @@ where
             .disable_x_mesh()
             .x_labels(n)
             .x_label_formatter(&label_at)
-            .label_style(font(11.0))
+            .label_style(pen.font(11.0))
             .draw()
-            .map_err(e)?;
+            .map_err(err)?;
         for (i, m, sp) in &boxes {
             let c = mode_color(*m);
             let x = *i as f64;
-            let line = ShapeStyle { color: c.to_rgba(), filled: false, stroke_width: px(2.0).max(1) };
+            let line = ShapeStyle { color: c.to_rgba(), filled: false, stroke_width: pen.px(2.0).max(1) };
             chart
                 .draw_series(std::iter::once(PathElement::new(vec![(x, sp.min * k), (x, sp.max * k)], line)))
-                .map_err(e)?;
+                .map_err(err)?;
             chart
                 .draw_series(std::iter::once(Rectangle::new(
                     [(x - 0.25, sp.p5 * k), (x + 0.25, sp.p95 * k)],
                     c.mix(0.35).filled(),
                 )))
-                .map_err(e)?;
+                .map_err(err)?;
             chart
                 .draw_series(std::iter::once(Rectangle::new([(x - 0.25, sp.p5 * k), (x + 0.25, sp.p95 * k)], line)))
-                .map_err(e)?;
-            let median = ShapeStyle { color: BLACK.to_rgba(), filled: false, stroke_width: px(2.5).max(1) };
+                .map_err(err)?;
+            let median = ShapeStyle { color: BLACK.to_rgba(), filled: false, stroke_width: pen.px(2.5).max(1) };
             chart
                 .draw_series(std::iter::once(PathElement::new(
                     vec![(x - 0.25, sp.p50 * k), (x + 0.25, sp.p50 * k)],
                     median,
                 )))
-                .map_err(e)?;
+                .map_err(err)?;
         }
     }
-    area.present().map_err(e)?;
+    area.present().map_err(err)?;
     Ok(())
 }
 
@@ -762,46 +815,42 @@ pub fn draw_locus<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, spec: &Locu
 where
     DB::ErrorType: 'static,
 {
-    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| format!("{x:?}");
-    let s = spec.scale.max(0.5);
-    let px = |v: f64| (v * s).round() as u32;
-    area.fill(&WHITE).map_err(e)?;
+    let pen = Pen::start(area, spec.scale)?;
     let (x0, x1, y1) = locus_window(spec);
-    let font = |size: f64| ("sans-serif", size * s);
-    let mut chart = frame(area, spec.title, x0..x1, -y1..y1, s)?;
+    let mut chart = frame(area, spec.title, x0..x1, -y1..y1, pen.s)?;
     chart
         .configure_mesh()
         .x_desc("real part (rad/s)")
         .y_desc("imaginary part (rad/s)")
-        .label_style(font(11.0))
-        .axis_desc_style(font(12.0))
+        .label_style(pen.font(11.0))
+        .axis_desc_style(pen.font(12.0))
         .light_line_style(RGBColor(241, 245, 249))
         .draw()
-        .map_err(e)?;
+        .map_err(err)?;
     // Only what lies inside the window (plotters would pin the rest to its edges).
     let inside = |p: &&[f64; 2]| p[0] >= x0 && p[0] <= x1 && p[1].abs() <= y1;
     for (_, color, pts) in &spec.branches {
         chart
-            .draw_series(pts.iter().filter(inside).map(|p| Circle::new((p[0], p[1]), px(1.6), color.filled())))
-            .map_err(e)?;
+            .draw_series(pts.iter().filter(inside).map(|p| Circle::new((p[0], p[1]), pen.px(1.6), color.filled())))
+            .map_err(err)?;
     }
     chart
         .draw_series(spec.marked.iter().filter(inside).map(|p| {
             Cross::new(
                 (p[0], p[1]),
-                px(6.0),
-                ShapeStyle { color: BLACK.to_rgba(), filled: false, stroke_width: px(2.0) },
+                pen.px(6.0),
+                ShapeStyle { color: BLACK.to_rgba(), filled: false, stroke_width: pen.px(2.0) },
             )
         }))
-        .map_err(e)?;
+        .map_err(err)?;
     // The legend in the lower left: the region of interest is the right half (the dominant
     // poles and the imaginary-axis crossing), and the locus is symmetric, so the lower left
     // quadrant repeats the upper one.
     let mut keys: Vec<(&str, RGBColor, Key)> =
         spec.branches.iter().map(|(l, c, _)| (l.as_str(), *c, Key::Dot)).collect();
     keys.push(("current K_f", BLACK, Key::Cross));
-    key_legend(area, &keys, plot_rect(&chart), Corner::LowerLeft, s).map_err(e)?;
-    area.present().map_err(e)?;
+    key_legend(area, &keys, plot_rect(&chart), Corner::LowerLeft, pen.s).map_err(err)?;
+    area.present().map_err(err)?;
     Ok(())
 }
 
@@ -951,12 +1000,21 @@ pub struct SweepDrawn {
     pub y_range: [f64; 2],
 }
 
-fn three(v: f64) -> String {
-    if v != 0.0 && (v.abs() < 1e-2 || v.abs() >= 1e4) {
+/// A number as the page shows it, `digits` after the point: in exponent form (three
+/// significant figures) below 1e-3 or from 1e5 in magnitude, "–" when it is not finite. The one
+/// rule for the charts' ticks and the page's readouts (wasm `formatNumber`).
+pub fn format_number(v: f64, digits: usize) -> String {
+    if !v.is_finite() {
+        "–".into()
+    } else if v != 0.0 && (v.abs() < 1e-3 || v.abs() >= 1e5) {
         format!("{v:.2e}")
     } else {
-        format!("{v:.3}")
+        format!("{v:.digits$}")
     }
+}
+
+fn three(v: f64) -> String {
+    format_number(v, 3)
 }
 
 /// Draw a sweep as lines (1 axis) or a heatmap (2 axes: a cell per variant, ticks at the cells'
@@ -965,11 +1023,7 @@ pub fn draw_sweep<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, spec: &Swee
 where
     DB::ErrorType: 'static,
 {
-    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| format!("{x:?}");
-    let s = spec.scale.max(0.5);
-    let px = |v: f64| (v * s).round() as u32;
-    let font = |size: f64| ("sans-serif", size * s);
-    area.fill(&WHITE).map_err(e)?;
+    let pen = Pen::start(area, spec.scale)?;
     let tx = |x: f64| if spec.log_x { x.log10() } else { x };
     fn geometry<DB: DrawingBackend, C: plotters::coord::CoordTranslate>(
         plot: &DrawingArea<DB, C>,
@@ -995,16 +1049,16 @@ where
         let pad = 0.08 * (hi - lo).max(1e-9);
         let (a, b) = (tx(spec.xs[0]), tx(*spec.xs.last().unwrap()));
         let (x0, x1) = (a.min(b), a.max(b) + 1e-12);
-        let mut chart = frame(area, spec.title, x0..x1, lo - pad..hi + pad, s)?;
+        let mut chart = frame(area, spec.title, x0..x1, lo - pad..hi + pad, pen.s)?;
         chart
             .configure_mesh()
             .x_desc(if spec.log_x { format!("{} (log axis)", spec.x_label) } else { spec.x_label.to_string() })
             .x_label_formatter(&|v| if spec.log_x { three(10f64.powf(*v)) } else { three(*v) })
             .y_desc(spec.y_label)
-            .label_style(font(11.0))
-            .axis_desc_style(font(12.0))
+            .label_style(pen.font(11.0))
+            .axis_desc_style(pen.font(12.0))
             .draw()
-            .map_err(e)?;
+            .map_err(err)?;
         for (_, color, v) in &spec.data {
             let pts: Vec<(f64, f64)> =
                 spec.xs.iter().zip(v).filter(|(_, z)| z.is_finite()).map(|(x, z)| (tx(*x), *z)).collect();
@@ -1012,20 +1066,20 @@ where
             chart
                 .draw_series(LineSeries::new(
                     pts.clone(),
-                    ShapeStyle { color: c.to_rgba(), filled: false, stroke_width: px(2.0) },
+                    ShapeStyle { color: c.to_rgba(), filled: false, stroke_width: pen.px(2.0) },
                 ))
-                .map_err(e)?;
-            chart.draw_series(pts.iter().map(|p| Circle::new(*p, px(3.0), c.filled()))).map_err(e)?;
+                .map_err(err)?;
+            chart.draw_series(pts.iter().map(|p| Circle::new(*p, pen.px(3.0), c.filled()))).map_err(err)?;
             if let Some(&[ix, ..]) = spec.picked.as_deref() {
                 if let (Some(x), Some(z)) = (spec.xs.get(ix), v.get(ix).filter(|z| z.is_finite())) {
-                    let ring = ShapeStyle { color: BLACK.to_rgba(), filled: false, stroke_width: px(2.0) };
-                    chart.draw_series(std::iter::once(Circle::new((tx(*x), *z), px(7.0), ring))).map_err(e)?;
+                    let ring = ShapeStyle { color: BLACK.to_rgba(), filled: false, stroke_width: pen.px(2.0) };
+                    chart.draw_series(std::iter::once(Circle::new((tx(*x), *z), pen.px(7.0), ring))).map_err(err)?;
                 }
             }
         }
         let keys: Vec<(&str, RGBColor, Key)> =
             spec.data.iter().map(|(l, c, _)| (l.as_str(), *c, Key::Line { dashed: false, width: 1.0 })).collect();
-        key_legend(area, &keys, plot_rect(&chart), Corner::MiddleRight, s).map_err(e)?;
+        key_legend(area, &keys, plot_rect(&chart), Corner::MiddleRight, pen.s).map_err(err)?;
         drawn = geometry(chart.plotting_area(), [x0, x1], [lo - pad, hi + pad]);
     } else {
         let (nx, ny) = (spec.xs.len(), spec.ys.len());
@@ -1041,9 +1095,9 @@ where
         let span = (hi - lo).max(1e-12);
         // The colour scale takes a strip on the right.
         let width = area.dim_in_pixel().0;
-        let (main, bar) = area.split_horizontally(width.saturating_sub(px(96.0)));
+        let (main, bar) = area.split_horizontally(width.saturating_sub(pen.px(96.0)));
         let (xr, yr) = (-0.5..nx as f64 - 0.5, -0.5..ny as f64 - 0.5);
-        let mut chart = frame(&main, spec.title, xr.clone(), yr.clone(), s)?;
+        let mut chart = frame(&main, spec.title, xr.clone(), yr.clone(), pen.s)?;
         // Ticks at the cells' centres (integer positions), labelled with the axis values.
         let at = |v: f64, n: usize| -> Option<usize> {
             let i = v.round();
@@ -1060,10 +1114,10 @@ where
             .y_labels(ny.min(10))
             .x_label_formatter(&fx)
             .y_label_formatter(&fy)
-            .label_style(font(10.0))
-            .axis_desc_style(font(12.0))
+            .label_style(pen.font(10.0))
+            .axis_desc_style(pen.font(12.0))
             .draw()
-            .map_err(e)?;
+            .map_err(err)?;
         for iy in 0..ny {
             for ix in 0..nx {
                 let v = z.get(iy * nx + ix).copied().unwrap_or(f64::NAN);
@@ -1071,23 +1125,23 @@ where
                 let (x, y) = (ix as f64, iy as f64);
                 chart
                     .draw_series(std::iter::once(Rectangle::new([(x - 0.5, y - 0.5), (x + 0.5, y + 0.5)], c.filled())))
-                    .map_err(e)?;
+                    .map_err(err)?;
             }
         }
         if let Some(&[ix, iy]) = spec.picked.as_deref() {
             let (x, y) = (ix as f64, iy as f64);
-            let edge = ShapeStyle { color: BLACK.to_rgba(), filled: false, stroke_width: px(3.0) };
+            let edge = ShapeStyle { color: BLACK.to_rgba(), filled: false, stroke_width: pen.px(3.0) };
             chart
                 .draw_series(std::iter::once(Rectangle::new([(x - 0.5, y - 0.5), (x + 0.5, y + 0.5)], edge)))
-                .map_err(e)?;
+                .map_err(err)?;
         }
         drawn = geometry(chart.plotting_area(), [xr.start, xr.end], [yr.start, yr.end]);
         // The colour scale: the metric's values from low (blue) to high (amber).
         let mut scale = ChartBuilder::on(&bar)
-            .margin_top(px(34.0))
-            .margin_bottom(px(40.0))
-            .margin_right(px(6.0))
-            .y_label_area_size(px(58.0))
+            .margin_top(pen.px(34.0))
+            .margin_bottom(pen.px(40.0))
+            .margin_right(pen.px(6.0))
+            .y_label_area_size(pen.px(58.0))
             .build_cartesian_2d(0.0..1.0, lo..lo + span)
             .map_err(|x| format!("{x:?}"))?;
         scale
@@ -1096,24 +1150,36 @@ where
             .disable_x_axis()
             .y_labels(5)
             .y_label_formatter(&|v| three(*v))
-            .label_style(font(10.0))
+            .label_style(pen.font(10.0))
             .draw()
-            .map_err(e)?;
+            .map_err(err)?;
         let steps = 48;
         scale
             .draw_series((0..steps).map(|k| {
                 let (a, b) = (lo + span * k as f64 / steps as f64, lo + span * (k + 1) as f64 / steps as f64);
                 Rectangle::new([(0.0, a), (1.0, b)], heat((k as f64 + 0.5) / steps as f64).filled())
             }))
-            .map_err(e)?;
+            .map_err(err)?;
     }
-    area.present().map_err(e)?;
+    area.present().map_err(err)?;
     Ok(drawn)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn numbers_keep_their_digits_and_switch_to_exponents_at_the_extremes() {
+        assert_eq!(format_number(1.23456, 3), "1.235");
+        assert_eq!(format_number(7.94e-8, 3), "7.94e-8");
+        assert_eq!(format_number(123456.0, 1), "1.23e5");
+        assert_eq!(format_number(-0.0042, 2), "-0.00");
+        assert_eq!(format_number(-0.00042, 2), "-4.20e-4");
+        assert_eq!(format_number(0.0, 2), "0.00");
+        assert_eq!(format_number(f64::NAN, 2), "–");
+        assert_eq!(format_number(f64::INFINITY, 2), "–");
+    }
 
     #[test]
     fn minmax_keeps_every_extreme_and_time_order() {
@@ -1240,11 +1306,7 @@ pub fn draw_front<DB: DrawingBackend>(
 where
     DB::ErrorType: 'static,
 {
-    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| format!("{x:?}");
-    let s = scale.max(0.5);
-    let px = |v: f64| (v * s).round() as u32;
-    let font = |size: f64| ("sans-serif", size * s);
-    area.fill(&WHITE).map_err(e)?;
+    let pen = Pen::start(area, scale)?;
     let all: Vec<[f64; 2]> = c.points.iter().copied().chain(c.reference).collect();
     let range = |k: usize| {
         let (lo, hi) = all.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p[k]), b.max(p[k])));
@@ -1253,41 +1315,41 @@ where
         (lo - pad, hi + pad)
     };
     let ((x0, x1), (y0, y1)) = (range(0), range(1));
-    let mut chart = frame(area, &c.title, x0..x1, y0..y1, s)?;
+    let mut chart = frame(area, &c.title, x0..x1, y0..y1, pen.s)?;
     chart
         .configure_mesh()
         .x_desc(c.x_label.as_str())
         .y_desc(c.y_label.as_str())
         .x_label_formatter(&|v| three(*v))
         .y_label_formatter(&|v| three(*v))
-        .label_style(font(11.0))
-        .axis_desc_style(font(12.0))
+        .label_style(pen.font(11.0))
+        .axis_desc_style(pen.font(12.0))
         .draw()
-        .map_err(e)?;
+        .map_err(err)?;
     let arc = mode_color(Mode::Arc);
     let pts: Vec<(f64, f64)> = c.points.iter().map(|p| (p[0], p[1])).collect();
     chart
         .draw_series(LineSeries::new(
             pts.clone(),
-            ShapeStyle { color: arc.mix(0.5), filled: false, stroke_width: px(1.5) },
+            ShapeStyle { color: arc.mix(0.5), filled: false, stroke_width: pen.px(1.5) },
         ))
-        .map_err(e)?;
+        .map_err(err)?;
     let mut keys: Vec<(&str, RGBColor, Key)> = vec![("Pareto front (click a point to load its gains)", arc, Key::Dot)];
-    chart.draw_series(pts.iter().map(|p| Circle::new(*p, px(4.0), arc.filled()))).map_err(e)?;
+    chart.draw_series(pts.iter().map(|p| Circle::new(*p, pen.px(4.0), arc.filled()))).map_err(err)?;
     if let Some(r) = c.reference {
         let ink = RGBColor(17, 24, 39);
         chart
             .draw_series(std::iter::once(Cross::new(
                 (r[0], r[1]),
-                px(6.0),
-                ShapeStyle { color: ink.to_rgba(), filled: false, stroke_width: px(2.0) },
+                pen.px(6.0),
+                ShapeStyle { color: ink.to_rgba(), filled: false, stroke_width: pen.px(2.0) },
             )))
-            .map_err(e)?;
+            .map_err(err)?;
         keys.push(("reference: the gains the tuning started from", ink, Key::Cross));
     }
     if let Some(k) = c.picked {
-        let ring = ShapeStyle { color: BLACK.to_rgba(), filled: false, stroke_width: px(2.0) };
-        chart.draw_series(std::iter::once(Circle::new(pts[k], px(8.0), ring))).map_err(e)?;
+        let ring = ShapeStyle { color: BLACK.to_rgba(), filled: false, stroke_width: pen.px(2.0) };
+        chart.draw_series(std::iter::once(Circle::new(pts[k], pen.px(8.0), ring))).map_err(err)?;
     }
     if c.points.is_empty() {
         let (l, t) = chart.plotting_area().get_base_pixel();
@@ -1295,11 +1357,11 @@ where
         area.draw(&Text::new(
             "no feasible point yet",
             (l + w as i32 / 2, t + h as i32 / 2),
-            TextStyle::from(font(13.0)).color(&RGBColor(107, 114, 128)).pos(Pos::new(HPos::Center, VPos::Center)),
+            TextStyle::from(pen.font(13.0)).color(&RGBColor(107, 114, 128)).pos(Pos::new(HPos::Center, VPos::Center)),
         ))
-        .map_err(e)?;
+        .map_err(err)?;
     }
-    key_legend(area, &keys, plot_rect(&chart), Corner::MiddleRight, s).map_err(e)?;
+    key_legend(area, &keys, plot_rect(&chart), Corner::MiddleRight, pen.s).map_err(err)?;
     let (bx, by) = chart.plotting_area().get_base_pixel();
     let (w, h) = chart.plotting_area().dim_in_pixel();
     Ok(SweepDrawn { plot: [bx, by, bx + w as i32, by + h as i32], x_range: [x0, x1], y_range: [y0, y1] })

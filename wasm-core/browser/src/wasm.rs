@@ -168,6 +168,25 @@ pub fn objectives_json() -> String {
     json(&ridelab_model::metrics::objective_defs())
 }
 
+/// A number as the page shows it ([`charts::format_number`]).
+#[wasm_bindgen(js_name = formatNumber)]
+pub fn format_number(v: f64, digits: usize) -> String {
+    charts::format_number(v, digits)
+}
+
+/// A sweep range's values ([`ridelab_analysis::sweep::range_values`], the server's and
+/// Python's rule): `start`, `stop` (SI), `steps`, `log`. Throws an error whose `errors` name
+/// the field (`range` or `range.steps`) and the rule.
+#[wasm_bindgen(js_name = sweepValues)]
+pub fn sweep_values(start: f64, stop: f64, steps: usize, log: bool) -> Result<Vec<f64>, JsValue> {
+    ridelab_analysis::sweep::range_values(&ridelab_analysis::sweep::SweepRange { start, stop, steps, log }).map_err(
+        |(field, rule)| {
+            let path = if field.is_empty() { "range".to_string() } else { format!("range.{field}") };
+            error("invalid_range", &format!("{path}: {rule}"), &[FieldError { path, rule: rule.into() }])
+        },
+    )
+}
+
 /// A Monte Carlo study of a scenario (JSON) with a spec (JSON, [`ridelab_analysis::robust::RobustSpec`]);
 /// `progress(done, total)` is called every few samples. Returns the report as JSON.
 #[wasm_bindgen(js_name = robustStudy)]
@@ -302,7 +321,7 @@ impl Session {
         let mut spec = self.0.chart(kind, &modes(modes_list)?, cursor, scale);
         if compact {
             spec.title = "";
-            spec.y_label = kind.short_label();
+            spec.y_label = kind.short_label().into();
         }
         charts::draw(&canvas(canvas_id)?.into_drawing_area(), &spec)
             .map(|d| json(&d))

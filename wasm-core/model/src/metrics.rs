@@ -3,43 +3,6 @@
 use crate::numerics::lanes::Real;
 use serde::{Deserialize, Serialize};
 
-/// Metrics over one run. Names are part of the API contract; [`METRICS`] gives each one's
-/// label, unit, meaning and sign convention.
-#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct Metrics {
-    /// RMS of the cab's vertical acceleration, m/s².
-    pub cabin_acc_rms: f64,
-    /// Max − min of the cab's vertical acceleration, m/s².
-    pub cabin_acc_peak_to_peak: f64,
-    /// RMS of p_L about its static value at t = 0 (before the first road event), Pa.
-    pub pressure_load_rms: f64,
-    /// Max − min of p_L, Pa.
-    pub pressure_load_peak_to_peak: f64,
-    /// Largest |boom angle − its value at t = 0|, degrees.
-    pub boom_angle_max_dev_deg: f64,
-    /// Boom angle at the end minus at t = 0, degrees (negative: the boom ended lower).
-    pub boom_angle_final_dev_deg: f64,
-    /// ISO 2631-1 frequency-weighted (Wk) RMS acceleration a_w, m/s².
-    pub iso_aw: f64,
-    /// ISO 2631-1 vibration dose value (Wk), m/s^1.75.
-    pub iso_vdv: f64,
-    /// ISO 2631-1 maximum transient vibration value (1 s running RMS of Wk), m/s².
-    pub iso_mtvv: f64,
-    /// Time the front axle's tires carried no load (wheels off the ground), s.
-    #[serde(default)]
-    pub airborne_time_front: f64,
-    /// Time the rear axle's tires carried no load, s.
-    #[serde(default)]
-    pub airborne_time_rear: f64,
-    /// Smallest vertical force of the front axle's tires over the run, N (0: lifted off).
-    #[serde(default)]
-    pub tire_force_min_front: f64,
-    /// Smallest vertical force of the rear axle's tires over the run, N (0: lifted off).
-    #[serde(default)]
-    pub tire_force_min_rear: f64,
-}
-
 /// One metric's definition: the one table every layer reads (CLI, API, browser, results).
 #[derive(Clone, Copy, Debug, Serialize)]
 pub struct MetricDef {
@@ -56,6 +19,9 @@ pub struct MetricDef {
     /// Whether a change against no control is reported (`reductions`): computed on
     /// magnitudes, 100·(|x| − |x_none|)/|x_none|, so negative always means smaller.
     pub reduce: bool,
+    /// Whether it is compared (tuned, shown on the cards) as its change against no control
+    /// (%) rather than its magnitude: the boom's deviations are near zero without control.
+    pub relative: bool,
     /// How people read it: the unit shown (`bar`, `m/s²`) and the factor from the SI value.
     pub display_unit: &'static str,
     pub display_scale: f64,
@@ -82,12 +48,6 @@ pub const VALVE_EFFORT: ObjectiveDef = ObjectiveDef {
     help: "RMS of the valve command over the run: the valve's effort and wear.",
 };
 
-/// Whether a metric is tuned as its change against no control (%) rather than its magnitude.
-/// The boom's deviations are near zero without control, so they are tuned as |value| (deg).
-pub fn relative(m: &MetricDef) -> bool {
-    !m.name.starts_with("boom_angle")
-}
-
 /// Every objective the auto-tuner offers (`tune`): each reducible metric of the metrics
 /// table, and the valve effort.
 pub fn objective_defs() -> Vec<ObjectiveDef> {
@@ -97,162 +57,213 @@ pub fn objective_defs() -> Vec<ObjectiveDef> {
         .map(|m| ObjectiveDef {
             name: m.name,
             label: m.label,
-            unit: if relative(m) { "%" } else { "deg" },
+            unit: if m.relative { "%" } else { m.unit },
             help: m.help,
         })
         .chain([VALVE_EFFORT])
         .collect()
 }
 
-/// Number of metrics.
-pub const METRIC_COUNT: usize = 13;
+/// The one table of metrics: each one's field (its name in reports, CSV columns and the API),
+/// label, SI unit, meaning, sign convention, how it is shown and how it is compared. It
+/// generates [`Metrics`], [`METRICS`], [`METRIC_COUNT`] and the values in table order; the run
+/// loop's [`MetricsAccumulator`] says how each is computed.
+macro_rules! metrics_table {
+    ($(
+        $(#[$attr:meta])*
+        $name:ident {
+            label: $label:literal,
+            unit: $unit:literal,
+            help: $help:literal,
+            sign: $sign:literal,
+            display: ($display_unit:literal, $display_scale:expr),
+            card: $card:literal,
+            reduce: $reduce:literal,
+            relative: $relative:literal,
+        }
+    )*) => {
+        /// Metrics over one run. Names are part of the API contract; [`METRICS`] gives each
+        /// one's label, unit, meaning and sign convention.
+        #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
+        #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+        pub struct Metrics {
+            $(
+                #[doc = concat!($help, " Unit: ", $unit, ".")]
+                $(#[$attr])*
+                pub $name: f64,
+            )*
+        }
 
-/// Every metric, in report and CSV order.
-pub const METRICS: [MetricDef; METRIC_COUNT] = [
-    MetricDef {
-        name: "cabin_acc_rms",
+        /// Number of metrics.
+        pub const METRIC_COUNT: usize = [$(stringify!($name),)*].len();
+
+        /// Every metric, in report and CSV order.
+        pub const METRICS: [MetricDef; METRIC_COUNT] = [$(
+            MetricDef {
+                name: stringify!($name),
+                label: $label,
+                unit: $unit,
+                help: $help,
+                sign: $sign,
+                reduce: $reduce,
+                relative: $relative,
+                display_unit: $display_unit,
+                display_scale: $display_scale,
+                card: $card,
+            },
+        )*];
+
+        impl Metrics {
+            /// The metrics from their values in [`METRICS`] order (the inverse of [`Self::values`]).
+            pub fn from_values(v: [f64; METRIC_COUNT]) -> Metrics {
+                let mut v = v.into_iter();
+                Metrics { $($name: v.next().unwrap_or_default(),)* }
+            }
+
+            /// The values in [`METRICS`] order.
+            pub fn values(&self) -> [f64; METRIC_COUNT] {
+                [$(self.$name,)*]
+            }
+        }
+    };
+}
+
+metrics_table! {
+    cabin_acc_rms {
         label: "Cab acceleration RMS",
         unit: "m/s^2",
         help: "Root mean square of the cab point's vertical acceleration over the run, gravity removed.",
         sign: "non-negative",
-        display_unit: "m/s²",
-        display_scale: 1.0,
+        display: ("m/s²", 1.0),
         card: true,
         reduce: true,
-    },
-    MetricDef {
-        name: "cabin_acc_peak_to_peak",
+        relative: true,
+    }
+    cabin_acc_peak_to_peak {
         label: "Cab acceleration peak-to-peak",
         unit: "m/s^2",
         help: "Largest minus smallest cab vertical acceleration over the run.",
         sign: "non-negative",
-        display_unit: "m/s²",
-        display_scale: 1.0,
+        display: ("m/s²", 1.0),
         card: true,
         reduce: true,
-    },
-    MetricDef {
-        name: "pressure_load_rms",
+        relative: true,
+    }
+    pressure_load_rms {
         label: "Load pressure RMS",
         unit: "Pa",
         help: "RMS of the load pressure p_L = p_A - alpha p_B about its static value at t = 0.",
         sign: "non-negative",
-        display_unit: "bar",
-        display_scale: 1e-5,
+        display: ("bar", 1e-5),
         card: true,
         reduce: true,
-    },
-    MetricDef {
-        name: "pressure_load_peak_to_peak",
+        relative: true,
+    }
+    pressure_load_peak_to_peak {
         label: "Load pressure peak-to-peak",
         unit: "Pa",
         help: "Largest minus smallest load pressure over the run.",
         sign: "non-negative",
-        display_unit: "bar",
-        display_scale: 1e-5,
+        display: ("bar", 1e-5),
         card: false,
         reduce: true,
-    },
-    MetricDef {
-        name: "boom_angle_max_dev_deg",
+        relative: true,
+    }
+    boom_angle_max_dev_deg {
         label: "Boom angle, largest deviation",
         unit: "deg",
         help: "Largest |boom angle - its static value| relative to the chassis over the run.",
         sign: "non-negative",
-        display_unit: "°",
-        display_scale: 1.0,
+        display: ("°", 1.0),
         card: true,
         reduce: true,
-    },
-    MetricDef {
-        name: "boom_angle_final_dev_deg",
+        relative: false,
+    }
+    boom_angle_final_dev_deg {
         label: "Boom angle, final deviation",
         unit: "deg",
         help: "Boom angle at the end minus its static value (the drift the PD loop corrects).",
         sign: "signed: negative means the boom ended lower; its reduction compares magnitudes",
-        display_unit: "°",
-        display_scale: 1.0,
+        display: ("°", 1.0),
         card: true,
         reduce: true,
-    },
-    MetricDef {
-        name: "iso_aw",
+        relative: false,
+    }
+    iso_aw {
         label: "ISO 2631 a_w (Wk)",
         unit: "m/s^2",
         help: "ISO 2631-1 frequency-weighted (Wk) RMS of the cab's vertical acceleration.",
         sign: "non-negative",
-        display_unit: "m/s²",
-        display_scale: 1.0,
+        display: ("m/s²", 1.0),
         card: true,
         reduce: true,
-    },
-    MetricDef {
-        name: "iso_vdv",
+        relative: true,
+    }
+    iso_vdv {
         label: "ISO 2631 VDV",
         unit: "m/s^1.75",
         help: "ISO 2631-1 vibration dose value, (integral of a_w^4 dt)^(1/4), not divided by the duration.",
         sign: "non-negative",
-        display_unit: "m/s^1.75",
-        display_scale: 1.0,
+        display: ("m/s^1.75", 1.0),
         card: true,
         reduce: true,
-    },
-    MetricDef {
-        name: "iso_mtvv",
+        relative: true,
+    }
+    iso_mtvv {
         label: "ISO 2631 MTVV",
         unit: "m/s^2",
         help: "ISO 2631-1 maximum transient vibration value: the largest 1 s running RMS of a_w.",
         sign: "non-negative",
-        display_unit: "m/s²",
-        display_scale: 1.0,
+        display: ("m/s²", 1.0),
         card: false,
         reduce: true,
-    },
-    MetricDef {
-        name: "airborne_time_front",
+        relative: true,
+    }
+    #[serde(default)]
+    airborne_time_front {
         label: "Front axle airborne",
         unit: "s",
         help: "Time the front tires carried no load: the wheels left the ground (a regime the thesis's bilateral tires could not enter).",
         sign: "non-negative; 0 means the tires stayed on the ground",
-        display_unit: "s",
-        display_scale: 1.0,
+        display: ("s", 1.0),
         card: false,
         reduce: false,
-    },
-    MetricDef {
-        name: "airborne_time_rear",
+        relative: true,
+    }
+    #[serde(default)]
+    airborne_time_rear {
         label: "Rear axle airborne",
         unit: "s",
         help: "Time the rear tires carried no load.",
         sign: "non-negative; 0 means the tires stayed on the ground",
-        display_unit: "s",
-        display_scale: 1.0,
+        display: ("s", 1.0),
         card: false,
         reduce: false,
-    },
-    MetricDef {
-        name: "tire_force_min_front",
+        relative: true,
+    }
+    #[serde(default)]
+    tire_force_min_front {
         label: "Front axle, least tire force",
         unit: "N",
         help: "Smallest vertical force of the front axle's tires over the run (static load about 73 kN empty).",
         sign: "non-negative; 0 means lift-off",
-        display_unit: "kN",
-        display_scale: 1e-3,
+        display: ("kN", 1e-3),
         card: false,
         reduce: false,
-    },
-    MetricDef {
-        name: "tire_force_min_rear",
+        relative: true,
+    }
+    #[serde(default)]
+    tire_force_min_rear {
         label: "Rear axle, least tire force",
         unit: "N",
         help: "Smallest vertical force of the rear axle's tires over the run.",
         sign: "non-negative; 0 means lift-off",
-        display_unit: "kN",
-        display_scale: 1e-3,
+        display: ("kN", 1e-3),
         card: false,
         reduce: false,
-    },
-];
+        relative: true,
+    }
+}
 
 /// Metric names in [`METRICS`] order (CSV columns, reductions).
 pub const METRIC_NAMES: [&str; METRIC_COUNT] = {
@@ -266,43 +277,6 @@ pub const METRIC_NAMES: [&str; METRIC_COUNT] = {
 };
 
 impl Metrics {
-    /// The metrics from their values in [`METRICS`] order (the inverse of [`Self::values`]).
-    pub fn from_values(v: [f64; METRIC_COUNT]) -> Metrics {
-        Metrics {
-            cabin_acc_rms: v[0],
-            cabin_acc_peak_to_peak: v[1],
-            pressure_load_rms: v[2],
-            pressure_load_peak_to_peak: v[3],
-            boom_angle_max_dev_deg: v[4],
-            boom_angle_final_dev_deg: v[5],
-            iso_aw: v[6],
-            iso_vdv: v[7],
-            iso_mtvv: v[8],
-            airborne_time_front: v[9],
-            airborne_time_rear: v[10],
-            tire_force_min_front: v[11],
-            tire_force_min_rear: v[12],
-        }
-    }
-
-    pub fn values(&self) -> [f64; METRIC_COUNT] {
-        [
-            self.cabin_acc_rms,
-            self.cabin_acc_peak_to_peak,
-            self.pressure_load_rms,
-            self.pressure_load_peak_to_peak,
-            self.boom_angle_max_dev_deg,
-            self.boom_angle_final_dev_deg,
-            self.iso_aw,
-            self.iso_vdv,
-            self.iso_mtvv,
-            self.airborne_time_front,
-            self.airborne_time_rear,
-            self.tire_force_min_front,
-            self.tire_force_min_rear,
-        ]
-    }
-
     /// Whether any axle left the ground.
     pub fn lifted_off(&self) -> bool {
         self.airborne_time_front > 0.0 || self.airborne_time_rear > 0.0

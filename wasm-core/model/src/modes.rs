@@ -33,6 +33,11 @@ pub struct ModeInfo {
     /// well as in hue and lightness, so that they stay apart on a projector, in grey and for
     /// colour-blind viewers.
     pub line_width: f64,
+    /// A run's cost against no control's on the same scenario (measured in the browser's
+    /// WASM build, where PRC's gas law costs about twice no control's step): how the page
+    /// shares modes between its worker and itself, and the order a native report starts them
+    /// in (the costliest first).
+    pub cost: f64,
     pub description: &'static str,
 }
 
@@ -47,6 +52,7 @@ pub const MODES: [ModeInfo; 3] = [
         rgb: (31, 41, 55),
         css: "#1f2937",
         line_width: 2.0,
+        cost: 1.0,
         description: "no ride control: the lift cylinders' valve stays closed",
     },
     ModeInfo {
@@ -56,6 +62,7 @@ pub const MODES: [ModeInfo; 3] = [
         rgb: (37, 99, 235),
         css: "#2563eb",
         line_width: 1.0,
+        cost: 1.0,
         description: "active ride control: the load pressure's high-pass filter and the boom's PD drive the valve",
     },
     ModeInfo {
@@ -66,6 +73,7 @@ pub const MODES: [ModeInfo; 3] = [
         rgb: (194, 65, 12),
         css: "#c2410c",
         line_width: 1.0,
+        cost: 2.0,
         description: "passive ride control: an accumulator behind an orifice on the piston side",
     },
 ];

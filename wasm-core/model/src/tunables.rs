@@ -34,6 +34,8 @@ pub struct TunableDef {
     pub digits: u8,
     /// Only for a front road of this kind (`bump`, `iso8608`).
     pub when: Option<&'static str>,
+    /// The auto-tuner may free it: ARC's gains, and the valve's bandwidth as a what-if.
+    pub tune: bool,
 }
 
 const fn t(path: &'static str, label: &'static str, group: Group, unit: &'static str) -> TunableDef {
@@ -49,6 +51,7 @@ const fn t(path: &'static str, label: &'static str, group: Group, unit: &'static
         step: 0.01,
         digits: 2,
         when: None,
+        tune: matches!(group, Group::Arc),
     }
 }
 
@@ -93,6 +96,7 @@ pub const TUNABLES: [TunableDef; 14] = [
         max: 40.0,
         step: 0.5,
         digits: 1,
+        tune: true,
         ..t("valve.natural_frequency", "Valve ω_n", Group::Scenario, "Hz")
     },
     TunableDef {

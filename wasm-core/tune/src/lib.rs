@@ -17,11 +17,11 @@ use nalgebra::DVector;
 use ridelab_analysis::diagnose::{saturated_share, SATURATED_LEVEL, SATURATED_SHARE};
 use ridelab_analysis::robust::Uncertain;
 pub use ridelab_model::metrics::ObjectiveDef;
-use ridelab_model::metrics::{change_pct, objective_defs, relative, MetricDef, Metrics, METRICS, VALVE_EFFORT};
+use ridelab_model::metrics::{change_pct, objective_defs, MetricDef, Metrics, METRICS, VALVE_EFFORT};
 use ridelab_model::modes::Mode;
 use ridelab_model::scenario::Scenario;
 use ridelab_model::sim::{run_cancellable, Run};
-use ridelab_model::tunables::{Group, TUNABLES};
+use ridelab_model::tunables::TUNABLES;
 use ridelab_model::validate::{validate, FieldError, ScenarioError};
 use serde::{Deserialize, Serialize};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -237,7 +237,8 @@ pub struct TuneSpec {
     #[serde(default)]
     pub population: Option<usize>,
     /// Divisions H of the weight simplex: C(H + m − 1, m − 1) scalarisations for m objectives
-    /// (default 5 for two objectives, 3 for three; one objective has one).
+    /// (default: the most up to 5 for two objectives, 3 for three, whose generations
+    /// `max_evaluations` holds after the reference run; one objective has one).
     #[serde(default)]
     pub divisions: Option<usize>,
     /// CMA-ES runs per scalarisation, each from the best feasible point so far (default 3;
@@ -253,9 +254,9 @@ pub struct TuneSpec {
     pub seed: u64,
 }
 
-/// The tunables the tuner may free: ARC's, and the valve's natural frequency as a what-if.
+/// A tunable the tuner may free ([`TunableDef::tune`](ridelab_model::tunables::TunableDef::tune)).
 fn tunable(path: &str) -> Option<&'static ridelab_model::tunables::TunableDef> {
-    TUNABLES.iter().find(|d| d.path == path && (d.group == Group::Arc || d.path == "valve.natural_frequency"))
+    TUNABLES.iter().find(|d| d.path == path && d.tune)
 }
 
 /// A free parameter's field in the scenario.
@@ -620,11 +621,15 @@ pub fn prepare_with(bases: Vec<(String, Scenario)>, spec: &TuneSpec) -> Result<P
     if !(2..=200).contains(&population) {
         errors.push(FieldError { path: "population".into(), rule: "must be 2 to 200".into() });
     }
-    let h = spec.divisions.unwrap_or(match m {
+    // Without `divisions`: the most scalarisations up to the default (5 for two objectives, 3
+    // for three) whose generations the budget holds after the reference run.
+    let most = match m {
         2 => 5,
         3 => 3,
         _ => 0,
-    });
+    };
+    let fits = |h: usize| simplex_lattice(m, h).len() * population < spec.max_evaluations; // and the reference
+    let h = spec.divisions.unwrap_or_else(|| (1..=most).rev().find(|&h| fits(h)).unwrap_or(most.min(1)));
     let step = spec.step.unwrap_or(DEFAULT_STEP);
     if !(step > 0.0 && step <= 1.0) {
         errors.push(FieldError { path: "step".into(), rule: "must be above 0 and at most 1".into() });
@@ -854,7 +859,7 @@ impl Problem {
             .map(|(info, def)| match def {
                 Some(d) => {
                     let k = METRICS.iter().position(|x| x.name == d.name).expect("a metric of the table");
-                    if relative(d) {
+                    if d.relative {
                         change_pct(values[k].abs(), base[k].abs())
                     } else {
                         values[k].abs()

@@ -1,11 +1,13 @@
 //! Whole runs of the model: [`run`] (one variant, its entry points and the loop),
-//! [`ensemble`] (variants in lanes) and [`report`] (every mode of a scenario, with reductions,
+//! [`ensemble`] (variants in lanes), [`batch`] (many variants in every mode, over the pool) and [`report`] (every mode of a scenario, with reductions,
 //! measured fits and spectra, and the CSV).
 
+pub mod batch;
 pub mod ensemble;
 pub mod report;
 pub mod run;
 
+pub use batch::{run_batch, Outcome};
 pub use ensemble::{run_ensemble, ENSEMBLE_LANES};
 pub use report::{
     assemble, mode_parts, report, report_against, report_cancellable, report_csv, ModePart, Report, ReportOptions,

@@ -119,13 +119,8 @@ pub fn mode_parts(
     #[cfg(not(target_arch = "wasm32"))]
     let parts: Vec<Result<ModePart, RunError>> = {
         use rayon::prelude::*;
-        let cost = |m: Mode| match m {
-            Mode::Prc => 0,
-            Mode::Arc => 1,
-            Mode::None => 2,
-        };
         let mut order: Vec<usize> = (0..modes.len()).collect();
-        order.sort_by_key(|&i| cost(modes[i]));
+        order.sort_by(|&a, &b| modes[b].info().cost.total_cmp(&modes[a].info().cost));
         let mut done: Vec<(usize, Result<ModePart, RunError>)> =
             order.par_iter().with_max_len(1).map(|&i| (i, part(modes[i]))).collect();
         done.sort_by_key(|(i, _)| *i);

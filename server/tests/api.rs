@@ -1850,6 +1850,26 @@ fn the_readme_documents_every_serve_flag() {
         }
     }
     assert!(n >= 18, "{n}");
+    // The limits table's defaults are the flags' (its numbers: "1 MiB", "3 000 000", "600 s").
+    let number = |text: &str| -> Option<f64> {
+        let t: String = text.chars().filter(|c| !c.is_whitespace()).collect();
+        let end = t.find(|c: char| !(c.is_ascii_digit() || c == '.' || c == 'e' || c == '-')).unwrap_or(t.len());
+        let v: f64 = t[..end].parse().ok()?;
+        Some(if t[end..].starts_with("MiB") { v * 1_048_576.0 } else { v })
+    };
+    let mut checked = 0;
+    for arg in cmd.get_arguments() {
+        let (Some(long), Some(default)) = (arg.get_long(), arg.get_default_values().first()) else { continue };
+        let Some(row) = readme.lines().find(|l| l.starts_with('|') && l.contains(&format!("| `--{long}` |"))) else {
+            continue;
+        };
+        let cells: Vec<&str> = row.split('|').map(str::trim).collect();
+        let flag = cells.iter().position(|c| *c == format!("`--{long}`")).unwrap();
+        let want: f64 = default.to_str().unwrap().parse().unwrap();
+        assert_eq!(number(cells[flag + 1]), Some(want), "README's default of --{long}: {row}");
+        checked += 1;
+    }
+    assert!(checked >= 15, "{checked} defaults checked");
 }
 
 /// Over a real port, post `body` to `path` (a run-queue computation of seconds), hang up once

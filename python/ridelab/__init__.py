@@ -54,11 +54,8 @@ def _call(f, *args):
 
 
 def _source(scenario: Optional[Mapping[str, Any]], preset: Optional[str], set: Optional[Mapping[str, Any]]):
-    return (
-        None if scenario is None else json.dumps(scenario),
-        preset,
-        json.dumps(dict(set or {})),
-    )
+    """The native calls' first arguments: the scenario's source as one JSON object."""
+    return (json.dumps({"scenario": scenario, "preset": preset, "set": dict(set or {})}),)
 
 
 class Report:

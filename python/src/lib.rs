@@ -29,8 +29,25 @@ fn field(path: &str, rule: impl Into<String>) -> PyErr {
 
 /// The base scenario: a preset (default case1) or a scenario over the defaults (JSON), then
 /// `set` overrides (a JSON object of dotted paths), resolved and validated once.
-fn resolve(scenario: Option<&str>, preset: Option<&str>, set: &str) -> PyResult<Scenario> {
-    let base = match (scenario, preset) {
+/// Where a call's scenario comes from, as the API's source without the store: an inline
+/// scenario over the defaults, or a preset; then dotted-path overrides.
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Source {
+    scenario: Option<serde_json::Value>,
+    preset: Option<String>,
+    #[serde(default)]
+    set: BTreeMap<String, serde_json::Value>,
+}
+
+/// A source (JSON `{scenario, preset, set}`) resolved and validated.
+fn resolve(source: &str) -> PyResult<Scenario> {
+    let src: Source =
+        serde_json::from_str(source).map_err(|e| field("source", format!("is not a scenario source: {e}")))?;
+    if src.scenario.as_ref().is_some_and(|v| !v.is_object()) {
+        return Err(field("scenario", "must be a JSON object"));
+    }
+    let base = match (&src.scenario, &src.preset) {
         (Some(_), Some(_)) => return Err(field("scenario", "give `scenario` or `preset`, not both")),
         (None, Some(name)) => ridelab_model::presets::preset(name).ok_or_else(|| {
             let known: Vec<&str> = ridelab_model::presets::PRESETS.iter().map(|p| p.name).collect();
@@ -38,12 +55,9 @@ fn resolve(scenario: Option<&str>, preset: Option<&str>, set: &str) -> PyResult<
         })?,
         (_, None) => Scenario::default(),
     };
-    let patch: Option<serde_json::Value> = match scenario {
-        Some(text) => Some(serde_json::from_str(text).map_err(|e| field("scenario", format!("is not JSON: {e}")))?),
-        None => None,
-    };
-    let overrides = overrides(set, "set")?;
-    ridelab_model::resolve(&base, patch.as_ref(), &overrides).map_err(|e| invalid(e.prefixed("scenario.", "set.")))
+    let overrides: Vec<(String, String)> = src.set.iter().map(|(k, v)| (k.clone(), v.to_string())).collect();
+    ridelab_model::resolve(&base, src.scenario.as_ref(), &overrides)
+        .map_err(|e| invalid(e.prefixed("scenario.", "set.")))
 }
 
 /// A JSON object of dotted-path overrides as the core's (path, text) pairs.
@@ -102,16 +116,14 @@ type Column<'py> = (String, String, Bound<'py, PyBytes>);
 /// when `series`, each mode's columns as (mode, column, f64 bytes). The GIL is released while
 /// the modes run (in parallel, as natively everywhere).
 #[pyfunction]
-#[pyo3(signature = (scenario, preset, set, modes_list, series))]
+#[pyo3(signature = (source, modes_list, series))]
 fn run<'py>(
     py: Python<'py>,
-    scenario: Option<&str>,
-    preset: Option<&str>,
-    set: &str,
+    source: &str,
     modes_list: Vec<String>,
     series: bool,
 ) -> PyResult<(String, Vec<Column<'py>>)> {
-    let s = resolve(scenario, preset, set)?;
+    let s = resolve(source)?;
     let list = modes(modes_list)?;
     let mut rep = py
         .allow_threads(|| ridelab_model::report(&s, &list, ReportOptions { series, decimate: 1, spectra: None }))
@@ -135,20 +147,18 @@ fn run<'py>(
 /// the batch's indices); `dry_run` validates every variant and runs nothing: it returns the
 /// modes as they will run (names, each once, in order) as JSON.
 #[pyfunction]
-#[pyo3(signature = (scenario, preset, set, variants, modes_list, workers, first = 0, dry_run = false))]
+#[pyo3(signature = (source, variants, modes_list, workers, first = 0, dry_run = false))]
 #[allow(clippy::too_many_arguments)]
 fn batch(
     py: Python<'_>,
-    scenario: Option<&str>,
-    preset: Option<&str>,
-    set: &str,
+    source: &str,
     variants: &str,
     modes_list: Vec<String>,
     workers: Option<usize>,
     first: usize,
     dry_run: bool,
 ) -> PyResult<String> {
-    let base = resolve(scenario, preset, set)?;
+    let base = resolve(source)?;
     let list = modes(modes_list)?;
     let raw: Vec<serde_json::Value> =
         serde_json::from_str(variants).map_err(|e| field("variants", format!("must be a list of objects: {e}")))?;
@@ -234,19 +244,10 @@ fn robust_spec(spec: &str) -> PyResult<ridelab_analysis::robust::RobustSpec> {
 /// JSON: per sample, per mode, {"Ok": metrics in METRIC_NAMES order} or {"Err": why}.
 /// `dry_run` validates the spec and the samples' draws and runs nothing ("[]").
 #[pyfunction]
-#[pyo3(signature = (scenario, preset, set, spec, start, end, dry_run = false))]
+#[pyo3(signature = (source, spec, start, end, dry_run = false))]
 #[allow(clippy::too_many_arguments)]
-fn robust_samples(
-    py: Python<'_>,
-    scenario: Option<&str>,
-    preset: Option<&str>,
-    set: &str,
-    spec: &str,
-    start: u64,
-    end: u64,
-    dry_run: bool,
-) -> PyResult<String> {
-    let base = resolve(scenario, preset, set)?;
+fn robust_samples(py: Python<'_>, source: &str, spec: &str, start: u64, end: u64, dry_run: bool) -> PyResult<String> {
+    let base = resolve(source)?;
     let spec = robust_spec(spec)?;
     let (_, modes) = ridelab_analysis::robust::check(&base, &spec).map_err(invalid)?;
     if start > end || end > spec.samples as u64 {
@@ -263,15 +264,9 @@ fn robust_samples(
 /// A Monte Carlo study's report from all its samples' results (robust_samples' lists joined
 /// in sample order), as the API's `POST /api/robustness` gives it (JSON).
 #[pyfunction]
-#[pyo3(signature = (scenario, preset, set, spec, results))]
-fn robust_summary(
-    scenario: Option<&str>,
-    preset: Option<&str>,
-    set: &str,
-    spec: &str,
-    results: &str,
-) -> PyResult<String> {
-    let base = resolve(scenario, preset, set)?;
+#[pyo3(signature = (source, spec, results))]
+fn robust_summary(source: &str, spec: &str, results: &str) -> PyResult<String> {
+    let base = resolve(source)?;
     let spec = robust_spec(spec)?;
     let results: Vec<ridelab_analysis::robust::Sample> =
         serde_json::from_str(results).map_err(|e| field("results", format!("are not sample results: {e}")))?;
@@ -282,16 +277,9 @@ fn robust_summary(
 /// A whole Monte Carlo study here, in parallel in Rust with the GIL released (`workers`
 /// threads; None: one per core). The report as JSON.
 #[pyfunction]
-#[pyo3(signature = (scenario, preset, set, spec, workers))]
-fn robust(
-    py: Python<'_>,
-    scenario: Option<&str>,
-    preset: Option<&str>,
-    set: &str,
-    spec: &str,
-    workers: Option<usize>,
-) -> PyResult<String> {
-    let base = resolve(scenario, preset, set)?;
+#[pyo3(signature = (source, spec, workers))]
+fn robust(py: Python<'_>, source: &str, spec: &str, workers: Option<usize>) -> PyResult<String> {
+    let base = resolve(source)?;
     let spec = robust_spec(spec)?;
     let pool = pool(workers)?;
     let report = py

@@ -125,12 +125,6 @@ impl From<crate::db::StoreError> for ApiError {
     }
 }
 
-impl From<rusqlite::Error> for ApiError {
-    fn from(e: rusqlite::Error) -> Self {
-        ApiError::Internal(format!("database: {e}"))
-    }
-}
-
 /// RFC 9457 problem details, plus `errors` for validation failures.
 #[derive(Debug, Serialize, serde::Deserialize, schemars::JsonSchema)]
 pub struct Problem {

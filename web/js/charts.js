@@ -11,8 +11,7 @@ export const CHARTS = ["cabin", "pressure", "boom", "valve", "road"];
 
 // Each canvas's CSS box (px) as a ResizeObserver last reported it. Reading a box (clientWidth)
 // after the page changed forces a layout of the whole page there and then, and a redraw changes
-// the page (cards, readouts, the presentation's texts): read between the charts, that was a
-// layout a chart, most of a slider step's redraw. So a redraw reads no box; a canvas not yet
+// the page (cards, readouts, the presentation's texts). So a redraw reads no box; a canvas not yet
 // seen at a size is read (once it has one, it is observed), and a box that changes asks for a
 // redraw (before the frame is painted: a draw at a stale size, e.g. a view shown again after a
 // resize while hidden, is redrawn in the same frame).

@@ -51,6 +51,15 @@ function poly(ctx, pts, X, Y) {
   ctx.closePath();
 }
 
+// An open line through the points (world m), in a colour and a width (m, scaled to px).
+function line(ctx, pts, X, Y, color, width) {
+  ctx.strokeStyle = color;
+  ctx.lineWidth = width;
+  ctx.beginPath();
+  pts.forEach((p, i) => (i ? ctx.lineTo(X(p), Y(p)) : ctx.moveTo(X(p), Y(p))));
+  ctx.stroke();
+}
+
 // The machine's pose at time t, its vertical motions exaggerated `ex` times about the static
 // pose: maps from the chassis's and the implement's points (m, static frame) to the world.
 export function pose(s, t, ex) {
@@ -134,11 +143,7 @@ export function drawMachine(ctx, s, t, at, color, { alpha = 1, ex = 1, road = tr
     ctx.lineTo(X([x0, -2]), Y([0, -2]));
     ctx.closePath();
     ctx.fill();
-    ctx.strokeStyle = "#57534e";
-    ctx.lineWidth = Math.max(2, 0.04 * at.scale);
-    ctx.beginPath();
-    ground.forEach((p, i) => (i ? ctx.lineTo(X(p), Y(p)) : ctx.moveTo(X(p), Y(p))));
-    ctx.stroke();
+    line(ctx, ground, X, Y, "#57534e", Math.max(2, 0.04 * at.scale));
   }
   // Nothing below the road's surface.
   ctx.beginPath();
@@ -201,31 +206,14 @@ export function drawMachine(ctx, s, t, at, color, { alpha = 1, ex = 1, road = tr
   ctx.fill();
   // Lift cylinder between its pins.
   const C = chassis(v.cylinder_chassis_pin), E = impl(v.cylinder_boom_pin);
-  ctx.strokeStyle = "#94a3b8";
-  ctx.lineWidth = 0.13 * at.scale;
-  ctx.beginPath();
-  ctx.moveTo(X(C), Y(C));
-  ctx.lineTo(X(E), Y(E));
-  ctx.stroke();
+  line(ctx, [C, E], X, Y, "#94a3b8", 0.13 * at.scale);
   // Boom: pivot D to the bucket hinge, near the payload point.
-  ctx.strokeStyle = color;
-  ctx.lineWidth = 0.26 * at.scale;
-  ctx.beginPath();
-  ctx.moveTo(X(Dw), Y(Dw));
-  ctx.lineTo(X(knee), Y(knee));
-  ctx.lineTo(X(hinge), Y(hinge));
-  ctx.stroke();
+  line(ctx, [Dw, knee, hinge], X, Y, color, 0.26 * at.scale);
   // Z-bar: tilt cylinder from the tower to the bell crank on the boom, link to the bucket.
   const tower = chassis([D[0] + 0.1, D[1] + 0.55]);
   const crank = impl([(D[0] + P[0]) / 2 + 0.15, (D[1] + P[1]) / 2 + 0.85]);
   const link = impl([P[0] - 0.25, P[1] + 0.45]);
-  ctx.strokeStyle = "#475569";
-  ctx.lineWidth = 0.08 * at.scale;
-  ctx.beginPath();
-  ctx.moveTo(X(tower), Y(tower));
-  ctx.lineTo(X(crank), Y(crank));
-  ctx.lineTo(X(link), Y(link));
-  ctx.stroke();
+  line(ctx, [tower, crank, link], X, Y, "#475569", 0.08 * at.scale);
   // Bucket at the payload point, with the load when there is one.
   ctx.fillStyle = "#334155";
   poly(ctx, bucket, X, Y);

@@ -45,7 +45,7 @@ pub async fn openapi(_: axum::extract::State<AppState>) -> Json<Value> {
 /// The components' schemas: every type named in the document, in one generator so that
 /// nested types are shared definitions and every `$ref` points into `components/schemas`.
 fn component_schemas() -> serde_json::Map<String, Value> {
-    use crate::routes::{batches::BatchOptions, calibrations::CalibrationOptions, runs::RunOptions, scenarios::*};
+    use crate::routes::{batches::BatchOptions, runs::RunOptions, scenarios::*};
     let mut g = schemars::generate::SchemaSettings::draft2020_12()
         .with(|s| s.definitions_path = "/components/schemas".into())
         .into_generator();
@@ -61,7 +61,7 @@ fn component_schemas() -> serde_json::Map<String, Value> {
     g.subschema_for::<crate::source::ScenarioSource>();
     g.subschema_for::<RunOptions>();
     g.subschema_for::<BatchOptions>();
-    g.subschema_for::<CalibrationOptions>();
+    g.subschema_for::<ridelab_analysis::calibrate::CalibrationSpec>();
     g.subschema_for::<ridelab_analysis::robust::RobustSpec>();
     g.subschema_for::<ridelab_analysis::robust::RobustReport>();
     g.subschema_for::<ridelab_tune::TuneSpec>();
@@ -71,7 +71,7 @@ fn component_schemas() -> serde_json::Map<String, Value> {
     for (request, options) in [
         ("RunRequest", "RunOptions"),
         ("BatchRequest", "BatchOptions"),
-        ("CalibrationRequest", "CalibrationOptions"),
+        ("CalibrationRequest", "CalibrationSpec"),
         ("RobustnessRequest", "RobustSpec"),
     ] {
         let mut merged = defs["ScenarioSource"].clone();

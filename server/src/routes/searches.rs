@@ -10,6 +10,57 @@ use axum::response::{IntoResponse, Response};
 use axum::Json;
 use serde_json::{json, Value};
 
+/// What a new search is: its kind, its cost and how it is counted (for the 422 past the whole
+/// budget), the request stored with it, its evaluations and first progress fields, its work.
+pub struct NewSearch {
+    pub kind: Kind,
+    /// Simulated seconds it may compute, at most.
+    pub seconds: f64,
+    /// How `seconds` is counted, for the message past the limit.
+    pub counted: &'static str,
+    pub request: String,
+    pub max_evaluations: usize,
+    pub detail: serde_json::Map<String, Value>,
+    pub work: crate::jobs::search::Work,
+}
+
+/// Accept a search: within the work budget (422 past the whole of it, 429 while it is full,
+/// booked for `client`), stored queued, started; 202 with its links.
+pub async fn accept(st: &AppState, client: crate::client::Client, new: NewSearch) -> ApiResult<Response> {
+    let NewSearch { kind, seconds, counted, request, max_evaluations, detail, work } = new;
+    if seconds > st.config.max_queued_seconds {
+        return Err(ApiError::Limit {
+            path: "max_evaluations".into(),
+            detail: format!(
+                "up to {seconds:.0} simulated seconds ({counted}) exceeds this server's limit of {} s",
+                st.config.max_queued_seconds
+            ),
+        });
+    }
+    // One computes per job worker at a time; the rest wait as `queued`.
+    let booking = st.budget.reserve(seconds, client)?;
+    let progress = SearchProgress::queued(0, max_evaluations, detail.clone()).stored();
+    let progress_text = progress.to_string();
+    let (id, created_at) = st.db.call(move |c| store::insert(c, kind, &request, &progress_text)).await?;
+    st.searches.start(kind, SearchProgress::queued(id, max_evaluations, detail), work, booking);
+    Ok(accepted(kind, id, progress, created_at))
+}
+
+/// A search's outcome as its job ends: the result as JSON, or cancelled, or failed.
+pub fn ended<T: serde::Serialize, E: std::fmt::Display>(
+    outcome: Result<T, E>,
+    cancelled: impl Fn(&E) -> bool,
+) -> Result<Value, crate::jobs::search::Ended> {
+    use crate::jobs::search::Ended;
+    match outcome {
+        Ok(r) => {
+            serde_json::to_value(&r).map_err(|e| Ended::Failed(format!("the result could not be serialised: {e}")))
+        }
+        Err(e) if cancelled(&e) => Err(Ended::Cancelled(e.to_string())),
+        Err(e) => Err(Ended::Failed(e.to_string())),
+    }
+}
+
 /// The 202 answer to a new search: its id, first progress and links.
 pub fn accepted(kind: Kind, id: i64, progress: Value, created_at: String) -> Response {
     let at = format!("{}/{id}", kind.collection());

@@ -3,10 +3,10 @@
 //! front from GET and as server-sent events; cancel while it waits or runs; the result kept
 //! across restarts (a tuning cut off by a stop is marked `interrupted`).
 
-use crate::db::searches::{self as store, Kind};
+use crate::db::searches::Kind;
 use crate::error::{ApiError, ApiResult};
 use crate::extract::ApiJson;
-use crate::jobs::search::{Ended, SearchProgress};
+use crate::routes::searches::{accept, ended, NewSearch};
 use crate::state::AppState;
 use axum::extract::State;
 use axum::response::Response;
@@ -55,36 +55,18 @@ async fn create(
         "max_evaluations",
         "evaluations × the set's plant steps",
     )?;
-    let seconds = problem.work_seconds();
-    if seconds > st.config.max_queued_seconds {
-        return Err(ApiError::Limit {
-            path: "max_evaluations".into(),
-            detail: format!(
-                "up to {seconds:.0} simulated seconds (evaluations × the set's duration) exceeds this server's limit of {} s",
-                st.config.max_queued_seconds
-            ),
-        });
-    }
-    // Tunings book the work budget's simulated seconds (429 when it is full).
-    let booking = st.budget.reserve(seconds, client)?;
     let directions = problem.directions();
-    let progress = SearchProgress::queued(0, problem.max_evaluations(), detail(None, directions)).stored();
-    let (request, progress_text) = (serde_json::to_string(&spec).expect("a spec serializes"), progress.to_string());
-    let (id, created_at) = match st.db.call(move |c| store::insert(c, Kind::Tuning, &request, &progress_text)).await {
-        Ok(row) => row,
-        Err(e) => return Err(e.into()),
+    let new = NewSearch {
+        kind: Kind::Tuning,
+        seconds: problem.work_seconds(),
+        counted: "evaluations × the set's duration",
+        request: serde_json::to_string(&spec).expect("a spec serializes"),
+        max_evaluations: problem.max_evaluations(),
+        detail: detail(None, directions),
+        work: Box::new(move |report, cancel| {
+            let progress = |p: &ridelab_tune::Progress| report(p.evaluations, detail(Some(p), directions));
+            ended(tune(&problem, &progress, Some(cancel)), |e| matches!(e, TuneError::Cancelled { .. }))
+        }),
     };
-    let first = SearchProgress::queued(id, problem.max_evaluations(), detail(None, directions));
-    let work: crate::jobs::search::Work = Box::new(move |report, cancel| {
-        let progress = |p: &ridelab_tune::Progress| report(p.evaluations, detail(Some(p), directions));
-        match tune(&problem, &progress, Some(cancel)) {
-            Ok(r) => {
-                serde_json::to_value(&r).map_err(|e| Ended::Failed(format!("the result could not be serialised: {e}")))
-            }
-            Err(e @ TuneError::Cancelled { .. }) => Err(Ended::Cancelled(e.to_string())),
-            Err(e) => Err(Ended::Failed(e.to_string())),
-        }
-    });
-    st.searches.start(Kind::Tuning, first, work, booking);
-    Ok(super::searches::accepted(Kind::Tuning, id, progress, created_at))
+    accept(&st, client, new).await
 }

@@ -212,9 +212,8 @@ pub struct ChartSpec<'a> {
 
 /// A time chart's lines, CSS px (times the device pixel ratio and the presentation's zoom).
 /// One pixel, as dense time plots draw them (three modes overlap less): on a plain screen
-/// Firefox strokes a one-pixel line by its hairline rasteriser, about eight times faster than
-/// a two-pixel one (0.12 against 1.03 ms for a 300-point oscillating path, measured in the
-/// browser), the difference between a slider redraw inside a frame and not.
+/// Firefox strokes a one-pixel line by its hairline rasteriser, several times faster than a
+/// wider one: what keeps a slider's redraw inside a frame.
 pub const TIME_LINE_WIDTH: f64 = 1.0;
 
 /// Min/max decimation: for `width` columns over [t0, t1], the points (t, min) and (t, max) of

@@ -6,6 +6,7 @@
 //! the boom angle, switched by the counter/threshold state machine of figure 5.3, is added;
 //! the sum is saturated at ±command_limit.
 
+use crate::numerics::lanes::gather;
 use crate::numerics::lanes::Real;
 use crate::scenario::{ArcParams, FilterKind};
 use rand::SeedableRng;
@@ -35,14 +36,7 @@ impl<R: Real> FirstOrder<R> {
 
     /// The lanes' filters side by side.
     fn gather(each: &[&FirstOrder]) -> Self {
-        let g = |f: fn(&FirstOrder) -> f64| R::from_fn(|l| f(each[l]));
-        FirstOrder {
-            b0: g(|f| f.b0),
-            b1: g(|f| f.b1),
-            a1: g(|f| f.a1),
-            x_prev: g(|f| f.x_prev),
-            y_prev: g(|f| f.y_prev),
-        }
+        gather!(each => FirstOrder { b0, b1, a1, x_prev, y_prev })
     }
 }
 

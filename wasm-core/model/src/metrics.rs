@@ -29,23 +29,46 @@ pub struct MetricDef {
     pub card: bool,
 }
 
-/// An objective the tuner can minimise, its unit and what it is.
-#[derive(Clone, Copy, Debug, Serialize)]
+/// An objective the tuner can minimise: a metric's row, and the unit its value is tuned in
+/// (`%`, its change against no control on the same scenario, for a relative metric).
+#[derive(Clone, Copy, Debug)]
 pub struct ObjectiveDef {
-    pub name: &'static str,
-    pub label: &'static str,
-    /// Unit of the objective's value: `%` (change against no control on the same scenario),
-    /// `deg` or `V`.
+    pub metric: &'static MetricDef,
     pub unit: &'static str,
-    pub help: &'static str,
 }
 
-/// The one extra objective outside the metrics table: the valve effort.
-pub const VALVE_EFFORT: ObjectiveDef = ObjectiveDef {
+impl ObjectiveDef {
+    pub fn name(&self) -> &'static str {
+        self.metric.name
+    }
+}
+
+/// As the page and the API list it: name, label, unit, help.
+impl Serialize for ObjectiveDef {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeStruct;
+        let mut o = s.serialize_struct("ObjectiveDef", 4)?;
+        o.serialize_field("name", self.metric.name)?;
+        o.serialize_field("label", self.metric.label)?;
+        o.serialize_field("unit", self.unit)?;
+        o.serialize_field("help", self.metric.help)?;
+        o.end()
+    }
+}
+
+/// The one objective outside the metrics table (a run's report does not carry it): the
+/// valve effort, computed from the valve command series.
+pub const VALVE_EFFORT: MetricDef = MetricDef {
     name: "valve_cmd_rms",
     label: "Valve command RMS",
     unit: "V",
     help: "RMS of the valve command over the run: the valve's effort and wear.",
+    sign: "non-negative",
+    reduce: false,
+    relative: false,
+    display_unit: "V",
+    display_scale: 1.0,
+    card: false,
 };
 
 /// Every objective the auto-tuner offers (`tune`): each reducible metric of the metrics
@@ -54,13 +77,8 @@ pub fn objective_defs() -> Vec<ObjectiveDef> {
     METRICS
         .iter()
         .filter(|m| m.reduce)
-        .map(|m| ObjectiveDef {
-            name: m.name,
-            label: m.label,
-            unit: if m.relative { "%" } else { m.unit },
-            help: m.help,
-        })
-        .chain([VALVE_EFFORT])
+        .map(|m| ObjectiveDef { metric: m, unit: if m.relative { "%" } else { m.unit } })
+        .chain([ObjectiveDef { metric: &VALVE_EFFORT, unit: VALVE_EFFORT.unit }])
         .collect()
 }
 
@@ -74,9 +92,9 @@ macro_rules! metrics_table {
         $name:ident {
             label: $label:literal,
             unit: $unit:literal,
+            display: ($display_unit:literal, $display_scale:expr),
             help: $help:literal,
             sign: $sign:literal,
-            display: ($display_unit:literal, $display_scale:expr),
             card: $card:literal,
             reduce: $reduce:literal,
             relative: $relative:literal,
@@ -132,9 +150,9 @@ metrics_table! {
     cabin_acc_rms {
         label: "Cab acceleration RMS",
         unit: "m/s^2",
+        display: ("m/s²", 1.0),
         help: "Root mean square of the cab point's vertical acceleration over the run, gravity removed.",
         sign: "non-negative",
-        display: ("m/s²", 1.0),
         card: true,
         reduce: true,
         relative: true,
@@ -142,9 +160,9 @@ metrics_table! {
     cabin_acc_peak_to_peak {
         label: "Cab acceleration peak-to-peak",
         unit: "m/s^2",
+        display: ("m/s²", 1.0),
         help: "Largest minus smallest cab vertical acceleration over the run.",
         sign: "non-negative",
-        display: ("m/s²", 1.0),
         card: true,
         reduce: true,
         relative: true,
@@ -152,9 +170,9 @@ metrics_table! {
     pressure_load_rms {
         label: "Load pressure RMS",
         unit: "Pa",
+        display: ("bar", 1e-5),
         help: "RMS of the load pressure p_L = p_A - alpha p_B about its static value at t = 0.",
         sign: "non-negative",
-        display: ("bar", 1e-5),
         card: true,
         reduce: true,
         relative: true,
@@ -162,9 +180,9 @@ metrics_table! {
     pressure_load_peak_to_peak {
         label: "Load pressure peak-to-peak",
         unit: "Pa",
+        display: ("bar", 1e-5),
         help: "Largest minus smallest load pressure over the run.",
         sign: "non-negative",
-        display: ("bar", 1e-5),
         card: false,
         reduce: true,
         relative: true,
@@ -172,9 +190,9 @@ metrics_table! {
     boom_angle_max_dev_deg {
         label: "Boom angle, largest deviation",
         unit: "deg",
+        display: ("°", 1.0),
         help: "Largest |boom angle - its static value| relative to the chassis over the run.",
         sign: "non-negative",
-        display: ("°", 1.0),
         card: true,
         reduce: true,
         relative: false,
@@ -182,9 +200,9 @@ metrics_table! {
     boom_angle_final_dev_deg {
         label: "Boom angle, final deviation",
         unit: "deg",
+        display: ("°", 1.0),
         help: "Boom angle at the end minus its static value (the drift the PD loop corrects).",
         sign: "signed: negative means the boom ended lower; its reduction compares magnitudes",
-        display: ("°", 1.0),
         card: true,
         reduce: true,
         relative: false,
@@ -192,9 +210,9 @@ metrics_table! {
     iso_aw {
         label: "ISO 2631 a_w (Wk)",
         unit: "m/s^2",
+        display: ("m/s²", 1.0),
         help: "ISO 2631-1 frequency-weighted (Wk) RMS of the cab's vertical acceleration.",
         sign: "non-negative",
-        display: ("m/s²", 1.0),
         card: true,
         reduce: true,
         relative: true,
@@ -202,9 +220,9 @@ metrics_table! {
     iso_vdv {
         label: "ISO 2631 VDV",
         unit: "m/s^1.75",
+        display: ("m/s^1.75", 1.0),
         help: "ISO 2631-1 vibration dose value, (integral of a_w^4 dt)^(1/4), not divided by the duration.",
         sign: "non-negative",
-        display: ("m/s^1.75", 1.0),
         card: true,
         reduce: true,
         relative: true,
@@ -212,9 +230,9 @@ metrics_table! {
     iso_mtvv {
         label: "ISO 2631 MTVV",
         unit: "m/s^2",
+        display: ("m/s²", 1.0),
         help: "ISO 2631-1 maximum transient vibration value: the largest 1 s running RMS of a_w.",
         sign: "non-negative",
-        display: ("m/s²", 1.0),
         card: false,
         reduce: true,
         relative: true,
@@ -223,9 +241,9 @@ metrics_table! {
     airborne_time_front {
         label: "Front axle airborne",
         unit: "s",
+        display: ("s", 1.0),
         help: "Time the front tires carried no load: the wheels left the ground (a regime the thesis's bilateral tires could not enter).",
         sign: "non-negative; 0 means the tires stayed on the ground",
-        display: ("s", 1.0),
         card: false,
         reduce: false,
         relative: true,
@@ -234,9 +252,9 @@ metrics_table! {
     airborne_time_rear {
         label: "Rear axle airborne",
         unit: "s",
+        display: ("s", 1.0),
         help: "Time the rear tires carried no load.",
         sign: "non-negative; 0 means the tires stayed on the ground",
-        display: ("s", 1.0),
         card: false,
         reduce: false,
         relative: true,
@@ -245,9 +263,9 @@ metrics_table! {
     tire_force_min_front {
         label: "Front axle, least tire force",
         unit: "N",
+        display: ("kN", 1e-3),
         help: "Smallest vertical force of the front axle's tires over the run (static load about 73 kN empty).",
         sign: "non-negative; 0 means lift-off",
-        display: ("kN", 1e-3),
         card: false,
         reduce: false,
         relative: true,
@@ -256,9 +274,9 @@ metrics_table! {
     tire_force_min_rear {
         label: "Rear axle, least tire force",
         unit: "N",
+        display: ("kN", 1e-3),
         help: "Smallest vertical force of the rear axle's tires over the run.",
         sign: "non-negative; 0 means lift-off",
-        display: ("kN", 1e-3),
         card: false,
         reduce: false,
         relative: true,

@@ -585,21 +585,25 @@ pub fn prepare_with(bases: Vec<(String, Scenario)>, spec: &TuneSpec) -> Result<P
     let limited = spec.limits.iter().map(|l| ("limits", &l.metric, l.aggregate));
     for (k, (list, metric, aggregate)) in measures.chain(limited).enumerate() {
         let i = if k < m { k } else { k - m };
-        match defs.iter().find(|d| d.name == metric.as_str()) {
+        match defs.iter().find(|d| d.name() == metric.as_str()) {
             None => errors.push(FieldError {
                 path: format!("{list}[{i}].metric"),
                 rule: format!(
                     "unknown objective `{metric}`; known: {}",
-                    defs.iter().map(|d| d.name).collect::<Vec<_>>().join(", ")
+                    defs.iter().map(|d| d.name()).collect::<Vec<_>>().join(", ")
                 ),
             }),
             Some(d) => {
                 if k < m && spec.objectives[..i].iter().any(|p| &p.metric == metric && p.aggregate == aggregate) {
                     errors.push(FieldError { path: format!("objectives[{i}]"), rule: "is named twice".into() });
                 }
-                let info =
-                    ObjectiveInfo { metric: d.name.into(), label: d.label.into(), unit: d.unit.into(), aggregate };
-                objectives.push((info, METRICS.iter().find(|x| x.name == d.name)));
+                let info = ObjectiveInfo {
+                    metric: d.name().into(),
+                    label: d.metric.label.into(),
+                    unit: d.unit.into(),
+                    aggregate,
+                };
+                objectives.push((info, METRICS.iter().find(|x| x.name == d.name())));
             }
         }
     }

@@ -11,6 +11,23 @@
 
 pub mod tanh;
 
+/// The lanes' form of a struct from each lane's scalar one (`each[i]` into lane i), field by
+/// field: `gather!(each => Cylinders { n, area_a }; pairs: [h0, d0]; with: { open: each[0].open })`
+/// (`pairs`: fields of two numbers, `with`: the rest as given).
+macro_rules! gather {
+    ($each:ident => $T:ident { $($f:ident),* $(,)? } $(; pairs: [$($p:ident),* $(,)?])? $(; with: { $($x:ident: $v:expr),* $(,)? })?) => {
+        $T {
+            $($f: $crate::numerics::lanes::Real::from_fn(|i| $each[i].$f),)*
+            $($($p: [
+                $crate::numerics::lanes::Real::from_fn(|i| $each[i].$p[0]),
+                $crate::numerics::lanes::Real::from_fn(|i| $each[i].$p[1]),
+            ],)*)?
+            $($($x: $v,)*)?
+        }
+    };
+}
+pub(crate) use gather;
+
 use std::fmt::Debug;
 use std::ops::{Add, AddAssign, BitAnd, BitOr, Div, Index, IndexMut, Mul, Neg, Not, Sub, SubAssign};
 

@@ -3,6 +3,7 @@
 //! Pressures are gauge (Pa above atmosphere); the accumulator's gas law uses absolute
 //! pressure. The n cylinders are lumped: they share p_A, p_B and the piston position.
 
+use crate::numerics::lanes::gather;
 use crate::numerics::lanes::Real;
 use crate::numerics::math as m;
 use crate::scenario::{CylinderParams, PrcParams};
@@ -87,24 +88,10 @@ impl Cylinders {
 impl<R: Real> Cylinders<R> {
     /// The cylinders of `R::LANES` variants side by side, lane i from `each[i]`.
     pub fn gather(each: &[&Cylinders]) -> Cylinders<R> {
-        let f = |g: fn(&Cylinders) -> f64| R::from_fn(|i| g(each[i]));
-        Cylinders {
-            n: f(|c| c.n),
-            area_a: f(|c| c.area_a),
-            area_b: f(|c| c.area_b),
-            alpha: f(|c| c.alpha),
-            stroke: f(|c| c.stroke),
-            retracted_length: f(|c| c.retracted_length),
-            dead_volume_piston: f(|c| c.dead_volume_piston),
-            dead_volume_rod: f(|c| c.dead_volume_rod),
-            bulk_modulus: f(|c| c.bulk_modulus),
-            viscous_friction: f(|c| c.viscous_friction),
-            coulomb_friction: f(|c| c.coulomb_friction),
-            inv_coulomb_velocity: f(|c| c.inv_coulomb_velocity),
-            leakage: f(|c| c.leakage),
-            relief_pressure: f(|c| c.relief_pressure),
-            cavitation_pressure: f(|c| c.cavitation_pressure),
-        }
+        gather!(each => Cylinders {
+            n, area_a, area_b, alpha, stroke, retracted_length, dead_volume_piston, dead_volume_rod, bulk_modulus,
+            viscous_friction, coulomb_friction, inv_coulomb_velocity, leakage, relief_pressure, cavitation_pressure,
+        })
     }
 
     /// Hydraulic force minus friction, N, for chamber pressures (Pa) and piston velocity (m/s).
@@ -232,17 +219,9 @@ impl<R: Real> Accumulator<R> {
     /// The accumulators of `R::LANES` variants side by side, lane i from `each[i]` (all with
     /// the orifice open or all closed).
     pub fn gather(each: &[&Accumulator]) -> Accumulator<R> {
-        let f = |g: fn(&Accumulator) -> f64| R::from_fn(|i| g(each[i]));
-        Accumulator {
-            area: f(|a| a.area),
-            orifice_open: each[0].orifice_open,
-            discharge_coefficient: f(|a| a.discharge_coefficient),
-            oil_density: f(|a| a.oil_density),
-            laminar_pressure: f(|a| a.laminar_pressure),
-            gas_volume: f(|a| a.gas_volume),
-            precharge: f(|a| a.precharge),
-            polytropic_exponent: f(|a| a.polytropic_exponent),
-        }
+        gather!(each => Accumulator {
+            area, discharge_coefficient, oil_density, laminar_pressure, gas_volume, precharge, polytropic_exponent,
+        }; with: { orifice_open: each[0].orifice_open })
     }
 
     /// Orifice flow from the piston side to the accumulator, m³/s, for a drop Δp (Pa):

@@ -482,11 +482,6 @@ pub fn check_piston_range(t: f64, x_cyl: f64, stroke: f64) -> Result<(), RunErro
 }
 
 impl Plant {
-    /// [`check_piston_range`] of an observation.
-    pub fn check_range(&self, t: f64, obs: &Observation) -> Result<(), RunError> {
-        check_piston_range(t, obs.cyl_position, self.cyl.stroke)
-    }
-
     /// Static equilibrium at t = 0: solve (x_H, y_H, θ1, p_A) so that every generalized
     /// acceleration is zero, with the boom at its reference angle relative to the chassis
     /// (θ2 = θ1), p_B at its static value (tank if vented), the valve at rest. Newton's method

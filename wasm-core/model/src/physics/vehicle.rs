@@ -11,6 +11,7 @@
 //! with M = diag(m1, m1, J1, J2) + m2 J_Gᵀ J_G, and each applied force F at a point P adding
 //! J_Pᵀ F to Q.
 
+use crate::numerics::lanes::gather;
 use crate::numerics::lanes::Real;
 use crate::scenario::Scenario;
 
@@ -132,30 +133,8 @@ impl Body<f64> {
 impl<R: Real> Body<R> {
     /// The bodies of `R::LANES` variants side by side, lane i from `each[i]`.
     pub fn gather(each: &[&Body]) -> Body<R> {
-        let f = |g: fn(&Body) -> f64| R::from_fn(|i| g(each[i]));
-        let v = |g: fn(&Body) -> V2| [R::from_fn(|i| g(each[i])[0]), R::from_fn(|i| g(each[i])[1])];
-        Body {
-            m1: f(|b| b.m1),
-            j1: f(|b| b.j1),
-            m2: f(|b| b.m2),
-            j2: f(|b| b.j2),
-            g: f(|b| b.g),
-            inv_m_total: f(|b| b.inv_m_total),
-            m2_share: f(|b| b.m2_share),
-            mu: f(|b| b.mu),
-            s00: f(|b| b.s00),
-            s11: f(|b| b.s11),
-            h0: v(|b| b.h0),
-            d0: v(|b| b.d0),
-            g0: v(|b| b.g0),
-            a_h: v(|b| b.a_h),
-            b_h: v(|b| b.b_h),
-            c_h: v(|b| b.c_h),
-            d_h: v(|b| b.d_h),
-            cab_h: v(|b| b.cab_h),
-            g_d: v(|b| b.g_d),
-            e_d: v(|b| b.e_d),
-        }
+        gather!(each => Body { m1, j1, m2, j2, g, inv_m_total, m2_share, mu, s00, s11 };
+            pairs: [h0, d0, g0, a_h, b_h, c_h, d_h, cab_h, g_d, e_d])
     }
 }
 

@@ -199,8 +199,7 @@ fn run_lanes<R: crate::numerics::lanes::Real>(
     // (`rk3_step_posed`: the same operations, so the same bits): it is bound by the latency of
     // the chain from a stage's velocities to the next's, which the pose's sines, square root
     // and divisions then leave. Ensemble lanes are bound by their instruction count instead,
-    // which keeping the poses between stages raises (measured: a single run about 10 % faster,
-    // an ensemble of four about 4 % slower), so they step as before.
+    // which keeping the poses between stages raises, so they step without it.
     let posed = R::LANES == 1;
     // The pose of each step's first stage, computed by the step before.
     let mut pose = plant.pose(0.0, &x);

@@ -1,7 +1,6 @@
 //! The application: the router over the routes (state in [`crate::state`]; re-exported here).
 
 use crate::routes;
-use axum::routing::get;
 use axum::Router;
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -9,23 +8,13 @@ use std::sync::Arc;
 pub use crate::config::Config;
 pub use crate::state::{AppState, RunCache};
 
-pub use crate::routes::ROUTES;
-
 /// The API routes (full paths), with unknown /api paths answered by a problem+json 404.
 pub fn api(state: AppState) -> Router {
     let limit = state.config.body_limit;
     let allowed = guard_state(&state);
-    Router::new()
-        .route("/api/health", get(routes::meta::health))
-        .route("/api/openapi.json", get(routes::meta::openapi))
-        .route("/api/presets", get(routes::meta::presets))
-        .route("/api/schema/tunables", get(routes::meta::tunables))
-        .merge(routes::scenarios::router())
-        .merge(routes::runs::router())
-        .merge(routes::batches::router())
-        .merge(routes::robustness::router())
-        .merge(routes::calibrations::router())
-        .merge(routes::tunings::router())
+    routes::meta::table()
+        .into_iter()
+        .fold(Router::new(), |router, r| router.route(&r.path, r.handler))
         .route("/api/{*rest}", axum::routing::any(routes::meta::not_found))
         .method_not_allowed_fallback(routes::meta::method_not_allowed)
         .layer(axum::extract::DefaultBodyLimit::max(limit))

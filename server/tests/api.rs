@@ -394,9 +394,14 @@ async fn the_openapi_document_lists_every_route_the_router_serves() {
         }
     }
     listed.sort();
+    // The router and the document are built from one table, each route once.
     let mut routes: Vec<(String, String)> =
-        ridelab_server::app::ROUTES.iter().map(|(m, p)| (m.to_string(), p.to_string())).collect();
+        ridelab_server::routes::meta::table().iter().map(|r| (r.method.to_string(), r.path.clone())).collect();
     routes.sort();
+    let before = routes.len();
+    routes.dedup();
+    assert_eq!(routes.len(), before, "a route listed twice");
+    assert!(routes.len() >= 29, "{}", routes.len());
     assert_eq!(listed, routes);
     // Every listed operation is really routed: it never answers with the API's route-level
     // 404 ("route … not found") nor 405.

@@ -9,22 +9,12 @@ use crate::state::AppState;
 use axum::extract::State;
 use axum::http::{header, StatusCode};
 use axum::response::{IntoResponse, Response};
-use axum::routing::get;
-use axum::{Json, Router};
+use axum::Json;
 use ridelab_model::metrics::METRIC_NAMES;
 use ridelab_model::{Mode, VariantBase};
 use serde::Deserialize;
 use serde_json::{json, Value};
 use std::collections::BTreeMap;
-
-pub fn router() -> Router<AppState> {
-    Router::new()
-        .route("/api/batches", axum::routing::post(create))
-        .route("/api/batches/{id}", get(status).delete(remove))
-        .route("/api/batches/{id}/cancel", axum::routing::post(cancel))
-        .route("/api/batches/{id}/events", get(events))
-        .route("/api/batches/{id}/results.csv", get(csv))
-}
 
 fn default_modes() -> Vec<Mode> {
     Mode::ALL.to_vec()
@@ -44,7 +34,7 @@ pub struct BatchOptions {
     pub modes: Vec<Mode>,
 }
 
-async fn create(
+pub(crate) async fn create(
     State(st): State<AppState>,
     client: crate::client::Client,
     ApiSourced(src, req): ApiSourced<BatchOptions>,
@@ -160,7 +150,7 @@ async fn rows(st: &AppState, id: i64) -> ApiResult<Vec<ResultRow>> {
     Ok(st.db.call(move |c| store::results(c, id)).await?)
 }
 
-async fn status(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Json<Value>> {
+pub(crate) async fn status(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Json<Value>> {
     let b = load(&st, id).await?;
     let mut out = json!({
         "id": id, "status": b.progress.status, "done": b.progress.done, "total": b.progress.total,
@@ -188,7 +178,7 @@ async fn status(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiRes
 
 /// Stop a queued or running batch, keeping the rows it stored; it ends `cancelled` (409 if it
 /// has already ended).
-async fn cancel(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Response> {
+pub(crate) async fn cancel(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Response> {
     let b = load(&st, id).await?;
     if b.progress.finished() || !st.batches.cancel(id) {
         return Err(ApiError::Conflict(format!(
@@ -200,7 +190,7 @@ async fn cancel(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiRes
 }
 
 /// Cancel a running batch (200, as POST .../cancel does), or delete an ended one (204).
-async fn remove(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Response> {
+pub(crate) async fn remove(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Response> {
     let b = load(&st, id).await?;
     if !b.progress.finished() && st.batches.cancel(id) {
         return Ok((StatusCode::OK, Json(json!({"id": id, "status": "cancelling"}))).into_response());
@@ -209,7 +199,7 @@ async fn remove(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiRes
     Ok(StatusCode::NO_CONTENT.into_response())
 }
 
-async fn events(
+pub(crate) async fn events(
     State(st): State<AppState>,
     client: crate::client::Client,
     ApiPath(id): ApiPath<i64>,
@@ -219,7 +209,7 @@ async fn events(
     Ok(super::progress_events(&st, client, b.progress, rx))
 }
 
-async fn csv(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Response> {
+pub(crate) async fn csv(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Response> {
     let b = load(&st, id).await?;
     let mut out = String::from("variant");
     for c in &b.columns {

@@ -10,14 +10,8 @@ use crate::routes::searches::{accept, ended, NewSearch};
 use crate::state::AppState;
 use axum::extract::State;
 use axum::response::Response;
-use axum::routing::post;
-use axum::Router;
 use ridelab_analysis::calibrate::{calibrate_cancellable, CalibrationError, CalibrationSpec};
 use serde_json::json;
-
-pub fn router() -> Router<AppState> {
-    Router::new().route("/api/calibrations", post(create)).merge(super::searches::router(Kind::Calibration))
-}
 
 fn api_error(e: CalibrationError) -> ApiError {
     match e {
@@ -26,7 +20,7 @@ fn api_error(e: CalibrationError) -> ApiError {
     }
 }
 
-async fn create(
+pub(crate) async fn create(
     State(st): State<AppState>,
     client: crate::client::Client,
     ApiSourced(src, spec): ApiSourced<CalibrationSpec>,

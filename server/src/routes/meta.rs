@@ -1,9 +1,9 @@
 //! Health, presets, the OpenAPI document and the API's 404.
 
 use crate::error::ApiError;
-use crate::routes::ROUTES;
 use crate::state::AppState;
 use axum::extract::OriginalUri;
+use axum::routing::MethodRouter;
 use axum::Json;
 use serde_json::{json, Value};
 
@@ -230,8 +230,21 @@ fn problem_description(code: u16) -> &'static str {
     }
 }
 
-/// The OpenAPI 3.1 document, built from the route table and the types' JSON Schemas.
-pub fn document() -> Value {
+/// One API operation: its method, path and handler, and its OpenAPI operation. The router
+/// (`app::api`) and the OpenAPI document ([`document`]) are both built from [`table`].
+pub struct Route {
+    pub method: &'static str,
+    pub path: String,
+    pub handler: MethodRouter<AppState>,
+    pub op: Value,
+}
+
+/// Every API route, each once: the one table the router and the document read.
+pub fn table() -> Vec<Route> {
+    use crate::db::searches::Kind;
+    use crate::extract::ApiPath;
+    use axum::extract::State;
+    use axum::routing::{delete, get, post, put};
     let problem = json!({"$ref": "#/components/schemas/Problem"});
     let r = |s: &str| json!({"$ref": format!("#/components/schemas/{s}")});
     let json_content = |schema: Value| json!({"application/json": {"schema": schema}});
@@ -239,10 +252,15 @@ pub fn document() -> Value {
     let int64 = json!({"type": "integer", "format": "int64", "minimum": i64::MIN, "maximum": i64::MAX});
     let id = json!({"name": "id", "in": "path", "required": true, "schema": int64});
     let n = json!({"name": "n", "in": "path", "required": true, "schema": int64});
-    let mut paths = serde_json::Map::new();
     // One operation: its success response and the problems it can answer with (403 always:
     // the Host guard; 400 with a path id; 400/408/413/415/422 with a body).
-    let mut add = |method: &str, path: &str, mut op: Value, ok: (u16, Value), problems: &[u16]| {
+    let mut routes: Vec<Route> = Vec::new();
+    let mut add = |method: &'static str,
+                   path: &str,
+                   handler: MethodRouter<AppState>,
+                   mut op: Value,
+                   ok: (u16, Value),
+                   problems: &[u16]| {
         let mut codes: Vec<u16> = vec![403];
         if path.contains('{') {
             codes.push(400);
@@ -264,7 +282,7 @@ pub fn document() -> Value {
             responses.insert(c.to_string(), resp);
         }
         op["responses"] = Value::Object(responses);
-        paths.entry(path.to_string()).or_insert_with(|| json!({})).as_object_mut().unwrap().insert(method.into(), op);
+        routes.push(Route { method, path: path.to_string(), handler, op });
     };
     let ok =
         |code: u16, desc: &str, schema: Value| (code, json!({"description": desc, "content": json_content(schema)}));
@@ -286,6 +304,7 @@ pub fn document() -> Value {
     add(
         "get",
         "/api/health",
+        get(health),
         json!({"summary": "Status, version, model version and the run queue"}),
         ok(200, "ok", r("Health")),
         &[],
@@ -293,6 +312,7 @@ pub fn document() -> Value {
     add(
         "get",
         "/api/openapi.json",
+        get(openapi),
         json!({"summary": "This document"}),
         ok(200, "OpenAPI 3.1", json!({"type": "object"})),
         &[],
@@ -300,6 +320,7 @@ pub fn document() -> Value {
     add(
         "get",
         "/api/presets",
+        get(presets),
         json!({"summary": "Built-in presets"}),
         ok(200, "presets", json!({"type": "array", "items": r("Preset")})),
         &[],
@@ -307,6 +328,7 @@ pub fn document() -> Value {
     add(
         "get",
         "/api/schema/tunables",
+        get(tunables),
         json!({"summary": "The tunable parameters the browser's sliders offer: dotted path, label, shown unit and scale (shown = SI × scale), range of the shown value, log axis, step"}),
         ok(200, "tunables", json!({"type": "array", "items": r("Tunable")})),
         &[],
@@ -314,6 +336,7 @@ pub fn document() -> Value {
     add(
         "get",
         "/api/scenarios",
+        get(super::scenarios::list),
         json!({"summary": "List stored scenarios (paged, filter by name)",
         "parameters": [
             {"name": "name", "in": "query", "schema": {"type": "string", "maxLength": 200}, "description": "substring of the name"},
@@ -325,6 +348,7 @@ pub fn document() -> Value {
     add(
         "post",
         "/api/scenarios",
+        post(super::scenarios::create),
         json!({"summary": "Store a new scenario (revision 1)", "requestBody": body("CreateScenario")}),
         ok(201, "created", r("ScenarioSummary")),
         &[],
@@ -332,6 +356,7 @@ pub fn document() -> Value {
     add(
         "get",
         "/api/scenarios/{id}",
+        get(super::scenarios::latest),
         json!({"summary": "Latest revision", "parameters": [id.clone()]}),
         ok(200, "revision", r("Revision")),
         &[404],
@@ -339,6 +364,7 @@ pub fn document() -> Value {
     add(
         "put",
         "/api/scenarios/{id}",
+        put(super::scenarios::update),
         json!({"summary": "Store a new revision (optimistic concurrency)", "parameters": [id.clone()],
         "requestBody": body("UpdateScenario")}),
         ok(200, "revised", r("ScenarioSummary")),
@@ -347,6 +373,7 @@ pub fn document() -> Value {
     add(
         "delete",
         "/api/scenarios/{id}",
+        delete(super::scenarios::remove),
         json!({"summary": "Delete a scenario and its revisions", "parameters": [id.clone()]}),
         (204, json!({"description": "deleted"})),
         &[404],
@@ -354,6 +381,7 @@ pub fn document() -> Value {
     add(
         "get",
         "/api/scenarios/{id}/revisions",
+        get(super::scenarios::revisions),
         json!({"summary": "A scenario's revisions, oldest first, in pages (follow `next`)", "parameters": [id.clone(),
             {"name": "after", "in": "query", "schema": {"type": "integer", "format": "int64", "default": 0, "minimum": 0, "maximum": i64::MAX}, "description": "revisions numbered above this"},
             {"name": "limit", "in": "query", "schema": {"type": "integer", "default": 100, "minimum": 1, "maximum": 1000}}]}),
@@ -363,6 +391,7 @@ pub fn document() -> Value {
     add(
         "get",
         "/api/scenarios/{id}/revisions/{n}",
+        get(super::scenarios::one_revision),
         json!({"summary": "One revision", "parameters": [id.clone(), n]}),
         ok(200, "revision", r("Revision")),
         &[404],
@@ -378,6 +407,7 @@ pub fn document() -> Value {
     add(
         "post",
         "/api/runs",
+        post(super::runs::run),
         json!({"summary": "Run modes on a scenario; the report `ridelab run` prints", "requestBody": body("RunRequest")}),
         report,
         &[404, 429, 503],
@@ -385,6 +415,7 @@ pub fn document() -> Value {
     add(
         "post",
         "/api/robustness",
+        post(super::robustness::create),
         json!({"summary": "A Monte Carlo robustness study of a scenario's gains: each metric's distribution and how often ARC beats no control and PRC", "requestBody": body("RobustnessRequest")}),
         ok(200, "report", r("RobustReport")),
         &[404, 429, 503],
@@ -392,6 +423,7 @@ pub fn document() -> Value {
     add(
         "post",
         "/api/batches",
+        post(super::batches::create),
         json!({"summary": "Start a batch (variants or a full-factorial sweep)", "requestBody": body("BatchRequest")}),
         ok(202, "accepted", r("BatchAccepted")),
         &[404, 429],
@@ -399,6 +431,7 @@ pub fn document() -> Value {
     add(
         "get",
         "/api/batches/{id}",
+        get(super::batches::status),
         json!({"summary": "Status, progress and (when finished) the results table", "parameters": [id.clone()]}),
         ok(200, "batch", r("Batch")),
         &[404],
@@ -406,6 +439,7 @@ pub fn document() -> Value {
     add(
         "delete",
         "/api/batches/{id}",
+        delete(super::batches::remove),
         json!({"summary": "Cancel a running batch (200), or delete a finished one (204)", "parameters": [id.clone()]}),
         ok(200, "cancelling: the batch stops after its running variants", r("Cancelling")),
         &[404],
@@ -413,6 +447,7 @@ pub fn document() -> Value {
     add(
         "post",
         "/api/batches/{id}/cancel",
+        post(super::batches::cancel),
         json!({"summary": "Stop a queued or running batch; it keeps the rows it stored and ends `cancelled`", "parameters": [id.clone()]}),
         ok(202, "cancelling: the batch stops after its running variants", r("Cancelling")),
         &[404, 409],
@@ -420,6 +455,7 @@ pub fn document() -> Value {
     add(
         "get",
         "/api/batches/{id}/events",
+        get(super::batches::events),
         json!({"summary": "Progress as server-sent events: `progress` events (data: BatchProgress) at most every 100 ms, then one `end`",
             "parameters": [id.clone()]}),
         sse("BatchProgress"),
@@ -428,6 +464,7 @@ pub fn document() -> Value {
     add(
         "get",
         "/api/batches/{id}/results.csv",
+        get(super::batches::csv),
         json!({"summary": "The results table as CSV", "parameters": [id.clone()]}),
         (
             200,
@@ -437,8 +474,9 @@ pub fn document() -> Value {
         &[404],
     );
     // Calibrations and tunings: the same persisted-search resource (routes::searches).
-    for (noun, plural, start, result, stops) in [
+    for (kind, noun, plural, start, result, stops) in [
         (
+            Kind::Calibration,
             "calibration",
             "calibrations",
             "Start a calibration: fit physics parameters to measured runs (least squares)",
@@ -446,6 +484,7 @@ pub fn document() -> Value {
             "the fit stops at its next evaluation",
         ),
         (
+            Kind::Tuning,
             "tuning",
             "tunings",
             "Start a tuning: CMA-ES over controller gains on a scenario set, giving the Pareto front (docs/model.md §19)",
@@ -458,6 +497,10 @@ pub fn document() -> Value {
         add(
             "post",
             &format!("/api/{plural}"),
+            match kind {
+                Kind::Calibration => post(super::calibrations::create),
+                Kind::Tuning => post(super::tunings::create),
+            },
             json!({"summary": start, "requestBody": body(&title("Request"))}),
             ok(202, "accepted", r(&title("Accepted"))),
             &[404, 422, 429],
@@ -465,6 +508,7 @@ pub fn document() -> Value {
         add(
             "get",
             &at,
+            get(move |State(st): State<AppState>, ApiPath(id): ApiPath<i64>| async move { super::searches::status(&st, kind, id).await }),
             json!({"summary": format!("A {noun}'s status, progress and, when done, {result}"), "parameters": [id.clone()]}),
             ok(200, noun, r(&title(""))),
             &[404],
@@ -472,6 +516,7 @@ pub fn document() -> Value {
         add(
             "delete",
             &at,
+            delete(move |State(st): State<AppState>, ApiPath(id): ApiPath<i64>| async move { super::searches::remove(&st, kind, id).await }),
             json!({"summary": format!("Cancel a queued or running {noun} (200), or delete an ended one (204)"), "parameters": [id.clone()]}),
             ok(200, &format!("cancelling: {stops}"), r("Cancelling")),
             &[404],
@@ -479,6 +524,7 @@ pub fn document() -> Value {
         add(
             "post",
             &format!("{at}/cancel"),
+            post(move |State(st): State<AppState>, ApiPath(id): ApiPath<i64>| async move { super::searches::cancel(&st, kind, id).await }),
             json!({"summary": format!("Stop a queued or running {noun}; it ends `cancelled`"), "parameters": [id.clone()]}),
             ok(202, &format!("cancelling: {stops}"), r("Cancelling")),
             &[404, 409],
@@ -486,20 +532,31 @@ pub fn document() -> Value {
         add(
             "get",
             &format!("{at}/events"),
+            get(move |State(st): State<AppState>, client: crate::client::Client, ApiPath(id): ApiPath<i64>| async move { super::searches::events(&st, client, kind, id).await }),
             json!({"summary": format!("Progress as server-sent events: `progress` events (data: {}) at most every 100 ms, then one `end`", title("Progress")),
                 "parameters": [id.clone()]}),
             sse(&title("Progress")),
             &[404, 429],
         );
     }
-    debug_assert_eq!(paths.values().map(|p| p.as_object().unwrap().len()).sum::<usize>(), ROUTES.len());
-    // DELETE on a batch or a calibration answers 204 for an ended one.
-    for (path, what) in
-        [("/api/batches/{id}", "batch"), ("/api/calibrations/{id}", "calibration"), ("/api/tunings/{id}", "tuning")]
-    {
-        if let Some(op) = paths.get_mut(path).and_then(|p| p.get_mut("delete")) {
-            op["responses"]["204"] = json!({"description": format!("an ended {what} deleted")});
-        }
+    // DELETE on a batch, a calibration or a tuning answers 204 for an ended one.
+    for r in routes.iter_mut().filter(|r| r.method == "delete") {
+        let what = match r.path.trim_start_matches("/api/").split('/').next() {
+            Some("batches") => "batch",
+            Some("calibrations") => "calibration",
+            Some("tunings") => "tuning",
+            _ => continue,
+        };
+        r.op["responses"]["204"] = json!({"description": format!("an ended {what} deleted")});
+    }
+    routes
+}
+
+/// The OpenAPI 3.1 document: the paths of [`table`], the types' JSON Schemas.
+pub fn document() -> Value {
+    let mut paths = serde_json::Map::new();
+    for r in table() {
+        paths.entry(r.path).or_insert_with(|| json!({})).as_object_mut().unwrap().insert(r.method.into(), r.op);
     }
     json!({
         "openapi": "3.1.0",

@@ -6,20 +6,15 @@ use crate::error::{ApiError, ApiResult};
 use crate::extract::ApiSourced;
 use crate::state::AppState;
 use axum::extract::State;
-use axum::routing::post;
-use axum::{Json, Router};
+use axum::Json;
 use ridelab_analysis::robust::{check, study_cancellable, RobustReport, RobustSpec};
-
-pub fn router() -> Router<AppState> {
-    Router::new().route("/api/robustness", post(create))
-}
 
 /// Simulated seconds and plant steps a study may take, as a multiple of the per-run limits
 /// (`--max-run-seconds`, `--max-run-steps`): with the defaults, 6 000 s (200 samples × 3 modes
 /// × 10 s, about three seconds of CPU) and 3e7 steps. Larger studies belong to `ridelab robust`.
 pub const STUDY_RUN_LIMITS: f64 = 10.0;
 
-async fn create(
+pub(crate) async fn create(
     State(st): State<AppState>,
     ApiSourced(src, spec): ApiSourced<RobustSpec>,
 ) -> ApiResult<Json<RobustReport>> {

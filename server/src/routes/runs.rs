@@ -6,16 +6,10 @@ use crate::state::AppState;
 use axum::body::Bytes;
 use axum::http::{header, HeaderName, HeaderValue};
 use axum::response::IntoResponse;
-use axum::routing::post;
-use axum::Router;
 use ridelab_model::sim::{assemble, mode_parts, ModePart};
 use ridelab_model::{Mode, ReportOptions};
 use serde::Deserialize;
 use std::sync::Arc;
-
-pub fn router() -> Router<AppState> {
-    Router::new().route("/api/runs", post(run))
-}
 
 fn default_modes() -> Vec<Mode> {
     vec![Mode::None]
@@ -51,7 +45,7 @@ pub struct RunOptions {
     pub spectra: Option<f64>,
 }
 
-async fn run(
+pub(crate) async fn run(
     axum::extract::State(st): axum::extract::State<AppState>,
     ApiSourced(src, req): ApiSourced<RunOptions>,
 ) -> ApiResult<impl IntoResponse> {

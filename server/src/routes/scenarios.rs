@@ -7,18 +7,9 @@ use crate::extract::{ApiJson, ApiPath};
 use crate::state::AppState;
 use axum::extract::{Query, State};
 use axum::http::StatusCode;
-use axum::routing::get;
-use axum::{Json, Router};
+use axum::Json;
 use ridelab_model::scenario_from_value;
 use serde::{Deserialize, Serialize};
-
-pub fn router() -> Router<AppState> {
-    Router::new()
-        .route("/api/scenarios", get(list).post(create))
-        .route("/api/scenarios/{id}", get(latest).put(update).delete(remove))
-        .route("/api/scenarios/{id}/revisions", get(revisions))
-        .route("/api/scenarios/{id}/revisions/{n}", get(one_revision))
-}
 
 #[derive(Debug, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
@@ -119,7 +110,7 @@ fn resolved(v: serde_json::Value) -> ApiResult<String> {
     serde_json::to_string(&s).map_err(ApiError::internal)
 }
 
-async fn create(
+pub(crate) async fn create(
     State(st): State<AppState>,
     ApiJson(req): ApiJson<CreateScenario>,
 ) -> ApiResult<(StatusCode, Json<ScenarioSummary>)> {
@@ -130,7 +121,7 @@ async fn create(
     Ok((StatusCode::CREATED, Json(summary)))
 }
 
-async fn list(
+pub(crate) async fn list(
     State(st): State<AppState>,
     q: Result<Query<ListQuery>, axum::extract::rejection::QueryRejection>,
 ) -> ApiResult<Json<ScenarioPage>> {
@@ -152,17 +143,20 @@ async fn list(
     Ok(Json(page))
 }
 
-async fn latest(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Json<Revision>> {
+pub(crate) async fn latest(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Json<Revision>> {
     let r = st.db.call(move |c| store::revision(c, id, None)).await?;
     r.map(Json).ok_or_else(|| ApiError::NotFound(format!("scenario {id}")))
 }
 
-async fn one_revision(State(st): State<AppState>, ApiPath((id, n)): ApiPath<(i64, i64)>) -> ApiResult<Json<Revision>> {
+pub(crate) async fn one_revision(
+    State(st): State<AppState>,
+    ApiPath((id, n)): ApiPath<(i64, i64)>,
+) -> ApiResult<Json<Revision>> {
     let r = st.db.call(move |c| store::revision(c, id, Some(n))).await?;
     r.map(Json).ok_or_else(|| ApiError::NotFound(format!("scenario {id} revision {n}")))
 }
 
-async fn revisions(
+pub(crate) async fn revisions(
     State(st): State<AppState>,
     ApiPath(id): ApiPath<i64>,
     q: Result<Query<RevisionQuery>, axum::extract::rejection::QueryRejection>,
@@ -191,7 +185,7 @@ async fn revisions(
     Ok(Json(RevisionList { id, items, next }))
 }
 
-async fn update(
+pub(crate) async fn update(
     State(st): State<AppState>,
     ApiPath(id): ApiPath<i64>,
     ApiJson(req): ApiJson<UpdateScenario>,
@@ -212,7 +206,7 @@ async fn update(
     Ok(Json(summary))
 }
 
-async fn remove(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<StatusCode> {
+pub(crate) async fn remove(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<StatusCode> {
     if !st.db.call(move |c| store::delete(c, id)).await? {
         return Err(ApiError::NotFound(format!("scenario {id}")));
     }

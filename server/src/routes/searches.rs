@@ -131,35 +131,3 @@ pub async fn events(st: &AppState, client: crate::client::Client, kind: Kind, id
     let (_, progress) = load(st, kind, id).await?;
     Ok(super::progress_events(st, client, progress, rx))
 }
-
-/// The routes of one kind's resources: `{collection}/{id}` (GET, DELETE), `/cancel`, `/events`.
-pub fn router(kind: Kind) -> axum::Router<AppState> {
-    use crate::extract::ApiPath;
-    use axum::extract::State;
-    use axum::routing::{get, post};
-    let at = format!("{}/{{id}}", kind.collection());
-    axum::Router::new()
-        .route(
-            &at,
-            get(
-                move |State(st): State<AppState>, ApiPath(id): ApiPath<i64>| async move { status(&st, kind, id).await },
-            )
-            .delete(move |State(st): State<AppState>, ApiPath(id): ApiPath<i64>| async move {
-                remove(&st, kind, id).await
-            }),
-        )
-        .route(
-            &format!("{at}/cancel"),
-            post(
-                move |State(st): State<AppState>, ApiPath(id): ApiPath<i64>| async move { cancel(&st, kind, id).await },
-            ),
-        )
-        .route(
-            &format!("{at}/events"),
-            get(
-                move |State(st): State<AppState>, client: crate::client::Client, ApiPath(id): ApiPath<i64>| async move {
-                    events(&st, client, kind, id).await
-                },
-            ),
-        )
-}

@@ -10,14 +10,8 @@ use crate::routes::searches::{accept, ended, NewSearch};
 use crate::state::AppState;
 use axum::extract::State;
 use axum::response::Response;
-use axum::routing::post;
-use axum::Router;
 use ridelab_tune::{prepare, tune, TuneError, TuneSpec};
 use serde_json::{json, Map, Value};
-
-pub fn router() -> Router<AppState> {
-    Router::new().route("/api/tunings", post(create)).merge(super::searches::router(Kind::Tuning))
-}
 
 /// A tuning's progress fields beside its evaluations: the scalarisation, the feasible count
 /// and the current front.
@@ -30,7 +24,7 @@ fn detail(p: Option<&ridelab_tune::Progress>, directions: usize) -> Map<String, 
     m
 }
 
-async fn create(
+pub(crate) async fn create(
     State(st): State<AppState>,
     client: crate::client::Client,
     ApiJson(spec): ApiJson<TuneSpec>,

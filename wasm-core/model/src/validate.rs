@@ -66,6 +66,13 @@ impl Checker {
             true
         }
     }
+    fn rule(&mut self, path: &str, v: f64, rule: Rule) {
+        match rule {
+            Rule::Positive => self.positive(path, v),
+            Rule::NonNegative => self.non_negative(path, v),
+            Rule::Range(lo, hi) => self.range(path, v, lo, hi),
+        }
+    }
     fn positive(&mut self, path: &str, v: f64) {
         if self.finite(path, v) && v <= 0.0 {
             self.fail(path, "must be > 0");
@@ -94,6 +101,15 @@ impl Checker {
             }
         }
     }
+}
+
+/// A number's rule.
+#[derive(Clone, Copy)]
+enum Rule {
+    Positive,
+    NonNegative,
+    /// Between the two, inclusive.
+    Range(f64, f64),
 }
 
 /// Longest simulated duration accepted, s.
@@ -143,50 +159,53 @@ pub fn validate(s: &Scenario) -> Result<(), ScenarioError> {
     if t.per_axle == 0 {
         c.fail("tires.per_axle", "must be >= 1");
     }
-    c.positive("tires.vertical_stiffness", t.vertical_stiffness);
-    c.non_negative("tires.vertical_damping", t.vertical_damping);
-    c.positive("tires.horizontal_stiffness", t.horizontal_stiffness);
-    c.non_negative("tires.horizontal_damping", t.horizontal_damping);
-    c.positive("tires.free_radius", t.free_radius);
-    c.range("tires.contact_length", t.contact_length, 0.0, 2.0);
 
     let y = &s.cylinder;
     if y.count == 0 {
         c.fail("cylinder.count", "must be >= 1");
     }
-    c.positive("cylinder.bore", y.bore);
-    c.positive("cylinder.rod", y.rod);
     if y.rod.is_finite() && y.bore.is_finite() && y.rod >= y.bore {
         c.fail("cylinder.rod", "must be smaller than cylinder.bore");
     }
-    c.positive("cylinder.stroke", y.stroke);
-    c.positive("cylinder.retracted_length", y.retracted_length);
-    c.positive("cylinder.dead_volume_piston", y.dead_volume_piston);
-    c.positive("cylinder.dead_volume_rod", y.dead_volume_rod);
-    c.positive("cylinder.bulk_modulus", y.bulk_modulus);
-    c.non_negative("cylinder.piston_mass", y.piston_mass);
-    c.non_negative("cylinder.viscous_friction", y.viscous_friction);
-    c.non_negative("cylinder.coulomb_friction", y.coulomb_friction);
-    c.positive("cylinder.coulomb_velocity", y.coulomb_velocity);
-    c.non_negative("cylinder.leakage", y.leakage);
-    c.positive("cylinder.relief_pressure", y.relief_pressure);
-    c.range("cylinder.cavitation_pressure", y.cavitation_pressure, -1.0e5, 0.0);
-    c.non_negative("cylinder.rod_pressure_static", y.rod_pressure_static);
 
-    let va = &s.valve;
-    c.non_negative("valve.flow_gain", va.flow_gain);
-    c.range("valve.natural_frequency", va.natural_frequency, 1.0, 2000.0);
-    c.range("valve.damping_ratio", va.damping_ratio, 0.05, 5.0);
-    c.positive("valve.command_limit", va.command_limit);
-
-    let r = &s.prc;
-    c.positive("prc.gas_volume", r.gas_volume);
-    c.positive("prc.precharge", r.precharge);
-    c.range("prc.polytropic_exponent", r.polytropic_exponent, 1.0, 1.67);
-    c.positive("prc.orifice_diameter", r.orifice_diameter);
-    c.range("prc.discharge_coefficient", r.discharge_coefficient, 0.05, 1.0);
-    c.positive("prc.laminar_pressure", r.laminar_pressure);
-    c.positive("prc.oil_density", r.oil_density);
+    // The machine's tires and hydraulics, field by field: path, value, rule.
+    let (va, r) = (&s.valve, &s.prc);
+    for (path, v, rule) in [
+        ("tires.vertical_stiffness", t.vertical_stiffness, Rule::Positive),
+        ("tires.vertical_damping", t.vertical_damping, Rule::NonNegative),
+        ("tires.horizontal_stiffness", t.horizontal_stiffness, Rule::Positive),
+        ("tires.horizontal_damping", t.horizontal_damping, Rule::NonNegative),
+        ("tires.free_radius", t.free_radius, Rule::Positive),
+        ("tires.contact_length", t.contact_length, Rule::Range(0.0, 2.0)),
+        ("cylinder.bore", y.bore, Rule::Positive),
+        ("cylinder.rod", y.rod, Rule::Positive),
+        ("cylinder.stroke", y.stroke, Rule::Positive),
+        ("cylinder.retracted_length", y.retracted_length, Rule::Positive),
+        ("cylinder.dead_volume_piston", y.dead_volume_piston, Rule::Positive),
+        ("cylinder.dead_volume_rod", y.dead_volume_rod, Rule::Positive),
+        ("cylinder.bulk_modulus", y.bulk_modulus, Rule::Positive),
+        ("cylinder.piston_mass", y.piston_mass, Rule::NonNegative),
+        ("cylinder.viscous_friction", y.viscous_friction, Rule::NonNegative),
+        ("cylinder.coulomb_friction", y.coulomb_friction, Rule::NonNegative),
+        ("cylinder.coulomb_velocity", y.coulomb_velocity, Rule::Positive),
+        ("cylinder.leakage", y.leakage, Rule::NonNegative),
+        ("cylinder.relief_pressure", y.relief_pressure, Rule::Positive),
+        ("cylinder.cavitation_pressure", y.cavitation_pressure, Rule::Range(-1.0e5, 0.0)),
+        ("cylinder.rod_pressure_static", y.rod_pressure_static, Rule::NonNegative),
+        ("valve.flow_gain", va.flow_gain, Rule::NonNegative),
+        ("valve.natural_frequency", va.natural_frequency, Rule::Range(1.0, 2000.0)),
+        ("valve.damping_ratio", va.damping_ratio, Rule::Range(0.05, 5.0)),
+        ("valve.command_limit", va.command_limit, Rule::Positive),
+        ("prc.gas_volume", r.gas_volume, Rule::Positive),
+        ("prc.precharge", r.precharge, Rule::Positive),
+        ("prc.polytropic_exponent", r.polytropic_exponent, Rule::Range(1.0, 1.67)),
+        ("prc.orifice_diameter", r.orifice_diameter, Rule::Positive),
+        ("prc.discharge_coefficient", r.discharge_coefficient, Rule::Range(0.05, 1.0)),
+        ("prc.laminar_pressure", r.laminar_pressure, Rule::Positive),
+        ("prc.oil_density", r.oil_density, Rule::Positive),
+    ] {
+        c.rule(path, v, rule);
+    }
 
     let a = &s.arc;
     c.positive("arc.sample_time", a.sample_time);

@@ -126,7 +126,9 @@ fn run<'py>(
     let s = resolve(source)?;
     let list = modes(modes_list)?;
     let mut rep = py
-        .allow_threads(|| ridelab_model::report(&s, &list, ReportOptions { series, decimate: 1, spectra: None }))
+        .allow_threads(|| {
+            ridelab_model::report(&s, &list, ReportOptions::checked(series, 1, None).expect("fixed options"))
+        })
         .map_err(|e| RunError_::new_err(e.to_string()))?;
     let mut columns = Vec::new();
     for (mode, result) in rep.results.iter_mut() {

@@ -258,14 +258,8 @@ pub fn try_main(args: &[String], out: &mut dyn Write) -> Result<(), CliError> {
             if a.format == Format::SpectraCsv && a.spectra.is_none() {
                 return Err(CliError::Usage("--format spectra-csv needs --spectra HOURS".into()));
             }
-            if a.spectra.is_some_and(|h| !(h > 0.0 && h <= 24.0)) {
-                return Err(CliError::Usage("--spectra: a daily ride time in hours, above 0 and at most 24".into()));
-            }
-            let opts = ReportOptions {
-                series: !a.no_series || a.format == Format::Csv,
-                decimate: a.decimate.max(1),
-                spectra: a.spectra,
-            };
+            let opts = ReportOptions::checked(!a.no_series || a.format == Format::Csv, a.decimate, a.spectra)
+                .map_err(|e| CliError::Usage(format!("--{}: {}", e.path, e.rule)))?;
             let rep = ridelab_model::sim::report_against(&scenario, &modes, opts, measured.as_ref())?;
             match a.format {
                 Format::Json => {

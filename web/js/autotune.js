@@ -4,14 +4,12 @@
 import { state, update } from "./state.js";
 import { get, set } from "./format.js";
 import { sizeCanvas } from "./charts.js";
-import { drawFront, objectivesJson } from "./model.js";
+import { drawFront, objectivesJson, tuneDefaultsJson } from "./model.js";
 import { api } from "./saved.js";
 import { setStatus, showError } from "./status.js";
 import { syncControls } from "./controls.js";
 
 const $ = (id) => document.getElementById(id);
-// Freed by default: the pressure filter's gains (the PD loop's are offered beside them).
-const DEFAULT_FREE = ["arc.filter_gain", "arc.filter_tau", "arc.lowering_gain", "arc.raising_gain"];
 // What the tuner may free (the tunables table's `tune`: ARC's gains, the valve's bandwidth).
 const freeable = () => [...state.tables.sliders.arc, ...state.tables.sliders.scenario].filter((d) => d.tune);
 
@@ -23,9 +21,11 @@ let running = null;
 
 export function wireAutotune() {
   objectives = JSON.parse(objectivesJson());
+  // The core's defaults: the objectives, and the gains freed (the pressure filter's).
+  const defaults = JSON.parse(tuneDefaultsJson());
   for (const d of freeable()) {
     const id = `at-free-${d.path.replace(/\W/g, "-")}`;
-    const box = Object.assign(document.createElement("input"), { type: "checkbox", id, value: d.path, checked: DEFAULT_FREE.includes(d.path) });
+    const box = Object.assign(document.createElement("input"), { type: "checkbox", id, value: d.path, checked: defaults.free.includes(d.path) });
     const label = Object.assign(document.createElement("label"), { htmlFor: id, title: `${d.shownMin}–${d.shownMax} ${d.unit}` });
     label.append(box, ` ${d.label}`);
     $("at-free").append(label);
@@ -35,8 +35,8 @@ export function wireAutotune() {
     $("at-x").append(new Option(text, o.name));
     $("at-y").append(new Option(text, o.name));
   }
-  $("at-x").value = "iso_aw";
-  $("at-y").value = "pressure_load_rms";
+  [$("at-x").value, $("at-y").value] = defaults.objectives;
+  $("at-margin").parentElement.lastChild.textContent = ` keep a ${state.tables.minGainMarginDb} dB gain margin`;
   $("at-run").addEventListener("click", runTuning);
   $("at-cancel").addEventListener("click", () => running && api("POST", `/tunings/${running}/cancel`).catch(showError));
   $("front").addEventListener("click", pickPoint);

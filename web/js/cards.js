@@ -68,7 +68,7 @@ function renderWarnings() {
   for (const m of shownModes()) {
     for (const w of state.last.warnings?.[m] ?? []) {
       lines.push(`${state.tables.names[m]}: ${w.message}`);
-      for (const p of w.paths) flagged[p] = { limit_cycle: "⚠ past the stability limit: the loop limit-cycles", low_gain_margin: "⚠ near the stability limit: gain margin under 6 dB" }[w.kind] ?? "⚠ the boom drifts";
+      for (const p of w.paths) flagged[p] = { limit_cycle: "⚠ past the stability limit: the loop limit-cycles", low_gain_margin: `⚠ near the stability limit: gain margin under ${state.tables.minGainMarginDb} dB` }[w.kind] ?? "⚠ the boom drifts";
     }
   }
   const box = $("instability");
@@ -81,6 +81,6 @@ function renderWarnings() {
   margin.hidden = lines.length > 0 || !$("liftoff").hidden || !state.shown.arc;
   margin.title = "The pressure loop's gain margin from the design tools (filter, valve, hydraulics, sample-and-hold): how far the gains may grow before the loop oscillates.";
   margin.textContent = Number.isFinite(gm?.margin_db)
-    ? `ARC's pressure loop: gain margin ${gm.margin_db.toFixed(1)} dB (presets keep ≥ 6 dB; limit K_f = ${gm.critical_gain.toExponential(2)}, ${gm.frequency.toFixed(0)} Hz)`
+    ? `ARC's pressure loop: gain margin ${gm.margin_db.toFixed(1)} dB (presets keep ≥ ${state.tables.minGainMarginDb} dB; limit K_f = ${gm.critical_gain.toExponential(2)}, ${gm.frequency.toFixed(0)} Hz)`
     : "";
 }

@@ -7,7 +7,8 @@ import { fmt } from "./model.js";
 import { showError } from "./status.js";
 
 const $ = (id) => document.getElementById(id);
-export const CHARTS = ["cabin", "pressure", "boom", "valve", "road"];
+// The time charts, in the core's order (charts::ChartKind).
+const chartNames = () => state.tables.charts.map((c) => c.name);
 
 // Each canvas's CSS box (px) as a ResizeObserver last reported it. Reading a box (clientWidth)
 // after the page changed forces a layout of the whole page there and then, and a redraw changes
@@ -87,7 +88,7 @@ export function drawCharts() {
   // page's styles, so setting one after a change to the page recomputes them (a chart's text
   // between two readouts' writes cost a style recalculation a chart).
   const readouts = [];
-  for (const kind of CHARTS) {
+  for (const kind of chartNames()) {
     const c = $("chart-" + kind);
     try {
       if (kind === "road") {
@@ -145,7 +146,7 @@ export function timeFromEvent(ev) {
 }
 
 export function wireCharts() {
-  for (const kind of CHARTS) {
+  for (const kind of chartNames()) {
     const c = $("chart-" + kind);
     c.addEventListener("mousemove", (ev) => {
       const t = timeFromEvent(ev);

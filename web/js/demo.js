@@ -4,6 +4,7 @@ import { state, update } from "./state.js";
 import { seriesOf, drawMachine, fit } from "./scene.js";
 import { sizeCanvas } from "./charts.js";
 import { pct } from "./format.js";
+import { shownMetric } from "./model.js";
 
 const $ = (id) => document.getElementById(id);
 const clockOf = () => (Number.isFinite(state.cursor) ? state.cursor : 0);
@@ -106,7 +107,7 @@ function label(ctx, dpr, x, title, mode) {
     ctx.font = `${Math.round(13 * dpr)}px system-ui, sans-serif`;
     ctx.fillStyle = "#0f172a";
     const extra = red === undefined ? "" : ` (${pct(red)})`;
-    ctx.fillText(`cab RMS ${r.metrics.cabin_acc_rms.toFixed(2)} m/s²${extra}`, x + 10 * dpr, 44 * dpr);
+    ctx.fillText(`cab RMS ${shownMetric("cabin_acc_rms", r.metrics.cabin_acc_rms, 2)}${extra}`, x + 10 * dpr, 44 * dpr);
   }
 }
 

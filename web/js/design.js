@@ -25,7 +25,7 @@ export function drawLocusView() {
       "Best damping along each branch (linear pressure loop, valve included): " +
       info.branches.map((b) => `τ = ${b.tau.toPrecision(3)} s → K_f = ${b.best_gain.toExponential(2)}, ζ = ${b.best_damping.toFixed(2)}`).join(" · ") +
       `. The current K_f is ${(info.gain / info.branches[1].best_gain).toFixed(1)}× the best-damping gain at this τ: the presets' K_f was tuned on whole ` +
-      "nonlinear runs for the least cab vibration under a 6 dB gain margin (docs/results.md), and the cab's bounce keeps falling with gain " +
+      `nonlinear runs for the least cab vibration under a ${state.tables.minGainMarginDb} dB gain margin (docs/results.md), and the cab's bounce keeps falling with gain ` +
       "beyond the pressure loop's best damping, until the margin binds.";
   } catch (e) {
     showError(e);

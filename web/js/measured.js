@@ -6,7 +6,6 @@ import { showError } from "./status.js";
 import { syncControls } from "./controls.js";
 
 const $ = (id) => document.getElementById(id);
-const SIGNAL_UNITS = { cabin_acc: ["m/s²", 1], p_a: ["bar", 1e-5], p_b: ["bar", 1e-5], boom_angle: ["°", 1] };
 
 export function renderMeasured() {
   const box = $("measured-info");
@@ -18,7 +17,7 @@ export function renderMeasured() {
   let rows = "";
   for (const m of shownModes()) {
     for (const f of fit[m] ?? []) {
-      const [unit, scale] = SIGNAL_UNITS[f.signal];
+      const { display_unit: unit, display_scale: scale } = state.tables.signals[f.signal];
       rows += `<tr><td><span class="m ${m}">${state.tables.names[m]}</span> ${f.signal}</td><td>${fmt(f.rms_error * scale, 3)} ${unit}</td>` +
         `<td>${f.normalized_rms_error == null ? "–" : (100 * f.normalized_rms_error).toFixed(0) + " %"}</td>` +
         `<td>${f.correlation == null ? "–" : f.correlation.toFixed(3)}</td>` +

@@ -1,13 +1,25 @@
 // The model (wasm-core, web/pkg) and the tables every view is built from: modes, metrics and
 // tunables come from the core's one table each (modes::MODES, metrics::METRICS,
 // tunables::TUNABLES), never from a second copy here.
-import init, { presetsJson, modesJson, metricsJson, tunablesJson, comfortJson, comfort, modelVersion, Session, drawSweep, drawRobust, drawFront, objectivesJson, sweepValues, formatNumber } from "../pkg/ridelab_browser.js";
+import init, { presetsJson, modesJson, metricsJson, tunablesJson, comfortJson, comfort, modelVersion, Session, drawSweep, drawRobust, drawFront, objectivesJson, sweepValues, formatNumber, signalsJson, chartsJson, minGainMarginDb, tuneDefaultsJson } from "../pkg/ridelab_browser.js";
 
-export { Session, drawSweep, drawRobust, drawFront, objectivesJson, modelVersion, comfort, sweepValues };
+export { Session, drawSweep, drawRobust, drawFront, objectivesJson, tuneDefaultsJson, modelVersion, comfort, sweepValues };
 
 // A number as the page shows it, `digits` after the point (the core's one rule, as the charts'
 // ticks): "7.94e-8", "1.235", "–" when not finite.
 export const fmt = (v, digits) => formatNumber(v, digits);
+
+let shownTables = null;
+// A metric's SI value as people read it: "0.41 m/s²", "38.2 bar".
+export const shownMetric = (name, si, digits) => {
+  const d = shownTables.metricDefs[name];
+  return `${fmt(si * d.display_scale, digits)} ${d.display_unit}`;
+};
+// A tunable's SI value in the unit its slider shows: "7 km/h".
+export const shownTunable = (path, si, digits) => {
+  const d = shownTables.tunableDefs[path];
+  return `${fmt(si * d.scale, digits ?? d.digits)} ${d.unit}`;
+};
 
 // Load the module and read its tables; throws if web/pkg is missing.
 export async function loadModel() {
@@ -38,5 +50,13 @@ export async function loadModel() {
   }
   // ISO 2631-1 Annex C's comfort scale: [{label, from, to}], m/s².
   const comfortBands = JSON.parse(comfortJson());
-  return { tables: { modes, names, colors, descriptions, widths, costs, metrics, sliders, comfortBands }, presets: JSON.parse(presetsJson()) };
+  // Every metric, tunable and measured signal by name, with the unit it is shown in.
+  const metricDefs = Object.fromEntries(JSON.parse(metricsJson()).map((m) => [m.name, m]));
+  const tunableDefs = Object.fromEntries(JSON.parse(tunablesJson()).map((d) => [d.path, d]));
+  const signals = Object.fromEntries(JSON.parse(signalsJson()).map((s) => [s.name, s]));
+  // The time charts, in order: [{name, title, quantity, symbol, unit}].
+  const charts = JSON.parse(chartsJson());
+  const tables = { modes, names, colors, descriptions, widths, costs, metrics, sliders, comfortBands, metricDefs, tunableDefs, signals, charts, minGainMarginDb: minGainMarginDb() };
+  shownTables = tables;
+  return { tables, presets: JSON.parse(presetsJson()) };
 }

@@ -10,7 +10,7 @@ import { sizeCanvas, drawChart } from "./charts.js";
 import { play, setSpeed, seek, onLoop } from "./demo.js";
 import { pct } from "./format.js";
 import { showError } from "./status.js";
-import { comfort, drawRobust, fmt } from "./model.js";
+import { comfort, drawRobust, fmt, shownMetric, shownTunable } from "./model.js";
 import { robust, story } from "./runner.js";
 
 const $ = (id) => document.getElementById(id);
@@ -34,14 +34,15 @@ const metricsOf = (m) => state.last?.results[m]?.metrics;
 const invalid = (m) => (state.last?.warnings?.[m] ?? []).filter((w) => w.invalid);
 const change = (m, key) => state.last?.reductions[m]?.[key];
 const thesisOf = (m) => (state.preset.thesis ?? []).find((f) => f.mode === m);
-const bar = (pa) => `${fmt(pa / 1e5, 1)} bar`;
-const kmh = () => `${fmt(state.scenario.road.speed * 3.6, 0)} km/h`;
+const speed = () => shownTunable("road.speed", state.scenario.road.speed, 0);
+const margin = () => `${fmt(state.tables.minGainMarginDb, 0)} dB`;
 
 // A headline cell: a number and what it measures; `invalid` strikes it through (never green).
-const cell = (num, what, bad = false) => ({ num, what, bad });
+const cell = (num, what, bad = false, change = null) => ({ num, what, bad, change });
 function changeCells(m) {
   const bad = invalid(m).length > 0;
-  return [cell(pct(change(m, "cabin_acc_rms")) ?? "–", "cab vibration", bad), cell(pct(change(m, "pressure_load_rms")) ?? "–", "load pressure", bad)];
+  const of = (key, what) => cell(pct(change(m, key)) ?? "–", what, bad, change(m, key) ?? null);
+  return [of("cabin_acc_rms", "cab vibration"), of("pressure_load_rms", "load pressure")];
 }
 const changeLine = (m) => ({ mode: m, cells: changeCells(m), warn: invalid(m).map((w) => w.message), kinds: invalid(m).map((w) => w.kind) });
 
@@ -53,9 +54,9 @@ function thesisNote(m) {
   if (m !== "arc") return said;
   const edge = figures.story?.edge;
   const gm = state.last?.gain_margin?.margin_db;
-  const ours = invalid("arc").length || !(gm >= 6)
+  const ours = invalid("arc").length || !(gm >= state.tables.minGainMarginDb)
     ? `these settings are themselves near the limit${Number.isFinite(gm) ? ` (gain margin ${fmt(gm, 1)} dB)` : ""}`
-    : `our settings keep a 6 dB gain margin (${fmt(gm, 1)} dB)`;
+    : `our settings keep a ${margin()} gain margin (${fmt(gm, 1)} dB)`;
   const why = edge
     ? ` Its load pressure figure needs a loop at the edge of oscillation: at ${fmt(edge.gain / edge.critical_gain, 2)} of the critical gain ours gives ${pct(edge.cabin_acc_rms)} / ${pct(edge.pressure_load_rms)}; ${ours}.`
     : figures.story ? ` Its load pressure figure needs a loop at the edge of oscillation; ${ours}.` : " (Computing the edge of stability…)";
@@ -71,8 +72,8 @@ export const SCENES = [
     say() {
       const x = metricsOf("none");
       return {
-        title: `Without ride control, one bump at ${kmh()} keeps the cab and the boom shaking`,
-        lines: x ? [{ mode: "none", cells: [cell(`${fmt(x.iso_aw, 2)} m/s²`, `a_w, ${comfort(x.iso_aw)}`), cell(bar(x.pressure_load_peak_to_peak), "load pressure swing")] }] : [],
+        title: `Without ride control, one bump at ${speed()} keeps the cab and the boom shaking`,
+        lines: x ? [{ mode: "none", cells: [cell(shownMetric("iso_aw", x.iso_aw, 2), `a_w, ${comfort(x.iso_aw)}`), cell(shownMetric("pressure_load_peak_to_peak", x.pressure_load_peak_to_peak, 1), "load pressure swing")] }] : [],
         notes: [`A ${fmt(state.scenario.vehicle.chassis_mass / 1000 + state.scenario.vehicle.implement_mass / 1000 + state.scenario.payload.mass / 1000, 0)} t wheel loader has no suspension: its tyres are its only springs. ${state.preset.description}.`],
       };
     },
@@ -108,7 +109,7 @@ export const SCENES = [
         lines: ["prc", "arc"].filter(metricsOf).map(changeLine),
         notes: [
           `PRC adds an accumulator precharged for one load, an orifice and a switching valve: cost, weight and room on the machine, sized once.${drift}`,
-          `ARC adds a sensor and software: gains that change with load and speed.${fast ? ` A faster valve buys more: ${fmt(fast.frequency, 0)} Hz keeps the same 6 dB margin at ${pct(fast.cabin_acc_rms)} cab vibration, ${pct(fast.pressure_load_rms)} load pressure.` : ""}`,
+          `ARC adds a sensor and software: gains that change with load and speed.${fast ? ` A faster valve buys more: ${fmt(fast.frequency, 0)} Hz keeps the same ${margin()} margin at ${pct(fast.cabin_acc_rms)} cab vibration, ${pct(fast.pressure_load_rms)} load pressure.` : ""}`,
           thesisNote("prc"),
         ].filter(Boolean),
       };
@@ -229,7 +230,7 @@ function writeText() {
     div.append(who);
     for (const c of line.cells) {
       const num = document.createElement("span");
-      num.className = "num" + (c.bad ? " invalid" : c.num.startsWith("+") ? " worse" : c.num.startsWith("−") ? " better" : "");
+      num.className = "num" + (c.bad ? " invalid" : c.change > 0 ? " worse" : c.change < 0 ? " better" : "");
       num.textContent = c.num;
       const what = document.createElement("span");
       what.className = "what";
@@ -311,7 +312,7 @@ function drawMeter(ctx, box, now, whole, dpr) {
   }
   ctx.fillStyle = "#334155";
   ctx.textBaseline = "top";
-  ctx.fillText("a_w (m/s²)", box.x, y1 + 0.3 * size);
+  ctx.fillText(`a_w (${state.tables.metricDefs.iso_aw.display_unit})`, box.x, y1 + 0.3 * size);
   ctx.textBaseline = "alphabetic";
 }
 
@@ -398,7 +399,7 @@ export function drawPresent() {
     d.style.left = `${(100 * tag.left).toFixed(2)}%`;
     d.className = `p-tag ${tag.mode}`;
     d.querySelector(".who").textContent = names()[tag.mode];
-    d.querySelector(".meter").textContent = Number.isFinite(tag.now) ? `a_w now ${tag.now.toFixed(2)} m/s² · ${comfort(tag.now)}` : "";
+    d.querySelector(".meter").textContent = Number.isFinite(tag.now) ? `a_w now ${shownMetric("iso_aw", tag.now, 2)} · ${comfort(tag.now)}` : "";
   });
   $("p-clock").textContent = `t = ${t.toFixed(2)} s`;
   $("p-speed").textContent = `${state.demo.speed}× speed`;

@@ -6,7 +6,7 @@ use crate::state::AppState;
 use axum::body::Bytes;
 use axum::http::{header, HeaderName, HeaderValue};
 use axum::response::IntoResponse;
-use ridelab_model::sim::{assemble, mode_parts, ModePart};
+use ridelab_model::sim::{assemble, mode_parts, part_key, report_key, ModePart};
 use ridelab_model::{Mode, ReportOptions};
 use serde::Deserialize;
 use std::sync::Arc;
@@ -75,32 +75,20 @@ pub(crate) async fn run(
         None => s,
     };
     let modes = super::unique_modes(req.modes)?;
-    if req.decimate == 0 {
-        return Err(ApiError::field("decimate", "must be >= 1"));
-    }
-    crate::limits::check_run(&st.config, &s, modes.len(), req.series, "scenario.", "")?;
-    if let Some(h) = req.spectra {
-        if !(h > 0.0 && h <= 24.0) {
-            return Err(ApiError::field("spectra", "a daily ride time in hours: above 0, at most 24"));
-        }
-    }
-    let opts = ReportOptions { series: req.series, decimate: req.decimate, spectra: req.spectra };
+    let opts = ReportOptions::checked(req.series, req.decimate, req.spectra).map_err(|e| ApiError::Invalid(vec![e]))?;
+    crate::limits::check_run(&st.config, &s, modes.len(), opts.keeps_series(measured.is_some()), "scenario.", "")?;
     // The report is a function of the resolved scenario, the modes and the options (and the
     // model version, fixed for the process): that is the cache key. Each mode's part is a
     // function of that mode's inputs alone: the parts' keys.
     let caching = st.config.run_cache_bytes > 0;
-    let key = caching
-        .then(|| serde_json::to_string(&(&s, &modes, req.series, req.decimate, &measured, req.spectra)))
-        .transpose()
-        .map_err(ApiError::internal)?;
+    let key = caching.then(|| report_key(&s, &modes, opts, measured.as_ref()));
     let computed = std::sync::Mutex::new(None::<Vec<Mode>>);
     let compute = async {
         let mut parts: Vec<Option<Arc<ModePart>>> = vec![None; modes.len()];
         let mut keys = Vec::new();
         if caching {
             for (i, &m) in modes.iter().enumerate() {
-                let k = serde_json::to_string(&(&s.for_mode(m), m, req.series, req.decimate, &measured, req.spectra))
-                    .map_err(ApiError::internal)?;
+                let k = part_key(&s, m, opts, measured.as_ref());
                 parts[i] = st.part_cache.get(&k).await;
                 keys.push(k);
             }

@@ -86,7 +86,7 @@ pub fn warnings_with(
                         gm.critical_gain,
                         gm.frequency
                     ),
-                    paths: vec!["arc.filter_gain", "arc.filter_tau", "arc.lowering_gain", "arc.raising_gain"],
+                    paths: ridelab_model::tunables::FILTER_GAINS.to_vec(),
                 });
             }
         }

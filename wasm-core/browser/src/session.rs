@@ -86,8 +86,9 @@ pub struct Session {
     measured: Option<Measured>,
 }
 
+/// A kept run's key: the core's reuse rule ([`sim::part_key`]) for a run with its full series.
 fn key(s: &Scenario, mode: Mode) -> String {
-    serde_json::to_string(&s.for_mode(mode)).expect("a scenario serializes")
+    sim::part_key(s, mode, sim::ReportOptions::default(), None)
 }
 
 impl Default for Session {
@@ -284,16 +285,21 @@ impl Session {
     }
 
     /// The spectra of `modes`' latest runs ([`ridelab_model::spectrum`]) for `hours` of daily ride.
-    pub fn spectra(&self, modes: &[Mode], hours: f64) -> BTreeMap<Mode, ridelab_model::spectrum::Spectra> {
+    pub fn spectra(
+        &self,
+        modes: &[Mode],
+        hours: f64,
+    ) -> Result<BTreeMap<Mode, ridelab_model::spectrum::Spectra>, ridelab_model::FieldError> {
+        let hours = sim::check_spectra_hours(hours)?;
         let dt = self.scenario.sim.output_dt;
-        modes
+        Ok(modes
             .iter()
             .filter_map(|&m| {
                 self.latest(m).map(|r| {
                     (m, ridelab_model::spectrum::spectra(&r.series.cabin_acc, &r.series.road_front, dt, hours))
                 })
             })
-            .collect()
+            .collect())
     }
 
     /// Root locus of the pressure loop (design tools, with the valve's dynamics) for the

@@ -136,8 +136,8 @@ pub fn story_json(scenario_json: &str) -> Result<String, JsValue> {
 pub fn run_report(scenario_json: &str, modes_list: &str, series: bool, decimate: usize) -> Result<String, JsValue> {
     let scenario = parse_scenario(scenario_json).map_err(invalid)?;
     let list = modes(modes_list)?;
-    let rep = report(&scenario, &list, ReportOptions { series, decimate: decimate.max(1), spectra: None })
-        .map_err(|e| error("run_failed", &e.to_string(), &[]))?;
+    let opts = ReportOptions::checked(series, decimate, None).map_err(|e| error("bad_input", &e.to_string(), &[e]))?;
+    let rep = report(&scenario, &list, opts).map_err(|e| error("run_failed", &e.to_string(), &[]))?;
     Ok(json(&rep))
 }
 
@@ -166,6 +166,41 @@ pub fn draw_front(canvas_id: &str, spec_json: &str, scale: f64) -> Result<String
 #[wasm_bindgen(js_name = objectivesJson)]
 pub fn objectives_json() -> String {
     json(&ridelab_model::metrics::objective_defs())
+}
+
+/// The auto-tuner's defaults as JSON: `{objectives, free}` (the objectives it minimises and
+/// the gains it frees when a request names none).
+#[wasm_bindgen(js_name = tuneDefaultsJson)]
+pub fn tune_defaults_json() -> String {
+    json(&serde_json::json!({
+        "objectives": ridelab_model::metrics::DEFAULT_OBJECTIVES,
+        "free": ridelab_model::tunables::FILTER_GAINS,
+    }))
+}
+
+/// The signals a measured run is compared on, and how each is shown, as JSON.
+#[wasm_bindgen(js_name = signalsJson)]
+pub fn signals_json() -> String {
+    json(&ridelab_model::measured::SIGNAL_DEFS)
+}
+
+/// The gain margin every preset keeps and the auto-tuner's constraint asks for, dB.
+#[wasm_bindgen(js_name = minGainMarginDb)]
+pub fn min_gain_margin_db() -> f64 {
+    ridelab_analysis::design::MIN_GAIN_MARGIN_DB
+}
+
+/// The time charts (name, title, y-axis quantity and unit), in the page's order.
+#[wasm_bindgen(js_name = chartsJson)]
+pub fn charts_json() -> String {
+    let list: Vec<_> = ChartKind::ALL
+        .iter()
+        .map(|k| {
+            let (title, quantity, symbol, unit) = k.axis();
+            serde_json::json!({"name": k.name(), "title": title, "quantity": quantity, "symbol": symbol, "unit": unit})
+        })
+        .collect();
+    json(&list)
 }
 
 /// A number as the page shows it ([`charts::format_number`]).
@@ -339,10 +374,7 @@ impl Session {
         hours: f64,
         scale: f64,
     ) -> Result<String, JsValue> {
-        if !(hours > 0.0 && hours <= 24.0) {
-            return Err(bad_input("the daily ride time is in hours: above 0, at most 24"));
-        }
-        let sp = self.0.spectra(&modes(modes_list)?, hours);
+        let sp = self.0.spectra(&modes(modes_list)?, hours).map_err(|e| error("bad_input", &e.to_string(), &[e]))?;
         let (title, y_label) = match what {
             "psd" => ("Cab vertical acceleration PSD", "PSD ((m/s^2)^2/Hz)"),
             "psd_wk" => ("Cab vertical acceleration PSD, Wk-weighted (ISO 2631-1)", "PSD ((m/s^2)^2/Hz)"),
@@ -376,7 +408,8 @@ impl Session {
     /// The spectra of `modes` as CSV (frequency, then each mode's PSD, weighted PSD and gain).
     #[wasm_bindgen(js_name = spectraCsv)]
     pub fn spectra_csv(&self, modes_list: &str, hours: f64) -> Result<String, JsValue> {
-        Ok(ridelab_model::spectrum::csv(&self.0.spectra(&modes(modes_list)?, hours)))
+        let sp = self.0.spectra(&modes(modes_list)?, hours).map_err(|e| error("bad_input", &e.to_string(), &[e]))?;
+        Ok(ridelab_model::spectrum::csv(&sp))
     }
 
     /// Draw the pressure loop's root locus; returns JSON `{gain, tau, damping, branches: [{tau,

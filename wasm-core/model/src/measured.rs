@@ -10,8 +10,33 @@
 use crate::series::Series;
 use serde::{Deserialize, Serialize};
 
-/// The signals a measured run can be compared on, with the report series each one matches.
-pub const SIGNALS: [&str; 4] = ["cabin_acc", "p_a", "p_b", "boom_angle"];
+/// A signal a measured run can be compared on: its column (the report series it matches) and
+/// how people read it (the unit shown and the factor from the SI value).
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct SignalDef {
+    pub name: &'static str,
+    pub display_unit: &'static str,
+    pub display_scale: f64,
+}
+
+/// The signals a measured run can be compared on: the one table of them.
+pub const SIGNAL_DEFS: [SignalDef; 4] = [
+    SignalDef { name: "cabin_acc", display_unit: "m/s²", display_scale: 1.0 },
+    SignalDef { name: "p_a", display_unit: "bar", display_scale: 1e-5 },
+    SignalDef { name: "p_b", display_unit: "bar", display_scale: 1e-5 },
+    SignalDef { name: "boom_angle", display_unit: "°", display_scale: 1.0 },
+];
+
+/// The signals' names, in [`SIGNAL_DEFS`] order.
+pub const SIGNALS: [&str; 4] = {
+    let mut names = [""; 4];
+    let mut i = 0;
+    while i < 4 {
+        names[i] = SIGNAL_DEFS[i].name;
+        i += 1;
+    }
+    names
+};
 
 /// The plausible range of each column (inclusive, in its SI unit): a value outside it is a
 /// wrong unit, a sensor fault or a corrupt file, refused with its line named, never fitted

@@ -71,6 +71,10 @@ pub const VALVE_EFFORT: MetricDef = MetricDef {
     card: false,
 };
 
+/// The auto-tuner's objectives when a request names none: the cab's comfort against the boom's
+/// load pressure, the trade-off ride control is about.
+pub const DEFAULT_OBJECTIVES: [&str; 2] = ["iso_aw", "pressure_load_rms"];
+
 /// Every objective the auto-tuner offers (`tune`): each reducible metric of the metrics
 /// table, and the valve effort.
 pub fn objective_defs() -> Vec<ObjectiveDef> {

@@ -55,6 +55,10 @@ const fn t(path: &'static str, label: &'static str, group: Group, unit: &'static
     }
 }
 
+/// The pressure filter's gains: what the low-margin warning names and the auto-tuner frees
+/// by default (the PD loop's are offered beside them).
+pub const FILTER_GAINS: [&str; 4] = ["arc.filter_gain", "arc.filter_tau", "arc.lowering_gain", "arc.raising_gain"];
+
 /// Every tunable, in panel order.
 pub const TUNABLES: [TunableDef; 14] = [
     TunableDef {

@@ -142,10 +142,10 @@ pub struct MonteCarloSet {
 }
 
 fn default_objectives() -> Vec<Objective> {
-    vec![
-        Objective { metric: "iso_aw".into(), aggregate: Aggregate::Mean },
-        Objective { metric: "pressure_load_rms".into(), aggregate: Aggregate::Mean },
-    ]
+    ridelab_model::metrics::DEFAULT_OBJECTIVES
+        .iter()
+        .map(|m| Objective { metric: m.to_string(), aggregate: Aggregate::Mean })
+        .collect()
 }
 fn default_evaluations() -> usize {
     400

@@ -10,6 +10,7 @@ pub mod run;
 pub use batch::{run_batch, Outcome};
 pub use ensemble::{run_ensemble, ENSEMBLE_LANES};
 pub use report::{
-    assemble, mode_parts, report, report_against, report_cancellable, report_csv, ModePart, Report, ReportOptions,
+    assemble, check_spectra_hours, mode_parts, part_key, report, report_against, report_cancellable, report_csv,
+    report_key, ModePart, Report, ReportOptions,
 };
 pub use run::{run, run_cancellable, run_with, ModeResult, Run, StaticState};

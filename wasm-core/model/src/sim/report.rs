@@ -1,12 +1,14 @@
 //! The report that `ridelab run`, the API and the browser share: each mode's run on one
 //! scenario and road, the reductions against no control, measured fits and spectra; and its CSV.
 
+use crate::measured::Measured;
 use crate::metrics::reductions;
 use crate::modes::Mode;
 use crate::numerics::integrate::RunError;
 use crate::scenario::Scenario;
 use crate::series::{Series, UNITS};
 use crate::sim::run::{run_cancellable, ModeResult};
+use crate::validate::FieldError;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -45,6 +47,58 @@ impl Default for ReportOptions {
     fn default() -> Self {
         ReportOptions { series: true, decimate: 1, spectra: None }
     }
+}
+
+/// The longest daily ride time the spectra's exposure takes, h.
+pub const SPECTRA_HOURS_MAX: f64 = 24.0;
+
+/// A daily ride time for the spectra's exposure, h: above 0, at most [`SPECTRA_HOURS_MAX`]
+/// (an error naming `spectra`). The one rule of every front end.
+pub fn check_spectra_hours(hours: f64) -> Result<f64, FieldError> {
+    if hours > 0.0 && hours <= SPECTRA_HOURS_MAX {
+        Ok(hours)
+    } else {
+        Err(FieldError {
+            path: "spectra".into(),
+            rule: format!("a daily ride time in hours: above 0, at most {SPECTRA_HOURS_MAX}"),
+        })
+    }
+}
+
+impl ReportOptions {
+    /// Options as a front end is given them, checked: `decimate` at least 1, `spectra` a daily
+    /// ride time ([`check_spectra_hours`]). Errors name the field.
+    pub fn checked(series: bool, decimate: usize, spectra: Option<f64>) -> Result<ReportOptions, FieldError> {
+        if decimate == 0 {
+            return Err(FieldError { path: "decimate".into(), rule: "must be >= 1".into() });
+        }
+        let spectra = spectra.map(check_spectra_hours).transpose()?;
+        Ok(ReportOptions { series, decimate, spectra })
+    }
+
+    /// Whether a report's runs keep their full-rate series: for the series, a measured run's
+    /// fit or the spectra (what its memory and its sample limit count).
+    pub fn keeps_series(&self, measured: bool) -> bool {
+        self.series || measured || self.spectra.is_some()
+    }
+}
+
+/// What one mode's part of a report ([`mode_parts`]) depends on, as a key: that mode's inputs
+/// ([`Scenario::for_mode`]: the other controllers' parameters do not count), the mode, the
+/// options (the decimation only with series) and the measured run. Runs are deterministic, so
+/// equal keys have equal parts: the one reuse rule of the browser's session and the server's
+/// cache.
+pub fn part_key(s: &Scenario, mode: Mode, opts: ReportOptions, measured: Option<&Measured>) -> String {
+    let decimate = if opts.series { opts.decimate } else { 1 };
+    serde_json::to_string(&(&s.for_mode(mode), mode, opts.series, decimate, measured, opts.spectra))
+        .expect("a scenario and a measured run serialize")
+}
+
+/// The key of a whole report: the scenario, the modes, the options and the measured run.
+pub fn report_key(s: &Scenario, modes: &[Mode], opts: ReportOptions, measured: Option<&Measured>) -> String {
+    let decimate = if opts.series { opts.decimate } else { 1 };
+    serde_json::to_string(&(s, modes, opts.series, decimate, measured, opts.spectra))
+        .expect("a scenario and a measured run serialize")
 }
 
 fn decimate(s: &Series, k: usize) -> Series {
@@ -106,7 +160,7 @@ pub fn mode_parts(
     measured: Option<&crate::measured::Measured>,
     cancel: Option<&std::sync::atomic::AtomicBool>,
 ) -> Result<Vec<ModePart>, RunError> {
-    let keep = opts.series || measured.is_some() || opts.spectra.is_some();
+    let keep = opts.keeps_series(measured.is_some());
     let part = |m: Mode| -> Result<ModePart, RunError> {
         let r = run_cancellable(s, m, keep, cancel)?;
         let fit = measured.map(|meas| crate::measured::compare(meas, &r.series));

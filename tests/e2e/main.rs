@@ -37,6 +37,7 @@ async fn start_app() -> String {
     // worktree's web/ after its `cargo xtask wasm`).
     let web = std::env::var_os("RIDELAB_BENCH_WEB").map_or_else(|| root().join("web"), PathBuf::from);
     assert!(web.join("pkg").join("ridelab_browser_bg.wasm").exists(), "web/pkg is not built: run `cargo xtask test`");
+    let web = with_hooks(&web);
     let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
     let addr = listener.local_addr().unwrap();
     let state = ridelab_server::app::AppState::new(ridelab_server::db::Db::memory().unwrap(), Default::default());
@@ -45,6 +46,32 @@ async fn start_app() -> String {
         ridelab_server::serve::serve_on(listener, app, Default::default(), std::future::pending()).await.unwrap();
     });
     format!("http://{addr}")
+}
+
+/// A copy of the web app with the tests' hooks (`hooks.js`: the page's errors, its updates'
+/// latency) run first in its page: the shipped page has none.
+fn with_hooks(web: &std::path::Path) -> PathBuf {
+    fn copy(from: &std::path::Path, to: &std::path::Path) {
+        std::fs::create_dir_all(to).unwrap();
+        for e in std::fs::read_dir(from).unwrap().flatten() {
+            let (src, dst) = (e.path(), to.join(e.file_name()));
+            if src.is_dir() {
+                copy(&src, &dst);
+            } else {
+                std::fs::copy(&src, &dst).unwrap();
+            }
+        }
+    }
+    static N: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let n = N.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let dir = std::env::temp_dir().join(format!("ridelab-e2e-web-{}-{n}", std::process::id()));
+    copy(web, &dir);
+    let hooks = include_str!("hooks.js");
+    let index = std::fs::read_to_string(dir.join("index.html")).unwrap();
+    let at = index.find("</head>").expect("the page has a head");
+    let index = format!("{}<script>\n{hooks}</script>\n{}", &index[..at], &index[at..]);
+    std::fs::write(dir.join("index.html"), index).unwrap();
+    dir
 }
 
 /// The browsers the app is tested in.
@@ -1160,7 +1187,7 @@ async fn browser_loop_benchmark() {
                  await frame0(); await frame0();
                }
                await new Promise(r => setTimeout(r, 200));
-               window.__latency.length = 0;
+               performance.clearMeasures('ridelab:update');
                const frame = () => new Promise(r => requestAnimationFrame(() => r()));
                for (let i = 0; i < 100; i++) {
                  s.value = at((i % 20) / 20);

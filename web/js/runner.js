@@ -32,8 +32,6 @@ function share(stale, duration) {
   return best;
 }
 
-// Input-to-redrawn latency of each update, ms (read by the browser benchmark).
-window.__latency = [];
 let firstInput = 0;
 // Whether a frame has begun since the last run ended (its results are on screen or about to
 // be): an input then runs at once; one within the same frame waits for the next.
@@ -218,7 +216,9 @@ function frame() {
       }
       const t2 = performance.now();
       report(summary, ms, runner.kind, t2 - t1);
-      window.__latency.push({ total: performance.now() - firstInput, run: ms, draw: t2 - t1, where: runner.kind });
+      // Each update's input-to-redrawn time, a User Timing measure: the browser's performance
+      // tools show it (and the browser benchmark reads it).
+      performance.measure("ridelab:update", { start: firstInput, end: performance.now(), detail: { run: ms, draw: t2 - t1, where: runner.kind } });
     },
     (e) => {
       if (e instanceof PageError) {

@@ -1,0 +1,10 @@
+// What the end-to-end tests add to the page they serve (never shipped): the errors the page
+// meets, and each update's latency from the page's User Timing measures.
+window.__errors = [];
+window.addEventListener("error", (e) => window.__errors.push(String(e.message) + (e.error?.stack ? "\n" + e.error.stack : "")));
+window.addEventListener("unhandledrejection", (e) => window.__errors.push(String(e.reason) + (e.reason?.stack ? "\n" + e.reason.stack : "")));
+const consoleError = console.error.bind(console);
+console.error = (...a) => { window.__errors.push(a.map(String).join(" ")); consoleError(...a); };
+Object.defineProperty(window, "__latency", {
+  get: () => performance.getEntriesByName("ridelab:update").map((e) => ({ total: e.duration, ...e.detail })),
+});

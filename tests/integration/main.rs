@@ -5,6 +5,7 @@ mod calibration;
 mod cli;
 mod contact;
 mod control;
+mod docs;
 mod ensemble;
 mod golden;
 mod model;

@@ -165,3 +165,17 @@ fn the_hydraulic_plants_of_section_7_2() {
         ],
     );
 }
+
+#[test]
+fn the_severe_bump_and_the_default_gains_of_sections_1_4_and_14_4() {
+    let hop = run(&presets::severe_bump(), Mode::None).unwrap().metrics;
+    let k = ridelab_model::scenario::ArcParams::default().filter_gain;
+    printed(
+        "§14.4",
+        &[format!(
+            "its front axle is airborne for {:.3} s and the rear for\n{:.3} s",
+            hop.airborne_time_front, hop.airborne_time_rear
+        )],
+    );
+    printed("§1.4", &[format!("(`ArcParams::default`): K_f = {k:.2e} V·s/Pa")]);
+}

@@ -26,10 +26,9 @@ pub struct AppState {
     pub searches: Arc<crate::jobs::search::SearchManager>,
     /// Set to true when the server shuts down: event streams end.
     pub shutdown: Arc<tokio::sync::watch::Sender<bool>>,
-    /// One permit per open event stream ([`Config::max_event_streams`]).
-    pub streams: Arc<tokio::sync::Semaphore>,
-    /// Open event streams by client ([`Config::max_event_streams_per_client`]).
-    pub stream_clients: Arc<std::sync::Mutex<std::collections::HashMap<crate::client::Client, usize>>>,
+    /// The event streams' budget ([`Config::max_event_streams`], per client
+    /// [`Config::max_event_streams_per_client`]).
+    pub streams: Arc<crate::jobs::streams::StreamBudget>,
 }
 
 /// Cached run reports: the canonical request → the response body (shared, not copied, on a hit).
@@ -65,11 +64,13 @@ impl AppState {
             std::time::Duration::from_secs_f64(config.run_deadline_s),
         ));
         let searches = Arc::new(crate::jobs::search::SearchManager::new(db.clone(), batches.workers()));
-        let streams = Arc::new(tokio::sync::Semaphore::new(config.max_event_streams.max(1)));
+        let streams = Arc::new(crate::jobs::streams::StreamBudget::new(
+            config.max_event_streams,
+            config.max_event_streams_per_client,
+        ));
         AppState {
             db,
             streams,
-            stream_clients: Default::default(),
             config: Arc::new(config),
             batches,
             budget,

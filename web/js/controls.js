@@ -14,6 +14,8 @@ export function scenarioChanged() {
 }
 
 export function buildSliders() {
+  for (const f of state.tables.choices.filter) $("filter-kind").append(new Option(f.label, f.value));
+  for (const r of state.tables.choices.road_class) $("road-class").append(new Option(r, r));
   const groups = [["scenario-sliders", state.tables.sliders.scenario], ["arc-sliders", state.tables.sliders.arc]];
   for (const [box, defs] of groups) {
     const container = $(box);

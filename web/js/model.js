@@ -1,7 +1,7 @@
 // The model (wasm-core, web/pkg) and the tables every view is built from: modes, metrics and
 // tunables come from the core's one table each (modes::MODES, metrics::METRICS,
 // tunables::TUNABLES), never from a second copy here.
-import init, { presetsJson, modesJson, metricsJson, tunablesJson, comfortJson, comfort, modelVersion, Session, drawSweep, drawRobust, drawFront, objectivesJson, sweepValues, formatNumber, signalsJson, chartsJson, minGainMarginDb, tuneDefaultsJson } from "../pkg/ridelab_browser.js";
+import init, { presetsJson, modesJson, metricsJson, tunablesJson, comfortJson, comfort, modelVersion, Session, drawSweep, drawRobust, drawFront, objectivesJson, sweepValues, formatNumber, signalsJson, chartsJson, minGainMarginDb, tuneDefaultsJson, choicesJson } from "../pkg/ridelab_browser.js";
 
 export { Session, drawSweep, drawRobust, drawFront, objectivesJson, tuneDefaultsJson, modelVersion, comfort, sweepValues };
 
@@ -56,7 +56,9 @@ export async function loadModel() {
   const signals = Object.fromEntries(JSON.parse(signalsJson()).map((s) => [s.name, s]));
   // The time charts, in order: [{name, title, quantity, symbol, unit}].
   const charts = JSON.parse(chartsJson());
-  const tables = { modes, names, colors, descriptions, widths, costs, metrics, sliders, comfortBands, metricDefs, tunableDefs, signals, charts, minGainMarginDb: minGainMarginDb() };
+  // The scenario's choices: the ARC filter's kinds, the road classes.
+  const choices = JSON.parse(choicesJson());
+  const tables = { choices, modes, names, colors, descriptions, widths, costs, metrics, sliders, comfortBands, metricDefs, tunableDefs, signals, charts, minGainMarginDb: minGainMarginDb() };
   shownTables = tables;
   return { tables, presets: JSON.parse(presetsJson()) };
 }

@@ -28,18 +28,9 @@ pub fn progress_events<P: JobProgress>(
     };
     // Streams have a budget of their own (they hold a connection each for as long as the job
     // runs) and a lifetime.
-    let busy = |detail: String| crate::error::ApiError::Busy { detail, retry_after_s: 5 }.into_response();
-    let Some(mine) = ClientStream::open(st, client) else {
-        return busy(format!(
-            "this client has {} event streams open, its limit; poll the job's GET instead, or close one",
-            st.config.max_event_streams_per_client
-        ));
-    };
-    let Ok(permit) = st.streams.clone().try_acquire_owned() else {
-        return busy(format!(
-            "{} event streams are open, this server's limit; poll the job's GET instead, or retry",
-            st.config.max_event_streams
-        ));
+    let hold = match st.streams.open(client) {
+        Ok(hold) => hold,
+        Err(e) => return e.into_response(),
     };
     let mut stop = st.shutdown.subscribe();
     let life = std::time::Duration::from_secs_f64(st.config.event_stream_secs);
@@ -49,43 +40,12 @@ pub fn progress_events<P: JobProgress>(
             _ = tokio::time::sleep(life) => {}
         }
     });
-    // The permit is given back when the stream is dropped (ended, or its client gone).
+    // The place is given back when the stream is dropped (ended, or its client gone).
     let stream = futures_util::StreamExt::map(stream, move |e| {
-        let _held = (&permit, &mine);
+        let _held = &hold;
         e
     });
     Sse::new(stream).keep_alive(KeepAlive::default()).into_response()
-}
-
-/// One client's place among the open streams: counted while it lives.
-struct ClientStream {
-    clients: std::sync::Arc<std::sync::Mutex<std::collections::HashMap<crate::client::Client, usize>>>,
-    client: crate::client::Client,
-}
-
-impl ClientStream {
-    /// A place for `client`, or None if it holds its share already.
-    fn open(st: &AppState, client: crate::client::Client) -> Option<ClientStream> {
-        let mut open = st.stream_clients.lock().unwrap();
-        let n = open.entry(client).or_insert(0);
-        if *n >= st.config.max_event_streams_per_client {
-            return None;
-        }
-        *n += 1;
-        Some(ClientStream { clients: st.stream_clients.clone(), client })
-    }
-}
-
-impl Drop for ClientStream {
-    fn drop(&mut self) {
-        let mut open = self.clients.lock().unwrap();
-        if let Some(n) = open.get_mut(&self.client) {
-            *n -= 1;
-            if *n == 0 {
-                open.remove(&self.client);
-            }
-        }
-    }
 }
 
 /// Progress events are at most this often; the `end` is sent as soon as the job ends.

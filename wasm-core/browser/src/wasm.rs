@@ -178,6 +178,17 @@ pub fn tune_defaults_json() -> String {
     }))
 }
 
+/// The scenario's choices as JSON: `{filter: [{value, label}], road_class: [value]}` (the
+/// ARC filter's kinds, the ISO 8608 road classes).
+#[wasm_bindgen(js_name = choicesJson)]
+pub fn choices_json() -> String {
+    use ridelab_model::scenario::{FilterKind, RoadClass};
+    json(&serde_json::json!({
+        "filter": FilterKind::ALL.map(|(k, label)| serde_json::json!({"value": k, "label": label})),
+        "road_class": RoadClass::ALL,
+    }))
+}
+
 /// The signals a measured run is compared on, and how each is shown, as JSON.
 #[wasm_bindgen(js_name = signalsJson)]
 pub fn signals_json() -> String {

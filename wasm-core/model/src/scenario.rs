@@ -320,6 +320,12 @@ pub enum FilterKind {
     LowPass,
 }
 
+impl FilterKind {
+    /// Every kind, with its transfer function as people read it.
+    pub const ALL: [(FilterKind, &'static str); 2] =
+        [(FilterKind::HighPass, "high-pass K_f·s/(τs+1)"), (FilterKind::LowPass, "low-pass K_f/(τs+1)")];
+}
+
 /// Active ride control (thesis ch. 4 and 5).
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -409,6 +415,17 @@ pub enum RoadClass {
 }
 
 impl RoadClass {
+    /// Every class, best to worst.
+    pub const ALL: [RoadClass; 8] = [
+        RoadClass::A,
+        RoadClass::B,
+        RoadClass::C,
+        RoadClass::D,
+        RoadClass::E,
+        RoadClass::F,
+        RoadClass::G,
+        RoadClass::H,
+    ];
     /// Gd(n0) at n0 = 0.1 cycles/m, m³: the class's geometric mean, 16e-6·4^k [ISO 8608].
     pub fn gd_n0(self) -> f64 {
         let k = self as i32;

@@ -259,7 +259,9 @@ fn robust_samples(py: Python<'_>, source: &str, spec: &str, start: u64, end: u64
     if dry_run {
         return Ok("[]".into());
     }
-    let results = py.allow_threads(|| ridelab_analysis::robust::run_samples(&scenarios, &modes));
+    // A chunk runs on this thread (Ray gives each task its CPU).
+    let one = pool(Some(1))?;
+    let results = py.allow_threads(|| one.install(|| ridelab_analysis::robust::run_samples(&scenarios, &modes)));
     Ok(serde_json::to_string(&results).expect("results serialize"))
 }
 

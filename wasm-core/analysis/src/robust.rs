@@ -8,10 +8,11 @@
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use ridelab_model::metrics::{METRICS, METRIC_NAMES};
+use ridelab_model::metrics::{METRICS, METRIC_COUNT, METRIC_NAMES};
 use ridelab_model::modes::Mode;
 use ridelab_model::scenario::Scenario;
 use ridelab_model::validate::{FieldError, ScenarioError, VariantBase};
+use ridelab_model::RunError;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -288,14 +289,33 @@ pub fn run_samples_cancellable(
     modes: &[Mode],
     cancel: Option<&std::sync::atomic::AtomicBool>,
 ) -> Vec<Sample> {
+    run_samples_with(scenarios, modes, cancel, &|| {})
+}
+
+/// The samples through the model's one batch runner ([`ridelab_model::sim::run_batch`]: in
+/// ensembles over the caller's pool), `sample_done` called as each sample's last mode ends.
+fn run_samples_with(
+    scenarios: &[Scenario],
+    modes: &[Mode],
+    cancel: Option<&std::sync::atomic::AtomicBool>,
+    sample_done: &(dyn Fn() + Sync),
+) -> Vec<Sample> {
     let refs: Vec<&Scenario> = scenarios.iter().collect();
-    let mut out: Vec<Sample> = scenarios.iter().map(|_| Vec::with_capacity(modes.len())).collect();
-    for &m in modes {
-        for (o, r) in out.iter_mut().zip(ridelab_model::sim::run_ensemble(&refs, m, cancel)) {
-            o.push(r.map(|r| r.metrics.values()).map_err(|e| e.to_string()));
+    let cells: Vec<std::sync::Mutex<Option<Result<[f64; METRIC_COUNT], String>>>> =
+        (0..scenarios.len() * modes.len()).map(|_| std::sync::Mutex::new(None)).collect();
+    ridelab_model::sim::run_batch(&refs, modes, cancel, |first, mode, outcomes| {
+        let k = modes.iter().position(|m| *m == mode).expect("a mode of the study");
+        let n = outcomes.len();
+        for (j, o) in outcomes.into_iter().enumerate() {
+            *cells[(first + j) * modes.len() + k].lock().unwrap() = Some(o.map(|m| m.values()));
         }
-    }
-    out
+        if k + 1 == modes.len() {
+            (0..n).for_each(|_| sample_done());
+        }
+    });
+    let stopped = || Err(RunError::Cancelled { time: 0.0 }.to_string());
+    let mut cells = cells.into_iter().map(|c| c.into_inner().unwrap().unwrap_or_else(stopped));
+    scenarios.iter().map(|_| (0..modes.len()).map(|_| cells.next().expect("a cell a run")).collect()).collect()
 }
 
 /// [`study`] that stops soon after `cancel` is set (the runs in progress stop within a few
@@ -311,26 +331,9 @@ pub fn study_cancellable(
     // Every sample's scenario is validated before anything runs.
     let scenarios = draws(s, spec, &list, 0..spec.samples as u64)?;
     let done = std::sync::atomic::AtomicUsize::new(0);
-    let chunk = |group: &[Scenario]| -> Vec<Sample> {
-        if cancelled() {
-            return Vec::new();
-        }
-        // The runs themselves look at the flag too: one sample of a long scenario is itself
-        // long work.
-        let out = run_samples_cancellable(group, &modes, cancel);
-        for _ in group {
-            progress(done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1, spec.samples);
-        }
-        out
-    };
-    let lanes = ridelab_model::sim::ENSEMBLE_LANES;
-    #[cfg(not(target_arch = "wasm32"))]
-    let results: Vec<_> = {
-        use rayon::prelude::*;
-        scenarios.par_chunks(lanes).flat_map_iter(chunk).collect()
-    };
-    #[cfg(target_arch = "wasm32")]
-    let results: Vec<_> = scenarios.chunks(lanes).flat_map(chunk).collect();
+    let results = run_samples_with(&scenarios, &modes, cancel, &|| {
+        progress(done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1, spec.samples)
+    });
     if cancelled() {
         return Ok(None);
     }

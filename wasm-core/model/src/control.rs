@@ -69,52 +69,54 @@ impl FirstOrder {
 
 /// The PD gate of figure 5.3: the PD starts active; a sample with |command| > X resets it
 /// (off, i = 0); each sample at or below X counts i += 1, and once i exceeds T/T_s the PD
-/// switches on.
+/// switches on. For one variant or for lanes alike (`R`); the counter is held as a float,
+/// exact far past any run's sample count (2⁵³), and "on" as 1 or 0.
 #[derive(Clone, Debug)]
-pub struct PdGate {
+pub struct PdGate<R: Real = f64> {
     /// X, V.
-    pub threshold: f64,
+    pub threshold: R,
     /// T in samples.
-    pub period_samples: u64,
+    pub period_samples: R,
     /// i.
-    pub counter: u64,
-    pub active: bool,
+    pub counter: R,
+    /// 1 while the PD is on, else 0.
+    pub active: R,
 }
 
 impl PdGate {
     pub fn new(threshold: f64, period: f64, ts: f64) -> PdGate {
-        PdGate { threshold, period_samples: (period / ts).round() as u64, counter: 0, active: true }
+        PdGate { threshold, period_samples: (period / ts).round() as u64 as f64, counter: 0.0, active: 1.0 }
     }
-    /// Feed one sample of the filter command (V); returns whether the PD is active for it.
-    #[inline]
-    pub fn step(&mut self, command: f64) -> bool {
-        if command.abs() > self.threshold {
-            self.active = false;
-            self.counter = 0;
-        } else {
-            self.counter += 1;
-            if self.counter > self.period_samples {
-                self.active = true;
-            }
-        }
-        self.active
+}
+
+impl<R: Real> PdGate<R> {
+    /// Feed one sample of the filter command (V) where the gate is `enabled` (elsewhere it
+    /// holds); returns where the PD is active for it.
+    #[inline(always)]
+    pub fn step(&mut self, command: R, enabled: R::Mask) -> R::Mask {
+        let (zero, one) = (R::splat(0.0), R::splat(1.0));
+        let calm = !command.copysign(one).gt(self.threshold);
+        let counter = R::select(calm, self.counter + 1.0, zero);
+        let on = calm & (self.active.eq(one) | counter.gt(self.period_samples));
+        self.counter = R::select(enabled, counter, self.counter);
+        self.active = R::select(enabled, R::select(on, one, zero), self.active);
+        enabled & on
     }
 }
 
 /// Lowering/raising gains applied by the sign of the filter command.
-#[inline]
-pub fn shape_command(filter_out: f64, lowering_gain: f64, raising_gain: f64) -> f64 {
-    if filter_out > 0.0 {
-        lowering_gain * filter_out
-    } else {
-        raising_gain * filter_out
-    }
+#[inline(always)]
+pub fn shape_command<R: Real>(filter_out: R, lowering_gain: R, raising_gain: R) -> R {
+    R::select(filter_out.gt(R::splat(0.0)), lowering_gain * filter_out, raising_gain * filter_out)
 }
 
-/// Saturate a command at ±limit (V).
-#[inline]
-pub fn saturate(u: f64, limit: f64) -> f64 {
-    u.clamp(-limit, limit)
+/// Saturate a command at ±limit (V): `f64::clamp(−limit, limit)`, below the floor, then above
+/// the ceiling.
+#[inline(always)]
+pub fn saturate<R: Real>(u: R, limit: R) -> R {
+    let floor = -limit;
+    let u = R::select(u.lt(floor), floor, u);
+    R::select(u.gt(limit), limit, u)
 }
 
 /// What the controller measures each sample.
@@ -137,16 +139,11 @@ pub struct Command {
     pub pd_active: bool,
 }
 
-/// The complete chapter-5 controller.
+/// The complete chapter-5 controller of one variant: the controller law ([`ArcLanes`] with
+/// one lane, the very code an ensemble steps) and the sensors' noise.
 #[derive(Clone, Debug)]
 pub struct ActiveRideControl {
-    spec: ArcParams,
-    limit: f64,
-    filter: FirstOrder,
-    derivative: FirstOrder,
-    gate: PdGate,
-    p_l0: f64,
-    setpoint: f64,
+    law: ArcLanes<f64>,
     rng: rand_chacha::ChaCha8Rng,
     noise_p: Option<Normal<f64>>,
     noise_a: Option<Normal<f64>>,
@@ -166,33 +163,32 @@ impl ActiveRideControl {
         let mut derivative = FirstOrder::high_pass(1.0, spec.derivative_tau, ts);
         derivative.settle(first.boom_angle);
         ActiveRideControl {
-            limit: command_limit,
-            filter,
-            derivative,
-            gate: PdGate::new(spec.threshold, spec.period, ts),
-            p_l0: first.pressure_load,
-            setpoint: spec.setpoint_deg.map(f64::to_radians).unwrap_or(first.boom_angle),
+            law: ArcLanes {
+                filter,
+                derivative,
+                lowering_gain: spec.lowering_gain,
+                raising_gain: spec.raising_gain,
+                kp: spec.kp,
+                kd: spec.kd,
+                p_l0: first.pressure_load,
+                setpoint: spec.setpoint_deg.map(f64::to_radians).unwrap_or(first.boom_angle),
+                limit: command_limit,
+                pd_enabled: if spec.pd_enabled { 1.0 } else { 0.0 },
+                gate: PdGate::new(spec.threshold, spec.period, ts),
+            },
             rng: rand_chacha::ChaCha8Rng::seed_from_u64(spec.noise_seed),
             noise_p: (spec.noise_pressure > 0.0).then(|| Normal::new(0.0, spec.noise_pressure).unwrap()),
             noise_a: (spec.noise_angle > 0.0).then(|| Normal::new(0.0, spec.noise_angle).unwrap()),
-            spec: spec.clone(),
         }
     }
 
-    /// One controller sample.
+    /// One controller sample: the measurement with its sensors' noise (0 without any), through
+    /// the controller law.
     pub fn step(&mut self, m: Measurement) -> Command {
         let p = m.pressure_load + self.noise_p.map_or(0.0, |d| d.sample(&mut self.rng));
         let a = m.boom_angle + self.noise_a.map_or(0.0, |d| d.sample(&mut self.rng));
-        let raw = self.filter.step(p - self.p_l0);
-        let filter_cmd = shape_command(raw, self.spec.lowering_gain, self.spec.raising_gain);
-        let rate = self.derivative.step(a);
-        let (pd_active, pd) = if self.spec.pd_enabled {
-            let on = self.gate.step(filter_cmd);
-            (on, if on { self.spec.kp * (a - self.setpoint) + self.spec.kd * rate } else { 0.0 })
-        } else {
-            (false, 0.0)
-        };
-        Command { valve_cmd: saturate(filter_cmd + pd, self.limit), filter_cmd, pd_active }
+        let c = self.law.step(p, a);
+        Command { valve_cmd: c.valve_cmd, filter_cmd: c.filter_cmd, pd_active: c.pd_active == 1.0 }
     }
 }
 
@@ -225,14 +221,7 @@ pub struct ArcLanes<R: Real> {
     limit: R,
     /// 1 in a lane whose PD loop is enabled, else 0.
     pd_enabled: R,
-    /// X, V.
-    threshold: R,
-    /// T in samples.
-    period_samples: R,
-    /// i.
-    counter: R,
-    /// 1 where the gate is on, else 0.
-    active: R,
+    gate: PdGate<R>,
 }
 
 impl<R: Real> ArcLanes<R> {
@@ -242,51 +231,33 @@ impl<R: Real> ArcLanes<R> {
         if each.len() != R::LANES || each.iter().any(|c| c.noise_p.is_some() || c.noise_a.is_some()) {
             return None;
         }
-        let g = |f: &dyn Fn(&ActiveRideControl) -> f64| R::from_fn(|l| f(each[l]));
-        let flag = |b: bool| if b { 1.0 } else { 0.0 };
-        Some(ArcLanes {
-            filter: FirstOrder::gather(&each.iter().map(|c| &c.filter).collect::<Vec<_>>()),
-            derivative: FirstOrder::gather(&each.iter().map(|c| &c.derivative).collect::<Vec<_>>()),
-            lowering_gain: g(&|c| c.spec.lowering_gain),
-            raising_gain: g(&|c| c.spec.raising_gain),
-            kp: g(&|c| c.spec.kp),
-            kd: g(&|c| c.spec.kd),
-            p_l0: g(&|c| c.p_l0),
-            setpoint: g(&|c| c.setpoint),
-            limit: g(&|c| c.limit),
-            pd_enabled: g(&|c| flag(c.spec.pd_enabled)),
-            threshold: g(&|c| c.gate.threshold),
-            period_samples: g(&|c| c.gate.period_samples as f64),
-            counter: g(&|c| c.gate.counter as f64),
-            active: g(&|c| flag(c.gate.active)),
-        })
+        let laws: Vec<&ArcLanes<f64>> = each.iter().map(|c| &c.law).collect();
+        let gates: Vec<&PdGate> = laws.iter().map(|l| &l.gate).collect();
+        Some(gather!(laws => ArcLanes { lowering_gain, raising_gain, kp, kd, p_l0, setpoint, limit, pd_enabled };
+        with: {
+            filter: FirstOrder::gather(&laws.iter().map(|l| &l.filter).collect::<Vec<_>>()),
+            derivative: FirstOrder::gather(&laws.iter().map(|l| &l.derivative).collect::<Vec<_>>()),
+            gate: gather!(gates => PdGate { threshold, period_samples, counter, active }),
+        }))
     }
 
-    /// One controller sample in every lane: [`ActiveRideControl::step`] lane by lane.
+    /// One controller sample in every lane: the controller law (the filter, the lowering and
+    /// raising gains, the gated PD, the saturation).
     #[inline(always)]
     pub fn step(&mut self, pressure_load: R, boom_angle: R) -> LaneCommand<R> {
         let (zero, one) = (R::splat(0.0), R::splat(1.0));
-        // The scalar controller adds its noise, 0 without any (which turns −0 into +0).
+        // As a variant's controller adds its noise, 0 without any (which turns −0 into +0).
         let (p, a) = (pressure_load + 0.0, boom_angle + 0.0);
         let raw = self.filter.step(p - self.p_l0);
-        let filter_cmd = R::select(raw.gt(zero), self.lowering_gain * raw, self.raising_gain * raw);
+        let filter_cmd = shape_command(raw, self.lowering_gain, self.raising_gain);
         let rate = self.derivative.step(a);
-        // The gate (PdGate::step) where the PD loop is enabled: an exceedance resets it, a calm
-        // sample counts and switches it on past T.
-        let enabled = self.pd_enabled.eq(one);
-        let calm = !filter_cmd.copysign(one).gt(self.threshold);
-        let counter = R::select(calm, self.counter + 1.0, zero);
-        let on = calm & (self.active.eq(one) | counter.gt(self.period_samples));
-        self.counter = R::select(enabled, counter, self.counter);
-        self.active = R::select(enabled, R::select(on, one, zero), self.active);
-        let on = enabled & on;
+        let on = self.gate.step(filter_cmd, self.pd_enabled.eq(one));
         let pd = R::select(on, self.kp * (a - self.setpoint) + self.kd * rate, zero);
-        // `f64::clamp(−limit, limit)`: below the floor, then above the ceiling.
-        let u = filter_cmd + pd;
-        let floor = -self.limit;
-        let u = R::select(u.lt(floor), floor, u);
-        let u = R::select(u.gt(self.limit), self.limit, u);
-        LaneCommand { valve_cmd: u, filter_cmd, pd_active: R::select(on, one, zero) }
+        LaneCommand {
+            valve_cmd: saturate(filter_cmd + pd, self.limit),
+            filter_cmd,
+            pd_active: R::select(on, one, zero),
+        }
     }
 }
 
@@ -297,7 +268,7 @@ mod tests {
     /// Feed a scripted command sequence; return the PD state after each sample.
     fn gate_trace(threshold: f64, period: f64, ts: f64, cmds: &[f64]) -> Vec<bool> {
         let mut g = PdGate::new(threshold, period, ts);
-        cmds.iter().map(|c| g.step(*c)).collect()
+        cmds.iter().map(|c| g.step(*c, true)).collect()
     }
 
     #[test]
@@ -393,6 +364,7 @@ mod tests {
         assert_eq!(saturate(12.0, 10.0), 10.0);
         assert_eq!(saturate(-30.0, 10.0), -10.0);
         assert_eq!(saturate(3.0, 10.0), 3.0);
+        assert!(saturate(f64::NAN, 10.0).is_nan(), "as f64::clamp");
     }
 
     fn spec() -> ArcParams {

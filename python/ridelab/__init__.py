@@ -106,7 +106,7 @@ def run(
     series: bool = True,
 ) -> Report:
     """Run the scenario (a dict over the defaults) or a preset (default case1) with dotted-path
-    overrides `set` ({"arc.filter_gain": 2e-7}) in each of `modes` ("none", "arc", "prc")."""
+    overrides `set` ({"arc.filter_gain": 2e-7}) in each of `modes` (default every mode, `MODES`)."""
     text, columns = _call(_native.run, *_source(scenario, preset, set), list(modes), series)
     return Report(text, columns)
 

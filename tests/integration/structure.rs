@@ -29,38 +29,71 @@ fn module_name(src: &Path, file: &Path) -> String {
     parts.join("::")
 }
 
-/// The `crate::…` paths a file names, each as its segments (in `use crate::{a, b::c}` each item).
-fn crate_paths(text: &str) -> Vec<Vec<String>> {
-    let ident = |s: &str| s.chars().take_while(|c| c.is_alphanumeric() || *c == '_').collect::<String>();
-    let mut out = Vec::new();
+/// The module paths a file names, from the crate's root: `crate::a::b`, and `super::…` from
+/// module `module` (`a::b`'s `super` is `a`), with `{…}` groups expanded at any depth.
+fn crate_paths(text: &str, module: &str) -> Vec<Vec<String>> {
+    fn ident(s: &str) -> String {
+        s.chars().take_while(|c| c.is_alphanumeric() || *c == '_').collect()
+    }
+    /// The paths of a use tree (`a::b`, `a::{b, c::d}`) under `prefix`.
+    fn tree(s: &str, prefix: &[String], out: &mut Vec<Vec<String>>) {
+        let mut segs = prefix.to_vec();
+        let mut r = s.trim_start();
+        loop {
+            if let Some(group) = r.strip_prefix('{') {
+                let (mut depth, mut start) = (0, 0);
+                for (i, c) in group.char_indices() {
+                    match c {
+                        '{' => depth += 1,
+                        '}' if depth == 0 => {
+                            tree(&group[start..i], &segs, out);
+                            return;
+                        }
+                        '}' => depth -= 1,
+                        ',' if depth == 0 => {
+                            tree(&group[start..i], &segs, out);
+                            start = i + 1;
+                        }
+                        _ => {}
+                    }
+                }
+                return;
+            }
+            let s = ident(r);
+            if s.is_empty() {
+                break;
+            }
+            r = &r[s.len()..];
+            segs.push(s);
+            match r.strip_prefix("::") {
+                Some(next) => r = next,
+                None => break,
+            }
+        }
+        out.push(segs);
+    }
     let code: String = text.lines().filter(|l| !l.trim_start().starts_with("//")).collect::<Vec<_>>().join("\n");
+    let parent: Vec<String> = {
+        let mut p: Vec<String> = module.split("::").filter(|s| !s.is_empty()).map(String::from).collect();
+        p.pop();
+        p
+    };
+    let mut out = Vec::new();
     for (i, _) in code.match_indices("crate::") {
-        if code[..i].ends_with(|c: char| c.is_alphanumeric() || c == '_') {
-            continue; // `ridelab_crate::`, not this crate
+        if !code[..i].ends_with(|c: char| c.is_alphanumeric() || c == '_') {
+            tree(&code[i + "crate::".len()..], &[], &mut out);
         }
-        let rest = &code[i + "crate::".len()..];
-        if let Some(group) = rest.strip_prefix('{') {
-            let inner = &group[..group.find('}').unwrap_or(group.len())];
-            for item in inner.split(',') {
-                out.push(item.trim().split("::").map(ident).filter(|s| !s.is_empty()).collect());
-            }
-        } else {
-            let mut segs = Vec::new();
-            let mut r = rest;
-            loop {
-                let s = ident(r);
-                if s.is_empty() {
-                    break;
-                }
-                r = &r[s.len()..];
-                segs.push(s);
-                match r.strip_prefix("::") {
-                    Some(next) if !next.starts_with('{') => r = next,
-                    _ => break,
-                }
-            }
-            out.push(segs);
+    }
+    for (i, _) in code.match_indices("super::") {
+        if code[..i].ends_with(|c: char| c.is_alphanumeric() || c == '_' || c == ':') {
+            continue; // `super::super::` is read from its first `super`
         }
+        let (mut base, mut rest) = (parent.clone(), &code[i + "super::".len()..]);
+        while let Some(r) = rest.strip_prefix("super::") {
+            base.pop();
+            rest = r;
+        }
+        tree(rest, &base, &mut out);
     }
     out
 }
@@ -75,7 +108,7 @@ fn graph(src: &Path) -> BTreeMap<String, BTreeSet<String>> {
     let mut g = BTreeMap::new();
     for (m, text) in &texts {
         let mut to = BTreeSet::new();
-        for path in crate_paths(text) {
+        for path in crate_paths(text, m) {
             // The longest prefix that is a module.
             let target = (1..=path.len()).rev().map(|n| path[..n].join("::")).find(|p| texts.contains_key(p));
             if let Some(t) = target {
@@ -135,9 +168,16 @@ fn the_loop_finder_finds_a_loop() {
     std::fs::write(dir.join("b/c.rs"), "use crate::b::Y; pub fn f() { crate::e::h() }").unwrap();
     std::fs::write(dir.join("d.rs"), "use crate::{a, e};").unwrap();
     std::fs::write(dir.join("e.rs"), "// crate::a in a comment is no import").unwrap();
+    // Nested groups: f names a and x (not y and z as modules of the root).
+    std::fs::write(dir.join("f.rs"), "use crate::{x::{y, z}, a::{self}};").unwrap();
+    std::fs::write(dir.join("x.rs"), "pub mod y; pub mod z;").unwrap();
     let g = graph(&dir);
     assert!(loop_through(&g, "e").is_none());
     assert!(loop_through(&g, "b::c").is_none(), "{g:?}");
     assert_eq!(loop_through(&g, "d").unwrap(), ["d", "a", "b", "d"].map(String::from).to_vec());
+    assert!(g["f"].contains("a") && g["f"].contains("x"), "{:?}", g["f"]);
+    // `super::` from a child file names its parent's siblings.
+    std::fs::write(dir.join("b/c.rs"), "use super::super::d::g;").unwrap();
+    assert!(graph(&dir)["b::c"].contains("d"));
     std::fs::remove_dir_all(&dir).unwrap();
 }

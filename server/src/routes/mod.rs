@@ -1,4 +1,5 @@
-//! One router module per resource.
+//! The API's resources, a module each; `meta::table` lists every route once (the router and the
+//! OpenAPI document are built from it).
 
 pub mod batches;
 pub mod calibrations;

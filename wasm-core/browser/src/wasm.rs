@@ -71,7 +71,8 @@ pub fn model_version() -> String {
     ridelab_model::MODEL_VERSION.to_string()
 }
 
-/// The exact signature of every preset's runs (`ridelab_model::golden::signature`): what
+/// The exact signature of every preset's runs (`ridelab_model::golden::signature`): a build's
+/// self-check, for anyone embedding this module (and the end-to-end test of the shipped one): what
 /// `wasm-core/model/tests/golden/bits.txt` holds, computed by this build; with `ensemble`, through
 /// the ensemble lanes (no series hash).
 #[wasm_bindgen(js_name = goldenBits)]
@@ -131,7 +132,7 @@ pub fn story_json(scenario_json: &str) -> Result<String, JsValue> {
 }
 
 /// Run `modes` (comma-separated) on a scenario given as JSON; returns the report as JSON
-/// (what `ridelab run` prints).
+/// (what `ridelab run` prints): the module's whole-report API for pages and tools that embed it.
 #[wasm_bindgen(js_name = runReport)]
 pub fn run_report(scenario_json: &str, modes_list: &str, series: bool, decimate: usize) -> Result<String, JsValue> {
     let scenario = parse_scenario(scenario_json).map_err(invalid)?;

@@ -1,7 +1,8 @@
 //! The code's shape: no module of a crate imports one that imports it back (directly or round
 //! a longer loop), in every crate of the workspace. A module is a file (`a/b.rs` is `a::b`,
-//! `a/mod.rs` is `a`); an import is a `crate::a::b` path anywhere in it (its tests too). A
-//! module and the modules inside it are one room: a child naming its parent is not a loop.
+//! `a/mod.rs` is `a`); an import is a `crate::a::b` or `super::…` path anywhere in it (its
+//! tests too; `{…}` groups expanded). A module and the modules inside it are one room: a child
+//! naming its parent is not a loop.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};

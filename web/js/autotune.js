@@ -46,10 +46,14 @@ export function wireAutotune() {
 function request() {
   const free = [...$("at-free").querySelectorAll("input:checked")].map((b) => ({ path: b.value }));
   const x = $("at-x").value, y = $("at-y").value, aggregate = $("at-agg").value;
+  // The variations tuned over, from the tunables' table: the payload across its range (empty,
+  // half, full), or the speed a slider step of ±2 shown units (km/h) around the current one.
+  const { tunableDefs } = state.tables;
+  const payload = tunableDefs["payload.mass"], speed = tunableDefs["road.speed"];
   const vary = {
     one: [],
-    payload: [{ path: "payload.mass", values: [0, 2250, 4500] }],
-    speed: [{ path: "road.speed", values: [-2, 0, 2].map((dv) => Math.max(0.5, get(state.scenario, "road.speed") + dv / 3.6)) }],
+    payload: [{ path: payload.path, values: [0, 0.5, 1].map((f) => (payload.min + f * (payload.max - payload.min)) / payload.scale) }],
+    speed: [{ path: speed.path, values: [-2, 0, 2].map((dv) => Math.max(speed.min, get(state.scenario, speed.path) * speed.scale + dv) / speed.scale) }],
   }[$("at-set").value];
   // The population and the scalarisations are the core's defaults for the budget.
   const evals = Number($("at-evals").value);

@@ -286,10 +286,9 @@ function drawMeter(ctx, box, now, whole, dpr) {
   ctx.font = `${Math.round(size)}px system-ui, sans-serif`;
   ctx.fillStyle = "#334155";
   ctx.textBaseline = "middle";
-  const short = ["not", "a little", "fairly", "uncomf.", "very", "extremely"];
   bands.forEach((b, i) => {
     const mid = (Y(Math.max(0.1, b.from)) + Y(bands[i + 1]?.from ?? 4)) / 2;
-    ctx.fillText(short[i] ?? b.label, box.x + barW + 0.12 * size, mid);
+    ctx.fillText(b.short, box.x + barW + 0.12 * size, mid);
   });
   if (Number.isFinite(whole)) {
     ctx.strokeStyle = "#ffffff";

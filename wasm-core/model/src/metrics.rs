@@ -310,6 +310,8 @@ impl Metrics {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct ComfortBand {
     pub label: &'static str,
+    /// The label in a word or two, for a meter's scale.
+    pub short: &'static str,
     /// Lower bound of a_w, m/s² (inclusive).
     pub from: f64,
     /// Upper bound of a_w, m/s² (exclusive); None: no upper bound.
@@ -319,12 +321,12 @@ pub struct ComfortBand {
 /// Annex C's comfort scale, mildest first. The standard's bands overlap (0.5-0.63, 0.8-1,
 /// 1.25-1.6 and 2-2.5 m/s² each belong to two): [`comfort`] names both there.
 pub const COMFORT_BANDS: [ComfortBand; 6] = [
-    ComfortBand { label: "not uncomfortable", from: 0.0, to: Some(0.315) },
-    ComfortBand { label: "a little uncomfortable", from: 0.315, to: Some(0.63) },
-    ComfortBand { label: "fairly uncomfortable", from: 0.5, to: Some(1.0) },
-    ComfortBand { label: "uncomfortable", from: 0.8, to: Some(1.6) },
-    ComfortBand { label: "very uncomfortable", from: 1.25, to: Some(2.5) },
-    ComfortBand { label: "extremely uncomfortable", from: 2.0, to: None },
+    ComfortBand { label: "not uncomfortable", short: "not", from: 0.0, to: Some(0.315) },
+    ComfortBand { label: "a little uncomfortable", short: "a little", from: 0.315, to: Some(0.63) },
+    ComfortBand { label: "fairly uncomfortable", short: "fairly", from: 0.5, to: Some(1.0) },
+    ComfortBand { label: "uncomfortable", short: "uncomf.", from: 0.8, to: Some(1.6) },
+    ComfortBand { label: "very uncomfortable", short: "very", from: 1.25, to: Some(2.5) },
+    ComfortBand { label: "extremely uncomfortable", short: "extremely", from: 2.0, to: None },
 ];
 
 /// The likely reaction to a_w (m/s²) on Annex C's scale: one band's label, or "a little to

@@ -179,3 +179,50 @@ fn the_severe_bump_and_the_default_gains_of_sections_1_4_and_14_4() {
     );
     printed("§1.4", &[format!("(`ArcParams::default`): K_f = {k:.2e} V·s/Pa")]);
 }
+
+/// The linear design model's view of the default controller (§6.6): the least-damped pair's ζ
+/// at the default K_f, the open-loop boom pair's, the continuous loop's stability limit and the
+/// damping-optimal gain at the default τ.
+fn linear_view() -> (f64, f64, f64, f64, f64) {
+    use ridelab_analysis::design::{
+        closed_loop_poles, dominant_damping, hydraulic_plant, loop_transfer, root_locus, PlantMass,
+    };
+    use ridelab_model::scenario::FilterKind;
+    let s = Scenario::default();
+    let p = hydraulic_plant(&s, PlantMass::Reflected).unwrap();
+    let g = |tau: f64| loop_transfer(&p, &s, FilterKind::HighPass, tau, true);
+    let at = g(s.arc.filter_tau);
+    let zeta = |k: f64| dominant_damping(&closed_loop_poles(&at, k));
+    let stable = |k: f64| closed_loop_poles(&at, k).iter().all(|z| z.re < 0.0);
+    let (mut lo, mut hi) = (s.arc.filter_gain, 100.0 * s.arc.filter_gain);
+    assert!(stable(lo) && !stable(hi));
+    for _ in 0..60 {
+        let mid = (lo * hi).sqrt();
+        if stable(mid) {
+            lo = mid
+        } else {
+            hi = mid
+        }
+    }
+    let best = &root_locus(g, &[s.arc.filter_tau], 1e-11, 1e-5, 120)[0];
+    (zeta(s.arc.filter_gain), zeta(0.0), lo, best.best_gain, best.best_damping)
+}
+
+#[test]
+fn the_linear_view_of_the_default_controller_in_section_6_6_and_the_gate_of_6_4() {
+    let (z, z_open, limit, best, z_best) = linear_view();
+    let s = Scenario::default();
+    printed(
+        "§6.6",
+        &[
+            format!("the default K_f = {:.2e} V·s/Pa gives a stable loop", s.arc.filter_gain),
+            format!("least-damped pair has ζ ≈ {z:.2}"),
+            format!("the open-loop boom pair: ζ ≈ {z_open:.3}"),
+            format!("stability limit\nK_f ≈ {limit:.1e}"),
+            format!("damping-optimal gain at this τ is {best:.1e} V·s/Pa (ζ ≈ {z_best:.2})"),
+        ],
+    );
+    let gate = ridelab_model::control::PdGate::new(s.arc.threshold, s.arc.period, s.arc.sample_time);
+    let n = gate.period_samples as u32 + 1;
+    printed("§6.4", &[format!("the {n}st sample, {:.3} s after the last exceedance", n as f64 * s.arc.sample_time)]);
+}

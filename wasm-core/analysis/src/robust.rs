@@ -248,7 +248,10 @@ pub fn study(
 
 /// One sample's results: per mode (in the study's order), its metrics in
 /// [`ridelab_model::metrics::METRIC_NAMES`] order, or why the run failed.
-pub type Sample = Vec<Result<[f64; ridelab_model::metrics::METRIC_COUNT], String>>;
+pub type Sample = Vec<SampleRun>;
+
+/// One sample's run in one mode: its metrics in [`METRIC_NAMES`] order, or why it has none.
+pub type SampleRun = Result<[f64; METRIC_COUNT], String>;
 
 /// The scenarios of samples `range` (each drawn from its own index, so any range of a study
 /// gives the same draws as the whole), each validated; errors name `sample[i]`.
@@ -301,7 +304,7 @@ fn run_samples_with(
     sample_done: &(dyn Fn() + Sync),
 ) -> Vec<Sample> {
     let refs: Vec<&Scenario> = scenarios.iter().collect();
-    let cells: Vec<std::sync::Mutex<Option<Result<[f64; METRIC_COUNT], String>>>> =
+    let cells: Vec<std::sync::Mutex<Option<SampleRun>>> =
         (0..scenarios.len() * modes.len()).map(|_| std::sync::Mutex::new(None)).collect();
     ridelab_model::sim::run_batch(&refs, modes, cancel, |first, mode, outcomes| {
         let k = modes.iter().position(|m| *m == mode).expect("a mode of the study");

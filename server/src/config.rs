@@ -38,7 +38,8 @@ pub struct Config {
     /// Runs (`POST /api/runs`) computing at once (0: one per core); more wait in the run queue.
     #[arg(long, env = "RIDELAB_RUN_WORKERS", default_value_t = 0)]
     pub run_workers: usize,
-    /// Most runs waiting for a free worker; beyond it a run gets 429 with Retry-After.
+    /// Most runs waiting for a free worker (one client holds at most half of the places);
+    /// beyond it a run gets 429 with Retry-After.
     #[arg(long, env = "RIDELAB_MAX_QUEUED_RUNS", default_value_t = 64)]
     pub max_queued_runs: usize,
     /// Wall-clock limit of one run's computation, s: past it the run is stopped and answered 503.

@@ -1516,6 +1516,56 @@ async fn one_client_holds_a_share_of_the_queue_and_of_the_event_streams() {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn one_client_holds_a_share_of_the_run_queue() {
+    // Issue 29, point 9: one client could take every place in the run queue; now it holds at
+    // most half of them, and another client's run still waits its turn.
+    use tokio::io::{AsyncReadExt, AsyncWriteExt};
+    let config = Config { run_workers: 1, max_queued_runs: 2, run_cache_bytes: 0, ..Config::default() };
+    let addr = spawn_with(AppState::new(Db::memory().unwrap(), config), Default::default()).await;
+    // A run of about a second: 3 million plant steps, metrics only.
+    let run = |speed: f64| {
+        let body = json!({"preset": "case1", "set": {"sim.duration": 300.0, "sim.dt": 1e-4, "road.speed": speed},
+            "modes": ["none"], "series": false})
+        .to_string();
+        format!("POST /api/runs HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n\r\n{body}", body.len())
+    };
+    let send = |from: [u8; 4], request: String| async move {
+        let sock = tokio::net::TcpSocket::new_v4().unwrap();
+        sock.bind(std::net::SocketAddr::from((from, 0))).unwrap();
+        let mut c = sock.connect(addr).await.unwrap();
+        c.write_all(request.as_bytes()).await.unwrap();
+        c
+    };
+    let (a, b) = ([127, 0, 0, 1], [127, 0, 0, 2]);
+    // Client a: one run computing, one waiting (its share of the two places).
+    let computing = send(a, run(1.0)).await;
+    wait_until(addr, |h| h["runs"]["running"] == 1).await;
+    let waiting = send(a, run(1.1)).await;
+    wait_until(addr, |h| h["runs"]["waiting"] == 1).await;
+    // A third from a is refused at once, naming its share.
+    let (s, text, _) = http_from(a, addr, run(1.2)).await;
+    assert_eq!(s, 429, "{text}");
+    assert!(text.contains("its share"), "{text}");
+    // Another client's run takes the other place and is answered in its turn.
+    let mut other = send(b, run(1.3)).await;
+    let mut answer = String::new();
+    tokio::time::timeout(std::time::Duration::from_secs(60), other.read_to_string(&mut answer)).await.unwrap().unwrap();
+    assert!(answer.starts_with("HTTP/1.1 200"), "{}", &answer[..answer.len().min(300)]);
+    drop((computing, waiting));
+}
+
+async fn wait_until(addr: std::net::SocketAddr, ok: impl Fn(&Value) -> bool) {
+    for _ in 0..500 {
+        let (_, body) = http(addr, "GET", "/api/health", None).await;
+        if ok(&serde_json::from_str::<Value>(&body).unwrap()) {
+            return;
+        }
+        tokio::time::sleep(std::time::Duration::from_millis(10)).await;
+    }
+    panic!("the run queue never reached the state waited for");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn sigterm_with_a_calibration_and_a_tuning_running_exits_within_the_grace() {
     // Issue 29, point 10: with a calibration or tuning computing, the server exited 1 s past
     // its 3-s grace (the runtime waited for them); now they are stopped at the signal and

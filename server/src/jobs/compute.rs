@@ -3,7 +3,9 @@
 //! once with 429 and `Retry-After` instead of piling threads onto the cores. A run whose client goes away, or whose deadline passes, is told to
 //! stop ([`ridelab_model::sim::run_cancellable`]) and frees its slot within a few milliseconds.
 
+use crate::client::Client;
 use crate::error::ApiError;
+use crate::jobs::budget::CLIENT_SHARE;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
@@ -14,6 +16,8 @@ pub struct RunQueue {
     workers: usize,
     max_waiting: usize,
     waiting: AtomicUsize,
+    /// Runs waiting, by client: one client holds at most [`CLIENT_SHARE`] of the places.
+    waiting_by_client: std::sync::Mutex<std::collections::HashMap<Client, usize>>,
     running: Arc<AtomicUsize>,
     deadline: Duration,
 }
@@ -46,11 +50,22 @@ impl Drop for Running {
     }
 }
 
-struct Waiting<'a>(&'a AtomicUsize);
+/// A run's place in the wait: counted, in all and for its client, while it lives.
+struct Waiting<'a> {
+    queue: &'a RunQueue,
+    client: Client,
+}
 
 impl Drop for Waiting<'_> {
     fn drop(&mut self) {
-        self.0.fetch_sub(1, Ordering::Relaxed);
+        self.queue.waiting.fetch_sub(1, Ordering::Relaxed);
+        let mut by = self.queue.waiting_by_client.lock().unwrap();
+        if let Some(n) = by.get_mut(&self.client) {
+            *n -= 1;
+            if *n == 0 {
+                by.remove(&self.client);
+            }
+        }
     }
 }
 
@@ -63,6 +78,7 @@ impl RunQueue {
             workers,
             max_waiting,
             waiting: AtomicUsize::new(0),
+            waiting_by_client: Default::default(),
             running: Arc::new(AtomicUsize::new(0)),
             deadline,
         }
@@ -77,10 +93,16 @@ impl RunQueue {
         }
     }
 
-    /// Run `work` on a blocking thread once a slot is free, giving it a flag that is set when
-    /// this future is dropped (client gone) or the deadline passes. The deadline counts from
-    /// the start of the computation, not from the wait.
-    pub async fn run<T, F>(&self, work: F) -> Result<T, ApiError>
+    /// The places one client may hold in the wait: its share of them, at least one.
+    fn client_places(&self) -> usize {
+        ((CLIENT_SHARE * self.max_waiting as f64).floor() as usize).max(1)
+    }
+
+    /// Run `work` for `client` on a blocking thread once a slot is free, giving it a flag that
+    /// is set when this future is dropped (client gone) or the deadline passes. The deadline
+    /// counts from the start of the computation, not from the wait. A client that holds its
+    /// share of the wait already is refused (429), so that another still gets in.
+    pub async fn run<T, F>(&self, client: Client, work: F) -> Result<T, ApiError>
     where
         T: Send + 'static,
         F: FnOnce(&AtomicBool) -> T + Send + 'static,
@@ -88,8 +110,14 @@ impl RunQueue {
         let permit = match self.slots.clone().try_acquire_owned() {
             Ok(p) => p,
             Err(_) => {
+                let mine = {
+                    let mut by = self.waiting_by_client.lock().unwrap();
+                    let n = by.entry(client).or_insert(0);
+                    *n += 1;
+                    *n - 1
+                };
                 let before = self.waiting.fetch_add(1, Ordering::Relaxed);
-                let waiting = Waiting(&self.waiting);
+                let waiting = Waiting { queue: self, client };
                 if before >= self.max_waiting {
                     drop(waiting);
                     return Err(ApiError::Busy {
@@ -97,6 +125,17 @@ impl RunQueue {
                             "{} runs are computing and {} waiting, this server's limit (--max-queued-runs {}); \
                              try again shortly",
                             self.workers, before, self.max_waiting
+                        ),
+                        retry_after_s: 1,
+                    });
+                }
+                if mine >= self.client_places() {
+                    drop(waiting);
+                    return Err(ApiError::Busy {
+                        detail: format!(
+                            "this client has {mine} runs waiting, its share of this server's {} places \
+                             (--max-queued-runs); retry when they finish",
+                            self.max_waiting
                         ),
                         retry_after_s: 1,
                     });

@@ -16,6 +16,7 @@ pub const STUDY_RUN_LIMITS: f64 = 10.0;
 
 pub(crate) async fn create(
     State(st): State<AppState>,
+    client: crate::client::Client,
     ApiSourced(src, spec): ApiSourced<RobustSpec>,
 ) -> ApiResult<Json<RobustReport>> {
     let s = src.resolve(&st.db, "").await?;
@@ -38,7 +39,7 @@ pub(crate) async fn create(
     }
     let report = st
         .runs
-        .run(move |cancel| study_cancellable(&s, &spec, &|_, _| {}, Some(cancel)))
+        .run(client, move |cancel| study_cancellable(&s, &spec, &|_, _| {}, Some(cancel)))
         .await??
         .ok_or_else(|| ApiError::Deadline("the study was stopped".into()))?;
     Ok(Json(report))

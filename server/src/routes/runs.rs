@@ -47,6 +47,7 @@ pub struct RunOptions {
 
 pub(crate) async fn run(
     axum::extract::State(st): axum::extract::State<AppState>,
+    client: crate::client::Client,
     ApiSourced(src, req): ApiSourced<RunOptions>,
 ) -> ApiResult<impl IntoResponse> {
     let s = src.resolve(&st.db, "").await?;
@@ -99,7 +100,7 @@ pub(crate) async fn run(
             let (sc, ms, meas) = (s.clone(), missing.clone(), measured.clone());
             let fresh = st
                 .runs
-                .run(move |cancel| mode_parts(&sc, &ms, opts, meas.as_ref(), Some(cancel)))
+                .run(client, move |cancel| mode_parts(&sc, &ms, opts, meas.as_ref(), Some(cancel)))
                 .await?
                 .map_err(|e| ApiError::RunFailed(e.to_string()))?;
             let mut fresh = fresh.into_iter().map(Arc::new);

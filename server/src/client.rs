@@ -13,3 +13,10 @@ impl<S: Send + Sync> axum::extract::FromRequestParts<S> for Client {
         Ok(Client(parts.extensions.get::<axum::extract::ConnectInfo<std::net::SocketAddr>>().map(|c| c.0.ip())))
     }
 }
+
+impl Client {
+    /// What the store records as this client, writing with `quota` bytes at most.
+    pub fn writer(&self, quota: u64) -> crate::db::Writer {
+        crate::db::Writer { id: self.0.map(|ip| ip.to_string()).unwrap_or_default(), quota }
+    }
+}

@@ -58,6 +58,11 @@ pub struct Config {
     /// gap between its pieces is the connection's body timeout.
     #[arg(long = "body-deadline-secs", value_name = "SECS", env = "RIDELAB_BODY_DEADLINE_SECS", default_value_t = 30.0, value_parser = positive_seconds)]
     pub body_deadline_s: f64,
+    /// Most data one client (IP address) may store, MiB: its scenarios' revisions, its batches
+    /// (their result rows booked at acceptance) and its calibrations and tunings; past it a write
+    /// is refused with 507. Held in bytes.
+    #[arg(long = "max-stored-mib-per-client", value_name = "MIB", env = "RIDELAB_MAX_STORED_MIB_PER_CLIENT", default_value = "256", value_parser = mib_as_bytes)]
+    pub max_stored_bytes_per_client: u64,
     /// Most event streams open at once (their own budget, so that they cannot take the
     /// connections API requests need); beyond it 429.
     #[arg(long, env = "RIDELAB_MAX_EVENT_STREAMS", default_value_t = 64, value_parser = at_least_one)]

@@ -30,6 +30,9 @@ pub enum ApiError {
     /// The simulation itself failed (blow-up, piston out of stroke, no equilibrium).
     #[error("simulation failed: {0}")]
     RunFailed(String),
+    /// The client's storage quota would be passed.
+    #[error("{0}")]
+    Quota(String),
     /// Server is busy: a queue (runs or batch work) is full; try again after `retry_after_s`.
     #[error("{detail}")]
     Busy { detail: String, retry_after_s: u64 },
@@ -71,6 +74,7 @@ impl ApiError {
             ApiError::StaleRevision { .. } | ApiError::Conflict(_) => StatusCode::CONFLICT,
             ApiError::TooLarge(_) => StatusCode::PAYLOAD_TOO_LARGE,
             ApiError::Busy { .. } => StatusCode::TOO_MANY_REQUESTS,
+            ApiError::Quota(_) => StatusCode::INSUFFICIENT_STORAGE,
             ApiError::Deadline(_) => StatusCode::SERVICE_UNAVAILABLE,
             ApiError::Timeout(_) => StatusCode::REQUEST_TIMEOUT,
             ApiError::Forbidden(_) => StatusCode::FORBIDDEN,
@@ -91,6 +95,7 @@ impl ApiError {
             ApiError::Limit { .. } => "limit",
             ApiError::RunFailed(_) => "run-failed",
             ApiError::Busy { .. } => "busy",
+            ApiError::Quota(_) => "quota",
             ApiError::Deadline(_) => "deadline",
             ApiError::Timeout(_) => "timeout",
             ApiError::Forbidden(_) => "forbidden",
@@ -121,7 +126,10 @@ impl From<ridelab_analysis::sweep::SweepError> for ApiError {
 
 impl From<crate::db::StoreError> for ApiError {
     fn from(e: crate::db::StoreError) -> Self {
-        ApiError::Internal(e.to_string())
+        match e {
+            e @ crate::db::StoreError::Quota { .. } => ApiError::Quota(e.to_string()),
+            e => ApiError::Internal(e.to_string()),
+        }
     }
 }
 

@@ -1516,6 +1516,42 @@ async fn one_client_holds_a_share_of_the_queue_and_of_the_event_streams() {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn one_client_stores_at_most_its_quota_and_another_still_writes() {
+    // Issue 29, point 9: one client could write without bound (5.4 MB/s); now what each client
+    // stores is counted (revisions, batches with their rows booked, searches) and a write past
+    // its quota is refused with 507, nothing stored, while another client still writes.
+    let config = Config { max_stored_bytes_per_client: 60_000, ..Config::default() };
+    let addr = spawn_with(AppState::new(Db::memory().unwrap(), config), Default::default()).await;
+    let create = |name: &str| {
+        let body = json!({"name": name, "scenario": {"sim": {"duration": 10.0}}}).to_string();
+        format!("POST /api/scenarios HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n\r\n{body}", body.len())
+    };
+    let (a, b) = ([127, 0, 0, 1], [127, 0, 0, 2]);
+    let mut stored = 0;
+    let refused = loop {
+        let (s, text, _) = http_from(a, addr, create(&format!("a{stored}"))).await;
+        if s != 201 {
+            break text;
+        }
+        stored += 1;
+        assert!(stored < 100, "the quota never bound");
+    };
+    assert!(stored >= 2, "{stored} stored before the quota bound");
+    assert!(refused.starts_with("HTTP/1.1 507"), "{refused}");
+    assert!(refused.contains("application/problem+json") && refused.contains("quota"), "{refused}");
+    // Nothing of the refused write is stored; the other client is not held by a's quota.
+    let (_, page) = http(addr, "GET", "/api/scenarios?limit=500", None).await;
+    assert_eq!(serde_json::from_str::<Value>(&page).unwrap()["total"], stored);
+    let (s, text, _) = http_from(b, addr, create("b0")).await;
+    assert_eq!(s, 201, "{text}");
+    // A batch books its rows: one past the quota is refused before it is queued.
+    let batch = json!({"preset": "case1", "variants": (0..100).map(|i| json!({"road.speed": 1.0 + 0.01 * i as f64})).collect::<Vec<_>>()}).to_string();
+    let post = format!("POST /api/batches HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n\r\n{batch}", batch.len());
+    let (s, text, _) = http_from(b, addr, post).await;
+    assert_eq!(s, 507, "{text}");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn one_client_holds_a_share_of_the_run_queue() {
     // Issue 29, point 9: one client could take every place in the run queue; now it holds at
     // most half of them, and another client's run still waits its turn.

@@ -23,12 +23,23 @@ pub struct BatchRow {
 pub type ResultRow = (i64, String, String, Option<String>, Option<String>);
 
 /// Store a queued batch; its id.
-pub fn insert(c: &Connection, total: usize, request: &str, columns: &str) -> Result<i64, StoreError> {
-    c.execute(
-        "INSERT INTO batches (status, total, request, columns, model_version, created_at) VALUES ('queued', ?1, ?2, ?3, ?4, ?5)",
-        params![total as i64, request, columns, ridelab_model::MODEL_VERSION, now()],
+pub fn insert(
+    c: &mut Connection,
+    client: &super::Writer,
+    total: usize,
+    request: &str,
+    columns: &str,
+) -> Result<i64, StoreError> {
+    let tx = c.transaction()?;
+    let booked = (request.len() as i64).saturating_add((total as i64).saturating_mul(super::quota::ROW_BYTES));
+    super::quota::check(&tx, &client.id, booked, client.quota)?;
+    tx.execute(
+        "INSERT INTO batches (status, total, request, columns, model_version, created_at, client) VALUES ('queued', ?1, ?2, ?3, ?4, ?5, ?6)",
+        params![total as i64, request, columns, ridelab_model::MODEL_VERSION, now(), client.id],
     )?;
-    Ok(c.last_insert_rowid())
+    let id = tx.last_insert_rowid();
+    tx.commit()?;
+    Ok(id)
 }
 
 pub fn set_running(c: &Connection, id: i64) -> Result<(), StoreError> {

@@ -9,6 +9,7 @@
 //! [`Db::submit`]) and turn a `StoreError` into the API's error at the edge.
 
 pub mod batches;
+pub mod quota;
 pub mod scenarios;
 pub mod searches;
 
@@ -79,6 +80,15 @@ CREATE TABLE calibrations (
     r#"
 ALTER TABLE calibrations RENAME TO searches;
 ALTER TABLE searches ADD COLUMN kind TEXT NOT NULL DEFAULT 'calibration';
+"#,
+    // Who wrote each row (the client's IP address; '' before this), for the per-client quota.
+    r#"
+ALTER TABLE revisions ADD COLUMN client TEXT NOT NULL DEFAULT '';
+ALTER TABLE batches ADD COLUMN client TEXT NOT NULL DEFAULT '';
+ALTER TABLE searches ADD COLUMN client TEXT NOT NULL DEFAULT '';
+CREATE INDEX revisions_client ON revisions(client);
+CREATE INDEX batches_client ON batches(client);
+CREATE INDEX searches_client ON searches(client);
 "#,
 ];
 
@@ -198,6 +208,17 @@ pub enum StoreError {
     NoAnswer,
     #[error("a stored row is corrupt: {0}")]
     Corrupt(String),
+    /// The client's quota would be passed.
+    #[error("this client has stored {stored} bytes; this write would pass its quota of {limit} bytes (--max-stored-mib-per-client): delete what it no longer needs")]
+    Quota { stored: u64, limit: u64 },
+}
+
+/// Who writes a row, and the quota the write is checked against: the client's key (its IP
+/// address, '' for requests that came over no connection) and its limit, bytes.
+#[derive(Clone, Debug)]
+pub struct Writer {
+    pub id: String,
+    pub quota: u64,
 }
 
 /// Where a batch (or a calibration) is in its life; stored as its snake_case name.

@@ -102,8 +102,15 @@ pub struct RevisionInfo {
 }
 
 /// Store a new scenario as its revision 1 (`body`: the resolved scenario's JSON text).
-pub fn insert(c: &mut Connection, name: &str, description: &str, body: &str) -> Result<ScenarioSummary, StoreError> {
+pub fn insert(
+    c: &mut Connection,
+    client: &super::Writer,
+    name: &str,
+    description: &str,
+    body: &str,
+) -> Result<ScenarioSummary, StoreError> {
     let tx = c.transaction()?;
+    super::quota::check(&tx, &client.id, (name.len() + description.len() + body.len()) as i64, client.quota)?;
     let t = now();
     tx.execute(
         "INSERT INTO scenarios (name, description, latest_revision, created_at, updated_at) VALUES (?1, ?2, 1, ?3, ?3)",
@@ -111,9 +118,9 @@ pub fn insert(c: &mut Connection, name: &str, description: &str, body: &str) -> 
     )?;
     let id = tx.last_insert_rowid();
     tx.execute(
-        "INSERT INTO revisions (scenario_id, revision, name, description, body, model_version, created_at)
-         VALUES (?1, 1, ?2, ?3, ?4, ?5, ?6)",
-        params![id, name, description, body, ridelab_model::MODEL_VERSION, t],
+        "INSERT INTO revisions (scenario_id, revision, name, description, body, model_version, created_at, client)
+         VALUES (?1, 1, ?2, ?3, ?4, ?5, ?6, ?7)",
+        params![id, name, description, body, ridelab_model::MODEL_VERSION, t, client.id],
     )?;
     let summary = summary(&tx, id)?.ok_or_else(|| StoreError::Corrupt(format!("scenario {id} vanished")))?;
     tx.commit()?;
@@ -173,6 +180,7 @@ pub enum Updated {
 /// or description left None keeps the current one.
 pub fn update(
     c: &mut Connection,
+    client: &super::Writer,
     id: i64,
     revision: i64,
     name: Option<String>,
@@ -189,11 +197,12 @@ pub fn update(
     let name = name.unwrap_or(cur.name);
     let description = description.unwrap_or(cur.description);
     let next = cur.revision + 1;
+    super::quota::check(&tx, &client.id, (name.len() + description.len() + body.len()) as i64, client.quota)?;
     let t = now();
     tx.execute(
-        "INSERT INTO revisions (scenario_id, revision, name, description, body, model_version, created_at)
-         VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)",
-        params![id, next, name, description, body, ridelab_model::MODEL_VERSION, t],
+        "INSERT INTO revisions (scenario_id, revision, name, description, body, model_version, created_at, client)
+         VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8)",
+        params![id, next, name, description, body, ridelab_model::MODEL_VERSION, t, client.id],
     )?;
     tx.execute(
         "UPDATE scenarios SET name = ?2, description = ?3, latest_revision = ?4, updated_at = ?5 WHERE id = ?1",

@@ -44,13 +44,23 @@ pub struct SearchRow {
 }
 
 /// Store a queued search; its id and creation time.
-pub fn insert(c: &Connection, kind: Kind, request: &str, progress: &str) -> Result<(i64, String), StoreError> {
+pub fn insert(
+    c: &mut Connection,
+    client: &super::Writer,
+    kind: Kind,
+    request: &str,
+    progress: &str,
+) -> Result<(i64, String), StoreError> {
+    let tx = c.transaction()?;
+    super::quota::check(&tx, &client.id, (request.len() + progress.len()) as i64, client.quota)?;
     let t = now();
-    c.execute(
-        "INSERT INTO searches (kind, status, request, progress, model_version, created_at) VALUES (?1, 'queued', ?2, ?3, ?4, ?5)",
-        params![kind.name(), request, progress, ridelab_model::MODEL_VERSION, t],
+    tx.execute(
+        "INSERT INTO searches (kind, status, request, progress, model_version, created_at, client) VALUES (?1, 'queued', ?2, ?3, ?4, ?5, ?6)",
+        params![kind.name(), request, progress, ridelab_model::MODEL_VERSION, t, client.id],
     )?;
-    Ok((c.last_insert_rowid(), t))
+    let id = tx.last_insert_rowid();
+    tx.commit()?;
+    Ok((id, t))
 }
 
 pub fn set_running(c: &Connection, id: i64) -> Result<(), StoreError> {

@@ -102,7 +102,8 @@ pub(crate) async fn create(
     let request = json!({ "columns": columns, "modes": modes, "base": base });
     let cols = serde_json::to_string(&columns).map_err(ApiError::internal)?;
     let req_text = request.to_string();
-    let inserted = st.db.call(move |c| store::insert(c, total, &req_text, &cols)).await;
+    let writer = client.writer(st.config.max_stored_bytes_per_client);
+    let inserted = st.db.call(move |c| store::insert(c, &writer, total, &req_text, &cols)).await;
     // (On an error the booking is dropped, and its budget given back, with the request.)
     let id = inserted?;
     st.batches.start(id, variants, modes.clone(), booking);

@@ -226,6 +226,7 @@ fn problem_description(code: u16) -> &'static str {
         422 => "a field breaks its rule (each listed in `errors`), or the work exceeds a limit",
         429 => "a queue is full; retry after `Retry-After` seconds",
         503 => "the run passed the server's deadline",
+        507 => "this client's storage quota would be passed (--max-stored-mib-per-client)",
         _ => "problem",
     }
 }
@@ -351,7 +352,7 @@ pub fn table() -> Vec<Route> {
         post(super::scenarios::create),
         json!({"summary": "Store a new scenario (revision 1)", "requestBody": body("CreateScenario")}),
         ok(201, "created", r("ScenarioSummary")),
-        &[],
+        &[507],
     );
     add(
         "get",
@@ -368,7 +369,7 @@ pub fn table() -> Vec<Route> {
         json!({"summary": "Store a new revision (optimistic concurrency)", "parameters": [id.clone()],
         "requestBody": body("UpdateScenario")}),
         ok(200, "revised", r("ScenarioSummary")),
-        &[404, 409],
+        &[404, 409, 507],
     );
     add(
         "delete",
@@ -426,7 +427,7 @@ pub fn table() -> Vec<Route> {
         post(super::batches::create),
         json!({"summary": "Start a batch (variants or a full-factorial sweep)", "requestBody": body("BatchRequest")}),
         ok(202, "accepted", r("BatchAccepted")),
-        &[404, 429],
+        &[404, 429, 507],
     );
     add(
         "get",
@@ -503,7 +504,7 @@ pub fn table() -> Vec<Route> {
             },
             json!({"summary": start, "requestBody": body(&title("Request"))}),
             ok(202, "accepted", r(&title("Accepted"))),
-            &[404, 422, 429],
+            &[404, 422, 429, 507],
         );
         add(
             "get",

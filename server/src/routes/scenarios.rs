@@ -112,12 +112,14 @@ fn resolved(v: serde_json::Value) -> ApiResult<String> {
 
 pub(crate) async fn create(
     State(st): State<AppState>,
+    client: crate::client::Client,
     ApiJson(req): ApiJson<CreateScenario>,
 ) -> ApiResult<(StatusCode, Json<ScenarioSummary>)> {
     check_name(&req.name)?;
     check_description(&req.description)?;
     let body = resolved(req.scenario)?;
-    let summary = st.db.call(move |c| store::insert(c, &req.name, &req.description, &body)).await?;
+    let writer = client.writer(st.config.max_stored_bytes_per_client);
+    let summary = st.db.call(move |c| store::insert(c, &writer, &req.name, &req.description, &body)).await?;
     Ok((StatusCode::CREATED, Json(summary)))
 }
 
@@ -187,6 +189,7 @@ pub(crate) async fn revisions(
 
 pub(crate) async fn update(
     State(st): State<AppState>,
+    client: crate::client::Client,
     ApiPath(id): ApiPath<i64>,
     ApiJson(req): ApiJson<UpdateScenario>,
 ) -> ApiResult<Json<ScenarioSummary>> {
@@ -198,7 +201,8 @@ pub(crate) async fn update(
     }
     let body = resolved(req.scenario)?;
     let (revision, name, description) = (req.revision, req.name, req.description);
-    let summary = match st.db.call(move |c| store::update(c, id, revision, name, description, &body)).await? {
+    let writer = client.writer(st.config.max_stored_bytes_per_client);
+    let summary = match st.db.call(move |c| store::update(c, &writer, id, revision, name, description, &body)).await? {
         Updated::Stored(summary) => summary,
         Updated::NotFound => return Err(ApiError::NotFound(format!("scenario {id}"))),
         Updated::Stale { stated, latest } => return Err(ApiError::StaleRevision { stated, latest }),

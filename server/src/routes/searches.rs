@@ -41,7 +41,8 @@ pub async fn accept(st: &AppState, client: crate::client::Client, new: NewSearch
     let booking = st.budget.reserve(seconds, client)?;
     let progress = SearchProgress::queued(0, max_evaluations, detail.clone()).stored();
     let progress_text = progress.to_string();
-    let (id, created_at) = st.db.call(move |c| store::insert(c, kind, &request, &progress_text)).await?;
+    let writer = client.writer(st.config.max_stored_bytes_per_client);
+    let (id, created_at) = st.db.call(move |c| store::insert(c, &writer, kind, &request, &progress_text)).await?;
     st.searches.start(kind, SearchProgress::queued(id, max_evaluations, detail), work, booking);
     Ok(accepted(kind, id, progress, created_at))
 }

@@ -2,29 +2,30 @@
 //! transaction: one client cannot fill the disk for every other.
 
 use super::StoreError;
-use rusqlite::{params, Connection};
+use rusqlite::{params, Connection, OptionalExtension};
 
 /// Bytes one run's result row of a batch takes at most, about (its overrides and its metrics
-/// as JSON): what a batch books for each of its runs when it is accepted.
+/// as JSON): what a batch books for each of its runs when it is accepted (the store's triggers
+/// book the same; a test holds them together).
 pub const ROW_BYTES: i64 = 1024;
 
 /// What `client` has stored, bytes: its scenarios' revisions, its batches' requests and result
-/// rows (booked at acceptance), its calibrations' and tunings' requests and results.
+/// rows (booked at acceptance), its calibrations' and tunings' requests, progress and results.
+/// Kept as rows come and go by the store's triggers (migration 4), so a check costs one lookup.
 pub fn stored_by(c: &Connection, client: &str) -> Result<i64, StoreError> {
-    let revisions: i64 = c
-        .prepare_cached(
-            "SELECT COALESCE(SUM(LENGTH(body) + LENGTH(name) + LENGTH(description)), 0) FROM revisions WHERE client = ?1",
-        )?
-        .query_row(params![client], |r| r.get(0))?;
-    let batches: i64 = c
-        .prepare_cached("SELECT COALESCE(SUM(LENGTH(request) + total * ?2), 0) FROM batches WHERE client = ?1")?
-        .query_row(params![client, ROW_BYTES], |r| r.get(0))?;
-    let searches: i64 = c
-        .prepare_cached(
-            "SELECT COALESCE(SUM(LENGTH(request) + LENGTH(progress) + COALESCE(LENGTH(result), 0)), 0) FROM searches WHERE client = ?1",
-        )?
-        .query_row(params![client], |r| r.get(0))?;
-    Ok(revisions + batches + searches)
+    Ok(c.prepare_cached("SELECT bytes FROM client_usage WHERE client = ?1")?
+        .query_row(params![client], |r| r.get(0))
+        .optional()?
+        .unwrap_or(0))
+}
+
+/// The same figure summed from the rows themselves (what the triggers keep), for the tests.
+pub fn summed(c: &Connection, client: &str) -> Result<i64, StoreError> {
+    let one =
+        |sql: &str| -> Result<i64, StoreError> { Ok(c.query_row(sql, params![client, ROW_BYTES], |r| r.get(0))?) };
+    Ok(one("SELECT COALESCE(SUM(LENGTH(body) + LENGTH(name) + LENGTH(description)), 0) + 0 * ?2 FROM revisions WHERE client = ?1")?
+        + one("SELECT COALESCE(SUM(LENGTH(request) + total * ?2), 0) FROM batches WHERE client = ?1")?
+        + one("SELECT COALESCE(SUM(LENGTH(request) + LENGTH(progress) + COALESCE(LENGTH(result), 0)), 0) + 0 * ?2 FROM searches WHERE client = ?1")?)
 }
 
 /// Refuse `bytes` more for `client` when it would pass `limit` (`StoreError::Quota`).
@@ -34,4 +35,33 @@ pub fn check(c: &Connection, client: &str, bytes: i64, limit: u64) -> Result<(),
         return Err(StoreError::Quota { stored: stored as u64, limit });
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_kept_figure_is_the_rows_sum_as_rows_come_and_go() {
+        let db = crate::db::Db::memory().unwrap();
+        db.with(|c| {
+            let w = crate::db::Writer { id: "10.0.0.1".into(), quota: u64::MAX };
+            let s = crate::db::scenarios::insert(c, &w, "one", "", "{}")?;
+            crate::db::scenarios::update(c, &w, s.id, 1, None, Some("longer".into()), "{\"a\": 1}")?;
+            let b = crate::db::batches::insert(c, &w, 12, "{\"request\": true}", "[]")?;
+            let (q, _) = crate::db::searches::insert(c, &w, crate::db::searches::Kind::Tuning, "{}", "{\"p\": 0}")?;
+            crate::db::searches::finish(c, q, crate::db::Status::Done, Some("{\"front\": []}"), None)?;
+            assert_eq!(stored_by(c, &w.id)?, summed(c, &w.id)?);
+            assert!(stored_by(c, &w.id)? >= 12 * ROW_BYTES);
+            crate::db::scenarios::delete(c, s.id)?;
+            crate::db::batches::delete(c, b)?;
+            let revisions: i64 = c.query_row("SELECT COUNT(*) FROM revisions", [], |r| r.get(0))?;
+            assert_eq!(revisions, 0, "the scenario's revisions went with it");
+            assert_eq!(stored_by(c, &w.id)?, summed(c, &w.id)?);
+            assert!(stored_by(c, &w.id)? < ROW_BYTES, "the batch's booking given back");
+            assert_eq!(stored_by(c, "10.0.0.2")?, 0);
+            Ok::<_, StoreError>(())
+        })
+        .unwrap();
+    }
 }

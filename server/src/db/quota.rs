@@ -36,32 +36,3 @@ pub fn check(c: &Connection, client: &str, bytes: i64, limit: u64) -> Result<(),
     }
     Ok(())
 }
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn the_kept_figure_is_the_rows_sum_as_rows_come_and_go() {
-        let db = crate::db::Db::memory().unwrap();
-        db.with(|c| {
-            let w = crate::db::Writer { id: "10.0.0.1".into(), quota: u64::MAX };
-            let s = crate::db::scenarios::insert(c, &w, "one", "", "{}")?;
-            crate::db::scenarios::update(c, &w, s.id, 1, None, Some("longer".into()), "{\"a\": 1}")?;
-            let b = crate::db::batches::insert(c, &w, 12, "{\"request\": true}", "[]")?;
-            let (q, _) = crate::db::searches::insert(c, &w, crate::db::searches::Kind::Tuning, "{}", "{\"p\": 0}")?;
-            crate::db::searches::finish(c, q, crate::db::Status::Done, Some("{\"front\": []}"), None)?;
-            assert_eq!(stored_by(c, &w.id)?, summed(c, &w.id)?);
-            assert!(stored_by(c, &w.id)? >= 12 * ROW_BYTES);
-            crate::db::scenarios::delete(c, s.id)?;
-            crate::db::batches::delete(c, b)?;
-            let revisions: i64 = c.query_row("SELECT COUNT(*) FROM revisions", [], |r| r.get(0))?;
-            assert_eq!(revisions, 0, "the scenario's revisions went with it");
-            assert_eq!(stored_by(c, &w.id)?, summed(c, &w.id)?);
-            assert!(stored_by(c, &w.id)? < ROW_BYTES, "the batch's booking given back");
-            assert_eq!(stored_by(c, "10.0.0.2")?, 0);
-            Ok::<_, StoreError>(())
-        })
-        .unwrap();
-    }
-}

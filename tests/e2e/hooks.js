@@ -6,5 +6,8 @@ window.addEventListener("unhandledrejection", (e) => window.__errors.push(String
 const consoleError = console.error.bind(console);
 console.error = (...a) => { window.__errors.push(a.map(String).join(" ")); consoleError(...a); };
 Object.defineProperty(window, "__latency", {
+  configurable: true,
   get: () => performance.getEntriesByName("ridelab:update").map((e) => ({ total: e.duration, ...e.detail })),
+  // An older build (a benchmark's baseline) sets its own array: let it.
+  set(v) { Object.defineProperty(window, "__latency", { value: v, writable: true, configurable: true }); },
 });

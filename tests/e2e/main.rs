@@ -62,16 +62,25 @@ fn with_hooks(web: &std::path::Path) -> PathBuf {
             }
         }
     }
-    static N: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
-    let n = N.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let dir = std::env::temp_dir().join(format!("ridelab-e2e-web-{}-{n}", std::process::id()));
-    copy(web, &dir);
+    // One copy a run, under the target folder (made again each run, never left in /tmp).
+    static COPY: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    COPY.get_or_init(|| {
+        let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("e2e-web");
+        let _ = std::fs::remove_dir_all(&dir);
+        copy(web, &dir);
+        write_hooks(&dir);
+        dir
+    })
+    .clone()
+}
+
+/// The hooks' script, run first in the copy's page.
+fn write_hooks(dir: &std::path::Path) {
     let hooks = include_str!("hooks.js");
     let index = std::fs::read_to_string(dir.join("index.html")).unwrap();
     let at = index.find("</head>").expect("the page has a head");
     let index = format!("{}<script>\n{hooks}</script>\n{}", &index[..at], &index[at..]);
     std::fs::write(dir.join("index.html"), index).unwrap();
-    dir
 }
 
 /// The browsers the app is tested in.

@@ -165,6 +165,8 @@ function axisSI(ax) {
 }
 const shownValues = (ax) => axisSI(ax).map((v) => v * ax.def.scale);
 function rangeProblem(ax) {
+  const steps = ax.api.range.steps;
+  if (!Number.isInteger(steps) || steps < 2 || steps > 1000) return "steps must be a whole number from 2 to 1000";
   try {
     axisSI(ax);
     return null;

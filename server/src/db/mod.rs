@@ -86,38 +86,38 @@ ALTER TABLE searches ADD COLUMN kind TEXT NOT NULL DEFAULT 'calibration';
 ALTER TABLE revisions ADD COLUMN client TEXT NOT NULL DEFAULT '';
 ALTER TABLE batches ADD COLUMN client TEXT NOT NULL DEFAULT '';
 ALTER TABLE searches ADD COLUMN client TEXT NOT NULL DEFAULT '';
--- What each client stores, bytes, kept by triggers as rows come and go (db::quota; a batch
+-- What each client stores, bytes (LENGTH of a BLOB: bytes, not characters), kept by triggers as rows come and go (db::quota; a batch
 -- books 1024 bytes a run, quota::ROW_BYTES).
 CREATE TABLE client_usage (client TEXT PRIMARY KEY, bytes INTEGER NOT NULL);
 INSERT INTO client_usage (client, bytes) SELECT '',
-    (SELECT COALESCE(SUM(LENGTH(body) + LENGTH(name) + LENGTH(description)), 0) FROM revisions)
-  + (SELECT COALESCE(SUM(LENGTH(request) + total * 1024), 0) FROM batches)
-  + (SELECT COALESCE(SUM(LENGTH(request) + LENGTH(progress) + COALESCE(LENGTH(result), 0)), 0) FROM searches);
+    (SELECT COALESCE(SUM(LENGTH(CAST(body AS BLOB)) + LENGTH(CAST(name AS BLOB)) + LENGTH(CAST(description AS BLOB))), 0) FROM revisions)
+  + (SELECT COALESCE(SUM(LENGTH(CAST(request AS BLOB)) + total * 1024), 0) FROM batches)
+  + (SELECT COALESCE(SUM(LENGTH(CAST(request AS BLOB)) + LENGTH(CAST(progress AS BLOB)) + COALESCE(LENGTH(CAST(result AS BLOB)), 0)), 0) FROM searches);
 CREATE TRIGGER revisions_stored AFTER INSERT ON revisions BEGIN
-  INSERT INTO client_usage (client, bytes) VALUES (NEW.client, LENGTH(NEW.body) + LENGTH(NEW.name) + LENGTH(NEW.description))
+  INSERT INTO client_usage (client, bytes) VALUES (NEW.client, LENGTH(CAST(NEW.body AS BLOB)) + LENGTH(CAST(NEW.name AS BLOB)) + LENGTH(CAST(NEW.description AS BLOB)))
     ON CONFLICT(client) DO UPDATE SET bytes = bytes + excluded.bytes;
 END;
 CREATE TRIGGER revisions_freed AFTER DELETE ON revisions BEGIN
-  UPDATE client_usage SET bytes = bytes - (LENGTH(OLD.body) + LENGTH(OLD.name) + LENGTH(OLD.description)) WHERE client = OLD.client;
+  UPDATE client_usage SET bytes = bytes - (LENGTH(CAST(OLD.body AS BLOB)) + LENGTH(CAST(OLD.name AS BLOB)) + LENGTH(CAST(OLD.description AS BLOB))) WHERE client = OLD.client;
 END;
 CREATE TRIGGER batches_stored AFTER INSERT ON batches BEGIN
-  INSERT INTO client_usage (client, bytes) VALUES (NEW.client, LENGTH(NEW.request) + NEW.total * 1024)
+  INSERT INTO client_usage (client, bytes) VALUES (NEW.client, LENGTH(CAST(NEW.request AS BLOB)) + NEW.total * 1024)
     ON CONFLICT(client) DO UPDATE SET bytes = bytes + excluded.bytes;
 END;
 CREATE TRIGGER batches_freed AFTER DELETE ON batches BEGIN
-  UPDATE client_usage SET bytes = bytes - (LENGTH(OLD.request) + OLD.total * 1024) WHERE client = OLD.client;
+  UPDATE client_usage SET bytes = bytes - (LENGTH(CAST(OLD.request AS BLOB)) + OLD.total * 1024) WHERE client = OLD.client;
 END;
 CREATE TRIGGER searches_stored AFTER INSERT ON searches BEGIN
-  INSERT INTO client_usage (client, bytes) VALUES (NEW.client, LENGTH(NEW.request) + LENGTH(NEW.progress) + COALESCE(LENGTH(NEW.result), 0))
+  INSERT INTO client_usage (client, bytes) VALUES (NEW.client, LENGTH(CAST(NEW.request AS BLOB)) + LENGTH(CAST(NEW.progress AS BLOB)) + COALESCE(LENGTH(CAST(NEW.result AS BLOB)), 0))
     ON CONFLICT(client) DO UPDATE SET bytes = bytes + excluded.bytes;
 END;
 CREATE TRIGGER searches_changed AFTER UPDATE ON searches BEGIN
   UPDATE client_usage SET bytes = bytes
-    - (LENGTH(OLD.request) + LENGTH(OLD.progress) + COALESCE(LENGTH(OLD.result), 0))
-    + (LENGTH(NEW.request) + LENGTH(NEW.progress) + COALESCE(LENGTH(NEW.result), 0)) WHERE client = NEW.client;
+    - (LENGTH(CAST(OLD.request AS BLOB)) + LENGTH(CAST(OLD.progress AS BLOB)) + COALESCE(LENGTH(CAST(OLD.result AS BLOB)), 0))
+    + (LENGTH(CAST(NEW.request AS BLOB)) + LENGTH(CAST(NEW.progress AS BLOB)) + COALESCE(LENGTH(CAST(NEW.result AS BLOB)), 0)) WHERE client = NEW.client;
 END;
 CREATE TRIGGER searches_freed AFTER DELETE ON searches BEGIN
-  UPDATE client_usage SET bytes = bytes - (LENGTH(OLD.request) + LENGTH(OLD.progress) + COALESCE(LENGTH(OLD.result), 0)) WHERE client = OLD.client;
+  UPDATE client_usage SET bytes = bytes - (LENGTH(CAST(OLD.request AS BLOB)) + LENGTH(CAST(OLD.progress AS BLOB)) + COALESCE(LENGTH(CAST(OLD.result AS BLOB)), 0)) WHERE client = OLD.client;
 END;
 "#,
 ];

@@ -23,9 +23,9 @@ pub fn stored_by(c: &Connection, client: &str) -> Result<i64, StoreError> {
 pub fn summed(c: &Connection, client: &str) -> Result<i64, StoreError> {
     let one =
         |sql: &str| -> Result<i64, StoreError> { Ok(c.query_row(sql, params![client, ROW_BYTES], |r| r.get(0))?) };
-    Ok(one("SELECT COALESCE(SUM(LENGTH(body) + LENGTH(name) + LENGTH(description)), 0) + 0 * ?2 FROM revisions WHERE client = ?1")?
-        + one("SELECT COALESCE(SUM(LENGTH(request) + total * ?2), 0) FROM batches WHERE client = ?1")?
-        + one("SELECT COALESCE(SUM(LENGTH(request) + LENGTH(progress) + COALESCE(LENGTH(result), 0)), 0) + 0 * ?2 FROM searches WHERE client = ?1")?)
+    Ok(one("SELECT COALESCE(SUM(LENGTH(CAST(body AS BLOB)) + LENGTH(CAST(name AS BLOB)) + LENGTH(CAST(description AS BLOB))), 0) + 0 * ?2 FROM revisions WHERE client = ?1")?
+        + one("SELECT COALESCE(SUM(LENGTH(CAST(request AS BLOB)) + total * ?2), 0) FROM batches WHERE client = ?1")?
+        + one("SELECT COALESCE(SUM(LENGTH(CAST(request AS BLOB)) + LENGTH(CAST(progress AS BLOB)) + COALESCE(LENGTH(CAST(result AS BLOB)), 0)), 0) + 0 * ?2 FROM searches WHERE client = ?1")?)
 }
 
 /// Refuse `bytes` more for `client` when it would pass `limit` (`StoreError::Quota`).

@@ -280,7 +280,8 @@ fn draws(
         .collect()
 }
 
-/// Run samples in every mode, in ensembles of four lanes (bit for bit their single runs).
+/// Run samples in every mode (each once, in order), in ensembles of four lanes (bit for bit
+/// their single runs).
 pub fn run_samples(scenarios: &[Scenario], modes: &[Mode]) -> Vec<Sample> {
     run_samples_cancellable(scenarios, modes, None)
 }
@@ -303,6 +304,8 @@ fn run_samples_with(
     cancel: Option<&std::sync::atomic::AtomicBool>,
     sample_done: &(dyn Fn() + Sync),
 ) -> Vec<Sample> {
+    // Each mode once: a sample's results are one per mode, found by the mode's place.
+    let modes = &Mode::unique(modes.to_vec());
     let refs: Vec<&Scenario> = scenarios.iter().collect();
     let cells: Vec<std::sync::Mutex<Option<SampleRun>>> =
         (0..scenarios.len() * modes.len()).map(|_| std::sync::Mutex::new(None)).collect();

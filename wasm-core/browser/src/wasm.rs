@@ -226,6 +226,15 @@ pub fn format_number(v: f64, digits: usize) -> String {
 /// the field (`range` or `range.steps`) and the rule.
 #[wasm_bindgen(js_name = sweepValues)]
 pub fn sweep_values(start: f64, stop: f64, steps: usize, log: bool) -> Result<Vec<f64>, JsValue> {
+    // The server counts a sweep before it expands it; one axis here is held to its variants' limit.
+    if steps > 20_000 {
+        let rule = "must be at most 20000 (a batch's variants)";
+        return Err(error(
+            "invalid_range",
+            &format!("range.steps: {rule}"),
+            &[FieldError { path: "range.steps".into(), rule: rule.into() }],
+        ));
+    }
     ridelab_analysis::sweep::range_values(&ridelab_analysis::sweep::SweepRange { start, stop, steps, log }).map_err(
         |(field, rule)| {
             let path = if field.is_empty() { "range".to_string() } else { format!("range.{field}") };

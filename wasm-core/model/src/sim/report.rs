@@ -89,15 +89,19 @@ impl ReportOptions {
 /// equal keys have equal parts: the one reuse rule of the browser's session and the server's
 /// cache.
 pub fn part_key(s: &Scenario, mode: Mode, opts: ReportOptions, measured: Option<&Measured>) -> String {
-    let decimate = if opts.series { opts.decimate } else { 1 };
-    serde_json::to_string(&(&s.for_mode(mode), mode, opts.series, decimate, measured, opts.spectra))
-        .expect("a scenario and a measured run serialize")
+    key(&(&s.for_mode(mode), mode), opts, measured)
 }
 
 /// The key of a whole report: the scenario, the modes, the options and the measured run.
 pub fn report_key(s: &Scenario, modes: &[Mode], opts: ReportOptions, measured: Option<&Measured>) -> String {
+    key(&(s, modes), opts, measured)
+}
+
+/// A key of `what` under `opts` and the measured run: the decimation counts only with series
+/// (without them the output does not depend on it).
+fn key(what: &impl Serialize, opts: ReportOptions, measured: Option<&Measured>) -> String {
     let decimate = if opts.series { opts.decimate } else { 1 };
-    serde_json::to_string(&(s, modes, opts.series, decimate, measured, opts.spectra))
+    serde_json::to_string(&(what, opts.series, decimate, measured, opts.spectra))
         .expect("a scenario and a measured run serialize")
 }
 

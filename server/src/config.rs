@@ -54,6 +54,12 @@ pub struct Config {
     /// computation). Held in bytes.
     #[arg(long = "run-cache-mib", value_name = "MIB", env = "RIDELAB_RUN_CACHE_MIB", default_value = "64", value_parser = mib_as_bytes)]
     pub run_cache_bytes: u64,
+    /// Memory for run answers, MiB: computing, or waiting for their clients to read them. A
+    /// run books its answer's bound (its series as numbers and as JSON) before it computes and
+    /// gives back what the answer does not use; runs beyond it wait in the run queue, and one
+    /// whose bound exceeds it all is refused (422). Held in bytes.
+    #[arg(long = "max-answer-mib", value_name = "MIB", env = "RIDELAB_MAX_ANSWER_MIB", default_value = "1024", value_parser = mib_as_bytes)]
+    pub max_answer_bytes: u64,
     /// Seconds a whole request body may take to arrive (however it is dripped), then 408; the
     /// gap between its pieces is the connection's body timeout.
     #[arg(long = "body-deadline-secs", value_name = "SECS", env = "RIDELAB_BODY_DEADLINE_SECS", default_value_t = 30.0, value_parser = positive_seconds)]

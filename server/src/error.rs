@@ -54,6 +54,10 @@ pub enum ApiError {
     /// The body's media type is not JSON.
     #[error("{0}")]
     UnsupportedMediaType(String),
+    /// A request head the HTTP parser would not take (400), its target too long (414) or its
+    /// head too large (431): answered by [`crate::heads`], the connection then closed.
+    #[error("{detail}")]
+    BadHead { status: StatusCode, detail: String },
     /// Something broke inside; logged, never described to the client.
     #[error("internal error")]
     Internal(String),
@@ -81,6 +85,7 @@ impl ApiError {
             ApiError::BadPath(_) => StatusCode::BAD_REQUEST,
             ApiError::MethodNotAllowed(_) => StatusCode::METHOD_NOT_ALLOWED,
             ApiError::UnsupportedMediaType(_) => StatusCode::UNSUPPORTED_MEDIA_TYPE,
+            ApiError::BadHead { status, .. } => *status,
             ApiError::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
         }
     }
@@ -102,6 +107,11 @@ impl ApiError {
             ApiError::BadPath(_) => "bad-path",
             ApiError::MethodNotAllowed(_) => "method-not-allowed",
             ApiError::UnsupportedMediaType(_) => "unsupported-media-type",
+            ApiError::BadHead { status, .. } => match *status {
+                StatusCode::URI_TOO_LONG => "uri-too-long",
+                StatusCode::REQUEST_HEADER_FIELDS_TOO_LARGE => "head-too-large",
+                _ => "bad-request",
+            },
             ApiError::Internal(_) => "internal",
         }
     }

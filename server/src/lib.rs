@@ -8,6 +8,7 @@ pub mod db;
 pub mod error;
 pub mod extract;
 pub mod guard;
+pub mod heads;
 pub mod jobs;
 pub mod limits;
 pub mod routes;

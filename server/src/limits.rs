@@ -27,14 +27,15 @@ impl RunCost {
     }
 }
 
-/// Check `s` run in `modes` modes against the per-run limits (`series`: its series are kept),
+/// Check `s` run in `modes` modes against the per-run limits (`series`: its series are kept,
+/// with what else a client could do about too many samples, appended to the message),
 /// naming the field `{prefix}sim.duration`, `sim.dt` or `sim.output_dt`, and `what` the
 /// scenario is in the message when it is one of a job's ("" for a run's own).
 pub fn check_run(
     config: &Config,
     s: &Scenario,
     modes: usize,
-    series: bool,
+    series: Option<&str>,
     prefix: &str,
     what: &str,
 ) -> ApiResult<RunCost> {
@@ -58,19 +59,29 @@ pub fn check_run(
             ),
         });
     }
-    if series && c.samples > config.max_output_samples as f64 {
+    if let Some(hint) = series.filter(|_| c.samples > config.max_output_samples as f64) {
         return Err(ApiError::Limit {
             path: format!("{prefix}sim.output_dt"),
             detail: format!(
                 "{:.0} output samples (duration/output_dt + 1, × modes){of} exceed this server's limit of {}; \
-                 raise sim.output_dt{}",
-                c.samples,
-                config.max_output_samples,
-                if what.is_empty() { " or ask for \"series\": false" } else { "" }
+                 raise sim.output_dt{hint}",
+                c.samples, config.max_output_samples
             ),
         });
     }
     Ok(c)
+}
+
+/// The most bytes a run's answer can take while it is made and sent (`series`: its series are
+/// kept): each kept sample of each series as an f64 (8 bytes) and as JSON (at most 25: sign,
+/// 17 digits, point, exponent and comma), one column more for the spectra (at most half a
+/// record's samples in each of its four arrays), the measured run's text twice (read and
+/// echoed), and 64 KiB a mode for the scenario, metrics and names.
+pub fn answer_bound(cost: RunCost, modes: usize, series: bool, measured_bytes: usize) -> u64 {
+    const PER_VALUE: f64 = 8.0 + 25.0;
+    let columns = (ridelab_model::series::UNITS.len() + 1) as f64;
+    let kept = if series { cost.samples * columns * PER_VALUE } else { 0.0 };
+    (kept + 2.0 * measured_bytes as f64 + 65_536.0 * modes as f64).ceil() as u64
 }
 
 /// Check a job's total plant steps against the queue's limit (`--max-queued-steps`).

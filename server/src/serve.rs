@@ -129,10 +129,14 @@ pub async fn serve_on(
             router.clone(),
             axum::extract::ConnectInfo(peer),
         ));
+        // A head hyper's parser would refuse is answered with problem+json instead.
+        let refusals = Arc::new(crate::heads::Refusals::default());
+        let service = crate::heads::Answering::new(service, refusals.clone());
+        let io = crate::heads::CheckedHeads::new(WriteDeadline::new(stream, limits.write_timeout), refusals);
         let conn = hyper::server::conn::http1::Builder::new()
             .timer(TokioTimer::new())
             .header_read_timeout(limits.header_timeout)
-            .serve_connection(TokioIo::new(WriteDeadline::new(stream, limits.write_timeout)), service);
+            .serve_connection(TokioIo::new(io), service);
         let conn = graceful.watch(conn);
         tokio::spawn(async move {
             if let Err(e) = conn.await {

@@ -62,6 +62,7 @@ impl AppState {
             config.run_workers,
             config.max_queued_runs,
             std::time::Duration::from_secs_f64(config.run_deadline_s),
+            config.max_answer_bytes,
         ));
         let searches = Arc::new(crate::jobs::search::SearchManager::new(db.clone(), batches.workers()));
         let streams = Arc::new(crate::jobs::streams::StreamBudget::new(

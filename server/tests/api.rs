@@ -932,6 +932,20 @@ async fn a_requests_cost_is_checked_before_anything_is_allocated() {
     let (st, _, v) = call(&app, "POST", "/api/runs", Some(body)).await;
     assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY, "{v}");
     assert!(v["detail"].as_str().unwrap().contains("output samples"), "{v}");
+    assert!(v["detail"].as_str().unwrap().contains("\"series\": false"), "the way out named: {v}");
+    // The spectra keep the series whatever `series` says: no way out through it.
+    let body = json!({"preset": "case1", "series": false, "spectra": 8,
+        "set": {"sim.duration": 600, "sim.dt": 0.0005, "sim.output_dt": 0.0005}});
+    let (st, _, v) = call(&app, "POST", "/api/runs", Some(body)).await;
+    assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY, "{v}");
+    assert!(!v["detail"].as_str().unwrap().contains("series"), "{v}");
+    // An answer larger than the room for answers: refused, naming what to raise.
+    let small = api(AppState::new(Db::memory().unwrap(), Config { max_answer_bytes: 16 << 20, ..Config::default() }));
+    let body = json!({"preset": "case1", "set": {"sim.duration": 100, "sim.dt": 0.0005, "sim.output_dt": 0.0005}});
+    let (st, _, v) = call(&small, "POST", "/api/runs", Some(body)).await;
+    assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY, "{v}");
+    assert_eq!(v["errors"][0]["path"], "scenario.sim.output_dt", "{v}");
+    assert!(v["detail"].as_str().unwrap().contains("--max-answer-mib"), "{v}");
     // One variant past a run's step limit (6e7 steps, within the batch's 2e8): refused as a
     // run of its own would be.
     let body =
@@ -1243,6 +1257,47 @@ async fn read_until_closed(s: &mut tokio::net::TcpStream, secs: f64) -> Option<S
             Ok(Ok(n)) => got.extend_from_slice(&buf[..n]),
         }
     }
+}
+
+#[tokio::test]
+async fn heads_the_http_parser_refuses_get_problem_json_in_order() {
+    use tokio::io::AsyncWriteExt;
+    // Issue 29, point 11: hyper answered these itself, with bodiless 400, 414 and 431.
+    let addr = spawn(state()).await;
+    let cases = [
+        (format!("GET /{} HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n", "a".repeat(20_000)), 414, "/problems/uri-too-long"),
+        (format!("GET / HTTP/1.1\r\n{}\r\n", "X-A: b\r\n".repeat(101)), 431, "/problems/head-too-large"),
+        (format!("GET / HTTP/1.1\r\nX-A: {}\r\n\r\n", "b".repeat(70_000)), 431, "/problems/head-too-large"),
+        ("GET / HTTP/2.0\r\n\r\n".into(), 400, "/problems/bad-request"),
+        ("GET /api/health HTTP/1.1\r\nBad Name: v\r\n\r\n".into(), 400, "/problems/bad-request"),
+        // After a good request on the same connection: its answer first, then the problem.
+        (
+            "GET /api/health HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\nG@T / HTTP/1.1\r\n\r\n".into(),
+            400,
+            "/problems/bad-request",
+        ),
+    ];
+    for (request, status, kind) in cases {
+        let mut s = tokio::net::TcpStream::connect(addr).await.unwrap();
+        s.write_all(request.as_bytes()).await.unwrap();
+        let got = read_until_closed(&mut s, 5.0).await.expect("answered and closed");
+        let answers: Vec<&str> = got.split("HTTP/1.1 ").skip(1).collect();
+        let last = answers.last().unwrap_or_else(|| panic!("no answer: {got:?}"));
+        if request.matches("HTTP/1.1").count() == 2 {
+            assert_eq!(answers.len(), 2, "{got}");
+            assert!(answers[0].starts_with("200 ") && answers[0].contains("\"model_version\""), "{got}");
+        }
+        assert!(last.starts_with(&format!("{status} ")), "{got}");
+        let (head, body) = last.split_once("\r\n\r\n").unwrap();
+        let head = head.to_ascii_lowercase();
+        assert!(head.contains("content-type: application/problem+json"), "{head}");
+        assert!(head.contains("connection: close"), "{head}");
+        let problem: Value = serde_json::from_str(body).unwrap();
+        assert_eq!((problem["status"].as_u64(), problem["type"].as_str()), (Some(status), Some(kind)), "{problem}");
+        assert!(!problem["detail"].as_str().unwrap().is_empty());
+    }
+    // The server still answers.
+    assert_eq!(http(addr, "GET", "/api/health", None).await.0, 200);
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -1783,12 +1838,20 @@ struct Served {
 
 impl Served {
     async fn start(name: &str, args: &[&str]) -> Served {
+        Served::start_within(name, None, args).await
+    }
+
+    /// Started with at most `address_space_gib` GiB of address space (`ulimit -v`), if given:
+    /// an allocation past it fails, and Rust aborts the process.
+    async fn start_within(name: &str, address_space_gib: Option<u64>, args: &[&str]) -> Served {
         let dir = std::env::temp_dir().join(format!("ridelab-{name}-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).unwrap();
         let port = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
         let addr: std::net::SocketAddr = format!("127.0.0.1:{port}").parse().unwrap();
-        let child = std::process::Command::new(env!("CARGO_BIN_EXE_ridelab"))
+        let limit = address_space_gib.map_or("unlimited".to_string(), |g| (g << 20).to_string());
+        let child = std::process::Command::new("sh")
+            .args(["-c", &format!("ulimit -v {limit} && exec \"$0\" \"$@\""), env!("CARGO_BIN_EXE_ridelab")])
             .args(["serve", "--bind", &addr.to_string(), "--db"])
             .arg(dir.join("ridelab.db"))
             .args(args)
@@ -1799,6 +1862,17 @@ impl Served {
         let s = Served { child, addr, dir };
         s.wait_until_up().await;
         s
+    }
+
+    /// The server's peak resident memory so far, bytes (VmHWM).
+    fn peak_rss(&self) -> u64 {
+        let status = std::fs::read_to_string(format!("/proc/{}/status", self.child.id())).unwrap();
+        let kib: u64 = status
+            .lines()
+            .find_map(|l| l.strip_prefix("VmHWM:"))
+            .and_then(|v| v.trim().trim_end_matches("kB").trim().parse().ok())
+            .expect("VmHWM in /proc/PID/status");
+        kib << 10
     }
 
     /// Wait for `/api/health` to answer (10 s at most).
@@ -1852,25 +1926,8 @@ async fn schemathesis_finds_no_failure_against_the_openapi_document() {
 async fn under_an_address_space_limit_every_costly_request_is_a_quick_4xx_and_the_server_lives() {
     // The server process gets 2 GiB of address space (`ulimit -v`): any of the requests below
     // used to reserve 3-7 GB or abort on allocation.
-    let dir = std::env::temp_dir().join(format!("ridelab-rlimit-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    let port = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
-    let addr: std::net::SocketAddr = format!("127.0.0.1:{port}").parse().unwrap();
-    let script = format!(
-        "ulimit -v {} && exec '{}' serve --bind {addr} --db '{}'",
-        2u64 << 20,
-        env!("CARGO_BIN_EXE_ridelab"),
-        dir.join("ridelab.db").display()
-    );
-    let child = std::process::Command::new("sh")
-        .args(["-c", &script])
-        .env("RUST_LOG", "warn")
-        .stdout(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut served = Served { child, addr, dir };
-    served.wait_until_up().await;
+    let mut served = Served::start_within("rlimit", Some(2), &[]).await;
+    let addr = served.addr;
     let sweep = |steps: Value| json!({"preset": "case1", "modes": ["none"], "sweep": [{"path": "arc.kp", "range": {"start": 0, "stop": 1, "steps": steps}}]});
     let costly: Vec<(&str, Value)> = vec![
         ("/api/batches", sweep(json!(1099511627776u64))),
@@ -1925,6 +1982,71 @@ async fn under_an_address_space_limit_every_costly_request_is_a_quick_4xx_and_th
     // Still alive, and still serving.
     let (s, _) = client.request("GET", "/api/health", None).await.unwrap();
     assert_eq!(s, 200);
+    assert!(served.child.try_wait().unwrap().is_none(), "the server exited");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn clients_that_do_not_read_their_answers_cannot_pile_them_up() {
+    use tokio::io::AsyncWriteExt;
+    // Issue 29, point 6: 24 clients posting 1 M-sample runs (about 210 MB of JSON each) and
+    // never reading held every answer for the write timeout; 16 of them held 4.2 GB and the
+    // server aborted under a 4 GiB address limit. Answers now book their room first.
+    let mut served = Served::start_within("answers", Some(4), &[]).await;
+    let health = |addr| async move {
+        let t0 = std::time::Instant::now();
+        let got =
+            tokio::time::timeout(std::time::Duration::from_secs(1), client::request(addr, "GET", "/api/health", None))
+                .await
+                .unwrap_or_else(|_| panic!("/api/health took more than 1 s"));
+        let (status, body) = got.unwrap();
+        assert_eq!(status, 200, "{body}");
+        let runs = serde_json::from_str::<Value>(&body).unwrap()["runs"].clone();
+        assert!(runs["answer_bytes_held"].as_u64().unwrap() <= runs["answer_bytes_max"].as_u64().unwrap(), "{runs}");
+        (runs, t0.elapsed())
+    };
+    let max = health(served.addr).await.0["answer_bytes_max"].as_u64().unwrap();
+    assert_eq!(max, 1 << 30, "the default budget");
+    let mut lazy = Vec::new();
+    for i in 0..24 {
+        // Distinct requests (no shared computation), each just under the sample limit.
+        let body = json!({"preset": "case1", "set": {"sim.duration": 9.99 - 0.01 * i as f64, "sim.dt": 1e-5, "sim.output_dt": 1e-5}})
+            .to_string();
+        let mut s = tokio::net::TcpStream::connect(served.addr).await.unwrap();
+        s.write_all(
+            format!("POST /api/runs HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\nContent-Length: {}\r\n\r\n{body}", body.len())
+                .as_bytes(),
+        )
+        .await
+        .unwrap();
+        lazy.push(s);
+    }
+    // Long enough for the two workers to have computed far more than the budget holds.
+    let mut most_held = 0;
+    let t0 = std::time::Instant::now();
+    let mut runs = Value::Null;
+    while t0.elapsed() < std::time::Duration::from_secs(12) {
+        runs = health(served.addr).await.0;
+        most_held = most_held.max(runs["answer_bytes_held"].as_u64().unwrap());
+        assert!(served.child.try_wait().unwrap().is_none(), "the server exited");
+        tokio::time::sleep(std::time::Duration::from_millis(200)).await;
+    }
+    assert!(most_held > max / 2, "the answers used the budget: {most_held} of {max} bytes");
+    // The workers are free, and the rest wait for room: the budget, not the workers, holds them.
+    assert_eq!(runs["running"], 0, "{runs}");
+    assert!(runs["waiting"].as_u64().unwrap() >= 16, "{runs}");
+    let peak = served.peak_rss();
+    assert!(peak < max + (512 << 20), "peak resident memory {} MiB", peak >> 20);
+    // Hung up: the waiting runs leave the queue, the held answers are freed.
+    drop(lazy);
+    let t0 = std::time::Instant::now();
+    loop {
+        let runs = health(served.addr).await.0;
+        if runs["answer_bytes_held"] == 0 && runs["waiting"] == 0 && runs["running"] == 0 {
+            break;
+        }
+        assert!(t0.elapsed() < std::time::Duration::from_secs(5), "still held after the clients left: {runs}");
+        tokio::time::sleep(std::time::Duration::from_millis(50)).await;
+    }
     assert!(served.child.try_wait().unwrap().is_none(), "the server exited");
 }
 

@@ -1,7 +1,13 @@
 //! The bounded compute queue for single runs (`POST /api/runs`): at most `workers` runs
 //! compute at once, at most `max_waiting` wait for a slot, and anything beyond is refused at
-//! once with 429 and `Retry-After` instead of piling threads onto the cores. A run whose client goes away, or whose deadline passes, is told to
-//! stop ([`ridelab_model::sim::run_cancellable`]) and frees its slot within a few milliseconds.
+//! once with 429 and `Retry-After` instead of piling threads onto the cores. A run whose
+//! client goes away, or whose deadline passes, is told to stop
+//! ([`ridelab_model::sim::run_cancellable`]) and frees its slot within a few milliseconds.
+//!
+//! Answers are bounded too: a run books its answer's bound in the answer budget before it
+//! computes ([`AnswerBooking`]), keeps what its answer takes, and gives that back when the
+//! answer has been sent or its connection dropped; so clients that do not read cannot pile
+//! answers up in memory, and runs wait for room instead.
 
 use crate::client::Client;
 use crate::error::ApiError;
@@ -13,6 +19,9 @@ use tokio::sync::Semaphore;
 
 pub struct RunQueue {
     slots: Arc<Semaphore>,
+    /// The answer budget, in KiB (a semaphore's permits; one booking takes at most u32::MAX).
+    answers: Arc<Semaphore>,
+    answers_kib: usize,
     workers: usize,
     max_waiting: usize,
     waiting: AtomicUsize,
@@ -29,6 +38,29 @@ pub struct QueueState {
     pub waiting: usize,
     pub workers: usize,
     pub max_waiting: usize,
+    /// Bytes of run answers booked now (computing, or not yet read by their clients).
+    pub answer_bytes_held: u64,
+    /// The answer budget, bytes (`--max-answer-mib`).
+    pub answer_bytes_max: u64,
+}
+
+/// A run's room in the answer budget, given back when dropped (with the response body that
+/// carries it, once sent or its connection dropped).
+pub struct AnswerBooking(tokio::sync::OwnedSemaphorePermit);
+
+impl AnswerBooking {
+    /// Keep only `bytes` (what the answer turned out to take; never more than booked).
+    pub fn keep(&mut self, bytes: usize) {
+        let kib = bytes.div_ceil(1024).max(1);
+        let over = self.0.num_permits().saturating_sub(kib);
+        if over > 0 {
+            drop(self.0.split(over));
+        }
+    }
+}
+
+fn kib(bytes: u64) -> u32 {
+    bytes.div_ceil(1024).max(1).try_into().unwrap_or(u32::MAX)
 }
 
 /// Sets the cancel flag when dropped: the handler's future is dropped when the client
@@ -70,11 +102,14 @@ impl Drop for Waiting<'_> {
 }
 
 impl RunQueue {
-    /// `workers` 0: one per core.
-    pub fn new(workers: usize, max_waiting: usize, deadline: Duration) -> RunQueue {
+    /// `workers` 0: one per core; `answer_bytes`: the answer budget.
+    pub fn new(workers: usize, max_waiting: usize, deadline: Duration, answer_bytes: u64) -> RunQueue {
         let workers = crate::config::workers_or_cores(workers);
+        let answers_kib = (answer_bytes / 1024).min(Semaphore::MAX_PERMITS as u64) as usize;
         RunQueue {
             slots: Arc::new(Semaphore::new(workers)),
+            answers: Arc::new(Semaphore::new(answers_kib)),
+            answers_kib,
             workers,
             max_waiting,
             waiting: AtomicUsize::new(0),
@@ -90,7 +125,14 @@ impl RunQueue {
             waiting: self.waiting.load(Ordering::Relaxed),
             workers: self.workers,
             max_waiting: self.max_waiting,
+            answer_bytes_held: (self.answers_kib - self.answers.available_permits()) as u64 * 1024,
+            answer_bytes_max: self.answers_kib as u64 * 1024,
         }
+    }
+
+    /// Whether an answer of at most `bytes` can ever be booked.
+    pub fn answer_fits(&self, bytes: u64) -> bool {
+        kib(bytes) as usize <= self.answers_kib
     }
 
     /// The places one client may hold in the wait: its share of them, at least one.
@@ -98,18 +140,29 @@ impl RunQueue {
         ((CLIENT_SHARE * self.max_waiting as f64).floor() as usize).max(1)
     }
 
-    /// Run `work` for `client` on a blocking thread once a slot is free, giving it a flag that
-    /// is set when this future is dropped (client gone) or the deadline passes. The deadline
-    /// counts from the start of the computation, not from the wait. A client that holds its
-    /// share of the wait already is refused (429), so that another still gets in.
-    pub async fn run<T, F>(&self, client: Client, work: F) -> Result<T, ApiError>
+    /// Run `work` for `client` on a blocking thread once a slot is free and its answer's bound
+    /// (`answer_bytes`, see [`Self::answer_fits`]) is booked, giving it a flag that is set when
+    /// this future is dropped (client gone) or the deadline passes. The deadline counts from
+    /// the start of the computation, not from the wait. A client that holds its share of the
+    /// wait already is refused (429), so that another still gets in.
+    pub async fn run<T, F>(&self, client: Client, answer_bytes: u64, work: F) -> Result<(T, AnswerBooking), ApiError>
     where
         T: Send + 'static,
         F: FnOnce(&AtomicBool) -> T + Send + 'static,
     {
-        let permit = match self.slots.clone().try_acquire_owned() {
-            Ok(p) => p,
-            Err(_) => {
+        if !self.answer_fits(answer_bytes) {
+            // The callers refuse such a request with the field to change; a booking larger
+            // than the whole budget would wait for ever.
+            return Err(ApiError::internal(format!("an answer of {answer_bytes} bytes cannot fit the answer budget")));
+        }
+        let answer_kib = kib(answer_bytes);
+        let at_once = match self.answers.clone().try_acquire_many_owned(answer_kib) {
+            Ok(booked) => self.slots.clone().try_acquire_owned().ok().map(|slot| (booked, slot)),
+            Err(_) => None,
+        };
+        let (booking, permit) = match at_once {
+            Some(both) => both,
+            None => {
                 let mine = {
                     let mut by = self.waiting_by_client.lock().unwrap();
                     let n = by.entry(client).or_insert(0);
@@ -140,9 +193,11 @@ impl RunQueue {
                         retry_after_s: 1,
                     });
                 }
+                // Room for the answer first (in the order asked), then a worker.
+                let booked = self.answers.clone().acquire_many_owned(answer_kib).await.map_err(ApiError::internal)?;
                 let p = self.slots.clone().acquire_owned().await.map_err(ApiError::internal)?;
                 drop(waiting);
-                p
+                (booked, p)
             }
         };
         let cancel = Arc::new(AtomicBool::new(false));
@@ -158,7 +213,7 @@ impl RunQueue {
             work(&flag)
         });
         match tokio::time::timeout(self.deadline, task).await {
-            Ok(joined) => joined.map_err(ApiError::internal),
+            Ok(joined) => joined.map(|t| (t, AnswerBooking(booking))).map_err(ApiError::internal),
             Err(_) => Err(ApiError::Deadline(format!(
                 "the run did not finish within this server's deadline of {} s (--run-deadline-secs); \
                  shorten sim.duration or raise sim.dt",

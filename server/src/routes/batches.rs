@@ -91,7 +91,7 @@ pub(crate) async fn create(
     .map_err(ApiError::internal)??;
     // Each variant within the per-run limits (no series kept), as a run of its own would be.
     for (i, v) in variants.iter().enumerate() {
-        crate::limits::check_run(&st.config, &v.scenario, modes.len(), false, "", &format!("variant {i}"))?;
+        crate::limits::check_run(&st.config, &v.scenario, modes.len(), None, "", &format!("variant {i}"))?;
     }
     let per_variant = modes.len() as f64;
     let seconds: f64 = variants.iter().map(|v| v.scenario.sim.duration * per_variant).sum();

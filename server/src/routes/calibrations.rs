@@ -30,7 +30,7 @@ pub(crate) async fn create(
     // Every evaluation runs each measured run's scenario and keeps its series (the fit reads
     // them): each within the per-run limits, the whole within the queue's steps.
     for (i, r) in runs.iter().enumerate() {
-        crate::limits::check_run(&st.config, &r.scenario, 1, true, "scenario.", &format!("measured run {i}"))?;
+        crate::limits::check_run(&st.config, &r.scenario, 1, Some(""), "scenario.", &format!("measured run {i}"))?;
     }
     crate::limits::check_job_steps(
         &st.config,

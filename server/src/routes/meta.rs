@@ -114,9 +114,12 @@ fn hand_schemas() -> Vec<(String, Value)> {
             "Health",
             json!({"type": "object", "required": ["status", "version", "model_version", "runs"], "properties": {
             "status": {"const": "ok"}, "version": {"type": "string"}, "model_version": {"type": "string"},
-            "runs": {"type": "object", "description": "the run queue", "required": ["running", "waiting", "workers", "max_waiting"],
+            "runs": {"type": "object", "description": "the run queue",
+                "required": ["running", "waiting", "workers", "max_waiting", "answer_bytes_held", "answer_bytes_max"],
                 "properties": {"running": {"type": "integer"}, "waiting": {"type": "integer"},
-                    "workers": {"type": "integer"}, "max_waiting": {"type": "integer"}}}}}),
+                    "workers": {"type": "integer"}, "max_waiting": {"type": "integer"},
+                    "answer_bytes_held": {"type": "integer", "description": "bytes of run answers booked: computing, or not yet read by their clients"},
+                    "answer_bytes_max": {"type": "integer", "description": "the answer budget, bytes (--max-answer-mib)"}}}}}),
         ),
         (
             "Preset",

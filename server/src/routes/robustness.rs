@@ -23,7 +23,7 @@ pub(crate) async fn create(
     let (_, modes) = check(&s, &spec)?;
     // Each sample is one run of every mode (no series kept): within the per-run limits, and
     // the study within STUDY_RUN_LIMITS runs' worth of simulated seconds and plant steps.
-    let run = crate::limits::check_run(&st.config, &s, modes.len(), false, "scenario.", "each sample")?;
+    let run = crate::limits::check_run(&st.config, &s, modes.len(), None, "scenario.", "each sample")?;
     let n = spec.samples as f64;
     let (seconds, steps) = (n * run.seconds, n * run.steps);
     let (limit, step_limit) =
@@ -37,10 +37,21 @@ pub(crate) async fn create(
             ),
         });
     }
-    let report = st
-        .runs
-        .run(client, move |cancel| study_cancellable(&s, &spec, &|_, _| {}, Some(cancel)))
-        .await??
-        .ok_or_else(|| ApiError::Deadline("the study was stopped".into()))?;
+    // Its answer: each draw's metrics, about a kilobyte a mode, beside a run's answer.
+    let answer =
+        crate::limits::answer_bound(run, modes.len(), false, 0) + 1024 * spec.samples as u64 * modes.len() as u64;
+    if !st.runs.answer_fits(answer) {
+        return Err(ApiError::Limit {
+            path: "samples".into(),
+            detail: format!(
+                "the study's answer may take {} MiB, more than this server's room for answers of {} MiB (--max-answer-mib)",
+                answer.div_ceil(1 << 20),
+                st.config.max_answer_bytes >> 20
+            ),
+        });
+    }
+    let (report, _answer) =
+        st.runs.run(client, answer, move |cancel| study_cancellable(&s, &spec, &|_, _| {}, Some(cancel))).await?;
+    let report = report?.ok_or_else(|| ApiError::Deadline("the study was stopped".into()))?;
     Ok(Json(report))
 }

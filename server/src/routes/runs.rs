@@ -2,10 +2,12 @@
 
 use crate::error::{ApiError, ApiResult};
 use crate::extract::ApiSourced;
+use crate::jobs::compute::AnswerBooking;
 use crate::state::AppState;
 use axum::body::Bytes;
 use axum::http::{header, HeaderName, HeaderValue};
 use axum::response::IntoResponse;
+use futures_util::StreamExt;
 use ridelab_model::sim::{assemble, mode_parts, part_key, report_key, ModePart};
 use ridelab_model::{Mode, ReportOptions};
 use serde::Deserialize;
@@ -77,13 +79,34 @@ pub(crate) async fn run(
     };
     let modes = super::unique_modes(req.modes)?;
     let opts = ReportOptions::checked(req.series, req.decimate, req.spectra).map_err(|e| ApiError::Invalid(vec![e]))?;
-    crate::limits::check_run(&st.config, &s, modes.len(), opts.keeps_series(measured.is_some()), "scenario.", "")?;
+    let kept = opts.keeps_series(measured.is_some());
+    // Too many samples: fewer series would help only if nothing else needs them.
+    let hint = if req.series && !kept_without_series(&opts, measured.is_some()) {
+        " or ask for \"series\": false"
+    } else {
+        ""
+    };
+    let cost = crate::limits::check_run(&st.config, &s, modes.len(), kept.then_some(hint), "scenario.", "")?;
+    let answer = crate::limits::answer_bound(cost, modes.len(), kept, req.measured.as_ref().map_or(0, |m| m.len()));
+    if !st.runs.answer_fits(answer) {
+        return Err(ApiError::Limit {
+            path: "scenario.sim.output_dt".into(),
+            detail: format!(
+                "this run's answer may take {} MiB, more than this server's room for answers of {} MiB \
+                 (--max-answer-mib); raise sim.output_dt{hint}",
+                answer.div_ceil(1 << 20),
+                st.config.max_answer_bytes >> 20
+            ),
+        });
+    }
     // The report is a function of the resolved scenario, the modes and the options (and the
     // model version, fixed for the process): that is the cache key. Each mode's part is a
     // function of that mode's inputs alone: the parts' keys.
     let caching = st.config.run_cache_bytes > 0;
     let key = caching.then(|| report_key(&s, &modes, opts, measured.as_ref()));
     let computed = std::sync::Mutex::new(None::<Vec<Mode>>);
+    // The room this request's computation booked for its answer, if it computed one.
+    let booked = std::sync::Mutex::new(None::<AnswerBooking>);
     let compute = async {
         let mut parts: Vec<Option<Arc<ModePart>>> = vec![None; modes.len()];
         let mut keys = Vec::new();
@@ -98,11 +121,12 @@ pub(crate) async fn run(
         *computed.lock().unwrap() = Some(missing.clone());
         if !missing.is_empty() {
             let (sc, ms, meas) = (s.clone(), missing.clone(), measured.clone());
-            let fresh = st
+            let (fresh, booking) = st
                 .runs
-                .run(client, move |cancel| mode_parts(&sc, &ms, opts, meas.as_ref(), Some(cancel)))
-                .await?
-                .map_err(|e| ApiError::RunFailed(e.to_string()))?;
+                .run(client, answer, move |cancel| mode_parts(&sc, &ms, opts, meas.as_ref(), Some(cancel)))
+                .await?;
+            *booked.lock().unwrap() = Some(booking);
+            let fresh = fresh.map_err(|e| ApiError::RunFailed(e.to_string()))?;
             let mut fresh = fresh.into_iter().map(Arc::new);
             for (i, slot) in parts.iter_mut().enumerate() {
                 if slot.is_none() {
@@ -114,8 +138,27 @@ pub(crate) async fn run(
                 }
             }
         }
-        let parts = modes.iter().zip(parts).map(|(m, p)| (*m, ModePart::clone(&p.expect("every part")))).collect();
-        serde_json::to_vec(&assemble(&s, parts)).map(Bytes::from).map_err(ApiError::internal)
+        // A part no cache holds is moved into the report, not copied.
+        let parts: Vec<(Mode, ModePart)> = modes
+            .iter()
+            .zip(parts)
+            .map(|(m, p)| (*m, Arc::try_unwrap(p.expect("every part")).unwrap_or_else(|p| ModePart::clone(&p))))
+            .collect();
+        // Off the async workers: a large answer takes a second to write out.
+        let sc = s.clone();
+        let json = tokio::task::spawn_blocking(move || {
+            serde_json::to_vec(&assemble(&sc, parts)).map(|mut json| {
+                json.shrink_to_fit();
+                json
+            })
+        })
+        .await
+        .map_err(ApiError::internal)?
+        .map_err(ApiError::internal)?;
+        if let Some(b) = booked.lock().unwrap().as_mut() {
+            b.keep(json.len());
+        }
+        Ok::<_, ApiError>(Bytes::from(json))
     };
     let body = match key {
         None => compute.await?,
@@ -133,11 +176,30 @@ pub(crate) async fn run(
     Ok((
         [
             (header::CONTENT_TYPE, HeaderValue::from_static("application/json")),
+            (header::CONTENT_LENGTH, HeaderValue::from(body.len())),
             (CACHE_HEADER, HeaderValue::from_static(cache)),
             (RAN_HEADER, HeaderValue::from_str(&ran_names).map_err(ApiError::internal)?),
         ],
-        body,
+        booked_body(body, booked.into_inner().unwrap()),
     ))
+}
+
+/// Whether the series are kept for something other than the answer's own series (the
+/// spectra or a measured run's fit), so that leaving them out would not make a run smaller.
+fn kept_without_series(opts: &ReportOptions, measured: bool) -> bool {
+    ReportOptions { series: false, ..*opts }.keeps_series(measured)
+}
+
+/// The answer as a body that holds its booking until it is dropped: sent to the end, or its
+/// connection dropped (the write deadline). It goes out in pieces, so that hyper asks for
+/// the last one only when the rest has left, and the room is given back then.
+fn booked_body(body: Bytes, booking: Option<AnswerBooking>) -> axum::body::Body {
+    const PIECE: usize = 256 << 10;
+    let pieces = (0..body.len()).step_by(PIECE).map(move |at| body.slice(at..(at + PIECE).min(body.len())));
+    axum::body::Body::from_stream(futures_util::stream::iter(pieces).map(move |piece| {
+        let _held = &booking;
+        Ok::<_, std::convert::Infallible>(piece)
+    }))
 }
 
 /// Response header naming the modes run for this request (comma-separated; empty when every

@@ -41,7 +41,7 @@ pub(crate) async fn create(
     // Every evaluation runs ARC on each member and keeps its series (the constraints read
     // them): each member within the per-run limits, the whole within the queue's steps.
     for (label, s) in problem.member_scenarios() {
-        crate::limits::check_run(&st.config, s, 1, true, "scenarios.scenario.", &format!("member `{label}`"))?;
+        crate::limits::check_run(&st.config, s, 1, Some(""), "scenarios.scenario.", &format!("member `{label}`"))?;
     }
     crate::limits::check_job_steps(
         &st.config,

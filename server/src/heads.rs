@@ -11,8 +11,9 @@
 //! connection's service to answer that request with the problem ([`answer`]). Answers keep
 //! their order with pipelining, since hyper answers requests one by one.
 //!
-//! What it cannot follow (an upgrade, a chunk size it does not understand) it passes through
-//! unchecked from there on: hyper then reads the rest exactly as it would have.
+//! What it cannot follow (a chunk size or trailer it does not understand) it passes through
+//! unchecked from there on: hyper then reads the rest exactly as it would have (and fails
+//! that body, closing the connection).
 
 use crate::error::ApiError;
 use axum::http::StatusCode;
@@ -167,11 +168,13 @@ impl<T> CheckedHeads<T> {
                 }
             },
             At::Head => {
-                // A head ends at an empty line: parse only once one may have come (or the
-                // limit is passed), not again for every piece of a dripped head.
-                let from = self.scanned.saturating_sub(2);
+                // httparse decides at the end of a line (a bad one is refused at once, the
+                // empty one ends the head): parse when a line has ended since, or the limit is
+                // passed, not again for every piece of a dripped line. (At most 101 lines
+                // parse: more fields are refused.)
+                let from = self.scanned;
                 self.scanned = rest.len();
-                if rest.len() <= MAX_HEAD_BYTES && !ends_a_line_twice(&rest[from..]) {
+                if rest.len() <= MAX_HEAD_BYTES && !rest[from..].contains(&b'\n') {
                     return false;
                 }
                 match check_head(rest) {
@@ -197,11 +200,6 @@ impl<T> CheckedHeads<T> {
             }
         }
     }
-}
-
-/// Whether `bytes` hold an empty line's end: LF LF or LF CR LF (httparse takes bare LFs).
-fn ends_a_line_twice(bytes: &[u8]) -> bool {
-    bytes.windows(2).any(|w| w == b"\n\n") || bytes.windows(3).any(|w| w == b"\n\r\n")
 }
 
 enum Checked {
@@ -259,16 +257,15 @@ fn check_head(bytes: &[u8]) -> Checked {
             format!("the request target is {} bytes, over this server's limit of {MAX_TARGET_BYTES}", target.len()),
         );
     }
-    let Ok(method) = axum::http::Method::from_bytes(method.as_bytes()) else {
+    if axum::http::Method::from_bytes(method.as_bytes()).is_err() {
         return refuse(StatusCode::BAD_REQUEST, "malformed HTTP request: bad method");
-    };
+    }
     if axum::http::Uri::try_from(target).is_err() {
         return refuse(StatusCode::BAD_REQUEST, "malformed HTTP request: the target is not a URI");
     }
     // The body's framing, as hyper's server reads it (RFC 9112 §6.3).
     let http11 = version == 1;
     let (mut te, mut chunked, mut length) = (false, false, None::<u64>);
-    let mut upgrade = method == axum::http::Method::CONNECT;
     for f in req.headers.iter() {
         if f.name.eq_ignore_ascii_case("transfer-encoding") {
             if !http11 {
@@ -276,31 +273,32 @@ fn check_head(bytes: &[u8]) -> Checked {
             }
             te = true;
             length = None;
-            chunked = std::str::from_utf8(f.value)
-                .ok()
-                .and_then(|v| v.rsplit(',').next())
-                .is_some_and(|last| last.trim().eq_ignore_ascii_case("chunked"));
+            // (hyper reads the value only if it is visible ASCII, as `HeaderValue::to_str`.)
+            let visible = f.value.iter().all(|b| *b == b'\t' || (0x20..0x7f).contains(b));
+            chunked = visible
+                && std::str::from_utf8(f.value)
+                    .ok()
+                    .and_then(|v| v.rsplit(',').next())
+                    .is_some_and(|last| last.trim().eq_ignore_ascii_case("chunked"));
         } else if f.name.eq_ignore_ascii_case("content-length") {
             if te {
                 continue;
             }
-            let Some(n) = digits(f.value).filter(|n| *n < u64::MAX - 2) else {
+            let Some(n) = digits(f.value).filter(|n| *n <= u64::MAX - 2) else {
                 return refuse(StatusCode::BAD_REQUEST, "Content-Length is not a number of bytes");
             };
             if length.is_some_and(|l| l != n) {
                 return refuse(StatusCode::BAD_REQUEST, "Content-Length is given twice with different values");
             }
             length = Some(n);
-        } else if f.name.eq_ignore_ascii_case("upgrade") {
-            upgrade = http11;
         }
     }
     if te && !chunked {
         return refuse(StatusCode::BAD_REQUEST, "Transfer-Encoding must end with chunked");
     }
-    let next = if upgrade {
-        At::Through
-    } else if chunked {
+    // (An upgrade or a CONNECT reads its body like any request: this server answers neither
+    // with 101 or a tunnel, so hyper goes on reading requests after it.)
+    let next = if chunked {
         At::ChunkSize
     } else {
         match length {
@@ -520,6 +518,7 @@ mod tests {
             (b"POST / HTTP/1.1\r\nTransfer-Encoding: chunked, gzip\r\n\r\n", StatusCode::BAD_REQUEST),
             (b"POST / HTTP/1.1\r\nContent-Length: 2\r\nContent-Length: 3\r\n\r\nab", StatusCode::BAD_REQUEST),
             (b"POST / HTTP/1.1\r\nContent-Length: +2\r\n\r\nab", StatusCode::BAD_REQUEST),
+            (b"POST / HTTP/1.1\r\nTransfer-Encoding: \xc3\xa9, chunked\r\n\r\n0\r\n\r\n", StatusCode::BAD_REQUEST),
             // A length read before Transfer-Encoding counts (hyper's order).
             (
                 b"POST / HTTP/1.1\r\nContent-Length: x\r\nTransfer-Encoding: chunked\r\n\r\n0\r\n\r\n",
@@ -586,6 +585,7 @@ mod tests {
             b"POST / HTTP/1.1\r\nContent-Length: 2\r\nContent-Length: 3\r\n\r\nab",
             b"POST / HTTP/1.1\r\nContent-Length: +2\r\n\r\nab",
             b"POST / HTTP/1.1\r\nContent-Length: x\r\nTransfer-Encoding: chunked\r\n\r\n0\r\n\r\n",
+            b"POST / HTTP/1.1\r\nTransfer-Encoding: \xc3\xa9, chunked\r\n\r\n0\r\n\r\n",
         ] {
             assert_eq!(through(bad, 4096).1.map(|r| r.1), Some(StatusCode::BAD_REQUEST));
             assert_eq!(hyper_answers(bad), vec!["HTTP/1.1 400 Bad Request"], "{:?}", String::from_utf8_lossy(bad));
@@ -605,6 +605,11 @@ mod tests {
         // An unreadable chunk size: hyper reads it (and fails the body) as it would have.
         let input = b"POST / HTTP/1.1\r\nTransfer-Encoding: chunked\r\n\r\nzz\r\nG@T / HTTP/1.1\r\n\r\n";
         assert_eq!(through(input, 2), (input.to_vec(), None));
+        // A bad line is refused when it ends, not only once the head does.
+        assert_eq!(
+            through(b"G@T / HTTP/1.1\r\nHost: a\r\n", 1),
+            (STAND_IN.to_vec(), Some((0, StatusCode::BAD_REQUEST)))
+        );
         // A head cut off by the end of the stream: hyper closes without an answer.
         assert_eq!(through(b"GET / HTTP/1.1\r\nHost", 4), (b"GET / HTTP/1.1\r\nHost".to_vec(), None));
     }

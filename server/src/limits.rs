@@ -75,13 +75,16 @@ pub fn check_run(
 /// The most bytes a run's answer can take while it is made and sent (`series`: its series are
 /// kept): each kept sample of each series as an f64 (8 bytes) and as JSON (at most 25: sign,
 /// 17 digits, point, exponent and comma), one column more for the spectra (at most half a
-/// record's samples in each of its four arrays), the measured run's text twice (read and
-/// echoed), and 64 KiB a mode for the scenario, metrics and names.
-pub fn answer_bound(cost: RunCost, modes: usize, series: bool, measured_bytes: usize) -> u64 {
+/// record's samples in each of its four arrays); the measured run's text four times (read,
+/// parsed to numbers, turned into the run's road and echoed in its scenario); the scenario's
+/// JSON (`scenario_bytes`) in the answer and in the cache keys, one a mode and the report's;
+/// and 64 KiB a mode for the metrics and names.
+pub fn answer_bound(cost: RunCost, modes: usize, series: bool, measured_bytes: usize, scenario_bytes: usize) -> u64 {
     const PER_VALUE: f64 = 8.0 + 25.0;
     let columns = (ridelab_model::series::UNITS.len() + 1) as f64;
     let kept = if series { cost.samples * columns * PER_VALUE } else { 0.0 };
-    (kept + 2.0 * measured_bytes as f64 + 65_536.0 * modes as f64).ceil() as u64
+    let m = modes as f64;
+    (kept + 4.0 * measured_bytes as f64 + (2.0 + m) * scenario_bytes as f64 + 65_536.0 * m).ceil() as u64
 }
 
 /// Check a job's total plant steps against the queue's limit (`--max-queued-steps`).

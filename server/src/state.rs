@@ -44,6 +44,11 @@ fn part_weight(p: &ridelab_model::sim::ModePart) -> u32 {
 }
 
 impl AppState {
+    /// Whether the part cache could keep `p` at all (one larger than it is evicted at once).
+    pub fn part_fits(&self, p: &ridelab_model::sim::ModePart) -> bool {
+        u64::from(part_weight(p)) <= self.config.run_cache_bytes / 2
+    }
+
     pub fn new(db: Db, config: Config) -> AppState {
         let batches = Arc::new(BatchManager::new(db.clone(), config.workers));
         let budget = Arc::new(crate::jobs::budget::WorkBudget::new(config.max_queued_seconds));

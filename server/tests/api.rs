@@ -2050,6 +2050,40 @@ async fn clients_that_do_not_read_their_answers_cannot_pile_them_up() {
     assert!(served.child.try_wait().unwrap().is_none(), "the server exited");
 }
 
+#[tokio::test]
+async fn every_answer_holds_its_booking_until_its_bytes_are_gone() {
+    // However it was made (computed, assembled from cached parts, shared from the report
+    // cache), an answer not yet read holds room in the answer budget, and gives it back when
+    // its last holder lets go.
+    let app = api(state());
+    let held = |app: axum::Router| async move {
+        let (_, _, v) = call(&app, "GET", "/api/health", None).await;
+        v["runs"]["answer_bytes_held"].as_u64().unwrap()
+    };
+    let run = |kp: f64| json!({"preset": "case1", "modes": ["none"], "set": {"sim.duration": 2.0, "arc.kp": kp}});
+    let computed = post_run(&app, run(1.0)).await;
+    assert_eq!(computed.headers()["x-ridelab-cache"], "miss");
+    let one = held(app.clone()).await;
+    assert!(one > 0, "a computed answer not yet read holds room");
+    // ARC's gain does not touch the no-control run: its part is reused, its answer new.
+    let reused = post_run(&app, run(2.0)).await;
+    assert_eq!(reused.headers()["x-ridelab-cache"], "reused");
+    assert!(held(app.clone()).await > one, "an answer assembled from cached parts holds room too");
+    // The report cache holds what it keeps: read both answers, and what is left is held by the
+    // cache's copies alone (at most its size), no longer by the answers.
+    let a = axum::body::to_bytes(computed.into_body(), usize::MAX).await.unwrap();
+    let b = axum::body::to_bytes(reused.into_body(), usize::MAX).await.unwrap();
+    let cached = held(app.clone()).await;
+    assert!(cached <= state().config.run_cache_bytes, "{cached}");
+    drop((a, b));
+    // Without a report cache nothing is left once the answers are read.
+    let app = api(AppState::new(Db::memory().unwrap(), Config { run_cache_bytes: 0, ..Config::default() }));
+    let r = post_run(&app, run(1.0)).await;
+    assert!(held(app.clone()).await > 0);
+    let _ = axum::body::to_bytes(r.into_body(), usize::MAX).await.unwrap();
+    assert_eq!(held(app.clone()).await, 0, "the room is given back once the answer is gone");
+}
+
 #[test]
 fn the_readme_documents_every_serve_flag() {
     use clap::Args;

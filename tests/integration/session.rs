@@ -262,3 +262,69 @@ fn a_run_being_replaced_is_still_drawn_until_its_replacement_arrives() {
     assert_eq!(ses.chart(ChartKind::Cabin, &Mode::ALL, f64::NAN, 1.0).lines.len(), 3);
     assert!(ses.series(Mode::Arc, "cabin_acc").is_some());
 }
+
+/// The numeric labels an SVG chart drew, with where: (x, y, text).
+fn svg_numbers(svg: &str) -> Vec<(f64, f64, String)> {
+    let mut out = Vec::new();
+    for part in svg.split("<text").skip(1) {
+        let attr = |name: &str| {
+            part.split(&format!(" {name}=\""))
+                .nth(1)
+                .and_then(|r| r.split('"').next())
+                .and_then(|v| v.parse::<f64>().ok())
+        };
+        let Some(text) = part.split('>').nth(1).and_then(|r| r.split('<').next()) else { continue };
+        let text = text.trim().to_string();
+        if text.replace('−', "-").parse::<f64>().is_ok() {
+            if let (Some(x), Some(y)) = (attr("x"), attr("y")) {
+                out.push((x, y, text));
+            }
+        }
+    }
+    out
+}
+
+/// Whether labels read as one axis of the tick formatter: equally spaced by a 1-2-5 step, each
+/// with the same digits after the point (as many as the step needs).
+fn reads_as_one_axis(labels: &[String]) -> Result<(), String> {
+    let v: Vec<f64> = labels.iter().map(|l| l.replace('−', "-").parse().unwrap()).collect();
+    if v.len() < 2 {
+        return Err(format!("fewer than two ticks: {labels:?}"));
+    }
+    let step = (v[1] - v[0]).abs();
+    let m = step / 10f64.powf(step.log10().floor());
+    if ![1.0, 2.0, 5.0, 10.0].iter().any(|n| (m - n).abs() < 1e-6) {
+        return Err(format!("step {step} is not 1, 2 or 5 × 10^k: {labels:?}"));
+    }
+    if v.windows(2).any(|w| ((w[1] - w[0]).abs() - step).abs() > 1e-9 * step) {
+        return Err(format!("unevenly spaced: {labels:?}"));
+    }
+    let want = (-step.log10().floor()).max(0.0) as usize;
+    let digits = |l: &String| l.split('.').nth(1).map_or(0, str::len);
+    if let Some(l) = labels.iter().find(|l| l.as_str() != "0" && digits(l) != want) {
+        return Err(format!("`{l}` has not the {want} digits of the step {step}: {labels:?}"));
+    }
+    Ok(())
+}
+
+#[test]
+fn every_time_chart_labels_its_ticks_from_the_one_formatter() {
+    use plotters::prelude::*;
+    let mut ses = Session::new();
+    ses.set_scenario(short_case1());
+    ses.run(&Mode::ALL);
+    for kind in ChartKind::ALL {
+        let spec = ses.chart(kind, &Mode::ALL, f64::NAN, 1.0);
+        let mut svg = String::new();
+        let drawn = {
+            let area = SVGBackend::with_string(&mut svg, (900, 300)).into_drawing_area();
+            ridelab_browser::charts::draw(&area, &spec).unwrap()
+        };
+        let [left, _, _, bottom] = drawn.plot;
+        let numbers = svg_numbers(&svg);
+        let y_axis: Vec<String> = numbers.iter().filter(|n| n.0 < left as f64).map(|n| n.2.clone()).collect();
+        let x_axis: Vec<String> = numbers.iter().filter(|n| n.1 > bottom as f64).map(|n| n.2.clone()).collect();
+        reads_as_one_axis(&y_axis).unwrap_or_else(|e| panic!("{} y axis: {e}", kind.name()));
+        reads_as_one_axis(&x_axis).unwrap_or_else(|e| panic!("{} time axis: {e}", kind.name()));
+    }
+}

@@ -319,15 +319,16 @@ fn test(root: &Path, extra: &[String]) -> Result<()> {
         run(Command::new("rustup").args(["component", "add", "rustfmt"]))?;
     }
     run(cargo().args(["fmt", "--all", "--check"]))?;
-    // The page's pure modules, without a browser (Node.js's test runner).
-    run(Command::new("node").args(["--test", "web/test/"]))
-        .map_err(|e| format!("{e} (the page's unit tests need Node.js 18 or newer on PATH)"))?;
     let clippy = clippy_driver()?;
     let gecko = start_geckodriver(root)?;
     let fuzz = start_venv(root, SCHEMATHESIS, SCHEMATHESIS_PACKAGES)?;
     let python = start_venv(root, PYTHON_TOOLS, PYTHON_PACKAGES)?;
     // The browser build first (linted for wasm32): the end-to-end tests load web/pkg.
     wasm(root, Some(&clippy))?;
+    // The page's pure modules and the WASM's formatters, without a browser (Node.js's test
+    // runner; the formatters' test loads web/pkg).
+    run(Command::new("node").args(["--test", "web/test/"]))
+        .map_err(|e| format!("{e} (the page's unit tests need Node.js 18 or newer on PATH)"))?;
     ensure_browsers()?;
     // Native tests (unit, integration, server), every workspace target linted as it builds:
     // output goes straight to the log.

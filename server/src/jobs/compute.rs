@@ -5,9 +5,10 @@
 //! ([`ridelab_model::sim::run_cancellable`]) and frees its slot within a few milliseconds.
 //!
 //! Answers are bounded too: a run books its answer's bound in the answer budget before it
-//! computes ([`AnswerBooking`]), keeps what its answer takes, and gives that back when the
-//! answer has been sent or its connection dropped; so clients that do not read cannot pile
-//! answers up in memory, and runs wait for room instead.
+//! computes or assembles one ([`RunQueue::book`]), keeps what its answer takes, and gives
+//! that back when the last holder of the answer's bytes lets go (sent, its connection
+//! dropped, evicted from the cache); so clients that do not read cannot pile answers up in
+//! memory, and runs wait for room instead.
 
 use crate::client::Client;
 use crate::error::ApiError;
@@ -44,18 +45,33 @@ pub struct QueueState {
     pub answer_bytes_max: u64,
 }
 
-/// A run's room in the answer budget, given back when dropped (with the response body that
-/// carries it, once sent or its connection dropped).
+/// A run's room in the answer budget, given back when dropped: with the answer's bytes, once
+/// [`AnswerBooking::hold`] has tied it to them (the last of a cached or shared answer's
+/// references gone: sent, its connection dropped, evicted).
 pub struct AnswerBooking(tokio::sync::OwnedSemaphorePermit);
 
 impl AnswerBooking {
-    /// Keep only `bytes` (what the answer turned out to take; never more than booked).
-    pub fn keep(&mut self, bytes: usize) {
-        let kib = bytes.div_ceil(1024).max(1);
+    /// The answer as bytes that hold the booking, shrunk to what the answer takes. (The bound
+    /// booked is an upper bound; an answer over it keeps the booking as it is.)
+    pub fn hold(mut self, json: Vec<u8>) -> axum::body::Bytes {
+        let kib = json.len().div_ceil(1024).max(1);
         let over = self.0.num_permits().saturating_sub(kib);
         if over > 0 {
             drop(self.0.split(over));
         }
+        axum::body::Bytes::from_owner(Booked { json, _booking: self })
+    }
+}
+
+/// An answer's bytes and their booking, freed together.
+struct Booked {
+    json: Vec<u8>,
+    _booking: AnswerBooking,
+}
+
+impl AsRef<[u8]> for Booked {
+    fn as_ref(&self) -> &[u8] {
+        &self.json
     }
 }
 
@@ -140,64 +156,71 @@ impl RunQueue {
         ((CLIENT_SHARE * self.max_waiting as f64).floor() as usize).max(1)
     }
 
-    /// Run `work` for `client` on a blocking thread once a slot is free and its answer's bound
-    /// (`answer_bytes`, see [`Self::answer_fits`]) is booked, giving it a flag that is set when
-    /// this future is dropped (client gone) or the deadline passes. The deadline counts from
-    /// the start of the computation, not from the wait. A client that holds its share of the
-    /// wait already is refused (429), so that another still gets in.
-    pub async fn run<T, F>(&self, client: Client, answer_bytes: u64, work: F) -> Result<(T, AnswerBooking), ApiError>
+    /// Book room for an answer of at most `bytes` (see [`Self::answer_fits`]) for `client`: at
+    /// once when there is room, else in the wait (a place of it, within the client's share)
+    /// until there is, in the order asked.
+    pub async fn book(&self, client: Client, bytes: u64) -> Result<AnswerBooking, ApiError> {
+        if !self.answer_fits(bytes) {
+            // The callers refuse such a request with the field to change; a booking larger
+            // than the whole budget would wait for ever.
+            return Err(ApiError::internal(format!("an answer of {bytes} bytes cannot fit the answer budget")));
+        }
+        let kib = kib(bytes);
+        if let Ok(p) = self.answers.clone().try_acquire_many_owned(kib) {
+            return Ok(AnswerBooking(p));
+        }
+        let _place = self.take_place(client)?;
+        self.answers.clone().acquire_many_owned(kib).await.map(AnswerBooking).map_err(ApiError::internal)
+    }
+
+    /// A place in the wait for `client`, or 429 when the wait is full or the client holds its
+    /// share of it.
+    fn take_place(&self, client: Client) -> Result<Waiting<'_>, ApiError> {
+        let mine = {
+            let mut by = self.waiting_by_client.lock().unwrap();
+            let n = by.entry(client).or_insert(0);
+            *n += 1;
+            *n - 1
+        };
+        let before = self.waiting.fetch_add(1, Ordering::Relaxed);
+        let waiting = Waiting { queue: self, client };
+        if before >= self.max_waiting {
+            return Err(ApiError::Busy {
+                detail: format!(
+                    "{} runs are computing and {} waiting, this server's limit (--max-queued-runs {}); \
+                     try again shortly",
+                    self.workers, before, self.max_waiting
+                ),
+                retry_after_s: 1,
+            });
+        }
+        if mine >= self.client_places() {
+            return Err(ApiError::Busy {
+                detail: format!(
+                    "this client has {mine} runs waiting, its share of this server's {} places \
+                     (--max-queued-runs); retry when they finish",
+                    self.max_waiting
+                ),
+                retry_after_s: 1,
+            });
+        }
+        Ok(waiting)
+    }
+
+    /// Run `work` for `client` on a blocking thread once a slot is free, giving it a flag that
+    /// is set when this future is dropped (client gone) or the deadline passes. The deadline
+    /// counts from the start of the computation, not from the wait. A client that holds its
+    /// share of the wait already is refused (429), so that another still gets in.
+    pub async fn run<T, F>(&self, client: Client, work: F) -> Result<T, ApiError>
     where
         T: Send + 'static,
         F: FnOnce(&AtomicBool) -> T + Send + 'static,
     {
-        if !self.answer_fits(answer_bytes) {
-            // The callers refuse such a request with the field to change; a booking larger
-            // than the whole budget would wait for ever.
-            return Err(ApiError::internal(format!("an answer of {answer_bytes} bytes cannot fit the answer budget")));
-        }
-        let answer_kib = kib(answer_bytes);
-        let at_once = match self.answers.clone().try_acquire_many_owned(answer_kib) {
-            Ok(booked) => self.slots.clone().try_acquire_owned().ok().map(|slot| (booked, slot)),
-            Err(_) => None,
-        };
-        let (booking, permit) = match at_once {
-            Some(both) => both,
-            None => {
-                let mine = {
-                    let mut by = self.waiting_by_client.lock().unwrap();
-                    let n = by.entry(client).or_insert(0);
-                    *n += 1;
-                    *n - 1
-                };
-                let before = self.waiting.fetch_add(1, Ordering::Relaxed);
-                let waiting = Waiting { queue: self, client };
-                if before >= self.max_waiting {
-                    drop(waiting);
-                    return Err(ApiError::Busy {
-                        detail: format!(
-                            "{} runs are computing and {} waiting, this server's limit (--max-queued-runs {}); \
-                             try again shortly",
-                            self.workers, before, self.max_waiting
-                        ),
-                        retry_after_s: 1,
-                    });
-                }
-                if mine >= self.client_places() {
-                    drop(waiting);
-                    return Err(ApiError::Busy {
-                        detail: format!(
-                            "this client has {mine} runs waiting, its share of this server's {} places \
-                             (--max-queued-runs); retry when they finish",
-                            self.max_waiting
-                        ),
-                        retry_after_s: 1,
-                    });
-                }
-                // Room for the answer first (in the order asked), then a worker.
-                let booked = self.answers.clone().acquire_many_owned(answer_kib).await.map_err(ApiError::internal)?;
-                let p = self.slots.clone().acquire_owned().await.map_err(ApiError::internal)?;
-                drop(waiting);
-                (booked, p)
+        let permit = match self.slots.clone().try_acquire_owned() {
+            Ok(p) => p,
+            Err(_) => {
+                let _place = self.take_place(client)?;
+                self.slots.clone().acquire_owned().await.map_err(ApiError::internal)?
             }
         };
         let cancel = Arc::new(AtomicBool::new(false));
@@ -213,7 +236,7 @@ impl RunQueue {
             work(&flag)
         });
         match tokio::time::timeout(self.deadline, task).await {
-            Ok(joined) => joined.map(|t| (t, AnswerBooking(booking))).map_err(ApiError::internal),
+            Ok(joined) => joined.map_err(ApiError::internal),
             Err(_) => Err(ApiError::Deadline(format!(
                 "the run did not finish within this server's deadline of {} s (--run-deadline-secs); \
                  shorten sim.duration or raise sim.dt",

@@ -38,8 +38,9 @@ pub(crate) async fn create(
         });
     }
     // Its answer: each draw's metrics, about a kilobyte a mode, beside a run's answer.
-    let answer =
-        crate::limits::answer_bound(run, modes.len(), false, 0) + 1024 * spec.samples as u64 * modes.len() as u64;
+    let scenario_bytes = serde_json::to_vec(&s).map_err(ApiError::internal)?.len();
+    let answer = crate::limits::answer_bound(run, modes.len(), false, 0, scenario_bytes)
+        + 1024 * spec.samples as u64 * modes.len() as u64;
     if !st.runs.answer_fits(answer) {
         return Err(ApiError::Limit {
             path: "samples".into(),
@@ -50,8 +51,11 @@ pub(crate) async fn create(
             ),
         });
     }
-    let (report, _answer) =
-        st.runs.run(client, answer, move |cancel| study_cancellable(&s, &spec, &|_, _| {}, Some(cancel))).await?;
-    let report = report?.ok_or_else(|| ApiError::Deadline("the study was stopped".into()))?;
+    let _answer = st.runs.book(client, answer).await?;
+    let report = st
+        .runs
+        .run(client, move |cancel| study_cancellable(&s, &spec, &|_, _| {}, Some(cancel)))
+        .await??
+        .ok_or_else(|| ApiError::Deadline("the study was stopped".into()))?;
     Ok(Json(report))
 }

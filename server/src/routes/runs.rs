@@ -2,12 +2,9 @@
 
 use crate::error::{ApiError, ApiResult};
 use crate::extract::ApiSourced;
-use crate::jobs::compute::AnswerBooking;
 use crate::state::AppState;
-use axum::body::Bytes;
 use axum::http::{header, HeaderName, HeaderValue};
 use axum::response::IntoResponse;
-use futures_util::StreamExt;
 use ridelab_model::sim::{assemble, mode_parts, part_key, report_key, ModePart};
 use ridelab_model::{Mode, ReportOptions};
 use serde::Deserialize;
@@ -87,7 +84,14 @@ pub(crate) async fn run(
         ""
     };
     let cost = crate::limits::check_run(&st.config, &s, modes.len(), kept.then_some(hint), "scenario.", "")?;
-    let answer = crate::limits::answer_bound(cost, modes.len(), kept, req.measured.as_ref().map_or(0, |m| m.len()));
+    let scenario_bytes = serde_json::to_vec(&s).map_err(ApiError::internal)?.len();
+    let answer = crate::limits::answer_bound(
+        cost,
+        modes.len(),
+        kept,
+        req.measured.as_ref().map_or(0, |m| m.len()),
+        scenario_bytes,
+    );
     if !st.runs.answer_fits(answer) {
         return Err(ApiError::Limit {
             path: "scenario.sim.output_dt".into(),
@@ -105,9 +109,10 @@ pub(crate) async fn run(
     let caching = st.config.run_cache_bytes > 0;
     let key = caching.then(|| report_key(&s, &modes, opts, measured.as_ref()));
     let computed = std::sync::Mutex::new(None::<Vec<Mode>>);
-    // The room this request's computation booked for its answer, if it computed one.
-    let booked = std::sync::Mutex::new(None::<AnswerBooking>);
     let compute = async {
+        // Room for the answer before anything of it is made (parts reused from the cache are
+        // copied into it too); the answer's bytes hold it.
+        let booking = st.runs.book(client, answer).await?;
         let mut parts: Vec<Option<Arc<ModePart>>> = vec![None; modes.len()];
         let mut keys = Vec::new();
         if caching {
@@ -121,17 +126,18 @@ pub(crate) async fn run(
         *computed.lock().unwrap() = Some(missing.clone());
         if !missing.is_empty() {
             let (sc, ms, meas) = (s.clone(), missing.clone(), measured.clone());
-            let (fresh, booking) = st
+            let fresh = st
                 .runs
-                .run(client, answer, move |cancel| mode_parts(&sc, &ms, opts, meas.as_ref(), Some(cancel)))
-                .await?;
-            *booked.lock().unwrap() = Some(booking);
-            let fresh = fresh.map_err(|e| ApiError::RunFailed(e.to_string()))?;
+                .run(client, move |cancel| mode_parts(&sc, &ms, opts, meas.as_ref(), Some(cancel)))
+                .await?
+                .map_err(|e| ApiError::RunFailed(e.to_string()))?;
             let mut fresh = fresh.into_iter().map(Arc::new);
             for (i, slot) in parts.iter_mut().enumerate() {
                 if slot.is_none() {
                     let p = fresh.next().expect("a part per missing mode");
-                    if caching {
+                    // (A part the cache could not keep is not offered: it would be copied
+                    // into the report instead of moved.)
+                    if caching && st.part_fits(&p) {
                         st.part_cache.insert(keys[i].clone(), p.clone()).await;
                     }
                     *slot = Some(p);
@@ -144,25 +150,33 @@ pub(crate) async fn run(
             .zip(parts)
             .map(|(m, p)| (*m, Arc::try_unwrap(p.expect("every part")).unwrap_or_else(|p| ModePart::clone(&p))))
             .collect();
-        // Off the async workers: a large answer takes a second to write out.
+        // Off the async workers (a large answer takes a second to write out), the booking
+        // with it: it is held until the answer is written, even if this request is dropped.
         let sc = s.clone();
-        let json = tokio::task::spawn_blocking(move || {
+        tokio::task::spawn_blocking(move || {
             serde_json::to_vec(&assemble(&sc, parts)).map(|mut json| {
                 json.shrink_to_fit();
-                json
+                booking.hold(json)
             })
         })
         .await
         .map_err(ApiError::internal)?
-        .map_err(ApiError::internal)?;
-        if let Some(b) = booked.lock().unwrap().as_mut() {
-            b.keep(json.len());
-        }
-        Ok::<_, ApiError>(Bytes::from(json))
+        .map_err(ApiError::internal)
     };
     let body = match key {
         None => compute.await?,
-        Some(key) => st.run_cache.try_get_with(key, compute).await.map_err(|e: Arc<ApiError>| e.as_ref().clone())?,
+        Some(key) => {
+            let body =
+                st.run_cache.try_get_with(key.clone(), compute).await.map_err(|e: Arc<ApiError>| e.as_ref().clone())?;
+            // An answer larger than the cache would go only at the cache's next upkeep (its
+            // pending writes hold it until some later request), with its memory and its room
+            // for answers: out at once.
+            if (key.len() + body.len()) as u64 > st.config.run_cache_bytes {
+                st.run_cache.invalidate(&key).await;
+                st.run_cache.run_pending_tasks().await;
+            }
+            body
+        }
     };
     // `miss`: a mode was run for this request; `reused`: assembled from the runs of earlier
     // requests (each mode's inputs equal); `hit`: the bytes of an earlier equal request.
@@ -176,11 +190,10 @@ pub(crate) async fn run(
     Ok((
         [
             (header::CONTENT_TYPE, HeaderValue::from_static("application/json")),
-            (header::CONTENT_LENGTH, HeaderValue::from(body.len())),
             (CACHE_HEADER, HeaderValue::from_static(cache)),
             (RAN_HEADER, HeaderValue::from_str(&ran_names).map_err(ApiError::internal)?),
         ],
-        booked_body(body, booked.into_inner().unwrap()),
+        body,
     ))
 }
 
@@ -188,18 +201,6 @@ pub(crate) async fn run(
 /// spectra or a measured run's fit), so that leaving them out would not make a run smaller.
 fn kept_without_series(opts: &ReportOptions, measured: bool) -> bool {
     ReportOptions { series: false, ..*opts }.keeps_series(measured)
-}
-
-/// The answer as a body that holds its booking until it is dropped: sent to the end, or its
-/// connection dropped (the write deadline). It goes out in pieces, so that hyper asks for
-/// the last one only when the rest has left, and the room is given back then.
-fn booked_body(body: Bytes, booking: Option<AnswerBooking>) -> axum::body::Body {
-    const PIECE: usize = 256 << 10;
-    let pieces = (0..body.len()).step_by(PIECE).map(move |at| body.slice(at..(at + PIECE).min(body.len())));
-    axum::body::Body::from_stream(futures_util::stream::iter(pieces).map(move |piece| {
-        let _held = &booking;
-        Ok::<_, std::convert::Infallible>(piece)
-    }))
 }
 
 /// Response header naming the modes run for this request (comma-separated; empty when every

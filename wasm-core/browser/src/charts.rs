@@ -2,6 +2,8 @@
 //! browser). Generic over the drawing backend; long series are decimated to a min/max pair
 //! per pixel column so drawing cost follows the canvas width, not the run length.
 
+use crate::ticks;
+use plotters::coord::combinators::BindKeyPoints;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
@@ -420,31 +422,129 @@ where
     Ok(margin + 2 * pad + text_h)
 }
 
+/// An axis as a chart draws it: its range, where its ticks are and what each reads (from
+/// [`crate::ticks`], the one rule for every chart's labels).
+pub struct Scale {
+    pub lo: f64,
+    pub hi: f64,
+    pub ticks: Vec<f64>,
+    pub labels: Vec<String>,
+}
+
+impl Scale {
+    /// A linear axis over [lo, hi], at most `max` ticks at 1-2-5 steps.
+    pub fn linear(lo: f64, hi: f64, max: usize) -> Scale {
+        let a = ticks::linear(lo, hi, max);
+        Scale { lo: a.lo, hi: a.hi, labels: a.labels(), ticks: a.ticks }
+    }
+
+    /// An axis whose ticks sit at given positions with given labels (cells, categories).
+    pub fn at(lo: f64, hi: f64, ticks: Vec<f64>, labels: Vec<String>) -> Scale {
+        Scale { lo, hi, ticks, labels }
+    }
+
+    /// An axis drawn over log10 of its values (lo, hi > 0): ticks at the decades inside it
+    /// ("1, 10, 100" or "10⁻⁶"), or, spanning less than two, at 1-2-5 steps of the values.
+    pub fn log10(lo: f64, hi: f64) -> Scale {
+        let decades = ticks::decades(lo, hi);
+        if decades.len() >= 2 {
+            let labels = decades.iter().map(|d| ticks::decade_label(*d)).collect();
+            return Scale::at(lo.log10(), hi.log10(), decades.iter().map(|d| d.log10()).collect(), labels);
+        }
+        let a = ticks::linear(lo, hi, 6);
+        let inside: Vec<f64> = a.ticks.iter().copied().filter(|t| *t > 0.0).collect();
+        let labels = inside.iter().map(|t| ticks::label(*t, a.step)).collect();
+        Scale::at(lo.log10(), hi.log10(), inside.iter().map(|t| t.log10()).collect(), labels)
+    }
+
+    /// The label of tick `v` (empty for a value that is not one of the ticks).
+    fn label_at(&self, v: f64) -> String {
+        self.ticks.iter().position(|t| *t == v).map(|i| self.labels[i].clone()).unwrap_or_default()
+    }
+
+    /// The widest label, characters.
+    fn widest(&self) -> usize {
+        self.labels.iter().map(|l| l.chars().count()).max().unwrap_or(1)
+    }
+
+    /// The axis as plotters takes it: the range with exactly these ticks.
+    fn ranged(&self) -> Ticked {
+        Ticked { linear: (self.lo..self.hi).into(), ticks: self.ticks.clone() }
+    }
+}
+
+/// A linear axis with the ticks of its [`Scale`] (plotters' own f64 axis places them itself,
+/// and its key-point combinator cannot take a label formatter).
+#[derive(Clone)]
+struct Ticked {
+    linear: plotters::coord::types::RangedCoordf64,
+    ticks: Vec<f64>,
+}
+
+impl plotters::coord::ranged1d::Ranged for Ticked {
+    type FormatOption = plotters::coord::ranged1d::DefaultFormatting;
+    type ValueType = f64;
+
+    fn map(&self, value: &f64, limit: (i32, i32)) -> i32 {
+        self.linear.map(value, limit)
+    }
+
+    fn key_points<Hint: plotters::coord::ranged1d::KeyPointHint>(&self, hint: Hint) -> Vec<f64> {
+        // No minor grid lines: each would be a canvas call.
+        if hint.weight().allow_light_points() {
+            Vec::new()
+        } else {
+            self.ticks.clone()
+        }
+    }
+
+    fn range(&self) -> std::ops::Range<f64> {
+        self.linear.range()
+    }
+}
+
+/// A chart whose two axes are [`Scale`]s.
+type Plot<'a, DB> = ChartContext<'a, DB, Cartesian2d<Ticked, Ticked>>;
+
+/// The room a y axis needs beside the plot, px at scale 1: its widest label (0.6 em a
+/// character at 11 px), the gap and tick, and the axis title's line (12 px × 1.2), so that the
+/// title never covers a label's sign; at least 62.
+fn y_label_room(y: &Scale) -> f64 {
+    (0.6 * 11.0 * y.widest() as f64 + 14.0 + 1.2 * 12.0 + 4.0).max(62.0)
+}
+
 /// The chart frame every plot here shares: caption, margins and label areas scaled by the
-/// device pixel ratio `s`, f64 axes over the given ranges.
+/// device pixel ratio, the axes' ticks and labels from their [`Scale`]s and their titles
+/// (`desc`: x, y), the grid (`grid`: lines at the ticks).
 fn frame<'a, DB: DrawingBackend>(
     area: &'a DrawingArea<DB, Shift>,
     title: &str,
-    x: std::ops::Range<f64>,
-    y: std::ops::Range<f64>,
-    s: f64,
-) -> Result<
-    ChartContext<'a, DB, Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>>,
-    String,
->
+    x: &Scale,
+    y: &Scale,
+    desc: (&str, &str),
+    grid: bool,
+    pen: Pen,
+) -> Result<Plot<'a, DB>, String>
 where
     DB::ErrorType: 'static,
 {
-    let px = |v: f64| (v * s).round() as u32;
-    let top = caption(area, title, 14.0 * s, px(8.0), px(22.0))?;
-    ChartBuilder::on(area)
-        .margin(px(8.0))
-        .margin_right(px(22.0))
+    let top = caption(area, title, 14.0 * pen.s, pen.px(8.0), pen.px(22.0))?;
+    let mut chart = ChartBuilder::on(area)
+        .margin(pen.px(8.0))
+        .margin_right(pen.px(22.0))
         .margin_top(top)
-        .x_label_area_size(px(34.0))
-        .y_label_area_size(px(62.0))
-        .build_cartesian_2d(x, y)
-        .map_err(|x| format!("{x:?}"))
+        .x_label_area_size(pen.px(34.0))
+        .y_label_area_size(pen.px(y_label_room(y)))
+        .build_cartesian_2d(x.ranged(), y.ranged())
+        .map_err(|x| format!("{x:?}"))?;
+    let (fx, fy) = (|v: &f64| x.label_at(*v), |v: &f64| y.label_at(*v));
+    let mut mesh = chart.configure_mesh();
+    mesh.x_desc(desc.0).y_desc(desc.1).page(pen).x_label_formatter(&fx).y_label_formatter(&fy);
+    if !grid {
+        mesh.disable_mesh();
+    }
+    mesh.draw().map_err(err)?;
+    Ok(chart)
 }
 
 /// What a legend entry's key shows.
@@ -585,19 +685,9 @@ where
 {
     let pen = Pen::start(area, spec.scale)?;
     let (t0, t1, y0, y1) = range(&spec.lines);
-    let mut chart = frame(area, spec.title, t0..t1, y0..y1, pen.s)?;
-    chart
-        .configure_mesh()
-        .x_desc("time (s)")
-        .y_desc(spec.y_label.as_ref())
-        .page(pen)
-        .x_labels(10)
-        .y_labels(6)
-        // A minor line or two between labels (plotters' default, ten, is a hundred strokes a
-        // chart, each a canvas call: most of a redraw's calls once the lines are simplified).
-        .max_light_lines(2)
-        .draw()
-        .map_err(err)?;
+    let (xs, ys) = (Scale::linear(t0, t1, 10), Scale::linear(y0, y1, 6));
+    let (t0, t1, y0, y1) = (xs.lo, xs.hi, ys.lo, ys.hi);
+    let mut chart = frame(area, spec.title, &xs, &ys, ("time (s)", spec.y_label.as_ref()), true, pen)?;
     for (a, b) in &spec.spans {
         chart
             .draw_series(std::iter::once(Rectangle::new([(*a, y0), (*b, y1)], spec.span_color.mix(0.18).filled())))
@@ -680,20 +770,25 @@ where
     // At most ten decades below the top: the floor of a spectrum is numerical noise.
     let lo = lo.max(hi * 1e-10) * 0.5;
     let top = caption(area, spec.title, 14.0 * pen.s, pen.px(8.0), pen.px(22.0))?;
+    let (xt, yt) = (ticks::log_ticks(f_lo, f_hi), ticks::log_ticks(lo, hi * 2.0));
+    let widest = yt.iter().map(|v| ticks::log_label(*v).chars().count()).max().unwrap_or(1);
     let mut chart = ChartBuilder::on(area)
         .margin(pen.px(8.0))
         .margin_right(pen.px(22.0))
         .margin_top(top)
         .x_label_area_size(pen.px(34.0))
-        .y_label_area_size(pen.px(70.0))
-        .build_cartesian_2d((f_lo..f_hi).log_scale(), (lo..hi * 2.0).log_scale())
+        .y_label_area_size(pen.px(y_label_room(&Scale::at(0.0, 1.0, vec![], vec!["0".repeat(widest)]))))
+        .build_cartesian_2d(
+            (f_lo..f_hi).log_scale().with_key_points(xt),
+            (lo..hi * 2.0).log_scale().with_key_points(yt),
+        )
         .map_err(|x| format!("{x:?}"))?;
     chart
         .configure_mesh()
         .x_desc("frequency (Hz, log axis)")
         .y_desc(spec.y_label)
-        .x_label_formatter(&|v| format!("{v:.3}"))
-        .y_label_formatter(&|v| format!("{v:.0e}"))
+        .x_label_formatter(&|v| ticks::log_label(*v))
+        .y_label_formatter(&|v| ticks::log_label(*v))
         .page(pen)
         .draw()
         .map_err(err)?;
@@ -744,29 +839,25 @@ where
         let (lo, hi) = if lo.is_finite() { (lo, hi) } else { (0.0, 1.0) };
         let pad = 0.08 * (hi - lo).max(1e-9);
         let n = report.modes.len().max(1);
-        let labels: Vec<&str> = report.modes.iter().map(|m| m.label()).collect();
+        let labels: Vec<String> = report.modes.iter().map(|m| m.label().to_string()).collect();
         let top =
             caption(panel, &format!("{} ({})", def.label, def.display_unit), 13.0 * pen.s, pen.px(8.0), pen.px(8.0))?;
+        let (xs, ys) = (
+            Scale::at(-0.5, n as f64 - 0.5, (0..n).map(|i| i as f64).collect(), labels),
+            Scale::linear(lo - pad, hi + pad, 6),
+        );
         let mut chart = ChartBuilder::on(panel)
             .margin(pen.px(8.0))
             .margin_top(top)
             .x_label_area_size(pen.px(28.0))
-            .y_label_area_size(pen.px(56.0))
-            .build_cartesian_2d(-0.5..n as f64 - 0.5, (lo - pad)..(hi + pad))
+            .y_label_area_size(pen.px(y_label_room(&ys) - 1.2 * 12.0))
+            .build_cartesian_2d(xs.ranged(), ys.ranged())
             .map_err(|x| format!("{x:?}"))?;
-        let label_at = |v: &f64| {
-            let i = v.round();
-            if (v - i).abs() < 1e-6 && i >= 0.0 {
-                labels.get(i as usize).map(|l| l.to_string()).unwrap_or_default()
-            } else {
-                String::new()
-            }
-        };
         chart
             .configure_mesh()
             .disable_x_mesh()
-            .x_labels(n)
-            .x_label_formatter(&label_at)
+            .x_label_formatter(&|v| xs.label_at(*v))
+            .y_label_formatter(&|v| ys.label_at(*v))
             .label_style(pen.font(11.0))
             .draw()
             .map_err(err)?;
@@ -816,16 +907,18 @@ where
 {
     let pen = Pen::start(area, spec.scale)?;
     let (x0, x1, y1) = locus_window(spec);
-    let mut chart = frame(area, spec.title, x0..x1, -y1..y1, pen.s)?;
-    chart
-        .configure_mesh()
-        .x_desc("real part (rad/s)")
-        .y_desc("imaginary part (rad/s)")
-        .label_style(pen.font(11.0))
-        .axis_desc_style(pen.font(12.0))
-        .light_line_style(RGBColor(241, 245, 249))
-        .draw()
-        .map_err(err)?;
+    let (xs, ys) = (Scale::linear(x0, x1, 8), Scale::linear(-y1, y1, 7));
+    let (x0, x1, y1) = (xs.lo, xs.hi, ys.hi.min(-ys.lo));
+    let mut chart = frame(area, spec.title, &xs, &ys, ("real part (rad/s)", "imaginary part (rad/s)"), true, pen)?;
+    // The imaginary axis: poles right of it are unstable.
+    if x0 < 0.0 && x1 > 0.0 {
+        chart
+            .draw_series(std::iter::once(PathElement::new(
+                vec![(0.0, ys.lo), (0.0, ys.hi)],
+                ShapeStyle { color: RGBColor(71, 85, 105).to_rgba(), filled: false, stroke_width: pen.px(1.5).max(1) },
+            )))
+            .map_err(err)?;
+    }
     // Only what lies inside the window (plotters would pin the rest to its edges).
     let inside = |p: &&[f64; 2]| p[0] >= x0 && p[0] <= x1 && p[1].abs() <= y1;
     for (_, color, pts) in &spec.branches {
@@ -876,6 +969,8 @@ pub struct SweepSpec<'a> {
     pub title: &'a str,
     pub x_label: &'a str,
     pub y_label: &'a str,
+    /// A heatmap's value: its name and unit, over the colour scale.
+    pub z_label: &'a str,
     pub xs: &'a [f64],
     /// Second axis values (empty: a line chart).
     pub ys: &'a [f64],
@@ -896,6 +991,9 @@ pub struct SweepChart {
     /// The axes' labels, with their units.
     pub x_label: String,
     pub y_label: String,
+    /// A heatmap's value, its name and unit (over the colour scale; unused by lines).
+    #[serde(default)]
+    pub z_label: String,
     /// First axis values.
     pub xs: Vec<f64>,
     /// Second axis values (empty: a line chart over `xs`).
@@ -964,6 +1062,7 @@ impl SweepChart {
             title: &self.title,
             x_label: &self.x_label,
             y_label: &self.y_label,
+            z_label: &self.z_label,
             xs: &self.xs,
             ys: &self.ys,
             data: self
@@ -1012,10 +1111,6 @@ pub fn format_number(v: f64, digits: usize) -> String {
     }
 }
 
-fn three(v: f64) -> String {
-    format_number(v, 3)
-}
-
 /// Draw a sweep as lines (1 axis) or a heatmap (2 axes: a cell per variant, ticks at the cells'
 /// centres, a colour scale with its values), the picked variant marked.
 pub fn draw_sweep<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, spec: &SweepSpec) -> Result<SweepDrawn, String>
@@ -1046,18 +1141,17 @@ where
             (lo, hi) = (0.0, 1.0);
         }
         let pad = 0.08 * (hi - lo).max(1e-9);
-        let (a, b) = (tx(spec.xs[0]), tx(*spec.xs.last().unwrap()));
-        let (x0, x1) = (a.min(b), a.max(b) + 1e-12);
-        let mut chart = frame(area, spec.title, x0..x1, lo - pad..hi + pad, pen.s)?;
-        chart
-            .configure_mesh()
-            .x_desc(if spec.log_x { format!("{} (log axis)", spec.x_label) } else { spec.x_label.to_string() })
-            .x_label_formatter(&|v| if spec.log_x { three(10f64.powf(*v)) } else { three(*v) })
-            .y_desc(spec.y_label)
-            .label_style(pen.font(11.0))
-            .axis_desc_style(pen.font(12.0))
-            .draw()
-            .map_err(err)?;
+        let (a, b) = (spec.xs[0], *spec.xs.last().unwrap());
+        let (a, b) = (a.min(b), a.max(b));
+        let xs = if spec.log_x {
+            Scale::log10(a, b * (1.0 + 1e-12))
+        } else {
+            Scale::linear(a, b + 1e-12 * b.abs().max(1e-300), 8)
+        };
+        let ys = Scale::linear(lo - pad, hi + pad, 6);
+        let (x0, x1, lo, hi) = (xs.lo, xs.hi, ys.lo + pad, ys.hi - pad);
+        let x_desc = if spec.log_x { format!("{} (log axis)", spec.x_label) } else { spec.x_label.to_string() };
+        let mut chart = frame(area, spec.title, &xs, &ys, (&x_desc, spec.y_label), true, pen)?;
         for (_, color, v) in &spec.data {
             let pts: Vec<(f64, f64)> =
                 spec.xs.iter().zip(v).filter(|(_, z)| z.is_finite()).map(|(x, z)| (tx(*x), *z)).collect();
@@ -1096,27 +1190,21 @@ where
         let width = area.dim_in_pixel().0;
         let (main, bar) = area.split_horizontally(width.saturating_sub(pen.px(96.0)));
         let (xr, yr) = (-0.5..nx as f64 - 0.5, -0.5..ny as f64 - 0.5);
-        let mut chart = frame(&main, spec.title, xr.clone(), yr.clone(), pen.s)?;
-        // Ticks at the cells' centres (integer positions), labelled with the axis values.
-        let at = |v: f64, n: usize| -> Option<usize> {
-            let i = v.round();
-            ((v - i).abs() < 1e-6 && i >= 0.0 && (i as usize) < n).then_some(i as usize)
+        // Ticks at the cells' centres (at most ten an axis), labelled with the axis values.
+        let cells = |values: &[f64], r: &std::ops::Range<f64>| {
+            let n = values.len();
+            let every = n.div_ceil(10).max(1);
+            let labels = ticks::spaced_labels(values);
+            let at: Vec<usize> = (0..n).step_by(every).collect();
+            Scale::at(
+                r.start,
+                r.end,
+                at.iter().map(|i| *i as f64).collect(),
+                at.iter().map(|i| labels[*i].clone()).collect(),
+            )
         };
-        let fx = |v: &f64| at(*v, nx).map(|i| three(spec.xs[i])).unwrap_or_default();
-        let fy = |v: &f64| at(*v, ny).map(|i| three(spec.ys[i])).unwrap_or_default();
-        chart
-            .configure_mesh()
-            .disable_mesh()
-            .x_desc(spec.x_label)
-            .y_desc(spec.y_label)
-            .x_labels(nx.min(10))
-            .y_labels(ny.min(10))
-            .x_label_formatter(&fx)
-            .y_label_formatter(&fy)
-            .label_style(pen.font(10.0))
-            .axis_desc_style(pen.font(12.0))
-            .draw()
-            .map_err(err)?;
+        let (xs, ys) = (cells(spec.xs, &xr), cells(spec.ys, &yr));
+        let mut chart = frame(&main, spec.title, &xs, &ys, (spec.x_label, spec.y_label), false, pen)?;
         for iy in 0..ny {
             for ix in 0..nx {
                 let v = z.get(iy * nx + ix).copied().unwrap_or(f64::NAN);
@@ -1135,20 +1223,29 @@ where
                 .map_err(err)?;
         }
         drawn = geometry(chart.plotting_area(), [xr.start, xr.end], [yr.start, yr.end]);
-        // The colour scale: the metric's values from low (blue) to high (amber).
+        // The colour scale: the metric's values from low (blue) to high (amber), its name and
+        // unit above it, at least five ticks.
+        let zs = Scale::linear(lo, lo + span, 7);
+        let zs = if zs.ticks.len() < 5 { Scale::linear(lo, lo + span, 11) } else { zs };
+        let (lo, span) = (zs.lo, zs.hi - zs.lo);
+        let (bw, _) = bar.dim_in_pixel();
+        let z_font = ("sans-serif", 11.0 * pen.s)
+            .into_font()
+            .color(&RGBColor(17, 24, 39))
+            .pos(Pos::new(HPos::Center, VPos::Top));
+        bar.draw(&Text::new(spec.z_label.to_string(), (bw as i32 / 2, pen.px(14.0) as i32), z_font)).map_err(err)?;
         let mut scale = ChartBuilder::on(&bar)
             .margin_top(pen.px(34.0))
             .margin_bottom(pen.px(40.0))
             .margin_right(pen.px(6.0))
-            .y_label_area_size(pen.px(58.0))
-            .build_cartesian_2d(0.0..1.0, lo..lo + span)
+            .y_label_area_size(pen.px(0.6 * 10.0 * zs.widest() as f64 + 12.0))
+            .build_cartesian_2d(0.0..1.0, zs.ranged())
             .map_err(|x| format!("{x:?}"))?;
         scale
             .configure_mesh()
             .disable_mesh()
             .disable_x_axis()
-            .y_labels(5)
-            .y_label_formatter(&|v| three(*v))
+            .y_label_formatter(&|v| zs.label_at(*v))
             .label_style(pen.font(10.0))
             .draw()
             .map_err(err)?;
@@ -1314,17 +1411,9 @@ where
         (lo - pad, hi + pad)
     };
     let ((x0, x1), (y0, y1)) = (range(0), range(1));
-    let mut chart = frame(area, &c.title, x0..x1, y0..y1, pen.s)?;
-    chart
-        .configure_mesh()
-        .x_desc(c.x_label.as_str())
-        .y_desc(c.y_label.as_str())
-        .x_label_formatter(&|v| three(*v))
-        .y_label_formatter(&|v| three(*v))
-        .label_style(pen.font(11.0))
-        .axis_desc_style(pen.font(12.0))
-        .draw()
-        .map_err(err)?;
+    let (xs, ys) = (Scale::linear(x0, x1, 8), Scale::linear(y0, y1, 6));
+    let (x0, x1, y0, y1) = (xs.lo, xs.hi, ys.lo, ys.hi);
+    let mut chart = frame(area, &c.title, &xs, &ys, (c.x_label.as_str(), c.y_label.as_str()), true, pen)?;
     let arc = mode_color(Mode::Arc);
     let pts: Vec<(f64, f64)> = c.points.iter().map(|p| (p[0], p[1])).collect();
     chart

@@ -5,6 +5,7 @@
 
 pub mod charts;
 pub mod session;
+pub mod ticks;
 
 #[cfg(target_arch = "wasm32")]
 pub mod wasm;

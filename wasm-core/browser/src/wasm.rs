@@ -221,6 +221,30 @@ pub fn format_number(v: f64, digits: usize) -> String {
     charts::format_number(v, digits)
 }
 
+/// A linear axis's ticks over [lo, hi], at most `max` ([`crate::ticks::linear`], the one rule
+/// of every chart's labels): JSON `{"lo", "hi", "step", "ticks": [...], "labels": [...]}`.
+#[wasm_bindgen(js_name = tickLabels)]
+pub fn tick_labels(lo: f64, hi: f64, max: usize) -> String {
+    let a = crate::ticks::linear(lo, hi, max);
+    json(&serde_json::json!({"lo": a.lo, "hi": a.hi, "step": a.step, "labels": a.labels(), "ticks": a.ticks}))
+}
+
+/// Labels for values that are not a 1-2-5 sequence (a sweep's, a heatmap's cells), each with
+/// the digits that tell neighbours apart ([`crate::ticks::spaced_labels`]): a JSON array.
+#[wasm_bindgen(js_name = spacedLabels)]
+pub fn spaced_labels(values: &[f64]) -> String {
+    json(&crate::ticks::spaced_labels(values))
+}
+
+/// A log axis's ticks over [lo, hi] and their labels ([`crate::ticks::log_ticks`]): JSON
+/// `{"ticks": [...], "labels": [...]}`.
+#[wasm_bindgen(js_name = logTickLabels)]
+pub fn log_tick_labels(lo: f64, hi: f64) -> String {
+    let t = crate::ticks::log_ticks(lo, hi);
+    let labels: Vec<String> = t.iter().map(|v| crate::ticks::log_label(*v)).collect();
+    json(&serde_json::json!({"ticks": t, "labels": labels}))
+}
+
 /// A sweep range's values ([`ridelab_analysis::sweep::range_values`], the server's and
 /// Python's rule): `start`, `stop` (SI), `steps`, `log`. Throws an error whose `errors` name
 /// the field (`range` or `range.steps`) and the rule.

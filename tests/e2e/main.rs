@@ -383,9 +383,13 @@ async fn the_app_in(browser: Browser) {
     assert_eq!(prc_before, card(&c, "cabin_acc_rms", "prc").await, "PRC is untouched");
     let (_, pixels_after) = canvas_stats(&c, "chart-cabin").await;
     assert_ne!(pixels_before, pixels_after, "the chart must be redrawn");
-    let shown = js(&c, "return document.getElementById('s-arc-filter_gain-out').textContent").await;
+    let shown = js(&c, "return document.getElementById('s-arc-filter_gain-value').value").await;
     assert_eq!(shown.as_str().unwrap(), "7.94e-8", "the slider shows its value");
+    // A log slider speaks its value and unit, not its logarithm.
+    let spoken = js(&c, "return document.getElementById('s-arc-filter_gain').getAttribute('aria-valuetext')").await;
+    assert_eq!(spoken.as_str().unwrap(), "7.94e-8 V·s/Pa", "aria-valuetext");
     assert_eq!(errors(&c).await, Vec::<String>::new());
+    typed_values_are_checked_by_the_core_and_refused_at_the_field(&c).await;
 
     // A scenario change re-runs all three modes: more than the page's frame budget, so the
     // Web Worker runs PRC on the other core while the page runs the other two, and every card
@@ -892,6 +896,59 @@ async fn viewport(c: &Client, w: u32, h: u32) {
         oh = (oh as i64 + h as i64 - ih).max(100) as u32;
     }
     panic!("the viewport could not be made {w}x{h}");
+}
+
+/// Type into the value beside slider `id` (its whole text replaced) and press `key`.
+async fn type_value(c: &Client, id: &str, text: &str, key: &str) {
+    let field = c.find(Locator::Id(&format!("{id}-value"))).await.unwrap();
+    field.clear().await.unwrap();
+    field.send_keys(&format!("{text}{key}")).await.unwrap();
+}
+
+async fn typed_values_are_checked_by_the_core_and_refused_at_the_field(c: &Client) {
+    const ENTER: &str = "\u{E007}";
+    const ESCAPE: &str = "\u{E00C}";
+    let value = |id: &'static str| async move {
+        js(c, &format!("return document.getElementById('{id}-value').value")).await.as_str().unwrap().to_string()
+    };
+    let attr = |id: &'static str, a: &'static str| async move {
+        js(c, &format!("return document.getElementById('{id}').getAttribute('{a}')")).await
+    };
+    // A typed value is the scenario's, and is run.
+    let arc_before = card(c, "cabin_acc_rms", "arc").await;
+    type_value(c, "s-arc-filter_gain", "1.2e-7", ENTER).await;
+    wait_ready(c).await;
+    assert_eq!(value("s-arc-filter_gain").await, "1.20e-7");
+    assert_eq!(attr("s-arc-filter_gain", "aria-valuetext").await, "1.20e-7 V·s/Pa");
+    assert_ne!(card(c, "cabin_acc_rms", "arc").await, arc_before, "the typed gain was run");
+    // Refused by the core's rule, shown at the field, nothing changed.
+    let before = card(c, "cabin_acc_rms", "arc").await;
+    type_value(c, "s-arc-filter_tau", "−0.002", ENTER).await;
+    let error = js(c, "return document.getElementById('s-arc-filter_tau-error')").await;
+    assert!(!error.is_null());
+    assert_eq!(attr("s-arc-filter_tau-value", "aria-invalid").await, "true");
+    let rule = text(c, "s-arc-filter_tau-error").await;
+    assert!(rule.contains("must be"), "the rule is shown at the field: {rule}");
+    assert_eq!(js(c, "return document.getElementById('s-arc-filter_tau-error').hidden").await, false);
+    tokio::time::sleep(Duration::from_millis(200)).await;
+    assert_eq!(card(c, "cabin_acc_rms", "arc").await, before, "a refused value is not run");
+    // Not a number: refused too. Escape puts the value back and clears the error.
+    type_value(c, "s-arc-filter_tau", "fast", ENTER).await;
+    assert!(text(c, "s-arc-filter_tau-error").await.contains("not a number"));
+    c.find(Locator::Id("s-arc-filter_tau-value")).await.unwrap().send_keys(ESCAPE).await.unwrap();
+    assert_eq!(value("s-arc-filter_tau").await, "0.0010");
+    assert_eq!(attr("s-arc-filter_tau-value", "aria-invalid").await, Value::Null);
+    assert_eq!(js(c, "return document.getElementById('s-arc-filter_tau-error').hidden").await, true);
+    // Back to the slider's value for what follows.
+    js(
+        c,
+        "const s = document.getElementById('s-arc-filter_gain'); s.value = -7.1;
+         s.dispatchEvent(new Event('input', {bubbles: true})); return true;",
+    )
+    .await;
+    wait_ready(c).await;
+    assert_eq!(card(c, "cabin_acc_rms", "arc").await, arc_before);
+    assert_eq!(errors(c).await, Vec::<String>::new());
 }
 
 /// A key pressed in the presentation, as a clicker or a keyboard sends it.

@@ -2,8 +2,8 @@
 // shown modes; each input changes the state through `update`, and `syncControls` makes the
 // panel show the state.
 import { state, update } from "./state.js";
-import { toSlider, fromSlider, get, set } from "./format.js";
-import { fmt } from "./model.js";
+import { toSlider, fromSlider, get, set, clone, parseTyped } from "./format.js";
+import { fmt, checkScenario } from "./model.js";
 
 const $ = (id) => document.getElementById(id);
 const sliderId = (def) => "s-" + def.path.replaceAll(".", "-");
@@ -25,16 +25,31 @@ export function buildSliders() {
       const wrap = document.createElement("div");
       wrap.className = "slider";
       wrap.dataset.path = def.path;
+      // The value beside the slider is typed into as well (Enter or leaving it takes it,
+      // Escape puts the value back), checked by the core's rules, the API's.
       wrap.innerHTML = `<div class="top"><label for="${id}">${def.label}</label>
-        <span><output id="${id}-out" for="${id}"></output> <span class="unit">${def.unit}</span>
+        <span><input class="value" id="${id}-value" type="text" inputmode="decimal" spellcheck="false" autocomplete="off"
+          aria-label="${def.label}, ${def.unit}" aria-describedby="${id}-error" title="Type a value in ${def.unit} and press Enter">
+        <span class="unit">${def.unit}</span>
         <button class="reset" type="button" title="Reset to the preset's value" aria-label="Reset ${def.label}">↺</button></span></div>
         <input type="range" id="${id}" min="${def.min}" max="${def.max}" step="${def.step}">
+        <div class="field-error" id="${id}-error" role="alert" hidden></div>
         <div class="flag" id="${id}-flag" hidden></div>`;
-      const input = wrap.querySelector("input");
+      const input = wrap.querySelector("input[type=range]");
       input.addEventListener("input", () => {
         set(state.scenario, def.path, fromSlider(def, Number(input.value)));
+        fieldError(def, null);
         showValue(def);
         scenarioChanged();
+      });
+      const typed = wrap.querySelector("input.value");
+      typed.addEventListener("change", () => takeTyped(def, typed.value));
+      typed.addEventListener("keydown", (ev) => {
+        if (ev.key === "Enter") takeTyped(def, typed.value);
+        if (ev.key === "Escape") {
+          fieldError(def, null);
+          showValue(def, true);
+        }
       });
       wrap.querySelector(".reset").addEventListener("click", () => {
         set(state.scenario, def.path, get(state.preset.scenario, def.path));
@@ -52,10 +67,52 @@ export function buildSliders() {
   }
 }
 
-function showValue(def) {
+// The value beside a slider and the slider's spoken value (its unit with it: a log slider's
+// own position is a logarithm). `force`: also while it is being typed into.
+function showValue(def, force = false) {
   const v = get(state.scenario, def.path);
-  const out = $(sliderId(def) + "-out");
-  if (out) out.textContent = v === undefined ? "–" : fmt(v * (def.scale ?? 1), def.digits);
+  const id = sliderId(def);
+  const text = v === undefined ? "–" : fmt(v * (def.scale ?? 1), def.digits);
+  const typed = $(id + "-value");
+  if (typed && (force || document.activeElement !== typed || !typed.hasAttribute("aria-invalid"))) typed.value = text;
+  $(id)?.setAttribute("aria-valuetext", `${text} ${def.unit}`);
+}
+
+// Take a typed value (in the shown unit): refused, with the rule at the field, if it is no
+// number or the core's rules refuse the scenario it makes; else it is the value.
+function takeTyped(def, text) {
+  const shown = parseTyped(text);
+  if (shown === null) {
+    fieldError(def, `“${text}” is not a number`);
+    return;
+  }
+  const stored = shown / (def.scale ?? 1);
+  if (stored === get(state.scenario, def.path) && !$(sliderId(def) + "-value").hasAttribute("aria-invalid")) return;
+  const candidate = clone(state.scenario);
+  set(candidate, def.path, stored);
+  try {
+    checkScenario(JSON.stringify(candidate));
+  } catch (e) {
+    const mine = e.errors?.find((x) => x.path === def.path) ?? e.errors?.[0];
+    fieldError(def, mine ? (mine.path === def.path ? mine.rule : `${mine.path} ${mine.rule}`) : String(e.message ?? e));
+    return;
+  }
+  fieldError(def, null);
+  set(state.scenario, def.path, stored);
+  syncControls();
+  scenarioChanged();
+}
+
+// A refused value's rule under its field (or none).
+function fieldError(def, text) {
+  const id = sliderId(def);
+  const el = $(id + "-error");
+  const typed = $(id + "-value");
+  if (!el || !typed) return;
+  el.hidden = !text;
+  el.textContent = text ?? "";
+  if (text) typed.setAttribute("aria-invalid", "true");
+  else typed.removeAttribute("aria-invalid");
 }
 
 // Make every control show the state (after a preset, a saved scenario, a link, a sweep pick).

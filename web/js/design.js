@@ -243,7 +243,7 @@ export function drawSweepView() {
   const title = `${metric.label} (${metric.unit})`;
   const spec = {
     title: ys.length ? `${title}, ${names[$("sw-mode").value]}: blue low, amber high` : title,
-    x_label: axisLabel(axes[0].def), y_label: ys.length ? axisLabel(axes[1].def) : title,
+    x_label: axisLabel(axes[0].def), y_label: ys.length ? axisLabel(axes[1].def) : title, z_label: title,
     xs, ys, data, log_x: !ys.length && axes[0].shown.log, picked: state.sweep.picked ?? null,
   };
   try {

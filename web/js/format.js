@@ -59,3 +59,12 @@ export function timeAt(drawn, xCss, dpr) {
   const f = (xCss * dpr - left) / Math.max(1, right - left);
   return t0 + Math.min(1, Math.max(0, f)) * (t1 - t0);
 }
+
+// A number typed into a field: a decimal point or comma, a typographic minus, an exponent
+// ("1.5e-7"); null when it is not one whole finite number.
+export function parseTyped(text) {
+  const t = String(text).trim().replaceAll("−", "-").replace(",", ".");
+  if (!/^[-+]?(\d+\.?\d*|\.\d+)(e[-+]?\d+)?$/i.test(t)) return null;
+  const v = Number(t);
+  return Number.isFinite(v) ? v : null;
+}

@@ -221,6 +221,14 @@ pub fn format_number(v: f64, digits: usize) -> String {
     charts::format_number(v, digits)
 }
 
+/// Check a scenario (JSON) by the API's rules ([`parse_scenario`]: its shape, every field's
+/// rule): nothing, or the `invalid_scenario` error naming each field that breaks one. The
+/// page checks a typed value with it before it takes it.
+#[wasm_bindgen(js_name = checkScenario)]
+pub fn check_scenario(scenario_json: &str) -> Result<(), JsValue> {
+    parse_scenario(scenario_json).map(|_| ()).map_err(invalid)
+}
+
 /// A linear axis's ticks over [lo, hi], at most `max` ([`crate::ticks::linear`], the one rule
 /// of every chart's labels): JSON `{"lo", "hi", "step", "ticks": [...], "labels": [...]}`.
 #[wasm_bindgen(js_name = tickLabels)]

@@ -8,7 +8,7 @@ import { clone, encodeShare, decodeShare } from "./js/format.js";
 import { setStatus } from "./js/status.js";
 import { buildSliders, syncControls } from "./js/controls.js";
 import { schedule, startRunner } from "./js/runner.js";
-import { drawCharts, wireCharts, download, onCanvasResize } from "./js/charts.js";
+import { drawCharts, wireCharts, download, onCanvasResize, syncZoomBar } from "./js/charts.js";
 import { renderCards } from "./js/cards.js";
 import { drawDemo, wireDemo, syncPlayer, play } from "./js/demo.js";
 import { drawPresent, wirePresent, syncPresentPlayer, SCENES } from "./js/present.js";
@@ -44,7 +44,8 @@ function render(ch) {
     renderMeasured();
   }
   const layout = results || ["view", "present", "demo", "redraw", "scene", "presentEx", "autoAdvance"].some((k) => k in ch);
-  if (layout || "cursor" in ch) {
+  if (["zoom", "twoCursors"].some((k) => k in ch)) syncZoomBar();
+  if (layout || ["cursor", "cursorB", "zoom", "twoCursors"].some((k) => k in ch)) {
     drawCharts();
     drawDemo();
     drawPresent();

@@ -390,6 +390,7 @@ async fn the_app_in(browser: Browser) {
     assert_eq!(spoken.as_str().unwrap(), "7.94e-8 V·s/Pa", "aria-valuetext");
     assert_eq!(errors(&c).await, Vec::<String>::new());
     typed_values_are_checked_by_the_core_and_refused_at_the_field(&c).await;
+    time_charts_zoom_pan_and_reset_together_with_two_cursors(&c).await;
 
     // A scenario change re-runs all three modes: more than the page's frame budget, so the
     // Web Worker runs PRC on the other core while the page runs the other two, and every card
@@ -948,6 +949,93 @@ async fn typed_values_are_checked_by_the_core_and_refused_at_the_field(c: &Clien
     .await;
     wait_ready(c).await;
     assert_eq!(card(c, "cabin_acc_rms", "arc").await, arc_before);
+    assert_eq!(errors(c).await, Vec::<String>::new());
+}
+
+/// The time span a chart's readout states when no cursor is on it ("a–b s:"), s.
+async fn shown_span(c: &Client, kind: &str) -> (f64, f64) {
+    let t = js(c, &format!("return document.querySelector('#readout-{kind} .t').textContent")).await;
+    let t = t.as_str().unwrap().trim_end_matches(':').trim_end_matches(" s").replace('−', "-");
+    let (a, b) = t.split_once('–').unwrap_or_else(|| panic!("no span in {t:?}"));
+    (a.parse().unwrap(), b.parse().unwrap())
+}
+
+/// Dispatch a mouse event on chart `kind` at fraction `f` of its plot's width (or on the
+/// window for moves and releases), with `extra` event fields.
+async fn mouse(c: &Client, kind: &str, ty: &str, f: f64, extra: &str) {
+    js(
+        c,
+        &format!(
+            "const c = document.getElementById('chart-{kind}'); const r = c.getBoundingClientRect();
+             const x = r.left + r.width * (0.1 + 0.85 * {f}), y = r.top + r.height / 2;
+             const target = ['mousemove', 'mouseup'].includes('{ty}') && {window} ? window : c;
+             const Ev = '{ty}' === 'wheel' ? WheelEvent : MouseEvent;
+             target.dispatchEvent(new Ev('{ty}', {{clientX: x, clientY: y, bubbles: true, cancelable: true, button: 0, {extra}}}));
+             return true;",
+            window = !extra.contains("onCanvas")
+        ),
+    )
+    .await;
+}
+
+async fn time_charts_zoom_pan_and_reset_together_with_two_cursors(c: &Client) {
+    let full = shown_span(c, "cabin").await;
+    assert_eq!(text(c, "zoom-info").await, "whole run");
+    // The wheel zooms about the pointer; every time chart shows the same window.
+    for _ in 0..4 {
+        mouse(c, "cabin", "wheel", 0.5, "deltaY: -100").await;
+    }
+    wait_ready(c).await;
+    let zoomed = shown_span(c, "cabin").await;
+    assert!(zoomed.1 - zoomed.0 < 0.5 * (full.1 - full.0), "{zoomed:?} within {full:?}");
+    assert!(zoomed.0 > full.0 && zoomed.1 < full.1, "{zoomed:?}");
+    for kind in ["pressure", "boom", "valve", "road"] {
+        assert_eq!(shown_span(c, kind).await, zoomed, "{kind} shares the window");
+    }
+    assert!(text(c, "zoom-info").await.starts_with("showing"));
+    // A drag to the left pans to later times by the span dragged.
+    mouse(c, "cabin", "mousedown", 0.6, "").await;
+    mouse(c, "cabin", "mousemove", 0.4, "").await;
+    mouse(c, "cabin", "mouseup", 0.4, "").await;
+    let panned = shown_span(c, "cabin").await;
+    let width = zoomed.1 - zoomed.0;
+    assert!((panned.1 - panned.0 - width).abs() < 0.02 * width, "a pan keeps the width: {panned:?}");
+    assert!(panned.0 > zoomed.0 + 0.1 * width, "dragged left, later times: {zoomed:?} → {panned:?}");
+    // Shift+drag zooms to the span dragged.
+    mouse(c, "cabin", "mousedown", 0.2, "shiftKey: true").await;
+    mouse(c, "cabin", "mousemove", 0.7, "shiftKey: true").await;
+    mouse(c, "cabin", "mouseup", 0.7, "shiftKey: true").await;
+    let boxed = shown_span(c, "cabin").await;
+    let (w0, w1) = panned;
+    let at = |f: f64| w0 + (w1 - w0) * f;
+    assert!((boxed.1 - boxed.0) < 0.7 * (w1 - w0) && boxed.0 > at(0.1) && boxed.1 < at(0.9), "{panned:?} → {boxed:?}");
+    // A double click shows the whole run again.
+    mouse(c, "cabin", "dblclick", 0.5, "onCanvas: 1").await;
+    assert_eq!(shown_span(c, "cabin").await, full);
+    assert_eq!(text(c, "zoom-info").await, "whole run");
+    // Two cursors: their times, Δt, and each line's values and Δ; B drawn dashed on the canvas.
+    let (_, before) = canvas_stats(c, "chart-cabin").await;
+    c.find(Locator::Id("two-cursors")).await.unwrap().click().await.unwrap();
+    wait_ready(c).await;
+    let readout = text(c, "readout-cabin").await;
+    assert!(readout.contains("Δt =") && readout.contains("A ") && readout.contains("B "), "{readout}");
+    assert_eq!(readout.matches(", Δ ").count(), 3, "a Δ per mode: {readout}");
+    let (_, after) = canvas_stats(c, "chart-cabin").await;
+    assert_ne!(before, after, "the cursors are drawn");
+    screenshot(c, "tune-two-cursors.png").await;
+    // A click moves the nearer cursor (B sits two thirds along): B to 0.9 of the plot.
+    mouse(c, "cabin", "mousedown", 0.9, "").await;
+    mouse(c, "cabin", "mouseup", 0.9, "").await;
+    let moved = text(c, "readout-cabin").await;
+    assert_ne!(moved, readout);
+    let dt: f64 = moved.split("Δt = ").nth(1).unwrap().split(' ').next().unwrap().replace('−', "-").parse().unwrap();
+    assert!(dt > 0.5 * (full.1 - full.0), "B moved to 0.9 of the run: Δt = {dt}");
+    // A focused chart takes the keys: → moves cursor A.
+    c.find(Locator::Id("chart-cabin")).await.unwrap().send_keys("\u{E014}").await.unwrap();
+    assert_ne!(text(c, "readout-cabin").await, moved, "→ moved cursor A");
+    c.find(Locator::Id("two-cursors")).await.unwrap().click().await.unwrap();
+    c.find(Locator::Id("zoom-reset")).await.unwrap().click().await.ok();
+    js(c, "document.getElementById('chart-cabin').dispatchEvent(new KeyboardEvent('keydown', {key: 'Escape', bubbles: true})); return true;").await;
     assert_eq!(errors(c).await, Vec::<String>::new());
 }
 

@@ -22,6 +22,12 @@ export const state = {
   shown: {}, // by mode: every mode of the model's table, shown at start (app.js)
   // One cursor for every view: the charts' cursor and the animation's clock, s (NaN: none).
   cursor: NaN,
+  // The Tune view's time charts: the shared time window ([t0, t1] s; null: the whole run),
+  // the cursor pinned by a click (else it follows the pointer), the second cursor (s).
+  zoom: null,
+  cursorPinned: false,
+  twoCursors: false,
+  cursorB: NaN,
   playing: false,
   demo: { mode: "arc", ghost: false, exaggerate: 5, speed: 1 },
   // Server side.

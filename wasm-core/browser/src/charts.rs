@@ -192,6 +192,8 @@ pub fn time_chart<'a>(
         spans,
         span_color: RGBColor(37, 99, 235),
         cursor,
+        cursor_b: f64::NAN,
+        window: None,
         scale,
     }
 }
@@ -208,6 +210,10 @@ pub struct ChartSpec<'a> {
     pub span_color: RGBColor,
     /// Cursor time, s (NaN: none).
     pub cursor: f64,
+    /// A second cursor, s (NaN: none): drawn dashed, its readout beside the first's.
+    pub cursor_b: f64,
+    /// The time window shown, s (None: the whole run); the y axis fits what is inside it.
+    pub window: Option<(f64, f64)>,
     /// Device pixel ratio (fonts and lines scale with it).
     pub scale: f64,
 }
@@ -323,20 +329,66 @@ pub fn simplify(p: &[(f64, f64)], tol: f64) -> Vec<usize> {
     keep
 }
 
-fn range(lines: &[Line]) -> (f64, f64, f64, f64) {
-    let (mut t0, mut t1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+/// The time every line spans together, s (None: no samples).
+fn time_span(lines: &[Line]) -> Option<(f64, f64)> {
+    let (mut t0, mut t1) = (f64::INFINITY, f64::NEG_INFINITY);
     for l in lines {
         if let (Some(a), Some(b)) = (l.t.first(), l.t.last()) {
             t0 = t0.min(*a);
             t1 = t1.max(*b);
         }
-        for v in l.y.iter() {
-            y0 = y0.min(*v);
-            y1 = y1.max(*v);
+    }
+    t0.is_finite().then_some((t0, t1))
+}
+
+/// The time shown: `window` inside the lines' span (at least one sample interval wide), or
+/// the whole span.
+fn shown_span(lines: &[Line], window: Option<(f64, f64)>) -> Option<(f64, f64)> {
+    let (t0, t1) = time_span(lines)?;
+    let Some((a, b)) = window.filter(|(a, b)| a.is_finite() && b.is_finite() && b > a) else {
+        return Some((t0, t1));
+    };
+    let (a, b) = (a.max(t0), b.min(t1));
+    let least = lines.iter().find_map(|l| (l.t.len() > 1).then(|| l.t[1] - l.t[0])).unwrap_or(0.0);
+    if b - a > least.max(1e-9) {
+        Some((a, b))
+    } else {
+        Some((t0, t1))
+    }
+}
+
+/// A line's points inside [a, b]: its samples there, and its values interpolated at both
+/// edges, so that a zoomed line meets the plot's edges.
+fn points_within(l: &Line, a: f64, b: f64) -> Vec<(f64, f64)> {
+    let n = l.t.len().min(l.y.len());
+    let (t, y) = (&l.t[..n], &l.y[..n]);
+    let lo = t.partition_point(|v| *v < a);
+    let hi = t.partition_point(|v| *v <= b);
+    let mut pts = Vec::with_capacity(hi.saturating_sub(lo) + 2);
+    let edge = |at: f64| ridelab_model::measured::interpolate(t, y, at).map(|v| (at, v));
+    if lo > 0 && t.get(lo).is_none_or(|v| *v > a) {
+        pts.extend(edge(a));
+    }
+    pts.extend(t[lo..hi].iter().zip(&y[lo..hi]).map(|(a, b)| (*a, *b)));
+    if hi < n && hi > 0 && t[hi - 1] < b {
+        pts.extend(edge(b));
+    }
+    pts
+}
+
+fn range(lines: &[Line], window: Option<(f64, f64)>) -> (f64, f64, f64, f64) {
+    let Some((t0, t1)) = shown_span(lines, window) else {
+        return (0.0, 1.0, -1.0, 1.0);
+    };
+    let (mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY);
+    for l in lines {
+        for (_, v) in points_within(l, t0, t1) {
+            y0 = y0.min(v);
+            y1 = y1.max(v);
         }
     }
-    if !t0.is_finite() {
-        return (0.0, 1.0, -1.0, 1.0);
+    if !y0.is_finite() {
+        return (t0, t1, -1.0, 1.0);
     }
     if y1 - y0 < 1e-12 {
         let c = 0.5 * (y0 + y1);
@@ -646,10 +698,26 @@ pub struct Drawn {
     pub t_range: [f64; 2],
     /// Each line's value at the cursor (none without a cursor inside the time range).
     pub readout: Vec<Readout>,
+    /// Each line's value at the second cursor (none without one inside the time range).
+    pub readout_b: Vec<Readout>,
+    /// The whole run's time span, s (what a reset of the zoom shows).
+    pub t_full: [f64; 2],
+    /// Each line's least and largest value in the time shown: the chart's text summary.
+    pub extent: Vec<Extent>,
     /// The y axis's label, with its unit.
     pub y_label: String,
     /// The y axis's unit alone.
     pub unit: String,
+}
+
+/// A line's least and largest value over the time shown, and when each falls, s.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Extent {
+    pub label: String,
+    pub min: f64,
+    pub t_min: f64,
+    pub max: f64,
+    pub t_max: f64,
 }
 
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
@@ -684,20 +752,42 @@ where
     DB::ErrorType: 'static,
 {
     let pen = Pen::start(area, spec.scale)?;
-    let (t0, t1, y0, y1) = range(&spec.lines);
+    let (t0, t1, y0, y1) = range(&spec.lines, spec.window);
+    let (d0, d1) = (t0, t1);
+    let t_full = time_span(&spec.lines).map_or([t0, t1], |(a, b)| [a, b]);
     let (xs, ys) = (Scale::linear(t0, t1, 10), Scale::linear(y0, y1, 6));
     let (t0, t1, y0, y1) = (xs.lo, xs.hi, ys.lo, ys.hi);
     let mut chart = frame(area, spec.title, &xs, &ys, ("time (s)", spec.y_label.as_ref()), true, pen)?;
-    for (a, b) in &spec.spans {
+    for (a, b) in spec.spans.iter().filter(|(a, b)| *b > t0 && *a < t1) {
+        let (a, b) = (a.max(t0), b.min(t1));
         chart
-            .draw_series(std::iter::once(Rectangle::new([(*a, y0), (*b, y1)], spec.span_color.mix(0.18).filled())))
+            .draw_series(std::iter::once(Rectangle::new([(a, y0), (b, y1)], spec.span_color.mix(0.18).filled())))
             .map_err(err)?;
     }
+    let mut extent = Vec::with_capacity(spec.lines.len());
     // Two points a pixel column, then only those that move the line by a quarter pixel.
     let (pw, ph) = chart.plotting_area().dim_in_pixel();
     let (sx, sy) = (pw.max(1) as f64 / (t1 - t0), ph.max(1) as f64 / (y1 - y0));
     for l in &spec.lines {
-        let pts = minmax(l.t, &l.y, t0, t1, pw as usize);
+        let within = points_within(l, d0, d1);
+        if let Some(e) = within.iter().fold(None::<Extent>, |e, &(t, y)| {
+            Some(match e {
+                None => Extent { label: l.label.to_string(), min: y, t_min: t, max: y, t_max: t },
+                Some(mut e) => {
+                    if y < e.min {
+                        (e.min, e.t_min) = (y, t);
+                    }
+                    if y > e.max {
+                        (e.max, e.t_max) = (y, t);
+                    }
+                    e
+                }
+            })
+        }) {
+            extent.push(e);
+        }
+        let (wt, wy): (Vec<f64>, Vec<f64>) = within.into_iter().unzip();
+        let pts = minmax(&wt, &wy, t0, t1, pw as usize);
         // (A single sample spans no time: nothing to simplify, and no finite scale.)
         let pts: Vec<(f64, f64)> = if sx.is_finite() && sy.is_finite() {
             let in_px: Vec<(f64, f64)> = pts.iter().map(|&(t, y)| ((t - t0) * sx, (y - y0) * sy)).collect();
@@ -716,14 +806,17 @@ where
             chart.draw_series(LineSeries::new(pts, style)).map_err(err)?;
         }
     }
-    let cursor_in = spec.cursor.is_finite() && spec.cursor >= t0 && spec.cursor <= t1;
+    let inside = |c: f64| c.is_finite() && c >= t0 && c <= t1;
+    let (cursor_in, b_in) = (inside(spec.cursor), inside(spec.cursor_b));
+    let ink = ShapeStyle { color: RGBColor(15, 23, 42).mix(0.6), filled: false, stroke_width: pen.px(1.0).max(1) };
     if cursor_in {
         chart
-            .draw_series(std::iter::once(PathElement::new(
-                vec![(spec.cursor, y0), (spec.cursor, y1)],
-                ShapeStyle { color: RGBColor(15, 23, 42).mix(0.6), filled: false, stroke_width: pen.px(1.0).max(1) },
-            )))
+            .draw_series(std::iter::once(PathElement::new(vec![(spec.cursor, y0), (spec.cursor, y1)], ink)))
             .map_err(err)?;
+    }
+    if b_in {
+        let b = spec.cursor_b;
+        chart.draw_series(DashedLineSeries::new(vec![(b, y0), (b, y1)], pen.px(5.0), pen.px(3.0), ink)).map_err(err)?;
     }
     let plot = chart.plotting_area();
     let (bx, by) = plot.get_base_pixel();
@@ -736,6 +829,9 @@ where
         plot: [bx, by, bx + w as i32, by + h as i32],
         t_range: [t0, t1],
         readout: if cursor_in { readout(spec, spec.cursor) } else { Vec::new() },
+        readout_b: if b_in { readout(spec, spec.cursor_b) } else { Vec::new() },
+        t_full,
+        extent,
         y_label: spec.y_label.to_string(),
         unit: spec.unit.to_string(),
     })

@@ -392,21 +392,28 @@ impl Session {
     }
 
     /// Draw time chart `kind` (cabin, pressure, boom, valve, road) of `modes` on the canvas
-    /// `canvas_id`, a cursor at `cursor` s (NaN: none); `scale` is the canvas's device pixel
-    /// ratio; `compact`: no title, the y axis named by its symbol and unit (the most room for
-    /// the lines: the presentation's strip chart). Returns JSON [`charts::Drawn`]: the plot
-    /// rectangle (device px), the time range and each line's value at the cursor.
+    /// `canvas_id`; `view` = [cursor, second cursor, window start, window end], s (a cursor
+    /// NaN: none; the window NaN: the whole run; the y axis fits what is shown); `scale` is the canvas's
+    /// device pixel ratio; `compact`: no title, the y axis named by its symbol and unit (the
+    /// most room for the lines: the presentation's strip chart). Returns JSON
+    /// [`charts::Drawn`]: the plot rectangle (device px), the time shown and the whole run's,
+    /// each line's value at the cursors and its extent over the time shown.
     pub fn draw(
         &self,
         canvas_id: &str,
         kind: &str,
         modes_list: &str,
-        cursor: f64,
+        view: &[f64],
         scale: f64,
         compact: bool,
     ) -> Result<String, JsValue> {
         let kind = ChartKind::parse(kind).ok_or_else(|| bad_input(format!("unknown chart `{kind}`")))?;
+        let &[cursor, cursor_b, t0, t1] = view else {
+            return Err(bad_input("view: [cursor, second cursor, window start, window end] (s, NaN: none)"));
+        };
         let mut spec = self.0.chart(kind, &modes(modes_list)?, cursor, scale);
+        spec.cursor_b = cursor_b;
+        spec.window = (t0.is_finite() && t1.is_finite()).then_some((t0, t1));
         if compact {
             spec.title = "";
             spec.y_label = kind.short_label().into();

@@ -16,6 +16,7 @@ import { drawLocusView, drawRobustView, drawSpectrumView, drawSweepView, fillSwe
 import { wireSaved } from "./js/saved.js";
 import { wireAutotune, drawFrontView } from "./js/autotune.js";
 import { renderMeasured, wireMeasured } from "./js/measured.js";
+import { wireKept } from "./js/kept.js";
 
 const $ = (id) => document.getElementById(id);
 const VIEWS = ["tune", "demo", "design"];
@@ -38,7 +39,7 @@ function render(ch) {
     $("present-view").hidden = !state.present;
     $("present").setAttribute("aria-pressed", String(state.present));
   }
-  const results = ["last", "shown", "measuredName"].some((k) => k in ch);
+  const results = ["last", "shown", "measuredName", "kept"].some((k) => k in ch);
   if (results) {
     renderCards();
     renderMeasured();
@@ -152,6 +153,7 @@ async function main() {
   wireMeasured();
   fillSweepControls();
   wireAutotune();
+  wireKept();
   $("preset").addEventListener("change", () => choosePreset($("preset").value));
   $("reset-all").addEventListener("click", () => {
     update({ scenario: clone(state.preset.scenario) });

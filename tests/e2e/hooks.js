@@ -11,3 +11,13 @@ Object.defineProperty(window, "__latency", {
   // An older build (a benchmark's baseline) sets its own array: let it.
   set(v) { Object.defineProperty(window, "__latency", { value: v, writable: true, configurable: true }); },
 });
+// What the page hands the browser to download (the exports), newest last, never saved.
+window.__downloads = [];
+URL.createObjectURL = ((make) => (blob) => {
+  window.__downloads.push(blob);
+  return make(blob);
+})(URL.createObjectURL.bind(URL));
+HTMLAnchorElement.prototype.click = ((click) => function () {
+  if (this.download) return;
+  return click.call(this);
+})(HTMLAnchorElement.prototype.click);

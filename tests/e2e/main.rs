@@ -391,6 +391,7 @@ async fn the_app_in(browser: Browser) {
     assert_eq!(errors(&c).await, Vec::<String>::new());
     typed_values_are_checked_by_the_core_and_refused_at_the_field(&c).await;
     time_charts_zoom_pan_and_reset_together_with_two_cursors(&c).await;
+    a_baseline_is_pinned_compared_on_the_cards_and_settings_undo(&c).await;
 
     // A scenario change re-runs all three modes: more than the page's frame budget, so the
     // Web Worker runs PRC on the other core while the page runs the other two, and every card
@@ -1036,6 +1037,103 @@ async fn time_charts_zoom_pan_and_reset_together_with_two_cursors(c: &Client) {
     c.find(Locator::Id("two-cursors")).await.unwrap().click().await.unwrap();
     c.find(Locator::Id("zoom-reset")).await.unwrap().click().await.ok();
     js(c, "document.getElementById('chart-cabin').dispatchEvent(new KeyboardEvent('keydown', {key: 'Escape', bubbles: true})); return true;").await;
+    assert_eq!(errors(c).await, Vec::<String>::new());
+}
+
+/// The change against the baseline on metric `metric`'s card for `mode` ("Δ −3.2 %"), or None.
+async fn against_baseline(c: &Client, metric: &str, mode: &str) -> Option<String> {
+    js(c, &format!("return document.querySelector('.card[data-metric=\"{metric}\"] .b[data-mode=\"{mode}\"]')?.textContent ?? null"))
+        .await
+        .as_str()
+        .map(str::to_string)
+}
+
+async fn set_slider(c: &Client, id: &str, v: f64) {
+    js(
+        c,
+        &format!("const s = document.getElementById('{id}'); s.value = {v}; s.dispatchEvent(new Event('input', {{bubbles: true}})); return true;"),
+    )
+    .await;
+    tokio::time::sleep(Duration::from_millis(100)).await;
+    wait_ready(c).await;
+}
+
+async fn a_baseline_is_pinned_compared_on_the_cards_and_settings_undo(c: &Client) {
+    let click = |id: &'static str| async move { c.find(Locator::Id(id)).await.unwrap().click().await.unwrap() };
+    assert_eq!(against_baseline(c, "cabin_acc_rms", "arc").await, None, "no baseline, no column");
+    assert_eq!(
+        js(c, "return document.getElementById('kept-empty').hidden").await,
+        false,
+        "an empty state says what to do"
+    );
+    let (_, plain) = canvas_stats(c, "chart-cabin").await;
+    click("keep-baseline").await;
+    assert!(text(c, "status").await.contains("Kept the current runs"));
+    assert_eq!(js(c, "return document.querySelectorAll('#kept-list .kept-item.baseline').length").await, 1);
+    assert_eq!(
+        against_baseline(c, "cabin_acc_rms", "arc").await.as_deref(),
+        Some("Δ ±0.0 %"),
+        "the same runs as the baseline"
+    );
+    assert!(text(c, "kept-list").await.contains("same settings as now"));
+    // A change of K_f: ARC's card moves against the baseline, the others do not; the kept set
+    // names the setting that differs; the baseline's lines are drawn under the live ones.
+    set_slider(c, "s-arc-filter_gain", -6.9).await;
+    let arc = against_baseline(c, "cabin_acc_rms", "arc").await.unwrap();
+    assert!(arc.starts_with("Δ −") || arc.starts_with("Δ +"), "ARC moved: {arc}");
+    assert_ne!(arc, "Δ ±0.0 %");
+    assert_eq!(against_baseline(c, "cabin_acc_rms", "none").await.as_deref(), Some("Δ ±0.0 %"));
+    assert_eq!(against_baseline(c, "cabin_acc_rms", "prc").await.as_deref(), Some("Δ ±0.0 %"));
+    let list = text(c, "kept-list").await;
+    assert!(list.contains("Filter gain K_f 7.94e-8 → 1.26e-7"), "{list}");
+    let (_, with_baseline) = canvas_stats(c, "chart-cabin").await;
+    screenshot(c, "tune-baseline.png").await;
+    // Hidden: no dashed lines, no column; shown again: both back.
+    js(c, "document.querySelector('#kept-list input[type=checkbox]').click(); return true;").await;
+    let (_, hidden) = canvas_stats(c, "chart-cabin").await;
+    assert_ne!(hidden, with_baseline, "the baseline's lines are drawn while shown");
+    assert_eq!(against_baseline(c, "cabin_acc_rms", "arc").await, None);
+    js(c, "document.querySelector('#kept-list input[type=checkbox]').click(); return true;").await;
+    assert!(against_baseline(c, "cabin_acc_rms", "arc").await.is_some());
+    assert_ne!(plain, with_baseline);
+    // A second kept set, and the export: every metric of the current and kept runs.
+    click("keep-run").await;
+    click("kept-csv").await;
+    let csv = js(c, "return window.__downloads.at(-1).text()").await;
+    let csv = csv.as_str().unwrap();
+    assert!(csv.starts_with("run,mode,cabin_acc_rms (m/s^2)"), "{csv}");
+    assert_eq!(csv.lines().filter(|l| l.starts_with("\"Baseline 1\",")).count(), 3, "{csv}");
+    assert_eq!(csv.lines().filter(|l| l.starts_with("\"Run 2\",")).count(), 3, "{csv}");
+    click("kept-json").await;
+    let doc: Value =
+        serde_json::from_str(js(c, "return window.__downloads.at(-1).text()").await.as_str().unwrap()).unwrap();
+    let gains: Vec<f64> =
+        doc["kept"].as_array().unwrap().iter().map(|k| k["scenario"]["arc"]["filter_gain"].as_f64().unwrap()).collect();
+    let now = doc["current"]["scenario"]["arc"]["filter_gain"].as_f64().unwrap();
+    assert!(
+        (gains[0] - 10f64.powf(-7.1)).abs() < 1e-12 && gains[1] == now,
+        "the settings of each: {gains:?}, now {now}"
+    );
+    assert_eq!(doc["kept"][0]["baseline"], true);
+    // Undo: K_f back (its field and the baseline's Δ), redo: forward again.
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    click("undo").await;
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    wait_ready(c).await;
+    let kf = js(c, "return document.getElementById('s-arc-filter_gain-value').value").await;
+    assert_eq!(kf, "7.94e-8");
+    assert_eq!(against_baseline(c, "cabin_acc_rms", "arc").await.as_deref(), Some("Δ ±0.0 %"));
+    click("redo").await;
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    wait_ready(c).await;
+    assert_eq!(js(c, "return document.getElementById('s-arc-filter_gain-value').value").await, "1.26e-7");
+    // Let both go; back to the slider's value.
+    for _ in 0..2 {
+        js(c, "document.querySelector('#kept-list .drop').click(); return true;").await;
+    }
+    set_slider(c, "s-arc-filter_gain", -7.1).await;
+    assert_eq!(js(c, "return document.querySelectorAll('#kept-list .kept-item').length").await, 0);
+    assert_eq!(against_baseline(c, "cabin_acc_rms", "arc").await, None);
     assert_eq!(errors(c).await, Vec::<String>::new());
 }
 

@@ -4,6 +4,7 @@ import { state, shownModes } from "./state.js";
 import { pct } from "./format.js";
 import { fmt } from "./model.js";
 import { flagSlider } from "./controls.js";
+import { againstBaseline } from "./kept.js";
 
 const $ = (id) => document.getElementById(id);
 
@@ -20,6 +21,8 @@ export function renderCards() {
   const { names } = state.tables;
   const box = $("cards");
   box.replaceChildren();
+  const baseline = state.kept?.find((k) => k.baseline && k.shown);
+  box.classList.toggle("with-baseline", !!baseline);
   for (const { name: key, label, unit, scale, help, relative } of state.tables.metrics) {
     const card = document.createElement("div");
     card.className = "card";
@@ -38,6 +41,11 @@ export function renderCards() {
       const warn = state.last.warnings?.[m]?.length ? ` <span class="warn" title="${state.last.warnings[m].map((w) => w.message).join("; ")}">⚠</span>` : "";
       rows += `<span class="m ${m}">${names[m]}${warn}</span><span class="v${bad ? " invalid" : ""}" data-mode="${m}">${fmt(v, 3)}</span>` +
         `<span class="r ${cls}"${bad ? ' title="not a result: the loop is near or past its stability limit"' : ""}>${text ?? (m === "none" || !relative ? "" : "–")}</span>`;
+      if (baseline) {
+        const b = bad ? null : againstBaseline(key, m, scale, relative);
+        const bc = !b || !relative ? "" : b.sign < 0 ? "better" : b.sign > 0 ? "worse" : "";
+        rows += `<span class="b ${bc}" data-mode="${m}" title="against ${baseline.name}">${b ? "Δ " + b.text : "–"}</span>`;
+      }
     }
     card.innerHTML = `<h3>${label} <span class="unit">(${unit})</span></h3><div class="vals">${rows}</div>`;
     box.append(card);

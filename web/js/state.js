@@ -34,6 +34,9 @@ export const state = {
   opened: null, // {id, revision, name}: the saved scenario open
   measuredName: "",
   sweep: null, // {axes, batch}: the last sweep's result
+  // Runs kept to compare with, mirroring the core session's (kept.js): each
+  // {name, scenario, metrics: {mode: metrics}, shown, baseline}.
+  kept: [],
 };
 
 const listeners = [];

@@ -20,7 +20,7 @@ pub struct Line<'a> {
     pub dashed: bool,
     /// × [`TIME_LINE_WIDTH`].
     pub width: f64,
-    pub label: &'a str,
+    pub label: Cow<'a, str>,
 }
 
 /// The time charts the app shows, one per concept.
@@ -131,7 +131,7 @@ pub fn time_chart<'a>(
         color: mode_color(m),
         dashed: false,
         width: m.info().line_width,
-        label: m.label(),
+        label: Cow::Borrowed(m.label()),
     };
     let mut spans = Vec::new();
     let mut lines: Vec<Line<'a>> = match kind {
@@ -158,7 +158,7 @@ pub fn time_chart<'a>(
                         color: RGBColor(22, 101, 52),
                         dashed: false,
                         width: 1.0,
-                        label: "front",
+                        label: Cow::Borrowed("front"),
                     },
                     Line {
                         t: &s.t,
@@ -166,7 +166,7 @@ pub fn time_chart<'a>(
                         color: RGBColor(120, 53, 15),
                         dashed: true,
                         width: 1.0,
-                        label: "rear",
+                        label: Cow::Borrowed("rear"),
                     },
                 ]
             })
@@ -180,7 +180,7 @@ pub fn time_chart<'a>(
                 color: RGBColor(17, 24, 39),
                 dashed: true,
                 width: 1.0,
-                label,
+                label: Cow::Borrowed(label),
             });
         }
     }
@@ -196,6 +196,35 @@ pub fn time_chart<'a>(
         window: None,
         scale,
     }
+}
+
+/// Add runs kept to compare with (`kept`: each set's name, mode and series) to a time chart of
+/// `kind`, under its live lines: dashed, in their mode's colour lightened, named "name: mode".
+/// (The road chart has none: a kept run's road is drawn by the live one's.)
+pub fn with_kept<'a>(mut spec: ChartSpec<'a>, kind: ChartKind, kept: &[(&'a str, Mode, &'a Series)]) -> ChartSpec<'a> {
+    if kind == ChartKind::Road || kept.is_empty() {
+        return spec;
+    }
+    let mut lines = Vec::new();
+    for &(name, m, s) in kept {
+        let plain = time_chart(kind, &[(m, s)], None, f64::NAN, spec.scale);
+        for mut l in plain.lines {
+            l.dashed = true;
+            l.width = 1.0;
+            l.color = lighten(l.color, 0.35);
+            l.label = Cow::Owned(format!("{name}: {}", l.label));
+            lines.push(l);
+        }
+    }
+    lines.append(&mut spec.lines);
+    spec.lines = lines;
+    spec
+}
+
+/// `c` mixed with white by `f` (0: itself, 1: white).
+fn lighten(c: RGBColor, f: f64) -> RGBColor {
+    let mix = |v: u8| (v as f64 + (255.0 - v as f64) * f).round() as u8;
+    RGBColor(mix(c.0), mix(c.1), mix(c.2))
 }
 
 /// What to draw.
@@ -821,8 +850,11 @@ where
     let plot = chart.plotting_area();
     let (bx, by) = plot.get_base_pixel();
     let (w, h) = plot.dim_in_pixel();
-    let keys: Vec<(&str, RGBColor, Key)> =
-        spec.lines.iter().map(|l| (l.label, l.color, Key::Line { dashed: l.dashed, width: l.width })).collect();
+    let keys: Vec<(&str, RGBColor, Key)> = spec
+        .lines
+        .iter()
+        .map(|l| (l.label.as_ref(), l.color, Key::Line { dashed: l.dashed, width: l.width }))
+        .collect();
     key_legend(area, &keys, [bx, by, bx + w as i32, by + h as i32], Corner::UpperRight, pen.s).map_err(err)?;
     area.present().map_err(err)?;
     Ok(Drawn {

@@ -77,7 +77,19 @@ pub struct LocusSummary {
     pub best_damping: f64,
 }
 
+/// Runs kept to compare with (the page's kept runs and baseline): a name, the scenario they
+/// ran and each mode's run, drawn dashed under the live runs while shown.
+#[derive(Clone, Debug)]
+pub struct Kept {
+    pub name: String,
+    pub scenario: Scenario,
+    pub runs: BTreeMap<Mode, Run>,
+    pub shown: bool,
+}
+
 pub struct Session {
+    /// Kept runs, in the order kept.
+    kept: Vec<Kept>,
     scenario: Scenario,
     /// Per mode, the key of the inputs its run depends on, computed once per scenario.
     keys: BTreeMap<Mode, String>,
@@ -102,7 +114,7 @@ impl Session {
     pub fn new() -> Session {
         let scenario = Scenario::default();
         let keys = Mode::ALL.iter().map(|&m| (m, key(&scenario, m))).collect();
-        Session { scenario, keys, runs: BTreeMap::new(), measured: None }
+        Session { scenario, keys, runs: BTreeMap::new(), measured: None, kept: Vec::new() }
     }
 
     pub fn scenario(&self) -> &Scenario {
@@ -277,11 +289,74 @@ impl Session {
     }
 
     /// Time chart `kind` of `modes`' latest runs ([`Session::latest`]), with the measured run
-    /// overlaid where it has the signal.
+    /// overlaid where it has the signal, and the shown kept runs of those modes under them.
     pub fn chart(&self, kind: ChartKind, modes: &[Mode], cursor: f64, scale: f64) -> ChartSpec<'_> {
         let runs: Vec<(Mode, &Series)> = modes.iter().filter_map(|&m| self.latest(m).map(|r| (m, &r.series))).collect();
         let alpha = ridelab_model::physics::hydraulics::Cylinders::new(&self.scenario.cylinder).alpha;
-        charts::time_chart(kind, &runs, self.measured.as_ref().map(|m| (m, alpha)), cursor, scale)
+        let spec = charts::time_chart(kind, &runs, self.measured.as_ref().map(|m| (m, alpha)), cursor, scale);
+        let kept: Vec<(&str, Mode, &Series)> = self
+            .kept
+            .iter()
+            .filter(|k| k.shown)
+            .flat_map(|k| modes.iter().filter_map(|m| k.runs.get(m).map(|r| (k.name.as_str(), *m, &r.series))))
+            .collect();
+        charts::with_kept(spec, kind, &kept)
+    }
+
+    /// Keep the current runs of `modes` (those that ran) under `name`, shown; returns what was
+    /// kept. Nothing is kept when none of them has a current run.
+    pub fn keep(&mut self, name: &str, modes: &[Mode]) -> Option<&Kept> {
+        let runs: BTreeMap<Mode, Run> = modes.iter().filter_map(|&m| self.run_of(m).map(|r| (m, r.clone()))).collect();
+        if runs.is_empty() {
+            return None;
+        }
+        self.kept.push(Kept { name: name.to_string(), scenario: self.scenario.clone(), runs, shown: true });
+        self.kept.last()
+    }
+
+    /// The kept runs, in the order kept.
+    pub fn kept(&self) -> &[Kept] {
+        &self.kept
+    }
+
+    /// Show or hide kept set `i`; false if there is none.
+    pub fn show_kept(&mut self, i: usize, shown: bool) -> bool {
+        self.kept.get_mut(i).map(|k| k.shown = shown).is_some()
+    }
+
+    /// Rename kept set `i` (its lines' legend); false if there is none.
+    pub fn rename_kept(&mut self, i: usize, name: &str) -> bool {
+        self.kept.get_mut(i).map(|k| k.name = name.to_string()).is_some()
+    }
+
+    /// Let kept set `i` go; false if there is none.
+    pub fn drop_kept(&mut self, i: usize) -> bool {
+        (i < self.kept.len()).then(|| self.kept.remove(i)).is_some()
+    }
+
+    /// The kept runs' metrics as CSV: a row per kept set and mode (the current runs first, as
+    /// "current"), a column per metric in the metrics table's order, SI units in the header.
+    pub fn kept_csv(&self) -> String {
+        use ridelab_model::metrics::METRICS;
+        let mut out = String::from("run,mode");
+        for d in METRICS.iter() {
+            out.push_str(&format!(",{} ({})", d.name, d.unit));
+        }
+        out.push('\n');
+        let current: BTreeMap<Mode, Run> =
+            Mode::ALL.iter().filter_map(|&m| self.run_of(m).map(|r| (m, r.clone()))).collect();
+        let sets = std::iter::once(("current", &current)).chain(self.kept.iter().map(|k| (k.name.as_str(), &k.runs)));
+        for (name, runs) in sets {
+            for (m, r) in runs {
+                let cell = name.replace('"', "\"\"");
+                out.push_str(&format!("\"{cell}\",{}", m.name()));
+                for v in r.metrics.values() {
+                    out.push_str(&format!(",{v}"));
+                }
+                out.push('\n');
+            }
+        }
+        out
     }
 
     /// The spectra of `modes`' latest runs ([`ridelab_model::spectrum`]) for `hours` of daily ride.

@@ -65,6 +65,13 @@ fn drawn(r: Result<(), String>) -> Result<(), JsValue> {
     r.map_err(|e| error("draw_failed", &e, &[]))
 }
 
+/// A kept set as the page reads it: name, scenario, each mode's metrics.
+fn kept_json(k: &crate::session::Kept) -> serde_json::Value {
+    let metrics: std::collections::BTreeMap<Mode, &ridelab_model::Metrics> =
+        k.runs.iter().map(|(m, r)| (*m, &r.metrics)).collect();
+    serde_json::json!({"name": k.name, "scenario": k.scenario, "metrics": metrics})
+}
+
 /// The model version (changes whenever results can change).
 #[wasm_bindgen(js_name = modelVersion)]
 pub fn model_version() -> String {
@@ -374,6 +381,44 @@ impl Session {
 
     /// Import a measured run (CSV, docs/model.md §16); returns JSON `{samples, duration,
     /// signals, scenario}`. Errors name the line and column.
+    /// Keep the current runs of `modes_list` under `name` to compare with (drawn dashed under
+    /// the live runs while shown): JSON `{"name", "scenario", "metrics": {mode: metrics}}`, or
+    /// null when none of them has a current run.
+    pub fn keep(&mut self, name: &str, modes_list: &str) -> Result<String, JsValue> {
+        let modes = modes(modes_list)?;
+        Ok(self.0.keep(name, &modes).map_or("null".to_string(), |k| json(&kept_json(k))))
+    }
+
+    /// Show or hide kept set `index`.
+    #[wasm_bindgen(js_name = showKept)]
+    pub fn show_kept(&mut self, index: usize, shown: bool) -> Result<(), JsValue> {
+        self.0.show_kept(index, shown).then_some(()).ok_or_else(|| bad_input(format!("no kept run {index}")))
+    }
+
+    /// Rename kept set `index`.
+    #[wasm_bindgen(js_name = renameKept)]
+    pub fn rename_kept(&mut self, index: usize, name: &str) -> Result<(), JsValue> {
+        self.0.rename_kept(index, name).then_some(()).ok_or_else(|| bad_input(format!("no kept run {index}")))
+    }
+
+    /// Let kept set `index` go.
+    #[wasm_bindgen(js_name = dropKept)]
+    pub fn drop_kept(&mut self, index: usize) -> Result<(), JsValue> {
+        self.0.drop_kept(index).then_some(()).ok_or_else(|| bad_input(format!("no kept run {index}")))
+    }
+
+    /// The current and kept runs' metrics as CSV ([`crate::session::Session::kept_csv`]).
+    #[wasm_bindgen(js_name = keptCsv)]
+    pub fn kept_csv(&self) -> String {
+        self.0.kept_csv()
+    }
+
+    /// The kept sets' settings: JSON `[{"name", "scenario", "metrics": {mode: metrics}}]`.
+    #[wasm_bindgen(js_name = keptJson)]
+    pub fn kept_list_json(&self) -> String {
+        json(&self.0.kept().iter().map(kept_json).collect::<Vec<_>>())
+    }
+
     #[wasm_bindgen(js_name = setMeasured)]
     pub fn set_measured(&mut self, csv: &str) -> Result<String, JsValue> {
         let m = ridelab_model::measured::Measured::from_csv(csv).map_err(bad_input)?;

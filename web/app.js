@@ -46,7 +46,7 @@ function render(ch) {
   }
   const layout = results || ["view", "present", "demo", "redraw", "scene", "presentEx", "autoAdvance"].some((k) => k in ch);
   if (["zoom", "twoCursors"].some((k) => k in ch)) syncZoomBar();
-  if (layout || ["cursor", "cursorB", "zoom", "twoCursors"].some((k) => k in ch)) {
+  if (layout || ["cursor", "cursorB", "zoom", "twoCursors", "signal"].some((k) => k in ch)) {
     drawCharts();
     drawDemo();
     drawPresent();

@@ -392,6 +392,7 @@ async fn the_app_in(browser: Browser) {
     typed_values_are_checked_by_the_core_and_refused_at_the_field(&c).await;
     time_charts_zoom_pan_and_reset_together_with_two_cursors(&c).await;
     a_baseline_is_pinned_compared_on_the_cards_and_settings_undo(&c).await;
+    the_signal_chart_shows_any_series_of_the_runs(&c).await;
 
     // A scenario change re-runs all three modes: more than the page's frame budget, so the
     // Web Worker runs PRC on the other core while the page runs the other two, and every card
@@ -1134,6 +1135,42 @@ async fn a_baseline_is_pinned_compared_on_the_cards_and_settings_undo(c: &Client
     set_slider(c, "s-arc-filter_gain", -7.1).await;
     assert_eq!(js(c, "return document.querySelectorAll('#kept-list .kept-item').length").await, 0);
     assert_eq!(against_baseline(c, "cabin_acc_rms", "arc").await, None);
+    assert_eq!(errors(c).await, Vec::<String>::new());
+}
+
+async fn the_signal_chart_shows_any_series_of_the_runs(c: &Client) {
+    // Every output series but time is offered, each with its unit.
+    let options = js(c, "return [...document.getElementById('signal-name').options].map((o) => o.value)").await;
+    let options: Vec<String> = serde_json::from_value(options).unwrap();
+    for name in [
+        "pitch_rate",
+        "p_a",
+        "p_b",
+        "cylinder_position",
+        "flow",
+        "pitch",
+        "heave",
+        "accumulator_pressure",
+        "filter_cmd",
+    ] {
+        assert!(options.contains(&name.to_string()), "{name} in {options:?}");
+    }
+    assert!(!options.contains(&"t".to_string()));
+    assert_eq!(options.len(), ridelab_model::series::SERIES.len() - 1);
+    let (ink, _) = canvas_stats(c, "chart-signal").await;
+    assert!(ink > 2000, "the signal chart draws its default ({ink} inked pixels)");
+    let mut seen = Vec::new();
+    for (name, unit) in [("p_a", "bar"), ("cylinder_position", "m"), ("accumulator_pressure", "bar")] {
+        js(c, &format!("const s = document.getElementById('signal-name'); s.value = '{name}'; s.dispatchEvent(new Event('change')); return true;")).await;
+        let readout = text(c, "readout-signal").await;
+        assert!(readout.contains(&format!(" {unit}")), "{name}: {readout}");
+        let (_, pixels) = canvas_stats(c, "chart-signal").await;
+        assert!(!seen.contains(&pixels), "{name} drew a chart of its own");
+        seen.push(pixels);
+    }
+    // The accumulator is PRC's alone: one line, PRC's.
+    let readout = text(c, "readout-signal").await;
+    assert!(readout.contains("PRC") && !readout.contains("ARC") && !readout.contains("no control"), "{readout}");
     assert_eq!(errors(c).await, Vec::<String>::new());
 }
 

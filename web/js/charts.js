@@ -7,8 +7,8 @@ import { fmt } from "./model.js";
 import { showError } from "./status.js";
 
 const $ = (id) => document.getElementById(id);
-// The time charts, in the core's order (charts::ChartKind).
-const chartNames = () => state.tables.charts.map((c) => c.name);
+// The time charts, in the core's order (charts::ChartKind), then the chosen signal's.
+const chartNames = () => [...state.tables.charts.map((c) => c.name), "signal"];
 
 // Each canvas's CSS box (px) as a ResizeObserver last reported it. Reading a box (clientWidth)
 // after the page changed forces a layout of the whole page there and then, and a redraw changes
@@ -79,7 +79,9 @@ export function drawChart(c, kind, modes, cursor, zoom = 1, compact = false, vie
   const dpr = sizeCanvas(c);
   const [t0, t1] = view.window ?? [NaN, NaN];
   const at = new Float64Array([cursor, view.cursorB ?? NaN, t0, t1]);
-  const drawn = JSON.parse(state.session.draw(c.id, kind, modes.join(","), at, dpr * zoom, compact));
+  const drawn = JSON.parse(kind === "signal"
+    ? state.session.drawSignal(c.id, state.signal, modes.join(","), at, dpr * zoom)
+    : state.session.draw(c.id, kind, modes.join(","), at, dpr * zoom, compact));
   drawnOn[c.id] = { ...drawn, dpr };
   return drawn;
 }
@@ -211,6 +213,11 @@ function zoomAbout(c, at, factor) {
 // times as far, Alt: cursor B), + − zoom, 0 resets.
 export function wireCharts() {
   let drag = null;
+  // The signal chart: any output series of the runs (the core's series table).
+  const pick = $("signal-name");
+  for (const sig of state.tables.series) pick.append(new Option(`${sig.title} (${sig.name}, ${sig.unit})`, sig.name));
+  pick.value = state.signal;
+  pick.addEventListener("change", () => update({ signal: pick.value }));
   const band = $("zoom-band");
   for (const kind of chartNames()) {
     const c = $("chart-" + kind);

@@ -1,7 +1,7 @@
 // The model (wasm-core, web/pkg) and the tables every view is built from: modes, metrics and
 // tunables come from the core's one table each (modes::MODES, metrics::METRICS,
 // tunables::TUNABLES), never from a second copy here.
-import init, { presetsJson, modesJson, metricsJson, tunablesJson, comfortJson, comfort, modelVersion, Session, drawSweep, drawRobust, drawFront, objectivesJson, sweepValues, formatNumber, signalsJson, chartsJson, minGainMarginDb, tuneDefaultsJson, choicesJson, checkScenario } from "../pkg/ridelab_browser.js";
+import init, { presetsJson, modesJson, metricsJson, tunablesJson, comfortJson, comfort, modelVersion, Session, drawSweep, drawRobust, drawFront, objectivesJson, sweepValues, formatNumber, signalsJson, chartsJson, minGainMarginDb, tuneDefaultsJson, choicesJson, checkScenario, seriesJson } from "../pkg/ridelab_browser.js";
 
 export { checkScenario, Session, drawSweep, drawRobust, drawFront, objectivesJson, tuneDefaultsJson, modelVersion, comfort, sweepValues };
 
@@ -58,7 +58,9 @@ export async function loadModel() {
   const charts = JSON.parse(chartsJson());
   // The scenario's choices: the ARC filter's kinds, the road classes.
   const choices = JSON.parse(choicesJson());
-  const tables = { choices, modes, names, colors, descriptions, widths, costs, metrics, sliders, comfortBands, metricDefs, tunableDefs, signals, charts, minGainMarginDb: minGainMarginDb() };
+  // The signal chart's choices: every output series of a run, [{name, unit, title}].
+  const series = JSON.parse(seriesJson());
+  const tables = { series, choices, modes, names, colors, descriptions, widths, costs, metrics, sliders, comfortBands, metricDefs, tunableDefs, signals, charts, minGainMarginDb: minGainMarginDb() };
   shownTables = tables;
   return { tables, presets: JSON.parse(presetsJson()) };
 }

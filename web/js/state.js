@@ -25,6 +25,8 @@ export const state = {
   // The Tune view's time charts: the shared time window ([t0, t1] s; null: the whole run),
   // the cursor pinned by a click (else it follows the pointer), the second cursor (s).
   zoom: null,
+  // The output series the signal chart shows (the core's series table).
+  signal: "pitch_rate",
   cursorPinned: false,
   twoCursors: false,
   cursorB: NaN,

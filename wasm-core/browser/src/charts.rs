@@ -201,14 +201,26 @@ pub fn time_chart<'a>(
 /// Add runs kept to compare with (`kept`: each set's name, mode and series) to a time chart of
 /// `kind`, under its live lines: dashed, in their mode's colour lightened, named "name: mode".
 /// (The road chart has none: a kept run's road is drawn by the live one's.)
-pub fn with_kept<'a>(mut spec: ChartSpec<'a>, kind: ChartKind, kept: &[(&'a str, Mode, &'a Series)]) -> ChartSpec<'a> {
-    if kind == ChartKind::Road || kept.is_empty() {
+pub fn with_kept<'a>(spec: ChartSpec<'a>, kind: ChartKind, kept: &[(&'a str, Mode, &'a Series)]) -> ChartSpec<'a> {
+    if kind == ChartKind::Road {
+        return spec;
+    }
+    let scale = spec.scale;
+    with_kept_lines(spec, kept, |m, s| time_chart(kind, &[(m, s)], None, f64::NAN, scale).lines)
+}
+
+/// Kept runs' lines (made by `lines` for a mode's series) under a chart's live ones.
+fn with_kept_lines<'a>(
+    mut spec: ChartSpec<'a>,
+    kept: &[(&'a str, Mode, &'a Series)],
+    lines_of: impl Fn(Mode, &'a Series) -> Vec<Line<'a>>,
+) -> ChartSpec<'a> {
+    if kept.is_empty() {
         return spec;
     }
     let mut lines = Vec::new();
     for &(name, m, s) in kept {
-        let plain = time_chart(kind, &[(m, s)], None, f64::NAN, spec.scale);
-        for mut l in plain.lines {
+        for mut l in lines_of(m, s) {
             l.dashed = true;
             l.width = 1.0;
             l.color = lighten(l.color, 0.35);
@@ -219,6 +231,75 @@ pub fn with_kept<'a>(mut spec: ChartSpec<'a>, kind: ChartKind, kept: &[(&'a str,
     lines.append(&mut spec.lines);
     spec.lines = lines;
     spec
+}
+
+/// How a series' SI unit is shown on a chart: the unit and the factor from SI (pressures in
+/// bar, flows in L/min, as the page's cards and charts show them).
+pub fn display_unit(unit: &str) -> (&str, f64) {
+    match unit {
+        "Pa" => ("bar", 1e-5),
+        "m^3/s" => ("L/min", 6e4),
+        "m/s^2" => ("m/s^2", 1.0),
+        "deg" => ("°", 1.0),
+        u => (u, 1.0),
+    }
+}
+
+/// The series the signal chart offers: every output series but time ([`ridelab_model::series::SERIES`]),
+/// each with its display unit and a short title (its meaning up to the first comma or period).
+pub fn signals() -> Vec<(&'static str, &'static str, String)> {
+    ridelab_model::series::SERIES
+        .iter()
+        .filter(|(n, _, _)| *n != "t")
+        .map(|(n, u, doc)| {
+            let title = doc.split([',', '.']).next().unwrap_or(doc).trim();
+            (*n, display_unit(u).0, title.to_string())
+        })
+        .collect()
+}
+
+/// A time chart of output series `name` (see [`signals`]) of the runs shown, kept runs of
+/// the same modes dashed under them; None for a name that is no series.
+pub fn signal_chart<'a>(
+    name: &str,
+    runs: &[(Mode, &'a Series)],
+    kept: &[(&'a str, Mode, &'a Series)],
+    cursor: f64,
+    scale: f64,
+) -> Option<ChartSpec<'a>> {
+    let &(key, unit, doc) = ridelab_model::series::SERIES.iter().find(|(n, _, _)| *n == name && *n != "t")?;
+    let (shown, k) = display_unit(unit);
+    let column = move |s: &'a Series| -> Option<Cow<'a, [f64]>> {
+        let (_, v) = s.columns().into_iter().find(|(n, _)| *n == key)?;
+        Some(if k == 1.0 { Cow::Borrowed(&v[..]) } else { Cow::Owned(v.iter().map(|x| x * k).collect()) })
+    };
+    let line = move |m: Mode, s: &'a Series| -> Vec<Line<'a>> {
+        column(s)
+            .map(|y| Line {
+                t: &s.t,
+                y,
+                color: mode_color(m),
+                dashed: false,
+                width: m.info().line_width,
+                label: Cow::Borrowed(m.label()),
+            })
+            .into_iter()
+            .collect()
+    };
+    let title = doc.split([',', '.']).next().unwrap_or(doc).trim();
+    let spec = ChartSpec {
+        title,
+        y_label: Cow::Owned(format!("{key} ({shown})")),
+        unit: shown,
+        lines: runs.iter().flat_map(|&(m, s)| line(m, s)).collect(),
+        spans: Vec::new(),
+        span_color: RGBColor(37, 99, 235),
+        cursor,
+        cursor_b: f64::NAN,
+        window: None,
+        scale,
+    };
+    Some(with_kept_lines(spec, kept, line))
 }
 
 /// `c` mixed with white by `f` (0: itself, 1: white).

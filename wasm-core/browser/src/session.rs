@@ -294,13 +294,23 @@ impl Session {
         let runs: Vec<(Mode, &Series)> = modes.iter().filter_map(|&m| self.latest(m).map(|r| (m, &r.series))).collect();
         let alpha = ridelab_model::physics::hydraulics::Cylinders::new(&self.scenario.cylinder).alpha;
         let spec = charts::time_chart(kind, &runs, self.measured.as_ref().map(|m| (m, alpha)), cursor, scale);
-        let kept: Vec<(&str, Mode, &Series)> = self
-            .kept
+        charts::with_kept(spec, kind, &self.kept_lines(modes))
+    }
+
+    /// A chart of output series `name` ([`charts::signals`]) of `modes`' latest runs, the
+    /// shown kept runs of those modes under them; None for a name that is no series.
+    pub fn signal_chart(&self, name: &str, modes: &[Mode], cursor: f64, scale: f64) -> Option<ChartSpec<'_>> {
+        let runs: Vec<(Mode, &Series)> = modes.iter().filter_map(|&m| self.latest(m).map(|r| (m, &r.series))).collect();
+        charts::signal_chart(name, &runs, &self.kept_lines(modes), cursor, scale)
+    }
+
+    /// The shown kept runs of `modes`: each set's name, the mode and its series.
+    fn kept_lines(&self, modes: &[Mode]) -> Vec<(&str, Mode, &Series)> {
+        self.kept
             .iter()
             .filter(|k| k.shown)
             .flat_map(|k| modes.iter().filter_map(|m| k.runs.get(m).map(|r| (k.name.as_str(), *m, &r.series))))
-            .collect();
-        charts::with_kept(spec, kind, &kept)
+            .collect()
     }
 
     /// Keep the current runs of `modes` (those that ran) under `name`, shown; returns what was

@@ -236,6 +236,16 @@ pub fn check_scenario(scenario_json: &str) -> Result<(), JsValue> {
     parse_scenario(scenario_json).map(|_| ()).map_err(invalid)
 }
 
+/// The series the signal chart offers ([`charts::signals`]): JSON `[{"name", "unit", "title"}]`.
+#[wasm_bindgen(js_name = seriesJson)]
+pub fn series_json() -> String {
+    let list: Vec<serde_json::Value> = charts::signals()
+        .into_iter()
+        .map(|(name, unit, title)| serde_json::json!({"name": name, "unit": unit, "title": title}))
+        .collect();
+    json(&list)
+}
+
 /// A linear axis's ticks over [lo, hi], at most `max` ([`crate::ticks::linear`], the one rule
 /// of every chart's labels): JSON `{"lo", "hi", "step", "ticks": [...], "labels": [...]}`.
 #[wasm_bindgen(js_name = tickLabels)]
@@ -381,6 +391,31 @@ impl Session {
 
     /// Import a measured run (CSV, docs/model.md §16); returns JSON `{samples, duration,
     /// signals, scenario}`. Errors name the line and column.
+    /// Draw output series `name` ([`charts::signals`]) of `modes` as a time chart, with `view`
+    /// and `scale` as [`Session::draw`]. Returns JSON [`charts::Drawn`].
+    #[wasm_bindgen(js_name = drawSignal)]
+    pub fn draw_signal(
+        &self,
+        canvas_id: &str,
+        name: &str,
+        modes_list: &str,
+        view: &[f64],
+        scale: f64,
+    ) -> Result<String, JsValue> {
+        let &[cursor, cursor_b, t0, t1] = view else {
+            return Err(bad_input("view: [cursor, second cursor, window start, window end] (s, NaN: none)"));
+        };
+        let mut spec = self
+            .0
+            .signal_chart(name, &modes(modes_list)?, cursor, scale)
+            .ok_or_else(|| bad_input(format!("unknown series `{name}`")))?;
+        spec.cursor_b = cursor_b;
+        spec.window = (t0.is_finite() && t1.is_finite()).then_some((t0, t1));
+        charts::draw(&canvas(canvas_id)?.into_drawing_area(), &spec)
+            .map(|d| json(&d))
+            .map_err(|e| error("draw_failed", &e, &[]))
+    }
+
     /// Keep the current runs of `modes_list` under `name` to compare with (drawn dashed under
     /// the live runs while shown): JSON `{"name", "scenario", "metrics": {mode: metrics}}`, or
     /// null when none of them has a current run.

@@ -25,6 +25,10 @@ macro_rules! series_table {
             )*
         }
 
+        /// Each series' name, unit and meaning, in column order (the optional ones last).
+        pub const SERIES: [(&str, &str, &str); [$(stringify!($r),)* $(stringify!($o),)*].len()] =
+            [$((stringify!($r), $ru, $rdoc),)* $((stringify!($o), $ou, $odoc),)*];
+
         /// Unit of each series, in column order (the optional ones last).
         pub const UNITS: [(&str, &str); [$(stringify!($r),)* $(stringify!($o),)*].len()] =
             [$((stringify!($r), $ru),)* $((stringify!($o), $ou),)*];

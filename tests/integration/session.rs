@@ -94,7 +94,7 @@ fn the_charts_carry_their_units_colours_and_the_pd_spans() {
     assert_eq!(cab.y_label, "acceleration (m/s^2)");
     assert_eq!(cab.lines.len(), 3);
     for (l, m) in cab.lines.iter().zip(Mode::ALL) {
-        assert_eq!((l.label, l.color), (m.label(), mode_color(m)));
+        assert_eq!((l.label.as_ref(), l.color), (m.label(), mode_color(m)));
     }
     // Pressure in bar: p_L / 1e5, sample for sample.
     let p = ses.chart(ChartKind::Pressure, &[Mode::Arc], 1.0, 2.0);
@@ -327,4 +327,44 @@ fn every_time_chart_labels_its_ticks_from_the_one_formatter() {
         reads_as_one_axis(&y_axis).unwrap_or_else(|e| panic!("{} y axis: {e}", kind.name()));
         reads_as_one_axis(&x_axis).unwrap_or_else(|e| panic!("{} time axis: {e}", kind.name()));
     }
+}
+
+#[test]
+fn kept_runs_are_drawn_dashed_under_the_live_ones_and_exported() {
+    let mut ses = Session::new();
+    ses.set_scenario(short_case1());
+    ses.run(&Mode::ALL);
+    assert!(ses.keep("before", &[Mode::Arc, Mode::Prc]).is_some());
+    let mut s = short_case1();
+    s.arc.filter_gain *= 1.5;
+    ses.set_scenario(s);
+    ses.run(&Mode::ALL);
+    let spec = ses.chart(ChartKind::Cabin, &Mode::ALL, f64::NAN, 1.0);
+    let labels: Vec<(&str, bool)> = spec.lines.iter().map(|l| (l.label.as_ref(), l.dashed)).collect();
+    assert_eq!(
+        labels,
+        [("before: ARC", true), ("before: PRC", true), ("no control", false), ("ARC", false), ("PRC", false)],
+        "kept lines first (under), dashed, named by their set"
+    );
+    // The kept ARC line is the earlier run's, not the current one's.
+    assert_ne!(spec.lines[0].y, spec.lines[3].y);
+    assert_eq!(spec.lines[1].y, spec.lines[4].y, "PRC does not depend on the ARC gain");
+    // The road chart draws no kept lines; a hidden set is not drawn.
+    assert_eq!(ses.chart(ChartKind::Road, &Mode::ALL, f64::NAN, 1.0).lines.len(), 2);
+    assert!(ses.show_kept(0, false));
+    assert_eq!(ses.chart(ChartKind::Cabin, &Mode::ALL, f64::NAN, 1.0).lines.len(), 3);
+    // The signal chart follows the same rules.
+    assert!(ses.show_kept(0, true));
+    let sig = ses.signal_chart("p_a", &[Mode::Arc], f64::NAN, 1.0).unwrap();
+    assert_eq!(sig.lines.len(), 2);
+    assert_eq!(sig.unit, "bar");
+    assert!(ses.signal_chart("t", &[Mode::Arc], f64::NAN, 1.0).is_none());
+    assert!(ses.signal_chart("nonsense", &[Mode::Arc], f64::NAN, 1.0).is_none());
+    // The export: a row per set and mode, every metric.
+    let csv = ses.kept_csv();
+    let rows: Vec<&str> = csv.lines().collect();
+    assert_eq!(rows.len(), 1 + 3 + 2, "{csv}");
+    assert_eq!(rows[0].split(',').count(), 2 + ridelab_model::metrics::METRICS.len());
+    assert!(rows[4].starts_with("\"before\",arc,") && rows[5].starts_with("\"before\",prc,"), "{csv}");
+    assert!(ses.drop_kept(0) && !ses.drop_kept(0));
 }

@@ -389,6 +389,11 @@ async fn the_app_in(browser: Browser) {
     let spoken = js(&c, "return document.getElementById('s-arc-filter_gain').getAttribute('aria-valuetext')").await;
     assert_eq!(spoken.as_str().unwrap(), "7.94e-8 V·s/Pa", "aria-valuetext");
     assert_eq!(errors(&c).await, Vec::<String>::new());
+    // One polite live region for the page's status; a redraw's timings are shown, not spoken.
+    let live = js(&c, "return [...document.querySelectorAll('#tune-view [aria-live], [role=status]')].map((e) => e.id)").await;
+    assert_eq!(live, serde_json::json!(["announce"]));
+    assert!(text(&c, "status").await.contains(" ms"));
+    assert!(!text(&c, "announce").await.contains(" ms"), "timings are not announced");
     typed_values_are_checked_by_the_core_and_refused_at_the_field(&c).await;
     time_charts_zoom_pan_and_reset_together_with_two_cursors(&c).await;
     a_baseline_is_pinned_compared_on_the_cards_and_settings_undo(&c).await;

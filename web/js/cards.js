@@ -64,9 +64,11 @@ function renderLiftOff() {
   }
   const box = $("liftoff");
   box.hidden = parts.length === 0;
-  box.textContent = parts.length
+  // (An alert is spoken when its text changes: the same text is not written again.)
+  const text = parts.length
     ? `⚠ Wheels leave the ground (airborne time, ${parts.join("; ")}). The thesis's model could not lift off: compare reductions with care.`
     : "";
+  if (box.textContent !== text) box.textContent = text;
 }
 
 // Instability and drift (the core's diagnose): a banner and a flag on the slider concerned.
@@ -81,7 +83,8 @@ function renderWarnings() {
   }
   const box = $("instability");
   box.hidden = lines.length === 0;
-  box.textContent = lines.length ? `⚠ ${lines.join(" · ")}` : "";
+  const text = lines.length ? `⚠ ${lines.join(" · ")}` : "";
+  if (box.textContent !== text) box.textContent = text;
   for (const def of state.tables.sliders.arc) flagSlider(def.path, flagged[def.path]);
   // The loop's margin in the banner's reserved place while nothing is flagged.
   const gm = state.last.gain_margin;

@@ -248,7 +248,7 @@ function report(summary, ms, where, drawMs) {
   }
   const re = summary.recomputed.length ? `re-ran ${summary.recomputed.map((m) => names[m]).join(", ")}` : "reused every run";
   const place = { worker: " (in the background)", split: " (on the page and in the background at once)" }[where] ?? "";
-  setStatus(`${re} in ${ms.toFixed(1)} ms${place}, drew in ${drawMs.toFixed(1)} ms`);
+  setStatus(`${re} in ${ms.toFixed(1)} ms${place}, drew in ${drawMs.toFixed(1)} ms`, false, { quiet: true });
 }
 
 // A Monte Carlo study (JSON report text), in the worker when there is one, else on the page.

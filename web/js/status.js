@@ -1,9 +1,19 @@
 // The status bar: what the page is doing, or what went wrong.
 const bar = () => document.getElementById("status");
 
-export function setStatus(text, error = false) {
+// The bar is seen, not spoken; what is worth hearing (an error, a saved scenario, a loaded
+// variant) is also said in the page's one polite live region. `quiet`: shown only (the
+// timings of every redraw would be read out on each slider step).
+export function setStatus(text, error = false, { quiet = false } = {}) {
   bar().textContent = text;
   bar().classList.toggle("error", error);
+  if (!quiet) announce(text);
+}
+
+// Say `text` in the live region (screen readers read it when they are idle).
+export function announce(text) {
+  const live = document.getElementById("announce");
+  if (live) live.textContent = text;
 }
 
 // The model's errors are Errors with `kind` and, for a scenario, `errors: [{path, rule}]`.

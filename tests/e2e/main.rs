@@ -390,7 +390,8 @@ async fn the_app_in(browser: Browser) {
     assert_eq!(spoken.as_str().unwrap(), "7.94e-8 V·s/Pa", "aria-valuetext");
     assert_eq!(errors(&c).await, Vec::<String>::new());
     // One polite live region for the page's status; a redraw's timings are shown, not spoken.
-    let live = js(&c, "return [...document.querySelectorAll('#tune-view [aria-live], [role=status]')].map((e) => e.id)").await;
+    let live =
+        js(&c, "return [...document.querySelectorAll('#tune-view [aria-live], [role=status]')].map((e) => e.id)").await;
     assert_eq!(live, serde_json::json!(["announce"]));
     assert!(text(&c, "status").await.contains(" ms"));
     assert!(!text(&c, "announce").await.contains(" ms"), "timings are not announced");

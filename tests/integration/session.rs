@@ -230,7 +230,7 @@ fn an_unstable_filter_gain_and_a_drifting_boom_are_flagged() {
 fn the_root_locus_zooms_on_the_dominant_poles_and_gives_the_damping_at_the_current_gain() {
     let mut ses = Session::new();
     ses.set_scenario(presets::case1());
-    let (spec, locus) = ses.locus(1.0).unwrap();
+    let (spec, locus) = ses.locus(1.0, false).unwrap();
     let s = presets::case1();
     assert_eq!((locus.gain, locus.tau), (s.arc.filter_gain, s.arc.filter_tau));
     assert!(locus.damping > 0.0 && locus.damping <= 1.0, "ζ = {}", locus.damping);
@@ -243,6 +243,25 @@ fn the_root_locus_zooms_on_the_dominant_poles_and_gives_the_damping_at_the_curre
     }
     assert!(x1 > 0.0 && x0 < 0.0);
     assert!(-x0 < 1.0 / s.arc.filter_tau, "the window ({x0}) is zoomed in from the filter pole");
+    // The 6 dB point and the sampled loop's limit are marked on the branch, inside the window.
+    assert_eq!(spec.gains.len(), 2);
+    assert!(spec.gains[0].0.starts_with("6 dB margin") && spec.gains[1].0.starts_with("limit"));
+    for (label, poles) in &spec.gains {
+        let osc = poles.iter().filter(|p| p[1].abs() > 1e-9).max_by(|a, b| a[0].total_cmp(&b[0])).unwrap();
+        assert!(osc[0] >= x0 && osc[0] <= x1 && osc[1].abs() <= y1, "{label}: {osc:?}");
+    }
+    // Tight on the poles that matter: the window's real span is within a few times the
+    // dominant pole's distance (it spanned −300 to +200 rad/s around poles within ±75).
+    let dominant = spec.marked.iter().filter(|p| p[1].abs() > 1e-9).map(|p| p[0].hypot(p[1])).fold(0.0f64, f64::max);
+    assert!(x1 - x0 < 3.0 * dominant, "({x0}, {x1}) for |p| = {dominant}");
+    // Zoomed out: every pole, the filter's far one too.
+    let (all, _) = ses.locus(1.0, true).unwrap();
+    let (a0, _, _) = ridelab_browser::charts::locus_window(&all);
+    assert!(a0 <= -1.0 / s.arc.filter_tau, "zoomed out shows the filter pole: {a0}");
+    // No branch takes a mode's colour.
+    for (_, c, _) in &spec.branches {
+        assert!(ridelab_model::modes::Mode::ALL.iter().all(|m| ridelab_browser::charts::mode_color(*m) != *c));
+    }
 }
 
 #[test]

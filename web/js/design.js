@@ -19,7 +19,7 @@ export function drawLocusView() {
   const c = $("locus");
   const dpr = sizeCanvas(c);
   try {
-    const info = JSON.parse(state.session.drawLocus(c.id, dpr));
+    const info = JSON.parse(state.session.drawLocus(c.id, dpr, $("locus-all").checked));
     $("locus-info").textContent =
       `At the current K_f = ${info.gain.toExponential(2)} V·s/Pa (τ = ${info.tau.toPrecision(3)} s) the least-damped pole pair has ζ = ${info.damping.toFixed(2)}. ` +
       "Best damping along each branch (linear pressure loop, valve included): " +
@@ -134,6 +134,7 @@ export function drawRobustView() {
 
 export function fillSweepControls() {
   wireSpectrum();
+  $("locus-all").addEventListener("change", drawLocusView);
   $("mc-run").addEventListener("click", runRobust);
   for (const id of ["sw-p1", "sw-p2"]) {
     const sel = $(id);

@@ -718,6 +718,10 @@ enum Key {
     Dot,
     /// A cross, as a marked point.
     Cross,
+    /// A ring, as a marked gain.
+    Ring,
+    /// A hollow square, as a marked limit.
+    Square,
 }
 
 /// Where a legend sits in the plot.
@@ -780,6 +784,15 @@ fn key_legend<DB: DrawingBackend>(
             Key::Cross => area.draw(&Cross::new(
                 (x + key / 2, y),
                 p(5.0).max(1) as u32,
+                ShapeStyle { color: color.to_rgba(), filled: false, stroke_width: p(2.0).max(1) as u32 },
+            ))?,
+            Key::Ring => area.draw(&Circle::new(
+                (x + key / 2, y),
+                p(5.0).max(1) as u32,
+                ShapeStyle { color: color.to_rgba(), filled: false, stroke_width: p(2.0).max(1) as u32 },
+            ))?,
+            Key::Square => area.draw(&Rectangle::new(
+                [(x + key / 2 - p(5.0), y - p(5.0)), (x + key / 2 + p(5.0), y + p(5.0))],
                 ShapeStyle { color: color.to_rgba(), filled: false, stroke_width: p(2.0).max(1) as u32 },
             ))?,
         }
@@ -1106,8 +1119,16 @@ pub struct LocusSpec<'a> {
     pub branches: Vec<(String, RGBColor, Vec<[f64; 2]>)>,
     /// Poles at the current gain, marked.
     pub marked: Vec<[f64; 2]>,
+    /// Gains of note on the current branch, each marked at its poles: label, poles (the 6 dB
+    /// margin point and the sampled loop's limit).
+    pub gains: Vec<(String, Vec<[f64; 2]>)>,
+    /// The whole locus (zoomed out) instead of the poles that matter.
+    pub all: bool,
     pub scale: f64,
 }
+
+/// The root locus's branch colours: none of the modes' (black, ARC's blue, PRC's orange).
+pub const LOCUS_COLORS: [RGBColor; 3] = [RGBColor(13, 148, 136), RGBColor(124, 58, 237), RGBColor(219, 39, 119)];
 
 /// Draw a root locus (real part vs imaginary part, rad/s).
 pub fn draw_locus<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, spec: &LocusSpec) -> Result<(), String>
@@ -1144,33 +1165,65 @@ where
             )
         }))
         .map_err(err)?;
+    // The gains of note: a ring (the 6 dB margin) and a square (the limit) at each pole.
+    let ink = RGBColor(17, 24, 39);
+    for (i, (_, poles)) in spec.gains.iter().enumerate() {
+        let style = ShapeStyle { color: ink.to_rgba(), filled: false, stroke_width: pen.px(2.0).max(1) };
+        let r = pen.px(6.0) as i32;
+        for p in poles.iter().filter(inside) {
+            if i == 0 {
+                chart.draw_series(std::iter::once(Circle::new((p[0], p[1]), r as u32, style))).map_err(err)?;
+            } else {
+                let (x, y) = chart.backend_coord(&(p[0], p[1]));
+                area.draw(&Rectangle::new([(x - r, y - r), (x + r, y + r)], style)).map_err(err)?;
+            }
+        }
+    }
     // The legend in the lower left: the region of interest is the right half (the dominant
     // poles and the imaginary-axis crossing), and the locus is symmetric, so the lower left
     // quadrant repeats the upper one.
     let mut keys: Vec<(&str, RGBColor, Key)> =
         spec.branches.iter().map(|(l, c, _)| (l.as_str(), *c, Key::Dot)).collect();
     keys.push(("current K_f", BLACK, Key::Cross));
+    for (i, (label, _)) in spec.gains.iter().enumerate() {
+        keys.push((label.as_str(), ink, if i == 0 { Key::Ring } else { Key::Square }));
+    }
     key_legend(area, &keys, plot_rect(&chart), Corner::LowerLeft, pen.s).map_err(err)?;
     area.present().map_err(err)?;
     Ok(())
 }
 
-/// The locus's window (real from, real to, ±imaginary), rad/s: around the poles that matter,
-/// the marked (current K_f) ones nearest the imaginary axis, with the axis itself in view.
-/// Poles far to the left (the fast valve and filter poles) fall outside and are clipped.
+/// The locus's window (real from, real to, ±imaginary), rad/s. Zoomed in (the default):
+/// around the poles that matter, the branches' poles within 2.5 times the dominant marked pole
+/// (the least-damped oscillatory one at the current K_f, else the slowest) and the marked
+/// gains, the imaginary axis in view; the far poles (the valve's and the filter's) fall outside
+/// and are clipped. Zoomed out ([`LocusSpec::all`]): every pole.
 pub fn locus_window(spec: &LocusSpec) -> (f64, f64, f64) {
-    let all: Vec<[f64; 2]> =
-        spec.branches.iter().flat_map(|b| b.2.iter().copied()).chain(spec.marked.iter().copied()).collect();
+    let marks = spec.marked.iter().chain(spec.gains.iter().flat_map(|g| g.1.iter()));
+    let all: Vec<[f64; 2]> = spec.branches.iter().flat_map(|b| b.2.iter().copied()).chain(marks.copied()).collect();
     if all.is_empty() {
         return (-1.0, 1.0, 1.0);
     }
-    // The dominant marked pole: the least-damped oscillatory one (else the slowest).
+    // Each marked gain's pole nearest instability (its least-damped oscillatory one).
+    let critical = spec
+        .gains
+        .iter()
+        .filter_map(|g| g.1.iter().filter(|p| p[1].abs() > 1e-9).max_by(|a, b| a[0].total_cmp(&b[0])).copied());
     let norm = |p: &[f64; 2]| (p[0] * p[0] + p[1] * p[1]).sqrt();
     let oscillatory = spec.marked.iter().filter(|p| p[1].abs() > 1e-9).map(norm).fold(0.0f64, f64::max);
-    let reach = if oscillatory > 0.0 { oscillatory } else { spec.marked.iter().map(norm).fold(0.0f64, f64::min) };
-    let r = if reach > 0.0 { 2.5 * reach } else { all.iter().map(|p| p[0].abs().max(p[1].abs())).fold(1.0, f64::max) };
-    let right = all.iter().map(|p| p[0]).filter(|x| *x > 0.0 && *x < r).fold(0.0f64, f64::max);
-    (-r, right + 0.08 * r, r)
+    let reach =
+        if oscillatory > 0.0 { oscillatory } else { spec.marked.iter().map(norm).fold(f64::INFINITY, f64::min) };
+    let near: Vec<[f64; 2]> = if spec.all || !(reach.is_finite() && reach > 0.0) {
+        all
+    } else {
+        all.into_iter().filter(|p| norm(p) <= 2.5 * reach).chain(critical).collect()
+    };
+    let (lo, hi) = near.iter().fold((0.0f64, 0.0f64), |(a, b), p| (a.min(p[0]), b.max(p[0])));
+    let top = near.iter().map(|p| p[1].abs()).fold(0.0f64, f64::max);
+    let width = (hi - lo).max(1e-9);
+    // Room on both sides, the right side at least a tenth of the width (the unstable half).
+    let (x0, x1) = (lo - 0.08 * width, hi.max(0.0) + 0.1 * width);
+    (x0, x1, (1.1 * top).max(0.1 * width))
 }
 
 /// A sweep result: a line per mode over one axis, or a heatmap of one mode over two.

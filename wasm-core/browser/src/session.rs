@@ -4,7 +4,6 @@
 //! and natively tested; `wasm.rs` wraps it for the page without adding behaviour.
 
 use crate::charts::{self, ChartKind, ChartSpec, LocusSpec};
-use plotters::style::RGBColor;
 use ridelab_model::measured::{Measured, SignalFit};
 use ridelab_model::modes::Mode;
 use ridelab_model::series::Series;
@@ -389,17 +388,34 @@ impl Session {
 
     /// Root locus of the pressure loop (design tools, with the valve's dynamics) for the
     /// current filter at τ/3, τ and 3τ, the current K_f's poles marked.
-    pub fn locus(&self, scale: f64) -> Result<(LocusSpec<'static>, Locus), RunError> {
+    pub fn locus(&self, scale: f64, all: bool) -> Result<(LocusSpec<'static>, Locus), RunError> {
         use ridelab_analysis::design::{
-            closed_loop_poles, dominant_damping, hydraulic_plant, loop_transfer, root_locus, PlantMass,
+            closed_loop_poles, dominant_damping, gain_margin, hydraulic_plant, loop_transfer, root_locus, PlantMass,
         };
         let s = &self.scenario;
         let plant = hydraulic_plant(s, PlantMass::Reflected)?;
         let tau = s.arc.filter_tau;
         let g = |t: f64| loop_transfer(&plant, s, s.arc.filter, t, true);
         let branches = root_locus(g, &[tau / 3.0, tau, tau * 3.0], 1e-10, 1e-5, 90);
-        let colors = [RGBColor(16, 185, 129), RGBColor(37, 99, 235), RGBColor(217, 119, 6)];
-        let current = closed_loop_poles(&g(tau), s.arc.filter_gain);
+        let colors = charts::LOCUS_COLORS;
+        // The loop's gain is K_f times the larger of the lowering and raising gains (the side
+        // that limits, as the gain margin takes it).
+        let side = s.arc.lowering_gain.max(s.arc.raising_gain);
+        let current = closed_loop_poles(&g(tau), s.arc.filter_gain * side);
+        // The sampled loop's limit (its half-sample delay counted, as the gain margin) and the
+        // gain 6 dB under it, at their poles on this branch (the locus itself is the
+        // continuous loop's, so the limit's poles lie left of the imaginary axis).
+        let margin = gain_margin(s)?;
+        let at = |k: f64| closed_loop_poles(&g(tau), k).iter().map(|z| [z.re, z.im]).collect::<Vec<_>>();
+        let gains = margin
+            .map(|m| {
+                let k = m.critical_gain;
+                vec![
+                    (format!("6 dB margin: K_f = {}", charts::format_number(k / 2.0, 3)), at(k / 2.0 * side)),
+                    (format!("limit (sampled loop): K_f = {}", charts::format_number(k, 3)), at(k * side)),
+                ]
+            })
+            .unwrap_or_default();
         let spec = LocusSpec {
             title: "Root locus of the pressure loop as K_f grows (× : current K_f)",
             branches: branches
@@ -408,6 +424,8 @@ impl Session {
                 .map(|(b, c)| (format!("τ = {:.4} s", b.tau), c, b.poles.iter().flatten().copied().collect()))
                 .collect(),
             marked: current.iter().map(|z| [z.re, z.im]).collect(),
+            gains,
+            all,
             scale,
         };
         let branches = branches

@@ -552,11 +552,11 @@ impl Session {
         Ok(ridelab_model::spectrum::csv(&sp))
     }
 
-    /// Draw the pressure loop's root locus; returns JSON `{gain, tau, damping, branches: [{tau,
-    /// best_gain, best_damping}]}`.
+    /// Draw the pressure loop's root locus (`all`: every pole, else zoomed on those that
+    /// matter); returns JSON `{gain, tau, damping, branches: [{tau, best_gain, best_damping}]}`.
     #[wasm_bindgen(js_name = drawLocus)]
-    pub fn draw_locus(&self, canvas_id: &str, scale: f64) -> Result<String, JsValue> {
-        let (spec, summary) = self.0.locus(scale).map_err(|e| error("run_failed", &e.to_string(), &[]))?;
+    pub fn draw_locus(&self, canvas_id: &str, scale: f64, all: bool) -> Result<String, JsValue> {
+        let (spec, summary) = self.0.locus(scale, all).map_err(|e| error("run_failed", &e.to_string(), &[]))?;
         drawn(charts::draw_locus(&canvas(canvas_id)?.into_drawing_area(), &spec))?;
         Ok(json(&summary))
     }

@@ -497,6 +497,13 @@ async fn the_app_in(browser: Browser) {
     wait_for(&c, "return / on the front/.test(document.getElementById('at-info').textContent) && document.getElementById('at-info').textContent.startsWith('tuning')").await;
     let info = js(&c, "return document.getElementById('at-info').textContent").await;
     assert!(info.as_str().unwrap().contains("evaluations"), "{info}");
+    // The default objectives conflict (comfort against the valve's effort): a front of more
+    // than one point; the progress ends full; a count short of the one asked is explained.
+    let points: usize = info.as_str().unwrap().split(" points on the front").next().unwrap().rsplit(' ').next().unwrap().parse().unwrap_or(0);
+    assert!(points > 1, "the default objectives trade off: {info}");
+    assert_eq!(js(&c, "return document.getElementById('at-progress').value").await, 1.0);
+    let made: usize = info.as_str().unwrap().split("tuning ").nth(1).unwrap().split(' ').next().unwrap().parse().unwrap();
+    assert!(made == 25 || info.as_str().unwrap().contains("of the 25 evaluations asked"), "{info}");
     let (front_ink, _) = canvas_stats(&c, "front").await;
     assert!(front_ink > 2000, "front drawn: {info}");
     js(&c, "const c = document.getElementById('front'); const r = c.getBoundingClientRect();

@@ -4,7 +4,7 @@
 import { state, update } from "./state.js";
 import { get, set } from "./format.js";
 import { sizeCanvas } from "./charts.js";
-import { drawFront, objectivesJson, tuneDefaultsJson } from "./model.js";
+import { drawFront, objectivesJson, tuneDefaultsJson, fmt } from "./model.js";
 import { api } from "./saved.js";
 import { setStatus, showError } from "./status.js";
 import { syncControls } from "./controls.js";
@@ -95,8 +95,9 @@ async function runTuning() {
       const es = new EventSource(`/api/tunings/${running}/events`);
       const progress = (ev) => {
         const p = JSON.parse(ev.data);
-        $("at-progress").value = p.max_evaluations ? p.evaluations / p.max_evaluations : 1;
-        $("at-info").textContent = `${p.evaluations} / ${p.max_evaluations} evaluations, scalarisation ${p.direction} of ${p.directions}, ` +
+        const planned = p.planned ?? p.max_evaluations;
+        $("at-progress").value = planned ? Math.min(1, p.evaluations / planned) : 1;
+        $("at-info").textContent = `${p.evaluations} / ${planned} evaluations, scalarisation ${p.direction} of ${p.directions}, ` +
           `${p.feasible} feasible, ${p.front.length} on the front`;
         tuning.front = p.front;
         drawFrontView();
@@ -111,7 +112,8 @@ async function runTuning() {
     while (done.status === "queued" || done.status === "running") {
       await new Promise((r) => setTimeout(r, 500));
       done = await api("GET", `/tunings/${running}`);
-      $("at-progress").value = done.progress.max_evaluations ? done.progress.evaluations / done.progress.max_evaluations : 1;
+      const planned = done.progress.planned ?? done.progress.max_evaluations;
+      $("at-progress").value = planned ? Math.min(1, done.progress.evaluations / planned) : 1;
     }
     if (done.status !== "done") throw new Error(`tuning ${done.status}${done.error ? `: ${done.error}` : ""}`);
     const r = done.result;
@@ -119,9 +121,19 @@ async function runTuning() {
     drawFrontView();
     const best = r.front.length ? r.front.reduce((a, b) => (b.objectives[0] < a.objectives[0] ? b : a)) : null;
     const unit = (k) => objectives.find((o) => o.name === tuning.objectives[k])?.unit ?? "";
-    $("at-info").textContent = `tuning ${r.evaluations} evaluations (${r.feasible} feasible) over ${r.scenarios.length} scenario(s): ` +
+    $("at-progress").value = 1;
+    // The count made against the count asked: whole generations (or a search that converged).
+    const budget = r.evaluations === r.max_evaluations
+      ? `${r.evaluations} evaluations`
+      : r.evaluations === r.planned
+        ? `${r.evaluations} of the ${r.max_evaluations} evaluations asked (the reference, then whole generations of ${r.population} candidates on ${r.directions} scalarisations)`
+        : `${r.evaluations} evaluations (of ${r.planned} planned: a search converged and stopped early)`;
+    const agree = r.front.length === 1 && r.feasible > 1
+      ? " One best point: these objectives do not trade off here (lowering one lowers the other); choose two that conflict, such as a_w against the valve effort, for a front."
+      : "";
+    $("at-info").textContent = `tuning ${budget}, ${r.feasible} feasible, over ${r.scenarios.length} scenario(s): ` +
       `${r.front.length} ${r.front.length === 1 ? "point" : "points"} on the front` +
-      (best ? `; best objective 1: ${best.objectives[0].toFixed(2)} ${unit(0)} against ${r.reference.objectives[0]?.toFixed(2) ?? "–"} ${unit(0)} now` : "") + ".";
+      (best ? `; best objective 1: ${fmt(best.objectives[0], 2)} ${unit(0)} against ${fmt(r.reference.objectives[0], 2)} ${unit(0)} now` : "") + "." + agree;
   } catch (e) {
     problem(e.message);
     setStatus(e.message, true);

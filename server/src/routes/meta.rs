@@ -155,6 +155,7 @@ fn hand_schemas() -> Vec<(String, Value)> {
             "properties": {
             "id": {"type": "integer"}, "status": status, "evaluations": {"type": "integer", "minimum": 0},
             "max_evaluations": {"type": "integer", "minimum": 0},
+            "planned": {"type": "integer", "minimum": 1, "description": "the evaluations the tuning makes (the reference, then whole generations; at most max_evaluations): what the progress is a fraction of (absent from tunings stored before it was counted)"},
             "direction": {"type": "integer", "minimum": 0, "description": "the scalarisation being searched, from 1 (0: not started)"},
             "directions": {"type": "integer", "minimum": 1},
             "feasible": {"type": "integer", "minimum": 0, "description": "candidates that held every constraint so far"},

@@ -15,10 +15,12 @@ use serde_json::{json, Map, Value};
 
 /// A tuning's progress fields beside its evaluations: the scalarisation, the feasible count
 /// and the current front.
-fn detail(p: Option<&ridelab_tune::Progress>, directions: usize) -> Map<String, Value> {
+fn detail(p: Option<&ridelab_tune::Progress>, directions: usize, planned: usize) -> Map<String, Value> {
     let mut m = Map::new();
     m.insert("direction".into(), json!(p.map_or(0, |p| p.direction)));
     m.insert("directions".into(), json!(directions));
+    // What the progress is a fraction of: the evaluations made in whole generations.
+    m.insert("planned".into(), json!(planned));
     m.insert("feasible".into(), json!(p.map_or(0, |p| p.feasible)));
     m.insert("front".into(), json!(p.map_or(&vec![], |p| &p.front)));
     m
@@ -49,16 +51,16 @@ pub(crate) async fn create(
         "max_evaluations",
         "evaluations × the set's plant steps",
     )?;
-    let directions = problem.directions();
+    let (directions, planned) = (problem.directions(), problem.planned_evaluations());
     let new = NewSearch {
         kind: Kind::Tuning,
         seconds: problem.work_seconds(),
         counted: "evaluations × the set's duration",
         request: serde_json::to_string(&spec).expect("a spec serializes"),
         max_evaluations: problem.max_evaluations(),
-        detail: detail(None, directions),
+        detail: detail(None, directions, planned),
         work: Box::new(move |report, cancel| {
-            let progress = |p: &ridelab_tune::Progress| report(p.evaluations, detail(Some(p), directions));
+            let progress = |p: &ridelab_tune::Progress| report(p.evaluations, detail(Some(p), directions, planned));
             ended(tune(&problem, &progress, Some(cancel)), |e| matches!(e, TuneError::Cancelled { .. }))
         }),
     };

@@ -71,9 +71,11 @@ pub const VALVE_EFFORT: MetricDef = MetricDef {
     card: false,
 };
 
-/// The auto-tuner's objectives when a request names none: the cab's comfort against the boom's
-/// load pressure, the trade-off ride control is about.
-pub const DEFAULT_OBJECTIVES: [&str; 2] = ["iso_aw", "pressure_load_rms"];
+/// The auto-tuner's objectives when a request names none (and the browser's Auto-tune panel's):
+/// the cab's comfort against the valve's effort, the price of control. (Comfort against the
+/// load pressure, with only the pressure filter's gains free, do not trade off: lowering one
+/// lowers the other, and the front is one point; docs/model.md §19.1.)
+pub const DEFAULT_OBJECTIVES: [&str; 2] = ["iso_aw", "valve_cmd_rms"];
 
 /// Every objective the auto-tuner offers (`tune`): each reducible metric of the metrics
 /// table, and the valve effort.

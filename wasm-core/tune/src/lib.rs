@@ -351,6 +351,9 @@ impl Point {
 pub struct Progress {
     pub evaluations: usize,
     pub max_evaluations: usize,
+    /// The evaluations the tuning makes ([`Problem::planned_evaluations`]): what the progress
+    /// is a fraction of.
+    pub planned: usize,
     /// The scalarisation being searched (1-based) and how many there are.
     pub direction: usize,
     pub directions: usize,
@@ -374,6 +377,12 @@ pub struct TuneResult {
     /// objective ascending.
     pub front: Vec<Point>,
     pub evaluations: usize,
+    /// The evaluations asked for, and those planned in whole generations of `population`
+    /// candidates ([`Problem::planned_evaluations`]; fewer are made only when a search stops
+    /// early, its reason in `termination`).
+    pub max_evaluations: usize,
+    pub planned: usize,
+    pub population: usize,
     pub feasible: usize,
     pub directions: usize,
     pub seed: u64,
@@ -754,6 +763,24 @@ impl Problem {
     pub fn max_evaluations(&self) -> usize {
         self.max_evaluations
     }
+
+    /// How the budget is spent: restarts a scalarisation and evaluations a restart (whole
+    /// generations of the population, at least ten generations a run so that CMA-ES adapts its
+    /// step and covariance).
+    fn plan(&self) -> (usize, usize) {
+        let lambda = self.population;
+        let share = (self.max_evaluations - 1) / self.weights.len().max(1);
+        let runs = self.restarts.min(share / (10 * lambda)).max(1);
+        (runs, (share / runs / lambda).max(1) * lambda)
+    }
+
+    /// The evaluations this tuning makes unless a search stops early: the reference, then each
+    /// scalarisation's restarts of whole generations. At most [`Self::max_evaluations`] (the
+    /// rest of a budget that is no whole number of generations is left).
+    pub fn planned_evaluations(&self) -> usize {
+        let (runs, per_run) = self.plan();
+        1 + self.weights.len() * runs * per_run
+    }
     /// Scalarisations searched.
     pub fn directions(&self) -> usize {
         self.weights.len()
@@ -1076,6 +1103,9 @@ pub fn merge(mut parts: Vec<TuneResult>) -> Result<TuneResult, TuneError> {
     let mut out = parts.remove(0);
     for r in parts {
         out.evaluations += r.evaluations;
+        // Each island counts the reference once more.
+        out.max_evaluations += r.max_evaluations - 1;
+        out.planned += r.planned - 1;
         out.feasible += r.feasible;
         out.directions += r.directions;
         out.termination.extend(r.termination);
@@ -1154,10 +1184,8 @@ pub fn tune(
     let directions = problem.weights.len();
     // Each scalarisation's share of the budget, split among its restarts, whole generations only.
     let lambda = problem.population;
-    let share = (problem.max_evaluations - 1) / directions;
-    // At least ten generations a run, so that CMA-ES adapts its step and covariance.
-    let runs = problem.restarts.min(share / (10 * lambda)).max(1);
-    let per_run = (share / runs / lambda).max(1) * lambda;
+    let (runs, per_run) = problem.plan();
+    let planned = problem.planned_evaluations();
     let mut termination = Vec::new();
     for (k, w) in problem.weights.iter().enumerate() {
         let mut step = problem.step;
@@ -1208,6 +1236,7 @@ pub fn tune(
                 progress(&Progress {
                     evaluations: evaluations.load(Ordering::Relaxed),
                     max_evaluations: problem.max_evaluations,
+                    planned,
                     direction: k + 1,
                     directions,
                     feasible: archive.iter().filter(|p| p.feasible).count(),
@@ -1235,6 +1264,9 @@ pub fn tune(
         feasible: archive.iter().filter(|p| p.feasible).count(),
         reference,
         evaluations: evaluations.load(Ordering::Relaxed),
+        max_evaluations: problem.max_evaluations,
+        planned,
+        population: lambda,
         directions,
         seed: problem.seed,
         termination,

@@ -472,6 +472,20 @@ async fn the_app_in(browser: Browser) {
     wait_for(&c, "return document.getElementById('sw-info').textContent.includes('runs done')").await;
     let (sweep_ink, before) = canvas_stats(&c, "sweep").await;
     assert!(sweep_ink > 2000, "sweep chart drawn");
+    // The default range is the slider's, in its unit; ARC's variants past the pressure loop's
+    // stability limit are crossed out in red, those under the 6 dB margin ringed.
+    assert_eq!(text(&c, "sw-a1-unit").await, "V·s/Pa");
+    let info = text(&c, "sw-info").await;
+    assert!(info.contains("past the pressure loop's stability limit"), "{info}");
+    let red = js(
+        &c,
+        "const c = document.getElementById('sweep'); const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+         let n = 0; for (let i = 0; i < d.length; i += 4) if (d[i] > 200 && d[i + 1] < 60 && d[i + 2] < 60) n++; return n;",
+    )
+    .await;
+    assert!(red.as_u64().unwrap() > 20, "the unstable variants are marked in red ({red} px)");
+    js(&c, "document.getElementById('sweep').scrollIntoView({block: 'center'}); return true;").await;
+    screenshot(&c, &shot("sweep-unstable.png")).await;
     screenshot(&c, &shot("design-view.png")).await;
     // A click loads the nearest variant, marks it, and says so beside the chart after the run.
     js(&c, "const c = document.getElementById('sweep'); const r = c.getBoundingClientRect();
@@ -499,10 +513,21 @@ async fn the_app_in(browser: Browser) {
     assert!(info.as_str().unwrap().contains("evaluations"), "{info}");
     // The default objectives conflict (comfort against the valve's effort): a front of more
     // than one point; the progress ends full; a count short of the one asked is explained.
-    let points: usize = info.as_str().unwrap().split(" points on the front").next().unwrap().rsplit(' ').next().unwrap().parse().unwrap_or(0);
+    let points: usize = info
+        .as_str()
+        .unwrap()
+        .split(" points on the front")
+        .next()
+        .unwrap()
+        .rsplit(' ')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap_or(0);
     assert!(points > 1, "the default objectives trade off: {info}");
     assert_eq!(js(&c, "return document.getElementById('at-progress').value").await, 1.0);
-    let made: usize = info.as_str().unwrap().split("tuning ").nth(1).unwrap().split(' ').next().unwrap().parse().unwrap();
+    let made: usize =
+        info.as_str().unwrap().split("tuning ").nth(1).unwrap().split(' ').next().unwrap().parse().unwrap();
     assert!(made == 25 || info.as_str().unwrap().contains("of the 25 evaluations asked"), "{info}");
     let (front_ink, _) = canvas_stats(&c, "front").await;
     assert!(front_ink > 2000, "front drawn: {info}");

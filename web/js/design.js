@@ -3,7 +3,7 @@
 import { state, update, shownModes } from "./state.js";
 import { get, set } from "./format.js";
 import { sizeCanvas, download } from "./charts.js";
-import { drawSweep, drawRobust, sweepValues } from "./model.js";
+import { drawSweep, drawRobust, sweepValues, sweepGainMargins } from "./model.js";
 import { robust } from "./runner.js";
 import { api } from "./saved.js";
 import { setStatus, showError } from "./status.js";
@@ -32,16 +32,15 @@ export function drawLocusView() {
   }
 }
 
-// A parameter's default range: the current value ÷3 to ×3, in its shown unit, inside the
-// slider's range.
+// A parameter's default range: its slider's, in the unit the slider shows (written beside
+// the fields).
 function setRange(p, a, b) {
   const d = defOf($(p).value);
   if (!d || !state.scenario) return;
-  const shown = get(state.scenario, d.path) * d.scale;
-  const lo = Math.max(d.shownMin, shown / 3), hi = Math.min(d.shownMax, shown === 0 ? d.shownMax : shown * 3);
-  $(a).value = Number(lo.toPrecision(3));
-  $(b).value = Number(hi.toPrecision(3));
+  $(a).value = Number(d.shownMin.toPrecision(3));
+  $(b).value = Number(d.shownMax.toPrecision(3));
   $(a).title = $(b).title = `in ${d.unit}`;
+  for (const id of [a, b]) $(`${id}-unit`).textContent = d.unit;
 }
 
 // The sweep form's ranges around the current scenario's values.
@@ -207,9 +206,14 @@ async function runSweep() {
     });
     const batch = await api("GET", `/batches/${id}`);
     if (batch.status !== "done") throw new Error(`batch ${batch.status}`);
-    update({ sweep: { axes, batch, picked: null } });
+    // ARC's gain margin at each variant (the core's design tools): those near or past the
+    // pressure loop's stability limit are marked on the charts.
+    const margins = Array.from(sweepGainMargins(JSON.stringify(state.scenario), JSON.stringify(axes.map((a) => ({ path: a.def.path, values: axisSI(a) })))));
+    update({ sweep: { axes, batch, margins, picked: null } });
     $("sw-picked").textContent = "Click a point or a cell to load that variant into the live view.";
-    $("sw-info").textContent = `batch ${id}: ${batch.total} runs done`;
+    const past = margins.filter((m) => m < 0).length, near = margins.filter((m) => m >= 0 && m < state.tables.minGainMarginDb).length;
+    $("sw-info").textContent = `batch ${id}: ${batch.total} runs done` +
+      (past || near ? `; ARC: ${past} variant(s) past the pressure loop's stability limit (crossed out), ${near} under the ${state.tables.minGainMarginDb} dB margin (ringed)` : "");
   } catch (e) {
     $("sw-info").textContent = e.message;
     setStatus(e.message, true);
@@ -230,13 +234,25 @@ export function drawSweepView() {
   };
   let data;
   const { modes, names } = state.tables;
+  const margin = (variant) => {
+    const m = state.sweep.margins?.[variant];
+    return Number.isFinite(m) ? m : null;
+  };
+  let margins;
   if (!ys.length) {
     data = modes.map((m) => ({ label: names[m], mode: m, values: xs.map((_, i) => value(i, m)) }));
+    margins = xs.map((_, i) => margin(i));
   } else {
     const mode = $("sw-mode").value;
     const vals = [];
+    margins = [];
     // Variant index = ix * ny + iy (the first axis varies slowest).
-    for (let iy = 0; iy < ys.length; iy++) for (let ix = 0; ix < xs.length; ix++) vals.push(value(ix * ys.length + iy, mode));
+    for (let iy = 0; iy < ys.length; iy++) {
+      for (let ix = 0; ix < xs.length; ix++) {
+        vals.push(value(ix * ys.length + iy, mode));
+        margins.push(margin(ix * ys.length + iy));
+      }
+    }
     data = [{ label: names[mode], mode, values: vals }];
   }
   const c = $("sweep");
@@ -245,7 +261,7 @@ export function drawSweepView() {
   const spec = {
     title: ys.length ? `${title}, ${names[$("sw-mode").value]}: blue low, amber high` : title,
     x_label: axisLabel(axes[0].def), y_label: ys.length ? axisLabel(axes[1].def) : title, z_label: title,
-    xs, ys, data, log_x: !ys.length && axes[0].shown.log, picked: state.sweep.picked ?? null,
+    xs, ys, data, log_x: !ys.length && axes[0].shown.log, picked: state.sweep.picked ?? null, margins,
   };
   try {
     sweepDrawn = { ...JSON.parse(drawSweep(c.id, JSON.stringify(spec), dpr)), dpr };

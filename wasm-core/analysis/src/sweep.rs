@@ -214,3 +214,56 @@ mod tests {
         assert!(matches!(e.unwrap_err(), SweepError::Field { path, .. } if path == "sweep[0].range"));
     }
 }
+
+/// The pressure loop's gain margin ([`crate::design::gain_margin`], dB) of each variant of a
+/// full factorial over `axes` (dotted path, SI values; the first axis varies slowest, as
+/// [`expand`] orders them) laid over `base`: None where the loop has no stability limit or the
+/// variant is no valid scenario. What marks a sweep's variants that are past the stability
+/// limit (below 0 dB) or near it (below the presets' 6 dB).
+pub fn gain_margins(base: &ridelab_model::Scenario, axes: &[(String, Vec<f64>)]) -> Vec<Option<f64>> {
+    let variants = ridelab_model::validate::VariantBase::new(base);
+    let mut list: Vec<Vec<(String, String)>> = vec![Vec::new()];
+    for (path, values) in axes {
+        list = list
+            .iter()
+            .flat_map(|prev| {
+                values.iter().map(move |v| {
+                    let mut o = prev.clone();
+                    o.push((path.clone(), serde_json::to_string(v).unwrap_or_default()));
+                    o
+                })
+            })
+            .collect();
+    }
+    list.iter()
+        .map(|o| {
+            let s = variants.apply(o).ok()?;
+            crate::design::gain_margin(&s).ok().flatten().map(|g| g.margin_db)
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod margin_tests {
+    use super::*;
+
+    #[test]
+    fn a_filter_gain_sweep_crosses_the_stability_limit_where_the_margin_says() {
+        let base = ridelab_model::presets::case1();
+        let limit = crate::design::gain_margin(&base).unwrap().unwrap().critical_gain;
+        let gains = vec![0.25 * limit, 0.75 * limit, 1.5 * limit];
+        let m = gain_margins(&base, &[("arc.filter_gain".into(), gains)]);
+        let db: Vec<f64> = m.iter().map(|v| v.unwrap()).collect();
+        // 20·log10(limit / K_f): +12.0, +2.5, −3.5 dB.
+        for (got, want) in db.iter().zip([12.041, 2.499, -3.522]) {
+            assert!((got - want).abs() < 0.01, "{db:?}");
+        }
+        // Two axes: the first varies slowest; an invalid variant has none.
+        let m = gain_margins(
+            &base,
+            &[("arc.filter_gain".into(), vec![0.5 * limit, 2.0 * limit]), ("arc.filter_tau".into(), vec![1e-3, -1.0])],
+        );
+        assert_eq!(m.len(), 4);
+        assert!(m[0].unwrap() > 5.9 && m[1].is_none() && m[2].unwrap() < -5.9 && m[3].is_none(), "{m:?}");
+    }
+}

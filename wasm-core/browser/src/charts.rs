@@ -1241,8 +1241,18 @@ pub struct SweepSpec<'a> {
     pub log_x: bool,
     /// The variant to mark: [ix] on lines, [ix, iy] on a heatmap.
     pub picked: Option<Vec<usize>>,
+    /// ARC's pressure-loop gain margin of each variant, dB (laid out as a line's or the
+    /// heatmap's values; empty: not known): ARC's points below the presets' 6 dB are marked,
+    /// those below 0 dB (past the stability limit) crossed out.
+    pub margins: Vec<f64>,
     pub scale: f64,
 }
+
+/// The gain margin under which a sweep marks a variant as near the stability limit, dB.
+const NEAR_DB: f64 = 6.0;
+/// Marks: past the stability limit (red), near it (amber).
+const PAST: RGBColor = RGBColor(220, 38, 38);
+const NEAR: RGBColor = RGBColor(217, 119, 6);
 
 /// A sweep chart as a front end describes it (JSON): every field required, unknown ones
 /// refused, so that a mistake is an error naming the field rather than a silent default.
@@ -1266,6 +1276,9 @@ pub struct SweepChart {
     /// The variant to mark (optional): [ix] on lines, [ix, iy] on a heatmap.
     #[serde(default)]
     pub picked: Option<Vec<usize>>,
+    /// ARC's gain margin of each variant, dB, laid out as the values (optional; null: none).
+    #[serde(default)]
+    pub margins: Vec<Option<f64>>,
 }
 
 #[derive(Clone, Debug, PartialEq, serde::Deserialize)]
@@ -1296,6 +1309,10 @@ impl SweepChart {
     }
 
     fn check(&self) -> Result<(), String> {
+        let cells = if self.ys.is_empty() { self.xs.len() } else { self.xs.len() * self.ys.len() };
+        if !self.margins.is_empty() && self.margins.len() != cells {
+            return Err(format!("margins: {} for {cells} variants", self.margins.len()));
+        }
         if self.xs.is_empty() {
             return Err("xs: a sweep needs at least one value".into());
         }
@@ -1336,6 +1353,7 @@ impl SweepChart {
                 .collect(),
             log_x: self.log_x,
             picked: self.picked.clone(),
+            margins: self.margins.iter().map(|m| m.unwrap_or(f64::NAN)).collect(),
             scale,
         }
     }
@@ -1432,8 +1450,35 @@ where
                 }
             }
         }
-        let keys: Vec<(&str, RGBColor, Key)> =
+        // ARC's variants near or past the pressure loop's stability limit.
+        let arc = mode_color(Mode::Arc);
+        let (mut past, mut near) = (false, false);
+        if let Some((_, _, v)) = spec.data.iter().find(|(_, c, _)| *c == arc) {
+            for (i, (x, z)) in spec.xs.iter().zip(v).enumerate() {
+                let m = spec.margins.get(i).copied().unwrap_or(f64::NAN);
+                if !z.is_finite() || m.is_nan() || m >= NEAR_DB {
+                    continue;
+                }
+                let p = (tx(*x), *z);
+                if m < 0.0 {
+                    past = true;
+                    let st = ShapeStyle { color: PAST.to_rgba(), filled: false, stroke_width: pen.px(2.5) };
+                    chart.draw_series(std::iter::once(Cross::new(p, pen.px(7.0), st))).map_err(err)?;
+                } else {
+                    near = true;
+                    let st = ShapeStyle { color: NEAR.to_rgba(), filled: false, stroke_width: pen.px(2.0) };
+                    chart.draw_series(std::iter::once(Circle::new(p, pen.px(6.0), st))).map_err(err)?;
+                }
+            }
+        }
+        let mut keys: Vec<(&str, RGBColor, Key)> =
             spec.data.iter().map(|(l, c, _)| (l.as_str(), *c, Key::Line { dashed: false, width: 1.0 })).collect();
+        if near {
+            keys.push(("ARC: gain margin under 6 dB", NEAR, Key::Ring));
+        }
+        if past {
+            keys.push(("ARC: past the stability limit", PAST, Key::Cross));
+        }
         key_legend(area, &keys, plot_rect(&chart), Corner::MiddleRight, pen.s).map_err(err)?;
         drawn = geometry(chart.plotting_area(), [x0, x1], [lo - pad, hi + pad]);
     } else {
@@ -1475,6 +1520,30 @@ where
                 chart
                     .draw_series(std::iter::once(Rectangle::new([(x - 0.5, y - 0.5), (x + 0.5, y + 0.5)], c.filled())))
                     .map_err(err)?;
+            }
+        }
+        // The heatmap of ARC: cells near the stability limit outlined, past it crossed out.
+        if spec.data[0].1 == mode_color(Mode::Arc) {
+            for iy in 0..ny {
+                for ix in 0..nx {
+                    let m = spec.margins.get(iy * nx + ix).copied().unwrap_or(f64::NAN);
+                    if m.is_nan() || m >= NEAR_DB {
+                        continue;
+                    }
+                    let (x, y) = (ix as f64, iy as f64);
+                    let (c, w) = if m < 0.0 { (PAST, 2.5) } else { (NEAR, 2.0) };
+                    let st = ShapeStyle { color: c.to_rgba(), filled: false, stroke_width: pen.px(w) };
+                    let r = [(x - 0.38, y - 0.38), (x + 0.38, y + 0.38)];
+                    chart.draw_series(std::iter::once(Rectangle::new(r, st))).map_err(err)?;
+                    if m < 0.0 {
+                        chart
+                            .draw_series([
+                                PathElement::new(vec![r[0], r[1]], st),
+                                PathElement::new(vec![(r[0].0, r[1].1), (r[1].0, r[0].1)], st),
+                            ])
+                            .map_err(err)?;
+                    }
+                }
             }
         }
         if let Some(&[ix, iy]) = spec.picked.as_deref() {

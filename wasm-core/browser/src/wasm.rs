@@ -292,6 +292,22 @@ pub fn sweep_values(start: f64, stop: f64, steps: usize, log: bool) -> Result<Ve
     )
 }
 
+/// ARC's pressure-loop gain margin, dB, of each variant of a sweep over a scenario (JSON):
+/// `axes_json` = `[{"path", "values": [SI...]}]`, the first axis varying slowest
+/// ([`ridelab_analysis::sweep::gain_margins`]); NaN where there is none.
+#[wasm_bindgen(js_name = sweepGainMargins)]
+pub fn sweep_gain_margins(scenario_json: &str, axes_json: &str) -> Result<Vec<f64>, JsValue> {
+    #[derive(serde::Deserialize)]
+    struct Axis {
+        path: String,
+        values: Vec<f64>,
+    }
+    let base = parse_scenario(scenario_json).map_err(invalid)?;
+    let axes: Vec<Axis> = serde_json::from_str(axes_json).map_err(bad_input)?;
+    let axes: Vec<(String, Vec<f64>)> = axes.into_iter().map(|a| (a.path, a.values)).collect();
+    Ok(ridelab_analysis::sweep::gain_margins(&base, &axes).into_iter().map(|m| m.unwrap_or(f64::NAN)).collect())
+}
+
 /// A Monte Carlo study of a scenario (JSON) with a spec (JSON, [`ridelab_analysis::robust::RobustSpec`]);
 /// `progress(done, total)` is called every few samples. Returns the report as JSON.
 #[wasm_bindgen(js_name = robustStudy)]

@@ -13,7 +13,7 @@ import { renderCards } from "./js/cards.js";
 import { drawDemo, wireDemo, syncPlayer, play } from "./js/demo.js";
 import { drawPresent, wirePresent, syncPresentPlayer, SCENES } from "./js/present.js";
 import { drawLocusView, drawRobustView, drawSpectrumView, drawSweepView, fillSweepControls, resetSweepRanges } from "./js/design.js";
-import { wireSaved } from "./js/saved.js";
+import { wireSaved, api, openSaved, refreshSaved } from "./js/saved.js";
 import { wireAutotune, drawFrontView } from "./js/autotune.js";
 import { renderMeasured, wireMeasured } from "./js/measured.js";
 import { wireKept } from "./js/kept.js";
@@ -74,9 +74,16 @@ function render(ch) {
 // The address bar holds it, rewritten once a drag pauses (browsers throttle frequent history
 // updates, and encoding the scenario costs every frame).
 let shareTimer = 0;
-function shareText() {
+// What a share link holds: the preset, the scenario, the view, the shown modes, the side
+// view's comparison, and the saved scenario revision the settings came from.
+function shareObject() {
   const modes = state.tables.modes.filter((m) => state.shown[m]);
-  return "s=" + encodeShare({ preset: state.preset.base ?? state.preset.name, scenario: state.scenario, view: state.view, modes, compare: state.demo.mode });
+  const obj = { preset: state.preset.base ?? state.preset.name, scenario: state.scenario, view: state.view, modes, compare: state.demo.mode };
+  if (state.opened) obj.opened = { id: state.opened.id, revision: state.opened.at ?? state.opened.revision };
+  return obj;
+}
+function shareText() {
+  return "s=" + encodeShare(shareObject());
 }
 function updateShareLink() {
   clearTimeout(shareTimer);
@@ -159,10 +166,19 @@ async function main() {
     update({ scenario: clone(state.preset.scenario) });
     syncControls();
   });
+  // A short link stored on the server (the long form, which needs no server, if it cannot be).
   $("share").addEventListener("click", async () => {
-    const url = location.origin + location.pathname + "#" + shareText();
-    try { await navigator.clipboard.writeText(url); setStatus("Share link copied to the clipboard."); }
-    catch (_) { setStatus("Share link: " + url); }
+    let url = location.origin + location.pathname + "#" + shareText();
+    let kind = "Share link (long form: the server did not store it)";
+    try {
+      const link = await api("POST", "/links", shareObject());
+      url = location.origin + link.path;
+      kind = "Short share link";
+    } catch (_) { /* the long form */ }
+    $("share-url").value = url;
+    $("share-url").hidden = false;
+    try { await navigator.clipboard.writeText(url); setStatus(`${kind} copied to the clipboard: ${url}`); }
+    catch (_) { setStatus(`${kind}: ${url}`); }
   });
   $("export-csv").addEventListener("click", () => download(`ridelab-${state.preset.name}.csv`, new Blob([state.session.csv()], { type: "text/csv" })));
   for (const v of VIEWS) $(`tab-${v}`).addEventListener("click", () => update({ view: v }));
@@ -170,11 +186,30 @@ async function main() {
   onCanvasResize(() => update({ redraw: true }));
   // The opening state: a shared link's, else case 1 (ride control at its best among the
   // thesis's cases); `?view=` opens a view.
-  const shared = readShare();
+  // A short link (`/l/{code}` redirects to `?link={code}`): its settings from the server.
+  const code = new URLSearchParams(location.search).get("link");
+  let shared = null;
+  if (code) {
+    try { shared = (await api("GET", `/links/${encodeURIComponent(code)}`)).settings; }
+    catch (e) { setStatus(`The share link ${code} could not be opened (${e.message}); showing the defaults.`, true); }
+  } else shared = readShare();
   // Set before the first render: the shown modes and the demo's comparison.
   if (Array.isArray(shared?.modes)) state.shown = Object.fromEntries(state.tables.modes.map((m) => [m, shared.modes.includes(m)]));
   if (state.tables.modes.includes(shared?.compare) && shared.compare !== "none") state.demo = { ...state.demo, mode: shared.compare };
   choosePreset(shared?.preset ?? "case1", shared?.scenario);
+  // The saved scenario the settings came from: opened (its name, description and the next
+  // revision saved on it), then the shared settings laid over it.
+  if (shared?.opened) {
+    const scenario = clone(state.scenario);
+    try {
+      await openSaved(shared.opened.id, shared.opened.revision);
+      await refreshSaved(shared.opened.id);
+      update({ scenario });
+      syncControls();
+    } catch (e) {
+      setStatus(`The saved scenario the link came from could not be opened (${e.message}); its settings are shown.`, true);
+    }
+  }
   resetSweepRanges();
   const wanted = new URLSearchParams(location.search).get("view") ?? shared?.view;
   if (wanted === "demo") update({ view: "demo", cursor: 1.5 });

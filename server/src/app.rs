@@ -32,14 +32,16 @@ fn guard_state(state: &AppState) -> Arc<crate::guard::Allowed> {
 /// The whole app: the API under /api, the web app's static files elsewhere.
 pub fn app(state: AppState, web: Option<PathBuf>) -> Router {
     let allowed = guard_state(&state);
+    // A short share link opens the page on its settings.
+    let links = Router::new().route("/l/{code}", axum::routing::get(routes::links::open)).with_state(state.clone());
     let router = match web {
         Some(dir) => {
             let files = Router::new()
                 .fallback_service(tower_http::services::ServeDir::new(&dir))
                 .layer(axum::middleware::from_fn_with_state(Arc::new(dir), crate::guard::static_files));
-            api(state).fallback_service(files)
+            api(state).merge(links).fallback_service(files)
         }
-        None => api(state).fallback(routes::meta::not_found),
+        None => api(state).merge(links).fallback(routes::meta::not_found),
     };
     router.layer(axum::middleware::from_fn_with_state(allowed, crate::guard::guard)).layer(
         tower_http::trace::TraceLayer::new_for_http()

@@ -2084,6 +2084,79 @@ async fn every_answer_holds_its_booking_until_its_bytes_are_gone() {
     assert_eq!(held(app.clone()).await, 0, "the room is given back once the answer is gone");
 }
 
+#[tokio::test]
+async fn a_share_link_is_short_keeps_its_saved_revision_and_opens_the_page() {
+    let st = state();
+    let app = ridelab_server::app::app(st.clone(), None);
+    let (_, _, saved) = call(
+        &app,
+        "POST",
+        "/api/scenarios",
+        Some(json!({"name": "tuned", "scenario": {"arc": {"filter_gain": 1e-7}}})),
+    )
+    .await;
+    let id = saved["id"].as_i64().unwrap();
+    let settings = json!({"preset": "case1", "scenario": {"arc": {"filter_gain": 1.2e-7}}, "view": "design",
+        "modes": ["arc", "none", "arc"], "opened": {"id": id, "revision": 1}});
+    let req = |body: &Value| {
+        Request::builder()
+            .method("POST")
+            .uri("/api/links")
+            .header("content-type", "application/json")
+            .body(Body::from(body.to_string()))
+            .unwrap()
+    };
+    let resp = app.clone().oneshot(req(&settings)).await.unwrap();
+    assert_eq!(resp.status(), StatusCode::CREATED);
+    let location = resp.headers()["location"].to_str().unwrap().to_string();
+    let link: Value =
+        serde_json::from_slice(&axum::body::to_bytes(resp.into_body(), usize::MAX).await.unwrap()).unwrap();
+    let code = link["code"].as_str().unwrap().to_string();
+    assert_eq!(code.len(), 10);
+    assert_eq!(
+        (location.as_str(), link["path"].as_str().unwrap()),
+        (format!("/l/{code}").as_str(), format!("/l/{code}").as_str())
+    );
+    // Stored resolved (the whole scenario), the modes each once, the revision kept.
+    assert_eq!(link["settings"]["scenario"]["arc"]["filter_gain"], 1.2e-7);
+    assert!(link["settings"]["scenario"]["vehicle"].is_object());
+    assert_eq!(link["settings"]["modes"], json!(["arc", "none"]));
+    assert_eq!(link["settings"]["opened"], json!({"id": id, "revision": 1}));
+    // The same settings: the same link.
+    let again = app.clone().oneshot(req(&settings)).await.unwrap();
+    let again: Value =
+        serde_json::from_slice(&axum::body::to_bytes(again.into_body(), usize::MAX).await.unwrap()).unwrap();
+    assert_eq!(again["code"], code.as_str());
+    let (s, _, got) = call(&app, "GET", &format!("/api/links/{code}"), None).await;
+    assert_eq!((s, &got["settings"]), (StatusCode::OK, &link["settings"]));
+    // /l/{code} opens the page on it.
+    let open =
+        app.clone().oneshot(Request::builder().uri(format!("/l/{code}")).body(Body::empty()).unwrap()).await.unwrap();
+    assert_eq!(open.status(), StatusCode::SEE_OTHER);
+    assert_eq!(open.headers()["location"], format!("/?link={code}").as_str());
+    // Unknown and malformed codes: 404 problem+json.
+    for path in ["/api/links/AAAAAAAAAA", "/api/links/short", "/l/AAAAAAAAAA", "/l/..%2Fx"] {
+        let (s, ct, v) = call(&app, "GET", path, None).await;
+        assert_eq!((s, ct.as_str()), (StatusCode::NOT_FOUND, "application/problem+json"), "{path}: {v}");
+    }
+    // Bad settings name their field.
+    for (body, field) in [
+        (json!({"preset": "nope", "scenario": {}}), "preset"),
+        (json!({"preset": "case1", "scenario": {"arc": {"filter_tau": -1}}}), "scenario.arc.filter_tau"),
+        (json!({"preset": "case1", "scenario": 3}), "scenario"),
+        (json!({"preset": "case1", "scenario": {}, "opened": {"id": id, "revision": 9}}), "opened"),
+        (json!({"preset": "case1", "scenario": {}, "view": "nowhere"}), "view"),
+        (json!({"preset": "case1", "scenario": {}, "extra": 1}), "extra"),
+    ] {
+        let (s, _, v) = call(&app, "POST", "/api/links", Some(body.clone())).await;
+        assert_eq!(s, StatusCode::UNPROCESSABLE_ENTITY, "{body}: {v}");
+        assert!(
+            v["errors"].as_array().unwrap().iter().any(|e| e["path"].as_str().unwrap().starts_with(field)),
+            "{field}: {v}"
+        );
+    }
+}
+
 #[test]
 fn the_readme_documents_every_serve_flag() {
     use clap::Args;

@@ -464,6 +464,31 @@ async fn the_app_in(browser: Browser) {
     wait_status(&c, "").await;
     assert_eq!(js(&c, sliders).await, saved_sliders, "every slider restored");
 
+    // A short share link of the opened scenario, edited: it reopens that scenario's revision
+    // (its description, Save revision on it) with the edits laid over it.
+    set_slider(&c, "s-arc-filter_gain", -6.95).await;
+    let edited = js(&c, sliders).await;
+    c.find(Locator::Id("share")).await.unwrap().click().await.unwrap();
+    wait_status(&c, "Short share link").await;
+    let url = js(&c, "return document.getElementById('share-url').value").await.as_str().unwrap().to_string();
+    assert!(url.starts_with(&format!("{base}l/")) || url.contains("/l/"), "{url}");
+    let code = url.rsplit('/').next().unwrap().to_string();
+    assert_eq!(code.len(), 10, "{url}");
+    assert!(url.len() < 60, "a short link: {url}");
+    c.goto(&url).await.unwrap();
+    wait_ready(&c).await;
+    wait_for(&c, "return document.getElementById('saved-info').textContent.includes('e2e tuning')").await;
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    wait_ready(&c).await;
+    assert_eq!(js(&c, sliders).await, edited, "the link's edits over the saved revision");
+    assert!(text(&c, "preset-description").await.contains("Saved scenario “e2e tuning”"));
+    assert_eq!(
+        js(&c, "return document.getElementById('save-rev').disabled").await,
+        false,
+        "a revision can be saved on it"
+    );
+    assert_eq!(errors(&c).await, Vec::<String>::new());
+
     // A small sweep launched from the page finishes and draws its chart.
     c.find(Locator::Id("tab-design")).await.unwrap().click().await.unwrap();
     let (locus_ink, _) = canvas_stats(&c, "locus").await;

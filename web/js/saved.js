@@ -57,7 +57,8 @@ export async function openSaved(id, revision) {
   // scenario is based on.
   const base = state.preset.base ?? state.preset.name;
   const preset = { name: base, base, description: `Saved scenario “${rev.name}” (based on ${base})`, scenario: rev.scenario, thesis: state.preset.thesis };
-  update({ opened: { id, revision: newest.revision, name: rev.name }, preset, scenario: clone(rev.scenario) });
+  // `revision`: the newest (what a new revision is saved against); `at`: the one opened.
+  update({ opened: { id, revision: newest.revision, at: rev.revision, name: rev.name }, preset, scenario: clone(rev.scenario) });
   syncControls();
 }
 

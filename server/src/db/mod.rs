@@ -9,6 +9,7 @@
 //! [`Db::submit`]) and turn a `StoreError` into the API's error at the edge.
 
 pub mod batches;
+pub mod links;
 pub mod quota;
 pub mod scenarios;
 pub mod searches;
@@ -118,6 +119,22 @@ CREATE TRIGGER searches_changed AFTER UPDATE ON searches BEGIN
 END;
 CREATE TRIGGER searches_freed AFTER DELETE ON searches BEGIN
   UPDATE client_usage SET bytes = bytes - (LENGTH(CAST(OLD.request AS BLOB)) + LENGTH(CAST(OLD.progress AS BLOB)) + COALESCE(LENGTH(CAST(OLD.result AS BLOB)), 0)) WHERE client = OLD.client;
+END;
+"#,
+    // Short share links (db::links), counted in their client's quota.
+    r#"
+CREATE TABLE links (
+    code TEXT PRIMARY KEY,
+    body TEXT NOT NULL,
+    client TEXT NOT NULL DEFAULT '',
+    created_at TEXT NOT NULL
+);
+CREATE TRIGGER links_stored AFTER INSERT ON links BEGIN
+  INSERT INTO client_usage (client, bytes) VALUES (NEW.client, LENGTH(CAST(NEW.body AS BLOB)) + LENGTH(CAST(NEW.code AS BLOB)))
+    ON CONFLICT(client) DO UPDATE SET bytes = bytes + excluded.bytes;
+END;
+CREATE TRIGGER links_freed AFTER DELETE ON links BEGIN
+  UPDATE client_usage SET bytes = bytes - (LENGTH(CAST(OLD.body AS BLOB)) + LENGTH(CAST(OLD.code AS BLOB))) WHERE client = OLD.client;
 END;
 "#,
 ];

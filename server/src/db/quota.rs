@@ -10,7 +10,8 @@ use rusqlite::{params, Connection, OptionalExtension};
 pub const ROW_BYTES: i64 = 1024;
 
 /// What `client` has stored, bytes: its scenarios' revisions, its batches' requests and result
-/// rows (booked at acceptance), its calibrations' and tunings' requests, progress and results.
+/// rows (booked at acceptance), its calibrations' and tunings' requests, progress and results,
+/// its share links.
 /// Kept as rows come and go by the store's triggers (migration 4), so a check costs one lookup.
 pub fn stored_by(c: &Connection, client: &str) -> Result<i64, StoreError> {
     Ok(c.prepare_cached("SELECT bytes FROM client_usage WHERE client = ?1")?
@@ -25,7 +26,8 @@ pub fn summed(c: &Connection, client: &str) -> Result<i64, StoreError> {
         |sql: &str| -> Result<i64, StoreError> { Ok(c.query_row(sql, params![client, ROW_BYTES], |r| r.get(0))?) };
     Ok(one("SELECT COALESCE(SUM(LENGTH(CAST(body AS BLOB)) + LENGTH(CAST(name AS BLOB)) + LENGTH(CAST(description AS BLOB))), 0) + 0 * ?2 FROM revisions WHERE client = ?1")?
         + one("SELECT COALESCE(SUM(LENGTH(CAST(request AS BLOB)) + total * ?2), 0) FROM batches WHERE client = ?1")?
-        + one("SELECT COALESCE(SUM(LENGTH(CAST(request AS BLOB)) + LENGTH(CAST(progress AS BLOB)) + COALESCE(LENGTH(CAST(result AS BLOB)), 0)), 0) + 0 * ?2 FROM searches WHERE client = ?1")?)
+        + one("SELECT COALESCE(SUM(LENGTH(CAST(request AS BLOB)) + LENGTH(CAST(progress AS BLOB)) + COALESCE(LENGTH(CAST(result AS BLOB)), 0)), 0) + 0 * ?2 FROM searches WHERE client = ?1")?
+        + one("SELECT COALESCE(SUM(LENGTH(CAST(body AS BLOB)) + LENGTH(CAST(code AS BLOB))), 0) + 0 * ?2 FROM links WHERE client = ?1")?)
 }
 
 /// Refuse `bytes` more for `client` when it would pass `limit` (`StoreError::Quota`).

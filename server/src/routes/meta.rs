@@ -56,6 +56,8 @@ fn component_schemas() -> serde_json::Map<String, Value> {
     g.subschema_for::<crate::db::Revision>();
     g.subschema_for::<RevisionList>();
     g.subschema_for::<ScenarioPage>();
+    g.subschema_for::<super::links::NewLink>();
+    g.subschema_for::<super::links::Link>();
     g.subschema_for::<CreateScenario>();
     g.subschema_for::<UpdateScenario>();
     g.subschema_for::<crate::source::ScenarioSource>();
@@ -357,6 +359,28 @@ pub fn table() -> Vec<Route> {
         json!({"summary": "Store a new scenario (revision 1)", "requestBody": body("CreateScenario")}),
         ok(201, "created", r("ScenarioSummary")),
         &[507],
+    );
+    add(
+        "post",
+        "/api/links",
+        post(super::links::create),
+        json!({"summary": "Store the page's settings as a short share link (`/l/{code}` opens them; the same settings give the same code)",
+            "requestBody": body("NewLink")}),
+        (
+            201,
+            json!({"description": "stored (or found)", "content": json_content(r("Link")),
+            "headers": {"Location": {"description": "the link's path, /l/{code}", "schema": {"type": "string"}}}}),
+        ),
+        &[507],
+    );
+    add(
+        "get",
+        "/api/links/{code}",
+        get(super::links::get),
+        json!({"summary": "A share link's settings", "parameters": [{"name": "code", "in": "path", "required": true,
+            "schema": {"type": "string"}, "description": "ten letters and digits"}]}),
+        ok(200, "the link", r("Link")),
+        &[404],
     );
     add(
         "get",

@@ -4,6 +4,7 @@
 pub mod batches;
 pub mod calibrations;
 mod events;
+pub mod links;
 pub mod meta;
 pub mod robustness;
 pub mod runs;

@@ -259,3 +259,28 @@ fn a_tuning_split_into_islands_keeps_each_directions_seeds_and_merges_their_fron
     let foreign = tune(&prepare_with(case1(2.0), &other).unwrap().split(&[0]).unwrap(), &|_| {}, None).unwrap();
     assert!(ridelab_tune::merge(vec![merged, foreign]).is_err(), "islands of different tunings do not merge");
 }
+
+#[test]
+fn the_default_objectives_trade_off_where_comfort_and_load_pressure_agree() {
+    // docs/model.md §19.1: with the pressure filter's gains free (the browser's default) under
+    // the 6 dB margin, a_w and p_L fall together (one best point); a_w against the valve's
+    // effort, the default objectives, make a front.
+    let front = |objectives: &[&str]| {
+        let mut s =
+            spec(&["arc.filter_gain", "arc.filter_tau", "arc.lowering_gain", "arc.raising_gain"], objectives, 120, 1);
+        s.constraints = serde_json::from_value(serde_json::json!({"gain_margin": true})).unwrap();
+        let problem = prepare_with(case1(6.0), &s).unwrap();
+        let r = tune(&problem, &|_| {}, None).unwrap();
+        // The count made is the plan's (whole generations), within the count asked.
+        assert_eq!(
+            (r.evaluations, r.planned, r.max_evaluations),
+            (problem.planned_evaluations(), problem.planned_evaluations(), 120)
+        );
+        assert!(r.planned <= 120 && r.planned > 120 - r.population * r.directions, "{} planned", r.planned);
+        r.front.len()
+    };
+    assert_eq!(front(&["iso_aw", "pressure_load_rms"]), 1, "comfort and load pressure agree");
+    assert_eq!(ridelab_model::metrics::DEFAULT_OBJECTIVES, ["iso_aw", "valve_cmd_rms"]);
+    let n = front(&ridelab_model::metrics::DEFAULT_OBJECTIVES);
+    assert!(n > 1, "the defaults trade off: {n} front points");
+}

@@ -521,6 +521,14 @@ async fn the_app_in(browser: Browser) {
     assert!(picked.as_str().unwrap().contains("V·s/Pa"), "{picked}");
     let (_, after) = canvas_stats(&c, "sweep").await;
     assert_ne!(before, after, "the picked variant is marked");
+    // Hovering a point shows its settings, each mode's value and ARC's margin.
+    js(&c, "const c = document.getElementById('sweep'); const r = c.getBoundingClientRect();
+            c.dispatchEvent(new MouseEvent('mousemove', {clientX: r.left + 0.62 * r.width, clientY: r.top + r.height / 2, bubbles: true})); return true;").await;
+    let tip = text(&c, "tooltip").await;
+    assert_eq!(js(&c, "return document.getElementById('tooltip').hidden").await, false);
+    assert!(tip.contains("Filter gain K_f =") && tip.contains("ARC: ") && tip.contains("gain margin"), "{tip}");
+    js(&c, "document.getElementById('sweep').dispatchEvent(new MouseEvent('mouseleave')); return true;").await;
+    assert_eq!(js(&c, "return document.getElementById('tooltip').hidden").await, true);
     assert_eq!(errors(&c).await, Vec::<String>::new());
 
     // A small tuning from the Auto-tune panel: its front is drawn live and at the end, and a
@@ -556,6 +564,20 @@ async fn the_app_in(browser: Browser) {
     assert!(made == 25 || info.as_str().unwrap().contains("of the 25 evaluations asked"), "{info}");
     let (front_ink, _) = canvas_stats(&c, "front").await;
     assert!(front_ink > 2000, "front drawn: {info}");
+    // Hovering a front point shows its objectives and gains (scanned for, over the plot).
+    let tip = js(
+        &c,
+        "const c = document.getElementById('front'); const r = c.getBoundingClientRect(); const t = document.getElementById('tooltip');
+         for (let i = 0; i < 60; i++) for (let j = 0; j < 30; j++) {
+           c.dispatchEvent(new MouseEvent('mousemove', {clientX: r.left + r.width * (0.1 + 0.85 * i / 59), clientY: r.top + r.height * (0.1 + 0.8 * j / 29), bubbles: true}));
+           if (!t.hidden) return t.textContent;
+         }
+         return null;",
+    )
+    .await;
+    let tip = tip.as_str().expect("a front point shows its values on hover").to_string();
+    assert!(tip.contains("front point") && tip.contains("Filter gain K_f ="), "{tip}");
+    js(&c, "document.getElementById('front').dispatchEvent(new MouseEvent('mouseleave')); return true;").await;
     js(&c, "const c = document.getElementById('front'); const r = c.getBoundingClientRect();
             c.dispatchEvent(new MouseEvent('click', {clientX: r.left + 0.5 * r.width, clientY: r.top + 0.5 * r.height, bubbles: true})); return true;").await;
     wait_for(&c, "return document.getElementById('at-picked').textContent.includes('Loaded front point')").await;

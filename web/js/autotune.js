@@ -7,6 +7,7 @@ import { sizeCanvas } from "./charts.js";
 import { drawFront, objectivesJson, tuneDefaultsJson, fmt } from "./model.js";
 import { api } from "./saved.js";
 import { setStatus, showError } from "./status.js";
+import { showTip, hideTip, plotFraction } from "./tooltip.js";
 import { syncControls } from "./controls.js";
 
 const $ = (id) => document.getElementById(id);
@@ -40,6 +41,8 @@ export function wireAutotune() {
   $("at-run").addEventListener("click", runTuning);
   $("at-cancel").addEventListener("click", () => running && api("POST", `/tunings/${running}/cancel`).catch(showError));
   $("front").addEventListener("click", pickPoint);
+  $("front").addEventListener("mousemove", hoverPoint);
+  $("front").addEventListener("mouseleave", hideTip);
 }
 
 // The request: the current scenario (and its variations), the ticked gains, two objectives.
@@ -168,22 +171,44 @@ export function drawFrontView() {
   }
 }
 
-// A click loads the nearest front point (in pixels) into the sliders.
-function pickPoint(ev) {
-  if (!tuning || !drawn || !tuning.front.length || running) return;
-  const c = ev.currentTarget;
-  const r = c.getBoundingClientRect();
+// The front point nearest a pointer on the plot (in pixels), its index and distance (device
+// px), or null off the plot.
+function pointAt(ev) {
+  if (!tuning || !drawn || !tuning.front.length) return null;
+  const f = plotFraction(ev, drawn);
+  if (!f) return null;
   const [left, top, right, bottom] = drawn.plot;
-  const kx = c.width / r.width, ky = c.height / r.height;
-  const cx = (ev.clientX - r.left) * kx, cy = (ev.clientY - r.top) * ky;
   const at = (p) => [
     left + ((p.objectives[0] - drawn.x_range[0]) / (drawn.x_range[1] - drawn.x_range[0])) * (right - left),
     bottom - ((p.objectives[1] - drawn.y_range[0]) / (drawn.y_range[1] - drawn.y_range[0])) * (bottom - top),
   ];
-  // Only clicks on the plot (not its axes, title or margins) pick.
-  if (cx < left || cx > right || cy < top || cy > bottom) return;
-  const dist = (p) => Math.hypot(at(p)[0] - cx, at(p)[1] - cy);
+  const dist = (p) => Math.hypot(at(p)[0] - f.cx, at(p)[1] - f.cy);
   const k = tuning.front.reduce((best, p, i) => (dist(p) < dist(tuning.front[best]) ? i : best), 0);
+  return { k, px: dist(tuning.front[k]) / f.kx };
+}
+
+// Hovering near a front point: its objectives and gains.
+function hoverPoint(ev) {
+  const hit = pointAt(ev);
+  if (!hit || hit.px > 24) return hideTip();
+  const point = tuning.front[hit.k];
+  const defs = freeable();
+  const lines = [`front point ${hit.k + 1} of ${tuning.front.length} (click to load its gains)`,
+    ...point.objectives.map((v, i) => `${label(i)}: ${fmt(v, 3)}`),
+    ...tuning.paths.map((path, i) => {
+      const d = defs.find((x) => x.path === path);
+      return `${d.label} = ${fmt(point.values[i] * d.scale, 3)} ${d.unit}`;
+    })];
+  showTip(ev, lines);
+}
+
+// A click loads the nearest front point (in pixels) into the sliders.
+function pickPoint(ev) {
+  if (running) return;
+  const hit = pointAt(ev);
+  // Only clicks on the plot (not its axes, title or margins) pick.
+  if (!hit) return;
+  const k = hit.k;
   const point = tuning.front[k];
   const defs = freeable();
   const parts = tuning.paths.map((path, i) => {

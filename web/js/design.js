@@ -3,7 +3,8 @@
 import { state, update, shownModes } from "./state.js";
 import { get, set } from "./format.js";
 import { sizeCanvas, download } from "./charts.js";
-import { drawSweep, drawRobust, sweepValues, sweepGainMargins } from "./model.js";
+import { drawSweep, drawRobust, sweepValues, sweepGainMargins, fmt } from "./model.js";
+import { showTip, hideTip, plotFraction } from "./tooltip.js";
 import { robust } from "./runner.js";
 import { api } from "./saved.js";
 import { setStatus, showError } from "./status.js";
@@ -148,6 +149,8 @@ export function fillSweepControls() {
   $("sw-metric").addEventListener("change", drawSweepView);
   $("sw-mode").addEventListener("change", drawSweepView);
   $("sweep").addEventListener("click", pickSweep);
+  $("sweep").addEventListener("mousemove", hoverSweep);
+  $("sweep").addEventListener("mouseleave", hideTip);
 }
 
 // An axis as the form gives it (shown units) and as the server takes it (SI).
@@ -273,34 +276,61 @@ export function drawSweepView() {
 // Where the sweep chart was drawn (the core's SweepDrawn), for mapping a click to a variant.
 let sweepDrawn = null;
 
-function pickSweep(ev) {
-  if (!state.sweep || !sweepDrawn) return;
+// The variant under a pointer: [ix] on lines, [ix, iy] on a heatmap (null off the plot).
+function variantAt(ev) {
+  if (!state.sweep || !sweepDrawn) return null;
   const { axes } = state.sweep;
-  const c = ev.currentTarget;
-  const r = c.getBoundingClientRect();
   const d = sweepDrawn;
-  const [left, top, right, bottom] = d.plot;
-  // CSS px to the canvas's device px as it was drawn.
-  const kx = c.width / r.width, ky = c.height / r.height;
-  const fx = ((ev.clientX - r.left) * kx - left) / (right - left);
-  const fy = (bottom - (ev.clientY - r.top) * ky) / (bottom - top);
-  const xAt = d.x_range[0] + fx * (d.x_range[1] - d.x_range[0]);
-  const yAt = d.y_range[0] + fy * (d.y_range[1] - d.y_range[0]);
+  const f = plotFraction(ev, d);
+  if (!f) return null;
+  const xAt = d.x_range[0] + f.fx * (d.x_range[1] - d.x_range[0]);
+  const yAt = d.y_range[0] + f.fy * (d.y_range[1] - d.y_range[0]);
   const xs = shownValues(axes[0]);
   const ys = axes[1] ? shownValues(axes[1]) : [];
   const clampI = (i, n) => Math.min(n - 1, Math.max(0, i));
-  let ix;
-  if (ys.length) ix = clampI(Math.round(xAt), xs.length);
-  else {
-    // The nearest swept value on the (log) axis.
-    const t = (x) => (axes[0].shown.log ? Math.log10(x) : x);
-    ix = xs.reduce((best, x, i) => (Math.abs(t(x) - xAt) < Math.abs(t(xs[best]) - xAt) ? i : best), 0);
+  if (ys.length) return [clampI(Math.round(xAt), xs.length), clampI(Math.round(yAt), ys.length)];
+  // The nearest swept value on the (log) axis.
+  const t = (x) => (axes[0].shown.log ? Math.log10(x) : x);
+  return [xs.reduce((best, x, i) => (Math.abs(t(x) - xAt) < Math.abs(t(xs[best]) - xAt) ? i : best), 0)];
+}
+
+// Hovering a sweep point or cell: its settings, each mode's metric there, and ARC's margin.
+function hoverSweep(ev) {
+  const at = variantAt(ev);
+  if (!at) return hideTip();
+  const { axes, batch } = state.sweep;
+  const metric = state.tables.metrics.find((m) => m.name === $("sw-metric").value) ?? state.tables.metrics[0];
+  const [ix, iy] = at;
+  const xs = shownValues(axes[0]);
+  const ys = axes[1] ? shownValues(axes[1]) : [];
+  const variant = ys.length ? ix * ys.length + iy : ix;
+  const lines = [`${axes[0].def.label} = ${fmt(xs[ix], 3)} ${axes[0].def.unit}`];
+  if (ys.length) lines.push(`${axes[1].def.label} = ${fmt(ys[iy], 3)} ${axes[1].def.unit}`);
+  const modes = ys.length ? [$("sw-mode").value] : state.tables.modes;
+  for (const m of modes) {
+    const row = batch.rows.find((r) => r.variant === variant && r.mode === m);
+    const v = row?.metrics ? `${fmt(row.metrics[metric.name] * metric.scale, 3)} ${metric.unit}` : row?.error ? `failed: ${row.error}` : "–";
+    lines.push(`${state.tables.names[m]}: ${metric.label} ${v}`);
   }
+  const margin = state.sweep.margins?.[variant];
+  if (Number.isFinite(margin)) {
+    const note = margin < 0 ? " (past the stability limit)" : margin < state.tables.minGainMarginDb ? ` (under ${state.tables.minGainMarginDb} dB)` : "";
+    lines.push(`ARC's gain margin: ${fmt(margin, 1)} dB${note}`);
+  }
+  showTip(ev, lines);
+}
+
+function pickSweep(ev) {
+  const at = variantAt(ev);
+  if (!at) return;
+  const { axes } = state.sweep;
+  const xs = shownValues(axes[0]);
+  const ys = axes[1] ? shownValues(axes[1]) : [];
+  const [ix, iy] = at;
   const picked = [ix];
   set(state.scenario, axes[0].def.path, axisSI(axes[0])[ix]);
   let text = `${axes[0].def.label} = ${xs[ix].toPrecision(4)} ${axes[0].def.unit}`;
   if (ys.length) {
-    const iy = clampI(Math.round(yAt), ys.length);
     picked.push(iy);
     set(state.scenario, axes[1].def.path, axisSI(axes[1])[iy]);
     text += `, ${axes[1].def.label} = ${ys[iy].toPrecision(4)} ${axes[1].def.unit}`;

@@ -156,7 +156,7 @@ async function main() {
   wireCharts();
   wireDemo();
   wirePresent();
-  wireSaved();
+  const savedListed = wireSaved();
   wireMeasured();
   fillSweepControls();
   wireAutotune();
@@ -203,6 +203,7 @@ async function main() {
     const scenario = clone(state.scenario);
     try {
       await openSaved(shared.opened.id, shared.opened.revision);
+      await savedListed;
       await refreshSaved(shared.opened.id);
       update({ scenario });
       syncControls();

@@ -1009,6 +1009,19 @@ async fn typed_values_are_checked_by_the_core_and_refused_at_the_field(c: &Clien
     assert_eq!(value("s-arc-filter_gain").await, "1.20e-7");
     assert_eq!(attr("s-arc-filter_gain", "aria-valuetext").await, "1.20e-7 V·s/Pa");
     assert_ne!(card(c, "cabin_acc_rms", "arc").await, arc_before, "the typed gain was run");
+    // Typed to more digits than shown, then left (Tab): the value typed stays, not the shown.
+    type_value(c, "s-arc-filter_gain", "1.23456e-7", &format!("{ENTER}\u{E004}")).await;
+    tokio::time::sleep(Duration::from_millis(400)).await;
+    wait_ready(c).await;
+    let kept = js(
+        c,
+        "const b = location.hash.match(/s=([A-Za-z0-9_-]+)/)[1].replaceAll('-', '+').replaceAll('_', '/');
+         const bin = atob(b + '==='.slice((b.length + 3) % 4));
+         return JSON.parse(new TextDecoder().decode(Uint8Array.from(bin, (ch) => ch.charCodeAt(0)))).scenario.arc.filter_gain;",
+    )
+    .await;
+    assert_eq!(kept, 1.23456e-7, "the typed value, not the shown one");
+    assert_eq!(value("s-arc-filter_gain").await, "1.23e-7");
     // Refused by the core's rule, shown at the field, nothing changed.
     let before = card(c, "cabin_acc_rms", "arc").await;
     type_value(c, "s-arc-filter_tau", "−0.002", ENTER).await;
@@ -1217,6 +1230,10 @@ async fn a_baseline_is_pinned_compared_on_the_cards_and_settings_undo(c: &Client
     for _ in 0..2 {
         js(c, "document.querySelector('#kept-list .drop').click(); return true;").await;
     }
+    // Names stay unique: the next set is the third kept, whatever was let go.
+    click("keep-run").await;
+    assert_eq!(js(c, "return document.querySelector('#kept-list input.name').value").await, "Run 3");
+    js(c, "document.querySelector('#kept-list .drop').click(); return true;").await;
     set_slider(c, "s-arc-filter_gain", -7.1).await;
     assert_eq!(js(c, "return document.querySelectorAll('#kept-list .kept-item').length").await, 0);
     assert_eq!(against_baseline(c, "cabin_acc_rms", "arc").await, None);
@@ -1237,6 +1254,8 @@ async fn the_signal_chart_shows_any_series_of_the_runs(c: &Client) {
         "heave",
         "accumulator_pressure",
         "filter_cmd",
+        "tire_force_front",
+        "tire_force_rear",
     ] {
         assert!(options.contains(&name.to_string()), "{name} in {options:?}");
     }

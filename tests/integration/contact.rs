@@ -120,3 +120,33 @@ fn on_a_ramp_the_sloped_contact_normal_pushes_the_machine_back_by_sigma_m_g() {
     let tail = on.series.cabin_acc[n - 200..].iter().fold(0.0f64, |m, a| m.max(a.abs()));
     assert!(tail < 0.01, "still moving: {tail} m/s^2");
 }
+
+#[test]
+fn the_tire_force_series_carry_the_machines_weight_and_read_zero_while_airborne() {
+    // At rest before the bump the two axles' tire forces carry the whole machine: Σ F = m g
+    // (the payload's mass with the implement's).
+    let s = presets::case1();
+    let r = must_run(&s, Mode::None);
+    let m = s.vehicle.chassis_mass
+        + s.vehicle.implement_mass
+        + s.payload.mass
+        + s.cylinder.count as f64 * s.cylinder.piston_mass;
+    let weight = m * s.vehicle.gravity;
+    let (f, b) = (&r.series.tire_force_front, &r.series.tire_force_rear);
+    assert!(rel(f[0] + b[0], weight) < 1e-6, "{} + {} N against m g = {weight} N", f[0], b[0]);
+    // The series' least values are the metrics' (the same forces, every sample kept here).
+    let least = |v: &[f64]| v.iter().fold(f64::INFINITY, |a, b| a.min(*b));
+    assert!(least(f) >= r.metrics.tire_force_min_front && least(b) >= r.metrics.tire_force_min_rear);
+    // Launched by the severe bump: the front tires leave the ground, and read 0 meanwhile.
+    let s = presets::severe_bump();
+    let r = must_run(&s, Mode::None);
+    assert!(r.metrics.airborne_time_front > 0.0);
+    let airborne = r.series.tire_force_front.iter().filter(|v| **v == 0.0).count() as f64 * s.sim.output_dt;
+    assert!(
+        airborne > 0.0
+            && (airborne - r.metrics.airborne_time_front).abs() < 0.05 + 0.05 * r.metrics.airborne_time_front,
+        "{airborne} s of zero against {} s airborne",
+        r.metrics.airborne_time_front
+    );
+    assert!(r.series.tire_force_front.iter().chain(&r.series.tire_force_rear).all(|v| *v >= 0.0), "tires only push");
+}

@@ -44,7 +44,8 @@ export function renderCards() {
       if (baseline) {
         const b = bad ? null : againstBaseline(key, m, scale, relative);
         const bc = !b || !relative ? "" : b.sign < 0 ? "better" : b.sign > 0 ? "worse" : "";
-        rows += `<span class="b ${bc}" data-mode="${m}" title="against ${baseline.name}">${b ? "Δ " + b.text : "–"}</span>`;
+        const against = baseline.name.replace(/[&<>"']/g, (ch) => `&#${ch.charCodeAt(0)};`);
+        rows += `<span class="b ${bc}" data-mode="${m}" title="against ${against}">${b ? "Δ " + b.text : "–"}</span>`;
       }
     }
     card.innerHTML = `<h3>${label} <span class="unit">(${unit})</span></h3><div class="vals">${rows}</div>`;

@@ -92,6 +92,7 @@ const tuneView = () => ({ window: state.zoom, cursorB: state.twoCursors ? state.
 export function drawCharts() {
   if (!state.last || state.view !== "tune" || state.present) return;
   const modes = shownModes();
+
   // The readouts are written once every chart is drawn: a canvas's font is resolved against the
   // page's styles, so setting one after a change to the page recomputes them (a chart's text
   // between two readouts' writes cost a style recalculation a chart).
@@ -110,6 +111,17 @@ export function drawCharts() {
       roadKey = "";
       showError(e);
     }
+  }
+  // A window left from a longer run (another preset, a shorter duration) is taken back inside
+  // this run's span (or dropped), and the charts drawn again with it.
+  const full = drawnOn["chart-cabin"]?.t_full;
+  if (state.zoom && full && (state.zoom[0] < full[0] - 1e-9 || state.zoom[1] > full[1] + 1e-9)) {
+    const [a, b] = full;
+    const w = state.zoom[1] - state.zoom[0];
+    const lo = Math.max(a, Math.min(state.zoom[0], b - w));
+    state.zoom = w >= b - a ? null : [lo, lo + w];
+    syncZoomBar();
+    return drawCharts();
   }
   for (const [kind, drawn] of readouts) {
     try {
@@ -234,7 +246,9 @@ export function wireCharts() {
       const t = timeAtX(c, ev.clientX);
       if (t === null) return;
       drag = { c, x: ev.clientX, t, box: ev.shiftKey, window: state.zoom ?? drawnOn[c.id].t_full, moved: false };
+      // (No text selection while dragging; the chart takes the focus, and with it the keys.)
       ev.preventDefault();
+      c.focus({ preventScroll: true });
     });
     c.addEventListener("wheel", (ev) => {
       const t = timeAtX(c, ev.clientX);
@@ -264,8 +278,18 @@ export function wireCharts() {
       ev.preventDefault();
     });
   }
+  // A drag whose release was missed (the window lost the pointer) ends, not pans on.
+  window.addEventListener("blur", () => {
+    drag = null;
+    band.hidden = true;
+  });
   window.addEventListener("mousemove", (ev) => {
     if (!drag) return;
+    if (ev.isTrusted && ev.buttons === 0) {
+      drag = null;
+      band.hidden = true;
+      return;
+    }
     const { c } = drag;
     const d = drawnOn[c.id];
     if (Math.abs(ev.clientX - drag.x) > 3) drag.moved = true;

@@ -81,6 +81,11 @@ function showValue(def, force = false) {
 // Take a typed value (in the shown unit): refused, with the rule at the field, if it is no
 // number or the core's rules refuse the scenario it makes; else it is the value.
 function takeTyped(def, text) {
+  // The field showing the value as it stands (rewritten after a value was taken, then left):
+  // nothing to take (else the value would be rounded to the digits shown).
+  const typed = $(sliderId(def) + "-value");
+  const now = get(state.scenario, def.path);
+  if (!typed.hasAttribute("aria-invalid") && now !== undefined && text.trim() === fmt(now * (def.scale ?? 1), def.digits)) return;
   const shown = parseTyped(text);
   if (shown === null) {
     fieldError(def, `“${text}” is not a number`);
@@ -125,7 +130,8 @@ export function syncControls() {
     input.closest(".slider").hidden = !applies;
     if (!applies) continue;
     input.value = toSlider(def, get(s, def.path));
-    showValue(def);
+    fieldError(def, null);
+    showValue(def, true);
   }
   $("road-class-row").hidden = kind !== "iso8608";
   if (kind === "iso8608") $("road-class").value = s.road.front.class;

@@ -193,7 +193,9 @@ async function runSweep() {
   $("sw-run").disabled = true;
   $("sw-info").textContent = "starting…";
   try {
-    const started = await api("POST", "/batches", { scenario: state.scenario, sweep: axes.map((a) => a.api), modes: state.tables.modes });
+    // The scenario swept, as sent (the sliders may move while the batch runs).
+    const sent = JSON.stringify(state.scenario);
+    const started = await api("POST", "/batches", { scenario: JSON.parse(sent), sweep: axes.map((a) => a.api), modes: state.tables.modes });
     const id = started.id;
     await new Promise((resolve) => {
       const es = new EventSource(`/api/batches/${id}/events`);
@@ -211,7 +213,7 @@ async function runSweep() {
     if (batch.status !== "done") throw new Error(`batch ${batch.status}`);
     // ARC's gain margin at each variant (the core's design tools): those near or past the
     // pressure loop's stability limit are marked on the charts.
-    const margins = Array.from(sweepGainMargins(JSON.stringify(state.scenario), JSON.stringify(axes.map((a) => ({ path: a.def.path, values: axisSI(a) })))));
+    const margins = Array.from(sweepGainMargins(sent, JSON.stringify(axes.map((a) => ({ path: a.def.path, values: axisSI(a) })))));
     update({ sweep: { axes, batch, margins, picked: null } });
     $("sw-picked").textContent = "Click a point or a cell to load that variant into the live view.";
     const past = margins.filter((m) => m < 0).length, near = margins.filter((m) => m >= 0 && m < state.tables.minGainMarginDb).length;

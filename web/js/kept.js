@@ -17,7 +17,9 @@ let keptIds = 0;
 // Keep the current runs of the shown modes; `baseline`: as the baseline (the previous one
 // stays kept, no longer the baseline).
 function keep(baseline) {
-  const n = state.kept.length + 1;
+  // Numbered by how many were ever kept: names stay unique (legends and readouts tell the
+  // sets apart by them).
+  const n = keptIds + 1;
   const name = baseline ? `Baseline ${n}` : `Run ${n}`;
   const got = JSON.parse(state.session.keep(name, shownModes().join(",")));
   if (!got) {
@@ -57,6 +59,9 @@ export function differences(scenario) {
 
 export function renderKept() {
   const list = $("kept-list");
+  // The list is rebuilt: the control that had the focus gets it back.
+  const had = list.contains(document.activeElement) ? document.activeElement : null;
+  const focusKey = had ? [had.closest(".kept-item")?.dataset.id, had.className, had.type].join("|") : null;
   list.replaceChildren();
   $("kept-empty").hidden = state.kept.length > 0;
   $("kept-csv").disabled = $("kept-json").disabled = state.kept.length === 0;
@@ -64,12 +69,16 @@ export function renderKept() {
     const li = document.createElement("li");
     li.className = "kept-item" + (k.baseline ? " baseline" : "");
     const diff = differences(k.scenario);
-    li.innerHTML = `<label class="check"><input type="checkbox" ${k.shown ? "checked" : ""} aria-label="Show ${k.name}"></label>
+    li.dataset.id = String(k.id);
+    li.innerHTML = `<label class="check"><input type="checkbox" ${k.shown ? "checked" : ""}></label>
       <input class="name" type="text" value="" maxlength="40" aria-label="Name of kept run ${i + 1}">
       ${k.baseline ? '<span class="tag">baseline</span>' : '<button class="make-base" type="button">Make baseline</button>'}
       <span class="diff"></span>
-      <button class="drop" type="button" aria-label="Let ${k.name} go">✕</button>`;
+      <button class="drop" type="button">✕</button>`;
+    // (Names are the user's text: set as text, never as markup.)
     li.querySelector("input.name").value = k.name;
+    li.querySelector("input[type=checkbox]").setAttribute("aria-label", `Show ${k.name}`);
+    li.querySelector(".drop").setAttribute("aria-label", `Let ${k.name} go`);
     li.querySelector(".diff").textContent = diff.length ? `differs: ${diff.slice(0, 4).join(" · ")}${diff.length > 4 ? ` · +${diff.length - 4} more` : ""}` : "same settings as now";
     li.querySelector(".diff").title = diff.join("\n");
     // (By the set's id, not its place: a list re-rendered since leaves no stale index.)
@@ -100,6 +109,10 @@ export function renderKept() {
     });
     list.append(li);
   });
+  if (focusKey) {
+    const again = [...list.querySelectorAll("input, button")].find((el) => [el.closest(".kept-item")?.dataset.id, el.className, el.type].join("|") === focusKey);
+    (again ?? $("keep-run")).focus();
+  }
 }
 
 // ---- undo and redo of the settings --------------------------------------------------------
@@ -164,6 +177,15 @@ export function wireKept() {
     ev.preventDefault();
   });
   subscribe((ch) => {
+    // Another preset or saved scenario is a new start: undo does not go back across it (its
+    // steps would restore settings without the preset or scenario they were made on).
+    if ("preset" in ch && !restoring) {
+      clearTimeout(timer);
+      past.length = future.length = 0;
+      settled = JSON.stringify(state.scenario);
+      syncUndo();
+      return renderKept();
+    }
     if ("scenario" in ch && !restoring) {
       clearTimeout(timer);
       timer = setTimeout(record, 400);

@@ -91,5 +91,6 @@ export function wireSaved() {
     const r = $("revisions").value;
     try { await openSaved(state.opened.id, r ? Number(r) : undefined); } catch (e) { setStatus(e.message, true); }
   });
-  refreshSaved();
+  // The list's first fill (awaited by whoever selects in it next).
+  return refreshSaved();
 }

@@ -21,6 +21,8 @@ pub struct Line<'a> {
     /// × [`TIME_LINE_WIDTH`].
     pub width: f64,
     pub label: Cow<'a, str>,
+    /// A kept run's line (drawn for comparison; the time shown is the live runs').
+    pub kept: bool,
 }
 
 /// The time charts the app shows, one per concept.
@@ -132,6 +134,7 @@ pub fn time_chart<'a>(
         dashed: false,
         width: m.info().line_width,
         label: Cow::Borrowed(m.label()),
+        kept: false,
     };
     let mut spans = Vec::new();
     let mut lines: Vec<Line<'a>> = match kind {
@@ -159,6 +162,7 @@ pub fn time_chart<'a>(
                         dashed: false,
                         width: 1.0,
                         label: Cow::Borrowed("front"),
+                        kept: false,
                     },
                     Line {
                         t: &s.t,
@@ -167,6 +171,7 @@ pub fn time_chart<'a>(
                         dashed: true,
                         width: 1.0,
                         label: Cow::Borrowed("rear"),
+                        kept: false,
                     },
                 ]
             })
@@ -181,6 +186,7 @@ pub fn time_chart<'a>(
                 dashed: true,
                 width: 1.0,
                 label: Cow::Borrowed(label),
+                kept: false,
             });
         }
     }
@@ -225,6 +231,7 @@ fn with_kept_lines<'a>(
             l.width = 1.0;
             l.color = lighten(l.color, 0.35);
             l.label = Cow::Owned(format!("{name}: {}", l.label));
+            l.kept = true;
             lines.push(l);
         }
     }
@@ -282,6 +289,7 @@ pub fn signal_chart<'a>(
                 dashed: false,
                 width: m.info().line_width,
                 label: Cow::Borrowed(m.label()),
+                kept: false,
             })
             .into_iter()
             .collect()
@@ -439,10 +447,12 @@ pub fn simplify(p: &[(f64, f64)], tol: f64) -> Vec<usize> {
     keep
 }
 
-/// The time every line spans together, s (None: no samples).
+/// The time the live lines span together, s (every line's when all are kept runs; None: no
+/// samples). A kept run of another duration does not move the time axis: the charts keep one.
 fn time_span(lines: &[Line]) -> Option<(f64, f64)> {
     let (mut t0, mut t1) = (f64::INFINITY, f64::NEG_INFINITY);
-    for l in lines {
+    let live = lines.iter().any(|l| !l.kept);
+    for l in lines.iter().filter(|l| !live || !l.kept) {
         if let (Some(a), Some(b)) = (l.t.first(), l.t.last()) {
             t0 = t0.min(*a);
             t1 = t1.max(*b);

@@ -511,8 +511,10 @@ impl Session {
         spec.cursor_b = cursor_b;
         spec.window = (t0.is_finite() && t1.is_finite()).then_some((t0, t1));
         if compact {
+            // (The presentation's strip chart: the story's runs, no kept ones.)
             spec.title = "";
             spec.y_label = kind.short_label().into();
+            spec.lines.retain(|l| !l.kept);
         }
         charts::draw(&canvas(canvas_id)?.into_drawing_area(), &spec)
             .map(|d| json(&d))

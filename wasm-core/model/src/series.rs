@@ -96,6 +96,8 @@ series_table! {
         flow ["m^3/s"] "Valve flow Q, m³/s.",
         pitch ["deg"] "Chassis pitch θ1, deg (for the animated side view).",
         heave ["m"] "CoG heave y_H − y_H(0), m (for the animated side view).",
+        tire_force_front ["N"] "Front axle's tire force, vertical (its tires together, pushing only), N; 0 while the axle is airborne.",
+        tire_force_rear ["N"] "Rear axle's tire force, vertical (its tires together, pushing only), N; 0 while the axle is airborne.",
     }
     optional {
         filter_cmd ["V"] "ARC: the pressure filter's command, V.",

@@ -336,6 +336,8 @@ fn run_lanes<R: crate::numerics::lanes::Real>(
                 series.flow.push(x_l(ix::FLOW));
                 series.pitch.push(x_l(ix::THETA1).to_degrees());
                 series.heave.push(x_l(ix::Y_H) - initial[l].y_h);
+                series.tire_force_front.push(obs.tire_front.lane(l));
+                series.tire_force_rear.push(obs.tire_rear.lane(l));
                 if let (Some(f), Some(p)) = (series.filter_cmd.as_mut(), series.pd_active.as_mut()) {
                     f.push(cmd[l].filter_cmd);
                     p.push(if cmd[l].pd_active { 1.0 } else { 0.0 });

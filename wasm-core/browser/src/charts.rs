@@ -95,6 +95,19 @@ pub fn mode_color(mode: Mode) -> RGBColor {
     RGBColor(r, g, b)
 }
 
+/// Mode `m`'s line of values `y` over its run's time: the mode's colour and width, its name.
+fn mode_line<'a>(m: Mode, s: &'a Series, y: Cow<'a, [f64]>) -> Line<'a> {
+    Line {
+        t: &s.t,
+        y,
+        color: mode_color(m),
+        dashed: false,
+        width: m.info().line_width,
+        label: Cow::Borrowed(m.label()),
+        kept: false,
+    }
+}
+
 /// The spans of time where a 0/1 series is 1 (the PD loop active), s.
 pub fn active_spans(t: &[f64], flag: &[f64]) -> Vec<(f64, f64)> {
     let mut spans = Vec::new();
@@ -127,15 +140,7 @@ pub fn time_chart<'a>(
 ) -> ChartSpec<'a> {
     let title = kind.axis().0;
     let (y_label, unit) = (kind.y_label(), kind.unit());
-    let line = |m: Mode, s: &'a Series, y: Cow<'a, [f64]>| Line {
-        t: &s.t,
-        y,
-        color: mode_color(m),
-        dashed: false,
-        width: m.info().line_width,
-        label: Cow::Borrowed(m.label()),
-        kept: false,
-    };
+    let line = mode_line;
     let mut spans = Vec::new();
     let mut lines: Vec<Line<'a>> = match kind {
         ChartKind::Cabin => runs.iter().map(|&(m, s)| line(m, s, Cow::Borrowed(&s.cabin_acc[..]))).collect(),
@@ -280,20 +285,8 @@ pub fn signal_chart<'a>(
         let (_, v) = s.columns().into_iter().find(|(n, _)| *n == key)?;
         Some(if k == 1.0 { Cow::Borrowed(&v[..]) } else { Cow::Owned(v.iter().map(|x| x * k).collect()) })
     };
-    let line = move |m: Mode, s: &'a Series| -> Vec<Line<'a>> {
-        column(s)
-            .map(|y| Line {
-                t: &s.t,
-                y,
-                color: mode_color(m),
-                dashed: false,
-                width: m.info().line_width,
-                label: Cow::Borrowed(m.label()),
-                kept: false,
-            })
-            .into_iter()
-            .collect()
-    };
+    let line =
+        move |m: Mode, s: &'a Series| -> Vec<Line<'a>> { column(s).map(|y| mode_line(m, s, y)).into_iter().collect() };
     let title = doc.split([',', '.']).next().unwrap_or(doc).trim();
     let spec = ChartSpec {
         title,

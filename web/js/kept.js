@@ -79,7 +79,7 @@ export function renderKept() {
     li.querySelector("input.name").value = k.name;
     li.querySelector("input[type=checkbox]").setAttribute("aria-label", `Show ${k.name}`);
     li.querySelector(".drop").setAttribute("aria-label", `Let ${k.name} go`);
-    li.querySelector(".diff").textContent = diff.length ? `differs: ${diff.slice(0, 4).join(" · ")}${diff.length > 4 ? ` · +${diff.length - 4} more` : ""}` : "same settings as now";
+    li.querySelector(".diff").textContent = diffText(diff);
     li.querySelector(".diff").title = diff.join("\n");
     // (By the set's id, not its place: a list re-rendered since leaves no stale index.)
     const at = () => state.kept.findIndex((x) => x.id === k.id);
@@ -114,6 +114,19 @@ export function renderKept() {
     (again ?? $("keep-run")).focus();
   }
 }
+
+// Each kept set's differences from the current settings, where they changed.
+function updateDiffs() {
+  for (const li of $("kept-list").querySelectorAll(".kept-item")) {
+    const k = state.kept.find((x) => String(x.id) === li.dataset.id);
+    if (!k) continue;
+    const el = li.querySelector(".diff");
+    const text = diffText(differences(k.scenario));
+    if (el.textContent !== text) el.textContent = text;
+  }
+}
+
+const diffText = (diff) => (diff.length ? `differs: ${diff.slice(0, 4).join(" · ")}${diff.length > 4 ? ` · +${diff.length - 4} more` : ""}` : "same settings as now");
 
 // ---- undo and redo of the settings --------------------------------------------------------
 // A snapshot of the scenario once a change has settled (a drag is one step), up to 100.
@@ -191,7 +204,11 @@ export function wireKept() {
       timer = setTimeout(record, 400);
       if (settled === null) record();
     }
-    if ("kept" in ch || "scenario" in ch) renderKept();
+    // (A slider step changes the settings only: the kept sets' differences are rewritten,
+    // not the list; with none kept, nothing is touched, so a drag leaves the page's styles
+    // clean for the charts' next draw.)
+    if ("kept" in ch) renderKept();
+    else if ("scenario" in ch && state.kept.length) updateDiffs();
   });
   renderKept();
   syncUndo();

@@ -2020,20 +2020,25 @@ async fn clients_that_do_not_read_their_answers_cannot_pile_them_up() {
         .unwrap();
         lazy.push(s);
     }
-    // Long enough for the two workers to have computed far more than the budget holds.
+    // Until the budget holds the rest back: the answers made sit unread (for the 30-s write
+    // timeout), the workers are free and the other runs wait for room, not for a worker.
+    // (However long the machine takes to get there; health answers throughout.)
     let mut most_held = 0;
     let t0 = std::time::Instant::now();
-    let mut runs = Value::Null;
-    while t0.elapsed() < std::time::Duration::from_secs(12) {
-        runs = health(served.addr).await.0;
+    // (Held back for a second on end: not the instant between one run and the next.)
+    let mut idle = 0;
+    loop {
+        let runs = health(served.addr).await.0;
         most_held = most_held.max(runs["answer_bytes_held"].as_u64().unwrap());
         assert!(served.child.try_wait().unwrap().is_none(), "the server exited");
+        idle = if runs["running"] == 0 && runs["waiting"].as_u64().unwrap() >= 16 { idle + 1 } else { 0 };
+        if idle >= 5 && most_held > max / 2 {
+            break;
+        }
+        assert!(t0.elapsed() < std::time::Duration::from_secs(90), "the budget never held the runs back: {runs}");
         tokio::time::sleep(std::time::Duration::from_millis(200)).await;
     }
-    assert!(most_held > max / 2, "the answers used the budget: {most_held} of {max} bytes");
-    // The workers are free, and the rest wait for room: the budget, not the workers, holds them.
-    assert_eq!(runs["running"], 0, "{runs}");
-    assert!(runs["waiting"].as_u64().unwrap() >= 16, "{runs}");
+
     let peak = served.peak_rss();
     assert!(peak < max + (512 << 20), "peak resident memory {} MiB", peak >> 20);
     // Hung up: the waiting runs leave the queue, the held answers are freed.

@@ -4,7 +4,7 @@
 // differs from the current ones, can be shown or hidden, renamed or let go; the set exports
 // as CSV (every metric) and as JSON (the settings). Undo and redo step through the settings.
 import { state, update, subscribe, shownModes } from "./state.js";
-import { clone } from "./format.js";
+import { clone, pct } from "./format.js";
 import { fmt } from "./model.js";
 import { setStatus } from "./status.js";
 import { syncControls } from "./controls.js";
@@ -222,9 +222,9 @@ export function againstBaseline(key, m, scale, relative) {
   if (base === undefined || cur === undefined) return null;
   const d = cur - base;
   if (relative) {
-    if (Math.abs(base * scale) < 1e-3) return null;
     const p = (100 * d) / Math.abs(base);
-    return { text: `${p > 0 ? "+" : p < 0 ? "−" : "±"}${Math.abs(p).toFixed(1)} %`, sign: Math.sign(p) };
+    const text = pct(p, base * scale, 1e-3);
+    return text === null ? null : { text, sign: Math.sign(p) };
   }
   return { text: `${d > 0 ? "+" : d < 0 ? "−" : "±"}${fmt(Math.abs(d * scale), 3)}`, sign: 0 };
 }

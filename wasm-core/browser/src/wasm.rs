@@ -65,6 +65,18 @@ fn drawn(r: Result<(), String>) -> Result<(), JsValue> {
     r.map_err(|e| error("draw_failed", &e, &[]))
 }
 
+/// The cursor, the second cursor and the time window of a time chart, s.
+type TimeView = (f64, f64, Option<(f64, f64)>);
+
+/// A time chart's view from the page: [cursor, second cursor, window start, window end], s (a
+/// cursor NaN: none; the window NaN: the whole run).
+fn time_view(view: &[f64]) -> Result<TimeView, JsValue> {
+    let &[cursor, cursor_b, t0, t1] = view else {
+        return Err(bad_input("view: [cursor, second cursor, window start, window end] (s, NaN: none)"));
+    };
+    Ok((cursor, cursor_b, (t0.is_finite() && t1.is_finite()).then_some((t0, t1))))
+}
+
 /// A kept set as the page reads it: name, scenario, each mode's metrics.
 fn kept_json(k: &crate::session::Kept) -> serde_json::Value {
     let metrics: std::collections::BTreeMap<Mode, &ridelab_model::Metrics> =
@@ -418,15 +430,12 @@ impl Session {
         view: &[f64],
         scale: f64,
     ) -> Result<String, JsValue> {
-        let &[cursor, cursor_b, t0, t1] = view else {
-            return Err(bad_input("view: [cursor, second cursor, window start, window end] (s, NaN: none)"));
-        };
+        let (cursor, cursor_b, window) = time_view(view)?;
         let mut spec = self
             .0
             .signal_chart(name, &modes(modes_list)?, cursor, scale)
             .ok_or_else(|| bad_input(format!("unknown series `{name}`")))?;
-        spec.cursor_b = cursor_b;
-        spec.window = (t0.is_finite() && t1.is_finite()).then_some((t0, t1));
+        (spec.cursor_b, spec.window) = (cursor_b, window);
         charts::draw(&canvas(canvas_id)?.into_drawing_area(), &spec)
             .map(|d| json(&d))
             .map_err(|e| error("draw_failed", &e, &[]))
@@ -504,12 +513,9 @@ impl Session {
         compact: bool,
     ) -> Result<String, JsValue> {
         let kind = ChartKind::parse(kind).ok_or_else(|| bad_input(format!("unknown chart `{kind}`")))?;
-        let &[cursor, cursor_b, t0, t1] = view else {
-            return Err(bad_input("view: [cursor, second cursor, window start, window end] (s, NaN: none)"));
-        };
+        let (cursor, cursor_b, window) = time_view(view)?;
         let mut spec = self.0.chart(kind, &modes(modes_list)?, cursor, scale);
-        spec.cursor_b = cursor_b;
-        spec.window = (t0.is_finite() && t1.is_finite()).then_some((t0, t1));
+        (spec.cursor_b, spec.window) = (cursor_b, window);
         if compact {
             // (The presentation's strip chart: the story's runs, no kept ones.)
             spec.title = "";

@@ -190,10 +190,7 @@ export function timeFromEvent(ev) {
 // The time at a pointer event's x on its chart, unclamped (null before the chart has drawn).
 function timeAtX(c, clientX) {
   const d = drawnOn[c.id];
-  if (!d) return null;
-  const [left, , right] = d.plot;
-  const [t0, t1] = d.t_range;
-  return t0 + ((clientX - c.getBoundingClientRect().left) * d.dpr - left) / Math.max(1, right - left) * (t1 - t0);
+  return d ? timeAt(d, clientX - c.getBoundingClientRect().left, d.dpr, false) : null;
 }
 
 // The window [t0, t1] made to lie inside the run's span and be at least a few samples wide;

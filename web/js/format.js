@@ -52,12 +52,13 @@ export function decodeShare(text) {
 }
 
 // Time at a pointer: the plot's rectangle (device px) and time range from the core's `draw`,
-// the pointer's x in CSS px from the canvas's left edge, the device pixel ratio. Clamped.
-export function timeAt(drawn, xCss, dpr) {
+// the pointer's x in CSS px from the canvas's left edge, the device pixel ratio. Clamped to the
+// plot unless `clamp` is false (a drag may leave it).
+export function timeAt(drawn, xCss, dpr, clamp = true) {
   const [left, , right] = drawn.plot;
   const [t0, t1] = drawn.t_range;
   const f = (xCss * dpr - left) / Math.max(1, right - left);
-  return t0 + Math.min(1, Math.max(0, f)) * (t1 - t0);
+  return t0 + (clamp ? Math.min(1, Math.max(0, f)) : f) * (t1 - t0);
 }
 
 // A number typed into a field: a decimal point or comma, a typographic minus, an exponent

@@ -675,7 +675,12 @@ type Plot<'a, DB> = ChartContext<'a, DB, Cartesian2d<Ticked, Ticked>>;
 /// character at 11 px), the gap and tick, and the axis title's line (12 px × 1.2), so that the
 /// title never covers a label's sign; at least 62.
 fn y_label_room(y: &Scale) -> f64 {
-    (0.6 * 11.0 * y.widest() as f64 + 14.0 + 1.2 * 12.0 + 4.0).max(62.0)
+    label_room(y.widest())
+}
+
+/// [`y_label_room`] for labels of at most `chars` characters.
+fn label_room(chars: usize) -> f64 {
+    (0.6 * 11.0 * chars as f64 + 14.0 + 1.2 * 12.0 + 4.0).max(62.0)
 }
 
 /// The chart frame every plot here shares: caption, margins and label areas scaled by the
@@ -1002,7 +1007,7 @@ where
         .margin_right(pen.px(22.0))
         .margin_top(top)
         .x_label_area_size(pen.px(34.0))
-        .y_label_area_size(pen.px(y_label_room(&Scale::at(0.0, 1.0, vec![], vec!["0".repeat(widest)]))))
+        .y_label_area_size(pen.px(label_room(widest)))
         .build_cartesian_2d(
             (f_lo..f_hi).log_scale().with_key_points(xt),
             (lo..hi * 2.0).log_scale().with_key_points(yt),

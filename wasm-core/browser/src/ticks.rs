@@ -19,11 +19,6 @@ impl Axis {
     pub fn labels(&self) -> Vec<String> {
         self.ticks.iter().map(|v| label(*v, self.step)).collect()
     }
-
-    /// The widest label, characters (for the room beside the axis).
-    pub fn widest(&self) -> usize {
-        self.labels().iter().map(|l| l.chars().count()).max().unwrap_or(1)
-    }
 }
 
 /// The 1-2-5 step that puts at most `max` ticks (at least 2 asked) over a span.

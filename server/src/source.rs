@@ -13,6 +13,7 @@ use std::collections::BTreeMap;
 pub struct ScenarioSource {
     /// An inline scenario (any subset; missing fields take the defaults).
     #[serde(default)]
+    #[schemars(with = "Option<ridelab_model::Scenario>")]
     pub scenario: Option<serde_json::Value>,
     /// A stored scenario's id.
     #[serde(default)]

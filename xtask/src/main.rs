@@ -4,8 +4,10 @@
 //! Firefox, which also checks the shipped WASM against the native model). Both
 //! install what they need: the wasm32 target (wasm-bindgen's glue is generated in-process by
 //! the pinned `wasm-bindgen-cli-support`), and for the tests Debian's chromium,
-//! chromium-driver and firefox-esr, geckodriver built from crates.io, and schemathesis,
-//! maturin, NumPy and pytest from PyPI (the Python package's wheel is built and tested too).
+//! chromium-driver and firefox-esr, geckodriver built from crates.io, schemathesis,
+//! openapi-python-client, maturin, NumPy and pytest from PyPI (the Python package's wheel is
+//! built and tested too), openapi-typescript and TypeScript from npm (clients generated from
+//! the served OpenAPI document are run and type-checked).
 //! `cargo xtask wheel` builds the Python package's release wheel into target/wheels.
 
 use std::path::{Path, PathBuf};
@@ -241,6 +243,39 @@ const SCHEMATHESIS_PACKAGES: &[&str] = &["schemathesis==4.32.5"];
 const PYTHON_TOOLS: &str = "python-tools-2";
 const PYTHON_PACKAGES: &[&str] = &["maturin==1.9.6", "numpy==2.4.6", "pytest==9.2.0", "ray==2.61.0", "pandas==2.3.3"];
 
+/// The client generators a harness author runs on the served OpenAPI document, pinned: the
+/// Python client's generator (its virtualenv's httpx and attrs run the generated client), and
+/// from npm the TypeScript types' generator with the compiler that checks their use.
+const OPENAPI_CLIENTS: &str = "openapi-clients-1";
+const OPENAPI_CLIENTS_PACKAGES: &[&str] = &["openapi-python-client==0.29.1"];
+const NODE_TOOLS: &str = "node-tools-1";
+const NODE_PACKAGES: &[&str] = &["openapi-typescript@7.13.0", "typescript@5.9.3"];
+
+/// Start installing `packages` from npm into target/tools/`name` in the background; None if
+/// they are there (a marker of a finished install).
+fn start_npm(root: &Path, name: &str, packages: &[&str]) -> Result<Option<(std::process::Child, PathBuf)>> {
+    let tools = root.join("target/tools");
+    let dir = tools.join(name);
+    let done = dir.join("installed");
+    if done.exists() {
+        return Ok(None);
+    }
+    std::fs::create_dir_all(&dir).map_err(|e| e.to_string())?;
+    let log = tools.join(format!("{name}-install.log"));
+    let out = std::fs::File::create(&log).map_err(|e| format!("{}: {e}", log.display()))?;
+    let err = out.try_clone().map_err(|e| e.to_string())?;
+    let script = format!(
+        "npm install --prefix '{d}' --no-audit --no-fund --loglevel=error {} && touch '{m}'",
+        packages.join(" "),
+        d = dir.display(),
+        m = done.display()
+    );
+    eprintln!("xtask: installing {} from npm in the background (log: {})", packages.join(", "), log.display());
+    let child =
+        Command::new("sh").args(["-c", &script]).stdout(out).stderr(err).spawn().map_err(|e| format!("sh: {e}"))?;
+    Ok(Some((child, log)))
+}
+
 /// A program in one of the virtualenvs under target/tools.
 fn venv_bin(root: &Path, venv: &str, bin: &str) -> PathBuf {
     root.join("target/tools").join(venv).join("bin").join(bin)
@@ -323,6 +358,8 @@ fn test(root: &Path, extra: &[String]) -> Result<()> {
     let gecko = start_geckodriver(root)?;
     let fuzz = start_venv(root, SCHEMATHESIS, SCHEMATHESIS_PACKAGES)?;
     let python = start_venv(root, PYTHON_TOOLS, PYTHON_PACKAGES)?;
+    let generators = start_venv(root, OPENAPI_CLIENTS, OPENAPI_CLIENTS_PACKAGES)?;
+    let node_tools = start_npm(root, NODE_TOOLS, NODE_PACKAGES)?;
     // The browser build first (linted for wasm32): the end-to-end tests load web/pkg.
     wasm(root, Some(&clippy))?;
     // The page's pure modules and the WASM's formatters, without a browser (Node.js's test
@@ -346,9 +383,15 @@ fn test(root: &Path, extra: &[String]) -> Result<()> {
     // rebuilt.
     let geckodriver = finish_geckodriver(root, gecko)?;
     let schemathesis = finish_install("schemathesis", venv_bin(root, SCHEMATHESIS, "schemathesis"), fuzz)?;
+    let python_client =
+        finish_install("openapi-python-client", venv_bin(root, OPENAPI_CLIENTS, "openapi-python-client"), generators)?;
+    let node_bin = root.join("target/tools").join(NODE_TOOLS).join("node_modules/.bin");
+    finish_install("openapi-typescript and typescript", node_bin.join("tsc"), node_tools)?;
     run(linted(&mut cargo(), &clippy)
         .env("RIDELAB_GECKODRIVER", &geckodriver)
         .env("RIDELAB_SCHEMATHESIS", &schemathesis)
+        .env("RIDELAB_OPENAPI_PYTHON_CLIENT", &python_client)
+        .env("RIDELAB_NODE_TOOLS", &node_bin)
         .args(["test", "--workspace", "--exclude", "ridelab-python", "--test", "e2e", "--test", "api"])
         .args(extra)
         .args(["--", "--ignored", "--skip", "benchmark"]))?;

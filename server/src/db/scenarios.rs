@@ -27,6 +27,7 @@ pub struct Revision {
     pub model_version: String,
     pub created_at: String,
     /// The resolved scenario, passed through as stored (JSON text validated at write).
+    #[schemars(with = "ridelab_model::Scenario")]
     pub scenario: Box<serde_json::value::RawValue>,
 }
 

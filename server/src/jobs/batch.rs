@@ -32,6 +32,12 @@ impl crate::jobs::registry::JobProgress for Progress {
     fn finished(&self) -> bool {
         Progress::finished(self)
     }
+    fn status(&self) -> Status {
+        self.status
+    }
+    fn done(&self) -> u64 {
+        self.done as u64
+    }
 }
 
 /// One variant to run: its overrides and the resolved scenario.

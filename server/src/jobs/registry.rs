@@ -12,6 +12,21 @@ use tokio::sync::watch;
 pub trait JobProgress: Clone + Serialize + Send + Sync + 'static {
     /// Whether the job has ended (its last event is `end`).
     fn finished(&self) -> bool;
+    /// The status.
+    fn status(&self) -> crate::db::Status;
+    /// The work done so far (runs, evaluations): it only grows.
+    fn done(&self) -> u64;
+    /// Where the job is, as its events' ids number it: grows with every change a watcher
+    /// sees (the work done, then the status's step: queued, running, ended), so a client that
+    /// reconnects with `Last-Event-ID` is sent only what is new to it.
+    fn position(&self) -> u64 {
+        let step = match self.status() {
+            crate::db::Status::Queued => 0,
+            crate::db::Status::Running => 1,
+            _ => 2,
+        };
+        (self.done() << 2) | step
+    }
 }
 
 /// One active job.

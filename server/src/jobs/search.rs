@@ -51,6 +51,12 @@ impl crate::jobs::registry::JobProgress for SearchProgress {
     fn finished(&self) -> bool {
         self.status.finished()
     }
+    fn status(&self) -> crate::db::Status {
+        self.status
+    }
+    fn done(&self) -> u64 {
+        self.evaluations as u64
+    }
 }
 
 /// How a search's computation ended, when it did not give a result.

@@ -203,11 +203,12 @@ pub(crate) async fn remove(State(st): State<AppState>, ApiPath(id): ApiPath<i64>
 pub(crate) async fn events(
     State(st): State<AppState>,
     client: crate::client::Client,
+    seen: super::LastEventId,
     ApiPath(id): ApiPath<i64>,
 ) -> ApiResult<Response> {
     let rx = st.batches.subscribe(id);
     let b = load(&st, id).await?;
-    Ok(super::progress_events(&st, client, b.progress, rx))
+    Ok(super::progress_events(&st, client, seen, b.progress, rx))
 }
 
 pub(crate) async fn csv(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Response> {

@@ -19,6 +19,7 @@ pub struct NewLink {
     /// The preset the settings started from (`GET /api/presets` lists them).
     pub preset: String,
     /// The scenario, whole or partial (checked by the same rules as a run's; stored resolved).
+    #[schemars(with = "ridelab_model::Scenario")]
     pub scenario: serde_json::Value,
     /// The view the page opens on.
     #[serde(default)]

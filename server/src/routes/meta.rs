@@ -67,6 +67,8 @@ fn component_schemas() -> serde_json::Map<String, Value> {
     g.subschema_for::<ridelab_analysis::robust::RobustSpec>();
     g.subschema_for::<ridelab_analysis::robust::RobustReport>();
     g.subschema_for::<ridelab_tune::TuneSpec>();
+    g.subschema_for::<ridelab_tune::TuneResult>();
+    g.subschema_for::<ridelab_analysis::calibrate::CalibrationResult>();
     let mut defs = g.take_definitions(true);
     // A run, batch or calibration body is a scenario source's fields beside the request's own
     // options, in one object (crate::extract::ApiSourced splits it): one closed schema.
@@ -98,45 +100,91 @@ fn component_schemas() -> serde_json::Map<String, Value> {
     for (name, schema) in hand_schemas() {
         defs.insert(name, schema);
     }
+    defs.values_mut().for_each(tidy);
     defs
 }
 
 /// Responses assembled as JSON in their handlers (not Rust types), described here; the API
-/// fuzz test checks every response against them.
+/// fuzz test checks every response against them. Every object a client generator would make
+/// a class of is a named component (generators name inline objects after their parent, and
+/// two such names can clash).
 fn hand_schemas() -> Vec<(String, Value)> {
-    let status = json!({"type": "string", "enum": ["queued", "running", "done", "cancelled", "interrupted", "failed"]});
-    let modes =
-        json!({"type": "array", "items": {"type": "string", "enum": ridelab_model::modes::MODES.map(|m| m.name)}});
+    let r = |s: &str| json!({"$ref": format!("#/components/schemas/{s}")});
+    let or_null = |s: &str| json!({"anyOf": [r(s), {"type": "null"}]});
+    let status = r("JobStatus");
+    let modes = json!({"type": "array", "items": r("Mode")});
     let strings = json!({"type": "array", "items": {"type": "string"}});
+    let any_object = json!({"type": "object", "additionalProperties": {}});
     let progress = json!({"type": "object", "required": ["id", "status", "done", "total"], "properties": {
         "id": {"type": "integer"}, "status": status, "done": {"type": "integer", "minimum": 0},
         "total": {"type": "integer", "minimum": 0}}});
+    let links = |extra: &[&str]| {
+        let mut names = vec!["self", "events", "cancel"];
+        names.extend(extra);
+        let props: serde_json::Map<String, Value> =
+            names.iter().map(|n| (n.to_string(), json!({"type": "string"}))).collect();
+        json!({"type": "object", "required": names, "properties": props})
+    };
+    // The search states: the `progress` object of a stored calibration or tuning; its events
+    // carry the same fields with the search's id and status.
+    let calibration_state = json!({"type": "object", "required": ["evaluations", "max_evaluations", "cost"], "properties": {
+        "evaluations": {"type": "integer", "minimum": 0}, "max_evaluations": {"type": "integer", "minimum": 0},
+        "cost": {"type": ["number", "null"], "description": "half the sum of squared normalised residuals at the last evaluation"}}});
+    let tuning_state = json!({"type": "object", "required": ["evaluations", "max_evaluations", "direction", "directions", "feasible", "front"],
+        "properties": {
+        "evaluations": {"type": "integer", "minimum": 0}, "max_evaluations": {"type": "integer", "minimum": 0},
+        "planned": {"type": "integer", "minimum": 1, "description": "the evaluations the tuning makes (the reference, then whole generations; at most max_evaluations): what the progress is a fraction of (absent from tunings stored before it was counted)"},
+        "direction": {"type": "integer", "minimum": 0, "description": "the scalarisation being searched, from 1 (0: not started)"},
+        "directions": {"type": "integer", "minimum": 1},
+        "feasible": {"type": "integer", "minimum": 0, "description": "candidates that held every constraint so far"},
+        "front": {"type": "array", "description": "the current Pareto front", "items": r("Point")}}});
+    let with_id = |state: &Value| {
+        let mut v = state.clone();
+        v["properties"]["id"] = json!({"type": "integer"});
+        v["properties"]["status"] = status.clone();
+        let req = v["required"].as_array_mut().unwrap();
+        req.insert(0, json!("status"));
+        req.insert(0, json!("id"));
+        v
+    };
     vec![
+        ("JobStatus", json!({"type": "string", "enum": ["queued", "running", "done", "cancelled", "interrupted", "failed"]})),
         (
-            "Health",
-            json!({"type": "object", "required": ["status", "version", "model_version", "runs"], "properties": {
-            "status": {"const": "ok"}, "version": {"type": "string"}, "model_version": {"type": "string"},
-            "runs": {"type": "object", "description": "the run queue",
+            "RunQueue",
+            json!({"type": "object", "description": "the run queue",
                 "required": ["running", "waiting", "workers", "max_waiting", "answer_bytes_held", "answer_bytes_max"],
                 "properties": {"running": {"type": "integer"}, "waiting": {"type": "integer"},
                     "workers": {"type": "integer"}, "max_waiting": {"type": "integer"},
                     "answer_bytes_held": {"type": "integer", "description": "bytes of run answers booked: computing, or not yet read by their clients"},
-                    "answer_bytes_max": {"type": "integer", "description": "the answer budget, bytes (--max-answer-mib)"}}}}}),
+                    "answer_bytes_max": {"type": "integer", "description": "the answer budget, bytes (--max-answer-mib)"}}}),
+        ),
+        (
+            "Health",
+            json!({"type": "object", "required": ["status", "version", "model_version", "runs"], "properties": {
+            "status": {"type": "string", "enum": ["ok"]}, "version": {"type": "string"}, "model_version": {"type": "string"},
+            "runs": r("RunQueue")}}),
         ),
         (
             "Preset",
             json!({"type": "object", "required": ["name", "description", "scenario"], "properties": {
             "name": {"type": "string"}, "description": {"type": "string"},
-            "scenario": {"$ref": "#/components/schemas/Scenario"}}}),
+            "scenario": r("Scenario")}}),
         ),
+        ("BatchLinks", links(&["csv"])),
+        ("JobLinks", links(&[])),
         (
             "BatchAccepted",
             json!({"type": "object", "required": ["id", "status", "done", "total", "modes", "columns", "links"], "properties": {
             "id": {"type": "integer"}, "status": status, "done": {"type": "integer"}, "total": {"type": "integer"},
-            "modes": modes, "columns": strings,
-            "links": {"type": "object", "required": ["self", "events", "cancel", "csv"], "properties": {
-                "self": {"type": "string"}, "events": {"type": "string"}, "cancel": {"type": "string"},
-                "csv": {"type": "string"}}}}}),
+            "modes": modes, "columns": strings, "links": r("BatchLinks")}}),
+        ),
+        (
+            "BatchRow",
+            json!({"type": "object", "description": "one variant run in one mode",
+                "required": ["variant", "mode", "overrides", "metrics", "error"], "properties": {
+                "variant": {"type": "integer"}, "mode": r("Mode"),
+                "overrides": {"type": "object", "description": "the variant's dotted-path overrides", "additionalProperties": {}},
+                "metrics": or_null("Metrics"), "error": {"type": ["string", "null"]}}}),
         ),
         (
             "Batch",
@@ -145,39 +193,25 @@ fn hand_schemas() -> Vec<(String, Value)> {
             "id": {"type": "integer"}, "status": status, "done": {"type": "integer"}, "total": {"type": "integer"},
             "modes": modes, "columns": strings, "created_at": {"type": "string"},
             "finished_at": {"type": ["string", "null"]}, "model_version": {"type": "string"},
-            "rows": {"type": "array", "description": "when finished: one row per variant and mode", "items": {
-                "type": "object", "required": ["variant", "mode", "overrides", "metrics", "error"], "properties": {
-                "variant": {"type": "integer"}, "mode": {"type": "string"}, "overrides": {"type": "object"},
-                "metrics": {"type": ["object", "null"]}, "error": {"type": ["string", "null"]}}}}}}),
+            "rows": {"type": "array", "description": "when finished: one row per variant and mode", "items": r("BatchRow")}}}),
         ),
         ("BatchProgress", progress),
+        ("TuningState", tuning_state.clone()),
+        ("TuningProgress", with_id(&tuning_state)),
+        ("CalibrationState", calibration_state.clone()),
+        ("CalibrationProgress", with_id(&calibration_state)),
         (
-            "TuningProgress",
-            json!({"type": "object", "required": ["id", "status", "evaluations", "max_evaluations", "direction", "directions", "feasible", "front"],
-            "properties": {
-            "id": {"type": "integer"}, "status": status, "evaluations": {"type": "integer", "minimum": 0},
-            "max_evaluations": {"type": "integer", "minimum": 0},
-            "planned": {"type": "integer", "minimum": 1, "description": "the evaluations the tuning makes (the reference, then whole generations; at most max_evaluations): what the progress is a fraction of (absent from tunings stored before it was counted)"},
-            "direction": {"type": "integer", "minimum": 0, "description": "the scalarisation being searched, from 1 (0: not started)"},
-            "directions": {"type": "integer", "minimum": 1},
-            "feasible": {"type": "integer", "minimum": 0, "description": "candidates that held every constraint so far"},
-            "front": {"type": "array", "description": "the current Pareto front", "items": {
-                "type": "object", "required": ["values", "objectives", "feasible", "violations"], "properties": {
-                "values": {"type": "array", "items": {"type": "number"}},
-                "objectives": {"type": "array", "items": {"type": ["number", "null"]}},
-                "feasible": {"type": "boolean"}, "violations": {"type": "array", "items": {"type": "string"}}}}}}}),
-        ),
-        (
-            "CalibrationProgress",
-            json!({"type": "object", "required": ["id", "status", "evaluations", "max_evaluations", "cost"], "properties": {
-            "id": {"type": "integer"}, "status": status, "evaluations": {"type": "integer", "minimum": 0},
-            "max_evaluations": {"type": "integer", "minimum": 0},
-            "cost": {"type": ["number", "null"], "description": "half the sum of squared normalised residuals at the last evaluation"}}}),
+            "CalibrationSummary",
+            json!({"type": "object", "description": "what a calibration was asked for (its measured runs counted, not kept)",
+                "required": ["mode", "parameters", "signals", "max_evaluations", "runs"], "properties": {
+                "mode": r("Mode"), "parameters": {"type": "array", "items": r("Parameter")},
+                "signals": {"type": ["array", "null"], "items": {"type": "string"}},
+                "max_evaluations": {"type": "integer", "minimum": 1}, "runs": {"type": "integer", "minimum": 1}}}),
         ),
         (
             "Cancelling",
             json!({"type": "object", "required": ["id", "status"],
-            "properties": {"id": {"type": "integer"}, "status": {"const": "cancelling"}}}),
+            "properties": {"id": {"type": "integer"}, "status": {"type": "string", "enum": ["cancelling"]}}}),
         ),
         (
             "Tunable",
@@ -188,35 +222,106 @@ fn hand_schemas() -> Vec<(String, Value)> {
             "log": {"type": "boolean"}, "step": {"type": "number"}, "digits": {"type": "integer"},
             "when": {"type": ["string", "null"]}}}),
         ),
+        ("OpenApiDocument", any_object),
     ]
     .into_iter()
     .map(|(name, schema)| (name.to_string(), schema))
-    .chain(["Calibration", "Tuning"].into_iter().flat_map(|noun| search_schemas(noun, status.clone())))
+    .chain(search_schemas("Calibration", "CalibrationSummary", "CalibrationResult"))
+    .chain(search_schemas("Tuning", "TuningRequest", "TuneResult"))
     .collect()
 }
 
-/// A search's (calibration's, tuning's) accepted answer and its resource.
-fn search_schemas(noun: &str, status: Value) -> [(String, Value); 2] {
+/// A search's (calibration's, tuning's) accepted answer and its resource: `request` what it
+/// was asked, `result` its result type once done.
+fn search_schemas(noun: &str, request: &str, result: &str) -> [(String, Value); 2] {
+    let r = |s: &str| json!({"$ref": format!("#/components/schemas/{s}")});
     let name = |s: &str| format!("{noun}{s}");
+    let status = r("JobStatus");
     [
         (
             name("Accepted"),
             json!({"type": "object", "required": ["id", "status", "progress", "model_version", "created_at", "links"],
-            "properties": {"id": {"type": "integer"}, "status": status, "progress": {"type": "object"},
-            "model_version": {"type": "string"}, "created_at": {"type": "string"},
-            "links": {"type": "object", "required": ["self", "events", "cancel"], "properties": {
-                "self": {"type": "string"}, "events": {"type": "string"}, "cancel": {"type": "string"}}}}}),
+            "properties": {"id": {"type": "integer"}, "status": status, "progress": r(&name("State")),
+            "model_version": {"type": "string"}, "created_at": {"type": "string"}, "links": r("JobLinks")}}),
         ),
         (
             name(""),
             json!({"type": "object", "required": ["id", "status", "request", "progress", "result", "error", "model_version", "created_at", "finished_at"],
-            "properties": {"id": {"type": "integer"}, "status": status, "request": {"type": "object"},
-            "progress": {"type": "object", "description": format!("the {}Progress fields but id and status", noun)},
-            "result": {"type": ["object", "null"]}, "error": {"type": ["string", "null"]},
+            "properties": {"id": {"type": "integer"}, "status": status, "request": r(request),
+            "progress": r(&name("State")),
+            "result": {"anyOf": [r(result), {"type": "null"}]}, "error": {"type": ["string", "null"]},
             "model_version": {"type": "string"}, "created_at": {"type": "string"},
             "finished_at": {"type": ["string", "null"]}}}),
         ),
     ]
+}
+
+/// Make the document's schemas what client generators take as they are: a boolean schema
+/// (`true`, schemars's "any value") becomes `{}` where openapi-python-client refuses booleans
+/// (`additionalProperties` keeps its `false`), and
+/// a property's `default` moves into its description (openapi-typescript makes every property
+/// with a default required, which a request then has to spell out in full; the server fills
+/// the defaults in, and the description still says what they are).
+fn tidy(schema: &mut Value) {
+    fn fix(v: &mut Value) {
+        match v {
+            Value::Bool(true) => *v = json!({}),
+            _ => tidy(v),
+        }
+    }
+    let Some(obj) = schema.as_object_mut() else { return };
+    // A documented enum (schemars: `oneOf` of string constants, each with its doc comment)
+    // becomes a plain string enum, the values' meanings in its description: openapi-python-
+    // client parses such a oneOf as the first constant only.
+    let consts: Option<Vec<(String, String)>> = obj.get("oneOf").and_then(Value::as_array).and_then(|list| {
+        list.iter()
+            .map(|m| {
+                let value = m
+                    .get("const")
+                    .or_else(|| m.get("enum").and_then(|e| e.as_array()).filter(|e| e.len() == 1).map(|e| &e[0]));
+                let text = m.get("description").and_then(Value::as_str).unwrap_or("");
+                value.and_then(Value::as_str).map(|v| (v.to_string(), text.replace('\n', " ")))
+            })
+            .collect()
+    });
+    if let Some(consts) = consts {
+        obj.remove("oneOf");
+        obj.insert("type".into(), json!("string"));
+        obj.insert("enum".into(), json!(consts.iter().map(|(v, _)| v).collect::<Vec<_>>()));
+        let meanings: Vec<String> =
+            consts.iter().filter(|(_, t)| !t.is_empty()).map(|(v, t)| format!("`{v}`: {t}")).collect();
+        if !meanings.is_empty() {
+            let said = obj.get("description").and_then(Value::as_str).map(|d| format!("{d} ")).unwrap_or_default();
+            obj.insert("description".into(), json!(format!("{said}{}", meanings.join("; "))));
+        }
+    }
+    if let Some(Value::Object(props)) = obj.get_mut("properties") {
+        for p in props.values_mut() {
+            fix(p);
+            if let Some(po) = p.as_object_mut() {
+                if let Some(d) = po.remove("default").filter(|d| !d.is_object() && !d.is_null()) {
+                    let said = po.get("description").and_then(Value::as_str).unwrap_or("").to_string();
+                    if !said.to_lowercase().contains("default") {
+                        let sep = if said.is_empty() { "" } else { " " };
+                        po.insert("description".into(), json!(format!("{said}{sep}Default: `{d}`.")));
+                    }
+                }
+            }
+        }
+    }
+    if let Some(v) = obj.get_mut("additionalProperties").filter(|v| !v.is_boolean()) {
+        tidy(v);
+    }
+    for key in ["items", "not", "contains", "propertyNames", "if", "then", "else"] {
+        if let Some(v) = obj.get_mut(key) {
+            fix(v);
+        }
+    }
+    for key in ["anyOf", "oneOf", "allOf", "prefixItems"] {
+        if let Some(Value::Array(list)) = obj.get_mut(key) {
+            list.iter_mut().for_each(fix);
+        }
+    }
 }
 
 /// What each problem status means, for the document.
@@ -234,6 +339,20 @@ fn problem_description(code: u16) -> &'static str {
         503 => "the run passed the server's deadline",
         507 => "this client's storage quota would be passed (--max-stored-mib-per-client)",
         _ => "problem",
+    }
+}
+
+/// The tag grouping an operation in the document (and a generated client's modules): its
+/// resource, the first segment after /api (runs and robustness studies together).
+fn tag(path: &str) -> &'static str {
+    match path.trim_start_matches("/api/").split('/').next() {
+        Some("scenarios") => "scenarios",
+        Some("runs" | "robustness") => "runs",
+        Some("batches") => "batches",
+        Some("calibrations") => "calibrations",
+        Some("tunings") => "tunings",
+        Some("links") => "links",
+        _ => "meta",
     }
 }
 
@@ -264,6 +383,7 @@ pub fn table() -> Vec<Route> {
     let mut routes: Vec<Route> = Vec::new();
     let mut add = |method: &'static str,
                    path: &str,
+                   operation_id: &str,
                    handler: MethodRouter<AppState>,
                    mut op: Value,
                    ok: (u16, Value),
@@ -289,20 +409,23 @@ pub fn table() -> Vec<Route> {
             responses.insert(c.to_string(), resp);
         }
         op["responses"] = Value::Object(responses);
+        op["operationId"] = json!(operation_id);
+        op["tags"] = json!([tag(path)]);
         routes.push(Route { method, path: path.to_string(), handler, op });
     };
     let ok =
         |code: u16, desc: &str, schema: Value| (code, json!({"description": desc, "content": json_content(schema)}));
     let body = |s: &str| json!({"required": true, "content": json_content(r(s))});
-    // An event stream whose events carry a JSON `schema` object as their data. The schema
-    // admits the body as one string (OpenAPI 3.1's reading) and each parsed event, the
-    // `{event, data, id, retry}` object that tools following OpenAPI 3.2's sequential media
-    // types validate event by event (schemathesis's stateful phase does).
+    // An event stream whose events carry a JSON `schema` object as their data: the body is a
+    // string (OpenAPI 3.1 has no event type); `itemSchema` (OpenAPI 3.2's sequential media
+    // types) describes each parsed event, `{event, data, id, retry}`, for the tools that read
+    // it (schemathesis validates event by event), and `x-event-data` names the data's schema.
     let sse = |schema: &str| {
         (
             200,
             json!({"description": format!("an event stream; each event's data is a {schema} object"),
-            "content": {"text/event-stream": {"schema": {"type": ["string", "object"],
+            "content": {"text/event-stream": {"schema": {"type": "string"},
+                "itemSchema": {"type": "object",
                     "properties": {"event": {"type": "string"}, "data": {"type": "string"},
                         "id": {"type": "string"}, "retry": {"type": "integer"}}},
                 "x-event-data": {"$ref": format!("#/components/schemas/{schema}")}}}}),
@@ -311,6 +434,7 @@ pub fn table() -> Vec<Route> {
     add(
         "get",
         "/api/health",
+        "getHealth",
         get(health),
         json!({"summary": "Status, version, model version and the run queue"}),
         ok(200, "ok", r("Health")),
@@ -319,14 +443,16 @@ pub fn table() -> Vec<Route> {
     add(
         "get",
         "/api/openapi.json",
+        "getOpenApiDocument",
         get(openapi),
         json!({"summary": "This document"}),
-        ok(200, "OpenAPI 3.1", json!({"type": "object"})),
+        ok(200, "OpenAPI 3.1", r("OpenApiDocument")),
         &[],
     );
     add(
         "get",
         "/api/presets",
+        "listPresets",
         get(presets),
         json!({"summary": "Built-in presets"}),
         ok(200, "presets", json!({"type": "array", "items": r("Preset")})),
@@ -335,6 +461,7 @@ pub fn table() -> Vec<Route> {
     add(
         "get",
         "/api/schema/tunables",
+        "listTunables",
         get(tunables),
         json!({"summary": "The tunable parameters the browser's sliders offer: dotted path, label, shown unit and scale (shown = SI × scale), range of the shown value, log axis, step"}),
         ok(200, "tunables", json!({"type": "array", "items": r("Tunable")})),
@@ -343,6 +470,7 @@ pub fn table() -> Vec<Route> {
     add(
         "get",
         "/api/scenarios",
+        "listScenarios",
         get(super::scenarios::list),
         json!({"summary": "List stored scenarios (paged, filter by name)",
         "parameters": [
@@ -355,6 +483,7 @@ pub fn table() -> Vec<Route> {
     add(
         "post",
         "/api/scenarios",
+        "createScenario",
         post(super::scenarios::create),
         json!({"summary": "Store a new scenario (revision 1)", "requestBody": body("CreateScenario")}),
         ok(201, "created", r("ScenarioSummary")),
@@ -363,6 +492,7 @@ pub fn table() -> Vec<Route> {
     add(
         "post",
         "/api/links",
+        "createLink",
         post(super::links::create),
         json!({"summary": "Store the page's settings as a short share link (`/l/{code}` opens them; the same settings give the same code)",
             "requestBody": body("NewLink")}),
@@ -376,6 +506,7 @@ pub fn table() -> Vec<Route> {
     add(
         "get",
         "/api/links/{code}",
+        "getLink",
         get(super::links::get),
         json!({"summary": "A share link's settings", "parameters": [{"name": "code", "in": "path", "required": true,
             "schema": {"type": "string"}, "description": "ten letters and digits"}]}),
@@ -385,6 +516,7 @@ pub fn table() -> Vec<Route> {
     add(
         "get",
         "/api/scenarios/{id}",
+        "getScenario",
         get(super::scenarios::latest),
         json!({"summary": "Latest revision", "parameters": [id.clone()]}),
         ok(200, "revision", r("Revision")),
@@ -393,6 +525,7 @@ pub fn table() -> Vec<Route> {
     add(
         "put",
         "/api/scenarios/{id}",
+        "updateScenario",
         put(super::scenarios::update),
         json!({"summary": "Store a new revision (optimistic concurrency)", "parameters": [id.clone()],
         "requestBody": body("UpdateScenario")}),
@@ -402,6 +535,7 @@ pub fn table() -> Vec<Route> {
     add(
         "delete",
         "/api/scenarios/{id}",
+        "deleteScenario",
         delete(super::scenarios::remove),
         json!({"summary": "Delete a scenario and its revisions", "parameters": [id.clone()]}),
         (204, json!({"description": "deleted"})),
@@ -410,6 +544,7 @@ pub fn table() -> Vec<Route> {
     add(
         "get",
         "/api/scenarios/{id}/revisions",
+        "listScenarioRevisions",
         get(super::scenarios::revisions),
         json!({"summary": "A scenario's revisions, oldest first, in pages (follow `next`)", "parameters": [id.clone(),
             {"name": "after", "in": "query", "schema": {"type": "integer", "format": "int64", "default": 0, "minimum": 0, "maximum": i64::MAX}, "description": "revisions numbered above this"},
@@ -420,6 +555,7 @@ pub fn table() -> Vec<Route> {
     add(
         "get",
         "/api/scenarios/{id}/revisions/{n}",
+        "getScenarioRevision",
         get(super::scenarios::one_revision),
         json!({"summary": "One revision", "parameters": [id.clone(), n]}),
         ok(200, "revision", r("Revision")),
@@ -436,6 +572,7 @@ pub fn table() -> Vec<Route> {
     add(
         "post",
         "/api/runs",
+        "run",
         post(super::runs::run),
         json!({"summary": "Run modes on a scenario; the report `ridelab run` prints", "requestBody": body("RunRequest")}),
         report,
@@ -444,6 +581,7 @@ pub fn table() -> Vec<Route> {
     add(
         "post",
         "/api/robustness",
+        "runRobustnessStudy",
         post(super::robustness::create),
         json!({"summary": "A Monte Carlo robustness study of a scenario's gains: each metric's distribution and how often ARC beats no control and PRC", "requestBody": body("RobustnessRequest")}),
         ok(200, "report", r("RobustReport")),
@@ -452,6 +590,7 @@ pub fn table() -> Vec<Route> {
     add(
         "post",
         "/api/batches",
+        "createBatch",
         post(super::batches::create),
         json!({"summary": "Start a batch (variants or a full-factorial sweep)", "requestBody": body("BatchRequest")}),
         ok(202, "accepted", r("BatchAccepted")),
@@ -460,6 +599,7 @@ pub fn table() -> Vec<Route> {
     add(
         "get",
         "/api/batches/{id}",
+        "getBatch",
         get(super::batches::status),
         json!({"summary": "Status, progress and (when finished) the results table", "parameters": [id.clone()]}),
         ok(200, "batch", r("Batch")),
@@ -468,6 +608,7 @@ pub fn table() -> Vec<Route> {
     add(
         "delete",
         "/api/batches/{id}",
+        "deleteBatch",
         delete(super::batches::remove),
         json!({"summary": "Cancel a running batch (200), or delete a finished one (204)", "parameters": [id.clone()]}),
         ok(200, "cancelling: the batch stops after its running variants", r("Cancelling")),
@@ -476,6 +617,7 @@ pub fn table() -> Vec<Route> {
     add(
         "post",
         "/api/batches/{id}/cancel",
+        "cancelBatch",
         post(super::batches::cancel),
         json!({"summary": "Stop a queued or running batch; it keeps the rows it stored and ends `cancelled`", "parameters": [id.clone()]}),
         ok(202, "cancelling: the batch stops after its running variants", r("Cancelling")),
@@ -484,6 +626,7 @@ pub fn table() -> Vec<Route> {
     add(
         "get",
         "/api/batches/{id}/events",
+        "streamBatchEvents",
         get(super::batches::events),
         json!({"summary": "Progress as server-sent events: `progress` events (data: BatchProgress) at most every 100 ms, then one `end`",
             "parameters": [id.clone()]}),
@@ -493,6 +636,7 @@ pub fn table() -> Vec<Route> {
     add(
         "get",
         "/api/batches/{id}/results.csv",
+        "getBatchResultsCsv",
         get(super::batches::csv),
         json!({"summary": "The results table as CSV", "parameters": [id.clone()]}),
         (
@@ -526,6 +670,7 @@ pub fn table() -> Vec<Route> {
         add(
             "post",
             &format!("/api/{plural}"),
+            &format!("create{}", title("")),
             match kind {
                 Kind::Calibration => post(super::calibrations::create),
                 Kind::Tuning => post(super::tunings::create),
@@ -537,6 +682,7 @@ pub fn table() -> Vec<Route> {
         add(
             "get",
             &at,
+            &format!("get{}", title("")),
             get(move |State(st): State<AppState>, ApiPath(id): ApiPath<i64>| async move { super::searches::status(&st, kind, id).await }),
             json!({"summary": format!("A {noun}'s status, progress and, when done, {result}"), "parameters": [id.clone()]}),
             ok(200, noun, r(&title(""))),
@@ -545,6 +691,7 @@ pub fn table() -> Vec<Route> {
         add(
             "delete",
             &at,
+            &format!("delete{}", title("")),
             delete(move |State(st): State<AppState>, ApiPath(id): ApiPath<i64>| async move { super::searches::remove(&st, kind, id).await }),
             json!({"summary": format!("Cancel a queued or running {noun} (200), or delete an ended one (204)"), "parameters": [id.clone()]}),
             ok(200, &format!("cancelling: {stops}"), r("Cancelling")),
@@ -553,6 +700,7 @@ pub fn table() -> Vec<Route> {
         add(
             "post",
             &format!("{at}/cancel"),
+            &format!("cancel{}", title("")),
             post(move |State(st): State<AppState>, ApiPath(id): ApiPath<i64>| async move { super::searches::cancel(&st, kind, id).await }),
             json!({"summary": format!("Stop a queued or running {noun}; it ends `cancelled`"), "parameters": [id.clone()]}),
             ok(202, &format!("cancelling: {stops}"), r("Cancelling")),
@@ -561,12 +709,19 @@ pub fn table() -> Vec<Route> {
         add(
             "get",
             &format!("{at}/events"),
-            get(move |State(st): State<AppState>, client: crate::client::Client, ApiPath(id): ApiPath<i64>| async move { super::searches::events(&st, client, kind, id).await }),
+            &format!("stream{}Events", title("")),
+            get(move |State(st): State<AppState>, client: crate::client::Client, seen: super::LastEventId, ApiPath(id): ApiPath<i64>| async move { super::searches::events(&st, client, seen, kind, id).await }),
             json!({"summary": format!("Progress as server-sent events: `progress` events (data: {}) at most every 100 ms, then one `end`", title("Progress")),
                 "parameters": [id.clone()]}),
             sse(&title("Progress")),
             &[404, 429],
         );
+    }
+    // Event streams resume: each event's id is the job's position.
+    for r in routes.iter_mut().filter(|r| r.path.ends_with("/events")) {
+        r.op["parameters"].as_array_mut().expect("an events route has its id").push(json!({
+            "name": "Last-Event-ID", "in": "header", "required": false, "schema": {"type": "string"},
+            "description": "the id of the last event seen, when reconnecting: only newer progress is sent (the `end` always)"}));
     }
     // DELETE on a batch, a calibration or a tuning answers 204 for an ended one.
     for r in routes.iter_mut().filter(|r| r.method == "delete") {
@@ -591,6 +746,14 @@ pub fn document() -> Value {
         "openapi": "3.1.0",
         "info": {"title": "RideLab API", "version": env!("CARGO_PKG_VERSION"),
                  "description": format!("Wheel loader ride-control simulator. Model version {}.", ridelab_model::MODEL_VERSION)},
+        "tags": [
+            {"name": "meta", "description": "health, this document, presets, the tunables table"},
+            {"name": "scenarios", "description": "stored, versioned scenarios"},
+            {"name": "runs", "description": "one run of a scenario's modes; a Monte Carlo robustness study"},
+            {"name": "batches", "description": "variants and sweeps as jobs"},
+            {"name": "calibrations", "description": "fitting physics parameters to measured runs, as jobs"},
+            {"name": "tunings", "description": "auto-tuning the controller's gains, as jobs"},
+            {"name": "links", "description": "short share links of the page's settings"}],
         "paths": paths,
         "components": {"schemas": component_schemas()},
     })

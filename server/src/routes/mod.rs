@@ -12,7 +12,7 @@ pub mod scenarios;
 pub mod searches;
 pub mod tunings;
 
-pub use events::progress_events;
+pub use events::{progress_events, LastEventId};
 
 use crate::error::{ApiError, ApiResult};
 

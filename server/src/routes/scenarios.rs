@@ -22,6 +22,7 @@ pub struct CreateScenario {
     #[schemars(length(max = 10000))]
     pub description: String,
     /// The scenario (any subset; missing fields take the defaults, stored resolved).
+    #[schemars(with = "ridelab_model::Scenario")]
     pub scenario: serde_json::Value,
 }
 
@@ -34,6 +35,7 @@ pub struct UpdateScenario {
     pub name: Option<String>,
     #[serde(default)]
     pub description: Option<String>,
+    #[schemars(with = "ridelab_model::Scenario")]
     pub scenario: serde_json::Value,
 }
 

@@ -127,8 +127,14 @@ pub async fn remove(st: &AppState, kind: Kind, id: i64) -> ApiResult<Response> {
     Ok(StatusCode::NO_CONTENT.into_response())
 }
 
-pub async fn events(st: &AppState, client: crate::client::Client, kind: Kind, id: i64) -> ApiResult<Response> {
+pub async fn events(
+    st: &AppState,
+    client: crate::client::Client,
+    seen: super::LastEventId,
+    kind: Kind,
+    id: i64,
+) -> ApiResult<Response> {
     let rx = st.searches.subscribe(id);
     let (_, progress) = load(st, kind, id).await?;
-    Ok(super::progress_events(st, client, progress, rx))
+    Ok(super::progress_events(st, client, seen, progress, rx))
 }

@@ -15,8 +15,8 @@ use serde::{Deserialize, Serialize};
 /// A 2-D point in the reference configuration, metres `[x, y]`.
 pub type Point = [f64; 2];
 
-/// Everything a run needs. `#[serde(default)]`: a partial JSON object is completed with the
-/// defaults below; unknown fields are rejected.
+/// Everything a run needs. A partial JSON object is completed with the defaults (each
+/// field's own); unknown fields are rejected.
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]

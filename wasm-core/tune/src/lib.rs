@@ -161,6 +161,7 @@ pub struct SetMember {
     pub preset: Option<String>,
     /// A scenario over the defaults (its fields replace theirs).
     #[serde(default)]
+    #[cfg_attr(feature = "schema", schemars(with = "Option<ridelab_model::Scenario>"))]
     pub scenario: Option<serde_json::Value>,
     /// Dotted-path overrides (`{"payload.mass": 2000}`).
     #[serde(default)]
@@ -277,6 +278,7 @@ fn field<'a>(s: &'a mut Scenario, path: &str) -> &'a mut f64 {
 }
 
 /// A free parameter as searched: its SI range and scale.
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FreeInfo {
     pub path: String,
@@ -318,6 +320,7 @@ impl FreeInfo {
 }
 
 /// An objective as computed: its definition and aggregate.
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ObjectiveInfo {
     pub metric: String,
@@ -327,6 +330,7 @@ pub struct ObjectiveInfo {
 }
 
 /// An evaluated candidate.
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Point {
     /// The free parameters' SI values, in the tunables' order.
@@ -364,6 +368,7 @@ pub struct Progress {
 }
 
 /// The result of a tuning.
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TuneResult {
     pub optimiser: String,

@@ -9,6 +9,7 @@ pub mod error;
 pub mod extract;
 pub mod guard;
 pub mod heads;
+pub mod idempotency;
 pub mod jobs;
 pub mod limits;
 pub mod routes;

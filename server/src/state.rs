@@ -29,6 +29,8 @@ pub struct AppState {
     /// The event streams' budget ([`Config::max_event_streams`], per client
     /// [`Config::max_event_streams_per_client`]).
     pub streams: Arc<crate::jobs::streams::StreamBudget>,
+    /// The idempotency keys whose first request is being handled (client, key, path).
+    pub idempotent: Arc<std::sync::Mutex<std::collections::HashSet<(String, String, String)>>>,
 }
 
 /// Cached run reports: the canonical request → the response body (shared, not copied, on a hit).
@@ -85,6 +87,7 @@ impl AppState {
             runs,
             searches,
             shutdown: Arc::new(tokio::sync::watch::channel(false).0),
+            idempotent: Arc::default(),
         }
     }
 }

@@ -1227,6 +1227,13 @@ async fn a_run_past_its_deadline_is_stopped_and_answered_503() {
     assert_eq!(p["type"], "/problems/deadline", "{p}");
     assert!(p["detail"].as_str().unwrap().contains("0.2 s"), "{p}");
     assert!(t0.elapsed() < std::time::Duration::from_secs(2), "{:?}", t0.elapsed());
+    let r = post_run(&app, heavy_run()).await;
+    assert_eq!(r.status(), StatusCode::SERVICE_UNAVAILABLE);
+    assert_eq!(
+        r.headers()["retry-after"],
+        ridelab_server::error::DEADLINE_RETRY_AFTER_S.to_string(),
+        "every 503 says when"
+    );
     let (ok, q) = wait_queue(&app, 1.0, |q| q["running"] == 0).await;
     assert!(ok, "the run kept computing past its deadline: {q}");
     // A run within the deadline is unaffected.
@@ -2625,4 +2632,244 @@ async fn a_robustness_study_answers_distributions_and_names_bad_specs() {
             "{path}: {v}"
         );
     }
+}
+
+/// A response's status, headers and JSON body (or its text as a JSON string).
+async fn answer(r: axum::response::Response) -> (StatusCode, axum::http::HeaderMap, Value) {
+    let (status, headers) = (r.status(), r.headers().clone());
+    let bytes = r.into_body().collect().await.unwrap().to_bytes();
+    let v = serde_json::from_slice(&bytes).unwrap_or(Value::String(String::from_utf8_lossy(&bytes).into()));
+    (status, headers, v)
+}
+
+#[tokio::test]
+async fn a_scenario_has_an_etag_and_writes_take_if_match_beside_the_body_revision() {
+    let app = api(state());
+    let json = [("content-type", "application/json")];
+    let body = |extra: Value| {
+        let mut b = json!({"scenario": {"sim": {"duration": 2.0}}});
+        b.as_object_mut().unwrap().extend(extra.as_object().unwrap().clone());
+        b.to_string()
+    };
+    let (st, h, v) = answer(raw(&app, "POST", "/api/scenarios", &json, &body(json!({"name": "tags"}))).await).await;
+    assert_eq!(st, StatusCode::CREATED, "{v}");
+    let id = v["id"].as_i64().unwrap();
+    assert_eq!(h["location"], format!("/api/scenarios/{id}"));
+    assert_eq!(h["etag"], "\"r1\"");
+    let at = format!("/api/scenarios/{id}");
+    let (st, h, v) = answer(raw(&app, "GET", &at, &[], "").await).await;
+    assert_eq!((st, h["etag"].to_str().unwrap()), (StatusCode::OK, "\"r1\""), "{v}");
+    // A cached copy is still good: 304 without a body.
+    let (st, h, v) = answer(raw(&app, "GET", &at, &[("if-none-match", "\"r1\"")], "").await).await;
+    assert_eq!((st, h["etag"].to_str().unwrap(), v), (StatusCode::NOT_MODIFIED, "\"r1\"", json!("")));
+    // If-Match alone states the revision edited.
+    let put = |tag: &'static str| [("content-type", "application/json"), ("if-match", tag)];
+    let (st, h, v) = answer(raw(&app, "PUT", &at, &put("\"r1\""), &body(json!({}))).await).await;
+    assert_eq!((st, h["etag"].to_str().unwrap()), (StatusCode::OK, "\"r2\""), "{v}");
+    assert_eq!(v["revision"], 2);
+    // A stale If-Match: 412 naming the latest, nothing written.
+    let (st, _, v) = answer(raw(&app, "PUT", &at, &put("\"r1\""), &body(json!({}))).await).await;
+    assert_eq!(st, StatusCode::PRECONDITION_FAILED, "{v}");
+    assert_eq!(
+        (v["type"].as_str().unwrap(), v["latest_revision"].as_i64().unwrap()),
+        ("/problems/precondition-failed", 2)
+    );
+    // The body's revision still works, stale or not; the two disagreeing is a 422 naming it.
+    let (st, _, v) = answer(raw(&app, "PUT", &at, &json, &body(json!({"revision": 2}))).await).await;
+    assert_eq!((st, v["revision"].as_i64()), (StatusCode::OK, Some(3)), "{v}");
+    let (st, _, v) = answer(raw(&app, "PUT", &at, &json, &body(json!({"revision": 2}))).await).await;
+    assert_eq!((st, v["type"].as_str().unwrap()), (StatusCode::CONFLICT, "/problems/stale-revision"), "{v}");
+    let (st, _, v) = answer(raw(&app, "PUT", &at, &put("\"r3\""), &body(json!({"revision": 2}))).await).await;
+    assert_eq!((st, v["errors"][0]["path"].as_str()), (StatusCode::UNPROCESSABLE_ENTITY, Some("revision")), "{v}");
+    let (st, _, v) = answer(raw(&app, "PUT", &at, &json, &body(json!({}))).await).await;
+    assert_eq!((st, v["errors"][0]["path"].as_str()), (StatusCode::UNPROCESSABLE_ENTITY, Some("revision")), "{v}");
+    let (_, _, v) = answer(raw(&app, "GET", &at, &[], "").await).await;
+    assert_eq!(v["revision"], 3, "no refused write was stored");
+    // A stale DELETE keeps the scenario; `*` or the latest deletes it.
+    let (st, _, v) = answer(raw(&app, "DELETE", &at, &[("if-match", "\"r2\"")], "").await).await;
+    assert_eq!(st, StatusCode::PRECONDITION_FAILED, "{v}");
+    let (st, _, _) = answer(raw(&app, "GET", &at, &[], "").await).await;
+    assert_eq!(st, StatusCode::OK);
+    let (st, _, _) = answer(raw(&app, "DELETE", &at, &[("if-match", "\"r3\"")], "").await).await;
+    assert_eq!(st, StatusCode::NO_CONTENT);
+    // A fixed revision's tag is its own.
+    let (st, _, v) = answer(raw(&app, "POST", "/api/scenarios", &json, &body(json!({"name": "again"}))).await).await;
+    let id = v["id"].as_i64().unwrap();
+    assert_eq!(st, StatusCode::CREATED);
+    let (_, h, _) = answer(raw(&app, "GET", &format!("/api/scenarios/{id}/revisions/1"), &[], "").await).await;
+    assert_eq!(h["etag"], "\"r1\"");
+    let (st, _, _) = answer(raw(&app, "DELETE", &format!("/api/scenarios/{id}"), &[("if-match", "*")], "").await).await;
+    assert_eq!(st, StatusCode::NO_CONTENT);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn created_jobs_answer_their_location_and_every_kind_lists_in_pages_with_next_links() {
+    let app = api(state());
+    let json = [("content-type", "application/json")];
+    let batch =
+        json!({"preset": "case1", "set": {"sim.duration": 1.0}, "variants": [{}], "modes": ["none"]}).to_string();
+    let mut ids = Vec::new();
+    for _ in 0..3 {
+        let (st, h, v) = answer(raw(&app, "POST", "/api/batches", &json, &batch).await).await;
+        assert_eq!(st, StatusCode::ACCEPTED, "{v}");
+        assert_eq!(h["location"].to_str().unwrap(), v["links"]["self"].as_str().unwrap());
+        ids.push(v["id"].as_i64().unwrap());
+        until_ended(&app, &format!("/api/batches/{}", ids.last().unwrap())).await;
+    }
+    let (st, h, first) = answer(raw(&app, "GET", "/api/batches?limit=2", &[], "").await).await;
+    assert_eq!(st, StatusCode::OK, "{first}");
+    let got: Vec<i64> = first["items"].as_array().unwrap().iter().map(|b| b["id"].as_i64().unwrap()).collect();
+    assert_eq!(got, ids[..2]);
+    assert_eq!(first["items"][0]["status"], "done");
+    let next = first["next"].as_str().unwrap().to_string();
+    assert_eq!(h["link"], format!("<{next}>; rel=\"next\""));
+    let (_, h, last) = answer(raw(&app, "GET", &next, &[], "").await).await;
+    assert_eq!(last["items"].as_array().unwrap().len(), 1);
+    assert_eq!((last["items"][0]["id"].as_i64(), &last["next"]), (Some(ids[2]), &Value::Null));
+    assert!(h.get("link").is_none());
+    let (st, _, v) = answer(raw(&app, "GET", "/api/batches?limit=0", &[], "").await).await;
+    assert_eq!((st, v["errors"][0]["path"].as_str()), (StatusCode::UNPROCESSABLE_ENTITY, Some("limit")));
+    // Tunings and calibrations list the same way; a cancel answers where the job is.
+    let tuning = json!({"scenarios": [{"preset": "case1", "set": {"sim.duration": 2.0}}],
+        "tunables": [{"path": "arc.filter_gain"}], "max_evaluations": 2000, "seed": 1})
+    .to_string();
+    let (st, h, v) = answer(raw(&app, "POST", "/api/tunings", &json, &tuning).await).await;
+    assert_eq!(st, StatusCode::ACCEPTED, "{v}");
+    let id = v["id"].as_i64().unwrap();
+    assert_eq!(h["location"], format!("/api/tunings/{id}"));
+    let (_, _, v) = answer(raw(&app, "GET", "/api/tunings", &[], "").await).await;
+    assert_eq!((v["items"][0]["id"].as_i64(), &v["next"]), (Some(id), &Value::Null), "{v}");
+    assert!(["queued", "running"].contains(&v["items"][0]["status"].as_str().unwrap()), "live status: {v}");
+    let (st, h, _) = answer(raw(&app, "POST", &format!("/api/tunings/{id}/cancel"), &[], "").await).await;
+    assert_eq!((st, h["location"].to_str().unwrap()), (StatusCode::ACCEPTED, format!("/api/tunings/{id}").as_str()));
+    let (_, _, v) = answer(raw(&app, "GET", "/api/calibrations", &[], "").await).await;
+    assert_eq!(v, json!({"items": [], "next": null}));
+    // Scenarios page by offset with a next link too.
+    for n in 0..3 {
+        let body = json!({"name": format!("s{n}"), "scenario": {}}).to_string();
+        answer(raw(&app, "POST", "/api/scenarios", &json, &body).await).await;
+    }
+    let (_, _, v) = answer(raw(&app, "GET", "/api/scenarios?limit=2", &[], "").await).await;
+    assert_eq!(v["next"], "/api/scenarios?limit=2&offset=2", "{v}");
+    let (_, _, v) = answer(raw(&app, "GET", "/api/scenarios?limit=2&offset=2", &[], "").await).await;
+    assert!(v.get("next").is_none() && v["items"].as_array().unwrap().len() == 1, "{v}");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_idempotency_key_gives_a_retried_creation_its_first_answer_not_a_second_job() {
+    let app = api(state());
+    let batch =
+        json!({"preset": "case1", "set": {"sim.duration": 1.0}, "variants": [{}], "modes": ["none"]}).to_string();
+    let keyed = |k: &'static str| [("content-type", "application/json"), ("idempotency-key", k)];
+    let (st, h1, first) = answer(raw(&app, "POST", "/api/batches", &keyed("k-1"), &batch).await).await;
+    assert_eq!(st, StatusCode::ACCEPTED, "{first}");
+    assert!(h1.get(ridelab_server::idempotency::REPLAYED).is_none());
+    let (st, h2, again) = answer(raw(&app, "POST", "/api/batches", &keyed("k-1"), &batch).await).await;
+    assert_eq!((st, &again), (StatusCode::ACCEPTED, &first), "the first answer, again");
+    assert_eq!(
+        (&h2["location"], &h2[ridelab_server::idempotency::REPLAYED]),
+        (&h1["location"], &"true".parse::<axum::http::HeaderValue>().unwrap())
+    );
+    let (_, _, list) = answer(raw(&app, "GET", "/api/batches", &[], "").await).await;
+    assert_eq!(list["items"].as_array().unwrap().len(), 1, "one batch: {list}");
+    // The same key with another body: refused, nothing started.
+    let other = batch.replace("1.0", "1.5");
+    let (st, _, v) = answer(raw(&app, "POST", "/api/batches", &keyed("k-1"), &other).await).await;
+    assert_eq!(
+        (st, v["type"].as_str().unwrap()),
+        (StatusCode::UNPROCESSABLE_ENTITY, "/problems/idempotency-key-reused"),
+        "{v}"
+    );
+    // The key is per path: a tuning may use it; without a key, each POST is a new job.
+    let (st, _, v) =
+        answer(raw(&app, "POST", "/api/batches", &[("content-type", "application/json")], &batch).await).await;
+    assert_eq!(st, StatusCode::ACCEPTED);
+    assert_ne!(v["id"], first["id"]);
+    let (st, _, v) = answer(raw(&app, "POST", "/api/batches", &keyed("bad key"), &batch).await).await;
+    assert_eq!(
+        (st, v["errors"][0]["path"].as_str()),
+        (StatusCode::UNPROCESSABLE_ENTITY, Some("Idempotency-Key")),
+        "{v}"
+    );
+    // A refusal is not remembered: the fixed request with the same key starts its job.
+    let bad = json!({"preset": "nope", "variants": [{}]}).to_string();
+    let (st, _, _) = answer(raw(&app, "POST", "/api/batches", &keyed("k-2"), &bad).await).await;
+    assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY);
+    let (st, h, _) = answer(raw(&app, "POST", "/api/batches", &keyed("k-2"), &batch).await).await;
+    assert_eq!(st, StatusCode::ACCEPTED);
+    assert!(h.get(ridelab_server::idempotency::REPLAYED).is_none());
+}
+
+#[tokio::test]
+async fn request_ids_are_echoed_or_made_and_logged_with_the_request() {
+    use std::sync::{Arc, Mutex};
+    #[derive(Clone, Default)]
+    struct Log(Arc<Mutex<Vec<u8>>>);
+    impl std::io::Write for Log {
+        fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
+            self.0.lock().unwrap().extend_from_slice(b);
+            Ok(b.len())
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+    let log = Log::default();
+    let writer = log.clone();
+    let subscriber = tracing_subscriber::fmt().with_writer(move || writer.clone()).with_ansi(false).finish();
+    let _guard = tracing::subscriber::set_default(subscriber);
+    let app = ridelab_server::app::app(state(), None);
+    let r = raw(&app, "GET", "/api/health", &[("x-request-id", "harness-run-42")], "").await;
+    assert_eq!(r.headers()["x-request-id"], "harness-run-42");
+    let r = raw(&app, "GET", "/api/nothing", &[], "").await;
+    let made = r.headers()["x-request-id"].to_str().unwrap().to_string();
+    assert_eq!((made.len(), made.matches('-').count()), (36, 4), "a UUID: {made}");
+    let text = String::from_utf8(log.0.lock().unwrap().clone()).unwrap();
+    assert!(text.contains("request_id=harness-run-42"), "{text}");
+    assert!(text.contains(&format!("request_id={made}")) && text.contains("status=404"), "{text}");
+}
+
+#[tokio::test]
+async fn every_problem_type_uri_resolves_to_a_page_describing_it() {
+    let app = ridelab_server::app::app(state(), None);
+    let (st, _, v) = answer(raw(&app, "GET", "/api/scenarios/99", &[], "").await).await;
+    assert_eq!(st, StatusCode::NOT_FOUND);
+    let uri = v["type"].as_str().unwrap().to_string();
+    for path in std::iter::once(uri)
+        .chain(ridelab_server::error::PROBLEM_TYPES.iter().map(|(s, _, _)| format!("/problems/{s}")))
+    {
+        let r = raw(&app, "GET", &path, &[], "").await;
+        assert_eq!(r.status(), StatusCode::OK, "{path}");
+        assert!(r.headers()["content-type"].to_str().unwrap().starts_with("text/html"), "{path}");
+        let (_, _, page) = answer(r).await;
+        let slug = path.trim_start_matches("/problems/");
+        assert!(page.as_str().unwrap().contains(&format!("<h1>{slug}</h1>")), "{page}");
+    }
+    let (st, _, _) = answer(raw(&app, "GET", "/problems/no-such-problem", &[], "").await).await;
+    assert_eq!(st, StatusCode::NOT_FOUND);
+    let (st, _, index) = answer(raw(&app, "GET", "/problems", &[], "").await).await;
+    assert!(st == StatusCode::OK && index.as_str().unwrap().contains("/problems/precondition-failed"));
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn event_streams_number_their_events_and_resume_after_the_last_seen() {
+    let app = api(state());
+    let batch = json!({"preset": "case1", "set": {"sim.duration": 1.0}, "variants": [{}, {}], "modes": ["none"]});
+    let (_, _, v) = call(&app, "POST", "/api/batches", Some(batch)).await;
+    let id = v["id"].as_i64().unwrap();
+    until_ended(&app, &format!("/api/batches/{id}")).await;
+    let events = |seen: Option<&'static str>| {
+        let app = app.clone();
+        async move {
+            let headers: Vec<(&str, &str)> = seen.map(|s| vec![("last-event-id", s)]).unwrap_or_default();
+            let (_, _, text) = answer(raw(&app, "GET", &format!("/api/batches/{id}/events"), &headers, "").await).await;
+            text.as_str().unwrap().to_string()
+        }
+    };
+    let all = events(None).await;
+    // An ended batch: its end, numbered by its position (2 runs done, ended).
+    assert!(all.contains("event: end") && all.contains(&format!("id: {}", (2 << 2) | 2)), "{all}");
+    // Back after the end: the end again (its outcome), nothing else.
+    let again = events(Some("10")).await;
+    assert_eq!(again.matches("event:").count(), 1, "{again}");
 }

@@ -95,6 +95,31 @@ pub fn load(c: &Connection, id: i64) -> Result<Option<BatchRow>, StoreError> {
     Ok(row)
 }
 
+/// Up to `limit` batches with ids above `after`, by id (their request and columns left empty).
+pub fn list(c: &Connection, after: i64, limit: i64) -> Result<Vec<(i64, BatchRow)>, StoreError> {
+    let mut stmt = c.prepare_cached(
+        "SELECT id, status, total, done, created_at, finished_at, model_version FROM batches WHERE id > ?1 ORDER BY id LIMIT ?2",
+    )?;
+    let rows = stmt
+        .query_map(params![after, limit], |r| {
+            Ok((
+                r.get(0)?,
+                BatchRow {
+                    status: Status::parse(&r.get::<_, String>(1)?),
+                    total: r.get::<_, i64>(2)?.max(0) as usize,
+                    done: r.get::<_, i64>(3)?.max(0) as usize,
+                    request: String::new(),
+                    columns: String::new(),
+                    created_at: r.get(4)?,
+                    finished_at: r.get(5)?,
+                    model_version: r.get(6)?,
+                },
+            ))
+        })?
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(rows)
+}
+
 /// A batch's stored results, by variant then mode.
 pub fn results(c: &Connection, id: i64) -> Result<Vec<ResultRow>, StoreError> {
     let mut stmt = c.prepare_cached(

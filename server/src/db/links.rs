@@ -39,11 +39,7 @@ pub fn get(c: &Connection, code: &str) -> Result<Option<String>, StoreError> {
 /// read out, and the same settings always give the same link.
 fn code_of(body: &str, salt: u64) -> String {
     const ALPHABET: &[u8; 62] = b"0123456789ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz";
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in body.bytes().chain(salt.to_le_bytes()) {
-        h ^= u64::from(b);
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
+    let mut h = super::fnv1a(body.bytes().chain(salt.to_le_bytes()));
     (0..10)
         .map(|_| {
             let c = ALPHABET[(h % 62) as usize] as char;

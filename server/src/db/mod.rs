@@ -9,6 +9,7 @@
 //! [`Db::submit`]) and turn a `StoreError` into the API's error at the edge.
 
 pub mod batches;
+pub mod idempotency;
 pub mod links;
 pub mod quota;
 pub mod scenarios;
@@ -137,7 +138,31 @@ CREATE TRIGGER links_freed AFTER DELETE ON links BEGIN
   UPDATE client_usage SET bytes = bytes - (LENGTH(CAST(OLD.body AS BLOB)) + LENGTH(CAST(OLD.code AS BLOB))) WHERE client = OLD.client;
 END;
 "#,
+    // Idempotency keys of job creations (db::idempotency): the first answer, replayed.
+    r#"
+CREATE TABLE idempotency (
+    client TEXT NOT NULL,
+    key TEXT NOT NULL,
+    path TEXT NOT NULL,
+    body_hash TEXT NOT NULL,
+    status INTEGER NOT NULL,
+    location TEXT,
+    response TEXT NOT NULL,
+    created_at TEXT NOT NULL,
+    PRIMARY KEY (client, key, path)
+);
+"#,
 ];
+
+/// A 64-bit FNV-1a hash: stable across builds and platforms (stored hashes stay comparable).
+pub fn fnv1a(bytes: impl IntoIterator<Item = u8>) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in bytes {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
 
 /// A unit of work for the database thread.
 type Job = Box<dyn FnOnce(&mut Connection) + Send>;

@@ -218,3 +218,18 @@ pub fn update(
 pub fn delete(c: &Connection, id: i64) -> Result<bool, StoreError> {
     Ok(c.execute("DELETE FROM scenarios WHERE id = ?1", params![id])? > 0)
 }
+
+/// Delete a scenario if its latest revision is `revision` (None: whichever it is), in one
+/// transaction: NotFound, Stale (nothing deleted) or Stored (deleted; the summary it had).
+pub fn delete_if(c: &mut Connection, id: i64, revision: Option<i64>) -> Result<Updated, StoreError> {
+    let tx = c.transaction()?;
+    let Some(cur) = summary(&tx, id)? else {
+        return Ok(Updated::NotFound);
+    };
+    if let Some(stated) = revision.filter(|r| *r != cur.revision) {
+        return Ok(Updated::Stale { stated, latest: cur.revision });
+    }
+    tx.execute("DELETE FROM scenarios WHERE id = ?1", params![id])?;
+    tx.commit()?;
+    Ok(Updated::Stored(cur))
+}

@@ -112,6 +112,33 @@ pub fn load(c: &Connection, kind: Kind, id: i64) -> Result<Option<SearchRow>, St
 }
 
 /// Delete a search; false if there was none of this kind.
+/// Up to `limit` searches of `kind` with ids above `after`, by id: (id, status, progress,
+/// created_at, finished_at, model_version).
+pub fn list(c: &Connection, kind: Kind, after: i64, limit: i64) -> Result<Vec<(i64, SearchRow)>, StoreError> {
+    let mut stmt = c.prepare_cached(
+        "SELECT id, status, progress, model_version, created_at, finished_at FROM searches
+         WHERE kind = ?1 AND id > ?2 ORDER BY id LIMIT ?3",
+    )?;
+    let rows = stmt
+        .query_map(params![kind.name(), after, limit], |r| {
+            Ok((
+                r.get(0)?,
+                SearchRow {
+                    status: Status::parse(&r.get::<_, String>(1)?),
+                    request: String::new(),
+                    progress: r.get(2)?,
+                    result: None,
+                    error: None,
+                    model_version: r.get(3)?,
+                    created_at: r.get(4)?,
+                    finished_at: r.get(5)?,
+                },
+            ))
+        })?
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(rows)
+}
+
 pub fn delete(c: &Connection, kind: Kind, id: i64) -> Result<bool, StoreError> {
     Ok(c.execute("DELETE FROM searches WHERE id = ?1 AND kind = ?2", params![id, kind.name()])? > 0)
 }

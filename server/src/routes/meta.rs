@@ -38,6 +38,19 @@ pub async fn not_found(uri: OriginalUri) -> ApiError {
     ApiError::NotFound(format!("route {}", uri.0.path()))
 }
 
+/// The page of a problem type: where a problem's `type` URI leads.
+pub async fn problem(axum::extract::Path(slug): axum::extract::Path<String>) -> axum::response::Response {
+    use axum::response::IntoResponse;
+    match crate::error::problem_page(&slug) {
+        Some(html) => axum::response::Html(html).into_response(),
+        None => ApiError::NotFound(format!("problem type {slug}")).into_response(),
+    }
+}
+
+pub async fn problems() -> axum::response::Html<String> {
+    axum::response::Html(crate::error::problems_index())
+}
+
 pub async fn openapi(_: axum::extract::State<AppState>) -> Json<Value> {
     Json(document())
 }
@@ -115,6 +128,10 @@ fn hand_schemas() -> Vec<(String, Value)> {
     let modes = json!({"type": "array", "items": r("Mode")});
     let strings = json!({"type": "array", "items": {"type": "string"}});
     let any_object = json!({"type": "object", "additionalProperties": {}});
+    let list_of = |item: &str| {
+        json!({"type": "object", "description": "one page, oldest first; `next` is the next page's path (also a `Link` header), null on the last",
+        "required": ["items", "next"], "properties": {"items": {"type": "array", "items": r(item)}, "next": {"type": ["string", "null"]}}})
+    };
     let progress = json!({"type": "object", "required": ["id", "status", "done", "total"], "properties": {
         "id": {"type": "integer"}, "status": status, "done": {"type": "integer", "minimum": 0},
         "total": {"type": "integer", "minimum": 0}}});
@@ -223,6 +240,25 @@ fn hand_schemas() -> Vec<(String, Value)> {
             "when": {"type": ["string", "null"]}}}),
         ),
         ("OpenApiDocument", any_object),
+        (
+            "BatchListItem",
+            json!({"type": "object", "required": ["id", "status", "done", "total", "created_at", "finished_at", "model_version", "links"],
+            "properties": {"id": {"type": "integer"}, "status": status, "done": {"type": "integer", "minimum": 0},
+            "total": {"type": "integer", "minimum": 0}, "created_at": {"type": "string"},
+            "finished_at": {"type": ["string", "null"]}, "model_version": {"type": "string"}, "links": r("SelfLink")}}),
+        ),
+        (
+            "JobListItem",
+            json!({"type": "object", "description": "a calibration or a tuning in a list",
+            "required": ["id", "status", "evaluations", "max_evaluations", "created_at", "finished_at", "model_version", "links"],
+            "properties": {"id": {"type": "integer"}, "status": status, "evaluations": {"type": "integer", "minimum": 0},
+            "max_evaluations": {"type": "integer", "minimum": 0}, "created_at": {"type": "string"},
+            "finished_at": {"type": ["string", "null"]}, "model_version": {"type": "string"}, "links": r("SelfLink")}}),
+        ),
+        ("SelfLink", json!({"type": "object", "required": ["self"], "properties": {"self": {"type": "string"}}})),
+        ("BatchList", list_of("BatchListItem")),
+        ("CalibrationList", list_of("JobListItem")),
+        ("TuningList", list_of("JobListItem")),
     ]
     .into_iter()
     .map(|(name, schema)| (name.to_string(), schema))
@@ -331,10 +367,11 @@ fn problem_description(code: u16) -> &'static str {
         403 => "a foreign Host or a cross-origin Origin",
         404 => "no such resource",
         408 => "the request body stalled",
-        409 => "the stated revision is not the latest, or the job has already ended (nothing to cancel)",
+        409 => "the stated revision is not the latest, the job has already ended (nothing to cancel), or an Idempotency-Key's first request is still being handled",
+        412 => "If-Match names a revision that is not the latest",
         413 => "the body is larger than the server's limit",
         415 => "the body is not application/json",
-        422 => "a field breaks its rule (each listed in `errors`), or the work exceeds a limit",
+        422 => "a field breaks its rule (each listed in `errors`), the work exceeds a limit, or an Idempotency-Key was used for another body",
         429 => "a queue is full; retry after `Retry-After` seconds",
         503 => "the run passed the server's deadline",
         507 => "this client's storage quota would be passed (--max-stored-mib-per-client)",
@@ -403,7 +440,7 @@ pub fn table() -> Vec<Route> {
         for c in codes {
             let mut resp = json!({"description": problem_description(c),
                 "content": {"application/problem+json": {"schema": problem.clone()}}});
-            if c == 429 {
+            if c == 429 || c == 503 {
                 resp["headers"] = json!({"Retry-After": {"description": "seconds", "schema": {"type": "integer"}}});
             }
             responses.insert(c.to_string(), resp);
@@ -587,6 +624,18 @@ pub fn table() -> Vec<Route> {
         ok(200, "report", r("RobustReport")),
         &[404, 429, 503],
     );
+    let page_params = json!([
+        {"name": "after", "in": "query", "schema": {"type": "integer", "format": "int64", "default": 0, "minimum": 0, "maximum": i64::MAX}, "description": "ids above this"},
+        {"name": "limit", "in": "query", "schema": {"type": "integer", "default": 50, "minimum": 1, "maximum": 500}}]);
+    add(
+        "get",
+        "/api/batches",
+        "listBatches",
+        get(super::batches::list),
+        json!({"summary": "Every batch, oldest first, in pages (follow `next`)", "parameters": page_params.clone()}),
+        ok(200, "batches", r("BatchList")),
+        &[422],
+    );
     add(
         "post",
         "/api/batches",
@@ -668,6 +717,15 @@ pub fn table() -> Vec<Route> {
         let title = |s: &str| format!("{}{}{s}", noun[..1].to_uppercase(), &noun[1..]);
         let at = format!("/api/{plural}/{{id}}");
         add(
+            "get",
+            &format!("/api/{plural}"),
+            &format!("list{}s", title("")),
+            get(move |State(st): State<AppState>, q: Result<axum::extract::Query<super::batches::PageQuery>, axum::extract::rejection::QueryRejection>| async move { super::searches::list(&st, kind, q).await }),
+            json!({"summary": format!("Every {noun}, oldest first, in pages (follow `next`)"), "parameters": page_params.clone()}),
+            ok(200, plural, r(&title("List"))),
+            &[422],
+        );
+        add(
             "post",
             &format!("/api/{plural}"),
             &format!("create{}", title("")),
@@ -716,6 +774,56 @@ pub fn table() -> Vec<Route> {
             sse(&title("Progress")),
             &[404, 429],
         );
+    }
+    // Conventions, documented where they hold: Location on every 201/202, ETags and
+    // preconditions on a scenario, Idempotency-Key on job creation, X-Request-Id everywhere.
+    let header = |desc: &str| json!({"description": desc, "schema": {"type": "string"}});
+    for r in routes.iter_mut() {
+        let responses = r.op["responses"].as_object_mut().expect("responses");
+        for code in ["201", "202"] {
+            if let Some(resp) = responses.get_mut(code) {
+                resp["headers"]["Location"] = header("the created (or cancelled) resource's path");
+            }
+        }
+        for resp in responses.values_mut() {
+            resp["headers"]["X-Request-Id"] =
+                header("the request's id: the client's own `X-Request-Id`, else a new UUID; the server logs it");
+        }
+        let scenario = r.path.starts_with("/api/scenarios/{id}");
+        if scenario && r.method == "get" && !r.path.ends_with("/revisions") {
+            r.op["responses"]["200"]["headers"]["ETag"] = header("the revision's entity tag, `\"rN\"`");
+            r.op["responses"]["304"] = json!({"description": "not modified: If-None-Match names this revision",
+                "headers": {"ETag": header("the revision's entity tag")}});
+            r.op["parameters"]
+                .as_array_mut()
+                .unwrap()
+                .push(json!({"name": "If-None-Match", "in": "header", "required": false,
+                "schema": {"type": "string"}, "description": "answer 304 when this is the revision's ETag"}));
+        }
+        if scenario && (r.method == "put" || r.method == "delete") && r.path == "/api/scenarios/{id}" {
+            r.op["parameters"].as_array_mut().unwrap().push(json!({"name": "If-Match", "in": "header", "required": false,
+                "schema": {"type": "string"}, "description": "the ETag of the revision edited (`\"rN\"`, from GET), or `*`: a stale one gets 412 and nothing is written"}));
+            r.op["responses"]["412"] = json!({"description": "If-Match names a revision that is not the latest (`latest_revision` says which is)",
+                "content": {"application/problem+json": {"schema": {"$ref": "#/components/schemas/Problem"}}}});
+            if r.method == "put" {
+                r.op["responses"]["200"]["headers"]["ETag"] = header("the new revision's entity tag");
+            }
+        }
+        if r.method == "post" && r.path == "/api/scenarios" {
+            r.op["responses"]["201"]["headers"]["ETag"] = header("revision 1's entity tag");
+        }
+        if r.method == "post" && crate::idempotency::JOB_COLLECTIONS.contains(&r.path.as_str()) {
+            let params = r.op.as_object_mut().unwrap().entry("parameters").or_insert_with(|| json!([]));
+            params.as_array_mut().unwrap().push(json!({"name": "Idempotency-Key", "in": "header", "required": false,
+                "schema": {"type": "string", "minLength": 1, "maxLength": 255},
+                "description": "a key of the client's choosing (a UUID): the same key with the same body within a day answers the first 202 again (`Idempotent-Replayed: true`) instead of starting another job; with another body, 422; while the first is being handled, 409"}));
+            r.op["responses"]["202"]["headers"]["Idempotent-Replayed"] =
+                header("`true` on an answer replayed for an Idempotency-Key");
+            for c in ["409", "422"] {
+                r.op["responses"][c] = json!({"description": problem_description(c.parse().unwrap()),
+                    "content": {"application/problem+json": {"schema": {"$ref": "#/components/schemas/Problem"}}}});
+            }
+        }
     }
     // Event streams resume: each event's id is the job's position.
     for r in routes.iter_mut().filter(|r| r.path.ends_with("/events")) {

@@ -30,3 +30,8 @@ pub fn unique_modes(requested: Vec<ridelab_model::Mode>) -> ApiResult<Vec<ridela
 pub fn prefixed(e: ridelab_model::ScenarioError, prefix: &str) -> ApiError {
     ApiError::Invalid(e.prefixed(prefix).errors)
 }
+
+/// A header value from a path the server made (ASCII by construction).
+pub fn header_value(path: &str) -> axum::http::HeaderValue {
+    axum::http::HeaderValue::from_str(path).expect("a path the server made is a valid header value")
+}

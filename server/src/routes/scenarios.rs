@@ -7,6 +7,7 @@ use crate::extract::{ApiJson, ApiPath};
 use crate::state::AppState;
 use axum::extract::{Query, State};
 use axum::http::StatusCode;
+use axum::response::{IntoResponse, Response};
 use axum::Json;
 use ridelab_model::scenario_from_value;
 use serde::{Deserialize, Serialize};
@@ -29,8 +30,11 @@ pub struct CreateScenario {
 #[derive(Debug, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct UpdateScenario {
-    /// The revision the client edited; a stale one gets 409 and nothing is written.
-    pub revision: i64,
+    /// The revision the client edited; a stale one gets 409 and nothing is written. It may
+    /// instead come as an `If-Match` header (the ETag of the revision read; a stale one gets
+    /// 412); one of the two is needed.
+    #[serde(default)]
+    pub revision: Option<i64>,
     #[serde(default)]
     pub name: Option<String>,
     #[serde(default)]
@@ -45,6 +49,87 @@ pub struct ScenarioPage {
     pub total: i64,
     pub limit: i64,
     pub offset: i64,
+    /// The next page's path, while more scenarios follow.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub next: Option<String>,
+}
+
+/// A revision's entity tag: `"r3"` (revisions never change, so it is a strong one).
+pub fn etag(revision: i64) -> axum::http::HeaderValue {
+    axum::http::HeaderValue::from_str(&format!("\"r{revision}\"")).expect("an ETag is ASCII")
+}
+
+/// The revisions an `If-Match` or `If-None-Match` header names: Any for `*`, else the
+/// revisions of its strong `"rN"` tags (a weak or foreign tag matches none: RFC 9110's strong
+/// comparison for If-Match). None when the header is absent.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Tags {
+    Any,
+    Revisions(Vec<i64>),
+}
+
+impl Tags {
+    fn from_header(headers: &axum::http::HeaderMap, name: axum::http::HeaderName) -> ApiResult<Option<Tags>> {
+        let Some(v) = headers.get(&name) else { return Ok(None) };
+        let text = v.to_str().map_err(|_| ApiError::field(name.as_str(), "must be ASCII entity tags"))?.trim();
+        if text == "*" {
+            return Ok(Some(Tags::Any));
+        }
+        let revisions = text
+            .split(',')
+            .filter_map(|t| t.trim().strip_prefix("\"r")?.strip_suffix('"')?.parse::<i64>().ok())
+            .collect();
+        Ok(Some(Tags::Revisions(revisions)))
+    }
+    fn matches(&self, revision: i64) -> bool {
+        match self {
+            Tags::Any => true,
+            Tags::Revisions(r) => r.contains(&revision),
+        }
+    }
+}
+
+/// A request's preconditions on a scenario: `If-Match` (writes) and `If-None-Match` (reads).
+pub struct Preconditions {
+    if_match: Option<Tags>,
+    if_none_match: Option<Tags>,
+}
+
+impl<S: Send + Sync> axum::extract::FromRequestParts<S> for Preconditions {
+    type Rejection = ApiError;
+    async fn from_request_parts(parts: &mut axum::http::request::Parts, _: &S) -> Result<Self, Self::Rejection> {
+        Ok(Preconditions {
+            if_match: Tags::from_header(&parts.headers, axum::http::header::IF_MATCH)?,
+            if_none_match: Tags::from_header(&parts.headers, axum::http::header::IF_NONE_MATCH)?,
+        })
+    }
+}
+
+impl Preconditions {
+    /// The revision an `If-Match` names for a write, checked against the latest (412 when it
+    /// is not); Ok(None) without the header or with `*` on an existing scenario.
+    fn stated(&self, latest: Option<i64>) -> ApiResult<Option<i64>> {
+        match (&self.if_match, latest) {
+            (None, _) | (Some(Tags::Any), Some(_)) => Ok(None),
+            (Some(tags), Some(latest)) if tags.matches(latest) => Ok(Some(latest)),
+            (Some(tags), latest) => Err(ApiError::Precondition {
+                stated: match tags {
+                    Tags::Any => "*".into(),
+                    Tags::Revisions(r) => r.iter().map(|n| format!("r{n}")).collect::<Vec<_>>().join(", "),
+                },
+                latest: latest.unwrap_or(0),
+            }),
+        }
+    }
+}
+
+/// A revision answered with its ETag, or 304 Not Modified when `If-None-Match` names it.
+fn revision_response(pre: &Preconditions, r: Revision) -> Response {
+    let tag = etag(r.revision);
+    if pre.if_none_match.as_ref().is_some_and(|t| t.matches(r.revision)) {
+        return (StatusCode::NOT_MODIFIED, [(axum::http::header::ETAG, tag)]).into_response();
+    }
+    ([(axum::http::header::ETAG, tag)], Json(r)).into_response()
 }
 
 /// One page of a scenario's revisions, oldest first.
@@ -116,13 +201,22 @@ pub(crate) async fn create(
     State(st): State<AppState>,
     client: crate::client::Client,
     ApiJson(req): ApiJson<CreateScenario>,
-) -> ApiResult<(StatusCode, Json<ScenarioSummary>)> {
+) -> ApiResult<Response> {
     check_name(&req.name)?;
     check_description(&req.description)?;
     let body = resolved(req.scenario)?;
     let writer = client.writer(st.config.max_stored_bytes_per_client);
     let summary = st.db.call(move |c| store::insert(c, &writer, &req.name, &req.description, &body)).await?;
-    Ok((StatusCode::CREATED, Json(summary)))
+    let at = format!("/api/scenarios/{}", summary.id);
+    Ok((
+        StatusCode::CREATED,
+        [
+            (axum::http::header::LOCATION, crate::routes::header_value(&at)),
+            (axum::http::header::ETAG, etag(summary.revision)),
+        ],
+        Json(summary),
+    )
+        .into_response())
 }
 
 pub(crate) async fn list(
@@ -142,22 +236,35 @@ pub(crate) async fn list(
     if name.chars().count() > 200 {
         return Err(ApiError::field("name", "a name filter has at most 200 characters"));
     }
-    let (items, total) = st.db.call(move |c| store::list(c, &name, limit, offset)).await?;
-    let page = ScenarioPage { items, total, limit, offset };
+    let filter = name.clone();
+    let (items, total) = st.db.call(move |c| store::list(c, &filter, limit, offset)).await?;
+    let next = (offset.saturating_add(limit) < total).then(|| {
+        let name = percent_encoding::utf8_percent_encode(&name, percent_encoding::NON_ALPHANUMERIC);
+        let named = if name.to_string().is_empty() { String::new() } else { format!("&name={name}") };
+        format!("/api/scenarios?limit={limit}&offset={}{named}", offset + limit)
+    });
+    let page = ScenarioPage { items, total, limit, offset, next };
     Ok(Json(page))
 }
 
-pub(crate) async fn latest(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Json<Revision>> {
+pub(crate) async fn latest(
+    State(st): State<AppState>,
+    pre: Preconditions,
+    ApiPath(id): ApiPath<i64>,
+) -> ApiResult<Response> {
     let r = st.db.call(move |c| store::revision(c, id, None)).await?;
-    r.map(Json).ok_or_else(|| ApiError::NotFound(format!("scenario {id}")))
+    let r = r.ok_or_else(|| ApiError::NotFound(format!("scenario {id}")))?;
+    Ok(revision_response(&pre, r))
 }
 
 pub(crate) async fn one_revision(
     State(st): State<AppState>,
+    pre: Preconditions,
     ApiPath((id, n)): ApiPath<(i64, i64)>,
-) -> ApiResult<Json<Revision>> {
+) -> ApiResult<Response> {
     let r = st.db.call(move |c| store::revision(c, id, Some(n))).await?;
-    r.map(Json).ok_or_else(|| ApiError::NotFound(format!("scenario {id} revision {n}")))
+    let r = r.ok_or_else(|| ApiError::NotFound(format!("scenario {id} revision {n}")))?;
+    Ok(revision_response(&pre, r))
 }
 
 pub(crate) async fn revisions(
@@ -189,12 +296,18 @@ pub(crate) async fn revisions(
     Ok(Json(RevisionList { id, items, next }))
 }
 
+/// The latest revision of a scenario (None: no such scenario).
+async fn latest_revision(st: &AppState, id: i64) -> ApiResult<Option<i64>> {
+    Ok(st.db.call(move |c| store::summary(c, id)).await?.map(|s| s.revision))
+}
+
 pub(crate) async fn update(
     State(st): State<AppState>,
     client: crate::client::Client,
+    pre: Preconditions,
     ApiPath(id): ApiPath<i64>,
     ApiJson(req): ApiJson<UpdateScenario>,
-) -> ApiResult<Json<ScenarioSummary>> {
+) -> ApiResult<Response> {
     if let Some(n) = &req.name {
         check_name(n)?;
     }
@@ -202,19 +315,48 @@ pub(crate) async fn update(
         check_description(d)?;
     }
     let body = resolved(req.scenario)?;
-    let (revision, name, description) = (req.revision, req.name, req.description);
+    // The revision edited: the body's, or the one If-Match names (checked now, and again in
+    // the write's transaction, so a save in between is still refused).
+    let by_header = if pre.if_match.is_some() {
+        let latest = latest_revision(&st, id).await?.ok_or_else(|| ApiError::NotFound(format!("scenario {id}")))?;
+        Some(pre.stated(Some(latest))?.unwrap_or(latest))
+    } else {
+        None
+    };
+    let revision = match (req.revision, by_header) {
+        (Some(b), Some(h)) if b != h => {
+            return Err(ApiError::field("revision", format!("is {b}, but the If-Match header names revision {h}")))
+        }
+        (Some(r), _) | (None, Some(r)) => r,
+        (None, None) => {
+            return Err(ApiError::field(
+                "revision",
+                "give the revision you edited: `revision` in the body, or an If-Match header with its ETag",
+            ))
+        }
+    };
+    let (name, description) = (req.name, req.description);
     let writer = client.writer(st.config.max_stored_bytes_per_client);
     let summary = match st.db.call(move |c| store::update(c, &writer, id, revision, name, description, &body)).await? {
         Updated::Stored(summary) => summary,
         Updated::NotFound => return Err(ApiError::NotFound(format!("scenario {id}"))),
+        Updated::Stale { stated, latest } if by_header.is_some() => {
+            return Err(ApiError::Precondition { stated: format!("r{stated}"), latest })
+        }
         Updated::Stale { stated, latest } => return Err(ApiError::StaleRevision { stated, latest }),
     };
-    Ok(Json(summary))
+    Ok(([(axum::http::header::ETAG, etag(summary.revision))], Json(summary)).into_response())
 }
 
-pub(crate) async fn remove(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<StatusCode> {
-    if !st.db.call(move |c| store::delete(c, id)).await? {
-        return Err(ApiError::NotFound(format!("scenario {id}")));
+pub(crate) async fn remove(
+    State(st): State<AppState>,
+    pre: Preconditions,
+    ApiPath(id): ApiPath<i64>,
+) -> ApiResult<StatusCode> {
+    let stated = if pre.if_match.is_some() { pre.stated(latest_revision(&st, id).await?)? } else { None };
+    match st.db.call(move |c| store::delete_if(c, id, stated)).await? {
+        Updated::Stored(_) => Ok(StatusCode::NO_CONTENT),
+        Updated::NotFound => Err(ApiError::NotFound(format!("scenario {id}"))),
+        Updated::Stale { stated, latest } => Err(ApiError::Precondition { stated: format!("r{stated}"), latest }),
     }
-    Ok(StatusCode::NO_CONTENT)
 }

@@ -67,6 +67,7 @@ pub fn accepted(kind: Kind, id: i64, progress: Value, created_at: String) -> Res
     let at = format!("{}/{id}", kind.collection());
     (
         StatusCode::ACCEPTED,
+        [(axum::http::header::LOCATION, super::header_value(&at))],
         Json(json!({
             "id": id, "status": "queued", "progress": progress, "model_version": ridelab_model::MODEL_VERSION,
             "created_at": created_at, "links": {
@@ -114,7 +115,30 @@ pub async fn cancel(st: &AppState, kind: Kind, id: i64) -> ApiResult<Response> {
             progress.status.name()
         )));
     }
-    Ok((StatusCode::ACCEPTED, Json(json!({"id": id, "status": "cancelling"}))).into_response())
+    let at = super::header_value(&format!("{}/{id}", kind.collection()));
+    Ok((StatusCode::ACCEPTED, [(axum::http::header::LOCATION, at)], Json(json!({"id": id, "status": "cancelling"})))
+        .into_response())
+}
+
+/// Every search of a kind, oldest first, in pages: status and evaluations (live while active).
+pub async fn list(
+    st: &AppState,
+    kind: Kind,
+    q: Result<axum::extract::Query<super::batches::PageQuery>, axum::extract::rejection::QueryRejection>,
+) -> ApiResult<Response> {
+    let (after, limit) = super::batches::PageQuery::checked(q)?;
+    let rows = st.db.call(move |c| store::list(c, kind, after, limit + 1)).await?;
+    let ids: Vec<i64> = rows.iter().map(|(id, _)| *id).collect();
+    let items = rows
+        .into_iter()
+        .map(|(id, row)| {
+            let p = st.searches.progress(id).unwrap_or_else(|| SearchProgress::from_row(id, &row));
+            json!({"id": id, "status": p.status, "evaluations": p.evaluations, "max_evaluations": p.max_evaluations,
+                "created_at": row.created_at, "finished_at": row.finished_at, "model_version": row.model_version,
+                "links": {"self": format!("{}/{id}", kind.collection())}})
+        })
+        .collect();
+    Ok(super::batches::page(kind.collection(), items, &ids, limit))
 }
 
 /// As for batches: cancel an active search (200), or delete an ended one (204).

@@ -51,6 +51,8 @@ struct TuneArgs {
     /// No progress on stderr.
     #[arg(long)]
     quiet: bool,
+    #[command(flatten)]
+    json: JsonStyle,
 }
 
 #[derive(clap::Args, Debug)]
@@ -69,7 +71,7 @@ struct RobustArgs {
     #[arg(long, value_name = "FILE.json")]
     uncertain: Option<PathBuf>,
     /// Modes to run, comma-separated (default: every mode).
-    #[arg(long, value_delimiter = ',', value_parser = mode_names(), default_values_t = MODES.map(|m| m.name.to_string()))]
+    #[arg(long, value_delimiter = ',', value_parser = mode_names(), default_values_t = Mode::DEFAULT.map(|m| m.name().to_string()))]
     modes: Vec<String>,
     /// Output: the report as JSON, or a table of the main metrics (Markdown).
     #[arg(long, value_enum, default_value_t = RobustFormat::Json)]
@@ -77,6 +79,8 @@ struct RobustArgs {
     /// No progress on stderr.
     #[arg(long)]
     quiet: bool,
+    #[command(flatten)]
+    json: JsonStyle,
 }
 
 #[derive(Copy, Clone, Debug, ValueEnum, PartialEq, Eq)]
@@ -99,6 +103,36 @@ struct CalibrateArgs {
     /// No progress on stderr.
     #[arg(long)]
     quiet: bool,
+    #[command(flatten)]
+    json: JsonStyle,
+}
+
+/// How JSON is printed: indented for a person at a terminal, one compact line for a program
+/// (stdout piped or redirected: about 40 % smaller, as the API answers), or as asked.
+#[derive(clap::Args, Debug, Clone, Copy)]
+struct JsonStyle {
+    /// JSON on one line, without indentation (the default when stdout is not a terminal).
+    #[arg(long, conflicts_with = "pretty")]
+    compact: bool,
+    /// Indented JSON (the default at a terminal).
+    #[arg(long)]
+    pretty: bool,
+}
+
+impl JsonStyle {
+    fn pretty(self) -> bool {
+        use std::io::IsTerminal;
+        self.pretty || (!self.compact && std::io::stdout().is_terminal())
+    }
+    fn write<T: serde::Serialize>(self, out: &mut dyn Write, value: &T) -> Result<(), CliError> {
+        if self.pretty() {
+            serde_json::to_writer_pretty(&mut *out, value).map_err(std::io::Error::other)?;
+        } else {
+            serde_json::to_writer(&mut *out, value).map_err(std::io::Error::other)?;
+        }
+        writeln!(out)?;
+        Ok(())
+    }
 }
 
 /// Where a command's scenario comes from: a preset, a file over it, dotted overrides.
@@ -131,8 +165,8 @@ fn mode_names() -> clap::builder::PossibleValuesParser {
 struct RunArgs {
     #[command(flatten)]
     source: SourceArgs,
-    /// Modes to run, comma-separated.
-    #[arg(long, default_value = "none", value_delimiter = ',', value_parser = mode_names())]
+    /// Modes to run, comma-separated (default: every mode).
+    #[arg(long, value_delimiter = ',', value_parser = mode_names(), default_values_t = Mode::DEFAULT.map(|m| m.name().to_string()))]
     modes: Vec<String>,
     /// Output format.
     #[arg(long, value_enum, default_value_t = Format::Json)]
@@ -150,6 +184,8 @@ struct RunArgs {
     /// Add each mode's spectra and the ISO 2631-1 daily exposure for this daily ride time, h.
     #[arg(long, value_name = "HOURS")]
     spectra: Option<f64>,
+    #[command(flatten)]
+    json: JsonStyle,
 }
 
 #[derive(Copy, Clone, Debug, ValueEnum, PartialEq, Eq)]
@@ -261,11 +297,12 @@ pub fn try_main(args: &[String], out: &mut dyn Write) -> Result<(), CliError> {
             let opts = ReportOptions::checked(!a.no_series || a.format == Format::Csv, a.decimate, a.spectra)
                 .map_err(|e| CliError::Usage(format!("--{}: {}", e.path, e.rule)))?;
             let rep = ridelab_model::sim::report_against(&scenario, &modes, opts, measured.as_ref())?;
+            // Implausible values ran, and are said (the report carries them too).
+            for w in &rep.warnings {
+                eprintln!("warning: {w}");
+            }
             match a.format {
-                Format::Json => {
-                    serde_json::to_writer_pretty(&mut *out, &rep).map_err(std::io::Error::other)?;
-                    writeln!(out)?;
-                }
+                Format::Json => a.json.write(out, &rep)?,
                 Format::Csv => write_csv(out, &rep)?,
                 Format::SpectraCsv => out.write_all(ridelab_model::spectrum::csv(&rep.spectra).as_bytes())?,
             }
@@ -312,10 +349,7 @@ fn robust(a: RobustArgs, out: &mut dyn Write) -> Result<(), CliError> {
         eprintln!();
     }
     match a.format {
-        RobustFormat::Json => {
-            serde_json::to_writer_pretty(&mut *out, &rep).map_err(std::io::Error::other)?;
-            writeln!(out)?;
-        }
+        RobustFormat::Json => a.json.write(out, &rep)?,
         RobustFormat::Table => {
             writeln!(
                 out,
@@ -409,10 +443,7 @@ fn tune(a: TuneArgs, out: &mut dyn Write) -> Result<(), CliError> {
         );
     }
     match a.format {
-        RobustFormat::Json => {
-            serde_json::to_writer_pretty(&mut *out, &result).map_err(std::io::Error::other)?;
-            writeln!(out)?;
-        }
+        RobustFormat::Json => a.json.write(out, &result)?,
         RobustFormat::Table => out.write_all(ridelab_tune::front_markdown(&result).as_bytes())?,
     }
     Ok(())
@@ -445,9 +476,7 @@ fn calibrate(a: CalibrateArgs, out: &mut dyn Write) -> Result<(), CliError> {
     if !quiet {
         eprintln!();
     }
-    serde_json::to_writer_pretty(&mut *out, &result).map_err(std::io::Error::other)?;
-    writeln!(out)?;
-    Ok(())
+    a.json.write(out, &result)
 }
 
 /// The report's series as one CSV table (see [`ridelab_model::sim::report_csv`]).

@@ -203,6 +203,10 @@ impl IntoResponse for ApiError {
         if let ApiError::Limit { path, detail } = &self {
             errors.push(ProblemField { path: path.clone(), rule: detail.clone() });
         }
+        // A failed run is the scenario's: what failed, where a harness reads every error.
+        if let ApiError::RunFailed(why) = &self {
+            errors.push(ProblemField { path: "scenario".into(), rule: format!("the simulation failed: {why}") });
+        }
         let problem = Problem {
             kind: format!("/problems/{}", self.slug()),
             title: status.canonical_reason().unwrap_or("error").to_string(),

@@ -46,7 +46,20 @@ where
             }
         }
         let source = from_value(serde_json::Value::Object(source))?;
-        let options = from_value(serde_json::Value::Object(obj))?;
+        // The options' unknown-field message lists the options' fields; the body takes the
+        // source's too: say every accepted field.
+        let options = from_value(serde_json::Value::Object(obj)).map_err(|e| match e {
+            ApiError::Invalid(mut errs) => {
+                for f in &mut errs {
+                    if let Some(listed) = f.rule.find("expected one of ").map(|i| i + "expected one of ".len()) {
+                        let extra: Vec<String> = ScenarioSource::FIELDS.iter().map(|n| format!("`{n}`")).collect();
+                        f.rule = format!("{}{}, {}", &f.rule[..listed], &f.rule[listed..], extra.join(", "));
+                    }
+                }
+                ApiError::Invalid(errs)
+            }
+            e => e,
+        })?;
         Ok(ApiSourced(source, options))
     }
 }
@@ -101,7 +114,16 @@ fn from_value<T: DeserializeOwned>(value: serde_json::Value) -> Result<T, ApiErr
     serde_path_to_error::deserialize(value).map_err(|e| {
         let path = e.path().to_string();
         let path = if path == "." { String::new() } else { path };
-        ApiError::field(path, ridelab_model::validate::plain_words(&e.into_inner().to_string()))
+        let rule = ridelab_model::validate::plain_words(&e.into_inner().to_string());
+        // An unknown field's error is the field's own: its path names it, as sent.
+        let unknown =
+            rule.strip_prefix("unknown field `").and_then(|r| r.split_once('`')).map(|(name, _)| name.to_string());
+        let path = match unknown {
+            Some(name) if path.is_empty() => name,
+            Some(name) if path != name && !path.ends_with(&format!(".{name}")) => format!("{path}.{name}"),
+            _ => path,
+        };
+        ApiError::field(path, rule)
     })
 }
 

@@ -43,12 +43,30 @@ impl ScenarioSource {
         if self.scenario.as_ref().is_some_and(|v| !v.is_object()) {
             return Err(ApiError::field(format!("{prefix}scenario").trim_start_matches('.'), "must be a JSON object"));
         }
-        let given = self.scenario.is_some() as u8 + self.scenario_id.is_some() as u8 + self.preset.is_some() as u8;
-        if given != 1 {
-            return Err(ApiError::field(
-                prefix.trim_end_matches('.'),
-                "give exactly one of `scenario`, `scenario_id` or `preset`",
-            ));
+        // Exactly one source: none given names `preset` (the usual one); several, each sent.
+        let sent: Vec<&str> = [
+            ("scenario", self.scenario.is_some()),
+            ("scenario_id", self.scenario_id.is_some()),
+            ("preset", self.preset.is_some()),
+        ]
+        .into_iter()
+        .filter_map(|(name, given)| given.then_some(name))
+        .collect();
+        if sent.len() != 1 {
+            let rule = "give exactly one of `scenario`, `scenario_id` or `preset`";
+            return Err(ApiError::Invalid(if sent.is_empty() {
+                vec![ridelab_model::FieldError {
+                    path: format!("{prefix}preset"),
+                    rule: format!("{rule} (none was given)"),
+                }]
+            } else {
+                sent.iter()
+                    .map(|name| ridelab_model::FieldError {
+                        path: format!("{prefix}{name}"),
+                        rule: format!("{rule} (sent: {})", sent.join(", ")),
+                    })
+                    .collect()
+            }));
         }
         if self.revision.is_some() && self.scenario_id.is_none() {
             return Err(ApiError::field(format!("{prefix}revision"), "needs `scenario_id`"));

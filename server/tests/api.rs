@@ -923,12 +923,12 @@ async fn a_requests_cost_is_checked_before_anything_is_allocated() {
     let (st, _, _) = call(&app, "POST", "/api/batches", Some(body)).await;
     assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY);
     // 600 s at dt = 1e-5: 6e7 plant steps, refused by the step limit (it reserved 6.7 GB).
-    let body = json!({"preset": "case1", "series": false, "set": {"sim.duration": 600, "sim.dt": 1e-5, "sim.output_dt": 1e-5}});
+    let body = json!({"preset": "case1", "modes": ["none"], "series": false, "set": {"sim.duration": 600, "sim.dt": 1e-5, "sim.output_dt": 1e-5}});
     let (st, _, v) = call(&app, "POST", "/api/runs", Some(body)).await;
     assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY, "{v}");
     assert!(v["detail"].as_str().unwrap().contains("plant steps"), "{v}");
     // Series that would be too many samples: refused, and allowed without series.
-    let body = json!({"preset": "case1", "set": {"sim.duration": 600, "sim.dt": 0.0005, "sim.output_dt": 0.0005}});
+    let body = json!({"preset": "case1", "modes": ["none"], "set": {"sim.duration": 600, "sim.dt": 0.0005, "sim.output_dt": 0.0005}});
     let (st, _, v) = call(&app, "POST", "/api/runs", Some(body)).await;
     assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY, "{v}");
     assert!(v["detail"].as_str().unwrap().contains("output samples"), "{v}");
@@ -2195,7 +2195,7 @@ async fn clients_that_do_not_read_their_answers_cannot_pile_them_up() {
     let mut lazy = Vec::new();
     for i in 0..24 {
         // Distinct requests (no shared computation), each just under the sample limit.
-        let body = json!({"preset": "case1", "set": {"sim.duration": 9.99 - 0.01 * i as f64, "sim.dt": 1e-5, "sim.output_dt": 1e-5}})
+        let body = json!({"preset": "case1", "modes": ["none"], "set": {"sim.duration": 9.99 - 0.01 * i as f64, "sim.dt": 1e-5, "sim.output_dt": 1e-5}})
             .to_string();
         let mut s = tokio::net::TcpStream::connect(served.addr).await.unwrap();
         s.write_all(
@@ -2872,4 +2872,57 @@ async fn event_streams_number_their_events_and_resume_after_the_last_seen() {
     // Back after the end: the end again (its outcome), nothing else.
     let again = events(Some("10")).await;
     assert_eq!(again.matches("event:").count(), 1, "{again}");
+}
+
+#[tokio::test]
+async fn a_precharge_in_bar_runs_with_a_warning_naming_the_field() {
+    let app = api(state());
+    let body = json!({"preset": "case1", "series": false, "set": {"sim.duration": 2.0, "prc.precharge": 40}});
+    let (st, _, v) = call(&app, "POST", "/api/runs", Some(body)).await;
+    assert_eq!(st, StatusCode::OK, "{v}");
+    let w = &v["warnings"];
+    assert_eq!(w.as_array().map(Vec::len), Some(1), "{w}");
+    assert_eq!((w[0]["path"].as_str(), w[0]["value"].as_f64()), (Some("prc.precharge"), Some(40.0)));
+    assert!(w[0]["rule"].as_str().unwrap().contains("Pa"), "{w}");
+    // Every mode ran (the default: all of them), and the plausible run has no warnings.
+    assert_eq!(v["results"].as_object().unwrap().len(), 3, "{}", v["results"]);
+    let (_, _, v) = call(&app, "POST", "/api/runs", Some(json!({"preset": "case1", "series": false}))).await;
+    assert!(v.get("warnings").is_none(), "{v}");
+    // The warning is in the document's Report.
+    let doc = ridelab_server::routes::meta::document();
+    assert!(doc["components"]["schemas"]["Report"]["properties"]["warnings"].is_object());
+}
+
+#[tokio::test]
+async fn errors_name_the_fields_sent_and_list_every_accepted_field() {
+    let app = api(state());
+    let paths = |v: &Value| -> Vec<String> {
+        v["errors"].as_array().unwrap().iter().map(|e| e["path"].as_str().unwrap().to_string()).collect()
+    };
+    // An unknown field: its own path, and every field the body takes (the source's too).
+    let body = json!({"preset": "case1", "mode": "arc", "parameters": [], "runs": []});
+    let (st, _, v) = call(&app, "POST", "/api/runs", Some(body)).await;
+    assert_eq!((st, paths(&v)), (StatusCode::UNPROCESSABLE_ENTITY, vec!["mode".to_string()]), "{v}");
+    let rule = v["errors"][0]["rule"].as_str().unwrap();
+    for f in
+        ["modes", "series", "decimate", "measured", "spectra", "scenario", "scenario_id", "revision", "preset", "set"]
+    {
+        assert!(rule.contains(&format!("`{f}`")), "{f} missing from: {rule}");
+    }
+    // Two sources: each sent one named; none: `preset`.
+    let (_, _, v) = call(&app, "POST", "/api/runs", Some(json!({"preset": "case1", "scenario": {}}))).await;
+    assert_eq!(paths(&v), ["scenario", "preset"], "{v}");
+    let (_, _, v) = call(&app, "POST", "/api/runs", Some(json!({"modes": ["arc"]}))).await;
+    assert_eq!(paths(&v), ["preset"], "{v}");
+    // A cross-field rule broken by the field sent blames the field sent, not the others.
+    let (_, _, v) = call(&app, "POST", "/api/runs", Some(json!({"preset": "case1", "set": {"sim.dt": 0.01}}))).await;
+    assert!(paths(&v).iter().all(|p| p == "set.sim.dt"), "{v}");
+    assert!(v["errors"][1]["rule"].as_str().unwrap().contains("arc.sample_time"), "the other field is still said: {v}");
+    let (_, _, v) = call(&app, "POST", "/api/runs", Some(json!({"scenario": {"sim": {"dt": 0.01}}}))).await;
+    assert!(paths(&v).iter().all(|p| p == "scenario.sim.dt"), "{v}");
+    // A run that fails: 422 run-failed with an `errors` entry too.
+    let body = json!({"preset": "case1", "modes": ["prc"], "series": false, "set": {"prc.precharge": 50e5}});
+    let (st, _, v) = call(&app, "POST", "/api/runs", Some(body)).await;
+    assert_eq!((st, v["type"].as_str().unwrap()), (StatusCode::UNPROCESSABLE_ENTITY, "/problems/run-failed"), "{v}");
+    assert_eq!(paths(&v), ["scenario"], "{v}");
 }

@@ -347,3 +347,46 @@ fn run_adds_spectra_and_the_daily_exposure_when_asked() {
 fn samples(duration: f64) -> usize {
     (duration / ridelab_model::scenario::Sim::default().output_dt).round() as usize + 1
 }
+
+#[test]
+fn json_is_compact_off_a_terminal_or_when_asked_and_pretty_when_asked() {
+    let args = ["run", "--preset", "case1", "--set", "sim.duration=1", "--no-series"];
+    // The tests' stdout is not a terminal: compact by default, one line.
+    let plain = cli(&args).unwrap();
+    let compact = cli(&[&args[..], &["--compact"]].concat()).unwrap();
+    let pretty = cli(&[&args[..], &["--pretty"]].concat()).unwrap();
+    assert_eq!(plain, compact);
+    assert_eq!(compact.lines().count(), 1, "one line");
+    assert!(pretty.lines().count() > 50 && pretty.len() > compact.len() * 5 / 4, "indented");
+    let (a, b): (serde_json::Value, serde_json::Value) =
+        (serde_json::from_str(&compact).unwrap(), serde_json::from_str(&pretty).unwrap());
+    assert_eq!(a, b, "the same report");
+    assert!(cli(&[&args[..], &["--compact", "--pretty"]].concat()).is_err(), "one or the other");
+}
+
+#[test]
+fn every_surface_runs_the_same_modes_when_none_are_named() {
+    let out = cli(&["run", "--preset", "case1", "--set", "sim.duration=1", "--no-series"]).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let ran: Vec<&str> = v["results"].as_object().unwrap().keys().map(String::as_str).collect();
+    let default: Vec<&str> = ridelab_model::Mode::DEFAULT.iter().map(|m| m.name()).collect();
+    let mut sorted = default.clone();
+    sorted.sort_unstable();
+    assert_eq!(ran, sorted, "the CLI's default is Mode::DEFAULT");
+    assert_eq!(default, ["none", "arc", "prc"], "the comparison");
+}
+
+#[test]
+fn an_implausible_value_runs_and_the_report_says_so() {
+    let out = cli(&["run", "--preset", "case1", "--set", "sim.duration=1", "--set", "prc.precharge=40", "--no-series"])
+        .unwrap();
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let w = &v["warnings"];
+    assert_eq!(w.as_array().map(Vec::len), Some(1), "{w}");
+    assert_eq!((w[0]["path"].as_str(), w[0]["value"].as_f64()), (Some("prc.precharge"), Some(40.0)));
+    assert!(w[0]["rule"].as_str().unwrap().contains("plausible"), "{w}");
+    // PRC ran on 40 Pa: figures, not an error (the warning is the point).
+    assert!(v["results"]["prc"]["metrics"]["cabin_acc_rms"].as_f64().unwrap() > 0.0);
+    let out = cli(&["run", "--preset", "case1", "--set", "sim.duration=1", "--no-series"]).unwrap();
+    assert!(!out.contains("\"warnings\""), "a plausible scenario carries none");
+}

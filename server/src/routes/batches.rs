@@ -17,7 +17,7 @@ use serde_json::{json, Value};
 use std::collections::BTreeMap;
 
 fn default_modes() -> Vec<Mode> {
-    Mode::ALL.to_vec()
+    Mode::DEFAULT.to_vec()
 }
 
 #[derive(Debug, Deserialize, schemars::JsonSchema)]

@@ -11,7 +11,7 @@ use serde::Deserialize;
 use std::sync::Arc;
 
 fn default_modes() -> Vec<Mode> {
-    vec![Mode::None]
+    Mode::DEFAULT.to_vec()
 }
 fn yes() -> bool {
     true
@@ -23,7 +23,7 @@ fn one() -> usize {
 #[derive(Debug, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RunOptions {
-    /// Modes to run (default ["none"]).
+    /// Modes to run (default: every mode, `Mode::DEFAULT`).
     #[serde(default = "default_modes")]
     pub modes: Vec<Mode>,
     /// Include the series (default true, as `ridelab run`).

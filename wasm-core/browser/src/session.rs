@@ -258,6 +258,7 @@ impl Session {
             reductions: BTreeMap::new(),
             measured: BTreeMap::new(),
             spectra: BTreeMap::new(),
+            warnings: Vec::new(),
         };
         sim::report_csv(&rep)
     }

@@ -14,6 +14,7 @@ pub mod series;
 pub mod tunables;
 
 // What a run is given: the scenario, its presets and their validation.
+pub mod plausible;
 pub mod presets;
 pub mod scenario;
 pub mod validate;

@@ -80,6 +80,9 @@ pub const MODES: [ModeInfo; 3] = [
 
 impl Mode {
     pub const ALL: [Mode; 3] = [Mode::None, Mode::Arc, Mode::Prc];
+    /// The modes a run, batch or study runs when none are named, on every surface (CLI, API,
+    /// Python, Ray): all three, the comparison that is the point of a run.
+    pub const DEFAULT: [Mode; 3] = Mode::ALL;
     pub fn info(self) -> &'static ModeInfo {
         // MODES lists the modes in declaration order (tested).
         &MODES[self as usize]

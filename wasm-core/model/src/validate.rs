@@ -502,18 +502,60 @@ fn resolve_json(
         return Err(ResolveError { errors: unset.into_iter().map(|f| (Origin::Override, f)).collect() });
     }
     scenario_from_value(v).map_err(|e| {
-        let by_override = |path: &str| {
-            overrides
-                .iter()
-                .any(|(o, _)| path == o || path.strip_prefix(o.as_str()).is_some_and(|r| r.starts_with(['.', '['])))
+        let under = |path: &str, given: &str| {
+            path == given
+                || path.strip_prefix(given).is_some_and(|r| r.starts_with(['.', '[']))
+                || given.strip_prefix(path).is_some_and(|r| r.starts_with(['.', '[']))
         };
-        ResolveError {
-            errors: e
-                .errors
-                .into_iter()
-                .map(|f| (if by_override(&f.path) { Origin::Override } else { Origin::Patch }, f))
-                .collect(),
+        let by_override = |path: &str| overrides.iter().any(|(o, _)| under(path, o));
+        // What the request gave: the overrides' paths and the patch's leaves.
+        let mut sent: Vec<String> = overrides.iter().map(|(o, _)| o.clone()).collect();
+        if let Some(p) = patch {
+            leaves(p, "", &mut sent);
         }
+        let was_sent = |path: &str| sent.iter().any(|g| under(path, g));
+        let mut errors: Vec<(Origin, FieldError)> = Vec::new();
+        for f in e.errors {
+            // A rule between two fields (a multiple of sim.dt) broken by the one sent is the
+            // sent one's error: the request did not name the other.
+            let f = match sent.iter().find(|g| !was_sent(&f.path) && names(&f.rule, g)) {
+                Some(g) => FieldError {
+                    path: g.clone(),
+                    rule: format!("makes {} (not sent) break its rule: {}", f.path, f.rule),
+                },
+                None => f,
+            };
+            let origin = if by_override(&f.path) { Origin::Override } else { Origin::Patch };
+            if !errors.iter().any(|(_, e)| *e == f) {
+                errors.push((origin, f));
+            }
+        }
+        // A field's own rule before what it makes others break.
+        errors.sort_by_key(|(_, f)| f.rule.starts_with("makes "));
+        ResolveError { errors }
+    })
+}
+
+/// The dotted paths of a JSON object's leaves (arrays are leaves: a point is one field).
+fn leaves(v: &serde_json::Value, at: &str, out: &mut Vec<String>) {
+    match v.as_object() {
+        Some(m) if !m.is_empty() => {
+            for (k, x) in m {
+                leaves(x, &if at.is_empty() { k.clone() } else { format!("{at}.{k}") }, out);
+            }
+        }
+        _ if !at.is_empty() => out.push(at.to_string()),
+        _ => {}
+    }
+}
+
+/// Whether a rule's words name the field `path` (as a whole word: `sim.dt`, not `sim.dtx`).
+fn names(rule: &str, path: &str) -> bool {
+    rule.match_indices(path).any(|(i, _)| {
+        let after = rule[i + path.len()..].chars().next();
+        let before = rule[..i].chars().next_back();
+        let part = |c: Option<char>| c.is_some_and(|c| c.is_alphanumeric() || c == '_' || c == '.' || c == '[');
+        !part(after) && !part(before)
     })
 }
 

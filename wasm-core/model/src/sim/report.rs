@@ -30,6 +30,10 @@ pub struct Report {
     /// When asked for: each mode's cab-acceleration spectra and daily exposure.
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub spectra: BTreeMap<Mode, crate::spectrum::Spectra>,
+    /// The scenario's values outside their plausible ranges ([`crate::plausible`]): accepted
+    /// and run, but most likely a unit slip.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub warnings: Vec<crate::plausible::Warning>,
 }
 
 /// Options of a report.
@@ -220,6 +224,7 @@ pub fn assemble(s: &Scenario, parts: Vec<(Mode, ModePart)>) -> Report {
         reductions: red,
         measured: fits,
         spectra,
+        warnings: crate::plausible::warnings(s),
     }
 }
 

@@ -1049,6 +1049,19 @@ async fn typed_values_are_checked_by_the_core_and_refused_at_the_field(c: &Clien
     .await;
     wait_ready(c).await;
     assert_eq!(card(c, "cabin_acc_rms", "arc").await, arc_before);
+    // Valid but implausible (5 s typed for a filter of milliseconds): run, and said under the
+    // status bar, by the core's plausibility table; gone when the value is plausible again.
+    let shown = || async { js(c, "return document.getElementById('warnings-box').hidden").await == Value::Bool(false) };
+    assert!(!shown().await, "a plausible scenario shows no warning");
+    type_value(c, "s-arc-filter_tau", "5", ENTER).await;
+    wait_ready(c).await;
+    assert!(shown().await, "the implausible value is said");
+    let said = text(c, "warnings").await;
+    assert!(said.contains("arc.filter_tau = 5") && said.contains("plausible"), "{said}");
+    type_value(c, "s-arc-filter_tau", "0.001", ENTER).await;
+    wait_ready(c).await;
+    assert!(!shown().await, "gone with the slip");
+    assert_eq!(card(c, "cabin_acc_rms", "arc").await, arc_before);
     assert_eq!(errors(c).await, Vec::<String>::new());
 }
 

@@ -1,9 +1,9 @@
 // The model (wasm-core, web/pkg) and the tables every view is built from: modes, metrics and
 // tunables come from the core's one table each (modes::MODES, metrics::METRICS,
 // tunables::TUNABLES), never from a second copy here.
-import init, { presetsJson, modesJson, metricsJson, tunablesJson, comfortJson, comfort, modelVersion, Session, drawSweep, drawRobust, drawFront, objectivesJson, sweepValues, formatNumber, signalsJson, chartsJson, minGainMarginDb, tuneDefaultsJson, choicesJson, checkScenario, seriesJson, sweepGainMargins } from "../pkg/ridelab_browser.js";
+import init, { presetsJson, modesJson, metricsJson, tunablesJson, comfortJson, comfort, modelVersion, Session, drawSweep, drawRobust, drawFront, objectivesJson, sweepValues, formatNumber, signalsJson, chartsJson, minGainMarginDb, tuneDefaultsJson, choicesJson, checkScenario, seriesJson, sweepGainMargins, plausibilityJson } from "../pkg/ridelab_browser.js";
 
-export { checkScenario, sweepGainMargins, Session, drawSweep, drawRobust, drawFront, objectivesJson, tuneDefaultsJson, modelVersion, comfort, sweepValues };
+export { checkScenario, plausibilityJson, sweepGainMargins, Session, drawSweep, drawRobust, drawFront, objectivesJson, tuneDefaultsJson, modelVersion, comfort, sweepValues };
 
 // A number as the page shows it, `digits` after the point (the core's one rule, as the charts'
 // ticks): "7.94e-8", "1.235", "–" when not finite.

@@ -5,7 +5,8 @@
 // too large for that (a long run) goes to the worker whole, so the page never freezes. Inputs
 // that arrive while a run computes are coalesced into one run of the latest state.
 import { state, update } from "./state.js";
-import { setStatus, showError } from "./status.js";
+import { setStatus, showError, setWarnings } from "./status.js";
+import { plausibilityJson } from "./model.js";
 
 // Work up to which an update runs on the page (modes to re-run × run duration, simulated s).
 // Measured run times would be a worse guide: a cold first run, or a slow run in the worker,
@@ -245,6 +246,11 @@ function report(summary, ms, where, drawMs) {
   if (failed.length) {
     setStatus(failed.map((m) => `${names[m]}: ${summary.results[m].error}`).join(" · "), true);
     return;
+  }
+  try {
+    setWarnings(JSON.parse(plausibilityJson(JSON.stringify(state.scenario))));
+  } catch {
+    setWarnings([]);
   }
   const re = summary.recomputed.length ? `re-ran ${summary.recomputed.map((m) => names[m]).join(", ")}` : "reused every run";
   const place = { worker: " (in the background)", split: " (on the page and in the background at once)" }[where] ?? "";

@@ -24,3 +24,25 @@ export function showError(e) {
   }
   setStatus(text, true);
 }
+
+// The scenario's implausible values (the core's plausibility table: accepted, most likely a
+// unit slip), listed under the status bar; said once when the list changes.
+let shownWarnings = "";
+export function setWarnings(list) {
+  const box = document.getElementById("warnings");
+  if (!box) return;
+  const text = list.map((w) => `${w.path} = ${w.value}: ${w.rule}`).join("\n");
+  if (text === shownWarnings) return;
+  shownWarnings = text;
+  box.replaceChildren(
+    ...list.map((w) => {
+      const li = document.createElement("li");
+      const b = document.createElement("b");
+      b.textContent = `${w.path} = ${w.value}`;
+      li.append(b, ` ${w.rule}`);
+      return li;
+    }),
+  );
+  box.parentElement.hidden = list.length === 0;
+  if (list.length) announce(`Check: ${list.map((w) => `${w.path} = ${w.value} is implausible`).join("; ")}`);
+}

@@ -248,6 +248,14 @@ pub fn check_scenario(scenario_json: &str) -> Result<(), JsValue> {
     parse_scenario(scenario_json).map(|_| ()).map_err(invalid)
 }
 
+/// A scenario's values outside their plausible ranges ([`ridelab_model::plausible`], what a
+/// report's `warnings` holds): JSON `[{"path", "rule", "value"}]`.
+#[wasm_bindgen(js_name = plausibilityJson)]
+pub fn plausibility_json(scenario_json: &str) -> Result<String, JsValue> {
+    let s = parse_scenario(scenario_json).map_err(invalid)?;
+    Ok(json(&ridelab_model::plausible::warnings(&s)))
+}
+
 /// The series the signal chart offers ([`charts::signals`]): JSON `[{"name", "unit", "title"}]`.
 #[wasm_bindgen(js_name = seriesJson)]
 pub fn series_json() -> String {

@@ -1,7 +1,7 @@
 """A 10 000-variant sweep on Ray, plotted with matplotlib: case 1's cab-acceleration change
 under ARC against no control, over the payload and the filter gain K_f.
 
-    pip install "target/wheels/ridelab-*.whl[ray]" matplotlib
+    pip install "$(ls target/wheels/release/ridelab-*.whl)[ray]" matplotlib
     python python/examples/ray_sweep.py [out.png] [--address ADDRESS]
 
 Without --address a local Ray cluster is started on this machine's cores; with it

@@ -1,26 +1,36 @@
 """RideLab: a wheel loader's ride control simulated (no control, ARC, PRC), from Python.
 
 The same model as the `ridelab` CLI, the server and the browser (Rust, ridelab-model), with
-the same scenarios, overrides, metrics and errors. SI units throughout (pressures in Pa,
-gauge), angles in degrees where a name says so; docs/model.md has every equation and unit.
+the same scenarios, overrides, metrics, defaults and errors. SI units throughout (pressures in
+Pa, gauge), angles in degrees where a name says so; docs/model.md has every equation and unit.
 
     >>> import ridelab
-    >>> rep = ridelab.run(preset="case1", modes=["none", "arc"])
+    >>> rep = ridelab.run(preset="case1")          # every mode: none, arc, prc
     >>> rep.reductions["arc"]["cabin_acc_rms"]      # % against no control
     >>> rep.series["arc"]["cabin_acc"]              # a NumPy array, m/s²
+    >>> rep.to_dataframe("arc")                     # the series, indexed by time (pandas)
+    >>> rows = ridelab.batch(sweep=[{"path": "arc.kp", "values": [30, 50, 70]}], as_frame=True)
+
+Long calls (`batch`, `robust`, `tune`) take `progress=True` (a tqdm bar when tqdm is
+installed, else a line on stderr) or a callable `progress(done, total)`, and stop within a
+second on Ctrl-C (KeyboardInterrupt).
 """
 
 from __future__ import annotations
 
+import html
 import json
-from typing import Any, Dict, Iterable, List, Mapping, Optional, Sequence
+import sys
+import warnings as _warnings
+from typing import Any, Callable, Dict, Iterable, List, Mapping, Optional, Sequence, Union
 
 import numpy as np
 
 from . import _native
 
 __all__ = [
-    "MODEL_VERSION", "Report", "ScenarioError", "RunError", "run", "batch", "expand", "robust", "tune", "presets", "tunables", "modes", "metrics",
+    "MODEL_VERSION", "MODES", "DEFAULT_MODES", "Report", "ScenarioError", "RunError", "ImplausibleValueWarning",
+    "run", "batch", "expand", "robust", "tune", "presets", "tunables", "modes", "metrics",
 ]
 
 #: The model's version: changes whenever results can change.
@@ -29,10 +39,23 @@ MODEL_VERSION: str = _native.model_version()
 #: Every mode's name, in the model's table order.
 MODES = tuple(m["name"] for m in json.loads(_native.modes_json()))
 
+#: The modes run when none are named: the same on every surface (CLI, API, Python, Ray).
+DEFAULT_MODES = tuple(json.loads(_native.default_modes_json()))
+
+#: What `progress` takes: None (quiet), True (a tqdm bar, or a line on stderr), or a callable
+#: `progress(done, total)`.
+Progress = Union[None, bool, Callable[[int, int], Any]]
+
 
 class ScenarioError(ValueError):
-    """A scenario, override or option breaks a rule. `errors` lists each as {"path", "rule"},
-    the same paths and rules as the API's problem+json (e.g. `set.sim.dt: must be > 0`)."""
+    """A scenario, override or option breaks a rule.
+
+    Attributes
+    ----------
+    errors : list of dict
+        Each broken rule as ``{"path", "rule"}``: the same paths and rules as the API's
+        problem+json (e.g. ``set.sim.dt: must be between 0.00001 and 0.002``).
+    """
 
     def __init__(self, message: str, errors: List[Dict[str, str]]):
         super().__init__(message)
@@ -43,9 +66,14 @@ class RunError(RuntimeError):
     """A simulation failed (numerical blow-up, a piston far past its stroke): never NaNs."""
 
 
-def _call(f, *args):
+class ImplausibleValueWarning(UserWarning):
+    """A value outside its plausible range (most likely a unit slip, e.g. a precharge of 40
+    meant in bar but read as 40 Pa): the run is made and the report's `warnings` list it."""
+
+
+def _call(f, *args, **kwargs):
     try:
-        return f(*args)
+        return f(*args, **kwargs)
     except _native.ScenarioError as e:
         message, errors = e.args
         raise ScenarioError(message, json.loads(errors)) from None
@@ -58,10 +86,71 @@ def _source(scenario: Optional[Mapping[str, Any]], preset: Optional[str], set: O
     return (json.dumps({"scenario": scenario, "preset": preset, "set": dict(set or {})}),)
 
 
+def _modes(modes: Optional[Iterable[str]]) -> List[str]:
+    """The modes as a list of names (None: DEFAULT_MODES); a bare string is refused (it would
+    be read letter by letter)."""
+    if modes is None:
+        return list(DEFAULT_MODES)
+    if isinstance(modes, (str, bytes)):
+        raise TypeError(
+            f"modes must be a list of mode names, e.g. [{modes!r}] or {list(MODES)!r}; got the string {modes!r}"
+        )
+    return list(modes)
+
+
+def _progress(progress: Progress, what: str) -> Optional[Callable[[int, int], None]]:
+    """The native calls' progress callback: None, the caller's, or a bar (tqdm when installed,
+    else a line on stderr) closed at the end."""
+    if progress is None or progress is False:
+        return None
+    if callable(progress):
+        return progress
+    try:
+        from tqdm.auto import tqdm
+    except ImportError:
+        tqdm = None
+    state: Dict[str, Any] = {}
+
+    def report(done: int, total: int) -> None:
+        if tqdm is not None:
+            bar = state.get("bar")
+            if bar is None:
+                bar = state["bar"] = tqdm(total=total, desc=what, unit="run" if what == "batch" else "")
+            bar.total = total
+            bar.update(done - bar.n)
+            if done >= total:
+                bar.close()
+        else:
+            print(f"\r{what}: {done} of {total}", end="\n" if done >= total else "", file=sys.stderr, flush=True)
+
+    return report
+
+
+def _frame(rows: List[Dict[str, Any]]):
+    """Batch rows as a pandas DataFrame: variant, mode, each override, each metric, error."""
+    try:
+        import pandas as pd
+    except ImportError:
+        raise ImportError("as_frame=True needs pandas: pip install pandas (or the ridelab[ray] extra)") from None
+    flat = [
+        {"variant": r["variant"], "mode": r["mode"], **r["overrides"], **(r["metrics"] or {}), "error": r["error"]}
+        for r in rows
+    ]
+    return pd.DataFrame(flat)
+
+
 class Report:
-    """A run's report: `json` is what `ridelab run --no-series` prints (model_version, scenario,
-    units, results per mode with metrics, reductions); `series[mode][column]` the output series as
-    NumPy float64 arrays (units in `units`)."""
+    """A run's report.
+
+    Attributes
+    ----------
+    json : dict
+        What ``ridelab run --no-series`` prints: model_version, scenario, units, results per
+        mode with metrics, reductions, warnings.
+    series : dict of dict of numpy.ndarray
+        ``series[mode][column]``: the output series as float64 arrays (units in `units`; the
+        time base is ``series[mode]["t"]``, s).
+    """
 
     def __init__(self, text: str, columns: Sequence[tuple]):
         self.json: Dict[str, Any] = json.loads(text)
@@ -81,7 +170,13 @@ class Report:
 
     @property
     def units(self) -> Dict[str, str]:
+        """Each series' unit."""
         return self.json["units"]
+
+    @property
+    def modes(self) -> List[str]:
+        """The modes run, in the report's order."""
+        return list(self.json["results"])
 
     @property
     def metrics(self) -> Dict[str, Dict[str, float]]:
@@ -93,31 +188,161 @@ class Report:
         """Per controlled mode (when no control ran), each metric's change against no control, %."""
         return self.json.get("reductions", {})
 
+    @property
+    def warnings(self) -> List[Dict[str, Any]]:
+        """The scenario's values outside their plausible ranges, each ``{"path", "rule", "value"}``."""
+        return self.json.get("warnings", [])
+
+    def to_dataframe(self, mode: Optional[str] = None):
+        """The series as a pandas DataFrame indexed by time.
+
+        Parameters
+        ----------
+        mode : str, optional
+            One mode's series (columns: the series' names). None: every mode's, the columns a
+            MultiIndex (mode, series).
+
+        Returns
+        -------
+        pandas.DataFrame
+            Indexed by ``t`` (s); units in `units`.
+
+        Raises
+        ------
+        ValueError
+            The report has no series (run with ``series=False``), or not of `mode`.
+        ImportError
+            pandas is not installed.
+        """
+        try:
+            import pandas as pd
+        except ImportError:
+            raise ImportError("to_dataframe needs pandas: pip install pandas (or the ridelab[ray] extra)") from None
+        if not self.series:
+            raise ValueError("this report has no series: run with series=True")
+        if mode is not None and mode not in self.series:
+            raise ValueError(f"no series of mode {mode!r}; the report has {sorted(self.series)}")
+
+        def one(m: str):
+            cols = self.series[m]
+            index = pd.Index(cols["t"], name="t")
+            return pd.DataFrame({k: v for k, v in cols.items() if k != "t"}, index=index)
+
+        if mode is not None:
+            return one(mode)
+        return pd.concat({m: one(m) for m in self.series}, axis=1, names=["mode", "series"])
+
+    def _cab(self) -> str:
+        parts = []
+        for m, metrics in self.metrics.items():
+            red = self.reductions.get(m, {}).get("cabin_acc_rms")
+            parts.append(f"{m} {metrics['cabin_acc_rms']:.3f} m/s²" + (f" ({red:+.1f} %)" if red is not None else ""))
+        return ", ".join(parts)
+
     def __repr__(self) -> str:
-        return f"Report(modes={list(self.json['results'])}, model_version={self.model_version!r})"
+        warn = f", warnings={len(self.warnings)}" if self.warnings else ""
+        return f"Report(cab RMS: {self._cab()}{warn}, model_version={self.model_version!r})"
+
+    def _repr_html_(self) -> str:
+        """A notebook's view: each metric per mode, with the change against no control."""
+        table = {m["name"]: m for m in json.loads(_native.metrics_json())}
+        modes = self.modes
+        head = "".join(f"<th>{html.escape(m)}</th>" for m in modes)
+        rows = []
+        for name in next(iter(self.metrics.values()), {}):
+            d = table.get(name, {"label": name, "unit": ""})
+            cells = []
+            for m in modes:
+                v = self.metrics[m].get(name)
+                red = self.reductions.get(m, {}).get(name)
+                text = "—" if v is None else f"{v:.4g}"
+                if red is not None:
+                    text += f" <small>({red:+.1f} %)</small>"
+                cells.append(f"<td>{text}</td>")
+            label = html.escape(f"{d['label']} ({d['unit']})" if d.get("unit") else d["label"])
+            rows.append(f"<tr><th style='text-align:left'>{label}</th>{''.join(cells)}</tr>")
+        warn = "".join(
+            f"<p style='color:#92400e'>⚠ {html.escape(w['path'])} = {w['value']}: {html.escape(w['rule'])}</p>"
+            for w in self.warnings
+        )
+        return (
+            f"<div><b>RideLab report</b> (model {html.escape(self.model_version)}){warn}"
+            f"<table><tr><th></th>{head}</tr>{''.join(rows)}</table></div>"
+        )
 
 
 def run(
     scenario: Optional[Mapping[str, Any]] = None,
     *,
     preset: Optional[str] = None,
-    modes: Iterable[str] = MODES,
+    modes: Optional[Iterable[str]] = None,
     set: Optional[Mapping[str, Any]] = None,
     series: bool = True,
 ) -> Report:
-    """Run the scenario (a dict over the defaults) or a preset (default case1) with dotted-path
-    overrides `set` ({"arc.filter_gain": 2e-7}) in each of `modes` (default every mode, `MODES`)."""
-    text, columns = _call(_native.run, *_source(scenario, preset, set), list(modes), series)
-    return Report(text, columns)
+    """Run a scenario in each mode.
+
+    Parameters
+    ----------
+    scenario : dict, optional
+        A scenario (any subset; missing fields take the defaults). Give this or `preset`.
+    preset : str, optional
+        A built-in preset's name (`presets()`); neither: the defaults (case1).
+    modes : list of str, optional
+        The modes to run (`MODES`); default `DEFAULT_MODES`, every mode.
+    set : dict, optional
+        Dotted-path overrides applied last, e.g. ``{"arc.filter_gain": 2e-7}`` (SI).
+    series : bool, default True
+        Keep the output series (`Report.series`, `Report.to_dataframe`).
+
+    Returns
+    -------
+    Report
+        The report `ridelab run` and `POST /api/runs` give, bit for bit.
+
+    Raises
+    ------
+    ScenarioError
+        A field breaks its rule (`errors` names each).
+    RunError
+        The simulation failed.
+    TypeError
+        `modes` is a string, not a list of names.
+
+    Warns
+    -----
+    ImplausibleValueWarning
+        For each value outside its plausible range (the run is still made).
+    """
+    text, columns = _call(_native.run, *_source(scenario, preset, set), _modes(modes), series)
+    rep = Report(text, columns)
+    for w in rep.warnings:
+        _warnings.warn(f"{w['path']} = {w['value']}: {w['rule']}", ImplausibleValueWarning, stacklevel=2)
+    return rep
 
 
 def expand(
     variants: Optional[Sequence[Mapping[str, Any]]] = None, sweep: Optional[Sequence[Mapping[str, Any]]] = None
 ) -> List[Dict[str, Any]]:
-    """A batch's variants as the server's `POST /api/batches` builds them: the explicit
-    `variants` (dicts of dotted-path overrides), or the full factorial of `sweep`'s axes, each
-    {"path", "values": [...]} or {"path", "range": {"start", "stop", "steps", "log"}}, the
-    first axis slowest; neither: one variant with no overrides."""
+    """A batch's variants as the server's `POST /api/batches` builds them.
+
+    Parameters
+    ----------
+    variants : list of dict, optional
+        Explicit variants, each a dict of dotted-path overrides.
+    sweep : list of dict, optional
+        Or the full factorial of these axes, each ``{"path", "values": [...]}`` or
+        ``{"path", "range": {"start", "stop", "steps", "log"}}``, the first axis slowest.
+
+    Returns
+    -------
+    list of dict
+        The variants' overrides; neither given: one variant with none.
+
+    Raises
+    ------
+    ScenarioError
+        An axis breaks its rule, or too many variants.
+    """
     text = _call(
         _native.expand,
         None if variants is None else json.dumps([dict(v) for v in variants]),
@@ -128,24 +353,61 @@ def expand(
 
 def batch(
     variants: Optional[Sequence[Mapping[str, Any]]] = None,
-    modes: Iterable[str] = MODES,
+    modes: Optional[Iterable[str]] = None,
     workers: Optional[int] = None,
     *,
     sweep: Optional[Sequence[Mapping[str, Any]]] = None,
     scenario: Optional[Mapping[str, Any]] = None,
     preset: Optional[str] = None,
     set: Optional[Mapping[str, Any]] = None,
-) -> List[Dict[str, Any]]:
-    """Run every variant (a dict of dotted-path overrides over the base), or the full factorial
-    of `sweep` (see `expand`), in every mode, in parallel in Rust with the GIL released
-    (`workers` threads; None: one per core), four variants at a time in ensemble lanes. Rows
-    {variant, mode, overrides, metrics, error}, as the server's batch stores them."""
+    as_frame: bool = False,
+    progress: Progress = None,
+):
+    """Run every variant of a base scenario in every mode, in parallel in Rust.
+
+    Parameters
+    ----------
+    variants : list of dict, optional
+        Each a dict of dotted-path overrides over the base.
+    modes : list of str, optional
+        Default `DEFAULT_MODES`, every mode.
+    workers : int, optional
+        Threads (None: one per core). The GIL is released while the runs compute, four
+        variants at a time in ensemble lanes.
+    sweep : list of dict, optional
+        Or the full factorial of these axes (see `expand`).
+    scenario, preset, set
+        The base, as for `run`.
+    as_frame : bool, default False
+        Return a pandas DataFrame (columns: variant, mode, each override, each metric, error).
+    progress : None, True or callable, optional
+        True: a bar (tqdm when installed); a callable is called ``progress(done, total)`` with
+        the runs done (variants × modes) as they finish.
+
+    Returns
+    -------
+    list of dict or pandas.DataFrame
+        Rows ``{variant, mode, overrides, metrics, error}``, as the server's batch stores them.
+
+    Raises
+    ------
+    ScenarioError
+        The base or a variant breaks a rule (`errors` names `variants[i]`), before anything runs.
+    KeyboardInterrupt
+        Ctrl-C: the runs stop within a second.
+    """
     if sweep is not None or variants is None:
         variants = expand(variants, sweep)
     text = _call(
-        _native.batch, *_source(scenario, preset, set), json.dumps([dict(v) for v in variants]), list(modes), workers
+        _native.batch,
+        *_source(scenario, preset, set),
+        json.dumps([dict(v) for v in variants]),
+        _modes(modes),
+        workers,
+        progress=_progress(progress, "batch"),
     )
-    return json.loads(text)
+    rows = json.loads(text)
+    return _frame(rows) if as_frame else rows
 
 
 def robust(
@@ -155,26 +417,80 @@ def robust(
     preset: Optional[str] = None,
     set: Optional[Mapping[str, Any]] = None,
     workers: Optional[int] = None,
+    progress: Progress = None,
 ) -> Dict[str, Any]:
-    """A Monte Carlo robustness study (docs/model.md §17) of the base: `spec` is the API's
-    {"samples", "seed", "uncertain", "modes"}; run here in parallel in Rust (`workers`
-    threads; None: one per core). The report as `POST /api/robustness` gives it: per mode and
-    metric the spread (mean, sd, min, p5, p50, p95, max), failures, and how often ARC beats no
-    control and PRC."""
-    return json.loads(_call(_native.robust, *_source(scenario, preset, set), json.dumps(dict(spec)), workers))
+    """A Monte Carlo robustness study of the base (docs/model.md §17).
+
+    Parameters
+    ----------
+    spec : dict
+        The API's ``{"samples", "seed", "uncertain", "modes"}``.
+    scenario, preset, set
+        The base, as for `run`.
+    workers : int, optional
+        Threads (None: one per core).
+    progress : None, True or callable, optional
+        As for `batch`, with the samples done.
+
+    Returns
+    -------
+    dict
+        The report `POST /api/robustness` gives: per mode and metric the spread (mean, sd,
+        min, p5, p50, p95, max), failures, and how often ARC beats no control and PRC.
+
+    Raises
+    ------
+    ScenarioError
+        The spec or a sample's scenario breaks a rule.
+    KeyboardInterrupt
+        Ctrl-C: the study stops within a second.
+    """
+    return json.loads(
+        _call(
+            _native.robust,
+            *_source(scenario, preset, set),
+            json.dumps(dict(spec)),
+            workers,
+            progress=_progress(progress, "robust"),
+        )
+    )
 
 
-def tune(spec: Mapping[str, Any], *, workers: Optional[int] = None) -> Dict[str, Any]:
-    """An auto-tuning (docs/model.md §19): `spec` is the API's `POST /api/tunings` body (the
-    scenario set, the free tunables, objectives, constraints, limits, budget, seed), searched
-    here by CMA-ES over its Chebyshev scalarisations, in parallel in Rust (`workers` threads;
-    None: one per core). The result as `ridelab tune` prints it: the Pareto front (each point's
-    values, objectives and feasibility), the reference, evaluations and termination reasons."""
-    return json.loads(_call(_native.tune, json.dumps(dict(spec)), None, workers))
+def tune(spec: Mapping[str, Any], *, workers: Optional[int] = None, progress: Progress = None) -> Dict[str, Any]:
+    """Auto-tune the controller (docs/model.md §19): CMA-ES over Chebyshev scalarisations.
+
+    Parameters
+    ----------
+    spec : dict
+        The API's `POST /api/tunings` body: the scenario set, the free tunables, objectives,
+        constraints, limits, budget, seed.
+    workers : int, optional
+        Threads (None: one per core).
+    progress : None, True or callable, optional
+        As for `batch`, with the evaluations made of those planned.
+
+    Returns
+    -------
+    dict
+        The result `ridelab tune` prints: the Pareto front (each point's values, objectives and
+        feasibility), the reference, evaluations and termination reasons.
+
+    Raises
+    ------
+    ScenarioError
+        The spec breaks a rule.
+    RunError
+        The reference run failed.
+    KeyboardInterrupt
+        Ctrl-C: the search stops within a second.
+    """
+    return json.loads(
+        _call(_native.tune, json.dumps(dict(spec)), None, workers, progress=_progress(progress, "tune"))
+    )
 
 
 def presets() -> List[Dict[str, str]]:
-    """The built-in scenarios: [{name, description}]."""
+    """The built-in scenarios: ``[{name, description}]``."""
     return json.loads(_native.presets_json())
 
 

@@ -30,7 +30,7 @@ from typing import Any, Callable, Dict, List, Mapping, Optional
 
 import ray
 
-from . import MODES, ScenarioError, _call, _native
+from . import ScenarioError, _call, _modes, _native
 from . import _source as _base
 
 __all__ = ["batch", "robust", "tune", "chunks_for"]
@@ -131,7 +131,7 @@ def batch(
     columns, variants = expanded["columns"], expanded["variants"]
     # Every variant validated before anything runs (ScenarioError naming variants[i]); the
     # modes as they will run (each once, in order).
-    modes = json.loads(_call(_native.batch, *source, json.dumps(variants), list(spec.get("modes") or MODES), 1, 0, True))
+    modes = json.loads(_call(_native.batch, *source, json.dumps(variants), _modes(spec.get("modes")), 1, 0, True))
     if not ray.is_initialized():
         ray.init()
     cpus = int(ray.cluster_resources().get("CPU", 1))

@@ -8,6 +8,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyBytes;
 use ridelab_model::{Mode, ReportOptions, Scenario, ScenarioError};
 use std::collections::BTreeMap;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 create_exception!(
     _native,
@@ -75,6 +76,49 @@ fn modes(list: Vec<String>) -> PyResult<Vec<Mode>> {
     Ok(modes)
 }
 
+/// Run `work` on a thread of its own while this one, holding the GIL every 50 ms, hears
+/// Ctrl-C (a signal raised as KeyboardInterrupt: `cancel` is set, the work stops within its
+/// current runs, and the exception is raised) and calls `progress(done, total)` whenever
+/// `done` moved. The work must look at `cancel` often (every ensemble of runs does).
+fn interruptible<T: Send>(
+    py: Python<'_>,
+    progress: Option<&Bound<'_, PyAny>>,
+    cancel: &AtomicBool,
+    done: &AtomicUsize,
+    total: &AtomicUsize,
+    work: impl FnOnce() -> T + Send,
+) -> PyResult<T> {
+    std::thread::scope(|scope| {
+        let handle = scope.spawn(work);
+        let mut said = None;
+        let stop = |e: PyErr| {
+            cancel.store(true, Ordering::Relaxed);
+            e
+        };
+        loop {
+            py.allow_threads(|| {
+                let t0 = std::time::Instant::now();
+                while !handle.is_finished() && t0.elapsed() < std::time::Duration::from_millis(50) {
+                    std::thread::sleep(std::time::Duration::from_millis(2));
+                }
+            });
+            let now = (done.load(Ordering::Relaxed), total.load(Ordering::Relaxed));
+            if let Some(cb) = progress.filter(|_| said != Some(now)) {
+                said = Some(now);
+                if let Err(e) = cb.call1(now) {
+                    return Err(stop(e));
+                }
+            }
+            if let Err(e) = py.check_signals() {
+                return Err(stop(e));
+            }
+            if handle.is_finished() {
+                return handle.join().map_err(|_| PyRuntimeError::new_err("the computation panicked"));
+            }
+        }
+    })
+}
+
 /// The model's version.
 #[pyfunction]
 fn model_version() -> &'static str {
@@ -95,6 +139,12 @@ fn presets_json() -> String {
 #[pyfunction]
 fn tunables_json() -> String {
     serde_json::to_string(&ridelab_model::tunables::TUNABLES).expect("serializes")
+}
+
+/// The modes run when none are named (`Mode::DEFAULT`, every surface's), as JSON names.
+#[pyfunction]
+fn default_modes_json() -> String {
+    serde_json::to_string(&Mode::DEFAULT.map(|m| m.name())).expect("serializes")
 }
 
 /// The modes table as JSON (name, label, colour, description, cost).
@@ -148,8 +198,9 @@ fn run<'py>(
 /// `first` numbers the variants from there (a chunk of a larger batch: rows and errors carry
 /// the batch's indices); `dry_run` validates every variant and runs nothing: it returns the
 /// modes as they will run (names, each once, in order) as JSON.
+/// `progress(done, total)` hears of the runs done (variants × modes); Ctrl-C stops it.
 #[pyfunction]
-#[pyo3(signature = (source, variants, modes_list, workers, first = 0, dry_run = false))]
+#[pyo3(signature = (source, variants, modes_list, workers, first = 0, dry_run = false, progress = None))]
 #[allow(clippy::too_many_arguments)]
 fn batch(
     py: Python<'_>,
@@ -159,6 +210,7 @@ fn batch(
     workers: Option<usize>,
     first: usize,
     dry_run: bool,
+    progress: Option<Bound<'_, PyAny>>,
 ) -> PyResult<String> {
     let base = resolve(source)?;
     let list = modes(modes_list)?;
@@ -168,6 +220,10 @@ fn batch(
     let mut jobs = Vec::with_capacity(raw.len());
     let json = ridelab_model::VariantBase::new(&base);
     for (i, v) in raw.iter().enumerate() {
+        // A long list takes seconds to validate: Ctrl-C is heard here too.
+        if i % 1024 == 1023 {
+            py.check_signals()?;
+        }
         let i = first + i;
         let over = overrides(&v.to_string(), &format!("variants[{i}]"))?;
         let s = json.apply(&over).map_err(|e| invalid(e.prefixed(&format!("variants[{i}]."))))?;
@@ -181,10 +237,12 @@ fn batch(
     let scenarios: Vec<&ridelab_model::Scenario> = jobs.iter().map(|(_, s)| s).collect();
     let cells: Vec<std::sync::Mutex<Option<serde_json::Value>>> =
         (0..jobs.len() * list.len()).map(|_| std::sync::Mutex::new(None)).collect();
-    py.allow_threads(|| {
+    let (cancel, done, total) = (AtomicBool::new(false), AtomicUsize::new(0), AtomicUsize::new(cells.len()));
+    interruptible(py, progress.as_ref(), &cancel, &done, &total, || {
         pool.install(|| {
-            ridelab_model::sim::run_batch(&scenarios, &list, None, |at, mode, outcomes| {
+            ridelab_model::sim::run_batch(&scenarios, &list, Some(&cancel), |at, mode, outcomes| {
                 let k = list.iter().position(|m| *m == mode).expect("a mode of the batch");
+                done.fetch_add(outcomes.len(), Ordering::Relaxed);
                 for (j, o) in outcomes.into_iter().enumerate() {
                     let (metrics, error) = match o {
                         Ok(m) => (serde_json::to_value(&m).ok(), None),
@@ -195,7 +253,7 @@ fn batch(
                 }
             })
         })
-    });
+    })?;
     let rows: Vec<serde_json::Value> =
         cells.into_iter().map(|c| c.into_inner().unwrap().expect("every run has a row")).collect();
     Ok(serde_json::to_string(&rows).expect("rows serialize"))
@@ -280,15 +338,35 @@ fn robust_summary(source: &str, spec: &str, results: &str) -> PyResult<String> {
 
 /// A whole Monte Carlo study here, in parallel in Rust with the GIL released (`workers`
 /// threads; None: one per core). The report as JSON.
+/// `progress(done, total)` hears of the samples done; Ctrl-C stops it.
 #[pyfunction]
-#[pyo3(signature = (source, spec, workers))]
-fn robust(py: Python<'_>, source: &str, spec: &str, workers: Option<usize>) -> PyResult<String> {
+#[pyo3(signature = (source, spec, workers, progress = None))]
+fn robust(
+    py: Python<'_>,
+    source: &str,
+    spec: &str,
+    workers: Option<usize>,
+    progress: Option<Bound<'_, PyAny>>,
+) -> PyResult<String> {
     let base = resolve(source)?;
     let spec = robust_spec(spec)?;
     let pool = pool(workers)?;
-    let report = py
-        .allow_threads(|| pool.install(|| ridelab_analysis::robust::study(&base, &spec, &|_, _| {})))
-        .map_err(invalid)?;
+    let (cancel, done, total) = (AtomicBool::new(false), AtomicUsize::new(0), AtomicUsize::new(spec.samples));
+    let report = interruptible(py, progress.as_ref(), &cancel, &done, &total, || {
+        pool.install(|| {
+            ridelab_analysis::robust::study_cancellable(
+                &base,
+                &spec,
+                &|d, t| {
+                    done.store(d, Ordering::Relaxed);
+                    total.store(t, Ordering::Relaxed);
+                },
+                Some(&cancel),
+            )
+        })
+    })?
+    .map_err(invalid)?
+    .ok_or_else(|| PyRuntimeError::new_err("the study was cancelled"))?;
     Ok(serde_json::to_string(&report).expect("report serializes"))
 }
 
@@ -317,16 +395,36 @@ fn tune_directions(spec: &str) -> PyResult<usize> {
 /// Run a tuning here, in parallel in Rust with the GIL released (`workers` threads; None: one
 /// per core), over all its scalarisations or only `directions` (an island of a split tuning,
 /// with their share of the budget; see ridelab_tune::Problem::split). The result as JSON.
+/// `progress(done, total)` hears of the evaluations made of those planned; Ctrl-C stops it.
 #[pyfunction]
-#[pyo3(signature = (spec, directions, workers))]
-fn tune(py: Python<'_>, spec: &str, directions: Option<Vec<usize>>, workers: Option<usize>) -> PyResult<String> {
+#[pyo3(signature = (spec, directions, workers, progress = None))]
+fn tune(
+    py: Python<'_>,
+    spec: &str,
+    directions: Option<Vec<usize>>,
+    workers: Option<usize>,
+    progress: Option<Bound<'_, PyAny>>,
+) -> PyResult<String> {
     let mut problem = tuning(spec)?;
     if let Some(which) = directions {
         problem = problem.split(&which).map_err(tune_error)?;
     }
     let pool = pool(workers)?;
-    let result =
-        py.allow_threads(|| pool.install(|| ridelab_tune::tune(&problem, &|_| {}, None))).map_err(tune_error)?;
+    let (cancel, done, total) =
+        (AtomicBool::new(false), AtomicUsize::new(0), AtomicUsize::new(problem.planned_evaluations()));
+    let result = interruptible(py, progress.as_ref(), &cancel, &done, &total, || {
+        pool.install(|| {
+            ridelab_tune::tune(
+                &problem,
+                &|p| {
+                    done.store(p.evaluations, Ordering::Relaxed);
+                    total.store(p.planned, Ordering::Relaxed);
+                },
+                Some(&cancel),
+            )
+        })
+    })?
+    .map_err(tune_error)?;
     Ok(serde_json::to_string(&result).expect("result serializes"))
 }
 
@@ -347,6 +445,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(presets_json, m)?)?;
     m.add_function(wrap_pyfunction!(tunables_json, m)?)?;
     m.add_function(wrap_pyfunction!(modes_json, m)?)?;
+    m.add_function(wrap_pyfunction!(default_modes_json, m)?)?;
     m.add_function(wrap_pyfunction!(metrics_json, m)?)?;
     m.add("ENSEMBLE_LANES", ridelab_model::sim::ENSEMBLE_LANES)?;
     m.add_function(wrap_pyfunction!(run, m)?)?;

@@ -85,3 +85,143 @@ def test_errors_name_the_field_and_the_rule():
         ridelab.batch([{"arc.filter_gain": 1e-7}, {"tires.nope": 1}], preset="case1")
     assert e.value.errors[0]["path"].startswith("variants[1]"), e.value.errors
     assert isinstance(e.value, ValueError)
+
+
+def test_every_surface_runs_the_same_modes_when_none_are_named():
+    assert ridelab.DEFAULT_MODES == ("none", "arc", "prc")
+    rep = ridelab.run(preset="case1", set={"sim.duration": 1.0}, series=False)
+    cli_rep = cli("run", "--preset", "case1", "--set", "sim.duration=1", "--no-series")
+    assert rep.modes == list(cli_rep["results"]) and set(rep.modes) == set(ridelab.DEFAULT_MODES)
+    rows = ridelab.batch([{}], preset="case1", set={"sim.duration": 1.0})
+    assert [r["mode"] for r in rows] == list(ridelab.DEFAULT_MODES)
+
+
+def test_modes_as_a_string_is_refused_clearly():
+    for call in (
+        lambda: ridelab.run(preset="case1", modes="none"),
+        lambda: ridelab.batch([{}], modes="arc"),
+    ):
+        with pytest.raises(TypeError, match=r"list of mode names.*\['none'\]|list of mode names.*\['arc'\]"):
+            call()
+
+
+def test_a_precharge_in_bar_is_run_and_warned_about():
+    with pytest.warns(ridelab.ImplausibleValueWarning, match=r"prc\.precharge = 40"):
+        rep = ridelab.run(preset="case1", modes=["prc"], set={"sim.duration": 1.0, "prc.precharge": 40}, series=False)
+    assert [w["path"] for w in rep.warnings] == ["prc.precharge"]
+    assert "warnings=1" in repr(rep)
+
+
+def test_a_runs_series_as_a_time_indexed_dataframe():
+    pd = pytest.importorskip("pandas")
+    rep = ridelab.run(preset="case1", modes=["none", "arc"], set={"sim.duration": 2.0})
+    arc = rep.to_dataframe("arc")
+    assert arc.index.name == "t" and arc.index[0] == 0.0
+    assert np.array_equal(arc["cabin_acc"].to_numpy(), rep.series["arc"]["cabin_acc"])
+    both = rep.to_dataframe()
+    assert isinstance(both.columns, pd.MultiIndex) and set(both.columns.get_level_values("mode")) == {"none", "arc"}
+    assert np.array_equal(both[("none", "boom_angle")].to_numpy(), rep.series["none"]["boom_angle"])
+    with pytest.raises(ValueError, match="no series"):
+        ridelab.run(preset="case1", set={"sim.duration": 1.0}, series=False).to_dataframe()
+
+
+def test_a_batch_as_a_dataframe_and_with_progress():
+    pd = pytest.importorskip("pandas")
+    seen = []
+    frame = ridelab.batch(
+        sweep=[{"path": "arc.kp", "values": [30.0, 50.0, 70.0]}],
+        modes=["none", "arc"],
+        preset="case1",
+        set={"sim.duration": 1.0},
+        as_frame=True,
+        progress=lambda done, total: seen.append((done, total)),
+    )
+    assert isinstance(frame, pd.DataFrame) and len(frame) == 6
+    assert {"variant", "mode", "arc.kp", "cabin_acc_rms", "error"} <= set(frame.columns)
+    assert list(frame[frame["mode"] == "arc"]["arc.kp"]) == [30.0, 50.0, 70.0]
+    assert seen and seen[-1] == (6, 6), seen
+    assert all(b[0] >= a[0] for a, b in zip(seen, seen[1:])), "progress only grows"
+
+
+def test_robust_and_tune_report_progress():
+    seen = []
+    rep = ridelab.robust({"samples": 8, "seed": 1, "modes": ["arc"]}, preset="case1", set={"sim.duration": 1.0},
+                         progress=lambda d, t: seen.append((d, t)))
+    assert rep["samples"] == 8 and seen[-1] == (8, 8), seen
+    seen.clear()
+    spec = {"scenarios": [{"preset": "case1", "set": {"sim.duration": 1.0}}], "tunables": [{"path": "arc.filter_gain"}],
+            "objectives": [{"metric": "iso_aw"}], "max_evaluations": 12, "seed": 1}
+    result = ridelab.tune(spec, progress=lambda d, t: seen.append((d, t)))
+    assert seen and seen[-1][0] == result["evaluations"] and seen[-1][1] == result["planned"], (seen, result["planned"])
+
+
+def test_ctrl_c_stops_a_long_batch_within_a_second():
+    # A child Python runs a batch of a few minutes; SIGINT after it has started; it must
+    # exit with KeyboardInterrupt within a second of the signal.
+    import signal
+    import sys
+    import time
+
+    code = (
+        "import ridelab, sys\n"
+        "print('started', flush=True)\n"
+        "try:\n"
+        "    ridelab.batch([{'arc.kp': 40 + i * 1e-3} for i in range(20000)], preset='case1', workers=1)\n"
+        "except KeyboardInterrupt:\n"
+        "    print('interrupted', flush=True); sys.exit(3)\n"
+    )
+    child = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    assert child.stdout.readline().strip() == "started"
+    time.sleep(1.5)  # validating 20 000 variants, then running (minutes)
+    assert child.poll() is None, "the batch is still running"
+    t0 = time.monotonic()
+    child.send_signal(signal.SIGINT)
+    out, _ = child.communicate(timeout=10)
+    took = time.monotonic() - t0
+    assert child.returncode == 3 and "interrupted" in out, (child.returncode, out)
+    assert took < 1.0, f"stopped {took:.2f} s after SIGINT"
+
+
+def test_a_report_shows_itself_in_a_notebook():
+    rep = ridelab.run(preset="case1", set={"sim.duration": 1.0}, series=False)
+    page = rep._repr_html_()
+    assert "<table>" in page and "arc" in page and "%" in page
+    assert "cab RMS" in repr(rep) and "arc" in repr(rep)
+
+
+def test_the_functions_document_their_parameters_returns_and_raises():
+    for f in (ridelab.run, ridelab.batch, ridelab.robust, ridelab.tune, ridelab.expand, ridelab.Report.to_dataframe):
+        doc = f.__doc__ or ""
+        for section in ("Parameters\n", "Returns\n", "Raises\n"):
+            assert section in doc, f"{f.__name__} lacks {section.strip()}"
+
+
+def test_the_readmes_install_lines_work_as_written(tmp_path):
+    # Each `pip install` line of the README (and of the examples' docstrings), run by a shell
+    # from the repository's root as written, but into a scratch folder, without dependencies,
+    # and with the test build's wheel folder for the release one (`cargo xtask test` builds
+    # target/wheels/test; the release wheel's folder has the same layout).
+    import pathlib
+    import re
+    import sys
+
+    root = pathlib.Path(__file__).resolve().parents[2]
+    texts = [root / "README.md", root / "docs" / "scaling.md", *sorted((root / "python" / "examples").glob("*.py"))]
+    lines = [
+        m.group(1).split("  #")[0].strip()
+        for path in texts
+        for m in re.finditer(r"pip install ([^\n`]*)", path.read_text())
+        if "target/wheels" in m.group(1)
+    ]
+    assert len(lines) >= 3, lines
+    for args in lines:
+        args = args.replace("target/wheels/release/", "target/wheels/test/").replace(" matplotlib", "")
+        cmd = f"{sys.executable} -m pip install --quiet --no-deps --disable-pip-version-check --target {tmp_path / 'site'} {args}"
+        done = subprocess.run(["bash", "-c", cmd], cwd=root, capture_output=True, text=True)
+        assert done.returncode == 0, f"`pip install {args}` fails as written:\n{done.stderr}"
+
+
+def test_progress_true_without_tqdm_prints_a_line(capsys):
+    ridelab.batch([{}], modes=["none"], preset="case1", set={"sim.duration": 1.0}, progress=True)
+    err = capsys.readouterr().err
+    assert "batch: 1 of 1" in err, err

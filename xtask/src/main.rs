@@ -8,7 +8,7 @@
 //! openapi-python-client, maturin, NumPy and pytest from PyPI (the Python package's wheel is
 //! built and tested too), openapi-typescript and TypeScript from npm (clients generated from
 //! the served OpenAPI document are run and type-checked).
-//! `cargo xtask wheel` builds the Python package's release wheel into target/wheels.
+//! `cargo xtask wheel` builds the Python package's release wheel into target/wheels/release.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
@@ -251,29 +251,41 @@ const OPENAPI_CLIENTS_PACKAGES: &[&str] = &["openapi-python-client==0.29.1"];
 const NODE_TOOLS: &str = "node-tools-1";
 const NODE_PACKAGES: &[&str] = &["openapi-typescript@7.13.0", "typescript@5.9.3"];
 
-/// Start installing `packages` from npm into target/tools/`name` in the background; None if
-/// they are there (a marker of a finished install).
-fn start_npm(root: &Path, name: &str, packages: &[&str]) -> Result<Option<(std::process::Child, PathBuf)>> {
+/// A background install into target/tools/`name`: None if its marker of a finished install
+/// is there; else `script(dir, marker)` run by sh, logging to target/tools/`name`-install.log.
+type Install = Option<(std::process::Child, PathBuf)>;
+
+fn start_install(root: &Path, name: &str, what: &str, script: impl Fn(&Path, &Path) -> String) -> Result<Install> {
     let tools = root.join("target/tools");
     let dir = tools.join(name);
     let done = dir.join("installed");
     if done.exists() {
         return Ok(None);
     }
-    std::fs::create_dir_all(&dir).map_err(|e| e.to_string())?;
+    std::fs::create_dir_all(&tools).map_err(|e| e.to_string())?;
     let log = tools.join(format!("{name}-install.log"));
     let out = std::fs::File::create(&log).map_err(|e| format!("{}: {e}", log.display()))?;
     let err = out.try_clone().map_err(|e| e.to_string())?;
-    let script = format!(
-        "npm install --prefix '{d}' --no-audit --no-fund --loglevel=error {} && touch '{m}'",
-        packages.join(" "),
-        d = dir.display(),
-        m = done.display()
-    );
-    eprintln!("xtask: installing {} from npm in the background (log: {})", packages.join(", "), log.display());
-    let child =
-        Command::new("sh").args(["-c", &script]).stdout(out).stderr(err).spawn().map_err(|e| format!("sh: {e}"))?;
+    eprintln!("xtask: installing {what} in the background (log: {})", log.display());
+    let child = Command::new("sh")
+        .args(["-c", &script(&dir, &done)])
+        .stdout(out)
+        .stderr(err)
+        .spawn()
+        .map_err(|e| format!("sh: {e}"))?;
     Ok(Some((child, log)))
+}
+
+/// Start installing `packages` from npm into target/tools/`name` in the background.
+fn start_npm(root: &Path, name: &str, packages: &[&str]) -> Result<Install> {
+    start_install(root, name, &format!("{} from npm", packages.join(", ")), |dir, done| {
+        format!(
+            "mkdir -p '{d}' && npm install --prefix '{d}' --no-audit --no-fund --loglevel=error {} && touch '{m}'",
+            packages.join(" "),
+            d = dir.display(),
+            m = done.display()
+        )
+    })
 }
 
 /// A program in one of the virtualenvs under target/tools.
@@ -282,33 +294,21 @@ fn venv_bin(root: &Path, venv: &str, bin: &str) -> PathBuf {
 }
 
 /// Start creating the virtualenv `name` under target/tools with `packages` in the background
-/// (mostly download time). None if it is there (its `pip` and a marker of a finished install).
-fn start_venv(root: &Path, name: &str, packages: &[&str]) -> Result<Option<(std::process::Child, PathBuf)>> {
-    let tools = root.join("target/tools");
-    let venv = tools.join(name);
-    let done = venv.join("installed");
-    if done.exists() {
-        return Ok(None);
-    }
-    std::fs::create_dir_all(&tools).map_err(|e| e.to_string())?;
-    let log = tools.join(format!("{name}-install.log"));
-    let out = std::fs::File::create(&log).map_err(|e| format!("{}: {e}", log.display()))?;
-    let err = out.try_clone().map_err(|e| e.to_string())?;
+/// (mostly download time).
+fn start_venv(root: &Path, name: &str, packages: &[&str]) -> Result<Install> {
     let list: Vec<String> = packages.iter().map(|p| format!("'{p}'")).collect();
-    let script = format!(
-        "python3 -m venv '{v}' && '{v}/bin/pip' install --quiet --no-compile --disable-pip-version-check {} && touch '{d}'",
-        list.join(" "),
-        v = venv.display(),
-        d = done.display()
-    );
-    eprintln!("xtask: installing {} in the background (log: {})", packages.join(", "), log.display());
-    let child =
-        Command::new("sh").args(["-c", &script]).stdout(out).stderr(err).spawn().map_err(|e| format!("sh: {e}"))?;
-    Ok(Some((child, log)))
+    start_install(root, name, &packages.join(", "), |venv, done| {
+        format!(
+            "python3 -m venv '{v}' && '{v}/bin/pip' install --quiet --no-compile --disable-pip-version-check {} && touch '{d}'",
+            list.join(" "),
+            v = venv.display(),
+            d = done.display()
+        )
+    })
 }
 
 /// Wait for a background install; its binary, or the log's tail on failure.
-fn finish_install(what: &str, bin: PathBuf, job: Option<(std::process::Child, PathBuf)>) -> Result<PathBuf> {
+fn finish_install(what: &str, bin: PathBuf, job: Install) -> Result<PathBuf> {
     if let Some((mut child, log)) = job {
         let (wall, cpu) = (std::time::Instant::now(), children_cpu_s());
         let status = child.wait().map_err(|e| e.to_string())?;
@@ -461,10 +461,13 @@ fn check_wheel_features() -> Result<()> {
     ))
 }
 
-/// Build the Python package's wheel (abi3) with maturin in `profile` into target/wheels; the
-/// wheel's path. `env` carries the cargo environment to build with (its program is unused).
+/// Build the Python package's wheel (abi3) with maturin in `profile`; the wheel's path. The
+/// release wheel (`cargo xtask wheel`, the README's) goes to target/wheels/release, the test
+/// build's (the dev profile: the tests' core, a few times slower) to target/wheels/test, so
+/// neither replaces the other. `env` carries the cargo environment to build with (its
+/// program is unused).
 fn build_wheel(root: &Path, maturin: &Path, env: &Command, profile: &str) -> Result<PathBuf> {
-    let out = root.join("target/wheels");
+    let out = root.join("target/wheels").join(if profile == "release" { "release" } else { "test" });
     let _ = std::fs::remove_dir_all(&out);
     let mut cmd = Command::new(maturin);
     for (k, v) in env.get_envs() {

@@ -6,6 +6,7 @@ pub mod batch;
 pub mod ensemble;
 pub mod report;
 pub mod run;
+pub mod stepping;
 
 pub use batch::{run_batch, Outcome};
 pub use ensemble::{run_ensemble, ENSEMBLE_LANES};
@@ -13,4 +14,5 @@ pub use report::{
     assemble, check_spectra_hours, mode_parts, part_key, report, report_against, report_cancellable, report_csv,
     report_key, ModePart, Report, ReportOptions,
 };
-pub use run::{run, run_cancellable, run_with, ModeResult, Run, StaticState};
+pub use run::{run, run_cancellable, run_with, ModeResult, Run, Sample, StaticState};
+pub use stepping::{Commander, StepError, Stepper};

@@ -105,25 +105,47 @@ def _progress(progress: Progress, what: str) -> Optional[Callable[[int, int], No
         return None
     if callable(progress):
         return progress
-    try:
-        from tqdm.auto import tqdm
-    except ImportError:
-        tqdm = None
-    state: Dict[str, Any] = {}
+    return _Bar(what)
 
-    def report(done: int, total: int) -> None:
-        if tqdm is not None:
-            bar = state.get("bar")
-            if bar is None:
-                bar = state["bar"] = tqdm(total=total, desc=what, unit="run" if what == "batch" else "")
-            bar.total = total
-            bar.update(done - bar.n)
+
+class _Bar:
+    """A progress bar for `progress=True`: tqdm's when installed, else a line on stderr;
+    closed at the end of the call (also when it is interrupted)."""
+
+    def __init__(self, what: str):
+        self.what = what
+        self.bar = None
+        try:
+            from tqdm.auto import tqdm
+        except ImportError:
+            tqdm = None
+        self.tqdm = tqdm
+
+    def __call__(self, done: int, total: int) -> None:
+        if self.tqdm is not None:
+            if self.bar is None:
+                self.bar = self.tqdm(total=total, desc=self.what)
+            self.bar.total = total
+            self.bar.update(done - self.bar.n)
             if done >= total:
-                bar.close()
+                self.close()
         else:
-            print(f"\r{what}: {done} of {total}", end="\n" if done >= total else "", file=sys.stderr, flush=True)
+            print(f"\r{self.what}: {done} of {total}", end="\n" if done >= total else "", file=sys.stderr, flush=True)
 
-    return report
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None
+
+
+def _with_progress(f, progress: Progress, what: str, *args):
+    """Call the native `f` with its progress callback; a bar is closed however the call ends."""
+    report = _progress(progress, what)
+    try:
+        return _call(f, *args, progress=report)
+    finally:
+        if isinstance(report, _Bar):
+            report.close()
 
 
 def _frame(rows: List[Dict[str, Any]]):
@@ -398,13 +420,14 @@ def batch(
     """
     if sweep is not None or variants is None:
         variants = expand(variants, sweep)
-    text = _call(
+    text = _with_progress(
         _native.batch,
+        progress,
+        "batch",
         *_source(scenario, preset, set),
         json.dumps([dict(v) for v in variants]),
         _modes(modes),
         workers,
-        progress=_progress(progress, "batch"),
     )
     rows = json.loads(text)
     return _frame(rows) if as_frame else rows
@@ -446,13 +469,7 @@ def robust(
         Ctrl-C: the study stops within a second.
     """
     return json.loads(
-        _call(
-            _native.robust,
-            *_source(scenario, preset, set),
-            json.dumps(dict(spec)),
-            workers,
-            progress=_progress(progress, "robust"),
-        )
+        _with_progress(_native.robust, progress, "robust", *_source(scenario, preset, set), json.dumps(dict(spec)), workers)
     )
 
 
@@ -484,9 +501,7 @@ def tune(spec: Mapping[str, Any], *, workers: Optional[int] = None, progress: Pr
     KeyboardInterrupt
         Ctrl-C: the search stops within a second.
     """
-    return json.loads(
-        _call(_native.tune, json.dumps(dict(spec)), None, workers, progress=_progress(progress, "tune"))
-    )
+    return json.loads(_with_progress(_native.tune, progress, "tune", json.dumps(dict(spec)), None, workers))
 
 
 def presets() -> List[Dict[str, str]]:

@@ -131,7 +131,7 @@ def batch(
     columns, variants = expanded["columns"], expanded["variants"]
     # Every variant validated before anything runs (ScenarioError naming variants[i]); the
     # modes as they will run (each once, in order).
-    modes = json.loads(_call(_native.batch, *source, json.dumps(variants), _modes(spec.get("modes")), 1, 0, True))
+    modes = json.loads(_call(_native.batch, *source, json.dumps(variants), _modes(spec.get("modes") or None), 1, 0, True))
     if not ray.is_initialized():
         ray.init()
     cpus = int(ray.cluster_resources().get("CPU", 1))

@@ -91,8 +91,11 @@ fn interruptible<T: Send>(
     std::thread::scope(|scope| {
         let handle = scope.spawn(work);
         let mut said = None;
-        let stop = |e: PyErr| {
+        // Stopping: the work is asked to stop and waited for without the GIL (other Python
+        // threads run, and a panic on the way is the work's, not this thread's).
+        let stop = |e: PyErr, handle: std::thread::ScopedJoinHandle<'_, T>| {
             cancel.store(true, Ordering::Relaxed);
+            let _ = py.allow_threads(|| handle.join());
             e
         };
         loop {
@@ -106,11 +109,11 @@ fn interruptible<T: Send>(
             if let Some(cb) = progress.filter(|_| said != Some(now)) {
                 said = Some(now);
                 if let Err(e) = cb.call1(now) {
-                    return Err(stop(e));
+                    return Err(stop(e, handle));
                 }
             }
             if let Err(e) = py.check_signals() {
-                return Err(stop(e));
+                return Err(stop(e, handle));
             }
             if handle.is_finished() {
                 return handle.join().map_err(|_| PyRuntimeError::new_err("the computation panicked"));
@@ -358,7 +361,8 @@ fn robust(
                 &base,
                 &spec,
                 &|d, t| {
-                    done.store(d, Ordering::Relaxed);
+                    // Workers report out of order: progress only grows.
+                    done.fetch_max(d, Ordering::Relaxed);
                     total.store(t, Ordering::Relaxed);
                 },
                 Some(&cancel),
@@ -417,7 +421,7 @@ fn tune(
             ridelab_tune::tune(
                 &problem,
                 &|p| {
-                    done.store(p.evaluations, Ordering::Relaxed);
+                    done.fetch_max(p.evaluations, Ordering::Relaxed);
                     total.store(p.planned, Ordering::Relaxed);
                 },
                 Some(&cancel),

@@ -222,6 +222,11 @@ def test_the_readmes_install_lines_work_as_written(tmp_path):
 
 
 def test_progress_true_without_tqdm_prints_a_line(capsys):
+    try:
+        import tqdm  # noqa: F401
+        pytest.skip("tqdm is installed: it draws the bar")
+    except ImportError:
+        pass
     ridelab.batch([{}], modes=["none"], preset="case1", set={"sim.duration": 1.0}, progress=True)
     err = capsys.readouterr().err
     assert "batch: 1 of 1" in err, err

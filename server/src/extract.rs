@@ -50,7 +50,10 @@ where
         // source's too: say every accepted field.
         let options = from_value(serde_json::Value::Object(obj)).map_err(|e| match e {
             ApiError::Invalid(mut errs) => {
-                for f in &mut errs {
+                // Only a top-level unknown field: a nested one's list is its own object's, and
+                // an unknown variant's (a mode's) the variants.
+                for f in errs.iter_mut().filter(|f| f.rule.starts_with("unknown field") && !f.path.contains(['.', '[']))
+                {
                     if let Some(listed) = f.rule.find("expected one of ").map(|i| i + "expected one of ".len()) {
                         let extra: Vec<String> = ScenarioSource::FIELDS.iter().map(|n| format!("`{n}`")).collect();
                         f.rule = format!("{}{}, {}", &f.rule[..listed], &f.rule[listed..], extra.join(", "));

@@ -92,10 +92,11 @@ async fn idempotent(st: AppState, key: HeaderValue, req: Request, next: Next) ->
         response: String::from_utf8_lossy(&answer).into_owned(),
     };
     let remembered = stored.clone();
-    st.db
-        .call(move |db| store::store(db, &client, &key, &path, &remembered))
-        .await
-        .map_err(|e| ApiError::from(e).into_response())?;
+    // The job is started: a key that could not be remembered is logged, not answered as a
+    // failure (which a client would retry, starting a second job).
+    if let Err(e) = st.db.call(move |db| store::store(db, &client, &key, &path, &remembered)).await {
+        tracing::error!(error = %e, "an idempotency key could not be stored; its job runs");
+    }
     Ok(Response::from_parts(head, Body::from(answer)))
 }
 

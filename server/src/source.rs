@@ -73,7 +73,6 @@ impl ScenarioSource {
         }
         // The base, then (for an inline or stored scenario) that scenario over the defaults,
         // then the overrides: one resolution, validated once (ridelab_model::resolve).
-        let stored_value: serde_json::Value;
         let (base, patch) = if let Some(v) = &self.scenario {
             (Scenario::default(), Some(v))
         } else if let Some(id) = self.scenario_id {
@@ -84,9 +83,13 @@ impl ScenarioSource {
                     None => format!("scenario {id}"),
                 })
             })?;
-            // A stored scenario is a whole one: over the defaults it is itself.
-            stored_value = serde_json::from_str(stored.scenario.get()).map_err(ApiError::internal)?;
-            (Scenario::default(), Some(&stored_value))
+            // A stored scenario is a whole one, the base the overrides go over (none of its
+            // fields was sent by this request: an error is the overrides').
+            let stored_value: serde_json::Value =
+                serde_json::from_str(stored.scenario.get()).map_err(ApiError::internal)?;
+            let base = ridelab_model::scenario_from_value(stored_value)
+                .map_err(|e| ApiError::Invalid(e.prefixed(&format!("{prefix}scenario.")).errors))?;
+            (base, None)
         } else {
             let name = self.preset.as_deref().unwrap_or_default();
             let p = presets::preset(name).ok_or_else(|| {

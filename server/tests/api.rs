@@ -2698,8 +2698,25 @@ async fn a_scenario_has_an_etag_and_writes_take_if_match_beside_the_body_revisio
     assert_eq!(st, StatusCode::CREATED);
     let (_, h, _) = answer(raw(&app, "GET", &format!("/api/scenarios/{id}/revisions/1"), &[], "").await).await;
     assert_eq!(h["etag"], "\"r1\"");
+    // Weak tags compare weakly for If-None-Match (a proxy's gzip makes them weak).
+    let (st, _, _) =
+        answer(raw(&app, "GET", &format!("/api/scenarios/{id}"), &[("if-none-match", "W/\"r1\"")], "").await).await;
+    assert_eq!(st, StatusCode::NOT_MODIFIED);
+    // An unreadable tag names no revision: a 412, not a 422.
+    let req = Request::builder()
+        .method("PUT")
+        .uri(format!("/api/scenarios/{id}"))
+        .header("content-type", "application/json")
+        .header("if-match", axum::http::HeaderValue::from_bytes(b"\"r\xe91\"").unwrap())
+        .body(Body::from(body(json!({}))))
+        .unwrap();
+    assert_eq!(app.clone().oneshot(req).await.unwrap().status(), StatusCode::PRECONDITION_FAILED);
     let (st, _, _) = answer(raw(&app, "DELETE", &format!("/api/scenarios/{id}"), &[("if-match", "*")], "").await).await;
     assert_eq!(st, StatusCode::NO_CONTENT);
+    // Gone: 404, whatever the preconditions.
+    let (st, _, _) =
+        answer(raw(&app, "DELETE", &format!("/api/scenarios/{id}"), &[("if-match", "\"r1\"")], "").await).await;
+    assert_eq!(st, StatusCode::NOT_FOUND);
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -2869,9 +2886,12 @@ async fn event_streams_number_their_events_and_resume_after_the_last_seen() {
     let all = events(None).await;
     // An ended batch: its end, numbered by its position (2 runs done, ended).
     assert!(all.contains("event: end") && all.contains(&format!("id: {}", (2 << 2) | 2)), "{all}");
-    // Back after the end: the end again (its outcome), nothing else.
-    let again = events(Some("10")).await;
+    // Back before the end: the end (its outcome), nothing else; after it: 204, nothing more.
+    let again = events(Some("9")).await;
     assert_eq!(again.matches("event:").count(), 1, "{again}");
+    let (st, _, _) =
+        answer(raw(&app, "GET", &format!("/api/batches/{id}/events"), &[("last-event-id", "10")], "").await).await;
+    assert_eq!(st, StatusCode::NO_CONTENT);
 }
 
 #[tokio::test]
@@ -2909,6 +2929,17 @@ async fn errors_name_the_fields_sent_and_list_every_accepted_field() {
     {
         assert!(rule.contains(&format!("`{f}`")), "{f} missing from: {rule}");
     }
+    // A nested unknown field lists its own object's fields; an unknown mode, the modes.
+    let body = json!({"preset": "case1", "sweep": [{"path": "arc.kp", "values": [1], "bogus": 1}]});
+    let (_, _, v) = call(&app, "POST", "/api/batches", Some(body)).await;
+    assert_eq!(paths(&v), ["sweep[0].bogus"], "{v}");
+    assert!(!v["errors"][0]["rule"].as_str().unwrap().contains("`preset`"), "{v}");
+    let (_, _, v) = call(&app, "POST", "/api/runs", Some(json!({"preset": "case1", "modes": ["bogus"]}))).await;
+    assert!(!v["errors"][0]["rule"].as_str().unwrap().contains("`scenario_id`"), "{v}");
+    // A point sent whole is blamed for what its coordinates break.
+    let body = json!({"preset": "case1", "set": {"vehicle.rear_axle": [4.0, 0.68]}});
+    let (_, _, v) = call(&app, "POST", "/api/runs", Some(body)).await;
+    assert!(paths(&v).iter().all(|p| p == "set.vehicle.rear_axle"), "{v}");
     // Two sources: each sent one named; none: `preset`.
     let (_, _, v) = call(&app, "POST", "/api/runs", Some(json!({"preset": "case1", "scenario": {}}))).await;
     assert_eq!(paths(&v), ["scenario", "preset"], "{v}");

@@ -242,15 +242,16 @@ function frame() {
 
 function report(summary, ms, where, drawMs) {
   const { modes, names } = state.tables;
-  const failed = modes.filter((m) => summary.results[m].error);
-  if (failed.length) {
-    setStatus(failed.map((m) => `${names[m]}: ${summary.results[m].error}`).join(" · "), true);
-    return;
-  }
+  // Said whether the run failed or not: an implausible value often explains a failure.
   try {
     setWarnings(JSON.parse(plausibilityJson(JSON.stringify(state.scenario))));
   } catch {
     setWarnings([]);
+  }
+  const failed = modes.filter((m) => summary.results[m].error);
+  if (failed.length) {
+    setStatus(failed.map((m) => `${names[m]}: ${summary.results[m].error}`).join(" · "), true);
+    return;
   }
   const re = summary.recomputed.length ? `re-ran ${summary.recomputed.map((m) => names[m]).join(", ")}` : "reused every run";
   const place = { worker: " (in the background)", split: " (on the page and in the background at once)" }[where] ?? "";

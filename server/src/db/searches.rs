@@ -111,7 +111,6 @@ pub fn load(c: &Connection, kind: Kind, id: i64) -> Result<Option<SearchRow>, St
     Ok(row)
 }
 
-/// Delete a search; false if there was none of this kind.
 /// Up to `limit` searches of `kind` with ids above `after`, by id: (id, status, progress,
 /// created_at, finished_at, model_version).
 pub fn list(c: &Connection, kind: Kind, after: i64, limit: i64) -> Result<Vec<(i64, SearchRow)>, StoreError> {
@@ -139,6 +138,7 @@ pub fn list(c: &Connection, kind: Kind, after: i64, limit: i64) -> Result<Vec<(i
     Ok(rows)
 }
 
+/// Delete a search; false if there was none of this kind.
 pub fn delete(c: &Connection, kind: Kind, id: i64) -> Result<bool, StoreError> {
     Ok(c.execute("DELETE FROM searches WHERE id = ?1 AND kind = ?2", params![id, kind.name()])? > 0)
 }

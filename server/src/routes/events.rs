@@ -29,6 +29,10 @@ pub fn progress_events<P: JobProgress>(
         }
         None => (stored, None),
     };
+    // Back after the end it saw: nothing more (204 tells EventSource to stop reconnecting).
+    if first.finished() && seen.0.is_some_and(|s| s >= first.position()) {
+        return axum::http::StatusCode::NO_CONTENT.into_response();
+    }
     // Streams have a budget of their own (they hold a connection each for as long as the job
     // runs) and a lifetime.
     let hold = match st.streams.open(client) {

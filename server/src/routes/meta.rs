@@ -241,6 +241,13 @@ fn hand_schemas() -> Vec<(String, Value)> {
         ),
         ("OpenApiDocument", any_object),
         (
+            "ServerSentEvent",
+            json!({"type": "object", "description": "one server-sent event: `progress` while the job is active, then one `end`",
+                "properties": {"event": {"type": "string", "enum": ["progress", "end"]}, "data": {"type": "string"},
+                    "id": {"type": "string", "description": "the job's position: send it back as Last-Event-ID to resume"},
+                    "retry": {"type": "integer"}}}),
+        ),
+        (
             "BatchListItem",
             json!({"type": "object", "required": ["id", "status", "done", "total", "created_at", "finished_at", "model_version", "links"],
             "properties": {"id": {"type": "integer"}, "status": status, "done": {"type": "integer", "minimum": 0},
@@ -453,18 +460,18 @@ pub fn table() -> Vec<Route> {
     let ok =
         |code: u16, desc: &str, schema: Value| (code, json!({"description": desc, "content": json_content(schema)}));
     let body = |s: &str| json!({"required": true, "content": json_content(r(s))});
-    // An event stream whose events carry a JSON `schema` object as their data: the body is a
-    // string (OpenAPI 3.1 has no event type); `itemSchema` (OpenAPI 3.2's sequential media
-    // types) describes each parsed event, `{event, data, id, retry}`, for the tools that read
-    // it (schemathesis validates event by event), and `x-event-data` names the data's schema.
+    // An event stream whose events carry a JSON `schema` object as their data: the body is
+    // text (what client generators read it as: an array schema has them parse the stream as
+    // JSON); `itemSchema` (OpenAPI 3.2's sequential media types) describes each parsed event,
+    // `{event, data, id, retry}`, for the tools that read it event by event (schemathesis),
+    // and `x-event-data` names the data's schema.
     let sse = |schema: &str| {
         (
             200,
             json!({"description": format!("an event stream; each event's data is a {schema} object"),
-            "content": {"text/event-stream": {"schema": {"type": "string"},
-                "itemSchema": {"type": "object",
-                    "properties": {"event": {"type": "string"}, "data": {"type": "string"},
-                        "id": {"type": "string"}, "retry": {"type": "integer"}}},
+            "content": {"text/event-stream": {"schema": {"type": "string",
+                    "description": format!("the stream's text: events in order, each event's `data` a {schema} as JSON")},
+                "itemSchema": r("ServerSentEvent"),
                 "x-event-data": {"$ref": format!("#/components/schemas/{schema}")}}}}),
         )
     };
@@ -815,7 +822,7 @@ pub fn table() -> Vec<Route> {
         if r.method == "post" && crate::idempotency::JOB_COLLECTIONS.contains(&r.path.as_str()) {
             let params = r.op.as_object_mut().unwrap().entry("parameters").or_insert_with(|| json!([]));
             params.as_array_mut().unwrap().push(json!({"name": "Idempotency-Key", "in": "header", "required": false,
-                "schema": {"type": "string", "minLength": 1, "maxLength": 255},
+                "schema": {"type": "string", "minLength": 1, "maxLength": 255, "pattern": "^[!-~]+$"},
                 "description": "a key of the client's choosing (a UUID): the same key with the same body within a day answers the first 202 again (`Idempotent-Replayed: true`) instead of starting another job; with another body, 422; while the first is being handled, 409"}));
             r.op["responses"]["202"]["headers"]["Idempotent-Replayed"] =
                 header("`true` on an answer replayed for an Idempotency-Key");
@@ -829,7 +836,15 @@ pub fn table() -> Vec<Route> {
     for r in routes.iter_mut().filter(|r| r.path.ends_with("/events")) {
         r.op["parameters"].as_array_mut().expect("an events route has its id").push(json!({
             "name": "Last-Event-ID", "in": "header", "required": false, "schema": {"type": "string"},
-            "description": "the id of the last event seen, when reconnecting: only newer progress is sent (the `end` always)"}));
+            "description": "the id of the last event seen, when reconnecting: only newer progress is sent, and the `end`; once the end was seen, 204 (EventSource then stops reconnecting)"}));
+        r.op["responses"]["204"] =
+            json!({"description": "the job has ended and Last-Event-ID says its end was seen: nothing more"});
+    }
+    for r in routes.iter_mut() {
+        for resp in r.op["responses"].as_object_mut().expect("responses").values_mut() {
+            resp["headers"]["X-Request-Id"] =
+                header("the request's id: the client's own `X-Request-Id`, else a new UUID; the server logs it");
+        }
     }
     // DELETE on a batch, a calibration or a tuning answers 204 for an ended one.
     for r in routes.iter_mut().filter(|r| r.method == "delete") {

@@ -69,17 +69,21 @@ pub enum Tags {
 }
 
 impl Tags {
-    fn from_header(headers: &axum::http::HeaderMap, name: axum::http::HeaderName) -> ApiResult<Option<Tags>> {
-        let Some(v) = headers.get(&name) else { return Ok(None) };
-        let text = v.to_str().map_err(|_| ApiError::field(name.as_str(), "must be ASCII entity tags"))?.trim();
+    /// A header's tags; `weak` takes `W/"rN"` too (If-None-Match's weak comparison). A value
+    /// that is not ASCII names no revision (it matches none).
+    fn from_header(headers: &axum::http::HeaderMap, name: axum::http::HeaderName, weak: bool) -> Option<Tags> {
+        let v = headers.get(&name)?;
+        let text = v.to_str().unwrap_or("").trim();
         if text == "*" {
-            return Ok(Some(Tags::Any));
+            return Some(Tags::Any);
         }
         let revisions = text
             .split(',')
-            .filter_map(|t| t.trim().strip_prefix("\"r")?.strip_suffix('"')?.parse::<i64>().ok())
+            .map(str::trim)
+            .filter_map(|t| if weak { t.strip_prefix("W/").or(Some(t)) } else { Some(t) })
+            .filter_map(|t| t.strip_prefix("\"r")?.strip_suffix('"')?.parse::<i64>().ok())
             .collect();
-        Ok(Some(Tags::Revisions(revisions)))
+        Some(Tags::Revisions(revisions))
     }
     fn matches(&self, revision: i64) -> bool {
         match self {
@@ -96,11 +100,11 @@ pub struct Preconditions {
 }
 
 impl<S: Send + Sync> axum::extract::FromRequestParts<S> for Preconditions {
-    type Rejection = ApiError;
+    type Rejection = std::convert::Infallible;
     async fn from_request_parts(parts: &mut axum::http::request::Parts, _: &S) -> Result<Self, Self::Rejection> {
         Ok(Preconditions {
-            if_match: Tags::from_header(&parts.headers, axum::http::header::IF_MATCH)?,
-            if_none_match: Tags::from_header(&parts.headers, axum::http::header::IF_NONE_MATCH)?,
+            if_match: Tags::from_header(&parts.headers, axum::http::header::IF_MATCH, false),
+            if_none_match: Tags::from_header(&parts.headers, axum::http::header::IF_NONE_MATCH, true),
         })
     }
 }
@@ -353,7 +357,13 @@ pub(crate) async fn remove(
     pre: Preconditions,
     ApiPath(id): ApiPath<i64>,
 ) -> ApiResult<StatusCode> {
-    let stated = if pre.if_match.is_some() { pre.stated(latest_revision(&st, id).await?)? } else { None };
+    // A missing scenario is a 404 whatever the preconditions (RFC 9110 §13.2.1).
+    let stated = if pre.if_match.is_some() {
+        let latest = latest_revision(&st, id).await?.ok_or_else(|| ApiError::NotFound(format!("scenario {id}")))?;
+        pre.stated(Some(latest))?
+    } else {
+        None
+    };
     match st.db.call(move |c| store::delete_if(c, id, stated)).await? {
         Updated::Stored(_) => Ok(StatusCode::NO_CONTENT),
         Updated::NotFound => Err(ApiError::NotFound(format!("scenario {id}"))),

@@ -283,7 +283,7 @@ fn check_profile(c: &mut Checker, path: &str, p: &Profile) {
             c.positive(&format!("{path}.n_min"), *n_min);
             c.positive(&format!("{path}.n_max"), *n_max);
             if n_min.is_finite() && n_max.is_finite() && n_max <= n_min {
-                c.fail(&format!("{path}.n_max"), "must be greater than n_min");
+                c.fail(&format!("{path}.n_max"), format!("must be greater than {path}.n_min"));
             }
             if *count == 0 || *count > 10_000 {
                 c.fail(&format!("{path}.count"), "must be between 1 and 10000");
@@ -554,7 +554,8 @@ fn names(rule: &str, path: &str) -> bool {
     rule.match_indices(path).any(|(i, _)| {
         let after = rule[i + path.len()..].chars().next();
         let before = rule[..i].chars().next_back();
-        let part = |c: Option<char>| c.is_some_and(|c| c.is_alphanumeric() || c == '_' || c == '.' || c == '[');
+        // `vehicle.rear_axle` sent whole names `vehicle.rear_axle[0]` too: `[` may follow.
+        let part = |c: Option<char>| c.is_some_and(|c| c.is_alphanumeric() || c == '_' || c == '.');
         !part(after) && !part(before)
     })
 }

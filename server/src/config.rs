@@ -79,6 +79,13 @@ pub struct Config {
     /// Longest life of one event stream, s (then it ends; a client may open another).
     #[arg(long, env = "RIDELAB_EVENT_STREAM_SECS", default_value_t = 3600.0, value_parser = positive_seconds)]
     pub event_stream_secs: f64,
+    /// Most stepping sessions open at once (a controller in the loop: each holds a plant in
+    /// memory); beyond it 429.
+    #[arg(long, env = "RIDELAB_MAX_SESSIONS", default_value_t = 16, value_parser = at_least_one)]
+    pub max_sessions: usize,
+    /// Seconds a stepping session may sit unused before it is closed (its plant freed).
+    #[arg(long, env = "RIDELAB_SESSION_IDLE_SECS", default_value_t = 300.0, value_parser = positive_seconds)]
+    pub session_idle_secs: f64,
 }
 
 /// How the server treats connections (flags of `ridelab serve`).

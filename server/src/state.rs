@@ -29,6 +29,8 @@ pub struct AppState {
     /// The event streams' budget ([`Config::max_event_streams`], per client
     /// [`Config::max_event_streams_per_client`]).
     pub streams: Arc<crate::jobs::streams::StreamBudget>,
+    /// The open stepping sessions (routes::sessions).
+    pub sessions: Arc<crate::routes::sessions::Sessions>,
     /// The idempotency keys whose first request is being handled (client, key, path).
     pub idempotent: Arc<std::sync::Mutex<std::collections::HashSet<(String, String, String)>>>,
 }
@@ -88,6 +90,7 @@ impl AppState {
             searches,
             shutdown: Arc::new(tokio::sync::watch::channel(false).0),
             idempotent: Arc::default(),
+            sessions: Arc::default(),
         }
     }
 }

@@ -2957,3 +2957,75 @@ async fn errors_name_the_fields_sent_and_list_every_accepted_field() {
     assert_eq!((st, v["type"].as_str().unwrap()), (StatusCode::UNPROCESSABLE_ENTITY, "/problems/run-failed"), "{v}");
     assert_eq!(paths(&v), ["scenario"], "{v}");
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_stepping_session_runs_a_controller_of_the_harness_and_is_bounded() {
+    let app = api(AppState::new(Db::memory().unwrap(), Config { max_sessions: 2, ..Config::default() }));
+    // A built-in ARC session stepped to its end has ARC's metrics, as a run.
+    let body = json!({"preset": "case1", "set": {"sim.duration": 1.0}, "mode": "arc"});
+    let (st, _, v) = call(&app, "POST", "/api/sessions", Some(body)).await;
+    assert_eq!(st, StatusCode::CREATED, "{v}");
+    let id = v["id"].as_i64().unwrap();
+    assert_eq!((v["stepped"].as_u64(), v["sample"]["t"].as_f64()), (Some(0), Some(0.0)), "{v}");
+    let samples = v["samples"].as_u64().unwrap() as usize;
+    assert_eq!(samples, 501, "1 s at 2 ms and t = 0");
+    let commands = vec![0.0; samples];
+    let (st, _, v) =
+        call(&app, "POST", &format!("/api/sessions/{id}/steps"), Some(json!({"commands": commands}))).await;
+    assert_eq!(st, StatusCode::OK, "{v}");
+    assert_eq!(v["samples"].as_array().unwrap().len(), samples - 1, "the last command ends the run");
+    assert_eq!(v["session"]["ended"], true);
+    let run = call(
+        &app,
+        "POST",
+        "/api/runs",
+        Some(json!({"preset": "case1", "set": {"sim.duration": 1.0}, "modes": ["arc"], "series": false})),
+    )
+    .await
+    .2;
+    assert_eq!(v["session"]["metrics"], run["results"]["arc"]["metrics"], "ARC stepped is ARC's run");
+    let (st, _, _) = call(&app, "POST", &format!("/api/sessions/{id}/steps"), Some(json!({"commands": [0.0]}))).await;
+    assert_eq!(st, StatusCode::CONFLICT, "nothing past the end");
+    // An external session: bad commands are refused, naming each, and nothing is stepped.
+    let (_, _, v) =
+        call(&app, "POST", "/api/sessions", Some(json!({"preset": "case1", "set": {"sim.duration": 3.0}}))).await;
+    let ext = v["id"].as_i64().unwrap();
+    let (st, ct, v) =
+        call(&app, "POST", &format!("/api/sessions/{ext}/steps"), Some(json!({"commands": [0.5, "NaN", 11.0, null]})))
+            .await;
+    assert_eq!((st, ct.as_str()), (StatusCode::UNPROCESSABLE_ENTITY, "application/problem+json"), "{v}");
+    let paths: Vec<&str> = v["errors"].as_array().unwrap().iter().map(|e| e["path"].as_str().unwrap()).collect();
+    assert_eq!(paths, ["commands[1]", "commands[2]", "commands[3]"], "{v}");
+    let (_, _, v) = call(&app, "GET", &format!("/api/sessions/{ext}"), None).await;
+    assert_eq!(v["stepped"], 0, "a refused list steps nothing");
+    // A closed valve from the harness: the samples move with the bump; the rest at t = 0.
+    let (_, _, v) =
+        call(&app, "POST", &format!("/api/sessions/{ext}/steps"), Some(json!({"commands": vec![0.0; 1600]}))).await;
+    assert_eq!(v["samples"].as_array().unwrap().len(), 1500, "stepped to the end, not past it");
+    let cab: Vec<f64> = v["samples"].as_array().unwrap().iter().map(|s| s["cabin_acc"].as_f64().unwrap()).collect();
+    assert!(cab.iter().any(|a| a.abs() > 0.1), "the bump is felt");
+    let none = call(
+        &app,
+        "POST",
+        "/api/runs",
+        Some(json!({"preset": "case1", "set": {"sim.duration": 3.0}, "modes": ["none"], "series": false})),
+    )
+    .await
+    .2;
+    assert_eq!(v["session"]["metrics"], none["results"]["none"]["metrics"], "a closed valve is no control");
+    // Bounded: at most two open; a third is a 429 until one is deleted.
+    let (st, _, _) = call(&app, "POST", "/api/sessions", Some(json!({"preset": "case1"}))).await;
+    assert_eq!(st, StatusCode::TOO_MANY_REQUESTS);
+    let (st, _, _) = call(&app, "DELETE", &format!("/api/sessions/{id}"), None).await;
+    assert_eq!(st, StatusCode::NO_CONTENT);
+    let (st, _, _) = call(&app, "GET", &format!("/api/sessions/{id}"), None).await;
+    assert_eq!(st, StatusCode::NOT_FOUND);
+    let (st, _, _) = call(&app, "POST", "/api/sessions", Some(json!({"preset": "case1"}))).await;
+    assert_eq!(st, StatusCode::CREATED);
+    // Idle sessions close themselves.
+    let quick = api(AppState::new(Db::memory().unwrap(), Config { session_idle_secs: 0.2, ..Config::default() }));
+    let (_, _, v) = call(&quick, "POST", "/api/sessions", Some(json!({"preset": "case1"}))).await;
+    tokio::time::sleep(std::time::Duration::from_millis(300)).await;
+    let (st, _, _) = call(&quick, "GET", &format!("/api/sessions/{}", v["id"]), None).await;
+    assert_eq!(st, StatusCode::NOT_FOUND, "closed after its idle time");
+}

@@ -82,6 +82,10 @@ fn component_schemas() -> serde_json::Map<String, Value> {
     g.subschema_for::<ridelab_tune::TuneSpec>();
     g.subschema_for::<ridelab_tune::TuneResult>();
     g.subschema_for::<ridelab_analysis::calibrate::CalibrationResult>();
+    g.subschema_for::<super::sessions::SessionOptions>();
+    g.subschema_for::<super::sessions::SessionState>();
+    g.subschema_for::<super::sessions::StepRequest>();
+    g.subschema_for::<super::sessions::StepAnswer>();
     let mut defs = g.take_definitions(true);
     // A run, batch or calibration body is a scenario source's fields beside the request's own
     // options, in one object (crate::extract::ApiSourced splits it): one closed schema.
@@ -90,6 +94,7 @@ fn component_schemas() -> serde_json::Map<String, Value> {
         ("BatchRequest", "BatchOptions"),
         ("CalibrationRequest", "CalibrationSpec"),
         ("RobustnessRequest", "RobustSpec"),
+        ("SessionRequest", "SessionOptions"),
     ] {
         let mut merged = defs["ScenarioSource"].clone();
         let opts = defs.remove(options).expect("options schema");
@@ -396,6 +401,7 @@ fn tag(path: &str) -> &'static str {
         Some("calibrations") => "calibrations",
         Some("tunings") => "tunings",
         Some("links") => "links",
+        Some("sessions") => "sessions",
         _ => "meta",
     }
 }
@@ -702,6 +708,42 @@ pub fn table() -> Vec<Route> {
         ),
         &[404],
     );
+    add(
+        "post",
+        "/api/sessions",
+        "createSession",
+        post(super::sessions::create),
+        json!({"summary": "Open a stepping session: the plant of a scenario source at rest, at its first sample; `mode` external (the harness commands the valve) or a built-in one", "requestBody": body("SessionRequest")}),
+        ok(201, "open, at its first sample", r("SessionState")),
+        &[404, 429],
+    );
+    add(
+        "get",
+        "/api/sessions/{id}",
+        "getSession",
+        get(super::sessions::get),
+        json!({"summary": "A session: its current sample, how far it has stepped, and its metrics once the run has ended", "parameters": [id.clone()]}),
+        ok(200, "session", r("SessionState")),
+        &[404],
+    );
+    add(
+        "post",
+        "/api/sessions/{id}/steps",
+        "stepSession",
+        post(super::sessions::step),
+        json!({"summary": "Hold each command (V) over one sample period, in order: the samples they gave (a bad command refuses them all, naming it)", "parameters": [id.clone()], "requestBody": body("StepRequest")}),
+        ok(200, "stepped", r("StepAnswer")),
+        &[404, 409],
+    );
+    add(
+        "delete",
+        "/api/sessions/{id}",
+        "deleteSession",
+        delete(super::sessions::remove),
+        json!({"summary": "Close a session (its plant freed)", "parameters": [id.clone()]}),
+        (204, json!({"description": "closed"})),
+        &[404],
+    );
     // Calibrations and tunings: the same persisted-search resource (routes::searches).
     for (kind, noun, plural, start, result, stops) in [
         (
@@ -876,7 +918,8 @@ pub fn document() -> Value {
             {"name": "batches", "description": "variants and sweeps as jobs"},
             {"name": "calibrations", "description": "fitting physics parameters to measured runs, as jobs"},
             {"name": "tunings", "description": "auto-tuning the controller's gains, as jobs"},
-            {"name": "links", "description": "short share links of the page's settings"}],
+            {"name": "links", "description": "short share links of the page's settings"},
+            {"name": "sessions", "description": "stepping sessions: a controller of the harness's own in the loop, sample by sample"}],
         "paths": paths,
         "components": {"schemas": component_schemas()},
     })

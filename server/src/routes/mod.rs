@@ -10,6 +10,7 @@ pub mod robustness;
 pub mod runs;
 pub mod scenarios;
 pub mod searches;
+pub mod sessions;
 pub mod tunings;
 
 pub use events::{progress_events, LastEventId};

@@ -30,7 +30,7 @@ from . import _native
 
 __all__ = [
     "MODEL_VERSION", "MODES", "DEFAULT_MODES", "Report", "ScenarioError", "RunError", "ImplausibleValueWarning",
-    "run", "batch", "expand", "robust", "tune", "presets", "tunables", "modes", "metrics",
+    "run", "batch", "expand", "robust", "tune", "presets", "tunables", "modes", "metrics", "Plant",
 ]
 
 #: The model's version: changes whenever results can change.
@@ -502,6 +502,159 @@ def tune(spec: Mapping[str, Any], *, workers: Optional[int] = None, progress: Pr
         Ctrl-C: the search stops within a second.
     """
     return json.loads(_with_progress(_native.tune, progress, "tune", json.dumps(dict(spec)), None, workers))
+
+
+class Plant:
+    """The machine stepped one controller sample at a time: your controller in the loop.
+
+    The plant of a scenario (or preset) starts at rest on its equilibrium, at its first sample
+    (t = 0). Each `step(command)` holds a valve command (V) over one sample period
+    (`sample_time`, the scenario's `arc.sample_time`) and gives the next sample: what a
+    controller measures (``p_a``, ``p_b``, ``pressure_load`` in Pa; ``boom_angle_rad``;
+    ``cylinder_position`` in m) and what it is judged by (``cabin_acc`` in m/s²,
+    ``tire_force_front``/``tire_force_rear`` in N), with ``t`` (s) and the ``valve_cmd`` held.
+    At the run's end, `report()` is the run's report, as `run` gives it. It is the core's run
+    loop itself, stopped at each sample: fed the built-in ARC's commands, it gives ARC's run
+    bit for bit.
+
+    Parameters
+    ----------
+    scenario, preset, set
+        The scenario, as for `run`.
+    mode : str, default "external"
+        "external": your commands drive the valve. A built-in mode's name ("none", "arc",
+        "prc") runs that mode inside (the commands are then ignored).
+    series : bool, default True
+        Keep the output series for `report()`.
+
+    Raises
+    ------
+    ScenarioError
+        The scenario, or `mode`, breaks a rule.
+    RunError
+        The machine has no equilibrium.
+
+    Examples
+    --------
+    >>> plant = ridelab.Plant(preset="case1")
+    >>> plant.run(lambda s: -2e-3 * s["cabin_acc"])   # a controller of your own
+    >>> plant.report().metrics["external"]["cabin_acc_rms"]
+    """
+
+    def __init__(
+        self,
+        scenario: Optional[Mapping[str, Any]] = None,
+        *,
+        preset: Optional[str] = None,
+        set: Optional[Mapping[str, Any]] = None,
+        mode: str = "external",
+        series: bool = True,
+    ):
+        if not isinstance(mode, str):
+            raise TypeError(f"mode must be a string ('external' or one of {list(MODES)}), not {mode!r}")
+        self.mode = mode
+        self._plant = _call(_native.Plant, *_source(scenario, preset, set), None if mode == "external" else mode, series)
+
+    @property
+    def sample(self) -> Optional[Dict[str, float]]:
+        """What the controller measures now (SI), or None once the run has ended."""
+        return self._plant.sample()
+
+    def step(self, command: float) -> Optional[Dict[str, float]]:
+        """Hold `command` (V) over one sample period.
+
+        Parameters
+        ----------
+        command : float
+            The valve command, V: finite, within ±`command_limit`.
+
+        Returns
+        -------
+        dict or None
+            The next sample, or None when the run reached its end (then `report()`).
+
+        Raises
+        ------
+        ScenarioError
+            The command is not a finite number within the limit (nothing is stepped).
+        RunError
+            The simulation failed.
+        RuntimeError
+            The run has already ended.
+        """
+        return _call(self._plant.step, float(command))
+
+    def run(self, controller: Callable[[Dict[str, float]], float]) -> "Report":
+        """Step to the end with ``controller(sample) -> command`` deciding each command.
+
+        Parameters
+        ----------
+        controller : callable
+            Called with each sample (a dict, SI); returns the valve command, V.
+
+        Returns
+        -------
+        Report
+            The run's report (`report()`).
+
+        Raises
+        ------
+        ScenarioError
+            A command is not a finite number within the limit.
+        RunError
+            The simulation failed.
+        KeyboardInterrupt
+            Ctrl-C, heard between samples.
+        """
+        _call(self._plant.run, controller)
+        return self.report()
+
+    @property
+    def stepped(self) -> int:
+        """Commands taken so far (one at each sample, the last's included)."""
+        return self._plant.stepped
+
+    @property
+    def samples(self) -> int:
+        """The samples of the whole run (t = 0, then one per period to the duration): each
+        takes a command, the last one's held for its output sample only."""
+        return self._plant.samples
+
+    @property
+    def sample_time(self) -> float:
+        """The controller's period, s (each command is held this long)."""
+        return self._plant.sample_time
+
+    @property
+    def command_limit(self) -> float:
+        """The valve's command limit, V."""
+        return self._plant.command_limit
+
+    @property
+    def ended(self) -> bool:
+        """Whether the run has ended."""
+        return self._plant.ended
+
+    def report(self) -> "Report":
+        """The run's report once it has ended: its one result under the mode's name
+        ("external" for your controller), metrics and (if kept) series.
+
+        Returns
+        -------
+        Report
+
+        Raises
+        ------
+        RuntimeError
+            The run has not ended yet.
+        """
+        text, columns = _call(self._plant.report)
+        return Report(text, columns)
+
+    def __repr__(self) -> str:
+        t = (self.sample or {}).get("t")
+        where = "ended" if self.ended else f"t = {t:.3f} s"
+        return f"Plant(mode={self.mode!r}, {where}, {self.stepped} of {self.samples} samples commanded)"
 
 
 def presets() -> List[Dict[str, str]]:

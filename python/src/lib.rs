@@ -441,6 +441,152 @@ fn tune_merge(results: &str) -> PyResult<String> {
     Ok(serde_json::to_string(&merged).expect("result serializes"))
 }
 
+/// A sample as a Python dict (the core's [`Sample`] fields, SI).
+fn sample_dict<'py>(py: Python<'py>, s: &ridelab_model::sim::Sample) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
+    let d = pyo3::types::PyDict::new(py);
+    let serde_json::Value::Object(m) = serde_json::to_value(s).expect("a sample serializes") else {
+        unreachable!("a sample is an object")
+    };
+    for (k, v) in m {
+        d.set_item(k, v.as_f64().unwrap_or(f64::NAN))?;
+    }
+    Ok(d)
+}
+
+/// The stepping plant ([`ridelab_model::sim::Stepper`]): a scenario's machine advanced one
+/// controller sample at a time, its valve commanded by Python (`mode` "external") or by a
+/// built-in mode. `ridelab.Plant` wraps it.
+#[pyclass(unsendable)]
+struct Plant {
+    stepper: Option<ridelab_model::sim::Stepper>,
+    scenario: Scenario,
+    mode: Option<Mode>,
+    stepped: u64,
+}
+
+fn step_error(e: ridelab_model::sim::StepError) -> PyErr {
+    use ridelab_model::sim::StepError;
+    match e {
+        StepError::BadCommand { .. } => field("command", e.to_string()),
+        StepError::Ended { .. } => PyRuntimeError::new_err(e.to_string()),
+        StepError::Run(e) => RunError_::new_err(e.to_string()),
+    }
+}
+
+#[pymethods]
+impl Plant {
+    /// `source` as `run`'s; `mode`: "external" (None) or a built-in mode's name; `series`:
+    /// keep the output series for the report.
+    #[new]
+    #[pyo3(signature = (source, mode, series))]
+    fn new(py: Python<'_>, source: &str, mode: Option<String>, series: bool) -> PyResult<Plant> {
+        use ridelab_model::sim::{Commander, Stepper};
+        let scenario = resolve(source)?;
+        let mode = match mode.as_deref() {
+            None | Some("external") => None,
+            Some(name) => Some(
+                Mode::parse_list(name)
+                    .map_err(|e| field("mode", e))?
+                    .pop()
+                    .ok_or_else(|| field("mode", "must be `external` or a mode's name"))?,
+            ),
+        };
+        let commander = mode.map_or(Commander::External, Commander::Builtin);
+        let s = scenario.clone();
+        let stepper =
+            py.allow_threads(|| Stepper::new(&s, commander, series)).map_err(|e| RunError_::new_err(e.to_string()))?;
+        Ok(Plant { stepper: Some(stepper), scenario, mode, stepped: 0 })
+    }
+
+    /// What the controller measures now (a dict, SI), or None once the run has ended.
+    fn sample<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, pyo3::types::PyDict>>> {
+        match self.stepper.as_ref().and_then(|s| s.sample()) {
+            Some(s) => Ok(Some(sample_dict(py, &s)?)),
+            None => Ok(None),
+        }
+    }
+
+    /// Hold `command` (V) over one sample period: the next sample, or None at the run's end.
+    fn step<'py>(&mut self, py: Python<'py>, command: f64) -> PyResult<Option<Bound<'py, pyo3::types::PyDict>>> {
+        let st = self.stepper.as_mut().expect("a plant has its stepper");
+        let next = st.step(command).map_err(step_error)?;
+        self.stepped += 1;
+        match next {
+            Some(s) => Ok(Some(sample_dict(py, &s)?)),
+            None => Ok(None),
+        }
+    }
+
+    /// Step to the end with `controller(sample) -> command` deciding each command; Ctrl-C
+    /// (a KeyboardInterrupt) is heard between samples.
+    fn run(&mut self, py: Python<'_>, controller: Bound<'_, PyAny>) -> PyResult<()> {
+        let st = self.stepper.as_mut().expect("a plant has its stepper");
+        let mut sample = st.sample();
+        let mut n = 0u64;
+        while let Some(s) = sample {
+            let command: f64 = controller.call1((sample_dict(py, &s)?,))?.extract()?;
+            sample = st.step(command).map_err(step_error)?;
+            self.stepped += 1;
+            n += 1;
+            if n % 256 == 0 {
+                py.check_signals()?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Samples stepped, the samples of the whole run, the sample time (s), the command limit
+    /// (V), whether the run has ended.
+    #[getter]
+    fn stepped(&self) -> u64 {
+        self.stepped
+    }
+    #[getter]
+    fn samples(&self) -> u64 {
+        self.stepper.as_ref().map_or(0, |s| s.samples())
+    }
+    #[getter]
+    fn sample_time(&self) -> f64 {
+        self.stepper.as_ref().map_or(0.0, |s| s.sample_time())
+    }
+    #[getter]
+    fn command_limit(&self) -> f64 {
+        self.stepper.as_ref().map_or(0.0, |s| s.command_limit())
+    }
+    #[getter]
+    fn ended(&self) -> bool {
+        self.stepper.as_ref().is_none_or(|s| s.ended())
+    }
+
+    /// The run's report once it has ended: as `run`'s (JSON without the series, and the
+    /// series' columns), its one result under the mode's name, or "external".
+    fn report<'py>(&self, py: Python<'py>) -> PyResult<(String, Vec<Column<'py>>)> {
+        let st = self.stepper.as_ref().expect("a plant has its stepper");
+        let run = match st.result() {
+            Some(Ok(run)) => run,
+            Some(Err(e)) => return Err(RunError_::new_err(e.to_string())),
+            None => return Err(PyRuntimeError::new_err("the run has not ended: step it to its end first")),
+        };
+        let name = self.mode.map_or("external", |m| m.name());
+        let mut columns = Vec::new();
+        for (col, values) in run.series.columns() {
+            if values.is_empty() {
+                continue;
+            }
+            let bytes: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
+            columns.push((name.to_string(), col.to_string(), PyBytes::new(py, &bytes)));
+        }
+        let report = serde_json::json!({
+            "model_version": ridelab_model::MODEL_VERSION,
+            "scenario": self.scenario,
+            "units": ridelab_model::series::UNITS.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect::<BTreeMap<_, _>>(),
+            "results": {name: {"metrics": run.metrics}},
+            "warnings": ridelab_model::plausible::warnings(&self.scenario),
+        });
+        Ok((report.to_string(), columns))
+    }
+}
+
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("ScenarioError", m.py().get_type::<ScenarioError_>())?;
@@ -461,5 +607,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(tune_directions, m)?)?;
     m.add_function(wrap_pyfunction!(tune, m)?)?;
     m.add_function(wrap_pyfunction!(tune_merge, m)?)?;
+    m.add_class::<Plant>()?;
     Ok(())
 }

@@ -190,7 +190,7 @@ def test_a_report_shows_itself_in_a_notebook():
 
 
 def test_the_functions_document_their_parameters_returns_and_raises():
-    for f in (ridelab.run, ridelab.batch, ridelab.robust, ridelab.tune, ridelab.expand, ridelab.Report.to_dataframe):
+    for f in (ridelab.run, ridelab.batch, ridelab.robust, ridelab.tune, ridelab.expand, ridelab.Report.to_dataframe, ridelab.Plant.step, ridelab.Plant.run):
         doc = f.__doc__ or ""
         for section in ("Parameters\n", "Returns\n", "Raises\n"):
             assert section in doc, f"{f.__name__} lacks {section.strip()}"
@@ -230,3 +230,38 @@ def test_progress_true_without_tqdm_prints_a_line(capsys):
     ridelab.batch([{}], modes=["none"], preset="case1", set={"sim.duration": 1.0}, progress=True)
     err = capsys.readouterr().err
     assert "batch: 1 of 1" in err, err
+
+
+def test_a_plant_stepped_by_its_built_in_arc_is_arcs_run_and_a_closed_valve_is_no_control():
+    arc = ridelab.Plant(preset="case1", mode="arc")
+    while arc.step(0.0) is not None:
+        pass
+    want = ridelab.run(preset="case1", modes=["arc"])
+    got = arc.report()
+    assert got.metrics["arc"] == want.metrics["arc"]
+    assert np.array_equal(got.series["arc"]["cabin_acc"], want.series["arc"]["cabin_acc"])
+    closed = ridelab.Plant(preset="case1").run(lambda s: 0.0)
+    assert closed.metrics["external"] == ridelab.run(preset="case1", modes=["none"], series=False).metrics["none"]
+
+
+def test_a_controller_of_ones_own_in_the_loop_and_its_limits():
+    plant = ridelab.Plant(preset="case1", set={"sim.duration": 4.0})
+    first = plant.sample
+    assert first["t"] == 0.0 and set(first) >= {"p_a", "p_b", "pressure_load", "boom_angle_rad", "cabin_acc", "tire_force_front"}
+    assert plant.samples == 2001 and plant.sample_time == 0.002 and plant.command_limit == 10.0
+    with pytest.raises(ridelab.ScenarioError, match="command"):
+        plant.step(float("nan"))
+    with pytest.raises(ridelab.ScenarioError):
+        plant.step(12.0)
+    assert plant.stepped == 0, "a refused command steps nothing"
+    # A proportional feedback on the load pressure's change (5e-7 V/Pa; past about 1e-6 the
+    # loop goes unstable): it lowers the load pressure's and the cab's RMS.
+    p0 = first["pressure_load"]
+    rep = plant.run(lambda s: max(-10.0, min(10.0, 5e-7 * (s["pressure_load"] - p0))))
+    assert plant.ended and plant.stepped == plant.samples == 2001, "a command at every sample, the last's too"
+    assert rep.metrics["external"]["pressure_load_rms"] < ridelab.run(preset="case1", modes=["none"], set={"sim.duration": 4.0}, series=False).metrics["none"]["pressure_load_rms"]
+    assert rep.series["external"]["valve_cmd"].any()
+    with pytest.raises(RuntimeError, match="ended"):
+        plant.step(0.0)
+    with pytest.raises(RuntimeError, match="not ended"):
+        ridelab.Plant(preset="case1").report()

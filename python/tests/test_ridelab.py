@@ -265,3 +265,24 @@ def test_a_controller_of_ones_own_in_the_loop_and_its_limits():
         plant.step(0.0)
     with pytest.raises(RuntimeError, match="not ended"):
         ridelab.Plant(preset="case1").report()
+
+
+def test_the_own_controller_example_runs_and_its_controller_acts():
+    # python/examples/own_controller.py as a user runs it: a table of the four on case 1 and
+    # case 2; its boom damper lowers the cab's RMS against no control.
+    import pathlib
+    import sys
+
+    example = pathlib.Path(__file__).resolve().parents[1] / "examples" / "own_controller.py"
+    done = subprocess.run([sys.executable, str(example)], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    for preset in ("case1", "case2"):
+        lines = [l for l in done.stdout.splitlines() if "|" in l]
+        assert any(l.startswith(f"{preset}:") for l in lines)
+    sys.path.insert(0, str(example.parent))
+    import own_controller
+
+    reports = own_controller.compare("case1")
+    own = reports["own"].metrics["external"]["cabin_acc_rms"]
+    none = reports["built-in"].metrics["none"]["cabin_acc_rms"]
+    assert own < 0.95 * none, (own, none)

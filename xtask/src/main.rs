@@ -38,6 +38,7 @@ fn try_main(args: &[String]) -> Result<()> {
             run(&mut cmd)
         }
         Some("wasm") => wasm(&root, None),
+        Some("fmu") => fmu(&root, &mut cargo(), "release").map(|p| eprintln!("xtask: built {}", p.display())),
         Some("features") => check_wheel_features(),
         Some("test") => test(&root, &args[1..]),
         Some("wheel") => {
@@ -48,7 +49,7 @@ fn try_main(args: &[String]) -> Result<()> {
             Ok(())
         }
         _ => Err(
-            "usage: cargo xtask serve [--bind ADDR] [--db PATH] | cargo xtask test | cargo xtask wasm | cargo xtask wheel | cargo xtask features"
+            "usage: cargo xtask serve [--bind ADDR] [--db PATH] | cargo xtask test | cargo xtask wasm | cargo xtask wheel | cargo xtask fmu | cargo xtask features"
                 .into(),
         ),
     }
@@ -248,6 +249,10 @@ const PYTHON_PACKAGES: &[&str] = &["maturin==1.9.6", "numpy==2.4.6", "pytest==9.
 /// from npm the TypeScript types' generator with the compiler that checks their use.
 const OPENAPI_CLIENTS: &str = "openapi-clients-1";
 const OPENAPI_CLIENTS_PACKAGES: &[&str] = &["openapi-python-client==0.29.1"];
+/// FMPy, which checks the FMU (its own venv: the ridelab test wheel is installed into it too,
+/// for the example's FMU run).
+const FMPY: &str = "fmpy-1";
+const FMPY_PACKAGES: &[&str] = &["fmpy==0.3.32", "numpy==2.4.6"];
 const NODE_TOOLS: &str = "node-tools-1";
 const NODE_PACKAGES: &[&str] = &["openapi-typescript@7.13.0", "typescript@5.9.3"];
 
@@ -360,6 +365,7 @@ fn test(root: &Path, extra: &[String]) -> Result<()> {
     let python = start_venv(root, PYTHON_TOOLS, PYTHON_PACKAGES)?;
     let generators = start_venv(root, OPENAPI_CLIENTS, OPENAPI_CLIENTS_PACKAGES)?;
     let node_tools = start_npm(root, NODE_TOOLS, NODE_PACKAGES)?;
+    let fmpy = start_venv(root, FMPY, FMPY_PACKAGES)?;
     // The browser build first (linted for wasm32): the end-to-end tests load web/pkg.
     wasm(root, Some(&clippy))?;
     // The page's pure modules and the WASM's formatters, without a browser (Node.js's test
@@ -408,8 +414,54 @@ fn test(root: &Path, extra: &[String]) -> Result<()> {
     run(Command::new(venv_bin(root, PYTHON_TOOLS, "python"))
         .env("RIDELAB_BIN", root.join("target/debug/ridelab"))
         .args(["-m", "pytest", "-q", "-p", "no:cacheprovider", "python/tests"]))?;
+    // The FMU, in the test build's profile (its core already built), checked by FMPy with the
+    // ridelab wheel beside it for the example.
+    let fmu_path = fmu(root, linted(&mut cargo(), &clippy), "dev")?;
+    let fmpy_python = finish_install("fmpy", venv_bin(root, FMPY, "python"), fmpy)?;
+    run(Command::new(venv_bin(root, FMPY, "pip"))
+        .args(["install", "--quiet", "--force-reinstall", "--no-deps", "--disable-pip-version-check"])
+        .arg(&wheel))?;
+    run(linted(&mut cargo(), &clippy)
+        .env("RIDELAB_FMU", &fmu_path)
+        .env("RIDELAB_FMPY_PYTHON", &fmpy_python)
+        .env("RIDELAB_BIN", root.join("target/debug/ridelab"))
+        .args(["test", "-p", "ridelab-tests", "--test", "fmu"])
+        .args(extra)
+        .args(["--", "--ignored"]))?;
     eprintln!("xtask: all tests passed; screenshots in target/test-output/");
     Ok(())
+}
+
+/// Build the FMI 3.0 co-simulation FMU (wasm-core/fmu) in `profile` into target/fmu/ridelab.fmu:
+/// its modelDescription.xml (printed by the crate's own table, so that it cannot disagree with
+/// the library) and the shared library as binaries/x86_64-linux/ridelab.so. `cmd` carries the
+/// cargo environment to build with (the tests' lint wrapper). The archive's path.
+fn fmu(root: &Path, cmd: &mut Command, profile: &str) -> Result<PathBuf> {
+    use std::io::Write;
+    let dir = if profile == "dev" { "debug" } else { profile };
+    run(cmd.args(["build", "--profile", profile, "-p", "ridelab-fmu", "--lib", "--bins"]))?;
+    let bin = root.join("target").join(dir);
+    let description = Command::new(bin.join("ridelab-fmu-description"))
+        .output()
+        .map_err(|e| format!("the FMU's description: {e}"))?;
+    if !description.status.success() {
+        return Err(format!("the FMU's description failed: {}", String::from_utf8_lossy(&description.stderr)));
+    }
+    let library = std::fs::read(bin.join("libridelab_fmu.so")).map_err(|e| format!("libridelab_fmu.so: {e}"))?;
+    let out = root.join("target/fmu");
+    std::fs::create_dir_all(&out).map_err(|e| e.to_string())?;
+    let path = out.join("ridelab.fmu");
+    let file = std::fs::File::create(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut zip = zip::ZipWriter::new(file);
+    let options = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
+    let add = |zip: &mut zip::ZipWriter<std::fs::File>, name: &str, bytes: &[u8]| -> Result<()> {
+        zip.start_file(name, options).map_err(|e| format!("{name}: {e}"))?;
+        zip.write_all(bytes).map_err(|e| format!("{name}: {e}"))
+    };
+    add(&mut zip, "modelDescription.xml", &description.stdout)?;
+    add(&mut zip, "binaries/x86_64-linux/ridelab.so", &library)?;
+    zip.finish().map_err(|e| format!("{}: {e}", path.display()))?;
+    Ok(path)
 }
 
 /// Each crate with its enabled features, as Cargo resolves them for a selection of packages

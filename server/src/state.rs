@@ -30,7 +30,7 @@ pub struct AppState {
     /// [`Config::max_event_streams_per_client`]).
     pub streams: Arc<crate::jobs::streams::StreamBudget>,
     /// The open stepping sessions (routes::sessions).
-    pub sessions: Arc<crate::routes::sessions::Sessions>,
+    pub sessions: Arc<crate::jobs::sessions::Sessions>,
     /// The idempotency keys whose first request is being handled (client, key, path).
     pub idempotent: Arc<std::sync::Mutex<std::collections::HashSet<(String, String, String)>>>,
 }

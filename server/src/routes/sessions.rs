@@ -8,43 +8,17 @@
 
 use crate::error::{ApiError, ApiResult};
 use crate::extract::{ApiJson, ApiPath, ApiSourced};
+use crate::jobs::sessions::Session;
+pub use crate::jobs::sessions::SessionMode;
 use crate::state::AppState;
 use axum::extract::State;
 use axum::http::{header, StatusCode};
 use axum::response::{IntoResponse, Response};
 use axum::Json;
-use ridelab_model::sim::{Commander, Sample, StepError, Stepper};
-use ridelab_model::{Metrics, Mode};
+use ridelab_model::sim::{Sample, StepError, Stepper};
+use ridelab_model::Metrics;
 use serde::{Deserialize, Serialize};
-use std::collections::HashMap;
-use std::sync::{Arc, Mutex};
-use std::time::Instant;
-
-/// Who commands the valve in a session.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize, schemars::JsonSchema)]
-#[serde(rename_all = "snake_case")]
-pub enum SessionMode {
-    /// The harness: each step's command, V.
-    #[default]
-    External,
-    /// No control: the valve closed (commands ignored).
-    None,
-    /// The built-in ARC (commands ignored).
-    Arc,
-    /// Passive ride control (commands ignored).
-    Prc,
-}
-
-impl SessionMode {
-    fn commander(self) -> Commander {
-        match self {
-            SessionMode::External => Commander::External,
-            SessionMode::None => Commander::Builtin(Mode::None),
-            SessionMode::Arc => Commander::Builtin(Mode::Arc),
-            SessionMode::Prc => Commander::Builtin(Mode::Prc),
-        }
-    }
-}
+use std::time::{Duration, Instant};
 
 /// A session's options beside its scenario source.
 #[derive(Debug, Deserialize, schemars::JsonSchema)]
@@ -96,49 +70,6 @@ pub struct StepAnswer {
     pub session: SessionState,
 }
 
-struct Session {
-    mode: SessionMode,
-    stepper: Stepper,
-    stepped: u64,
-    metrics: Option<Metrics>,
-    used: Instant,
-}
-
-/// The open sessions.
-#[derive(Default)]
-pub struct Sessions {
-    next: std::sync::atomic::AtomicI64,
-    open: Mutex<HashMap<i64, Arc<Mutex<Session>>>>,
-}
-
-impl Sessions {
-    /// Close the sessions unused for `idle` (their plants freed).
-    fn sweep(&self, idle: std::time::Duration) {
-        let mut open = self.open.lock().unwrap_or_else(|p| p.into_inner());
-        open.retain(|_, s| s.try_lock().map_or(true, |s| s.used.elapsed() < idle));
-    }
-
-    fn get(&self, st: &AppState, id: i64) -> ApiResult<Arc<Mutex<Session>>> {
-        self.sweep(std::time::Duration::from_secs_f64(st.config.session_idle_secs));
-        let open = self.open.lock().unwrap_or_else(|p| p.into_inner());
-        open.get(&id).cloned().ok_or_else(|| {
-            ApiError::NotFound(format!(
-                "session {id} (closed after {} s unused, or deleted)",
-                st.config.session_idle_secs
-            ))
-        })
-    }
-
-    /// Open sessions now.
-    pub fn len(&self) -> usize {
-        self.open.lock().unwrap_or_else(|p| p.into_inner()).len()
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.len() == 0
-    }
-}
-
 fn state(id: i64, s: &Session) -> SessionState {
     SessionState {
         id,
@@ -165,7 +96,8 @@ pub(crate) async fn create(
     let scenario = src.resolve(&st.db, "").await?;
     // A session's run is a run: within the per-run limits (its series are not kept).
     crate::limits::check_run(&st.config, &scenario, 1, None, "", "the session's run")?;
-    st.sessions.sweep(std::time::Duration::from_secs_f64(st.config.session_idle_secs));
+    let idle = Duration::from_secs_f64(st.config.session_idle_secs);
+    st.sessions.sweep(idle);
     if st.sessions.len() >= st.config.max_sessions {
         return Err(ApiError::Busy {
             detail: format!(
@@ -180,24 +112,29 @@ pub(crate) async fn create(
         .await
         .map_err(ApiError::internal)?;
     let stepper = stepper.map_err(run_error)?;
-    let id = st.sessions.next.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
     let session = Session { mode, stepper, stepped: 0, metrics: None, used: Instant::now() };
-    let answer = state(id, &session);
-    st.sessions.open.lock().unwrap_or_else(|p| p.into_inner()).insert(id, Arc::new(Mutex::new(session)));
+    let (id, answer) = st.sessions.insert(session, state);
     let at = format!("/api/sessions/{id}");
     Ok((StatusCode::CREATED, [(header::LOCATION, super::header_value(&at))], Json(answer)).into_response())
 }
 
+/// A session by id, the idle ones closed first.
+fn open(st: &AppState, id: i64) -> ApiResult<std::sync::Arc<std::sync::Mutex<Session>>> {
+    st.sessions.get(id, Duration::from_secs_f64(st.config.session_idle_secs)).ok_or_else(|| {
+        ApiError::NotFound(format!("session {id} (closed after {} s unused, or deleted)", st.config.session_idle_secs))
+    })
+}
+
 pub(crate) async fn get(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Json<SessionState>> {
-    let session = st.sessions.get(&st, id)?;
+    let session = open(&st, id)?;
     let mut s = session.lock().unwrap_or_else(|p| p.into_inner());
     s.used = Instant::now();
     Ok(Json(state(id, &s)))
 }
 
 pub(crate) async fn remove(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<StatusCode> {
-    st.sessions.get(&st, id)?;
-    st.sessions.open.lock().unwrap_or_else(|p| p.into_inner()).remove(&id);
+    open(&st, id)?;
+    st.sessions.remove(id);
     Ok(StatusCode::NO_CONTENT)
 }
 
@@ -206,7 +143,7 @@ pub(crate) async fn step(
     ApiPath(id): ApiPath<i64>,
     ApiJson(req): ApiJson<StepRequest>,
 ) -> ApiResult<Json<StepAnswer>> {
-    let session = st.sessions.get(&st, id)?;
+    let session = open(&st, id)?;
     // Every command checked before any is taken: a bad one changes nothing.
     let limit = session.lock().unwrap_or_else(|p| p.into_inner()).stepper.command_limit();
     if req.commands.is_empty() || req.commands.len() > 100_000 {

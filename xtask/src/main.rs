@@ -38,7 +38,7 @@ fn try_main(args: &[String]) -> Result<()> {
             run(&mut cmd)
         }
         Some("wasm") => wasm(&root, None),
-        Some("fmu") => fmu(&root, &mut cargo(), "release").map(|p| eprintln!("xtask: built {}", p.display())),
+        Some("fmu") => fmu(&root, &mut cargo(), "release", &["-p", "ridelab-fmu"]).map(|p| eprintln!("xtask: built {}", p.display())),
         Some("features") => check_wheel_features(),
         Some("test") => test(&root, &args[1..]),
         Some("wheel") => {
@@ -416,7 +416,7 @@ fn test(root: &Path, extra: &[String]) -> Result<()> {
         .args(["-m", "pytest", "-q", "-p", "no:cacheprovider", "python/tests"]))?;
     // The FMU, in the test build's profile (its core already built), checked by FMPy with the
     // ridelab wheel beside it for the example.
-    let fmu_path = fmu(root, linted(&mut cargo(), &clippy), "dev")?;
+    let fmu_path = fmu(root, linted(&mut cargo(), &clippy), "dev", &["--workspace", "--exclude", "ridelab-python"])?;
     let fmpy_python = finish_install("fmpy", venv_bin(root, FMPY, "python"), fmpy)?;
     run(Command::new(venv_bin(root, FMPY, "pip"))
         .args(["install", "--quiet", "--force-reinstall", "--no-deps", "--disable-pip-version-check"])
@@ -425,7 +425,7 @@ fn test(root: &Path, extra: &[String]) -> Result<()> {
         .env("RIDELAB_FMU", &fmu_path)
         .env("RIDELAB_FMPY_PYTHON", &fmpy_python)
         .env("RIDELAB_BIN", root.join("target/debug/ridelab"))
-        .args(["test", "-p", "ridelab-tests", "--test", "fmu"])
+        .args(["test", "--workspace", "--exclude", "ridelab-python", "--test", "fmu"])
         .args(extra)
         .args(["--", "--ignored"]))?;
     eprintln!("xtask: all tests passed; screenshots in target/test-output/");
@@ -435,11 +435,13 @@ fn test(root: &Path, extra: &[String]) -> Result<()> {
 /// Build the FMI 3.0 co-simulation FMU (wasm-core/fmu) in `profile` into target/fmu/ridelab.fmu:
 /// its modelDescription.xml (printed by the crate's own table, so that it cannot disagree with
 /// the library) and the shared library as binaries/x86_64-linux/ridelab.so. `cmd` carries the
-/// cargo environment to build with (the tests' lint wrapper). The archive's path.
-fn fmu(root: &Path, cmd: &mut Command, profile: &str) -> Result<PathBuf> {
+/// cargo environment to build with (the tests' lint wrapper), `selection` the packages (the
+/// tests' whole workspace, whose features Cargo resolves as the test build's, so that nothing
+/// is compiled again; `-p ridelab-fmu` alone would resolve them anew). The archive's path.
+fn fmu(root: &Path, cmd: &mut Command, profile: &str, selection: &[&str]) -> Result<PathBuf> {
     use std::io::Write;
     let dir = if profile == "dev" { "debug" } else { profile };
-    run(cmd.args(["build", "--profile", profile, "-p", "ridelab-fmu", "--lib", "--bins"]))?;
+    run(cmd.args(["build", "--profile", profile]).args(selection).args(["--lib", "--bins"]))?;
     let bin = root.join("target").join(dir);
     let description = Command::new(bin.join("ridelab-fmu-description"))
         .output()

@@ -27,7 +27,8 @@ fn fmpy_validates_the_fmu_and_its_runs_equal_the_clis_and_a_python_arcs() {
     for line in said.lines().filter(|l| l.contains("through the FMU")) {
         let figures: Vec<&str> = line
             .split_whitespace()
-            .filter(|w| w.contains('.') && w.chars().next().is_some_and(|c| c.is_ascii_digit()))
+            .map(|w| w.trim_matches(|c: char| !c.is_ascii_digit()))
+            .filter(|w| w.contains('.'))
             .collect();
         assert!(figures.len() == 2 && figures[0] == figures[1], "the FMU and the Plant disagree: {line}");
     }

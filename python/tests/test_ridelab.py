@@ -286,3 +286,23 @@ def test_the_own_controller_example_runs_and_its_controller_acts():
     own = reports["own"].metrics["external"]["cabin_acc_rms"]
     none = reports["built-in"].metrics["none"]["cabin_acc_rms"]
     assert own < 0.95 * none, (own, none)
+
+
+def test_a_plant_closed_by_arc_re_stated_in_python_is_arcs_run_bit_for_bit():
+    # tests/fmu/arc.py (the thesis's ARC in Python, as a controller developer would write it)
+    # closing ridelab.Plant's loop from outside: ARC's run, to the bit.
+    import pathlib
+    import sys
+
+    sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[2] / "tests" / "fmu"))
+    from arc import Arc
+
+    for preset in ("case1", "case2"):
+        want = ridelab.run(preset=preset, modes=["arc"])
+        plant = ridelab.Plant(preset=preset)
+        first = plant.sample
+        s = want.scenario
+        arc = Arc(s["arc"], s["valve"]["command_limit"], first["pressure_load"], first["boom_angle_rad"])
+        got = plant.run(lambda x: arc.step(x["pressure_load"], x["boom_angle_rad"]))
+        assert got.metrics["external"] == want.metrics["arc"], preset
+        assert np.array_equal(got.series["external"]["cabin_acc"], want.series["arc"]["cabin_acc"]), preset

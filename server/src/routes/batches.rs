@@ -194,53 +194,12 @@ pub(crate) async fn cancel(State(st): State<AppState>, ApiPath(id): ApiPath<i64>
         .into_response())
 }
 
-/// `?after=ID&limit=L`: the jobs with ids above `after` (default 0), at most L (1 to 500,
-/// default 50), oldest first.
-#[derive(Debug, Deserialize)]
-pub struct PageQuery {
-    #[serde(default)]
-    pub after: Option<i64>,
-    #[serde(default)]
-    pub limit: Option<i64>,
-}
-
-impl PageQuery {
-    /// (after, limit), checked.
-    pub fn checked(
-        q: Result<axum::extract::Query<PageQuery>, axum::extract::rejection::QueryRejection>,
-    ) -> ApiResult<(i64, i64)> {
-        let axum::extract::Query(q) = q.map_err(|e| ApiError::field("query", e.body_text()))?;
-        let (after, limit) = (q.after.unwrap_or(0), q.limit.unwrap_or(50));
-        if !(1..=500).contains(&limit) {
-            return Err(ApiError::field("limit", "must be between 1 and 500"));
-        }
-        if after < 0 {
-            return Err(ApiError::field("after", "must be >= 0"));
-        }
-        Ok((after, limit))
-    }
-}
-
-/// One page of a job list: its items, and the next page's path (also as a `Link` header)
-/// while more follow. `items` holds one more than `limit` when another page follows.
-pub fn page(collection: &str, mut items: Vec<Value>, ids: &[i64], limit: i64) -> Response {
-    let next = (items.len() as i64 > limit).then(|| {
-        items.truncate(limit as usize);
-        format!("{collection}?after={}&limit={limit}", ids[limit as usize - 1])
-    });
-    let body = Json(json!({"items": items, "next": next}));
-    match &next {
-        Some(n) => ([(header::LINK, super::header_value(&format!("<{n}>; rel=\"next\"")))], body).into_response(),
-        None => body.into_response(),
-    }
-}
-
 /// Every batch, oldest first, in pages: status and progress (live for an active one).
 pub(crate) async fn list(
     State(st): State<AppState>,
-    q: Result<axum::extract::Query<PageQuery>, axum::extract::rejection::QueryRejection>,
+    q: Result<axum::extract::Query<super::PageQuery>, axum::extract::rejection::QueryRejection>,
 ) -> ApiResult<Response> {
-    let (after, limit) = PageQuery::checked(q)?;
+    let (after, limit) = super::PageQuery::checked(q)?;
     let rows = st.db.call(move |c| store::list(c, after, limit + 1)).await?;
     let ids: Vec<i64> = rows.iter().map(|(id, _)| *id).collect();
     let items = rows
@@ -251,7 +210,7 @@ pub(crate) async fn list(
                 "finished_at": row.finished_at, "model_version": row.model_version, "links": {"self": format!("/api/batches/{id}")}})
         })
         .collect();
-    Ok(page("/api/batches", items, &ids, limit))
+    Ok(super::page("/api/batches", items, &ids, limit))
 }
 
 /// Cancel a running batch (200, as POST .../cancel does), or delete an ended one (204).

@@ -769,7 +769,7 @@ pub fn table() -> Vec<Route> {
             "get",
             &format!("/api/{plural}"),
             &format!("list{}s", title("")),
-            get(move |State(st): State<AppState>, q: Result<axum::extract::Query<super::batches::PageQuery>, axum::extract::rejection::QueryRejection>| async move { super::searches::list(&st, kind, q).await }),
+            get(move |State(st): State<AppState>, q: Result<axum::extract::Query<super::PageQuery>, axum::extract::rejection::QueryRejection>| async move { super::searches::list(&st, kind, q).await }),
             json!({"summary": format!("Every {noun}, oldest first, in pages (follow `next`)"), "parameters": page_params.clone()}),
             ok(200, plural, r(&title("List"))),
             &[422],

@@ -124,9 +124,9 @@ pub async fn cancel(st: &AppState, kind: Kind, id: i64) -> ApiResult<Response> {
 pub async fn list(
     st: &AppState,
     kind: Kind,
-    q: Result<axum::extract::Query<super::batches::PageQuery>, axum::extract::rejection::QueryRejection>,
+    q: Result<axum::extract::Query<super::PageQuery>, axum::extract::rejection::QueryRejection>,
 ) -> ApiResult<Response> {
-    let (after, limit) = super::batches::PageQuery::checked(q)?;
+    let (after, limit) = super::PageQuery::checked(q)?;
     let rows = st.db.call(move |c| store::list(c, kind, after, limit + 1)).await?;
     let ids: Vec<i64> = rows.iter().map(|(id, _)| *id).collect();
     let items = rows
@@ -138,7 +138,7 @@ pub async fn list(
                 "links": {"self": format!("{}/{id}", kind.collection())}})
         })
         .collect();
-    Ok(super::batches::page(kind.collection(), items, &ids, limit))
+    Ok(super::page(kind.collection(), items, &ids, limit))
 }
 
 /// As for batches: cancel an active search (200), or delete an ended one (204).

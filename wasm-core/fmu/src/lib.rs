@@ -193,7 +193,7 @@ pub struct Instance {
     stepper: Option<Stepper>,
     /// The latest sample (kept when the run has ended).
     sample: Option<Sample>,
-    /// Plant samples per second of communication (1 / sample time).
+    /// The controller's sample time, s: a communication step is a whole number of them.
     sample_time: f64,
 }
 
@@ -542,7 +542,7 @@ pub unsafe extern "C" fn fmi3SetFloat64(
                     }
                     inst.u = *v;
                 }
-                _ => return inst.fail(&format!("SetFloat64: {r} is not the input (valve_cmd, {})", 10)),
+                _ => return inst.fail(&format!("SetFloat64: {r} is not the input (valve_cmd, value reference 10)")),
             }
         }
         OK

@@ -5,7 +5,7 @@
 import { state, update, subscribe } from "./js/state.js";
 import { loadModel, Session, modelVersion } from "./js/model.js";
 import { clone, encodeShare, decodeShare } from "./js/format.js";
-import { setStatus } from "./js/status.js";
+import { setStatus, endLoading } from "./js/status.js";
 import { buildSliders, syncControls } from "./js/controls.js";
 import { schedule, startRunner } from "./js/runner.js";
 import { drawCharts, wireCharts, download, onCanvasResize, syncZoomBar } from "./js/charts.js";
@@ -41,6 +41,7 @@ function render(ch) {
   }
   const results = ["last", "shown", "measuredName", "kept"].some((k) => k in ch);
   if (results) {
+    if (state.last) endLoading();
     renderCards();
     renderMeasured();
   }
@@ -146,12 +147,13 @@ async function main() {
     setStatus("Could not load the simulation model (web/pkg missing: start with `cargo xtask serve`).", true);
     return;
   }
+  performance.mark("ridelab:model-loaded");
   Object.assign(state, { tables: model.tables, presets: model.presets, session: new Session() });
   subscribe(render);
   buildModes();
   startRunner(new URLSearchParams(location.search).has("inline"));
   $("model-version").textContent = modelVersion();
-  for (const p of state.presets) $("preset").append(new Option(p.name, p.name));
+  $("preset").replaceChildren(...state.presets.map((p) => new Option(p.name, p.name)));
   buildSliders();
   wireCharts();
   wireDemo();

@@ -352,6 +352,23 @@ async fn the_app_in(browser: Browser) {
         assert!(ink > 2000, "{id} looks empty ({ink} inked pixels)");
     }
     assert!(!card(&c, "cabin_acc_rms", "arc").await.is_empty());
+    // Before its first results the page shows a skeleton (placeholder cards, shimmering chart
+    // frames, a preset list saying it loads), never empty frames; with them, none of it.
+    let first = js(
+        &c,
+        "return fetch('/').then((r) => r.text()).then((t) => {
+           const d = new DOMParser().parseFromString(t, 'text/html');
+           return [d.body.classList.contains('loading'), d.querySelectorAll('#cards .card.skeleton').length, d.getElementById('preset').options.length,
+             document.body.classList.contains('loading'), [...document.querySelectorAll('.card.skeleton')].filter((e) => e.offsetParent).length,
+             document.getElementById('cards').getAttribute('aria-busy'), document.getElementById('preset').options[0].value];
+         });",
+    )
+    .await;
+    assert_eq!(
+        first,
+        json!([true, 7, 1, false, 0, "false", "case1"]),
+        "the skeleton before and after the first results"
+    );
     screenshot(&c, &shot("main-view.png")).await;
     the_shipped_wasm_matches_the_native_model(&c).await;
     the_shipped_wasm_gives_the_committed_bits(&c).await;
@@ -1614,5 +1631,55 @@ async fn browser_loop_benchmark() {
     println!("{browser:?}, {slider}, runs {} ({} on the page): browser loop over {} slider moves: input→redrawn median {:.1} ms, p95 {:.1} ms; WASM ARC run median {:.1} ms; five charts median {:.1} ms",
         if inline { "all on the page" } else { "adaptive" }, v["onPage"], v["n"], v["p50"].as_f64().unwrap(), v["p95"].as_f64().unwrap(), v["run50"].as_f64().unwrap(), v["draw50"].as_f64().unwrap());
     assert!(v["n"].as_u64().unwrap() >= 90);
+    c.close().await.unwrap();
+}
+
+/// The first-screen benchmark (docs/performance.md):
+/// `cargo test --release -p ridelab-tests --test e2e first_screen -- --ignored --nocapture`.
+/// A 1920x1080 window opens the app: the time from navigation to its first screen (cards and
+/// the five charts drawn with results, the page's `ridelab:first-screen` mark), once cold (a
+/// new profile) and then over reloads (the browser's cache warm). `RIDELAB_BROWSER=firefox`
+/// for Firefox.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "benchmark: run explicitly"]
+async fn first_screen_benchmark() {
+    let browser = match std::env::var("RIDELAB_BROWSER").as_deref() {
+        Ok("firefox") => Browser::Firefox,
+        _ => Browser::Chromium,
+    };
+    let base = start_app().await;
+    let (_driver, c) = start_browser(browser).await;
+    viewport(&c, 1920, 1080).await;
+    let mut times = Vec::new();
+    for i in 0..8 {
+        c.goto(&format!("{base}/?n={i}")).await.unwrap();
+        wait_for(&c, "return performance.getEntriesByName('ridelab:first-screen').length > 0").await;
+        let v = js(
+            &c,
+            "const at = (n) => performance.getEntriesByName(n)[0]?.startTime ?? NaN;
+             const nav = performance.getEntriesByType('navigation')[0];
+             return [at('ridelab:first-screen'), at('ridelab:model-loaded'), nav.responseEnd, nav.domContentLoadedEventEnd];",
+        )
+        .await;
+        let f = |k: usize| v[k].as_f64().unwrap_or(f64::NAN);
+        println!(
+            "{browser:?} load {i} ({}): first screen {:.0} ms (model loaded {:.0} ms, page received {:.0} ms, DOM ready {:.0} ms)",
+            if i == 0 { "cold" } else { "warm" },
+            f(0),
+            f(1),
+            f(2),
+            f(3)
+        );
+        times.push(f(0));
+    }
+    let mut warm = times[1..].to_vec();
+    warm.sort_by(f64::total_cmp);
+    println!(
+        "{browser:?} 1920x1080 first screen: cold {:.0} ms; warm median {:.0} ms, worst {:.0} ms",
+        times[0],
+        warm[warm.len() / 2],
+        warm[warm.len() - 1]
+    );
+    assert_eq!(errors(&c).await, Vec::<String>::new());
     c.close().await.unwrap();
 }

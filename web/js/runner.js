@@ -220,6 +220,9 @@ function frame() {
       // Each update's input-to-redrawn time, a User Timing measure: the browser's performance
       // tools show it (and the browser benchmark reads it).
       performance.measure("ridelab:update", { start: firstInput, end: performance.now(), detail: { run: ms, draw: t2 - t1, where: runner.kind } });
+      // The first screen (cards and charts drawn with results), from navigation: the first-screen
+      // benchmark reads it.
+      if (!performance.getEntriesByName("ridelab:first-screen").length) performance.mark("ridelab:first-screen");
     },
     (e) => {
       if (e instanceof PageError) {

@@ -7,7 +7,16 @@ const bar = () => document.getElementById("status");
 export function setStatus(text, error = false, { quiet = false } = {}) {
   bar().textContent = text;
   bar().classList.toggle("error", error);
+  // An error ends the loading skeleton (index.html): no figures are coming.
+  if (error) endLoading();
   if (!quiet) announce(text);
+}
+
+// The skeleton (skeleton cards, shimmering chart frames: index.html, style.css) gives way to
+// the first results, or to an error.
+export function endLoading() {
+  document.body.classList.remove("loading");
+  document.getElementById("cards")?.setAttribute("aria-busy", "false");
 }
 
 // Say `text` in the live region (screen readers read it when they are idle).

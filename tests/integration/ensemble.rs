@@ -2,7 +2,8 @@
 //! bit for bit, and a lane that fails fails as its scalar run does without stopping the others.
 
 use ridelab_model::presets;
-use ridelab_model::sim::{run_ensemble, run_with, Run, ENSEMBLE_LANES};
+use ridelab_model::series::Columns;
+use ridelab_model::sim::{run_ensemble, run_ensemble_with, run_with, Run, ENSEMBLE_LANES};
 use ridelab_model::{Mode, Scenario};
 
 /// Four different variants of a base: the base, a heavier payload, a slower pass, other gains
@@ -63,6 +64,43 @@ fn every_lane_of_an_ensemble_equals_its_scalar_run_bit_for_bit() {
         }
     }
     assert!(lifted, "some lane lifts a wheel off (the tire law's per-lane selects)");
+}
+
+#[test]
+fn an_ensemble_that_keeps_series_gives_each_lane_its_scalar_runs_series_bit_for_bit() {
+    // The tuner reads the valve command and the stroke from its runs' series: in lanes, in
+    // ensembles of four, two (SSE2's width) and one.
+    // Every column, or a few (the others then empty, an optional one absent).
+    let vs = variants(&presets::case1());
+    let few = Columns::named(&["t", "valve_cmd", "cylinder_position", "accumulator_pressure"]).unwrap();
+    assert!(Columns::named(&["t", "valve"]).unwrap_err().contains("\"valve\""));
+    for (columns, n) in
+        [(Columns::ALL, ENSEMBLE_LANES), (Columns::ALL, 3), (Columns::ALL, 2), (few, ENSEMBLE_LANES), (few, 1)]
+    {
+        let refs: Vec<&Scenario> = vs[..n].iter().collect();
+        for mode in Mode::ALL {
+            for (l, (g, s)) in run_ensemble_with(&refs, mode, columns, None).iter().zip(&vs).enumerate() {
+                let want = run_with(s, mode, true).unwrap();
+                let g = g.as_ref().unwrap();
+                let got = g.series.columns();
+                let mut kept = 0;
+                for (name, y) in want.series.columns() {
+                    let x = got.iter().find(|(n, _)| *n == name).map(|(_, x)| *x);
+                    let i = ridelab_model::series::SERIES.iter().position(|(n, _, _)| *n == name).unwrap();
+                    if !columns.has(i) {
+                        assert!(x.is_none_or(|x| x.is_empty()), "{name} is not kept");
+                        continue;
+                    }
+                    kept += 1;
+                    let bits = |v: &Vec<f64>| v.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
+                    assert!(!y.is_empty());
+                    assert_eq!(bits(x.unwrap()), bits(y), "{n} lanes, {mode:?} lane {l}: series {name}");
+                }
+                assert!(kept >= 3, "{mode:?}: {kept} columns compared");
+                assert_eq!(g.metrics, want.metrics, "{n} lanes, {mode:?} lane {l}");
+            }
+        }
+    }
 }
 
 #[test]

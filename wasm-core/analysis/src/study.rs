@@ -113,7 +113,12 @@ pub fn doubled_gains(s: &Scenario) -> Scenario {
 /// and below the 2 s before (small and decaying). An oscillating or growing loop, a run
 /// shorter than 4 s and a failed run do not settle.
 pub fn settles(s: &Scenario) -> bool {
-    let Ok(r) = run(s, Mode::Arc) else { return false };
+    run(s, Mode::Arc).is_ok_and(|r| comes_to_rest(&r))
+}
+
+/// [`settles`]' test on an ARC run already made (with its series): the tuner runs its margin
+/// runs in ensemble lanes and asks this of each.
+pub fn comes_to_rest(r: &ridelab_model::sim::Run) -> bool {
     let (t, u) = (&r.series.t, &r.series.valve_cmd);
     let end = *t.last().unwrap_or(&0.0);
     let rms = |a: f64, b: f64| {

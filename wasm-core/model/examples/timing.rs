@@ -1,7 +1,8 @@
 //! Wall time of case-1 runs, for comparing two builds side by side on a shared machine
 //! (docs/performance.md): `target/release/examples/timing [mode] [runs] [lanes]` prints the
 //! best, the 10th percentile and the median of `runs` (default 150) timed runs of one mode
-//! (default arc), or with `lanes` of ensembles of four case-1 variants (other filter gains).
+//! (default arc), or with `lanes` of ensembles of four case-1 variants (other filter gains;
+//! `lanes-series`: keeping every series; `lanes-tuner`: the tuner's three).
 //!
 //! Two builds compared in one sitting, each pinned to its own core and swapping cores every
 //! round, so that the machine's load falls on both alike:
@@ -14,7 +15,15 @@ fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let mode = args.first().and_then(|m| ridelab_model::Mode::parse(m)).unwrap_or(ridelab_model::Mode::Arc);
     let n: usize = args.get(1).and_then(|a| a.parse().ok()).unwrap_or(150).max(1);
-    let lanes = args.get(2).is_some_and(|a| a == "lanes");
+    // `lanes`: ensembles without series (batches); `lanes-series`: with every series;
+    // `lanes-tuner`: with the tuner's (time, valve command, piston position).
+    use ridelab_model::series::Columns;
+    let lanes = args.get(2).is_some_and(|a| a.starts_with("lanes"));
+    let series = match args.get(2).map(String::as_str) {
+        Some("lanes-series") => Columns::ALL,
+        Some("lanes-tuner") => Columns::named(&["t", "valve_cmd", "cylinder_position"]).expect("series of the table"),
+        _ => Columns::NONE,
+    };
     let s = ridelab_model::presets::case1();
     let variants: Vec<_> = (0..ridelab_model::sim::ENSEMBLE_LANES)
         .map(|i| {
@@ -29,7 +38,7 @@ fn main() {
     for _ in 0..n {
         let t0 = Instant::now();
         if lanes {
-            for r in ridelab_model::sim::run_ensemble(&refs, mode, None) {
+            for r in ridelab_model::sim::run_ensemble_with(&refs, mode, series, None) {
                 acc += r.expect("the ensemble runs").metrics.cabin_acc_rms;
             }
         } else {

@@ -36,6 +36,9 @@ macro_rules! series_table {
         /// The optional columns of [`Series`], in [`UNITS`] order, by their bit in a packed run.
         pub(crate) const OPTIONAL_COLUMNS: usize = [$(stringify!($o),)*].len();
 
+        /// The columns every run has (the first of [`UNITS`]).
+        pub(crate) const ALWAYS_COLUMNS: usize = [$(stringify!($r),)*].len();
+
         impl Series {
             /// Columns by name, in [`UNITS`] order (present ones only).
             pub fn columns(&self) -> Vec<(&'static str, &Vec<f64>)> {
@@ -46,14 +49,30 @@ macro_rules! series_table {
                 c
             }
 
-            /// Empty series with room for `n` samples; optional column i is there if
-            /// `optional[i]` (in [`UNITS`] order).
-            pub(crate) fn with_capacity(n: usize, optional: [bool; OPTIONAL_COLUMNS]) -> Series {
+            /// Empty series with room for `n` samples in each of `columns`; optional column i
+            /// is there if `optional[i]` (in [`UNITS`] order) and it is one of `columns`.
+            pub(crate) fn with_capacity(n: usize, columns: Columns, optional: [bool; OPTIONAL_COLUMNS]) -> Series {
                 let mut on = optional.into_iter();
+                let mut i = 0..;
+                let room = |kept: bool| if kept { Vec::with_capacity(n) } else { Vec::new() };
                 Series {
-                    $($r: Vec::with_capacity(n),)*
-                    $($o: on.next().unwrap_or(false).then(|| Vec::with_capacity(n)),)*
+                    $($r: room(columns.has(i.next().expect("a column"))),)*
+                    $($o: (columns.has(i.next().expect("a column")) & on.next().unwrap_or(false)).then(|| Vec::with_capacity(n)),)*
                 }
+            }
+
+            /// One sample of the always-present columns (in [`UNITS`] order), each appended
+            /// if it is one of `columns`.
+            #[inline(always)]
+            pub(crate) fn push_sample(&mut self, columns: Columns, sample: [f64; ALWAYS_COLUMNS]) {
+                let mut i = 0;
+                $(
+                    if columns.has(i) {
+                        self.$r.push(sample[i]);
+                    }
+                    i += 1;
+                )*
+                let _ = i;
             }
 
             /// Bit i set: optional column i is present.
@@ -103,6 +122,38 @@ series_table! {
         filter_cmd ["V"] "ARC: the pressure filter's command, V.",
         pd_active ["0/1"] "ARC: 1 while the PD boom-angle loop is switched on.",
         accumulator_pressure ["Pa"] "PRC: accumulator gas pressure, Pa.",
+    }
+}
+
+/// A set of output series kept by a run, by their place in [`SERIES`]: every column for the
+/// reports, none for batches, a few for a caller that reads only those (the tuner: time, valve
+/// command, piston position). Columns not kept are left empty (an optional one absent).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Columns(u32);
+
+impl Columns {
+    /// No series (metrics only).
+    pub const NONE: Columns = Columns(0);
+    /// Every series.
+    pub const ALL: Columns = Columns((1 << SERIES.len()) - 1);
+
+    /// The columns named (names of [`SERIES`]); an unknown name is refused.
+    pub fn named(names: &[&str]) -> Result<Columns, String> {
+        names.iter().try_fold(Columns::NONE, |c, n| match SERIES.iter().position(|(name, _, _)| name == n) {
+            Some(i) => Ok(Columns(c.0 | 1 << i)),
+            None => Err(format!("no series named {n:?}")),
+        })
+    }
+
+    /// Whether column `i` of [`SERIES`] is kept.
+    #[inline(always)]
+    pub const fn has(self, i: usize) -> bool {
+        self.0 & (1 << i) != 0
+    }
+
+    /// Whether no column is kept.
+    pub const fn is_empty(self) -> bool {
+        self.0 == 0
     }
 }
 

@@ -5,9 +5,11 @@
 //! docs/model.md §19.
 //!
 //! Each candidate runs ARC on every scenario of the set; no control runs once per scenario
-//! (the controller's gains do not touch it). Candidates of a generation run in parallel
-//! (rayon); the result depends on the seed only, not on the number of threads: every
-//! evaluated point enters the archive in an order fixed by its coordinates.
+//! (the controller's gains do not touch it). A generation's candidates are evaluated together:
+//! their runs (and their 6 dB margin runs) in ensemble lanes, spread over the caller's thread
+//! pool ([`Problem::evaluate_batch`]). The result depends on the seed only, not on the number
+//! of threads or on which runs share an ensemble (each lane is its single run, bit for bit):
+//! every evaluated point enters the archive in an order fixed by its coordinates.
 //!
 //! Native only (the browser asks the server: a tuning takes seconds to minutes of CPU). Its
 //! own crate beside the core: the optimiser's generic code is compiled once, unoptimised in
@@ -20,7 +22,8 @@ pub use ridelab_model::metrics::ObjectiveDef;
 use ridelab_model::metrics::{change_pct, objective_defs, MetricDef, Metrics, METRICS, VALVE_EFFORT};
 use ridelab_model::modes::Mode;
 use ridelab_model::scenario::Scenario;
-use ridelab_model::sim::{run_cancellable, Run};
+use ridelab_model::series::Columns;
+use ridelab_model::sim::{run_ensemble_with, Run, ENSEMBLE_LANES};
 use ridelab_model::tunables::TUNABLES;
 use ridelab_model::validate::{validate, FieldError, ScenarioError};
 use serde::{Deserialize, Serialize};
@@ -885,7 +888,10 @@ impl Problem {
         s
     }
 
-    fn outcome(&self, i: usize, s: &Scenario, r: &Run, cancel: Option<&AtomicBool>) -> Outcome {
+    /// What member `i`'s ARC run `r` of scenario `s` gives: its objectives and the
+    /// constraints it breaks, all but the gain margin, whose run [`Problem::evaluate_batch`]
+    /// makes only where nothing else is broken.
+    fn outcome(&self, i: usize, s: &Scenario, r: &Run) -> Outcome {
         let member = &self.members[i];
         let m = &r.metrics;
         let (values, base) = (m.values(), self.none(i).values());
@@ -939,40 +945,109 @@ impl Problem {
                 excess += (limit - margin) / limit.max(1e-3);
             }
         }
-        if c.gain_margin
-            && violations.is_empty()
-            && !cancel.is_some_and(|f| f.load(Ordering::Relaxed))
-            && !ridelab_analysis::study::settles(&ridelab_analysis::study::doubled_gains(s))
-        {
-            violations.push(format!("no 6 dB gain margin on {}", member.label));
-            excess += 1.0;
-        }
         Outcome { objectives, violations, excess }
     }
 
     /// Evaluate normalised coordinates `z` (clamped into [0, 1]) on the whole set (after
     /// [`Problem::baseline`]).
     fn evaluate(&self, z: &[f64], cancel: Option<&AtomicBool>) -> (Point, f64) {
-        let z: Vec<f64> = z.iter().map(|x| x.clamp(0.0, 1.0)).collect();
-        let values = self.tunables.iter().zip(&z).map(|(t, zi)| t.value(*zi)).collect();
+        self.evaluate_batch(&[z.to_vec()], cancel).pop().expect("one point")
+    }
+
+    /// Evaluate many points at once, each as [`Problem::evaluate`] alone would (bit for bit):
+    /// every member's ARC run of every point in ensemble lanes over the current thread pool,
+    /// then the 6 dB margin runs (gains doubled) of those that broke nothing else, in lanes too.
+    fn evaluate_batch(&self, zs: &[Vec<f64>], cancel: Option<&AtomicBool>) -> Vec<(Point, f64)> {
+        use ridelab_analysis::study::{comes_to_rest, doubled_gains};
+        let m = self.members.len();
+        let zs: Vec<Vec<f64>> = zs.iter().map(|z| z.iter().map(|x| x.clamp(0.0, 1.0)).collect()).collect();
+        // Point k's member i at k·m + i.
+        let scenarios: Vec<Scenario> = zs.iter().flat_map(|z| (0..m).map(|i| self.scenario(i, z))).collect();
+        let checked: Vec<Result<(), String>> =
+            scenarios.iter().map(|s| validate(s).map_err(|e| e.to_string())).collect();
+        let valid: Vec<usize> = (0..scenarios.len()).filter(|&j| checked[j].is_ok()).collect();
+        let mut runs: Vec<Option<Result<Run, String>>> = checked.iter().map(|c| c.clone().err().map(Err)).collect();
+        let margin = self.constraints.gain_margin;
+        // Two rounds of ensembles. The first: as many ARC runs as fill whole ensembles. The
+        // second: the rest, each beside its margin run (made before knowing it is wanted, so
+        // that no third round waits on them), and the margin runs the first round asked for.
+        // Without the margin, one round.
+        let whole = if margin { valid.len() / ENSEMBLE_LANES * ENSEMBLE_LANES } else { valid.len() };
+        let (first, rest) = valid.split_at(whole);
+        for (&j, r) in first.iter().zip(arc_runs(&first.iter().map(|&j| &scenarios[j]).collect::<Vec<_>>(), cancel)) {
+            runs[j] = Some(r.map_err(|e| e.to_string()));
+        }
+        let outcome = |j: usize, r: &Option<Result<Run, String>>| match r {
+            Some(Ok(r)) => Some(self.outcome(j % m, &scenarios[j], r)),
+            _ => None,
+        };
+        let mut outcomes: Vec<Option<Outcome>> = runs.iter().enumerate().map(|(j, r)| outcome(j, r)).collect();
+        if !margin {
+            return self.assemble_all(&zs, &mut runs, &mut outcomes);
+        }
+        let wants = |o: &Option<Outcome>| o.as_ref().is_some_and(|o| o.violations.is_empty());
+        let asked: Vec<usize> = first.iter().copied().filter(|&j| wants(&outcomes[j])).collect();
+        let doubled: Vec<Scenario> = rest.iter().chain(&asked).map(|&j| doubled_gains(&scenarios[j])).collect();
+        let second: Vec<&Scenario> = rest.iter().map(|&j| &scenarios[j]).chain(&doubled).collect();
+        let mut second_runs = arc_runs(&second, cancel).into_iter();
+        for &j in rest {
+            runs[j] = Some(second_runs.next().expect("a run of the round").map_err(|e| e.to_string()));
+            outcomes[j] = outcome(j, &runs[j]);
+        }
+        let settled: Vec<bool> = second_runs.map(|r| r.is_ok_and(|r| comes_to_rest(&r))).collect();
+        for (&j, settled) in rest.iter().chain(&asked).zip(settled) {
+            if wants(&outcomes[j]) && !settled && !cancel.is_some_and(|f| f.load(Ordering::Relaxed)) {
+                let o = outcomes[j].as_mut().expect("wanted for a run");
+                o.violations.push(format!("no 6 dB gain margin on {}", self.members[j % m].label));
+                o.excess += 1.0;
+            }
+        }
+        self.assemble_all(&zs, &mut runs, &mut outcomes)
+    }
+
+    /// Every point's value ([`Problem::assemble`]), point k from members k·m to (k + 1)·m.
+    fn assemble_all(
+        &self,
+        zs: &[Vec<f64>],
+        runs: &mut [Option<Result<Run, String>>],
+        outcomes: &mut [Option<Outcome>],
+    ) -> Vec<(Point, f64)> {
+        let m = self.members.len();
+        zs.iter()
+            .enumerate()
+            .map(|(k, z)| {
+                let at = k * m..(k + 1) * m;
+                self.assemble(z, &mut runs[at.clone()], &mut outcomes[at])
+            })
+            .collect()
+    }
+
+    /// One point's value from its members' runs and outcomes, in the members' order: the
+    /// first failed run ends it (as infeasible, with what the members before it broke).
+    fn assemble(
+        &self,
+        z: &[f64],
+        runs: &mut [Option<Result<Run, String>>],
+        outcomes: &mut [Option<Outcome>],
+    ) -> (Point, f64) {
+        let values = self.tunables.iter().zip(z).map(|(t, zi)| t.value(*zi)).collect();
         let mut per: Vec<Vec<f64>> = vec![Vec::new(); self.objectives.len()];
         let mut violations = Vec::new();
         let mut excess = 0.0;
         for i in 0..self.members.len() {
-            let s = self.scenario(i, &z);
-            let run = validate(&s)
-                .map_err(|e| e.to_string())
-                .and_then(|_| run_cancellable(&s, Mode::Arc, true, cancel).map_err(|e| e.to_string()));
-            match run {
-                Ok(r) => {
-                    let o = self.outcome(i, &s, &r, cancel);
+            match (runs[i].take(), outcomes[i].take()) {
+                (Some(Ok(_)), Some(o)) => {
                     for (k, v) in o.objectives.into_iter().enumerate() {
                         per[k].push(v);
                     }
                     violations.extend(o.violations);
                     excess += o.excess;
                 }
-                Err(e) => {
+                (r, _) => {
+                    let e = match r {
+                        Some(Err(e)) => e,
+                        _ => "not run".to_string(),
+                    };
                     violations.push(format!("the run failed on {}: {e}", self.members[i].label));
                     let n = self.objectives.len() - self.limits.len();
                     let point = Point { values, objectives: vec![None; n], feasible: false, violations };
@@ -1029,6 +1104,19 @@ impl Problem {
             .collect();
         (scale, utopia)
     }
+}
+
+/// The series a tuning reads: time, the valve command (valve effort, limit cycle, the margin
+/// run's settling) and the piston's position (stroke margin).
+const READ_SERIES: [&str; 3] = ["t", "valve_cmd", "cylinder_position"];
+
+/// ARC runs of valid scenarios with the series a tuning reads, [`ENSEMBLE_LANES`] at a time in
+/// ensemble lanes spread over the current thread pool (each bit for bit its single run), in
+/// order.
+fn arc_runs(scenarios: &[&Scenario], cancel: Option<&AtomicBool>) -> Vec<Result<Run, ridelab_model::RunError>> {
+    use rayon::prelude::*;
+    let columns = Columns::named(&READ_SERIES).expect("series of the table");
+    scenarios.par_chunks(ENSEMBLE_LANES).flat_map_iter(|c| run_ensemble_with(c, Mode::Arc, columns, cancel)).collect()
 }
 
 /// The augmented Chebyshev value of `p` for weights `w`, max_i w_i d_i + ρ Σ_i d_i with
@@ -1136,10 +1224,91 @@ pub fn pareto_front(archive: &[Point]) -> Vec<Point> {
     front
 }
 
-/// The CMA-ES objective: a generation's candidates are evaluated in parallel, each recorded
-/// with its coordinates; the cancel flag turns the value into NaN, which stops CMA-ES.
-struct Search<'a> {
+/// A generation's candidates gathered into one batch: CMA-ES (the `cmaes` crate, which has no
+/// ask-and-tell) asks for them one call each, from a pool with a thread per candidate
+/// ([`tune`]); each call leaves its point here and waits, and the call that completes the
+/// population evaluates them all at once in ensemble lanes over the runs' pool
+/// ([`Problem::evaluate_batch`]). A point's value does not depend on which points share its
+/// batch (each lane is its single run, bit for bit), so a batch that does not fill (a call held
+/// up) is evaluated as it stands after [`Batcher::PATIENCE`] without a new point: never a
+/// deadlock, and the same result.
+struct Batcher<'a> {
     problem: &'a Problem,
+    cancel: Option<&'a AtomicBool>,
+    /// The points of a full batch: the population.
+    full: usize,
+    /// The pool the runs use (the caller's size; the candidates' pool only waits).
+    runs: &'a rayon::ThreadPool,
+    state: Mutex<Gathering>,
+    changed: std::sync::Condvar,
+}
+
+#[derive(Default)]
+struct Gathering {
+    /// Points waiting for a batch, by ticket.
+    waiting: Vec<(u64, Vec<f64>)>,
+    /// Values of evaluated points not yet collected, by ticket.
+    done: std::collections::HashMap<u64, (Point, f64)>,
+    next_ticket: u64,
+    /// Whether a batch is being evaluated.
+    busy: bool,
+    last_arrival: Option<std::time::Instant>,
+    /// Whether a batch's evaluation panicked.
+    panicked: bool,
+}
+
+impl Batcher<'_> {
+    /// How long a batch that has not filled waits for another point.
+    const PATIENCE: std::time::Duration = std::time::Duration::from_millis(5);
+
+    fn evaluate(&self, z: Vec<f64>) -> (Point, f64) {
+        let mut st = self.state.lock().expect("not poisoned");
+        let ticket = st.next_ticket;
+        st.next_ticket += 1;
+        st.waiting.push((ticket, z));
+        st.last_arrival = Some(std::time::Instant::now());
+        self.changed.notify_all();
+        loop {
+            if let Some(r) = st.done.remove(&ticket) {
+                return r;
+            }
+            assert!(!st.panicked, "a run of the tuning panicked");
+            let stale = st.last_arrival.is_some_and(|t| t.elapsed() >= Self::PATIENCE);
+            if !st.busy && !st.waiting.is_empty() && (st.waiting.len() >= self.full || stale) {
+                let batch = std::mem::take(&mut st.waiting);
+                st.busy = true;
+                drop(st);
+                let zs: Vec<Vec<f64>> = batch.iter().map(|(_, z)| z.clone()).collect();
+                let values = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                    self.runs.install(|| self.problem.evaluate_batch(&zs, self.cancel))
+                }));
+                st = self.state.lock().expect("not poisoned");
+                let values = match values {
+                    Ok(values) => values,
+                    Err(panic) => {
+                        // Every waiting call gives up too (rayon hands the panic to the tuner's
+                        // caller); none waits for a batch that will not come.
+                        st.panicked = true;
+                        st.busy = false;
+                        self.changed.notify_all();
+                        drop(st);
+                        std::panic::resume_unwind(panic);
+                    }
+                };
+                st.done.extend(batch.into_iter().map(|(t, _)| t).zip(values));
+                st.busy = false;
+                self.changed.notify_all();
+                continue;
+            }
+            st = self.changed.wait_timeout(st, Self::PATIENCE).expect("not poisoned").0;
+        }
+    }
+}
+
+/// The CMA-ES objective: a generation's candidates are evaluated together ([`Batcher`]), each
+/// recorded with its coordinates; the cancel flag turns the value into NaN, which stops CMA-ES.
+struct Search<'a> {
+    batch: &'a Batcher<'a>,
     w: &'a [f64],
     scale: &'a [f64],
     utopia: &'a [f64],
@@ -1154,7 +1323,7 @@ impl cmaes::ParallelObjectiveFunction for &Search<'_> {
             return f64::NAN;
         }
         let z: Vec<f64> = x.iter().copied().collect();
-        let (point, excess) = self.problem.evaluate(&z, self.cancel);
+        let (point, excess) = self.batch.evaluate(z.clone());
         // Outside the box: the clamped point's value plus the squared distance to the box.
         let outside: f64 = z.iter().map(|v| (v - v.clamp(0.0, 1.0)).powi(2)).sum();
         let g = scalar(&point, excess, self.w, self.scale, self.utopia) + 10.0 * outside;
@@ -1173,6 +1342,17 @@ pub fn tune(
 ) -> Result<TuneResult, TuneError> {
     let evaluations = AtomicUsize::new(0);
     let cancelled = || cancel.is_some_and(|c| c.load(Ordering::Relaxed));
+    // The runs keep the caller's pool's size; CMA-ES's calls get a thread per candidate, each
+    // only waiting for its batch ([`Batcher`]).
+    let pool = |n: usize, name: &'static str| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .thread_name(move |i| format!("{name}-{i}"))
+            .build()
+            .map_err(|e| TuneError::Run(format!("the tuner's threads: {e}")))
+    };
+    let run_pool = pool(rayon::current_num_threads(), "tune-runs")?;
+    let candidates = pool(problem.population, "tune-candidates")?;
     let stopped = |n: &AtomicUsize| TuneError::Cancelled { evaluations: n.load(Ordering::Relaxed) };
     problem.baseline()?;
     let (reference, _) = problem.evaluate(&problem.start, cancel);
@@ -1201,8 +1381,16 @@ pub fn tune(
             let g = |p: &Point| if p.feasible { scalar(p, 0.0, w, &scale, &utopia) } else { f64::INFINITY };
             let best = (0..archive.len()).min_by(|a, b| g(&archive[*a]).total_cmp(&g(&archive[*b]))).unwrap_or(0);
             let from = if archive[best].feasible { coords[best].clone() } else { problem.start.clone() };
-            let search = Search {
+            let batch = Batcher {
                 problem,
+                cancel,
+                full: lambda,
+                runs: &run_pool,
+                state: Mutex::default(),
+                changed: std::sync::Condvar::new(),
+            };
+            let search = Search {
+                batch: &batch,
                 w,
                 scale: &scale,
                 utopia: &utopia,
@@ -1220,7 +1408,7 @@ pub fn tune(
                 .map_err(|e| invalid("population", format!("CMA-ES refused its options: {e:?}")))?;
             let feasible_before = archive.iter().filter(|p| p.feasible).count();
             let reasons = loop {
-                let end = cma.next_parallel();
+                let end = candidates.install(|| cma.next_parallel());
                 // The generation's points, in an order fixed by their coordinates.
                 let mut new = std::mem::take(&mut *search.seen.lock().expect("not poisoned"));
                 new.sort_by(|a, b| {
@@ -1347,6 +1535,55 @@ pub fn minimise(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_batch_evaluates_each_point_as_it_alone_would_bit_for_bit() {
+        // Two members (point k's at 2k, 2k + 1), the margin on (its runs in both rounds:
+        // ensembles that fill, the rest beside their margin runs), points feasible and not
+        // (the filter gain's range runs past the stability limit).
+        let spec: TuneSpec = serde_json::from_str(
+            r#"{"tunables": [{"path": "arc.filter_gain"}, {"path": "arc.kp"}, {"path": "arc.threshold"}],
+                "objectives": [{"metric": "iso_aw"}, {"metric": "valve_cmd_rms"}],
+                "limits": [{"metric": "pressure_load_rms", "max": 5}],
+                "constraints": {"gain_margin": true}, "max_evaluations": 50}"#,
+        )
+        .unwrap();
+        let heavier = |mut s: Scenario| {
+            s.payload.mass *= 1.1;
+            s
+        };
+        let bases = vec![
+            ("case1".to_string(), ridelab_model::presets::case1()),
+            ("case1, payload +10 %".to_string(), heavier(ridelab_model::presets::case1())),
+        ];
+        let problem = prepare_with(bases, &spec).unwrap();
+        problem.baseline().unwrap();
+        let mut zs: Vec<Vec<f64>> =
+            (0..6).map(|k| (0..3).map(|i| ((k * 3 + i) as f64 * 0.618_034).fract() * 1.2 - 0.1).collect()).collect();
+        zs.insert(2, problem.start().to_vec());
+        let batch = problem.evaluate_batch(&zs, None);
+        let mut kinds = std::collections::BTreeSet::new();
+        for (z, (p, excess)) in zs.iter().zip(&batch) {
+            let (alone, e) = problem.evaluate(z, None);
+            assert_eq!(serde_json::to_string(p).unwrap(), serde_json::to_string(&alone).unwrap(), "at {z:?}");
+            assert_eq!(excess.to_bits(), e.to_bits(), "at {z:?}");
+            kinds.insert((p.feasible, p.violations.iter().any(|v| v.contains("6 dB"))));
+            // The margin as the study itself judges it, where nothing else was broken.
+            let clamped: Vec<f64> = z.iter().map(|x| x.clamp(0.0, 1.0)).collect();
+            for (i, label) in problem.members().iter().enumerate() {
+                let s = problem.scenario(i, &clamped);
+                let run = ridelab_model::run(&s, Mode::Arc).unwrap();
+                let broken = !problem.outcome(i, &s, &run).violations.is_empty();
+                let margin = ridelab_analysis::study::settles(&ridelab_analysis::study::doubled_gains(&s));
+                let said = p.violations.contains(&format!("no 6 dB gain margin on {label}"));
+                assert_eq!(said, !broken && !margin, "{label} at {z:?}: {:?}", p.violations);
+            }
+        }
+        assert!(
+            kinds.contains(&(true, false)) && kinds.iter().any(|k| !k.0),
+            "feasible and infeasible points: {kinds:?}"
+        );
+    }
 
     #[test]
     fn the_lattice_covers_the_simplex() {

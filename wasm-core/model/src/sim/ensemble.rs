@@ -4,6 +4,7 @@
 use crate::modes::Mode;
 use crate::numerics::integrate::RunError;
 use crate::scenario::Scenario;
+use crate::series::Columns;
 use crate::sim::run::{run_compiled, Run};
 
 /// Variants stepped together in an ensemble ([`run_ensemble`]).
@@ -31,6 +32,18 @@ pub fn run_ensemble(
     mode: Mode,
     cancel: Option<&std::sync::atomic::AtomicBool>,
 ) -> Vec<Result<Run, RunError>> {
+    run_ensemble_with(scenarios, mode, Columns::NONE, cancel)
+}
+
+/// [`run_ensemble`], keeping each run's output series in `columns` (the tuner reads the valve
+/// command and the piston's position): each kept column bit for bit [`run_with`]'s, the others
+/// empty.
+pub fn run_ensemble_with(
+    scenarios: &[&Scenario],
+    mode: Mode,
+    columns: Columns,
+    cancel: Option<&std::sync::atomic::AtomicBool>,
+) -> Vec<Result<Run, RunError>> {
     let mut groups: Vec<(EnsembleKey, Vec<usize>)> = Vec::new();
     for (i, s) in scenarios.iter().enumerate() {
         let k = ensemble_key(s, mode);
@@ -43,14 +56,14 @@ pub fn run_ensemble(
     for (_, members) in groups {
         for chunk in members.chunks(ENSEMBLE_LANES) {
             if chunk.len() == 1 {
-                out[chunk[0]] = Some(run_compiled::<f64>(&[scenarios[chunk[0]]], mode, false, cancel).remove(0));
+                out[chunk[0]] = Some(run_compiled::<f64>(&[scenarios[chunk[0]]], mode, columns, cancel).remove(0));
                 continue;
             }
             if chunk.len() == 2 {
                 // Two lanes (SSE2's width) cost less than four with two padded.
                 let pair = [scenarios[chunk[0]], scenarios[chunk[1]]];
                 for (&i, r) in
-                    chunk.iter().zip(run_compiled::<crate::numerics::lanes::Lanes<2>>(&pair, mode, false, cancel))
+                    chunk.iter().zip(run_compiled::<crate::numerics::lanes::Lanes<2>>(&pair, mode, columns, cancel))
                 {
                     out[i] = Some(r);
                 }
@@ -58,7 +71,7 @@ pub fn run_ensemble(
             }
             // A chunk of three is padded with a copy of its last variant, its results dropped.
             let lanes: Vec<&Scenario> = (0..ENSEMBLE_LANES).map(|l| scenarios[chunk[l.min(chunk.len() - 1)]]).collect();
-            let runs = run_compiled::<crate::numerics::lanes::Lanes<ENSEMBLE_LANES>>(&lanes, mode, false, cancel);
+            let runs = run_compiled::<crate::numerics::lanes::Lanes<ENSEMBLE_LANES>>(&lanes, mode, columns, cancel);
             for (&i, r) in chunk.iter().zip(runs) {
                 out[i] = Some(r);
             }

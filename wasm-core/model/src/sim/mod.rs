@@ -9,7 +9,7 @@ pub mod run;
 pub mod stepping;
 
 pub use batch::{run_batch, Outcome};
-pub use ensemble::{run_ensemble, ENSEMBLE_LANES};
+pub use ensemble::{run_ensemble, run_ensemble_with, ENSEMBLE_LANES};
 pub use report::{
     assemble, check_spectra_hours, mode_parts, part_key, report, report_against, report_cancellable, report_csv,
     report_key, ModePart, Report, ReportOptions,

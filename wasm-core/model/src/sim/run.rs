@@ -8,7 +8,7 @@ use crate::modes::Mode;
 use crate::numerics::integrate::{check_finite, finite_probe, half_step_positions, rk3_step, rk3_step_posed, RunError};
 use crate::physics::plant::{ix, Circuit, Held, Observation, Plant, N};
 use crate::scenario::Scenario;
-use crate::series::Series;
+use crate::series::{Columns, Series};
 use serde::{Deserialize, Serialize};
 
 /// One mode's result.
@@ -73,7 +73,7 @@ pub fn run_cancellable(
     series: bool,
     cancel: Option<&std::sync::atomic::AtomicBool>,
 ) -> Result<Run, RunError> {
-    run_compiled::<f64>(&[s], mode, series, cancel).pop().expect("one lane")
+    run_compiled::<f64>(&[s], mode, if series { Columns::ALL } else { Columns::NONE }, cancel).pop().expect("one lane")
 }
 
 /// [`run_lanes`] compiled for AVX2 where the processor has it, baseline x86-64 (SSE2)
@@ -83,15 +83,15 @@ pub fn run_cancellable(
 pub(crate) fn run_compiled<R: crate::numerics::lanes::Real>(
     scenarios: &[&Scenario],
     mode: Mode,
-    keep: bool,
+    columns: Columns,
     cancel: Option<&std::sync::atomic::AtomicBool>,
 ) -> Vec<Result<Run, RunError>> {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the processor has AVX2, checked just above.
-        return unsafe { run_lanes_avx2::<R>(scenarios, mode, keep, cancel) };
+        return unsafe { run_lanes_avx2::<R>(scenarios, mode, columns, cancel) };
     }
-    run_lanes::<R>(scenarios, mode, keep, cancel)
+    run_lanes::<R>(scenarios, mode, columns, cancel)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -99,10 +99,10 @@ pub(crate) fn run_compiled<R: crate::numerics::lanes::Real>(
 fn run_lanes_avx2<R: crate::numerics::lanes::Real>(
     scenarios: &[&Scenario],
     mode: Mode,
-    keep: bool,
+    columns: Columns,
     cancel: Option<&std::sync::atomic::AtomicBool>,
 ) -> Vec<Result<Run, RunError>> {
-    run_lanes::<R>(scenarios, mode, keep, cancel)
+    run_lanes::<R>(scenarios, mode, columns, cancel)
 }
 
 /// The run loop, for one variant (`R = f64`) or `R::LANES` in ensemble lanes sharing a time
@@ -113,10 +113,10 @@ fn run_lanes_avx2<R: crate::numerics::lanes::Real>(
 fn run_lanes<R: crate::numerics::lanes::Real>(
     scenarios: &[&Scenario],
     mode: Mode,
-    keep: bool,
+    columns: Columns,
     cancel: Option<&std::sync::atomic::AtomicBool>,
 ) -> Vec<Result<Run, RunError>> {
-    let mut run = match RunLoop::<R>::new(scenarios, mode, keep, Control::Builtin) {
+    let mut run = match RunLoop::<R>::new(scenarios, mode, columns, Control::Builtin) {
         Ok(run) => run,
         Err(failed) => return failed,
     };
@@ -154,7 +154,9 @@ pub(crate) enum Control {
 pub(crate) struct RunLoop<R: crate::numerics::lanes::Real> {
     plants: Vec<Plant>,
     plant: Plant<R>,
+    /// Whether any series is kept, and which.
     keep: bool,
+    columns: Columns,
     failed: R::Each<Option<RunError>>,
     x: [R; N],
     k1: [R; N],
@@ -196,7 +198,7 @@ impl<R: crate::numerics::lanes::Real> RunLoop<R> {
     pub(crate) fn new(
         scenarios: &[&Scenario],
         mode: Mode,
-        keep: bool,
+        columns: Columns,
         control: Control,
     ) -> Result<RunLoop<R>, Vec<Result<Run, RunError>>> {
         let lanes = R::LANES;
@@ -257,11 +259,11 @@ impl<R: crate::numerics::lanes::Real> RunLoop<R> {
             axle_load_rear: obs.tire_rear.lane(l),
         });
         let metrics = MetricsAccumulator::<R>::new(dt, p_l0, R::from_fn(|l| initial[l].boom_angle));
+        let keep = !columns.is_empty();
         let n_out = if keep { (steps / out_every + 1) as usize } else { 0 };
         let has_arc = arc[0].is_some();
-        let series: R::Each<Series> = R::each(|_| {
-            Series::with_capacity(n_out, [has_arc && keep, has_arc && keep, circuit == Circuit::Passive && keep])
-        });
+        let series: R::Each<Series> =
+            R::each(|_| Series::with_capacity(n_out, columns, [has_arc, has_arc, circuit == Circuit::Passive]));
         // An ensemble steps its lanes' controllers in vectors (`ArcLanes`: the same operations
         // lane by lane, so the same bits), unless a lane's sensors are noisy; a single run
         // keeps its own.
@@ -284,6 +286,7 @@ impl<R: crate::numerics::lanes::Real> RunLoop<R> {
             plants,
             plant,
             keep,
+            columns,
             failed,
             x,
             k1,
@@ -503,22 +506,30 @@ impl<R: crate::numerics::lanes::Real> RunLoop<R> {
                 let x = &self.x;
                 let series = &mut self.series[l];
                 let x_l = |j: usize| x[j].lane(l);
-                series.t.push(t);
-                series.road_front.push(obs.road.y_front.lane(l));
-                series.road_rear.push(obs.road.y_rear.lane(l));
-                series.cabin_acc.push(cabin_acc);
-                series.pitch_rate.push(x_l(ix::OMEGA1));
-                series.pressure_load.push(p_l);
-                series.p_a.push(obs.p_a.lane(l));
-                series.p_b.push(obs.p_b.lane(l));
-                series.boom_angle.push(angle);
-                series.cylinder_position.push(obs.cyl_position.lane(l));
-                series.valve_cmd.push(u.lane(l));
-                series.flow.push(x_l(ix::FLOW));
-                series.pitch.push(x_l(ix::THETA1).to_degrees());
-                series.heave.push(x_l(ix::Y_H) - self.initial[l].y_h);
-                series.tire_force_front.push(obs.tire_front.lane(l));
-                series.tire_force_rear.push(obs.tire_rear.lane(l));
+                // In the series table's order (crate::series): t, road_front, road_rear,
+                // cabin_acc, pitch_rate, pressure_load, p_a, p_b, boom_angle,
+                // cylinder_position, valve_cmd, flow, pitch, heave, tire_force_front/_rear.
+                series.push_sample(
+                    self.columns,
+                    [
+                        t,
+                        obs.road.y_front.lane(l),
+                        obs.road.y_rear.lane(l),
+                        cabin_acc,
+                        x_l(ix::OMEGA1),
+                        p_l,
+                        obs.p_a.lane(l),
+                        obs.p_b.lane(l),
+                        angle,
+                        obs.cyl_position.lane(l),
+                        u.lane(l),
+                        x_l(ix::FLOW),
+                        x_l(ix::THETA1).to_degrees(),
+                        x_l(ix::Y_H) - self.initial[l].y_h,
+                        obs.tire_front.lane(l),
+                        obs.tire_rear.lane(l),
+                    ],
+                );
                 if let (Some(f), Some(p)) = (series.filter_cmd.as_mut(), series.pd_active.as_mut()) {
                     f.push(self.cmd[l].filter_cmd);
                     p.push(if self.cmd[l].pd_active { 1.0 } else { 0.0 });

@@ -8,6 +8,7 @@ use super::run::{Control, Run, RunLoop, Sample};
 use crate::modes::Mode;
 use crate::numerics::integrate::RunError;
 use crate::scenario::Scenario;
+use crate::series::Columns;
 
 /// Who commands the valve of a [`Stepper`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -52,7 +53,8 @@ impl Stepper {
             Commander::External => (Mode::None, Control::External),
             Commander::Builtin(m) => (m, Control::Builtin),
         };
-        let mut run = match RunLoop::<f64>::new(&[s], mode, series, control) {
+        let mut run = match RunLoop::<f64>::new(&[s], mode, if series { Columns::ALL } else { Columns::NONE }, control)
+        {
             Ok(run) => run,
             Err(mut failed) => return Err(failed.pop().expect("one lane").expect_err("no equilibrium")),
         };

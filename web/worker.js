@@ -2,7 +2,7 @@
 // page stays responsive while a run is computing. It keeps its own Session and sends back
 // each requested mode's packed run (or its error), which the page loads into its drawing
 // Session.
-import init, { Session, robustStudy, storyJson } from "./pkg/ridelab_browser.js";
+import init, { Session, robustStudy, robustSamples, storyJson } from "./pkg/ridelab_browser.js";
 
 let session = null;
 const ready = init().then(() => {
@@ -12,6 +12,7 @@ const ready = init().then(() => {
 
 self.onmessage = async (ev) => {
   if (ev.data.robust) return robust(ev.data);
+  if (ev.data.robustPart) return robustPart(ev.data);
   if (ev.data.story) return story(ev.data);
   // `modes`: the modes the page lacks; each comes back packed, or as its error.
   const { id, scenario, modes } = ev.data;
@@ -46,6 +47,18 @@ async function robust({ id, robust: { scenario, spec } }) {
   try {
     await ready;
     const report = robustStudy(scenario, spec, (done, total) => self.postMessage({ id, progress: [done, total] }));
+    self.postMessage({ id, report });
+  } catch (e) {
+    self.postMessage({ id, failed: String(e?.message ?? e) });
+  }
+}
+
+// A share of a Monte Carlo study (samples `from` to `to`): progress as samples finish, then the
+// share's samples (JSON) for the page to summarise with the other workers' shares.
+async function robustPart({ id, robustPart: { scenario, spec, from, to } }) {
+  try {
+    await ready;
+    const report = robustSamples(scenario, spec, from, to, (done) => self.postMessage({ id, progress: [done] }));
     self.postMessage({ id, report });
   } catch (e) {
     self.postMessage({ id, failed: String(e?.message ?? e) });

@@ -305,13 +305,19 @@ async fn the_shipped_wasm_gives_the_committed_bits(c: &Client) {
              (async () => {
                const m = await import('/pkg/ridelab_browser.js');
                await m.default();
-               done({runs: m.goldenBits(false), lanes: m.goldenBits(true)});
+               // A Monte Carlo study split in shares (the page's workers') is the whole study.
+               const [sc, spec] = [JSON.stringify(JSON.parse(m.presetsJson())[0].scenario), JSON.stringify({samples: 12, seed: 3})];
+               const shares = [m.robustSamples(sc, spec, 0, 5, () => {}), m.robustSamples(sc, spec, 5, 12, () => {})];
+               const split = m.robustSummary(sc, spec, `[${shares.join(',')}]`) === m.robustStudy(sc, spec, () => {});
+               done({runs: m.goldenBits(false), lanes: m.goldenBits(true), simd: m.simdLanes(), split});
              })().catch(e => done({failed: String(e)}));",
             vec![],
         )
         .await
         .unwrap_or_else(|e| panic!("script failed: {e}"));
     assert!(got.get("failed").is_none(), "{got}");
+    assert_eq!(got["simd"], json!(true), "the shipped module's lanes run in SIMD (simd128)");
+    assert_eq!(got["split"], json!(true), "a Monte Carlo study in shares gives the whole study's report");
     let golden =
         std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../wasm-core/model/tests/golden/bits.txt"))
             .expect("wasm-core/model/tests/golden/bits.txt");
@@ -1680,6 +1686,45 @@ async fn first_screen_benchmark() {
         warm[warm.len() / 2],
         warm[warm.len() - 1]
     );
+    assert_eq!(errors(&c).await, Vec::<String>::new());
+    c.close().await.unwrap();
+}
+
+/// The Monte Carlo benchmark (docs/performance.md):
+/// `cargo test -p ridelab-tests --test e2e monte_carlo -- --ignored --nocapture`. The Design
+/// view's study of case 1 with `RIDELAB_BENCH_SAMPLES` draws (default 1000; every mode), from
+/// the click to the report drawn, over a worker a core.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "benchmark: run explicitly"]
+async fn monte_carlo_benchmark() {
+    let samples: u32 = std::env::var("RIDELAB_BENCH_SAMPLES").ok().and_then(|v| v.parse().ok()).unwrap_or(1000);
+    let base = start_app().await;
+    let (_driver, c) = start_browser(Browser::Chromium).await;
+    c.goto(&format!("{base}/?view=design")).await.unwrap();
+    wait_ready(&c).await;
+    for round in 0..2 {
+        let v = c
+            .execute_async(
+                "const done = arguments[arguments.length - 1];
+                 const [run, info] = [document.getElementById('mc-run'), document.getElementById('mc-info')];
+                 document.getElementById('mc-samples').value = String(arguments[0]);
+                 const t0 = performance.now();
+                 run.click();
+                 const poll = () => run.disabled ? setTimeout(poll, 20) : done([performance.now() - t0, info.textContent, navigator.hardwareConcurrency]);
+                 setTimeout(poll, 20);",
+                vec![json!(samples)],
+            )
+            .await
+            .unwrap();
+        println!(
+            "Chromium Monte Carlo, case 1, {samples} draws x 3 modes, {} cores ({}): {:.0} ms; {}",
+            v[2],
+            if round == 0 { "first: workers start" } else { "again" },
+            v[0].as_f64().unwrap(),
+            v[1].as_str().unwrap_or_default()
+        );
+        assert!(v[1].as_str().unwrap().contains(&format!("{samples} samples")), "{v}");
+    }
     assert_eq!(errors(&c).await, Vec::<String>::new());
     c.close().await.unwrap();
 }

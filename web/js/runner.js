@@ -84,6 +84,15 @@ function workerRunner(onReady) {
       w.postMessage({ id, robust: { scenario: scenarioJson, spec: specJson } });
     });
   };
+  // A share of a Monte Carlo study (samples from..to) in the worker: progress through
+  // `onProgress(done)`, then the share's samples (JSON).
+  runner.robustPart = (scenarioJson, specJson, from, to, onProgress) => {
+    const id = next++;
+    return new Promise((resolve, reject) => {
+      waiting.set(id, { resolve, reject, onProgress });
+      w.postMessage({ id, robustPart: { scenario: scenarioJson, spec: specJson, from, to } });
+    });
+  };
   // The presentation's figures (the core's study::story) in the worker.
   runner.story = (scenarioJson) => {
     const id = next++;
@@ -261,8 +270,30 @@ function report(summary, ms, where, drawMs) {
   setStatus(`${re} in ${ms.toFixed(1)} ms${place}, drew in ${drawMs.toFixed(1)} ms`, false, { quiet: true });
 }
 
-// A Monte Carlo study (JSON report text), in the worker when there is one, else on the page.
+// The Monte Carlo studies' workers beyond the page's one: one a core (at most MC_WORKERS in
+// all), started at the first study and kept.
+const MC_WORKERS = 8;
+let extraWorkers = null;
+
+// A Monte Carlo study (JSON report text): split over a worker a core when the machine has more
+// than one (each a share of the samples, drawn from their own indices, so that the shares are
+// the whole study's samples; the core summarises them as one), in the one worker otherwise,
+// else on the page.
 export async function robust(scenarioJson, specJson, onProgress) {
+  const cores = Math.min(MC_WORKERS, navigator.hardwareConcurrency || 1);
+  const samples = JSON.parse(specJson).samples;
+  if (worker?.robustPart && cores > 1 && samples >= 2 * cores) {
+    extraWorkers ??= Array.from({ length: cores - 1 }, () => workerRunner(() => {}));
+    const pool = [worker, ...extraWorkers];
+    const cuts = pool.map((_, k) => Math.round((k * samples) / pool.length)).concat(samples);
+    const done = pool.map(() => 0);
+    const shares = await Promise.all(pool.map((w, k) => w.robustPart(scenarioJson, specJson, cuts[k], cuts[k + 1], (d) => {
+      done[k] = d;
+      onProgress(done.reduce((a, b) => a + b, 0), samples);
+    })));
+    const { robustSummary } = await import("../pkg/ridelab_browser.js");
+    return robustSummary(scenarioJson, specJson, `[${shares.join(",")}]`);
+  }
   if (worker?.robust) return worker.robust(scenarioJson, specJson, onProgress);
   const { robustStudy } = await import("../pkg/ridelab_browser.js");
   return robustStudy(scenarioJson, specJson, onProgress);

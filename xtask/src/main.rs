@@ -31,11 +31,8 @@ fn try_main(args: &[String]) -> Result<()> {
     std::env::set_current_dir(&root).map_err(|e| e.to_string())?;
     match args.first().map(String::as_str) {
         Some("serve") => {
-            wasm(&root, None)?;
-            let mut cmd = cargo();
-            cmd.args(["run", "--release", "-p", "ridelab-server", "--bin", "ridelab", "--", "serve"]);
-            cmd.args(serve_args(&args[1..]));
-            run(&mut cmd)
+            let release = args.get(1).is_some_and(|a| a == "--release");
+            serve(&root, release, serve_args(&args[1 + release as usize..]))
         }
         Some("wasm") => wasm(&root, None),
         Some("fmu") => fmu(&root, &mut cargo(), "release", &["-p", "ridelab-fmu"]).map(|p| eprintln!("xtask: built {}", p.display())),
@@ -49,10 +46,30 @@ fn try_main(args: &[String]) -> Result<()> {
             Ok(())
         }
         _ => Err(
-            "usage: cargo xtask serve [--bind ADDR] [--db PATH] | cargo xtask test | cargo xtask wasm | cargo xtask wheel | cargo xtask fmu | cargo xtask features"
+            "usage: cargo xtask serve [--release] [--bind ADDR] [--db PATH] | cargo xtask test | cargo xtask wasm | cargo xtask wheel | cargo xtask fmu | cargo xtask features"
                 .into(),
         ),
     }
+}
+
+/// Build the app and serve it. The builds are the test command's own (the same profile, flags
+/// and lint wrapper: clippy's warnings are errors here too), so that after `cargo xtask test`
+/// nothing is built again and the server starts within seconds: the dev profile, whose model
+/// crates are optimised as the release's (the browser's WASM is the release build either way).
+/// `--release`: the server in the release profile instead (the benchmarks' build).
+fn serve(root: &Path, release: bool, options: &[String]) -> Result<()> {
+    let clippy = clippy_driver()?;
+    wasm(root, Some(&clippy))?;
+    let mut build = cargo();
+    if release {
+        build.args(["build", "--release", "-p", "ridelab-server", "--bin", "ridelab"]);
+    } else {
+        // The test build's selection (a narrower one would resolve features anew and rebuild).
+        linted(&mut build, &clippy).args(["build", "--workspace", "--exclude", "ridelab-python", "--bins"]);
+    }
+    run(&mut build)?;
+    let bin = root.join("target").join(if release { "release" } else { "debug" }).join("ridelab");
+    run(Command::new(bin).arg("serve").args(options))
 }
 
 /// The server's options from `cargo xtask serve [--] OPTIONS`: a leading `--` (the README's

@@ -297,8 +297,9 @@ pub fn run_samples_cancellable(
 }
 
 /// The samples through the model's one batch runner ([`ridelab_model::sim::run_batch`]: in
-/// ensembles over the caller's pool), `sample_done` called as each sample's last mode ends.
-fn run_samples_with(
+/// ensembles over the caller's pool), `sample_done` called as each sample's last mode ends
+/// (a progress bar's: the browser's workers each run a share of a study this way).
+pub fn run_samples_with(
     scenarios: &[Scenario],
     modes: &[Mode],
     cancel: Option<&std::sync::atomic::AtomicBool>,

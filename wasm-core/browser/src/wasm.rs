@@ -332,10 +332,7 @@ pub fn sweep_gain_margins(scenario_json: &str, axes_json: &str) -> Result<Vec<f6
 /// `progress(done, total)` is called every few samples. Returns the report as JSON.
 #[wasm_bindgen(js_name = robustStudy)]
 pub fn robust_study(scenario_json: &str, spec_json: &str, progress: &js_sys::Function) -> Result<String, JsValue> {
-    let scenario = parse_scenario(scenario_json).map_err(invalid)?;
-    let de = &mut serde_json::Deserializer::from_str(spec_json);
-    let spec: ridelab_analysis::robust::RobustSpec =
-        serde_path_to_error::deserialize(de).map_err(|e| bad_input(format!("{}: {}", e.path(), e.inner())))?;
+    let (scenario, spec) = robust_inputs(scenario_json, spec_json)?;
     let report = ridelab_analysis::robust::study(&scenario, &spec, &|done, total| {
         if done % 5 == 0 || done == total {
             let _ = progress.call2(&JsValue::NULL, &JsValue::from(done as f64), &JsValue::from(total as f64));
@@ -343,6 +340,62 @@ pub fn robust_study(scenario_json: &str, spec_json: &str, progress: &js_sys::Fun
     })
     .map_err(invalid)?;
     Ok(json(&report))
+}
+
+/// A share of a Monte Carlo study: samples `from..to` (each drawn from its own index, so the
+/// shares of several workers are the whole study's samples) run in every mode of the spec,
+/// as JSON (a list of [`ridelab_analysis::robust::Sample`]); `progress(done)` every few
+/// samples. [`robust_summary`] makes the report of all shares.
+#[wasm_bindgen(js_name = robustSamples)]
+pub fn robust_samples(
+    scenario_json: &str,
+    spec_json: &str,
+    from: u32,
+    to: u32,
+    progress: &js_sys::Function,
+) -> Result<String, JsValue> {
+    let (scenario, spec) = robust_inputs(scenario_json, spec_json)?;
+    let (_, modes) = ridelab_analysis::robust::check(&scenario, &spec).map_err(invalid)?;
+    let scenarios =
+        ridelab_analysis::robust::sample_scenarios(&scenario, &spec, from as u64..to as u64).map_err(invalid)?;
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let results = ridelab_analysis::robust::run_samples_with(&scenarios, &modes, None, &|| {
+        let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+        if n % 5 == 0 || n == scenarios.len() {
+            let _ = progress.call1(&JsValue::NULL, &JsValue::from(n as f64));
+        }
+    });
+    Ok(json(&results))
+}
+
+/// The report of a Monte Carlo study from its shares' samples ([`robust_samples`], JSON lists
+/// in sample order), as JSON: the same report `robustStudy` gives for the whole.
+#[wasm_bindgen(js_name = robustSummary)]
+pub fn robust_summary(scenario_json: &str, spec_json: &str, shares_json: &str) -> Result<String, JsValue> {
+    let (scenario, spec) = robust_inputs(scenario_json, spec_json)?;
+    let shares: Vec<Vec<ridelab_analysis::robust::Sample>> = serde_json::from_str(shares_json).map_err(bad_input)?;
+    let results: Vec<_> = shares.into_iter().flatten().collect();
+    if results.len() != spec.samples {
+        return Err(bad_input(format!("{} samples in the shares, {} in the spec", results.len(), spec.samples)));
+    }
+    Ok(json(&ridelab_analysis::robust::summarise(&scenario, &spec, &results).map_err(invalid)?))
+}
+
+fn robust_inputs(
+    scenario_json: &str,
+    spec_json: &str,
+) -> Result<(ridelab_model::Scenario, ridelab_analysis::robust::RobustSpec), JsValue> {
+    let scenario = parse_scenario(scenario_json).map_err(invalid)?;
+    let de = &mut serde_json::Deserializer::from_str(spec_json);
+    let spec = serde_path_to_error::deserialize(de).map_err(|e| bad_input(format!("{}: {}", e.path(), e.inner())))?;
+    Ok((scenario, spec))
+}
+
+/// Whether this build runs its ensemble lanes in 128-bit SIMD (`simd128`): the browser tests
+/// check that the shipped module does.
+#[wasm_bindgen(js_name = simdLanes)]
+pub fn simd_lanes() -> bool {
+    cfg!(target_feature = "simd128")
 }
 
 /// Draw a Monte Carlo report (JSON, as `robustStudy` returns it): box plots of `metrics`

@@ -1279,9 +1279,12 @@ impl Batcher<'_> {
                 st.busy = true;
                 drop(st);
                 let zs: Vec<Vec<f64>> = batch.iter().map(|(_, z)| z.clone()).collect();
-                let values = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                    self.runs.install(|| self.problem.evaluate_batch(&zs, self.cancel))
-                }));
+                // From a thread of its own, not this worker of the candidates' pool: a worker
+                // waiting for another pool runs its own pool's jobs meanwhile, and the next
+                // candidate's call would then wait for this batch on this very thread.
+                let values = std::thread::scope(|scope| {
+                    scope.spawn(|| self.runs.install(|| self.problem.evaluate_batch(&zs, self.cancel))).join()
+                });
                 st = self.state.lock().expect("not poisoned");
                 let values = match values {
                     Ok(values) => values,
@@ -1535,6 +1538,42 @@ pub fn minimise(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_batch_that_does_not_fill_is_evaluated_and_no_call_waits_for_ever() {
+        // Two calls, a batch of three wanted: after the patience each call's batch is evaluated
+        // as it stands. On one worker the second call is a job queued behind the first, which a
+        // worker waiting for another pool would pick up and run inside the first's evaluation:
+        // the batch must be evaluated off the worker (it once deadlocked here).
+        let spec: TuneSpec =
+            serde_json::from_str(r#"{"tunables": [{"path": "arc.filter_gain"}], "max_evaluations": 30}"#).unwrap();
+        let mut s = ridelab_model::presets::case1();
+        s.sim.duration = 3.0;
+        let problem = prepare_with(vec![("case1".to_string(), s)], &spec).unwrap();
+        problem.baseline().unwrap();
+        let (tx, rx) = std::sync::mpsc::channel();
+        let problem = std::sync::Arc::new(problem);
+        let p = problem.clone();
+        std::thread::spawn(move || {
+            let runs = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+            let batch = Batcher {
+                problem: &p,
+                cancel: None,
+                full: 3,
+                runs: &runs,
+                state: Mutex::default(),
+                changed: std::sync::Condvar::new(),
+            };
+            let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+            let (a, b) = one.install(|| rayon::join(|| batch.evaluate(vec![0.3]), || batch.evaluate(vec![0.6])));
+            tx.send((a, b)).unwrap();
+        });
+        let (a, b) = rx.recv_timeout(std::time::Duration::from_secs(60)).expect("both calls answered");
+        for (z, (p, _)) in [(0.3, a), (0.6, b)] {
+            let alone = problem.evaluate(&[z], None).0;
+            assert_eq!(serde_json::to_string(&p).unwrap(), serde_json::to_string(&alone).unwrap());
+        }
+    }
 
     #[test]
     fn a_batch_evaluates_each_point_as_it_alone_would_bit_for_bit() {

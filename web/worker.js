@@ -5,12 +5,17 @@
 import init, { Session, robustStudy, robustSamples, storyJson } from "./pkg/ridelab_browser.js";
 
 let session = null;
-const ready = init().then(() => {
-  session = new Session();
-  self.postMessage({ ready: true });
-});
+// The page's first message is its compiled module (js/runner.js): instantiated here, its code
+// is shared with the page's, not compiled again; without one, the worker loads the module.
+const ready = new Promise((resolve) => self.addEventListener("message", (ev) => resolve(ev.data.module), { once: true }))
+  .then((module) => init(module ? { module_or_path: module } : undefined))
+  .then(() => {
+    session = new Session();
+    self.postMessage({ ready: true });
+  });
 
 self.onmessage = async (ev) => {
+  if ("module" in ev.data) return;
   if (ev.data.robust) return robust(ev.data);
   if (ev.data.robustPart) return robustPart(ev.data);
   if (ev.data.story) return story(ev.data);

@@ -21,9 +21,17 @@ export const shownTunable = (path, si, digits) => {
   return `${fmt(si * d.scale, digits ?? d.digits)} ${d.unit}`;
 };
 
+// The compiled module, compiled once and handed to the Web Workers (js/runner.js), which then
+// share its code, the engine's optimised tiers included, instead of compiling their own.
+let compiled = null;
+export const compiledModule = () => compiled;
+
 // Load the module and read its tables; throws if web/pkg is missing.
 export async function loadModel() {
-  await init();
+  const url = new URL("../pkg/ridelab_browser_bg.wasm", import.meta.url);
+  compiled = await WebAssembly.compileStreaming(fetch(url))
+    .catch(async () => WebAssembly.compile(await (await fetch(url)).arrayBuffer()));
+  await init({ module_or_path: compiled });
   const modes = [], names = {}, colors = {}, descriptions = {}, widths = {}, costs = {};
   for (const m of JSON.parse(modesJson())) {
     modes.push(m.name);

@@ -6,7 +6,7 @@
 // that arrive while a run computes are coalesced into one run of the latest state.
 import { state, update } from "./state.js";
 import { setStatus, showError, setWarnings } from "./status.js";
-import { plausibilityJson } from "./model.js";
+import { plausibilityJson, compiledModule } from "./model.js";
 
 // Work up to which an update runs on the page (modes to re-run × run duration, simulated s).
 // Measured run times would be a worse guide: a cold first run, or a slow run in the worker,
@@ -49,6 +49,8 @@ const allModes = () => state.tables.modes.join(",");
 // itself failed (the page validated the scenario; run failures come back as errors).
 function workerRunner(onReady) {
   const w = new Worker(new URL("../worker.js", import.meta.url), { type: "module" });
+  // First message: the page's compiled module (null: the worker loads its own).
+  w.postMessage({ module: compiledModule() });
   const waiting = new Map();
   let next = 0;
   const runner = {

@@ -231,4 +231,5 @@ async function main() {
   if (location.search) history.replaceState(null, "", location.pathname + location.hash);
 }
 
-main();
+// A failure while setting the page up is said, not left as a page that never finishes loading.
+main().catch((e) => setStatus(`The page could not start: ${e?.message ?? e}`, true));

@@ -72,7 +72,11 @@ fn an_ensemble_that_keeps_series_gives_each_lane_its_scalar_runs_series_bit_for_
     // ensembles of four, two (SSE2's width) and one.
     // Every column, or a few (the others then empty, an optional one absent).
     let vs = variants(&presets::case1());
-    let few = Columns::named(&["t", "valve_cmd", "cylinder_position", "accumulator_pressure"]).unwrap();
+    let few = Columns::named(&["valve_cmd", "cylinder_position", "accumulator_pressure", "filter_cmd"]).unwrap();
+    // Lanes at other output rates (one ensemble only where the rates agree).
+    let mut vs = vs;
+    vs[1].sim.output_dt = 0.01;
+    vs[2].sim.output_dt = 0.01;
     assert!(Columns::named(&["t", "valve"]).unwrap_err().contains("\"valve\""));
     for (columns, n) in
         [(Columns::ALL, ENSEMBLE_LANES), (Columns::ALL, 3), (Columns::ALL, 2), (few, ENSEMBLE_LANES), (few, 1)]
@@ -96,7 +100,9 @@ fn an_ensemble_that_keeps_series_gives_each_lane_its_scalar_runs_series_bit_for_
                     assert!(!y.is_empty());
                     assert_eq!(bits(x.unwrap()), bits(y), "{n} lanes, {mode:?} lane {l}: series {name}");
                 }
-                assert!(kept >= 3, "{mode:?}: {kept} columns compared");
+                // Time always among them; ARC's filter command or PRC's accumulator besides.
+                let least = if mode == Mode::None { 3 } else { 4 };
+                assert!(kept >= least, "{mode:?}: {kept} columns compared");
                 assert_eq!(g.metrics, want.metrics, "{n} lanes, {mode:?} lane {l}");
             }
         }

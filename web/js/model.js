@@ -29,8 +29,11 @@ export const compiledModule = () => compiled;
 // Load the module and read its tables; throws if web/pkg is missing.
 export async function loadModel() {
   const url = new URL("../pkg/ridelab_browser_bg.wasm", import.meta.url);
-  compiled = await WebAssembly.compileStreaming(fetch(url))
-    .catch(async () => WebAssembly.compile(await (await fetch(url)).arrayBuffer()));
+  // Streaming where the browser has it and the server says application/wasm; else from bytes.
+  const bytes = async () => WebAssembly.compile(await (await fetch(url)).arrayBuffer());
+  compiled = typeof WebAssembly.compileStreaming === "function"
+    ? await WebAssembly.compileStreaming(fetch(url)).catch(bytes)
+    : await bytes();
   await init({ module_or_path: compiled });
   const modes = [], names = {}, colors = {}, descriptions = {}, widths = {}, costs = {};
   for (const m of JSON.parse(modesJson())) {

@@ -76,7 +76,13 @@ function workerRunner(onReady) {
         return { ms };
       });
     },
-    stop() { w.terminate(); },
+    // Its waiting requests are refused (none waits for ever), and it takes no more.
+    stop() {
+      fail("the simulation worker was stopped");
+      w.terminate();
+      runner.dead = true;
+    },
+    dead: false,
   };
   // A Monte Carlo study in the worker: progress through `onProgress`, then the report.
   runner.robust = (scenarioJson, specJson, onProgress) => {
@@ -125,7 +131,10 @@ function workerRunner(onReady) {
     for (const x of waiting.values()) x.reject(new Error(what));
     waiting.clear();
   };
-  w.onerror = (ev) => fail(ev.message ?? "error");
+  w.onerror = (ev) => {
+    runner.dead = true;
+    fail(ev.message ?? "error");
+  };
   w.onmessageerror = () => fail("a message could not be read");
   return runner;
 }
@@ -285,7 +294,9 @@ export async function robust(scenarioJson, specJson, onProgress) {
   const cores = Math.min(MC_WORKERS, navigator.hardwareConcurrency || 1);
   const samples = JSON.parse(specJson).samples;
   if (worker?.robustPart && cores > 1 && samples >= 2 * cores) {
-    extraWorkers ??= Array.from({ length: cores - 1 }, () => workerRunner(() => {}));
+    // A worker that failed is replaced.
+    extraWorkers = (extraWorkers ?? []).filter((w) => !w.dead);
+    while (extraWorkers.length < cores - 1) extraWorkers.push(workerRunner(() => {}));
     const pool = [worker, ...extraWorkers];
     const cuts = pool.map((_, k) => Math.round((k * samples) / pool.length)).concat(samples);
     const done = pool.map(() => 0);

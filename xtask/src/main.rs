@@ -31,8 +31,8 @@ fn try_main(args: &[String]) -> Result<()> {
     std::env::set_current_dir(&root).map_err(|e| e.to_string())?;
     match args.first().map(String::as_str) {
         Some("serve") => {
-            let release = args.get(1).is_some_and(|a| a == "--release");
-            serve(&root, release, serve_args(&args[1 + release as usize..]))
+            let (release, options) = serve_args(&args[1..]);
+            serve(&root, release, &options)
         }
         Some("wasm") => wasm(&root, None),
         Some("fmu") => fmu(&root, &mut cargo(), "release", &["-p", "ridelab-fmu"]).map(|p| eprintln!("xtask: built {}", p.display())),
@@ -72,13 +72,15 @@ fn serve(root: &Path, release: bool, options: &[String]) -> Result<()> {
     run(Command::new(bin).arg("serve").args(options))
 }
 
-/// The server's options from `cargo xtask serve [--] OPTIONS`: a leading `--` (the README's
-/// form, `cargo xtask serve -- --bind 127.0.0.1:9000`) is dropped, not passed on.
-fn serve_args(args: &[String]) -> &[String] {
-    match args.first().map(String::as_str) {
-        Some("--") => &args[1..],
-        _ => args,
-    }
+/// Whether `--release` was asked for, and the server's options, from `cargo xtask serve
+/// [--release] [--] OPTIONS`: `--release` anywhere before a `--` is the xtask's; a leading `--`
+/// (the README's form, `cargo xtask serve -- --bind 127.0.0.1:9000`) is dropped, not passed on.
+fn serve_args(args: &[String]) -> (bool, Vec<String>) {
+    let end = args.iter().position(|a| a == "--").unwrap_or(args.len());
+    let release = args[..end].iter().any(|a| a == "--release");
+    let mut options: Vec<String> = args[..end].iter().filter(|a| *a != "--release").cloned().collect();
+    options.extend(args.iter().skip(end + 1).cloned());
+    (release, options)
 }
 
 fn root() -> PathBuf {
@@ -576,8 +578,13 @@ mod tests {
     #[test]
     fn serve_takes_its_options_with_or_without_a_leading_double_dash() {
         let v = |s: &[&str]| s.iter().map(|x| x.to_string()).collect::<Vec<_>>();
-        assert_eq!(serve_args(&v(&["--", "--bind", "127.0.0.1:9000"])), v(&["--bind", "127.0.0.1:9000"]));
-        assert_eq!(serve_args(&v(&["--bind", "127.0.0.1:9000"])), v(&["--bind", "127.0.0.1:9000"]));
-        assert!(serve_args(&[]).is_empty());
+        let bind = v(&["--bind", "127.0.0.1:9000"]);
+        assert_eq!(serve_args(&v(&["--", "--bind", "127.0.0.1:9000"])), (false, bind.clone()));
+        assert_eq!(serve_args(&v(&["--bind", "127.0.0.1:9000"])), (false, bind.clone()));
+        assert_eq!(serve_args(&v(&["--release", "--", "--bind", "127.0.0.1:9000"])), (true, bind.clone()));
+        assert_eq!(serve_args(&v(&["--bind", "127.0.0.1:9000", "--release"])), (true, bind.clone()));
+        // After `--`, everything is the server's.
+        assert_eq!(serve_args(&v(&["--", "--release"])), (false, v(&["--release"])));
+        assert_eq!(serve_args(&[]), (false, vec![]));
     }
 }

@@ -137,11 +137,14 @@ impl Columns {
     /// Every series.
     pub const ALL: Columns = Columns((1 << SERIES.len()) - 1);
 
-    /// The columns named (names of [`SERIES`]); an unknown name is refused.
+    /// The columns named (names of [`SERIES`]), and time (`t`) with them: the samples' count
+    /// and times; an unknown name is refused.
     pub fn named(names: &[&str]) -> Result<Columns, String> {
-        names.iter().try_fold(Columns::NONE, |c, n| match SERIES.iter().position(|(name, _, _)| name == n) {
-            Some(i) => Ok(Columns(c.0 | 1 << i)),
-            None => Err(format!("no series named {n:?}")),
+        names.iter().chain(&["t"]).try_fold(Columns::NONE, |c, n| {
+            match SERIES.iter().position(|(name, _, _)| name == n) {
+                Some(i) => Ok(Columns(c.0 | 1 << i)),
+                None => Err(format!("no series named {n:?}")),
+            }
         })
     }
 

@@ -10,16 +10,19 @@ use crate::sim::run::{run_compiled, Run};
 /// Variants stepped together in an ensemble ([`run_ensemble`]).
 pub const ENSEMBLE_LANES: usize = 4;
 
-/// What variants must share to run in one ensemble: the time grid (dt's bits, steps, controller
-/// period in steps) and the model's discrete settings (the circuit follows from the mode).
-type EnsembleKey = (u64, u64, u64, bool, bool, bool);
+/// What variants must share to run in one ensemble: the time grid (dt's and the duration's bits,
+/// steps, controller period in steps, and the output step's bits when series are kept) and the
+/// model's discrete settings (the circuit follows from the mode).
+type EnsembleKey = (u64, u64, u64, u64, u64, bool, bool, bool);
 
-fn ensemble_key(s: &Scenario, mode: Mode) -> EnsembleKey {
+fn ensemble_key(s: &Scenario, mode: Mode, columns: Columns) -> EnsembleKey {
     let dt = s.sim.dt;
     let steps = (s.sim.duration / dt).round() as u64;
     let ctrl_every = if mode == Mode::Arc { ((s.arc.sample_time / dt).round() as u64).max(1) } else { 0 };
+    let output = if columns.is_empty() { 0 } else { s.sim.output_dt.to_bits() };
     let prc = mode == Mode::Prc;
-    (dt.to_bits(), steps, ctrl_every, prc && s.prc.rod_vented, prc && s.prc.orifice_open, s.tires.slope_force)
+    let (vented, open) = (prc && s.prc.rod_vented, prc && s.prc.orifice_open);
+    (dt.to_bits(), s.sim.duration.to_bits(), steps, ctrl_every, output, vented, open, s.tires.slope_force)
 }
 
 /// Run one mode of many valid scenarios without series, [`ENSEMBLE_LANES`] at a time in
@@ -46,7 +49,7 @@ pub fn run_ensemble_with(
 ) -> Vec<Result<Run, RunError>> {
     let mut groups: Vec<(EnsembleKey, Vec<usize>)> = Vec::new();
     for (i, s) in scenarios.iter().enumerate() {
-        let k = ensemble_key(s, mode);
+        let k = ensemble_key(s, mode, columns);
         match groups.iter_mut().find(|(g, _)| *g == k) {
             Some((_, members)) => members.push(i),
             None => groups.push((k, vec![i])),

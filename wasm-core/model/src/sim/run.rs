@@ -530,8 +530,10 @@ impl<R: crate::numerics::lanes::Real> RunLoop<R> {
                         obs.tire_rear.lane(l),
                     ],
                 );
-                if let (Some(f), Some(p)) = (series.filter_cmd.as_mut(), series.pd_active.as_mut()) {
+                if let Some(f) = series.filter_cmd.as_mut() {
                     f.push(self.cmd[l].filter_cmd);
+                }
+                if let Some(p) = series.pd_active.as_mut() {
                     p.push(if self.cmd[l].pd_active { 1.0 } else { 0.0 });
                 }
                 if let Some(a) = series.accumulator_pressure.as_mut() {

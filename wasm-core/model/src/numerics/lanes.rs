@@ -7,8 +7,10 @@
 //! stops, relief, the poppet) are per-lane selects; [`Real::select_with`] evaluates a side only
 //! when some lane takes it, so the scalar run keeps its branches. Transcendental functions run
 //! lane by lane through the same `libm` calls as the scalar model ([`crate::numerics::math`]), but for
-//! `sincos`, which runs libm's kernels in vectors when every lane is in their range.
+//! `sincos`, which runs libm's kernels in vectors when every lane is in their range, and `pow`
+//! and `exp` ([`pow`]), which run libm's main paths in vectors: each lane libm's bits.
 
+pub mod pow;
 pub mod tanh;
 
 /// The lanes' form of a struct from each lane's scalar one (`each[i]` into lane i), field by
@@ -447,6 +449,16 @@ impl<const L: usize> Real for Lanes<L> {
             *v = f(*v);
         }
         r
+    }
+    /// libm's `exp` in vectors where every lane takes its main path ([`pow::exp_lanes`]).
+    #[inline(always)]
+    fn exp(self) -> Lanes<L> {
+        pow::exp_lanes(self)
+    }
+    /// libm's `pow` in vectors where every lane takes its main path ([`pow::pow_lanes`]).
+    #[inline(always)]
+    fn powf(self, y: Lanes<L>) -> Lanes<L> {
+        pow::pow_lanes(self, y)
     }
     /// libm's `sincos` in vectors where every lane is in its reduction-free range
     /// (2⁻²⁷·√2 ≲ |x| ≲ π/4, as the bodies' small rotations are), lane by lane otherwise.

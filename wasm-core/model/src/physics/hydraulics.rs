@@ -125,14 +125,14 @@ impl<R: Real> Cylinders<R> {
     #[inline(always)]
     pub fn pressure(&self, oil: R, volume: R) -> R {
         let p = self.bulk_modulus * (oil / volume - 1.0);
-        R::select_with(
-            p.ge(R::splat(CAVITATION_KNEE)),
-            || p,
-            || {
-                let span = R::splat(CAVITATION_KNEE) - self.cavitation_pressure;
-                self.cavitation_pressure + span * ((p - CAVITATION_KNEE) / span).exp()
-            },
-        )
+        // `select_with` without its closure: the lanes' exp inside it made the closure too large
+        // to be inlined into the run loop (and compiled for its vector unit).
+        let above = p.ge(R::splat(CAVITATION_KNEE));
+        if R::all(above) {
+            return p;
+        }
+        let span = R::splat(CAVITATION_KNEE) - self.cavitation_pressure;
+        R::select(above, p, self.cavitation_pressure + span * ((p - CAVITATION_KNEE) / span).exp())
     }
 
     /// Chamber pressures (Pa) at piston position x (m) for oil volumes V_oil,A and V_oil,B (m³).
@@ -246,11 +246,12 @@ impl<R: Real> Accumulator<R> {
         R::select_with(oil_volume.ge(closing), || R::splat(1.0), || oil_volume.max(R::splat(0.0)) / closing)
     }
 
-    /// Oil flow from the piston side at p_A (Pa gauge) into the accumulator holding V_oil (m³):
-    /// the orifice law at Δp = p_A − p_acc, the outflow throttled by the poppet.
+    /// Oil flow from the piston side at p_A (Pa gauge) into the accumulator holding V_oil (m³)
+    /// at p_acc = [`Self::pressure`]`(V_oil)` (Pa gauge): the orifice law at Δp = p_A − p_acc,
+    /// the outflow throttled by the poppet.
     #[inline(always)]
-    pub fn flow_in(&self, p_a: R, oil_volume: R) -> R {
-        let q = self.orifice_flow(p_a - self.pressure(oil_volume));
+    pub fn flow_in(&self, p_a: R, p_acc: R, oil_volume: R) -> R {
+        let q = self.orifice_flow(p_a - p_acc);
         R::select_with(q.lt(R::splat(0.0)), || q * self.poppet_opening(oil_volume), || q)
     }
 

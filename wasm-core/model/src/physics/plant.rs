@@ -284,6 +284,13 @@ impl<R: Real> Plant<R> {
     /// [`Self::rates`], so the same bits.
     #[inline(always)]
     pub fn rates_at(&self, pose: &PlantPose<R>, x: &[R; N], u: R, dx: &mut [R; N], obs: Option<&mut Observation<R>>) {
+        // The gas law first: its pow is a long chain of dependent operations on a state of its
+        // own, which the processor can work through beside the bodies' dynamics only if it is
+        // issued before them (the orifice flow at the end needs it).
+        let p_acc = match self.circuit {
+            Circuit::Passive => self.acc.pressure(x[ix::ACC_OIL]),
+            Circuit::Valve => R::splat(0.0),
+        };
         let qd = [x[ix::VX_H], x[ix::VY_H], x[ix::OMEGA1], x[ix::OMEGA2]];
         let b = &self.body;
         let k = Kinematics::at(pose.body, &qd);
@@ -339,7 +346,7 @@ impl<R: Real> Plant<R> {
         let flow = x[ix::FLOW];
         self.command_rates(x, u, dx);
         let q_acc = match self.circuit {
-            Circuit::Passive => self.acc.flow_in(p_a, x[ix::ACC_OIL]),
+            Circuit::Passive => self.acc.flow_in(p_a, p_acc, x[ix::ACC_OIL]),
             Circuit::Valve => R::splat(0.0),
         };
         let (dva, dvb) = self.cyl.oil_rates(p_a, p_b, -flow, self.cyl.alpha * flow, q_acc);
@@ -426,8 +433,10 @@ impl<R: Real> Plant<R> {
     /// when the rod side is vented.
     #[inline(always)]
     pub fn pressures_at(&self, (va, vb): (R, R), x: &[R; N]) -> (R, R) {
-        let (p_a, p_b) = (self.cyl.pressure(x[ix::OIL_A], va), self.cyl.pressure(x[ix::OIL_B], vb));
-        (p_a, if self.rod_vented { R::splat(0.0) } else { p_b })
+        // A vented rod side's oil state is not read: its pressure (often below the cavitation
+        // knee, an exponential) is not computed.
+        let p_b = if self.rod_vented { R::splat(0.0) } else { self.cyl.pressure(x[ix::OIL_B], vb) };
+        (self.cyl.pressure(x[ix::OIL_A], va), p_b)
     }
 
     /// Chamber pressures p_A, p_B (Pa) of a state.

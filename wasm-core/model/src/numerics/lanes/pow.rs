@@ -332,8 +332,8 @@ mod tests {
             let spans = [1.0, 10.0, 720.0, 1e-7];
             let x: [f64; 4] = from_fn(|_| (2.0 * d.unit() - 1.0) * spans[(d.0 % 4) as usize]);
             let got = exp_lanes(std::hint::black_box(Lanes(x)));
-            for i in 0..4 {
-                assert_eq!(got.0[i].to_bits(), libm::exp(x[i]).to_bits(), "exp({:e})", x[i]);
+            for (g, x) in got.0.into_iter().zip(x) {
+                assert_eq!(g.to_bits(), libm::exp(x).to_bits(), "exp({x:e})");
             }
         }
         for x in [0.0, -0.0, 1e-300, f64::NAN, f64::INFINITY, -f64::INFINITY, 709.9, -745.5, 0.3465, 1.0397] {

@@ -80,9 +80,26 @@ const Y_HUGE: f64 = f64::from_bits(0x41e0_0000_ffff_ffff);
 
 /// libm's `pow(x, y)` lane by lane: its main path in vectors where every lane's arguments
 /// take it, libm's scalar call for any lane that does not or whose result would over- or
-/// underflow.
-#[inline(always)]
+/// underflow. Not inlined: see [`pow_main`].
+#[inline(never)]
 pub fn pow_lanes<const L: usize>(x: Lanes<L>, y: Lanes<L>) -> Lanes<L> {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the processor has AVX2, just checked.
+        return unsafe { pow_lanes_avx2(x, y) };
+    }
+    pow_lanes_in(x, y)
+}
+
+/// [`pow_lanes`] compiled for AVX2 (the same operations, so the same bits).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn pow_lanes_avx2<const L: usize>(x: Lanes<L>, y: Lanes<L>) -> Lanes<L> {
+    pow_lanes_in(x, y)
+}
+
+#[inline(always)]
+fn pow_lanes_in<const L: usize>(x: Lanes<L>, y: Lanes<L>) -> Lanes<L> {
     let scalar = |i: usize| crate::numerics::math::powf(x.0[i], y.0[i]);
     if !Lanes::all(pow_main_path(x, y)) {
         return Lanes(from_fn(scalar));
@@ -101,6 +118,10 @@ pub fn pow_lanes<const L: usize>(x: Lanes<L>, y: Lanes<L>) -> Lanes<L> {
 /// e_pow.c for x > 0 normal (libm's `else` branch for |y| ≤ 2³¹): log2(x) in two pieces t1 + t2,
 /// y·log2(x) = n + y' by simulated extra precision, 2ⁿ·exp(y'·ln 2). The flags say which lanes'
 /// results are libm's (no overflow, underflow or subnormal result, which libm treats apart).
+///
+/// Not inlined (nor [`pow_lanes`], [`exp_lanes`]): one copy for each lane count, where inlined
+/// at every use the optimiser spent minutes on the copies in the run loop's variants; the call
+/// costs little beside the function.
 #[inline(always)]
 fn pow_main<const L: usize>(x: Lanes<L>, y: Lanes<L>) -> (Lanes<L>, LaneMask<L>) {
     let hx = high(x);
@@ -108,8 +129,8 @@ fn pow_main<const L: usize>(x: Lanes<L>, y: Lanes<L>) -> (Lanes<L>, LaneMask<L>)
     let j: [i32; L] = from_fn(|i| hx[i] & 0x000f_ffff);
     let wrap: [bool; L] = from_fn(|i| j[i] >= 0xBB67A);
     let k1: [bool; L] = from_fn(|i| j[i] > 0x3988E && !wrap[i]);
-    let n: [i32; L] = from_fn(|i| (hx[i] >> 20) - 0x3ff + wrap[i] as i32);
-    let ix: [i32; L] = from_fn(|i| (j[i] | 0x3ff0_0000) - if wrap[i] { 0x0010_0000 } else { 0 });
+    let n: [i32; L] = from_fn(|i| ((hx[i] >> 20) - 0x3ff).wrapping_add(wrap[i] as i32));
+    let ix: [i32; L] = from_fn(|i| (j[i] | 0x3ff0_0000).wrapping_sub(if wrap[i] { 0x0010_0000 } else { 0 }));
     let ax = with_high(x, ix);
     let bp = pick(k1, 1.5, 1.0);
     let dp_h = pick(k1, DP_H1, 0.0);
@@ -121,7 +142,7 @@ fn pow_main<const L: usize>(x: Lanes<L>, y: Lanes<L>) -> (Lanes<L>, LaneMask<L>)
     let ss = u * v;
     let s_h = low_cleared(ss);
     let t_h = Lanes(from_fn(|i| {
-        let h = (((ix[i] as u32) >> 1) | 0x2000_0000) + 0x0008_0000 + ((k1[i] as u32) << 18);
+        let h = (((ix[i] as u32) >> 1) | 0x2000_0000).wrapping_add(0x0008_0000 + ((k1[i] as u32) << 18));
         f64::from_bits((h as u64) << 32)
     }));
     let t_l = ax - (t_h - bp);
@@ -163,14 +184,14 @@ fn pow_main<const L: usize>(x: Lanes<L>, y: Lanes<L>) -> (Lanes<L>, LaneMask<L>)
         // k ≥ −1 where |z| > ½ and ≤ 9 where |z| < 1024: the shifts stay in 0 … 20 in the
         // lanes that use them, and are clamped there in the others.
         let k = ((((jz[i] & 0x7fff_ffff) >> 20) - 0x3ff).clamp(-1, 19) + 1) as u32;
-        let m = jz[i].wrapping_add(0x0010_0000 >> k);
+        let m = jz[i].wrapping_add(0x0010_0000i32.wrapping_shr(k));
         let k = ((((m & 0x7fff_ffff) >> 20) - 0x3ff).clamp(0, 20)) as u32;
-        cut[i] = m & !(0x000f_ffff >> k);
-        let e = ((m & 0x000f_ffff) | 0x0010_0000) >> (20 - k);
+        cut[i] = m & !0x000f_ffffi32.wrapping_shr(k);
+        let e = ((m & 0x000f_ffff) | 0x0010_0000).wrapping_shr(20 - k);
         nz[i] = if !big[i] {
             0
         } else if jz[i] < 0 {
-            -e
+            e.wrapping_neg()
         } else {
             e
         };
@@ -188,7 +209,7 @@ fn pow_main<const L: usize>(x: Lanes<L>, y: Lanes<L>) -> (Lanes<L>, LaneMask<L>)
     let r = (z * t1) / (t1 - 2.0) - (w + z * w);
     let z = Lanes::splat(1.0) - (r - z);
     let hz = high(z);
-    let e: [i32; L] = from_fn(|i| hz[i].wrapping_add(nz[i] << 20));
+    let e: [i32; L] = from_fn(|i| hz[i].wrapping_add(nz[i].wrapping_shl(20)));
     // A subnormal result is libm's scalbn's to make.
     let ok = LaneMask(from_fn(|i| if in_range[i] & ((e[i] >> 20) > 0) { u64::MAX } else { 0 }));
     (with_high(z, e), ok)
@@ -219,12 +240,35 @@ const EXP_ROUNDED: f64 = f64::from_bits(0x3ff0_a2b2_0000_0000);
 const EXP_REDUCED: f64 = f64::from_bits(0x3fd6_2e43_0000_0000);
 
 /// libm's `exp(x)` lane by lane: in vectors where every lane takes its main path, libm's
-/// scalar call otherwise.
-#[inline(always)]
+/// scalar call otherwise. Not inlined: see [`pow_main`].
+#[inline(never)]
 pub fn exp_lanes<const L: usize>(x: Lanes<L>) -> Lanes<L> {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the processor has AVX2, just checked.
+        return unsafe { exp_lanes_avx2(x) };
+    }
+    exp_lanes_in(x)
+}
+
+/// [`exp_lanes`] compiled for AVX2 (the same operations, so the same bits).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn exp_lanes_avx2<const L: usize>(x: Lanes<L>) -> Lanes<L> {
+    exp_lanes_in(x)
+}
+
+#[inline(always)]
+fn exp_lanes_in<const L: usize>(x: Lanes<L>) -> Lanes<L> {
     if !Lanes::all(exp_main_path(x)) {
         return x.map(crate::numerics::math::exp);
     }
+    exp_main(x)
+}
+
+/// e_exp.c for 2⁻²⁸ < |x| < 700: x = k ln 2 + r, exp(r) by its rational approximation, times 2ᵏ.
+#[inline(always)]
+fn exp_main<const L: usize>(x: Lanes<L>) -> Lanes<L> {
     // k = x/ln 2 ± ½ truncated (libm's `as i32`) from 1.5 ln 2 on, ±1 from ½ ln 2, else 0;
     // hi − lo = x − k ln 2 exactly as libm reduces it (k = 0 leaves x: hi = x, lo = +0).
     let kf = Lanes(from_fn(|i| {

@@ -79,7 +79,10 @@ pub fn run_cancellable(
 /// [`run_lanes`] compiled for AVX2 where the processor has it, baseline x86-64 (SSE2)
 /// otherwise: the same IEEE operations (AVX2 does not bring FMA), so the same bits. AVX2 gives
 /// four lanes one vector, and every width VEX's three-operand forms, which save the register
-/// copies the SSE2 build spends on about every other arithmetic instruction.
+/// copies the SSE2 build spends on about every other arithmetic instruction. Without AVX2 an
+/// ensemble runs lane by lane (each lane's bits are its own run's): the optimised build then
+/// holds one baseline copy of the loop instead of one for each lane count, each of which costs
+/// the build about a minute of CPU.
 pub(crate) fn run_compiled<R: crate::numerics::lanes::Real>(
     scenarios: &[&Scenario],
     mode: Mode,
@@ -90,6 +93,10 @@ pub(crate) fn run_compiled<R: crate::numerics::lanes::Real>(
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the processor has AVX2, checked just above.
         return unsafe { run_lanes_avx2::<R>(scenarios, mode, columns, cancel) };
+    }
+    #[cfg(target_arch = "x86_64")]
+    if R::LANES > 1 {
+        return scenarios.iter().flat_map(|s| run_lanes::<f64>(&[s], mode, columns, cancel)).collect();
     }
     run_lanes::<R>(scenarios, mode, columns, cancel)
 }

@@ -80,7 +80,11 @@ const Y_HUGE: f64 = f64::from_bits(0x41e0_0000_ffff_ffff);
 
 /// libm's `pow(x, y)` lane by lane: its main path in vectors where every lane's arguments
 /// take it, libm's scalar call for any lane that does not or whose result would over- or
-/// underflow. Not inlined: see [`pow_main`].
+/// underflow.
+///
+/// Not inlined (nor [`exp_lanes`]): one copy for each lane count, with its AVX2 copy chosen at
+/// run time; inlined at every use, the optimiser spent minutes on the copies in the run loop's
+/// variants, and the call costs little beside the function.
 #[inline(never)]
 pub fn pow_lanes<const L: usize>(x: Lanes<L>, y: Lanes<L>) -> Lanes<L> {
     #[cfg(target_arch = "x86_64")]
@@ -118,14 +122,10 @@ fn pow_lanes_in<const L: usize>(x: Lanes<L>, y: Lanes<L>) -> Lanes<L> {
 /// e_pow.c for x > 0 normal (libm's `else` branch for |y| ≤ 2³¹): log2(x) in two pieces t1 + t2,
 /// y·log2(x) = n + y' by simulated extra precision, 2ⁿ·exp(y'·ln 2). The flags say which lanes'
 /// results are libm's (no overflow, underflow or subnormal result, which libm treats apart).
-///
-/// Not inlined (nor [`pow_lanes`], [`exp_lanes`]): one copy for each lane count, where inlined
-/// at every use the optimiser spent minutes on the copies in the run loop's variants; the call
-/// costs little beside the function.
 #[inline(always)]
 fn pow_main<const L: usize>(x: Lanes<L>, y: Lanes<L>) -> (Lanes<L>, LaneMask<L>) {
     let hx = high(x);
-    // x = 2ⁿ·ax, ax in [√½·…, √3) by libm's intervals: k = 1 around 1.5.
+    // x = 2ⁿ·ax with ax in [√3/2, √3) by libm's intervals (k = 1 around 1.5, where bp = 1.5).
     let j: [i32; L] = from_fn(|i| hx[i] & 0x000f_ffff);
     let wrap: [bool; L] = from_fn(|i| j[i] >= 0xBB67A);
     let k1: [bool; L] = from_fn(|i| j[i] > 0x3988E && !wrap[i]);
@@ -240,7 +240,7 @@ const EXP_ROUNDED: f64 = f64::from_bits(0x3ff0_a2b2_0000_0000);
 const EXP_REDUCED: f64 = f64::from_bits(0x3fd6_2e43_0000_0000);
 
 /// libm's `exp(x)` lane by lane: in vectors where every lane takes its main path, libm's
-/// scalar call otherwise. Not inlined: see [`pow_main`].
+/// scalar call otherwise. Not inlined: see [`pow_lanes`].
 #[inline(never)]
 pub fn exp_lanes<const L: usize>(x: Lanes<L>) -> Lanes<L> {
     #[cfg(target_arch = "x86_64")]

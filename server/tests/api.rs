@@ -1911,6 +1911,11 @@ impl Drop for Served {
 /// a second DELETE removes it; found by this test when a batch was still running).
 /// One worker: with two, CPython 3.11's parser can fail inside hypothesis ("AST constructor
 /// recursion depth mismatch", a tool error seen once in CI-like runs, not an API failure).
+/// The event streams are checked event by event against their `itemSchema`: schemathesis reads
+/// a `schema` beside an `itemSchema` as OpenAPI 3.2 does, the whole stream as an array of
+/// events, where this 3.1 document's `schema` is the stream's text for client generators
+/// (tests/clients); so the document it is given has the streams' `schema` left out (it failed
+/// on that whenever its stateful phase read a finished batch's stream).
 /// Needs schemathesis: `cargo xtask test` installs it and sets RIDELAB_SCHEMATHESIS.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 #[ignore = "needs schemathesis (cargo xtask test installs it)"]
@@ -1918,8 +1923,26 @@ async fn schemathesis_finds_no_failure_against_the_openapi_document() {
     let tool =
         std::env::var("RIDELAB_SCHEMATHESIS").expect("RIDELAB_SCHEMATHESIS: path of the schemathesis executable");
     let served = Served::start("fuzz", &[]).await;
+    let (status, body) = client::request(served.addr, "GET", "/api/openapi.json", None).await.unwrap();
+    assert_eq!(status, 200, "{body}");
+    let mut doc: serde_json::Value = serde_json::from_str(&body).unwrap();
+    let mut streams = 0;
+    for op in doc["paths"].as_object_mut().unwrap().values_mut().flat_map(|p| p.as_object_mut().unwrap().values_mut()) {
+        for response in op["responses"].as_object_mut().into_iter().flat_map(|r| r.values_mut()) {
+            if let Some(sse) = response.pointer_mut("/content/text~1event-stream").and_then(|m| m.as_object_mut()) {
+                assert!(sse.contains_key("itemSchema"), "an event stream without itemSchema: {sse:?}");
+                sse.remove("schema");
+                streams += 1;
+            }
+        }
+    }
+    assert!(streams >= 3, "the batches', calibrations' and tunings' event streams: {streams}");
+    let document = served.dir.join("openapi-fuzz.json");
+    std::fs::write(&document, doc.to_string()).unwrap();
     let out = std::process::Command::new(tool)
-        .args(["run", &format!("http://{}/api/openapi.json", served.addr)])
+        .arg("run")
+        .arg(&document)
+        .args(["--url", &format!("http://{}/", served.addr)])
         .args(["--checks", "all", "--exclude-checks", "ignored_auth,positive_data_acceptance,use_after_free"])
         .args(["--max-examples", "50", "--seed", "1", "--workers", "1", "--no-color"])
         .output()

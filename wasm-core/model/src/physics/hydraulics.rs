@@ -125,14 +125,14 @@ impl<R: Real> Cylinders<R> {
     #[inline(always)]
     pub fn pressure(&self, oil: R, volume: R) -> R {
         let p = self.bulk_modulus * (oil / volume - 1.0);
-        // `select_with` without its closure: the lanes' exp inside it made the closure too large
-        // to be inlined into the run loop (and compiled for its vector unit).
-        let above = p.ge(R::splat(CAVITATION_KNEE));
-        if R::all(above) {
-            return p;
-        }
-        let span = R::splat(CAVITATION_KNEE) - self.cavitation_pressure;
-        R::select(above, p, self.cavitation_pressure + span * ((p - CAVITATION_KNEE) / span).exp())
+        R::select_with(
+            p.ge(R::splat(CAVITATION_KNEE)),
+            || p,
+            || {
+                let span = R::splat(CAVITATION_KNEE) - self.cavitation_pressure;
+                self.cavitation_pressure + span * ((p - CAVITATION_KNEE) / span).exp()
+            },
+        )
     }
 
     /// Chamber pressures (Pa) at piston position x (m) for oil volumes V_oil,A and V_oil,B (m³).

@@ -36,7 +36,7 @@ fn try_main(args: &[String]) -> Result<()> {
         }
         Some("wasm") => wasm(&root, None),
         Some("fmu") => fmu(&root, &mut cargo(), "release", &["-p", "ridelab-fmu"]).map(|p| eprintln!("xtask: built {}", p.display())),
-        Some("features") => check_wheel_features(),
+        Some("features") => check_shared_features(),
         Some("test") => test(&root, &args[1..]),
         Some("wheel") => {
             let job = start_venv(root.as_path(), PYTHON_TOOLS, PYTHON_PACKAGES)?;
@@ -378,6 +378,8 @@ fn test(root: &Path, extra: &[String]) -> Result<()> {
         run(Command::new("rustup").args(["component", "add", "rustfmt"]))?;
     }
     run(cargo().args(["fmt", "--all", "--check"]))?;
+    // Also fast, and a gap would cost minutes of building later.
+    check_shared_features()?;
     let clippy = clippy_driver()?;
     let gecko = start_geckodriver(root)?;
     let fuzz = start_venv(root, SCHEMATHESIS, SCHEMATHESIS_PACKAGES)?;
@@ -423,7 +425,6 @@ fn test(root: &Path, extra: &[String]) -> Result<()> {
     // The Python package: its wheel built (linted, in the test build's profile, so the core is
     // not rebuilt), installed in the tools' virtualenv, and its pytest tests run against the
     // CLI the native tests built.
-    check_wheel_features()?;
     let maturin = finish_install("maturin", venv_bin(root, PYTHON_TOOLS, "maturin"), python)?;
     let wheel = build_wheel(root, &maturin, linted(&mut cargo(), &clippy), "dev")?;
     let pip = venv_bin(root, PYTHON_TOOLS, "pip");
@@ -456,7 +457,8 @@ fn test(root: &Path, extra: &[String]) -> Result<()> {
 /// the library) and the shared library as binaries/x86_64-linux/ridelab.so. `cmd` carries the
 /// cargo environment to build with (the tests' lint wrapper), `selection` the packages (the
 /// tests' whole workspace, whose features Cargo resolves as the test build's, so that nothing
-/// is compiled again; `-p ridelab-fmu` alone would resolve them anew). The archive's path.
+/// is compiled again: see [`check_shared_features`]; `-p ridelab-fmu` alone would resolve them
+/// anew). The archive's path.
 fn fmu(root: &Path, cmd: &mut Command, profile: &str, selection: &[&str]) -> Result<PathBuf> {
     use std::io::Write;
     let dir = if profile == "dev" { "debug" } else { profile };
@@ -505,32 +507,50 @@ fn resolved_features(selection: &[&str], edges: &str) -> Result<std::collections
         .collect())
 }
 
-/// The crates the wheel's build (one package, by maturin) shares with the test build but would
-/// build with other features, i.e. compile a second time. The crate
-/// `python/workspace-hack` exists to keep this list empty; `cargo xtask test` runs the check
-/// before building the wheel, so a dependency change that reopens the gap fails with the names
-/// of what to add there instead of quietly costing a fresh test run a minute or more.
-fn check_wheel_features() -> Result<()> {
+/// The crates a build of `selection` (resolved over `edges`) shares with the test build but
+/// would build with other features, i.e. compile a second time: each with the test build's
+/// features beside it.
+fn features_apart(selection: &[&str], edges: &str) -> Result<Vec<String>> {
     let tests = resolved_features(&["--workspace", "--exclude", "ridelab-python"], "normal,build,dev")?;
-    let wheel = resolved_features(&["-p", "ridelab-python"], "normal,build")?;
+    let other = resolved_features(selection, edges)?;
     let name = |l: &String| l.split(' ').take(2).collect::<Vec<_>>().join(" ");
     let shared: std::collections::BTreeSet<String> = tests.iter().map(name).collect();
-    let apart: Vec<&String> = wheel.iter().filter(|l| shared.contains(&name(l)) && !tests.contains(*l)).collect();
-    if apart.is_empty() {
-        eprintln!("xtask: the wheel's build shares every crate with the test build (same features)");
+    Ok(other
+        .iter()
+        .filter(|l| shared.contains(&name(l)) && !tests.contains(*l))
+        .map(|l| {
+            let there: Vec<&str> = tests.iter().filter(|t| name(t) == name(l)).map(|t| t.as_str()).collect();
+            format!("  {l}   (test build: {})", there.join(" | "))
+        })
+        .collect())
+}
+
+/// The builds after the test build (the wheel's, by maturin, of one package; the FMU's and
+/// `cargo xtask serve`'s, of the workspace's libraries and binaries without dev-dependencies)
+/// must share its artifacts. `python/workspace-hack` and the `[dependencies]` of
+/// tests/Cargo.toml exist to keep them alike; `cargo xtask test` runs this check first, so a
+/// dependency change that reopens a gap fails with the names of what to add there instead of
+/// quietly costing a fresh test run a minute or more.
+fn check_shared_features() -> Result<()> {
+    let mut gaps = Vec::new();
+    let wheel = features_apart(&["-p", "ridelab-python"], "normal,build")?;
+    if !wheel.is_empty() {
+        gaps.push(format!("the wheel's build (add them to python/workspace-hack/Cargo.toml):\n{}", wheel.join("\n")));
+    }
+    let bins = features_apart(&["--workspace", "--exclude", "ridelab-python"], "normal,build")?;
+    if !bins.is_empty() {
+        gaps.push(format!(
+            "the binaries' build (add them to the [dependencies] of tests/Cargo.toml):\n{}",
+            bins.join("\n")
+        ));
+    }
+    if gaps.is_empty() {
+        eprintln!("xtask: the wheel's, the FMU's and the server's builds share every crate with the test build");
         return Ok(());
     }
-    let lines: Vec<String> = apart
-        .iter()
-        .map(|l| {
-            let there: Vec<&String> = tests.iter().filter(|t| name(t) == name(l)).collect();
-            format!("  {l}   (test build: {})", there.iter().map(|t| t.as_str()).collect::<Vec<_>>().join(" | "))
-        })
-        .collect();
     Err(format!(
-        "the wheel's build would compile these crates again with other features than the test build's; \
-         add the test build's features to python/workspace-hack/Cargo.toml:\n{}",
-        lines.join("\n")
+        "these builds would compile crates again with other features than the test build's:\n{}",
+        gaps.join("\n")
     ))
 }
 

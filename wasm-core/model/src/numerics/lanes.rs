@@ -7,10 +7,10 @@
 //! stops, relief, the poppet) are per-lane selects; [`Real::select_with`] evaluates a side only
 //! when some lane takes it, so the scalar run keeps its branches. Transcendental functions run
 //! lane by lane through the same `libm` calls as the scalar model ([`crate::numerics::math`]), but for
-//! `sincos`, which runs libm's kernels in vectors when every lane is in their range, and `pow`
-//! and `exp` ([`pow`]), which run libm's main paths in vectors: each lane libm's bits.
+//! `sincos`, which runs libm's kernels in vectors when every lane is in their range, and `exp`
+//! and `log` ([`exp_log`]), which run libm's main paths in vectors: each lane libm's bits.
 
-pub mod pow;
+pub mod exp_log;
 pub mod tanh;
 
 /// The lanes' form of a struct from each lane's scalar one (`each[i]` into lane i), field by
@@ -117,9 +117,10 @@ pub trait Real:
     fn exp(self) -> Self {
         self.map(crate::numerics::math::exp)
     }
+    /// The natural logarithm (libm's `log`), lane by lane.
     #[inline]
-    fn powf(self, y: Self) -> Self {
-        Self::from_fn(|i| crate::numerics::math::powf(self.lane(i), y.lane(i)))
+    fn ln(self) -> Self {
+        self.map(crate::numerics::math::ln)
     }
     #[inline]
     fn to_degrees(self) -> Self {
@@ -450,15 +451,15 @@ impl<const L: usize> Real for Lanes<L> {
         }
         r
     }
-    /// libm's `exp` in vectors where every lane takes its main path ([`pow::exp_lanes`]).
+    /// libm's `exp` in vectors where every lane takes its main path ([`exp_log::exp_lanes`]).
     #[inline(always)]
     fn exp(self) -> Lanes<L> {
-        pow::exp_lanes(self)
+        exp_log::exp_lanes(self)
     }
-    /// libm's `pow` in vectors where every lane takes its main path ([`pow::pow_lanes`]).
+    /// libm's `log` in vectors where every lane takes its main path ([`exp_log::log_lanes`]).
     #[inline(always)]
-    fn powf(self, y: Lanes<L>) -> Lanes<L> {
-        pow::pow_lanes(self, y)
+    fn ln(self) -> Lanes<L> {
+        exp_log::log_lanes(self)
     }
     /// libm's `sincos` in vectors where every lane is in its reduction-free range
     /// (2⁻²⁷·√2 ≲ |x| ≲ π/4, as the bodies' small rotations are), lane by lane otherwise.

@@ -186,6 +186,8 @@ pub struct Accumulator<R: Real = f64> {
     pub laminar_pressure: R,
     /// V0, gas volume at precharge, m³.
     pub gas_volume: R,
+    /// ln V0 (V0 in m³), for the gas law in logarithms ([`Self::pressure`]).
+    pub ln_gas_volume: R,
     /// p0, precharge, Pa gauge.
     pub precharge: R,
     /// κ, polytropic exponent, –.
@@ -201,6 +203,7 @@ impl Accumulator {
             oil_density: spec.oil_density,
             laminar_pressure: spec.laminar_pressure,
             gas_volume: spec.gas_volume,
+            ln_gas_volume: m::ln(spec.gas_volume),
             precharge: spec.precharge,
             polytropic_exponent: spec.polytropic_exponent,
         }
@@ -220,7 +223,8 @@ impl<R: Real> Accumulator<R> {
     /// the orifice open or all closed).
     pub fn gather(each: &[&Accumulator]) -> Accumulator<R> {
         gather!(each => Accumulator {
-            area, discharge_coefficient, oil_density, laminar_pressure, gas_volume, precharge, polytropic_exponent,
+            area, discharge_coefficient, oil_density, laminar_pressure, gas_volume, ln_gas_volume, precharge,
+            polytropic_exponent,
         }; with: { orifice_open: each[0].orifice_open })
     }
 
@@ -256,11 +260,15 @@ impl<R: Real> Accumulator<R> {
     }
 
     /// Gas (and oil) pressure, Pa gauge, with V_oil (m³) of oil in the accumulator:
-    /// (p + p_atm)(V0 − V_oil)^κ = (p0 + p_atm) V0^κ.
+    /// (p + p_atm)(V0 − V_oil)^κ = (p0 + p_atm) V0^κ, evaluated as
+    /// p + p_atm = (p0 + p_atm)·exp(κ·(ln V0 − ln V_gas)): libm's log and exp are a shorter
+    /// chain of dependent operations than its pow (and no division V0/V_gas ahead of them),
+    /// and the accumulator's loop (oil volume → pressure → orifice flow → oil volume) waits on
+    /// it at every integrator stage (docs/model.md §5.4).
     #[inline(always)]
     pub fn pressure(&self, oil_volume: R) -> R {
         let gas = (self.gas_volume - oil_volume).max(self.gas_volume * 1e-3);
-        (self.precharge + P_ATM) * (self.gas_volume / gas).powf(self.polytropic_exponent) - P_ATM
+        (self.precharge + P_ATM) * ((self.ln_gas_volume - gas.ln()) * self.polytropic_exponent).exp() - P_ATM
     }
 }
 

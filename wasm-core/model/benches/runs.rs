@@ -36,8 +36,8 @@ fn payloads(n: usize) -> Vec<ridelab_model::Scenario> {
 }
 
 /// Four case-1 variants (other payloads), one by one and as one ensemble, metrics only: the
-/// per-run cost that batches and Monte Carlo studies pay; and two (a batch's remainder), in
-/// two lanes.
+/// per-run cost that batches and Monte Carlo studies pay; and two (a batch's remainder), one
+/// by one and as an ensemble padded to four lanes.
 fn ensemble(c: &mut Criterion) {
     let pair = payloads(2);
     let pair: Vec<_> = pair.iter().collect();

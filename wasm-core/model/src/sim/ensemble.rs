@@ -62,17 +62,10 @@ pub fn run_ensemble_with(
                 out[chunk[0]] = Some(run_compiled::<f64>(&[scenarios[chunk[0]]], mode, columns, cancel).remove(0));
                 continue;
             }
-            if chunk.len() == 2 {
-                // Two lanes (SSE2's width) cost less than four with two padded.
-                let pair = [scenarios[chunk[0]], scenarios[chunk[1]]];
-                for (&i, r) in
-                    chunk.iter().zip(run_compiled::<crate::numerics::lanes::Lanes<2>>(&pair, mode, columns, cancel))
-                {
-                    out[i] = Some(r);
-                }
-                continue;
-            }
-            // A chunk of three is padded with a copy of its last variant, its results dropped.
+            // A chunk of two or three is padded with copies of its last variant, their results
+            // dropped. Two lanes alone would cost about a tenth less than four (criterion's
+            // case1_x2 against case1_x4), but a loop compiled for two lanes costs the model's
+            // optimised builds, native and WASM, a fifth or more of their CPU.
             let lanes: Vec<&Scenario> = (0..ENSEMBLE_LANES).map(|l| scenarios[chunk[l.min(chunk.len() - 1)]]).collect();
             let runs = run_compiled::<crate::numerics::lanes::Lanes<ENSEMBLE_LANES>>(&lanes, mode, columns, cancel);
             for (&i, r) in chunk.iter().zip(runs) {

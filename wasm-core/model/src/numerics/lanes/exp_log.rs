@@ -14,6 +14,34 @@
 use super::{LaneMask, Lanes, Real};
 use std::array::from_fn;
 
+/// `pub fn $name(x: Lanes<L>) -> Lanes<L>`, calling `$body` (always inlined into it) compiled
+/// for AVX2 where the processor has it (a second copy, `$avx2`: the same operations, so the
+/// same bits) and for the baseline otherwise.
+///
+/// Not inlined: one copy for each lane count; inlined at every use, the optimiser spent
+/// minutes on the copies in the run loop's variants, and the call costs little beside the
+/// function.
+macro_rules! dispatched {
+    ($(#[$doc:meta])* $name:ident, $avx2:ident, $body:ident) => {
+        $(#[$doc])*
+        #[inline(never)]
+        pub fn $name<const L: usize>(x: Lanes<L>) -> Lanes<L> {
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the processor has AVX2, just checked.
+                return unsafe { $avx2(x) };
+            }
+            $body(x)
+        }
+
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2")]
+        fn $avx2<const L: usize>(x: Lanes<L>) -> Lanes<L> {
+            $body(x)
+        }
+    };
+}
+
 /// x with its high 32 bits replaced (libm's `with_set_high_word`).
 #[inline(always)]
 fn with_high<const L: usize>(x: Lanes<L>, h: [i32; L]) -> Lanes<L> {
@@ -48,28 +76,13 @@ const EXP_ROUNDED: f64 = f64::from_bits(0x3ff0_a2b2_0000_0000);
 /// libm reduces by k = ±1.
 const EXP_REDUCED: f64 = f64::from_bits(0x3fd6_2e43_0000_0000);
 
-/// libm's `exp(x)` lane by lane: in vectors where every lane takes its main path, libm's
-/// scalar call otherwise.
-///
-/// Not inlined (nor [`log_lanes`]): one copy for each lane count, with its AVX2 copy chosen at
-/// run time; inlined at every use, the optimiser spent minutes on the copies in the run loop's
-/// variants, and the call costs little beside the function.
-#[inline(never)]
-pub fn exp_lanes<const L: usize>(x: Lanes<L>) -> Lanes<L> {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the processor has AVX2, just checked.
-        return unsafe { exp_lanes_avx2(x) };
-    }
-    exp_lanes_in(x)
-}
-
-/// [`exp_lanes`] compiled for AVX2 (the same operations, so the same bits).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn exp_lanes_avx2<const L: usize>(x: Lanes<L>) -> Lanes<L> {
-    exp_lanes_in(x)
-}
+dispatched!(
+    /// libm's `exp(x)` lane by lane: in vectors where every lane takes its main path, libm's
+    /// scalar call otherwise. Not inlined, with an AVX2 copy ([`dispatched`]).
+    exp_lanes,
+    exp_lanes_avx2,
+    exp_lanes_in
+);
 
 #[inline(always)]
 fn exp_lanes_in<const L: usize>(x: Lanes<L>) -> Lanes<L> {
@@ -122,24 +135,14 @@ const LOG_LG5: f64 = f64::from_bits(0x3fc7_4664_96cb_03de);
 const LOG_LG6: f64 = f64::from_bits(0x3fc3_9a09_d078_c69f);
 const LOG_LG7: f64 = f64::from_bits(0x3fc2_f112_df3e_5244);
 
-/// libm's `log(x)` lane by lane: in vectors where every lane's x is positive, normal and
-/// finite (libm's main path), libm's scalar call otherwise. Not inlined: see [`exp_lanes`].
-#[inline(never)]
-pub fn log_lanes<const L: usize>(x: Lanes<L>) -> Lanes<L> {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the processor has AVX2, just checked.
-        return unsafe { log_lanes_avx2(x) };
-    }
-    log_lanes_in(x)
-}
-
-/// [`log_lanes`] compiled for AVX2 (the same operations, so the same bits).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn log_lanes_avx2<const L: usize>(x: Lanes<L>) -> Lanes<L> {
-    log_lanes_in(x)
-}
+dispatched!(
+    /// libm's `log(x)` lane by lane: in vectors where every lane's x is positive, normal and
+    /// finite (libm's main path), libm's scalar call otherwise. Not inlined, with an AVX2 copy
+    /// ([`dispatched`]).
+    log_lanes,
+    log_lanes_avx2,
+    log_lanes_in
+);
 
 #[inline(always)]
 fn log_lanes_in<const L: usize>(x: Lanes<L>) -> Lanes<L> {

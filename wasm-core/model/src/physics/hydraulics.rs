@@ -264,7 +264,7 @@ impl<R: Real> Accumulator<R> {
     /// p + p_atm = (p0 + p_atm)·exp(κ·(ln V0 − ln V_gas)): libm's log and exp are a shorter
     /// chain of dependent operations than its pow (and no division V0/V_gas ahead of them),
     /// and the accumulator's loop (oil volume → pressure → orifice flow → oil volume) waits on
-    /// it at every integrator stage (docs/model.md §5.4).
+    /// it at every integrator stage (docs/model.md §4.5).
     #[inline(always)]
     pub fn pressure(&self, oil_volume: R) -> R {
         let gas = (self.gas_volume - oil_volume).max(self.gas_volume * 1e-3);

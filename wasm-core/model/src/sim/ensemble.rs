@@ -64,8 +64,8 @@ pub fn run_ensemble_with(
             }
             // A chunk of two or three is padded with copies of its last variant, their results
             // dropped. Two lanes alone would cost about a tenth less than four (criterion's
-            // case1_x2 against case1_x4), but a loop compiled for two lanes costs the model's
-            // optimised builds, native and WASM, a fifth or more of their CPU.
+            // case1_x2 against case1_x4), but a loop compiled for two lanes cost the model's
+            // optimised builds, native and WASM, a tenth to a fifth of their CPU.
             let lanes: Vec<&Scenario> = (0..ENSEMBLE_LANES).map(|l| scenarios[chunk[l.min(chunk.len() - 1)]]).collect();
             let runs = run_compiled::<crate::numerics::lanes::Lanes<ENSEMBLE_LANES>>(&lanes, mode, columns, cancel);
             for (&i, r) in chunk.iter().zip(runs) {

@@ -124,9 +124,7 @@ fn exp_main<const L: usize>(x: Lanes<L>) -> Lanes<L> {
     y * Lanes(from_fn(|i| f64::from_bits(kb.0[i].to_bits().wrapping_add(0x3ff) << 52)))
 }
 
-// e_log.c's constants (libm's log.rs).
-const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000);
-const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
+// e_log.c's constants (libm's log.rs; its ln 2 in two pieces is e_exp.c's LN2HI and LN2LO).
 const LOG_LG1: f64 = f64::from_bits(0x3fe5_5555_5555_5593);
 const LOG_LG2: f64 = f64::from_bits(0x3fd9_9999_9997_fa04);
 const LOG_LG3: f64 = f64::from_bits(0x3fd2_4924_9422_9359);
@@ -170,7 +168,7 @@ fn log_main<const L: usize>(x: Lanes<L>) -> Lanes<L> {
     let t1 = w * ((w * (w * LOG_LG6 + LOG_LG4)) + LOG_LG2);
     let t2 = z * ((w * ((w * (w * LOG_LG7 + LOG_LG5)) + LOG_LG3)) + LOG_LG1);
     let r = t2 + t1;
-    s * (hfsq + r) + k * LN2_LO - hfsq + f + k * LN2_HI
+    s * (hfsq + r) + k * LN2LO - hfsq + f + k * LN2HI
 }
 
 #[cfg(test)]

@@ -182,7 +182,8 @@ fn an_emptying_accumulator_closes_its_poppet_instead_of_expanding_the_gas() {
     let min = p.iter().fold(f64::INFINITY, |m, v| m.min(*v));
     assert!(min < s.prc.precharge + 5e3, "the accumulator should have emptied: lowest {min} Pa");
     assert!(min >= s.prc.precharge * (1.0 - 1e-9), "gas expanded past its precharge volume: {min} Pa");
-    assert!(r.final_state[ridelab_model::physics::plant::ix::ACC_OIL] >= 0.0);
+    // Oil left ≥ 0 is a gas state s = ln(V_gas/V0) ≤ 0.
+    assert!(r.final_state[ridelab_model::physics::plant::ix::ACC_GAS] <= 0.0);
 }
 
 #[test]

@@ -411,12 +411,12 @@ pub fn locked_boom_modes(s: &Scenario) -> Result<Vec<f64>, RunError> {
 
 /// Eigenvalues (rad/s) of the boom on a chassis held still: the plant linearised about its
 /// static equilibrium in the implement's and the hydraulics' states (θ2, θ̇2, oil volumes,
-/// accumulator oil), chassis states frozen. Integrator-like eigenvalues (|λ| < 1e-6 rad/s)
+/// the accumulator's gas state), chassis states frozen. Integrator-like eigenvalues (|λ| < 1e-6 rad/s)
 /// of states the circuit does not use are dropped.
 pub fn boom_eigenvalues(s: &Scenario, circuit: Circuit) -> Result<Vec<Complex<f64>>, RunError> {
     let plant = Plant::new(s, circuit);
     let x0 = plant.equilibrium(s.cylinder.rod_pressure_static)?;
-    let idx = [ix::THETA2, ix::OMEGA2, ix::OIL_A, ix::OIL_B, ix::ACC_OIL];
+    let idx = [ix::THETA2, ix::OMEGA2, ix::OIL_A, ix::OIL_B, ix::ACC_GAS];
     let n = idx.len();
     let mut a = DMatrix::<f64>::zeros(n, n);
     // With the chassis held, the implement's own equation gives θ̈2 = Q_θ2 / M₄₄ (M₄₄ = J2 +
@@ -432,7 +432,7 @@ pub fn boom_eigenvalues(s: &Scenario, circuit: Circuit) -> Result<Vec<Complex<f6
     };
     for (j, &sj) in idx.iter().enumerate() {
         let h = match sj {
-            ix::THETA2 => 1e-7,
+            ix::THETA2 | ix::ACC_GAS => 1e-7,
             ix::OMEGA2 => 1e-6,
             _ => 1e-10,
         };

@@ -43,4 +43,4 @@ pub use validate::{
 
 /// Changes whenever results can change (physics, numerics, defaults, presets). The golden
 /// fingerprint test (`tests/`) fails when results move without a new version.
-pub const MODEL_VERSION: &str = "2.4.0";
+pub const MODEL_VERSION: &str = "2.5.0";

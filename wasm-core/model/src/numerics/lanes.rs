@@ -113,14 +113,14 @@ pub trait Real:
     fn tanh(self) -> Self {
         tanh::tanh_lanes(self)
     }
+    /// (a.exp(), b.exp()) in one go (the same bits).
+    #[inline]
+    fn exp_pair(a: Self, b: Self) -> (Self, Self) {
+        (a.exp(), b.exp())
+    }
     #[inline]
     fn exp(self) -> Self {
         self.map(crate::numerics::math::exp)
-    }
-    /// The natural logarithm (libm's `log`), lane by lane.
-    #[inline]
-    fn ln(self) -> Self {
-        self.map(crate::numerics::math::ln)
     }
     #[inline]
     fn to_degrees(self) -> Self {
@@ -451,15 +451,15 @@ impl<const L: usize> Real for Lanes<L> {
         }
         r
     }
+    /// Both of libm's `exp`s in one call ([`exp_log::exp_pair_lanes`]).
+    #[inline(always)]
+    fn exp_pair(a: Lanes<L>, b: Lanes<L>) -> (Lanes<L>, Lanes<L>) {
+        exp_log::exp_pair_lanes(a, b)
+    }
     /// libm's `exp` in vectors where every lane takes its main path ([`exp_log::exp_lanes`]).
     #[inline(always)]
     fn exp(self) -> Lanes<L> {
         exp_log::exp_lanes(self)
-    }
-    /// libm's `log` in vectors where every lane takes its main path ([`exp_log::log_lanes`]).
-    #[inline(always)]
-    fn ln(self) -> Lanes<L> {
-        exp_log::log_lanes(self)
     }
     /// libm's `sincos` in vectors where every lane is in its reduction-free range
     /// (2⁻²⁷·√2 ≲ |x| ≲ π/4, as the bodies' small rotations are), lane by lane otherwise.

@@ -170,8 +170,23 @@ pub fn relief_flow<R: Real>(p: R, relief: R) -> R {
 /// close the oil port: 1 %, EST (the poppet's travel against a bladder nearly fully expanded).
 pub const POPPET_CLOSING: f64 = 0.01;
 
+/// ln(1 − [`POPPET_CLOSING`]): the gas state s = ln(V_gas/V0) above which the poppet closes.
+/// A literal because `ln` is not `const`; a test holds it to libm's bits.
+pub const LN_POPPET_OPEN: f64 = -0.01005033585350145;
+
+/// Floor of the gas volume in the gas law, as a fraction of V0 (a numerical guard, never
+/// reached: the gas would be at about 16 000 times its precharge).
+pub const GAS_VOLUME_FLOOR: f64 = 1e-3;
+
+/// ln [`GAS_VOLUME_FLOOR`], the floor of the gas state s in the gas law (libm's bits, tested).
+pub const LN_GAS_VOLUME_FLOOR: f64 = -6.907755278982137;
+
 /// Passive ride control hardware: the orifice and the accumulator, with the parameters their
 /// laws read ([`PrcParams`], same names and units). Generic over [`Real`] for ensemble lanes.
+///
+/// The accumulator's state is its gas volume in logarithms, s = ln(V_gas/V0) (–; 0 empty,
+/// negative as oil comes in; V_oil = V0·(1 − e^s)): the gas law is then one exponential of
+/// the state, p + p_atm = (p0 + p_atm)·e^(−κs), and ds/dt = −Q_acc/V_gas (docs/model.md §4.5).
 #[derive(Clone, Debug)]
 pub struct Accumulator<R: Real = f64> {
     /// Orifice area, m².
@@ -186,8 +201,6 @@ pub struct Accumulator<R: Real = f64> {
     pub laminar_pressure: R,
     /// V0, gas volume at precharge, m³.
     pub gas_volume: R,
-    /// ln V0 (V0 in m³), for the gas law in logarithms ([`Self::pressure`]).
-    pub ln_gas_volume: R,
     /// p0, precharge, Pa gauge.
     pub precharge: R,
     /// κ, polytropic exponent, –.
@@ -203,18 +216,23 @@ impl Accumulator {
             oil_density: spec.oil_density,
             laminar_pressure: spec.laminar_pressure,
             gas_volume: spec.gas_volume,
-            ln_gas_volume: m::ln(spec.gas_volume),
             precharge: spec.precharge,
             polytropic_exponent: spec.polytropic_exponent,
         }
     }
 
-    /// Oil volume (m³) at which the accumulator holds pressure p (Pa gauge); 0 below precharge.
-    pub fn oil_volume_at(&self, p: f64) -> f64 {
+    /// The gas state s = ln(V_gas/V0) (–) at which the accumulator holds pressure p (Pa
+    /// gauge): ln((p0 + p_atm)/(p + p_atm))/κ; 0 (empty) at or below precharge.
+    pub fn state_at(&self, p: f64) -> f64 {
         if p <= self.precharge {
             return 0.0;
         }
-        self.gas_volume * (1.0 - m::powf((self.precharge + P_ATM) / (p + P_ATM), 1.0 / self.polytropic_exponent))
+        m::ln((self.precharge + P_ATM) / (p + P_ATM)) / self.polytropic_exponent
+    }
+
+    /// Oil volume (m³) in the accumulator at gas state s: V0·(1 − e^s).
+    pub fn oil_volume(&self, s: f64) -> f64 {
+        self.gas_volume * (1.0 - m::exp(s))
     }
 }
 
@@ -223,7 +241,7 @@ impl<R: Real> Accumulator<R> {
     /// the orifice open or all closed).
     pub fn gather(each: &[&Accumulator]) -> Accumulator<R> {
         gather!(each => Accumulator {
-            area, discharge_coefficient, oil_density, laminar_pressure, gas_volume, ln_gas_volume, precharge,
+            area, discharge_coefficient, oil_density, laminar_pressure, gas_volume, precharge,
             polytropic_exponent,
         }; with: { orifice_open: each[0].orifice_open })
     }
@@ -241,34 +259,53 @@ impl<R: Real> Accumulator<R> {
     }
 
     /// Opening (0-1) of the bladder's anti-extrusion poppet for oil leaving the accumulator
-    /// with V_oil (m³) of oil left: 1 down to [`POPPET_CLOSING`]·V0, then falling linearly to 0
-    /// at V_oil = 0, where the expanded bladder has pushed the poppet onto its seat. Inflow
-    /// always passes (the poppet opens to oil coming in).
+    /// at gas state s holding 1/V_gas (1/m³, [`Self::gas`]), i.e. V_oil = V0 − V_gas of oil
+    /// left: 1 down to V_oil = [`POPPET_CLOSING`]·V0, then falling linearly to 0 at V_oil = 0,
+    /// where the expanded bladder has pushed the poppet onto its seat. Inflow always passes
+    /// (the poppet opens to oil coming in).
     #[inline(always)]
-    pub fn poppet_opening(&self, oil_volume: R) -> R {
-        let closing = self.gas_volume * POPPET_CLOSING;
-        R::select_with(oil_volume.ge(closing), || R::splat(1.0), || oil_volume.max(R::splat(0.0)) / closing)
+    pub fn poppet_opening(&self, s: R, per_gas_volume: R) -> R {
+        R::select_with(
+            s.le(R::splat(LN_POPPET_OPEN)),
+            || R::splat(1.0),
+            || (R::splat(1.0) - R::splat(1.0) / (per_gas_volume * self.gas_volume)).max(R::splat(0.0)) / POPPET_CLOSING,
+        )
     }
 
-    /// Oil flow from the piston side at p_A (Pa gauge) into the accumulator holding V_oil (m³)
-    /// at p_acc = [`Self::pressure`]`(V_oil)` (Pa gauge): the orifice law at Δp = p_A − p_acc,
-    /// the outflow throttled by the poppet.
+    /// Oil flow from the piston side at p_A (Pa gauge) into the accumulator at gas state s
+    /// with p_acc and 1/V_gas from [`Self::gas`]: the orifice law at Δp = p_A − p_acc, the
+    /// outflow throttled by the poppet.
     #[inline(always)]
-    pub fn flow_in(&self, p_a: R, p_acc: R, oil_volume: R) -> R {
+    pub fn flow_in(&self, p_a: R, (p_acc, per_gas_volume): (R, R), s: R) -> R {
         let q = self.orifice_flow(p_a - p_acc);
-        R::select_with(q.lt(R::splat(0.0)), || q * self.poppet_opening(oil_volume), || q)
+        R::select_with(q.lt(R::splat(0.0)), || q * self.poppet_opening(s, per_gas_volume), || q)
     }
 
-    /// Gas (and oil) pressure, Pa gauge, with V_oil (m³) of oil in the accumulator:
-    /// (p + p_atm)(V0 − V_oil)^κ = (p0 + p_atm) V0^κ, evaluated as
-    /// p + p_atm = (p0 + p_atm)·exp(κ·(ln V0 − ln V_gas)): libm's log and exp are a shorter
-    /// chain of dependent operations than its pow (and no division V0/V_gas ahead of them),
-    /// and the accumulator's loop (oil volume → pressure → orifice flow → oil volume) waits on
-    /// it at every integrator stage (docs/model.md §4.5).
+    /// Gas (and oil) pressure, Pa gauge, at gas state s = ln(V_gas/V0):
+    /// (p + p_atm)·V_gas^κ = (p0 + p_atm)·V0^κ, so p + p_atm = (p0 + p_atm)·e^(−κs), with
+    /// V_gas ≥ [`GAS_VOLUME_FLOOR`]·V0.
     #[inline(always)]
-    pub fn pressure(&self, oil_volume: R) -> R {
-        let gas = (self.gas_volume - oil_volume).max(self.gas_volume * 1e-3);
-        (self.precharge + P_ATM) * ((self.ln_gas_volume - gas.ln()) * self.polytropic_exponent).exp() - P_ATM
+    pub fn pressure(&self, s: R) -> R {
+        self.gas(s).0
+    }
+
+    /// The gas at state s: its pressure ([`Self::pressure`], Pa gauge) and 1/V_gas =
+    /// e^(−s)/V0 (1/m³, for [`Self::state_rate`]). Two exponentials of the state alone, in
+    /// one call: the accumulator's loop (gas state → pressure → orifice flow → gas state)
+    /// waits on the pressure's at every integrator stage, and a logarithm ahead of it (an
+    /// oil-volume state) made that chain half as long again (docs/model.md §4.5, §12.4 at 2.5.0).
+    #[inline(always)]
+    pub fn gas(&self, s: R) -> (R, R) {
+        let s = s.max(R::splat(LN_GAS_VOLUME_FLOOR));
+        let (compression, per_v0) = R::exp_pair((-s) * self.polytropic_exponent, -s);
+        ((self.precharge + P_ATM) * compression - P_ATM, per_v0 / self.gas_volume)
+    }
+
+    /// ds/dt (1/s) for an oil flow Q_acc (m³/s) into the accumulator holding 1/V_gas
+    /// (1/m³, from [`Self::gas`]): −Q_acc/V_gas.
+    #[inline(always)]
+    pub fn state_rate(&self, q_acc: R, per_gas_volume: R) -> R {
+        -(q_acc * per_gas_volume)
     }
 }
 
@@ -277,4 +314,68 @@ impl<R: Real> Accumulator<R> {
 #[inline(always)]
 pub fn valve_rates<R: Real>(k: R, wn: R, zeta: R, u: R, q: R, qd: R) -> (R, R) {
     (qd, wn * wn * (k * u - q) - zeta * 2.0 * wn * qd)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_logarithm_literals_are_libms_bits() {
+        assert_eq!(LN_POPPET_OPEN.to_bits(), m::ln(1.0 - POPPET_CLOSING).to_bits());
+        assert_eq!(LN_GAS_VOLUME_FLOOR.to_bits(), m::ln(GAS_VOLUME_FLOOR).to_bits());
+    }
+
+    fn accumulator() -> Accumulator {
+        Accumulator::new(&crate::presets::case1().prc)
+    }
+
+    #[test]
+    fn the_gas_state_holds_the_polytropic_law() {
+        let a = accumulator();
+        for p in [a.precharge * 1.01, 39.24e5, 80e5, 250e5] {
+            let s = a.state_at(p);
+            assert!(s < 0.0);
+            // (p + p_atm)·V_gas^κ is the precharge's (p0 + p_atm)·V0^κ.
+            let v_gas = a.gas_volume - a.oil_volume(s);
+            let invariant = (a.pressure(s) + P_ATM) * v_gas.powf(a.polytropic_exponent);
+            let want = (a.precharge + P_ATM) * a.gas_volume.powf(a.polytropic_exponent);
+            assert!((invariant / want - 1.0).abs() < 1e-13, "at {p} Pa: {invariant} vs {want}");
+            assert!((a.pressure(s) / p - 1.0).abs() < 1e-13);
+        }
+        assert_eq!(a.state_at(a.precharge), 0.0);
+        assert_eq!(a.pressure(0.0), a.precharge);
+        assert_eq!(a.oil_volume(0.0), 0.0);
+    }
+
+    #[test]
+    fn the_gas_state_moves_with_the_oil_flow() {
+        // d V_oil/dt = (dV_oil/ds)·ds/dt must be the flow in, Q_acc.
+        let a = accumulator();
+        let q = 2.5e-3;
+        for p in [a.precharge * 1.2, 39.24e5, 150e5] {
+            let s = a.state_at(p);
+            let h = 1e-7;
+            let dv_ds = (a.oil_volume(s + h) - a.oil_volume(s - h)) / (2.0 * h);
+            let dv_dt = dv_ds * a.state_rate(q, a.gas(s).1);
+            assert!((dv_dt / q - 1.0).abs() < 1e-8, "at {p} Pa: {dv_dt} vs {q}");
+        }
+    }
+
+    #[test]
+    fn the_poppet_closes_over_the_last_percent_of_oil() {
+        let a = accumulator();
+        let opening = |oil_fraction: f64| {
+            let s = m::ln(1.0 - oil_fraction);
+            a.poppet_opening(s, a.gas(s).1)
+        };
+        assert_eq!(opening(0.5), 1.0);
+        assert_eq!(opening(POPPET_CLOSING), 1.0);
+        assert!((opening(0.005) - 0.5).abs() < 1e-12);
+        assert_eq!(opening(0.0), 0.0);
+        assert_eq!(opening(-1e-6), 0.0, "gas past V0: closed");
+        // Inflow passes whatever the opening; outflow of an empty accumulator does not.
+        assert!(a.flow_in(50e5, a.gas(0.0), 0.0) > 0.0);
+        assert_eq!(a.flow_in(10e5, a.gas(0.0), 0.0), 0.0);
+    }
 }

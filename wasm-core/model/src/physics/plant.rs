@@ -36,7 +36,9 @@ pub mod ix {
     pub const OIL_B: usize = 9;
     pub const FLOW: usize = 10;
     pub const FLOW_RATE: usize = 11;
-    pub const ACC_OIL: usize = 12;
+    /// The accumulator's gas state s = ln(V_gas/V0), –: 0 empty, negative with oil in it
+    /// ([`crate::physics::hydraulics::Accumulator`]).
+    pub const ACC_GAS: usize = 12;
 }
 
 const STATE_NAMES: [&str; N] = [
@@ -52,7 +54,7 @@ const STATE_NAMES: [&str; N] = [
     "rod-side oil volume (m^3)",
     "valve flow Q (m^3/s)",
     "dQ/dt (m^3/s^2)",
-    "accumulator oil volume (m^3)",
+    "accumulator gas state ln(V_gas/V0) (-)",
 ];
 
 /// Which hydraulic circuit is connected.
@@ -284,12 +286,12 @@ impl<R: Real> Plant<R> {
     /// [`Self::rates`], so the same bits.
     #[inline(always)]
     pub fn rates_at(&self, pose: &PlantPose<R>, x: &[R; N], u: R, dx: &mut [R; N], obs: Option<&mut Observation<R>>) {
-        // The gas law first: its pow is a long chain of dependent operations on a state of its
-        // own, which the processor can work through beside the bodies' dynamics only if it is
-        // issued before them (the orifice flow at the end needs it).
-        let p_acc = match self.circuit {
-            Circuit::Passive => self.acc.pressure(x[ix::ACC_OIL]),
-            Circuit::Valve => R::splat(0.0),
+        // The gas law first: its exponential is a long chain of dependent operations on a state
+        // of its own, which the processor can work through beside the bodies' dynamics only if
+        // it is issued before them (the orifice flow at the end needs it).
+        let gas = match self.circuit {
+            Circuit::Passive => self.acc.gas(x[ix::ACC_GAS]),
+            Circuit::Valve => (R::splat(0.0), R::splat(0.0)),
         };
         let qd = [x[ix::VX_H], x[ix::VY_H], x[ix::OMEGA1], x[ix::OMEGA2]];
         let b = &self.body;
@@ -346,13 +348,16 @@ impl<R: Real> Plant<R> {
         let flow = x[ix::FLOW];
         self.command_rates(x, u, dx);
         let q_acc = match self.circuit {
-            Circuit::Passive => self.acc.flow_in(p_a, p_acc, x[ix::ACC_OIL]),
+            Circuit::Passive => self.acc.flow_in(p_a, gas, x[ix::ACC_GAS]),
+            Circuit::Valve => R::splat(0.0),
+        };
+        dx[ix::ACC_GAS] = match self.circuit {
+            Circuit::Passive => self.acc.state_rate(q_acc, gas.1),
             Circuit::Valve => R::splat(0.0),
         };
         let (dva, dvb) = self.cyl.oil_rates(p_a, p_b, -flow, self.cyl.alpha * flow, q_acc);
         dx[ix::OIL_A] = dva;
         dx[ix::OIL_B] = if self.rod_vented { R::splat(0.0) } else { dvb };
-        dx[ix::ACC_OIL] = q_acc;
 
         if let Some(o) = obs {
             let r_cab = rot_sc(k.pose.sc1, b.cab_h);
@@ -519,7 +524,7 @@ impl Plant {
             x[ix::OIL_A] = self.cyl.oil_for_pressure(z[3], va);
             x[ix::OIL_B] = self.cyl.oil_for_pressure(p_b, vb);
             if self.circuit == Circuit::Passive {
-                x[ix::ACC_OIL] = self.acc.oil_volume_at(z[3]);
+                x[ix::ACC_GAS] = self.acc.state_at(z[3]);
             }
             x
         };

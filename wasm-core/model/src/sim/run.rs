@@ -544,7 +544,7 @@ impl<R: crate::numerics::lanes::Real> RunLoop<R> {
                     p.push(if self.cmd[l].pd_active { 1.0 } else { 0.0 });
                 }
                 if let Some(a) = series.accumulator_pressure.as_mut() {
-                    a.push(self.plants[l].acc.pressure(x_l(ix::ACC_OIL)));
+                    a.push(self.plants[l].acc.pressure(x_l(ix::ACC_GAS)));
                 }
             }
         }

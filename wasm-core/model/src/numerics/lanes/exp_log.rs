@@ -1,10 +1,9 @@
-//! libm's `exp` and `log` in ensemble lanes: the accumulator's gas law
-//! exp(κ·(ln V0 − ln V_gas)) and the cavitation knee's exponential (§5 of docs/model.md) in
-//! vectors, each lane the bits of libm's scalar call.
+//! libm's `exp` in ensemble lanes: the accumulator's gas law e^(−κs) and 1/V_gas = e^(−s)/V0
+//! (§4.5 of docs/model.md) and the cavitation knee's exponential (§5) in vectors, each lane the
+//! bits of libm's scalar call.
 //!
-//! Both are libm 0.2's (FreeBSD msun's e_exp.c and e_log.c, as ported in libm's exp.rs and
-//! log.rs) main paths, written over lanes with the same operations in the same order (IEEE
-//! addition and multiplication commute, so an operand pair may be written either way round;
+//! It is libm 0.2's (FreeBSD msun's e_exp.c, as ported in libm's exp.rs) main path, written over lanes
+//! with the same operations in the same order (IEEE addition and multiplication commute, so an operand pair may be written either way round;
 //! no sum is reassociated and nothing is fused). Their branches become per-lane selects, and a
 //! vector whose lanes do not all take the main path (special, subnormal or huge arguments) is
 //! computed by libm's scalar call lane by lane, so every lane is libm's bits by construction.
@@ -14,38 +13,32 @@
 use super::{LaneMask, Lanes, Real};
 use std::array::from_fn;
 
-/// `pub fn $name(x: Lanes<L>) -> Lanes<L>`, calling `$body` (always inlined into it) compiled
-/// for AVX2 where the processor has it (a second copy, `$avx2`: the same operations, so the
-/// same bits) and for the baseline otherwise.
+/// `pub fn $name<const L: usize>(args) -> ret { body }`, the body (calls inlined into it)
+/// compiled for AVX2 where the processor has it (a second copy, `$avx2`: the same operations,
+/// so the same bits) and for the baseline otherwise.
 ///
 /// Not inlined: one copy for each lane count; inlined at every use, the optimiser spent
 /// minutes on the copies in the run loop's variants, and the call costs little beside the
 /// function.
 macro_rules! dispatched {
-    ($(#[$doc:meta])* $name:ident, $avx2:ident, $body:ident) => {
+    ($(#[$doc:meta])* fn $name:ident / $avx2:ident ($($arg:ident: $t:ty),+) -> $ret:ty { $body:expr }) => {
         $(#[$doc])*
         #[inline(never)]
-        pub fn $name<const L: usize>(x: Lanes<L>) -> Lanes<L> {
+        pub fn $name<const L: usize>($($arg: $t),+) -> $ret {
             #[cfg(target_arch = "x86_64")]
             if std::arch::is_x86_feature_detected!("avx2") {
                 // SAFETY: the processor has AVX2, just checked.
-                return unsafe { $avx2(x) };
+                return unsafe { $avx2($($arg),+) };
             }
-            $body(x)
+            $body
         }
 
         #[cfg(target_arch = "x86_64")]
         #[target_feature(enable = "avx2")]
-        fn $avx2<const L: usize>(x: Lanes<L>) -> Lanes<L> {
-            $body(x)
+        fn $avx2<const L: usize>($($arg: $t),+) -> $ret {
+            $body
         }
     };
-}
-
-/// x with its high 32 bits replaced (libm's `with_set_high_word`).
-#[inline(always)]
-fn with_high<const L: usize>(x: Lanes<L>, h: [i32; L]) -> Lanes<L> {
-    Lanes(from_fn(|i| f64::from_bits((x.0[i].to_bits() & 0xffff_ffff) | (((h[i] as u32) as u64) << 32))))
 }
 
 // e_exp.c's constants.
@@ -79,9 +72,16 @@ const EXP_REDUCED: f64 = f64::from_bits(0x3fd6_2e43_0000_0000);
 dispatched!(
     /// libm's `exp(x)` lane by lane: in vectors where every lane takes its main path, libm's
     /// scalar call otherwise. Not inlined, with an AVX2 copy ([`dispatched`]).
-    exp_lanes,
-    exp_lanes_avx2,
-    exp_lanes_in
+    fn exp_lanes / exp_lanes_avx2 (x: Lanes<L>) -> Lanes<L> { exp_lanes_in(x) }
+);
+
+dispatched!(
+    /// libm's `exp` of two vectors in one call ([`exp_lanes`] of each): for two exponentials
+    /// of one state, whose chains then overlap and whose call spills the run loop's registers
+    /// once.
+    fn exp_pair_lanes / exp_pair_lanes_avx2 (a: Lanes<L>, b: Lanes<L>) -> (Lanes<L>, Lanes<L>) {
+        (exp_lanes_in(a), exp_lanes_in(b))
+    }
 );
 
 #[inline(always)]
@@ -124,53 +124,6 @@ fn exp_main<const L: usize>(x: Lanes<L>) -> Lanes<L> {
     y * Lanes(from_fn(|i| f64::from_bits(kb.0[i].to_bits().wrapping_add(0x3ff) << 52)))
 }
 
-// e_log.c's constants (libm's log.rs; its ln 2 in two pieces is e_exp.c's LN2HI and LN2LO).
-const LOG_LG1: f64 = f64::from_bits(0x3fe5_5555_5555_5593);
-const LOG_LG2: f64 = f64::from_bits(0x3fd9_9999_9997_fa04);
-const LOG_LG3: f64 = f64::from_bits(0x3fd2_4924_9422_9359);
-const LOG_LG4: f64 = f64::from_bits(0x3fcc_71c5_1d8e_78af);
-const LOG_LG5: f64 = f64::from_bits(0x3fc7_4664_96cb_03de);
-const LOG_LG6: f64 = f64::from_bits(0x3fc3_9a09_d078_c69f);
-const LOG_LG7: f64 = f64::from_bits(0x3fc2_f112_df3e_5244);
-
-dispatched!(
-    /// libm's `log(x)` lane by lane: in vectors where every lane's x is positive, normal and
-    /// finite (libm's main path), libm's scalar call otherwise. Not inlined, with an AVX2 copy
-    /// ([`dispatched`]).
-    log_lanes,
-    log_lanes_avx2,
-    log_lanes_in
-);
-
-#[inline(always)]
-fn log_lanes_in<const L: usize>(x: Lanes<L>) -> Lanes<L> {
-    // libm's main path: high word in [0x00100000, 0x7ff00000) with the sign clear, i.e.
-    // x ≥ 2⁻¹⁰²² and finite (NaN fails both tests). Its x = 1 case returns 0, which the main
-    // path also gives (f = 0): that lane needs no test.
-    if !Lanes::all(x.ge(Lanes::splat(f64::MIN_POSITIVE)) & x.lt(Lanes::splat(f64::INFINITY))) {
-        return x.map(crate::numerics::math::ln);
-    }
-    log_main(x)
-}
-
-/// e_log.c for x normal and positive: x = 2ᵏ·(1 + f) with 1 + f in [√2/2, √2),
-/// log(1 + f) = f − hfsq + s·(hfsq + R(z)), s = f/(2 + f).
-#[inline(always)]
-fn log_main<const L: usize>(x: Lanes<L>) -> Lanes<L> {
-    let hx: [u32; L] = from_fn(|i| ((x.0[i].to_bits() >> 32) as u32).wrapping_add(0x3ff0_0000 - 0x3fe6_a09e));
-    let k = Lanes(from_fn(|i| (((hx[i] >> 20) as i32) - 0x3ff) as f64));
-    let reduced = with_high(x, from_fn(|i| ((hx[i] & 0x000f_ffff) + 0x3fe6_a09e) as i32));
-    let f = reduced - 1.0;
-    let hfsq = f * 0.5 * f;
-    let s = f / (f + 2.0);
-    let z = s * s;
-    let w = z * z;
-    let t1 = w * ((w * (w * LOG_LG6 + LOG_LG4)) + LOG_LG2);
-    let t2 = z * ((w * ((w * (w * LOG_LG7 + LOG_LG5)) + LOG_LG3)) + LOG_LG1);
-    let r = t2 + t1;
-    s * (hfsq + r) + k * LN2LO - hfsq + f + k * LN2HI
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -183,46 +136,6 @@ mod tests {
             self.0 ^= self.0 >> 7;
             self.0 ^= self.0 << 17;
             (self.0 >> 11) as f64 / (1u64 << 53) as f64
-        }
-    }
-
-    #[test]
-    fn every_lane_of_log_is_libms_bits() {
-        let mut d = Draw(0x6a09_e667_f3bc_c908);
-        for _ in 0..400_000 {
-            // The gas law's volumes (10⁻⁶ … 1 m³), numbers around 1 (the reduction's edges at
-            // √2/2 and √2 among them), then 10⁻³⁰⁰ … 10³⁰⁰.
-            let x: [f64; 4] = from_fn(|_| match d.0 % 3 {
-                0 => 10f64.powf(-6.0 * d.unit()),
-                1 => 0.5 + 1.5 * d.unit(),
-                _ => 10f64.powf(600.0 * d.unit() - 300.0),
-            });
-            let got = log_lanes(std::hint::black_box(Lanes(x)));
-            for (g, x) in got.0.into_iter().zip(x) {
-                assert_eq!(g.to_bits(), libm::log(x).to_bits(), "log({x:e})");
-            }
-        }
-        // libm's special cases, each in one lane among ordinary ones (the vector path is left),
-        // and the reduction's edges.
-        let edge = std::f64::consts::FRAC_1_SQRT_2;
-        for x in [
-            0.0,
-            -0.0,
-            -1.0,
-            1.0,
-            5e-324,
-            2.2e-308,
-            f64::MIN_POSITIVE,
-            f64::MAX,
-            f64::INFINITY,
-            f64::NAN,
-            edge,
-            f64::from_bits(edge.to_bits() - 1),
-            2.0 * edge,
-            f64::from_bits((2.0 * edge).to_bits() + 1),
-        ] {
-            let got = log_lanes(Lanes([x, 0.5, 3.0, 2.0]));
-            assert!(got.0[0].to_bits() == libm::log(x).to_bits() || (x.is_nan() && got.0[0].is_nan()), "log({x:e})");
         }
     }
 
@@ -258,6 +171,20 @@ mod tests {
         ] {
             let got = exp_lanes(Lanes([x, 0.5, -3.0, 2.0]));
             assert!(got.0[0].to_bits() == libm::exp(x).to_bits() || (x.is_nan() && got.0[0].is_nan()), "exp({x:e})");
+        }
+    }
+
+    #[test]
+    fn a_pair_of_exponentials_is_each_ones_bits() {
+        let mut d = Draw(0xbb67_ae85_84ca_a73b);
+        for _ in 0..20_000 {
+            // The gas law's two exponents (−κs and −s for s in [ln 10⁻³, 0.01]), a vector
+            // off the vector path now and then.
+            let a: [f64; 4] = from_fn(|_| -1.35 * (6.92 * d.unit() - 6.91));
+            let b: [f64; 4] = from_fn(|_| if d.0 % 50 == 0 { 800.0 } else { 6.92 * d.unit() - 6.91 });
+            let (ea, eb) = exp_pair_lanes(Lanes(a), Lanes(b));
+            assert_eq!(ea.0.map(f64::to_bits), exp_lanes(Lanes(a)).0.map(f64::to_bits));
+            assert_eq!(eb.0.map(f64::to_bits), exp_lanes(Lanes(b)).0.map(f64::to_bits));
         }
     }
 }

@@ -128,6 +128,31 @@ pub trait Real:
     }
 }
 
+/// `f64::max`: IEEE 754-2008 maxNum, the other operand if one is NaN. On wasm32, where the
+/// instruction `f64.max` propagates NaN, LLVM makes `f64::max` a call to compiler-builtins'
+/// `fmax`, lane by lane: some 190 calls in the ensemble loop, which left the browser's lanes no
+/// faster a run than its single runs. Written out as that `fmax` is (libm's generic fmax: y if
+/// x is NaN or x < y, else x), it is two compares and a select, vectorised: the same result
+/// for every pair of numbers (a NaN operand's payload aside, and a NaN fails the run). Native
+/// builds keep `f64::max` (maxsd/vmaxpd and a NaN fix-up).
+#[inline(always)]
+fn max_num(x: f64, y: f64) -> f64 {
+    #[cfg(target_arch = "wasm32")]
+    return if x.is_nan() || x < y { y } else { x };
+    #[cfg(not(target_arch = "wasm32"))]
+    f64::max(x, y)
+}
+
+/// `f64::min` as [`max_num`] is `f64::max` (libm's generic fmin on wasm32: x if y is NaN or
+/// x < y, else y).
+#[inline(always)]
+fn min_num(x: f64, y: f64) -> f64 {
+    #[cfg(target_arch = "wasm32")]
+    return if y.is_nan() || x < y { x } else { y };
+    #[cfg(not(target_arch = "wasm32"))]
+    f64::min(x, y)
+}
+
 impl Real for f64 {
     type Mask = bool;
     type Each<T: Clone + Debug> = [T; 1];
@@ -166,11 +191,11 @@ impl Real for f64 {
     }
     #[inline]
     fn max(self, o: f64) -> f64 {
-        f64::max(self, o)
+        max_num(self, o)
     }
     #[inline]
     fn min(self, o: f64) -> f64 {
-        f64::min(self, o)
+        min_num(self, o)
     }
     #[inline]
     fn lt(self, o: f64) -> bool {
@@ -402,7 +427,7 @@ impl<const L: usize> Real for Lanes<L> {
     fn max(self, o: Lanes<L>) -> Lanes<L> {
         let mut r = self;
         for i in 0..L {
-            r.0[i] = f64::max(self.0[i], o.0[i]);
+            r.0[i] = max_num(self.0[i], o.0[i]);
         }
         r
     }
@@ -410,7 +435,7 @@ impl<const L: usize> Real for Lanes<L> {
     fn min(self, o: Lanes<L>) -> Lanes<L> {
         let mut r = self;
         for i in 0..L {
-            r.0[i] = f64::min(self.0[i], o.0[i]);
+            r.0[i] = min_num(self.0[i], o.0[i]);
         }
         r
     }

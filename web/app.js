@@ -7,7 +7,7 @@ import { loadModel, Session, modelVersion } from "./js/model.js";
 import { clone, encodeShare, decodeShare } from "./js/format.js";
 import { setStatus, endLoading } from "./js/status.js";
 import { buildSliders, syncControls } from "./js/controls.js";
-import { schedule, startRunner } from "./js/runner.js";
+import { schedule, startRunner, prepareRobust } from "./js/runner.js";
 import { drawCharts, wireCharts, download, onCanvasResize, syncZoomBar } from "./js/charts.js";
 import { renderCards } from "./js/cards.js";
 import { drawDemo, wireDemo, syncPlayer, play } from "./js/demo.js";
@@ -38,6 +38,7 @@ function render(ch) {
     }
     $("present-view").hidden = !state.present;
     $("present").setAttribute("aria-pressed", String(state.present));
+    if (state.view === "design" || state.present) prepareRobust();
   }
   const results = ["last", "shown", "measuredName", "kept"].some((k) => k in ch);
   if (results) {

@@ -180,7 +180,10 @@ function splitRunner(parts) {
 export function startRunner(inline) {
   if (inline) return;
   try {
-    workerRunner((r) => { worker = r; });
+    workerRunner((r) => {
+      worker = r;
+      if (state.view === "design" || state.present) prepareRobust();
+    });
   } catch (_) { /* no module workers here: every run on the page */ }
 }
 
@@ -282,22 +285,30 @@ function report(summary, ms, where, drawMs) {
 }
 
 // The Monte Carlo studies' workers beyond the page's one: one a core (at most MC_WORKERS in
-// all), started at the first study and kept.
+// all), started when a view with a study opens (or at the first study) and kept.
 const MC_WORKERS = 8;
 let extraWorkers = null;
+const mcCores = () => Math.min(MC_WORKERS, navigator.hardwareConcurrency || 1);
+
+// Start the Monte Carlo pool's extra workers ahead of a study (the Design view and the
+// presentation have one): a study would otherwise wait for them to start and instantiate the
+// page's module. Only once the page's worker is up (its module compiled, which they are
+// handed), and again after one failed (it is replaced).
+export function prepareRobust() {
+  if (!worker?.robustPart || mcCores() < 2) return [];
+  extraWorkers = (extraWorkers ?? []).filter((w) => !w.dead);
+  while (extraWorkers.length < mcCores() - 1) extraWorkers.push(workerRunner(() => {}));
+  return extraWorkers;
+}
 
 // A Monte Carlo study (JSON report text): split over a worker a core when the machine has more
 // than one (each a share of the samples, drawn from their own indices, so that the shares are
 // the whole study's samples; the core summarises them as one), in the one worker otherwise,
 // else on the page.
 export async function robust(scenarioJson, specJson, onProgress) {
-  const cores = Math.min(MC_WORKERS, navigator.hardwareConcurrency || 1);
   const samples = JSON.parse(specJson).samples;
-  if (worker?.robustPart && cores > 1 && samples >= 2 * cores) {
-    // A worker that failed is replaced.
-    extraWorkers = (extraWorkers ?? []).filter((w) => !w.dead);
-    while (extraWorkers.length < cores - 1) extraWorkers.push(workerRunner(() => {}));
-    const pool = [worker, ...extraWorkers];
+  if (worker?.robustPart && mcCores() > 1 && samples >= 2 * mcCores()) {
+    const pool = [worker, ...prepareRobust()];
     const cuts = pool.map((_, k) => Math.round((k * samples) / pool.length)).concat(samples);
     const done = pool.map(() => 0);
     const shares = await Promise.all(pool.map((w, k) => w.robustPart(scenarioJson, specJson, cuts[k], cuts[k + 1], (d) => {

@@ -61,18 +61,14 @@ macro_rules! series_table {
                 }
             }
 
-            /// One sample of the always-present columns (in [`UNITS`] order), each appended
-            /// if it is one of `columns`.
-            #[inline(always)]
-            pub(crate) fn push_sample(&mut self, columns: Columns, sample: [f64; ALWAYS_COLUMNS]) {
-                let mut i = 0;
-                $(
-                    if columns.has(i) {
-                        self.$r.push(sample[i]);
-                    }
-                    i += 1;
-                )*
-                let _ = i;
+            /// Always-present column `i` (in [`UNITS`] order) set to `v`.
+            pub(crate) fn set_always(&mut self, i: usize, v: Vec<f64>) {
+                let mut k = 0..;
+                $(if k.next() == Some(i) {
+                    self.$r = v;
+                    return;
+                })*
+                panic!("no always-present column {i}");
             }
 
             /// Bit i set: optional column i is present.
@@ -152,6 +148,21 @@ impl Columns {
     #[inline(always)]
     pub const fn has(self, i: usize) -> bool {
         self.0 & (1 << i) != 0
+    }
+
+    /// The kept columns among the always-present ones, by their place in [`SERIES`].
+    pub(crate) fn always_kept(self) -> Vec<usize> {
+        (0..ALWAYS_COLUMNS).filter(|&i| self.has(i)).collect()
+    }
+
+    /// These columns without the always-present ones.
+    pub(crate) const fn optional_only(self) -> Columns {
+        Columns(self.0 & !((1 << ALWAYS_COLUMNS) - 1))
+    }
+
+    /// Whether any optional column is kept (a mode may still lack it).
+    pub(crate) const fn any_optional(self) -> bool {
+        self.0 >> ALWAYS_COLUMNS != 0
     }
 
     /// Whether no column is kept.

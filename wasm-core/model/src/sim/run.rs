@@ -163,7 +163,14 @@ pub(crate) struct RunLoop<R: crate::numerics::lanes::Real> {
     plant: Plant<R>,
     /// Whether any series is kept, and which.
     keep: bool,
-    columns: Columns,
+    /// Whether an optional series (the controller's or the accumulator's, lane by lane) is.
+    keep_optional: bool,
+    /// The kept always-present columns (places in `series::SERIES`) and their samples, every
+    /// lane at once: a vector a sample, split into each lane's series at the end.
+    always_kept: Vec<usize>,
+    always: Vec<Vec<R>>,
+    /// y_H at the start, m (the heave series' reference).
+    y_h0: R,
     failed: R::Each<Option<RunError>>,
     x: [R; N],
     k1: [R; N],
@@ -269,8 +276,14 @@ impl<R: crate::numerics::lanes::Real> RunLoop<R> {
         let keep = !columns.is_empty();
         let n_out = if keep { (steps / out_every + 1) as usize } else { 0 };
         let has_arc = arc[0].is_some();
-        let series: R::Each<Series> =
-            R::each(|_| Series::with_capacity(n_out, columns, [has_arc, has_arc, circuit == Circuit::Passive]));
+        let optional = [has_arc, has_arc, circuit == Circuit::Passive];
+        let keep_optional = columns.any_optional() && optional.iter().any(|&o| o);
+        // Each lane's own series hold the optional columns; the always-present ones are
+        // recorded a vector a sample and moved in at the end.
+        let series: R::Each<Series> = R::each(|_| Series::with_capacity(n_out, columns.optional_only(), optional));
+        let always_kept = columns.always_kept();
+        let always = always_kept.iter().map(|_| Vec::with_capacity(n_out)).collect();
+        let y_h0 = R::from_fn(|l| initial[l].y_h);
         // An ensemble steps its lanes' controllers in vectors (`ArcLanes`: the same operations
         // lane by lane, so the same bits), unless a lane's sensors are noisy; a single run
         // keeps its own.
@@ -293,7 +306,10 @@ impl<R: crate::numerics::lanes::Real> RunLoop<R> {
             plants,
             plant,
             keep,
-            columns,
+            keep_optional,
+            always_kept,
+            always,
+            y_h0,
             failed,
             x,
             k1,
@@ -385,7 +401,7 @@ impl<R: crate::numerics::lanes::Real> RunLoop<R> {
         if let Some(lanes) = self.arc_lanes.as_mut() {
             let c = lanes.step(p_l, angle);
             self.u = c.valve_cmd;
-            if self.keep {
+            if self.keep_optional {
                 for (l, cmd) in self.cmd.as_mut().iter_mut().enumerate() {
                     let (valve_cmd, filter_cmd) = (self.u.lane(l), c.filter_cmd.lane(l));
                     *cmd = Command { valve_cmd, filter_cmd, pd_active: c.pd_active.lane(l) == 1.0 };
@@ -461,15 +477,43 @@ impl<R: crate::numerics::lanes::Real> RunLoop<R> {
                 self.lift_off_time += R::select(off[0] | off[1], step, zero);
             }
         }
-        let keep = self.keep;
+        let out_step = self.keep && i % self.out_every == 0;
+        if out_step {
+            // Every lane's sample at once, in the series table's order (crate::series): t,
+            // road_front, road_rear, cabin_acc, pitch_rate, pressure_load, p_a, p_b,
+            // boom_angle, cylinder_position, valve_cmd, flow, pitch, heave, tire_force_front/
+            // _rear. A lane that fails keeps recording (its series are dropped with its run).
+            let x = &self.x;
+            let sample = [
+                R::splat(t),
+                obs.road.y_front,
+                obs.road.y_rear,
+                obs.cabin_acc,
+                x[ix::OMEGA1],
+                p_l,
+                obs.p_a,
+                obs.p_b,
+                angle,
+                obs.cyl_position,
+                u,
+                x[ix::FLOW],
+                x[ix::THETA1].to_degrees(),
+                x[ix::Y_H] - self.y_h0,
+                obs.tire_front,
+                obs.tire_rear,
+            ];
+            for (column, &c) in self.always.iter_mut().zip(&self.always_kept) {
+                column.push(sample[c]);
+            }
+        }
+        let lane_series = out_step && self.keep_optional;
         for l in 0..lanes {
-            if healthy && !(keep && i % self.out_every == 0) {
+            if healthy && !lane_series {
                 break;
             }
             if self.failed[l].is_some() {
                 continue;
             }
-            let (p_l, angle, cabin_acc) = (p_l.lane(l), angle.lane(l), obs.cabin_acc.lane(l));
             if !healthy {
                 let checked = if finite.lane(l) == 0.0 {
                     Ok(())
@@ -509,34 +553,8 @@ impl<R: crate::numerics::lanes::Real> RunLoop<R> {
                     continue;
                 }
             }
-            if keep && i % self.out_every == 0 {
-                let x = &self.x;
+            if lane_series {
                 let series = &mut self.series[l];
-                let x_l = |j: usize| x[j].lane(l);
-                // In the series table's order (crate::series): t, road_front, road_rear,
-                // cabin_acc, pitch_rate, pressure_load, p_a, p_b, boom_angle,
-                // cylinder_position, valve_cmd, flow, pitch, heave, tire_force_front/_rear.
-                series.push_sample(
-                    self.columns,
-                    [
-                        t,
-                        obs.road.y_front.lane(l),
-                        obs.road.y_rear.lane(l),
-                        cabin_acc,
-                        x_l(ix::OMEGA1),
-                        p_l,
-                        obs.p_a.lane(l),
-                        obs.p_b.lane(l),
-                        angle,
-                        obs.cyl_position.lane(l),
-                        u.lane(l),
-                        x_l(ix::FLOW),
-                        x_l(ix::THETA1).to_degrees(),
-                        x_l(ix::Y_H) - self.initial[l].y_h,
-                        obs.tire_front.lane(l),
-                        obs.tire_rear.lane(l),
-                    ],
-                );
                 if let Some(f) = series.filter_cmd.as_mut() {
                     f.push(self.cmd[l].filter_cmd);
                 }
@@ -544,7 +562,7 @@ impl<R: crate::numerics::lanes::Real> RunLoop<R> {
                     p.push(if self.cmd[l].pd_active { 1.0 } else { 0.0 });
                 }
                 if let Some(a) = series.accumulator_pressure.as_mut() {
-                    a.push(self.plants[l].acc.pressure(x_l(ix::ACC_GAS)));
+                    a.push(self.plants[l].acc.pressure(self.x[ix::ACC_GAS].lane(l)));
                 }
             }
         }
@@ -589,15 +607,35 @@ impl<R: crate::numerics::lanes::Real> RunLoop<R> {
     /// Each lane's run (metrics, series, start and end), or why it failed.
     pub(crate) fn results(self) -> Vec<Result<Run, RunError>> {
         let RunLoop {
-            mut failed, series, initial, metrics, airborne, tire_force_min, lift_off_time, x, duration, ..
+            mut failed,
+            series,
+            always_kept,
+            mut always,
+            initial,
+            metrics,
+            airborne,
+            tire_force_min,
+            lift_off_time,
+            x,
+            duration,
+            ..
         } = self;
         let mut series = series.into_iter();
         let mut initial = initial.into_iter();
         (0..R::LANES)
             .map(|l| {
-                let (series, initial) = (series.next().expect("a lane"), initial.next().expect("a lane"));
+                let (mut series, initial) = (series.next().expect("a lane"), initial.next().expect("a lane"));
                 if let Some(e) = failed[l].take() {
                     return Err(e);
+                }
+                for (&c, column) in always_kept.iter().zip(always.iter_mut()) {
+                    // One lane: the samples move as they are (in place); more: lane l's.
+                    let v = if R::LANES == 1 {
+                        std::mem::take(column).into_iter().map(|v| v.lane(0)).collect()
+                    } else {
+                        column.iter().map(|v| v.lane(l)).collect()
+                    };
+                    series.set_always(c, v);
                 }
                 let mut m = metrics.finish(l);
                 if let Some((name, v)) =

@@ -24,12 +24,14 @@ fn runs(c: &mut Criterion) {
     g.finish();
 }
 
-/// `n` case-1 variants, the payload 5 % heavier each.
+/// `n` case-1 variants, the payload 150 kg heavier each from case 1's empty bucket (0, 150,
+/// 300, 450 kg): lanes that differ in every mode. (Scaling case 1's payload, 0 kg, gave four
+/// identical lanes.)
 fn payloads(n: usize) -> Vec<ridelab_model::Scenario> {
     (0..n)
         .map(|i| {
             let mut s = presets::case1();
-            s.payload.mass *= 1.0 + 0.05 * i as f64;
+            s.payload.mass = 150.0 * i as f64;
             s
         })
         .collect()

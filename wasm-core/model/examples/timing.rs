@@ -2,7 +2,9 @@
 //! (docs/performance.md): `target/release/examples/timing [mode] [runs] [lanes]` prints the
 //! best, the 10th percentile and the median of `runs` (default 150) timed runs of one mode
 //! (default arc), or with `lanes` of ensembles of four case-1 variants (other filter gains;
-//! `lanes-series`: keeping every series; `lanes-tuner`: the tuner's three).
+//! `lanes-series`: keeping every series; `lanes-tuner`: the tuner's three; `lanes-payload`:
+//! payloads of 0, 150, 300 and 450 kg as criterion's `case1_x4`, lanes that differ in every
+//! mode, where other filter gains leave a PRC or no-control ensemble four identical lanes).
 //!
 //! Two builds compared in one sitting, each pinned to its own core and swapping cores every
 //! round, so that the machine's load falls on both alike:
@@ -25,10 +27,15 @@ fn main() {
         _ => Columns::NONE,
     };
     let s = ridelab_model::presets::case1();
+    let payloads = args.get(2).is_some_and(|a| a == "lanes-payload");
     let variants: Vec<_> = (0..ridelab_model::sim::ENSEMBLE_LANES)
         .map(|i| {
             let mut v = s.clone();
-            v.arc.filter_gain *= 1.0 + 0.1 * i as f64;
+            if payloads {
+                v.payload.mass = 150.0 * i as f64;
+            } else {
+                v.arc.filter_gain *= 1.0 + 0.1 * i as f64;
+            }
             v
         })
         .collect();

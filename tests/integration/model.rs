@@ -350,3 +350,32 @@ fn the_valve_command_enters_the_rates_only_through_command_rates() {
         }
     }
 }
+
+/// docs/model.md §4.5's figures at the defaults (mode `prc`, rod vented): the holding
+/// pressure, the oil and gas volumes the accumulator starts with, and its gas stiffness against
+/// the piston side's oil.
+#[test]
+fn the_accumulator_starts_with_the_documented_oil_gas_and_stiffness() {
+    use ridelab_model::physics::hydraulics::P_ATM;
+    use ridelab_model::physics::plant::{Circuit, Plant};
+    let s = presets::case1();
+    let plant = Plant::new(&s, Circuit::Passive);
+    let x = plant.equilibrium(s.cylinder.rod_pressure_static).unwrap();
+    let acc = &plant.acc;
+    let gas_state = x[ix::ACC_GAS];
+    let p_a0 = acc.pressure(gas_state);
+    let (v_a, _) = plant.cyl.volumes(plant.piston_position(&x));
+    // The accumulator holds p_A (its state from p_A by a logarithm, back by an exponential).
+    assert!(rel(plant.cyl.pressure(x[ix::OIL_A], v_a), p_a0) < 1e-12);
+    let oil = acc.oil_volume(gas_state);
+    let gas = acc.gas_volume - oil;
+    let stiffness = acc.polytropic_exponent * (p_a0 + P_ATM) / gas;
+    let oil_stiffness = plant.cyl.bulk_modulus / v_a;
+    let round = |v: f64, digits: i32| (v * 10f64.powi(digits)).round() / 10f64.powi(digits);
+    assert_eq!(round(p_a0 / 1e5, 2), 39.24, "p_A0 {p_a0} Pa");
+    assert_eq!(round(oil * 1e3, 3), 0.861, "V_acc(0) {oil} m³");
+    assert_eq!(round(gas * 1e3, 3), 3.139, "V_gas {gas} m³");
+    assert_eq!(round(stiffness / 1e9, 2), 1.73, "gas stiffness {stiffness} Pa/m³");
+    assert_eq!(round(oil_stiffness / 1e11, 2), 1.06, "B/V_A {oil_stiffness} Pa/m³");
+    assert_eq!((oil_stiffness / stiffness).round(), 61.0);
+}

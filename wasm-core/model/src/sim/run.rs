@@ -202,10 +202,17 @@ pub(crate) struct RunLoop<R: crate::numerics::lanes::Real> {
     airborne: [R; 2],
     lift_off_time: R,
     stroke: R::Each<f64>,
-    posed: bool,
 }
 
 impl<R: crate::numerics::lanes::Real> RunLoop<R> {
+    /// Whether the loop computes each RK stage's pose ahead, while the stage before it is
+    /// evaluated (`rk3_step_posed`: the same operations, so the same bits): a single run is
+    /// bound by the latency of the chain from a stage's velocities to the next's, which the
+    /// pose's sines, square root and divisions then leave. Ensemble lanes are bound by their
+    /// instruction count instead, which keeping the poses between stages raises, so they step
+    /// without it.
+    const POSED: bool = R::LANES == 1;
+
     /// The run at its start (step 0, its rates not yet taken), or every lane's error when no
     /// lane has an equilibrium.
     #[inline(always)]
@@ -293,13 +300,6 @@ impl<R: crate::numerics::lanes::Real> RunLoop<R> {
             None
         };
         let stroke: R::Each<f64> = R::each(|l| plants[l].cyl.stroke);
-        // A single run computes each RK stage's pose ahead, while the stage before it is
-        // evaluated (`rk3_step_posed`: the same operations, so the same bits): it is bound by
-        // the latency of the chain from a stage's velocities to the next's, which the pose's
-        // sines, square root and divisions then leave. Ensemble lanes are bound by their
-        // instruction count instead, which keeping the poses between stages raises, so they
-        // step without it.
-        let posed = R::LANES == 1;
         // The pose of each step's first stage, computed by the step before.
         let pose = plant.pose(0.0, &x);
         Ok(RunLoop {
@@ -336,7 +336,6 @@ impl<R: crate::numerics::lanes::Real> RunLoop<R> {
             airborne: [zero; 2],
             lift_off_time: zero,
             stroke,
-            posed,
         })
     }
 
@@ -372,16 +371,14 @@ impl<R: crate::numerics::lanes::Real> RunLoop<R> {
         }
         let plant = &self.plant;
         // Stage 2's pose first: it needs only x, and the processor computes it while the
-        // rates below wait on their own chain.
-        // (Ensembles: a stand-in the loop never reads, which the compiler drops.)
-        self.pose2 = if self.posed {
-            plant.pose(t + 0.5 * dt, &half_step_positions::<Held<R>, R, N>(&self.x, dt))
-        } else {
-            self.pose
-        };
+        // rates below wait on their own chain. (Ensembles neither compute nor store it: a
+        // stand-in copied into the loop's state cost them 4 % of their instructions.)
+        if Self::POSED {
+            self.pose2 = plant.pose(t + 0.5 * dt, &half_step_positions::<Held<R>, R, N>(&self.x, dt));
+        }
         // The rates with the command held from the last sample; the observation (which the
         // command does not enter) is the controller's measurement.
-        if self.posed {
+        if Self::POSED {
             plant.rates_at(&self.pose, &self.x, self.u, &mut self.k1, Some(&mut self.obs));
         } else {
             plant.rates(t, &self.x, self.u, &mut self.k1, Some(&mut self.obs));
@@ -573,7 +570,7 @@ impl<R: crate::numerics::lanes::Real> RunLoop<R> {
         }
         let held = Held { plant: &self.plant, u };
         let t_next = (i + 1) as f64 * dt;
-        if self.posed {
+        if Self::POSED {
             self.pose = rk3_step_posed(&held, t, t_next, &mut self.x, dt, &self.k1, &self.pose2);
         } else {
             rk3_step(&held, t, &mut self.x, dt, &self.k1);

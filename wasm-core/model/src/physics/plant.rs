@@ -126,14 +126,13 @@ pub struct Plant<R: Real = f64> {
 /// Quantities observed at one state (besides the states themselves).
 #[derive(Clone, Copy, Debug)]
 pub struct Observation<R: Real = f64> {
-    pub road: RoadInput<R>,
+    /// Road height under the front and rear axles (contact-patch averages), m.
+    pub road_front: R,
+    pub road_rear: R,
     /// Vertical acceleration of the cab point, gravity removed, m/s².
     pub cabin_acc: R,
-    /// Piston position x_cyl, m, and velocity, m/s.
+    /// Piston position x_cyl, m.
     pub cyl_position: R,
-    pub cyl_velocity: R,
-    /// Force of the cylinders along C–E, N.
-    pub cyl_force: R,
     /// Chamber pressures, Pa gauge.
     pub p_a: R,
     pub p_b: R,
@@ -146,11 +145,10 @@ impl<R: Real> Default for Observation<R> {
     fn default() -> Self {
         let z = R::splat(0.0);
         Observation {
-            road: RoadInput::default(),
+            road_front: z,
+            road_rear: z,
             cabin_acc: z,
             cyl_position: z,
-            cyl_velocity: z,
-            cyl_force: z,
             p_a: z,
             p_b: z,
             tire_front: z,
@@ -362,11 +360,10 @@ impl<R: Real> Plant<R> {
         if let Some(o) = obs {
             let r_cab = rot_sc(k.pose.sc1, b.cab_h);
             *o = Observation {
-                road,
+                road_front: road.y_front,
+                road_rear: road.y_rear,
                 cabin_acc: chassis_point_vertical_acc(r_cab, &qd, &qdd),
                 cyl_position: x_cyl,
-                cyl_velocity: l_dot,
-                cyl_force: f_cyl,
                 p_a,
                 p_b,
                 tire_front: fa[1],

@@ -453,7 +453,7 @@ impl<R: crate::numerics::lanes::Real> RunLoop<R> {
         let finite = finite_probe(&self.k1);
         // The outputs must be finite too (a state can stay finite while an output, e.g. the
         // cab point's acceleration with an absurd offset, overflows).
-        let outputs = [obs.cabin_acc, p_l, u, obs.road.y_front, obs.road.y_rear];
+        let outputs = [obs.cabin_acc, p_l, u, obs.road_front, obs.road_rear];
         let outputs_finite = finite_probe(&outputs);
         // `check_piston_range`'s rule in every lane at once.
         let off_range = crate::physics::plant::piston_out_of_range(obs.cyl_position, self.plant.cyl.stroke);
@@ -483,8 +483,8 @@ impl<R: crate::numerics::lanes::Real> RunLoop<R> {
             let x = &self.x;
             let sample = [
                 R::splat(t),
-                obs.road.y_front,
-                obs.road.y_rear,
+                obs.road_front,
+                obs.road_rear,
                 obs.cabin_acc,
                 x[ix::OMEGA1],
                 p_l,

@@ -61,6 +61,20 @@ macro_rules! series_table {
                 }
             }
 
+            /// One sample of the always-present columns (in [`UNITS`] order), each appended
+            /// if it is one of `columns`.
+            #[inline(always)]
+            pub(crate) fn push_sample(&mut self, columns: Columns, sample: [f64; ALWAYS_COLUMNS]) {
+                let mut i = 0;
+                $(
+                    if columns.has(i) {
+                        self.$r.push(sample[i]);
+                    }
+                    i += 1;
+                )*
+                let _ = i;
+            }
+
             /// Always-present column `i` (in [`UNITS`] order) set to `v`.
             pub(crate) fn set_always(&mut self, i: usize, v: Vec<f64>) {
                 let mut k = 0..;
@@ -148,11 +162,6 @@ impl Columns {
     #[inline(always)]
     pub const fn has(self, i: usize) -> bool {
         self.0 & (1 << i) != 0
-    }
-
-    /// The kept columns among the always-present ones, by their place in [`SERIES`].
-    pub(crate) fn always_kept(self) -> Vec<usize> {
-        (0..ALWAYS_COLUMNS).filter(|&i| self.has(i)).collect()
     }
 
     /// These columns without the always-present ones.

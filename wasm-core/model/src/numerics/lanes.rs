@@ -65,6 +65,8 @@ pub trait Real:
     fn splat(v: f64) -> Self;
     fn from_fn(f: impl FnMut(usize) -> f64) -> Self;
     fn each<T: Clone + Debug>(f: impl FnMut(usize) -> T) -> Self::Each<T>;
+    /// Lane `l` of a column of samples, as its own column (a single run's is moved out).
+    fn lane_column(column: &mut Vec<Self>, l: usize) -> Vec<f64>;
     fn lane(self, i: usize) -> f64;
     fn set_lane(&mut self, i: usize, v: f64);
     fn sqrt(self) -> Self;
@@ -168,6 +170,9 @@ impl Real for f64 {
     #[inline]
     fn each<T: Clone + Debug>(mut f: impl FnMut(usize) -> T) -> [T; 1] {
         [f(0)]
+    }
+    fn lane_column(column: &mut Vec<f64>, _l: usize) -> Vec<f64> {
+        std::mem::take(column)
     }
     #[inline]
     fn lane(self, _i: usize) -> f64 {
@@ -390,6 +395,9 @@ impl<const L: usize> Real for Lanes<L> {
     #[inline(always)]
     fn each<T: Clone + Debug>(f: impl FnMut(usize) -> T) -> [T; L] {
         std::array::from_fn(f)
+    }
+    fn lane_column(column: &mut Vec<Lanes<L>>, l: usize) -> Vec<f64> {
+        column.iter().map(|v| v.0[l]).collect()
     }
     #[inline(always)]
     fn lane(self, i: usize) -> f64 {

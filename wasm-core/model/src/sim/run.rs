@@ -165,10 +165,12 @@ pub(crate) struct RunLoop<R: crate::numerics::lanes::Real> {
     keep: bool,
     /// Whether an optional series (the controller's or the accumulator's, lane by lane) is.
     keep_optional: bool,
-    /// The kept always-present columns (places in `series::SERIES`) and their samples, every
-    /// lane at once: a vector a sample, split into each lane's series at the end.
-    always_kept: Vec<usize>,
-    always: Vec<Vec<R>>,
+    /// The kept series; in lanes, the always-present columns kept (`lanes_columns`, none for
+    /// a single run) and their samples (in `series::SERIES` order, empty where not kept),
+    /// every lane at once: a vector a sample, split into each lane's series at the end.
+    columns: Columns,
+    lanes_columns: Columns,
+    always: [Vec<R>; crate::series::ALWAYS_COLUMNS],
     /// y_H at the start, m (the heave series' reference).
     y_h0: R,
     failed: R::Each<Option<RunError>>,
@@ -285,11 +287,15 @@ impl<R: crate::numerics::lanes::Real> RunLoop<R> {
         let has_arc = arc[0].is_some();
         let optional = [has_arc, has_arc, circuit == Circuit::Passive];
         let keep_optional = columns.any_optional() && optional.iter().any(|&o| o);
-        // Each lane's own series hold the optional columns; the always-present ones are
-        // recorded a vector a sample and moved in at the end.
-        let series: R::Each<Series> = R::each(|_| Series::with_capacity(n_out, columns.optional_only(), optional));
-        let always_kept = columns.always_kept();
-        let always = always_kept.iter().map(|_| Vec::with_capacity(n_out)).collect();
+        // A single run's series take its samples as they come. In lanes, each lane's own
+        // series hold the optional columns; the always-present ones are recorded a vector a
+        // sample and moved in at the end.
+        let lanes_columns = if R::LANES == 1 { Columns::NONE } else { columns };
+        let series: R::Each<Series> = R::each(|_| {
+            Series::with_capacity(n_out, if R::LANES == 1 { columns } else { columns.optional_only() }, optional)
+        });
+        let always =
+            std::array::from_fn(|c| if lanes_columns.has(c) { Vec::with_capacity(n_out) } else { Vec::new() });
         let y_h0 = R::from_fn(|l| initial[l].y_h);
         // An ensemble steps its lanes' controllers in vectors (`ArcLanes`: the same operations
         // lane by lane, so the same bits), unless a lane's sensors are noisy; a single run
@@ -307,7 +313,8 @@ impl<R: crate::numerics::lanes::Real> RunLoop<R> {
             plant,
             keep,
             keep_optional,
-            always_kept,
+            columns,
+            lanes_columns,
             always,
             y_h0,
             failed,
@@ -499,8 +506,14 @@ impl<R: crate::numerics::lanes::Real> RunLoop<R> {
                 obs.tire_front,
                 obs.tire_rear,
             ];
-            for (column, &c) in self.always.iter_mut().zip(&self.always_kept) {
-                column.push(sample[c]);
+            if R::LANES == 1 {
+                self.series[0].push_sample(self.columns, sample.map(|v| v.lane(0)));
+            } else {
+                for (c, (column, v)) in self.always.iter_mut().zip(sample).enumerate() {
+                    if self.lanes_columns.has(c) {
+                        column.push(v);
+                    }
+                }
             }
         }
         let lane_series = out_step && self.keep_optional;
@@ -606,7 +619,7 @@ impl<R: crate::numerics::lanes::Real> RunLoop<R> {
         let RunLoop {
             mut failed,
             series,
-            always_kept,
+            lanes_columns,
             mut always,
             initial,
             metrics,
@@ -625,14 +638,8 @@ impl<R: crate::numerics::lanes::Real> RunLoop<R> {
                 if let Some(e) = failed[l].take() {
                     return Err(e);
                 }
-                for (&c, column) in always_kept.iter().zip(always.iter_mut()) {
-                    // One lane: the samples move as they are (in place); more: lane l's.
-                    let v = if R::LANES == 1 {
-                        std::mem::take(column).into_iter().map(|v| v.lane(0)).collect()
-                    } else {
-                        column.iter().map(|v| v.lane(l)).collect()
-                    };
-                    series.set_always(c, v);
+                for (c, column) in always.iter_mut().enumerate().filter(|(c, _)| lanes_columns.has(*c)) {
+                    series.set_always(c, R::lane_column(column, l));
                 }
                 let mut m = metrics.finish(l);
                 if let Some((name, v)) =

@@ -294,8 +294,7 @@ impl<R: crate::numerics::lanes::Real> RunLoop<R> {
         let series: R::Each<Series> = R::each(|_| {
             Series::with_capacity(n_out, if R::LANES == 1 { columns } else { columns.optional_only() }, optional)
         });
-        let always =
-            std::array::from_fn(|c| if lanes_columns.has(c) { Vec::with_capacity(n_out) } else { Vec::new() });
+        let always = std::array::from_fn(|c| if lanes_columns.has(c) { Vec::with_capacity(n_out) } else { Vec::new() });
         let y_h0 = R::from_fn(|l| initial[l].y_h);
         // An ensemble steps its lanes' controllers in vectors (`ArcLanes`: the same operations
         // lane by lane, so the same bits), unless a lane's sensors are noisy; a single run

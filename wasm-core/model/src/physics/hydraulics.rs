@@ -286,7 +286,14 @@ impl<R: Real> Accumulator<R> {
     /// V_gas ≥ [`GAS_VOLUME_FLOOR`]·V0.
     #[inline(always)]
     pub fn pressure(&self, s: R) -> R {
-        self.gas(s).0
+        let s = s.max(R::splat(LN_GAS_VOLUME_FLOOR));
+        self.pressure_of(((-s) * self.polytropic_exponent).exp())
+    }
+
+    /// p (Pa gauge) from the compression e^(−κs): (p0 + p_atm)·e^(−κs) − p_atm.
+    #[inline(always)]
+    fn pressure_of(&self, compression: R) -> R {
+        (self.precharge + P_ATM) * compression - P_ATM
     }
 
     /// The gas at state s: its pressure ([`Self::pressure`], Pa gauge) and 1/V_gas =
@@ -298,7 +305,7 @@ impl<R: Real> Accumulator<R> {
     pub fn gas(&self, s: R) -> (R, R) {
         let s = s.max(R::splat(LN_GAS_VOLUME_FLOOR));
         let (compression, per_v0) = R::exp_pair((-s) * self.polytropic_exponent, -s);
-        ((self.precharge + P_ATM) * compression - P_ATM, per_v0 / self.gas_volume)
+        (self.pressure_of(compression), per_v0 / self.gas_volume)
     }
 
     /// ds/dt (1/s) for an oil flow Q_acc (m³/s) into the accumulator holding 1/V_gas

@@ -52,6 +52,16 @@ fn try_main(args: &[String]) -> Result<()> {
     }
 }
 
+/// The workspace as every test-profile build selects it, so that they all resolve features
+/// alike and share their artifacts. Not the Python extension (no Rust tests; its own build, by
+/// maturin with its interpreter settings, would otherwise rebuild pyo3 for both), nor this
+/// helper: in the workspace's build its dependencies (wasm-bindgen's CLI support, walrus,
+/// wasmparser, gimli, zip; serde, serde_json and syn with other features) would resolve
+/// differently from `cargo xtask`'s own build and compile a second time (23 of its 51 crates,
+/// about 45 s of CPU on a fresh clone). It is linted and tested by itself
+/// ([`test_the_helper`]), which reuses `cargo xtask`'s build.
+const WORKSPACE: &[&str] = &["--workspace", "--exclude", "ridelab-python", "--exclude", "xtask"];
+
 /// Build the app and serve it. The builds are the test command's own (the same profile, flags
 /// and lint wrapper: clippy's warnings are errors here too), so that after `cargo xtask test`
 /// nothing is built again and the server starts within seconds: the dev profile, whose model
@@ -65,7 +75,7 @@ fn serve(root: &Path, release: bool, options: &[String]) -> Result<()> {
         build.args(["build", "--release", "-p", "ridelab-server", "--bin", "ridelab"]);
     } else {
         // The test build's selection (a narrower one would resolve features anew and rebuild).
-        linted(&mut build, &clippy).args(["build", "--workspace", "--exclude", "ridelab-python", "--bins"]);
+        linted(&mut build, &clippy).arg("build").args(WORKSPACE).arg("--bins");
     }
     run(&mut build)?;
     let bin = root.join("target").join(if release { "release" } else { "debug" }).join("ridelab");
@@ -381,6 +391,7 @@ fn test(root: &Path, extra: &[String]) -> Result<()> {
     // Also fast, and a gap would cost minutes of building later.
     check_shared_features()?;
     let clippy = clippy_driver()?;
+    test_the_helper(&clippy)?;
     let gecko = start_geckodriver(root)?;
     let fuzz = start_venv(root, SCHEMATHESIS, SCHEMATHESIS_PACKAGES)?;
     let python = start_venv(root, PYTHON_TOOLS, PYTHON_PACKAGES)?;
@@ -399,11 +410,7 @@ fn test(root: &Path, extra: &[String]) -> Result<()> {
     // Libraries, binaries and tests; not the examples (profilers' workloads, the hand tuner, the
     // optimiser comparison, the load tool: built when run) nor doc tests (there are none).
     let mut native = cargo();
-    // Not the Python extension (no Rust tests; its own build below, with maturin's
-    // interpreter settings, would otherwise rebuild pyo3 for both).
-    linted(&mut native, &clippy)
-        .args(["test", "--workspace", "--exclude", "ridelab-python", "--lib", "--bins", "--tests"])
-        .args(extra);
+    linted(&mut native, &clippy).arg("test").args(WORKSPACE).args(["--lib", "--bins", "--tests"]).args(extra);
     run(&mut native)?;
     // The tests plain `cargo test` ignores: browser end-to-end (Chromium and Firefox) and the
     // API fuzz test (schemathesis). Same packages, flags and wrapper as above, so nothing is
@@ -419,7 +426,9 @@ fn test(root: &Path, extra: &[String]) -> Result<()> {
         .env("RIDELAB_SCHEMATHESIS", &schemathesis)
         .env("RIDELAB_OPENAPI_PYTHON_CLIENT", &python_client)
         .env("RIDELAB_NODE_TOOLS", &node_bin)
-        .args(["test", "--workspace", "--exclude", "ridelab-python", "--test", "e2e", "--test", "api"])
+        .arg("test")
+        .args(WORKSPACE)
+        .args(["--test", "e2e", "--test", "api"])
         .args(extra)
         .args(["--", "--ignored", "--skip", "benchmark"]))?;
     // The Python package: its wheel built (linted, in the test build's profile, so the core is
@@ -436,7 +445,7 @@ fn test(root: &Path, extra: &[String]) -> Result<()> {
         .args(["-m", "pytest", "-q", "-p", "no:cacheprovider", "python/tests"]))?;
     // The FMU, in the test build's profile (its core already built), checked by FMPy with the
     // ridelab wheel beside it for the example.
-    let fmu_path = fmu(root, linted(&mut cargo(), &clippy), "dev", &["--workspace", "--exclude", "ridelab-python"])?;
+    let fmu_path = fmu(root, linted(&mut cargo(), &clippy), "dev", WORKSPACE)?;
     let fmpy_python = finish_install("fmpy", venv_bin(root, FMPY, "python"), fmpy)?;
     run(Command::new(venv_bin(root, FMPY, "pip"))
         .args(["install", "--quiet", "--force-reinstall", "--no-deps", "--disable-pip-version-check"])
@@ -445,11 +454,19 @@ fn test(root: &Path, extra: &[String]) -> Result<()> {
         .env("RIDELAB_FMU", &fmu_path)
         .env("RIDELAB_FMPY_PYTHON", &fmpy_python)
         .env("RIDELAB_BIN", root.join("target/debug/ridelab"))
-        .args(["test", "--workspace", "--exclude", "ridelab-python", "--test", "fmu"])
+        .arg("test")
+        .args(WORKSPACE)
+        .args(["--test", "fmu"])
         .args(extra)
         .args(["--", "--ignored"]))?;
     eprintln!("xtask: all tests passed; screenshots in target/test-output/");
     Ok(())
+}
+
+/// This helper's own lint and tests: `-p xtask` resolves features as `cargo xtask` did when it
+/// built this program, so only the helper's own crate compiles (a second or two).
+fn test_the_helper(clippy: &Path) -> Result<()> {
+    run(linted(&mut cargo(), clippy).args(["test", "--quiet", "-p", "xtask"]))
 }
 
 /// Build the FMI 3.0 co-simulation FMU (wasm-core/fmu) in `profile` into target/fmu/ridelab.fmu:
@@ -511,7 +528,7 @@ fn resolved_features(selection: &[&str], edges: &str) -> Result<std::collections
 /// would build with other features, i.e. compile a second time: each with the test build's
 /// features beside it.
 fn features_apart(selection: &[&str], edges: &str) -> Result<Vec<String>> {
-    let tests = resolved_features(&["--workspace", "--exclude", "ridelab-python"], "normal,build,dev")?;
+    let tests = resolved_features(WORKSPACE, "normal,build,dev")?;
     let other = resolved_features(selection, edges)?;
     let name = |l: &String| l.split(' ').take(2).collect::<Vec<_>>().join(" ");
     let shared: std::collections::BTreeSet<String> = tests.iter().map(name).collect();
@@ -537,7 +554,7 @@ fn check_shared_features() -> Result<()> {
     if !wheel.is_empty() {
         gaps.push(format!("the wheel's build (add them to python/workspace-hack/Cargo.toml):\n{}", wheel.join("\n")));
     }
-    let bins = features_apart(&["--workspace", "--exclude", "ridelab-python"], "normal,build")?;
+    let bins = features_apart(WORKSPACE, "normal,build")?;
     if !bins.is_empty() {
         gaps.push(format!(
             "the binaries' build (add them to the [dependencies] of tests/Cargo.toml):\n{}",

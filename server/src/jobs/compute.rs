@@ -81,7 +81,29 @@ fn kib(bytes: u64) -> u32 {
 
 /// Sets the cancel flag when dropped: the handler's future is dropped when the client
 /// disconnects or the deadline passes, and the blocking run then stops at its next check.
-struct CancelOnDrop(Arc<AtomicBool>);
+pub(crate) struct CancelOnDrop(pub(crate) Arc<AtomicBool>);
+
+/// An answer's JSON being written on a blocking thread, given up at its next piece once
+/// `cancel` is set (the request dropped: its client gone), so that an answer nobody will read
+/// does not keep a core and its booking for the second or so a large one takes to write.
+pub(crate) struct UnlessCancelled<'a> {
+    pub bytes: Vec<u8>,
+    pub cancel: &'a AtomicBool,
+}
+
+impl std::io::Write for UnlessCancelled<'_> {
+    fn write(&mut self, piece: &[u8]) -> std::io::Result<usize> {
+        if self.cancel.load(Ordering::Relaxed) {
+            return Err(std::io::Error::other("the request was dropped: its client is gone"));
+        }
+        self.bytes.extend_from_slice(piece);
+        Ok(piece.len())
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
+}
 
 impl Drop for CancelOnDrop {
     fn drop(&mut self) {
@@ -243,5 +265,25 @@ impl RunQueue {
                 self.deadline.as_secs_f64()
             ))),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_answer_stops_being_written_once_its_request_is_dropped() {
+        let cancel = Arc::new(AtomicBool::new(false));
+        let value: Vec<u64> = (0..1000).collect();
+        let mut out = UnlessCancelled { bytes: Vec::new(), cancel: &cancel };
+        serde_json::to_writer(&mut out, &value).unwrap();
+        assert_eq!(out.bytes, serde_json::to_vec(&value).unwrap(), "written whole while wanted");
+        // The request's future dropped: its guard sets the flag, the next piece fails.
+        drop(CancelOnDrop(cancel.clone()));
+        let mut out = UnlessCancelled { bytes: Vec::new(), cancel: &cancel };
+        let e = serde_json::to_writer(&mut out, &value).unwrap_err();
+        assert!(e.is_io() && e.to_string().contains("client is gone"), "{e}");
+        assert!(out.bytes.is_empty());
     }
 }

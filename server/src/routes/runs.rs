@@ -151,10 +151,15 @@ pub(crate) async fn run(
             .map(|(m, p)| (*m, Arc::try_unwrap(p.expect("every part")).unwrap_or_else(|p| ModePart::clone(&p))))
             .collect();
         // Off the async workers (a large answer takes a second to write out), the booking
-        // with it: it is held until the answer is written, even if this request is dropped.
+        // with it; given up if this request is dropped meanwhile (its client gone), at the
+        // writing's next piece, and the booking with it.
         let sc = s.clone();
+        let cancel = Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let _cancel_when_dropped = crate::jobs::compute::CancelOnDrop(cancel.clone());
         tokio::task::spawn_blocking(move || {
-            serde_json::to_vec(&assemble(&sc, parts)).map(|mut json| {
+            let mut out = crate::jobs::compute::UnlessCancelled { bytes: Vec::with_capacity(128), cancel: &cancel };
+            serde_json::to_writer(&mut out, &assemble(&sc, parts)).map(|()| {
+                let mut json = out.bytes;
                 json.shrink_to_fit();
                 booking.hold(json)
             })

@@ -322,18 +322,29 @@ fn start_npm(root: &Path, name: &str, packages: &[&str]) -> Result<Install> {
     })
 }
 
+/// Install `wheel` into the virtualenv `venv` under target/tools, replacing the one there, with
+/// the machine's pip (the virtualenvs have none: [`start_venv`]).
+fn pip_install(root: &Path, venv: &str, wheel: &Path) -> Result<()> {
+    run(Command::new("python3")
+        .args(["-m", "pip", "--python"])
+        .arg(venv_bin(root, venv, "python"))
+        .args(["install", "--quiet", "--force-reinstall", "--no-deps", "--disable-pip-version-check"])
+        .arg(wheel))
+}
+
 /// A program in one of the virtualenvs under target/tools.
 fn venv_bin(root: &Path, venv: &str, bin: &str) -> PathBuf {
     root.join("target/tools").join(venv).join("bin").join(bin)
 }
 
 /// Start creating the virtualenv `name` under target/tools with `packages` in the background
-/// (mostly download time).
+/// (mostly download time). Without a pip of its own: the machine's pip installs into it
+/// (`--python`), which spares each virtualenv ensurepip's install of pip (about 4.5 s of CPU).
 fn start_venv(root: &Path, name: &str, packages: &[&str]) -> Result<Install> {
     let list: Vec<String> = packages.iter().map(|p| format!("'{p}'")).collect();
     start_install(root, name, &packages.join(", "), |venv, done| {
         format!(
-            "python3 -m venv '{v}' && '{v}/bin/pip' install --quiet --no-compile --disable-pip-version-check {} && touch '{d}'",
+            "python3 -m venv --without-pip '{v}' && python3 -m pip --python '{v}/bin/python' install --quiet --no-compile --disable-pip-version-check {} && touch '{d}'",
             list.join(" "),
             v = venv.display(),
             d = done.display()
@@ -436,10 +447,7 @@ fn test(root: &Path, extra: &[String]) -> Result<()> {
     // CLI the native tests built.
     let maturin = finish_install("maturin", venv_bin(root, PYTHON_TOOLS, "maturin"), python)?;
     let wheel = build_wheel(root, &maturin, linted(&mut cargo(), &clippy), "dev")?;
-    let pip = venv_bin(root, PYTHON_TOOLS, "pip");
-    run(Command::new(&pip)
-        .args(["install", "--quiet", "--force-reinstall", "--no-deps", "--disable-pip-version-check"])
-        .arg(&wheel))?;
+    pip_install(root, PYTHON_TOOLS, &wheel)?;
     run(Command::new(venv_bin(root, PYTHON_TOOLS, "python"))
         .env("RIDELAB_BIN", root.join("target/debug/ridelab"))
         .args(["-m", "pytest", "-q", "-p", "no:cacheprovider", "python/tests"]))?;
@@ -447,9 +455,7 @@ fn test(root: &Path, extra: &[String]) -> Result<()> {
     // ridelab wheel beside it for the example.
     let fmu_path = fmu(root, linted(&mut cargo(), &clippy), "dev", WORKSPACE)?;
     let fmpy_python = finish_install("fmpy", venv_bin(root, FMPY, "python"), fmpy)?;
-    run(Command::new(venv_bin(root, FMPY, "pip"))
-        .args(["install", "--quiet", "--force-reinstall", "--no-deps", "--disable-pip-version-check"])
-        .arg(&wheel))?;
+    pip_install(root, FMPY, &wheel)?;
     run(linted(&mut cargo(), &clippy)
         .env("RIDELAB_FMU", &fmu_path)
         .env("RIDELAB_FMPY_PYTHON", &fmpy_python)

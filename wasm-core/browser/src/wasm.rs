@@ -15,8 +15,6 @@ use ridelab_model::sim::ReportOptions;
 use ridelab_model::{parse_scenario, presets, report, FieldError};
 use wasm_bindgen::prelude::*;
 
-mod canvas;
-
 /// A JavaScript `Error` with `kind` and `errors` properties.
 fn error(kind: &str, message: &str, errors: &[FieldError]) -> JsValue {
     let e = js_sys::Error::new(message);
@@ -59,8 +57,8 @@ fn json(v: &impl serde::Serialize) -> String {
     serde_json::to_string(v).expect("a model value serializes")
 }
 
-fn canvas(id: &str) -> Result<canvas::Canvas, JsValue> {
-    canvas::Canvas::new(id).ok_or_else(|| error("no_canvas", &format!("no canvas `{id}`"), &[]))
+fn canvas(id: &str) -> Result<plotters_canvas::CanvasBackend, JsValue> {
+    plotters_canvas::CanvasBackend::new(id).ok_or_else(|| error("no_canvas", &format!("no canvas `{id}`"), &[]))
 }
 
 fn drawn(r: Result<(), String>) -> Result<(), JsValue> {

@@ -39,7 +39,7 @@ fn try_main(args: &[String]) -> Result<()> {
         Some("features") => check_shared_features(),
         Some("test") => test(&root, &args[1..]),
         Some("wheel") => {
-            let job = start_venv(root.as_path(), PYTHON_TOOLS, PYTHON_PACKAGES)?;
+            let job = start_venv(root.as_path(), PYTHON_TOOLS, PYTHON_PACKAGES, true)?;
             let maturin = finish_install("maturin", venv_bin(&root, PYTHON_TOOLS, "maturin"), job)?;
             let wheel = build_wheel(&root, &maturin, &cargo(), "release")?;
             eprintln!("xtask: built {}; install it with `pip install {}`", wheel.display(), wheel.display());
@@ -338,13 +338,15 @@ fn venv_bin(root: &Path, venv: &str, bin: &str) -> PathBuf {
 }
 
 /// Start creating the virtualenv `name` under target/tools with `packages` in the background
-/// (mostly download time). Without a pip of its own: the machine's pip installs into it
-/// (`--python`), which spares each virtualenv ensurepip's install of pip (about 4.5 s of CPU).
-fn start_venv(root: &Path, name: &str, packages: &[&str]) -> Result<Install> {
+/// (mostly download time). The machine's pip installs into it (`--python`); the virtualenv has
+/// a pip of its own only where a test runs one (`with_pip`: the Python package's tests run the
+/// README's install lines), since ensurepip's install of it takes about 4.5 s of CPU.
+fn start_venv(root: &Path, name: &str, packages: &[&str], with_pip: bool) -> Result<Install> {
     let list: Vec<String> = packages.iter().map(|p| format!("'{p}'")).collect();
+    let pip = if with_pip { "" } else { " --without-pip" };
     start_install(root, name, &packages.join(", "), |venv, done| {
         format!(
-            "python3 -m venv --without-pip '{v}' && python3 -m pip --python '{v}/bin/python' install --quiet --no-compile --disable-pip-version-check {} && touch '{d}'",
+            "python3 -m venv{pip} '{v}' && python3 -m pip --python '{v}/bin/python' install --quiet --no-compile --disable-pip-version-check {} && touch '{d}'",
             list.join(" "),
             v = venv.display(),
             d = done.display()
@@ -404,11 +406,11 @@ fn test(root: &Path, extra: &[String]) -> Result<()> {
     let clippy = clippy_driver()?;
     test_the_helper(&clippy)?;
     let gecko = start_geckodriver(root)?;
-    let fuzz = start_venv(root, SCHEMATHESIS, SCHEMATHESIS_PACKAGES)?;
-    let python = start_venv(root, PYTHON_TOOLS, PYTHON_PACKAGES)?;
-    let generators = start_venv(root, OPENAPI_CLIENTS, OPENAPI_CLIENTS_PACKAGES)?;
+    let fuzz = start_venv(root, SCHEMATHESIS, SCHEMATHESIS_PACKAGES, false)?;
+    let python = start_venv(root, PYTHON_TOOLS, PYTHON_PACKAGES, true)?;
+    let generators = start_venv(root, OPENAPI_CLIENTS, OPENAPI_CLIENTS_PACKAGES, false)?;
     let node_tools = start_npm(root, NODE_TOOLS, NODE_PACKAGES)?;
-    let fmpy = start_venv(root, FMPY, FMPY_PACKAGES)?;
+    let fmpy = start_venv(root, FMPY, FMPY_PACKAGES, false)?;
     // The browser build first (linted for wasm32): the end-to-end tests load web/pkg.
     wasm(root, Some(&clippy))?;
     // The page's pure modules and the WASM's formatters, without a browser (Node.js's test

@@ -59,8 +59,11 @@ fn try_main(args: &[String]) -> Result<()> {
 /// wasmparser, gimli, zip; serde, serde_json and syn with other features) would resolve
 /// differently from `cargo xtask`'s own build and compile a second time (23 of its 51 crates,
 /// about 45 s of CPU on a fresh clone). It is linted and tested by itself
-/// ([`test_the_helper`]), which reuses `cargo xtask`'s build.
-const WORKSPACE: &[&str] = &["--workspace", "--exclude", "ridelab-python", "--exclude", "xtask"];
+/// ([`test_the_helper`]), which reuses `cargo xtask`'s build. Nor the benchmarks' crate
+/// (wasm-core/bench): criterion and its dependencies would be compiled for benches no test
+/// builds.
+const WORKSPACE: &[&str] =
+    &["--workspace", "--exclude", "ridelab-python", "--exclude", "xtask", "--exclude", "ridelab-bench"];
 
 /// Build the app and serve it. The builds are the test command's own (the same profile, flags
 /// and lint wrapper: clippy's warnings are errors here too), so that after `cargo xtask test`

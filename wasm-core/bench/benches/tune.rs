@@ -1,4 +1,4 @@
-//! Auto-tuning throughput: `cargo bench -p ridelab-tune --bench tune`. One small tuning of
+//! Auto-tuning throughput: `cargo bench -p ridelab-bench --bench tune`. One small tuning of
 //! case 1 (10 s, the filter's four gains, a_w and p_L, 49 evaluations, no gain margin: one
 //! ARC run per evaluation); evaluations per second = 49 / the time per tuning
 //! (docs/performance.md). The 2 000-evaluation figure is `ridelab tune docs/tunings/case1.json`.

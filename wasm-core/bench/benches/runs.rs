@@ -1,4 +1,4 @@
-//! Native speed of whole runs: `cargo bench -p ridelab-model --bench runs`.
+//! Native speed of whole runs: `cargo bench -p ridelab-bench --bench runs`.
 //! One case-1 run (10 simulated seconds at the default 2 ms step) per mode, the same ARC run at
 //! model 2.0.0's 1 ms step as the baseline, and the three-mode comparison. Real-time factor =
 //! 10 s / time per run (docs/performance.md).

@@ -1,0 +1,3 @@
+//! Nothing but the benchmarks: `cargo bench -p ridelab-bench --bench runs` (whole runs and
+//! ensembles of the model) and `--bench tune` (the auto-tuner). A crate of its own so that
+//! criterion is not compiled by the test builds (see Cargo.toml).

@@ -326,7 +326,7 @@ fn start_npm(root: &Path, name: &str, packages: &[&str]) -> Result<Install> {
 }
 
 /// Install `wheel` into the virtualenv `venv` under target/tools, replacing the one there, with
-/// the machine's pip (the virtualenvs have none: [`start_venv`]).
+/// the machine's pip (most of the virtualenvs have none: [`start_venv`]).
 fn pip_install(root: &Path, venv: &str, wheel: &Path) -> Result<()> {
     run(Command::new("python3")
         .args(["-m", "pip", "--python"])

@@ -26,76 +26,51 @@ impl std::fmt::Display for Never {
 
 impl std::error::Error for Never {}
 
+/// What every drawing call answers.
+type Done = Result<(), DrawingErrorKind<Never>>;
+
+/// Every point of a path or polygon taken (so that plotters makes them), none drawn.
+fn taken(points: impl IntoIterator<Item = BackendCoord>) -> Done {
+    points.into_iter().for_each(|p| {
+        black_box(p);
+    });
+    Ok(())
+}
+
 impl DrawingBackend for Nothing {
     type ErrorType = Never;
     fn get_size(&self) -> (u32, u32) {
         (self.0, self.1)
     }
-    fn ensure_prepared(&mut self) -> Result<(), DrawingErrorKind<Never>> {
+    fn ensure_prepared(&mut self) -> Done {
         Ok(())
     }
-    fn present(&mut self) -> Result<(), DrawingErrorKind<Never>> {
+    fn present(&mut self) -> Done {
         Ok(())
     }
-    fn draw_pixel(&mut self, p: BackendCoord, _: BackendColor) -> Result<(), DrawingErrorKind<Never>> {
+    fn draw_pixel(&mut self, p: BackendCoord, _: BackendColor) -> Done {
         black_box(p);
         Ok(())
     }
-    fn draw_line<S: BackendStyle>(
-        &mut self,
-        a: BackendCoord,
-        b: BackendCoord,
-        _: &S,
-    ) -> Result<(), DrawingErrorKind<Never>> {
+    fn draw_line<S: BackendStyle>(&mut self, a: BackendCoord, b: BackendCoord, _: &S) -> Done {
         black_box((a, b));
         Ok(())
     }
-    fn draw_rect<S: BackendStyle>(
-        &mut self,
-        a: BackendCoord,
-        b: BackendCoord,
-        _: &S,
-        _: bool,
-    ) -> Result<(), DrawingErrorKind<Never>> {
+    fn draw_rect<S: BackendStyle>(&mut self, a: BackendCoord, b: BackendCoord, _: &S, _: bool) -> Done {
         black_box((a, b));
         Ok(())
     }
-    fn draw_path<S: BackendStyle, I: IntoIterator<Item = BackendCoord>>(
-        &mut self,
-        path: I,
-        _: &S,
-    ) -> Result<(), DrawingErrorKind<Never>> {
-        path.into_iter().for_each(|p| {
-            black_box(p);
-        });
-        Ok(())
+    fn draw_path<S: BackendStyle, I: IntoIterator<Item = BackendCoord>>(&mut self, path: I, _: &S) -> Done {
+        taken(path)
     }
-    fn fill_polygon<S: BackendStyle, I: IntoIterator<Item = BackendCoord>>(
-        &mut self,
-        vert: I,
-        _: &S,
-    ) -> Result<(), DrawingErrorKind<Never>> {
-        vert.into_iter().for_each(|p| {
-            black_box(p);
-        });
-        Ok(())
+    fn fill_polygon<S: BackendStyle, I: IntoIterator<Item = BackendCoord>>(&mut self, vert: I, _: &S) -> Done {
+        taken(vert)
     }
-    fn draw_circle<S: BackendStyle>(
-        &mut self,
-        c: BackendCoord,
-        r: u32,
-        _: &S,
-        _: bool,
-    ) -> Result<(), DrawingErrorKind<Never>> {
+    fn draw_circle<S: BackendStyle>(&mut self, c: BackendCoord, r: u32, _: &S, _: bool) -> Done {
         black_box((c, r));
         Ok(())
     }
-    fn draw_text<S: BackendTextStyle>(
-        &mut self,
-        text: &str,
-        _: &S,
-        p: BackendCoord,
-    ) -> Result<(), DrawingErrorKind<Never>> {
+    fn draw_text<S: BackendTextStyle>(&mut self, text: &str, _: &S, p: BackendCoord) -> Done {
         black_box((text, p));
         Ok(())
     }
